@@ -1,0 +1,144 @@
+//! Quasi-steady blade-element aerodynamics (eqs. 2.30–2.47) and body parasitic forces (eq. 2.48).
+//!
+//! Conventions, decided in `docs/model.md` (MODEL-NOTES 1–6):
+//! - the wing's velocity `U` is that of its centre of pressure relative to still air (eq. 2.34),
+//!   including the body's rates and the wing's own flapping **and pitching** rates;
+//! - only its components in the chord plane (`x'`, `z'`) count (blade element);
+//! - the angle of attack `α_A` is the signed angle from `U` to the chord (atan2 of the full relative
+//!   velocity, never `arctan(V_z/V_x)`), so drag always opposes `U` and lift is perpendicular to it on the
+//!   side the leading edge points to, in both half-strokes, without `sgn φ̇`;
+//! - the moment arm is `R_h + R_ac` (eq. 2.40, `M = r × F`);
+//! - `C_t = 0.4 cos²(2α_A)` is not clipped (eq. 2.37).
+//!
+//! Both wings move symmetrically; their longitudinal loads add, their lateral loads cancel.
+
+use crate::frames::WingFrame;
+use crate::kinematics::WingAngles;
+use nalgebra::Vector3;
+
+/// Longitudinal loads in body axes: force along `x_b`, `z_b` and moment about `y_b` at the body C.G.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Loads {
+    /// `X` (N).
+    pub fx: f64,
+    /// `Z` (N).
+    pub fz: f64,
+    /// `M` (N m).
+    pub my: f64,
+}
+
+impl std::ops::Add for Loads {
+    type Output = Loads;
+    fn add(self, o: Loads) -> Loads {
+        Loads { fx: self.fx + o.fx, fz: self.fz + o.fz, my: self.my + o.my }
+    }
+}
+
+/// Translational force coefficients `(C_l, C_d)` of eqs. 2.37–2.38 from `sin α_A`, `cos α_A`.
+#[inline]
+pub fn coefficients(s: f64, c: f64) -> (f64, f64) {
+    let cn = 3.4 * s;
+    let c2 = c * c - s * s; // cos 2α
+    let ct = 0.4 * c2 * c2;
+    (cn * c - ct * s, cn * s + ct * c)
+}
+
+/// Constants of the wing aerodynamics, precomputed from the parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct WingAero {
+    /// `½ ρ A_w` (kg/m).
+    pub half_rho_area: f64,
+    /// Hinge position `R_h` in body axes (right wing), eq. 2.27.
+    pub hinge: Vector3<f64>,
+    /// Chordwise offset of the centre of pressure from the pitch axis, `c_w/4`.
+    pub cp_chord: f64,
+    /// Spanwise position of the centre of pressure, `r̂₂ b_w`.
+    pub cp_span: f64,
+}
+
+impl WingAero {
+    /// Loads of both wings at body velocity `(u, w)`, pitch rate `q`, for the given frames and rates.
+    #[inline]
+    pub fn loads(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> Loads {
+        // Centre of pressure relative to the hinge (eq. 2.33) and to the C.G.
+        let arm = f.exw * self.cp_chord + f.ey1 * self.cp_span;
+        let p = self.hinge + arm;
+        // Absolute angular velocity of the wing: body rate + flapping about z_sp + pitching about y'.
+        let omega_w = Vector3::new(0.0, q, 0.0) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
+        // eq. 2.34: V_b + ω_b × R_h + Ω_w × R_ac.
+        let hinge_vel = Vector3::new(u, 0.0, w) + Vector3::new(0.0, 0.0, -q * self.hinge.x);
+        let v = hinge_vel + omega_w.cross(&arm);
+        let ux = v.dot(&f.ex1);
+        let uz = v.dot(&f.ez);
+        let speed = ux.hypot(uz);
+        if speed == 0.0 {
+            return Loads::default();
+        }
+        // Chord direction in the (x', z') plane.
+        let (cx, cz) = (f.cos_alpha, -f.sin_alpha);
+        let sin_a = (ux * cz - uz * cx) / speed;
+        let cos_a = (ux * cx + uz * cz) / speed;
+        let (cl, cd) = coefficients(sin_a, cos_a);
+        // Lift along U turned +90° in (x', z'); drag along −U. |U|² × unit vector = |U| × components.
+        let k = self.half_rho_area * speed;
+        let fx1 = k * (-cl * uz - cd * ux);
+        let fz1 = k * (cl * ux - cd * uz);
+        let force = f.ex1 * fx1 + f.ez * fz1;
+        // Both wings: twice the right wing's longitudinal loads; M = (R_h + R_ac) × F (eq. 2.40).
+        Loads { fx: 2.0 * force.x, fz: 2.0 * force.z, my: 2.0 * (p.z * force.x - p.x * force.z) }
+    }
+
+    /// Angle of attack `α_A` (rad) of the right wing, for diagnostics and plots.
+    pub fn angle_of_attack(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> f64 {
+        let arm = f.exw * self.cp_chord + f.ey1 * self.cp_span;
+        let omega_w = Vector3::new(0.0, q, 0.0) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
+        let v = Vector3::new(u, 0.0, w - q * self.hinge.x) + omega_w.cross(&arm);
+        let (ux, uz) = (v.dot(&f.ex1), v.dot(&f.ez));
+        let (cx, cz) = (f.cos_alpha, -f.sin_alpha);
+        (ux * cz - uz * cx).atan2(ux * cx + uz * cz)
+    }
+}
+
+/// Parasitic body loads (eq. 2.48) at the body centre of pressure, `l₂` behind the C.G. on `x_b`.
+#[derive(Debug, Clone, Copy)]
+pub struct BodyAero {
+    /// `½ ρ A` (kg/m).
+    pub half_rho_area: f64,
+    /// `C_db`.
+    pub drag: f64,
+    /// `C_lb`.
+    pub lift: f64,
+    /// `l₂` (m).
+    pub cp_offset: f64,
+}
+
+impl BodyAero {
+    /// Drag opposes the velocity of the body's centre of pressure; lift is perpendicular to it.
+    #[inline]
+    pub fn loads(&self, u: f64, w: f64, q: f64) -> Loads {
+        // Velocity of the point (−l₂, 0, 0): V_b + ω × r = (u, 0, w + q l₂).
+        let (vx, vz) = (u, w + q * self.cp_offset);
+        let speed = vx.hypot(vz);
+        let k = self.half_rho_area * speed;
+        let fx = k * (-self.drag * vx - self.lift * vz);
+        let fz = k * (-self.drag * vz + self.lift * vx);
+        Loads { fx, fz, my: self.cp_offset * fz }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coefficients_match_eq_2_37_2_38() {
+        for deg in [-170.0f64, -60.0, -10.0, 0.0, 25.0, 45.0, 90.0, 135.0] {
+            let a = deg.to_radians();
+            let cn = 3.4 * a.sin();
+            let ct = 0.4 * (2.0 * a).cos().powi(2);
+            let (cl, cd) = coefficients(a.sin(), a.cos());
+            assert!((cl - (cn * a.cos() - ct * a.sin())).abs() < 1e-12);
+            assert!((cd - (cn * a.sin() + ct * a.cos())).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,285 @@
+//! Equations of motion of the body under the periodic wing loads.
+//!
+//! - **Model 1** (eq. 2.6): the body alone, the wings massless.
+//! - **Model 2** (first four rows of eq. 2.28): the body with the inertia of two rigid wings whose motion
+//!   is prescribed by the stroke. The coupling is derived here from Newton–Euler for the three bodies
+//!   (eqs. 2.9–2.21) instead of taken from the printed mass matrix (MODEL-NOTES 7); the printed `m14`,
+//!   `m24` are reproduced exactly, and the tests check conservation of linear momentum and of angular
+//!   momentum about the system's centre of mass with aerodynamics and gravity off.
+//!
+//! The wing inertia tensor is taken about the wing's own centre of mass, a thin plate
+//! `M_w/12 · diag(b², c², b² + c²)`: eq. 2.7 is the same plate about the hinge, and using it together with
+//! the explicit `M_w R_w × a` terms of eq. 2.18 would count the parallel-axis part twice.
+//!
+//! State `x = [u, w, θ, q]`: body velocity along `x_b`, `z_b` (m/s), pitch angle (rad), pitch rate (rad/s).
+
+use crate::aero::{BodyAero, Loads, WingAero};
+use crate::error::{Error, Result};
+use crate::frames::WingFrame;
+use crate::kinematics::{wing_angles, WingAngles};
+use crate::params::{Controls, Params, Stroke};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// Body state `[u, w, θ, q]`.
+pub type State = [f64; 4];
+
+/// Names of the state components, in order.
+pub const STATE_NAMES: [&str; 4] = ["u", "w", "theta", "q"];
+/// Units of the state components.
+pub const STATE_UNITS: [&str; 4] = ["m/s", "m/s", "rad", "rad/s"];
+
+/// Which equations of motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Model {
+    /// Body only, massless wings (eq. 2.6).
+    M1,
+    /// Body with wing inertia, prescribed wing motion (eq. 2.28, first four rows).
+    M2,
+}
+
+impl Model {
+    /// `"m1"` or `"m2"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::M1 => "m1",
+            Model::M2 => "m2",
+        }
+    }
+}
+
+impl std::str::FromStr for Model {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "m1" | "1" => Ok(Model::M1),
+            "m2" | "2" => Ok(Model::M2),
+            _ => Err(Error::OutOfRange { name: "model", value: f64::NAN, expected: "model must be m1 or m2" }),
+        }
+    }
+}
+
+/// A validated configuration with everything the right-hand side needs precomputed.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    params: Params,
+    model: Model,
+    sin_beta: f64,
+    cos_beta: f64,
+    wing: WingAero,
+    body: Option<BodyAero>,
+    aero_on: bool,
+    /// Wing inertia about its C.G. in wing axes `(x_w, y_w, z_w)`.
+    wing_inertia: Vector3<f64>,
+}
+
+/// Inertial and gravitational quantities of the right wing at one instant, shared by the equations of
+/// motion and the momentum check.
+struct WingMotion {
+    /// Wing C.G. relative to the body C.G. (body axes).
+    r: Vector3<f64>,
+    /// Velocity of the wing C.G. relative to the body frame.
+    r_dot_rel: Vector3<f64>,
+    /// Absolute angular velocity of the wing.
+    omega: Vector3<f64>,
+}
+
+impl Plant {
+    /// Validates the parameters and precomputes the constants.
+    pub fn new(params: Params, model: Model) -> Result<Self> {
+        params.validate()?;
+        let v = &params.vehicle;
+        let (sin_beta, cos_beta) = params.stroke.stroke_plane.sin_cos();
+        let wing = WingAero {
+            half_rho_area: 0.5 * v.air_density * v.wing_area,
+            hinge: Vector3::new(v.hinge_offset, v.body_radius, 0.0),
+            cp_chord: v.wing_chord / 4.0,
+            cp_span: v.r2_hat * v.wing_span,
+        };
+        let body = v.body_forces.then(|| BodyAero {
+            half_rho_area: 0.5 * v.air_density * v.body_area,
+            drag: v.body_drag_coefficient,
+            lift: v.body_lift_coefficient,
+            cp_offset: v.body_cp_offset,
+        });
+        let (b, c, m) = (v.wing_span, v.wing_chord, v.wing_mass);
+        let wing_inertia = Vector3::new(m * b * b / 12.0, m * c * c / 12.0, m * (b * b + c * c) / 12.0);
+        Ok(Plant { params, model, sin_beta, cos_beta, wing, body, aero_on: true, wing_inertia })
+    }
+
+    /// The same plant with every aerodynamic load switched off (for conservation checks).
+    pub fn without_aero(mut self) -> Self {
+        self.aero_on = false;
+        self
+    }
+
+    /// The parameters this plant was built from.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Which equations of motion.
+    pub fn model(&self) -> Model {
+        self.model
+    }
+
+    /// The stroke with the given controls.
+    #[inline]
+    pub fn stroke(&self, c: &Controls) -> Stroke {
+        self.params.stroke.with_controls(*c)
+    }
+
+    /// Wing-beat period (s).
+    pub fn period(&self) -> f64 {
+        self.params.stroke.period()
+    }
+
+    /// Frames of the right wing for these angles.
+    #[inline]
+    pub fn frame(&self, a: &WingAngles) -> WingFrame {
+        WingFrame::new(self.sin_beta, self.cos_beta, a.phi, a.alpha)
+    }
+
+    /// Aerodynamic loads (wings + body if enabled) on state `x` at time `t`.
+    #[inline]
+    pub fn loads(&self, t: f64, x: &State, c: &Controls) -> Loads {
+        let a = wing_angles(&self.stroke(c), t);
+        self.loads_at(x, &a, &self.frame(&a))
+    }
+
+    #[inline]
+    fn loads_at(&self, x: &State, a: &WingAngles, f: &WingFrame) -> Loads {
+        if !self.aero_on {
+            return Loads::default();
+        }
+        let [u, w, _, q] = *x;
+        let l = self.wing.loads(u, w, q, f, a);
+        match &self.body {
+            Some(b) => l + b.loads(u, w, q),
+            None => l,
+        }
+    }
+
+    /// Angle of attack of the right wing (rad) on state `x` at time `t`.
+    pub fn angle_of_attack(&self, t: f64, x: &State, c: &Controls) -> f64 {
+        let a = wing_angles(&self.stroke(c), t);
+        self.wing.angle_of_attack(x[0], x[1], x[3], &self.frame(&a), &a)
+    }
+
+    /// The time-periodic vector field `ẋ = f(x, t)` with the stroke controls `c`.
+    #[inline]
+    pub fn rhs(&self, t: f64, x: &State, c: &Controls) -> State {
+        let a = wing_angles(&self.stroke(c), t);
+        let f = self.frame(&a);
+        let l = self.loads_at(x, &a, &f);
+        match self.model {
+            Model::M1 => self.rhs_model1(x, &l),
+            Model::M2 => self.rhs_model2(x, &a, &f, &l),
+        }
+    }
+
+    /// eq. 2.6.
+    #[inline]
+    fn rhs_model1(&self, x: &State, l: &Loads) -> State {
+        let v = &self.params.vehicle;
+        let [u, w, theta, q] = *x;
+        let (st, ct) = theta.sin_cos();
+        [
+            l.fx / v.body_mass - v.gravity * st - q * w,
+            l.fz / v.body_mass + v.gravity * ct + q * u,
+            q,
+            l.my / v.body_inertia_y,
+        ]
+    }
+
+    #[inline]
+    fn wing_motion(&self, q: f64, a: &WingAngles, f: &WingFrame) -> WingMotion {
+        let r_rel = f.ey1 * (0.5 * self.params.vehicle.wing_span);
+        let r = self.wing.hinge + r_rel;
+        // The C.G. sits on the pitch axis, so only flapping moves it relative to the body.
+        let r_dot_rel = f.ez.cross(&r_rel) * a.phi_dot;
+        let omega = Vector3::new(0.0, q, 0.0) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
+        WingMotion { r, r_dot_rel, omega }
+    }
+
+    /// Wing inertia tensor (about its C.G., in body axes) applied to `v`.
+    #[inline]
+    fn wing_inertia_times(&self, f: &WingFrame, v: &Vector3<f64>) -> Vector3<f64> {
+        let i = &self.wing_inertia;
+        f.exw * (i.x * f.exw.dot(v)) + f.ey1 * (i.y * f.ey1.dot(v)) + f.ezw * (i.z * f.ezw.dot(v))
+    }
+
+    /// Newton–Euler for body + two wings with prescribed wing motion, solved for `[u̇, ẇ, q̇]`.
+    fn rhs_model2(&self, x: &State, a: &WingAngles, f: &WingFrame, l: &Loads) -> State {
+        let v = &self.params.vehicle;
+        let [u, w, theta, q] = *x;
+        let (st, ct) = theta.sin_cos();
+        let mw = v.wing_mass;
+        let mt = v.body_mass + 2.0 * mw;
+        let g = Vector3::new(-v.gravity * st, 0.0, v.gravity * ct);
+        let wm = self.wing_motion(q, a, f);
+        let r = wm.r;
+        let omega_b = Vector3::new(0.0, q, 0.0);
+        let r_rel = r - self.wing.hinge;
+        // Acceleration of the wing C.G. not proportional to [u̇, ẇ, q̇]:
+        // ω×(ω×r) + 2ω×ṙ_rel + r̈_rel, with r̈_rel = φ̈ z_sp×r_rel + φ̇ z_sp×ṙ_rel.
+        let r_ddot_rel = f.ez.cross(&r_rel) * a.phi_ddot + f.ez.cross(&wm.r_dot_rel) * a.phi_dot;
+        let b = omega_b.cross(&omega_b.cross(&r)) + omega_b.cross(&wm.r_dot_rel) * 2.0 + r_ddot_rel;
+        let a_b0 = Vector3::new(q * w, 0.0, -q * u);
+        // Wing angular acceleration not proportional to q̇: d/dt|_b ω_rel + ω_b × ω_rel.
+        let omega_rel = wm.omega - omega_b;
+        let alpha0 = f.ez * a.phi_ddot
+            + f.ey1 * a.alpha_ddot
+            + f.ez.cross(&f.ey1) * (a.alpha_dot * a.phi_dot)
+            + omega_b.cross(&omega_rel);
+        let h_dot0 = self.wing_inertia_times(f, &alpha0) + wm.omega.cross(&self.wing_inertia_times(f, &wm.omega));
+        let iyy = self.wing_inertia_times(f, &Vector3::y()).y;
+        // Mass matrix (symmetric; m12 = 0), two wings.
+        let m13 = 2.0 * mw * r.z;
+        let m23 = -2.0 * mw * r.x;
+        let m33 = v.body_inertia_y + 2.0 * mw * (r.x * r.x + r.z * r.z) + 2.0 * iyy;
+        let acc = a_b0 + b;
+        let f1 = l.fx + mt * g.x - mt * a_b0.x - 2.0 * mw * b.x;
+        let f2 = l.fz + mt * g.z - mt * a_b0.z - 2.0 * mw * b.z;
+        let f3 = l.my + 2.0 * mw * (r.z * g.x - r.x * g.z) - 2.0 * mw * (r.z * acc.x - r.x * acc.z) - 2.0 * h_dot0.y;
+        let q_dot = (f3 - (m13 * f1 + m23 * f2) / mt) / (m33 - (m13 * m13 + m23 * m23) / mt);
+        [(f1 - m13 * q_dot) / mt, (f2 - m23 * q_dot) / mt, q, q_dot]
+    }
+
+    /// Linear momentum in inertial axes `(x_e, z_e)` and angular momentum about the system's centre of
+    /// mass (`y` component), of body plus both wings. Conserved when aerodynamics and gravity are off.
+    pub fn momentum(&self, t: f64, x: &State, c: &Controls) -> ([f64; 2], f64) {
+        let v = &self.params.vehicle;
+        let [u, w, theta, q] = *x;
+        let a = wing_angles(&self.stroke(c), t);
+        let f = self.frame(&a);
+        let wm = self.wing_motion(q, &a, &f);
+        let mw = match self.model {
+            Model::M1 => 0.0,
+            Model::M2 => v.wing_mass,
+        };
+        let mt = v.body_mass + 2.0 * mw;
+        let vb = Vector3::new(u, 0.0, w);
+        let omega_b = Vector3::new(0.0, q, 0.0);
+        let vw = vb + omega_b.cross(&wm.r) + wm.r_dot_rel;
+        let p = vb * v.body_mass + vw * (2.0 * mw);
+        let h_wing = if mw > 0.0 { self.wing_inertia_times(&f, &wm.omega).y } else { 0.0 };
+        let h_o = v.body_inertia_y * q + 2.0 * mw * wm.r.cross(&vw).y + 2.0 * h_wing;
+        let r_g = wm.r * (2.0 * mw / mt);
+        let h_g = h_o - r_g.cross(&p).y;
+        // Body → inertial: R_θᵀ.
+        let (st, ct) = theta.sin_cos();
+        ([ct * p.x + st * p.z, -st * p.x + ct * p.z], h_g)
+    }
+}
+
+/// Checks a state for NaN/inf.
+pub fn validate_state(x: &State) -> Result<()> {
+    for (i, &v) in x.iter().enumerate() {
+        if !v.is_finite() {
+            return Err(Error::BadState { name: STATE_NAMES[i], value: v });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,77 @@
+//! The one error type of the core crate.
+
+use thiserror::Error;
+
+/// Everything that can go wrong in the physics and the analysis.
+///
+/// Each variant carries the offending value, so a caller (CLI, service, FMU) can report it verbatim.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter is NaN or infinite.
+    #[error("parameter `{name}` must be finite, got {value}")]
+    NotFinite {
+        /// Parameter name, as in [`crate::params::PARAMETERS`].
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+    },
+    /// A parameter is outside its physical range.
+    #[error("parameter `{name}` = {value} is out of range: {expected}")]
+    OutOfRange {
+        /// Parameter name.
+        name: &'static str,
+        /// The rejected value (SI units, radians).
+        value: f64,
+        /// The rule it broke, for the message.
+        expected: &'static str,
+    },
+    /// A parameter name that does not exist.
+    #[error("unknown parameter `{name}` (known: {known})")]
+    UnknownParameter {
+        /// The name that was given.
+        name: String,
+        /// Comma-separated list of valid names.
+        known: String,
+    },
+    /// A state vector entry is NaN or infinite.
+    #[error("state component `{name}` must be finite, got {value}")]
+    BadState {
+        /// State name (`u`, `w`, `theta`, `q`).
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+    },
+    /// Newton iteration for the trim did not reach the tolerance.
+    #[error("trim did not converge after {iterations} iterations (residual {residual:.3e})")]
+    TrimNotConverged {
+        /// Iterations performed.
+        iterations: usize,
+        /// Norm of the residual state derivative at the last iterate.
+        residual: f64,
+    },
+    /// A simulation left the region where the model means anything (or produced NaN).
+    #[error("simulation diverged at t = {time:.6} s (state {state:?})")]
+    Diverged {
+        /// Time of the first bad sample.
+        time: f64,
+        /// The state at that time.
+        state: Vec<f64>,
+    },
+    /// An integrator or simulation option is unusable.
+    #[error("invalid simulation setting `{name}` = {value}: {expected}")]
+    BadSetting {
+        /// Setting name (`duration`, `steps_per_beat`, ...).
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The rule it broke.
+        expected: &'static str,
+    },
+    /// A linear-algebra step failed (singular matrix and the like).
+    #[error("numerical failure: {0}")]
+    Numerical(&'static str),
+}
+
+/// Result alias for the core crate.
+pub type Result<T> = std::result::Result<T, Error>;

@@ -1,0 +1,35 @@
+//! # hawkmoth
+//!
+//! The physics and analysis of a hovering flapping-wing micro air vehicle modelled after a hawkmoth,
+//! as specified by the master's thesis *Modeling and Control of Flapping Wing Micro Aerial Vehicles*:
+//! a 3-DOF longitudinal body under periodic quasi-steady wing forces, averaged over a wing beat, trimmed
+//! at hover and linearised for control.
+//!
+//! Pure Rust, no I/O, no global state. Every deviation from the thesis is recorded in `docs/model.md`
+//! with the equation it replaces.
+//!
+//! ```
+//! use hawkmoth::{averaging::Averaged, dynamics::{Model, Plant}, params::Params, trim, linearize};
+//! let plant = Plant::new(Params::default(), Model::M1)?;
+//! let avg = Averaged::first(plant);
+//! let t = trim::trim(&avg, 0.0)?;
+//! let ss = linearize::linearize(&avg, &t);
+//! assert!(ss.poles().iter().any(|p| p.re > 0.0)); // hover is open-loop unstable
+//! # Ok::<(), hawkmoth::Error>(())
+//! ```
+
+#![deny(missing_docs)]
+
+pub mod aero;
+pub mod averaging;
+pub mod dynamics;
+mod error;
+pub mod frames;
+pub mod kinematics;
+pub mod linearize;
+pub mod params;
+pub mod sim;
+pub mod studies;
+pub mod trim;
+
+pub use error::{Error, Result};

@@ -1,0 +1,201 @@
+//! Linearisation of the averaged model about a trim (eqs. 4.1–4.8, 4.15), its poles (Tables 4.2, 4.4)
+//! and its singular values at DC (eqs. 4.9–4.14).
+
+use crate::averaging::Averaged;
+use crate::dynamics::{State, STATE_NAMES, STATE_UNITS};
+use crate::error::{Error, Result};
+use crate::params::{Controls, CONTROL_NAMES};
+use crate::trim::Trim;
+use nalgebra::{Matrix3, Matrix4, SMatrix};
+use serde::{Deserialize, Serialize};
+
+/// A continuous-time linear model `ẋ = A x + B u`, `y = C x + D u`, in deviations from its operating
+/// point, SI units and radians.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StateSpace {
+    /// `A` (4×4), row-major.
+    pub a: [[f64; 4]; 4],
+    /// `B` (4×3), row-major.
+    pub b: [[f64; 3]; 4],
+    /// `C` (3×4): outputs `u, w, θ`.
+    pub c: [[f64; 4]; 3],
+    /// `D` (3×3), zero.
+    pub d: [[f64; 3]; 3],
+    /// State names.
+    pub states: [&'static str; 4],
+    /// State units.
+    pub state_units: [&'static str; 4],
+    /// Input names.
+    pub inputs: [&'static str; 3],
+    /// Output names.
+    pub outputs: [&'static str; 3],
+    /// The trim this model is linearised about.
+    pub operating_point: Trim,
+}
+
+/// One eigenvalue with its damping ratio and natural frequency.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pole {
+    /// Real part (1/s).
+    pub re: f64,
+    /// Imaginary part (rad/s).
+    pub im: f64,
+    /// `−re/|λ|`.
+    pub damping: f64,
+    /// `|λ|` (rad/s).
+    pub wn: f64,
+}
+
+impl Pole {
+    /// From a complex eigenvalue.
+    pub fn new(re: f64, im: f64) -> Self {
+        let wn = re.hypot(im);
+        let damping = if wn > 0.0 { -re / wn } else { 1.0 };
+        Pole { re, im, damping, wn }
+    }
+}
+
+/// Step for central differences in states and controls.
+const STEP: f64 = 1e-5;
+
+/// Linearises the averaged field about a trim by central differences.
+pub fn linearize(avg: &Averaged, trim: &Trim) -> StateSpace {
+    let x0 = trim.state;
+    let c0 = trim.controls;
+    let mut a = [[0.0; 4]; 4];
+    for m in 0..4 {
+        let h = STEP * (1.0 + x0[m].abs());
+        let (mut xp, mut xm) = (x0, x0);
+        xp[m] += h;
+        xm[m] -= h;
+        let (fp, fm) = (avg.rhs(&xp, &c0), avg.rhs(&xm, &c0));
+        for i in 0..4 {
+            a[i][m] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    // θ̇ = q exactly.
+    a[2] = [0.0, 0.0, 0.0, 1.0];
+    let mut b = [[0.0; 3]; 4];
+    for m in 0..3 {
+        let (mut cp, mut cm) = (c0, c0);
+        cp[m] += STEP;
+        cm[m] -= STEP;
+        let (fp, fm) = (avg.rhs(&x0, &cp), avg.rhs(&x0, &cm));
+        for i in 0..4 {
+            b[i][m] = if i == 2 { 0.0 } else { (fp[i] - fm[i]) / (2.0 * STEP) };
+        }
+    }
+    StateSpace {
+        a,
+        b,
+        c: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]],
+        d: [[0.0; 3]; 3],
+        states: STATE_NAMES,
+        state_units: STATE_UNITS,
+        inputs: CONTROL_NAMES,
+        outputs: ["u", "w", "theta"],
+        operating_point: *trim,
+    }
+}
+
+/// Names of the six stroke parameters of eq. 4.6, in the column order of eq. 4.7.
+pub const STROKE_PARAMETER_NAMES: [&str; 6] = ["omega", "beta", "phi_m", "phi_0", "alpha_m", "alpha_0"];
+
+/// Control-derivative Jacobian of the averaged aerodynamic loads `[X, Z, M]` (N, N, N m) with respect to
+/// the six stroke parameters `[ω (rad/s), β, φ_m, φ₀, α_m, α₀ (rad)]` at the trim (eq. 4.7).
+pub fn stroke_jacobian(avg: &Averaged, trim: &Trim) -> Result<[[f64; 6]; 3]> {
+    let base = *avg.plant().params();
+    let loads_at = |m: usize, d: f64| -> Result<[f64; 3]> {
+        let mut p = base;
+        let mut c: Controls = trim.controls;
+        let s = &mut p.stroke;
+        match m {
+            0 => s.frequency_hz += d / std::f64::consts::TAU,
+            1 => s.stroke_plane += d,
+            2 => s.flap_amplitude += d,
+            3 => c[0] += d,
+            4 => c[1] += d,
+            _ => c[2] += d,
+        }
+        let plant = crate::dynamics::Plant::new(p, avg.plant().model())?;
+        let l = Averaged::new(plant, crate::averaging::Order::First, avg.nodes())?.loads(&trim.state, &c);
+        Ok([l.fx, l.fz, l.my])
+    };
+    let mut out = [[0.0; 6]; 3];
+    for m in 0..6 {
+        let h = if m == 0 { 1e-4 * base.stroke.omega() } else { STEP };
+        // At the edge of β's range (±90°, the hover value) use a one-sided second-order stencil inward.
+        let edge = m == 1 && base.stroke.stroke_plane.abs() + h > std::f64::consts::FRAC_PI_2;
+        let d: [f64; 3] = if edge {
+            let dir = -base.stroke.stroke_plane.signum();
+            let (f0, f1, f2) = (loads_at(m, 0.0)?, loads_at(m, dir * h)?, loads_at(m, 2.0 * dir * h)?);
+            std::array::from_fn(|i| dir * (-3.0 * f0[i] + 4.0 * f1[i] - f2[i]) / (2.0 * h))
+        } else {
+            let (fp, fm) = (loads_at(m, h)?, loads_at(m, -h)?);
+            std::array::from_fn(|i| (fp[i] - fm[i]) / (2.0 * h))
+        };
+        for i in 0..3 {
+            out[i][m] = d[i];
+        }
+    }
+    Ok(out)
+}
+
+fn a_matrix(ss: &StateSpace) -> Matrix4<f64> {
+    Matrix4::from_fn(|i, j| ss.a[i][j])
+}
+
+/// Poles of `A`, sorted by real part then imaginary part.
+pub fn poles(a: &[[f64; 4]; 4]) -> Vec<Pole> {
+    let m = Matrix4::from_fn(|i, j| a[i][j]);
+    let mut p: Vec<Pole> = m.complex_eigenvalues().iter().map(|z| Pole::new(z.re, z.im)).collect();
+    p.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+    p
+}
+
+/// Singular value decomposition of the DC gain `G(0) = −C A⁻¹ B + D`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DcSvd {
+    /// `G(0)` (3×3), row-major.
+    pub gain: [[f64; 3]; 3],
+    /// Output directions (columns), row-major.
+    pub u: [[f64; 3]; 3],
+    /// Singular values, descending.
+    pub sigma: [f64; 3],
+    /// Input directions (columns), row-major.
+    pub v: [[f64; 3]; 3],
+}
+
+/// SVD of the DC gain (eq. 4.9). Fails if `A` is singular.
+pub fn dc_svd(ss: &StateSpace) -> Result<DcSvd> {
+    let a_inv = a_matrix(ss).try_inverse().ok_or(Error::Numerical("A is singular: no DC gain"))?;
+    let b = SMatrix::<f64, 4, 3>::from_fn(|i, j| ss.b[i][j]);
+    let c = SMatrix::<f64, 3, 4>::from_fn(|i, j| ss.c[i][j]);
+    let g: Matrix3<f64> = -(c * a_inv * b);
+    let svd = g.svd(true, true);
+    let (u, vt) = (svd.u.ok_or(Error::Numerical("SVD failed"))?, svd.v_t.ok_or(Error::Numerical("SVD failed"))?);
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
+    let rows = |m: &Matrix3<f64>| -> [[f64; 3]; 3] { std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])) };
+    let v = vt.transpose();
+    Ok(DcSvd {
+        gain: rows(&g),
+        u: std::array::from_fn(|i| std::array::from_fn(|j| u[(i, idx[j])])),
+        sigma: std::array::from_fn(|j| svd.singular_values[idx[j]]),
+        v: std::array::from_fn(|i| std::array::from_fn(|j| v[(i, idx[j])])),
+    })
+}
+
+impl StateSpace {
+    /// Poles of `A`.
+    pub fn poles(&self) -> Vec<Pole> {
+        poles(&self.a)
+    }
+
+    /// `A x + B u` for deviations `x`, `u`.
+    pub fn rhs(&self, x: &State, u: &Controls) -> State {
+        std::array::from_fn(|i| {
+            (0..4).map(|j| self.a[i][j] * x[j]).sum::<f64>() + (0..3).map(|j| self.b[i][j] * u[j]).sum::<f64>()
+        })
+    }
+}

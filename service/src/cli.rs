@@ -1,0 +1,372 @@
+//! Argument parsing and dispatch of the subcommands.
+
+use crate::output;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use hawkmoth::averaging::{Averaged, Order};
+use hawkmoth::dynamics::{Model, Plant, State};
+use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian};
+use hawkmoth::params::Params;
+use hawkmoth::sim::{simulate, Fidelity, SimSettings};
+use hawkmoth::studies;
+use hawkmoth::trim::{trim, trim_with, Unknowns};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Errors of the command line, each with its exit code.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad parameters, settings or states (exit 2).
+    Input(hawkmoth::Error),
+    /// A simulation left the model's domain (exit 3).
+    Diverged(hawkmoth::Error),
+    /// Anything else: trim failure, I/O (exit 1).
+    Other(String),
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CliError::Input(e) | CliError::Diverged(e) => write!(f, "{e}"),
+            CliError::Other(s) => f.write_str(s),
+        }
+    }
+}
+
+impl CliError {
+    /// Process exit code.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Input(_) => 2,
+            CliError::Diverged(_) => 3,
+            CliError::Other(_) => 1,
+        }
+    }
+}
+
+impl From<hawkmoth::Error> for CliError {
+    fn from(e: hawkmoth::Error) -> Self {
+        use hawkmoth::Error as E;
+        match e {
+            E::Diverged { .. } => CliError::Diverged(e),
+            E::TrimNotConverged { .. } | E::Numerical(_) => CliError::Other(e.to_string()),
+            _ => CliError::Input(e),
+        }
+    }
+}
+
+impl From<std::io::Error> for CliError {
+    fn from(e: std::io::Error) -> Self {
+        CliError::Other(format!("I/O error: {e}"))
+    }
+}
+
+type Result<T> = std::result::Result<T, CliError>;
+
+/// Modelling and control of a hovering flapping-wing micro air vehicle (hawkmoth).
+#[derive(Debug, Parser)]
+#[command(name = "hawkmoth", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Options every model command takes.
+#[derive(Debug, Args, Clone)]
+pub struct ModelArgs {
+    /// Equations of motion: m1 (body only) or m2 (body with wing inertia).
+    #[arg(long, value_enum, default_value = "m1")]
+    model: ModelArg,
+    /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable.
+    /// Names: hinge_offset, body_inertia_y, wing_mass, body_mass, air_density, frequency_hz,
+    /// flap_amplitude_deg, stroke_plane_deg, wing_span, wing_chord, r2_hat, body_forces, ...
+    /// (`hawkmoth params` lists them all).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    params: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ModelArg {
+    M1,
+    M2,
+}
+
+impl From<ModelArg> for Model {
+    fn from(m: ModelArg) -> Model {
+        match m {
+            ModelArg::M1 => Model::M1,
+            ModelArg::M2 => Model::M2,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum FidelityArg {
+    Periodic,
+    Averaged,
+    Linear,
+}
+
+impl From<FidelityArg> for Fidelity {
+    fn from(f: FidelityArg) -> Fidelity {
+        match f {
+            FidelityArg::Periodic => Fidelity::Periodic,
+            FidelityArg::Averaged => Fidelity::Averaged,
+            FidelityArg::Linear => Fidelity::Linear,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Study {
+    HingeOffset,
+    BodyInertia,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Equilibrium of the averaged model at hover or a forward speed (Tables 4.1, 4.3).
+    Trim {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Forward speed (m/s); the body stays vertical.
+        #[arg(long, default_value_t = 0.0)]
+        speed: f64,
+        /// Averaging order, 1 or 2.
+        #[arg(long, default_value_t = 1)]
+        order: u32,
+        /// In forward flight, solve for body pitch, phi_0 and alpha_m (alpha_0 held) instead of keeping
+        /// the body vertical and solving for the three controls.
+        #[arg(long)]
+        free_pitch: bool,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Averaged linear model about the trim: A, B, C, D, poles, DC SVD, stroke Jacobian (eqs. 4.7–4.15).
+    Linearize {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// Averaging order, 1 or 2.
+        #[arg(long, default_value_t = 1)]
+        order: u32,
+        /// Forward speed of the operating point (m/s).
+        #[arg(long, default_value_t = 0.0)]
+        speed: f64,
+        /// Trim with free body pitch in forward flight (see `trim --help`).
+        #[arg(long)]
+        free_pitch: bool,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Open-loop simulation from the trim (optionally perturbed); writes CSV.
+    /// Exits 3 if the run diverges (the samples before it are written).
+    Simulate {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// periodic (time-periodic model), averaged (first order) or linear.
+        #[arg(long, value_enum, default_value = "periodic")]
+        fidelity: FidelityArg,
+        /// Simulated time (s).
+        #[arg(long, default_value_t = 1.0)]
+        duration: f64,
+        /// RK4 steps per wing beat.
+        #[arg(long, default_value_t = 100)]
+        steps_per_beat: usize,
+        /// Write every N-th step.
+        #[arg(long, default_value_t = 1)]
+        decimate: usize,
+        /// Forward speed of the trim (m/s).
+        #[arg(long, default_value_t = 0.0)]
+        speed: f64,
+        /// Initial perturbation from the trim, NAME=VALUE with NAME in u, w, theta_deg, q. Repeatable.
+        #[arg(long, value_name = "NAME=VALUE")]
+        perturb: Vec<String>,
+        /// CSV output file, or - for standard output.
+        #[arg(long, default_value = "-")]
+        csv: String,
+    },
+    /// Trade studies of section 4.3 (Tables 4.6, 4.7).
+    Sweep {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// hinge-offset (l1 from 1 to 0 of nominal) or body-inertia (1e-7 … 1e-4 kg m²).
+        #[arg(value_enum)]
+        study: Study,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List every parameter with its unit, default and description.
+    Params {
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Regenerate docs/reproduction.md: the thesis's tables beside our numbers.
+    Reproduce {
+        /// Where to write the report.
+        #[arg(long, default_value = "docs/reproduction.md")]
+        output: PathBuf,
+        /// Do not write; exit 1 if the file differs from what would be written.
+        #[arg(long)]
+        check: bool,
+    },
+}
+
+fn plant(m: &ModelArgs) -> Result<Plant> {
+    let p = Params::with_overrides(&m.params)?;
+    Ok(Plant::new(p, m.model.into())?)
+}
+
+fn averaged(m: &ModelArgs, order: u32) -> Result<Averaged> {
+    Ok(Averaged::with_default_nodes(plant(m)?, Order::from_number(order)?))
+}
+
+fn check_speed(speed: f64) -> Result<()> {
+    if speed.is_finite() && speed.abs() <= 10.0 {
+        Ok(())
+    } else {
+        Err(CliError::Input(hawkmoth::Error::BadSetting { name: "speed", value: speed, expected: "|speed| <= 10 m/s" }))
+    }
+}
+
+fn print_json(v: &impl serde::Serialize) -> Result<()> {
+    let s = serde_json::to_string_pretty(v).map_err(|e| CliError::Other(e.to_string()))?;
+    println!("{s}");
+    Ok(())
+}
+
+fn parse_perturbation(items: &[String]) -> Result<State> {
+    let mut dx = [0.0; 4];
+    for item in items {
+        let bad =
+            |expected| CliError::Input(hawkmoth::Error::BadSetting { name: "perturb", value: f64::NAN, expected });
+        let (name, value) = item.split_once('=').ok_or_else(|| bad("expected NAME=VALUE"))?;
+        let v: f64 = value.trim().parse().map_err(|_| bad("value is not a number"))?;
+        if !v.is_finite() {
+            return Err(bad("value must be finite"));
+        }
+        match name.trim() {
+            "u" => dx[0] = v,
+            "w" => dx[1] = v,
+            "theta_deg" => dx[2] = v.to_radians(),
+            "q" => dx[3] = v,
+            _ => return Err(bad("NAME must be u, w, theta_deg or q")),
+        }
+    }
+    Ok(dx)
+}
+
+/// Runs one parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Trim { model, speed, order, free_pitch, json } => {
+            check_speed(speed)?;
+            let avg = averaged(&model, order)?;
+            let t = trim_with(&avg, speed, unknowns(free_pitch))?;
+            let out = output::TrimOut::new(avg.plant().model(), order, &t);
+            if json {
+                print_json(&out)
+            } else {
+                println!("{}", out.text());
+                Ok(())
+            }
+        }
+        Command::Linearize { model, order, speed, free_pitch, json } => {
+            check_speed(speed)?;
+            let avg = averaged(&model, order)?;
+            let t = trim_with(&avg, speed, unknowns(free_pitch))?;
+            let ss = linearize(&avg, &t);
+            let svd = dc_svd(&ss).ok();
+            let jac = stroke_jacobian(&Averaged::first(avg.plant().clone()), &t)?;
+            let out = output::LinearOut::new(avg.plant().model(), order, &ss, svd, jac);
+            if json {
+                print_json(&out)
+            } else {
+                println!("{}", out.text());
+                Ok(())
+            }
+        }
+        Command::Simulate { model, fidelity, duration, steps_per_beat, decimate, speed, perturb, csv } => {
+            check_speed(speed)?;
+            let dx = parse_perturbation(&perturb)?;
+            let avg = averaged(&model, 1)?;
+            let t = trim(&avg, speed)?;
+            let ss = linearize(&avg, &t);
+            let x0: State = std::array::from_fn(|i| t.state[i] + dx[i]);
+            let settings = SimSettings { duration, steps_per_beat, decimate };
+            let fid: Fidelity = fidelity.into();
+            let tr = simulate(fid, &avg, &ss, &x0, &t.controls, &settings)?;
+            let mut sink: Box<dyn Write> = if csv == "-" {
+                Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
+            } else {
+                Box::new(std::io::BufWriter::new(std::fs::File::create(&csv)?))
+            };
+            output::write_csv(&mut sink, avg.plant(), fid, &tr, &t.controls)?;
+            sink.flush()?;
+            match tr.diverged {
+                Some(e) => Err(CliError::Diverged(e)),
+                None => Ok(()),
+            }
+        }
+        Command::Sweep { model, study, json } => {
+            let p = plant(&model)?;
+            let nodes = hawkmoth::averaging::DEFAULT_NODES;
+            let points = match study {
+                Study::HingeOffset => studies::hinge_offset_sweep(*p.params(), p.model(), nodes)?,
+                Study::BodyInertia => studies::body_inertia_sweep(*p.params(), p.model(), nodes)?,
+            };
+            if json {
+                print_json(&output::SweepOut::new(p.model(), study_name(study), &points))
+            } else {
+                println!("{}", output::SweepOut::new(p.model(), study_name(study), &points).text());
+                Ok(())
+            }
+        }
+        Command::Params { json } => {
+            let rows = output::param_rows();
+            if json {
+                print_json(&rows)
+            } else {
+                for r in rows {
+                    println!("{:<24} {:>12} {:<8} {}", r.name, r.default, r.unit, r.description);
+                }
+                Ok(())
+            }
+        }
+        Command::Reproduce { output, check } => {
+            let text = crate::reproduce::report()?;
+            if check {
+                let current = std::fs::read_to_string(&output).unwrap_or_default();
+                if current != text {
+                    return Err(CliError::Other(format!(
+                        "{} is stale: run `hawkmoth reproduce` (or `cargo xtask reproduce`) and commit it",
+                        output.display()
+                    )));
+                }
+                eprintln!("{} is current", output.display());
+                Ok(())
+            } else {
+                std::fs::write(&output, text)?;
+                eprintln!("wrote {}", output.display());
+                Ok(())
+            }
+        }
+    }
+}
+
+fn unknowns(free_pitch: bool) -> Unknowns {
+    if free_pitch {
+        Unknowns::PitchAndStroke
+    } else {
+        Unknowns::Controls
+    }
+}
+
+fn study_name(s: Study) -> &'static str {
+    match s {
+        Study::HingeOffset => "hinge-offset",
+        Study::BodyInertia => "body-inertia",
+    }
+}

@@ -1,0 +1,18 @@
+//! `hawkmoth`: the command line of the hawkmoth flapping-wing MAV model.
+//!
+//! Every subcommand prints JSON with `--json` (or CSV where it says so); errors are one line on stderr
+//! and a non-zero exit: 2 for bad input, 3 for a simulation that diverged, 1 for anything else.
+
+mod cli;
+mod output;
+mod reproduce;
+
+use clap::Parser;
+
+fn main() {
+    let args = cli::Cli::parse();
+    if let Err(e) = cli::run(args) {
+        eprintln!("hawkmoth: {e}");
+        std::process::exit(e.exit_code());
+    }
+}

@@ -1,0 +1,247 @@
+//! JSON, CSV and text renderings of the core results. Degrees only here, in fields named `_deg`.
+
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::kinematics::wing_angles;
+use hawkmoth::linearize::{DcSvd, Pole, StateSpace, STROKE_PARAMETER_NAMES};
+use hawkmoth::params::{Controls, Params, PARAMETERS};
+use hawkmoth::sim::{Fidelity, Trajectory};
+use hawkmoth::studies::TradePoint;
+use hawkmoth::trim::Trim;
+use serde::Serialize;
+use std::io::Write;
+
+/// `state` of the trim JSON.
+#[derive(Debug, Serialize)]
+pub struct StateOut {
+    u: f64,
+    w: f64,
+    theta_deg: f64,
+    q: f64,
+}
+
+/// `controls` of the trim JSON.
+#[derive(Debug, Serialize)]
+pub struct ControlsOut {
+    phi_0_deg: f64,
+    alpha_m_deg: f64,
+    alpha_0_deg: f64,
+}
+
+/// `hawkmoth trim --json`.
+#[derive(Debug, Serialize)]
+pub struct TrimOut {
+    model: &'static str,
+    order: u32,
+    state: StateOut,
+    controls: ControlsOut,
+    residual: f64,
+    iterations: usize,
+}
+
+impl TrimOut {
+    /// From a core trim.
+    pub fn new(model: Model, order: u32, t: &Trim) -> Self {
+        let [u, w, th, q] = t.state;
+        let [p0, am, a0] = t.controls;
+        TrimOut {
+            model: model.name(),
+            order,
+            state: StateOut { u, w, theta_deg: th.to_degrees(), q },
+            controls: ControlsOut {
+                phi_0_deg: p0.to_degrees(),
+                alpha_m_deg: am.to_degrees(),
+                alpha_0_deg: a0.to_degrees(),
+            },
+            residual: t.residual,
+            iterations: t.iterations,
+        }
+    }
+
+    /// Human-readable form.
+    pub fn text(&self) -> String {
+        format!(
+            "model {} (averaging order {})\nstate    u = {:.4} m/s  w = {:.4} m/s  theta = {:.3} deg  q = {:.4} rad/s\n\
+             controls phi_0 = {:.4} deg  alpha_m = {:.4} deg  alpha_0 = {:.4} deg\nresidual {:.2e} ({} Newton iterations)",
+            self.model,
+            self.order,
+            self.state.u,
+            self.state.w,
+            self.state.theta_deg,
+            self.state.q,
+            self.controls.phi_0_deg,
+            self.controls.alpha_m_deg,
+            self.controls.alpha_0_deg,
+            self.residual,
+            self.iterations
+        )
+    }
+}
+
+/// `hawkmoth linearize --json`.
+#[derive(Debug, Serialize)]
+pub struct LinearOut {
+    model: &'static str,
+    order: u32,
+    states: [&'static str; 4],
+    state_units: [&'static str; 4],
+    inputs: [&'static str; 3],
+    outputs: [&'static str; 3],
+    #[serde(rename = "A")]
+    a: [[f64; 4]; 4],
+    #[serde(rename = "B")]
+    b: [[f64; 3]; 4],
+    #[serde(rename = "C")]
+    c: [[f64; 4]; 3],
+    #[serde(rename = "D")]
+    d: [[f64; 3]; 3],
+    poles: Vec<Pole>,
+    operating_point: TrimOut,
+    dc_svd: Option<DcSvd>,
+    /// d[X, Z, M]/d[omega, beta, phi_m, phi_0, alpha_m, alpha_0] (N, N m per rad or per rad/s).
+    stroke_jacobian: StrokeJacobianOut,
+}
+
+/// The eq. 4.7 Jacobian with its labels.
+#[derive(Debug, Serialize)]
+pub struct StrokeJacobianOut {
+    rows: [&'static str; 3],
+    columns: [&'static str; 6],
+    units: &'static str,
+    values: [[f64; 6]; 3],
+}
+
+impl LinearOut {
+    /// From a core state-space model.
+    pub fn new(model: Model, order: u32, ss: &StateSpace, svd: Option<DcSvd>, jac: [[f64; 6]; 3]) -> Self {
+        LinearOut {
+            model: model.name(),
+            order,
+            states: ss.states,
+            state_units: ss.state_units,
+            inputs: ss.inputs,
+            outputs: ss.outputs,
+            a: ss.a,
+            b: ss.b,
+            c: ss.c,
+            d: ss.d,
+            poles: ss.poles(),
+            operating_point: TrimOut::new(model, order, &ss.operating_point),
+            dc_svd: svd,
+            stroke_jacobian: StrokeJacobianOut {
+                rows: ["X", "Z", "M"],
+                columns: STROKE_PARAMETER_NAMES,
+                units: "N or N m per rad (omega: per rad/s)",
+                values: jac,
+            },
+        }
+    }
+
+    /// Human-readable form.
+    pub fn text(&self) -> String {
+        let mut s = format!(
+            "model {} (averaging order {}), states [u, w, theta, q], inputs [phi_0, alpha_m, alpha_0]\n",
+            self.model, self.order
+        );
+        s += "A =\n";
+        for r in &self.a {
+            s += &format!("  {}\n", r.iter().map(|v| format!("{v:>11.4}")).collect::<String>());
+        }
+        s += "B =\n";
+        for r in &self.b {
+            s += &format!("  {}\n", r.iter().map(|v| format!("{v:>11.3}")).collect::<String>());
+        }
+        s += "poles:\n";
+        for p in &self.poles {
+            s += &format!("  {:>9.4} {:+9.4}j   damping {:>7.4}   wn {:>8.4} rad/s\n", p.re, p.im, p.damping, p.wn);
+        }
+        if let Some(svd) = &self.dc_svd {
+            s += &format!("DC singular values: {:.4} {:.4} {:.4}\n", svd.sigma[0], svd.sigma[1], svd.sigma[2]);
+        }
+        s
+    }
+}
+
+/// `hawkmoth sweep --json`.
+#[derive(Debug, Serialize)]
+pub struct SweepOut<'a> {
+    model: &'static str,
+    study: &'static str,
+    value_meaning: &'static str,
+    points: &'a [TradePoint],
+}
+
+impl<'a> SweepOut<'a> {
+    /// From the core study.
+    pub fn new(model: Model, study: &'static str, points: &'a [TradePoint]) -> Self {
+        let value_meaning = if study == "hinge-offset" { "fraction of nominal l1" } else { "I_by (kg m^2)" };
+        SweepOut { model: model.name(), study, value_meaning, points }
+    }
+
+    /// Human-readable form: one line per point with the unstable pair.
+    pub fn text(&self) -> String {
+        let mut s = format!("{} sweep, model {} ({})\n", self.study, self.model, self.value_meaning);
+        for p in self.points {
+            let unstable: Vec<String> = p
+                .poles
+                .iter()
+                .filter(|z| z.re > 0.0 && z.im >= 0.0)
+                .map(|z| format!("{:.3}±{:.3}j (wn {:.2})", z.re, z.im, z.wn))
+                .collect();
+            s += &format!(
+                "  {:<10.3e} alpha_m {:>7.3} deg  unstable {}  max|q| {:.2} rad/s\n",
+                p.value,
+                p.controls[1].to_degrees(),
+                unstable.join(", "),
+                p.max_abs_q_3_beats
+            );
+        }
+        s
+    }
+}
+
+/// One row of `hawkmoth params`.
+#[derive(Debug, Serialize)]
+pub struct ParamRow {
+    /// Name.
+    pub name: &'static str,
+    /// Default, in the unit below.
+    pub default: f64,
+    /// Unit.
+    pub unit: &'static str,
+    /// Description.
+    pub description: &'static str,
+}
+
+/// Every parameter with its default.
+pub fn param_rows() -> Vec<ParamRow> {
+    let p = Params::default();
+    PARAMETERS
+        .iter()
+        .chain(std::iter::once(&hawkmoth::params::BODY_FORCES))
+        .map(|s| ParamRow { name: s.name, default: s.get(&p), unit: s.unit, description: s.description })
+        .collect()
+}
+
+/// Writes a trajectory as CSV: `time,u,w,theta,q` (absolute, SI, radians), plus `phi,alpha` (rad) for
+/// the periodic fidelity.
+pub fn write_csv(
+    out: &mut dyn Write,
+    plant: &Plant,
+    fid: Fidelity,
+    tr: &Trajectory,
+    c: &Controls,
+) -> std::io::Result<()> {
+    let periodic = fid == Fidelity::Periodic;
+    writeln!(out, "time,u,w,theta,q{}", if periodic { ",phi,alpha" } else { "" })?;
+    let stroke = plant.stroke(c);
+    for s in &tr.samples {
+        let [u, w, th, q] = s.x;
+        if periodic {
+            let a = wing_angles(&stroke, s.t);
+            writeln!(out, "{},{},{},{},{},{},{}", s.t, u, w, th, q, a.phi, a.alpha)?;
+        } else {
+            writeln!(out, "{},{},{},{},{}", s.t, u, w, th, q)?;
+        }
+    }
+    Ok(())
+}
