@@ -58,10 +58,74 @@ pub struct Averaged {
     plant: Plant,
     order: Order,
     nodes: usize,
-    /// Second order only: `W[j][l]`, the spectral antiderivative `u(t_j) = Σ_l W_jl h(t_l)`, row-major.
+    /// Second order only.
+    quadrature: Option<SecondOrderQuadrature>,
+}
+
+/// The quadrature of second-order averaging for any field of period `T` on `n` nodes.
+#[derive(Debug, Clone)]
+pub struct SecondOrderQuadrature {
+    nodes: usize,
+    period: f64,
+    /// `W[j][l]`, the spectral antiderivative `u(t_j) = Σ_l W_jl h(t_l)`, row-major.
     w: Vec<f64>,
-    /// Second order only: mean over `j` of `W[j][l]`.
+    /// Mean over `j` of `W[j][l]`.
     w_mean: Vec<f64>,
+}
+
+impl SecondOrderQuadrature {
+    /// Precomputes the antiderivative operator (O(n²) memory).
+    pub fn new(period: f64, nodes: usize) -> Result<Self> {
+        check_nodes(nodes)?;
+        if !(period.is_finite() && period > 0.0) {
+            return Err(Error::BadSetting { name: "period", value: period, expected: "must be finite and > 0" });
+        }
+        let (w, w_mean) = antiderivative_matrix(nodes, period);
+        Ok(SecondOrderQuadrature { nodes, period, w, w_mean })
+    }
+
+    /// `(g₁(y), g₂(y))` of the `T`-periodic field `f(t, x)`.
+    pub fn terms(&self, f: impl Fn(f64, &State) -> State, y: &State) -> (State, State) {
+        let n = self.nodes;
+        let mut fs = vec![[0.0; 4]; n];
+        let mut jac = vec![[[0.0; 4]; 4]; n];
+        for k in 0..n {
+            let t = self.period * k as f64 / n as f64;
+            fs[k] = f(t, y);
+            jac[k] = jacobian(|x| f(t, x), y);
+        }
+        let g1: State = std::array::from_fn(|i| fs.iter().map(|v| v[i]).sum::<f64>() / n as f64);
+        // g2 = mean_j J_j u1_j − (mean_t D u1) g1, with D u1 averaged through the column means of W.
+        let mut g2 = [0.0; 4];
+        let mut du1_mean = [[0.0; 4]; 4];
+        for l in 0..n {
+            for i in 0..4 {
+                for j in 0..4 {
+                    du1_mean[i][j] += self.w_mean[l] * jac[l][i][j];
+                }
+            }
+        }
+        for j in 0..n {
+            let row = &self.w[j * n..(j + 1) * n];
+            let mut u1 = [0.0; 4];
+            for (l, wl) in row.iter().enumerate() {
+                for i in 0..4 {
+                    u1[i] += wl * fs[l][i];
+                }
+            }
+            for i in 0..4 {
+                for m in 0..4 {
+                    g2[i] += jac[j][i][m] * u1[m] / n as f64;
+                }
+            }
+        }
+        for i in 0..4 {
+            for m in 0..4 {
+                g2[i] -= du1_mean[i][m] * g1[m];
+            }
+        }
+        (g1, g2)
+    }
 }
 
 fn check_nodes(nodes: usize) -> Result<()> {
@@ -75,11 +139,11 @@ impl Averaged {
     /// First- or second-order averaged field with `nodes` quadrature points per beat.
     pub fn new(plant: Plant, order: Order, nodes: usize) -> Result<Self> {
         check_nodes(nodes)?;
-        let (w, w_mean) = match order {
-            Order::First => (Vec::new(), Vec::new()),
-            Order::Second => antiderivative_matrix(nodes, plant.period()),
+        let quadrature = match order {
+            Order::First => None,
+            Order::Second => Some(SecondOrderQuadrature::new(plant.period(), nodes)?),
         };
-        Ok(Averaged { plant, order, nodes, w, w_mean })
+        Ok(Averaged { plant, order, nodes, quadrature })
     }
 
     /// First order with the default quadrature.
@@ -148,50 +212,12 @@ impl Averaged {
         }
     }
 
-    /// `(g₁, g₂)` at `y` (second-order objects only; `g₂ = 0` for first order).
+    /// `(g₁, g₂)` at `y` (`g₂ = 0` for a first-order object).
     pub fn second_order_terms(&self, y: &State, c: &Controls) -> (State, State) {
-        if self.order == Order::First {
-            return (self.first_order(y, c), [0.0; 4]);
+        match &self.quadrature {
+            None => (self.first_order(y, c), [0.0; 4]),
+            Some(q) => q.terms(|t, x| self.plant.rhs(t, x, c), y),
         }
-        let n = self.nodes;
-        let mut f = vec![[0.0; 4]; n];
-        let mut jac = vec![[[0.0; 4]; 4]; n];
-        for k in 0..n {
-            let t = self.node_time(k);
-            f[k] = self.plant.rhs(t, y, c);
-            jac[k] = jacobian(|x| self.plant.rhs(t, x, c), y);
-        }
-        let g1: State = std::array::from_fn(|i| f.iter().map(|v| v[i]).sum::<f64>() / n as f64);
-        // mean_j J_j u1_j − (Σ_l w̄_l J_l) g1
-        let mut g2 = [0.0; 4];
-        let mut du1_mean = [[0.0; 4]; 4];
-        for l in 0..n {
-            for i in 0..4 {
-                for j in 0..4 {
-                    du1_mean[i][j] += self.w_mean[l] * jac[l][i][j];
-                }
-            }
-        }
-        for j in 0..n {
-            let row = &self.w[j * n..(j + 1) * n];
-            let mut u1 = [0.0; 4];
-            for (l, wl) in row.iter().enumerate() {
-                for i in 0..4 {
-                    u1[i] += wl * f[l][i];
-                }
-            }
-            for i in 0..4 {
-                for m in 0..4 {
-                    g2[i] += jac[j][i][m] * u1[m] / n as f64;
-                }
-            }
-        }
-        for i in 0..4 {
-            for m in 0..4 {
-                g2[i] -= du1_mean[i][m] * g1[m];
-            }
-        }
-        (g1, g2)
     }
 }
 

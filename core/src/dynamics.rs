@@ -210,6 +210,26 @@ impl Plant {
         f.exw * (i.x * f.exw.dot(v)) + f.ey1 * (i.y * f.ey1.dot(v)) + f.ezw * (i.z * f.ezw.dot(v))
     }
 
+    /// Model 2's mass matrix on `[u̇, ẇ, q̇]` (two wings) at time `t`: the symmetric matrix of eq. 2.29
+    /// without the `θ` row. With the hinge-referenced tensor of eq. 2.7 it equals the printed
+    /// `m14, m24, m44` times two wings (the tests check it).
+    pub fn mass_matrix(&self, t: f64, c: &Controls) -> [[f64; 3]; 3] {
+        let a = wing_angles(&self.stroke(c), t);
+        let f = self.frame(&a);
+        let (m13, m23, m33) = self.mass_terms(&f);
+        let mt = self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass;
+        [[mt, 0.0, m13], [0.0, mt, m23], [m13, m23, m33]]
+    }
+
+    #[inline]
+    fn mass_terms(&self, f: &WingFrame) -> (f64, f64, f64) {
+        let v = &self.params.vehicle;
+        let mw = v.wing_mass;
+        let r = self.wing.hinge + f.ey1 * (0.5 * v.wing_span);
+        let iyy = self.wing_inertia_times(f, &Vector3::y()).y;
+        (2.0 * mw * r.z, -2.0 * mw * r.x, v.body_inertia_y + 2.0 * mw * (r.x * r.x + r.z * r.z) + 2.0 * iyy)
+    }
+
     /// Newton–Euler for body + two wings with prescribed wing motion, solved for `[u̇, ẇ, q̇]`.
     fn rhs_model2(&self, x: &State, a: &WingAngles, f: &WingFrame, l: &Loads) -> State {
         let v = &self.params.vehicle;
@@ -234,11 +254,8 @@ impl Plant {
             + f.ez.cross(&f.ey1) * (a.alpha_dot * a.phi_dot)
             + omega_b.cross(&omega_rel);
         let h_dot0 = self.wing_inertia_times(f, &alpha0) + wm.omega.cross(&self.wing_inertia_times(f, &wm.omega));
-        let iyy = self.wing_inertia_times(f, &Vector3::y()).y;
         // Mass matrix (symmetric; m12 = 0), two wings.
-        let m13 = 2.0 * mw * r.z;
-        let m23 = -2.0 * mw * r.x;
-        let m33 = v.body_inertia_y + 2.0 * mw * (r.x * r.x + r.z * r.z) + 2.0 * iyy;
+        let (m13, m23, m33) = self.mass_terms(f);
         let acc = a_b0 + b;
         let f1 = l.fx + mt * g.x - mt * a_b0.x - 2.0 * mw * b.x;
         let f2 = l.fz + mt * g.z - mt * a_b0.z - 2.0 * mw * b.z;
