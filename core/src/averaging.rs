@@ -13,7 +13,7 @@
 //! nodes), `D f` by central differences at every node.
 
 use crate::aero::Loads;
-use crate::dynamics::{Plant, State};
+use crate::dynamics::{solve_model2, Model, Plant, State};
 use crate::error::{Error, Result};
 use crate::params::Controls;
 use serde::{Deserialize, Serialize};
@@ -179,8 +179,33 @@ impl Averaged {
         self.plant.period() * k as f64 / self.nodes as f64
     }
 
-    /// `g₁(x)`: the beat-averaged field.
+    /// `g₁(x)`: the beat-averaged field. For Model 2 this is eq. 3.12: the mass matrix and the
+    /// generalised forces are averaged separately and `M̄ ẋ = F̄` is solved (see [`Self::field_mean`]
+    /// for the plain mean of `M⁻¹F` and why it is not the default).
     pub fn first_order(&self, x: &State, c: &Controls) -> State {
+        match self.plant.model() {
+            Model::M1 => self.field_mean(x, c),
+            Model::M2 => {
+                let (mut m, mut g) = ([0.0; 3], [0.0; 3]);
+                for k in 0..self.nodes {
+                    let (mk, gk) = self.plant.model2_system(self.node_time(k), x, c);
+                    for i in 0..3 {
+                        m[i] += mk[i];
+                        g[i] += gk[i];
+                    }
+                }
+                let n = self.nodes as f64;
+                solve_model2(self.plant.total_mass(), &m.map(|v| v / n), &g.map(|v| v / n), x[3])
+            }
+        }
+    }
+
+    /// The plain mean of the time-periodic field over a beat, `(1/T)∫ M(t)⁻¹F(x,t) dt`. For Model 1 this
+    /// is [`Self::first_order`]. For Model 2 it differs at `O(1/ω)`: the mean of the product of the
+    /// oscillating coupling `m14(t)` and the frozen-state pitch acceleration acts as a spurious lift of
+    /// ~12 % of the weight, which the periodic model does not feel (its pitch rate oscillates instead);
+    /// the beat-mean tracking test shows the periodic model sinking away from this field's trim.
+    pub fn field_mean(&self, x: &State, c: &Controls) -> State {
         let mut acc = [0.0; 4];
         for k in 0..self.nodes {
             let f = self.plant.rhs(self.node_time(k), x, c);
@@ -210,6 +235,25 @@ impl Averaged {
                 std::array::from_fn(|i| g1[i] + g2[i])
             }
         }
+    }
+
+    /// Where the time-periodic solution whose wing-beat mean is `y` sits at `t = 0` (mid-downstroke):
+    /// `y + ũ₁(y, 0)`, with `ũ₁ = u₁ − mean(u₁)` the zero-mean first-order near-identity transformation
+    /// `x(t) ≈ y(t) + ũ₁(y, t)`. Starting the periodic model here, rather than at `y`, makes its beat
+    /// means follow the averaged model instead of an `O(1/ω)`-offset guiding centre.
+    pub fn periodic_start(&self, y: &State, c: &Controls) -> Result<State> {
+        let n = self.nodes;
+        let (_, w_mean) = antiderivative_matrix(n, self.plant.period());
+        let mut x = *y;
+        for (k, wm) in w_mean.iter().enumerate() {
+            let f = self.plant.rhs(self.node_time(k), y, c);
+            for i in 0..4 {
+                // ũ₁(y, 0) = u₁(y, 0) − mean_t u₁ = −Σ_l w̄_l f_l.
+                x[i] -= wm * f[i];
+            }
+        }
+        crate::dynamics::validate_state(&x)?;
+        Ok(x)
     }
 
     /// `(g₁, g₂)` at `y` (`g₂ = 0` for a first-order object).

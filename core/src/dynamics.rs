@@ -232,6 +232,13 @@ impl Plant {
 
     /// Newton–Euler for body + two wings with prescribed wing motion, solved for `[u̇, ẇ, q̇]`.
     fn rhs_model2(&self, x: &State, a: &WingAngles, f: &WingFrame, l: &Loads) -> State {
+        let (m, g) = self.model2_terms(x, a, f, l);
+        solve_model2(self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass, &m, &g, x[3])
+    }
+
+    /// Model 2 as `M(t) [u̇, ẇ, q̇] = F(x, t)` (eq. 2.29): returns `(m13, m23, m33)` and `F`, the
+    /// generalised forces with every term not proportional to an acceleration.
+    fn model2_terms(&self, x: &State, a: &WingAngles, f: &WingFrame, l: &Loads) -> ([f64; 3], [f64; 3]) {
         let v = &self.params.vehicle;
         let [u, w, theta, q] = *x;
         let (st, ct) = theta.sin_cos();
@@ -254,14 +261,26 @@ impl Plant {
             + f.ez.cross(&f.ey1) * (a.alpha_dot * a.phi_dot)
             + omega_b.cross(&omega_rel);
         let h_dot0 = self.wing_inertia_times(f, &alpha0) + wm.omega.cross(&self.wing_inertia_times(f, &wm.omega));
-        // Mass matrix (symmetric; m12 = 0), two wings.
         let (m13, m23, m33) = self.mass_terms(f);
         let acc = a_b0 + b;
         let f1 = l.fx + mt * g.x - mt * a_b0.x - 2.0 * mw * b.x;
         let f2 = l.fz + mt * g.z - mt * a_b0.z - 2.0 * mw * b.z;
         let f3 = l.my + 2.0 * mw * (r.z * g.x - r.x * g.z) - 2.0 * mw * (r.z * acc.x - r.x * acc.z) - 2.0 * h_dot0.y;
-        let q_dot = (f3 - (m13 * f1 + m23 * f2) / mt) / (m33 - (m13 * m13 + m23 * m23) / mt);
-        [(f1 - m13 * q_dot) / mt, (f2 - m23 * q_dot) / mt, q, q_dot]
+        ([m13, m23, m33], [f1, f2, f3])
+    }
+
+    /// Model 2's mass-matrix entries and generalised forces at time `t` (eq. 2.29), for averaging them
+    /// separately as eq. 3.12 does.
+    pub fn model2_system(&self, t: f64, x: &State, c: &Controls) -> ([f64; 3], [f64; 3]) {
+        let a = wing_angles(&self.stroke(c), t);
+        let f = self.frame(&a);
+        let l = self.loads_at(x, &a, &f);
+        self.model2_terms(x, &a, &f, &l)
+    }
+
+    /// Total mass, body plus two wings (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass
     }
 
     /// Linear momentum in inertial axes `(x_e, z_e)` and angular momentum about the system's centre of
@@ -289,6 +308,16 @@ impl Plant {
         let (st, ct) = theta.sin_cos();
         ([ct * p.x + st * p.z, -st * p.x + ct * p.z], h_g)
     }
+}
+
+/// Solves `[[M_t, 0, m13], [0, M_t, m23], [m13, m23, m33]] a = F` for `a = [u̇, ẇ, q̇]` and returns the
+/// full state derivative (with `θ̇ = q`).
+#[inline]
+pub fn solve_model2(mt: f64, m: &[f64; 3], g: &[f64; 3], q: f64) -> State {
+    let [m13, m23, m33] = *m;
+    let [f1, f2, f3] = *g;
+    let q_dot = (f3 - (m13 * f1 + m23 * f2) / mt) / (m33 - (m13 * m13 + m23 * m23) / mt);
+    [(f1 - m13 * q_dot) / mt, (f2 - m23 * q_dot) / mt, q, q_dot]
 }
 
 /// Checks a state for NaN/inf.
