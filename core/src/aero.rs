@@ -54,22 +54,18 @@ pub struct WingAero {
     pub cp_chord: f64,
     /// Spanwise position of the centre of pressure, `r̂₂ b_w`.
     pub cp_span: f64,
+    /// 1 if the wing pitch rate enters the velocity (MODEL-NOTES 5), else 0.
+    pub pitch_rate_gain: f64,
+    /// 1 if the body pitch rate enters the velocity (MODEL-NOTES 11), else 0.
+    pub body_rate_gain: f64,
 }
 
 impl WingAero {
     /// Loads of both wings at body velocity `(u, w)`, pitch rate `q`, for the given frames and rates.
     #[inline]
     pub fn loads(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> Loads {
-        // Centre of pressure relative to the hinge (eq. 2.33) and to the C.G.
-        let arm = f.exw * self.cp_chord + f.ey1 * self.cp_span;
-        let p = self.hinge + arm;
-        // Absolute angular velocity of the wing: body rate + flapping about z_sp + pitching about y'.
-        let omega_w = Vector3::new(0.0, q, 0.0) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
-        // eq. 2.34: V_b + ω_b × R_h + Ω_w × R_ac.
-        let hinge_vel = Vector3::new(u, 0.0, w) + Vector3::new(0.0, 0.0, -q * self.hinge.x);
-        let v = hinge_vel + omega_w.cross(&arm);
-        let ux = v.dot(&f.ex1);
-        let uz = v.dot(&f.ez);
+        let (ux, uz) = self.chord_plane_velocity(u, w, q, f, a);
+        let p = self.hinge + f.exw * self.cp_chord + f.ey1 * self.cp_span;
         let speed = ux.hypot(uz);
         if speed == 0.0 {
             return Loads::default();
@@ -88,12 +84,20 @@ impl WingAero {
         Loads { fx: 2.0 * force.x, fz: 2.0 * force.z, my: 2.0 * (p.z * force.x - p.x * force.z) }
     }
 
+    /// Velocity of the centre of pressure relative to still air in the chord plane, `(U_x', U_z')`:
+    /// eq. 2.34, `V_b + ω_b × R_h + Ω_w × R_ac` with `Ω_w = ω_b + φ̇ z_sp + α̇ y'`.
+    #[inline]
+    fn chord_plane_velocity(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> (f64, f64) {
+        let q = q * self.body_rate_gain;
+        let arm = f.exw * self.cp_chord + f.ey1 * self.cp_span;
+        let omega_w = Vector3::new(0.0, q, 0.0) + f.ez * a.phi_dot + f.ey1 * (a.alpha_dot * self.pitch_rate_gain);
+        let v = Vector3::new(u, 0.0, w - q * self.hinge.x) + omega_w.cross(&arm);
+        (v.dot(&f.ex1), v.dot(&f.ez))
+    }
+
     /// Angle of attack `α_A` (rad) of the right wing, for diagnostics and plots.
     pub fn angle_of_attack(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> f64 {
-        let arm = f.exw * self.cp_chord + f.ey1 * self.cp_span;
-        let omega_w = Vector3::new(0.0, q, 0.0) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
-        let v = Vector3::new(u, 0.0, w - q * self.hinge.x) + omega_w.cross(&arm);
-        let (ux, uz) = (v.dot(&f.ex1), v.dot(&f.ez));
+        let (ux, uz) = self.chord_plane_velocity(u, w, q, f, a);
         let (cx, cz) = (f.cos_alpha, -f.sin_alpha);
         (ux * cz - uz * cx).atan2(ux * cx + uz * cz)
     }

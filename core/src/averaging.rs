@@ -60,6 +60,8 @@ pub struct Averaged {
     nodes: usize,
     /// Second order only.
     quadrature: Option<SecondOrderQuadrature>,
+    /// Model 2 only: average `M⁻¹F` as a whole instead of eq. 3.12.
+    plain_mean: bool,
 }
 
 /// The quadrature of second-order averaging for any field of period `T` on `n` nodes.
@@ -143,7 +145,7 @@ impl Averaged {
             Order::First => None,
             Order::Second => Some(SecondOrderQuadrature::new(plant.period(), nodes)?),
         };
-        Ok(Averaged { plant, order, nodes, quadrature })
+        Ok(Averaged { plant, order, nodes, quadrature, plain_mean: false })
     }
 
     /// First order with the default quadrature.
@@ -158,6 +160,13 @@ impl Averaged {
             Order::Second => DEFAULT_NODES_SECOND,
         };
         Self::new(plant, order, nodes).expect("default node counts are valid")
+    }
+
+    /// The same object with Model 2's first-order field taken as the plain mean of `M⁻¹F`
+    /// ([`Self::field_mean`]) instead of eq. 3.12 — for comparison only.
+    pub fn with_plain_mean(mut self) -> Self {
+        self.plain_mean = true;
+        self
     }
 
     /// The underlying time-periodic plant.
@@ -185,6 +194,7 @@ impl Averaged {
     pub fn first_order(&self, x: &State, c: &Controls) -> State {
         match self.plant.model() {
             Model::M1 => self.field_mean(x, c),
+            Model::M2 if self.plain_mean => self.field_mean(x, c),
             Model::M2 => {
                 let (mut m, mut g) = ([0.0; 3], [0.0; 3]);
                 for k in 0..self.nodes {

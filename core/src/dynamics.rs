@@ -96,6 +96,8 @@ impl Plant {
             hinge: Vector3::new(v.hinge_offset, v.body_radius, 0.0),
             cp_chord: v.wing_chord / 4.0,
             cp_span: v.r2_hat * v.wing_span,
+            pitch_rate_gain: f64::from(u8::from(v.pitch_rate_aero)),
+            body_rate_gain: f64::from(u8::from(v.body_rate_aero)),
         };
         let body = v.body_forces.then(|| BodyAero {
             half_rho_area: 0.5 * v.air_density * v.body_area,

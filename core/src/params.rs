@@ -45,6 +45,10 @@ pub struct Vehicle {
     pub body_area: f64,
     /// Whether the body parasitic forces of eq. 2.48 act (off at hover, as in the thesis).
     pub body_forces: bool,
+    /// Whether the wing's pitch rate `α̇` moves its centre of pressure in eq. 2.34 (MODEL-NOTES 5).
+    pub pitch_rate_aero: bool,
+    /// Whether the body's pitch rate `q` enters the wing velocity of eq. 2.34 (MODEL-NOTES 11).
+    pub body_rate_aero: bool,
 }
 
 /// Wing-stroke parameters: the six of eq. 4.6, plus the sharpness of the pitch flip in eq. 2.25.
@@ -128,6 +132,8 @@ impl Default for Vehicle {
             body_lift_coefficient: 0.0,
             body_area: body_length * 2.0 * 6e-3,
             body_forces: false,
+            pitch_rate_aero: true,
+            body_rate_aero: true,
         }
     }
 }
@@ -335,27 +341,49 @@ pub const PARAMETERS: &[ParamSpec] = &[
     ),
 ];
 
-/// Looks a parameter up by name.
-pub fn spec(name: &str) -> Result<&'static ParamSpec> {
-    if name == "body_forces" {
-        return Ok(&BODY_FORCES);
-    }
-    PARAMETERS.iter().find(|s| s.name == name).ok_or_else(|| Error::UnknownParameter {
-        name: name.to_string(),
-        known: PARAMETERS.iter().map(|s| s.name).chain(["body_forces"]).collect::<Vec<_>>().join(", "),
-    })
+/// Model switches, 0 or 1, settable like parameters.
+pub static SWITCHES: &[ParamSpec] = &[
+    ParamSpec {
+        name: "body_forces",
+        unit: "1",
+        description: "parasitic body forces of eq. 2.48 on (1) or off (0)",
+        rule: Rule::Switch,
+        degrees: false,
+        get: |p| f64::from(u8::from(p.vehicle.body_forces)),
+        set: |p, v| p.vehicle.body_forces = v != 0.0,
+    },
+    ParamSpec {
+        name: "pitch_rate_aero",
+        unit: "1",
+        description: "wing pitch rate moves the centre of pressure in eq. 2.34 (1) or is dropped (0)",
+        rule: Rule::Switch,
+        degrees: false,
+        get: |p| f64::from(u8::from(p.vehicle.pitch_rate_aero)),
+        set: |p, v| p.vehicle.pitch_rate_aero = v != 0.0,
+    },
+    ParamSpec {
+        name: "body_rate_aero",
+        unit: "1",
+        description: "body pitch rate enters the wing velocity of eq. 2.34 (1) or is dropped (0)",
+        rule: Rule::Switch,
+        degrees: false,
+        get: |p| f64::from(u8::from(p.vehicle.body_rate_aero)),
+        set: |p, v| p.vehicle.body_rate_aero = v != 0.0,
+    },
+];
+
+/// Every parameter and switch.
+pub fn all_parameters() -> impl Iterator<Item = &'static ParamSpec> {
+    PARAMETERS.iter().chain(SWITCHES.iter())
 }
 
-/// The switch for the parasitic body forces (0 or 1).
-pub static BODY_FORCES: ParamSpec = ParamSpec {
-    name: "body_forces",
-    unit: "1",
-    description: "parasitic body forces of eq. 2.48 on (1) or off (0)",
-    rule: Rule::Switch,
-    degrees: false,
-    get: |p| if p.vehicle.body_forces { 1.0 } else { 0.0 },
-    set: |p, v| p.vehicle.body_forces = v != 0.0,
-};
+/// Looks a parameter up by name.
+pub fn spec(name: &str) -> Result<&'static ParamSpec> {
+    all_parameters().find(|s| s.name == name).ok_or_else(|| Error::UnknownParameter {
+        name: name.to_string(),
+        known: all_parameters().map(|s| s.name).collect::<Vec<_>>().join(", "),
+    })
+}
 
 impl Params {
     /// Sets one parameter by name, in public units, and re-validates the whole set.

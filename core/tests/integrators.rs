@@ -32,8 +32,8 @@ fn rel_err(a: &[f64; 4], b: &[f64; 4]) -> f64 {
 fn rk4_agrees_with_dormand_prince_on_one_second() {
     for model in [Model::M1, Model::M2] {
         let r = reference(model);
-        let e = rel_err(&rk4_final(model, 100), &r);
-        eprintln!("{model:?}: RK4 (100 steps/beat) vs DP5 after 1 s: {e:e}");
+        let e = rel_err(&rk4_final(model, 200), &r);
+        eprintln!("{model:?}: RK4 (200 steps/beat) vs DP5 after 1 s: {e:e}");
         assert!(e < 1e-6, "{model:?}: {e:e}");
     }
 }
@@ -41,11 +41,13 @@ fn rk4_agrees_with_dormand_prince_on_one_second() {
 #[test]
 fn halving_the_rk4_step_shrinks_the_error_16_fold() {
     let r = reference(Model::M1);
-    let e1 = rel_err(&rk4_final(Model::M1, 50), &r);
-    let e2 = rel_err(&rk4_final(Model::M1, 100), &r);
-    let ratio = e1 / e2;
-    eprintln!("RK4 error 50 → 100 steps/beat: {e1:e} → {e2:e}, ratio {ratio:.1}");
-    assert!((12.0..22.0).contains(&ratio), "ratio {ratio}");
+    for (n1, n2) in [(100, 200), (200, 400)] {
+        let e1 = rel_err(&rk4_final(Model::M1, n1), &r);
+        let e2 = rel_err(&rk4_final(Model::M1, n2), &r);
+        let ratio = e1 / e2;
+        eprintln!("RK4 error {n1} → {n2} steps/beat: {e1:e} → {e2:e}, ratio {ratio:.1}");
+        assert!((13.0..20.0).contains(&ratio), "ratio {ratio}");
+    }
 }
 
 #[test]

@@ -3,7 +3,7 @@
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::kinematics::wing_angles;
 use hawkmoth::linearize::{DcSvd, Pole, StateSpace, STROKE_PARAMETER_NAMES};
-use hawkmoth::params::{Controls, Params, PARAMETERS};
+use hawkmoth::params::{Controls, Params};
 use hawkmoth::sim::{Fidelity, Trajectory};
 use hawkmoth::studies::TradePoint;
 use hawkmoth::trim::Trim;
@@ -215,9 +215,7 @@ pub struct ParamRow {
 /// Every parameter with its default.
 pub fn param_rows() -> Vec<ParamRow> {
     let p = Params::default();
-    PARAMETERS
-        .iter()
-        .chain(std::iter::once(&hawkmoth::params::BODY_FORCES))
+    hawkmoth::params::all_parameters()
         .map(|s| ParamRow { name: s.name, default: s.get(&p), unit: s.unit, description: s.description })
         .collect()
 }

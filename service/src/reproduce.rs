@@ -1,4 +1,494 @@
-//! `hawkmoth reproduce`: the thesis's tables beside ours.
-pub fn report() -> Result<String, crate::cli::CliError> {
-    Ok(String::new())
+//! `hawkmoth reproduce`: every number of the thesis's Tables 3.1, 3.2, 4.1–4.7 and eqs. 4.7, 4.8,
+//! 4.10–4.16 beside ours, with the relative difference and, where it exceeds 5 %, the reason.
+//!
+//! The thesis's numbers are typed in here once, from `shared/seed/flapping-wing-mav-thesis.md`.
+
+use crate::cli::CliError;
+use hawkmoth::averaging::{Averaged, Order};
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian, Pole, StateSpace};
+use hawkmoth::params::Params;
+use hawkmoth::studies::{body_inertia_sweep, hinge_offset_sweep, TradePoint};
+use hawkmoth::trim::{trim, trim_with, Trim, Unknowns};
+
+type Result<T> = std::result::Result<T, CliError>;
+
+/// Relative differences above this get a reason.
+const FLAG: f64 = 0.05;
+
+const EQ_4_8_A: [[f64; 4]; 4] =
+    [[-6.741, 0.0, 0.0, -0.076], [0.0, -2.772, -9.81, 0.005], [0.0, 0.0, 0.0, 1.0], [0.0, 151.611, 0.0, -0.308]];
+const EQ_4_8_B: [[f64; 3]; 4] = [[0.0, 18.0, 0.0], [0.0, 0.0, -13.3], [0.0, 0.0, 0.0], [1544.0, 0.0, 638.0]];
+const EQ_4_15_A: [[f64; 4]; 4] =
+    [[-5.886, 0.0, 0.0, -0.064], [0.0, -2.831, -9.81, 0.006], [0.0, 0.0, 0.0, 1.0], [0.0, 151.753, 0.0, -0.328]];
+const EQ_4_15_B: [[f64; 3]; 4] = [[0.0, 15.3, 0.0], [0.0, 0.0, -13.7], [0.0, 0.0, 0.0], [-1337.7, 0.0, 547.4]];
+const EQ_4_7: [[f64; 6]; 3] = [
+    [0.0018, 0.0, 0.2626, 0.0, 0.2102, 0.0],
+    [-0.0007, -0.1146, 0.0, 0.0, 0.0, -0.155],
+    [0.0039, 0.0, 0.0, -1.7164, 0.0, 0.709],
+];
+/// (re, im) of Tables 3.1 = 4.2, 3.2, 4.4, 4.5, sorted by real part.
+const TABLE_4_2: [(f64, f64); 4] = [(-12.5, 0.0), (-6.74, 0.0), (4.73, -9.81), (4.73, 9.81)];
+const TABLE_3_2: [(f64, f64); 4] = [(-14.1, 0.0), (-6.89, 0.0), (3.27, -9.67), (3.27, 9.67)];
+const TABLE_4_4: [(f64, f64); 4] = [(-12.6, 0.0), (-5.89, 0.0), (4.71, -9.81), (4.71, 9.81)];
+const TABLE_4_5: [(f64, f64); 4] = [(-18.4, 0.0), (-6.74, 0.0), (5.27, -12.9), (5.27, 12.9)];
+/// Table 4.7: I_by, unstable pair (re, im), frequency.
+const TABLE_4_7: [(f64, f64, f64, f64); 4] =
+    [(1e-7, 5.27, 12.9, 13.9), (1e-6, 3.53, 8.12, 8.85), (1e-5, 1.37, 3.68, 3.93), (1e-4, 0.355, 1.54, 1.58)];
+/// Table 4.6: fraction of l1, input crossover, output crossover, max amplitude of q (closed loop).
+const TABLE_4_6: [(f64, &str, &str, &str); 11] = [
+    (1.0, "140", "10", "7"),
+    (0.9, "150", "9.7", "7"),
+    (0.8, "165", "9.4", "6"),
+    (0.7, "185", "9", "6"),
+    (0.6, "195", "8.8", "5"),
+    (0.5, "215", "8.4", "5"),
+    (0.4, "235", "8.2", "5.5"),
+    (0.3, "255", "7.9", "5.5"),
+    (0.2, "290", "7.6", "4"),
+    (0.1, "320", "7.2", "3.5"),
+    (0.0, ">350", "<7", ""),
+];
+/// DC singular values: eqs. 4.10 (M1 hover), 4.16 (M2 hover), 4.11–4.14 (M1 at 0.5…2.0 m/s).
+const SVD_HOVER_M1: [f64; 3] = [11.33, 2.67, 1.21];
+const SVD_HOVER_M2: [f64; 3] = [6.6125, 2.5969, 1.0352];
+const SVD_FORWARD: [(f64, [f64; 3]); 4] =
+    [(0.5, [10.869, 2.347, 1.407]), (1.0, [10.495, 3.727, 0.7048]), (1.5, [9.481, 4.363, 0.689]), (2.0, [14.525, 4.212, 0.046])];
+
+struct Case {
+    avg: Averaged,
+    trim: Trim,
+    ss: StateSpace,
+}
+
+fn case(params: Params, model: Model, order: Order) -> Result<Case> {
+    let avg = Averaged::with_default_nodes(Plant::new(params, model)?, order);
+    let trim = trim(&avg, 0.0)?;
+    let ss = linearize(&avg, &trim);
+    Ok(Case { avg, trim, ss })
+}
+
+fn variant(name: &str) -> Result<Params> {
+    let mut p = Params::default();
+    p.set(name, 0.0)?;
+    Ok(p)
+}
+
+fn rel(ours: f64, thesis: f64) -> Option<f64> {
+    (thesis != 0.0).then(|| (ours - thesis) / thesis.abs())
+}
+
+fn fmt_rel(r: Option<f64>) -> String {
+    match r {
+        Some(r) => format!("{:+.1} %", 100.0 * r),
+        None => "—".to_string(),
+    }
+}
+
+fn num(v: f64) -> String {
+    if v == 0.0 {
+        return "0".to_string();
+    }
+    let a = v.abs();
+    if !(1e-3..1e5).contains(&a) {
+        format!("{v:.3e}")
+    } else if a >= 100.0 {
+        format!("{v:.1}")
+    } else if a >= 1.0 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+/// A reason for a large difference, or for an absolute difference where the thesis has zero.
+fn reason(r: Option<f64>, thesis: f64, ours: f64, why: &str) -> String {
+    let big = match r {
+        Some(r) => r.abs() > FLAG,
+        None => ours.abs() > 1e-6 && thesis == 0.0,
+    };
+    if big {
+        why.to_string()
+    } else {
+        String::new()
+    }
+}
+
+struct Doc(String);
+
+impl Doc {
+    fn line(&mut self, s: &str) {
+        self.0.push_str(s);
+        self.0.push('\n');
+    }
+    fn header(&mut self, cols: &[&str]) {
+        self.line(&format!("| {} |", cols.join(" | ")));
+        self.line(&format!("|{}|", cols.iter().map(|_| "---").collect::<Vec<_>>().join("|")));
+    }
+    fn row(&mut self, cells: &[String]) {
+        self.line(&format!("| {} |", cells.join(" | ")));
+    }
+}
+
+fn pole_rows(doc: &mut Doc, thesis: &[(f64, f64)], ours: &[Pole], why: &dyn Fn(usize) -> &'static str) {
+    doc.header(&["pole", "thesis", "ours", "rel. diff (ω_n)", "damping thesis / ours", "why it differs"]);
+    for (k, (&(re, im), p)) in thesis.iter().zip(ours.iter()).enumerate() {
+        let t = Pole::new(re, im);
+        let r = rel(p.wn, t.wn);
+        doc.row(&[
+            format!("{}", k + 1),
+            format!("{} {:+}j", num(re), num(im)),
+            format!("{} {:+.2}j", num(p.re), p.im),
+            fmt_rel(r),
+            format!("{:.3} / {:.3}", t.damping, p.damping),
+            reason(r, t.wn, p.wn, why(k)),
+        ]);
+    }
+    doc.line("");
+}
+
+const WHY_STABILITY: &str = "see \"Why the derivatives differ\" below";
+
+fn matrix_rows<const R: usize, const C: usize>(
+    doc: &mut Doc,
+    label: &str,
+    thesis: &[[f64; C]; R],
+    ours: &[[f64; C]; R],
+    dropped: &[[f64; C]; R],
+    names: (&[&str], &[&str]),
+) {
+    doc.header(&["entry", "thesis", "ours", "rel. diff", "ours, α̇ dropped", "rel. diff", "why it differs"]);
+    for i in 0..R {
+        for j in 0..C {
+            let (t, o, d) = (thesis[i][j], ours[i][j], dropped[i][j]);
+            if t == 0.0 && o.abs() < 1e-6 && d.abs() < 1e-6 {
+                continue;
+            }
+            let (r1, r2) = (rel(o, t), rel(d, t));
+            let why = if i == 2 {
+                ""
+            } else if label == "B" && j == 0 && i == 3 {
+                "sign: eq. 4.8 has the opposite sign to eq. 4.15 and to ours; magnitude: see the α̇-dropped column"
+            } else if label == "A" && i == 0 && j == 3 {
+                "X_q vanishes by the fore-aft symmetry of hover (MODEL-NOTES, decoupling); the thesis's small value breaks it"
+            } else if label == "A" && i == 1 && j == 3 {
+                "the body rate q in the wing velocity (MODEL-NOTES 11); see below"
+            } else if label == "B" && i == 1 && j == 0 {
+                "nonzero only with α̇ in the wing velocity: the α̇-dropped column has the thesis's zero"
+            } else {
+                WHY_STABILITY
+            };
+            doc.row(&[
+                format!("{label}[{},{}] ({} / {})", i + 1, j + 1, names.0[i], names.1[j]),
+                num(t),
+                num(o),
+                fmt_rel(r1),
+                num(d),
+                fmt_rel(r2),
+                reason(r1, t, o, why),
+            ]);
+        }
+    }
+    doc.line("");
+}
+
+fn svd_rows(doc: &mut Doc, label: &str, thesis: &[f64; 3], ours: &[f64; 3], why: &str) {
+    for k in 0..3 {
+        let r = rel(ours[k], thesis[k]);
+        doc.row(&[
+            format!("{label} σ{}", k + 1),
+            num(thesis[k]),
+            num(ours[k]),
+            fmt_rel(r),
+            reason(r, thesis[k], ours[k], why),
+        ]);
+    }
+}
+
+/// The whole report, deterministic.
+pub fn report() -> Result<String> {
+    let mut d = Doc(String::new());
+    let base = Params::default();
+    let m1 = case(base, Model::M1, Order::First)?;
+    let m1_2 = case(base, Model::M1, Order::Second)?;
+    let m2 = case(base, Model::M2, Order::First)?;
+    let m1_nop = case(variant("pitch_rate_aero")?, Model::M1, Order::First)?;
+    let m2_nop = case(variant("pitch_rate_aero")?, Model::M2, Order::First)?;
+    let m1_noq = case(variant("body_rate_aero")?, Model::M1, Order::First)?;
+    let mut both = variant("pitch_rate_aero")?;
+    both.set("body_rate_aero", 0.0)?;
+    let m1_none = case(both, Model::M1, Order::First)?;
+
+    d.line("# Reproduction report");
+    d.line("");
+    d.line("Generated by `hawkmoth reproduce` (`cargo xtask reproduce`); do not edit by hand. A test fails when");
+    d.line("this file is stale. Thesis numbers are from `shared/seed/flapping-wing-mav-thesis.md`; ours use the");
+    d.line("defaults of Table 2.1 and the conventions of `docs/model.md` (ρ = 1.225 kg/m³, the wing pitch rate and");
+    d.line("the body pitch rate both in the wing velocity of eq. 2.34, first-order averaging with 256 nodes per beat,");
+    d.line("second order with 128). \"Rel. diff\" is (ours − thesis)/|thesis|; a reason is given where it exceeds");
+    d.line("5 % or where the thesis has an exact zero and we do not. \"α̇ dropped\" is the same model with");
+    d.line("`--param pitch_rate_aero=0` (MODEL-NOTES 5), which turns out to be much closer to what the thesis computed.");
+    d.line("");
+
+    // Trim.
+    d.line("## Hover trim (Tables 4.1 and 4.3)");
+    d.line("");
+    d.line("`ω = 30 Hz`, `β = −90°`, `φ_m = 50°` held; `(φ₀, α_m, α₀)` solved from the averaged equilibrium.");
+    d.line("");
+    d.header(&["quantity", "thesis", "ours", "rel. diff", "ours, α̇ dropped", "why it differs"]);
+    for (label, thesis, c, cn) in
+        [("Model 1 α_m (deg), Table 4.1", 25.219, &m1, &m1_nop), ("Model 2 α_m (deg), Table 4.3", 27.17, &m2, &m2_nop)]
+    {
+        let ours = c.trim.controls[1].to_degrees();
+        let r = rel(ours, thesis);
+        d.row(&[
+            label.into(),
+            num(thesis),
+            num(ours),
+            fmt_rel(r),
+            num(cn.trim.controls[1].to_degrees()),
+            reason(r, thesis, ours, "—"),
+        ]);
+    }
+    for (label, c) in [("Model 1", &m1), ("Model 2", &m2)] {
+        d.row(&[
+            format!("{label} φ₀, α₀ (deg)"),
+            "0, 0".into(),
+            format!("{:.1e}, {:.1e}", c.trim.controls[0].to_degrees(), c.trim.controls[2].to_degrees()),
+            "—".into(),
+            "—".into(),
+            String::new(),
+        ]);
+    }
+    let ours2 = m1_2.trim.controls.map(f64::to_degrees);
+    d.row(&[
+        "Model 1, second-order averaging: φ₀, α_m, α₀ (deg)".into(),
+        "not given".into(),
+        format!("{:.3}, {:.3}, {:.3}", ours2[0], ours2[1], ours2[2]),
+        "—".into(),
+        "—".into(),
+        "stroboscopic averaging (c₁ = 0 at mid-downstroke) is not symmetric in the half-strokes, so φ₀, α₀ ≠ 0".into(),
+    ]);
+    d.line("");
+
+    let sn: &[&str] = &["u", "w", "θ", "q"];
+    let cn: &[&str] = &["φ₀", "α_m", "α₀"];
+    d.line("## Model 1 linear model, eq. 4.8");
+    d.line("");
+    matrix_rows(&mut d, "A", &EQ_4_8_A, &m1.ss.a, &m1_nop.ss.a, (sn, sn));
+    matrix_rows(&mut d, "B", &EQ_4_8_B, &m1.ss.b, &m1_nop.ss.b, (sn, cn));
+    d.line("## Model 2 linear model, eq. 4.15");
+    d.line("");
+    matrix_rows(&mut d, "A", &EQ_4_15_A, &m2.ss.a, &m2_nop.ss.a, (sn, sn));
+    matrix_rows(&mut d, "B", &EQ_4_15_B, &m2.ss.b, &m2_nop.ss.b, (sn, cn));
+
+    d.line("## Open-loop poles");
+    d.line("");
+    d.line("Poles are sorted by real part on both sides. The thesis's Tables 3.1 and 4.2 are identical.");
+    d.line("");
+    d.line("### Model 1, first-order averaging (Tables 3.1 and 4.2)");
+    d.line("");
+    pole_rows(&mut d, &TABLE_4_2, &m1.ss.poles(), &|_| WHY_STABILITY);
+    d.line("With α̇ dropped:");
+    d.line("");
+    pole_rows(&mut d, &TABLE_4_2, &m1_nop.ss.poles(), &|_| WHY_STABILITY);
+    d.line("### Model 1, second-order averaging (Table 3.2)");
+    d.line("");
+    pole_rows(&mut d, &TABLE_3_2, &m1_2.ss.poles(), &|_| "as for first order; our second-order shift is smaller");
+    let p1 = m1.ss.poles();
+    let p2 = m1_2.ss.poles();
+    d.line("Shift from first to second order, thesis vs ours (ω_n of each pole):");
+    d.line("");
+    d.header(&["pole", "thesis shift", "our shift"]);
+    for k in 0..4 {
+        let t = rel(Pole::new(TABLE_3_2[k].0, TABLE_3_2[k].1).wn, Pole::new(TABLE_4_2[k].0, TABLE_4_2[k].1).wn);
+        d.row(&[format!("{}", k + 1), fmt_rel(t), fmt_rel(rel(p2[k].wn, p1[k].wn))]);
+    }
+    d.line("");
+    d.line("### Model 2 (Table 4.4)");
+    d.line("");
+    pole_rows(&mut d, &TABLE_4_4, &m2.ss.poles(), &|_| WHY_STABILITY);
+    d.line("With α̇ dropped:");
+    d.line("");
+    pole_rows(&mut d, &TABLE_4_4, &m2_nop.ss.poles(), &|_| WHY_STABILITY);
+
+    // Stroke Jacobian.
+    d.line("## Control derivatives with respect to the six stroke parameters, eq. 4.7");
+    d.line("");
+    d.line("Rows `[X, Z, M]`, columns `[ω, β, φ_m, φ₀, α_m, α₀]`. The thesis does not state its units and its values");
+    d.line("are not in N/rad: its `X_αm = 0.2102` against `B[1,2] = 18 m/s²/rad` of eq. 4.8 implies a factor");
+    d.line("0.01168 on the force rows and 0.00111 on the moment row. We give ours in SI (N or N m per rad, per rad/s");
+    d.line("for ω) and compare the *pattern*: each entry divided by its row's largest entry.");
+    d.line("");
+    let jac = stroke_jacobian(&m1.avg, &m1.trim)?;
+    let names6 = ["ω", "β", "φ_m", "φ₀", "α_m", "α₀"];
+    let rows3 = ["X", "Z", "M"];
+    d.header(&["entry", "thesis", "ours (SI)", "thesis / row max", "ours / row max", "why it differs"]);
+    for i in 0..3 {
+        let tmax = EQ_4_7[i].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let omax = jac[i].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for j in 0..6 {
+            let (t, o) = (EQ_4_7[i][j] / tmax, jac[i][j] / omax);
+            let why = if (t - o).abs() > FLAG {
+                match (i, j) {
+                    (_, 0) => "ω enters as rad/s for us; the thesis's unit for ω (Hz?) is not stated",
+                    (1, 3) => "nonzero only with α̇ in the wing velocity (as B[2,1] of eq. 4.8)",
+                    (2, 1) => "the thesis's M_β = 0 contradicts its own Z_β ≠ 0 with the hinge above the C.G.: tilting the stroke tilts the lift, whose horizontal part acts at l₁",
+                    (2, 3) => "normalised by the row maximum, which is M_α₀ for us and M_φ₀ for the thesis; see below",
+                    (2, 5) => "M_α₀ is several times the thesis's (a moment of horizontal forces; see below)",
+                    _ => WHY_STABILITY,
+                }
+            } else {
+                ""
+            };
+            d.row(&[
+                format!("∂{}/∂{}", rows3[i], names6[j]),
+                num(EQ_4_7[i][j]),
+                num(jac[i][j]),
+                format!("{t:+.3}"),
+                format!("{o:+.3}"),
+                why.to_string(),
+            ]);
+        }
+    }
+    d.line("");
+
+    // SVD.
+    d.line("## Singular values of the DC gain (eqs. 4.9–4.16)");
+    d.line("");
+    d.line("`G(0) = −C A⁻¹ B` (the thesis writes `C A⁻¹ B`, which only flips the signs of singular vectors, so only");
+    d.line("σ are compared). Forward-flight points are trimmed with the body pitch free (`trim --free-pitch`): with");
+    d.line("the body held vertical no trim exists above about 1.27 m/s (`α_m` runs into stall).");
+    d.line("");
+    d.header(&["case", "thesis", "ours", "rel. diff", "why it differs"]);
+    let why_svd = "σ scale with B and A⁻¹, which differ as the derivatives do (see below)";
+    svd_rows(&mut d, "Model 1 hover (4.10)", &SVD_HOVER_M1, &dc_svd(&m1.ss)?.sigma, why_svd);
+    svd_rows(&mut d, "Model 2 hover (4.16)", &SVD_HOVER_M2, &dc_svd(&m2.ss)?.sigma, why_svd);
+    for (speed, thesis) in SVD_FORWARD {
+        let t = trim_with(&m1.avg, speed, Unknowns::PitchAndStroke)?;
+        let ss = linearize(&m1.avg, &t);
+        let label = format!("Model 1 at {speed} m/s (θ = {:.1}°)", t.state[2].to_degrees());
+        svd_rows(&mut d, &label, &thesis, &dc_svd(&ss)?.sigma, "also a different forward-flight trim (the thesis does not give its trim)");
+    }
+    d.line("");
+
+    // Trade studies.
+    d.line("## Hinge offset (Tables 4.5 and 4.6)");
+    d.line("");
+    d.line("Table 4.5 is labelled `l₁ = 120 mm`; the nominal `0.2846 L` is 11.98 mm, so this is read as 12.0 mm");
+    d.line("(MODEL-NOTES 10).");
+    d.line("");
+    let mut p12 = base;
+    p12.set("hinge_offset", 0.012)?;
+    let c12 = case(p12, Model::M1, Order::First)?;
+    pole_rows(&mut d, &TABLE_4_5, &c12.ss.poles(), &|_| WHY_STABILITY);
+    d.line("Table 4.6's crossover columns come from closed-loop designs (issue 3, not yet built); its `q` amplitude is");
+    d.line("from closed-loop runs. Beside them: our open-loop unstable pair and the largest `|q|` of the periodic");
+    d.line("model over the first three beats from the trim (the wing-beat ripple, which is what shrinks with `l₁`).");
+    d.line("");
+    let sweep = hinge_offset_sweep(base, Model::M1, hawkmoth::averaging::DEFAULT_NODES)?;
+    d.header(&["fraction of l₁", "thesis input ω_c", "thesis output ω_c", "thesis max q", "our unstable pair", "our max |q| (3 beats)"]);
+    for (row, p) in TABLE_4_6.iter().zip(sweep.iter()) {
+        d.row(&[format!("{:.1}", row.0), row.1.into(), row.2.into(), row.3.into(), unstable(p), format!("{:.2}", p.max_abs_q_3_beats)]);
+    }
+    d.line("");
+    d.line("## Body inertia (Table 4.7)");
+    d.line("");
+    d.header(&["I_by (kg m²)", "thesis unstable pair", "ours", "rel. diff (ω_n)", "why it differs"]);
+    let inertia = body_inertia_sweep(base, Model::M1, hawkmoth::averaging::DEFAULT_NODES)?;
+    for (row, p) in TABLE_4_7.iter().zip(inertia.iter()) {
+        let ours = p.poles.iter().find(|z| z.re > 0.0 && z.im > 0.0).copied();
+        let (wn, r) = match ours {
+            Some(z) => (z.wn, rel(z.wn, row.3)),
+            None => (f64::NAN, None),
+        };
+        d.row(&[
+            format!("{:.0e}", row.0),
+            format!("{} ± {}j (ω_n {})", num(row.1), num(row.2), num(row.3)),
+            unstable(p),
+            fmt_rel(r),
+            reason(r, row.3, wn, "pitch damping M_q (see below); the trend with I_by is the same"),
+        ]);
+    }
+    d.line("");
+
+    // Why.
+    d.line("## Why the derivatives differ");
+    d.line("");
+    d.line("The same hover derivatives under the two velocity conventions the thesis leaves open (MODEL-NOTES 5, 11):");
+    d.line("");
+    d.header(&["variant", "X_u", "Z_w", "M_w", "M_q", "X_αm", "Z_α₀", "M_φ₀", "M_α₀", "unstable pair"]);
+    for (name, c) in [
+        ("thesis, eq. 4.8", None),
+        ("ours (α̇ and q in the wing velocity)", Some(&m1)),
+        ("α̇ dropped", Some(&m1_nop)),
+        ("q dropped", Some(&m1_noq)),
+        ("α̇ and q dropped", Some(&m1_none)),
+    ] {
+        let (a, b, pair) = match c {
+            Some(c) => (c.ss.a, c.ss.b, unstable_of(&c.ss.poles())),
+            None => (EQ_4_8_A, EQ_4_8_B, "4.73 ± 9.81j".to_string()),
+        };
+        d.row(&[
+            name.into(),
+            num(a[0][0]),
+            num(a[1][1]),
+            num(a[3][1]),
+            num(a[3][3]),
+            num(b[0][1]),
+            num(b[1][2]),
+            num(b[3][0]),
+            num(b[3][2]),
+            pair,
+        ]);
+    }
+    d.line("");
+    let pct = |o: f64, t: f64| 100.0 * (o - t).abs() / t.abs();
+    let (a0, b0) = (&m1_nop.ss.a, &m1_nop.ss.b);
+    d.line(&format!(
+        "- Dropping the wing pitch rate α̇ from the velocity of the centre of pressure (a quarter chord ahead of the pitch axis, \
+         so the flip at stroke reversal moves it at metres per second) brings `Z_w` within {:.1} %, `Z_α₀` within {:.1} %, `|M_φ₀|` within \
+         {:.1} %, `X_u` within {:.1} % and `X_αm` within {:.1} % of the thesis's, and makes `Z_φ₀` vanish as in eq. 4.8: the thesis \
+         almost certainly computed without it. We keep it by default because eq. 2.34 includes it.",
+        pct(a0[1][1], EQ_4_8_A[1][1]),
+        pct(b0[1][2], EQ_4_8_B[1][2]),
+        pct(b0[3][0].abs(), EQ_4_8_B[3][0]),
+        pct(a0[0][0], EQ_4_8_A[0][0]),
+        pct(b0[0][1], EQ_4_8_B[0][1]),
+    ));
+    d.line(&format!(
+        "- The thesis's tiny `M_q = −0.308` is what remains when the body rate barely enters the wing velocity; with it \
+         (eq. 2.34 as printed) the wings damp pitch {:.0} times more (MODEL-NOTES 11). We keep it: the thesis's own \
+         equation includes it, and dropping it makes hover far more unstable (table above).",
+        m1.ss.a[3][3] / EQ_4_8_A[3][3]
+    ));
+    let ratios = [m1.ss.a[3][1] / EQ_4_8_A[3][1], m1.ss.b[3][2] / EQ_4_8_B[3][2], a0[3][1] / EQ_4_8_A[3][1], b0[3][2] / EQ_4_8_B[3][2]];
+    let (lo, hi) = ratios.iter().fold((f64::MAX, f64::MIN), |(l, h), &r| (l.min(r), h.max(r)));
+    d.line(&format!(
+        "- `M_w` and `M_α₀` stay {lo:.1}–{hi:.1} times the thesis's in both variants. Both are moments of horizontal forces \
+         acting at the hinge, `l₁` above the C.G.; a shorter arm would shrink them (MODEL-NOTES 10 suspects another hinge \
+         offset behind Table 4.2), but no single arm reproduces them and `M_φ₀` together, so we do not tune one."
+    ));
+    let plain = Averaged::first(Plant::new(base, Model::M2)?).with_plain_mean();
+    let tp = trim(&plain, 0.0)?;
+    d.line(&format!(
+        "- Model 2 is averaged as eq. 3.12 does: mass matrix and generalised forces separately. Averaging the full field \
+         `M⁻¹F` instead gives `α_m` = {:.2}° instead of {:.2}°: the mean of the oscillating coupling `m14(t)` times the \
+         frozen-state pitch acceleration acts as a spurious lift (docs/model.md).",
+        tp.controls[1].to_degrees(),
+        m2.trim.controls[1].to_degrees()
+    ));
+    Ok(d.0)
+}
+
+fn unstable_of(poles: &[Pole]) -> String {
+    poles
+        .iter()
+        .find(|z| z.re > 0.0 && z.im > 0.0)
+        .map(|z| format!("{:.3} ± {:.3}j (ω_n {:.2})", z.re, z.im, z.wn))
+        .unwrap_or_else(|| "none".into())
+}
+
+fn unstable(p: &TradePoint) -> String {
+    unstable_of(&p.poles)
 }
