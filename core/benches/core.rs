@@ -1,1 +1,55 @@
-fn main() {}
+//! Hot paths of the core: right-hand side, cycle average, trim + linearisation, one simulated second.
+//! `baseline/sin_cos` is in every run so figures can be quoted as ratios on the same machine.
+
+use criterion::{black_box, criterion_group, criterion_main, Criterion};
+use hawkmoth::averaging::{Averaged, Order};
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::linearize::linearize;
+use hawkmoth::params::Params;
+use hawkmoth::sim::{integrate, SimSettings};
+use hawkmoth::trim::trim;
+
+fn benches(c: &mut Criterion) {
+    let m1 = Plant::new(Params::default(), Model::M1).unwrap();
+    let m2 = Plant::new(Params::default(), Model::M2).unwrap();
+    let x = [0.01, -0.02, 1.56, 0.3];
+    let u = [0.0, 0.457, 0.0];
+    c.bench_function("baseline/sin_cos", |b| b.iter(|| black_box(black_box(0.37f64).sin_cos())));
+    c.bench_function("rhs/m1", |b| b.iter(|| m1.rhs(black_box(0.0123), black_box(&x), black_box(&u))));
+    c.bench_function("rhs/m2", |b| b.iter(|| m2.rhs(black_box(0.0123), black_box(&x), black_box(&u))));
+    let a1 = Averaged::first(m1.clone());
+    let a2 = Averaged::first(m2.clone());
+    c.bench_function("average/m1_256_nodes", |b| b.iter(|| a1.rhs(black_box(&x), black_box(&u))));
+    c.bench_function("average/m2_256_nodes", |b| b.iter(|| a2.rhs(black_box(&x), black_box(&u))));
+    let s2 = Averaged::with_default_nodes(m1.clone(), Order::Second);
+    c.bench_function("average/m1_second_order_128_nodes", |b| b.iter(|| s2.rhs(black_box(&x), black_box(&u))));
+    c.bench_function("trim_and_linearize/m1", |b| {
+        b.iter(|| {
+            let t = trim(&a1, 0.0).unwrap();
+            linearize(&a1, &t)
+        })
+    });
+    c.bench_function("trim_and_linearize/m2", |b| {
+        b.iter(|| {
+            let t = trim(&a2, 0.0).unwrap();
+            linearize(&a2, &t)
+        })
+    });
+    let t = trim(&a1, 0.0).unwrap();
+    let s = SimSettings { duration: 1.0, steps_per_beat: 100, decimate: 100 };
+    let period = m1.period();
+    c.bench_function("simulate/m1_periodic_1s_100_steps_per_beat", |b| {
+        b.iter(|| integrate(|tt, xx| m1.rhs(tt, xx, &t.controls), &t.state, period, &s).unwrap())
+    });
+    let t2 = trim(&a2, 0.0).unwrap();
+    c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat", |b| {
+        b.iter(|| integrate(|tt, xx| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())
+    });
+}
+
+criterion_group! {
+    name = core;
+    config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(2)).warm_up_time(std::time::Duration::from_millis(500));
+    targets = benches
+}
+criterion_main!(core);

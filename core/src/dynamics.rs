@@ -99,7 +99,7 @@ impl Plant {
             pitch_rate_gain: f64::from(u8::from(v.pitch_rate_aero)),
             body_rate_gain: f64::from(u8::from(v.body_rate_aero)),
         };
-        let body = v.body_forces.then(|| BodyAero {
+        let body = v.body_forces.then_some(BodyAero {
             half_rho_area: 0.5 * v.air_density * v.body_area,
             drag: v.body_drag_coefficient,
             lift: v.body_lift_coefficient,

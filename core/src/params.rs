@@ -102,7 +102,7 @@ impl Stroke {
 }
 
 /// Everything that defines one configuration of the vehicle.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Params {
     /// Mass, geometry, environment.
     pub vehicle: Vehicle,
@@ -150,12 +150,6 @@ impl Default for Stroke {
             pitch_offset: 0.0,
             pitch_sharpness: 4.5,
         }
-    }
-}
-
-impl Default for Params {
-    fn default() -> Self {
-        Params { vehicle: Vehicle::default(), stroke: Stroke::default() }
     }
 }
 

@@ -33,7 +33,9 @@ fn named_errors() {
     let before = p;
     assert!(matches!(p.set("body_mass", -1.0), Err(Error::OutOfRange { name: "body_mass", .. })));
     assert!(matches!(p.set("frequency_hz", 0.0), Err(Error::OutOfRange { name: "frequency_hz", .. })));
-    assert!(matches!(p.set("flap_amplitude_deg", 91.0), Err(Error::OutOfRange { name: "flap_amplitude_deg", value, .. }) if value == 91.0));
+    assert!(
+        matches!(p.set("flap_amplitude_deg", 91.0), Err(Error::OutOfRange { name: "flap_amplitude_deg", value, .. }) if value == 91.0)
+    );
     assert!(matches!(p.set("body_inertia_y", f64::INFINITY), Err(Error::NotFinite { name: "body_inertia_y", .. })));
     assert!(matches!(p.set("wing_mass", f64::NAN), Err(Error::NotFinite { name: "wing_mass", .. })));
     assert!(matches!(p.set("nonsense", 1.0), Err(Error::UnknownParameter { .. })));

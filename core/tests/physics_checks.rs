@@ -73,7 +73,7 @@ fn hover_decouples_heave_from_pitch_and_horizontal() {
 fn cycle_average_converges_when_nodes_double() {
     for model in MODELS {
         let p = plant(model);
-        let states = [[0.0, 0.0, 1.5707963267948966, 0.0], [0.3, -0.2, 1.4, 2.0]];
+        let states = [[0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0], [0.3, -0.2, 1.4, 2.0]];
         let controls = [[0.0, 0.45, 0.0], [0.05, 0.5, -0.08]];
         for (x, c) in states.iter().zip(controls.iter()) {
             let f = |n| Averaged::new(p.clone(), Order::First, n).unwrap().first_order(x, c);

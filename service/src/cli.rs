@@ -21,6 +21,8 @@ pub enum CliError {
     Diverged(hawkmoth::Error),
     /// Anything else: trim failure, I/O (exit 1).
     Other(String),
+    /// Standard output was closed by the reader (`| head`): stop quietly (exit 0).
+    Closed,
 }
 
 impl std::fmt::Display for CliError {
@@ -28,6 +30,7 @@ impl std::fmt::Display for CliError {
         match self {
             CliError::Input(e) | CliError::Diverged(e) => write!(f, "{e}"),
             CliError::Other(s) => f.write_str(s),
+            CliError::Closed => f.write_str("output closed"),
         }
     }
 }
@@ -39,6 +42,7 @@ impl CliError {
             CliError::Input(_) => 2,
             CliError::Diverged(_) => 3,
             CliError::Other(_) => 1,
+            CliError::Closed => 0,
         }
     }
 }
@@ -56,6 +60,9 @@ impl From<hawkmoth::Error> for CliError {
 
 impl From<std::io::Error> for CliError {
     fn from(e: std::io::Error) -> Self {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            return CliError::Closed;
+        }
         CliError::Other(format!("I/O error: {e}"))
     }
 }
@@ -233,8 +240,13 @@ fn check_speed(speed: f64) -> Result<()> {
 
 fn print_json(v: &impl serde::Serialize) -> Result<()> {
     let s = serde_json::to_string_pretty(v).map_err(|e| CliError::Other(e.to_string()))?;
-    println!("{s}");
-    Ok(())
+    emit(&s)
+}
+
+/// Writes a line to standard output; a closed pipe (`| head`) becomes [`CliError::Closed`].
+fn emit(s: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    Ok(writeln!(out, "{s}").and_then(|_| out.flush())?)
 }
 
 fn parse_perturbation(items: &[String]) -> Result<State> {
@@ -269,8 +281,7 @@ pub fn run(cli: Cli) -> Result<()> {
             if json {
                 print_json(&out)
             } else {
-                println!("{}", out.text());
-                Ok(())
+                emit(&out.text())
             }
         }
         Command::Linearize { model, order, speed, free_pitch, json } => {
@@ -284,8 +295,7 @@ pub fn run(cli: Cli) -> Result<()> {
             if json {
                 print_json(&out)
             } else {
-                println!("{}", out.text());
-                Ok(())
+                emit(&out.text())
             }
         }
         Command::Simulate { model, fidelity, duration, steps_per_beat, decimate, speed, perturb, csv } => {
@@ -320,8 +330,7 @@ pub fn run(cli: Cli) -> Result<()> {
             if json {
                 print_json(&output::SweepOut::new(p.model(), study_name(study), &points))
             } else {
-                println!("{}", output::SweepOut::new(p.model(), study_name(study), &points).text());
-                Ok(())
+                emit(&output::SweepOut::new(p.model(), study_name(study), &points).text())
             }
         }
         Command::Params { json } => {
@@ -330,7 +339,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 print_json(&rows)
             } else {
                 for r in rows {
-                    println!("{:<24} {:>12} {:<8} {}", r.name, r.default, r.unit, r.description);
+                    emit(&format!("{:<24} {:>12} {:<8} {}", r.name, r.default, r.unit, r.description))?;
                 }
                 Ok(())
             }

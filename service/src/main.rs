@@ -11,8 +11,11 @@ use clap::Parser;
 
 fn main() {
     let args = cli::Cli::parse();
-    if let Err(e) = cli::run(args) {
-        eprintln!("hawkmoth: {e}");
-        std::process::exit(e.exit_code());
+    match cli::run(args) {
+        Ok(()) | Err(cli::CliError::Closed) => {}
+        Err(e) => {
+            eprintln!("hawkmoth: {e}");
+            std::process::exit(e.exit_code());
+        }
     }
 }

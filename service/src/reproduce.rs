@@ -52,8 +52,12 @@ const TABLE_4_6: [(f64, &str, &str, &str); 11] = [
 /// DC singular values: eqs. 4.10 (M1 hover), 4.16 (M2 hover), 4.11–4.14 (M1 at 0.5…2.0 m/s).
 const SVD_HOVER_M1: [f64; 3] = [11.33, 2.67, 1.21];
 const SVD_HOVER_M2: [f64; 3] = [6.6125, 2.5969, 1.0352];
-const SVD_FORWARD: [(f64, [f64; 3]); 4] =
-    [(0.5, [10.869, 2.347, 1.407]), (1.0, [10.495, 3.727, 0.7048]), (1.5, [9.481, 4.363, 0.689]), (2.0, [14.525, 4.212, 0.046])];
+const SVD_FORWARD: [(f64, [f64; 3]); 4] = [
+    (0.5, [10.869, 2.347, 1.407]),
+    (1.0, [10.495, 3.727, 0.7048]),
+    (1.5, [9.481, 4.363, 0.689]),
+    (2.0, [14.525, 4.212, 0.046]),
+];
 
 struct Case {
     avg: Averaged,
@@ -227,7 +231,9 @@ pub fn report() -> Result<String> {
     d.line("the body pitch rate both in the wing velocity of eq. 2.34, first-order averaging with 256 nodes per beat,");
     d.line("second order with 128). \"Rel. diff\" is (ours − thesis)/|thesis|; a reason is given where it exceeds");
     d.line("5 % or where the thesis has an exact zero and we do not. \"α̇ dropped\" is the same model with");
-    d.line("`--param pitch_rate_aero=0` (MODEL-NOTES 5), which turns out to be much closer to what the thesis computed.");
+    d.line(
+        "`--param pitch_rate_aero=0` (MODEL-NOTES 5), which turns out to be much closer to what the thesis computed.",
+    );
     d.line("");
 
     // Trim.
@@ -368,7 +374,13 @@ pub fn report() -> Result<String> {
         let t = trim_with(&m1.avg, speed, Unknowns::PitchAndStroke)?;
         let ss = linearize(&m1.avg, &t);
         let label = format!("Model 1 at {speed} m/s (θ = {:.1}°)", t.state[2].to_degrees());
-        svd_rows(&mut d, &label, &thesis, &dc_svd(&ss)?.sigma, "also a different forward-flight trim (the thesis does not give its trim)");
+        svd_rows(
+            &mut d,
+            &label,
+            &thesis,
+            &dc_svd(&ss)?.sigma,
+            "also a different forward-flight trim (the thesis does not give its trim)",
+        );
     }
     d.line("");
 
@@ -382,14 +394,30 @@ pub fn report() -> Result<String> {
     p12.set("hinge_offset", 0.012)?;
     let c12 = case(p12, Model::M1, Order::First)?;
     pole_rows(&mut d, &TABLE_4_5, &c12.ss.poles(), &|_| WHY_STABILITY);
-    d.line("Table 4.6's crossover columns come from closed-loop designs (issue 3, not yet built); its `q` amplitude is");
+    d.line(
+        "Table 4.6's crossover columns come from closed-loop designs (issue 3, not yet built); its `q` amplitude is",
+    );
     d.line("from closed-loop runs. Beside them: our open-loop unstable pair and the largest `|q|` of the periodic");
     d.line("model over the first three beats from the trim (the wing-beat ripple, which is what shrinks with `l₁`).");
     d.line("");
     let sweep = hinge_offset_sweep(base, Model::M1, hawkmoth::averaging::DEFAULT_NODES)?;
-    d.header(&["fraction of l₁", "thesis input ω_c", "thesis output ω_c", "thesis max q", "our unstable pair", "our max |q| (3 beats)"]);
+    d.header(&[
+        "fraction of l₁",
+        "thesis input ω_c",
+        "thesis output ω_c",
+        "thesis max q",
+        "our unstable pair",
+        "our max |q| (3 beats)",
+    ]);
     for (row, p) in TABLE_4_6.iter().zip(sweep.iter()) {
-        d.row(&[format!("{:.1}", row.0), row.1.into(), row.2.into(), row.3.into(), unstable(p), format!("{:.2}", p.max_abs_q_3_beats)]);
+        d.row(&[
+            format!("{:.1}", row.0),
+            row.1.into(),
+            row.2.into(),
+            row.3.into(),
+            unstable(p),
+            format!("{:.2}", p.max_abs_q_3_beats),
+        ]);
     }
     d.line("");
     d.line("## Body inertia (Table 4.7)");
@@ -462,7 +490,12 @@ pub fn report() -> Result<String> {
          equation includes it, and dropping it makes hover far more unstable (table above).",
         m1.ss.a[3][3] / EQ_4_8_A[3][3]
     ));
-    let ratios = [m1.ss.a[3][1] / EQ_4_8_A[3][1], m1.ss.b[3][2] / EQ_4_8_B[3][2], a0[3][1] / EQ_4_8_A[3][1], b0[3][2] / EQ_4_8_B[3][2]];
+    let ratios = [
+        m1.ss.a[3][1] / EQ_4_8_A[3][1],
+        m1.ss.b[3][2] / EQ_4_8_B[3][2],
+        a0[3][1] / EQ_4_8_A[3][1],
+        b0[3][2] / EQ_4_8_B[3][2],
+    ];
     let (lo, hi) = ratios.iter().fold((f64::MAX, f64::MIN), |(l, h), &r| (l.min(r), h.max(r)));
     d.line(&format!(
         "- `M_w` and `M_α₀` stay {lo:.1}–{hi:.1} times the thesis's in both variants. Both are moments of horizontal forces \

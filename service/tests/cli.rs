@@ -1,0 +1,170 @@
+//! The `hawkmoth` command line, run as a user would.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn hawkmoth(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hawkmoth")).args(args).output().expect("binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = hawkmoth(args);
+    assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn every_subcommand_has_help() {
+    for sub in ["trim", "linearize", "simulate", "sweep", "params", "reproduce"] {
+        let out = hawkmoth(&[sub, "--help"]);
+        assert!(out.status.success(), "{sub} --help");
+        assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"), "{sub}");
+    }
+}
+
+#[test]
+fn trim_json_has_the_documented_shape() {
+    let v = json(&["trim", "--json"]);
+    assert_eq!(v["model"], "m1");
+    for k in ["u", "w", "theta_deg", "q"] {
+        assert!(v["state"][k].is_number(), "state.{k}");
+    }
+    for k in ["phi_0_deg", "alpha_m_deg", "alpha_0_deg"] {
+        assert!(v["controls"][k].is_number(), "controls.{k}");
+    }
+    assert!(v["residual"].as_f64().unwrap() < 1e-9);
+    assert!((v["state"]["theta_deg"].as_f64().unwrap() - 90.0).abs() < 1e-12);
+    let am = v["controls"]["alpha_m_deg"].as_f64().unwrap();
+    assert!((20.0..32.0).contains(&am), "alpha_m {am}");
+}
+
+#[test]
+fn trim_in_forward_flight() {
+    let v = json(&["trim", "--speed", "1.0", "--json"]);
+    assert_eq!(v["state"]["w"].as_f64().unwrap(), 1.0);
+    let v = json(&["trim", "--speed", "2.0", "--free-pitch", "--json"]);
+    assert!(v["state"]["theta_deg"].as_f64().unwrap() < 89.0, "the body tilts forward");
+    let out = hawkmoth(&["trim", "--speed", "2.0"]);
+    assert!(!out.status.success() && stderr(&out).contains("did not converge"));
+}
+
+#[test]
+fn linearize_json_has_the_documented_shape() {
+    let v = json(&["linearize", "--model", "m2", "--json"]);
+    assert_eq!(v["states"], serde_json::json!(["u", "w", "theta", "q"]));
+    assert_eq!(v["inputs"], serde_json::json!(["phi_0", "alpha_m", "alpha_0"]));
+    assert_eq!(v["outputs"], serde_json::json!(["u", "w", "theta"]));
+    assert_eq!(v["A"].as_array().unwrap().len(), 4);
+    assert_eq!(v["B"][0].as_array().unwrap().len(), 3);
+    assert_eq!(v["C"].as_array().unwrap().len(), 3);
+    assert_eq!(v["D"][2].as_array().unwrap().len(), 3);
+    let poles = v["poles"].as_array().unwrap();
+    assert_eq!(poles.len(), 4);
+    for p in poles {
+        for k in ["re", "im", "damping", "wn"] {
+            assert!(p[k].is_number());
+        }
+    }
+    assert!(v["operating_point"]["controls"]["alpha_m_deg"].is_number());
+    // Same trim as `trim`.
+    let t = json(&["trim", "--model", "m2", "--json"]);
+    assert_eq!(v["operating_point"]["controls"], t["controls"]);
+    let v2 = json(&["linearize", "--order", "2", "--json"]);
+    assert_eq!(v2["order"], 2);
+}
+
+#[test]
+fn bad_parameters_exit_2_with_a_one_line_message_naming_them() {
+    for (arg, name) in [
+        ("body_mass=-1", "body_mass"),
+        ("body_inertia_y=nan", "body_inertia_y"),
+        ("wing_mass=inf", "wing_mass"),
+        ("frequency_hz=0", "frequency_hz"),
+        ("flap_amplitude_deg=95", "flap_amplitude_deg"),
+        ("hinge_offset=abc", "hinge_offset"),
+        ("no_such_thing=1", "no_such_thing"),
+    ] {
+        let out = hawkmoth(&["trim", "--param", arg]);
+        assert_eq!(out.status.code(), Some(2), "{arg}");
+        let e = stderr(&out);
+        assert!(e.contains(name), "{arg}: {e}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{arg}: {e}");
+    }
+    let out = hawkmoth(&["linearize", "--order", "3"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = hawkmoth(&["simulate", "--duration", "-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = hawkmoth(&["simulate", "--duration", "1e9"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn simulate_writes_csv_and_reports_divergence() {
+    let out = hawkmoth(&["simulate", "--duration", "0.1", "--decimate", "10"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("time,u,w,theta,q,phi,alpha"));
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|c| c.parse().unwrap()).collect()).collect();
+    assert_eq!(rows.len(), 31, "0.1 s = 3 beats × 100 steps / 10 + the initial sample");
+    assert!(rows.iter().flatten().all(|v| v.is_finite()));
+
+    let out = hawkmoth(&["simulate", "--fidelity", "averaged", "--duration", "0.1", "--decimate", "50"]);
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("time,u,w,theta,q\n"));
+
+    // The linear open-loop model grows without bound: the run stops, says when, and exits 3.
+    let out =
+        hawkmoth(&["simulate", "--fidelity", "linear", "--duration", "30", "--perturb", "w=0.01", "--decimate", "100"]);
+    assert_eq!(out.status.code(), Some(3), "{}", stderr(&out));
+    assert!(stderr(&out).contains("diverged at t ="));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(!text.contains("NaN") && !text.contains("inf"));
+}
+
+#[test]
+fn sweeps_run() {
+    let v = json(&["sweep", "body-inertia", "--json"]);
+    let pts = v["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 4);
+    // Table 4.7's trend: the unstable pair slows down as the inertia grows.
+    let wn: Vec<f64> = pts
+        .iter()
+        .map(|p| {
+            p["poles"].as_array().unwrap().iter().find(|z| z["re"].as_f64().unwrap() > 0.0).unwrap()["wn"]
+                .as_f64()
+                .unwrap()
+        })
+        .collect();
+    assert!(wn.windows(2).all(|w| w[1] < w[0]), "{wn:?}");
+    let v = json(&["sweep", "hinge-offset", "--json"]);
+    assert_eq!(v["points"].as_array().unwrap().len(), 11);
+}
+
+#[test]
+fn params_lists_every_name_the_issue_requires() {
+    let v = json(&["params", "--json"]);
+    let names: Vec<&str> = v.as_array().unwrap().iter().map(|r| r["name"].as_str().unwrap()).collect();
+    for n in [
+        "hinge_offset",
+        "body_inertia_y",
+        "wing_mass",
+        "body_mass",
+        "air_density",
+        "frequency_hz",
+        "flap_amplitude_deg",
+        "stroke_plane_deg",
+    ] {
+        assert!(names.contains(&n), "{n}");
+    }
+}
+
+#[test]
+fn committed_reproduction_report_is_current() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/reproduction.md");
+    let out = hawkmoth(&["reproduce", "--check", "--output", path]);
+    assert!(out.status.success(), "{}", stderr(&out));
+}
