@@ -68,6 +68,27 @@ pub enum Error {
         /// The rule it broke.
         expected: &'static str,
     },
+    /// The Riccati equation has no stabilising solution, or the solver could not find it.
+    #[error("no stabilising Riccati solution: {reason}")]
+    NoStabilizingSolution {
+        /// What was found (uncontrollable mode, undetectable mode, no convergence, ...).
+        reason: String,
+    },
+    /// A weight of an LQ design is unusable.
+    #[error("bad LQ weight `{name}[{index}]` = {value}: {expected}")]
+    BadWeight {
+        /// `Q` or `R`.
+        name: &'static str,
+        /// Position on the diagonal.
+        index: usize,
+        /// The rejected value.
+        value: f64,
+        /// The rule it broke.
+        expected: &'static str,
+    },
+    /// A design request that no weight choice can meet.
+    #[error("design target not reachable: {0}")]
+    Unreachable(String),
     /// A linear-algebra step failed (singular matrix and the like).
     #[error("numerical failure: {0}")]
     Numerical(&'static str),

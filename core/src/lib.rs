@@ -22,12 +22,14 @@
 
 pub mod aero;
 pub mod averaging;
+pub mod control;
 pub mod dynamics;
 mod error;
 pub mod frames;
 pub mod kinematics;
 pub mod linearize;
 pub mod params;
+pub mod scenario;
 pub mod sim;
 pub mod studies;
 pub mod trim;

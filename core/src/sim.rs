@@ -105,7 +105,7 @@ pub fn dopri5<const N: usize>(
 }
 
 /// Which model a simulation integrates.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Fidelity {
     /// The time-periodic nonlinear model (Model 1 or 2).
@@ -114,6 +114,17 @@ pub enum Fidelity {
     Averaged,
     /// The linearised averaged model about the trim.
     Linear,
+}
+
+impl Fidelity {
+    /// `"periodic"`, `"averaged"` or `"linear"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Fidelity::Periodic => "periodic",
+            Fidelity::Averaged => "averaged",
+            Fidelity::Linear => "linear",
+        }
+    }
 }
 
 impl std::str::FromStr for Fidelity {

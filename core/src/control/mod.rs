@@ -1,0 +1,11 @@
+//! LQ-servo control of the averaged linear model (chapter 5): the Riccati solver, the servo design with
+//! integrators on the tracked outputs (Fig. 5.1), its loop maps and singular values (Figs. 5.2–5.9), and
+//! the weight search that produces design families (Tables 5.1, 5.4).
+
+pub mod care;
+pub mod design;
+pub mod loops;
+pub mod servo;
+
+pub use care::{solve_care, CareSolution};
+pub use servo::{design_servo, ServoDesign, Weights};

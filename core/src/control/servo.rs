@@ -1,0 +1,158 @@
+//! The LQ servo of Fig. 5.1: the plant `ẋ = Ax + Bu` augmented with `ż = r − Cx` (integrals of the
+//! tracking errors of `y = [u, w, θ]`), and the state feedback `u = −K_x x − K_z z` that minimises
+//! `∫ ([x; z]ᵀ Q [x; z] + uᵀ R u) dt` (eq. 5.1) with diagonal `Q` (7) and `R` (3).
+
+use super::care::solve_care;
+use crate::error::{Error, Result};
+use crate::linearize::{Pole, StateSpace};
+use nalgebra::{DMatrix, DVector};
+use serde::{Deserialize, Serialize};
+
+/// Diagonal LQ weights: `q` on `[u, w, θ, q, ∫e_u, ∫e_w, ∫e_θ]`, `r` on `[φ₀, α_m, α₀]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Weights {
+    /// State and integrator weights (≥ 0).
+    pub q: [f64; 7],
+    /// Control weights (> 0).
+    pub r: [f64; 3],
+}
+
+impl Default for Weights {
+    /// The project's default hover design: on Model 1 its input crossover is 49 rad/s, near the thesis's
+    /// chosen 48 rad/s design of section 5.1 (`docs/model.md`).
+    fn default() -> Self {
+        Weights { q: [1.0, 1.0, 10.0, 0.01, 100.0, 100.0, 300.0], r: [100.0, 100.0, 100.0] }
+    }
+}
+
+impl Weights {
+    /// Checks that every weight is finite, `Q ≥ 0`, `R > 0`.
+    pub fn validate(&self) -> Result<()> {
+        for (i, &v) in self.q.iter().enumerate() {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::BadWeight { name: "Q", index: i, value: v, expected: "must be finite and >= 0" });
+            }
+        }
+        for (i, &v) in self.r.iter().enumerate() {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::BadWeight { name: "R", index: i, value: v, expected: "must be finite and > 0" });
+            }
+        }
+        Ok(())
+    }
+
+    /// From slices (for CLI and service input), checking the lengths.
+    pub fn from_slices(q: &[f64], r: &[f64]) -> Result<Self> {
+        if q.len() != 7 {
+            return Err(Error::BadWeight {
+                name: "Q",
+                index: q.len(),
+                value: f64::NAN,
+                expected: "Q needs exactly 7 entries",
+            });
+        }
+        if r.len() != 3 {
+            return Err(Error::BadWeight {
+                name: "R",
+                index: r.len(),
+                value: f64::NAN,
+                expected: "R needs exactly 3 entries",
+            });
+        }
+        let w = Weights { q: std::array::from_fn(|i| q[i]), r: std::array::from_fn(|i| r[i]) };
+        w.validate()?;
+        Ok(w)
+    }
+}
+
+/// A designed LQ servo.
+#[derive(Debug, Clone, Serialize)]
+pub struct ServoDesign {
+    /// The weights.
+    pub weights: Weights,
+    /// The plant it was designed on.
+    #[serde(skip)]
+    pub plant: StateSpace,
+    /// `A_aug = [[A, 0], [−C, 0]]` (7×7), row-major.
+    pub a_aug: Vec<Vec<f64>>,
+    /// `B_aug = [[B], [0]]` (7×3), row-major.
+    pub b_aug: Vec<Vec<f64>>,
+    /// `K = [K_x, K_z]` (3×7), row-major; `u = −K [x; z]`.
+    pub k: [[f64; 7]; 3],
+    /// Relative residual of the Riccati equation.
+    pub riccati_residual: f64,
+    /// Poles of `A_aug − B_aug K`, sorted by real part.
+    pub closed_loop_poles: Vec<Pole>,
+}
+
+/// The augmented matrices of Fig. 5.1.
+pub fn augment(ss: &StateSpace) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut a = DMatrix::<f64>::zeros(7, 7);
+    let mut b = DMatrix::<f64>::zeros(7, 3);
+    for i in 0..4 {
+        for j in 0..4 {
+            a[(i, j)] = ss.a[i][j];
+        }
+        for j in 0..3 {
+            b[(i, j)] = ss.b[i][j];
+        }
+    }
+    for i in 0..3 {
+        for j in 0..4 {
+            a[(4 + i, j)] = -ss.c[i][j];
+        }
+    }
+    (a, b)
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
+}
+
+/// Designs the LQ servo for a linear plant.
+pub fn design_servo(ss: &StateSpace, w: &Weights) -> Result<ServoDesign> {
+    w.validate()?;
+    let (a, b) = augment(ss);
+    let q = DMatrix::from_diagonal(&DVector::from_column_slice(&w.q));
+    let r = DMatrix::from_diagonal(&DVector::from_column_slice(&w.r));
+    let sol = solve_care(&a, &b, &q, &r)?;
+    let k: [[f64; 7]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| sol.k[(i, j)]));
+    let mut poles: Vec<Pole> = sol.closed_loop.iter().map(|&(re, im)| Pole::new(re, im)).collect();
+    poles.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+    Ok(ServoDesign {
+        weights: *w,
+        plant: ss.clone(),
+        a_aug: rows(&a),
+        b_aug: rows(&b),
+        k,
+        riccati_residual: sol.residual,
+        closed_loop_poles: poles,
+    })
+}
+
+impl ServoDesign {
+    /// Smallest damping ratio of the closed-loop poles.
+    pub fn min_damping(&self) -> f64 {
+        self.closed_loop_poles.iter().map(|p| p.damping).fold(f64::INFINITY, f64::min)
+    }
+
+    /// The correction `δu = −K_x δx − K_z z`.
+    #[inline]
+    pub fn control(&self, dx: &[f64; 4], z: &[f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|i| {
+            -(0..4).map(|j| self.k[i][j] * dx[j]).sum::<f64>() - (0..3).map(|j| self.k[i][4 + j] * z[j]).sum::<f64>()
+        })
+    }
+
+    /// Closed-loop matrices `(A_cl, B_r)` with `r` as input: `A_cl = A_aug − B_aug K`, `B_r = [0; I]`.
+    pub fn closed_loop(&self) -> (DMatrix<f64>, DMatrix<f64>) {
+        let a = DMatrix::from_fn(7, 7, |i, j| self.a_aug[i][j]);
+        let b = DMatrix::from_fn(7, 3, |i, j| self.b_aug[i][j]);
+        let k = DMatrix::from_fn(3, 7, |i, j| self.k[i][j]);
+        let mut br = DMatrix::zeros(7, 3);
+        for i in 0..3 {
+            br[(4 + i, i)] = 1.0;
+        }
+        (a - b * k, br)
+    }
+}

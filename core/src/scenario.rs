@@ -1,0 +1,254 @@
+//! Closed-loop scenarios (section 5.1, Figs. 5.10–5.31): an LQ servo designed on one model's averaged
+//! linearisation flies the linear, the averaged or the time-periodic model of another (or the same) model.
+//!
+//! The wing stroke is the controller's trim plus the servo correction, recomputed at every integration
+//! stage. Commands are clamped to [`ControlLimits`] (MODEL-NOTES 13); while any command sits on a limit the
+//! integrators are frozen (conditional integration, the simplest anti-windup), and the run reports when and
+//! for how long each command was limited. A run that leaves the model's domain (the limits of
+//! [`crate::sim::LIMITS`], or a pitch more than 90° from trim) stops and reports when and where.
+
+use crate::averaging::Averaged;
+use crate::control::ServoDesign;
+use crate::dynamics::State;
+use crate::error::{Error, Result};
+use crate::linearize::StateSpace;
+use crate::params::Controls;
+use crate::sim::{rk4_step, Fidelity, LIMITS, MAX_STEPS};
+use serde::Serialize;
+
+/// Where the stroke commands are clamped (rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ControlLimits {
+    /// Lower limits of `[φ₀, α_m, α₀]`.
+    pub lower: Controls,
+    /// Upper limits.
+    pub upper: Controls,
+}
+
+impl Default for ControlLimits {
+    /// `|φ₀| ≤ 30°`, `5° ≤ α_m ≤ 70°`, `|α₀| ≤ 30°`: inside the stroke parametrisation's domain.
+    fn default() -> Self {
+        let d = f64::to_radians;
+        ControlLimits { lower: [d(-30.0), d(5.0), d(-30.0)], upper: [d(30.0), d(70.0), d(30.0)] }
+    }
+}
+
+/// One closed-loop run's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scenario {
+    /// Step commands at `t = 0` in `[u (m/s), w (m/s), θ (rad)]`, deviations from the operating point.
+    pub references: [f64; 3],
+    /// Simulated time (s).
+    pub duration: f64,
+    /// RK4 steps per wing beat.
+    pub steps_per_beat: usize,
+    /// Keep every `decimate`-th step.
+    pub decimate: usize,
+    /// Command limits.
+    pub limits: ControlLimits,
+}
+
+impl Scenario {
+    /// A step of `references` for `duration` s at 100 steps per beat, every 10th step kept.
+    pub fn step(references: [f64; 3], duration: f64) -> Self {
+        Scenario { references, duration, steps_per_beat: 100, decimate: 10, limits: ControlLimits::default() }
+    }
+}
+
+/// One sample: deviations from the controller's operating point (SI, radians).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ClosedLoopSample {
+    /// Time (s).
+    pub t: f64,
+    /// `[u, w, θ, q]` minus the operating state.
+    pub x: [f64; 4],
+    /// Applied `[φ₀, α_m, α₀]` minus the controller's trim.
+    pub u: [f64; 3],
+    /// References `[u, w, θ]`.
+    pub r: [f64; 3],
+}
+
+/// Time spent on a command limit.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Saturation {
+    /// First time the command was on a limit (s).
+    pub first: Option<f64>,
+    /// Total time on a limit (s).
+    pub duration: f64,
+}
+
+/// The result of a closed-loop run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClosedLoopRun {
+    /// Which plant model integrated.
+    pub fidelity: Fidelity,
+    /// Samples up to the end, or to the last good state before a divergence.
+    pub samples: Vec<ClosedLoopSample>,
+    /// `Some(Error::Diverged)` if the run left the model's domain.
+    #[serde(skip)]
+    pub diverged: Option<Error>,
+    /// Saturation of `[φ₀, α_m, α₀]`.
+    pub saturation: [Saturation; 3],
+}
+
+impl ClosedLoopRun {
+    /// Mean of each state deviation over the last `window` seconds (a wing-beat multiple smooths the ripple).
+    pub fn final_mean(&self, window: f64) -> Option<[f64; 4]> {
+        let end = self.samples.last()?.t;
+        let tail: Vec<_> = self.samples.iter().filter(|s| s.t > end - window).collect();
+        if tail.is_empty() {
+            return None;
+        }
+        Some(std::array::from_fn(|i| tail.iter().map(|s| s.x[i]).sum::<f64>() / tail.len() as f64))
+    }
+}
+
+/// The closed loop as a 7-state ODE `[x, z]`.
+struct Loop<'a> {
+    controller: &'a ServoDesign,
+    op_state: State,
+    op_controls: Controls,
+    limits: ControlLimits,
+    r: [f64; 3],
+}
+
+impl Loop<'_> {
+    /// Applied controls and whether any is clamped.
+    #[inline]
+    fn controls(&self, x: &[f64; 7]) -> (Controls, bool) {
+        let dx: [f64; 4] = std::array::from_fn(|i| x[i] - self.op_state[i]);
+        let z = [x[4], x[5], x[6]];
+        let du = self.controller.control(&dx, &z);
+        let mut clamped = false;
+        let u = std::array::from_fn(|i| {
+            let v = self.op_controls[i] + du[i];
+            let c = v.clamp(self.limits.lower[i], self.limits.upper[i]);
+            clamped |= c != v;
+            c
+        });
+        (u, clamped)
+    }
+
+    #[inline]
+    fn field(&self, x: &[f64; 7], plant_rhs: impl Fn(&State, &Controls) -> State) -> [f64; 7] {
+        let (u, clamped) = self.controls(x);
+        let xs = [x[0], x[1], x[2], x[3]];
+        let f = plant_rhs(&xs, &u);
+        let mut out = [0.0; 7];
+        out[..4].copy_from_slice(&f);
+        if !clamped {
+            // ż = r − C δx with C selecting [u, w, θ].
+            for i in 0..3 {
+                out[4 + i] = self.r[i] - (x[i] - self.op_state[i]);
+            }
+        }
+        out
+    }
+}
+
+fn validate(s: &Scenario, period: f64) -> Result<usize> {
+    let bad = |name, value, expected| Err(Error::BadSetting { name, value, expected });
+    if !(s.duration.is_finite() && s.duration > 0.0) {
+        return bad("duration", s.duration, "must be finite and > 0");
+    }
+    if s.steps_per_beat < 4 {
+        return bad("steps_per_beat", s.steps_per_beat as f64, "must be >= 4");
+    }
+    if s.decimate == 0 {
+        return bad("decimate", 0.0, "must be >= 1");
+    }
+    for (i, &r) in s.references.iter().enumerate() {
+        let lim = if i == 2 { 1.0 } else { 5.0 };
+        if !(r.is_finite() && r.abs() <= lim) {
+            return bad("command", r, "commands must be finite, |u|, |w| <= 5 m/s, |theta| <= 1 rad");
+        }
+    }
+    let steps = (s.duration / period * s.steps_per_beat as f64).round();
+    if steps > MAX_STEPS as f64 {
+        return bad("duration", s.duration, "too many steps (limit 5e7)");
+    }
+    Ok((steps as usize).max(1))
+}
+
+/// Runs one closed-loop scenario. `plant` is the model flown (its averaged field and time-periodic
+/// field), `plant_linear` its linearisation (for [`Fidelity::Linear`]), `controller` the servo and its
+/// operating point. The periodic model starts on its orbit through the operating point
+/// ([`Averaged::periodic_start`]); the others start at the operating point.
+pub fn run_closed_loop(
+    fidelity: Fidelity,
+    plant: &Averaged,
+    plant_linear: &StateSpace,
+    controller: &ServoDesign,
+    s: &Scenario,
+) -> Result<ClosedLoopRun> {
+    let period = plant.plant().period();
+    let n = validate(s, period)?;
+    let op = controller.plant.operating_point;
+    let lp = Loop { controller, op_state: op.state, op_controls: op.controls, limits: s.limits, r: s.references };
+    let lin_op = plant_linear.operating_point;
+    let x0 = match fidelity {
+        Fidelity::Periodic => plant.periodic_start(&op.state, &op.controls)?,
+        _ => op.state,
+    };
+    let field = |t: f64, x: &[f64; 7]| -> [f64; 7] {
+        match fidelity {
+            Fidelity::Periodic => lp.field(x, |xs, u| plant.plant().rhs(t, xs, u)),
+            Fidelity::Averaged => lp.field(x, |xs, u| plant.rhs(xs, u)),
+            Fidelity::Linear => lp.field(x, |xs, u| {
+                let dx: State = std::array::from_fn(|i| xs[i] - lin_op.state[i]);
+                let du: Controls = std::array::from_fn(|i| u[i] - lin_op.controls[i]);
+                plant_linear.rhs(&dx, &du)
+            }),
+        }
+    };
+    // The averaged and linear models are autonomous and smooth: they take a tenth of the periodic steps,
+    // and keep a tenth as many, so all fidelities sample the same instants when both counts divide by 10.
+    let (n, steps_per_beat, decimate) = if fidelity != Fidelity::Periodic
+        && s.steps_per_beat % 10 == 0
+        && s.decimate % 10 == 0
+        && s.steps_per_beat >= 40
+    {
+        (n / 10, s.steps_per_beat / 10, s.decimate / 10)
+    } else {
+        (n, s.steps_per_beat, s.decimate)
+    };
+    let h = period / steps_per_beat as f64;
+    let mut x = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0, 0.0];
+    let sample = |t: f64, x: &[f64; 7]| {
+        let (u, _) = lp.controls(x);
+        ClosedLoopSample {
+            t,
+            x: std::array::from_fn(|i| x[i] - op.state[i]),
+            u: std::array::from_fn(|i| u[i] - op.controls[i]),
+            r: s.references,
+        }
+    };
+    let mut samples = Vec::with_capacity(n / decimate + 2);
+    samples.push(sample(0.0, &x));
+    let mut sat = [Saturation::default(); 3];
+    let mut diverged = None;
+    for k in 0..n {
+        let t = k as f64 * h;
+        let next = rk4_step(&field, t, &x, h);
+        let t1 = (k + 1) as f64 * h;
+        let bounded = next[..4].iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l)
+            && next[4..].iter().all(|v| v.is_finite())
+            && (next[2] - op.state[2]).abs() <= std::f64::consts::FRAC_PI_2;
+        if !bounded {
+            diverged = Some(Error::Diverged { time: t1, state: next[..4].to_vec() });
+            break;
+        }
+        x = next;
+        let (u, _) = lp.controls(&x);
+        for i in 0..3 {
+            if u[i] <= s.limits.lower[i] || u[i] >= s.limits.upper[i] {
+                sat[i].first.get_or_insert(t1);
+                sat[i].duration += h;
+            }
+        }
+        if (k + 1) % decimate == 0 || k + 1 == n {
+            samples.push(sample(t1, &x));
+        }
+    }
+    Ok(ClosedLoopRun { fidelity, samples, diverged, saturation: sat })
+}
