@@ -29,6 +29,7 @@ pub mod frames;
 pub mod kinematics;
 pub mod linearize;
 pub mod params;
+pub mod robustness;
 pub mod scenario;
 pub mod sim;
 pub mod studies;

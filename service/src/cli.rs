@@ -67,7 +67,8 @@ impl From<std::io::Error> for CliError {
     }
 }
 
-type Result<T> = std::result::Result<T, CliError>;
+/// Result of a command.
+pub type Result<T> = std::result::Result<T, CliError>;
 
 /// Modelling and control of a hovering flapping-wing micro air vehicle (hawkmoth).
 #[derive(Debug, Parser)]
@@ -82,18 +83,21 @@ pub struct Cli {
 pub struct ModelArgs {
     /// Equations of motion: m1 (body only) or m2 (body with wing inertia).
     #[arg(long, value_enum, default_value = "m1")]
-    model: ModelArg,
+    pub model: ModelArg,
     /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable.
     /// Names: hinge_offset, body_inertia_y, wing_mass, body_mass, air_density, frequency_hz,
     /// flap_amplitude_deg, stroke_plane_deg, wing_span, wing_chord, r2_hat, body_forces, ...
     /// (`hawkmoth params` lists them all).
     #[arg(long = "param", value_name = "NAME=VALUE")]
-    params: Vec<String>,
+    pub params: Vec<String>,
 }
 
+/// `--model` values.
 #[derive(Debug, Clone, Copy, ValueEnum)]
-enum ModelArg {
+pub enum ModelArg {
+    /// Model 1.
     M1,
+    /// Model 2.
     M2,
 }
 
@@ -204,6 +208,73 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// LQ-servo design on the averaged hover model (section 5.1): gains, closed-loop poles, crossovers.
+    Lqr {
+        #[command(flatten)]
+        model: ModelArgs,
+        #[command(flatten)]
+        weights: crate::control_cmds::WeightArgs,
+        /// Search the pitch and integrator weights for this input crossover (rad/s) instead of using
+        /// the weights as given (Table 5.1's design families).
+        #[arg(long)]
+        crossover: Option<f64>,
+        /// Write the singular values of every loop map (Figs. 5.2–5.9) to this .json or .csv file.
+        #[arg(long)]
+        loops: Option<PathBuf>,
+        /// Plot those singular values to this .svg file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Closed-loop step commands on the linear, averaged and/or time-periodic model (Figs. 5.10–5.31).
+    /// Exits 3 if a run diverges (its samples up to then are written).
+    Scenario {
+        #[command(flatten)]
+        model: ModelArgs,
+        #[command(flatten)]
+        weights: crate::control_cmds::WeightArgs,
+        /// Step command NAME=VALUE with NAME in u, w (m/s), theta_deg. Repeatable.
+        #[arg(long = "command", value_name = "NAME=VALUE")]
+        commands: Vec<String>,
+        /// linear, averaged, periodic or all.
+        #[arg(long, default_value = "all")]
+        fidelity: String,
+        /// Simulated time (s).
+        #[arg(long, default_value_t = 5.0)]
+        duration: f64,
+        /// Model the controller is designed on (default: the flown model).
+        #[arg(long, value_enum)]
+        controller_model: Option<ModelArg>,
+        /// RK4 steps per wing beat (periodic model; the others take a tenth).
+        #[arg(long, default_value_t = 100)]
+        steps_per_beat: usize,
+        /// Write every N-th step.
+        #[arg(long, default_value_t = 10)]
+        decimate: usize,
+        /// CSV output file, or - for standard output.
+        #[arg(long, default_value = "-")]
+        csv: String,
+        /// Plot the runs to this .svg file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+    /// Closed-loop studies: speed (largest step followed), wing-mass (when the Model 1 controller fails on
+    /// Model 2), bandwidth (where averaging stops being valid).
+    Study {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// speed, wing-mass or bandwidth.
+        #[arg(value_enum)]
+        study: crate::control_cmds::StudyArg,
+        /// Plot to this .svg file (bandwidth study).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// List every parameter with its unit, default and description.
     Params {
         /// Print JSON.
@@ -221,7 +292,8 @@ enum Command {
     },
 }
 
-fn plant(m: &ModelArgs) -> Result<Plant> {
+/// Builds the plant of the model arguments.
+pub fn plant(m: &ModelArgs) -> Result<Plant> {
     let p = Params::with_overrides(&m.params)?;
     Ok(Plant::new(p, m.model.into())?)
 }
@@ -238,13 +310,14 @@ fn check_speed(speed: f64) -> Result<()> {
     }
 }
 
-fn print_json(v: &impl serde::Serialize) -> Result<()> {
+/// Pretty JSON on standard output.
+pub fn print_json(v: &impl serde::Serialize) -> Result<()> {
     let s = serde_json::to_string_pretty(v).map_err(|e| CliError::Other(e.to_string()))?;
     emit(&s)
 }
 
 /// Writes a line to standard output; a closed pipe (`| head`) becomes [`CliError::Closed`].
-fn emit(s: &str) -> Result<()> {
+pub fn emit(s: &str) -> Result<()> {
     let mut out = std::io::stdout().lock();
     Ok(writeln!(out, "{s}").and_then(|_| out.flush())?)
 }
@@ -333,6 +406,33 @@ pub fn run(cli: Cli) -> Result<()> {
                 emit(&output::SweepOut::new(p.model(), study_name(study), &points).text())
             }
         }
+        Command::Lqr { model, weights, crossover, loops, plot, json } => {
+            crate::control_cmds::lqr(&model, &weights, crossover, loops.as_deref(), plot.as_deref(), json)
+        }
+        Command::Scenario {
+            model,
+            weights,
+            commands,
+            fidelity,
+            duration,
+            controller_model,
+            steps_per_beat,
+            decimate,
+            csv,
+            plot,
+        } => crate::control_cmds::scenario(crate::control_cmds::ScenarioArgs {
+            model: &model,
+            weights: &weights,
+            commands: &commands,
+            fidelity: &fidelity,
+            duration,
+            controller_model: controller_model.map(Into::into),
+            steps_per_beat,
+            decimate,
+            csv: &csv,
+            plot: plot.as_deref(),
+        }),
+        Command::Study { model, study, plot, json } => crate::control_cmds::study(&model, study, plot.as_deref(), json),
         Command::Params { json } => {
             let rows = output::param_rows();
             if json {

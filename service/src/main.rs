@@ -4,7 +4,9 @@
 //! and a non-zero exit: 2 for bad input, 3 for a simulation that diverged, 1 for anything else.
 
 mod cli;
+mod control_cmds;
 mod output;
+mod plot;
 mod reproduce;
 
 use clap::Parser;

@@ -142,7 +142,7 @@ pub fn loop_maps(d: &ServoDesign, freqs: &[f64]) -> LoopMaps {
 
 /// The highest frequency at which `g(ω)` crosses `level` from above, refined by bisection in `log ω`.
 fn last_crossing(g: impl Fn(f64) -> f64, level: f64) -> Option<f64> {
-    let grid = log_grid(1e-2, 1e4, 241);
+    let grid = log_grid(1e-2, 1e5, 141);
     let mut found = None;
     for pair in grid.windows(2) {
         if g(pair[0]) >= level && g(pair[1]) < level {
@@ -161,9 +161,23 @@ fn last_crossing(g: impl Fn(f64) -> f64, level: f64) -> Option<f64> {
     Some((lo * hi).sqrt())
 }
 
+/// `L_i(jω)` alone (the hot path of the weight search).
+fn input_loop(d: &ServoDesign, w: f64) -> DMatrix<C64> {
+    let s = C64::new(0.0, w);
+    let a = DMatrix::from_fn(4, 4, |i, j| C64::new(d.plant.a[i][j], 0.0));
+    let b = DMatrix::from_fn(4, 3, |i, j| C64::new(d.plant.b[i][j], 0.0));
+    let px = inv(DMatrix::<C64>::identity(4, 4) * s - a) * b;
+    // K_fb = K_x − K_z C / s, with C selecting the first three states.
+    let kfb = DMatrix::from_fn(3, 4, |i, j| {
+        let kz = if j < 3 { C64::new(d.k[i][4 + j], 0.0) / s } else { C64::new(0.0, 0.0) };
+        C64::new(d.k[i][j], 0.0) - kz
+    });
+    kfb * px
+}
+
 /// Crossover of `σ_max(L_i)` (rad/s): Table 5.1's "L_u ω_c".
 pub fn input_crossover(d: &ServoDesign) -> Option<f64> {
-    last_crossing(|w| sigma(&at(d, w).l_i).0, 1.0)
+    last_crossing(|w| sigma(&input_loop(d, w)).0, 1.0)
 }
 
 /// Crossover of `σ_max(L_o)` (rad/s).
@@ -188,17 +202,18 @@ pub fn closed_loop_bandwidth(d: &ServoDesign) -> Option<f64> {
 }
 
 /// 2 % settling time (s) of the unit step responses `r_i → y_i`, the largest over the three channels,
-/// from the exact discretisation of the linear closed loop (1 ms steps, 60 s horizon).
+/// from the exact discretisation of the linear closed loop (2 ms steps, 30 s horizon; `None` if a
+/// response has not settled by then).
 pub fn settling_time(d: &ServoDesign) -> Option<f64> {
     let (acl, br) = d.closed_loop();
-    let dt = 1e-3;
+    let dt = 2e-3;
     let mut big = DMatrix::<f64>::zeros(10, 10);
     big.view_mut((0, 0), (7, 7)).copy_from(&(&acl * dt));
     big.view_mut((0, 7), (7, 3)).copy_from(&(&br * dt));
     let e = big.exp();
     let phi = e.view((0, 0), (7, 7)).into_owned();
     let gam = e.view((0, 7), (7, 3)).into_owned();
-    let steps = 60_000;
+    let steps = 15_000;
     let mut worst = 0.0f64;
     for ch in 0..3 {
         let mut x = nalgebra::DVector::<f64>::zeros(7);

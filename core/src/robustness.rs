@@ -1,0 +1,209 @@
+//! The closed-loop studies of chapter 5: how large a speed step the hover controller survives on the
+//! time-periodic model (section 5.1), how heavy the wings may be before the Model 1 controller fails on
+//! Model 2 (section 5.2), and the closed-loop bandwidth beyond which the periodic model is no longer
+//! stabilised although the averaged one is (sections 5.1, 5.5).
+//!
+//! "Survives" means: the run does not leave the model's domain, and over the last second the wing-beat
+//! mean of the commanded output is within 10 % of the command (plus 0.01 m/s) and the other outputs within
+//! 0.05 m/s and 0.05 rad of zero.
+
+use crate::averaging::Averaged;
+use crate::control::design::match_crossover;
+use crate::control::loops::{input_crossover, output_bandwidth};
+use crate::control::{design_servo, ServoDesign, Weights};
+use crate::dynamics::{Model, Plant};
+use crate::error::Result;
+use crate::linearize::{linearize, StateSpace};
+use crate::params::Params;
+use crate::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
+use crate::sim::Fidelity;
+use crate::trim::trim;
+use serde::Serialize;
+
+/// Length of every study run (s).
+pub const RUN_SECONDS: f64 = 5.0;
+
+/// Whether a run followed its step command (see the module docs).
+pub fn survived(run: &ClosedLoopRun, references: &[f64; 3]) -> bool {
+    if run.diverged.is_some() {
+        return false;
+    }
+    let Some(m) = run.final_mean(1.0) else { return false };
+    (0..3).all(|i| {
+        let r = references[i];
+        let tol = if r != 0.0 { 0.1 * r.abs() + 0.01 } else { 0.05 };
+        (m[i] - r).abs() <= tol
+    })
+}
+
+/// A plant to fly: its averaged field and its own linearisation at hover.
+pub struct Flown {
+    /// Averaged field (and the time-periodic plant inside).
+    pub avg: Averaged,
+    /// Linearisation about its hover trim.
+    pub linear: StateSpace,
+}
+
+/// Trims and linearises a plant at hover.
+pub fn flown(params: Params, model: Model) -> Result<Flown> {
+    let avg = Averaged::first(Plant::new(params, model)?);
+    let t = trim(&avg, 0.0)?;
+    let linear = linearize(&avg, &t);
+    Ok(Flown { avg, linear })
+}
+
+/// Designs the servo with `weights` on `model`'s averaged hover linearisation.
+pub fn hover_controller(params: Params, model: Model, weights: &Weights) -> Result<ServoDesign> {
+    design_servo(&flown(params, model)?.linear, weights)
+}
+
+fn step_survives(fid: Fidelity, plant: &Flown, c: &ServoDesign, refs: [f64; 3]) -> Result<bool> {
+    let s = Scenario { decimate: 10, ..Scenario::step(refs, RUN_SECONDS) };
+    Ok(survived(&run_closed_loop(fid, &plant.avg, &plant.linear, c, &s)?, &refs))
+}
+
+/// Largest value in `[lo, hi]` for which `ok` holds, by bisection assuming `ok(lo)`; `None` if `ok(lo)`
+/// fails, `hi` if `ok(hi)` holds.
+fn largest(lo: f64, hi: f64, iterations: usize, mut ok: impl FnMut(f64) -> Result<bool>) -> Result<Option<f64>> {
+    if !ok(lo)? {
+        return Ok(None);
+    }
+    if ok(hi)? {
+        return Ok(Some(hi));
+    }
+    let (mut a, mut b) = (lo, hi);
+    for _ in 0..iterations {
+        let m = 0.5 * (a + b);
+        if ok(m)? {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    Ok(Some(a))
+}
+
+/// Result of the speed study for one plant model.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpeedLimit {
+    /// Model flown.
+    pub plant_model: Model,
+    /// Largest step in `u` (m/s) followed on the periodic model (`None`: not even 0.01 m/s).
+    pub max_u_step: Option<f64>,
+    /// Largest step in `w` (m/s).
+    pub max_w_step: Option<f64>,
+}
+
+/// Section 5.1: the largest steps in `u` and `w` (up to 3 m/s, to 1 cm/s) that `controller` follows on the
+/// time-periodic model of `plant_model`.
+pub fn speed_study(
+    params: Params,
+    controller: &ServoDesign,
+    plant_model: Model,
+    progress: &mut dyn FnMut(&str),
+) -> Result<SpeedLimit> {
+    let plant = flown(params, plant_model)?;
+    let mut axis = |i: usize| {
+        largest(0.01, 3.0, 9, |v| {
+            let mut r = [0.0; 3];
+            r[i] = v;
+            progress(&format!("{} step {:.3} m/s", ["u", "w"][i], v));
+            step_survives(Fidelity::Periodic, &plant, controller, r)
+        })
+    };
+    Ok(SpeedLimit { plant_model, max_u_step: axis(0)?, max_w_step: axis(1)? })
+}
+
+/// Result of the wing-mass study.
+#[derive(Debug, Clone, Serialize)]
+pub struct WingMassLimit {
+    /// Step command used (m/s in u).
+    pub u_step: f64,
+    /// Largest mass of one wing, in % of the body mass, at which the Model 1 controller still flies the
+    /// periodic Model 2 (`None`: fails even with massless wings).
+    pub max_wing_mass_percent: Option<f64>,
+    /// Table 2.1's value, for reference (%).
+    pub nominal_percent: f64,
+}
+
+/// Section 5.2: the Model 1 hover controller on the periodic Model 2 with heavier and heavier wings
+/// (each wing 0…30 % of the body mass, to 0.1 %), following a 0.1 m/s step in `u`.
+pub fn wing_mass_study(
+    params: Params,
+    controller: &ServoDesign,
+    progress: &mut dyn FnMut(&str),
+) -> Result<WingMassLimit> {
+    let u_step = 0.1;
+    let nominal = 100.0 * params.vehicle.wing_mass / params.vehicle.body_mass;
+    let limit = largest(0.0, 30.0, 9, |pct| {
+        let mut p = params;
+        p.vehicle.wing_mass = pct / 100.0 * params.vehicle.body_mass;
+        progress(&format!("wing mass {pct:.2} % of body"));
+        match flown(p, Model::M2) {
+            Ok(plant) => step_survives(Fidelity::Periodic, &plant, controller, [u_step, 0.0, 0.0]),
+            Err(_) => Ok(false), // no hover trim: the wings are too heavy to hover with this stroke
+        }
+    })?;
+    Ok(WingMassLimit { u_step, max_wing_mass_percent: limit, nominal_percent: nominal })
+}
+
+/// One design of the bandwidth study.
+#[derive(Debug, Clone, Serialize)]
+pub struct BandwidthPoint {
+    /// Input crossover of the design (rad/s).
+    pub input_crossover: f64,
+    /// `−3 dB` bandwidth of `T_o` (rad/s).
+    pub output_bandwidth: Option<f64>,
+    /// Minimum closed-loop damping.
+    pub min_damping: f64,
+    /// Follows a 0.1 m/s `u` step on the averaged model.
+    pub averaged_ok: bool,
+    /// Follows it on the time-periodic model.
+    pub periodic_ok: bool,
+}
+
+/// Result of the bandwidth study.
+#[derive(Debug, Clone, Serialize)]
+pub struct BandwidthStudy {
+    /// Model flown (and designed on).
+    pub model: Model,
+    /// Flapping frequency ω (rad/s).
+    pub flapping_frequency: f64,
+    /// Designs with rising input crossover.
+    pub points: Vec<BandwidthPoint>,
+    /// Largest `T_o` bandwidth at which the periodic model is still stabilised (rad/s).
+    pub max_periodic_bandwidth: Option<f64>,
+}
+
+/// Sections 5.1/5.5: designs of rising input crossover (the default weights with `R` scaled), each flown
+/// on the averaged and the time-periodic model.
+pub fn bandwidth_study(
+    params: Params,
+    model: Model,
+    crossovers: &[f64],
+    progress: &mut dyn FnMut(&str),
+) -> Result<BandwidthStudy> {
+    let plant = flown(params, model)?;
+    let mut points = Vec::new();
+    for &wc in crossovers {
+        progress(&format!("input crossover {wc:.0} rad/s"));
+        let d = match match_crossover(&plant.linear, &Weights::default(), wc) {
+            Ok(d) => d,
+            Err(_) => continue,
+        };
+        let refs = [0.1, 0.0, 0.0];
+        points.push(BandwidthPoint {
+            input_crossover: input_crossover(&d).unwrap_or(wc),
+            output_bandwidth: output_bandwidth(&d),
+            min_damping: d.min_damping(),
+            averaged_ok: step_survives(Fidelity::Averaged, &plant, &d, refs)?,
+            periodic_ok: step_survives(Fidelity::Periodic, &plant, &d, refs)?,
+        });
+    }
+    let max_periodic_bandwidth = points
+        .iter()
+        .filter(|p| p.periodic_ok)
+        .filter_map(|p| p.output_bandwidth)
+        .fold(None, |m: Option<f64>, b| Some(m.map_or(b, |v| v.max(b))));
+    Ok(BandwidthStudy { model, flapping_frequency: params.stroke.omega(), points, max_periodic_bandwidth })
+}

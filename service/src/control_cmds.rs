@@ -1,0 +1,413 @@
+//! The control subcommands: `lqr`, `scenario`, `study`.
+
+use crate::cli::{emit, plant, print_json, CliError, ModelArgs, Result};
+use crate::plot::{write_svg, Panel, Series};
+use clap::{Args, ValueEnum};
+use hawkmoth::control::design::design_for_crossover;
+use hawkmoth::control::loops::{
+    closed_loop_bandwidth, input_crossover, log_grid, loop_maps, output_bandwidth, output_crossover, settling_time,
+    LoopMaps,
+};
+use hawkmoth::control::{design_servo, ServoDesign, Weights};
+use hawkmoth::dynamics::Model;
+use hawkmoth::linearize::Pole;
+use hawkmoth::robustness::{bandwidth_study, flown, speed_study, wing_mass_study};
+use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
+use hawkmoth::sim::Fidelity;
+use serde::Serialize;
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+
+/// `--q`, `--r`.
+#[derive(Debug, Args, Clone)]
+pub struct WeightArgs {
+    /// Diagonal of Q: 7 comma-separated weights on u, w, theta, q and the integrals of the u, w, theta
+    /// errors (default: the project's hover design, docs/model.md).
+    #[arg(long, value_name = "D1,...,D7")]
+    q: Option<String>,
+    /// Diagonal of R: 3 comma-separated weights on phi_0, alpha_m, alpha_0.
+    #[arg(long, value_name = "D1,D2,D3")]
+    r: Option<String>,
+}
+
+fn parse_list(name: &'static str, s: &str) -> Result<Vec<f64>> {
+    s.split(',')
+        .map(|v| {
+            v.trim().parse::<f64>().map_err(|_| {
+                CliError::Input(hawkmoth::Error::BadWeight {
+                    name,
+                    index: 0,
+                    value: f64::NAN,
+                    expected: "not a number",
+                })
+            })
+        })
+        .collect()
+}
+
+impl WeightArgs {
+    /// The weights, defaults where not given.
+    pub fn weights(&self) -> Result<Weights> {
+        let d = Weights::default();
+        let q = match &self.q {
+            Some(s) => parse_list("Q", s)?,
+            None => d.q.to_vec(),
+        };
+        let r = match &self.r {
+            Some(s) => parse_list("R", s)?,
+            None => d.r.to_vec(),
+        };
+        Ok(Weights::from_slices(&q, &r)?)
+    }
+}
+
+/// `hawkmoth lqr --json`.
+#[derive(Debug, Serialize)]
+struct LqrOut {
+    model: &'static str,
+    #[serde(rename = "Q")]
+    q: [f64; 7],
+    #[serde(rename = "R")]
+    r: [f64; 3],
+    #[serde(rename = "A_aug")]
+    a_aug: Vec<Vec<f64>>,
+    #[serde(rename = "B_aug")]
+    b_aug: Vec<Vec<f64>>,
+    #[serde(rename = "K")]
+    k: [[f64; 7]; 3],
+    closed_loop_poles: Vec<Pole>,
+    min_damping: f64,
+    settling_time_s: Option<f64>,
+    input_crossover_rad_s: Option<f64>,
+    output_crossover_rad_s: Option<f64>,
+    output_bandwidth_rad_s: Option<f64>,
+    reference_bandwidth_rad_s: Option<f64>,
+    riccati_residual: f64,
+}
+
+fn lqr_out(model: Model, d: &ServoDesign) -> LqrOut {
+    LqrOut {
+        model: model.name(),
+        q: d.weights.q,
+        r: d.weights.r,
+        a_aug: d.a_aug.clone(),
+        b_aug: d.b_aug.clone(),
+        k: d.k,
+        closed_loop_poles: d.closed_loop_poles.clone(),
+        min_damping: d.min_damping(),
+        settling_time_s: settling_time(d),
+        input_crossover_rad_s: input_crossover(d),
+        output_crossover_rad_s: output_crossover(d),
+        output_bandwidth_rad_s: output_bandwidth(d),
+        reference_bandwidth_rad_s: closed_loop_bandwidth(d),
+        riccati_residual: d.riccati_residual,
+    }
+}
+
+fn write_loops(path: &Path, maps: &LoopMaps) -> Result<()> {
+    let text = match path.extension().and_then(|e| e.to_str()) {
+        Some("json") => serde_json::to_string_pretty(maps).map_err(|e| CliError::Other(e.to_string()))?,
+        Some("csv") => {
+            let mut s = String::from("frequency_rad_s");
+            for m in &maps.maps {
+                s += &format!(",{0}_sigma_max,{0}_sigma_min", m.name);
+            }
+            s.push('\n');
+            for (k, w) in maps.frequencies.iter().enumerate() {
+                s += &format!("{w}");
+                for m in &maps.maps {
+                    s += &format!(",{},{}", m.sigma_max[k], m.sigma_min[k]);
+                }
+                s.push('\n');
+            }
+            s
+        }
+        _ => {
+            return Err(CliError::Input(hawkmoth::Error::BadSetting {
+                name: "loops",
+                value: f64::NAN,
+                expected: "give a path ending in .json or .csv",
+            }))
+        }
+    };
+    std::fs::write(path, text)?;
+    Ok(())
+}
+
+fn db(v: f64) -> f64 {
+    20.0 * v.log10()
+}
+
+/// `hawkmoth lqr`.
+pub fn lqr(
+    m: &ModelArgs,
+    w: &WeightArgs,
+    crossover: Option<f64>,
+    loops: Option<&Path>,
+    plot: Option<&Path>,
+    json: bool,
+) -> Result<()> {
+    let weights = w.weights()?;
+    let f = flown(*plant(m)?.params(), m.model.into())?;
+    let d = match crossover {
+        Some(wc) => design_for_crossover(&f.linear, &weights, wc, 0.5)?,
+        None => design_servo(&f.linear, &weights)?,
+    };
+    let maps = loop_maps(&d, &log_grid(1e-2, 1e4, 301));
+    if let Some(p) = loops {
+        write_loops(p, &maps)?;
+    }
+    if let Some(p) = plot {
+        let panels: Vec<Panel> = maps
+            .maps
+            .iter()
+            .map(|mp| Panel {
+                title: format!("{}: {}", mp.name, mp.description),
+                x_label: "frequency (rad/s)".into(),
+                y_label: "singular value (dB)".into(),
+                log_x: true,
+                series: vec![
+                    Series {
+                        label: "max".into(),
+                        points: maps.frequencies.iter().zip(&mp.sigma_max).map(|(w, s)| (*w, db(*s))).collect(),
+                    },
+                    Series {
+                        label: "min".into(),
+                        points: maps.frequencies.iter().zip(&mp.sigma_min).map(|(w, s)| (*w, db(*s))).collect(),
+                    },
+                ],
+            })
+            .collect();
+        write_svg(p, &panels)?;
+    }
+    let out = lqr_out(m.model.into(), &d);
+    if json {
+        return print_json(&out);
+    }
+    let mut s = format!("LQ servo on model {}: Q = {:?}, R = {:?}\nclosed-loop poles:\n", out.model, out.q, out.r);
+    for p in &out.closed_loop_poles {
+        s += &format!("  {:>9.3} {:+9.3}j   damping {:.3}   wn {:.2} rad/s\n", p.re, p.im, p.damping, p.wn);
+    }
+    let opt = |v: Option<f64>| v.map_or("none".to_string(), |x| format!("{x:.3}"));
+    s += &format!(
+        "min damping {:.3}, settling time {} s, input crossover {} rad/s, output crossover {} rad/s, T_o bandwidth {} rad/s, Riccati residual {:.1e}",
+        out.min_damping,
+        opt(out.settling_time_s),
+        opt(out.input_crossover_rad_s),
+        opt(out.output_crossover_rad_s),
+        opt(out.output_bandwidth_rad_s),
+        out.riccati_residual
+    );
+    emit(&s)
+}
+
+/// Arguments of `hawkmoth scenario`.
+pub struct ScenarioArgs<'a> {
+    /// Flown model and parameters.
+    pub model: &'a ModelArgs,
+    /// Weights of the controller.
+    pub weights: &'a WeightArgs,
+    /// `NAME=VALUE` commands.
+    pub commands: &'a [String],
+    /// `linear|averaged|periodic|all`.
+    pub fidelity: &'a str,
+    /// Seconds.
+    pub duration: f64,
+    /// Model the controller is designed on.
+    pub controller_model: Option<Model>,
+    /// Periodic RK4 steps per beat.
+    pub steps_per_beat: usize,
+    /// Keep every N-th step.
+    pub decimate: usize,
+    /// CSV path or `-`.
+    pub csv: &'a str,
+    /// SVG plot.
+    pub plot: Option<&'a Path>,
+}
+
+fn parse_commands(items: &[String]) -> Result<[f64; 3]> {
+    let mut r = [0.0; 3];
+    let bad = |expected| CliError::Input(hawkmoth::Error::BadSetting { name: "command", value: f64::NAN, expected });
+    for item in items {
+        let (name, value) = item.split_once('=').ok_or_else(|| bad("expected NAME=VALUE"))?;
+        let v: f64 = value.trim().parse().map_err(|_| bad("value is not a number"))?;
+        match name.trim() {
+            "u" => r[0] = v,
+            "w" => r[1] = v,
+            "theta_deg" => r[2] = v.to_radians(),
+            _ => return Err(bad("NAME must be u, w or theta_deg")),
+        }
+    }
+    Ok(r)
+}
+
+fn fidelities(s: &str) -> Result<Vec<Fidelity>> {
+    if s == "all" {
+        return Ok(vec![Fidelity::Linear, Fidelity::Averaged, Fidelity::Periodic]);
+    }
+    Ok(vec![s.parse::<Fidelity>()?])
+}
+
+/// `hawkmoth scenario`.
+pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
+    let refs = parse_commands(a.commands)?;
+    let weights = a.weights.weights()?;
+    let fids = fidelities(a.fidelity)?;
+    let params = *plant(a.model)?.params();
+    let flown_model: Model = a.model.model.into();
+    let flown_plant = flown(params, flown_model)?;
+    let ctrl_model = a.controller_model.unwrap_or(flown_model);
+    let ctrl_plant = if ctrl_model == flown_model { None } else { Some(flown(params, ctrl_model)?) };
+    let controller = design_servo(&ctrl_plant.as_ref().unwrap_or(&flown_plant).linear, &weights)?;
+    let s = Scenario {
+        references: refs,
+        duration: a.duration,
+        steps_per_beat: a.steps_per_beat,
+        decimate: a.decimate,
+        ..Scenario::step(refs, a.duration)
+    };
+    let runs: Vec<ClosedLoopRun> = fids
+        .iter()
+        .map(|&f| run_closed_loop(f, &flown_plant.avg, &flown_plant.linear, &controller, &s))
+        .collect::<std::result::Result<_, _>>()?;
+    let mut sink: Box<dyn Write> = if a.csv == "-" {
+        Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
+    } else {
+        Box::new(std::io::BufWriter::new(std::fs::File::create(a.csv)?))
+    };
+    let many = runs.len() > 1;
+    writeln!(
+        sink,
+        "{}time,u,w,theta,q,phi_0,alpha_m,alpha_0,u_ref,w_ref,theta_ref",
+        if many { "fidelity," } else { "" }
+    )?;
+    for run in &runs {
+        for smp in &run.samples {
+            let tag = if many { format!("{},", run.fidelity.name()) } else { String::new() };
+            let [u, w, th, q] = smp.x;
+            let [p0, am, a0] = smp.u;
+            let [ru, rw, rt] = smp.r;
+            writeln!(sink, "{tag}{},{u},{w},{th},{q},{p0},{am},{a0},{ru},{rw},{rt}", smp.t)?;
+        }
+    }
+    sink.flush()?;
+    drop(sink);
+    for run in &runs {
+        for (name, sat) in ["phi_0", "alpha_m", "alpha_0"].iter().zip(run.saturation.iter()) {
+            if let Some(t0) = sat.first {
+                eprintln!(
+                    "hawkmoth: {} run: {name} on its limit from t = {t0:.3} s, {:.3} s in all",
+                    run.fidelity.name(),
+                    sat.duration
+                );
+            }
+        }
+    }
+    if let Some(p) = a.plot {
+        let names = ["u (m/s)", "w (m/s)", "theta (rad)", "q (rad/s)", "phi_0 (rad)", "alpha_m (rad)", "alpha_0 (rad)"];
+        let panels: Vec<Panel> = (0..7)
+            .map(|i| Panel {
+                title: format!(
+                    "{} — deviation from trim, controller on {}, flown on {}",
+                    names[i],
+                    ctrl_model.name(),
+                    flown_model.name()
+                ),
+                x_label: "time (s)".into(),
+                y_label: names[i].into(),
+                log_x: false,
+                series: runs
+                    .iter()
+                    .map(|r| Series {
+                        label: r.fidelity.name().into(),
+                        points: r.samples.iter().map(|s| (s.t, if i < 4 { s.x[i] } else { s.u[i - 4] })).collect(),
+                    })
+                    .collect(),
+            })
+            .collect();
+        write_svg(p, &panels)?;
+    }
+    if let Some(e) = runs.iter().find_map(|r| r.diverged.clone()) {
+        return Err(CliError::Diverged(e));
+    }
+    Ok(())
+}
+
+/// Studies of `hawkmoth study`.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum StudyArg {
+    /// Largest u and w steps the hover controller follows on the periodic model (thesis: 0.6 / 0.4 m/s).
+    Speed,
+    /// Wing mass beyond which the Model 1 controller fails on Model 2 (thesis: about 6 %).
+    WingMass,
+    /// Closed-loop bandwidth beyond which the periodic model is lost (thesis: about 30 rad/s).
+    Bandwidth,
+}
+
+/// Progress on stderr: one updating line on a terminal, nothing otherwise.
+fn progress() -> impl FnMut(&str) {
+    let tty = std::io::stderr().is_terminal();
+    let mut n = 0usize;
+    move |msg: &str| {
+        n += 1;
+        if tty {
+            eprint!("\r\x1b[2K[{n:>3}] {msg}");
+        }
+    }
+}
+
+/// The crossovers of the bandwidth study (rad/s).
+pub const BANDWIDTH_CROSSOVERS: [f64; 12] =
+    [30.0, 40.0, 48.0, 60.0, 75.0, 90.0, 110.0, 130.0, 150.0, 200.0, 300.0, 500.0];
+
+/// `hawkmoth study`.
+pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) -> Result<()> {
+    let params = *plant(m)?.params();
+    let model: Model = m.model.into();
+    let mut pr = progress();
+    let controller = flown(params, Model::M1).and_then(|f| design_servo(&f.linear, &Weights::default()))?;
+    let value = match which {
+        StudyArg::Speed => {
+            let a = speed_study(params, &controller, Model::M1, &mut pr)?;
+            let b = speed_study(params, &controller, Model::M2, &mut pr)?;
+            serde_json::json!({"study": "speed", "controller_model": "m1", "runs": [a, b], "thesis": {"m1": 0.6, "m2": 0.4}})
+        }
+        StudyArg::WingMass => {
+            let r = wing_mass_study(params, &controller, &mut pr)?;
+            serde_json::json!({"study": "wing-mass", "controller_model": "m1", "result": r, "thesis_percent": 6.0})
+        }
+        StudyArg::Bandwidth => {
+            let r = bandwidth_study(params, model, &BANDWIDTH_CROSSOVERS, &mut pr)?;
+            if let Some(p) = plot {
+                let ok = |f: fn(&hawkmoth::robustness::BandwidthPoint) -> bool| {
+                    r.points
+                        .iter()
+                        .filter_map(|q| q.output_bandwidth.map(|b| (q.input_crossover, if f(q) { b } else { 0.0 })))
+                        .collect()
+                };
+                write_svg(
+                    p,
+                    &[Panel {
+                        title: "T_o bandwidth of designs that fly (0 = lost) vs input crossover".into(),
+                        x_label: "input crossover (rad/s)".into(),
+                        y_label: "T_o bandwidth (rad/s)".into(),
+                        log_x: true,
+                        series: vec![
+                            Series { label: "averaged".into(), points: ok(|q| q.averaged_ok) },
+                            Series { label: "periodic".into(), points: ok(|q| q.periodic_ok) },
+                        ],
+                    }],
+                )?;
+            }
+            serde_json::json!({"study": "bandwidth", "result": r, "thesis_rad_s": 30.0})
+        }
+    };
+    if std::io::stderr().is_terminal() {
+        eprintln!();
+    }
+    if json {
+        print_json(&value)
+    } else {
+        emit(&serde_json::to_string_pretty(&value).map_err(|e| CliError::Other(e.to_string()))?)
+    }
+}

@@ -1,0 +1,104 @@
+//! SVG plots of scenario runs, loop singular values and study results (plotters, no system fonts needed).
+
+use crate::cli::CliError;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One line of a panel.
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// `(x, y)` points.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One panel: title, axis labels, lines.
+pub struct Panel {
+    /// Title.
+    pub title: String,
+    /// X axis label.
+    pub x_label: String,
+    /// Y axis label.
+    pub y_label: String,
+    /// Lines.
+    pub series: Vec<Series>,
+    /// Logarithmic x axis.
+    pub log_x: bool,
+}
+
+const COLORS: [RGBColor; 6] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+];
+
+fn err(e: impl std::fmt::Display) -> CliError {
+    CliError::Other(format!("plot: {e}"))
+}
+
+fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = vals.filter(|v| v.is_finite()).fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(v), h.max(v)));
+    if lo > hi {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-9);
+    (lo - pad, hi + pad)
+}
+
+/// Writes the panels stacked vertically to an `.svg` file.
+pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
+    if path.extension().and_then(|e| e.to_str()) != Some("svg") {
+        return Err(CliError::Input(hawkmoth::Error::BadSetting {
+            name: "plot",
+            value: f64::NAN,
+            expected: "plots are written as SVG: give a path ending in .svg",
+        }));
+    }
+    let height = 260 * panels.len() as u32;
+    let root = SVGBackend::new(path, (900, height.max(260))).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let areas = root.split_evenly((panels.len().max(1), 1));
+    for (panel, area) in panels.iter().zip(areas.iter()) {
+        let (x0, x1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+        let (y0, y1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+        let mut builder = ChartBuilder::on(area);
+        builder.caption(&panel.title, ("sans-serif", 16)).margin(8).x_label_area_size(32).y_label_area_size(60);
+        if panel.log_x {
+            let (lo, hi) = (x0.max(1e-6), x1.max(1e-5));
+            let mut chart = builder.build_cartesian_2d((lo..hi).log_scale(), y0..y1).map_err(err)?;
+            chart.configure_mesh().x_desc(panel.x_label.as_str()).y_desc(panel.y_label.as_str()).draw().map_err(err)?;
+            for (k, s) in panel.series.iter().enumerate() {
+                let c = COLORS[k % COLORS.len()];
+                chart
+                    .draw_series(LineSeries::new(
+                        s.points.iter().cloned().filter(|p| p.1.is_finite()),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(err)?
+                    .label(s.label.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+            }
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
+        } else {
+            let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?;
+            chart.configure_mesh().x_desc(panel.x_label.as_str()).y_desc(panel.y_label.as_str()).draw().map_err(err)?;
+            for (k, s) in panel.series.iter().enumerate() {
+                let c = COLORS[k % COLORS.len()];
+                chart
+                    .draw_series(LineSeries::new(
+                        s.points.iter().cloned().filter(|p| p.1.is_finite()),
+                        c.stroke_width(2),
+                    ))
+                    .map_err(err)?
+                    .label(s.label.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+            }
+            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
+        }
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
