@@ -41,6 +41,19 @@ fn benches(c: &mut Criterion) {
     c.bench_function("simulate/m1_periodic_1s_100_steps_per_beat", |b| {
         b.iter(|| integrate(|tt, xx| m1.rhs(tt, xx, &t.controls), &t.state, period, &s).unwrap())
     });
+    let ss1 = linearize(&a1, &t);
+    let w = hawkmoth::control::Weights::default();
+    c.bench_function("control/lq_design_m1", |b| {
+        b.iter(|| hawkmoth::control::design_servo(black_box(&ss1), black_box(&w)).unwrap())
+    });
+    let servo = hawkmoth::control::design_servo(&ss1, &w).unwrap();
+    let scen = hawkmoth::scenario::Scenario::step([0.5, 0.0, 0.0], 5.0);
+    c.bench_function("control/scenario_m1_periodic_5s_100_steps_per_beat", |b| {
+        b.iter(|| {
+            hawkmoth::scenario::run_closed_loop(hawkmoth::sim::Fidelity::Periodic, &a1, &ss1, &servo, black_box(&scen))
+                .unwrap()
+        })
+    });
     let t2 = trim(&a2, 0.0).unwrap();
     c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat", |b| {
         b.iter(|| integrate(|tt, xx| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())

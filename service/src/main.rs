@@ -4,7 +4,7 @@
 //! and a non-zero exit: 2 for bad input, 3 for a simulation that diverged, 1 for anything else.
 
 mod cli;
-mod control_cmds;
+pub mod control_cmds;
 mod output;
 mod plot;
 mod reproduce;

@@ -440,6 +440,8 @@ pub fn report() -> Result<String> {
     }
     d.line("");
 
+    chapter5(&mut d, base)?;
+
     // Why.
     d.line("## Why the derivatives differ");
     d.line("");
@@ -512,6 +514,203 @@ pub fn report() -> Result<String> {
         m2.trim.controls[1].to_degrees()
     ));
     Ok(d.0)
+}
+
+const TABLE_5_1_M1: [(f64, f64, f64); 5] =
+    [(0.5132, 3.144, 32.0), (0.5962, 3.117, 38.0), (0.6254, 3.11, 42.0), (0.6133, 3.10, 48.0), (0.6131, 3.093, 52.0)];
+const TABLE_5_1_M2: [(f64, f64, f64); 5] = [
+    (0.4125, 3.025, 28.0),
+    (0.5264, 3.005, 33.152),
+    (0.5535, 3.022, 36.692),
+    (0.5875, 2.974, 41.727),
+    (0.5946, 2.966, 45.154),
+];
+const TABLE_5_2: [(f64, f64); 7] =
+    [(-35.1, 0.0), (-10.7, 0.0), (-5.16, 6.64), (-5.16, -6.64), (-1.21, 0.0), (-6.11, 0.0), (-5.48, 0.0)];
+const TABLE_5_3: [(f64, f64); 7] =
+    [(-29.1, 0.0), (-5.43, 7.49), (-5.43, -7.49), (-7.2, 1.85), (-7.2, -1.85), (-1.26, 0.0), (-4.71, 0.0)];
+
+fn sorted_by_wn(mut p: Vec<Pole>) -> Vec<Pole> {
+    p.sort_by(|a, b| b.wn.total_cmp(&a.wn).then(a.im.total_cmp(&b.im)));
+    p
+}
+
+fn closed_loop_pole_rows(d: &mut Doc, thesis: &[(f64, f64)], ours: &[Pole], why: &str) {
+    let t = sorted_by_wn(thesis.iter().map(|&(re, im)| Pole::new(re, im)).collect());
+    let o = sorted_by_wn(ours.to_vec());
+    d.header(&["pole (by ω_n)", "thesis", "ζ", "ours", "ζ", "rel. diff (ω_n)", "why it differs"]);
+    for (k, (a, b)) in t.iter().zip(o.iter()).enumerate() {
+        let r = rel(b.wn, a.wn);
+        d.row(&[
+            format!("{}", k + 1),
+            format!("{} {:+}j", num(a.re), num(a.im)),
+            format!("{:.3}", a.damping),
+            format!("{} {:+.2}j", num(b.re), b.im),
+            format!("{:.3}", b.damping),
+            fmt_rel(r),
+            reason(r, a.wn, b.wn, why),
+        ]);
+    }
+    d.line("");
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("none".into(), |x| format!("{x:.3}"))
+}
+
+fn chapter5(d: &mut Doc, base: Params) -> Result<()> {
+    use hawkmoth::control::design::best_for_crossover;
+    use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
+    use hawkmoth::control::{design_servo, Weights};
+    use hawkmoth::robustness::{bandwidth_study, flown, speed_study, wing_mass_study};
+    let f1 = flown(base, Model::M1)?;
+    let f2 = flown(base, Model::M2)?;
+    let w0 = Weights::default();
+    d.line("## LQ-servo design families (Table 5.1)");
+    d.line("");
+    d.line("For each input crossover the thesis lists, the weight search (`hawkmoth lqr --crossover W`) returns the");
+    d.line(
+        "best-damped design that settles within 3.2 s. The shape is the thesis's: damping rises with crossover, and",
+    );
+    d.line("below about 30 rad/s no design reaches ζ ≥ 0.5.");
+    d.line("");
+    d.header(&[
+        "model",
+        "L_u ω_c (rad/s)",
+        "thesis min ζ",
+        "our min ζ",
+        "thesis T_s (s)",
+        "our T_s (s)",
+        "why it differs",
+    ]);
+    for (model, rows, f) in [("1", &TABLE_5_1_M1, &f1), ("2", &TABLE_5_1_M2, &f2)] {
+        for &(z, ts, wc) in rows.iter() {
+            let des = best_for_crossover(&f.linear, &w0, wc, 0.5)?;
+            let oz = des.min_damping();
+            let why = if (oz - z).abs() / z > FLAG {
+                "plausibly our 46× larger pitch damping M_q (see below); not isolated"
+            } else {
+                ""
+            };
+            d.row(&[model.into(), num(wc), num(z), format!("{oz:.3}"), num(ts), opt(settling_time(&des)), why.into()]);
+        }
+    }
+    d.line("");
+    let c1 = design_servo(&f1.linear, &w0)?;
+    d.line("## Closed-loop poles (Tables 5.2 and 5.3)");
+    d.line("");
+    d.line(&format!(
+        "Our default design (`hawkmoth lqr`, Q = {:?}, R = {:?}) has an input crossover of {} rad/s, minimum damping {:.3}",
+        w0.q,
+        w0.r,
+        opt(input_crossover(&c1)),
+        c1.min_damping()
+    ));
+    d.line(&format!(
+        "and a settling time of {} s; the thesis's chosen design crosses over at 48 rad/s.",
+        opt(settling_time(&c1))
+    ));
+    d.line("");
+    d.line("### Table 5.2: Model 1 controller on Model 1");
+    d.line("");
+    closed_loop_pole_rows(d, &TABLE_5_2, &c1.closed_loop_poles, "different weights on a plant with more pitch damping");
+    d.line("### Table 5.3: the same gains on Model 2's linear plant");
+    d.line("");
+    let c12 = c1.transplant(&f2.linear);
+    closed_loop_pole_rows(d, &TABLE_5_3, &c12.closed_loop_poles, "as Table 5.2");
+    d.line("## Table 5.4: designed on Model 2, flown on Model 1");
+    d.line("");
+    let c2 = best_for_crossover(&f2.linear, &w0, 28.4, 0.5)?;
+    let c21 = c2.transplant(&f1.linear);
+    d.header(&["model", "thesis min ζ", "our min ζ", "thesis T_s", "our T_s", "thesis L_u ω_c", "our L_u ω_c"]);
+    d.row(&[
+        "II (designed)".into(),
+        "0.454".into(),
+        format!("{:.3}", c2.min_damping()),
+        "3.014".into(),
+        opt(settling_time(&c2)),
+        "28.4".into(),
+        opt(input_crossover(&c2)),
+    ]);
+    d.row(&[
+        "I (same gains)".into(),
+        "0.568".into(),
+        format!("{:.3}", c21.min_damping()),
+        "3.14".into(),
+        opt(settling_time(&c21)),
+        "32.4".into(),
+        opt(input_crossover(&c21)),
+    ]);
+    d.line("");
+    d.line("## Closed-loop studies (sections 5.1, 5.2, 5.5)");
+    d.line("");
+    d.line(
+        "Each run is 5 s on the time-periodic model with the default Model 1 design; a run \"survives\" if it stays in",
+    );
+    d.line("the model's domain and its last-second wing-beat mean is within 10 % of the command (`docs/model.md`).");
+    d.line("`hawkmoth study speed|wing-mass|bandwidth` runs them.");
+    d.line("");
+    let mut quiet = |_: &str| {};
+    let s1 = speed_study(base, &c1, Model::M1, &mut quiet)?;
+    let s2 = speed_study(base, &c1, Model::M2, &mut quiet)?;
+    let wm = wing_mass_study(base, &c1, &mut quiet)?;
+    let bw = bandwidth_study(base, Model::M1, &crate::control_cmds::BANDWIDTH_CROSSOVERS, &mut quiet)?;
+    d.header(&["study", "thesis", "ours", "why it differs"]);
+    let ms = |v: Option<f64>| v.map_or("fails even at 0.01 m/s".to_string(), |x| format!("{x:.2} m/s"));
+    d.row(&[
+        "largest u step, Model 1 controller on Model 1".into(),
+        "≈ 0.6 m/s".into(),
+        ms(s1.max_u_step),
+        "not traced to one cause; our hover derivatives differ (see below)".into(),
+    ]);
+    d.row(&[
+        "largest w step, Model 1 controller on Model 1".into(),
+        "≈ 0.6 m/s".into(),
+        ms(s1.max_w_step),
+        "as above".into(),
+    ]);
+    let m2why = "the periodic Model 2 rocks at ±16 rad/s from the wings' fore-aft inertia; full-state feedback of that ripple saturates α_m (docs/model.md)";
+    d.row(&[
+        "largest u step, Model 1 controller on Model 2".into(),
+        "≈ 0.4 m/s".into(),
+        ms(s2.max_u_step),
+        m2why.into(),
+    ]);
+    d.row(&[
+        "largest w step, Model 1 controller on Model 2".into(),
+        "≈ 0.4 m/s".into(),
+        ms(s2.max_w_step),
+        m2why.into(),
+    ]);
+    d.row(&[
+        "wing mass (one wing, % of body) beyond which the Model 1 controller fails on Model 2".into(),
+        "≈ 6 %".into(),
+        wm.max_wing_mass_percent
+            .map_or("fails with massless wings".into(), |x| format!("{x:.1} % (nominal {:.1} %)", wm.nominal_percent)),
+        "same cause as the row above: Table 2.1's 3 % wings already rock the body too much".into(),
+    ]);
+    d.row(&[
+        "largest T_o bandwidth at which the periodic model is still stabilised".into(),
+        "≈ 30 rad/s (ω/6)".into(),
+        bw.max_periodic_bandwidth.map_or("none".into(), |b| format!("{b:.1} rad/s (ω/{:.1})", bw.flapping_frequency / b)),
+        "same order (a quarter to a sixth of ω); the T_o bandwidth of our designs levels off near 44 rad/s however fast the input loop, and the periodic model is lost once the input crossover passes ~120 rad/s".into(),
+    ]);
+    d.line("");
+    d.line("Bandwidth study, design by design (`R` of the default design scaled to each input crossover):");
+    d.line("");
+    d.header(&["input ω_c (rad/s)", "T_o bandwidth (rad/s)", "min ζ", "averaged model flies", "periodic model flies"]);
+    for p in &bw.points {
+        d.row(&[
+            format!("{:.1}", p.input_crossover),
+            opt(p.output_bandwidth),
+            format!("{:.3}", p.min_damping),
+            p.averaged_ok.to_string(),
+            p.periodic_ok.to_string(),
+        ]);
+    }
+    d.line("");
+    let _ = output_bandwidth;
+    Ok(())
 }
 
 fn unstable_of(poles: &[Pole]) -> String {

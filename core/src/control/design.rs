@@ -114,6 +114,18 @@ pub const SETTLING_BOUND: f64 = 3.2;
 /// pitch and integrator weights, starting from `start`. Fails if its minimum damping stays below
 /// `min_damping`.
 pub fn design_for_crossover(ss: &StateSpace, start: &Weights, target: f64, min_damping: f64) -> Result<ServoDesign> {
+    let d = best_for_crossover(ss, start, target, min_damping)?;
+    if d.min_damping() < min_damping {
+        return Err(Error::Unreachable(format!(
+            "at an input crossover of {target} rad/s the best minimum damping found is {:.3} < {min_damping}",
+            d.min_damping()
+        )));
+    }
+    Ok(d)
+}
+
+/// [`design_for_crossover`] without the final damping check: the best design found, whatever its damping.
+pub fn best_for_crossover(ss: &StateSpace, start: &Weights, target: f64, min_damping: f64) -> Result<ServoDesign> {
     start.validate()?;
     let base = match_crossover(ss, start, target)?;
     let idx = [2usize, 4, 5, 6];
@@ -138,12 +150,5 @@ pub fn design_for_crossover(ss: &StateSpace, start: &Weights, target: f64, min_d
     };
     let (best, _) = nelder_mead(cost, x0, 0.5, 60);
     let d = match_crossover(ss, &weights_at(&best), target)?;
-    let d = if score(&d) <= score(&base) { d } else { base };
-    if d.min_damping() < min_damping {
-        return Err(Error::Unreachable(format!(
-            "at an input crossover of {target} rad/s the best minimum damping found is {:.3} < {min_damping}",
-            d.min_damping()
-        )));
-    }
-    Ok(d)
+    Ok(if score(&d) <= score(&base) { d } else { base })
 }

@@ -1,0 +1,182 @@
+//! LQ servo and closed-loop scenarios.
+
+use hawkmoth::control::care::solve_care;
+use hawkmoth::control::design::design_for_crossover;
+use hawkmoth::control::loops::{input_crossover, settling_time};
+use hawkmoth::control::{design_servo, Weights};
+use hawkmoth::dynamics::Model;
+use hawkmoth::params::Params;
+use hawkmoth::robustness::{flown, survived};
+use hawkmoth::scenario::{run_closed_loop, ControlLimits, Scenario};
+use hawkmoth::sim::Fidelity;
+use hawkmoth::Error;
+use nalgebra::DMatrix;
+use proptest::prelude::*;
+
+#[test]
+fn vehicle_riccati_is_solved_to_round_off_and_stabilises() {
+    for model in [Model::M1, Model::M2] {
+        let f = flown(Params::default(), model).unwrap();
+        let d = design_servo(&f.linear, &Weights::default()).unwrap();
+        assert!(d.riccati_residual < 1e-12, "{model:?}: {}", d.riccati_residual);
+        assert!(d.closed_loop_poles.iter().all(|p| p.re < 0.0));
+        assert!(settling_time(&d).is_some());
+    }
+}
+
+#[test]
+fn bad_weights_are_typed_errors() {
+    let f = flown(Params::default(), Model::M1).unwrap();
+    let mut w = Weights::default();
+    w.q[3] = -1.0;
+    assert!(matches!(design_servo(&f.linear, &w), Err(Error::BadWeight { name: "Q", index: 3, .. })));
+    let mut w = Weights::default();
+    w.r[1] = 0.0;
+    assert!(matches!(design_servo(&f.linear, &w), Err(Error::BadWeight { name: "R", index: 1, .. })));
+    let mut w = Weights::default();
+    w.q[0] = f64::NAN;
+    assert!(design_servo(&f.linear, &w).is_err());
+    assert!(Weights::from_slices(&[1.0; 6], &[1.0; 3]).is_err());
+    assert!(Weights::from_slices(&[1.0; 7], &[1.0; 4]).is_err());
+}
+
+#[test]
+fn design_families_meet_their_crossover_or_refuse() {
+    let f = flown(Params::default(), Model::M1).unwrap();
+    let d = design_for_crossover(&f.linear, &Weights::default(), 42.0, 0.5).unwrap();
+    let wc = input_crossover(&d).unwrap();
+    assert!((wc / 42.0 - 1.0).abs() < 0.01, "{wc}");
+    assert!(d.min_damping() >= 0.5);
+    // Table 5.1: better damping at higher crossover.
+    let d2 = design_for_crossover(&f.linear, &Weights::default(), 32.0, 0.5).unwrap();
+    assert!(d.min_damping() > d2.min_damping());
+    for bad in [0.0, -5.0, f64::NAN, 1e9] {
+        assert!(
+            matches!(design_for_crossover(&f.linear, &Weights::default(), bad, 0.5), Err(Error::Unreachable(_))),
+            "{bad}"
+        );
+    }
+    // Below ~30 rad/s the thesis finds no well-damped design either.
+    assert!(matches!(design_for_crossover(&f.linear, &Weights::default(), 20.0, 0.5), Err(Error::Unreachable(_))));
+}
+
+fn hover_run(fid: Fidelity, refs: [f64; 3]) -> hawkmoth::scenario::ClosedLoopRun {
+    let f = flown(Params::default(), Model::M1).unwrap();
+    let d = design_servo(&f.linear, &Weights::default()).unwrap();
+    run_closed_loop(fid, &f.avg, &f.linear, &d, &Scenario::step(refs, 5.0)).unwrap()
+}
+
+#[test]
+fn periodic_model_1_follows_half_a_metre_per_second_in_u_and_w() {
+    for refs in [[0.5, 0.0, 0.0], [0.0, 0.5, 0.0]] {
+        let run = hover_run(Fidelity::Periodic, refs);
+        assert!(run.diverged.is_none());
+        assert!(survived(&run, &refs), "{refs:?}: final mean {:?}", run.final_mean(1.0));
+        // No wing-beat-scale instability: the ripple of q in the last beat is no larger than early on.
+        let per_beat = 10; // 100 steps per beat, every 10th kept
+        let ripple = |beat: usize| {
+            let s = &run.samples[beat * per_beat..(beat + 1) * per_beat];
+            s.iter().map(|x| x.x[3]).fold(f64::MIN, f64::max) - s.iter().map(|x| x.x[3]).fold(f64::MAX, f64::min)
+        };
+        let n = run.samples.len() / per_beat;
+        assert!(ripple(n - 1) < 1.5 * ripple(30), "ripple {} vs {}", ripple(n - 1), ripple(30));
+        assert!(run.samples.iter().all(|s| s.x.iter().chain(s.u.iter()).all(|v| v.is_finite())));
+    }
+}
+
+#[test]
+fn linear_averaged_and_periodic_responses_overlay() {
+    let refs = [0.5, 0.0, 0.0];
+    let (l, a, p) =
+        (hover_run(Fidelity::Linear, refs), hover_run(Fidelity::Averaged, refs), hover_run(Fidelity::Periodic, refs));
+    // All three sample the same instants.
+    assert_eq!(l.samples.len(), p.samples.len());
+    assert_eq!(a.samples.len(), p.samples.len());
+    for t in [0.5, 1.0, 2.0, 4.0] {
+        let at = |r: &hawkmoth::scenario::ClosedLoopRun| {
+            let k = r.samples.iter().position(|s| s.t >= t - 1e-9).unwrap();
+            // beat mean around t for the periodic one (10 samples per beat)
+            let w = &r.samples[k - 5..k + 5];
+            w.iter().map(|s| s.x[0]).sum::<f64>() / 10.0
+        };
+        let (ul, ua, up) = (at(&l), at(&a), at(&p));
+        assert!((ul - ua).abs() < 0.01, "t={t}: linear {ul} averaged {ua}");
+        assert!((ua - up).abs() < 0.06, "t={t}: averaged {ua} periodic {up}");
+    }
+}
+
+#[test]
+fn a_hopeless_command_is_reported_not_written_as_nan() {
+    let f = flown(Params::default(), Model::M1).unwrap();
+    let d = design_servo(&f.linear, &Weights::default()).unwrap();
+    let refs = [0.0, 3.0, 0.0];
+    let run = run_closed_loop(Fidelity::Periodic, &f.avg, &f.linear, &d, &Scenario::step(refs, 5.0)).unwrap();
+    assert!(!survived(&run, &refs));
+    assert!(run.samples.iter().all(|s| s.x.iter().chain(s.u.iter()).all(|v| v.is_finite())));
+    if let Some(Error::Diverged { time, state }) = &run.diverged {
+        assert!(*time < 5.0 && state.len() == 4);
+    }
+    // The commands hit their limits on the way, and the run says so.
+    assert!(run.saturation.iter().any(|s| s.first.is_some()), "{:?}", run.saturation);
+}
+
+#[test]
+fn commands_stay_inside_their_limits() {
+    let f = flown(Params::default(), Model::M1).unwrap();
+    let d = design_servo(&f.linear, &Weights::default()).unwrap();
+    let lim = ControlLimits::default();
+    let s = Scenario { limits: lim, ..Scenario::step([1.5, 0.0, 0.0], 3.0) };
+    let run = run_closed_loop(Fidelity::Averaged, &f.avg, &f.linear, &d, &s).unwrap();
+    let op = d.plant.operating_point.controls;
+    for smp in &run.samples {
+        for i in 0..3 {
+            let v = op[i] + smp.u[i];
+            assert!(v >= lim.lower[i] - 1e-12 && v <= lim.upper[i] + 1e-12);
+        }
+    }
+    assert!(run.saturation[1].first.is_some(), "alpha_m must saturate for a 1.5 m/s climb");
+}
+
+#[test]
+fn bad_scenarios_are_refused() {
+    let f = flown(Params::default(), Model::M1).unwrap();
+    let d = design_servo(&f.linear, &Weights::default()).unwrap();
+    for s in [
+        Scenario::step([f64::NAN, 0.0, 0.0], 1.0),
+        Scenario::step([0.0, 0.0, 0.0], 0.0),
+        Scenario::step([0.0, 0.0, 0.0], 1e9),
+        Scenario { steps_per_beat: 2, ..Scenario::step([0.1, 0.0, 0.0], 1.0) },
+    ] {
+        assert!(matches!(
+            run_closed_loop(Fidelity::Periodic, &f.avg, &f.linear, &d, &s),
+            Err(Error::BadSetting { .. })
+        ));
+    }
+}
+
+fn random_system(n: usize, m: usize, seed: &[f64]) -> (DMatrix<f64>, DMatrix<f64>) {
+    let a = DMatrix::from_fn(n, n, |i, j| seed[(i * n + j) % seed.len()] * if i == j { 1.0 } else { 0.7 });
+    let b = DMatrix::from_fn(n, m, |i, j| seed[(3 * i + 5 * j + 1) % seed.len()] + if i == j { 1.0 } else { 0.0 });
+    (a, b)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// Random (generically controllable) systems: the solution satisfies the equation and stabilises.
+    #[test]
+    fn random_stabilisable_systems(n in 1usize..6, m in 1usize..3, seed in proptest::collection::vec(-3.0f64..3.0, 40), q in 0.01f64..100.0, r in 0.01f64..100.0) {
+        let (a, b) = random_system(n, m, &seed);
+        // Skip the measure-zero uncontrollable draws by checking the controllability matrix's rank.
+        let mut ctrb = DMatrix::zeros(n, n * m);
+        let mut ak = DMatrix::identity(n, n);
+        for k in 0..n {
+            ctrb.view_mut((0, k * m), (n, m)).copy_from(&(&ak * &b));
+            ak = &a * ak;
+        }
+        prop_assume!(ctrb.clone().svd(false, false).rank(1e-8 * ctrb.norm()) == n);
+        let s = solve_care(&a, &b, &(DMatrix::identity(n, n) * q), &(DMatrix::identity(m, m) * r)).unwrap();
+        prop_assert!(s.residual < 1e-9, "residual {}", s.residual);
+        prop_assert!(s.closed_loop.iter().all(|(re, _)| *re < 0.0));
+        prop_assert!((&s.x - s.x.transpose()).norm() < 1e-9 * s.x.norm().max(1.0));
+    }
+}
