@@ -275,6 +275,31 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Start the gRPC service (the main job): hawkmoth.v1 Simulation/Analysis/Control services, health,
+    /// reflection. Loopback only unless --addr says otherwise.
+    Serve {
+        /// Listen address (use 0.0.0.0:50051 inside a container).
+        #[arg(long, default_value = "127.0.0.1:50051")]
+        addr: std::net::SocketAddr,
+        /// File holding a bearer token the hawkmoth services then require (health and reflection stay open).
+        #[arg(long)]
+        token_file: Option<PathBuf>,
+        /// Most sessions at once.
+        #[arg(long, default_value_t = 1024)]
+        max_sessions: usize,
+        /// Seconds after which an untouched session is dropped.
+        #[arg(long, default_value_t = 900)]
+        idle_timeout: u64,
+        /// Seconds in-flight calls may run after SIGINT/SIGTERM.
+        #[arg(long, default_value_t = 4)]
+        drain: u64,
+    },
+    /// Ask a running server for its health (exit 0 if SERVING): for container HEALTHCHECKs.
+    Health {
+        /// Server address.
+        #[arg(long, default_value = "127.0.0.1:50051")]
+        addr: std::net::SocketAddr,
+    },
     /// List every parameter with its unit, default and description.
     Params {
         /// Print JSON.
@@ -433,6 +458,57 @@ pub fn run(cli: Cli) -> Result<()> {
             plot: plot.as_deref(),
         }),
         Command::Study { model, study, plot, json } => crate::control_cmds::study(&model, study, plot.as_deref(), json),
+        Command::Serve { addr, token_file, max_sessions, idle_timeout, drain } => {
+            let token = match token_file {
+                Some(p) => {
+                    let t = std::fs::read_to_string(&p)?.trim().to_string();
+                    if t.is_empty() {
+                        return Err(CliError::Other(format!("{}: empty token", p.display())));
+                    }
+                    Some(t)
+                }
+                None => None,
+            };
+            if !addr.ip().is_loopback() && token.is_none() {
+                eprintln!(
+                    "hawkmoth: warning: serving on {addr} without --token-file: anyone who can reach it can use it"
+                );
+            }
+            let opts = crate::grpc::server::Options {
+                addr,
+                token,
+                limits: crate::grpc::sessions::Limits {
+                    max_sessions,
+                    idle_timeout: std::time::Duration::from_secs(idle_timeout),
+                    ..Default::default()
+                },
+                drain: std::time::Duration::from_secs(drain),
+            };
+            let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build()?;
+            rt.block_on(crate::grpc::server::serve(opts)).map_err(|e| CliError::Other(format!("server: {e}")))
+        }
+        Command::Health { addr } => {
+            let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+            rt.block_on(async {
+                let ch = tonic::transport::Endpoint::from_shared(format!("http://{addr}"))
+                    .map_err(|e| CliError::Other(e.to_string()))?
+                    .connect_timeout(std::time::Duration::from_secs(2))
+                    .timeout(std::time::Duration::from_secs(2))
+                    .connect()
+                    .await
+                    .map_err(|e| CliError::Other(format!("cannot reach {addr}: {e}")))?;
+                let mut c = tonic_health::pb::health_client::HealthClient::new(ch);
+                let r = c
+                    .check(tonic_health::pb::HealthCheckRequest { service: String::new() })
+                    .await
+                    .map_err(|e| CliError::Other(format!("health check failed: {e}")))?;
+                if r.into_inner().status == tonic_health::pb::health_check_response::ServingStatus::Serving as i32 {
+                    emit("SERVING")
+                } else {
+                    Err(CliError::Other("not serving".into()))
+                }
+            })
+        }
         Command::Params { json } => {
             let rows = output::param_rows();
             if json {

@@ -5,6 +5,7 @@
 
 mod cli;
 pub mod control_cmds;
+mod grpc;
 mod output;
 mod plot;
 mod reproduce;

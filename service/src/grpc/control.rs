@@ -1,0 +1,225 @@
+//! `hawkmoth.v1.ControlService`: LQ design, closed-loop scenarios and sweeps.
+
+use super::convert::{controls_out, fidelity, invalid, matrix, model, params, poles_out, state_out, trim_out};
+use super::pb::{self, control_service_server::ControlService};
+use super::server::blocking;
+use hawkmoth::control::design::design_for_crossover;
+use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
+use hawkmoth::control::{design_servo, ServoDesign, Weights};
+use hawkmoth::dynamics::Model;
+use hawkmoth::params::Params;
+use hawkmoth::robustness::{flown, survived};
+use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
+use hawkmoth::sim::Fidelity;
+use std::pin::Pin;
+use tokio_stream::wrappers::ReceiverStream;
+use tokio_stream::Stream;
+use tonic::{Request, Response, Status};
+
+/// The service.
+pub struct Control;
+
+/// Longest scenario one request may run (s).
+pub const MAX_DURATION: f64 = 600.0;
+/// Most values in one sweep.
+pub const MAX_SWEEP: usize = 256;
+/// Samples per streamed message.
+const CHUNK: usize = 4096;
+
+fn weights(q: &[f64], r: &[f64]) -> Result<Weights, Status> {
+    let d = Weights::default();
+    let q = if q.is_empty() { d.q.to_vec() } else { q.to_vec() };
+    let r = if r.is_empty() { d.r.to_vec() } else { r.to_vec() };
+    Weights::from_slices(&q, &r).map_err(super::convert::status)
+}
+
+/// A parsed scenario request.
+#[derive(Clone)]
+struct Spec {
+    model: Model,
+    params: Params,
+    controller_model: Model,
+    weights: Weights,
+    fidelity: Fidelity,
+    scenario: Scenario,
+}
+
+fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
+    let s = s.ok_or_else(|| invalid("scenario", "required"))?;
+    let m = model(s.model)?;
+    let cm = if s.controller_model == pb::Model::Unspecified as i32 { m } else { model(s.controller_model)? };
+    let duration = if s.duration == 0.0 { 5.0 } else { s.duration };
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(invalid("duration", format!("must be finite and > 0, got {duration}")));
+    }
+    if duration > MAX_DURATION {
+        return Err(Status::resource_exhausted(format!(
+            "duration: at most {MAX_DURATION} s per scenario, got {duration}"
+        )));
+    }
+    let refs = [s.u_command, s.w_command, s.theta_command];
+    let base = Scenario::step(refs, duration);
+    Ok(Spec {
+        model: m,
+        params: params(&s.parameters)?,
+        controller_model: cm,
+        weights: weights(&s.q, &s.r)?,
+        fidelity: fidelity(s.fidelity)?,
+        scenario: Scenario {
+            steps_per_beat: if s.steps_per_beat == 0 { base.steps_per_beat } else { s.steps_per_beat as usize },
+            decimate: if s.decimate == 0 { base.decimate } else { s.decimate as usize },
+            ..base
+        },
+    })
+}
+
+fn run(sp: &Spec) -> hawkmoth::Result<(ClosedLoopRun, ServoDesign)> {
+    let plant = flown(sp.params, sp.model)?;
+    let ctrl = if sp.controller_model == sp.model {
+        plant.linear.clone()
+    } else {
+        flown(sp.params, sp.controller_model)?.linear
+    };
+    let d = design_servo(&ctrl, &sp.weights)?;
+    let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
+    Ok((r, d))
+}
+
+fn summary(r: &ClosedLoopRun, refs: &[f64; 3]) -> pb::ScenarioSummary {
+    let (diverged, time, reason) = match &r.diverged {
+        Some(e @ hawkmoth::Error::Diverged { time, .. }) => (true, *time, e.to_string()),
+        Some(e) => (true, 0.0, e.to_string()),
+        None => (false, 0.0, String::new()),
+    };
+    pb::ScenarioSummary {
+        diverged,
+        diverged_time: time,
+        diverged_reason: reason,
+        saturation: r
+            .saturation
+            .iter()
+            .map(|s| pb::Saturation { first_time: s.first.unwrap_or(-1.0), duration: s.duration })
+            .collect(),
+        final_mean: r.final_mean(1.0).map(|m| m.to_vec()).unwrap_or_default(),
+        followed: survived(r, refs),
+    }
+}
+
+type ScenarioStream = Pin<Box<dyn Stream<Item = Result<pb::RunScenarioResponse, Status>> + Send>>;
+type SweepStream = Pin<Box<dyn Stream<Item = Result<pb::RunSweepResponse, Status>> + Send>>;
+
+#[tonic::async_trait]
+impl ControlService for Control {
+    async fn design_lqr(&self, req: Request<pb::DesignLqrRequest>) -> Result<Response<pb::DesignLqrResponse>, Status> {
+        let r = req.into_inner();
+        let (m, p, w) = (model(r.model)?, params(&r.parameters)?, weights(&r.q, &r.r)?);
+        let wc = r.input_crossover;
+        if !wc.is_finite() || wc < 0.0 {
+            return Err(invalid("input_crossover", format!("must be finite and >= 0, got {wc}")));
+        }
+        let d = blocking(move || {
+            let f = flown(p, m)?;
+            if wc > 0.0 {
+                design_for_crossover(&f.linear, &w, wc, 0.5)
+            } else {
+                design_servo(&f.linear, &w)
+            }
+        })
+        .await?;
+        Ok(Response::new(pb::DesignLqrResponse {
+            q: d.weights.q.to_vec(),
+            r: d.weights.r.to_vec(),
+            k: Some(matrix(&d.k)),
+            a_aug: Some(matrix(&d.a_aug)),
+            b_aug: Some(matrix(&d.b_aug)),
+            closed_loop_poles: poles_out(&d.closed_loop_poles),
+            min_damping: d.min_damping(),
+            settling_time_s: settling_time(&d).unwrap_or(0.0),
+            input_crossover_rad_s: input_crossover(&d).unwrap_or(0.0),
+            output_bandwidth_rad_s: output_bandwidth(&d).unwrap_or(0.0),
+            riccati_residual: d.riccati_residual,
+            operating_point: Some(trim_out(&d.plant.operating_point)),
+        }))
+    }
+
+    type RunScenarioStream = ScenarioStream;
+
+    async fn run_scenario(
+        &self,
+        req: Request<pb::RunScenarioRequest>,
+    ) -> Result<Response<Self::RunScenarioStream>, Status> {
+        let sp = spec(req.into_inner().scenario.as_ref())?;
+        let refs = sp.scenario.references;
+        let (r, _) = blocking(move || run(&sp)).await?;
+        let (tx, rx) = tokio::sync::mpsc::channel(4);
+        tokio::spawn(async move {
+            let chunks: Vec<_> = r.samples.chunks(CHUNK).collect();
+            let n = chunks.len();
+            for (i, c) in chunks.into_iter().enumerate() {
+                let samples = c
+                    .iter()
+                    .map(|s| pb::ScenarioSample {
+                        time: s.t,
+                        state: Some(state_out(&s.x)),
+                        controls: Some(controls_out(&s.u)),
+                    })
+                    .collect();
+                let msg = pb::RunScenarioResponse { samples, summary: (i + 1 == n).then(|| summary(&r, &refs)) };
+                if tx.send(Ok(msg)).await.is_err() {
+                    return;
+                }
+            }
+        });
+        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+    }
+
+    type RunSweepStream = SweepStream;
+
+    async fn run_sweep(&self, req: Request<pb::RunSweepRequest>) -> Result<Response<Self::RunSweepStream>, Status> {
+        let r = req.into_inner();
+        let sp = spec(r.scenario.as_ref())?;
+        hawkmoth::params::spec(&r.parameter).map_err(super::convert::status)?;
+        if r.values.is_empty() {
+            return Err(invalid("values", "give at least one value"));
+        }
+        if r.values.len() > MAX_SWEEP {
+            return Err(Status::resource_exhausted(format!(
+                "values: at most {MAX_SWEEP} per sweep, got {}",
+                r.values.len()
+            )));
+        }
+        let (tx, rx) = tokio::sync::mpsc::channel(16);
+        for (i, v) in r.values.into_iter().enumerate() {
+            let (tx, mut sp, name) = (tx.clone(), sp.clone(), r.parameter.clone());
+            tokio::spawn(async move {
+                let refs = sp.scenario.references;
+                let mut p = sp.params;
+                let out = match p.set(&name, v) {
+                    Err(e) => {
+                        pb::RunSweepResponse { index: i as u32, value: v, error: e.to_string(), ..Default::default() }
+                    }
+                    Ok(()) => {
+                        sp.params = p;
+                        match blocking(move || run(&sp)).await {
+                            Ok((run, d)) => pb::RunSweepResponse {
+                                index: i as u32,
+                                value: v,
+                                error: String::new(),
+                                trim: Some(trim_out(&d.plant.operating_point)),
+                                summary: Some(summary(&run, &refs)),
+                            },
+                            Err(e) => pb::RunSweepResponse {
+                                index: i as u32,
+                                value: v,
+                                error: e.message().to_string(),
+                                ..Default::default()
+                            },
+                        }
+                    }
+                };
+                let _ = tx.send(Ok(out)).await;
+            });
+        }
+        Ok(Response::new(Box::pin(ReceiverStream::new(rx))))
+    }
+}

@@ -1,0 +1,135 @@
+//! The one place where protocol messages become core types and back, and core errors become statuses.
+
+use super::pb;
+use hawkmoth::averaging::Order;
+use hawkmoth::dynamics::{validate_state, Model, State};
+use hawkmoth::linearize::Pole;
+use hawkmoth::params::{validate_controls, Controls, Params};
+use hawkmoth::sim::Fidelity;
+use hawkmoth::trim::Trim;
+use hawkmoth::Error;
+use tonic::Status;
+
+/// Maps a core error to the status a client can act on.
+pub fn status(e: Error) -> Status {
+    match e {
+        Error::NotFinite { .. }
+        | Error::OutOfRange { .. }
+        | Error::UnknownParameter { .. }
+        | Error::BadState { .. }
+        | Error::BadSetting { .. }
+        | Error::BadWeight { .. }
+        | Error::Unreachable(_) => Status::invalid_argument(e.to_string()),
+        Error::TrimNotConverged { .. } | Error::NoStabilizingSolution { .. } | Error::Diverged { .. } => {
+            Status::failed_precondition(e.to_string())
+        }
+        _ => Status::internal(e.to_string()),
+    }
+}
+
+/// `INVALID_ARGUMENT` naming a field.
+pub fn invalid(field: &str, why: impl std::fmt::Display) -> Status {
+    Status::invalid_argument(format!("{field}: {why}"))
+}
+
+/// The model enum; unspecified means Model 1.
+pub fn model(m: i32) -> Result<Model, Status> {
+    match pb::Model::try_from(m) {
+        Ok(pb::Model::M1) | Ok(pb::Model::Unspecified) => Ok(Model::M1),
+        Ok(pb::Model::M2) => Ok(Model::M2),
+        Err(_) => Err(invalid("model", format!("unknown model {m} (MODEL_M1 or MODEL_M2)"))),
+    }
+}
+
+/// Back to the enum.
+pub fn model_out(m: Model) -> i32 {
+    match m {
+        Model::M1 => pb::Model::M1 as i32,
+        Model::M2 => pb::Model::M2 as i32,
+    }
+}
+
+/// The fidelity enum; unspecified means periodic.
+pub fn fidelity(f: i32) -> Result<Fidelity, Status> {
+    match pb::Fidelity::try_from(f) {
+        Ok(pb::Fidelity::Linear) => Ok(Fidelity::Linear),
+        Ok(pb::Fidelity::Averaged) => Ok(Fidelity::Averaged),
+        Ok(pb::Fidelity::Periodic) | Ok(pb::Fidelity::Unspecified) => Ok(Fidelity::Periodic),
+        Err(_) => Err(invalid("fidelity", format!("unknown fidelity {f}"))),
+    }
+}
+
+/// Default parameters with the overrides applied.
+pub fn params(overrides: &[pb::ParameterOverride]) -> Result<Params, Status> {
+    let mut p = Params::default();
+    for o in overrides {
+        p.set(&o.name, o.value).map_err(status)?;
+    }
+    Ok(p)
+}
+
+/// Averaging order 1 (also for 0) or 2.
+pub fn order(o: u32) -> Result<Order, Status> {
+    Order::from_number(o.max(1)).map_err(status)
+}
+
+/// A state, checked.
+pub fn state(s: &pb::State) -> Result<State, Status> {
+    let x = [s.u, s.w, s.theta, s.q];
+    validate_state(&x).map_err(status)?;
+    Ok(x)
+}
+
+/// Back to a message.
+pub fn state_out(x: &State) -> pb::State {
+    pb::State { u: x[0], w: x[1], theta: x[2], q: x[3] }
+}
+
+/// Controls, checked against the stroke's domain.
+pub fn controls(c: &pb::StrokeControls) -> Result<Controls, Status> {
+    let v = [c.phi_0, c.alpha_m, c.alpha_0];
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(invalid("controls", "must be finite"));
+    }
+    validate_controls(&v).map_err(status)?;
+    Ok(v)
+}
+
+/// Back to a message.
+pub fn controls_out(c: &Controls) -> pb::StrokeControls {
+    pb::StrokeControls { phi_0: c[0], alpha_m: c[1], alpha_0: c[2] }
+}
+
+/// A trim message.
+pub fn trim_out(t: &Trim) -> pb::Trim {
+    pb::Trim {
+        state: Some(state_out(&t.state)),
+        controls: Some(controls_out(&t.controls)),
+        residual: t.residual,
+        iterations: t.iterations as u32,
+    }
+}
+
+/// Poles.
+pub fn poles_out(p: &[Pole]) -> Vec<pb::Pole> {
+    p.iter().map(|p| pb::Pole { re: p.re, im: p.im, damping: p.damping, wn: p.wn }).collect()
+}
+
+/// A row-major matrix from nested rows.
+pub fn matrix<R: AsRef<[f64]>>(rows: &[R]) -> pb::Matrix {
+    let cols = rows.first().map_or(0, |r| r.as_ref().len());
+    pb::Matrix {
+        rows: rows.len() as u32,
+        cols: cols as u32,
+        data: rows.iter().flat_map(|r| r.as_ref().to_vec()).collect(),
+    }
+}
+
+/// A finite, non-negative duration field.
+pub fn positive(field: &str, v: f64) -> Result<f64, Status> {
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(field, format!("must be finite and > 0, got {v}")))
+    }
+}

@@ -1,0 +1,16 @@
+//! The gRPC service: generated stubs, the proto↔core conversion, and the three services.
+
+pub mod analysis;
+pub mod control;
+pub mod convert;
+pub mod server;
+pub mod sessions;
+pub mod simulation;
+
+/// Generated protocol types and service stubs (`proto/hawkmoth/v1/hawkmoth.proto`).
+#[allow(clippy::all, missing_docs)]
+pub mod pb {
+    tonic::include_proto!("hawkmoth.v1");
+    /// The encoded file descriptor set, for server reflection.
+    pub const FILE_DESCRIPTOR_SET: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/hawkmoth_descriptor.bin"));
+}

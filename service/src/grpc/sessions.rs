@@ -1,0 +1,215 @@
+//! Server-side sessions: a bounded map of vehicles, each behind its own lock, reaped when idle.
+
+use super::convert::invalid;
+use hawkmoth::dynamics::{Model, Plant, State};
+use hawkmoth::params::{Controls, Params};
+use hawkmoth::sim::{rk4_step, LIMITS};
+use hawkmoth::trim::Trim;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+use tonic::Status;
+
+/// One vehicle.
+pub struct Session {
+    /// Identifier.
+    pub id: String,
+    /// Parameters it was created with (also fingerprinted into saved state).
+    pub params: Params,
+    /// The time-periodic plant.
+    pub plant: Plant,
+    /// Its hover trim.
+    pub trim: Trim,
+    /// RK4 steps per wing beat.
+    pub steps_per_beat: u32,
+    /// Steps taken; time is `steps · T / steps_per_beat`, so steps stay phase-locked to the beat.
+    pub steps: u64,
+    /// Current state.
+    pub x: State,
+    /// Why it diverged, if it did.
+    pub diverged: Option<String>,
+    /// Last request that touched it.
+    pub last_used: Instant,
+}
+
+impl Session {
+    /// Step length (s).
+    pub fn h(&self) -> f64 {
+        self.plant.period() / self.steps_per_beat as f64
+    }
+
+    /// Current time (s).
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.h()
+    }
+
+    /// Advances `n` RK4 steps with controls `c`, calling `each` after every step; stops at divergence or
+    /// when `cancel` is set. Returns whether it was cancelled.
+    pub fn advance(
+        &mut self,
+        n: u64,
+        c: &Controls,
+        cancel: &AtomicBool,
+        mut each: impl FnMut(&Session) -> bool,
+    ) -> bool {
+        let h = self.h();
+        for k in 0..n {
+            if k % 1024 == 0 && cancel.load(Ordering::Relaxed) {
+                return true;
+            }
+            let t = self.time();
+            let next = rk4_step(&|t, x| self.plant.rhs(t, x, c), t, &self.x, h);
+            if !next.iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l) {
+                self.diverged = Some(format!("diverged at t = {:.6} s (state {:?})", t + h, next));
+                return false;
+            }
+            self.x = next;
+            self.steps += 1;
+            if !each(self) {
+                return true;
+            }
+        }
+        false
+    }
+}
+
+/// Limits of the store.
+#[derive(Debug, Clone, Copy)]
+pub struct Limits {
+    /// Most sessions at once.
+    pub max_sessions: usize,
+    /// Sessions untouched this long are dropped.
+    pub idle_timeout: Duration,
+    /// Most RK4 steps one request may ask for.
+    pub max_steps_per_request: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { max_sessions: 1024, idle_timeout: Duration::from_secs(900), max_steps_per_request: 10_000_000 }
+    }
+}
+
+/// The session store.
+pub struct Store {
+    sessions: Mutex<HashMap<String, Arc<Mutex<Session>>>>,
+    next: AtomicU64,
+    /// Limits.
+    pub limits: Limits,
+}
+
+impl Store {
+    /// An empty store.
+    pub fn new(limits: Limits) -> Self {
+        Store { sessions: Mutex::new(HashMap::new()), next: AtomicU64::new(1), limits }
+    }
+
+    /// Inserts a new session built by `make` (given its id), or `RESOURCE_EXHAUSTED` at the limit.
+    pub fn insert(&self, make: impl FnOnce(String) -> Session) -> Result<Arc<Mutex<Session>>, Status> {
+        let mut map = self.sessions.lock().expect("session map lock");
+        if map.len() >= self.limits.max_sessions {
+            return Err(Status::resource_exhausted(format!(
+                "session limit reached ({} sessions); delete some or wait for idle ones to expire",
+                self.limits.max_sessions
+            )));
+        }
+        let id = format!("s{:08x}", self.next.fetch_add(1, Ordering::Relaxed));
+        let s = Arc::new(Mutex::new(make(id.clone())));
+        map.insert(id, s.clone());
+        Ok(s)
+    }
+
+    /// A session by id, or `NOT_FOUND`.
+    pub fn get(&self, id: &str) -> Result<Arc<Mutex<Session>>, Status> {
+        if id.is_empty() {
+            return Err(invalid("session_id", "must not be empty"));
+        }
+        self.sessions
+            .lock()
+            .expect("session map lock")
+            .get(id)
+            .cloned()
+            .ok_or_else(|| Status::not_found(format!("no session `{id}`")))
+    }
+
+    /// Removes a session, or `NOT_FOUND`.
+    pub fn remove(&self, id: &str) -> Result<(), Status> {
+        self.sessions
+            .lock()
+            .expect("session map lock")
+            .remove(id)
+            .map(|_| ())
+            .ok_or_else(|| Status::not_found(format!("no session `{id}`")))
+    }
+
+    /// All sessions.
+    pub fn all(&self) -> Vec<Arc<Mutex<Session>>> {
+        let mut v: Vec<_> = self.sessions.lock().expect("session map lock").values().cloned().collect();
+        v.sort_by_key(|s| s.lock().map(|s| s.id.clone()).unwrap_or_default());
+        v
+    }
+
+    /// Drops sessions idle for longer than the timeout; returns how many.
+    pub fn reap(&self) -> usize {
+        let mut map = self.sessions.lock().expect("session map lock");
+        let before = map.len();
+        let timeout = self.limits.idle_timeout;
+        map.retain(|_, s| s.try_lock().map(|s| s.last_used.elapsed() < timeout).unwrap_or(true));
+        before - map.len()
+    }
+}
+
+/// Saved-state format: magic, version, then fixed fields, little endian.
+const MAGIC: &[u8; 4] = b"HMS\0";
+const VERSION: u16 = 1;
+
+/// A 64-bit FNV-1a fingerprint of the configuration, so state is only restored where it belongs.
+pub fn fingerprint(params: &Params, model: Model, steps_per_beat: u32) -> u64 {
+    let text = format!("{params:?}|{model:?}|{steps_per_beat}");
+    text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+}
+
+/// Serialises the dynamic state of a session.
+pub fn encode(s: &Session) -> Vec<u8> {
+    let mut v = Vec::with_capacity(64);
+    v.extend_from_slice(MAGIC);
+    v.extend_from_slice(&VERSION.to_le_bytes());
+    v.extend_from_slice(&fingerprint(&s.params, s.plant.model(), s.steps_per_beat).to_le_bytes());
+    v.extend_from_slice(&s.steps.to_le_bytes());
+    for x in s.x {
+        v.extend_from_slice(&x.to_le_bytes());
+    }
+    v.push(u8::from(s.diverged.is_some()));
+    v
+}
+
+/// Restores bytes from [`encode`] into `s`, checking magic, version and fingerprint.
+pub fn decode_into(s: &mut Session, bytes: &[u8]) -> Result<(), Status> {
+    let bad = |why: &str| invalid("state", why);
+    if bytes.len() != 4 + 2 + 8 + 8 + 32 + 1 || &bytes[..4] != MAGIC {
+        return Err(bad("not a hawkmoth saved state"));
+    }
+    let version = u16::from_le_bytes([bytes[4], bytes[5]]);
+    if version != VERSION {
+        return Err(bad(&format!("saved-state version {version} is not supported (this server writes {VERSION})")));
+    }
+    let fp = u64::from_le_bytes(bytes[6..14].try_into().expect("8 bytes"));
+    if fp != fingerprint(&s.params, s.plant.model(), s.steps_per_beat) {
+        return Err(Status::failed_precondition(
+            "saved state belongs to a session with another model, parameters or step",
+        ));
+    }
+    let steps = u64::from_le_bytes(bytes[14..22].try_into().expect("8 bytes"));
+    let mut x = [0.0; 4];
+    for (i, xi) in x.iter_mut().enumerate() {
+        *xi = f64::from_le_bytes(bytes[22 + 8 * i..30 + 8 * i].try_into().expect("8 bytes"));
+    }
+    if x.iter().any(|v| !v.is_finite()) {
+        return Err(bad("state contains non-finite values"));
+    }
+    s.steps = steps;
+    s.x = x;
+    s.diverged = (bytes[54] != 0).then(|| "restored a diverged state".to_string());
+    Ok(())
+}
