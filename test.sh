@@ -28,4 +28,10 @@ if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"
 fi
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check ./clients/python
+
+echo "== buf lint (proto, STANDARD)"
+"$VENV/bin/buf" lint
+
+echo "== pytest (CLI numbers, independent solvers, the gRPC service, the container)"
 HAWKMOTH_BIN="$PWD/target/release/hawkmoth" "$VENV/bin/python" -m pytest -q tests/python

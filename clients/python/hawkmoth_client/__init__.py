@@ -1,0 +1,243 @@
+"""A small typed wrapper over the hawkmoth gRPC service.
+
+    from hawkmoth_client import Client
+    with Client("127.0.0.1:50051") as c:
+        t = c.trim()                        # hover trim
+        lin = c.linearize(model="m2")       # A, B, C, D as numpy arrays
+        with c.session() as s:              # a server-side vehicle, deleted on exit
+            s.step(wing_beats=10)
+        run = c.scenario(u=0.5)             # dict of numpy arrays
+
+Units are SI and radians. Parameters are given by the names `hawkmoth params` lists.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, Iterable, List, Optional, Sequence
+
+import grpc
+import numpy as np
+
+from hawkmoth.v1 import hawkmoth_pb2 as pb
+from hawkmoth.v1 import hawkmoth_pb2_grpc as rpc
+
+__all__ = ["Client", "Session", "Trim", "pb"]
+
+_MODELS = {"m1": pb.MODEL_M1, "m2": pb.MODEL_M2}
+_FIDELITIES = {"linear": pb.FIDELITY_LINEAR, "averaged": pb.FIDELITY_AVERAGED, "periodic": pb.FIDELITY_PERIODIC}
+
+
+def _model(name: str) -> int:
+    try:
+        return _MODELS[name.lower()]
+    except KeyError:
+        raise ValueError(f"model must be one of {sorted(_MODELS)}, got {name!r}") from None
+
+
+def _params(params: Optional[Dict[str, float]]) -> List[pb.ParameterOverride]:
+    return [pb.ParameterOverride(name=k, value=float(v)) for k, v in (params or {}).items()]
+
+
+def _matrix(m: pb.Matrix) -> np.ndarray:
+    return np.array(m.data, dtype=float).reshape(m.rows, m.cols)
+
+
+def _state(s: pb.State) -> np.ndarray:
+    return np.array([s.u, s.w, s.theta, s.q])
+
+
+def _controls(c: pb.StrokeControls) -> np.ndarray:
+    return np.array([c.phi_0, c.alpha_m, c.alpha_0])
+
+
+def _poles(ps: Iterable[pb.Pole]) -> np.ndarray:
+    return np.array([complex(p.re, p.im) for p in ps])
+
+
+@dataclass(frozen=True)
+class Trim:
+    """An operating point: state [u, w, theta, q], controls [phi_0, alpha_m, alpha_0]."""
+
+    state: np.ndarray
+    controls: np.ndarray
+    residual: float
+
+    @classmethod
+    def from_pb(cls, t: pb.Trim) -> "Trim":
+        return cls(_state(t.state), _controls(t.controls), t.residual)
+
+
+class Session:
+    """A vehicle held by the server. Use as a context manager to delete it on exit."""
+
+    def __init__(self, client: "Client", info: pb.Session):
+        self._c = client
+        self.id = info.id
+        self.trim = Trim.from_pb(info.trim)
+
+    def __enter__(self) -> "Session":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.delete()
+
+    def info(self) -> pb.Session:
+        return self._c._sim.GetSession(pb.GetSessionRequest(session_id=self.id), **self._c._kw).session
+
+    def step(self, duration: Optional[float] = None, wing_beats: Optional[int] = None, controls: Optional[Sequence[float]] = None):
+        """Advances by `duration` seconds or `wing_beats` beats; returns (time, state)."""
+        req = pb.StepRequest(session_id=self.id)
+        if (duration is None) == (wing_beats is None):
+            raise ValueError("give exactly one of duration and wing_beats")
+        if duration is not None:
+            req.duration = float(duration)
+        else:
+            req.wing_beats = int(wing_beats)
+        if controls is not None:
+            req.controls.CopyFrom(pb.StrokeControls(phi_0=controls[0], alpha_m=controls[1], alpha_0=controls[2]))
+        r = self._c._sim.Step(req, **self._c._kw)
+        return r.time, _state(r.state)
+
+    def simulate(self, horizon: float, decimate: int = 1, controls: Optional[Sequence[float]] = None) -> Dict[str, np.ndarray]:
+        """Advances over `horizon` seconds; returns {'time', 'u', 'w', 'theta', 'q'} arrays."""
+        req = pb.SimulateRequest(session_id=self.id, horizon=float(horizon), decimate=int(decimate))
+        if controls is not None:
+            req.controls.CopyFrom(pb.StrokeControls(phi_0=controls[0], alpha_m=controls[1], alpha_0=controls[2]))
+        t, x = [], []
+        for chunk in self._c._sim.Simulate(req, **self._c._kw):
+            for s in chunk.samples:
+                t.append(s.time)
+                x.append((s.state.u, s.state.w, s.state.theta, s.state.q))
+        x = np.array(x).reshape(-1, 4)
+        return {"time": np.array(t), "u": x[:, 0], "w": x[:, 1], "theta": x[:, 2], "q": x[:, 3]}
+
+    def save(self) -> bytes:
+        return self._c._sim.SaveState(pb.SaveStateRequest(session_id=self.id), **self._c._kw).state
+
+    def restore(self, state: bytes) -> None:
+        self._c._sim.RestoreState(pb.RestoreStateRequest(session_id=self.id, state=state), **self._c._kw)
+
+    def delete(self) -> None:
+        try:
+            self._c._sim.DeleteSession(pb.DeleteSessionRequest(session_id=self.id), **self._c._kw)
+        except grpc.RpcError as e:
+            if e.code() != grpc.StatusCode.NOT_FOUND:
+                raise
+
+
+class Client:
+    """Connection to a hawkmoth server."""
+
+    def __init__(self, target: str = "127.0.0.1:50051", token: Optional[str] = None, timeout: float = 60.0):
+        self._channel = grpc.insecure_channel(target)
+        self._sim = rpc.SimulationServiceStub(self._channel)
+        self._ana = rpc.AnalysisServiceStub(self._channel)
+        self._ctl = rpc.ControlServiceStub(self._channel)
+        self._kw = {"timeout": timeout}
+        if token:
+            self._kw["metadata"] = (("authorization", f"Bearer {token}"),)
+
+    def __enter__(self) -> "Client":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._channel.close()
+
+    def trim(self, model: str = "m1", speed: float = 0.0, order: int = 1, free_pitch: bool = False, params=None) -> Trim:
+        r = self._ana.ComputeTrim(
+            pb.ComputeTrimRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch),
+            **self._kw,
+        )
+        return Trim.from_pb(r.trim)
+
+    def linearize(self, model: str = "m1", order: int = 1, speed: float = 0.0, free_pitch: bool = False, params=None) -> dict:
+        """Returns {'A', 'B', 'C', 'D', 'poles', 'trim', 'state_names', 'input_names', 'output_names'}."""
+        r = self._ana.Linearize(
+            pb.LinearizeRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch),
+            **self._kw,
+        )
+        return {
+            "A": _matrix(r.a),
+            "B": _matrix(r.b),
+            "C": _matrix(r.c),
+            "D": _matrix(r.d),
+            "poles": _poles(r.poles),
+            "trim": Trim.from_pb(r.operating_point),
+            "state_names": list(r.state_names),
+            "input_names": list(r.input_names),
+            "output_names": list(r.output_names),
+        }
+
+    def session(self, model: str = "m1", steps_per_beat: int = 100, initial_state: Optional[Sequence[float]] = None, params=None) -> Session:
+        req = pb.CreateSessionRequest(model=_model(model), parameters=_params(params), steps_per_beat=steps_per_beat)
+        if initial_state is not None:
+            u, w, th, q = initial_state
+            req.initial_state.CopyFrom(pb.State(u=u, w=w, theta=th, q=q))
+        return Session(self, self._sim.CreateSession(req, **self._kw).session)
+
+    def design_lqr(self, model: str = "m1", q: Sequence[float] = (), r: Sequence[float] = (), input_crossover: float = 0.0, params=None) -> dict:
+        resp = self._ctl.DesignLqr(
+            pb.DesignLqrRequest(model=_model(model), parameters=_params(params), q=list(q), r=list(r), input_crossover=input_crossover),
+            **self._kw,
+        )
+        return {
+            "K": _matrix(resp.k),
+            "A_aug": _matrix(resp.a_aug),
+            "B_aug": _matrix(resp.b_aug),
+            "Q": np.array(resp.q),
+            "R": np.array(resp.r),
+            "closed_loop_poles": _poles(resp.closed_loop_poles),
+            "min_damping": resp.min_damping,
+            "settling_time_s": resp.settling_time_s,
+            "input_crossover_rad_s": resp.input_crossover_rad_s,
+            "riccati_residual": resp.riccati_residual,
+        }
+
+    @staticmethod
+    def _spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate) -> pb.ScenarioSpec:
+        if fidelity not in _FIDELITIES:
+            raise ValueError(f"fidelity must be one of {sorted(_FIDELITIES)}")
+        return pb.ScenarioSpec(
+            model=_model(model),
+            parameters=_params(params),
+            controller_model=_model(controller_model) if controller_model else pb.MODEL_UNSPECIFIED,
+            q=list(q),
+            r=list(r),
+            fidelity=_FIDELITIES[fidelity],
+            u_command=u,
+            w_command=w,
+            theta_command=theta,
+            duration=duration,
+            steps_per_beat=steps_per_beat,
+            decimate=decimate,
+        )
+
+    def scenario(self, u: float = 0.0, w: float = 0.0, theta: float = 0.0, fidelity: str = "periodic", model: str = "m1",
+                 controller_model: Optional[str] = None, duration: float = 5.0, q=(), r=(), params=None,
+                 steps_per_beat: int = 100, decimate: int = 10) -> dict:
+        """A closed-loop step; returns arrays 'time', 'u', 'w', 'theta', 'q', 'phi_0', 'alpha_m', 'alpha_0'
+        (deviations from trim) and 'summary' (the ScenarioSummary message)."""
+        spec = self._spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate)
+        rows, summary = [], None
+        for chunk in self._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), **self._kw):
+            for s in chunk.samples:
+                rows.append((s.time, s.state.u, s.state.w, s.state.theta, s.state.q, s.controls.phi_0, s.controls.alpha_m, s.controls.alpha_0))
+            if chunk.HasField("summary"):
+                summary = chunk.summary
+        a = np.array(rows).reshape(-1, 8)
+        names = ["time", "u", "w", "theta", "q", "phi_0", "alpha_m", "alpha_0"]
+        out = {n: a[:, i] for i, n in enumerate(names)}
+        out["summary"] = summary
+        return out
+
+    def sweep(self, parameter: str, values: Sequence[float], **scenario) -> List[pb.RunSweepResponse]:
+        """One closed-loop scenario per value of `parameter`, run in parallel; results sorted by index."""
+        keys = dict(model="m1", controller_model=None, fidelity="periodic", u=0.0, w=0.0, theta=0.0, duration=5.0, q=(), r=(),
+                    params=None, steps_per_beat=100, decimate=10)
+        keys.update(scenario)
+        spec = self._spec(**keys)
+        req = pb.RunSweepRequest(scenario=spec, parameter=parameter, values=[float(v) for v in values])
+        return sorted(self._ctl.RunSweep(req, **self._kw), key=lambda m: m.index)

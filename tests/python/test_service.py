@@ -1,0 +1,219 @@
+"""The gRPC service through the Python client, against a real server on loopback."""
+import concurrent.futures as cf
+import json
+import math
+import subprocess
+
+import grpc
+import numpy as np
+import pytest
+from grpc_health.v1 import health_pb2, health_pb2_grpc
+from grpc_reflection.v1alpha import reflection_pb2
+
+from conftest import HAWKMOTH, Server
+from hawkmoth_client import Client, pb
+
+SERVICES = ["hawkmoth.v1.SimulationService", "hawkmoth.v1.AnalysisService", "hawkmoth.v1.ControlService"]
+
+
+def cli_json(*args):
+    return json.loads(subprocess.run([HAWKMOTH, *args], check=True, capture_output=True, text=True).stdout)
+
+
+def list_services(target, version):
+    ch = grpc.insecure_channel(target)
+    call = ch.stream_stream(
+        f"/grpc.reflection.{version}.ServerReflection/ServerReflectionInfo",
+        request_serializer=reflection_pb2.ServerReflectionRequest.SerializeToString,
+        response_deserializer=reflection_pb2.ServerReflectionResponse.FromString,
+    )
+    (resp,) = list(call(iter([reflection_pb2.ServerReflectionRequest(list_services="")]), timeout=10))
+    ch.close()
+    return sorted(s.name for s in resp.list_services_response.service)
+
+
+@pytest.mark.parametrize("version", ["v1", "v1alpha"])
+def test_reflection_lists_every_service(server, version):
+    names = list_services(server.target, version)
+    for s in SERVICES + ["grpc.health.v1.Health"]:
+        assert s in names, names
+
+
+def test_health_is_serving_for_the_server_and_each_service(server):
+    with grpc.insecure_channel(server.target) as ch:
+        stub = health_pb2_grpc.HealthStub(ch)
+        for name in [""] + SERVICES:
+            assert stub.Check(health_pb2.HealthCheckRequest(service=name), timeout=5).status == health_pb2.HealthCheckResponse.SERVING
+
+
+def test_trim_and_linearize_match_the_cli(client):
+    for model in ["m1", "m2"]:
+        t = client.trim(model=model)
+        cli = cli_json("trim", "--model", model, "--json")
+        assert math.degrees(t.controls[1]) == pytest.approx(cli["controls"]["alpha_m_deg"], rel=1e-12)
+        lin = client.linearize(model=model)
+        cl = cli_json("linearize", "--model", model, "--json")
+        np.testing.assert_array_equal(lin["A"], np.array(cl["A"]))
+        np.testing.assert_array_equal(lin["B"], np.array(cl["B"]))
+        assert lin["state_names"] == ["u", "w", "theta", "q"]
+        assert lin["input_names"] == ["phi_0", "alpha_m", "alpha_0"]
+    lin2 = client.linearize(order=2)
+    assert lin2["A"].shape == (4, 4)
+
+
+def test_steps_save_restore_replay_identically(client):
+    with client.session() as s:
+        for _ in range(1000):
+            s.step(duration=1 / 3000)  # one RK4 step at 100 steps per beat
+        saved = s.save()
+        first = [s.step(wing_beats=1) for _ in range(10)]
+        s.restore(saved)
+        again = [s.step(wing_beats=1) for _ in range(10)]
+        for (ta, xa), (tb, xb) in zip(first, again):
+            assert ta == tb
+            np.testing.assert_array_equal(xa, xb)
+        assert s.info().steps == 1000 + 10 * 100
+
+
+def test_a_step_sequence_gives_the_cli_trajectory(client):
+    csv = subprocess.run([HAWKMOTH, "simulate", "--duration", "0.1", "--steps-per-beat", "100"], check=True, capture_output=True, text=True).stdout
+    rows = [list(map(float, l.split(","))) for l in csv.splitlines()[1:]]
+    with client.session() as s:
+        for row in rows[1:]:
+            t, x = s.step(duration=1 / 3000)
+            assert t == pytest.approx(row[0], abs=1e-15)
+            np.testing.assert_array_equal(x, np.array(row[1:5]))  # bit for bit
+    with client.session() as s:
+        sim = s.simulate(0.1)
+        np.testing.assert_array_equal(sim["u"], np.array([r[1] for r in rows[1:]]))
+        np.testing.assert_array_equal(sim["q"], np.array([r[4] for r in rows[1:]]))
+
+
+def test_simulate_streams_in_chunks(client):
+    with client.session() as s:
+        out = s.simulate(10.0)
+        assert len(out["time"]) == 30000
+        assert np.all(np.isfinite(out["q"]))
+        assert out["time"][-1] == pytest.approx(10.0)
+
+
+def test_a_ten_second_periodic_scenario_streams(client):
+    run = client.scenario(u=0.3, fidelity="periodic", duration=10.0)
+    assert len(run["time"]) == 3001
+    assert run["summary"].followed and not run["summary"].diverged
+    assert np.mean(run["u"][-300:]) == pytest.approx(0.3, rel=0.1)
+    lin = client.scenario(u=0.3, fidelity="linear", duration=10.0)
+    assert len(lin["time"]) == len(run["time"])
+
+
+def test_a_sweep_runs_in_parallel_and_reports_each_value(client):
+    vals = [0.0, 0.006, 0.012, -1.0e9]
+    res = client.sweep("hinge_offset", vals, u=0.1, duration=2.0, fidelity="averaged")
+    assert [r.index for r in res] == [0, 1, 2, 3]
+    for r in res[:3]:
+        assert r.error == "" and r.summary.followed
+    assert res[3].error  # the absurd value is reported, the others still run
+    bad = client.sweep("body_mass", [-1.0], duration=1.0)
+    assert "body_mass" in bad[0].error
+
+
+def code_of(fn):
+    with pytest.raises(grpc.RpcError) as e:
+        fn()
+    return e.value.code(), e.value.details()
+
+
+def test_errors_have_precise_codes_and_the_server_lives_on(client):
+    I, N, F, R = (grpc.StatusCode.INVALID_ARGUMENT, grpc.StatusCode.NOT_FOUND, grpc.StatusCode.FAILED_PRECONDITION, grpc.StatusCode.RESOURCE_EXHAUSTED)
+    cases = [
+        (lambda: client.trim(params={"body_mass": float("nan")}), I, "body_mass"),
+        (lambda: client.trim(params={"body_inertia_y": float("inf")}), I, "body_inertia_y"),
+        (lambda: client.trim(params={"wing_mass": -1.0}), I, "wing_mass"),
+        (lambda: client.trim(params={"no_such": 1.0}), I, "no_such"),
+        (lambda: client._ana.ComputeTrim(pb.ComputeTrimRequest(model=7)), I, "model"),
+        (lambda: client.trim(speed=float("nan")), I, "speed"),
+        (lambda: client._sim.Step(pb.StepRequest(session_id="nope", duration=0.1)), N, "nope"),
+        (lambda: client._sim.GetSession(pb.GetSessionRequest(session_id="nope")), N, "nope"),
+        (lambda: client.design_lqr(q=[1, 2]), I, "Q"),
+        (lambda: client.design_lqr(r=[1, -1, 1]), I, "R"),
+        (lambda: client.scenario(duration=1e6), R, "duration"),
+    ]
+    with client.session() as s:
+        cases += [
+            (lambda: s.step(duration=-1.0), I, "duration"),
+            (lambda: s.step(duration=0.0), I, "duration"),
+            (lambda: s.step(duration=1e9), R, "duration"),
+            (lambda: s.step(duration=0.01, controls=[0.0, 2.0, 0.0]), I, "pitch_amplitude_deg"),
+            (lambda: s.restore(b"garbage"), I, "state"),
+        ]
+        for fn, code, word in cases:
+            got, details = code_of(fn)
+            assert got == code, (word, got, details)
+            assert word in details, (word, details)
+            # ... and the next request is answered.
+            assert client.trim().residual < 1e-9
+    # A diverged session refuses further steps (4 RK4 steps per beat cannot follow this light a body).
+    with client.session(params={"body_inertia_y": 1e-9}, steps_per_beat=4) as s:
+        s.step(duration=1.0)
+        assert s.info().status == pb.SESSION_STATUS_DIVERGED
+        got, details = code_of(lambda: s.step(duration=0.01))
+        assert got == F and "diverged" in details
+
+
+def test_session_limit_is_resource_exhausted():
+    srv = Server("--max-sessions", "2")
+    try:
+        with Client(srv.target) as c:
+            a, b = c.session(), c.session()
+            got, _ = code_of(lambda: c.session())
+            assert got == grpc.StatusCode.RESOURCE_EXHAUSTED
+            a.delete()
+            c.session()  # room again
+            assert len(c._sim.ListSessions(pb.ListSessionsRequest()).sessions) == 2
+    finally:
+        assert srv.stop()[0] == 0
+
+
+def test_token_is_required_when_configured(tmp_path):
+    tok = tmp_path / "token"
+    tok.write_text("s3cret\n")
+    srv = Server("--token-file", str(tok))
+    try:
+        with Client(srv.target) as c:
+            got, _ = code_of(lambda: c.trim())
+            assert got == grpc.StatusCode.UNAUTHENTICATED
+        with Client(srv.target, token="s3cret") as c:
+            assert c.trim().residual < 1e-9
+        with grpc.insecure_channel(srv.target) as ch:  # health stays open for probes
+            assert health_pb2_grpc.HealthStub(ch).Check(health_pb2.HealthCheckRequest(), timeout=5).status == 1
+    finally:
+        assert srv.stop()[0] == 0
+
+
+def test_64_concurrent_clients_are_isolated_and_memory_stays_bounded(server):
+    beats = 60  # 2 s of flight per client, in one-beat steps
+    with Client(server.target) as c:
+        with c.session() as ref:
+            alone = [ref.step(wing_beats=1)[1] for _ in range(beats)]
+    rss0 = server.rss_kib()
+
+    def fly(k):
+        with Client(server.target) as c:
+            with c.session() as s:
+                return [s.step(wing_beats=1)[1] for _ in range(beats)]
+
+    with cf.ThreadPoolExecutor(64) as ex:
+        results = list(ex.map(fly, range(64)))
+    for r in results:
+        for a, b in zip(r, alone):
+            np.testing.assert_array_equal(a, b)
+    rss1 = server.rss_kib()
+    assert rss1 - rss0 < 64 * 1024, (rss0, rss1)  # less than 64 MiB grown for 64 sessions
+
+
+def test_sigterm_stops_the_server_within_five_seconds():
+    srv = Server()
+    with Client(srv.target) as c:
+        c.trim()
+    code, seconds = srv.stop()
+    assert code == 0 and seconds < 5.0
