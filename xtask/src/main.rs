@@ -1,5 +1,11 @@
 //! Build chores: `cargo xtask <task>`.
+//!
+//! - `reproduce`: regenerate docs/reproduction.md.
+//! - `bench`: the criterion benchmarks of the core.
+//! - `image [TAG]`: the container image, assembled from our own release build (FROM scratch: the binary
+//!   and the shared libraries `ldd` lists), built with `docker build`. Needs no image registry.
 
+use std::path::{Path, PathBuf};
 use std::process::{exit, Command};
 
 fn run(cmd: &mut Command) {
@@ -8,32 +14,62 @@ fn run(cmd: &mut Command) {
         exit(2)
     });
     if !status.success() {
+        eprintln!("xtask: {cmd:?} failed");
         exit(status.code().unwrap_or(1));
     }
 }
 
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("workspace root").to_path_buf()
+}
+
+/// Copies `src` to `rootfs` at the same absolute path.
+fn copy_into(rootfs: &Path, src: &Path) {
+    let dst = rootfs.join(src.strip_prefix("/").unwrap_or(src));
+    std::fs::create_dir_all(dst.parent().expect("parent")).expect("mkdir");
+    std::fs::copy(src, &dst).unwrap_or_else(|e| {
+        eprintln!("xtask: copy {}: {e}", src.display());
+        exit(1)
+    });
+}
+
+fn image(tag: &str, cargo: &str) {
+    let root = root();
+    run(Command::new(cargo).current_dir(&root).args(["build", "--release", "-p", "hawkmoth-service", "--locked"]));
+    let bin = root.join("target/release/hawkmoth");
+    let ctx = root.join("target/container");
+    let rootfs = ctx.join("rootfs");
+    let _ = std::fs::remove_dir_all(&ctx);
+    std::fs::create_dir_all(&rootfs).expect("mkdir rootfs");
+    std::fs::copy(&bin, rootfs.join("hawkmoth")).expect("copy binary");
+    let out = Command::new("ldd").arg(&bin).output().expect("ldd");
+    for line in String::from_utf8_lossy(&out.stdout).lines() {
+        // "libc.so.6 => /lib/x86_64-linux-gnu/libc.so.6 (0x...)" or "/lib64/ld-linux-x86-64.so.2 (0x...)"
+        let path = line.split("=>").last().unwrap_or("").split_whitespace().next().unwrap_or("");
+        if path.starts_with('/') {
+            copy_into(&rootfs, Path::new(path));
+        }
+    }
+    std::fs::copy(root.join("Dockerfile"), ctx.join("Dockerfile")).expect("copy Dockerfile");
+    run(Command::new("docker").args(["build", "-q", "-t", tag]).arg(&ctx));
+    println!("built image {tag}");
+}
+
 fn main() {
-    let task = std::env::args().nth(1).unwrap_or_default();
+    let args: Vec<String> = std::env::args().skip(1).collect();
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-    match task.as_str() {
-        "reproduce" => run(Command::new(&cargo).args([
-            "run",
-            "--release",
-            "-q",
-            "-p",
-            "hawkmoth-service",
-            "--",
-            "reproduce",
-            "--output",
-            "docs/reproduction.md",
+    match args.first().map(String::as_str) {
+        Some("reproduce") => run(Command::new(&cargo).current_dir(root()).args([
+            "run", "--release", "-q", "-p", "hawkmoth-service", "--", "reproduce", "--output", "docs/reproduction.md",
         ])),
-        "bench" => run(Command::new(&cargo).args(["bench", "-p", "hawkmoth"])),
-        "fmu" => {
+        Some("bench") => run(Command::new(&cargo).current_dir(root()).args(["bench", "-p", "hawkmoth"])),
+        Some("image") => image(args.get(1).map_or("hawkmoth:latest", String::as_str), &cargo),
+        Some("fmu") => {
             eprintln!("xtask fmu: the FMU crate is not built yet (issue 4)");
             exit(2)
         }
         _ => {
-            eprintln!("usage: cargo xtask <reproduce|bench|fmu>");
+            eprintln!("usage: cargo xtask <reproduce|bench|image [TAG]|fmu>");
             exit(2)
         }
     }
