@@ -1,0 +1,84 @@
+//! Bounded load benchmark of the service on loopback: `Step` latency (p50/p99) and throughput with 1 and
+//! 16 concurrent clients, and `Simulate` samples per second. Sends traffic only to the address given
+//! (a loopback address; anything else is refused) and stops after a fixed number of calls.
+//!
+//! ```sh
+//! bench/service.sh          # starts a server on a free loopback port and runs this against it
+//! ```
+
+#[allow(clippy::all, missing_docs)]
+mod pb {
+    tonic::include_proto!("hawkmoth.v1");
+}
+
+use pb::simulation_service_client::SimulationServiceClient;
+use std::time::{Duration, Instant};
+
+const CALLS_PER_CLIENT: usize = 2000;
+
+async fn session(c: &mut SimulationServiceClient<tonic::transport::Channel>) -> Result<String, tonic::Status> {
+    Ok(c.create_session(pb::CreateSessionRequest::default()).await?.into_inner().session.unwrap_or_default().id)
+}
+
+/// One client: `CALLS_PER_CLIENT` one-RK4-step calls; returns each call's latency.
+async fn stepper(ch: tonic::transport::Channel) -> Result<Vec<Duration>, tonic::Status> {
+    let mut c = SimulationServiceClient::new(ch);
+    let id = session(&mut c).await?;
+    let mut lat = Vec::with_capacity(CALLS_PER_CLIENT);
+    for _ in 0..CALLS_PER_CLIENT {
+        let req = pb::StepRequest { session_id: id.clone(), amount: Some(pb::step_request::Amount::Duration(1.0 / 3000.0)), controls: None };
+        let t0 = Instant::now();
+        c.step(req).await?;
+        lat.push(t0.elapsed());
+    }
+    c.delete_session(pb::DeleteSessionRequest { session_id: id }).await?;
+    Ok(lat)
+}
+
+fn pct(v: &mut [Duration], p: f64) -> Duration {
+    v.sort();
+    v[((v.len() as f64 - 1.0) * p).round() as usize]
+}
+
+#[tokio::main]
+async fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let addr: std::net::SocketAddr = std::env::args().nth(1).unwrap_or_else(|| "127.0.0.1:50051".into()).parse()?;
+    if !addr.ip().is_loopback() {
+        return Err("the load benchmark only targets loopback addresses".into());
+    }
+    let ch = tonic::transport::Endpoint::from_shared(format!("http://{addr}"))?.connect().await?;
+    for clients in [1usize, 16] {
+        let t0 = Instant::now();
+        let mut tasks = Vec::new();
+        for _ in 0..clients {
+            // One HTTP/2 connection per client, as separate processes would have.
+            let ch = tonic::transport::Endpoint::from_shared(format!("http://{addr}"))?.connect().await?;
+            tasks.push(tokio::spawn(stepper(ch)));
+        }
+        let mut all = Vec::new();
+        for t in tasks {
+            all.extend(t.await??);
+        }
+        let wall = t0.elapsed();
+        let n = all.len();
+        println!(
+            "Step, {clients:>2} client(s): {n} calls in {:.2} s = {:.0} calls/s; p50 {:.0} µs, p99 {:.0} µs",
+            wall.as_secs_f64(),
+            n as f64 / wall.as_secs_f64(),
+            pct(&mut all, 0.5).as_secs_f64() * 1e6,
+            pct(&mut all, 0.99).as_secs_f64() * 1e6
+        );
+    }
+    let mut c = SimulationServiceClient::new(ch);
+    let id = session(&mut c).await?;
+    let t0 = Instant::now();
+    let mut stream = c.simulate(pb::SimulateRequest { session_id: id.clone(), horizon: 60.0, controls: None, decimate: 1 }).await?.into_inner();
+    let mut n = 0usize;
+    while let Some(m) = stream.message().await? {
+        n += m.samples.len();
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    println!("Simulate: {n} samples (60 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s", n as f64 / wall / 1e6);
+    c.delete_session(pb::DeleteSessionRequest { session_id: id }).await?;
+    Ok(())
+}
