@@ -26,7 +26,11 @@ async fn stepper(ch: tonic::transport::Channel) -> Result<Vec<Duration>, tonic::
     let id = session(&mut c).await?;
     let mut lat = Vec::with_capacity(CALLS_PER_CLIENT);
     for _ in 0..CALLS_PER_CLIENT {
-        let req = pb::StepRequest { session_id: id.clone(), amount: Some(pb::step_request::Amount::Duration(1.0 / 3000.0)), controls: None };
+        let req = pb::StepRequest {
+            session_id: id.clone(),
+            amount: Some(pb::step_request::Amount::Duration(1.0 / 3000.0)),
+            controls: None,
+        };
         let t0 = Instant::now();
         c.step(req).await?;
         lat.push(t0.elapsed());
@@ -72,13 +76,19 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut c = SimulationServiceClient::new(ch);
     let id = session(&mut c).await?;
     let t0 = Instant::now();
-    let mut stream = c.simulate(pb::SimulateRequest { session_id: id.clone(), horizon: 60.0, controls: None, decimate: 1 }).await?.into_inner();
+    let mut stream = c
+        .simulate(pb::SimulateRequest { session_id: id.clone(), horizon: 60.0, controls: None, decimate: 1 })
+        .await?
+        .into_inner();
     let mut n = 0usize;
     while let Some(m) = stream.message().await? {
         n += m.samples.len();
     }
     let wall = t0.elapsed().as_secs_f64();
-    println!("Simulate: {n} samples (60 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s", n as f64 / wall / 1e6);
+    println!(
+        "Simulate: {n} samples (60 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s",
+        n as f64 / wall / 1e6
+    );
     c.delete_session(pb::DeleteSessionRequest { session_id: id }).await?;
     Ok(())
 }

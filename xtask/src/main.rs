@@ -60,7 +60,15 @@ fn main() {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     match args.first().map(String::as_str) {
         Some("reproduce") => run(Command::new(&cargo).current_dir(root()).args([
-            "run", "--release", "-q", "-p", "hawkmoth-service", "--", "reproduce", "--output", "docs/reproduction.md",
+            "run",
+            "--release",
+            "-q",
+            "-p",
+            "hawkmoth-service",
+            "--",
+            "reproduce",
+            "--output",
+            "docs/reproduction.md",
         ])),
         Some("bench") => run(Command::new(&cargo).current_dir(root()).args(["bench", "-p", "hawkmoth"])),
         Some("image") => image(args.get(1).map_or("hawkmoth:latest", String::as_str), &cargo),
