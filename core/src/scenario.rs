@@ -46,12 +46,61 @@ pub struct Scenario {
     pub decimate: usize,
     /// Command limits.
     pub limits: ControlLimits,
+    /// When the servo output is recomputed.
+    pub update: ControlUpdate,
+}
+
+/// When the servo output is recomputed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControlUpdate {
+    /// At every RK4 stage: a continuous-time controller, the integrators integrated with the plant.
+    #[default]
+    Stage,
+    /// Once per integration step, held over it, integrators advanced by forward Euler from the step's
+    /// start: a sampled controller, exactly what a co-simulation of plant and controller does when it
+    /// communicates at every step (the FMUs).
+    Step,
+}
+
+/// The servo's command for state `x` and integrator state `z`: the operating point's controls plus
+/// `−K_x δx − K_z z`, clamped to `limits`; also whether any command was clamped.
+#[inline]
+pub fn servo_command(controller: &ServoDesign, limits: &ControlLimits, x: &State, z: &[f64; 3]) -> (Controls, bool) {
+    let op = &controller.plant.operating_point;
+    let dx: [f64; 4] = std::array::from_fn(|i| x[i] - op.state[i]);
+    let du = controller.control(&dx, z);
+    let mut clamped = false;
+    let u = std::array::from_fn(|i| {
+        let v = op.controls[i] + du[i];
+        let c = v.clamp(limits.lower[i], limits.upper[i]);
+        clamped |= c != v;
+        c
+    });
+    (u, clamped)
+}
+
+/// `ż = r − C δx`: the integrators' rate (zero while a command is clamped: conditional integration).
+#[inline]
+pub fn integrator_rate(controller: &ServoDesign, r: &[f64; 3], x: &State, clamped: bool) -> [f64; 3] {
+    if clamped {
+        return [0.0; 3];
+    }
+    let op = &controller.plant.operating_point.state;
+    std::array::from_fn(|i| r[i] - (x[i] - op[i]))
 }
 
 impl Scenario {
     /// A step of `references` for `duration` s at 100 steps per beat, every 10th step kept.
     pub fn step(references: [f64; 3], duration: f64) -> Self {
-        Scenario { references, duration, steps_per_beat: 100, decimate: 10, limits: ControlLimits::default() }
+        Scenario {
+            references,
+            duration,
+            steps_per_beat: 100,
+            decimate: 10,
+            limits: ControlLimits::default(),
+            update: ControlUpdate::Stage,
+        }
     }
 }
 
@@ -106,8 +155,6 @@ impl ClosedLoopRun {
 /// The closed loop as a 7-state ODE `[x, z]`.
 struct Loop<'a> {
     controller: &'a ServoDesign,
-    op_state: State,
-    op_controls: Controls,
     limits: ControlLimits,
     r: [f64; 3],
 }
@@ -116,31 +163,19 @@ impl Loop<'_> {
     /// Applied controls and whether any is clamped.
     #[inline]
     fn controls(&self, x: &[f64; 7]) -> (Controls, bool) {
-        let dx: [f64; 4] = std::array::from_fn(|i| x[i] - self.op_state[i]);
-        let z = [x[4], x[5], x[6]];
-        let du = self.controller.control(&dx, &z);
-        let mut clamped = false;
-        let u = std::array::from_fn(|i| {
-            let v = self.op_controls[i] + du[i];
-            let c = v.clamp(self.limits.lower[i], self.limits.upper[i]);
-            clamped |= c != v;
-            c
-        });
-        (u, clamped)
+        servo_command(self.controller, &self.limits, &[x[0], x[1], x[2], x[3]], &[x[4], x[5], x[6]])
     }
 
+    /// The closed-loop field with the command recomputed here (per stage), or held at `held`.
     #[inline]
-    fn field(&self, x: &[f64; 7], plant_rhs: impl Fn(&State, &Controls) -> State) -> [f64; 7] {
-        let (u, clamped) = self.controls(x);
+    fn field(&self, x: &[f64; 7], held: Option<(Controls, bool)>, plant_rhs: impl Fn(&State, &Controls) -> State) -> [f64; 7] {
+        let (u, clamped) = held.unwrap_or_else(|| self.controls(x));
         let xs = [x[0], x[1], x[2], x[3]];
         let f = plant_rhs(&xs, &u);
         let mut out = [0.0; 7];
         out[..4].copy_from_slice(&f);
-        if !clamped {
-            // ż = r − C δx with C selecting [u, w, θ].
-            for i in 0..3 {
-                out[4 + i] = self.r[i] - (x[i] - self.op_state[i]);
-            }
+        if held.is_none() {
+            out[4..].copy_from_slice(&integrator_rate(self.controller, &self.r, &xs, clamped));
         }
         out
     }
@@ -184,17 +219,17 @@ pub fn run_closed_loop(
     let period = plant.plant().period();
     let n = validate(s, period)?;
     let op = controller.plant.operating_point;
-    let lp = Loop { controller, op_state: op.state, op_controls: op.controls, limits: s.limits, r: s.references };
+    let lp = Loop { controller, limits: s.limits, r: s.references };
     let lin_op = plant_linear.operating_point;
     let x0 = match fidelity {
         Fidelity::Periodic => plant.periodic_start(&op.state, &op.controls)?,
         _ => op.state,
     };
-    let field = |t: f64, x: &[f64; 7]| -> [f64; 7] {
+    let field = |t: f64, x: &[f64; 7], held: Option<(Controls, bool)>| -> [f64; 7] {
         match fidelity {
-            Fidelity::Periodic => lp.field(x, |xs, u| plant.plant().rhs(t, xs, u)),
-            Fidelity::Averaged => lp.field(x, |xs, u| plant.rhs(xs, u)),
-            Fidelity::Linear => lp.field(x, |xs, u| {
+            Fidelity::Periodic => lp.field(x, held, |xs, u| plant.plant().rhs(t, xs, u)),
+            Fidelity::Averaged => lp.field(x, held, |xs, u| plant.rhs(xs, u)),
+            Fidelity::Linear => lp.field(x, held, |xs, u| {
                 let dx: State = std::array::from_fn(|i| xs[i] - lin_op.state[i]);
                 let du: Controls = std::array::from_fn(|i| u[i] - lin_op.controls[i]);
                 plant_linear.rhs(&dx, &du)
@@ -229,7 +264,19 @@ pub fn run_closed_loop(
     let mut diverged = None;
     for k in 0..n {
         let t = k as f64 * h;
-        let next = rk4_step(&field, t, &x, h);
+        let next = match s.update {
+            ControlUpdate::Stage => rk4_step(&|t, x: &[f64; 7]| field(t, x, None), t, &x, h),
+            ControlUpdate::Step => {
+                // Sampled: command from the step's start, held; integrators by forward Euler.
+                let held = lp.controls(&x);
+                let mut n = rk4_step(&|t, x: &[f64; 7]| field(t, x, Some(held)), t, &x, h);
+                let zdot = integrator_rate(controller, &s.references, &[x[0], x[1], x[2], x[3]], held.1);
+                for i in 0..3 {
+                    n[4 + i] = x[4 + i] + h * zdot[i];
+                }
+                n
+            }
+        };
         let t1 = (k + 1) as f64 * h;
         let bounded = next[..4].iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l)
             && next[4..].iter().all(|v| v.is_finite())

@@ -253,6 +253,10 @@ enum Command {
         /// Write every N-th step.
         #[arg(long, default_value_t = 10)]
         decimate: usize,
+        /// When the servo output is recomputed: stage (every RK4 stage, a continuous controller) or
+        /// step (once per step, held: what a plant + controller co-simulation at the step does).
+        #[arg(long, default_value = "stage")]
+        control_update: String,
         /// CSV output file, or - for standard output.
         #[arg(long, default_value = "-")]
         csv: String,
@@ -443,9 +447,11 @@ pub fn run(cli: Cli) -> Result<()> {
             controller_model,
             steps_per_beat,
             decimate,
+            control_update,
             csv,
             plot,
         } => crate::control_cmds::scenario(crate::control_cmds::ScenarioArgs {
+            control_update: &control_update,
             model: &model,
             weights: &weights,
             commands: &commands,

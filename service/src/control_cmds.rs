@@ -12,7 +12,7 @@ use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::dynamics::Model;
 use hawkmoth::linearize::Pole;
 use hawkmoth::robustness::{bandwidth_study, flown, speed_study, wing_mass_study};
-use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
+use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Scenario};
 use hawkmoth::sim::Fidelity;
 use serde::Serialize;
 use std::io::{IsTerminal, Write};
@@ -219,6 +219,8 @@ pub struct ScenarioArgs<'a> {
     pub steps_per_beat: usize,
     /// Keep every N-th step.
     pub decimate: usize,
+    /// `stage` or `step`.
+    pub control_update: &'a str,
     /// CSV path or `-`.
     pub csv: &'a str,
     /// SVG plot.
@@ -259,11 +261,23 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     let ctrl_model = a.controller_model.unwrap_or(flown_model);
     let ctrl_plant = if ctrl_model == flown_model { None } else { Some(flown(params, ctrl_model)?) };
     let controller = design_servo(&ctrl_plant.as_ref().unwrap_or(&flown_plant).linear, &weights)?;
+    let update = match a.control_update {
+        "stage" => ControlUpdate::Stage,
+        "step" => ControlUpdate::Step,
+        _ => {
+            return Err(CliError::Input(hawkmoth::Error::BadSetting {
+                name: "control_update",
+                value: f64::NAN,
+                expected: "control_update must be stage or step",
+            }))
+        }
+    };
     let s = Scenario {
         references: refs,
         duration: a.duration,
         steps_per_beat: a.steps_per_beat,
         decimate: a.decimate,
+        update,
         ..Scenario::step(refs, a.duration)
     };
     let runs: Vec<ClosedLoopRun> = fids
