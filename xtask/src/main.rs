@@ -2,6 +2,7 @@
 //!
 //! - `reproduce`: regenerate docs/reproduction.md.
 //! - `bench`: the criterion benchmarks of the core.
+//! - `fmu`: the six FMUs (three models × FMI 2.0/3.0) in `target/fmu/fmi2/` and `target/fmu/fmi3/`.
 //! - `image [TAG]`: the container image, assembled from our own release build (FROM scratch: the binary
 //!   and the shared libraries `ldd` lists), built with `docker build`. Needs no image registry.
 
@@ -55,6 +56,44 @@ fn image(tag: &str, cargo: &str) {
     println!("built image {tag}");
 }
 
+fn zip_fmu(path: &Path, files: &[(String, Vec<u8>)]) {
+    use std::io::Write;
+    let file = std::fs::File::create(path).unwrap_or_else(|e| {
+        eprintln!("xtask: create {}: {e}", path.display());
+        exit(1)
+    });
+    let mut z = zip::ZipWriter::new(file);
+    let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+    for (name, bytes) in files {
+        z.start_file(name.as_str(), opts).expect("zip entry");
+        z.write_all(bytes).expect("zip write");
+    }
+    z.finish().expect("zip finish");
+}
+
+fn fmu(cargo: &str) {
+    use hawkmoth_fmu::description::{documentation, model_description, Version};
+    use hawkmoth_fmu::variables::ModelKind;
+    let root = root();
+    run(Command::new(cargo).current_dir(&root).args(["build", "--release", "-p", "hawkmoth-fmu", "--locked"]));
+    let so = std::fs::read(root.join("target/release/libhawkmoth_fmu.so")).expect("read libhawkmoth_fmu.so");
+    for (version, dir, platform) in [(Version::Fmi2, "fmi2", "linux64"), (Version::Fmi3, "fmi3", "x86_64-linux")] {
+        let out = root.join("target/fmu").join(dir);
+        std::fs::create_dir_all(&out).expect("mkdir target/fmu");
+        for kind in ModelKind::ALL {
+            let id = kind.identifier();
+            let files = vec![
+                ("modelDescription.xml".to_string(), model_description(kind, version).into_bytes()),
+                (format!("binaries/{platform}/{id}.so"), so.clone()),
+                ("documentation/index.html".to_string(), documentation(kind).into_bytes()),
+            ];
+            let path = out.join(format!("{id}.fmu"));
+            zip_fmu(&path, &files);
+            println!("wrote {}", path.display());
+        }
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
@@ -72,10 +111,7 @@ fn main() {
         ])),
         Some("bench") => run(Command::new(&cargo).current_dir(root()).args(["bench", "-p", "hawkmoth"])),
         Some("image") => image(args.get(1).map_or("hawkmoth:latest", String::as_str), &cargo),
-        Some("fmu") => {
-            eprintln!("xtask fmu: the FMU crate is not built yet (issue 4)");
-            exit(2)
-        }
+        Some("fmu") => fmu(&cargo),
         _ => {
             eprintln!("usage: cargo xtask <reproduce|bench|image [TAG]|fmu>");
             exit(2)

@@ -1,0 +1,449 @@
+//! The FMI 2.0 C ABI (co-simulation). Model-exchange functions are exported and refuse.
+
+#![allow(non_snake_case, non_camel_case_types, clippy::not_unsafe_ptr_arg_deref, missing_docs)]
+
+use crate::instance::{Instance, Phase, Snapshot, Status};
+use crate::variables::{ModelKind, Type};
+use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+pub type fmi2Component = *mut c_void;
+pub type fmi2FMUstate = *mut c_void;
+pub type fmi2Status = c_int;
+const OK: fmi2Status = 0;
+const WARNING: fmi2Status = 1;
+const ERROR: fmi2Status = 3;
+const FATAL: fmi2Status = 4;
+
+type Logger = unsafe extern "C" fn(*mut c_void, *const c_char, fmi2Status, *const c_char, *const c_char, ...);
+
+#[repr(C)]
+pub struct fmi2CallbackFunctions {
+    pub logger: Option<Logger>,
+    pub allocate_memory: Option<unsafe extern "C" fn(usize, usize) -> *mut c_void>,
+    pub free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
+    pub step_finished: Option<unsafe extern "C" fn(*mut c_void, fmi2Status)>,
+    pub component_environment: *mut c_void,
+}
+
+struct Comp {
+    inst: Instance,
+}
+
+fn status(s: Status) -> fmi2Status {
+    match s {
+        Status::Ok => OK,
+        Status::Warning => WARNING,
+        Status::Error => ERROR,
+    }
+}
+
+/// Runs `f` on the component, catching panics (a panic across the C ABI would kill the importer).
+fn with(c: fmi2Component, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
+    if c.is_null() {
+        return ERROR;
+    }
+    let comp = unsafe { &mut *(c as *mut Comp) };
+    match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
+        Ok(s) => s,
+        Err(_) => {
+            let _ = catch_unwind(AssertUnwindSafe(|| comp.inst.error("internal error (panic caught)")));
+            comp.inst.phase = Phase::Error;
+            FATAL
+        }
+    }
+}
+
+fn cstr(p: *const c_char) -> Option<String> {
+    (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+}
+
+unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+    if n == 0 {
+        Some(&[])
+    } else if p.is_null() {
+        None
+    } else {
+        Some(std::slice::from_raw_parts(p, n))
+    }
+}
+
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+    if n == 0 {
+        Some(&mut [])
+    } else if p.is_null() {
+        None
+    } else {
+        Some(std::slice::from_raw_parts_mut(p, n))
+    }
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetVersion() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetDebugLogging(c: fmi2Component, on: c_int, _n: usize, _cats: *const *const c_char) -> fmi2Status {
+    with(c, |i| {
+        i.logging = on != 0;
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Instantiate(
+    name: *const c_char,
+    fmu_type: c_int,
+    guid: *const c_char,
+    _resources: *const c_char,
+    functions: *const fmi2CallbackFunctions,
+    _visible: c_int,
+    logging_on: c_int,
+) -> fmi2Component {
+    catch_unwind(|| {
+        let name = cstr(name).unwrap_or_else(|| "hawkmoth".into());
+        let (logger, env) = if functions.is_null() {
+            (None, std::ptr::null_mut())
+        } else {
+            let f = unsafe { &*functions };
+            (f.logger, f.component_environment)
+        };
+        let env_addr = env as usize;
+        let iname = CString::new(name.clone()).unwrap_or_default();
+        let log = move |s: Status, cat: &str, msg: &str| {
+            if let Some(l) = logger {
+                let cat = CString::new(cat).unwrap_or_default();
+                let msg = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+                unsafe { l(env_addr as *mut c_void, iname.as_ptr(), status(s), cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr()) };
+            }
+        };
+        let fail = |why: &str| {
+            log(Status::Error, "logStatusError", why);
+            std::ptr::null_mut()
+        };
+        if fmu_type != 1 {
+            return fail("only co-simulation (fmi2CoSimulation) is supported");
+        }
+        let Some(guid) = cstr(guid) else { return fail("fmuGUID is NULL") };
+        let Some(kind) = ModelKind::ALL.into_iter().find(|k| k.guid() == guid) else {
+            return fail(&format!("fmuGUID {guid} matches none of this binary's models (stale modelDescription.xml?)"));
+        };
+        let mut inst = Instance::new(kind, &name, Box::new(log));
+        inst.logging = logging_on != 0;
+        Box::into_raw(Box::new(Comp { inst })) as fmi2Component
+    })
+    .unwrap_or(std::ptr::null_mut())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+    if !c.is_null() {
+        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Comp) }));
+    }
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetupExperiment(c: fmi2Component, _tol_def: c_int, _tol: f64, start: f64, _stop_def: c_int, _stop: f64) -> fmi2Status {
+    with(c, |i| status(i.setup(start)))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+    with(c, |i| status(i.enter_initialization()))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+    with(c, |i| status(i.exit_initialization()))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+    with(c, |i| status(i.terminate()))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+    with(c, |i| status(i.reset()))
+}
+
+fn get_values<T>(c: fmi2Component, vr: *const c_uint, n: usize, out: *mut T, ty: Type, conv: fn(f64) -> T) -> fmi2Status {
+    with(c, |i| {
+        let (Some(vr), Some(out)) = (unsafe { slice(vr, n) }, unsafe { slice_mut(out, n) }) else {
+            return status(i.error("NULL value reference or value array"));
+        };
+        for (k, &r) in vr.iter().enumerate() {
+            match i.get(r, ty) {
+                Ok(v) => out[k] = conv(v),
+                Err(s) => return status(s),
+            }
+        }
+        OK
+    })
+}
+
+fn set_values<T: Copy>(c: fmi2Component, vr: *const c_uint, n: usize, vals: *const T, ty: Type, conv: fn(T) -> f64) -> fmi2Status {
+    with(c, |i| {
+        let (Some(vr), Some(vals)) = (unsafe { slice(vr, n) }, unsafe { slice(vals, n) }) else {
+            return status(i.error("NULL value reference or value array"));
+        };
+        for (k, &r) in vr.iter().enumerate() {
+            let s = i.set(r, conv(vals[k]), ty);
+            if s != Status::Ok {
+                return status(s);
+            }
+        }
+        OK
+    })
+}
+
+fn no_such_type(c: fmi2Component, n: usize, what: &str) -> fmi2Status {
+    with(c, |i| if n == 0 { OK } else { status(i.error(&format!("this model has no {what} variables"))) })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> fmi2Status {
+    get_values(c, vr, n, v, Type::Real, |x| x)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> fmi2Status {
+    get_values(c, vr, n, v, Type::Integer, |x| x as c_int)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetBoolean(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *mut c_int) -> fmi2Status {
+    no_such_type(c, n, "Boolean")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetString(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *mut *const c_char) -> fmi2Status {
+    no_such_type(c, n, "String")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> fmi2Status {
+    set_values(c, vr, n, v, Type::Real, |x| x)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> fmi2Status {
+    set_values(c, vr, n, v, Type::Integer, |x| x as f64)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetBoolean(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *const c_int) -> fmi2Status {
+    no_such_type(c, n, "Boolean")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetString(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *const *const c_char) -> fmi2Status {
+    no_such_type(c, n, "String")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    with(c, |i| {
+        if state.is_null() {
+            return status(i.error("GetFMUstate: NULL FMUstate pointer"));
+        }
+        let snap = i.snapshot();
+        unsafe {
+            if (*state).is_null() {
+                *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
+            } else {
+                *(*state as *mut Snapshot) = snap;
+            }
+        }
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    with(c, |i| {
+        if state.is_null() {
+            return status(i.error("SetFMUstate: NULL FMUstate"));
+        }
+        i.restore(unsafe { &*(state as *const Snapshot) });
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    with(c, |_| {
+        if !state.is_null() && unsafe { !(*state).is_null() } {
+            unsafe {
+                drop(Box::from_raw(*state as *mut Snapshot));
+                *state = std::ptr::null_mut();
+            }
+        }
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+    with(c, |i| {
+        if state.is_null() || size.is_null() {
+            return status(i.error("SerializedFMUstateSize: NULL argument"));
+        }
+        unsafe { *size = i.serialize(&*(state as *const Snapshot)).len() };
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, state: fmi2FMUstate, buf: *mut u8, size: usize) -> fmi2Status {
+    with(c, |i| {
+        if state.is_null() || buf.is_null() {
+            return status(i.error("SerializeFMUstate: NULL argument"));
+        }
+        let bytes = i.serialize(unsafe { &*(state as *const Snapshot) });
+        if bytes.len() > size {
+            return status(i.error(&format!("SerializeFMUstate: buffer of {size} bytes, need {}", bytes.len())));
+        }
+        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf, bytes.len()) };
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, buf: *const u8, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
+    with(c, |i| {
+        let Some(bytes) = (unsafe { slice(buf, size) }) else { return status(i.error("DeSerializeFMUstate: NULL buffer")) };
+        if state.is_null() {
+            return status(i.error("DeSerializeFMUstate: NULL FMUstate pointer"));
+        }
+        match i.deserialize(bytes) {
+            Ok(snap) => {
+                unsafe { *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate };
+                OK
+            }
+            Err(e) => status(i.error(&format!("DeSerializeFMUstate: {e}"))),
+        }
+    })
+}
+
+fn unsupported(c: fmi2Component, name: &str) -> fmi2Status {
+    with(c, |i| status(i.error(&format!("{name} is not supported by this FMU"))))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetDirectionalDerivative(c: fmi2Component, _u: *const c_uint, _nu: usize, _k: *const c_uint, _nk: usize, _dk: *const f64, _du: *mut f64) -> fmi2Status {
+    unsupported(c, "fmi2GetDirectionalDerivative")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+    unsupported(c, "fmi2EnterEventMode (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, _info: *mut c_void) -> fmi2Status {
+    unsupported(c, "fmi2NewDiscreteStates (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+    unsupported(c, "fmi2EnterContinuousTimeMode (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2CompletedIntegratorStep(c: fmi2Component, _no_set: c_int, _event: *mut c_int, _term: *mut c_int) -> fmi2Status {
+    unsupported(c, "fmi2CompletedIntegratorStep (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetTime(c: fmi2Component, _t: f64) -> fmi2Status {
+    unsupported(c, "fmi2SetTime (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetContinuousStates(c: fmi2Component, _x: *const f64, _n: usize) -> fmi2Status {
+    unsupported(c, "fmi2SetContinuousStates (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetDerivatives(c: fmi2Component, _dx: *mut f64, _n: usize) -> fmi2Status {
+    unsupported(c, "fmi2GetDerivatives (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, _n: usize) -> fmi2Status {
+    unsupported(c, "fmi2GetEventIndicators (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetContinuousStates(c: fmi2Component, _x: *mut f64, _n: usize) -> fmi2Status {
+    unsupported(c, "fmi2GetContinuousStates (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, _x: *mut f64, _n: usize) -> fmi2Status {
+    unsupported(c, "fmi2GetNominalsOfContinuousStates (model exchange)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2SetRealInputDerivatives(c: fmi2Component, _vr: *const c_uint, _n: usize, _o: *const c_int, _v: *const f64) -> fmi2Status {
+    unsupported(c, "fmi2SetRealInputDerivatives")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetRealOutputDerivatives(c: fmi2Component, _vr: *const c_uint, _n: usize, _o: *const c_int, _v: *mut f64) -> fmi2Status {
+    unsupported(c, "fmi2GetRealOutputDerivatives")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2DoStep(c: fmi2Component, t: f64, h: f64, _no_set_prior: c_int) -> fmi2Status {
+    with(c, |i| status(i.do_step(t, h)))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+    unsupported(c, "fmi2CancelStep (steps are synchronous)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetStatus(c: fmi2Component, _kind: c_int, _v: *mut fmi2Status) -> fmi2Status {
+    unsupported(c, "fmi2GetStatus (steps are synchronous)")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: c_int, v: *mut f64) -> fmi2Status {
+    with(c, |i| {
+        if kind != 2 || v.is_null() {
+            return status(i.error("fmi2GetRealStatus supports only fmi2LastSuccessfulTime with a non-NULL value"));
+        }
+        unsafe { *v = i.time() };
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, _kind: c_int, _v: *mut c_int) -> fmi2Status {
+    unsupported(c, "fmi2GetIntegerStatus")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, v: *mut c_int) -> fmi2Status {
+    with(c, |i| {
+        if kind != 3 || v.is_null() {
+            return status(i.error("fmi2GetBooleanStatus supports only fmi2Terminated with a non-NULL value"));
+        }
+        unsafe { *v = 0 };
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi2GetStringStatus(c: fmi2Component, _kind: c_int, _v: *mut *const c_char) -> fmi2Status {
+    unsupported(c, "fmi2GetStringStatus")
+}

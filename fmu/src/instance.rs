@@ -1,0 +1,414 @@
+//! One FMU instance, independent of the FMI version: the state machine, the variable values, logging and
+//! the stepping. `fmi2.rs` and `fmi3.rs` are thin C-ABI layers over it.
+
+use crate::models::{Config, PlantSim, Servo};
+use crate::variables::*;
+
+/// Instance states (FMI 2.0 §4.2.4; FMI 3.0 co-simulation has the same ones that matter here).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// After instantiation or reset.
+    Instantiated,
+    /// Between Enter- and ExitInitializationMode.
+    Initialization,
+    /// Stepping.
+    StepMode,
+    /// After Terminate.
+    Terminated,
+    /// After a failed step; only get, reset and free are allowed.
+    Error,
+}
+
+/// Result of an operation, mapped to fmi2Status / fmi3Status by the C layers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Status {
+    /// OK.
+    Ok,
+    /// Warning.
+    Warning,
+    /// Error.
+    Error,
+}
+
+/// Severity and category of a log message.
+pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
+
+#[derive(Debug, Clone)]
+enum Sim {
+    Plant(PlantSim),
+    Controller { servo: Servo },
+    Closed { plant: PlantSim, servo: Servo },
+}
+
+/// A saved instance (FMUstate).
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    phase: Phase,
+    values: Vec<f64>,
+    time: f64,
+    sim: Option<Sim>,
+}
+
+/// One instance.
+pub struct Instance {
+    /// Which model.
+    pub kind: ModelKind,
+    /// Instance name, for messages.
+    pub name: String,
+    /// State machine.
+    pub phase: Phase,
+    /// Debug logging on.
+    pub logging: bool,
+    log: Logger,
+    vars: Vec<Var>,
+    values: Vec<f64>,
+    start_time: f64,
+    time: f64,
+    sim: Option<Sim>,
+}
+
+const MAX_VR: usize = 128;
+/// Saved-state format tag (bumped on any layout change).
+const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x01\x00";
+
+impl Instance {
+    /// A new instance with every variable at its start value.
+    pub fn new(kind: ModelKind, name: &str, log: Logger) -> Instance {
+        let vars = kind.variables();
+        let mut inst = Instance {
+            kind,
+            name: name.to_string(),
+            phase: Phase::Instantiated,
+            logging: false,
+            log,
+            vars,
+            values: vec![f64::NAN; MAX_VR],
+            start_time: 0.0,
+            time: 0.0,
+            sim: None,
+        };
+        inst.reset_values();
+        inst
+    }
+
+    fn reset_values(&mut self) {
+        self.values = vec![f64::NAN; MAX_VR];
+        for v in &self.vars {
+            if let Some(s) = v.start {
+                self.values[v.vr as usize] = s;
+            }
+        }
+    }
+
+    /// Logs an error and returns [`Status::Error`].
+    pub fn error(&self, msg: &str) -> Status {
+        (self.log)(Status::Error, "logStatusError", msg);
+        Status::Error
+    }
+
+    /// Logs a debug message if logging is on.
+    pub fn debug(&self, msg: &str) {
+        if self.logging {
+            (self.log)(Status::Ok, "logCalls", msg);
+        }
+    }
+
+    /// Refuses a call not allowed in the current state.
+    pub fn require(&self, call: &str, allowed: &[Phase]) -> Result<(), Status> {
+        if allowed.contains(&self.phase) {
+            Ok(())
+        } else {
+            Err(self.error(&format!("{call}: illegal call sequence (instance is in state {:?})", self.phase)))
+        }
+    }
+
+    fn var(&self, vr: u32, ty: Type) -> Result<&Var, String> {
+        match self.vars.iter().find(|v| v.vr == vr) {
+            Some(v) if v.ty == ty => Ok(v),
+            Some(v) => Err(format!("value reference {vr} ({}) is not of type {ty:?}", v.name)),
+            None => Err(format!("unknown value reference {vr}")),
+        }
+    }
+
+    fn config(&self) -> Result<Config, String> {
+        Config::read(self.kind, |vr| self.values[vr as usize])
+    }
+
+    fn build(&mut self) -> Result<(), String> {
+        let cfg = self.config()?;
+        let start = self.start_time;
+        let plant = || -> Result<PlantSim, String> {
+            let mut p = PlantSim::new(&cfg, 0)?;
+            p.k = (start / p.h()).round().max(0.0) as u64;
+            Ok(p)
+        };
+        self.sim = Some(match self.kind {
+            ModelKind::Plant => Sim::Plant(plant()?),
+            ModelKind::Controller => Sim::Controller { servo: Servo::new(&cfg)? },
+            ModelKind::ClosedLoop => Sim::Closed { plant: plant()?, servo: Servo::new(&cfg)? },
+        });
+        Ok(())
+    }
+
+    /// fmiSetupExperiment / the start time of fmi3EnterInitializationMode.
+    pub fn setup(&mut self, start_time: f64) -> Status {
+        if let Err(s) = self.require("SetupExperiment", &[Phase::Instantiated]) {
+            return s;
+        }
+        if !start_time.is_finite() || start_time < 0.0 {
+            return self.error(&format!("start time must be finite and >= 0, got {start_time}"));
+        }
+        self.start_time = start_time;
+        self.time = start_time;
+        Status::Ok
+    }
+
+    /// EnterInitializationMode.
+    pub fn enter_initialization(&mut self) -> Status {
+        if let Err(s) = self.require("EnterInitializationMode", &[Phase::Instantiated]) {
+            return s;
+        }
+        self.phase = Phase::Initialization;
+        Status::Ok
+    }
+
+    /// ExitInitializationMode: reads the parameters, trims, designs the servo.
+    pub fn exit_initialization(&mut self) -> Status {
+        if let Err(s) = self.require("ExitInitializationMode", &[Phase::Initialization]) {
+            return s;
+        }
+        match self.build() {
+            Ok(()) => {
+                self.phase = Phase::StepMode;
+                self.debug("initialised");
+                Status::Ok
+            }
+            Err(e) => {
+                self.phase = Phase::Error;
+                self.error(&format!("initialisation failed: {e}"))
+            }
+        }
+    }
+
+    /// Terminate.
+    pub fn terminate(&mut self) -> Status {
+        if let Err(s) = self.require("Terminate", &[Phase::StepMode, Phase::Initialization]) {
+            return s;
+        }
+        self.phase = Phase::Terminated;
+        Status::Ok
+    }
+
+    /// Reset: back to the state after instantiation, with start values.
+    pub fn reset(&mut self) -> Status {
+        self.phase = Phase::Instantiated;
+        self.reset_values();
+        self.sim = None;
+        self.start_time = 0.0;
+        self.time = 0.0;
+        Status::Ok
+    }
+
+    /// Sets a Real (or an Integer, `ty`), checking type, causality and state.
+    pub fn set(&mut self, vr: u32, value: f64, ty: Type) -> Status {
+        let v = match self.var(vr, ty) {
+            Ok(v) => v.clone(),
+            Err(e) => return self.error(&e),
+        };
+        let allowed: &[Phase] = match v.causality {
+            Causality::Parameter => &[Phase::Instantiated, Phase::Initialization],
+            Causality::Input => &[Phase::Instantiated, Phase::Initialization, Phase::StepMode],
+            Causality::Output => return self.error(&format!("{} is an output and cannot be set", v.name)),
+        };
+        if !allowed.contains(&self.phase) {
+            return self.error(&format!("set {}: illegal call sequence (instance is in state {:?})", v.name, self.phase));
+        }
+        if !value.is_finite() {
+            return self.error(&format!("{} must be finite, got {value}", v.name));
+        }
+        self.values[vr as usize] = value;
+        Status::Ok
+    }
+
+    /// Gets a Real or an Integer.
+    pub fn get(&mut self, vr: u32, ty: Type) -> Result<f64, Status> {
+        let v = match self.var(vr, ty) {
+            Ok(v) => v.clone(),
+            Err(e) => return Err(self.error(&e)),
+        };
+        if self.phase == Phase::Instantiated {
+            return Err(self.error(&format!("get {}: illegal call sequence (instance is in state Instantiated)", v.name)));
+        }
+        if v.causality != Causality::Output {
+            return Ok(self.values[vr as usize]);
+        }
+        if self.sim.is_none() {
+            // Outputs during initialisation: computed from the current parameters.
+            if let Err(e) = self.build() {
+                return Err(self.error(&format!("cannot compute {} yet: {e}", v.name)));
+            }
+        }
+        let refs = self.refs();
+        let meas = self.meas();
+        let out = match self.sim.as_ref().expect("built") {
+            Sim::Plant(p) => p.output(vr),
+            Sim::Controller { servo } => command_output(servo, &meas, vr),
+            Sim::Closed { plant, servo } => plant.output(vr).or_else(|| command_output(servo, &plant.body(), vr)),
+        };
+        let _ = refs;
+        out.ok_or_else(|| self.error(&format!("{} has no value", v.name)))
+    }
+
+    fn refs(&self) -> [f64; 3] {
+        std::array::from_fn(|i| self.values[VR_REFS as usize + i])
+    }
+
+    fn meas(&self) -> [f64; 4] {
+        std::array::from_fn(|i| self.values[VR_MEAS as usize + i])
+    }
+
+    /// DoStep from `t` over `h`.
+    pub fn do_step(&mut self, t: f64, h: f64) -> Status {
+        if let Err(s) = self.require("DoStep", &[Phase::StepMode]) {
+            return s;
+        }
+        if !(h.is_finite() && h > 0.0) {
+            return self.error(&format!("communication step size must be finite and > 0, got {h}"));
+        }
+        if !t.is_finite() || (t - self.time).abs() > 1e-9 * (1.0 + self.time.abs()) {
+            return self.error(&format!("current communication point {t} differs from the FMU time {}", self.time));
+        }
+        let t_end = t + h;
+        let refs = self.refs();
+        let meas = self.meas();
+        let inputs: [f64; 3] = std::array::from_fn(|i| self.values[VR_STROKE_IN as usize + i]);
+        let result = match self.sim.as_mut().expect("built in step mode") {
+            Sim::Plant(p) => {
+                let c: [f64; 3] = std::array::from_fn(|i| p.trim.controls[i] + inputs[i]);
+                (0..p.steps_to(t_end)).try_for_each(|_| p.step(&c))
+            }
+            Sim::Controller { servo } => {
+                servo.integrate(&refs, &meas, h);
+                Ok(())
+            }
+            Sim::Closed { plant, servo } => (0..plant.steps_to(t_end)).try_for_each(|_| {
+                let x = plant.body();
+                let (c, _) = servo.command(&x);
+                servo.integrate(&refs, &x, plant.h());
+                plant.step(&c)
+            }),
+        };
+        match result {
+            Ok(()) => {
+                self.time = t_end;
+                Status::Ok
+            }
+            Err(e) => {
+                self.phase = Phase::Error;
+                self.error(&format!("DoStep at t = {t}: {e}"))
+            }
+        }
+    }
+
+    /// Current communication time.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Saves everything that changes.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot { phase: self.phase, values: self.values.clone(), time: self.time, sim: self.sim.clone() }
+    }
+
+    /// Restores a snapshot (bit-for-bit continuation).
+    pub fn restore(&mut self, s: &Snapshot) {
+        self.phase = s.phase;
+        self.values = s.values.clone();
+        self.time = s.time;
+        self.sim = s.sim.clone();
+    }
+
+    /// Serialises a snapshot: tag, model, phase, time, values, then the dynamic state of the simulation.
+    pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
+        let mut b = Vec::with_capacity(8 + 8 * (MAX_VR + 20));
+        b.extend_from_slice(STATE_TAG);
+        b.push(self.kind as u8);
+        b.push(s.phase as u8);
+        b.push(u8::from(s.sim.is_some()));
+        let mut put = |v: f64| b.extend_from_slice(&v.to_le_bytes());
+        put(s.time);
+        for v in &s.values {
+            put(*v);
+        }
+        let (k, x, applied, z) = dynamics(s.sim.as_ref());
+        put(k as f64);
+        x.iter().chain(applied.iter()).chain(z.iter()).for_each(|v| put(*v));
+        b
+    }
+
+    /// Inverse of [`Self::serialize`]; rebuilds the simulation from the saved parameters.
+    pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
+        let n = 8 + 3 + 8 * (1 + MAX_VR + 1 + 12);
+        if bytes.len() != n || &bytes[..8] != STATE_TAG {
+            return Err("not a serialized hawkmoth FMU state of this version".into());
+        }
+        if bytes[8] != self.kind as u8 {
+            return Err("serialized state belongs to another model".into());
+        }
+        let phase = match bytes[9] {
+            0 => Phase::Instantiated,
+            1 => Phase::Initialization,
+            2 => Phase::StepMode,
+            3 => Phase::Terminated,
+            _ => Phase::Error,
+        };
+        let has_sim = bytes[10] != 0;
+        let f: Vec<f64> = bytes[11..].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
+        let time = f[0];
+        let values = f[1..1 + MAX_VR].to_vec();
+        let dynamic = &f[1 + MAX_VR..];
+        let saved = (self.phase, std::mem::replace(&mut self.values, values.clone()), self.sim.take());
+        let built = if has_sim { self.build().map(|_| self.sim.take()) } else { Ok(None) };
+        self.values = saved.1;
+        self.sim = saved.2;
+        let mut sim = built?;
+        set_dynamics(sim.as_mut(), dynamic);
+        Ok(Snapshot { phase, values, time, sim })
+    }
+}
+
+fn command_output(servo: &Servo, x: &[f64; 4], vr: u32) -> Option<f64> {
+    let i = vr.checked_sub(VR_CMD_OUT)? as usize;
+    (i < 3).then(|| servo.command(x).0[i] - servo.trim_controls()[i])
+}
+
+fn dynamics(sim: Option<&Sim>) -> (u64, [f64; 6], [f64; 3], [f64; 3]) {
+    match sim {
+        Some(Sim::Plant(p)) => (p.k, p.x, p.applied, [0.0; 3]),
+        Some(Sim::Controller { servo }) => (0, [0.0; 6], [0.0; 3], servo.z),
+        Some(Sim::Closed { plant, servo }) => (plant.k, plant.x, plant.applied, servo.z),
+        None => (0, [0.0; 6], [0.0; 3], [0.0; 3]),
+    }
+}
+
+fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) {
+    let k = d[0] as u64;
+    let x: [f64; 6] = std::array::from_fn(|i| d[1 + i]);
+    let applied: [f64; 3] = std::array::from_fn(|i| d[7 + i]);
+    let z: [f64; 3] = std::array::from_fn(|i| d[10 + i]);
+    match sim {
+        Some(Sim::Plant(p)) => {
+            p.k = k;
+            p.x = x;
+            p.applied = applied;
+        }
+        Some(Sim::Controller { servo }) => servo.z = z,
+        Some(Sim::Closed { plant, servo }) => {
+            plant.k = k;
+            plant.x = x;
+            plant.applied = applied;
+            servo.z = z;
+        }
+        None => {}
+    }
+}

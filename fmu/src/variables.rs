@@ -1,0 +1,256 @@
+//! The one variable table of each model. `modelDescription.xml` (FMI 2.0 and 3.0), the documentation page
+//! and the get/set code are all generated from these tables; nobody edits XML by hand.
+
+/// Which FMU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    /// The time-periodic vehicle.
+    Plant,
+    /// The LQ servo.
+    Controller,
+    /// Plant and servo together.
+    ClosedLoop,
+}
+
+impl ModelKind {
+    /// All three.
+    pub const ALL: [ModelKind; 3] = [ModelKind::Plant, ModelKind::Controller, ModelKind::ClosedLoop];
+
+    /// `modelIdentifier` (also the binary's file name).
+    pub fn identifier(self) -> &'static str {
+        match self {
+            ModelKind::Plant => "HawkmothPlant",
+            ModelKind::Controller => "HawkmothController",
+            ModelKind::ClosedLoop => "HawkmothClosedLoop",
+        }
+    }
+
+    /// One-line description.
+    pub fn description(self) -> &'static str {
+        match self {
+            ModelKind::Plant => "Hovering hawkmoth MAV: time-periodic Model 1/2 under quasi-steady wing forces, RK4 locked to the wing beat",
+            ModelKind::Controller => "LQ servo with integrators on u, w, theta, designed on the averaged hover model at initialisation",
+            ModelKind::ClosedLoop => "Hawkmoth plant flown by its LQ servo (sampled once per integration step)",
+        }
+    }
+
+    /// Its variables.
+    pub fn variables(self) -> Vec<Var> {
+        let mut v = Vec::new();
+        match self {
+            ModelKind::Plant => {
+                v.extend(configuration());
+                v.extend(stroke_inputs());
+                v.extend(plant_outputs());
+            }
+            ModelKind::Controller => {
+                v.extend(configuration());
+                v.extend(weights());
+                v.extend(references());
+                v.extend(measurements());
+                v.extend(command_outputs());
+            }
+            ModelKind::ClosedLoop => {
+                v.extend(configuration());
+                v.push(int_param(VR_CONTROLLER_MODEL, "controller_model", 0, "model the servo is designed on: 0 = same as model, 1 = Model 1, 2 = Model 2"));
+                v.extend(weights());
+                v.extend(references());
+                v.extend(plant_outputs());
+                v.extend(command_outputs());
+            }
+        }
+        v
+    }
+
+    /// Deterministic GUID / instantiation token: a hash of the table, so a description and a binary that
+    /// disagree are refused at instantiation.
+    pub fn guid(self) -> String {
+        let mut h: u128 = 0x6c62_272e_07bb_0142_62b8_2175_6295_c58d;
+        let text = format!("hawkmoth-fmu {} {} {:?}", env!("CARGO_PKG_VERSION"), self.identifier(), self.variables());
+        for b in text.bytes() {
+            h ^= b as u128;
+            h = h.wrapping_mul(0x0000_0000_0100_0000_0000_0000_0000_013B);
+        }
+        let x = format!("{h:032x}");
+        format!("{{{}-{}-{}-{}-{}}}", &x[..8], &x[8..12], &x[12..16], &x[16..20], &x[20..32])
+    }
+}
+
+/// Data type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Type {
+    /// fmi2Real / fmi3Float64.
+    Real,
+    /// fmi2Integer / fmi3Int32.
+    Integer,
+}
+
+/// FMI causality.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Causality {
+    /// Set before initialisation.
+    Parameter,
+    /// Set at every communication point.
+    Input,
+    /// Computed.
+    Output,
+}
+
+/// One variable.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Var {
+    /// Value reference (unique across types, so one table serves FMI 2.0 and 3.0).
+    pub vr: u32,
+    /// Name.
+    pub name: &'static str,
+    /// Type.
+    pub ty: Type,
+    /// Causality.
+    pub causality: Causality,
+    /// Start value (parameters and inputs).
+    pub start: Option<f64>,
+    /// SI unit, as declared in UnitDefinitions.
+    pub unit: Option<&'static str>,
+    /// Description.
+    pub description: &'static str,
+}
+
+fn real(vr: u32, name: &'static str, causality: Causality, start: Option<f64>, unit: &'static str, description: &'static str) -> Var {
+    Var { vr, name, ty: Type::Real, causality, start, unit: (!unit.is_empty()).then_some(unit), description }
+}
+
+fn int_param(vr: u32, name: &'static str, start: i32, description: &'static str) -> Var {
+    Var { vr, name, ty: Type::Integer, causality: Causality::Parameter, start: Some(start as f64), unit: None, description }
+}
+
+/// Units used, with their SI base-unit exponents `(kg, m, s, rad)` and display units.
+pub const UNITS: &[(&str, [i32; 4], Option<(&str, f64)>)] = &[
+    ("m/s", [0, 1, -1, 0], None),
+    ("rad", [0, 0, 0, 1], Some(("deg", 57.295_779_513_082_32))),
+    ("rad/s", [0, 0, -1, 1], Some(("deg/s", 57.295_779_513_082_32))),
+    ("kg", [1, 0, 0, 0], None),
+    ("kg.m2", [1, 2, 0, 0], None),
+    ("m", [0, 1, 0, 0], None),
+    ("N", [1, 1, -2, 0], None),
+    ("N.m", [1, 2, -2, 0], None),
+    ("Hz", [0, 0, -1, 0], None),
+    ("kg/m3", [1, -3, 0, 0], None),
+];
+
+// Value references. Configuration 1–19, weights 20–29, references 30–32, measurements 40–43,
+// stroke inputs 50–52, plant outputs 100–119, command outputs 120–122.
+/// `model`.
+pub const VR_MODEL: u32 = 1;
+/// `steps_per_beat`.
+pub const VR_STEPS: u32 = 2;
+/// First vehicle parameter; see [`VEHICLE`].
+pub const VR_VEHICLE: u32 = 3;
+/// `controller_model` (closed loop).
+pub const VR_CONTROLLER_MODEL: u32 = 19;
+/// First of the 10 weights (`Q` 7, `R` 3).
+pub const VR_WEIGHTS: u32 = 20;
+/// First reference.
+pub const VR_REFS: u32 = 30;
+/// First measurement.
+pub const VR_MEAS: u32 = 40;
+/// First stroke input.
+pub const VR_STROKE_IN: u32 = 50;
+/// First plant output.
+pub const VR_PLANT_OUT: u32 = 100;
+/// First command output.
+pub const VR_CMD_OUT: u32 = 120;
+
+/// Vehicle parameters: FMU name, core parameter name, unit, default (SI), degrees in core.
+pub const VEHICLE: [(&str, &str, &str, f64, bool, &str); 10] = [
+    ("body_mass", "body_mass", "kg", 1554e-6, false, "body mass M_b (Table 2.1)"),
+    ("body_inertia_y", "body_inertia_y", "kg.m2", 2.435e-7, false, "body pitch inertia I_by"),
+    ("wing_mass", "wing_mass", "kg", 47e-6, false, "mass of one wing M_w"),
+    ("wing_span", "wing_span", "m", 51.9e-3, false, "wing semispan b_w"),
+    ("wing_chord", "wing_chord", "m", 18.4e-3, false, "wing chord c_w"),
+    ("hinge_offset", "hinge_offset", "m", 0.2846 * 42.1e-3, false, "wing hinge x_b coordinate l1"),
+    ("air_density", "air_density", "kg/m3", 1.225, false, "air density rho"),
+    ("frequency_hz", "frequency_hz", "Hz", 30.0, false, "flapping frequency"),
+    ("flap_amplitude", "flap_amplitude_deg", "rad", 50.0 * std::f64::consts::PI / 180.0, true, "flapping amplitude phi_m"),
+    ("stroke_plane", "stroke_plane_deg", "rad", -std::f64::consts::FRAC_PI_2, true, "stroke plane angle beta"),
+];
+
+fn configuration() -> Vec<Var> {
+    let mut v = vec![
+        int_param(VR_MODEL, "model", 1, "equations of motion: 1 = Model 1 (body only), 2 = Model 2 (with wing inertia)"),
+        int_param(VR_STEPS, "steps_per_beat", 100, "RK4 steps per wing beat (the internal step is 1/(frequency_hz*steps_per_beat))"),
+    ];
+    for (i, (name, _, unit, start, _, desc)) in VEHICLE.iter().enumerate() {
+        v.push(real(VR_VEHICLE + i as u32, name, Causality::Parameter, Some(*start), unit, desc));
+    }
+    v
+}
+
+/// Weight names, in order.
+pub const WEIGHT_NAMES: [&str; 10] = ["q_u", "q_w", "q_theta", "q_q", "q_int_u", "q_int_w", "q_int_theta", "r_phi_0", "r_alpha_m", "r_alpha_0"];
+
+fn weights() -> Vec<Var> {
+    let d = hawkmoth::control::Weights::default();
+    let vals: Vec<f64> = d.q.iter().chain(d.r.iter()).copied().collect();
+    WEIGHT_NAMES
+        .iter()
+        .zip(vals)
+        .enumerate()
+        .map(|(i, (n, val))| real(VR_WEIGHTS + i as u32, n, Causality::Parameter, Some(val), "", "diagonal LQ weight (Q on u, w, theta, q and the error integrals; R on the controls)"))
+        .collect()
+}
+
+fn references() -> Vec<Var> {
+    vec![
+        real(VR_REFS, "u_ref", Causality::Input, Some(0.0), "m/s", "commanded u, deviation from hover"),
+        real(VR_REFS + 1, "w_ref", Causality::Input, Some(0.0), "m/s", "commanded w, deviation from hover"),
+        real(VR_REFS + 2, "theta_ref", Causality::Input, Some(0.0), "rad", "commanded pitch, deviation from hover"),
+    ]
+}
+
+fn measurements() -> Vec<Var> {
+    vec![
+        real(VR_MEAS, "u", Causality::Input, Some(0.0), "m/s", "measured body velocity along x_b"),
+        real(VR_MEAS + 1, "w", Causality::Input, Some(0.0), "m/s", "measured body velocity along z_b"),
+        real(VR_MEAS + 2, "theta", Causality::Input, Some(std::f64::consts::FRAC_PI_2), "rad", "measured pitch angle"),
+        real(VR_MEAS + 3, "q", Causality::Input, Some(0.0), "rad/s", "measured pitch rate"),
+    ]
+}
+
+fn stroke_inputs() -> Vec<Var> {
+    vec![
+        real(VR_STROKE_IN, "d_phi_0", Causality::Input, Some(0.0), "rad", "flapping offset, deviation from the hover trim"),
+        real(VR_STROKE_IN + 1, "d_alpha_m", Causality::Input, Some(0.0), "rad", "pitch magnitude, deviation from the hover trim"),
+        real(VR_STROKE_IN + 2, "d_alpha_0", Causality::Input, Some(0.0), "rad", "pitch offset, deviation from the hover trim"),
+    ]
+}
+
+/// Plant output names, in VR order from [`VR_PLANT_OUT`].
+pub const PLANT_OUTPUTS: [(&str, &str, &str); 15] = [
+    ("u", "m/s", "body velocity along x_b"),
+    ("w", "m/s", "body velocity along z_b"),
+    ("theta", "rad", "pitch angle"),
+    ("q", "rad/s", "pitch rate"),
+    ("x_e", "m", "position along x_e (inertial, from the start)"),
+    ("z_e", "m", "position along z_e (inertial, down, from the start)"),
+    ("phi", "rad", "flapping angle of the right wing"),
+    ("alpha", "rad", "pitch angle of the right wing"),
+    ("X", "N", "aerodynamic force along x_b, both wings"),
+    ("Z", "N", "aerodynamic force along z_b, both wings"),
+    ("M", "N.m", "aerodynamic pitching moment about the C.G."),
+    ("phi_0", "rad", "applied flapping offset"),
+    ("alpha_m", "rad", "applied pitch magnitude"),
+    ("alpha_0", "rad", "applied pitch offset"),
+    ("alpha_m_trim", "rad", "hover-trim pitch magnitude"),
+];
+
+fn plant_outputs() -> Vec<Var> {
+    PLANT_OUTPUTS.iter().enumerate().map(|(i, (n, u, d))| real(VR_PLANT_OUT + i as u32, n, Causality::Output, None, u, d)).collect()
+}
+
+fn command_outputs() -> Vec<Var> {
+    vec![
+        real(VR_CMD_OUT, "cmd_d_phi_0", Causality::Output, None, "rad", "servo command: flapping offset minus trim (clamped)"),
+        real(VR_CMD_OUT + 1, "cmd_d_alpha_m", Causality::Output, None, "rad", "servo command: pitch magnitude minus trim (clamped)"),
+        real(VR_CMD_OUT + 2, "cmd_d_alpha_0", Causality::Output, None, "rad", "servo command: pitch offset minus trim (clamped)"),
+    ]
+}
