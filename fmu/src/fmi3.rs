@@ -1,1 +1,516 @@
-//! FMI 3.0 (next).
+//! The FMI 3.0 C ABI (co-simulation). Every function of `fmi3Functions.h` is exported; model exchange,
+//! scheduled execution, clocks and the types this model does not use refuse with a logged error.
+
+#![allow(non_snake_case, non_camel_case_types, clippy::not_unsafe_ptr_arg_deref, clippy::too_many_arguments, missing_docs)]
+
+use crate::instance::{Instance, Phase, Snapshot, Status};
+use crate::variables::{ModelKind, Type};
+use std::ffi::{c_char, c_int, c_void, CStr, CString};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+pub type fmi3Instance = *mut c_void;
+pub type fmi3FMUState = *mut c_void;
+pub type fmi3Status = c_int;
+pub type fmi3ValueReference = u32;
+const OK: fmi3Status = 0;
+const WARNING: fmi3Status = 1;
+const ERROR: fmi3Status = 3;
+const FATAL: fmi3Status = 4;
+
+type LogMessage = unsafe extern "C" fn(*mut c_void, fmi3Status, *const c_char, *const c_char);
+
+struct Comp {
+    inst: Instance,
+}
+
+fn status(s: Status) -> fmi3Status {
+    match s {
+        Status::Ok => OK,
+        Status::Warning => WARNING,
+        Status::Error => ERROR,
+    }
+}
+
+fn with(c: fmi3Instance, f: impl FnOnce(&mut Instance) -> fmi3Status) -> fmi3Status {
+    if c.is_null() {
+        return ERROR;
+    }
+    let comp = unsafe { &mut *(c as *mut Comp) };
+    match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
+        Ok(s) => s,
+        Err(_) => {
+            let _ = catch_unwind(AssertUnwindSafe(|| comp.inst.error("internal error (panic caught)")));
+            comp.inst.phase = Phase::Error;
+            FATAL
+        }
+    }
+}
+
+fn cstr(p: *const c_char) -> Option<String> {
+    (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+}
+
+unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+    if n == 0 {
+        Some(&[])
+    } else if p.is_null() {
+        None
+    } else {
+        Some(std::slice::from_raw_parts(p, n))
+    }
+}
+
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+    if n == 0 {
+        Some(&mut [])
+    } else if p.is_null() {
+        None
+    } else {
+        Some(std::slice::from_raw_parts_mut(p, n))
+    }
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetVersion() -> *const c_char {
+    c"3.0".as_ptr()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SetDebugLogging(c: fmi3Instance, on: bool, _n: usize, _cats: *const *const c_char) -> fmi3Status {
+    with(c, |i| {
+        i.logging = on;
+        OK
+    })
+}
+
+fn instantiate(name: *const c_char, token: *const c_char, logging_on: bool, env: *mut c_void, log: Option<LogMessage>) -> fmi3Instance {
+    catch_unwind(|| {
+        let name = cstr(name).unwrap_or_else(|| "hawkmoth".into());
+        let env_addr = env as usize;
+        let logger = move |s: Status, cat: &str, msg: &str| {
+            if let Some(l) = log {
+                let cat = CString::new(cat).unwrap_or_default();
+                let msg = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+                unsafe { l(env_addr as *mut c_void, status(s), cat.as_ptr(), msg.as_ptr()) };
+            }
+        };
+        let Some(token) = cstr(token) else {
+            logger(Status::Error, "logStatusError", "instantiationToken is NULL");
+            return std::ptr::null_mut();
+        };
+        let Some(kind) = ModelKind::ALL.into_iter().find(|k| k.guid() == token) else {
+            logger(Status::Error, "logStatusError", &format!("instantiationToken {token} matches none of this binary's models"));
+            return std::ptr::null_mut();
+        };
+        let mut inst = Instance::new(kind, &name, Box::new(logger));
+        inst.logging = logging_on;
+        Box::into_raw(Box::new(Comp { inst })) as fmi3Instance
+    })
+    .unwrap_or(std::ptr::null_mut())
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3InstantiateCoSimulation(
+    name: *const c_char,
+    token: *const c_char,
+    _resources: *const c_char,
+    _visible: bool,
+    logging_on: bool,
+    _event_mode_used: bool,
+    _early_return_allowed: bool,
+    _required: *const fmi3ValueReference,
+    _n_required: usize,
+    env: *mut c_void,
+    log: Option<LogMessage>,
+    _intermediate: *mut c_void,
+) -> fmi3Instance {
+    instantiate(name, token, logging_on, env, log)
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3InstantiateModelExchange(
+    _name: *const c_char,
+    _token: *const c_char,
+    _resources: *const c_char,
+    _visible: bool,
+    _logging_on: bool,
+    env: *mut c_void,
+    log: Option<LogMessage>,
+) -> fmi3Instance {
+    if let Some(l) = log {
+        unsafe { l(env, ERROR, c"logStatusError".as_ptr(), c"model exchange is not supported by this FMU".as_ptr()) };
+    }
+    std::ptr::null_mut()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3InstantiateScheduledExecution(
+    _name: *const c_char,
+    _token: *const c_char,
+    _resources: *const c_char,
+    _visible: bool,
+    _logging_on: bool,
+    env: *mut c_void,
+    log: Option<LogMessage>,
+    _clock_update: *mut c_void,
+    _lock: *mut c_void,
+    _unlock: *mut c_void,
+) -> fmi3Instance {
+    if let Some(l) = log {
+        unsafe { l(env, ERROR, c"logStatusError".as_ptr(), c"scheduled execution is not supported by this FMU".as_ptr()) };
+    }
+    std::ptr::null_mut()
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3FreeInstance(c: fmi3Instance) {
+    if !c.is_null() {
+        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Comp) }));
+    }
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3EnterInitializationMode(c: fmi3Instance, _tol_def: bool, _tol: f64, start: f64, _stop_def: bool, _stop: f64) -> fmi3Status {
+    with(c, |i| {
+        let s = i.setup(start);
+        if s != Status::Ok {
+            return status(s);
+        }
+        status(i.enter_initialization())
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3ExitInitializationMode(c: fmi3Instance) -> fmi3Status {
+    with(c, |i| status(i.exit_initialization()))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3Terminate(c: fmi3Instance) -> fmi3Status {
+    with(c, |i| status(i.terminate()))
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3Reset(c: fmi3Instance) -> fmi3Status {
+    with(c, |i| status(i.reset()))
+}
+
+fn unsupported(c: fmi3Instance, name: &str) -> fmi3Status {
+    with(c, |i| status(i.error(&format!("{name} is not supported by this FMU"))))
+}
+
+/// Float64 get: value reference 0 is the independent variable `time`.
+#[no_mangle]
+pub extern "C" fn fmi3GetFloat64(c: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, v: *mut f64, nv: usize) -> fmi3Status {
+    with(c, |i| {
+        let (Some(vr), Some(out)) = (unsafe { slice(vr, nvr) }, unsafe { slice_mut(v, nv) }) else {
+            return status(i.error("NULL value reference or value array"));
+        };
+        if nv < nvr {
+            return status(i.error("fewer values than value references"));
+        }
+        for (k, &r) in vr.iter().enumerate() {
+            if r == 0 {
+                out[k] = i.time();
+                continue;
+            }
+            match i.get(r, Type::Real) {
+                Ok(x) => out[k] = x,
+                Err(s) => return status(s),
+            }
+        }
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SetFloat64(c: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, v: *const f64, nv: usize) -> fmi3Status {
+    with(c, |i| {
+        let (Some(vr), Some(vals)) = (unsafe { slice(vr, nvr) }, unsafe { slice(v, nv) }) else {
+            return status(i.error("NULL value reference or value array"));
+        };
+        if nv < nvr {
+            return status(i.error("fewer values than value references"));
+        }
+        for (k, &r) in vr.iter().enumerate() {
+            if r == 0 {
+                return status(i.error("time (value reference 0) is the independent variable and cannot be set"));
+            }
+            let s = i.set(r, vals[k], Type::Real);
+            if s != Status::Ok {
+                return status(s);
+            }
+        }
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetInt32(c: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, v: *mut i32, nv: usize) -> fmi3Status {
+    with(c, |i| {
+        let (Some(vr), Some(out)) = (unsafe { slice(vr, nvr) }, unsafe { slice_mut(v, nv) }) else {
+            return status(i.error("NULL value reference or value array"));
+        };
+        if nv < nvr {
+            return status(i.error("fewer values than value references"));
+        }
+        for (k, &r) in vr.iter().enumerate() {
+            match i.get(r, Type::Integer) {
+                Ok(x) => out[k] = x as i32,
+                Err(s) => return status(s),
+            }
+        }
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SetInt32(c: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, v: *const i32, nv: usize) -> fmi3Status {
+    with(c, |i| {
+        let (Some(vr), Some(vals)) = (unsafe { slice(vr, nvr) }, unsafe { slice(v, nv) }) else {
+            return status(i.error("NULL value reference or value array"));
+        };
+        if nv < nvr {
+            return status(i.error("fewer values than value references"));
+        }
+        for (k, &r) in vr.iter().enumerate() {
+            let s = i.set(r, vals[k] as f64, Type::Integer);
+            if s != Status::Ok {
+                return status(s);
+            }
+        }
+        OK
+    })
+}
+
+/// Getters and setters of the types this model has no variables of: fine for zero references.
+macro_rules! absent_type {
+    ($get:ident, $set:ident, $t:ty, $name:literal) => {
+        #[no_mangle]
+        pub extern "C" fn $get(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _v: *mut $t, _nv: usize) -> fmi3Status {
+            with(c, |i| if nvr == 0 { OK } else { status(i.error(concat!("this model has no ", $name, " variables"))) })
+        }
+        #[no_mangle]
+        pub extern "C" fn $set(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _v: *const $t, _nv: usize) -> fmi3Status {
+            with(c, |i| if nvr == 0 { OK } else { status(i.error(concat!("this model has no ", $name, " variables"))) })
+        }
+    };
+}
+
+absent_type!(fmi3GetFloat32, fmi3SetFloat32, f32, "Float32");
+absent_type!(fmi3GetInt8, fmi3SetInt8, i8, "Int8");
+absent_type!(fmi3GetUInt8, fmi3SetUInt8, u8, "UInt8");
+absent_type!(fmi3GetInt16, fmi3SetInt16, i16, "Int16");
+absent_type!(fmi3GetUInt16, fmi3SetUInt16, u16, "UInt16");
+absent_type!(fmi3GetUInt32, fmi3SetUInt32, u32, "UInt32");
+absent_type!(fmi3GetInt64, fmi3SetInt64, i64, "Int64");
+absent_type!(fmi3GetUInt64, fmi3SetUInt64, u64, "UInt64");
+absent_type!(fmi3GetBoolean, fmi3SetBoolean, bool, "Boolean");
+absent_type!(fmi3GetString, fmi3SetString, *const c_char, "String");
+
+#[no_mangle]
+pub extern "C" fn fmi3GetBinary(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _sizes: *mut usize, _v: *mut *const u8, _nv: usize) -> fmi3Status {
+    with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no Binary variables")) })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SetBinary(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _sizes: *const usize, _v: *const *const u8, _nv: usize) -> fmi3Status {
+    with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no Binary variables")) })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetClock(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _v: *mut bool) -> fmi3Status {
+    with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no clocks")) })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SetClock(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _v: *const bool) -> fmi3Status {
+    with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no clocks")) })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetNumberOfVariableDependencies(c: fmi3Instance, _vr: fmi3ValueReference, _n: *mut usize) -> fmi3Status {
+    unsupported(c, "fmi3GetNumberOfVariableDependencies")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetVariableDependencies(c: fmi3Instance, _dep: fmi3ValueReference, _e: *mut usize, _i: *mut fmi3ValueReference, _ei: *mut usize, _k: *mut c_int, _n: usize) -> fmi3Status {
+    unsupported(c, "fmi3GetVariableDependencies")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
+    with(c, |i| {
+        if state.is_null() {
+            return status(i.error("GetFMUState: NULL FMUState pointer"));
+        }
+        let snap = i.snapshot();
+        unsafe {
+            if (*state).is_null() {
+                *state = Box::into_raw(Box::new(snap)) as fmi3FMUState;
+            } else {
+                *(*state as *mut Snapshot) = snap;
+            }
+        }
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SetFMUState(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
+    with(c, |i| {
+        if state.is_null() {
+            return status(i.error("SetFMUState: NULL FMUState"));
+        }
+        i.restore(unsafe { &*(state as *const Snapshot) });
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3FreeFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
+    with(c, |_| {
+        if !state.is_null() && unsafe { !(*state).is_null() } {
+            unsafe {
+                drop(Box::from_raw(*state as *mut Snapshot));
+                *state = std::ptr::null_mut();
+            }
+        }
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SerializedFMUStateSize(c: fmi3Instance, state: fmi3FMUState, size: *mut usize) -> fmi3Status {
+    with(c, |i| {
+        if state.is_null() || size.is_null() {
+            return status(i.error("SerializedFMUStateSize: NULL argument"));
+        }
+        unsafe { *size = i.serialize(&*(state as *const Snapshot)).len() };
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3SerializeFMUState(c: fmi3Instance, state: fmi3FMUState, buf: *mut u8, size: usize) -> fmi3Status {
+    with(c, |i| {
+        if state.is_null() || buf.is_null() {
+            return status(i.error("SerializeFMUState: NULL argument"));
+        }
+        let bytes = i.serialize(unsafe { &*(state as *const Snapshot) });
+        if bytes.len() > size {
+            return status(i.error(&format!("SerializeFMUState: buffer of {size} bytes, need {}", bytes.len())));
+        }
+        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf, bytes.len()) };
+        OK
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3DeserializeFMUState(c: fmi3Instance, buf: *const u8, size: usize, state: *mut fmi3FMUState) -> fmi3Status {
+    with(c, |i| {
+        let Some(bytes) = (unsafe { slice(buf, size) }) else { return status(i.error("DeserializeFMUState: NULL buffer")) };
+        if state.is_null() {
+            return status(i.error("DeserializeFMUState: NULL FMUState pointer"));
+        }
+        match i.deserialize(bytes) {
+            Ok(snap) => {
+                unsafe { *state = Box::into_raw(Box::new(snap)) as fmi3FMUState };
+                OK
+            }
+            Err(e) => status(i.error(&format!("DeserializeFMUState: {e}"))),
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetDirectionalDerivative(c: fmi3Instance, _u: *const u32, _nu: usize, _k: *const u32, _nk: usize, _s: *const f64, _ns: usize, _sens: *mut f64, _nsens: usize) -> fmi3Status {
+    unsupported(c, "fmi3GetDirectionalDerivative")
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3GetAdjointDerivative(c: fmi3Instance, _u: *const u32, _nu: usize, _k: *const u32, _nk: usize, _s: *const f64, _ns: usize, _sens: *mut f64, _nsens: usize) -> fmi3Status {
+    unsupported(c, "fmi3GetAdjointDerivative")
+}
+
+macro_rules! refuse {
+    ($($name:ident ( $($arg:ident : $t:ty),* )),* $(,)?) => {
+        $(
+            #[no_mangle]
+            pub extern "C" fn $name(c: fmi3Instance $(, $arg: $t)*) -> fmi3Status {
+                $(let _ = $arg;)*
+                unsupported(c, stringify!($name))
+            }
+        )*
+    };
+}
+
+refuse!(
+    fmi3EnterConfigurationMode(),
+    fmi3ExitConfigurationMode(),
+    fmi3GetIntervalDecimal(_vr: *const u32, _n: usize, _i: *mut f64, _q: *mut c_int),
+    fmi3GetIntervalFraction(_vr: *const u32, _n: usize, _c: *mut u64, _r: *mut u64, _q: *mut c_int),
+    fmi3GetShiftDecimal(_vr: *const u32, _n: usize, _s: *mut f64),
+    fmi3GetShiftFraction(_vr: *const u32, _n: usize, _c: *mut u64, _r: *mut u64),
+    fmi3SetIntervalDecimal(_vr: *const u32, _n: usize, _i: *const f64),
+    fmi3SetIntervalFraction(_vr: *const u32, _n: usize, _c: *const u64, _r: *const u64),
+    fmi3SetShiftDecimal(_vr: *const u32, _n: usize, _s: *const f64),
+    fmi3SetShiftFraction(_vr: *const u32, _n: usize, _c: *const u64, _r: *const u64),
+    fmi3EvaluateDiscreteStates(),
+    fmi3UpdateDiscreteStates(_a: *mut bool, _b: *mut bool, _c: *mut bool, _d: *mut bool, _e: *mut bool, _f: *mut f64),
+    fmi3EnterEventMode(),
+    fmi3EnterContinuousTimeMode(),
+    fmi3CompletedIntegratorStep(_no_set: bool, _event: *mut bool, _term: *mut bool),
+    fmi3SetTime(_t: f64),
+    fmi3SetContinuousStates(_x: *const f64, _n: usize),
+    fmi3GetContinuousStateDerivatives(_dx: *mut f64, _n: usize),
+    fmi3GetEventIndicators(_z: *mut f64, _n: usize),
+    fmi3GetContinuousStates(_x: *mut f64, _n: usize),
+    fmi3GetNominalsOfContinuousStates(_x: *mut f64, _n: usize),
+    fmi3GetNumberOfEventIndicators(_n: *mut usize),
+    fmi3GetNumberOfContinuousStates(_n: *mut usize),
+    fmi3GetOutputDerivatives(_vr: *const u32, _n: usize, _o: *const i32, _v: *mut f64, _nv: usize),
+    fmi3ActivateModelPartition(_vr: u32, _t: f64),
+);
+
+#[no_mangle]
+pub extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> fmi3Status {
+    with(c, |i| {
+        if i.phase == Phase::StepMode {
+            OK
+        } else {
+            status(i.error("fmi3EnterStepMode: only valid in step mode for this FMU (it has no event mode)"))
+        }
+    })
+}
+
+#[no_mangle]
+pub extern "C" fn fmi3DoStep(
+    c: fmi3Instance,
+    t: f64,
+    h: f64,
+    _no_set_prior: bool,
+    event_needed: *mut bool,
+    terminate: *mut bool,
+    early_return: *mut bool,
+    last_time: *mut f64,
+) -> fmi3Status {
+    with(c, |i| {
+        let s = i.do_step(t, h);
+        unsafe {
+            if !event_needed.is_null() {
+                *event_needed = false;
+            }
+            if !terminate.is_null() {
+                *terminate = false;
+            }
+            if !early_return.is_null() {
+                *early_return = false;
+            }
+            if !last_time.is_null() {
+                *last_time = i.time();
+            }
+        }
+        status(s)
+    })
+}
