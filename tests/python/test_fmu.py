@@ -1,0 +1,232 @@
+"""The FMUs, through fmpy: validation, exports, simulation, coupling, state, and bad input."""
+import ctypes
+import os
+import subprocess
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+from fmpy.validation import validate_fmu
+
+from conftest import HAWKMOTH
+
+ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
+MODELS = ["HawkmothPlant", "HawkmothController", "HawkmothClosedLoop"]
+H = 1.0 / 3000.0  # the internal step at 30 Hz, 100 steps per beat
+
+FMI2_FUNCTIONS = """GetTypesPlatform GetVersion SetDebugLogging Instantiate FreeInstance SetupExperiment EnterInitializationMode
+ExitInitializationMode Terminate Reset GetReal GetInteger GetBoolean GetString SetReal SetInteger SetBoolean SetString
+GetFMUstate SetFMUstate FreeFMUstate SerializedFMUstateSize SerializeFMUstate DeSerializeFMUstate
+GetDirectionalDerivative EnterEventMode NewDiscreteStates EnterContinuousTimeMode CompletedIntegratorStep SetTime
+SetContinuousStates GetDerivatives GetEventIndicators GetContinuousStates GetNominalsOfContinuousStates
+SetRealInputDerivatives GetRealOutputDerivatives DoStep CancelStep GetStatus GetRealStatus
+GetIntegerStatus GetBooleanStatus GetStringStatus""".split()
+
+FMI3_FUNCTIONS = """GetVersion SetDebugLogging InstantiateModelExchange InstantiateCoSimulation InstantiateScheduledExecution
+FreeInstance EnterInitializationMode ExitInitializationMode EnterEventMode Terminate Reset GetFloat32 GetFloat64 GetInt8
+GetUInt8 GetInt16 GetUInt16 GetInt32 GetUInt32 GetInt64 GetUInt64 GetBoolean GetString GetBinary GetClock SetFloat32
+SetFloat64 SetInt8 SetUInt8 SetInt16 SetUInt16 SetInt32 SetUInt32 SetInt64 SetUInt64 SetBoolean SetString SetBinary
+SetClock GetNumberOfVariableDependencies GetVariableDependencies GetFMUState SetFMUState FreeFMUState
+SerializedFMUStateSize SerializeFMUState DeserializeFMUState GetDirectionalDerivative GetAdjointDerivative
+EnterConfigurationMode ExitConfigurationMode GetIntervalDecimal GetIntervalFraction GetShiftDecimal GetShiftFraction
+SetIntervalDecimal SetIntervalFraction SetShiftDecimal SetShiftFraction EvaluateDiscreteStates UpdateDiscreteStates
+EnterContinuousTimeMode CompletedIntegratorStep SetTime SetContinuousStates GetContinuousStateDerivatives
+GetEventIndicators GetContinuousStates GetNominalsOfContinuousStates GetNumberOfEventIndicators
+GetNumberOfContinuousStates EnterStepMode GetOutputDerivatives DoStep ActivateModelPartition""".split()
+
+
+@pytest.fixture(scope="module")
+def fmus():
+    subprocess.run(["cargo", "xtask", "fmu"], cwd=ROOT, check=True, capture_output=True, timeout=900)
+    return {v: {m: os.path.join(ROOT, "target", "fmu", v, f"{m}.fmu") for m in MODELS} for v in ("fmi2", "fmi3")}
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("model", MODELS)
+def test_validate_finds_nothing(fmus, version, model):
+    assert validate_fmu(fmus[version][model]) == []
+
+
+def test_every_fmi_function_is_exported(fmus, tmp_path):
+    for version, names, platform in [("fmi2", FMI2_FUNCTIONS, "linux64"), ("fmi3", FMI3_FUNCTIONS, "x86_64-linux")]:
+        d = extract(fmus[version]["HawkmothPlant"], str(tmp_path / version))
+        so = os.path.join(d, "binaries", platform, "HawkmothPlant.so")
+        syms = set(l.split()[-1] for l in subprocess.run(["nm", "-D", "--defined-only", so], capture_output=True, text=True, check=True).stdout.splitlines())
+        missing = [version + n for n in names if version + n not in syms]
+        assert not missing, missing
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("model", MODELS)
+def test_simulate_with_defaults(fmus, version, model):
+    r = simulate_fmu(fmus[version][model], stop_time=0.5, output_interval=0.001)
+    assert len(r) == 501
+    for name in r.dtype.names:
+        assert np.all(np.isfinite(r[name])), name
+
+
+def test_simulate_with_an_input_step(fmus):
+    sig = np.array([(0.0, 0.0), (0.2, 0.0), (0.2, 0.3), (3.0, 0.3)], dtype=[("time", float), ("u_ref", float)])
+    r = simulate_fmu(fmus["fmi2"]["HawkmothClosedLoop"], stop_time=3.0, output_interval=0.001, input=sig)
+    assert abs(np.mean(r["u"][-300:]) - 0.3) < 0.03
+    sig = np.array([(0.0, 0.0), (0.1, 0.0), (0.1, 0.02), (0.3, 0.02)], dtype=[("time", float), ("d_alpha_m", float)])
+    r = simulate_fmu(fmus["fmi3"]["HawkmothPlant"], stop_time=0.3, output_interval=0.001, input=sig)
+    assert r["alpha_m"][-1] == pytest.approx(r["alpha_m_trim"][-1] + 0.02)
+    assert r["u"][-1] > r["u"][100]  # more lift: it climbs
+
+
+class Slave:
+    """An FMI 2.0 co-simulation slave by variable name."""
+
+    def __init__(self, path, tmp, name="x", version="fmi2"):
+        self.md = read_model_description(path)
+        d = extract(path, str(tmp / (name + version)))
+        cls = FMU2Slave if version == "fmi2" else FMU3Slave
+        self.f = cls(guid=self.md.guid, unzipDirectory=d, modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.version = version
+        self.f.instantiate()
+
+    def init(self, **start):
+        if self.version == "fmi2":
+            self.f.setupExperiment(startTime=0.0)
+            self.f.enterInitializationMode()
+        else:
+            self.f.enterInitializationMode(startTime=0.0)
+        self.set(**start)
+        self.f.exitInitializationMode()
+
+    def set(self, **v):
+        if v:
+            names = list(v)
+            setter = self.f.setReal if self.version == "fmi2" else self.f.setFloat64
+            setter([self.vr[n] for n in names], [float(v[n]) for n in names])
+
+    def get(self, *names):
+        getter = self.f.getReal if self.version == "fmi2" else self.f.getFloat64
+        return getter([self.vr[n] for n in names])
+
+
+def test_closed_loop_fmu_pair_and_cli_give_one_trajectory(fmus, tmp_path):
+    steps = 1500  # 0.5 s
+    closed = Slave(fmus["fmi2"]["HawkmothClosedLoop"], tmp_path, "closed")
+    plant = Slave(fmus["fmi2"]["HawkmothPlant"], tmp_path, "plant")
+    ctrl = Slave(fmus["fmi2"]["HawkmothController"], tmp_path, "ctrl")
+    closed.init(u_ref=0.5)
+    plant.init()
+    ctrl.init(u_ref=0.5)
+    xs_closed, xs_pair = [], []
+    t = 0.0
+    for k in range(steps):
+        # Pair: measure, command, then step both.
+        x = plant.get("u", "w", "theta", "q")
+        ctrl.set(u=x[0], w=x[1], theta=x[2], q=x[3])
+        cmd = ctrl.get("cmd_d_phi_0", "cmd_d_alpha_m", "cmd_d_alpha_0")
+        plant.set(d_phi_0=cmd[0], d_alpha_m=cmd[1], d_alpha_0=cmd[2])
+        plant.f.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        ctrl.f.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        closed.f.doStep(currentCommunicationPoint=t, communicationStepSize=H)
+        t = (k + 1) * H
+        xs_pair.append(plant.get("u", "w", "theta", "q"))
+        xs_closed.append(closed.get("u", "w", "theta", "q"))
+    a, b = np.array(xs_closed), np.array(xs_pair)
+    assert np.max(np.abs(a - b)) < 1e-9, np.max(np.abs(a - b))
+    cli = subprocess.run(
+        [HAWKMOTH, "scenario", "--command", "u=0.5", "--fidelity", "periodic", "--control-update", "step", "--duration", str(steps * H), "--decimate", "1", "--csv", "-"],
+        capture_output=True, text=True, check=True,
+    ).stdout.splitlines()
+    rows = np.array([[float(c) for c in l.split(",")] for l in cli[1:]])
+    dev = a - np.array([0.0, 0.0, np.pi / 2, 0.0])
+    assert np.max(np.abs(rows[1:, 1:5] - dev)) < 1e-9, np.max(np.abs(rows[1:, 1:5] - dev))
+    assert np.mean(a[-300:, 0]) > 0.15  # half a second in, it is well on its way to 0.5 m/s
+    for s in (closed, plant, ctrl):
+        s.f.terminate()
+        s.f.freeInstance()
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_state_save_restore_serialize_and_reset(fmus, tmp_path, version):
+    s = Slave(fmus[version]["HawkmothClosedLoop"], tmp_path, "state", version)
+    s.init(u_ref=0.3)
+    dt = 0.001
+    def run(t0, n):
+        out = []
+        for k in range(n):
+            s.f.doStep(currentCommunicationPoint=t0 + k * dt, communicationStepSize=dt)
+            out.append(s.get("u", "w", "theta", "q", "x_e", "cmd_d_alpha_m"))
+        return np.array(out)
+    first_1s = run(0.0, 1000)
+    state = s.f.getFMUstate() if version == "fmi2" else s.f.getFMUState()
+    a = run(1.0, 1000)
+    if version == "fmi2":
+        s.f.setFMUstate(state)
+    else:
+        s.f.setFMUState(state)
+    b = run(1.0, 1000)
+    np.testing.assert_array_equal(a, b)
+    blob = s.f.serializeFMUstate(state) if version == "fmi2" else s.f.serializeFMUState(state)
+    assert len(blob) > 0
+    again = s.f.deSerializeFMUstate(blob) if version == "fmi2" else s.f.deserializeFMUState(blob)
+    if version == "fmi2":
+        s.f.setFMUstate(again)
+    else:
+        s.f.setFMUState(again)
+    c = run(1.0, 1000)
+    np.testing.assert_array_equal(a, c)
+    s.f.reset()
+    s.init(u_ref=0.3)
+    np.testing.assert_array_equal(first_1s, run(0.0, 1000))
+    s.f.terminate()
+    s.f.freeInstance()
+
+
+def test_bad_input_is_an_error_and_the_importer_lives(fmus, tmp_path):
+    from fmpy.fmi1 import FMICallException
+
+    # NaN and out-of-range parameters.
+    s = Slave(fmus["fmi2"]["HawkmothPlant"], tmp_path, "bad1")
+    s.f.setupExperiment(startTime=0.0)
+    s.f.enterInitializationMode()
+    with pytest.raises(FMICallException):
+        s.set(body_mass=float("nan"))
+    s.set(body_mass=-1.0)  # finite, checked when the model is built
+    with pytest.raises(FMICallException):
+        s.f.exitInitializationMode()
+    s.f.freeInstance()
+    # doStep before initialisation, negative step, setting an output.
+    s = Slave(fmus["fmi2"]["HawkmothPlant"], tmp_path, "bad2")
+    with pytest.raises(FMICallException):
+        s.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    s.init()
+    with pytest.raises(FMICallException):
+        s.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=-0.001)
+    with pytest.raises(FMICallException):
+        s.set(u=1.0)
+    with pytest.raises(FMICallException):
+        s.f.setReal([9999], [1.0])
+    # A stroke command outside its domain fails the step, with the FMU in its error state.
+    s.set(d_alpha_m=2.0)
+    with pytest.raises(FMICallException):
+        s.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    s.f.reset()
+    s.init()
+    s.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    # NULL arrays straight through the C ABI.
+    lib = s.f.dll
+    lib.fmi2GetReal.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
+    lib.fmi2GetReal.restype = ctypes.c_int
+    assert lib.fmi2GetReal(s.f.component, None, 3, None) == 3  # fmi2Error
+    assert lib.fmi2GetReal(None, None, 0, None) == 3
+    s.f.terminate()
+    s.f.freeInstance()
+    # A wrong GUID: instantiation fails, nothing crashes.
+    md = read_model_description(fmus["fmi2"]["HawkmothPlant"])
+    d = extract(fmus["fmi2"]["HawkmothPlant"], str(tmp_path / "guid"))
+    f = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="g")
+    with pytest.raises(Exception):
+        f.instantiate()
+    # ... and the process still runs FMUs.
+    r = simulate_fmu(fmus["fmi2"]["HawkmothPlant"], stop_time=0.1, output_interval=0.001)
+    assert np.all(np.isfinite(r["u"]))
