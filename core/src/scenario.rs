@@ -168,7 +168,12 @@ impl Loop<'_> {
 
     /// The closed-loop field with the command recomputed here (per stage), or held at `held`.
     #[inline]
-    fn field(&self, x: &[f64; 7], held: Option<(Controls, bool)>, plant_rhs: impl Fn(&State, &Controls) -> State) -> [f64; 7] {
+    fn field(
+        &self,
+        x: &[f64; 7],
+        held: Option<(Controls, bool)>,
+        plant_rhs: impl Fn(&State, &Controls) -> State,
+    ) -> [f64; 7] {
         let (u, clamped) = held.unwrap_or_else(|| self.controls(x));
         let xs = [x[0], x[1], x[2], x[3]];
         let f = plant_rhs(&xs, &u);

@@ -97,7 +97,8 @@ pub fn model_description(kind: ModelKind, version: Version) -> String {
         }
     }
     x.push_str("  </ModelVariables>\n  <ModelStructure>\n");
-    let outputs: Vec<(usize, &Var)> = vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).collect();
+    let outputs: Vec<(usize, &Var)> =
+        vars.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).collect();
     match version {
         Version::Fmi2 => {
             x.push_str("    <Outputs>\n");
@@ -168,7 +169,7 @@ fn fmi3_var(x: &mut String, v: &Var) {
         Type::Integer => ("Int32", v.start.map(|s| format!(" start=\"{}\"", s as i64))),
     };
     let (variability, initial) = match v.causality {
-        Causality::Parameter => (if v.ty == Type::Integer { "fixed" } else { "fixed" }, " initial=\"exact\""),
+        Causality::Parameter => ("fixed", " initial=\"exact\""),
         Causality::Input => (if v.ty == Type::Integer { "discrete" } else { "continuous" }, ""),
         Causality::Output => ("continuous", " initial=\"calculated\""),
     };

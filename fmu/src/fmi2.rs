@@ -89,7 +89,12 @@ pub extern "C" fn fmi2GetVersion() -> *const c_char {
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetDebugLogging(c: fmi2Component, on: c_int, _n: usize, _cats: *const *const c_char) -> fmi2Status {
+pub extern "C" fn fmi2SetDebugLogging(
+    c: fmi2Component,
+    on: c_int,
+    _n: usize,
+    _cats: *const *const c_char,
+) -> fmi2Status {
     with(c, |i| {
         i.logging = on != 0;
         OK
@@ -120,7 +125,9 @@ pub extern "C" fn fmi2Instantiate(
             if let Some(l) = logger {
                 let cat = CString::new(cat).unwrap_or_default();
                 let msg = CString::new(msg.replace('\0', " ")).unwrap_or_default();
-                unsafe { l(env_addr as *mut c_void, iname.as_ptr(), status(s), cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr()) };
+                unsafe {
+                    l(env_addr as *mut c_void, iname.as_ptr(), status(s), cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr())
+                };
             }
         };
         let fail = |why: &str| {
@@ -149,7 +156,14 @@ pub extern "C" fn fmi2FreeInstance(c: fmi2Component) {
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetupExperiment(c: fmi2Component, _tol_def: c_int, _tol: f64, start: f64, _stop_def: c_int, _stop: f64) -> fmi2Status {
+pub extern "C" fn fmi2SetupExperiment(
+    c: fmi2Component,
+    _tol_def: c_int,
+    _tol: f64,
+    start: f64,
+    _stop_def: c_int,
+    _stop: f64,
+) -> fmi2Status {
     with(c, |i| status(i.setup(start)))
 }
 
@@ -173,7 +187,14 @@ pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.reset()))
 }
 
-fn get_values<T>(c: fmi2Component, vr: *const c_uint, n: usize, out: *mut T, ty: Type, conv: fn(f64) -> T) -> fmi2Status {
+fn get_values<T>(
+    c: fmi2Component,
+    vr: *const c_uint,
+    n: usize,
+    out: *mut T,
+    ty: Type,
+    conv: fn(f64) -> T,
+) -> fmi2Status {
     with(c, |i| {
         let (Some(vr), Some(out)) = (unsafe { slice(vr, n) }, unsafe { slice_mut(out, n) }) else {
             return status(i.error("NULL value reference or value array"));
@@ -188,7 +209,14 @@ fn get_values<T>(c: fmi2Component, vr: *const c_uint, n: usize, out: *mut T, ty:
     })
 }
 
-fn set_values<T: Copy>(c: fmi2Component, vr: *const c_uint, n: usize, vals: *const T, ty: Type, conv: fn(T) -> f64) -> fmi2Status {
+fn set_values<T: Copy>(
+    c: fmi2Component,
+    vr: *const c_uint,
+    n: usize,
+    vals: *const T,
+    ty: Type,
+    conv: fn(T) -> f64,
+) -> fmi2Status {
     with(c, |i| {
         let (Some(vr), Some(vals)) = (unsafe { slice(vr, n) }, unsafe { slice(vals, n) }) else {
             return status(i.error("NULL value reference or value array"));
@@ -243,7 +271,12 @@ pub extern "C" fn fmi2SetBoolean(c: fmi2Component, _vr: *const c_uint, n: usize,
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetString(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *const *const c_char) -> fmi2Status {
+pub extern "C" fn fmi2SetString(
+    c: fmi2Component,
+    _vr: *const c_uint,
+    n: usize,
+    _v: *const *const c_char,
+) -> fmi2Status {
     no_such_type(c, n, "String")
 }
 
@@ -301,7 +334,12 @@ pub extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUsta
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, state: fmi2FMUstate, buf: *mut u8, size: usize) -> fmi2Status {
+pub extern "C" fn fmi2SerializeFMUstate(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    buf: *mut u8,
+    size: usize,
+) -> fmi2Status {
     with(c, |i| {
         if state.is_null() || buf.is_null() {
             return status(i.error("SerializeFMUstate: NULL argument"));
@@ -316,9 +354,16 @@ pub extern "C" fn fmi2SerializeFMUstate(c: fmi2Component, state: fmi2FMUstate, b
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2DeSerializeFMUstate(c: fmi2Component, buf: *const u8, size: usize, state: *mut fmi2FMUstate) -> fmi2Status {
+pub extern "C" fn fmi2DeSerializeFMUstate(
+    c: fmi2Component,
+    buf: *const u8,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
     with(c, |i| {
-        let Some(bytes) = (unsafe { slice(buf, size) }) else { return status(i.error("DeSerializeFMUstate: NULL buffer")) };
+        let Some(bytes) = (unsafe { slice(buf, size) }) else {
+            return status(i.error("DeSerializeFMUstate: NULL buffer"));
+        };
         if state.is_null() {
             return status(i.error("DeSerializeFMUstate: NULL FMUstate pointer"));
         }
@@ -337,7 +382,15 @@ fn unsupported(c: fmi2Component, name: &str) -> fmi2Status {
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetDirectionalDerivative(c: fmi2Component, _u: *const c_uint, _nu: usize, _k: *const c_uint, _nk: usize, _dk: *const f64, _du: *mut f64) -> fmi2Status {
+pub extern "C" fn fmi2GetDirectionalDerivative(
+    c: fmi2Component,
+    _u: *const c_uint,
+    _nu: usize,
+    _k: *const c_uint,
+    _nk: usize,
+    _dk: *const f64,
+    _du: *mut f64,
+) -> fmi2Status {
     unsupported(c, "fmi2GetDirectionalDerivative")
 }
 
@@ -357,7 +410,12 @@ pub extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2CompletedIntegratorStep(c: fmi2Component, _no_set: c_int, _event: *mut c_int, _term: *mut c_int) -> fmi2Status {
+pub extern "C" fn fmi2CompletedIntegratorStep(
+    c: fmi2Component,
+    _no_set: c_int,
+    _event: *mut c_int,
+    _term: *mut c_int,
+) -> fmi2Status {
     unsupported(c, "fmi2CompletedIntegratorStep (model exchange)")
 }
 
@@ -392,12 +450,24 @@ pub extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, _x: *mut f
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2SetRealInputDerivatives(c: fmi2Component, _vr: *const c_uint, _n: usize, _o: *const c_int, _v: *const f64) -> fmi2Status {
+pub extern "C" fn fmi2SetRealInputDerivatives(
+    c: fmi2Component,
+    _vr: *const c_uint,
+    _n: usize,
+    _o: *const c_int,
+    _v: *const f64,
+) -> fmi2Status {
     unsupported(c, "fmi2SetRealInputDerivatives")
 }
 
 #[no_mangle]
-pub extern "C" fn fmi2GetRealOutputDerivatives(c: fmi2Component, _vr: *const c_uint, _n: usize, _o: *const c_int, _v: *mut f64) -> fmi2Status {
+pub extern "C" fn fmi2GetRealOutputDerivatives(
+    c: fmi2Component,
+    _vr: *const c_uint,
+    _n: usize,
+    _o: *const c_int,
+    _v: *mut f64,
+) -> fmi2Status {
     unsupported(c, "fmi2GetRealOutputDerivatives")
 }
 

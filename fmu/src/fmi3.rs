@@ -1,7 +1,13 @@
 //! The FMI 3.0 C ABI (co-simulation). Every function of `fmi3Functions.h` is exported; model exchange,
 //! scheduled execution, clocks and the types this model does not use refuse with a logged error.
 
-#![allow(non_snake_case, non_camel_case_types, clippy::not_unsafe_ptr_arg_deref, clippy::too_many_arguments, missing_docs)]
+#![allow(
+    non_snake_case,
+    non_camel_case_types,
+    clippy::not_unsafe_ptr_arg_deref,
+    clippy::too_many_arguments,
+    missing_docs
+)]
 
 use crate::instance::{Instance, Phase, Snapshot, Status};
 use crate::variables::{ModelKind, Type};
@@ -83,7 +89,13 @@ pub extern "C" fn fmi3SetDebugLogging(c: fmi3Instance, on: bool, _n: usize, _cat
     })
 }
 
-fn instantiate(name: *const c_char, token: *const c_char, logging_on: bool, env: *mut c_void, log: Option<LogMessage>) -> fmi3Instance {
+fn instantiate(
+    name: *const c_char,
+    token: *const c_char,
+    logging_on: bool,
+    env: *mut c_void,
+    log: Option<LogMessage>,
+) -> fmi3Instance {
     catch_unwind(|| {
         let name = cstr(name).unwrap_or_else(|| "hawkmoth".into());
         let env_addr = env as usize;
@@ -99,7 +111,11 @@ fn instantiate(name: *const c_char, token: *const c_char, logging_on: bool, env:
             return std::ptr::null_mut();
         };
         let Some(kind) = ModelKind::ALL.into_iter().find(|k| k.guid() == token) else {
-            logger(Status::Error, "logStatusError", &format!("instantiationToken {token} matches none of this binary's models"));
+            logger(
+                Status::Error,
+                "logStatusError",
+                &format!("instantiationToken {token} matches none of this binary's models"),
+            );
             return std::ptr::null_mut();
         };
         let mut inst = Instance::new(kind, &name, Box::new(logger));
@@ -157,7 +173,9 @@ pub extern "C" fn fmi3InstantiateScheduledExecution(
     _unlock: *mut c_void,
 ) -> fmi3Instance {
     if let Some(l) = log {
-        unsafe { l(env, ERROR, c"logStatusError".as_ptr(), c"scheduled execution is not supported by this FMU".as_ptr()) };
+        unsafe {
+            l(env, ERROR, c"logStatusError".as_ptr(), c"scheduled execution is not supported by this FMU".as_ptr())
+        };
     }
     std::ptr::null_mut()
 }
@@ -170,7 +188,14 @@ pub extern "C" fn fmi3FreeInstance(c: fmi3Instance) {
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3EnterInitializationMode(c: fmi3Instance, _tol_def: bool, _tol: f64, start: f64, _stop_def: bool, _stop: f64) -> fmi3Status {
+pub extern "C" fn fmi3EnterInitializationMode(
+    c: fmi3Instance,
+    _tol_def: bool,
+    _tol: f64,
+    start: f64,
+    _stop_def: bool,
+    _stop: f64,
+) -> fmi3Status {
     with(c, |i| {
         let s = i.setup(start);
         if s != Status::Ok {
@@ -201,7 +226,13 @@ fn unsupported(c: fmi3Instance, name: &str) -> fmi3Status {
 
 /// Float64 get: value reference 0 is the independent variable `time`.
 #[no_mangle]
-pub extern "C" fn fmi3GetFloat64(c: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, v: *mut f64, nv: usize) -> fmi3Status {
+pub extern "C" fn fmi3GetFloat64(
+    c: fmi3Instance,
+    vr: *const fmi3ValueReference,
+    nvr: usize,
+    v: *mut f64,
+    nv: usize,
+) -> fmi3Status {
     with(c, |i| {
         let (Some(vr), Some(out)) = (unsafe { slice(vr, nvr) }, unsafe { slice_mut(v, nv) }) else {
             return status(i.error("NULL value reference or value array"));
@@ -224,7 +255,13 @@ pub extern "C" fn fmi3GetFloat64(c: fmi3Instance, vr: *const fmi3ValueReference,
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3SetFloat64(c: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, v: *const f64, nv: usize) -> fmi3Status {
+pub extern "C" fn fmi3SetFloat64(
+    c: fmi3Instance,
+    vr: *const fmi3ValueReference,
+    nvr: usize,
+    v: *const f64,
+    nv: usize,
+) -> fmi3Status {
     with(c, |i| {
         let (Some(vr), Some(vals)) = (unsafe { slice(vr, nvr) }, unsafe { slice(v, nv) }) else {
             return status(i.error("NULL value reference or value array"));
@@ -246,7 +283,13 @@ pub extern "C" fn fmi3SetFloat64(c: fmi3Instance, vr: *const fmi3ValueReference,
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3GetInt32(c: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, v: *mut i32, nv: usize) -> fmi3Status {
+pub extern "C" fn fmi3GetInt32(
+    c: fmi3Instance,
+    vr: *const fmi3ValueReference,
+    nvr: usize,
+    v: *mut i32,
+    nv: usize,
+) -> fmi3Status {
     with(c, |i| {
         let (Some(vr), Some(out)) = (unsafe { slice(vr, nvr) }, unsafe { slice_mut(v, nv) }) else {
             return status(i.error("NULL value reference or value array"));
@@ -265,7 +308,13 @@ pub extern "C" fn fmi3GetInt32(c: fmi3Instance, vr: *const fmi3ValueReference, n
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3SetInt32(c: fmi3Instance, vr: *const fmi3ValueReference, nvr: usize, v: *const i32, nv: usize) -> fmi3Status {
+pub extern "C" fn fmi3SetInt32(
+    c: fmi3Instance,
+    vr: *const fmi3ValueReference,
+    nvr: usize,
+    v: *const i32,
+    nv: usize,
+) -> fmi3Status {
     with(c, |i| {
         let (Some(vr), Some(vals)) = (unsafe { slice(vr, nvr) }, unsafe { slice(v, nv) }) else {
             return status(i.error("NULL value reference or value array"));
@@ -287,11 +336,23 @@ pub extern "C" fn fmi3SetInt32(c: fmi3Instance, vr: *const fmi3ValueReference, n
 macro_rules! absent_type {
     ($get:ident, $set:ident, $t:ty, $name:literal) => {
         #[no_mangle]
-        pub extern "C" fn $get(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _v: *mut $t, _nv: usize) -> fmi3Status {
+        pub extern "C" fn $get(
+            c: fmi3Instance,
+            _vr: *const fmi3ValueReference,
+            nvr: usize,
+            _v: *mut $t,
+            _nv: usize,
+        ) -> fmi3Status {
             with(c, |i| if nvr == 0 { OK } else { status(i.error(concat!("this model has no ", $name, " variables"))) })
         }
         #[no_mangle]
-        pub extern "C" fn $set(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _v: *const $t, _nv: usize) -> fmi3Status {
+        pub extern "C" fn $set(
+            c: fmi3Instance,
+            _vr: *const fmi3ValueReference,
+            nvr: usize,
+            _v: *const $t,
+            _nv: usize,
+        ) -> fmi3Status {
             with(c, |i| if nvr == 0 { OK } else { status(i.error(concat!("this model has no ", $name, " variables"))) })
         }
     };
@@ -309,32 +370,68 @@ absent_type!(fmi3GetBoolean, fmi3SetBoolean, bool, "Boolean");
 absent_type!(fmi3GetString, fmi3SetString, *const c_char, "String");
 
 #[no_mangle]
-pub extern "C" fn fmi3GetBinary(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _sizes: *mut usize, _v: *mut *const u8, _nv: usize) -> fmi3Status {
+pub extern "C" fn fmi3GetBinary(
+    c: fmi3Instance,
+    _vr: *const fmi3ValueReference,
+    nvr: usize,
+    _sizes: *mut usize,
+    _v: *mut *const u8,
+    _nv: usize,
+) -> fmi3Status {
     with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no Binary variables")) })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3SetBinary(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _sizes: *const usize, _v: *const *const u8, _nv: usize) -> fmi3Status {
+pub extern "C" fn fmi3SetBinary(
+    c: fmi3Instance,
+    _vr: *const fmi3ValueReference,
+    nvr: usize,
+    _sizes: *const usize,
+    _v: *const *const u8,
+    _nv: usize,
+) -> fmi3Status {
     with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no Binary variables")) })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3GetClock(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _v: *mut bool) -> fmi3Status {
+pub extern "C" fn fmi3GetClock(
+    c: fmi3Instance,
+    _vr: *const fmi3ValueReference,
+    nvr: usize,
+    _v: *mut bool,
+) -> fmi3Status {
     with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no clocks")) })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3SetClock(c: fmi3Instance, _vr: *const fmi3ValueReference, nvr: usize, _v: *const bool) -> fmi3Status {
+pub extern "C" fn fmi3SetClock(
+    c: fmi3Instance,
+    _vr: *const fmi3ValueReference,
+    nvr: usize,
+    _v: *const bool,
+) -> fmi3Status {
     with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no clocks")) })
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3GetNumberOfVariableDependencies(c: fmi3Instance, _vr: fmi3ValueReference, _n: *mut usize) -> fmi3Status {
+pub extern "C" fn fmi3GetNumberOfVariableDependencies(
+    c: fmi3Instance,
+    _vr: fmi3ValueReference,
+    _n: *mut usize,
+) -> fmi3Status {
     unsupported(c, "fmi3GetNumberOfVariableDependencies")
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3GetVariableDependencies(c: fmi3Instance, _dep: fmi3ValueReference, _e: *mut usize, _i: *mut fmi3ValueReference, _ei: *mut usize, _k: *mut c_int, _n: usize) -> fmi3Status {
+pub extern "C" fn fmi3GetVariableDependencies(
+    c: fmi3Instance,
+    _dep: fmi3ValueReference,
+    _e: *mut usize,
+    _i: *mut fmi3ValueReference,
+    _ei: *mut usize,
+    _k: *mut c_int,
+    _n: usize,
+) -> fmi3Status {
     unsupported(c, "fmi3GetVariableDependencies")
 }
 
@@ -407,9 +504,16 @@ pub extern "C" fn fmi3SerializeFMUState(c: fmi3Instance, state: fmi3FMUState, bu
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3DeserializeFMUState(c: fmi3Instance, buf: *const u8, size: usize, state: *mut fmi3FMUState) -> fmi3Status {
+pub extern "C" fn fmi3DeserializeFMUState(
+    c: fmi3Instance,
+    buf: *const u8,
+    size: usize,
+    state: *mut fmi3FMUState,
+) -> fmi3Status {
     with(c, |i| {
-        let Some(bytes) = (unsafe { slice(buf, size) }) else { return status(i.error("DeserializeFMUState: NULL buffer")) };
+        let Some(bytes) = (unsafe { slice(buf, size) }) else {
+            return status(i.error("DeserializeFMUState: NULL buffer"));
+        };
         if state.is_null() {
             return status(i.error("DeserializeFMUState: NULL FMUState pointer"));
         }
@@ -424,12 +528,32 @@ pub extern "C" fn fmi3DeserializeFMUState(c: fmi3Instance, buf: *const u8, size:
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3GetDirectionalDerivative(c: fmi3Instance, _u: *const u32, _nu: usize, _k: *const u32, _nk: usize, _s: *const f64, _ns: usize, _sens: *mut f64, _nsens: usize) -> fmi3Status {
+pub extern "C" fn fmi3GetDirectionalDerivative(
+    c: fmi3Instance,
+    _u: *const u32,
+    _nu: usize,
+    _k: *const u32,
+    _nk: usize,
+    _s: *const f64,
+    _ns: usize,
+    _sens: *mut f64,
+    _nsens: usize,
+) -> fmi3Status {
     unsupported(c, "fmi3GetDirectionalDerivative")
 }
 
 #[no_mangle]
-pub extern "C" fn fmi3GetAdjointDerivative(c: fmi3Instance, _u: *const u32, _nu: usize, _k: *const u32, _nk: usize, _s: *const f64, _ns: usize, _sens: *mut f64, _nsens: usize) -> fmi3Status {
+pub extern "C" fn fmi3GetAdjointDerivative(
+    c: fmi3Instance,
+    _u: *const u32,
+    _nu: usize,
+    _k: *const u32,
+    _nk: usize,
+    _s: *const f64,
+    _ns: usize,
+    _sens: *mut f64,
+    _nsens: usize,
+) -> fmi3Status {
     unsupported(c, "fmi3GetAdjointDerivative")
 }
 
@@ -449,15 +573,15 @@ refuse!(
     fmi3EnterConfigurationMode(),
     fmi3ExitConfigurationMode(),
     fmi3GetIntervalDecimal(_vr: *const u32, _n: usize, _i: *mut f64, _q: *mut c_int),
-    fmi3GetIntervalFraction(_vr: *const u32, _n: usize, _c: *mut u64, _r: *mut u64, _q: *mut c_int),
+    fmi3GetIntervalFraction(_vr: *const u32, _n: usize, _counter: *mut u64, _r: *mut u64, _q: *mut c_int),
     fmi3GetShiftDecimal(_vr: *const u32, _n: usize, _s: *mut f64),
-    fmi3GetShiftFraction(_vr: *const u32, _n: usize, _c: *mut u64, _r: *mut u64),
+    fmi3GetShiftFraction(_vr: *const u32, _n: usize, _counter: *mut u64, _r: *mut u64),
     fmi3SetIntervalDecimal(_vr: *const u32, _n: usize, _i: *const f64),
-    fmi3SetIntervalFraction(_vr: *const u32, _n: usize, _c: *const u64, _r: *const u64),
+    fmi3SetIntervalFraction(_vr: *const u32, _n: usize, _counter: *const u64, _r: *const u64),
     fmi3SetShiftDecimal(_vr: *const u32, _n: usize, _s: *const f64),
-    fmi3SetShiftFraction(_vr: *const u32, _n: usize, _c: *const u64, _r: *const u64),
+    fmi3SetShiftFraction(_vr: *const u32, _n: usize, _counter: *const u64, _r: *const u64),
     fmi3EvaluateDiscreteStates(),
-    fmi3UpdateDiscreteStates(_a: *mut bool, _b: *mut bool, _c: *mut bool, _d: *mut bool, _e: *mut bool, _f: *mut f64),
+    fmi3UpdateDiscreteStates(_a: *mut bool, _b: *mut bool, _cs: *mut bool, _d: *mut bool, _e: *mut bool, _f: *mut f64),
     fmi3EnterEventMode(),
     fmi3EnterContinuousTimeMode(),
     fmi3CompletedIntegratorStep(_no_set: bool, _event: *mut bool, _term: *mut bool),

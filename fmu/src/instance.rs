@@ -34,6 +34,7 @@ pub enum Status {
 pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
 
 #[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per instance; boxing would buy nothing
 enum Sim {
     Plant(PlantSim),
     Controller { servo: Servo },
@@ -221,7 +222,8 @@ impl Instance {
             Causality::Output => return self.error(&format!("{} is an output and cannot be set", v.name)),
         };
         if !allowed.contains(&self.phase) {
-            return self.error(&format!("set {}: illegal call sequence (instance is in state {:?})", v.name, self.phase));
+            return self
+                .error(&format!("set {}: illegal call sequence (instance is in state {:?})", v.name, self.phase));
         }
         if !value.is_finite() {
             return self.error(&format!("{} must be finite, got {value}", v.name));
@@ -237,7 +239,9 @@ impl Instance {
             Err(e) => return Err(self.error(&e)),
         };
         if self.phase == Phase::Instantiated {
-            return Err(self.error(&format!("get {}: illegal call sequence (instance is in state Instantiated)", v.name)));
+            return Err(
+                self.error(&format!("get {}: illegal call sequence (instance is in state Instantiated)", v.name))
+            );
         }
         if v.causality != Causality::Output {
             return Ok(self.values[vr as usize]);

@@ -44,7 +44,9 @@ impl Config {
     pub fn read(kind: ModelKind, get: impl Fn(u32) -> f64) -> Result<Config, String> {
         let model = model_of(get(VR_MODEL), "model")?;
         let controller_model = match kind {
-            ModelKind::ClosedLoop if get(VR_CONTROLLER_MODEL) != 0.0 => model_of(get(VR_CONTROLLER_MODEL), "controller_model")?,
+            ModelKind::ClosedLoop if get(VR_CONTROLLER_MODEL) != 0.0 => {
+                model_of(get(VR_CONTROLLER_MODEL), "controller_model")?
+            }
             _ => model,
         };
         let spb = get(VR_STEPS);
@@ -114,7 +116,11 @@ impl PlantSim {
         };
         let next = rk4_step(&f, t, &self.x, self.h);
         if !next[..4].iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l) {
-            return Err(format!("the vehicle left the model's domain at t = {:.6} s (state {:?})", t + self.h, &next[..4]));
+            return Err(format!(
+                "the vehicle left the model's domain at t = {:.6} s (state {:?})",
+                t + self.h,
+                &next[..4]
+            ));
         }
         self.x = next;
         self.k += 1;

@@ -52,7 +52,12 @@ impl ModelKind {
             }
             ModelKind::ClosedLoop => {
                 v.extend(configuration());
-                v.push(int_param(VR_CONTROLLER_MODEL, "controller_model", 0, "model the servo is designed on: 0 = same as model, 1 = Model 1, 2 = Model 2"));
+                v.push(int_param(
+                    VR_CONTROLLER_MODEL,
+                    "controller_model",
+                    0,
+                    "model the servo is designed on: 0 = same as model, 1 = Model 1, 2 = Model 2",
+                ));
                 v.extend(weights());
                 v.extend(references());
                 v.extend(plant_outputs());
@@ -115,16 +120,34 @@ pub struct Var {
     pub description: &'static str,
 }
 
-fn real(vr: u32, name: &'static str, causality: Causality, start: Option<f64>, unit: &'static str, description: &'static str) -> Var {
+fn real(
+    vr: u32,
+    name: &'static str,
+    causality: Causality,
+    start: Option<f64>,
+    unit: &'static str,
+    description: &'static str,
+) -> Var {
     Var { vr, name, ty: Type::Real, causality, start, unit: (!unit.is_empty()).then_some(unit), description }
 }
 
 fn int_param(vr: u32, name: &'static str, start: i32, description: &'static str) -> Var {
-    Var { vr, name, ty: Type::Integer, causality: Causality::Parameter, start: Some(start as f64), unit: None, description }
+    Var {
+        vr,
+        name,
+        ty: Type::Integer,
+        causality: Causality::Parameter,
+        start: Some(start as f64),
+        unit: None,
+        description,
+    }
 }
 
-/// Units used, with their SI base-unit exponents `(kg, m, s, rad)` and display units.
-pub const UNITS: &[(&str, [i32; 4], Option<(&str, f64)>)] = &[
+/// A unit: name, SI base-unit exponents `(kg, m, s, rad)`, display unit and its factor.
+pub type Unit = (&'static str, [i32; 4], Option<(&'static str, f64)>);
+
+/// Units used.
+pub const UNITS: &[Unit] = &[
     ("m/s", [0, 1, -1, 0], None),
     ("rad", [0, 0, 0, 1], Some(("deg", 57.295_779_513_082_32))),
     ("rad/s", [0, 0, -1, 1], Some(("deg/s", 57.295_779_513_082_32))),
@@ -170,14 +193,31 @@ pub const VEHICLE: [(&str, &str, &str, f64, bool, &str); 10] = [
     ("hinge_offset", "hinge_offset", "m", 0.2846 * 42.1e-3, false, "wing hinge x_b coordinate l1"),
     ("air_density", "air_density", "kg/m3", 1.225, false, "air density rho"),
     ("frequency_hz", "frequency_hz", "Hz", 30.0, false, "flapping frequency"),
-    ("flap_amplitude", "flap_amplitude_deg", "rad", 50.0 * std::f64::consts::PI / 180.0, true, "flapping amplitude phi_m"),
+    (
+        "flap_amplitude",
+        "flap_amplitude_deg",
+        "rad",
+        50.0 * std::f64::consts::PI / 180.0,
+        true,
+        "flapping amplitude phi_m",
+    ),
     ("stroke_plane", "stroke_plane_deg", "rad", -std::f64::consts::FRAC_PI_2, true, "stroke plane angle beta"),
 ];
 
 fn configuration() -> Vec<Var> {
     let mut v = vec![
-        int_param(VR_MODEL, "model", 1, "equations of motion: 1 = Model 1 (body only), 2 = Model 2 (with wing inertia)"),
-        int_param(VR_STEPS, "steps_per_beat", 100, "RK4 steps per wing beat (the internal step is 1/(frequency_hz*steps_per_beat))"),
+        int_param(
+            VR_MODEL,
+            "model",
+            1,
+            "equations of motion: 1 = Model 1 (body only), 2 = Model 2 (with wing inertia)",
+        ),
+        int_param(
+            VR_STEPS,
+            "steps_per_beat",
+            100,
+            "RK4 steps per wing beat (the internal step is 1/(frequency_hz*steps_per_beat))",
+        ),
     ];
     for (i, (name, _, unit, start, _, desc)) in VEHICLE.iter().enumerate() {
         v.push(real(VR_VEHICLE + i as u32, name, Causality::Parameter, Some(*start), unit, desc));
@@ -186,7 +226,8 @@ fn configuration() -> Vec<Var> {
 }
 
 /// Weight names, in order.
-pub const WEIGHT_NAMES: [&str; 10] = ["q_u", "q_w", "q_theta", "q_q", "q_int_u", "q_int_w", "q_int_theta", "r_phi_0", "r_alpha_m", "r_alpha_0"];
+pub const WEIGHT_NAMES: [&str; 10] =
+    ["q_u", "q_w", "q_theta", "q_q", "q_int_u", "q_int_w", "q_int_theta", "r_phi_0", "r_alpha_m", "r_alpha_0"];
 
 fn weights() -> Vec<Var> {
     let d = hawkmoth::control::Weights::default();
@@ -195,7 +236,16 @@ fn weights() -> Vec<Var> {
         .iter()
         .zip(vals)
         .enumerate()
-        .map(|(i, (n, val))| real(VR_WEIGHTS + i as u32, n, Causality::Parameter, Some(val), "", "diagonal LQ weight (Q on u, w, theta, q and the error integrals; R on the controls)"))
+        .map(|(i, (n, val))| {
+            real(
+                VR_WEIGHTS + i as u32,
+                n,
+                Causality::Parameter,
+                Some(val),
+                "",
+                "diagonal LQ weight (Q on u, w, theta, q and the error integrals; R on the controls)",
+            )
+        })
         .collect()
 }
 
@@ -218,9 +268,30 @@ fn measurements() -> Vec<Var> {
 
 fn stroke_inputs() -> Vec<Var> {
     vec![
-        real(VR_STROKE_IN, "d_phi_0", Causality::Input, Some(0.0), "rad", "flapping offset, deviation from the hover trim"),
-        real(VR_STROKE_IN + 1, "d_alpha_m", Causality::Input, Some(0.0), "rad", "pitch magnitude, deviation from the hover trim"),
-        real(VR_STROKE_IN + 2, "d_alpha_0", Causality::Input, Some(0.0), "rad", "pitch offset, deviation from the hover trim"),
+        real(
+            VR_STROKE_IN,
+            "d_phi_0",
+            Causality::Input,
+            Some(0.0),
+            "rad",
+            "flapping offset, deviation from the hover trim",
+        ),
+        real(
+            VR_STROKE_IN + 1,
+            "d_alpha_m",
+            Causality::Input,
+            Some(0.0),
+            "rad",
+            "pitch magnitude, deviation from the hover trim",
+        ),
+        real(
+            VR_STROKE_IN + 2,
+            "d_alpha_0",
+            Causality::Input,
+            Some(0.0),
+            "rad",
+            "pitch offset, deviation from the hover trim",
+        ),
     ]
 }
 
@@ -244,13 +315,38 @@ pub const PLANT_OUTPUTS: [(&str, &str, &str); 15] = [
 ];
 
 fn plant_outputs() -> Vec<Var> {
-    PLANT_OUTPUTS.iter().enumerate().map(|(i, (n, u, d))| real(VR_PLANT_OUT + i as u32, n, Causality::Output, None, u, d)).collect()
+    PLANT_OUTPUTS
+        .iter()
+        .enumerate()
+        .map(|(i, (n, u, d))| real(VR_PLANT_OUT + i as u32, n, Causality::Output, None, u, d))
+        .collect()
 }
 
 fn command_outputs() -> Vec<Var> {
     vec![
-        real(VR_CMD_OUT, "cmd_d_phi_0", Causality::Output, None, "rad", "servo command: flapping offset minus trim (clamped)"),
-        real(VR_CMD_OUT + 1, "cmd_d_alpha_m", Causality::Output, None, "rad", "servo command: pitch magnitude minus trim (clamped)"),
-        real(VR_CMD_OUT + 2, "cmd_d_alpha_0", Causality::Output, None, "rad", "servo command: pitch offset minus trim (clamped)"),
+        real(
+            VR_CMD_OUT,
+            "cmd_d_phi_0",
+            Causality::Output,
+            None,
+            "rad",
+            "servo command: flapping offset minus trim (clamped)",
+        ),
+        real(
+            VR_CMD_OUT + 1,
+            "cmd_d_alpha_m",
+            Causality::Output,
+            None,
+            "rad",
+            "servo command: pitch magnitude minus trim (clamped)",
+        ),
+        real(
+            VR_CMD_OUT + 2,
+            "cmd_d_alpha_0",
+            Causality::Output,
+            None,
+            "rad",
+            "servo command: pitch offset minus trim (clamped)",
+        ),
     ]
 }
