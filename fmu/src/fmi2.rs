@@ -2,18 +2,15 @@
 
 #![allow(non_snake_case, non_camel_case_types, clippy::not_unsafe_ptr_arg_deref, missing_docs)]
 
-use crate::instance::{Instance, Phase, Snapshot, Status};
+use crate::abi::{self, cstr, no_such_type, status, unsupported, with, OK};
+use crate::instance::{Instance, Status};
 use crate::variables::{ModelKind, Type};
-use std::ffi::{c_char, c_int, c_uint, c_void, CStr, CString};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ffi::{c_char, c_int, c_uint, c_void, CString};
+use std::panic::catch_unwind;
 
 pub type fmi2Component = *mut c_void;
 pub type fmi2FMUstate = *mut c_void;
 pub type fmi2Status = c_int;
-const OK: fmi2Status = 0;
-const WARNING: fmi2Status = 1;
-const ERROR: fmi2Status = 3;
-const FATAL: fmi2Status = 4;
 
 type Logger = unsafe extern "C" fn(*mut c_void, *const c_char, fmi2Status, *const c_char, *const c_char, ...);
 
@@ -24,58 +21,6 @@ pub struct fmi2CallbackFunctions {
     pub free_memory: Option<unsafe extern "C" fn(*mut c_void)>,
     pub step_finished: Option<unsafe extern "C" fn(*mut c_void, fmi2Status)>,
     pub component_environment: *mut c_void,
-}
-
-struct Comp {
-    inst: Instance,
-}
-
-fn status(s: Status) -> fmi2Status {
-    match s {
-        Status::Ok => OK,
-        Status::Warning => WARNING,
-        Status::Error => ERROR,
-    }
-}
-
-/// Runs `f` on the component, catching panics (a panic across the C ABI would kill the importer).
-fn with(c: fmi2Component, f: impl FnOnce(&mut Instance) -> fmi2Status) -> fmi2Status {
-    if c.is_null() {
-        return ERROR;
-    }
-    let comp = unsafe { &mut *(c as *mut Comp) };
-    match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
-        Ok(s) => s,
-        Err(_) => {
-            let _ = catch_unwind(AssertUnwindSafe(|| comp.inst.error("internal error (panic caught)")));
-            comp.inst.phase = Phase::Error;
-            FATAL
-        }
-    }
-}
-
-fn cstr(p: *const c_char) -> Option<String> {
-    (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
-}
-
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if p.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts(p, n))
-    }
-}
-
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if p.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts_mut(p, n))
-    }
 }
 
 #[no_mangle]
@@ -143,16 +88,14 @@ pub extern "C" fn fmi2Instantiate(
         };
         let mut inst = Instance::new(kind, &name, Box::new(log));
         inst.logging = logging_on != 0;
-        Box::into_raw(Box::new(Comp { inst })) as fmi2Component
+        abi::into_handle(inst)
     })
     .unwrap_or(std::ptr::null_mut())
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    if !c.is_null() {
-        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Comp) }));
-    }
+    abi::free_handle(c)
 }
 
 #[no_mangle]
@@ -187,62 +130,14 @@ pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.reset()))
 }
 
-fn get_values<T>(
-    c: fmi2Component,
-    vr: *const c_uint,
-    n: usize,
-    out: *mut T,
-    ty: Type,
-    conv: fn(f64) -> T,
-) -> fmi2Status {
-    with(c, |i| {
-        let (Some(vr), Some(out)) = (unsafe { slice(vr, n) }, unsafe { slice_mut(out, n) }) else {
-            return status(i.error("NULL value reference or value array"));
-        };
-        for (k, &r) in vr.iter().enumerate() {
-            match i.get(r, ty) {
-                Ok(v) => out[k] = conv(v),
-                Err(s) => return status(s),
-            }
-        }
-        OK
-    })
-}
-
-fn set_values<T: Copy>(
-    c: fmi2Component,
-    vr: *const c_uint,
-    n: usize,
-    vals: *const T,
-    ty: Type,
-    conv: fn(T) -> f64,
-) -> fmi2Status {
-    with(c, |i| {
-        let (Some(vr), Some(vals)) = (unsafe { slice(vr, n) }, unsafe { slice(vals, n) }) else {
-            return status(i.error("NULL value reference or value array"));
-        };
-        for (k, &r) in vr.iter().enumerate() {
-            let s = i.set(r, conv(vals[k]), ty);
-            if s != Status::Ok {
-                return status(s);
-            }
-        }
-        OK
-    })
-}
-
-fn no_such_type(c: fmi2Component, n: usize, what: &str) -> fmi2Status {
-    with(c, |i| if n == 0 { OK } else { status(i.error(&format!("this model has no {what} variables"))) })
-}
-
 #[no_mangle]
 pub extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> fmi2Status {
-    get_values(c, vr, n, v, Type::Real, |x| x)
+    abi::get_values(c, vr, n, v, n, Type::Real, false, |x| x)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> fmi2Status {
-    get_values(c, vr, n, v, Type::Integer, |x| x as c_int)
+    abi::get_values(c, vr, n, v, n, Type::Integer, false, |x| x as c_int)
 }
 
 #[no_mangle]
@@ -257,12 +152,12 @@ pub extern "C" fn fmi2GetString(c: fmi2Component, _vr: *const c_uint, n: usize, 
 
 #[no_mangle]
 pub extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> fmi2Status {
-    set_values(c, vr, n, v, Type::Real, |x| x)
+    abi::set_values(c, vr, n, v, n, Type::Real, |x| x)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> fmi2Status {
-    set_values(c, vr, n, v, Type::Integer, |x| x as f64)
+    abi::set_values(c, vr, n, v, n, Type::Integer, |x| x as f64)
 }
 
 #[no_mangle]
@@ -282,55 +177,22 @@ pub extern "C" fn fmi2SetString(
 
 #[no_mangle]
 pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    with(c, |i| {
-        if state.is_null() {
-            return status(i.error("GetFMUstate: NULL FMUstate pointer"));
-        }
-        let snap = i.snapshot();
-        unsafe {
-            if (*state).is_null() {
-                *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate;
-            } else {
-                *(*state as *mut Snapshot) = snap;
-            }
-        }
-        OK
-    })
+    abi::get_state(c, state)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    with(c, |i| {
-        if state.is_null() {
-            return status(i.error("SetFMUstate: NULL FMUstate"));
-        }
-        i.restore(unsafe { &*(state as *const Snapshot) });
-        OK
-    })
+    abi::set_state(c, state)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    with(c, |_| {
-        if !state.is_null() && unsafe { !(*state).is_null() } {
-            unsafe {
-                drop(Box::from_raw(*state as *mut Snapshot));
-                *state = std::ptr::null_mut();
-            }
-        }
-        OK
-    })
+    abi::free_state(c, state)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
-    with(c, |i| {
-        if state.is_null() || size.is_null() {
-            return status(i.error("SerializedFMUstateSize: NULL argument"));
-        }
-        unsafe { *size = i.serialize(&*(state as *const Snapshot)).len() };
-        OK
-    })
+    abi::serialized_size(c, state, size)
 }
 
 #[no_mangle]
@@ -340,17 +202,7 @@ pub extern "C" fn fmi2SerializeFMUstate(
     buf: *mut u8,
     size: usize,
 ) -> fmi2Status {
-    with(c, |i| {
-        if state.is_null() || buf.is_null() {
-            return status(i.error("SerializeFMUstate: NULL argument"));
-        }
-        let bytes = i.serialize(unsafe { &*(state as *const Snapshot) });
-        if bytes.len() > size {
-            return status(i.error(&format!("SerializeFMUstate: buffer of {size} bytes, need {}", bytes.len())));
-        }
-        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf, bytes.len()) };
-        OK
-    })
+    abi::serialize(c, state, buf, size)
 }
 
 #[no_mangle]
@@ -360,25 +212,7 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    with(c, |i| {
-        let Some(bytes) = (unsafe { slice(buf, size) }) else {
-            return status(i.error("DeSerializeFMUstate: NULL buffer"));
-        };
-        if state.is_null() {
-            return status(i.error("DeSerializeFMUstate: NULL FMUstate pointer"));
-        }
-        match i.deserialize(bytes) {
-            Ok(snap) => {
-                unsafe { *state = Box::into_raw(Box::new(snap)) as fmi2FMUstate };
-                OK
-            }
-            Err(e) => status(i.error(&format!("DeSerializeFMUstate: {e}"))),
-        }
-    })
-}
-
-fn unsupported(c: fmi2Component, name: &str) -> fmi2Status {
-    with(c, |i| status(i.error(&format!("{name} is not supported by this FMU"))))
+    abi::deserialize(c, buf, size, state)
 }
 
 #[no_mangle]

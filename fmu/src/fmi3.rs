@@ -9,72 +9,18 @@
     missing_docs
 )]
 
-use crate::instance::{Instance, Phase, Snapshot, Status};
+use crate::abi::{self, cstr, status, unsupported, with, ERROR, OK};
+use crate::instance::{Instance, Phase, Status};
 use crate::variables::{ModelKind, Type};
-use std::ffi::{c_char, c_int, c_void, CStr, CString};
-use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::ffi::{c_char, c_int, c_void, CString};
+use std::panic::catch_unwind;
 
 pub type fmi3Instance = *mut c_void;
 pub type fmi3FMUState = *mut c_void;
 pub type fmi3Status = c_int;
 pub type fmi3ValueReference = u32;
-const OK: fmi3Status = 0;
-const WARNING: fmi3Status = 1;
-const ERROR: fmi3Status = 3;
-const FATAL: fmi3Status = 4;
 
 type LogMessage = unsafe extern "C" fn(*mut c_void, fmi3Status, *const c_char, *const c_char);
-
-struct Comp {
-    inst: Instance,
-}
-
-fn status(s: Status) -> fmi3Status {
-    match s {
-        Status::Ok => OK,
-        Status::Warning => WARNING,
-        Status::Error => ERROR,
-    }
-}
-
-fn with(c: fmi3Instance, f: impl FnOnce(&mut Instance) -> fmi3Status) -> fmi3Status {
-    if c.is_null() {
-        return ERROR;
-    }
-    let comp = unsafe { &mut *(c as *mut Comp) };
-    match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
-        Ok(s) => s,
-        Err(_) => {
-            let _ = catch_unwind(AssertUnwindSafe(|| comp.inst.error("internal error (panic caught)")));
-            comp.inst.phase = Phase::Error;
-            FATAL
-        }
-    }
-}
-
-fn cstr(p: *const c_char) -> Option<String> {
-    (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
-}
-
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if p.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts(p, n))
-    }
-}
-
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if p.is_null() {
-        None
-    } else {
-        Some(std::slice::from_raw_parts_mut(p, n))
-    }
-}
 
 #[no_mangle]
 pub extern "C" fn fmi3GetVersion() -> *const c_char {
@@ -120,7 +66,7 @@ fn instantiate(
         };
         let mut inst = Instance::new(kind, &name, Box::new(logger));
         inst.logging = logging_on;
-        Box::into_raw(Box::new(Comp { inst })) as fmi3Instance
+        abi::into_handle(inst)
     })
     .unwrap_or(std::ptr::null_mut())
 }
@@ -182,9 +128,7 @@ pub extern "C" fn fmi3InstantiateScheduledExecution(
 
 #[no_mangle]
 pub extern "C" fn fmi3FreeInstance(c: fmi3Instance) {
-    if !c.is_null() {
-        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Comp) }));
-    }
+    abi::free_handle(c)
 }
 
 #[no_mangle]
@@ -220,10 +164,6 @@ pub extern "C" fn fmi3Reset(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.reset()))
 }
 
-fn unsupported(c: fmi3Instance, name: &str) -> fmi3Status {
-    with(c, |i| status(i.error(&format!("{name} is not supported by this FMU"))))
-}
-
 /// Float64 get: value reference 0 is the independent variable `time`.
 #[no_mangle]
 pub extern "C" fn fmi3GetFloat64(
@@ -233,25 +173,7 @@ pub extern "C" fn fmi3GetFloat64(
     v: *mut f64,
     nv: usize,
 ) -> fmi3Status {
-    with(c, |i| {
-        let (Some(vr), Some(out)) = (unsafe { slice(vr, nvr) }, unsafe { slice_mut(v, nv) }) else {
-            return status(i.error("NULL value reference or value array"));
-        };
-        if nv < nvr {
-            return status(i.error("fewer values than value references"));
-        }
-        for (k, &r) in vr.iter().enumerate() {
-            if r == 0 {
-                out[k] = i.time();
-                continue;
-            }
-            match i.get(r, Type::Real) {
-                Ok(x) => out[k] = x,
-                Err(s) => return status(s),
-            }
-        }
-        OK
-    })
+    abi::get_values(c, vr, nvr, v, nv, Type::Real, true, |x| x)
 }
 
 #[no_mangle]
@@ -262,24 +184,10 @@ pub extern "C" fn fmi3SetFloat64(
     v: *const f64,
     nv: usize,
 ) -> fmi3Status {
-    with(c, |i| {
-        let (Some(vr), Some(vals)) = (unsafe { slice(vr, nvr) }, unsafe { slice(v, nv) }) else {
-            return status(i.error("NULL value reference or value array"));
-        };
-        if nv < nvr {
-            return status(i.error("fewer values than value references"));
-        }
-        for (k, &r) in vr.iter().enumerate() {
-            if r == 0 {
-                return status(i.error("time (value reference 0) is the independent variable and cannot be set"));
-            }
-            let s = i.set(r, vals[k], Type::Real);
-            if s != Status::Ok {
-                return status(s);
-            }
-        }
-        OK
-    })
+    if unsafe { abi::slice(vr, nvr) }.is_some_and(|r| r.contains(&0)) {
+        return with(c, |i| status(i.error("time (value reference 0) is the independent variable and cannot be set")));
+    }
+    abi::set_values(c, vr, nvr, v, nv, Type::Real, |x| x)
 }
 
 #[no_mangle]
@@ -290,21 +198,7 @@ pub extern "C" fn fmi3GetInt32(
     v: *mut i32,
     nv: usize,
 ) -> fmi3Status {
-    with(c, |i| {
-        let (Some(vr), Some(out)) = (unsafe { slice(vr, nvr) }, unsafe { slice_mut(v, nv) }) else {
-            return status(i.error("NULL value reference or value array"));
-        };
-        if nv < nvr {
-            return status(i.error("fewer values than value references"));
-        }
-        for (k, &r) in vr.iter().enumerate() {
-            match i.get(r, Type::Integer) {
-                Ok(x) => out[k] = x as i32,
-                Err(s) => return status(s),
-            }
-        }
-        OK
-    })
+    abi::get_values(c, vr, nvr, v, nv, Type::Integer, false, |x| x as i32)
 }
 
 #[no_mangle]
@@ -315,21 +209,7 @@ pub extern "C" fn fmi3SetInt32(
     v: *const i32,
     nv: usize,
 ) -> fmi3Status {
-    with(c, |i| {
-        let (Some(vr), Some(vals)) = (unsafe { slice(vr, nvr) }, unsafe { slice(v, nv) }) else {
-            return status(i.error("NULL value reference or value array"));
-        };
-        if nv < nvr {
-            return status(i.error("fewer values than value references"));
-        }
-        for (k, &r) in vr.iter().enumerate() {
-            let s = i.set(r, vals[k] as f64, Type::Integer);
-            if s != Status::Ok {
-                return status(s);
-            }
-        }
-        OK
-    })
+    abi::set_values(c, vr, nvr, v, nv, Type::Integer, |x| x as f64)
 }
 
 /// Getters and setters of the types this model has no variables of: fine for zero references.
@@ -343,7 +223,7 @@ macro_rules! absent_type {
             _v: *mut $t,
             _nv: usize,
         ) -> fmi3Status {
-            with(c, |i| if nvr == 0 { OK } else { status(i.error(concat!("this model has no ", $name, " variables"))) })
+            abi::no_such_type(c, nvr, $name)
         }
         #[no_mangle]
         pub extern "C" fn $set(
@@ -353,7 +233,7 @@ macro_rules! absent_type {
             _v: *const $t,
             _nv: usize,
         ) -> fmi3Status {
-            with(c, |i| if nvr == 0 { OK } else { status(i.error(concat!("this model has no ", $name, " variables"))) })
+            abi::no_such_type(c, nvr, $name)
         }
     };
 }
@@ -437,70 +317,27 @@ pub extern "C" fn fmi3GetVariableDependencies(
 
 #[no_mangle]
 pub extern "C" fn fmi3GetFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
-    with(c, |i| {
-        if state.is_null() {
-            return status(i.error("GetFMUState: NULL FMUState pointer"));
-        }
-        let snap = i.snapshot();
-        unsafe {
-            if (*state).is_null() {
-                *state = Box::into_raw(Box::new(snap)) as fmi3FMUState;
-            } else {
-                *(*state as *mut Snapshot) = snap;
-            }
-        }
-        OK
-    })
+    abi::get_state(c, state)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi3SetFMUState(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
-    with(c, |i| {
-        if state.is_null() {
-            return status(i.error("SetFMUState: NULL FMUState"));
-        }
-        i.restore(unsafe { &*(state as *const Snapshot) });
-        OK
-    })
+    abi::set_state(c, state)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi3FreeFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
-    with(c, |_| {
-        if !state.is_null() && unsafe { !(*state).is_null() } {
-            unsafe {
-                drop(Box::from_raw(*state as *mut Snapshot));
-                *state = std::ptr::null_mut();
-            }
-        }
-        OK
-    })
+    abi::free_state(c, state)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi3SerializedFMUStateSize(c: fmi3Instance, state: fmi3FMUState, size: *mut usize) -> fmi3Status {
-    with(c, |i| {
-        if state.is_null() || size.is_null() {
-            return status(i.error("SerializedFMUStateSize: NULL argument"));
-        }
-        unsafe { *size = i.serialize(&*(state as *const Snapshot)).len() };
-        OK
-    })
+    abi::serialized_size(c, state, size)
 }
 
 #[no_mangle]
 pub extern "C" fn fmi3SerializeFMUState(c: fmi3Instance, state: fmi3FMUState, buf: *mut u8, size: usize) -> fmi3Status {
-    with(c, |i| {
-        if state.is_null() || buf.is_null() {
-            return status(i.error("SerializeFMUState: NULL argument"));
-        }
-        let bytes = i.serialize(unsafe { &*(state as *const Snapshot) });
-        if bytes.len() > size {
-            return status(i.error(&format!("SerializeFMUState: buffer of {size} bytes, need {}", bytes.len())));
-        }
-        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf, bytes.len()) };
-        OK
-    })
+    abi::serialize(c, state, buf, size)
 }
 
 #[no_mangle]
@@ -510,21 +347,7 @@ pub extern "C" fn fmi3DeserializeFMUState(
     size: usize,
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
-    with(c, |i| {
-        let Some(bytes) = (unsafe { slice(buf, size) }) else {
-            return status(i.error("DeserializeFMUState: NULL buffer"));
-        };
-        if state.is_null() {
-            return status(i.error("DeserializeFMUState: NULL FMUState pointer"));
-        }
-        match i.deserialize(bytes) {
-            Ok(snap) => {
-                unsafe { *state = Box::into_raw(Box::new(snap)) as fmi3FMUState };
-                OK
-            }
-            Err(e) => status(i.error(&format!("DeserializeFMUState: {e}"))),
-        }
-    })
+    abi::deserialize(c, buf, size, state)
 }
 
 #[no_mangle]

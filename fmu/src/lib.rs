@@ -6,6 +6,7 @@
 //! Every entry point catches panics, so none crosses into the importer. The model is chosen at
 //! instantiation by its GUID / instantiation token.
 
+mod abi;
 pub mod description;
 pub mod fmi2;
 pub mod fmi3;

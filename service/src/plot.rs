@@ -66,37 +66,40 @@ pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
         let (y0, y1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
         let mut builder = ChartBuilder::on(area);
         builder.caption(&panel.title, ("sans-serif", 16)).margin(8).x_label_area_size(32).y_label_area_size(60);
+        // The same drawing for both axis kinds (their chart types differ).
+        macro_rules! draw {
+            ($chart:expr) => {{
+                let mut chart = $chart;
+                chart
+                    .configure_mesh()
+                    .x_desc(panel.x_label.as_str())
+                    .y_desc(panel.y_label.as_str())
+                    .draw()
+                    .map_err(err)?;
+                for (k, s) in panel.series.iter().enumerate() {
+                    let c = COLORS[k % COLORS.len()];
+                    chart
+                        .draw_series(LineSeries::new(
+                            s.points.iter().cloned().filter(|p| p.1.is_finite()),
+                            c.stroke_width(2),
+                        ))
+                        .map_err(err)?
+                        .label(s.label.as_str())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                }
+                chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.8))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(err)?;
+            }};
+        }
         if panel.log_x {
             let (lo, hi) = (x0.max(1e-6), x1.max(1e-5));
-            let mut chart = builder.build_cartesian_2d((lo..hi).log_scale(), y0..y1).map_err(err)?;
-            chart.configure_mesh().x_desc(panel.x_label.as_str()).y_desc(panel.y_label.as_str()).draw().map_err(err)?;
-            for (k, s) in panel.series.iter().enumerate() {
-                let c = COLORS[k % COLORS.len()];
-                chart
-                    .draw_series(LineSeries::new(
-                        s.points.iter().cloned().filter(|p| p.1.is_finite()),
-                        c.stroke_width(2),
-                    ))
-                    .map_err(err)?
-                    .label(s.label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
-            }
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
+            draw!(builder.build_cartesian_2d((lo..hi).log_scale(), y0..y1).map_err(err)?);
         } else {
-            let mut chart = builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?;
-            chart.configure_mesh().x_desc(panel.x_label.as_str()).y_desc(panel.y_label.as_str()).draw().map_err(err)?;
-            for (k, s) in panel.series.iter().enumerate() {
-                let c = COLORS[k % COLORS.len()];
-                chart
-                    .draw_series(LineSeries::new(
-                        s.points.iter().cloned().filter(|p| p.1.is_finite()),
-                        c.stroke_width(2),
-                    ))
-                    .map_err(err)?
-                    .label(s.label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
-            }
-            chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(err)?;
+            draw!(builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?);
         }
     }
     root.present().map_err(err)?;

@@ -1,0 +1,244 @@
+//! What the FMI 2.0 and 3.0 C layers share: the instance handle, panic-catching entry, pointer checks,
+//! typed get/set loops and the FMU-state functions. Both versions use the same status codes
+//! (OK 0, Warning 1, Error 3, Fatal 4).
+
+use crate::instance::{Instance, Phase, Snapshot, Status};
+use crate::variables::Type;
+use std::ffi::{c_char, c_int, c_void, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+/// fmi2Status / fmi3Status.
+pub type FmiStatus = c_int;
+/// OK.
+pub const OK: FmiStatus = 0;
+/// Error.
+pub const ERROR: FmiStatus = 3;
+const WARNING: FmiStatus = 1;
+const FATAL: FmiStatus = 4;
+
+/// What an instance handle points to.
+pub struct Comp {
+    /// The instance.
+    pub inst: Instance,
+}
+
+/// A new handle.
+pub fn into_handle(inst: Instance) -> *mut c_void {
+    Box::into_raw(Box::new(Comp { inst })) as *mut c_void
+}
+
+/// Frees a handle (NULL is fine).
+pub fn free_handle(c: *mut c_void) {
+    if !c.is_null() {
+        let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Comp) }));
+    }
+}
+
+/// Maps an instance status.
+pub fn status(s: Status) -> FmiStatus {
+    match s {
+        Status::Ok => OK,
+        Status::Warning => WARNING,
+        Status::Error => ERROR,
+    }
+}
+
+/// Runs `f` on the instance behind `c`, catching panics (one across the C ABI would kill the importer).
+pub fn with(c: *mut c_void, f: impl FnOnce(&mut Instance) -> FmiStatus) -> FmiStatus {
+    if c.is_null() {
+        return ERROR;
+    }
+    let comp = unsafe { &mut *(c as *mut Comp) };
+    match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
+        Ok(s) => s,
+        Err(_) => {
+            let _ = catch_unwind(AssertUnwindSafe(|| comp.inst.error("internal error (panic caught)")));
+            comp.inst.phase = Phase::Error;
+            FATAL
+        }
+    }
+}
+
+/// A C string, or `None` for NULL.
+pub fn cstr(p: *const c_char) -> Option<String> {
+    (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+}
+
+/// `n` elements at `p`; `None` if `p` is NULL and `n > 0`.
+pub unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+    if n == 0 {
+        Some(&[])
+    } else if p.is_null() {
+        None
+    } else {
+        Some(std::slice::from_raw_parts(p, n))
+    }
+}
+
+/// Mutable [`slice`].
+pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+    if n == 0 {
+        Some(&mut [])
+    } else if p.is_null() {
+        None
+    } else {
+        Some(std::slice::from_raw_parts_mut(p, n))
+    }
+}
+
+/// Reads `n` values of type `ty`; value reference 0 is `time` where `time_vr0` (FMI 3.0).
+#[allow(clippy::too_many_arguments)] // the C signature, plus the type and the conversion
+pub fn get_values<T>(
+    c: *mut c_void,
+    vr: *const u32,
+    n: usize,
+    out: *mut T,
+    n_out: usize,
+    ty: Type,
+    time_vr0: bool,
+    conv: fn(f64) -> T,
+) -> FmiStatus {
+    with(c, |i| {
+        let (Some(vr), Some(out)) = (unsafe { slice(vr, n) }, unsafe { slice_mut(out, n_out) }) else {
+            return status(i.error("NULL value reference or value array"));
+        };
+        if n_out < n {
+            return status(i.error("fewer values than value references"));
+        }
+        for (k, &r) in vr.iter().enumerate() {
+            if time_vr0 && r == 0 {
+                out[k] = conv(i.time());
+                continue;
+            }
+            match i.get(r, ty) {
+                Ok(v) => out[k] = conv(v),
+                Err(s) => return status(s),
+            }
+        }
+        OK
+    })
+}
+
+/// Writes `n` values of type `ty`.
+pub fn set_values<T: Copy>(
+    c: *mut c_void,
+    vr: *const u32,
+    n: usize,
+    vals: *const T,
+    n_vals: usize,
+    ty: Type,
+    conv: fn(T) -> f64,
+) -> FmiStatus {
+    with(c, |i| {
+        let (Some(vr), Some(vals)) = (unsafe { slice(vr, n) }, unsafe { slice(vals, n_vals) }) else {
+            return status(i.error("NULL value reference or value array"));
+        };
+        if n_vals < n {
+            return status(i.error("fewer values than value references"));
+        }
+        for (k, &r) in vr.iter().enumerate() {
+            let s = i.set(r, conv(vals[k]), ty);
+            if s != Status::Ok {
+                return status(s);
+            }
+        }
+        OK
+    })
+}
+
+/// A type with no variables in these models: fine for zero references.
+pub fn no_such_type(c: *mut c_void, n: usize, what: &str) -> FmiStatus {
+    with(c, |i| if n == 0 { OK } else { status(i.error(&format!("this model has no {what} variables"))) })
+}
+
+/// Logs that `name` is not supported and returns an error.
+pub fn unsupported(c: *mut c_void, name: &str) -> FmiStatus {
+    with(c, |i| status(i.error(&format!("{name} is not supported by this FMU"))))
+}
+
+/// GetFMUstate: a new snapshot, or an overwrite of the one `*state` points to.
+pub fn get_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
+    with(c, |i| {
+        if state.is_null() {
+            return status(i.error("GetFMUstate: NULL FMUstate pointer"));
+        }
+        let snap = i.snapshot();
+        unsafe {
+            if (*state).is_null() {
+                *state = Box::into_raw(Box::new(snap)) as *mut c_void;
+            } else {
+                *(*state as *mut Snapshot) = snap;
+            }
+        }
+        OK
+    })
+}
+
+/// SetFMUstate.
+pub fn set_state(c: *mut c_void, state: *mut c_void) -> FmiStatus {
+    with(c, |i| {
+        if state.is_null() {
+            return status(i.error("SetFMUstate: NULL FMUstate"));
+        }
+        i.restore(unsafe { &*(state as *const Snapshot) });
+        OK
+    })
+}
+
+/// FreeFMUstate (NULL is fine).
+pub fn free_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
+    with(c, |_| {
+        if !state.is_null() && unsafe { !(*state).is_null() } {
+            unsafe {
+                drop(Box::from_raw(*state as *mut Snapshot));
+                *state = std::ptr::null_mut();
+            }
+        }
+        OK
+    })
+}
+
+/// SerializedFMUstateSize.
+pub fn serialized_size(c: *mut c_void, state: *mut c_void, size: *mut usize) -> FmiStatus {
+    with(c, |i| {
+        if state.is_null() || size.is_null() {
+            return status(i.error("SerializedFMUstateSize: NULL argument"));
+        }
+        unsafe { *size = i.serialize(&*(state as *const Snapshot)).len() };
+        OK
+    })
+}
+
+/// SerializeFMUstate.
+pub fn serialize(c: *mut c_void, state: *mut c_void, buf: *mut u8, size: usize) -> FmiStatus {
+    with(c, |i| {
+        if state.is_null() || buf.is_null() {
+            return status(i.error("SerializeFMUstate: NULL argument"));
+        }
+        let bytes = i.serialize(unsafe { &*(state as *const Snapshot) });
+        if bytes.len() > size {
+            return status(i.error(&format!("SerializeFMUstate: buffer of {size} bytes, need {}", bytes.len())));
+        }
+        unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf, bytes.len()) };
+        OK
+    })
+}
+
+/// DeSerializeFMUstate: a new snapshot from bytes.
+pub fn deserialize(c: *mut c_void, buf: *const u8, size: usize, state: *mut *mut c_void) -> FmiStatus {
+    with(c, |i| {
+        let Some(bytes) = (unsafe { slice(buf, size) }) else {
+            return status(i.error("DeSerializeFMUstate: NULL buffer"));
+        };
+        if state.is_null() {
+            return status(i.error("DeSerializeFMUstate: NULL FMUstate pointer"));
+        }
+        match i.deserialize(bytes) {
+            Ok(snap) => {
+                unsafe { *state = Box::into_raw(Box::new(snap)) as *mut c_void };
+                OK
+            }
+            Err(e) => status(i.error(&format!("DeSerializeFMUstate: {e}"))),
+        }
+    })
+}
