@@ -96,7 +96,10 @@ pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
             }};
         }
         if panel.log_x {
-            let (lo, hi) = (x0.max(1e-6), x1.max(1e-5));
+            // No padding on a log axis: it would push the lower end to zero.
+            let xs = || panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).filter(|x| *x > 0.0);
+            let lo = xs().fold(f64::MAX, f64::min).min(1e9);
+            let hi = xs().fold(f64::MIN, f64::max).max(lo * 10.0);
             draw!(builder.build_cartesian_2d((lo..hi).log_scale(), y0..y1).map_err(err)?);
         } else {
             draw!(builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?);
