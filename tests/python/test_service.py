@@ -3,6 +3,7 @@ import concurrent.futures as cf
 import json
 import math
 import subprocess
+import time
 
 import grpc
 import numpy as np
@@ -217,3 +218,20 @@ def test_sigterm_stops_the_server_within_five_seconds():
         c.trim()
     code, seconds = srv.stop()
     assert code == 0 and seconds < 5.0
+
+
+def test_a_deadline_stops_the_work_and_the_session_stays_usable(client):
+    with client.session() as s:
+        long = pb.StepRequest(session_id=s.id, duration=3000.0)  # 9e6 RK4 steps, seconds of work
+        t0 = time.monotonic()
+        with pytest.raises(grpc.RpcError) as e:
+            client._sim.Step(long, timeout=0.3)
+        assert e.value.code() == grpc.StatusCode.DEADLINE_EXCEEDED
+        # The worker noticed: the session is free again within a moment, part-way through.
+        info = s.info()
+        assert time.monotonic() - t0 < 2.0
+        assert 0 < info.steps < 9_000_000
+        steps = info.steps
+        time.sleep(0.3)
+        assert s.info().steps == steps  # nothing is still stepping it
+        s.step(wing_beats=1)
