@@ -207,3 +207,19 @@ pub fn bandwidth_study(
         .fold(None, |m: Option<f64>, b| Some(m.map_or(b, |v| v.max(b))));
     Ok(BandwidthStudy { model, flapping_frequency: params.stroke.omega(), points, max_periodic_bandwidth })
 }
+
+/// Table 4.6's closed-loop columns: the largest input crossover (from `crossovers`, ascending) at which
+/// the time-periodic model still follows a 0.1 m/s `u` step, with the `T_o` bandwidth of that design.
+/// Designs are the default weights with `R` scaled; the search stops at the first crossover that fails.
+pub fn max_periodic_crossover(params: Params, model: Model, crossovers: &[f64]) -> Result<Option<(f64, Option<f64>)>> {
+    let plant = flown(params, model)?;
+    let mut best = None;
+    for &wc in crossovers {
+        let Ok(d) = match_crossover(&plant.linear, &Weights::default(), wc) else { break };
+        if !step_survives(Fidelity::Periodic, &plant, &d, [0.1, 0.0, 0.0])? {
+            break;
+        }
+        best = Some((input_crossover(&d).unwrap_or(wc), output_bandwidth(&d)));
+    }
+    Ok(best)
+}

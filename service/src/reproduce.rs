@@ -395,28 +395,57 @@ pub fn report() -> Result<String> {
     let c12 = case(p12, Model::M1, Order::First)?;
     pole_rows(&mut d, &TABLE_4_5, &c12.ss.poles(), &|_| WHY_STABILITY);
     d.line(
-        "Table 4.6's crossover columns come from closed-loop designs (issue 3, not yet built); its `q` amplitude is",
+        "Table 4.6: the thesis's \"input ω_c\" is the largest input crossover at which its controller still stabilises",
     );
-    d.line("from closed-loop runs. Beside them: our open-loop unstable pair and the largest `|q|` of the periodic");
-    d.line("model over the first three beats from the trim (the wing-beat ripple, which is what shrinks with `l₁`).");
+    d.line("the nonlinear model. Ours: the default design with `R` scaled to each crossover of 60, 80, …, 400 rad/s,");
+    d.line(
+        "flown on the time-periodic Model 1 (0.1 m/s step in `u`, 5 s); the largest that still follows, and its `T_o`",
+    );
+    d.line(
+        "bandwidth. Its `q` amplitude is from closed-loop runs; beside it, our open-loop unstable pair and the largest",
+    );
+    d.line("`|q|` of the periodic model over the first three beats from the trim (the wing-beat ripple).");
     d.line("");
     let sweep = hinge_offset_sweep(base, Model::M1, hawkmoth::averaging::DEFAULT_NODES)?;
+    let grid = [60.0, 80.0, 100.0, 120.0, 140.0, 160.0, 180.0, 200.0, 230.0, 260.0, 300.0, 350.0, 400.0];
     d.header(&[
         "fraction of l₁",
         "thesis input ω_c",
+        "our largest input ω_c flown",
+        "rel. diff",
         "thesis output ω_c",
+        "our T_o bandwidth there",
         "thesis max q",
-        "our unstable pair",
+        "our open-loop unstable pair",
         "our max |q| (3 beats)",
+        "why it differs",
     ]);
     for (row, p) in TABLE_4_6.iter().zip(sweep.iter()) {
+        let mut pl = base;
+        pl.vehicle.hinge_offset = base.vehicle.hinge_offset * row.0;
+        let best = hawkmoth::robustness::max_periodic_crossover(pl, Model::M1, &grid)?;
+        let thesis: Option<f64> = row.1.parse().ok();
+        let (ours, bw, r) = match best {
+            Some((wc, bw)) => (format!("{wc:.0}"), opt(bw), thesis.and_then(|t| rel(wc, t))),
+            None => ("below 60".into(), "—".into(), None),
+        };
+        let why = reason(
+            r,
+            1.0,
+            0.0,
+            "same trend (the limit rises as l₁ shrinks), lower level: our moment derivatives differ (see below); grid steps of 20–50 rad/s",
+        );
         d.row(&[
             format!("{:.1}", row.0),
             row.1.into(),
+            ours,
+            fmt_rel(r),
             row.2.into(),
+            bw,
             row.3.into(),
             unstable(p),
             format!("{:.2}", p.max_abs_q_3_beats),
+            why,
         ]);
     }
     d.line("");
