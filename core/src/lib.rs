@@ -25,6 +25,7 @@ pub mod averaging;
 pub mod control;
 pub mod dynamics;
 mod error;
+pub mod floquet;
 pub mod frames;
 pub mod kinematics;
 pub mod linearize;

@@ -279,6 +279,18 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Periodic orbit at the hover trim controls (shooting) and its Floquet exponents beside the averaged
+    /// poles: how well averaging describes the time-periodic model (beyond the thesis).
+    Floquet {
+        #[command(flatten)]
+        model: ModelArgs,
+        /// RK4 steps per wing beat.
+        #[arg(long, default_value_t = 200)]
+        steps_per_beat: usize,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
     /// Start the gRPC service (the main job): hawkmoth.v1 Simulation/Analysis/Control services, health,
     /// reflection. Loopback only unless --addr says otherwise.
     Serve {
@@ -464,6 +476,38 @@ pub fn run(cli: Cli) -> Result<()> {
             plot: plot.as_deref(),
         }),
         Command::Study { model, study, plot, json } => crate::control_cmds::study(&model, study, plot.as_deref(), json),
+        Command::Floquet { model, steps_per_beat, json } => {
+            let avg = averaged(&model, 1)?;
+            let t = trim(&avg, 0.0)?;
+            let ss = linearize(&avg, &t);
+            let guess = avg.periodic_start(&t.state, &t.controls)?;
+            let orbit = hawkmoth::floquet::periodic_orbit(avg.plant(), &t.controls, &guess, steps_per_beat)?;
+            let out = serde_json::json!({
+                "model": avg.plant().model().name(),
+                "trim_controls_deg": t.controls.map(f64::to_degrees),
+                "orbit_start": orbit.start,
+                "orbit_beat_mean": orbit.beat_mean,
+                "floquet_multipliers": orbit.multipliers,
+                "floquet_exponents": orbit.exponents,
+                "averaged_poles": ss.poles(),
+                "residual": orbit.residual,
+            });
+            if json {
+                return print_json(&out);
+            }
+            let mut s = format!(
+                "model {}: periodic orbit at the hover trim controls, beat mean u = {:.4} m/s, w = {:.4} m/s, q = {:.4} rad/s\n",
+                avg.plant().model().name(),
+                orbit.beat_mean[0],
+                orbit.beat_mean[1],
+                orbit.beat_mean[3]
+            );
+            s += "Floquet exponent            averaged pole\n";
+            for (f, a) in orbit.exponents.iter().zip(ss.poles().iter()) {
+                s += &format!("{:>9.3} {:+9.3}j      {:>9.3} {:+9.3}j\n", f.re, f.im, a.re, a.im);
+            }
+            emit(s.trim_end())
+        }
         Command::Serve { addr, token_file, max_sessions, idle_timeout, drain } => {
             let token = match token_file {
                 Some(p) => {

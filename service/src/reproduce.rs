@@ -471,6 +471,40 @@ pub fn report() -> Result<String> {
 
     chapter5(&mut d, base)?;
 
+    d.line("## Beyond the thesis: the exact periodic orbit (Floquet)");
+    d.line("");
+    d.line("`hawkmoth floquet`: the periodic orbit of the time-periodic model at the averaged hover trim's controls,");
+    d.line("found by shooting, and its Floquet exponents `ln μ / T` beside the averaged model's poles. Averaging says");
+    d.line("they agree as `1/ω → 0`.");
+    d.line("");
+    d.header(&["model", "orbit beat-mean u (m/s)", "Floquet exponents", "averaged poles", "largest rel. diff (ω_n)"]);
+    for (name, c) in [("1", &m1), ("2", &m2)] {
+        let guess = c.avg.periodic_start(&c.trim.state, &c.trim.controls)?;
+        let orbit = hawkmoth::floquet::periodic_orbit(c.avg.plant(), &c.trim.controls, &guess, 200)?;
+        let poles = c.ss.poles();
+        let worst = orbit
+            .exponents
+            .iter()
+            .zip(poles.iter())
+            .filter_map(|(f, a)| rel(f.wn, a.wn))
+            .fold(0.0f64, |m, r| m.max(r.abs()));
+        let list = |p: &[Pole]| p.iter().map(|z| format!("{:.2}{:+.2}j", z.re, z.im)).collect::<Vec<_>>().join(", ");
+        d.row(&[
+            name.into(),
+            format!("{:.3}", orbit.beat_mean[0]),
+            list(&orbit.exponents),
+            list(&poles),
+            format!("{:.1} %", 100.0 * worst),
+        ]);
+    }
+    d.line("");
+    d.line(
+        "For Model 1 the orbit stays at hover and its exponents are the averaged poles to a few per cent: first-order",
+    );
+    d.line("averaging is a good model of the periodic Model 1. For Model 2 the orbit at the eq. 3.12 trim descends:");
+    d.line("first-order averaging misses the lift the rocking body loses (docs/model.md).");
+    d.line("");
+
     // Why.
     d.line("## Why the derivatives differ");
     d.line("");

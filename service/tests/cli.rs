@@ -19,7 +19,20 @@ fn stderr(out: &Output) -> String {
 
 #[test]
 fn every_subcommand_has_help() {
-    for sub in ["trim", "linearize", "simulate", "sweep", "params", "reproduce"] {
+    for sub in [
+        "trim",
+        "linearize",
+        "simulate",
+        "sweep",
+        "params",
+        "reproduce",
+        "lqr",
+        "scenario",
+        "study",
+        "floquet",
+        "serve",
+        "health",
+    ] {
         let out = hawkmoth(&[sub, "--help"]);
         assert!(out.status.success(), "{sub} --help");
         assert!(String::from_utf8_lossy(&out.stdout).contains("Usage"), "{sub}");

@@ -1,0 +1,96 @@
+//! The periodic orbit of the time-periodic model at fixed controls, found by shooting, and its Floquet
+//! multipliers (beyond the thesis). Averaging predicts that near a hyperbolic averaged equilibrium such an
+//! orbit exists (Theorem 3.1.2) and that its Floquet exponents `ln μ / T` approach the averaged model's poles
+//! as `1/ω → 0`; this module measures how close they are for this vehicle.
+
+use crate::dynamics::{validate_state, Plant, State};
+use crate::error::{Error, Result};
+use crate::linearize::Pole;
+use crate::params::Controls;
+use crate::sim::rk4_step;
+use nalgebra::Matrix4;
+use serde::Serialize;
+
+/// A periodic orbit and its stability.
+#[derive(Debug, Clone, Serialize)]
+pub struct PeriodicOrbit {
+    /// State at `t = 0` (mid-downstroke) on the orbit.
+    pub start: State,
+    /// Mean of the state over one beat of the orbit.
+    pub beat_mean: State,
+    /// Floquet multipliers (eigenvalues of the monodromy matrix), as `(re, im)`.
+    pub multipliers: Vec<(f64, f64)>,
+    /// Floquet exponents `ln μ / T`, sorted by real part, as poles.
+    pub exponents: Vec<Pole>,
+    /// `‖x(T) − x(0)‖` at the solution.
+    pub residual: f64,
+    /// Newton iterations used.
+    pub iterations: usize,
+}
+
+fn flow(plant: &Plant, c: &Controls, x0: &State, steps: usize, mut each: impl FnMut(&State)) -> State {
+    let h = plant.period() / steps as f64;
+    let mut x = *x0;
+    for k in 0..steps {
+        x = rk4_step(&|t, y| plant.rhs(t, y, c), k as f64 * h, &x, h);
+        each(&x);
+    }
+    x
+}
+
+fn monodromy(plant: &Plant, c: &Controls, x: &State, steps: usize) -> Matrix4<f64> {
+    let mut m = Matrix4::zeros();
+    for j in 0..4 {
+        let d = 1e-6 * (1.0 + x[j].abs());
+        let (mut xp, mut xm) = (*x, *x);
+        xp[j] += d;
+        xm[j] -= d;
+        let (fp, fm) = (flow(plant, c, &xp, steps, |_| {}), flow(plant, c, &xm, steps, |_| {}));
+        for i in 0..4 {
+            m[(i, j)] = (fp[i] - fm[i]) / (2.0 * d);
+        }
+    }
+    m
+}
+
+/// Shoots for `x(T) = x(0)` from `guess` with Newton's method (RK4, `steps_per_beat` steps per beat).
+pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) -> Result<PeriodicOrbit> {
+    validate_state(guess)?;
+    if steps_per_beat < 4 {
+        return Err(Error::BadSetting {
+            name: "steps_per_beat",
+            value: steps_per_beat as f64,
+            expected: "must be >= 4",
+        });
+    }
+    let mut x = *guess;
+    for it in 0..30 {
+        let fx = flow(plant, c, &x, steps_per_beat, |_| {});
+        let r: [f64; 4] = std::array::from_fn(|i| fx[i] - x[i]);
+        let norm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !norm.is_finite() {
+            return Err(Error::Diverged { time: plant.period(), state: fx.to_vec() });
+        }
+        let m = monodromy(plant, c, &x, steps_per_beat);
+        if norm < 1e-11 {
+            let mut sum = [0.0; 4];
+            flow(plant, c, &x, steps_per_beat, |y| (0..4).for_each(|i| sum[i] += y[i]));
+            let beat_mean = sum.map(|s| s / steps_per_beat as f64);
+            let t = plant.period();
+            let ev = m.complex_eigenvalues();
+            let multipliers: Vec<(f64, f64)> = ev.iter().map(|z| (z.re, z.im)).collect();
+            let mut exponents: Vec<Pole> =
+                ev.iter().map(|z| Pole::new(z.norm().ln() / t, z.im.atan2(z.re) / t)).collect();
+            exponents.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+            return Ok(PeriodicOrbit { start: x, beat_mean, multipliers, exponents, residual: norm, iterations: it });
+        }
+        let step = (m - Matrix4::identity())
+            .lu()
+            .solve(&nalgebra::Vector4::new(-r[0], -r[1], -r[2], -r[3]))
+            .ok_or(Error::Numerical("monodromy has a multiplier at 1: no isolated periodic orbit"))?;
+        for i in 0..4 {
+            x[i] += step[i];
+        }
+    }
+    Err(Error::Numerical("shooting for the periodic orbit did not converge in 30 Newton steps"))
+}

@@ -1,0 +1,35 @@
+//! The periodic orbit at the averaged hover trim, against what averaging predicts.
+
+mod common;
+use common::*;
+use hawkmoth::dynamics::Model;
+use hawkmoth::floquet::periodic_orbit;
+
+#[test]
+fn model_1_orbit_stays_at_hover_and_its_floquet_exponents_match_the_averaged_poles() {
+    let (avg, t, ss) = hover(Model::M1);
+    let guess = avg.periodic_start(&t.state, &t.controls).unwrap();
+    let orbit = periodic_orbit(avg.plant(), &t.controls, &guess, 200).unwrap();
+    eprintln!("M1 orbit beat mean {:?}\nexponents {:?}\naveraged {:?}", orbit.beat_mean, orbit.exponents, ss.poles());
+    assert!(orbit.residual < 1e-11);
+    // Its beat mean sits at the averaged equilibrium to O(1/ω): hover, not a climb or a sink.
+    assert!(orbit.beat_mean[0].abs() < 0.05 && orbit.beat_mean[1].abs() < 0.05, "{:?}", orbit.beat_mean);
+    // Unstable through an oscillatory pair, like the averaged model, with exponents within 20 % in ω_n.
+    let avg_poles = ss.poles();
+    for (f, a) in orbit.exponents.iter().zip(avg_poles.iter()) {
+        assert!(rel(f.wn, a.wn) < 0.2, "{f:?} vs {a:?}");
+        assert_eq!(f.re > 0.0, a.re > 0.0);
+    }
+}
+
+#[test]
+fn model_2_orbit_at_the_averaged_trim_descends() {
+    // The finding of docs/model.md, measured on the exact periodic orbit: at the eq. 3.12 trim controls the
+    // periodic Model 2 settles into a steady descent instead of hover.
+    let (avg, t, _) = hover(Model::M2);
+    let guess = avg.periodic_start(&t.state, &t.controls).unwrap();
+    let orbit = periodic_orbit(avg.plant(), &t.controls, &guess, 200).unwrap();
+    eprintln!("M2 orbit beat mean {:?}\nexponents {:?}", orbit.beat_mean, orbit.exponents);
+    assert!(orbit.residual < 1e-11);
+    assert!(orbit.beat_mean[0] < -0.05, "beat-mean u = {}", orbit.beat_mean[0]);
+}
