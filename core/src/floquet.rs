@@ -94,3 +94,50 @@ pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat
     }
     Err(Error::Numerical("shooting for the periodic orbit did not converge in 30 Newton steps"))
 }
+
+/// Hover on the exact periodic orbit: the controls `(φ₀, α_m, α₀)` whose periodic orbit has beat-mean
+/// `u = w = 0` and `θ = θ_target`, by Newton on the shooting solution (finite-difference Jacobian),
+/// starting from `start` (e.g. the averaged trim). The counterpart of the averaged trim that does not
+/// rely on averaging.
+pub fn periodic_trim(
+    plant: &Plant,
+    start: &Controls,
+    guess: &State,
+    theta: f64,
+    steps_per_beat: usize,
+) -> Result<(Controls, PeriodicOrbit)> {
+    crate::params::validate_controls(start)?;
+    let mut c = *start;
+    let mut x = *guess;
+    let eval = |c: &Controls, x: &State| -> Result<(PeriodicOrbit, [f64; 3])> {
+        let o = periodic_orbit(plant, c, x, steps_per_beat)?;
+        let r = [o.beat_mean[0], o.beat_mean[1], o.beat_mean[2] - theta];
+        Ok((o, r))
+    };
+    for _ in 0..20 {
+        let (o, r) = eval(&c, &x)?;
+        x = o.start;
+        if r.iter().map(|v| v * v).sum::<f64>().sqrt() < 1e-10 {
+            return Ok((c, o));
+        }
+        let mut j = nalgebra::Matrix3::zeros();
+        for m in 0..3 {
+            let h = 1e-6;
+            let (mut cp, mut cm) = (c, c);
+            cp[m] += h;
+            cm[m] -= h;
+            let (_, rp) = eval(&cp, &x)?;
+            let (_, rm) = eval(&cm, &x)?;
+            for i in 0..3 {
+                j[(i, m)] = (rp[i] - rm[i]) / (2.0 * h);
+            }
+        }
+        let d = j
+            .lu()
+            .solve(&nalgebra::Vector3::new(-r[0], -r[1], -r[2]))
+            .ok_or(Error::Numerical("singular periodic-trim Jacobian"))?;
+        c = std::array::from_fn(|i| c[i] + d[i]);
+        crate::params::validate_controls(&c)?;
+    }
+    Err(Error::TrimNotConverged { iterations: 20, residual: f64::NAN })
+}

@@ -33,3 +33,23 @@ fn model_2_orbit_at_the_averaged_trim_descends() {
     assert!(orbit.residual < 1e-11);
     assert!(orbit.beat_mean[0] < -0.05, "beat-mean u = {}", orbit.beat_mean[0]);
 }
+
+#[test]
+fn periodic_trim_hovers_on_the_exact_orbit() {
+    for model in [Model::M1, Model::M2] {
+        let (avg, t, _) = hover(model);
+        let guess = avg.periodic_start(&t.state, &t.controls).unwrap();
+        let (c, orbit) = hawkmoth::floquet::periodic_trim(avg.plant(), &t.controls, &guess, t.state[2], 200).unwrap();
+        eprintln!(
+            "{model:?}: averaged trim {:?} deg, periodic trim {:?} deg",
+            t.controls.map(f64::to_degrees),
+            c.map(f64::to_degrees)
+        );
+        assert!(orbit.beat_mean[0].abs() < 1e-9 && orbit.beat_mean[1].abs() < 1e-9);
+        assert!((orbit.beat_mean[2] - t.state[2]).abs() < 1e-9);
+        // Symmetric hover needs no offsets on the exact orbit either.
+        assert!(c[0].abs() < 1e-6 && c[2].abs() < 1e-6, "{c:?}");
+        // and more pitch magnitude than the averaged trim says (it descended there).
+        assert!(c[1] > t.controls[1]);
+    }
+}

@@ -482,7 +482,10 @@ pub fn run(cli: Cli) -> Result<()> {
             let ss = linearize(&avg, &t);
             let guess = avg.periodic_start(&t.state, &t.controls)?;
             let orbit = hawkmoth::floquet::periodic_orbit(avg.plant(), &t.controls, &guess, steps_per_beat)?;
+            let (pc, _) =
+                hawkmoth::floquet::periodic_trim(avg.plant(), &t.controls, &guess, t.state[2], steps_per_beat)?;
             let out = serde_json::json!({
+                "periodic_trim_controls_deg": pc.map(f64::to_degrees),
                 "model": avg.plant().model().name(),
                 "trim_controls_deg": t.controls.map(f64::to_degrees),
                 "orbit_start": orbit.start,
@@ -501,6 +504,11 @@ pub fn run(cli: Cli) -> Result<()> {
                 orbit.beat_mean[0],
                 orbit.beat_mean[1],
                 orbit.beat_mean[3]
+            );
+            s += &format!(
+                "hover on the exact orbit needs alpha_m = {:.3} deg (averaged trim {:.3} deg)\n",
+                pc[1].to_degrees(),
+                t.controls[1].to_degrees()
             );
             s += "Floquet exponent            averaged pole\n";
             for (f, a) in orbit.exponents.iter().zip(ss.poles().iter()) {

@@ -477,10 +477,20 @@ pub fn report() -> Result<String> {
     d.line("found by shooting, and its Floquet exponents `ln μ / T` beside the averaged model's poles. Averaging says");
     d.line("they agree as `1/ω → 0`.");
     d.line("");
-    d.header(&["model", "orbit beat-mean u (m/s)", "Floquet exponents", "averaged poles", "largest rel. diff (ω_n)"]);
-    for (name, c) in [("1", &m1), ("2", &m2)] {
+    d.header(&[
+        "model",
+        "orbit beat-mean u (m/s)",
+        "Floquet exponents",
+        "averaged poles",
+        "largest rel. diff (ω_n)",
+        "α_m for hover on the exact orbit (deg)",
+        "averaged trim α_m (deg)",
+        "thesis α_m (deg)",
+    ]);
+    for (name, c, thesis) in [("1", &m1, "25.219"), ("2", &m2, "27.17")] {
         let guess = c.avg.periodic_start(&c.trim.state, &c.trim.controls)?;
         let orbit = hawkmoth::floquet::periodic_orbit(c.avg.plant(), &c.trim.controls, &guess, 200)?;
+        let (pc, _) = hawkmoth::floquet::periodic_trim(c.avg.plant(), &c.trim.controls, &guess, c.trim.state[2], 200)?;
         let poles = c.ss.poles();
         let worst = orbit
             .exponents
@@ -495,14 +505,23 @@ pub fn report() -> Result<String> {
             list(&orbit.exponents),
             list(&poles),
             format!("{:.1} %", 100.0 * worst),
+            format!("{:.3}", pc[1].to_degrees()),
+            format!("{:.3}", c.trim.controls[1].to_degrees()),
+            thesis.into(),
         ]);
     }
     d.line("");
     d.line(
         "For Model 1 the orbit stays at hover and its exponents are the averaged poles to a few per cent: first-order",
     );
-    d.line("averaging is a good model of the periodic Model 1. For Model 2 the orbit at the eq. 3.12 trim descends:");
-    d.line("first-order averaging misses the lift the rocking body loses (docs/model.md).");
+    d.line("averaging is a good model of the periodic Model 1 (hover on the exact orbit needs 1° more α_m). For Model 2 the");
+    d.line(
+        "orbit at the eq. 3.12 trim descends, and hover on the exact orbit needs about 11° more α_m than the averaged",
+    );
+    d.line(
+        "trim: first-order averaging misses the lift the rocking body loses (docs/model.md). `floquet::periodic_trim`",
+    );
+    d.line("solves the three conditions (beat-mean u = w = 0, θ = 90°) on the shooting solution.");
     d.line("");
 
     // Why.
