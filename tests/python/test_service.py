@@ -226,7 +226,9 @@ def test_a_deadline_stops_the_work_and_the_session_stays_usable(client):
         t0 = time.monotonic()
         with pytest.raises(grpc.RpcError) as e:
             client._sim.Step(long, timeout=0.3)
-        assert e.value.code() == grpc.StatusCode.DEADLINE_EXCEEDED
+        # Whichever side notices first: the client (DEADLINE_EXCEEDED) or tonic's grpc-timeout on the server,
+        # which answers CANCELLED "Timeout expired".
+        assert e.value.code() in (grpc.StatusCode.DEADLINE_EXCEEDED, grpc.StatusCode.CANCELLED), e.value
         # The worker noticed: the session is free again within a moment, part-way through.
         info = s.info()
         assert time.monotonic() - t0 < 2.0
