@@ -237,3 +237,17 @@ def test_a_deadline_stops_the_work_and_the_session_stays_usable(client):
         time.sleep(0.3)
         assert s.info().steps == steps  # nothing is still stepping it
         s.step(wing_beats=1)
+
+
+def test_a_busy_session_answers_unavailable_and_the_server_stays_responsive(client):
+    with client.session() as s:
+        fut = client._sim.Step.future(pb.StepRequest(session_id=s.id, duration=1000.0), timeout=30)  # ~1.5 s of work
+        time.sleep(0.2)
+        t0 = time.monotonic()
+        got, _ = code_of(lambda: s.info())
+        assert got == grpc.StatusCode.UNAVAILABLE
+        assert client.trim().residual < 1e-9  # other work is served meanwhile
+        listed = client._sim.ListSessions(pb.ListSessionsRequest()).sessions
+        assert any(x.id == s.id for x in listed)
+        assert time.monotonic() - t0 < 1.0
+        assert fut.result().time == pytest.approx(1000.0)

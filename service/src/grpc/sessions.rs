@@ -143,10 +143,11 @@ impl Store {
             .ok_or_else(|| Status::not_found(format!("no session `{id}`")))
     }
 
-    /// All sessions.
-    pub fn all(&self) -> Vec<Arc<Mutex<Session>>> {
-        let mut v: Vec<_> = self.sessions.lock().expect("session map lock").values().cloned().collect();
-        v.sort_by_key(|s| s.lock().map(|s| s.id.clone()).unwrap_or_default());
+    /// All sessions with their ids, sorted by id.
+    pub fn all(&self) -> Vec<(String, Arc<Mutex<Session>>)> {
+        let mut v: Vec<_> =
+            self.sessions.lock().expect("session map lock").iter().map(|(k, s)| (k.clone(), s.clone())).collect();
+        v.sort_by(|a, b| a.0.cmp(&b.0));
         v
     }
 
@@ -158,6 +159,13 @@ impl Store {
         map.retain(|_, s| s.try_lock().map(|s| s.last_used.elapsed() < timeout).unwrap_or(true));
         before - map.len()
     }
+}
+
+/// Locks a session without blocking the async runtime: a session busy with a long step answers
+/// `UNAVAILABLE` (retry later) instead of stalling a runtime thread.
+pub fn try_lock<'a>(s: &'a Mutex<Session>, id: &str) -> Result<std::sync::MutexGuard<'a, Session>, Status> {
+    s.try_lock()
+        .map_err(|_| Status::unavailable(format!("session `{id}` is busy with another request; retry when it returns")))
 }
 
 /// Saved-state format: magic, version, then fixed fields, little endian.

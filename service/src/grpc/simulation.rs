@@ -3,7 +3,7 @@
 use super::convert::{controls, invalid, model, model_out, params, positive, state, state_out, trim_out};
 use super::pb::{self, simulation_service_server::SimulationService};
 use super::server::{blocking, CancelOnDrop};
-use super::sessions::{decode_into, encode, Session, Store};
+use super::sessions::{decode_into, encode, try_lock, Session, Store};
 use hawkmoth::averaging::Averaged;
 use hawkmoth::dynamics::Plant;
 use hawkmoth::trim::trim;
@@ -102,8 +102,10 @@ impl SimulationService for Simulation {
         &self,
         req: Request<pb::GetSessionRequest>,
     ) -> Result<Response<pb::GetSessionResponse>, Status> {
-        let s = self.store.get(&req.into_inner().session_id)?;
-        let out = session_out(&s.lock().expect("session lock"));
+        let id = req.into_inner().session_id;
+        let s = self.store.get(&id)?;
+        let guard = try_lock(&s, &id)?;
+        let out = session_out(&guard);
         Ok(Response::new(pb::GetSessionResponse { session: Some(out) }))
     }
 
@@ -111,7 +113,17 @@ impl SimulationService for Simulation {
         &self,
         _: Request<pb::ListSessionsRequest>,
     ) -> Result<Response<pb::ListSessionsResponse>, Status> {
-        let sessions = self.store.all().iter().filter_map(|s| s.lock().ok().map(|s| session_out(&s))).collect();
+        // A session busy with a step is listed by id only.
+        let sessions = self
+            .store
+            .all()
+            .iter()
+            .map(|(id, s)| {
+                s.try_lock()
+                    .map(|s| session_out(&s))
+                    .unwrap_or_else(|_| pb::Session { id: id.clone(), ..Default::default() })
+            })
+            .collect();
         Ok(Response::new(pb::ListSessionsResponse { sessions }))
     }
 
@@ -178,7 +190,7 @@ impl SimulationService for Simulation {
         let c = r.controls.as_ref().map(controls).transpose()?;
         let decimate = r.decimate.max(1) as u64;
         let n = {
-            let s = sess.lock().expect("session lock");
+            let s = try_lock(&sess, &r.session_id)?;
             if let Some(why) = &s.diverged {
                 return Err(Status::failed_precondition(format!("session {} has diverged: {why}", s.id)));
             }
@@ -221,8 +233,10 @@ impl SimulationService for Simulation {
     }
 
     async fn save_state(&self, req: Request<pb::SaveStateRequest>) -> Result<Response<pb::SaveStateResponse>, Status> {
-        let s = self.store.get(&req.into_inner().session_id)?;
-        let bytes = encode(&s.lock().expect("session lock"));
+        let id = req.into_inner().session_id;
+        let s = self.store.get(&id)?;
+        let guard = try_lock(&s, &id)?;
+        let bytes = encode(&guard);
         Ok(Response::new(pb::SaveStateResponse { state: bytes }))
     }
 
@@ -232,7 +246,7 @@ impl SimulationService for Simulation {
     ) -> Result<Response<pb::RestoreStateResponse>, Status> {
         let r = req.into_inner();
         let sess = self.store.get(&r.session_id)?;
-        let mut s = sess.lock().expect("session lock");
+        let mut s = try_lock(&sess, &r.session_id)?;
         decode_into(&mut s, &r.state)?;
         s.last_used = Instant::now();
         Ok(Response::new(pb::RestoreStateResponse { session: Some(session_out(&s)) }))
