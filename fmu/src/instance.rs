@@ -252,14 +252,12 @@ impl Instance {
                 return Err(self.error(&format!("cannot compute {} yet: {e}", v.name)));
             }
         }
-        let refs = self.refs();
         let meas = self.meas();
         let out = match self.sim.as_ref().expect("built") {
             Sim::Plant(p) => p.output(vr),
             Sim::Controller { servo } => command_output(servo, &meas, vr),
             Sim::Closed { plant, servo } => plant.output(vr).or_else(|| command_output(servo, &plant.body(), vr)),
         };
-        let _ = refs;
         out.ok_or_else(|| self.error(&format!("{} has no value", v.name)))
     }
 

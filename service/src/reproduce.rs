@@ -642,7 +642,7 @@ fn opt(v: Option<f64>) -> String {
 
 fn chapter5(d: &mut Doc, base: Params) -> Result<()> {
     use hawkmoth::control::design::best_for_crossover;
-    use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
+    use hawkmoth::control::loops::{input_crossover, settling_time};
     use hawkmoth::control::{design_servo, Weights};
     use hawkmoth::robustness::{bandwidth_study, flown, speed_study, wing_mass_study};
     let f1 = flown(base, Model::M1)?;
@@ -791,7 +791,6 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<()> {
         ]);
     }
     d.line("");
-    let _ = output_bandwidth;
     Ok(())
 }
 
