@@ -335,35 +335,33 @@ pub const PARAMETERS: &[ParamSpec] = &[
     ),
 ];
 
+macro_rules! switch {
+    ($name:literal, $desc:literal, $field:ident) => {
+        ParamSpec {
+            name: $name,
+            unit: "1",
+            description: $desc,
+            rule: Rule::Switch,
+            degrees: false,
+            get: |p| f64::from(u8::from(p.vehicle.$field)),
+            set: |p, v| p.vehicle.$field = v != 0.0,
+        }
+    };
+}
+
 /// Model switches, 0 or 1, settable like parameters.
 pub static SWITCHES: &[ParamSpec] = &[
-    ParamSpec {
-        name: "body_forces",
-        unit: "1",
-        description: "parasitic body forces of eq. 2.48 on (1) or off (0)",
-        rule: Rule::Switch,
-        degrees: false,
-        get: |p| f64::from(u8::from(p.vehicle.body_forces)),
-        set: |p, v| p.vehicle.body_forces = v != 0.0,
-    },
-    ParamSpec {
-        name: "pitch_rate_aero",
-        unit: "1",
-        description: "wing pitch rate moves the centre of pressure in eq. 2.34 (1) or is dropped (0)",
-        rule: Rule::Switch,
-        degrees: false,
-        get: |p| f64::from(u8::from(p.vehicle.pitch_rate_aero)),
-        set: |p, v| p.vehicle.pitch_rate_aero = v != 0.0,
-    },
-    ParamSpec {
-        name: "body_rate_aero",
-        unit: "1",
-        description: "body pitch rate enters the wing velocity of eq. 2.34 (1) or is dropped (0)",
-        rule: Rule::Switch,
-        degrees: false,
-        get: |p| f64::from(u8::from(p.vehicle.body_rate_aero)),
-        set: |p, v| p.vehicle.body_rate_aero = v != 0.0,
-    },
+    switch!("body_forces", "parasitic body forces of eq. 2.48 on (1) or off (0)", body_forces),
+    switch!(
+        "pitch_rate_aero",
+        "wing pitch rate moves the centre of pressure in eq. 2.34 (1) or is dropped (0)",
+        pitch_rate_aero
+    ),
+    switch!(
+        "body_rate_aero",
+        "body pitch rate enters the wing velocity of eq. 2.34 (1) or is dropped (0)",
+        body_rate_aero
+    ),
 ];
 
 /// Every parameter and switch.

@@ -95,12 +95,6 @@ impl Problem<'_> {
     }
 }
 
-/// Solves for the controls that make `x` an equilibrium of the averaged field, starting from the
-/// plant's stroke controls.
-pub fn trim_at(avg: &Averaged, x: &State) -> Result<Trim> {
-    trim_from(avg, x, avg.plant().params().stroke.controls())
-}
-
 /// Newton from the given starting controls, with the state held at `x` (any state, e.g. a climb).
 pub fn trim_from(avg: &Averaged, x: &State, start: Controls) -> Result<Trim> {
     validate_state(x)?;

@@ -99,10 +99,7 @@ pub extern "C" fn fmi3InstantiateModelExchange(
     env: *mut c_void,
     log: Option<LogMessage>,
 ) -> fmi3Instance {
-    if let Some(l) = log {
-        unsafe { l(env, ERROR, c"logStatusError".as_ptr(), c"model exchange is not supported by this FMU".as_ptr()) };
-    }
-    std::ptr::null_mut()
+    refuse_instantiation(env, log, c"model exchange is not supported by this FMU")
 }
 
 #[no_mangle]
@@ -118,10 +115,13 @@ pub extern "C" fn fmi3InstantiateScheduledExecution(
     _lock: *mut c_void,
     _unlock: *mut c_void,
 ) -> fmi3Instance {
+    refuse_instantiation(env, log, c"scheduled execution is not supported by this FMU")
+}
+
+/// Logs why an interface type is refused (there is no instance yet) and returns NULL.
+fn refuse_instantiation(env: *mut c_void, log: Option<LogMessage>, why: &std::ffi::CStr) -> fmi3Instance {
     if let Some(l) = log {
-        unsafe {
-            l(env, ERROR, c"logStatusError".as_ptr(), c"scheduled execution is not supported by this FMU".as_ptr())
-        };
+        unsafe { l(env, ERROR, c"logStatusError".as_ptr(), why.as_ptr()) };
     }
     std::ptr::null_mut()
 }
@@ -258,7 +258,7 @@ pub extern "C" fn fmi3GetBinary(
     _v: *mut *const u8,
     _nv: usize,
 ) -> fmi3Status {
-    with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no Binary variables")) })
+    abi::no_such_type(c, nvr, "Binary")
 }
 
 #[no_mangle]
@@ -270,7 +270,7 @@ pub extern "C" fn fmi3SetBinary(
     _v: *const *const u8,
     _nv: usize,
 ) -> fmi3Status {
-    with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no Binary variables")) })
+    abi::no_such_type(c, nvr, "Binary")
 }
 
 #[no_mangle]
@@ -280,7 +280,7 @@ pub extern "C" fn fmi3GetClock(
     nvr: usize,
     _v: *mut bool,
 ) -> fmi3Status {
-    with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no clocks")) })
+    abi::no_such_type(c, nvr, "Clock")
 }
 
 #[no_mangle]
@@ -290,7 +290,7 @@ pub extern "C" fn fmi3SetClock(
     nvr: usize,
     _v: *const bool,
 ) -> fmi3Status {
-    with(c, |i| if nvr == 0 { OK } else { status(i.error("this model has no clocks")) })
+    abi::no_such_type(c, nvr, "Clock")
 }
 
 #[no_mangle]

@@ -104,6 +104,19 @@ class Slave:
             setter = self.f.setReal if self.version == "fmi2" else self.f.setFloat64
             setter([self.vr[n] for n in names], [float(v[n]) for n in names])
 
+    # FMU-state calls; fmpy spells them FMUstate (2.0) and FMUState (3.0).
+    def save(self):
+        return self.f.getFMUstate() if self.version == "fmi2" else self.f.getFMUState()
+
+    def load(self, state):
+        return self.f.setFMUstate(state) if self.version == "fmi2" else self.f.setFMUState(state)
+
+    def serialize(self, state):
+        return self.f.serializeFMUstate(state) if self.version == "fmi2" else self.f.serializeFMUState(state)
+
+    def deserialize(self, blob):
+        return self.f.deSerializeFMUstate(blob) if self.version == "fmi2" else self.f.deserializeFMUState(blob)
+
     def get(self, *names):
         getter = self.f.getReal if self.version == "fmi2" else self.f.getFloat64
         return getter([self.vr[n] for n in names])
@@ -158,21 +171,14 @@ def test_state_save_restore_serialize_and_reset(fmus, tmp_path, version):
             out.append(s.get("u", "w", "theta", "q", "x_e", "cmd_d_alpha_m"))
         return np.array(out)
     first_1s = run(0.0, 1000)
-    state = s.f.getFMUstate() if version == "fmi2" else s.f.getFMUState()
+    state = s.save()
     a = run(1.0, 1000)
-    if version == "fmi2":
-        s.f.setFMUstate(state)
-    else:
-        s.f.setFMUState(state)
+    s.load(state)
     b = run(1.0, 1000)
     np.testing.assert_array_equal(a, b)
-    blob = s.f.serializeFMUstate(state) if version == "fmi2" else s.f.serializeFMUState(state)
+    blob = s.serialize(state)
     assert len(blob) > 0
-    again = s.f.deSerializeFMUstate(blob) if version == "fmi2" else s.f.deserializeFMUState(blob)
-    if version == "fmi2":
-        s.f.setFMUstate(again)
-    else:
-        s.f.setFMUState(again)
+    s.load(s.deserialize(blob))
     c = run(1.0, 1000)
     np.testing.assert_array_equal(a, c)
     s.f.reset()
