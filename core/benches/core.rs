@@ -21,6 +21,9 @@ fn benches(c: &mut Criterion) {
     let a2 = Averaged::first(m2.clone());
     c.bench_function("average/m1_256_nodes", |b| b.iter(|| a1.rhs(black_box(&x), black_box(&u))));
     c.bench_function("average/m2_256_nodes", |b| b.iter(|| a2.rhs(black_box(&x), black_box(&u))));
+    c.bench_function("average/periodic_start_m1_256_nodes", |b| {
+        b.iter(|| a1.periodic_start(black_box(&x), black_box(&u)).unwrap())
+    });
     let s2 = Averaged::with_default_nodes(m1.clone(), Order::Second);
     c.bench_function("average/m1_second_order_128_nodes", |b| b.iter(|| s2.rhs(black_box(&x), black_box(&u))));
     c.bench_function("trim_and_linearize/m1", |b| {

@@ -62,6 +62,8 @@ pub struct Averaged {
     quadrature: Option<SecondOrderQuadrature>,
     /// Model 2 only: average `M⁻¹F` as a whole instead of eq. 3.12.
     plain_mean: bool,
+    /// Column means of the antiderivative operator, computed on first use by [`Self::periodic_start`].
+    w_mean: std::sync::OnceLock<Vec<f64>>,
 }
 
 /// The quadrature of second-order averaging for any field of period `T` on `n` nodes.
@@ -145,7 +147,7 @@ impl Averaged {
             Order::First => None,
             Order::Second => Some(SecondOrderQuadrature::new(plant.period(), nodes)?),
         };
-        Ok(Averaged { plant, order, nodes, quadrature, plain_mean: false })
+        Ok(Averaged { plant, order, nodes, quadrature, plain_mean: false, w_mean: std::sync::OnceLock::new() })
     }
 
     /// First order with the default quadrature.
@@ -252,8 +254,7 @@ impl Averaged {
     /// `x(t) ≈ y(t) + ũ₁(y, t)`. Starting the periodic model here, rather than at `y`, makes its beat
     /// means follow the averaged model instead of an `O(1/ω)`-offset guiding centre.
     pub fn periodic_start(&self, y: &State, c: &Controls) -> Result<State> {
-        let n = self.nodes;
-        let (_, w_mean) = antiderivative_matrix(n, self.plant.period());
+        let w_mean = self.w_mean.get_or_init(|| antiderivative_means(self.nodes, self.plant.period()));
         let mut x = *y;
         for (k, wm) in w_mean.iter().enumerate() {
             let f = self.plant.rhs(self.node_time(k), y, c);
@@ -299,20 +300,43 @@ pub fn jacobian(f: impl Fn(&State) -> State, x: &State) -> [[f64; 4]; 4] {
 /// `< n/2`. Pairing the `±k` Fourier terms gives
 /// `W_jl = (2/(nω)) Σ_{k=1}^{n/2−1} [sin(2πk(j−l)/n) + sin(2πkl/n)] / k`. Also returns the column means.
 fn antiderivative_matrix(n: usize, period: f64) -> (Vec<f64>, Vec<f64>) {
-    let omega = std::f64::consts::TAU / period;
-    let scale = 2.0 / (n as f64 * omega);
-    // s[m] = Σ_k sin(2πkm/n)/k depends only on m mod n.
-    let s: Vec<f64> = (0..n)
-        .map(|m| (1..n / 2).map(|k| (std::f64::consts::TAU * (k * m) as f64 / n as f64).sin() / k as f64).sum::<f64>())
-        .collect();
+    let scale = antiderivative_scale(n, period);
+    let s = sine_sums(n);
     let mut w = vec![0.0; n * n];
     for j in 0..n {
         for l in 0..n {
             w[j * n + l] = scale * (s[(j + n - l) % n] + s[l]);
         }
     }
-    let w_mean = (0..n).map(|l| scale * s[l]).collect();
-    (w, w_mean)
+    (w, s.iter().map(|v| scale * v).collect())
+}
+
+/// Only the column means of [`antiderivative_matrix`] (all that first order needs), without the `n²` matrix.
+fn antiderivative_means(n: usize, period: f64) -> Vec<f64> {
+    let scale = antiderivative_scale(n, period);
+    sine_sums(n).into_iter().map(|v| scale * v).collect()
+}
+
+fn antiderivative_scale(n: usize, period: f64) -> f64 {
+    2.0 / (n as f64 * std::f64::consts::TAU / period)
+}
+
+/// `s[m] = Σ_{k=1}^{n/2−1} sin(2πkm/n)/k` (it depends only on `m mod n`), with `sin kθ` by the Chebyshev
+/// recurrence `sin (k+1)θ = 2 cos θ sin kθ − sin (k−1)θ`: one `sin_cos` per `m` instead of `n/2`.
+fn sine_sums(n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|m| {
+            let (s1, c1) = (std::f64::consts::TAU * m as f64 / n as f64).sin_cos();
+            let (mut prev, mut cur, mut sum) = (0.0, s1, 0.0);
+            for k in 1..n / 2 {
+                sum += cur / k as f64;
+                let next = 2.0 * c1 * cur - prev;
+                prev = cur;
+                cur = next;
+            }
+            sum
+        })
+        .collect()
 }
 
 #[cfg(test)]
@@ -336,5 +360,17 @@ mod tests {
         }
         let m2: f64 = (0..n).map(|l| w_mean[l] * hs[l]).sum();
         assert!((mean - m2).abs() < 1e-15);
+        assert_eq!(antiderivative_means(n, period), w_mean);
+    }
+
+    /// The recurrence agrees with direct sines at the largest node count in use.
+    #[test]
+    fn sine_sums_match_direct_evaluation() {
+        let n = 512;
+        for (m, s) in sine_sums(n).iter().enumerate() {
+            let direct: f64 =
+                (1..n / 2).map(|k| (std::f64::consts::TAU * (k * m) as f64 / n as f64).sin() / k as f64).sum();
+            assert!((s - direct).abs() < 1e-12, "m = {m}: {s} vs {direct}");
+        }
     }
 }
