@@ -18,6 +18,8 @@ pub struct PeriodicOrbit {
     pub start: State,
     /// Mean of the state over one beat of the orbit.
     pub beat_mean: State,
+    /// Peak-to-peak pitch rate over one beat of the orbit (rad/s): the wing-beat rocking.
+    pub q_ripple: f64,
     /// Floquet multipliers (eigenvalues of the monodromy matrix), as `(re, im)`.
     pub multipliers: Vec<(f64, f64)>,
     /// Floquet exponents `ln μ / T`, sorted by real part, as poles.
@@ -74,7 +76,12 @@ pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat
         let m = monodromy(plant, c, &x, steps_per_beat);
         if norm < 1e-11 {
             let mut sum = [0.0; 4];
-            flow(plant, c, &x, steps_per_beat, |y| (0..4).for_each(|i| sum[i] += y[i]));
+            let (mut q_lo, mut q_hi) = (f64::MAX, f64::MIN);
+            flow(plant, c, &x, steps_per_beat, |y| {
+                (0..4).for_each(|i| sum[i] += y[i]);
+                q_lo = q_lo.min(y[3]);
+                q_hi = q_hi.max(y[3]);
+            });
             let beat_mean = sum.map(|s| s / steps_per_beat as f64);
             let t = plant.period();
             let ev = m.complex_eigenvalues();
@@ -82,7 +89,15 @@ pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat
             let mut exponents: Vec<Pole> =
                 ev.iter().map(|z| Pole::new(z.norm().ln() / t, z.im.atan2(z.re) / t)).collect();
             exponents.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
-            return Ok(PeriodicOrbit { start: x, beat_mean, multipliers, exponents, residual: norm, iterations: it });
+            return Ok(PeriodicOrbit {
+                start: x,
+                beat_mean,
+                q_ripple: q_hi - q_lo,
+                multipliers,
+                exponents,
+                residual: norm,
+                iterations: it,
+            });
         }
         let step = (m - Matrix4::identity())
             .lu()

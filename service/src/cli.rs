@@ -490,6 +490,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 "trim_controls_deg": t.controls.map(f64::to_degrees),
                 "orbit_start": orbit.start,
                 "orbit_beat_mean": orbit.beat_mean,
+                "orbit_q_ripple": orbit.q_ripple,
                 "floquet_multipliers": orbit.multipliers,
                 "floquet_exponents": orbit.exponents,
                 "averaged_poles": ss.poles(),
@@ -499,11 +500,12 @@ pub fn run(cli: Cli) -> Result<()> {
                 return print_json(&out);
             }
             let mut s = format!(
-                "model {}: periodic orbit at the hover trim controls, beat mean u = {:.4} m/s, w = {:.4} m/s, q = {:.4} rad/s\n",
+                "model {}: periodic orbit at the hover trim controls, beat mean u = {:.4} m/s, w = {:.4} m/s, q = {:.4} rad/s, q ripple {:.2} rad/s peak to peak\n",
                 avg.plant().model().name(),
                 orbit.beat_mean[0],
                 orbit.beat_mean[1],
-                orbit.beat_mean[3]
+                orbit.beat_mean[3],
+                orbit.q_ripple
             );
             s += &format!(
                 "hover on the exact orbit needs alpha_m = {:.3} deg (averaged trim {:.3} deg)\n",

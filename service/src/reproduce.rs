@@ -483,6 +483,7 @@ pub fn report() -> Result<String> {
         "Floquet exponents",
         "averaged poles",
         "largest rel. diff (ω_n)",
+        "orbit q ripple, peak to peak (rad/s)",
         "α_m for hover on the exact orbit (deg)",
         "averaged trim α_m (deg)",
         "thesis α_m (deg)",
@@ -505,6 +506,7 @@ pub fn report() -> Result<String> {
             list(&orbit.exponents),
             list(&poles),
             format!("{:.1} %", 100.0 * worst),
+            format!("{:.1}", orbit.q_ripple),
             format!("{:.3}", pc[1].to_degrees()),
             format!("{:.3}", c.trim.controls[1].to_degrees()),
             thesis.into(),
@@ -670,11 +672,14 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<()> {
             let des = best_for_crossover(&f.linear, &w0, wc, 0.5)?;
             let oz = des.min_damping();
             let why = if (oz - z).abs() / z > FLAG {
-                "plausibly our 46× larger pitch damping M_q (see below); not isolated"
+                format!(
+                    "plausibly our {:.0}× larger pitch damping M_q (see below); not isolated",
+                    f1.linear.a[3][3] / EQ_4_8_A[3][3]
+                )
             } else {
-                ""
+                String::new()
             };
-            d.row(&[model.into(), num(wc), num(z), format!("{oz:.3}"), num(ts), opt(settling_time(&des)), why.into()]);
+            d.row(&[model.into(), num(wc), num(z), format!("{oz:.3}"), num(ts), opt(settling_time(&des)), why]);
         }
     }
     d.line("");
@@ -751,19 +756,24 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<()> {
         ms(s1.max_w_step),
         "as above".into(),
     ]);
-    let m2why = "the periodic Model 2 rocks at ±16 rad/s from the wings' fore-aft inertia; full-state feedback of that ripple saturates α_m (docs/model.md)";
+    let t2 = f2.linear.operating_point;
+    let orbit2 = hawkmoth::floquet::periodic_orbit(
+        f2.avg.plant(),
+        &t2.controls,
+        &f2.avg.periodic_start(&t2.state, &t2.controls)?,
+        200,
+    )?;
+    let m2why = format!(
+        "the periodic Model 2 rocks with a pitch-rate ripple of {:.1} rad/s peak to peak (`hawkmoth floquet --model m2`) from the wings' fore-aft inertia; full-state feedback of that ripple saturates α_m (docs/model.md)",
+        orbit2.q_ripple
+    );
     d.row(&[
         "largest u step, Model 1 controller on Model 2".into(),
         "≈ 0.4 m/s".into(),
         ms(s2.max_u_step),
-        m2why.into(),
+        m2why.clone(),
     ]);
-    d.row(&[
-        "largest w step, Model 1 controller on Model 2".into(),
-        "≈ 0.4 m/s".into(),
-        ms(s2.max_w_step),
-        m2why.into(),
-    ]);
+    d.row(&["largest w step, Model 1 controller on Model 2".into(), "≈ 0.4 m/s".into(), ms(s2.max_w_step), m2why]);
     d.row(&[
         "wing mass (one wing, % of body) beyond which the Model 1 controller fails on Model 2".into(),
         "≈ 6 %".into(),
@@ -775,7 +785,11 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<()> {
         "largest T_o bandwidth at which the periodic model is still stabilised".into(),
         "≈ 30 rad/s (ω/6)".into(),
         bw.max_periodic_bandwidth.map_or("none".into(), |b| format!("{b:.1} rad/s (ω/{:.1})", bw.flapping_frequency / b)),
-        "same order (a quarter to a sixth of ω); the T_o bandwidth of our designs levels off near 44 rad/s however fast the input loop, and the periodic model is lost once the input crossover passes ~120 rad/s".into(),
+        format!(
+            "same order; the T_o bandwidth of our designs levels off at {} rad/s however fast the input loop, and the periodic model is lost from an input crossover of {} rad/s on (table below)",
+            opt(bw.points.iter().filter_map(|p| p.output_bandwidth).reduce(f64::max)),
+            opt(bw.points.iter().find(|p| !p.periodic_ok).map(|p| p.input_crossover)),
+        ),
     ]);
     d.line("");
     d.line("Bandwidth study, design by design (`R` of the default design scaled to each input crossover):");
