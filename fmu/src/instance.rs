@@ -66,6 +66,9 @@ pub struct Instance {
     start_time: f64,
     time: f64,
     sim: Option<Sim>,
+    /// What `sim` was built from, so ExitInitializationMode does not trim and design twice when
+    /// outputs were already read during initialisation with the same parameters.
+    built_with: Option<(Config, f64)>,
 }
 
 const MAX_VR: usize = 128;
@@ -87,6 +90,7 @@ impl Instance {
             start_time: 0.0,
             time: 0.0,
             sim: None,
+            built_with: None,
         };
         inst.reset_values();
         inst
@@ -138,6 +142,9 @@ impl Instance {
     fn build(&mut self) -> Result<(), String> {
         let cfg = self.config()?;
         let start = self.start_time;
+        if self.sim.is_some() && self.built_with.as_ref() == Some(&(cfg.clone(), start)) {
+            return Ok(());
+        }
         let plant = || -> Result<PlantSim, String> {
             let mut p = PlantSim::new(&cfg, 0)?;
             p.k = (start / p.h()).round().max(0.0) as u64;
@@ -148,6 +155,7 @@ impl Instance {
             ModelKind::Controller => Sim::Controller { servo: Servo::new(&cfg)? },
             ModelKind::ClosedLoop => Sim::Closed { plant: plant()?, servo: Servo::new(&cfg)? },
         });
+        self.built_with = Some((cfg, start));
         Ok(())
     }
 
@@ -205,6 +213,7 @@ impl Instance {
         self.phase = Phase::Instantiated;
         self.reset_values();
         self.sim = None;
+        self.built_with = None;
         self.start_time = 0.0;
         self.time = 0.0;
         Status::Ok
@@ -328,6 +337,7 @@ impl Instance {
         self.values = s.values.clone();
         self.time = s.time;
         self.sim = s.sim.clone();
+        self.built_with = None;
     }
 
     /// Serialises a snapshot: tag, model, phase, time, values, then the dynamic state of the simulation.
@@ -369,10 +379,9 @@ impl Instance {
         let time = f[0];
         let values = f[1..1 + MAX_VR].to_vec();
         let dynamic = &f[1 + MAX_VR..];
-        let saved = (self.phase, std::mem::replace(&mut self.values, values.clone()), self.sim.take());
+        let saved = (std::mem::replace(&mut self.values, values.clone()), self.sim.take(), self.built_with.take());
         let built = if has_sim { self.build().map(|_| self.sim.take()) } else { Ok(None) };
-        self.values = saved.1;
-        self.sim = saved.2;
+        (self.values, self.sim, self.built_with) = saved;
         let mut sim = built?;
         set_dynamics(sim.as_mut(), dynamic);
         Ok(Snapshot { phase, values, time, sim })

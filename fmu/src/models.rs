@@ -17,7 +17,7 @@ use hawkmoth::sim::{rk4_step, LIMITS};
 use hawkmoth::trim::{trim, Trim};
 
 /// Parameters read from the variables at the end of initialisation.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Config {
     /// Equations of motion of the plant.
     pub model: Model,
