@@ -229,8 +229,15 @@ def test_a_deadline_stops_the_work_and_the_session_stays_usable(client):
         # Whichever side notices first: the client (DEADLINE_EXCEEDED) or tonic's grpc-timeout on the server,
         # which answers CANCELLED "Timeout expired".
         assert e.value.code() in (grpc.StatusCode.DEADLINE_EXCEEDED, grpc.StatusCode.CANCELLED), e.value
-        # The worker noticed: the session is free again within a moment, part-way through.
-        info = s.info()
+        # The worker notices: the session is free again within a moment (UNAVAILABLE until then), part-way through.
+        while True:
+            try:
+                info = s.info()
+                break
+            except grpc.RpcError as busy:
+                assert busy.code() == grpc.StatusCode.UNAVAILABLE
+                assert time.monotonic() - t0 < 2.0, "the step kept running after its deadline"
+                time.sleep(0.01)
         assert time.monotonic() - t0 < 2.0
         assert 0 < info.steps < 9_000_000
         steps = info.steps
