@@ -89,6 +89,21 @@ pub enum Error {
     /// A design request that no weight choice can meet.
     #[error("design target not reachable: {0}")]
     Unreachable(String),
+    /// No periodic orbit of the time-periodic model hovers: the hover controls would leave the stroke's
+    /// domain.
+    #[error(
+        "no hover orbit exists for this vehicle (wing_mass = {wing_mass} kg): `{control}` at {value_deg:.2} deg: {reason}"
+    )]
+    NoHoverOrbit {
+        /// The control that ran out of its range (`phi_0`, `alpha_m`, `alpha_0`).
+        control: &'static str,
+        /// Its value at the last iterate (degrees).
+        value_deg: f64,
+        /// Mass of one wing (kg), the usual cause.
+        wing_mass: f64,
+        /// Why the search stopped there.
+        reason: &'static str,
+    },
     /// A linear-algebra step failed (singular matrix and the like).
     #[error("numerical failure: {0}")]
     Numerical(&'static str),

@@ -88,7 +88,7 @@ pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat
             let multipliers: Vec<(f64, f64)> = ev.iter().map(|z| (z.re, z.im)).collect();
             let mut exponents: Vec<Pole> =
                 ev.iter().map(|z| Pole::new(z.norm().ln() / t, z.im.atan2(z.re) / t)).collect();
-            exponents.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+            crate::linearize::sort_poles(&mut exponents);
             return Ok(PeriodicOrbit {
                 start: x,
                 beat_mean,

@@ -22,9 +22,11 @@
 
 pub mod aero;
 pub mod averaging;
+pub mod beatmap;
 pub mod control;
 pub mod dynamics;
 mod error;
+pub mod flight;
 pub mod floquet;
 pub mod frames;
 pub mod kinematics;

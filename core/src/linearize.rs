@@ -149,8 +149,13 @@ fn a_matrix(ss: &StateSpace) -> Matrix4<f64> {
 pub fn poles(a: &[[f64; 4]; 4]) -> Vec<Pole> {
     let m = Matrix4::from_fn(|i, j| a[i][j]);
     let mut p: Vec<Pole> = m.complex_eigenvalues().iter().map(|z| Pole::new(z.re, z.im)).collect();
-    p.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+    sort_poles(&mut p);
     p
+}
+
+/// The one pole ordering: by real part, then imaginary part.
+pub fn sort_poles(p: &mut [Pole]) {
+    p.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
 }
 
 /// Singular value decomposition of the DC gain `G(0) = −C A⁻¹ B + D`.
@@ -198,4 +203,21 @@ impl StateSpace {
             (0..4).map(|j| self.a[i][j] * x[j]).sum::<f64>() + (0..3).map(|j| self.b[i][j] * u[j]).sum::<f64>()
         })
     }
+}
+
+/// Serialises a nalgebra matrix as row-major nested arrays (the JSON shape every matrix here has).
+pub fn serialize_rows<S, const R: usize, const C: usize>(
+    m: &nalgebra::SMatrix<f64, R, C>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error>
+where
+    S: serde::Serializer,
+{
+    use serde::ser::SerializeSeq;
+    let mut seq = s.serialize_seq(Some(R))?;
+    for i in 0..R {
+        let row: Vec<f64> = (0..C).map(|j| m[(i, j)]).collect();
+        seq.serialize_element(&row)?;
+    }
+    seq.end()
 }

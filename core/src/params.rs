@@ -218,6 +218,11 @@ impl ParamSpec {
         }
     }
 
+    /// Checks an SI/radian value against this parameter's rule.
+    pub fn rule_check(&self, value: f64) -> Result<()> {
+        self.rule.check(self.name, value).map_err(|e| self.public_error(e))
+    }
+
     /// Value in public units (degrees for `_deg` names).
     pub fn get(&self, p: &Params) -> f64 {
         let v = (self.get)(p);

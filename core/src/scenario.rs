@@ -48,6 +48,9 @@ pub struct Scenario {
     pub limits: ControlLimits,
     /// When the servo output is recomputed.
     pub update: ControlUpdate,
+    /// Where the time-periodic model starts; `None`: on the averaged orbit through the operating point
+    /// ([`Averaged::periodic_start`]). The exact hover's orbit start makes a run begin in hover.
+    pub start: Option<State>,
 }
 
 /// When the servo output is recomputed.
@@ -100,6 +103,7 @@ impl Scenario {
             decimate: 10,
             limits: ControlLimits::default(),
             update: ControlUpdate::Stage,
+            start: None,
         }
     }
 }
@@ -186,7 +190,8 @@ impl Loop<'_> {
     }
 }
 
-fn validate(s: &Scenario, period: f64) -> Result<usize> {
+/// Checks a scenario's settings; returns its number of RK4 steps.
+pub(crate) fn validate(s: &Scenario, period: f64) -> Result<usize> {
     let bad = |name, value, expected| Err(Error::BadSetting { name, value, expected });
     if !(s.duration.is_finite() && s.duration > 0.0) {
         return bad("duration", s.duration, "must be finite and > 0");
@@ -227,7 +232,13 @@ pub fn run_closed_loop(
     let lp = Loop { controller, limits: s.limits, r: s.references };
     let lin_op = plant_linear.operating_point;
     let x0 = match fidelity {
-        Fidelity::Periodic => plant.periodic_start(&op.state, &op.controls)?,
+        Fidelity::Periodic => match s.start {
+            Some(x) => {
+                crate::dynamics::validate_state(&x)?;
+                x
+            }
+            None => plant.periodic_start(&op.state, &op.controls)?,
+        },
         _ => op.state,
     };
     let field = |t: f64, x: &[f64; 7], held: Option<(Controls, bool)>| -> [f64; 7] {
@@ -303,4 +314,26 @@ pub fn run_closed_loop(
         }
     }
     Ok(ClosedLoopRun { fidelity, samples, diverged, saturation: sat })
+}
+
+/// One wing beat of the continuous servo (per-stage update) on the time-periodic model from the stacked
+/// state `[x; z]` at `t = 0`: the closed-loop beat map whose Jacobian gives the closed-loop Floquet
+/// multipliers ([`crate::flight::closed_loop_floquet`]).
+pub fn closed_loop_beat(
+    plant: &Averaged,
+    controller: &ServoDesign,
+    limits: &ControlLimits,
+    x: &[f64; 7],
+    steps_per_beat: usize,
+) -> Result<[f64; 7]> {
+    let lp = Loop { controller, limits: *limits, r: [0.0; 3] };
+    let h = plant.plant().period() / steps_per_beat as f64;
+    let mut y = *x;
+    for k in 0..steps_per_beat {
+        y = rk4_step(&|t, v: &[f64; 7]| lp.field(v, None, |xs, u| plant.plant().rhs(t, xs, u)), k as f64 * h, &y, h);
+        if !y.iter().all(|v| v.is_finite()) {
+            return Err(Error::Diverged { time: (k + 1) as f64 * h, state: y[..4].to_vec() });
+        }
+    }
+    Ok(y)
 }

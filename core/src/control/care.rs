@@ -42,7 +42,7 @@ pub fn lyapunov(f: &DMatrix<f64>, m: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     Ok((&x + x.transpose()) * 0.5)
 }
 
-fn check(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<()> {
+pub(crate) fn check(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMatrix<f64>) -> Result<()> {
     let n = a.nrows();
     let bad = |s: &str| Err(Error::NoStabilizingSolution { reason: s.to_string() });
     if a.ncols() != n || b.nrows() != n || q.shape() != (n, n) || r.shape() != (b.ncols(), b.ncols()) {

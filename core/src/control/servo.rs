@@ -118,7 +118,7 @@ pub fn design_servo(ss: &StateSpace, w: &Weights) -> Result<ServoDesign> {
     let sol = solve_care(&a, &b, &q, &r)?;
     let k: [[f64; 7]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| sol.k[(i, j)]));
     let mut poles: Vec<Pole> = sol.closed_loop.iter().map(|&(re, im)| Pole::new(re, im)).collect();
-    poles.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+    crate::linearize::sort_poles(&mut poles);
     Ok(ServoDesign {
         weights: *w,
         plant: ss.clone(),
@@ -137,7 +137,7 @@ impl ServoDesign {
         let (a, b) = augment(ss);
         let k = DMatrix::from_fn(3, 7, |i, j| self.k[i][j]);
         let mut poles: Vec<Pole> = (&a - &b * k).complex_eigenvalues().iter().map(|z| Pole::new(z.re, z.im)).collect();
-        poles.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));
+        crate::linearize::sort_poles(&mut poles);
         ServoDesign { plant: ss.clone(), a_aug: rows(&a), b_aug: rows(&b), closed_loop_poles: poles, ..self.clone() }
     }
 

@@ -1,0 +1,92 @@
+//! A discrete-time LQ servo on the beat-to-beat map (beyond the thesis): the state is sampled once per
+//! wing beat at a fixed phase (mid-downstroke), the stroke controls are updated once per beat and held
+//! over it, so the wing-beat ripple never enters the loop.
+//!
+//! Plant: `δx_{k+1} = Φ δx_k + Γ δu_k` ([`crate::beatmap::BeatMap`]), tracked outputs the beat means of
+//! `[u, w, θ]`, `δȳ_k = C̄ δx_k + D̄ δu_k`. Integrators of the tracking error, one per output,
+//! `z_{k+1} = z_k + T (r − δȳ_k)`, give the augmented system
+//!
+//! ```text
+//! X_{k+1} = [Φ 0; −T C̄ I] X_k + [Γ; −T D̄] δu_k,   X = [δx; z],   δu_k = −K X_k,
+//! ```
+//!
+//! and `K` minimises `Σ (X_kᵀ Q_d X_k + δu_kᵀ R_d δu_k)` with `Q_d = T Q`, `R_d = T R`: the continuous
+//! servo's weights ([`super::Weights`]) applied to the sampled cost, so one set of weights means the
+//! same trade-off in both designs.
+
+use super::dare::solve_dare;
+use super::Weights;
+use crate::beatmap::BeatMap;
+use crate::error::Result;
+use crate::linearize::{sort_poles, Pole};
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// A discrete LQ servo on the beat map.
+#[derive(Debug, Clone, Serialize)]
+pub struct BeatServo {
+    /// The weights (continuous-time meaning; scaled by `T` for the sampled cost).
+    pub weights: Weights,
+    /// The beat map it was designed on.
+    pub map: BeatMap,
+    /// `K = [K_x, K_z]` (3×7), row-major; `δu = −K [δx; z]`.
+    pub k: [[f64; 7]; 3],
+    /// Relative residual of the discrete Riccati equation.
+    pub riccati_residual: f64,
+    /// Eigenvalues of the augmented closed loop (per beat), as `(re, im)`, largest modulus first.
+    pub multipliers: Vec<(f64, f64)>,
+    /// The same as exponents `ln μ / T` (1/s), sorted as poles.
+    pub exponents: Vec<Pole>,
+}
+
+/// The augmented per-beat matrices `(A_d, B_d)` of the module docs.
+pub fn augment(map: &BeatMap) -> (DMatrix<f64>, DMatrix<f64>) {
+    let t = map.period;
+    let mut a = DMatrix::<f64>::identity(7, 7);
+    let mut b = DMatrix::<f64>::zeros(7, 3);
+    for i in 0..4 {
+        for j in 0..4 {
+            a[(i, j)] = map.phi[(i, j)];
+        }
+        for j in 0..3 {
+            b[(i, j)] = map.gamma[(i, j)];
+        }
+    }
+    for i in 0..3 {
+        for j in 0..4 {
+            a[(4 + i, j)] = -t * map.c_mean[(i, j)];
+        }
+        a[(4 + i, 4 + i)] = 1.0;
+        for j in 0..3 {
+            b[(4 + i, j)] = -t * map.d_mean[(i, j)];
+        }
+    }
+    (a, b)
+}
+
+/// Designs the beat-synchronous servo on `map` with `w`.
+pub fn design_beat_servo(map: &BeatMap, w: &Weights) -> Result<BeatServo> {
+    w.validate()?;
+    let (a, b) = augment(map);
+    let t = map.period;
+    let q = DMatrix::from_diagonal(&DVector::from_iterator(7, w.q.iter().map(|v| v * t)));
+    let r = DMatrix::from_diagonal(&DVector::from_iterator(3, w.r.iter().map(|v| v * t)));
+    let sol = solve_dare(&a, &b, &q, &r)?;
+    let k: [[f64; 7]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| sol.k[(i, j)]));
+    let mut multipliers = sol.closed_loop.clone();
+    multipliers.sort_by(|x, y| y.0.hypot(y.1).total_cmp(&x.0.hypot(x.1)).then(y.1.total_cmp(&x.1)));
+    let mut exponents: Vec<Pole> =
+        multipliers.iter().map(|&(re, im)| Pole::new(re.hypot(im).ln() / t, im.atan2(re) / t)).collect();
+    sort_poles(&mut exponents);
+    Ok(BeatServo { weights: *w, map: map.clone(), k, riccati_residual: sol.residual, multipliers, exponents })
+}
+
+impl BeatServo {
+    /// The correction `δu = −K_x δx − K_z z`.
+    #[inline]
+    pub fn control(&self, dx: &[f64; 4], z: &[f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|i| {
+            -(0..4).map(|j| self.k[i][j] * dx[j]).sum::<f64>() - (0..3).map(|j| self.k[i][4 + j] * z[j]).sum::<f64>()
+        })
+    }
+}

@@ -1,0 +1,517 @@
+//! Closed-loop flight of the time-periodic model about its exact hover, with feedback that keeps the
+//! wing-beat ripple out of the loop, and the closed loop's Floquet multipliers (beyond the thesis).
+//!
+//! Three kinds of feedback ([`Feedback`]), each about the controller model's exact hover
+//! ([`crate::beatmap::exact_hover`]: trim controls `u*`, orbit start `x*(0)`, beat mean `x̄*`):
+//!
+//! - [`Feedback::Continuous`]: the thesis's LQ servo (designed on the averaged linearisation) fed the
+//!   instantaneous state, command recomputed at every RK4 stage. The wing-beat ripple goes straight into
+//!   the commands.
+//! - [`Feedback::BeatMean`]: the same continuous design fed the mean of the state over the last wing beat,
+//!   from `M` samples per beat at equally spaced phases (a digital controller at `M/T`; the mean of `M`
+//!   equally spaced samples cancels harmonics 1…M−1 of the ripple exactly, and at hover its output is
+//!   constant). Its delay, `(M−1)T/(2M)`, is accounted for by predicting the state that far ahead with the
+//!   design model, `x̂ = x̄ + τ (A δx̄ + B δū)` with `ū` the same mean of the applied commands. Commands are
+//!   held between samples; integrators advance by forward Euler.
+//! - [`Feedback::BeatMap`]: the discrete LQ servo on the beat-to-beat map ([`BeatServo`]): the state
+//!   sampled once per beat at mid-downstroke, the commands updated once per beat and held over it, the
+//!   integrators fed the measured beat means.
+//!
+//! Commands are clamped to [`ControlLimits`]; while one is clamped the integrators are frozen.
+
+use crate::averaging::Averaged;
+use crate::beatmap::{self, ExactHover};
+use crate::control::{design_beat_servo, design_servo, BeatServo, ServoDesign, Weights};
+use crate::dynamics::{Plant, State};
+use crate::error::{Error, Result};
+use crate::linearize::{linearize, Pole, StateSpace};
+use crate::params::Controls;
+use crate::scenario::{
+    run_closed_loop, ClosedLoopRun, ClosedLoopSample, ControlLimits, ControlUpdate, Saturation, Scenario,
+};
+use crate::sim::{rk4_step, Fidelity, LIMITS};
+use crate::trim::Trim;
+use nalgebra::DMatrix;
+use serde::{Deserialize, Serialize};
+
+/// How the measured state reaches the servo.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Feedback {
+    /// The instantaneous state, at every RK4 stage (the thesis's servo).
+    Continuous,
+    /// The mean over the last wing beat, delay-compensated, sampled `M` times per beat.
+    BeatMean,
+    /// The discrete LQ servo on the beat-to-beat map, once per beat.
+    #[default]
+    BeatMap,
+}
+
+impl Feedback {
+    /// Every kind, in the order the studies list them.
+    pub const ALL: [Feedback; 3] = [Feedback::Continuous, Feedback::BeatMean, Feedback::BeatMap];
+
+    /// `"continuous"`, `"beat-mean"` or `"beat-map"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Feedback::Continuous => "continuous",
+            Feedback::BeatMean => "beat-mean",
+            Feedback::BeatMap => "beat-map",
+        }
+    }
+}
+
+impl std::str::FromStr for Feedback {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "continuous" => Ok(Feedback::Continuous),
+            "beat-mean" => Ok(Feedback::BeatMean),
+            "beat-map" => Ok(Feedback::BeatMap),
+            _ => Err(Error::BadSetting {
+                name: "feedback",
+                value: f64::NAN,
+                expected: "feedback must be continuous, beat-mean or beat-map",
+            }),
+        }
+    }
+}
+
+/// Samples per beat of the beat-mean feedback (the largest divisor of the steps per beat up to this).
+pub const BEAT_MEAN_SAMPLES: usize = 10;
+
+/// A controller for the time-periodic model, about its design model's exact hover.
+#[derive(Debug, Clone)]
+pub struct HoverController {
+    /// Which feedback.
+    pub feedback: Feedback,
+    /// The exact hover of the model the controller was designed on.
+    pub hover: ExactHover,
+    /// The continuous servo (averaged linearisation, moved to the exact hover's operating point); used by
+    /// [`Feedback::Continuous`] and [`Feedback::BeatMean`].
+    pub continuous: ServoDesign,
+    /// The discrete servo on the beat map; used by [`Feedback::BeatMap`].
+    pub beat: BeatServo,
+}
+
+impl HoverController {
+    /// The operating point: beat-mean hover state and trim controls.
+    pub fn operating_point(&self) -> Trim {
+        self.continuous.plant.operating_point
+    }
+}
+
+/// The exact hover's operating point as a [`Trim`]: the beat-mean state and the hover controls.
+pub fn hover_trim(h: &ExactHover) -> Trim {
+    let mut state = h.map.mean;
+    state[3] = 0.0; // the beat mean of q on a periodic orbit is zero (θ returns); drop round-off.
+    Trim { state, controls: h.controls, residual: h.residual, iterations: h.iterations }
+}
+
+/// Designs all three servos for `plant` with `w`: the exact hover at `steps_per_beat`, the averaged
+/// linearisation (first order, about the averaged trim) moved to that operating point, and the beat-map
+/// servo.
+pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_beat: usize) -> Result<HoverController> {
+    let hover = beatmap::hover(plant, steps_per_beat)?;
+    let avg = Averaged::first(plant.clone());
+    let t = crate::trim::trim(&avg, 0.0)?;
+    let mut lin: StateSpace = linearize(&avg, &t);
+    lin.operating_point = hover_trim(&hover);
+    let continuous = design_servo(&lin, w)?;
+    let beat = design_beat_servo(&hover.map, w)?;
+    Ok(HoverController { feedback, hover, continuous, beat })
+}
+
+/// One run's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Flight {
+    /// Step commands at `t = 0` in beat-mean `[u (m/s), w (m/s), θ (rad)]`, deviations from hover.
+    pub references: [f64; 3],
+    /// Simulated time (s).
+    pub duration: f64,
+    /// RK4 steps per beat.
+    pub steps_per_beat: usize,
+    /// Keep every `decimate`-th step.
+    pub decimate: usize,
+    /// Command limits.
+    pub limits: ControlLimits,
+}
+
+impl Flight {
+    /// A step of `references` for `duration` s at 100 steps per beat, every 10th step kept.
+    pub fn step(references: [f64; 3], duration: f64) -> Self {
+        Flight { references, duration, steps_per_beat: 100, decimate: 10, limits: ControlLimits::default() }
+    }
+
+    fn scenario(&self, start: State) -> Scenario {
+        Scenario {
+            references: self.references,
+            duration: self.duration,
+            steps_per_beat: self.steps_per_beat,
+            decimate: self.decimate,
+            limits: self.limits,
+            update: ControlUpdate::Stage,
+            start: Some(start),
+        }
+    }
+}
+
+/// A controller sampled every [`Sampled::every`] RK4 steps, its command held in between.
+trait Sampled {
+    fn every(&self) -> usize;
+    /// The controller's state (integrators and filter memory), for the closed-loop beat map.
+    fn state(&self) -> Vec<f64>;
+    fn set_state(&mut self, s: &[f64]);
+    /// Takes in the mean of the plant state over the interval that just ended.
+    fn absorb(&mut self, interval_mean: &State);
+    /// The command to hold from now, given the plant state now; also whether it was clamped.
+    fn update(&mut self, x: &State) -> (Controls, bool);
+}
+
+fn clamp(u_star: &Controls, du: &[f64; 3], limits: &ControlLimits) -> (Controls, bool) {
+    let mut clamped = false;
+    let u = std::array::from_fn(|i| {
+        let v = u_star[i] + du[i];
+        let c = v.clamp(limits.lower[i], limits.upper[i]);
+        clamped |= c != v;
+        c
+    });
+    (u, clamped)
+}
+
+struct BeatMapLaw<'a> {
+    servo: &'a BeatServo,
+    limits: ControlLimits,
+    r: [f64; 3],
+    z: [f64; 3],
+    clamped: bool,
+}
+
+impl Sampled for BeatMapLaw<'_> {
+    fn every(&self) -> usize {
+        self.servo.map.steps_per_beat
+    }
+    fn state(&self) -> Vec<f64> {
+        self.z.to_vec()
+    }
+    fn set_state(&mut self, s: &[f64]) {
+        self.z.copy_from_slice(&s[..3]);
+    }
+    fn absorb(&mut self, m: &State) {
+        let map = &self.servo.map;
+        if !self.clamped {
+            for i in 0..3 {
+                self.z[i] += map.period * (self.r[i] - (m[i] - map.mean[i]));
+            }
+        }
+    }
+    fn update(&mut self, x: &State) -> (Controls, bool) {
+        let map = &self.servo.map;
+        let dx: State = std::array::from_fn(|i| x[i] - map.start[i]);
+        let (u, c) = clamp(&map.controls, &self.servo.control(&dx, &self.z), &self.limits);
+        self.clamped = c;
+        (u, c)
+    }
+}
+
+struct BeatMeanLaw<'a> {
+    servo: &'a ServoDesign,
+    limits: ControlLimits,
+    r: [f64; 3],
+    every: usize,
+    /// Sampling interval (s).
+    dt: f64,
+    /// Prediction horizon: the mean delay of the window (s).
+    delay: f64,
+    /// The window's output on the exact hover orbit.
+    hover_mean: State,
+    z: [f64; 3],
+    /// Last `M` state samples and commands, oldest first.
+    xs: Vec<State>,
+    us: Vec<Controls>,
+    clamped: bool,
+}
+
+impl Sampled for BeatMeanLaw<'_> {
+    fn every(&self) -> usize {
+        self.every
+    }
+    fn state(&self) -> Vec<f64> {
+        let mut s = self.z.to_vec();
+        self.xs.iter().for_each(|x| s.extend_from_slice(x));
+        self.us.iter().for_each(|u| s.extend_from_slice(u));
+        s
+    }
+    fn set_state(&mut self, s: &[f64]) {
+        let m = self.xs.len();
+        self.z.copy_from_slice(&s[..3]);
+        for k in 0..m {
+            self.xs[k].copy_from_slice(&s[3 + 4 * k..7 + 4 * k]);
+            self.us[k].copy_from_slice(&s[3 + 4 * m + 3 * k..6 + 4 * m + 3 * k]);
+        }
+    }
+    fn absorb(&mut self, _: &State) {}
+    fn update(&mut self, x: &State) -> (Controls, bool) {
+        let op = &self.servo.plant.operating_point;
+        self.xs.rotate_left(1);
+        *self.xs.last_mut().expect("M >= 1") = *x;
+        let m = self.xs.len() as f64;
+        let dx: State = std::array::from_fn(|i| self.xs.iter().map(|v| v[i]).sum::<f64>() / m - self.hover_mean[i]);
+        let du: Controls = std::array::from_fn(|i| self.us.iter().map(|v| v[i]).sum::<f64>() / m - op.controls[i]);
+        let rate = self.servo.plant.rhs(&dx, &du);
+        let xh: State = std::array::from_fn(|i| dx[i] + self.delay * rate[i]);
+        if !self.clamped {
+            for i in 0..3 {
+                self.z[i] += self.dt * (self.r[i] - xh[i]);
+            }
+        }
+        let (u, c) = clamp(&op.controls, &self.servo.control(&xh, &self.z), &self.limits);
+        self.clamped = c;
+        self.us.rotate_left(1);
+        *self.us.last_mut().expect("M >= 1") = u;
+        (u, c)
+    }
+}
+
+/// Samples of the beat-mean window: the largest divisor of `steps_per_beat` up to [`BEAT_MEAN_SAMPLES`].
+fn beat_mean_samples(steps_per_beat: usize) -> usize {
+    (1..=BEAT_MEAN_SAMPLES).rev().find(|m| steps_per_beat % m == 0).unwrap_or(1)
+}
+
+/// The orbit's states at the `m` sampling phases of the last beat before `t = 0`, oldest first (the
+/// window's memory when the vehicle has hovered forever).
+fn orbit_window(plant: &Plant, h: &ExactHover, steps_per_beat: usize, m: usize) -> Vec<State> {
+    let per = steps_per_beat / m;
+    let dt = plant.period() / steps_per_beat as f64;
+    let mut x = h.map.start;
+    let mut out = Vec::with_capacity(m);
+    for k in 0..steps_per_beat {
+        if k % per == 0 && k > 0 {
+            out.push(x);
+        }
+        x = rk4_step(&|t, y| plant.rhs(t, y, &h.controls), k as f64 * dt, &x, dt);
+    }
+    out.push(x); // phase 0 of the next beat closes the window; the first update replaces the oldest.
+    out.rotate_right(1);
+    out
+}
+
+fn beat_mean_law<'a>(
+    plant: &Plant,
+    c: &'a HoverController,
+    limits: ControlLimits,
+    r: [f64; 3],
+    steps_per_beat: usize,
+) -> BeatMeanLaw<'a> {
+    let m = beat_mean_samples(steps_per_beat);
+    let xs = orbit_window(plant, &c.hover, steps_per_beat, m);
+    let hover_mean: State = std::array::from_fn(|i| xs.iter().map(|v| v[i]).sum::<f64>() / m as f64);
+    let period = plant.period();
+    BeatMeanLaw {
+        servo: &c.continuous,
+        limits,
+        r,
+        every: steps_per_beat / m,
+        dt: period / m as f64,
+        delay: (m as f64 - 1.0) * period / (2.0 * m as f64),
+        hover_mean,
+        z: [0.0; 3],
+        xs,
+        us: vec![c.hover.controls; m],
+        clamped: false,
+    }
+}
+
+/// Checks the run settings; returns the number of RK4 steps.
+fn validate(s: &Flight, period: f64) -> Result<usize> {
+    let mut sc = s.scenario([0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0]);
+    sc.start = None;
+    crate::scenario::validate(&sc, period)
+}
+
+fn bounded(x: &State, theta: f64) -> bool {
+    x.iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l)
+        && (x[2] - theta).abs() <= std::f64::consts::FRAC_PI_2
+}
+
+/// The run of a sampled controller on the time-periodic `plant` from `x0`, `n` RK4 steps.
+fn run_sampled(
+    plant: &Plant,
+    law: &mut dyn Sampled,
+    op: &Trim,
+    x0: &State,
+    s: &Flight,
+    n: usize,
+) -> ClosedLoopRun {
+    let h = plant.period() / s.steps_per_beat as f64;
+    let every = law.every();
+    let mut x = *x0;
+    let mut samples = Vec::with_capacity(n / s.decimate + 2);
+    let mut sat = [Saturation::default(); 3];
+    let mut sum = [0.0; 4];
+    let mut u = op.controls;
+    let sample = |t: f64, x: &State, u: &Controls| ClosedLoopSample {
+        t,
+        x: std::array::from_fn(|i| x[i] - op.state[i]),
+        u: std::array::from_fn(|i| u[i] - op.controls[i]),
+        r: s.references,
+    };
+    let mut diverged = None;
+    for k in 0..n {
+        if k % every == 0 {
+            (u, _) = law.update(&x);
+        }
+        if k == 0 {
+            samples.push(sample(0.0, &x, &u));
+        }
+        let next = rk4_step(&|t, y| plant.rhs(t, y, &u), k as f64 * h, &x, h);
+        let t1 = (k + 1) as f64 * h;
+        if !bounded(&next, op.state[2]) {
+            diverged = Some(Error::Diverged { time: t1, state: next.to_vec() });
+            break;
+        }
+        for i in 0..4 {
+            sum[i] += 0.5 * (x[i] + next[i]);
+        }
+        x = next;
+        if (k + 1) % every == 0 {
+            law.absorb(&sum.map(|v| v / every as f64));
+            sum = [0.0; 4];
+        }
+        for i in 0..3 {
+            if u[i] <= s.limits.lower[i] || u[i] >= s.limits.upper[i] {
+                sat[i].first.get_or_insert(k as f64 * h);
+                sat[i].duration += h;
+            }
+        }
+        if (k + 1) % s.decimate == 0 || k + 1 == n {
+            samples.push(sample(t1, &x, &u));
+        }
+    }
+    ClosedLoopRun { fidelity: Fidelity::Periodic, samples, diverged, saturation: sat }
+}
+
+/// Flies `controller` on the time-periodic `plant` (which may be another model than the controller's),
+/// starting on the plant's own exact hover orbit (`start`, usually `beatmap::hover(plant).map.start`),
+/// with the step `s.references`. Samples are deviations from the controller's operating point.
+pub fn fly(plant: &Plant, controller: &HoverController, start: &State, s: &Flight) -> Result<ClosedLoopRun> {
+    crate::dynamics::validate_state(start)?;
+    let n = validate(s, plant.period())?;
+    if controller.hover.map.steps_per_beat != s.steps_per_beat {
+        return Err(Error::BadSetting {
+            name: "steps_per_beat",
+            value: s.steps_per_beat as f64,
+            expected: "must equal the steps per beat the controller's exact hover was computed with",
+        });
+    }
+    let op = controller.operating_point();
+    match controller.feedback {
+        Feedback::Continuous => {
+            let avg = Averaged::first(plant.clone());
+            run_closed_loop(Fidelity::Periodic, &avg, &controller.continuous.plant, &controller.continuous, &s.scenario(*start))
+        }
+        Feedback::BeatMap => {
+            let mut law = BeatMapLaw { servo: &controller.beat, limits: s.limits, r: s.references, z: [0.0; 3], clamped: false };
+            Ok(run_sampled(plant, &mut law, &op, start, s, n))
+        }
+        Feedback::BeatMean => {
+            let mut law = beat_mean_law(plant, controller, s.limits, s.references, s.steps_per_beat);
+            Ok(run_sampled(plant, &mut law, &op, start, s, n))
+        }
+    }
+}
+
+/// The closed loop's Floquet multipliers at hover.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClosedLoopFloquet {
+    /// Feedback kind.
+    pub feedback: Feedback,
+    /// Dimension of the closed-loop beat map (plant, integrators, filter memory).
+    pub dimension: usize,
+    /// Multipliers `(re, im)`, largest modulus first.
+    pub multipliers: Vec<(f64, f64)>,
+    /// Largest modulus: below 1 the periodic closed loop is asymptotically stable.
+    pub spectral_radius: f64,
+    /// The dominant exponents `ln μ / T` (at most 8), sorted as poles.
+    pub exponents: Vec<Pole>,
+}
+
+/// Floquet multipliers of the periodic closed loop of `controller` flying its own design plant at the
+/// exact hover: the eigenvalues of the Jacobian of the closed-loop beat map (plant state at mid-downstroke
+/// plus every controller state), by central differences of one simulated beat with no command limits.
+pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Result<ClosedLoopFloquet> {
+    let n = controller.hover.map.steps_per_beat;
+    let period = plant.period();
+    let x0 = controller.hover.map.start;
+    let wide = ControlLimits { lower: [-10.0; 3], upper: [10.0; 3] };
+    let flight = Flight { references: [0.0; 3], duration: period, steps_per_beat: n, decimate: n, limits: wide };
+    // The beat map on the stacked state [x; controller state].
+    let map: Box<dyn Fn(&[f64]) -> Result<Vec<f64>>> = match controller.feedback {
+        Feedback::Continuous => {
+            let avg = Averaged::first(plant.clone());
+            let servo = &controller.continuous;
+            Box::new(move |v: &[f64]| {
+                let x: [f64; 7] = std::array::from_fn(|i| v[i]);
+                crate::scenario::closed_loop_beat(&avg, servo, &wide, &x, n).map(|y| y.to_vec())
+            })
+        }
+        Feedback::BeatMap => {
+            let servo = &controller.beat;
+            Box::new(move |v: &[f64]| {
+                let mut law = BeatMapLaw { servo, limits: wide, r: [0.0; 3], z: [0.0; 3], clamped: false };
+                law.set_state(&v[4..]);
+                beat_of(plant, &mut law, v, &flight)
+            })
+        }
+        Feedback::BeatMean => {
+            Box::new(move |v: &[f64]| {
+                let mut law = beat_mean_law(plant, controller, wide, [0.0; 3], n);
+                law.set_state(&v[4..]);
+                beat_of(plant, &mut law, v, &flight)
+            })
+        }
+    };
+    let rest: Vec<f64> = match controller.feedback {
+        Feedback::Continuous => vec![0.0; 3],
+        Feedback::BeatMap => vec![0.0; 3],
+        Feedback::BeatMean => beat_mean_law(plant, controller, wide, [0.0; 3], n).state(),
+    };
+    let mut v0: Vec<f64> = x0.to_vec();
+    v0.extend_from_slice(&rest);
+    let dim = v0.len();
+    let mut jac = DMatrix::<f64>::zeros(dim, dim);
+    for j in 0..dim {
+        let d = 1e-6 * (1.0 + v0[j].abs());
+        let (mut vp, mut vm) = (v0.clone(), v0.clone());
+        vp[j] += d;
+        vm[j] -= d;
+        let (fp, fm) = (map(&vp)?, map(&vm)?);
+        for i in 0..dim {
+            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * d);
+        }
+    }
+    let mut multipliers: Vec<(f64, f64)> = jac.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+    multipliers.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)).then(b.1.total_cmp(&a.1)));
+    let spectral_radius = multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
+    let mut exponents: Vec<Pole> = multipliers
+        .iter()
+        .take(8)
+        .map(|&(re, im)| Pole::new(re.hypot(im).ln() / period, im.atan2(re) / period))
+        .collect();
+    crate::linearize::sort_poles(&mut exponents);
+    Ok(ClosedLoopFloquet { feedback: controller.feedback, dimension: dim, multipliers, spectral_radius, exponents })
+}
+
+/// One beat of a sampled controller from the stacked state `v = [x; controller state]`.
+fn beat_of(plant: &Plant, law: &mut dyn Sampled, v: &[f64], s: &Flight) -> Result<Vec<f64>> {
+    let x0: State = std::array::from_fn(|i| v[i]);
+    let op = Trim { state: [0.0, 0.0, x0[2], 0.0], controls: [0.0; 3], residual: 0.0, iterations: 0 };
+    let run = run_sampled(plant, law, &op, &x0, s, s.steps_per_beat);
+    if let Some(e) = run.diverged {
+        return Err(e);
+    }
+    let last = run.samples.last().ok_or(Error::Numerical("empty beat"))?;
+    let mut out: Vec<f64> = (0..4).map(|i| last.x[i] + op.state[i]).collect();
+    out.extend(law.state());
+    Ok(out)
+}
