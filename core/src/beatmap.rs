@@ -151,7 +151,7 @@ fn check_steps(steps_per_beat: usize) -> Result<()> {
     Ok(())
 }
 
-/// Hover on the exact periodic orbit of the time-periodic model.
+/// Hover (or another steady beat-mean motion) on an exact periodic orbit of the time-periodic model.
 #[derive(Debug, Clone, Serialize)]
 pub struct ExactHover {
     /// Stroke controls `[φ₀, α_m, α₀]` (rad) whose orbit hovers.
@@ -198,16 +198,20 @@ pub fn orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) 
     // Chord iterations: the monodromy of the first iterate serves every step (the orbit moves little
     // from a warm start), and the map is linearised once more where the orbit closes.
     let mut lu = None;
+    let mut last = f64::INFINITY;
     for _ in 0..ORBIT_ITERATIONS {
         let (end, _) = beat(plant, c, &x, steps_per_beat)?;
         let r = nalgebra::Vector4::from_fn(|i, _| end[i] - x[i]);
-        if r.norm() < ORBIT_TOLERANCE {
+        let norm = r.norm();
+        if norm < ORBIT_TOLERANCE {
             return BeatMap::about(plant, &x, c, steps_per_beat);
         }
-        if lu.is_none() {
+        // A chord step that did not at least halve the residual: linearise afresh (Newton).
+        if lu.is_none() || norm > 0.5 * last {
             let map = BeatMap::about(plant, &x, c, steps_per_beat)?;
             lu = Some((map.phi - Matrix4::identity()).lu());
         }
+        last = norm;
         let d = lu
             .as_ref()
             .and_then(|lu| lu.solve(&(-r)))
@@ -231,11 +235,23 @@ const ORBIT_TOLERANCE: f64 = 1e-12;
 /// and the solver stops with [`Error::NoHoverOrbit`] naming it, as it does when an iterate leaves the
 /// stroke's domain.
 pub fn exact_hover(plant: &Plant, start: &Controls, guess: &State, theta: f64, steps_per_beat: usize) -> Result<ExactHover> {
+    exact_trim(plant, start, guess, [0.0, 0.0, theta], steps_per_beat)
+}
+
+/// [`exact_hover`] for any beat-mean target `[ū, w̄, θ̄]`: steady climb (`ū > 0`), descent, or level
+/// horizontal flight (`w̄ ≠ 0`) on an exact periodic orbit.
+pub fn exact_trim(
+    plant: &Plant,
+    start: &Controls,
+    guess: &State,
+    target: [f64; 3],
+    steps_per_beat: usize,
+) -> Result<ExactHover> {
     let wing_mass = plant.params().vehicle.wing_mass;
     check_hover_controls(start, wing_mass)?;
     let solve = |c: &Controls, x: &State| -> Result<(BeatMap, f64, [f64; 3])> {
         let map = orbit(plant, c, x, steps_per_beat).map_err(|e| no_orbit(e, c, wing_mass))?;
-        let r = [map.mean[0], map.mean[1], map.mean[2] - theta];
+        let r = [map.mean[0] - target[0], map.mean[1] - target[1], map.mean[2] - target[2]];
         Ok((map, r.iter().map(|v| v * v).sum::<f64>().sqrt(), r))
     };
     let mut c = *start;
@@ -279,7 +295,7 @@ pub fn exact_hover(plant: &Plant, start: &Controls, guess: &State, theta: f64, s
                 control: CONTROL_NAMES[pushed],
                 value_deg: c[pushed].to_degrees(),
                 wing_mass,
-                reason: "more of it no longer reduces the beat-mean imbalance (its authority peaks before hover)",
+                reason: "more of it no longer reduces the beat-mean imbalance (its authority peaks short of the target)",
             });
         }
     }

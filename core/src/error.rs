@@ -92,7 +92,7 @@ pub enum Error {
     /// No periodic orbit of the time-periodic model hovers: the hover controls would leave the stroke's
     /// domain.
     #[error(
-        "no hover orbit exists for this vehicle (wing_mass = {wing_mass} kg): `{control}` at {value_deg:.2} deg: {reason}"
+        "no periodic orbit with the requested beat mean (hover, or the steady climb or forward flight asked for) exists for this vehicle (wing_mass = {wing_mass} kg): `{control}` at {value_deg:.2} deg: {reason}"
     )]
     NoHoverOrbit {
         /// The control that ran out of its range (`phi_0`, `alpha_m`, `alpha_0`).

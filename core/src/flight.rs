@@ -23,6 +23,7 @@ use crate::averaging::Averaged;
 use crate::beatmap::{self, ExactHover};
 use crate::control::{design_beat_servo, design_servo, BeatServo, ServoDesign, Weights};
 use crate::dynamics::{Plant, State};
+use crate::envelope::LiftPeak;
 use crate::error::{Error, Result};
 use crate::linearize::{linearize, Pole, StateSpace};
 use crate::params::Controls;
@@ -92,9 +93,30 @@ pub struct HoverController {
     pub continuous: ServoDesign,
     /// The discrete servo on the beat map; used by [`Feedback::BeatMap`].
     pub beat: BeatServo,
+    /// The lift peak of the design model ([`crate::envelope::lift_peak`]).
+    pub lift_peak: LiftPeak,
+    /// The command limits this controller respects: [`ControlLimits::default`] with the upper `α_m`
+    /// limit at the lift peak, so that a climb command beyond the envelope saturates at the fastest climb
+    /// instead of losing lift.
+    pub limits: ControlLimits,
 }
 
 impl HoverController {
+    /// The same exact hover and limits with the servos designed anew with `w`, and `feedback`.
+    pub fn redesign(&self, w: &Weights, feedback: Feedback) -> Result<Self> {
+        Ok(HoverController {
+            feedback,
+            continuous: design_servo(&self.continuous.plant, w)?,
+            beat: design_beat_servo(&self.hover.map, w)?,
+            ..self.clone()
+        })
+    }
+
+    /// The same design with another feedback kind.
+    pub fn with_feedback(&self, feedback: Feedback) -> Self {
+        HoverController { feedback, ..self.clone() }
+    }
+
     /// The operating point: beat-mean hover state and trim controls.
     pub fn operating_point(&self) -> Trim {
         self.continuous.plant.operating_point
@@ -119,7 +141,10 @@ pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_be
     lin.operating_point = hover_trim(&hover);
     let continuous = design_servo(&lin, w)?;
     let beat = design_beat_servo(&hover.map, w)?;
-    Ok(HoverController { feedback, hover, continuous, beat })
+    let lift_peak = crate::envelope::lift_peak(plant, &hover)?;
+    let mut limits = ControlLimits::default();
+    limits.upper[1] = limits.upper[1].min(lift_peak.alpha_m);
+    Ok(HoverController { feedback, hover, continuous, beat, lift_peak, limits })
 }
 
 /// One run's settings.
@@ -405,6 +430,13 @@ pub fn fly(plant: &Plant, controller: &HoverController, start: &State, s: &Fligh
         });
     }
     let op = controller.operating_point();
+    let s = &Flight {
+        limits: ControlLimits {
+            lower: std::array::from_fn(|i| s.limits.lower[i].max(controller.limits.lower[i])),
+            upper: std::array::from_fn(|i| s.limits.upper[i].min(controller.limits.upper[i])),
+        },
+        ..*s
+    };
     match controller.feedback {
         Feedback::Continuous => {
             let avg = Averaged::first(plant.clone());

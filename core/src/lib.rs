@@ -26,6 +26,7 @@ pub mod beatmap;
 pub mod control;
 pub mod dynamics;
 mod error;
+pub mod envelope;
 pub mod flight;
 pub mod floquet;
 pub mod frames;

@@ -12,6 +12,7 @@ use crate::control::design::match_crossover;
 use crate::control::loops::{input_crossover, output_bandwidth};
 use crate::control::{design_servo, ServoDesign, Weights};
 use crate::dynamics::{Model, Plant};
+use crate::flight::{closed_loop_floquet, design_hover, Feedback};
 use crate::error::Result;
 use crate::linearize::{linearize, StateSpace};
 use crate::params::Params;
@@ -222,4 +223,83 @@ pub fn max_periodic_crossover(params: Params, model: Model, crossovers: &[f64]) 
         best = Some((input_crossover(&d).unwrap_or(wc), output_bandwidth(&d)));
     }
     Ok(best)
+}
+
+/// One design of the Floquet bandwidth study.
+#[derive(Debug, Clone, Serialize)]
+pub struct FloquetPoint {
+    /// Input crossover of the continuous design on the averaged model (rad/s).
+    pub input_crossover: f64,
+    /// `−3 dB` bandwidth of its `T_o` (rad/s).
+    pub output_bandwidth: Option<f64>,
+    /// Largest real part of the averaged closed loop's poles (1/s): negative, the averaged loop is stable.
+    pub averaged_max_real: f64,
+    /// Largest closed-loop Floquet multiplier modulus per feedback kind, in [`Feedback::ALL`] order
+    /// (`None`: the closed-loop beat map could not be evaluated, the loop diverges within one beat).
+    pub spectral_radius: [Option<f64>; 3],
+}
+
+/// The exact answer to "how high may the bandwidth be for averaging to stay valid".
+#[derive(Debug, Clone, Serialize)]
+pub struct FloquetBandwidth {
+    /// Model flown and designed on.
+    pub model: Model,
+    /// Flapping frequency ω (rad/s).
+    pub flapping_frequency: f64,
+    /// Designs with rising crossover.
+    pub points: Vec<FloquetPoint>,
+    /// Per feedback kind, the largest input crossover (rad/s) whose periodic closed loop is stable,
+    /// below the first one that is not (`None`: not even the first).
+    pub max_stable_crossover: [Option<f64>; 3],
+    /// The `T_o` bandwidth of that design (rad/s).
+    pub max_stable_bandwidth: [Option<f64>; 3],
+}
+
+/// Designs of rising input crossover (the default weights with `R` scaled, matched on the averaged
+/// linearisation), each with the closed-loop Floquet multipliers of the three feedback kinds at the exact
+/// hover of the time-periodic model (the same weights for the beat-map design).
+pub fn floquet_bandwidth(
+    params: Params,
+    model: Model,
+    crossovers: &[f64],
+    steps_per_beat: usize,
+    progress: &mut dyn FnMut(&str),
+) -> Result<FloquetBandwidth> {
+    let plant = Plant::new(params, model)?;
+    let base = design_hover(&plant, &Weights::default(), Feedback::BeatMap, steps_per_beat)?;
+    let averaged = flown(params, model)?;
+    let mut points = Vec::new();
+    for &wc in crossovers {
+        progress(&format!("input crossover {wc:.0} rad/s"));
+        let Ok(d) = match_crossover(&averaged.linear, &Weights::default(), wc) else { continue };
+        let mut radius = [None; 3];
+        for (k, fb) in Feedback::ALL.iter().enumerate() {
+            let c = base.redesign(&d.weights, *fb)?;
+            radius[k] = closed_loop_floquet(&plant, &c).ok().map(|f| f.spectral_radius);
+        }
+        points.push(FloquetPoint {
+            input_crossover: input_crossover(&d).unwrap_or(wc),
+            output_bandwidth: output_bandwidth(&d),
+            averaged_max_real: d.closed_loop_poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max),
+            spectral_radius: radius,
+        });
+    }
+    let mut max_stable_crossover = [None; 3];
+    let mut max_stable_bandwidth = [None; 3];
+    for k in 0..3 {
+        for p in &points {
+            if !matches!(p.spectral_radius[k], Some(r) if r < 1.0) {
+                break;
+            }
+            max_stable_crossover[k] = Some(p.input_crossover);
+            max_stable_bandwidth[k] = p.output_bandwidth;
+        }
+    }
+    Ok(FloquetBandwidth {
+        model,
+        flapping_frequency: params.stroke.omega(),
+        points,
+        max_stable_crossover,
+        max_stable_bandwidth,
+    })
 }

@@ -145,6 +145,19 @@ pub struct ClosedLoopRun {
 }
 
 impl ClosedLoopRun {
+    /// Mean of each state deviation over the last `beats` whole wing beats of period `period` (the
+    /// samples of equally spaced phases, so the wing-beat ripple cancels); `None` if the run is shorter.
+    pub fn final_beat_mean(&self, period: f64, beats: usize) -> Option<[f64; 4]> {
+        let end = self.samples.last()?.t;
+        let from = end - beats as f64 * period;
+        if from < 0.0 || self.samples.len() < 2 {
+            return None;
+        }
+        let dt = self.samples[1].t - self.samples[0].t;
+        let tail: Vec<_> = self.samples.iter().filter(|s| s.t > from + 0.5 * dt).collect();
+        Some(std::array::from_fn(|i| tail.iter().map(|s| s.x[i]).sum::<f64>() / tail.len() as f64))
+    }
+
     /// Mean of each state deviation over the last `window` seconds (a wing-beat multiple smooths the ripple).
     pub fn final_mean(&self, window: f64) -> Option<[f64; 4]> {
         let end = self.samples.last()?.t;
