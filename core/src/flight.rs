@@ -11,8 +11,9 @@
 //!   from `M` samples per beat at equally spaced phases (a digital controller at `M/T`; the mean of `M`
 //!   equally spaced samples cancels harmonics 1…M−1 of the ripple exactly, and at hover its output is
 //!   constant). Its delay, `(M−1)T/(2M)`, is accounted for by predicting the state that far ahead with the
-//!   design model, `x̂ = x̄ + τ (A δx̄ + B δū)` with `ū` the same mean of the applied commands. Commands are
-//!   held between samples; integrators advance by forward Euler.
+//!   design model, `x̂ = x̄ + τ (A δx̄ + B δū)` with `ū` the same mean of the applied commands; the state
+//!   feedback acts on `x̂`, the integrators on the measured `x̄` (so a model mismatch cannot bias the
+//!   tracking). Commands are held between samples; integrators advance by forward Euler.
 //! - [`Feedback::BeatMap`]: the discrete LQ servo on the beat-to-beat map ([`BeatServo`]): the state
 //!   sampled once per beat at mid-downstroke, the commands updated once per beat and held over it, the
 //!   integrators fed the measured beat means.
@@ -95,6 +96,9 @@ pub struct HoverController {
     pub beat: BeatServo,
     /// The lift peak of the design model ([`crate::envelope::lift_peak`]).
     pub lift_peak: LiftPeak,
+    /// The design orbit's states at the beat-mean feedback's sampling phases over one beat, oldest first
+    /// (its memory when the vehicle has hovered forever).
+    pub window: Vec<State>,
     /// The command limits this controller respects: [`ControlLimits::default`] with the upper `α_m`
     /// limit at the lift peak, so that a climb command beyond the envelope saturates at the fastest climb
     /// instead of losing lift.
@@ -144,7 +148,8 @@ pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_be
     let lift_peak = crate::envelope::lift_peak(plant, &hover)?;
     let mut limits = ControlLimits::default();
     limits.upper[1] = limits.upper[1].min(lift_peak.alpha_m);
-    Ok(HoverController { feedback, hover, continuous, beat, lift_peak, limits })
+    let window = orbit_window(plant, &hover, steps_per_beat, beat_mean_samples(steps_per_beat));
+    Ok(HoverController { feedback, hover, continuous, beat, lift_peak, window, limits })
 }
 
 /// One run's settings.
@@ -285,9 +290,11 @@ impl Sampled for BeatMeanLaw<'_> {
         let du: Controls = std::array::from_fn(|i| self.us.iter().map(|v| v[i]).sum::<f64>() / m - op.controls[i]);
         let rate = self.servo.plant.rhs(&dx, &du);
         let xh: State = std::array::from_fn(|i| dx[i] + self.delay * rate[i]);
+        // The integrators see the measured mean, not the prediction: with a model mismatch the prediction
+        // carries a steady bias, and integrating it would track that bias instead of the command.
         if !self.clamped {
             for i in 0..3 {
-                self.z[i] += self.dt * (self.r[i] - xh[i]);
+                self.z[i] += self.dt * (self.r[i] - dx[i]);
             }
         }
         let (u, c) = clamp(&op.controls, &self.servo.control(&xh, &self.z), &self.limits);
@@ -321,17 +328,12 @@ fn orbit_window(plant: &Plant, h: &ExactHover, steps_per_beat: usize, m: usize) 
     out
 }
 
-fn beat_mean_law<'a>(
-    plant: &Plant,
-    c: &'a HoverController,
-    limits: ControlLimits,
-    r: [f64; 3],
-    steps_per_beat: usize,
-) -> BeatMeanLaw<'a> {
-    let m = beat_mean_samples(steps_per_beat);
-    let xs = orbit_window(plant, &c.hover, steps_per_beat, m);
+fn beat_mean_law<'a>(c: &'a HoverController, limits: ControlLimits, r: [f64; 3]) -> BeatMeanLaw<'a> {
+    let steps_per_beat = c.hover.map.steps_per_beat;
+    let m = c.window.len();
+    let xs = c.window.clone();
+    let period = c.hover.map.period;
     let hover_mean: State = std::array::from_fn(|i| xs.iter().map(|v| v[i]).sum::<f64>() / m as f64);
-    let period = plant.period();
     BeatMeanLaw {
         servo: &c.continuous,
         limits,
@@ -447,11 +449,14 @@ pub fn fly(plant: &Plant, controller: &HoverController, start: &State, s: &Fligh
             Ok(run_sampled(plant, &mut law, &op, start, s, n))
         }
         Feedback::BeatMean => {
-            let mut law = beat_mean_law(plant, controller, s.limits, s.references, s.steps_per_beat);
+            let mut law = beat_mean_law(controller, s.limits, s.references);
             Ok(run_sampled(plant, &mut law, &op, start, s, n))
         }
     }
 }
+
+/// A closed-loop beat map on the stacked state.
+type BeatFn<'a> = dyn Fn(&[f64]) -> Result<Vec<f64>> + 'a;
 
 /// The closed loop's Floquet multipliers at hover.
 #[derive(Debug, Clone, Serialize)]
@@ -466,11 +471,14 @@ pub struct ClosedLoopFloquet {
     pub spectral_radius: f64,
     /// The dominant exponents `ln μ / T` (at most 8), sorted as poles.
     pub exponents: Vec<Pole>,
+    /// Plant state at mid-downstroke on the closed-loop periodic orbit.
+    pub orbit_start: State,
 }
 
-/// Floquet multipliers of the periodic closed loop of `controller` flying its own design plant at the
-/// exact hover: the eigenvalues of the Jacobian of the closed-loop beat map (plant state at mid-downstroke
-/// plus every controller state), by central differences of one simulated beat with no command limits.
+/// Floquet multipliers of the periodic closed loop of `controller` flying its own design plant in hover:
+/// the eigenvalues of the Jacobian of the closed-loop beat map (plant state at mid-downstroke plus every
+/// controller state) at its fixed point, by central differences of one simulated beat with no command
+/// limits. Fails when the closed loop has no periodic orbit near the hover.
 pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Result<ClosedLoopFloquet> {
     let n = controller.hover.map.steps_per_beat;
     let period = plant.period();
@@ -478,7 +486,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     let wide = ControlLimits { lower: [-10.0; 3], upper: [10.0; 3] };
     let flight = Flight { references: [0.0; 3], duration: period, steps_per_beat: n, decimate: n, limits: wide };
     // The beat map on the stacked state [x; controller state].
-    let map: Box<dyn Fn(&[f64]) -> Result<Vec<f64>>> = match controller.feedback {
+    let map: Box<BeatFn> = match controller.feedback {
         Feedback::Continuous => {
             let avg = Averaged::first(plant.clone());
             let servo = &controller.continuous;
@@ -497,7 +505,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
         }
         Feedback::BeatMean => {
             Box::new(move |v: &[f64]| {
-                let mut law = beat_mean_law(plant, controller, wide, [0.0; 3], n);
+                let mut law = beat_mean_law(controller, wide, [0.0; 3]);
                 law.set_state(&v[4..]);
                 beat_of(plant, &mut law, v, &flight)
             })
@@ -506,21 +514,46 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     let rest: Vec<f64> = match controller.feedback {
         Feedback::Continuous => vec![0.0; 3],
         Feedback::BeatMap => vec![0.0; 3],
-        Feedback::BeatMean => beat_mean_law(plant, controller, wide, [0.0; 3], n).state(),
+        Feedback::BeatMean => beat_mean_law(controller, wide, [0.0; 3]).state(),
     };
-    let mut v0: Vec<f64> = x0.to_vec();
-    v0.extend_from_slice(&rest);
-    let dim = v0.len();
-    let mut jac = DMatrix::<f64>::zeros(dim, dim);
-    for j in 0..dim {
-        let d = 1e-6 * (1.0 + v0[j].abs());
-        let (mut vp, mut vm) = (v0.clone(), v0.clone());
-        vp[j] += d;
-        vm[j] -= d;
-        let (fp, fm) = (map(&vp)?, map(&vm)?);
-        for i in 0..dim {
-            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * d);
+    let mut v: Vec<f64> = x0.to_vec();
+    v.extend_from_slice(&rest);
+    let dim = v.len();
+    let jacobian = |v: &[f64]| -> Result<DMatrix<f64>> {
+        let mut jac = DMatrix::<f64>::zeros(dim, dim);
+        for j in 0..dim {
+            let d = 1e-6 * (1.0 + v[j].abs());
+            let (mut vp, mut vm) = (v.to_vec(), v.to_vec());
+            vp[j] += d;
+            vm[j] -= d;
+            let (fp, fm) = (map(&vp)?, map(&vm)?);
+            for i in 0..dim {
+                jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * d);
+            }
         }
+        Ok(jac)
+    };
+    // The closed-loop periodic orbit: for the sampled kinds the open-loop hover orbit with the controller
+    // at rest is one (the commands are then the hover controls); the continuous servo feeds the ripple
+    // back, so its closed-loop orbit is another, found here by Newton on the stacked beat map.
+    let mut jac = jacobian(&v)?;
+    let mut residual = f64::INFINITY;
+    for _ in 0..12 {
+        let fv = map(&v)?;
+        let g = DMatrix::from_iterator(dim, 1, fv.iter().zip(&v).map(|(a, b)| a - b));
+        residual = g.norm();
+        if residual < 1e-10 {
+            break;
+        }
+        let step = (&jac - DMatrix::<f64>::identity(dim, dim))
+            .lu()
+            .solve(&(-g))
+            .ok_or(Error::Numerical("closed-loop beat map has a multiplier at 1"))?;
+        v.iter_mut().zip(step.iter()).for_each(|(a, d)| *a += d);
+        jac = jacobian(&v)?;
+    }
+    if residual.is_nan() || residual >= 1e-8 {
+        return Err(Error::Numerical("no closed-loop periodic orbit near the hover"));
     }
     let mut multipliers: Vec<(f64, f64)> = jac.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
     multipliers.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)).then(b.1.total_cmp(&a.1)));
@@ -531,7 +564,14 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
         .map(|&(re, im)| Pole::new(re.hypot(im).ln() / period, im.atan2(re) / period))
         .collect();
     crate::linearize::sort_poles(&mut exponents);
-    Ok(ClosedLoopFloquet { feedback: controller.feedback, dimension: dim, multipliers, spectral_radius, exponents })
+    Ok(ClosedLoopFloquet {
+        feedback: controller.feedback,
+        dimension: dim,
+        multipliers,
+        spectral_radius,
+        exponents,
+        orbit_start: std::array::from_fn(|i| v[i]),
+    })
 }
 
 /// One beat of a sampled controller from the stacked state `v = [x; controller state]`.

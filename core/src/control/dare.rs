@@ -70,7 +70,7 @@ pub fn solve_dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
             reason: "A − BK is not Schur stable: (A, B) not stabilisable or (Q, A) not detectable".into(),
         });
     }
-    if !(res < 1e-8) {
+    if res.is_nan() || res >= 1e-8 {
         return Err(Error::NoStabilizingSolution { reason: format!("residual {res:.2e} too large") });
     }
     Ok(DareSolution { x, k, residual: res, closed_loop })
