@@ -186,18 +186,6 @@ impl Flight {
     }
 }
 
-/// A controller sampled every [`Sampled::every`] RK4 steps, its command held in between.
-trait Sampled {
-    fn every(&self) -> usize;
-    /// The controller's state (integrators and filter memory), for the closed-loop beat map.
-    fn state(&self) -> Vec<f64>;
-    fn set_state(&mut self, s: &[f64]);
-    /// Takes in the mean of the plant state over the interval that just ended.
-    fn absorb(&mut self, interval_mean: &State);
-    /// The command to hold from now, given the plant state now; also whether it was clamped.
-    fn update(&mut self, x: &State) -> (Controls, bool);
-}
-
 fn clamp(u_star: &Controls, du: &[f64; 3], limits: &ControlLimits) -> (Controls, bool) {
     let mut clamped = false;
     let u = std::array::from_fn(|i| {
@@ -209,46 +197,31 @@ fn clamp(u_star: &Controls, du: &[f64; 3], limits: &ControlLimits) -> (Controls,
     (u, clamped)
 }
 
-struct BeatMapLaw<'a> {
-    servo: &'a BeatServo,
-    limits: ControlLimits,
-    r: [f64; 3],
+/// The beat-map servo's memory: the integrators.
+#[derive(Debug, Clone)]
+struct BeatMapLaw {
+    servo: BeatServo,
     z: [f64; 3],
-    clamped: bool,
 }
 
-impl Sampled for BeatMapLaw<'_> {
-    fn every(&self) -> usize {
-        self.servo.map.steps_per_beat
-    }
-    fn state(&self) -> Vec<f64> {
-        self.z.to_vec()
-    }
-    fn set_state(&mut self, s: &[f64]) {
-        self.z.copy_from_slice(&s[..3]);
-    }
-    fn absorb(&mut self, m: &State) {
+impl BeatMapLaw {
+    fn absorb(&mut self, r: &[f64; 3], m: &State) {
         let map = &self.servo.map;
-        if !self.clamped {
-            for i in 0..3 {
-                self.z[i] += map.period * (self.r[i] - (m[i] - map.mean[i]));
-            }
+        for i in 0..3 {
+            self.z[i] += map.period * (r[i] - (m[i] - map.mean[i]));
         }
     }
-    fn update(&mut self, x: &State) -> (Controls, bool) {
+    fn update(&self, x: &State, limits: &ControlLimits) -> (Controls, bool) {
         let map = &self.servo.map;
         let dx: State = std::array::from_fn(|i| x[i] - map.start[i]);
-        let (u, c) = clamp(&map.controls, &self.servo.control(&dx, &self.z), &self.limits);
-        self.clamped = c;
-        (u, c)
+        clamp(&map.controls, &self.servo.control(&dx, &self.z), limits)
     }
 }
 
-struct BeatMeanLaw<'a> {
-    servo: &'a ServoDesign,
-    limits: ControlLimits,
-    r: [f64; 3],
-    every: usize,
+/// The beat-mean servo's memory: integrators and the last `M` samples of state and command.
+#[derive(Debug, Clone)]
+struct BeatMeanLaw {
+    servo: ServoDesign,
     /// Sampling interval (s).
     dt: f64,
     /// Prediction horizon: the mean delay of the window (s).
@@ -259,30 +232,26 @@ struct BeatMeanLaw<'a> {
     /// Last `M` state samples and commands, oldest first.
     xs: Vec<State>,
     us: Vec<Controls>,
-    clamped: bool,
 }
 
-impl Sampled for BeatMeanLaw<'_> {
-    fn every(&self) -> usize {
-        self.every
-    }
-    fn state(&self) -> Vec<f64> {
-        let mut s = self.z.to_vec();
-        self.xs.iter().for_each(|x| s.extend_from_slice(x));
-        self.us.iter().for_each(|u| s.extend_from_slice(u));
-        s
-    }
-    fn set_state(&mut self, s: &[f64]) {
-        let m = self.xs.len();
-        self.z.copy_from_slice(&s[..3]);
-        for k in 0..m {
-            self.xs[k].copy_from_slice(&s[3 + 4 * k..7 + 4 * k]);
-            self.us[k].copy_from_slice(&s[3 + 4 * m + 3 * k..6 + 4 * m + 3 * k]);
+impl BeatMeanLaw {
+    fn new(c: &HoverController) -> Self {
+        let m = c.window.len();
+        let period = c.hover.map.period;
+        let hover_mean: State = std::array::from_fn(|i| c.window.iter().map(|v| v[i]).sum::<f64>() / m as f64);
+        BeatMeanLaw {
+            servo: c.continuous.clone(),
+            dt: period / m as f64,
+            delay: (m as f64 - 1.0) * period / (2.0 * m as f64),
+            hover_mean,
+            z: [0.0; 3],
+            xs: c.window.clone(),
+            us: vec![c.hover.controls; m],
         }
     }
-    fn absorb(&mut self, _: &State) {}
-    fn update(&mut self, x: &State) -> (Controls, bool) {
-        let op = &self.servo.plant.operating_point;
+
+    fn update(&mut self, x: &State, r: &[f64; 3], integrate: bool, limits: &ControlLimits) -> (Controls, bool) {
+        let op = self.servo.plant.operating_point;
         self.xs.rotate_left(1);
         *self.xs.last_mut().expect("M >= 1") = *x;
         let m = self.xs.len() as f64;
@@ -292,16 +261,197 @@ impl Sampled for BeatMeanLaw<'_> {
         let xh: State = std::array::from_fn(|i| dx[i] + self.delay * rate[i]);
         // The integrators see the measured mean, not the prediction: with a model mismatch the prediction
         // carries a steady bias, and integrating it would track that bias instead of the command.
-        if !self.clamped {
+        if integrate {
             for i in 0..3 {
-                self.z[i] += self.dt * (self.r[i] - dx[i]);
+                self.z[i] += self.dt * (r[i] - dx[i]);
             }
         }
-        let (u, c) = clamp(&op.controls, &self.servo.control(&xh, &self.z), &self.limits);
-        self.clamped = c;
+        let (u, c) = clamp(&op.controls, &self.servo.control(&xh, &self.z), limits);
         self.us.rotate_left(1);
         *self.us.last_mut().expect("M >= 1") = u;
         (u, c)
+    }
+}
+
+#[derive(Debug, Clone)]
+enum Law {
+    BeatMap(BeatMapLaw),
+    BeatMean(BeatMeanLaw),
+}
+
+/// A beat-synchronous controller as a sampled system: it observes the plant state at RK4 grid points and
+/// holds its command between updates (every beat for [`Feedback::BeatMap`], `M` times per beat for
+/// [`Feedback::BeatMean`]). The one implementation of both laws, used by [`fly`], the closed-loop Floquet
+/// analysis, the service and the FMUs.
+#[derive(Debug, Clone)]
+pub struct Autopilot {
+    law: Law,
+    every: u64,
+    limits: ControlLimits,
+    references: [f64; 3],
+    /// Trapezoidal sum of the state since the last update, and the grid point last observed.
+    sum: State,
+    last: Option<(u64, State)>,
+    held: Controls,
+    clamped: bool,
+}
+
+impl Autopilot {
+    /// The sampled controller of `c` (which must not be [`Feedback::Continuous`]) with command limits
+    /// `limits` (intersected with the controller's own) and step references `references`.
+    pub fn new(c: &HoverController, limits: &ControlLimits, references: [f64; 3]) -> Result<Self> {
+        let n = c.hover.map.steps_per_beat as u64;
+        let (law, every) = match c.feedback {
+            Feedback::BeatMap => (Law::BeatMap(BeatMapLaw { servo: c.beat.clone(), z: [0.0; 3] }), n),
+            Feedback::BeatMean => (Law::BeatMean(BeatMeanLaw::new(c)), n / c.window.len() as u64),
+            Feedback::Continuous => {
+                return Err(Error::BadSetting {
+                    name: "feedback",
+                    value: f64::NAN,
+                    expected: "the continuous servo is not a sampled controller",
+                })
+            }
+        };
+        let limits = ControlLimits {
+            lower: std::array::from_fn(|i| limits.lower[i].max(c.limits.lower[i])),
+            upper: std::array::from_fn(|i| limits.upper[i].min(c.limits.upper[i])),
+        };
+        Ok(Autopilot {
+            law,
+            every,
+            limits,
+            references,
+            sum: [0.0; 4],
+            last: None,
+            held: c.hover.controls,
+            clamped: false,
+        })
+    }
+
+    /// RK4 grid steps between updates.
+    pub fn every(&self) -> u64 {
+        self.every
+    }
+
+    /// The step references `[u, w, θ]` (beat-mean deviations from hover).
+    pub fn set_references(&mut self, r: [f64; 3]) {
+        self.references = r;
+    }
+
+    /// The command limits in force.
+    pub fn limits(&self) -> &ControlLimits {
+        &self.limits
+    }
+
+    /// The plant state at grid point `k` (time `k h`); returns the command to hold from there and whether
+    /// it is clamped. Points must come in increasing order; at an update point (`k` a multiple of
+    /// [`Autopilot::every`]) the interval since the previous update is closed first (its trapezoidal
+    /// mean feeds the beat map's integrators), then the command recomputed. Observing every grid point
+    /// gives the exact trapezoidal mean; observing fewer (a co-simulation whose communication step is a
+    /// multiple of the grid step that divides the update interval) gives the trapezoid on those points.
+    pub fn observe(&mut self, k: u64, x: &State) -> (Controls, bool) {
+        self.close(k, x);
+        if k % self.every == 0 {
+            let (u, c) = match &mut self.law {
+                Law::BeatMap(l) => l.update(x, &self.limits),
+                Law::BeatMean(l) => l.update(x, &self.references, !self.clamped, &self.limits),
+            };
+            (self.held, self.clamped) = (u, c);
+        }
+        (self.held, self.clamped)
+    }
+
+    /// Adds grid point `k` to the open interval and, at an update point, closes it: its trapezoidal mean
+    /// advances the beat map's integrators (frozen while the command is clamped). No new command.
+    pub fn close(&mut self, k: u64, x: &State) {
+        if let Some((k0, x0)) = self.last {
+            let w = 0.5 * k.saturating_sub(k0) as f64;
+            for i in 0..4 {
+                self.sum[i] += w * (x0[i] + x[i]);
+            }
+        }
+        self.last = Some((k, *x));
+        if k % self.every == 0 && self.sum != [0.0; 4] {
+            let mean = self.sum.map(|v| v / self.every as f64);
+            if let (Law::BeatMap(l), false) = (&mut self.law, self.clamped) {
+                l.absorb(&self.references, &mean);
+            }
+            self.sum = [0.0; 4];
+        }
+    }
+
+    /// The memory that determines the future commands (integrators, filter window, the held command, the
+    /// interval sum), flattened; with [`Autopilot::set_state`] for saving and restoring and for the
+    /// closed-loop beat map. At an update point after the interval was closed, only the integrators and the
+    /// window matter: [`Autopilot::core_state`].
+    pub fn state(&self) -> Vec<f64> {
+        let mut s = self.core_state();
+        s.extend_from_slice(&self.sum);
+        s.extend_from_slice(&self.held);
+        s.push(f64::from(u8::from(self.clamped)));
+        match self.last {
+            Some((k, x)) => {
+                s.push(k as f64);
+                s.extend_from_slice(&x);
+            }
+            None => s.extend_from_slice(&[-1.0, 0.0, 0.0, 0.0, 0.0]),
+        }
+        s
+    }
+
+    /// Restores what [`Autopilot::state`] returned; `false` if the length does not match.
+    pub fn set_state(&mut self, s: &[f64]) -> bool {
+        let n = self.core_len();
+        if s.len() != n + 13 {
+            return false;
+        }
+        self.set_core_state(&s[..n]);
+        self.sum.copy_from_slice(&s[n..n + 4]);
+        self.held.copy_from_slice(&s[n + 4..n + 7]);
+        self.clamped = s[n + 7] != 0.0;
+        self.last = (s[n + 8] >= 0.0).then(|| (s[n + 8] as u64, std::array::from_fn(|i| s[n + 9 + i])));
+        true
+    }
+
+    /// Integrators and, for the beat-mean law, its window of states and commands.
+    pub fn core_state(&self) -> Vec<f64> {
+        match &self.law {
+            Law::BeatMap(l) => l.z.to_vec(),
+            Law::BeatMean(l) => {
+                let mut s = l.z.to_vec();
+                l.xs.iter().for_each(|x| s.extend_from_slice(x));
+                l.us.iter().for_each(|u| s.extend_from_slice(u));
+                s
+            }
+        }
+    }
+
+    fn core_len(&self) -> usize {
+        match &self.law {
+            Law::BeatMap(_) => 3,
+            Law::BeatMean(l) => 3 + 7 * l.xs.len(),
+        }
+    }
+
+    fn set_core_state(&mut self, s: &[f64]) {
+        match &mut self.law {
+            Law::BeatMap(l) => l.z.copy_from_slice(&s[..3]),
+            Law::BeatMean(l) => {
+                let m = l.xs.len();
+                l.z.copy_from_slice(&s[..3]);
+                for k in 0..m {
+                    l.xs[k].copy_from_slice(&s[3 + 4 * k..7 + 4 * k]);
+                    l.us[k].copy_from_slice(&s[3 + 4 * m + 3 * k..6 + 4 * m + 3 * k]);
+                }
+            }
+        }
+    }
+
+    /// Forgets the open interval (used when a beat map starts at an update point with the integrators
+    /// already advanced).
+    fn start_interval(&mut self) {
+        self.sum = [0.0; 4];
+        self.last = None;
     }
 }
 
@@ -328,27 +478,6 @@ fn orbit_window(plant: &Plant, h: &ExactHover, steps_per_beat: usize, m: usize) 
     out
 }
 
-fn beat_mean_law<'a>(c: &'a HoverController, limits: ControlLimits, r: [f64; 3]) -> BeatMeanLaw<'a> {
-    let steps_per_beat = c.hover.map.steps_per_beat;
-    let m = c.window.len();
-    let xs = c.window.clone();
-    let period = c.hover.map.period;
-    let hover_mean: State = std::array::from_fn(|i| xs.iter().map(|v| v[i]).sum::<f64>() / m as f64);
-    BeatMeanLaw {
-        servo: &c.continuous,
-        limits,
-        r,
-        every: steps_per_beat / m,
-        dt: period / m as f64,
-        delay: (m as f64 - 1.0) * period / (2.0 * m as f64),
-        hover_mean,
-        z: [0.0; 3],
-        xs,
-        us: vec![c.hover.controls; m],
-        clamped: false,
-    }
-}
-
 /// Checks the run settings; returns the number of RK4 steps.
 fn validate(s: &Flight, period: f64) -> Result<usize> {
     let mut sc = s.scenario([0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0]);
@@ -362,32 +491,21 @@ fn bounded(x: &State, theta: f64) -> bool {
 }
 
 /// The run of a sampled controller on the time-periodic `plant` from `x0`, `n` RK4 steps.
-fn run_sampled(
-    plant: &Plant,
-    law: &mut dyn Sampled,
-    op: &Trim,
-    x0: &State,
-    s: &Flight,
-    n: usize,
-) -> ClosedLoopRun {
+fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Flight, n: usize) -> ClosedLoopRun {
     let h = plant.period() / s.steps_per_beat as f64;
-    let every = law.every();
     let mut x = *x0;
     let mut samples = Vec::with_capacity(n / s.decimate + 2);
     let mut sat = [Saturation::default(); 3];
-    let mut sum = [0.0; 4];
-    let mut u = op.controls;
     let sample = |t: f64, x: &State, u: &Controls| ClosedLoopSample {
         t,
         x: std::array::from_fn(|i| x[i] - op.state[i]),
         u: std::array::from_fn(|i| u[i] - op.controls[i]),
         r: s.references,
     };
+    let limits = *ap.limits();
     let mut diverged = None;
     for k in 0..n {
-        if k % every == 0 {
-            (u, _) = law.update(&x);
-        }
+        let (u, _) = ap.observe(k as u64, &x);
         if k == 0 {
             samples.push(sample(0.0, &x, &u));
         }
@@ -397,16 +515,9 @@ fn run_sampled(
             diverged = Some(Error::Diverged { time: t1, state: next.to_vec() });
             break;
         }
-        for i in 0..4 {
-            sum[i] += 0.5 * (x[i] + next[i]);
-        }
         x = next;
-        if (k + 1) % every == 0 {
-            law.absorb(&sum.map(|v| v / every as f64));
-            sum = [0.0; 4];
-        }
         for i in 0..3 {
-            if u[i] <= s.limits.lower[i] || u[i] >= s.limits.upper[i] {
+            if u[i] <= limits.lower[i] || u[i] >= limits.upper[i] {
                 sat[i].first.get_or_insert(k as f64 * h);
                 sat[i].duration += h;
             }
@@ -414,6 +525,11 @@ fn run_sampled(
         if (k + 1) % s.decimate == 0 || k + 1 == n {
             samples.push(sample(t1, &x, &u));
         }
+    }
+    if diverged.is_none() {
+        // Close the last interval, so that a run of whole update intervals leaves the controller at the
+        // state its next update starts from.
+        ap.close(n as u64, &x);
     }
     ClosedLoopRun { fidelity: Fidelity::Periodic, samples, diverged, saturation: sat }
 }
@@ -432,25 +548,21 @@ pub fn fly(plant: &Plant, controller: &HoverController, start: &State, s: &Fligh
         });
     }
     let op = controller.operating_point();
-    let s = &Flight {
-        limits: ControlLimits {
-            lower: std::array::from_fn(|i| s.limits.lower[i].max(controller.limits.lower[i])),
-            upper: std::array::from_fn(|i| s.limits.upper[i].min(controller.limits.upper[i])),
-        },
-        ..*s
-    };
     match controller.feedback {
         Feedback::Continuous => {
             let avg = Averaged::first(plant.clone());
+            let s = Flight {
+                limits: ControlLimits {
+                    lower: std::array::from_fn(|i| s.limits.lower[i].max(controller.limits.lower[i])),
+                    upper: std::array::from_fn(|i| s.limits.upper[i].min(controller.limits.upper[i])),
+                },
+                ..*s
+            };
             run_closed_loop(Fidelity::Periodic, &avg, &controller.continuous.plant, &controller.continuous, &s.scenario(*start))
         }
-        Feedback::BeatMap => {
-            let mut law = BeatMapLaw { servo: &controller.beat, limits: s.limits, r: s.references, z: [0.0; 3], clamped: false };
-            Ok(run_sampled(plant, &mut law, &op, start, s, n))
-        }
-        Feedback::BeatMean => {
-            let mut law = beat_mean_law(controller, s.limits, s.references);
-            Ok(run_sampled(plant, &mut law, &op, start, s, n))
+        Feedback::BeatMap | Feedback::BeatMean => {
+            let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
+            Ok(run_sampled(plant, &mut ap, &op, start, s, n))
         }
     }
 }
@@ -486,35 +598,36 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     let wide = ControlLimits { lower: [-10.0; 3], upper: [10.0; 3] };
     let flight = Flight { references: [0.0; 3], duration: period, steps_per_beat: n, decimate: n, limits: wide };
     // The beat map on the stacked state [x; controller state].
-    let map: Box<BeatFn> = match controller.feedback {
+    let (map, rest): (Box<BeatFn>, Vec<f64>) = match controller.feedback {
         Feedback::Continuous => {
             let avg = Averaged::first(plant.clone());
             let servo = &controller.continuous;
-            Box::new(move |v: &[f64]| {
+            let f = move |v: &[f64]| {
                 let x: [f64; 7] = std::array::from_fn(|i| v[i]);
                 crate::scenario::closed_loop_beat(&avg, servo, &wide, &x, n).map(|y| y.to_vec())
-            })
+            };
+            (Box::new(f), vec![0.0; 3])
         }
-        Feedback::BeatMap => {
-            let servo = &controller.beat;
-            Box::new(move |v: &[f64]| {
-                let mut law = BeatMapLaw { servo, limits: wide, r: [0.0; 3], z: [0.0; 3], clamped: false };
-                law.set_state(&v[4..]);
-                beat_of(plant, &mut law, v, &flight)
-            })
+        Feedback::BeatMap | Feedback::BeatMean => {
+            let template = Autopilot::new(controller, &wide, [0.0; 3])?;
+            let rest = template.core_state();
+            let f = move |v: &[f64]| {
+                let mut ap = template.clone();
+                ap.set_core_state(&v[4..]);
+                ap.start_interval();
+                let x0: State = std::array::from_fn(|i| v[i]);
+                let op = Trim { state: [0.0, 0.0, x0[2], 0.0], controls: [0.0; 3], residual: 0.0, iterations: 0 };
+                let run = run_sampled(plant, &mut ap, &op, &x0, &flight, n);
+                if let Some(e) = run.diverged {
+                    return Err(e);
+                }
+                let last = run.samples.last().ok_or(Error::Numerical("empty beat"))?;
+                let mut out: Vec<f64> = (0..4).map(|i| last.x[i] + op.state[i]).collect();
+                out.extend(ap.core_state());
+                Ok(out)
+            };
+            (Box::new(f), rest)
         }
-        Feedback::BeatMean => {
-            Box::new(move |v: &[f64]| {
-                let mut law = beat_mean_law(controller, wide, [0.0; 3]);
-                law.set_state(&v[4..]);
-                beat_of(plant, &mut law, v, &flight)
-            })
-        }
-    };
-    let rest: Vec<f64> = match controller.feedback {
-        Feedback::Continuous => vec![0.0; 3],
-        Feedback::BeatMap => vec![0.0; 3],
-        Feedback::BeatMean => beat_mean_law(controller, wide, [0.0; 3]).state(),
     };
     let mut v: Vec<f64> = x0.to_vec();
     v.extend_from_slice(&rest);
@@ -572,18 +685,4 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
         exponents,
         orbit_start: std::array::from_fn(|i| v[i]),
     })
-}
-
-/// One beat of a sampled controller from the stacked state `v = [x; controller state]`.
-fn beat_of(plant: &Plant, law: &mut dyn Sampled, v: &[f64], s: &Flight) -> Result<Vec<f64>> {
-    let x0: State = std::array::from_fn(|i| v[i]);
-    let op = Trim { state: [0.0, 0.0, x0[2], 0.0], controls: [0.0; 3], residual: 0.0, iterations: 0 };
-    let run = run_sampled(plant, law, &op, &x0, s, s.steps_per_beat);
-    if let Some(e) = run.diverged {
-        return Err(e);
-    }
-    let last = run.samples.last().ok_or(Error::Numerical("empty beat"))?;
-    let mut out: Vec<f64> = (0..4).map(|i| last.x[i] + op.state[i]).collect();
-    out.extend(law.state());
-    Ok(out)
 }

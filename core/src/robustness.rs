@@ -12,7 +12,7 @@ use crate::control::design::match_crossover;
 use crate::control::loops::{input_crossover, output_bandwidth};
 use crate::control::{design_servo, ServoDesign, Weights};
 use crate::dynamics::{Model, Plant};
-use crate::flight::{closed_loop_floquet, design_hover, Feedback};
+use crate::flight::{closed_loop_floquet, design_hover, fly, Feedback, Flight, HoverController};
 use crate::error::Result;
 use crate::linearize::{linearize, StateSpace};
 use crate::params::Params;
@@ -301,5 +301,145 @@ pub fn floquet_bandwidth(
         points,
         max_stable_crossover,
         max_stable_bandwidth,
+    })
+}
+
+/// Whether `controller` flying the time-periodic `plant` from its exact hover follows `refs` (the
+/// module's "survives" criterion on the beat means over the last second, no divergence).
+fn flies(plant: &Plant, controller: &HoverController, refs: [f64; 3]) -> Result<bool> {
+    let start = crate::beatmap::hover(plant, controller.hover.map.steps_per_beat)?.map.start;
+    let run = fly(plant, controller, &start, &Flight::step(refs, RUN_SECONDS))?;
+    Ok(survived(&run, &refs))
+}
+
+/// One row of the exact wing-mass study.
+#[derive(Debug, Clone, Serialize)]
+pub struct WingMassRow {
+    /// Feedback kind.
+    pub feedback: Feedback,
+    /// Model the controller is designed on (Model 1: massless wings; Model 2: at each wing mass).
+    pub controller_model: Model,
+    /// Largest mass of one wing (mg) at which it still follows the study's command on the periodic
+    /// Model 2 (`None`: not even with massless wings).
+    pub max_wing_mass_mg: Option<f64>,
+    /// The same in % of the body mass.
+    pub max_wing_mass_percent: Option<f64>,
+}
+
+/// The wing-mass study on the exact hover: per controller, the heaviest wings it flies, beside the
+/// heaviest wings for which a hover orbit exists at all.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExactWingMassStudy {
+    /// Step command of every run: `[u, w, θ]` beat-mean deviations (m/s, m/s, rad).
+    pub command: [f64; 3],
+    /// Table 2.1's wing mass (mg) and its share of the body mass (%).
+    pub nominal_mg: f64,
+    /// Nominal share of the body mass (%).
+    pub nominal_percent: f64,
+    /// Largest wing mass (mg) with a hover orbit of the time-periodic Model 2.
+    pub hover_exists_mg: f64,
+    /// The same in % of the body mass.
+    pub hover_exists_percent: f64,
+    /// One row per feedback kind and controller model.
+    pub rows: Vec<WingMassRow>,
+}
+
+/// Largest wing mass in % of the body mass (0…`hi`, 8 bisections) for which `ok` holds.
+fn largest_wing_mass(params: Params, hi: f64, mut ok: impl FnMut(Params) -> Result<bool>) -> Result<Option<f64>> {
+    largest(0.0, hi, 8, |pct| {
+        let mut p = params;
+        p.vehicle.wing_mass = pct / 100.0 * params.vehicle.body_mass;
+        ok(p)
+    })
+}
+
+/// Section 5.2 redone on the real vehicle. Every run starts on the exact hover orbit of the periodic
+/// Model 2 at the wing mass tried and follows a 0.1 m/s horizontal step (inside the envelope wherever a
+/// hover orbit exists with some margin).
+pub fn exact_wing_mass_study(params: Params, progress: &mut dyn FnMut(&str)) -> Result<ExactWingMassStudy> {
+    const N: usize = 100;
+    let command = [0.0, 0.1, 0.0];
+    let body = params.vehicle.body_mass;
+    let exists = largest_wing_mass(params, 10.0, |p| {
+        progress(&format!("hover orbit at wing mass {:.2} mg", p.vehicle.wing_mass * 1e6));
+        Ok(crate::beatmap::hover(&Plant::new(p, Model::M2)?, N).is_ok())
+    })?
+    .unwrap_or(0.0);
+    let mut rows = Vec::new();
+    for cm in [Model::M1, Model::M2] {
+        for fb in Feedback::ALL {
+            let limit = largest_wing_mass(params, exists, |p| {
+                progress(&format!("{} controller on {} at {:.2} mg", fb.name(), cm.name(), p.vehicle.wing_mass * 1e6));
+                let m2 = Plant::new(p, Model::M2)?;
+                let c = match design_hover(&Plant::new(p, cm)?, &Weights::default(), fb, N) {
+                    Ok(c) => c,
+                    Err(_) => return Ok(false),
+                };
+                match flies(&m2, &c, command) {
+                    Ok(v) => Ok(v),
+                    Err(_) => Ok(false),
+                }
+            })?;
+            rows.push(WingMassRow {
+                feedback: fb,
+                controller_model: cm,
+                max_wing_mass_mg: limit.map(|pct| pct / 100.0 * body * 1e6),
+                max_wing_mass_percent: limit,
+            });
+        }
+    }
+    Ok(ExactWingMassStudy {
+        command,
+        nominal_mg: params.vehicle.wing_mass * 1e6,
+        nominal_percent: 100.0 * params.vehicle.wing_mass / body,
+        hover_exists_mg: exists / 100.0 * body * 1e6,
+        hover_exists_percent: exists,
+        rows,
+    })
+}
+
+/// The largest steps followed on the time-periodic model per direction, beside the envelope.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExactSpeedStudy {
+    /// Model flown and designed on.
+    pub model: Model,
+    /// Feedback kind.
+    pub feedback: Feedback,
+    /// Largest climb step (m/s) followed (`None`: not even 0.01 m/s).
+    pub climb: Option<f64>,
+    /// Largest descent step (m/s, positive).
+    pub descent: Option<f64>,
+    /// Largest horizontal step (m/s).
+    pub horizontal: Option<f64>,
+    /// The steady envelope on exact periodic orbits.
+    pub envelope: crate::envelope::Envelope,
+}
+
+/// Section 5.1 redone: per direction, the largest step (0.01…3 m/s, bisection) that the `feedback`
+/// controller designed on `model` follows on its periodic model, beside the envelope.
+pub fn exact_speed_study(
+    params: Params,
+    model: Model,
+    feedback: Feedback,
+    progress: &mut dyn FnMut(&str),
+) -> Result<ExactSpeedStudy> {
+    let plant = Plant::new(params, model)?;
+    let c = design_hover(&plant, &Weights::default(), feedback, 100)?;
+    let envelope = crate::envelope::envelope(&plant, &c.hover)?;
+    let mut axis = |i: usize, sign: f64, name: &str| {
+        largest(0.01, 3.0, 9, |v| {
+            let mut r = [0.0; 3];
+            r[i] = sign * v;
+            progress(&format!("{name} step {v:.3} m/s"));
+            flies(&plant, &c, r)
+        })
+    };
+    Ok(ExactSpeedStudy {
+        model,
+        feedback,
+        climb: axis(0, 1.0, "climb")?,
+        descent: axis(0, -1.0, "descent")?,
+        horizontal: axis(1, 1.0, "horizontal")?,
+        envelope,
     })
 }
