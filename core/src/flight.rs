@@ -165,12 +165,21 @@ pub struct Flight {
     pub decimate: usize,
     /// Command limits.
     pub limits: ControlLimits,
+    /// When the continuous servo's output is recomputed ([`Feedback::Continuous`] only).
+    pub update: ControlUpdate,
 }
 
 impl Flight {
     /// A step of `references` for `duration` s at 100 steps per beat, every 10th step kept.
     pub fn step(references: [f64; 3], duration: f64) -> Self {
-        Flight { references, duration, steps_per_beat: 100, decimate: 10, limits: ControlLimits::default() }
+        Flight {
+            references,
+            duration,
+            steps_per_beat: 100,
+            decimate: 10,
+            limits: ControlLimits::default(),
+            update: ControlUpdate::Stage,
+        }
     }
 
     fn scenario(&self, start: State) -> Scenario {
@@ -180,7 +189,7 @@ impl Flight {
             steps_per_beat: self.steps_per_beat,
             decimate: self.decimate,
             limits: self.limits,
-            update: ControlUpdate::Stage,
+            update: self.update,
             start: Some(start),
         }
     }
@@ -274,6 +283,7 @@ impl BeatMeanLaw {
 }
 
 #[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per controller; boxing would buy nothing
 enum Law {
     BeatMap(BeatMapLaw),
     BeatMean(BeatMeanLaw),
@@ -596,7 +606,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     let period = plant.period();
     let x0 = controller.hover.map.start;
     let wide = ControlLimits { lower: [-10.0; 3], upper: [10.0; 3] };
-    let flight = Flight { references: [0.0; 3], duration: period, steps_per_beat: n, decimate: n, limits: wide };
+    let flight = Flight { duration: period, steps_per_beat: n, decimate: n, limits: wide, ..Flight::step([0.0; 3], period) };
     // The beat map on the stacked state [x; controller state].
     let (map, rest): (Box<BeatFn>, Vec<f64>) = match controller.feedback {
         Feedback::Continuous => {

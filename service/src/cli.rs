@@ -149,6 +149,14 @@ enum Command {
         /// the body vertical and solving for the three controls.
         #[arg(long)]
         free_pitch: bool,
+        /// Trim on the exact periodic orbit of the time-periodic model instead of the averaged model: the
+        /// controls whose orbit has beat-mean u = 0, w = --speed and the body upright (beyond the thesis;
+        /// Model 2 needs 11 deg more alpha_m than its averaged trim).
+        #[arg(long)]
+        periodic: bool,
+        /// RK4 steps per wing beat of the periodic trim.
+        #[arg(long, default_value_t = 100)]
+        steps_per_beat: usize,
         /// Print JSON.
         #[arg(long)]
         json: bool,
@@ -253,10 +261,19 @@ enum Command {
         /// Write every N-th step.
         #[arg(long, default_value_t = 10)]
         decimate: usize,
-        /// When the servo output is recomputed: stage (every RK4 stage, a continuous controller) or
-        /// step (once per step, held: what a plant + controller co-simulation at the step does).
+        /// When the continuous servo's output is recomputed: stage (every RK4 stage) or step (once per
+        /// step, held: what a plant + controller co-simulation at the step does).
         #[arg(long, default_value = "stage")]
         control_update: String,
+        /// Operating point of the periodic run: exact (hover on the exact periodic orbit, the run
+        /// starts there) or averaged (the thesis's first-order averaged trim).
+        #[arg(long, value_enum, default_value = "exact")]
+        trim: crate::hover_cmds::TrimArg,
+        /// Feedback on the periodic model about the exact hover: beat-map (discrete LQ servo on the
+        /// beat-to-beat map), beat-mean (the continuous design fed the beat mean) or continuous (the
+        /// thesis's servo fed the instantaneous state). The averaged trim always uses continuous.
+        #[arg(long, value_enum, default_value = "beat-map")]
+        feedback: crate::hover_cmds::FeedbackArg,
         /// CSV output file, or - for standard output.
         #[arg(long, default_value = "-")]
         csv: String,
@@ -279,8 +296,9 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Periodic orbit at the hover trim controls (shooting) and its Floquet exponents beside the averaged
-    /// poles: how well averaging describes the time-periodic model (beyond the thesis).
+    /// Periodic orbits and Floquet exponents beside the averaged poles (beyond the thesis): the orbit at
+    /// the averaged trim controls, the exact hover with its beat-to-beat map, the lift peak, and the
+    /// closed-loop Floquet multipliers of the three feedback kinds.
     Floquet {
         #[command(flatten)]
         model: ModelArgs,
@@ -387,8 +405,18 @@ fn parse_perturbation(items: &[String]) -> Result<State> {
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Trim { model, speed, order, free_pitch, json } => {
+        Command::Trim { model, speed, order, free_pitch, periodic, steps_per_beat, json } => {
             check_speed(speed)?;
+            if periodic {
+                if free_pitch || order != 1 {
+                    return Err(CliError::Input(hawkmoth::Error::BadSetting {
+                        name: "periodic",
+                        value: 1.0,
+                        expected: "--periodic trims the time-periodic model: it takes neither --order nor --free-pitch",
+                    }));
+                }
+                return crate::hover_cmds::exact_trim_cmd(&model, speed, steps_per_beat, json);
+            }
             let avg = averaged(&model, order)?;
             let t = trim_with(&avg, speed, unknowns(free_pitch))?;
             let out = output::TrimOut::new(avg.plant().model(), order, &t);
@@ -460,10 +488,14 @@ pub fn run(cli: Cli) -> Result<()> {
             steps_per_beat,
             decimate,
             control_update,
+            trim,
+            feedback,
             csv,
             plot,
         } => crate::control_cmds::scenario(crate::control_cmds::ScenarioArgs {
             control_update: &control_update,
+            trim,
+            feedback: feedback.into(),
             model: &model,
             weights: &weights,
             commands: &commands,
@@ -476,48 +508,7 @@ pub fn run(cli: Cli) -> Result<()> {
             plot: plot.as_deref(),
         }),
         Command::Study { model, study, plot, json } => crate::control_cmds::study(&model, study, plot.as_deref(), json),
-        Command::Floquet { model, steps_per_beat, json } => {
-            let avg = averaged(&model, 1)?;
-            let t = trim(&avg, 0.0)?;
-            let ss = linearize(&avg, &t);
-            let guess = avg.periodic_start(&t.state, &t.controls)?;
-            let orbit = hawkmoth::floquet::periodic_orbit(avg.plant(), &t.controls, &guess, steps_per_beat)?;
-            let (pc, _) =
-                hawkmoth::floquet::periodic_trim(avg.plant(), &t.controls, &guess, t.state[2], steps_per_beat)?;
-            let out = serde_json::json!({
-                "periodic_trim_controls_deg": pc.map(f64::to_degrees),
-                "model": avg.plant().model().name(),
-                "trim_controls_deg": t.controls.map(f64::to_degrees),
-                "orbit_start": orbit.start,
-                "orbit_beat_mean": orbit.beat_mean,
-                "orbit_q_ripple": orbit.q_ripple,
-                "floquet_multipliers": orbit.multipliers,
-                "floquet_exponents": orbit.exponents,
-                "averaged_poles": ss.poles(),
-                "residual": orbit.residual,
-            });
-            if json {
-                return print_json(&out);
-            }
-            let mut s = format!(
-                "model {}: periodic orbit at the hover trim controls, beat mean u = {:.4} m/s, w = {:.4} m/s, q = {:.4} rad/s, q ripple {:.2} rad/s peak to peak\n",
-                avg.plant().model().name(),
-                orbit.beat_mean[0],
-                orbit.beat_mean[1],
-                orbit.beat_mean[3],
-                orbit.q_ripple
-            );
-            s += &format!(
-                "hover on the exact orbit needs alpha_m = {:.3} deg (averaged trim {:.3} deg)\n",
-                pc[1].to_degrees(),
-                t.controls[1].to_degrees()
-            );
-            s += "Floquet exponent            averaged pole\n";
-            for (f, a) in orbit.exponents.iter().zip(ss.poles().iter()) {
-                s += &format!("{:>9.3} {:+9.3}j      {:>9.3} {:+9.3}j\n", f.re, f.im, a.re, a.im);
-            }
-            emit(s.trim_end())
-        }
+        Command::Floquet { model, steps_per_beat, json } => crate::hover_cmds::floquet(&model, steps_per_beat, json),
         Command::Serve { addr, token_file, max_sessions, idle_timeout, drain } => {
             let token = match token_file {
                 Some(p) => {

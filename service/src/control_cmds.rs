@@ -10,6 +10,7 @@ use hawkmoth::control::loops::{
 };
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::dynamics::Model;
+use hawkmoth::flight::{design_hover, fly, Flight};
 use hawkmoth::linearize::Pole;
 use hawkmoth::robustness::{bandwidth_study, flown, speed_study, wing_mass_study};
 use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Scenario};
@@ -221,6 +222,10 @@ pub struct ScenarioArgs<'a> {
     pub decimate: usize,
     /// `stage` or `step`.
     pub control_update: &'a str,
+    /// Operating point of the periodic run.
+    pub trim: crate::hover_cmds::TrimArg,
+    /// Feedback of the periodic run about the exact hover.
+    pub feedback: hawkmoth::flight::Feedback,
     /// CSV path or `-`.
     pub csv: &'a str,
     /// SVG plot.
@@ -280,9 +285,24 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
         update,
         ..Scenario::step(refs, a.duration)
     };
+    let exact = a.trim == crate::hover_cmds::TrimArg::Exact && fids.contains(&Fidelity::Periodic);
+    let hover_controller = if exact {
+        let p = hawkmoth::dynamics::Plant::new(params, ctrl_model)?;
+        Some(design_hover(&p, &weights, a.feedback, a.steps_per_beat)?)
+    } else {
+        None
+    };
     let runs: Vec<ClosedLoopRun> = fids
         .iter()
-        .map(|&f| run_closed_loop(f, &flown_plant.avg, &flown_plant.linear, &controller, &s))
+        .map(|&f| match (&hover_controller, f) {
+            (Some(hc), Fidelity::Periodic) => {
+                let p = flown_plant.avg.plant();
+                let start = hawkmoth::beatmap::hover(p, a.steps_per_beat)?.map.start;
+                let flight = Flight { update, ..Flight::step(refs, a.duration) };
+                fly(p, hc, &start, &Flight { steps_per_beat: a.steps_per_beat, decimate: a.decimate, ..flight })
+            }
+            _ => run_closed_loop(f, &flown_plant.avg, &flown_plant.linear, &controller, &s),
+        })
         .collect::<std::result::Result<_, _>>()?;
     let mut sink: Box<dyn Write> = if a.csv == "-" {
         Box::new(std::io::BufWriter::new(std::io::stdout().lock()))

@@ -6,6 +6,7 @@
 mod cli;
 pub mod control_cmds;
 mod grpc;
+mod hover_cmds;
 mod output;
 mod plot;
 mod reproduce;

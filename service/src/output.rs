@@ -27,6 +27,20 @@ pub struct ControlsOut {
     alpha_0_deg: f64,
 }
 
+impl StateOut {
+    /// From SI values, θ in radians.
+    pub fn new(u: f64, w: f64, theta: f64, q: f64) -> Self {
+        StateOut { u, w, theta_deg: theta.to_degrees(), q }
+    }
+}
+
+impl ControlsOut {
+    /// From `[φ₀, α_m, α₀]` in radians.
+    pub fn new(c: &Controls) -> Self {
+        ControlsOut { phi_0_deg: c[0].to_degrees(), alpha_m_deg: c[1].to_degrees(), alpha_0_deg: c[2].to_degrees() }
+    }
+}
+
 /// `hawkmoth trim --json`.
 #[derive(Debug, Serialize)]
 pub struct TrimOut {
