@@ -1,4 +1,9 @@
-use hawkmoth::{beatmap, envelope, dynamics::{Model, Plant}, params::Params};
+use hawkmoth::{
+    beatmap,
+    dynamics::{Model, Plant},
+    envelope,
+    params::Params,
+};
 fn main() {
     for m in [Model::M1, Model::M2] {
         let p = Plant::new(Params::default(), m).unwrap();

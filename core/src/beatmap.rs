@@ -234,7 +234,13 @@ const ORBIT_TOLERANCE: f64 = 1e-12;
 /// control Newton pushes hardest has no authority left (at the lift peak more `α_m` gives less lift)
 /// and the solver stops with [`Error::NoHoverOrbit`] naming it, as it does when an iterate leaves the
 /// stroke's domain.
-pub fn exact_hover(plant: &Plant, start: &Controls, guess: &State, theta: f64, steps_per_beat: usize) -> Result<ExactHover> {
+pub fn exact_hover(
+    plant: &Plant,
+    start: &Controls,
+    guess: &State,
+    theta: f64,
+    steps_per_beat: usize,
+) -> Result<ExactHover> {
     exact_trim(plant, start, guess, [0.0, 0.0, theta], steps_per_beat)
 }
 
@@ -295,7 +301,8 @@ pub fn exact_trim(
                 control: CONTROL_NAMES[pushed],
                 value_deg: c[pushed].to_degrees(),
                 wing_mass,
-                reason: "more of it no longer reduces the beat-mean imbalance (its authority peaks short of the target)",
+                reason:
+                    "more of it no longer reduces the beat-mean imbalance (its authority peaks short of the target)",
             });
         }
     }

@@ -568,7 +568,13 @@ pub fn fly(plant: &Plant, controller: &HoverController, start: &State, s: &Fligh
                 },
                 ..*s
             };
-            run_closed_loop(Fidelity::Periodic, &avg, &controller.continuous.plant, &controller.continuous, &s.scenario(*start))
+            run_closed_loop(
+                Fidelity::Periodic,
+                &avg,
+                &controller.continuous.plant,
+                &controller.continuous,
+                &s.scenario(*start),
+            )
         }
         Feedback::BeatMap | Feedback::BeatMean => {
             let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
@@ -606,7 +612,8 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     let period = plant.period();
     let x0 = controller.hover.map.start;
     let wide = ControlLimits { lower: [-10.0; 3], upper: [10.0; 3] };
-    let flight = Flight { duration: period, steps_per_beat: n, decimate: n, limits: wide, ..Flight::step([0.0; 3], period) };
+    let flight =
+        Flight { duration: period, steps_per_beat: n, decimate: n, limits: wide, ..Flight::step([0.0; 3], period) };
     // The beat map on the stacked state [x; controller state].
     let (map, rest): (Box<BeatFn>, Vec<f64>) = match controller.feedback {
         Feedback::Continuous => {

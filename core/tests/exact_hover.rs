@@ -25,7 +25,11 @@ fn exact_hover_agrees_with_the_independent_nested_periodic_trim() {
         for i in 0..3 {
             assert!((c[i] - h.controls[i]).abs() < 1e-7, "{model:?} {c:?} vs {:?}", h.controls);
         }
-        eprintln!("{model:?}: exact hover alpha_m {:.3} deg, averaged {:.3} deg", h.controls[1].to_degrees(), t.controls[1].to_degrees());
+        eprintln!(
+            "{model:?}: exact hover alpha_m {:.3} deg, averaged {:.3} deg",
+            h.controls[1].to_degrees(),
+            t.controls[1].to_degrees()
+        );
     }
     // Model 2 needs far more alpha_m than its first-order averaged trim; Model 1 about 1 degree.
     let h2 = hover(&plant(Model::M2), 100).unwrap();
@@ -98,7 +102,13 @@ fn the_climb_edge_of_the_envelope_is_the_lift_peak() {
     let h = hover(&p, 100).unwrap();
     let peak = lift_peak(&p, &h).unwrap();
     let climb = edge(&p, &h, 0, 1.0).unwrap();
-    eprintln!("lift peak {:.3} deg, {:.4} m/s; climb edge {:.4} m/s at {:?}", peak.alpha_m.to_degrees(), peak.climb_speed, climb.speed, climb.controls_deg);
+    eprintln!(
+        "lift peak {:.3} deg, {:.4} m/s; climb edge {:.4} m/s at {:?}",
+        peak.alpha_m.to_degrees(),
+        peak.climb_speed,
+        climb.speed,
+        climb.controls_deg
+    );
     // Two different searches (continuation in the climb speed with all three controls free, and a
     // maximisation over alpha_m at symmetric strokes) find the same edge.
     assert!((peak.climb_speed - climb.speed).abs() < 2.0 * RESOLUTION);

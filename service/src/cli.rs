@@ -201,6 +201,11 @@ enum Command {
         /// Initial perturbation from the trim, NAME=VALUE with NAME in u, w, theta_deg, q. Repeatable.
         #[arg(long, value_name = "NAME=VALUE")]
         perturb: Vec<String>,
+        /// Start of the periodic run: exact (on the exact hover orbit, at its controls: the vehicle
+        /// hovers) or averaged (at the averaged trim's state and controls, as the thesis). The averaged and
+        /// linear fidelities always start at the averaged trim.
+        #[arg(long, value_enum, default_value = "exact")]
+        trim: crate::hover_cmds::TrimArg,
         /// CSV output file, or - for standard output.
         #[arg(long, default_value = "-")]
         csv: String,
@@ -281,15 +286,17 @@ enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
-    /// Closed-loop studies: speed (largest step followed), wing-mass (when the Model 1 controller fails on
-    /// Model 2), bandwidth (where averaging stops being valid).
+    /// Closed-loop studies: speed (largest step followed), wing-mass (the heaviest wings each controller
+    /// flies, beside the heaviest that can hover at all), bandwidth (where averaging stops being valid, in
+    /// the time domain), floquet (the same from closed-loop Floquet multipliers), envelope (fastest steady
+    /// climb, descent and horizontal flight on exact periodic orbits).
     Study {
         #[command(flatten)]
         model: ModelArgs,
-        /// speed, wing-mass or bandwidth.
+        /// speed, wing-mass, bandwidth, floquet or envelope.
         #[arg(value_enum)]
         study: crate::control_cmds::StudyArg,
-        /// Plot to this .svg file (bandwidth study).
+        /// Plot to this .svg file (bandwidth and floquet studies).
         #[arg(long)]
         plot: Option<PathBuf>,
         /// Print JSON.
@@ -440,15 +447,28 @@ pub fn run(cli: Cli) -> Result<()> {
                 emit(&out.text())
             }
         }
-        Command::Simulate { model, fidelity, duration, steps_per_beat, decimate, speed, perturb, csv } => {
+        Command::Simulate { model, fidelity, duration, steps_per_beat, decimate, speed, perturb, trim: start, csv } => {
             check_speed(speed)?;
             let dx = parse_perturbation(&perturb)?;
             let avg = averaged(&model, 1)?;
-            let t = trim(&avg, speed)?;
-            let ss = linearize(&avg, &t);
-            let x0: State = std::array::from_fn(|i| t.state[i] + dx[i]);
-            let settings = SimSettings { duration, steps_per_beat, decimate };
             let fid: Fidelity = fidelity.into();
+            let mut t = trim(&avg, speed)?;
+            let ss = linearize(&avg, &t);
+            let mut from = t.state;
+            if fid == Fidelity::Periodic && start == crate::hover_cmds::TrimArg::Exact {
+                let p = avg.plant();
+                let h0 = hawkmoth::beatmap::hover(p, steps_per_beat)?;
+                let h = if speed == 0.0 {
+                    h0
+                } else {
+                    let target = [0.0, speed, h0.map.mean[2]];
+                    hawkmoth::beatmap::exact_trim(p, &h0.controls, &h0.map.start, target, steps_per_beat)?
+                };
+                t = hawkmoth::flight::hover_trim(&h);
+                from = h.map.start;
+            }
+            let x0: State = std::array::from_fn(|i| from[i] + dx[i]);
+            let settings = SimSettings { duration, steps_per_beat, decimate };
             let tr = simulate(fid, &avg, &ss, &x0, &t.controls, &settings)?;
             let mut sink: Box<dyn Write> = if csv == "-" {
                 Box::new(std::io::BufWriter::new(std::io::stdout().lock()))

@@ -10,9 +10,11 @@ use hawkmoth::control::loops::{
 };
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::dynamics::Model;
-use hawkmoth::flight::{design_hover, fly, Flight};
+use hawkmoth::flight::{design_hover, fly, Feedback, Flight};
 use hawkmoth::linearize::Pole;
-use hawkmoth::robustness::{bandwidth_study, flown, speed_study, wing_mass_study};
+use hawkmoth::robustness::{
+    bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, flown, speed_study, wing_mass_study,
+};
 use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Scenario};
 use hawkmoth::sim::Fidelity;
 use serde::Serialize;
@@ -376,6 +378,17 @@ pub enum StudyArg {
     WingMass,
     /// Closed-loop bandwidth beyond which the periodic model is lost (thesis: about 30 rad/s).
     Bandwidth,
+    /// Closed-loop Floquet multipliers at the exact hover against the design's crossover, per feedback
+    /// kind: the exact answer to "how high may the bandwidth be for averaging to stay valid".
+    Floquet,
+    /// Fastest steady climb, descent and level horizontal speed on exact periodic orbits, and the lift
+    /// peak, for both models.
+    Envelope,
+}
+
+/// Crossovers of the Floquet bandwidth study (rad/s): 17 points, logarithmic from 10 to 400.
+pub fn floquet_crossovers() -> Vec<f64> {
+    log_grid(10.0, 400.0, 17)
 }
 
 /// Progress on stderr: one updating line on a terminal, nothing otherwise.
@@ -404,11 +417,79 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
         StudyArg::Speed => {
             let a = speed_study(params, &controller, Model::M1, &mut pr)?;
             let b = speed_study(params, &controller, Model::M2, &mut pr)?;
-            serde_json::json!({"study": "speed", "controller_model": "m1", "runs": [a, b], "thesis": {"m1": 0.6, "m2": 0.4}})
+            let exact: Vec<_> = [Feedback::BeatMap, Feedback::BeatMean]
+                .iter()
+                .map(|&fb| exact_speed_study(params, Model::M2, fb, &mut pr))
+                .collect::<std::result::Result<_, _>>()?;
+            serde_json::json!({
+                "study": "speed",
+                "averaged_trim": {"controller_model": "m1", "feedback": "continuous", "runs": [a, b]},
+                "exact_hover_m2": exact,
+                "thesis": {"m1": 0.6, "m2": 0.4},
+            })
         }
         StudyArg::WingMass => {
             let r = wing_mass_study(params, &controller, &mut pr)?;
-            serde_json::json!({"study": "wing-mass", "controller_model": "m1", "result": r, "thesis_percent": 6.0})
+            let exact = exact_wing_mass_study(params, &mut pr)?;
+            serde_json::json!({
+                "study": "wing-mass",
+                "exact_hover": exact,
+                "averaged_trim": {"controller_model": "m1", "feedback": "continuous", "result": r},
+                "thesis_percent": 6.0,
+            })
+        }
+        StudyArg::Floquet => {
+            let r = floquet_bandwidth(params, model, &floquet_crossovers(), 100, &mut pr)?;
+            if let Some(p) = plot {
+                let series = Feedback::ALL
+                    .iter()
+                    .enumerate()
+                    .map(|(k, fb)| Series {
+                        label: fb.name().into(),
+                        points: r
+                            .points
+                            .iter()
+                            .filter_map(|q| q.spectral_radius[k].map(|v| (q.input_crossover, v)))
+                            .collect(),
+                    })
+                    .chain(std::iter::once(Series {
+                        label: "|mu| = 1".into(),
+                        points: r.points.iter().map(|q| (q.input_crossover, 1.0)).collect(),
+                    }))
+                    .collect();
+                write_svg(
+                    p,
+                    &[Panel {
+                        title: format!(
+                            "largest closed-loop Floquet multiplier at the exact hover, model {} (missing: no closed-loop orbit)",
+                            model.name()
+                        ),
+                        x_label: "input crossover of the averaged design (rad/s)".into(),
+                        y_label: "|mu| max".into(),
+                        log_x: true,
+                        series,
+                    }],
+                )?;
+            }
+            serde_json::json!({"study": "floquet", "result": r, "thesis_rad_s": 30.0})
+        }
+        StudyArg::Envelope => {
+            let mut rows = Vec::new();
+            for m in [Model::M1, Model::M2] {
+                pr(&format!("envelope of {}", m.name()));
+                let p = hawkmoth::dynamics::Plant::new(params, m)?;
+                let h = hawkmoth::beatmap::hover(&p, 100)?;
+                let peak = hawkmoth::envelope::lift_peak(&p, &h)?;
+                let e = hawkmoth::envelope::envelope(&p, &h)?;
+                rows.push(serde_json::json!({
+                    "model": m.name(),
+                    "hover_alpha_m_deg": h.controls[1].to_degrees(),
+                    "lift_peak_alpha_m_deg": peak.alpha_m.to_degrees(),
+                    "lift_peak_climb_speed": peak.climb_speed,
+                    "envelope": e,
+                }));
+            }
+            serde_json::json!({"study": "envelope", "models": rows})
         }
         StudyArg::Bandwidth => {
             let r = bandwidth_study(params, model, &BANDWIDTH_CROSSOVERS, &mut pr)?;

@@ -166,7 +166,9 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
     s += "closed loop at hover (default weights): largest Floquet multiplier\n";
     for c in &closed {
         match (&c.floquet, &c.error) {
-            (Some(f), _) => s += &format!("  {:<11} |mu| = {:.4} (dimension {})\n", c.feedback, f.spectral_radius, f.dimension),
+            (Some(f), _) => {
+                s += &format!("  {:<11} |mu| = {:.4} (dimension {})\n", c.feedback, f.spectral_radius, f.dimension)
+            }
             (None, Some(e)) => s += &format!("  {:<11} {e}\n", c.feedback),
             _ => {}
         }

@@ -34,6 +34,16 @@ def _model(name: str) -> int:
         raise ValueError(f"model must be one of {sorted(_MODELS)}, got {name!r}") from None
 
 
+def _trim_kind(kind: str) -> int:
+    kinds = {"averaged": pb.TRIM_KIND_AVERAGED, "periodic": pb.TRIM_KIND_PERIODIC}
+    if kind not in kinds:
+        raise ValueError(f"trim kind must be one of {sorted(kinds)}")
+    return kinds[kind]
+
+
+_FEEDBACKS = {"continuous": pb.FEEDBACK_CONTINUOUS, "beat-mean": pb.FEEDBACK_BEAT_MEAN, "beat-map": pb.FEEDBACK_BEAT_MAP}
+
+
 def _params(params: Optional[Dict[str, float]]) -> List[pb.ParameterOverride]:
     return [pb.ParameterOverride(name=k, value=float(v)) for k, v in (params or {}).items()]
 
@@ -146,12 +156,34 @@ class Client:
     def close(self) -> None:
         self._channel.close()
 
-    def trim(self, model: str = "m1", speed: float = 0.0, order: int = 1, free_pitch: bool = False, params=None) -> Trim:
+    def trim(self, model: str = "m1", speed: float = 0.0, order: int = 1, free_pitch: bool = False, params=None,
+             kind: str = "averaged", steps_per_beat: int = 100) -> Trim:
+        """The averaged trim (kind='averaged', the thesis) or hover on the exact periodic orbit (kind='periodic':
+        `state` is then the beat mean)."""
         r = self._ana.ComputeTrim(
-            pb.ComputeTrimRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch),
+            pb.ComputeTrimRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch,
+                                  kind=_trim_kind(kind), steps_per_beat=steps_per_beat),
             **self._kw,
         )
         return Trim.from_pb(r.trim)
+
+    def beat_map(self, model: str = "m1", steps_per_beat: int = 100, params=None) -> dict:
+        """The beat-to-beat map linearised about the exact hover: {'phi', 'gamma', 'c_mean', 'd_mean', 'trim',
+        'orbit_start', 'period', 'multipliers' (complex), 'exponents'}."""
+        r = self._ana.LinearizeBeatMap(
+            pb.LinearizeBeatMapRequest(model=_model(model), parameters=_params(params), steps_per_beat=steps_per_beat), **self._kw
+        )
+        return {
+            "phi": _matrix(r.phi),
+            "gamma": _matrix(r.gamma),
+            "c_mean": _matrix(r.c_mean),
+            "d_mean": _matrix(r.d_mean),
+            "trim": Trim.from_pb(r.trim),
+            "orbit_start": _state(r.orbit_start),
+            "period": r.period,
+            "multipliers": _poles(r.floquet_multipliers),
+            "exponents": _poles(r.floquet_exponents),
+        }
 
     def linearize(self, model: str = "m1", order: int = 1, speed: float = 0.0, free_pitch: bool = False, params=None) -> dict:
         """Returns {'A', 'B', 'C', 'D', 'poles', 'trim', 'state_names', 'input_names', 'output_names'}."""
@@ -171,8 +203,11 @@ class Client:
             "output_names": list(r.output_names),
         }
 
-    def session(self, model: str = "m1", steps_per_beat: int = 100, initial_state: Optional[Sequence[float]] = None, params=None) -> Session:
-        req = pb.CreateSessionRequest(model=_model(model), parameters=_params(params), steps_per_beat=steps_per_beat)
+    def session(self, model: str = "m1", steps_per_beat: int = 100, initial_state: Optional[Sequence[float]] = None, params=None,
+                trim: str = "periodic") -> Session:
+        """A vehicle; by default on the exact hover orbit at its controls (trim='periodic'), or at the averaged trim."""
+        req = pb.CreateSessionRequest(model=_model(model), parameters=_params(params), steps_per_beat=steps_per_beat,
+                                      trim=_trim_kind(trim))
         if initial_state is not None:
             u, w, th, q = initial_state
             req.initial_state.CopyFrom(pb.State(u=u, w=w, theta=th, q=q))
@@ -197,9 +232,12 @@ class Client:
         }
 
     @staticmethod
-    def _spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate) -> pb.ScenarioSpec:
+    def _spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate,
+              trim="periodic", feedback="beat-map") -> pb.ScenarioSpec:
         if fidelity not in _FIDELITIES:
             raise ValueError(f"fidelity must be one of {sorted(_FIDELITIES)}")
+        if feedback not in _FEEDBACKS:
+            raise ValueError(f"feedback must be one of {sorted(_FEEDBACKS)}")
         return pb.ScenarioSpec(
             model=_model(model),
             parameters=_params(params),
@@ -213,14 +251,18 @@ class Client:
             duration=duration,
             steps_per_beat=steps_per_beat,
             decimate=decimate,
+            trim=_trim_kind(trim),
+            feedback=_FEEDBACKS[feedback],
         )
 
     def scenario(self, u: float = 0.0, w: float = 0.0, theta: float = 0.0, fidelity: str = "periodic", model: str = "m1",
                  controller_model: Optional[str] = None, duration: float = 5.0, q=(), r=(), params=None,
-                 steps_per_beat: int = 100, decimate: int = 10) -> dict:
+                 steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map") -> dict:
         """A closed-loop step; returns arrays 'time', 'u', 'w', 'theta', 'q', 'phi_0', 'alpha_m', 'alpha_0'
-        (deviations from trim) and 'summary' (the ScenarioSummary message)."""
-        spec = self._spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate)
+        (deviations from trim) and 'summary' (the ScenarioSummary message). A periodic run starts in exact hover
+        and flies `feedback` ('beat-map', 'beat-mean' or 'continuous') unless trim='averaged' (the thesis)."""
+        spec = self._spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate,
+                          trim, feedback)
         rows, summary = [], None
         for chunk in self._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), **self._kw):
             for s in chunk.samples:
@@ -236,7 +278,7 @@ class Client:
     def sweep(self, parameter: str, values: Sequence[float], **scenario) -> List[pb.RunSweepResponse]:
         """One closed-loop scenario per value of `parameter`, run in parallel; results sorted by index."""
         keys = dict(model="m1", controller_model=None, fidelity="periodic", u=0.0, w=0.0, theta=0.0, duration=5.0, q=(), r=(),
-                    params=None, steps_per_beat=100, decimate=10)
+                    params=None, steps_per_beat=100, decimate=10, trim="periodic", feedback="beat-map")
         keys.update(scenario)
         spec = self._spec(**keys)
         req = pb.RunSweepRequest(scenario=spec, parameter=parameter, values=[float(v) for v in values])

@@ -57,10 +57,7 @@ pub fn solve_dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
     }
     let x = (&hk + hk.transpose()) * 0.5;
     let btx = b.transpose() * &x;
-    let k = (r + &btx * b)
-        .lu()
-        .solve(&(&btx * a))
-        .ok_or(Error::Numerical("R + BᵀXB is singular"))?;
+    let k = (r + &btx * b).lu().solve(&(&btx * a)).ok_or(Error::Numerical("R + BᵀXB is singular"))?;
     let atxa = a.transpose() * &x * a;
     let cross = a.transpose() * &x * b * &k;
     let res = (&atxa - &cross + q - &x).norm() / (atxa.norm() + cross.norm() + q.norm() + x.norm());

@@ -1,10 +1,14 @@
 //! `hawkmoth.v1.AnalysisService`: trim and averaged linearisation.
 
-use super::convert::{invalid, matrix, model, order, params, poles_out, trim_out};
+use super::convert::{
+    invalid, matrix, matrix_of, model, order, params, periodic_trim, poles_out, state_out, steps_per_beat, trim_out,
+};
 use super::pb::{self, analysis_service_server::AnalysisService};
 use super::server::blocking;
 use hawkmoth::averaging::Averaged;
+use hawkmoth::beatmap::{exact_trim, hover};
 use hawkmoth::dynamics::Plant;
+use hawkmoth::flight::hover_trim;
 use hawkmoth::linearize::linearize;
 use hawkmoth::trim::{trim_with, Unknowns};
 use tonic::{Request, Response, Status};
@@ -36,12 +40,57 @@ impl AnalysisService for Analysis {
     ) -> Result<Response<pb::ComputeTrimResponse>, Status> {
         let r = req.into_inner();
         let (m, p, o, v) = (model(r.model)?, params(&r.parameters)?, order(r.order)?, speed(r.speed)?);
+        if periodic_trim(r.kind, false)? {
+            if r.free_pitch || r.order > 1 {
+                return Err(invalid("kind", "a PERIODIC trim takes neither order nor free_pitch"));
+            }
+            let n = steps_per_beat(r.steps_per_beat)?;
+            let h = blocking(move || {
+                let plant = Plant::new(p, m)?;
+                let h0 = hover(&plant, n)?;
+                if v == 0.0 {
+                    Ok(h0)
+                } else {
+                    exact_trim(&plant, &h0.controls, &h0.map.start, [0.0, v, h0.map.mean[2]], n)
+                }
+            })
+            .await?;
+            return Ok(Response::new(pb::ComputeTrimResponse {
+                trim: Some(trim_out(&hover_trim(&h))),
+                orbit_start: Some(state_out(&h.map.start)),
+                q_ripple: h.q_ripple,
+                floquet_exponents: poles_out(&h.map.exponents()),
+            }));
+        }
         let t = blocking(move || {
             let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
             trim_with(&avg, v, unknowns(r.free_pitch))
         })
         .await?;
-        Ok(Response::new(pb::ComputeTrimResponse { trim: Some(trim_out(&t)) }))
+        Ok(Response::new(pb::ComputeTrimResponse { trim: Some(trim_out(&t)), ..Default::default() }))
+    }
+
+    async fn linearize_beat_map(
+        &self,
+        req: Request<pb::LinearizeBeatMapRequest>,
+    ) -> Result<Response<pb::LinearizeBeatMapResponse>, Status> {
+        let r = req.into_inner();
+        let (m, p, n) = (model(r.model)?, params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
+        let h = blocking(move || hover(&Plant::new(p, m)?, n)).await?;
+        let map = &h.map;
+        let multipliers: Vec<hawkmoth::linearize::Pole> =
+            map.multipliers().iter().map(|&(re, im)| hawkmoth::linearize::Pole::new(re, im)).collect();
+        Ok(Response::new(pb::LinearizeBeatMapResponse {
+            trim: Some(trim_out(&hover_trim(&h))),
+            orbit_start: Some(state_out(&map.start)),
+            period: map.period,
+            phi: Some(matrix_of(&map.phi)),
+            gamma: Some(matrix_of(&map.gamma)),
+            c_mean: Some(matrix_of(&map.c_mean)),
+            d_mean: Some(matrix_of(&map.d_mean)),
+            floquet_multipliers: poles_out(&multipliers),
+            floquet_exponents: poles_out(&map.exponents()),
+        }))
     }
 
     async fn linearize(&self, req: Request<pb::LinearizeRequest>) -> Result<Response<pb::LinearizeResponse>, Status> {

@@ -1,16 +1,21 @@
 //! `hawkmoth.v1.ControlService`: LQ design, closed-loop scenarios and sweeps.
 
-use super::convert::{controls_out, fidelity, invalid, matrix, model, params, poles_out, state_out, trim_out};
+use super::convert::{
+    controls_out, feedback, fidelity, invalid, matrix, model, params, periodic_trim, poles_out, state_out, trim_out,
+};
 use super::pb::{self, control_service_server::ControlService};
 use super::server::blocking;
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
-use hawkmoth::control::{design_servo, ServoDesign, Weights};
+use hawkmoth::control::{design_servo, Weights};
 use hawkmoth::dynamics::Model;
+use hawkmoth::dynamics::Plant;
+use hawkmoth::flight::{design_hover, fly, Feedback, Flight};
 use hawkmoth::params::Params;
 use hawkmoth::robustness::{flown, survived};
 use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
 use hawkmoth::sim::Fidelity;
+use hawkmoth::trim::Trim;
 use std::pin::Pin;
 use tokio_stream::wrappers::ReceiverStream;
 use tokio_stream::Stream;
@@ -42,6 +47,8 @@ struct Spec {
     weights: Weights,
     fidelity: Fidelity,
     scenario: Scenario,
+    /// Fly the periodic model about the exact hover with this feedback (`None`: the averaged trim).
+    exact: Option<Feedback>,
 }
 
 fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
@@ -65,6 +72,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
         controller_model: cm,
         weights: weights(&s.q, &s.r)?,
         fidelity: fidelity(s.fidelity)?,
+        exact: if periodic_trim(s.trim, true)? { Some(feedback(s.feedback)?) } else { None },
         scenario: Scenario {
             steps_per_beat: if s.steps_per_beat == 0 { base.steps_per_beat } else { s.steps_per_beat as usize },
             decimate: if s.decimate == 0 { base.decimate } else { s.decimate as usize },
@@ -73,7 +81,17 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
     })
 }
 
-fn run(sp: &Spec) -> hawkmoth::Result<(ClosedLoopRun, ServoDesign)> {
+/// The run and the controller's operating point.
+fn run(sp: &Spec) -> hawkmoth::Result<(ClosedLoopRun, Trim)> {
+    if let (Fidelity::Periodic, Some(fb)) = (sp.fidelity, sp.exact) {
+        let n = sp.scenario.steps_per_beat;
+        let flown_plant = Plant::new(sp.params, sp.model)?;
+        let c = design_hover(&Plant::new(sp.params, sp.controller_model)?, &sp.weights, fb, n)?;
+        let start = hawkmoth::beatmap::hover(&flown_plant, n)?.map.start;
+        let s = &sp.scenario;
+        let flight = Flight { steps_per_beat: n, decimate: s.decimate, ..Flight::step(s.references, s.duration) };
+        return Ok((fly(&flown_plant, &c, &start, &flight)?, c.operating_point()));
+    }
     let plant = flown(sp.params, sp.model)?;
     let ctrl = if sp.controller_model == sp.model {
         plant.linear.clone()
@@ -82,7 +100,7 @@ fn run(sp: &Spec) -> hawkmoth::Result<(ClosedLoopRun, ServoDesign)> {
     };
     let d = design_servo(&ctrl, &sp.weights)?;
     let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
-    Ok((r, d))
+    Ok((r, d.plant.operating_point))
 }
 
 fn summary(r: &ClosedLoopRun, refs: &[f64; 3]) -> pb::ScenarioSummary {
@@ -205,7 +223,7 @@ impl ControlService for Control {
                                 index: i as u32,
                                 value: v,
                                 error: String::new(),
-                                trim: Some(trim_out(&d.plant.operating_point)),
+                                trim: Some(trim_out(&d)),
                                 summary: Some(summary(&run, &refs)),
                             },
                             Err(e) => pb::RunSweepResponse {

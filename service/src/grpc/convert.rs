@@ -3,6 +3,7 @@
 use super::pb;
 use hawkmoth::averaging::Order;
 use hawkmoth::dynamics::{validate_state, Model, State};
+use hawkmoth::flight::Feedback;
 use hawkmoth::linearize::Pole;
 use hawkmoth::params::{validate_controls, Controls, Params};
 use hawkmoth::sim::Fidelity;
@@ -19,6 +20,7 @@ pub fn status(e: Error) -> Status {
         | Error::BadState { .. }
         | Error::BadSetting { .. }
         | Error::BadWeight { .. }
+        | Error::NoHoverOrbit { .. }
         | Error::Unreachable(_) => Status::invalid_argument(e.to_string()),
         Error::TrimNotConverged { .. } | Error::NoStabilizingSolution { .. } | Error::Diverged { .. } => {
             Status::failed_precondition(e.to_string())
@@ -57,6 +59,40 @@ pub fn fidelity(f: i32) -> Result<Fidelity, Status> {
         Ok(pb::Fidelity::Periodic) | Ok(pb::Fidelity::Unspecified) => Ok(Fidelity::Periodic),
         Err(_) => Err(invalid("fidelity", format!("unknown fidelity {f}"))),
     }
+}
+
+/// Whether a trim-kind field asks for the exact periodic hover; `unspecified` is the request's default.
+pub fn periodic_trim(kind: i32, unspecified: bool) -> Result<bool, Status> {
+    match pb::TrimKind::try_from(kind) {
+        Ok(pb::TrimKind::Unspecified) => Ok(unspecified),
+        Ok(pb::TrimKind::Averaged) => Ok(false),
+        Ok(pb::TrimKind::Periodic) => Ok(true),
+        Err(_) => Err(invalid("trim", format!("unknown trim kind {kind} (TRIM_KIND_AVERAGED or TRIM_KIND_PERIODIC)"))),
+    }
+}
+
+/// The feedback enum; unspecified means the beat-map servo.
+pub fn feedback(f: i32) -> Result<Feedback, Status> {
+    match pb::Feedback::try_from(f) {
+        Ok(pb::Feedback::Continuous) => Ok(Feedback::Continuous),
+        Ok(pb::Feedback::BeatMean) => Ok(Feedback::BeatMean),
+        Ok(pb::Feedback::BeatMap) | Ok(pb::Feedback::Unspecified) => Ok(Feedback::BeatMap),
+        Err(_) => Err(invalid("feedback", format!("unknown feedback {f}"))),
+    }
+}
+
+/// RK4 steps per beat; 0 means 100.
+pub fn steps_per_beat(v: u32) -> Result<usize, Status> {
+    let n = if v == 0 { 100 } else { v };
+    if !(4..=100_000).contains(&n) {
+        return Err(invalid("steps_per_beat", format!("must be in 4..=100000, got {n}")));
+    }
+    Ok(n as usize)
+}
+
+/// A matrix message from a nalgebra matrix.
+pub fn matrix_of<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> pb::Matrix {
+    pb::Matrix { rows: R as u32, cols: C as u32, data: (0..R).flat_map(|i| (0..C).map(move |j| m[(i, j)])).collect() }
 }
 
 /// Default parameters with the overrides applied.

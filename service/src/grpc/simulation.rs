@@ -1,6 +1,8 @@
 //! `hawkmoth.v1.SimulationService`: sessions stepping the time-periodic model.
 
-use super::convert::{controls, invalid, model, model_out, params, positive, state, state_out, trim_out};
+use super::convert::{
+    controls, invalid, model, model_out, params, periodic_trim, positive, state, state_out, steps_per_beat, trim_out,
+};
 use super::pb::{self, simulation_service_server::SimulationService};
 use super::server::{blocking, CancelOnDrop};
 use super::sessions::{decode_into, encode, try_lock, Session, Store};
@@ -71,15 +73,18 @@ impl SimulationService for Simulation {
         let r = req.into_inner();
         let m = model(r.model)?;
         let p = params(&r.parameters)?;
-        let spb = if r.steps_per_beat == 0 { 100 } else { r.steps_per_beat };
-        if !(4..=100_000).contains(&spb) {
-            return Err(invalid("steps_per_beat", format!("must be in 4..=100000, got {spb}")));
-        }
+        let spb = steps_per_beat(r.steps_per_beat)? as u32;
         let x0 = r.initial_state.as_ref().map(state).transpose()?;
-        let (plant, t) = blocking(move || {
+        let exact = periodic_trim(r.trim, true)?;
+        let (plant, t, start) = blocking(move || {
             let plant = Plant::new(p, m)?;
-            let t = trim(&Averaged::first(plant.clone()), 0.0)?;
-            Ok((plant, t))
+            if exact {
+                let h = hawkmoth::beatmap::hover(&plant, spb as usize)?;
+                Ok((plant, hawkmoth::flight::hover_trim(&h), h.map.start))
+            } else {
+                let t = trim(&Averaged::first(plant.clone()), 0.0)?;
+                Ok((plant, t, t.state))
+            }
         })
         .await?;
         let store = self.store.clone();
@@ -90,7 +95,7 @@ impl SimulationService for Simulation {
             trim: t,
             steps_per_beat: spb,
             steps: 0,
-            x: x0.unwrap_or(t.state),
+            x: x0.unwrap_or(start),
             diverged: None,
             last_used: Instant::now(),
         })?;
