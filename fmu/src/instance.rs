@@ -73,7 +73,7 @@ pub struct Instance {
 
 const MAX_VR: usize = 128;
 /// Saved-state format tag (bumped on any layout change).
-const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x01\x00";
+const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x02\x00";
 
 impl Instance {
     /// A new instance with every variable at its start value.
@@ -261,11 +261,13 @@ impl Instance {
                 return Err(self.error(&format!("cannot compute {} yet: {e}", v.name)));
             }
         }
-        let meas = self.meas();
+        let (meas, refs, k) = (self.meas(), self.refs(), self.grid_index());
         let out = match self.sim.as_ref().expect("built") {
             Sim::Plant(p) => p.output(vr),
-            Sim::Controller { servo } => command_output(servo, &meas, vr),
-            Sim::Closed { plant, servo } => plant.output(vr).or_else(|| command_output(servo, &plant.body(), vr)),
+            Sim::Controller { servo } => command_output(servo, k, &refs, &meas, vr),
+            Sim::Closed { plant, servo } => {
+                plant.output(vr).or_else(|| command_output(servo, plant.k, &refs, &plant.body(), vr))
+            }
         };
         out.ok_or_else(|| self.error(&format!("{} has no value", v.name)))
     }
@@ -276,6 +278,17 @@ impl Instance {
 
     fn meas(&self) -> [f64; 4] {
         std::array::from_fn(|i| self.values[VR_MEAS as usize + i])
+    }
+
+    /// The controller's RK4 grid step (s): one beat of its configuration over its steps per beat.
+    fn grid_step(&self) -> f64 {
+        let beat = 1.0 / self.values[VR_VEHICLE as usize + 7];
+        beat / self.values[VR_STEPS as usize]
+    }
+
+    /// The grid point of the current communication time (the controller FMU's phase in the beat).
+    fn grid_index(&self) -> u64 {
+        (self.time / self.grid_step()).round().max(0.0) as u64
     }
 
     /// DoStep from `t` over `h`.
@@ -299,13 +312,22 @@ impl Instance {
                 (0..p.steps_to(t_end)).try_for_each(|_| p.step(&c))
             }
             Sim::Controller { servo } => {
-                servo.integrate(&refs, &meas, h);
-                Ok(())
+                // A sampled servo updates at grid points: the communication points must be grid points.
+                let g = t / self.values[VR_STEPS as usize] * self.values[VR_VEHICLE as usize + 7];
+                let on_grid = (g - g.round()).abs() < 1e-6;
+                if servo.every() > 1 && !on_grid {
+                    Err(format!(
+                        "the beat-synchronous servo samples at its RK4 grid (step {} s): communication point {t} is not on it",
+                        1.0 / (self.values[VR_STEPS as usize] * self.values[VR_VEHICLE as usize + 7])
+                    ))
+                } else {
+                    servo.advance(g.round().max(0.0) as u64, &refs, &meas, h);
+                    Ok(())
+                }
             }
             Sim::Closed { plant, servo } => (0..plant.steps_to(t_end)).try_for_each(|_| {
                 let x = plant.body();
-                let (c, _) = servo.command(&x);
-                servo.integrate(&refs, &x, plant.h());
+                let c = servo.advance(plant.k, &refs, &x, plant.h());
                 plant.step(&c)
             }),
         };
@@ -354,15 +376,21 @@ impl Instance {
         }
         let (k, x, applied, z) = dynamics(s.sim.as_ref());
         put(k as f64);
-        x.iter().chain(applied.iter()).chain(z.iter()).for_each(|v| put(*v));
+        x.iter().chain(applied.iter()).for_each(|v| put(*v));
+        put(z.len() as f64);
+        z.iter().for_each(|v| put(*v));
         b
     }
 
     /// Inverse of [`Self::serialize`]; rebuilds the simulation from the saved parameters.
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
-        let n = 8 + 3 + 8 * (1 + MAX_VR + 1 + 12);
-        if bytes.len() != n || &bytes[..8] != STATE_TAG {
+        let n = 8 + 3 + 8 * (1 + MAX_VR + 1 + 9 + 1);
+        if bytes.len() < n || (bytes.len() - n) % 8 != 0 || &bytes[..8] != STATE_TAG {
             return Err("not a serialized hawkmoth FMU state of this version".into());
+        }
+        let servo_len = f64::from_le_bytes(bytes[n - 8..n].try_into().expect("8"));
+        if servo_len != ((bytes.len() - n) / 8) as f64 {
+            return Err("serialized FMU state is truncated or corrupt (servo state length)".into());
         }
         if bytes[8] != self.kind as u8 {
             return Err("serialized state belongs to another model".into());
@@ -383,43 +411,47 @@ impl Instance {
         let built = if has_sim { self.build().map(|_| self.sim.take()) } else { Ok(None) };
         (self.values, self.sim, self.built_with) = saved;
         let mut sim = built?;
-        set_dynamics(sim.as_mut(), dynamic);
+        if !set_dynamics(sim.as_mut(), dynamic) {
+            return Err("serialized servo state does not fit this configuration".into());
+        }
         Ok(Snapshot { phase, values, time, sim })
     }
 }
 
-fn command_output(servo: &Servo, x: &[f64; 4], vr: u32) -> Option<f64> {
+fn command_output(servo: &Servo, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: u32) -> Option<f64> {
     let i = vr.checked_sub(VR_CMD_OUT)? as usize;
-    (i < 3).then(|| servo.command(x).0[i] - servo.trim_controls()[i])
+    (i < 3).then(|| servo.command(k, refs, x)[i] - servo.trim_controls()[i])
 }
 
-fn dynamics(sim: Option<&Sim>) -> (u64, [f64; 6], [f64; 3], [f64; 3]) {
+fn dynamics(sim: Option<&Sim>) -> (u64, [f64; 6], [f64; 3], Vec<f64>) {
     match sim {
-        Some(Sim::Plant(p)) => (p.k, p.x, p.applied, [0.0; 3]),
-        Some(Sim::Controller { servo }) => (0, [0.0; 6], [0.0; 3], servo.z),
-        Some(Sim::Closed { plant, servo }) => (plant.k, plant.x, plant.applied, servo.z),
-        None => (0, [0.0; 6], [0.0; 3], [0.0; 3]),
+        Some(Sim::Plant(p)) => (p.k, p.x, p.applied, Vec::new()),
+        Some(Sim::Controller { servo }) => (0, [0.0; 6], [0.0; 3], servo.state()),
+        Some(Sim::Closed { plant, servo }) => (plant.k, plant.x, plant.applied, servo.state()),
+        None => (0, [0.0; 6], [0.0; 3], Vec::new()),
     }
 }
 
-fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) {
+/// Restores the dynamic part of a serialised state; `false` if the servo's part does not fit.
+fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> bool {
     let k = d[0] as u64;
     let x: [f64; 6] = std::array::from_fn(|i| d[1 + i]);
     let applied: [f64; 3] = std::array::from_fn(|i| d[7 + i]);
-    let z: [f64; 3] = std::array::from_fn(|i| d[10 + i]);
+    let servo = &d[11..];
     match sim {
         Some(Sim::Plant(p)) => {
             p.k = k;
             p.x = x;
             p.applied = applied;
+            true
         }
-        Some(Sim::Controller { servo }) => servo.z = z,
-        Some(Sim::Closed { plant, servo }) => {
+        Some(Sim::Controller { servo: s }) => s.set_state(servo),
+        Some(Sim::Closed { plant, servo: s }) => {
             plant.k = k;
             plant.x = x;
             plant.applied = applied;
-            servo.z = z;
+            s.set_state(servo)
         }
-        None => {}
+        None => true,
     }
 }

@@ -7,8 +7,10 @@
 
 use crate::variables::*;
 use hawkmoth::averaging::Averaged;
+use hawkmoth::beatmap::hover;
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::dynamics::{Model, Plant, State};
+use hawkmoth::flight::{design_hover, hover_trim, Autopilot, Feedback};
 use hawkmoth::kinematics::wing_angles;
 use hawkmoth::linearize::linearize;
 use hawkmoth::params::{validate_controls, Controls, Params};
@@ -29,6 +31,10 @@ pub struct Config {
     pub params: Params,
     /// LQ weights.
     pub weights: Weights,
+    /// About the exact periodic hover (else the averaged trim).
+    pub periodic: bool,
+    /// Feedback of the servo about the exact hover.
+    pub feedback: Feedback,
 }
 
 fn model_of(v: f64, name: &str) -> Result<Model, String> {
@@ -64,7 +70,21 @@ impl Config {
             ModelKind::Plant => Weights::default(),
             _ => Weights::from_slices(&w[..7], &w[7..]).map_err(|e| e.to_string())?,
         };
-        Ok(Config { model, controller_model, steps_per_beat: spb as u32, params, weights })
+        let periodic = match get(VR_TRIM) as i64 {
+            1 => false,
+            2 => true,
+            other => return Err(format!("trim must be 1 (averaged) or 2 (exact periodic hover), got {other}")),
+        };
+        let feedback = match kind {
+            ModelKind::Plant => Feedback::Continuous,
+            _ => match get(VR_FEEDBACK) as i64 {
+                1 => Feedback::Continuous,
+                2 => Feedback::BeatMean,
+                3 => Feedback::BeatMap,
+                other => return Err(format!("feedback must be 1, 2 or 3, got {other}")),
+            },
+        };
+        Ok(Config { model, controller_model, steps_per_beat: spb as u32, params, weights, periodic, feedback })
     }
 }
 
@@ -84,12 +104,18 @@ pub struct PlantSim {
 }
 
 impl PlantSim {
-    /// Trims the configuration and starts on the periodic orbit through the trim, at grid step `k0`.
+    /// Trims the configuration and starts on the periodic orbit through the trim, at grid step `k0`: the
+    /// exact hover orbit (so zero input hovers), or the averaged orbit through the averaged trim.
     pub fn new(cfg: &Config, k0: u64) -> Result<PlantSim, String> {
         let plant = Plant::new(cfg.params, cfg.model).map_err(|e| e.to_string())?;
-        let avg = Averaged::first(plant.clone());
-        let t = trim(&avg, 0.0).map_err(|e| e.to_string())?;
-        let x0 = avg.periodic_start(&t.state, &t.controls).map_err(|e| e.to_string())?;
+        let (t, x0) = if cfg.periodic {
+            let h = hover(&plant, cfg.steps_per_beat as usize).map_err(|e| e.to_string())?;
+            (hover_trim(&h), h.map.start)
+        } else {
+            let avg = Averaged::first(plant.clone());
+            let t = trim(&avg, 0.0).map_err(|e| e.to_string())?;
+            (t, avg.periodic_start(&t.state, &t.controls).map_err(|e| e.to_string())?)
+        };
         let h = plant.period() / cfg.steps_per_beat as f64;
         Ok(PlantSim { plant, trim: t, h, k: k0, x: [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0], applied: t.controls })
     }
@@ -163,41 +189,116 @@ impl PlantSim {
     }
 }
 
-/// The LQ servo designed on a model's averaged hover linearisation, with its integrator state.
+/// The servo: the continuous LQ design with its integrators, or a beat-synchronous sampled controller.
 #[derive(Debug, Clone)]
-pub struct Servo {
-    design: ServoDesign,
-    limits: ControlLimits,
-    /// Integrals of the tracking errors.
-    pub z: [f64; 3],
+#[allow(clippy::large_enum_variant)] // one per instance; boxing would buy nothing
+pub enum Servo {
+    /// The continuous LQ servo, sampled once per communication step (its command held).
+    Continuous {
+        /// The design (its operating point: the averaged trim or the exact hover).
+        design: ServoDesign,
+        /// Command limits.
+        limits: ControlLimits,
+        /// Integrals of the tracking errors.
+        z: [f64; 3],
+    },
+    /// A beat-map or beat-mean controller about the exact hover.
+    Sampled {
+        /// The controller and its memory.
+        ap: Autopilot,
+        /// Hover controls of the design model.
+        trim: Controls,
+    },
 }
 
 impl Servo {
-    /// Designs the servo.
+    /// Designs the servo on the controller model.
     pub fn new(cfg: &Config) -> Result<Servo, String> {
         let plant = Plant::new(cfg.params, cfg.controller_model).map_err(|e| e.to_string())?;
+        if cfg.periodic {
+            let c = design_hover(&plant, &cfg.weights, cfg.feedback, cfg.steps_per_beat as usize)
+                .map_err(|e| e.to_string())?;
+            return Ok(match cfg.feedback {
+                Feedback::Continuous => {
+                    Servo::Continuous { design: c.continuous.clone(), limits: c.limits, z: [0.0; 3] }
+                }
+                _ => Servo::Sampled {
+                    ap: Autopilot::new(&c, &ControlLimits::default(), [0.0; 3]).map_err(|e| e.to_string())?,
+                    trim: c.hover.controls,
+                },
+            });
+        }
         let avg = Averaged::first(plant);
         let t = trim(&avg, 0.0).map_err(|e| e.to_string())?;
         let design = design_servo(&linearize(&avg, &t), &cfg.weights).map_err(|e| e.to_string())?;
-        Ok(Servo { design, limits: ControlLimits::default(), z: [0.0; 3] })
+        Ok(Servo::Continuous { design, limits: ControlLimits::default(), z: [0.0; 3] })
     }
 
-    /// Trim controls of the design model.
+    /// Hover controls of the design model.
     pub fn trim_controls(&self) -> Controls {
-        self.design.plant.operating_point.controls
+        match self {
+            Servo::Continuous { design, .. } => design.plant.operating_point.controls,
+            Servo::Sampled { trim, .. } => *trim,
+        }
     }
 
-    /// The (clamped) command for measured state `x`.
-    pub fn command(&self, x: &State) -> (Controls, bool) {
-        servo_command(&self.design, &self.limits, x, &self.z)
+    /// The (clamped) command for measured state `x` at grid point `k`, without changing the servo (what a
+    /// get of the command outputs reports).
+    pub fn command(&self, k: u64, refs: &[f64; 3], x: &State) -> Controls {
+        match self {
+            Servo::Continuous { design, limits, z } => servo_command(design, limits, x, z).0,
+            Servo::Sampled { ap, .. } => {
+                let mut ap = ap.clone();
+                ap.set_references(*refs);
+                ap.observe(k, x).0
+            }
+        }
     }
 
-    /// Forward-Euler update of the integrators over `dt` with the measurement held.
-    pub fn integrate(&mut self, refs: &[f64; 3], x: &State, dt: f64) {
-        let (_, clamped) = self.command(x);
-        let r = integrator_rate(&self.design, refs, x, clamped);
-        for i in 0..3 {
-            self.z[i] += dt * r[i];
+    /// Takes the measurement `x` at grid point `k` and advances the servo over the `dt` that follows;
+    /// returns the command to hold over it.
+    pub fn advance(&mut self, k: u64, refs: &[f64; 3], x: &State, dt: f64) -> Controls {
+        match self {
+            Servo::Continuous { design, limits, z } => {
+                let (c, clamped) = servo_command(design, limits, x, z);
+                let r = integrator_rate(design, refs, x, clamped);
+                for i in 0..3 {
+                    z[i] += dt * r[i];
+                }
+                c
+            }
+            Servo::Sampled { ap, .. } => {
+                ap.set_references(*refs);
+                ap.observe(k, x).0
+            }
+        }
+    }
+
+    /// RK4 grid steps between the servo's updates (1 for the continuous servo).
+    pub fn every(&self) -> u64 {
+        match self {
+            Servo::Continuous { .. } => 1,
+            Servo::Sampled { ap, .. } => ap.every(),
+        }
+    }
+
+    /// The servo's memory, flattened (for serialised FMU state).
+    pub fn state(&self) -> Vec<f64> {
+        match self {
+            Servo::Continuous { z, .. } => z.to_vec(),
+            Servo::Sampled { ap, .. } => ap.state(),
+        }
+    }
+
+    /// Restores [`Servo::state`]; `false` if it does not fit.
+    pub fn set_state(&mut self, s: &[f64]) -> bool {
+        match self {
+            Servo::Continuous { z, .. } if s.len() == 3 => {
+                z.copy_from_slice(s);
+                true
+            }
+            Servo::Continuous { .. } => false,
+            Servo::Sampled { ap, .. } => ap.set_state(s),
         }
     }
 }

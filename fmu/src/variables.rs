@@ -45,6 +45,7 @@ impl ModelKind {
             }
             ModelKind::Controller => {
                 v.extend(configuration());
+                v.push(feedback_param());
                 v.extend(weights());
                 v.extend(references());
                 v.extend(measurements());
@@ -52,6 +53,7 @@ impl ModelKind {
             }
             ModelKind::ClosedLoop => {
                 v.extend(configuration());
+                v.push(feedback_param());
                 v.push(int_param(
                     VR_CONTROLLER_MODEL,
                     "controller_model",
@@ -168,6 +170,10 @@ pub const VR_MODEL: u32 = 1;
 pub const VR_STEPS: u32 = 2;
 /// First vehicle parameter; see [`VEHICLE`].
 pub const VR_VEHICLE: u32 = 3;
+/// `trim`: which operating point (all three FMUs).
+pub const VR_TRIM: u32 = 17;
+/// `feedback` (controller and closed loop).
+pub const VR_FEEDBACK: u32 = 18;
 /// `controller_model` (closed loop).
 pub const VR_CONTROLLER_MODEL: u32 = 19;
 /// First of the 10 weights (`Q` 7, `R` 3).
@@ -218,11 +224,26 @@ fn configuration() -> Vec<Var> {
             100,
             "RK4 steps per wing beat (the internal step is 1/(frequency_hz*steps_per_beat))",
         ),
+        int_param(
+            VR_TRIM,
+            "trim",
+            2,
+            "operating point: 2 = hover on the exact periodic orbit (the plant starts there and hovers at zero input), 1 = the first-order averaged trim (the thesis)",
+        ),
     ];
     for (i, (name, _, unit, start, _, desc)) in VEHICLE.iter().enumerate() {
         v.push(real(VR_VEHICLE + i as u32, name, Causality::Parameter, Some(*start), unit, desc));
     }
     v
+}
+
+fn feedback_param() -> Var {
+    int_param(
+        VR_FEEDBACK,
+        "feedback",
+        3,
+        "servo: 3 = discrete LQ servo on the beat-to-beat map (state sampled and commands updated once per beat), 2 = the continuous design fed the beat mean (10 samples per beat), 1 = the continuous servo fed the instantaneous state; with trim = 1 always 1",
+    )
 }
 
 /// Weight names, in order.
