@@ -299,9 +299,13 @@ pub struct Autopilot {
     every: u64,
     limits: ControlLimits,
     references: [f64; 3],
-    /// Trapezoidal sum of the state since the last update, and the grid point last observed.
+    /// Trapezoidal sum of the state since the last update, its length in grid steps, and the grid point
+    /// last observed.
     sum: State,
+    since: u64,
     last: Option<(u64, State)>,
+    /// Grid point of the next update.
+    next: u64,
     held: Controls,
     clamped: bool,
 }
@@ -332,7 +336,9 @@ impl Autopilot {
             limits,
             references,
             sum: [0.0; 4],
+            since: 0,
             last: None,
+            next: 0,
             held: c.hover.controls,
             clamped: false,
         })
@@ -341,6 +347,12 @@ impl Autopilot {
     /// RK4 grid steps between updates.
     pub fn every(&self) -> u64 {
         self.every
+    }
+
+    /// Whether observing every `m`-th grid point keeps the update schedule exactly (`m` divides
+    /// [`Autopilot::every`]).
+    pub fn on_schedule(&self, m: u64) -> bool {
+        m > 0 && self.every % m == 0
     }
 
     /// The step references `[u, w, θ]` (beat-mean deviations from hover).
@@ -354,39 +366,43 @@ impl Autopilot {
     }
 
     /// The plant state at grid point `k` (time `k h`); returns the command to hold from there and whether
-    /// it is clamped. Points must come in increasing order; at an update point (`k` a multiple of
-    /// [`Autopilot::every`]) the interval since the previous update is closed first (its trapezoidal
-    /// mean feeds the beat map's integrators), then the command recomputed. Observing every grid point
-    /// gives the exact trapezoidal mean; observing fewer (a co-simulation whose communication step is a
-    /// multiple of the grid step that divides the update interval) gives the trapezoid on those points.
+    /// it is clamped. Points must come in increasing order. At the first point at or after an update
+    /// instant (`k` a multiple of [`Autopilot::every`]) the interval since the previous update is closed
+    /// (its trapezoidal mean feeds the beat map's integrators) and the command recomputed. Observing every
+    /// grid point updates exactly on the beat; a co-simulation whose communication points skip update
+    /// instants updates late, at the next point it sees, as a digital controller with a slower clock
+    /// would ([`Autopilot::on_schedule`] tells whether a communication step keeps the schedule).
     pub fn observe(&mut self, k: u64, x: &State) -> (Controls, bool) {
         self.close(k, x);
-        if k % self.every == 0 {
+        if k >= self.next {
             let (u, c) = match &mut self.law {
                 Law::BeatMap(l) => l.update(x, &self.limits),
                 Law::BeatMean(l) => l.update(x, &self.references, !self.clamped, &self.limits),
             };
             (self.held, self.clamped) = (u, c);
+            self.next = (k / self.every + 1) * self.every;
         }
         (self.held, self.clamped)
     }
 
-    /// Adds grid point `k` to the open interval and, at an update point, closes it: its trapezoidal mean
-    /// advances the beat map's integrators (frozen while the command is clamped). No new command.
+    /// Adds grid point `k` to the open interval and, when an update is due, closes it: its trapezoidal
+    /// mean advances the beat map's integrators (frozen while the command is clamped). No new command.
     pub fn close(&mut self, k: u64, x: &State) {
         if let Some((k0, x0)) = self.last {
             let w = 0.5 * k.saturating_sub(k0) as f64;
             for i in 0..4 {
                 self.sum[i] += w * (x0[i] + x[i]);
             }
+            self.since += k.saturating_sub(k0);
         }
         self.last = Some((k, *x));
-        if k % self.every == 0 && self.sum != [0.0; 4] {
-            let mean = self.sum.map(|v| v / self.every as f64);
+        if k >= self.next && self.since > 0 {
+            let mean = self.sum.map(|v| v / self.since as f64);
             if let (Law::BeatMap(l), false) = (&mut self.law, self.clamped) {
                 l.absorb(&self.references, &mean);
             }
             self.sum = [0.0; 4];
+            self.since = 0;
         }
     }
 
@@ -399,6 +415,8 @@ impl Autopilot {
         s.extend_from_slice(&self.sum);
         s.extend_from_slice(&self.held);
         s.push(f64::from(u8::from(self.clamped)));
+        s.push(self.since as f64);
+        s.push(self.next as f64);
         match self.last {
             Some((k, x)) => {
                 s.push(k as f64);
@@ -412,14 +430,16 @@ impl Autopilot {
     /// Restores what [`Autopilot::state`] returned; `false` if the length does not match.
     pub fn set_state(&mut self, s: &[f64]) -> bool {
         let n = self.core_len();
-        if s.len() != n + 13 {
+        if s.len() != n + 15 || s.iter().any(|v| !v.is_finite()) || s[n + 8] < 0.0 || s[n + 9] < 0.0 {
             return false;
         }
         self.set_core_state(&s[..n]);
         self.sum.copy_from_slice(&s[n..n + 4]);
         self.held.copy_from_slice(&s[n + 4..n + 7]);
         self.clamped = s[n + 7] != 0.0;
-        self.last = (s[n + 8] >= 0.0).then(|| (s[n + 8] as u64, std::array::from_fn(|i| s[n + 9 + i])));
+        self.since = s[n + 8] as u64;
+        self.next = s[n + 9] as u64;
+        self.last = (s[n + 10] >= 0.0).then(|| (s[n + 10] as u64, std::array::from_fn(|i| s[n + 11 + i])));
         true
     }
 
@@ -461,7 +481,9 @@ impl Autopilot {
     /// already advanced).
     fn start_interval(&mut self) {
         self.sum = [0.0; 4];
+        self.since = 0;
         self.last = None;
+        self.next = 0;
     }
 }
 

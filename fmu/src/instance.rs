@@ -69,6 +69,8 @@ pub struct Instance {
     /// What `sim` was built from, so ExitInitializationMode does not trim and design twice when
     /// outputs were already read during initialisation with the same parameters.
     built_with: Option<(Config, f64)>,
+    /// Whether the late-update warning was logged.
+    warned: bool,
 }
 
 const MAX_VR: usize = 128;
@@ -91,6 +93,7 @@ impl Instance {
             time: 0.0,
             sim: None,
             built_with: None,
+            warned: false,
         };
         inst.reset_values();
         inst
@@ -306,21 +309,32 @@ impl Instance {
         let refs = self.refs();
         let meas = self.meas();
         let inputs: [f64; 3] = std::array::from_fn(|i| self.values[VR_STROKE_IN as usize + i]);
+        let mut warn = None;
         let result = match self.sim.as_mut().expect("built in step mode") {
             Sim::Plant(p) => {
                 let c: [f64; 3] = std::array::from_fn(|i| p.trim.controls[i] + inputs[i]);
                 (0..p.steps_to(t_end)).try_for_each(|_| p.step(&c))
             }
             Sim::Controller { servo } => {
-                // A sampled servo updates at grid points: the communication points must be grid points.
-                let g = t / self.values[VR_STEPS as usize] * self.values[VR_VEHICLE as usize + 7];
-                let on_grid = (g - g.round()).abs() < 1e-6;
-                if servo.every() > 1 && !on_grid {
+                // A sampled servo updates at grid points: the communication points must be grid points, and
+                // a step that skips update instants makes the updates late (logged once).
+                let per_grid = self.values[VR_STEPS as usize] * self.values[VR_VEHICLE as usize + 7];
+                let (g, m) = (t * per_grid, h * per_grid);
+                let on_grid = |v: f64| (v - v.round()).abs() < 1e-6;
+                if servo.every() > 1 && !(on_grid(g) && on_grid(m)) {
                     Err(format!(
-                        "the beat-synchronous servo samples at its RK4 grid (step {} s): communication point {t} is not on it",
-                        1.0 / (self.values[VR_STEPS as usize] * self.values[VR_VEHICLE as usize + 7])
+                        "the beat-synchronous servo samples on its RK4 grid (step {} s): communication point {t} or step {h} is not on it",
+                        1.0 / per_grid
                     ))
                 } else {
+                    if servo.every() > 1 && servo.every() % (m.round() as u64).max(1) != 0 && !self.warned {
+                        self.warned = true;
+                        warn = Some(format!(
+                            "communication step {h} s does not divide the servo's update interval ({} grid steps of {} s): updates happen at the first communication point after each instant",
+                            servo.every(),
+                            1.0 / per_grid
+                        ));
+                    }
                     servo.advance(g.round().max(0.0) as u64, &refs, &meas, h);
                     Ok(())
                 }
@@ -331,6 +345,9 @@ impl Instance {
                 plant.step(&c)
             }),
         };
+        if let Some(w) = warn {
+            (self.log)(Status::Warning, "logStatusWarning", &w);
+        }
         match result {
             Ok(()) => {
                 self.time = t_end;

@@ -154,7 +154,7 @@ def test_errors_have_precise_codes_and_the_server_lives_on(client):
             # ... and the next request is answered.
             assert client.trim().residual < 1e-9
     # A diverged session refuses further steps (4 RK4 steps per beat cannot follow this light a body).
-    with client.session(params={"body_inertia_y": 1e-9}, steps_per_beat=4) as s:
+    with client.session(params={"body_inertia_y": 1e-9}, steps_per_beat=4, trim="averaged") as s:
         s.step(duration=1.0)
         assert s.info().status == pb.SESSION_STATUS_DIVERGED
         got, details = code_of(lambda: s.step(duration=0.01))
