@@ -258,3 +258,27 @@ def test_a_busy_session_answers_unavailable_and_the_server_stays_responsive(clie
         assert any(x.id == s.id for x in listed)
         assert time.monotonic() - t0 < 1.0
         assert fut.result().time == pytest.approx(1000.0)
+
+
+def test_the_exact_hover_through_the_service_matches_the_cli_and_model_2_flies(client):
+    t = client.trim(model="m2", kind="periodic")
+    cli = cli_json("trim", "--periodic", "--model", "m2", "--json")
+    assert math.degrees(t.controls[1]) == pytest.approx(cli["controls"]["alpha_m_deg"], rel=1e-12)
+    assert abs(t.state[0]) < 1e-10 and abs(t.state[1]) < 1e-10
+    bm = client.beat_map(model="m2")
+    fl = cli_json("floquet", "--model", "m2", "--steps-per-beat", "100", "--json")
+    np.testing.assert_array_equal(bm["phi"], np.array(fl["exact_hover"]["beat_map"]["phi"]))
+    np.testing.assert_array_equal(bm["gamma"], np.array(fl["exact_hover"]["beat_map"]["gamma"]))
+    # A Model 2 session at its trim controls hovers: it starts on the exact orbit.
+    with client.session(model="m2") as s:
+        out = s.simulate(5.0)
+        assert abs(np.mean(out["u"][-1000:])) < 1e-3 and abs(np.mean(out["w"][-1000:])) < 1e-3
+    # The default scenario flies Model 2 with the beat-map servo; the thesis's servo does not hold it.
+    run = client.scenario(model="m2", w=0.3, duration=5.0)
+    assert run["summary"].followed and all(s.first_time < 0 for s in run["summary"].saturation)
+    thesis = client.scenario(model="m2", duration=5.0, feedback="continuous")
+    assert not thesis["summary"].followed
+    with pytest.raises(ValueError):
+        client.scenario(feedback="no-such")
+    got, details = code_of(lambda: client.trim(model="m2", kind="periodic", params={"wing_mass": 7e-5}))
+    assert got == grpc.StatusCode.INVALID_ARGUMENT and "alpha_m" in details
