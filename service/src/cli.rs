@@ -592,20 +592,28 @@ pub fn run(cli: Cli) -> Result<()> {
             }
         }
         Command::Reproduce { output, check } => {
-            let text = crate::reproduce::report()?;
+            let (text, figures) = crate::reproduce::report()?;
+            let dir = output.parent().unwrap_or(std::path::Path::new(".")).join("figures");
+            let files: Vec<(PathBuf, String)> = std::iter::once((output.clone(), text))
+                .chain(figures.into_iter().map(|(name, svg)| (dir.join(name), svg)))
+                .collect();
             if check {
-                let current = std::fs::read_to_string(&output).unwrap_or_default();
-                if current != text {
-                    return Err(CliError::Other(format!(
-                        "{} is stale: run `hawkmoth reproduce` (or `cargo xtask reproduce`) and commit it",
-                        output.display()
-                    )));
+                for (path, content) in &files {
+                    if std::fs::read_to_string(path).unwrap_or_default() != *content {
+                        return Err(CliError::Other(format!(
+                            "{} is stale: run `hawkmoth reproduce` (or `cargo xtask reproduce`) and commit it",
+                            path.display()
+                        )));
+                    }
                 }
-                eprintln!("{} is current", output.display());
+                eprintln!("{} and its figures are current", output.display());
                 Ok(())
             } else {
-                std::fs::write(&output, text)?;
-                eprintln!("wrote {}", output.display());
+                std::fs::create_dir_all(&dir).map_err(|e| CliError::Other(format!("{}: {e}", dir.display())))?;
+                for (path, content) in &files {
+                    std::fs::write(path, content).map_err(|e| CliError::Other(format!("{}: {e}", path.display())))?;
+                    eprintln!("wrote {}", path.display());
+                }
                 Ok(())
             }
         }

@@ -10,6 +10,7 @@ mod hover_cmds;
 mod output;
 mod plot;
 mod reproduce;
+mod reproduce_flight;
 
 use clap::Parser;
 

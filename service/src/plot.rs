@@ -57,8 +57,20 @@ pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
             expected: "plots are written as SVG: give a path ending in .svg",
         }));
     }
+    let svg = render_svg(panels)?;
+    std::fs::write(path, svg).map_err(|e| CliError::Other(format!("{}: {e}", path.display())))
+}
+
+/// The panels stacked vertically, as an SVG document.
+pub fn render_svg(panels: &[Panel]) -> Result<String, CliError> {
+    let mut out = String::new();
+    draw_panels(&mut out, panels)?;
+    Ok(out)
+}
+
+fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
     let height = 260 * panels.len() as u32;
-    let root = SVGBackend::new(path, (900, height.max(260))).into_drawing_area();
+    let root = SVGBackend::with_string(out, (900, height.max(260))).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let areas = root.split_evenly((panels.len().max(1), 1));
     for (panel, area) in panels.iter().zip(areas.iter()) {

@@ -134,6 +134,18 @@ impl Doc {
     }
 }
 
+impl crate::reproduce_flight::Lines for Doc {
+    fn line(&mut self, s: &str) {
+        Doc::line(self, s)
+    }
+    fn header(&mut self, cols: &[&str]) {
+        Doc::header(self, cols)
+    }
+    fn row(&mut self, cols: &[String]) {
+        Doc::row(self, cols)
+    }
+}
+
 fn pole_rows(doc: &mut Doc, thesis: &[(f64, f64)], ours: &[Pole], why: &dyn Fn(usize) -> &'static str) {
     doc.header(&["pole", "thesis", "ours", "rel. diff (ω_n)", "damping thesis / ours", "why it differs"]);
     for (k, (&(re, im), p)) in thesis.iter().zip(ours.iter()).enumerate() {
@@ -210,7 +222,8 @@ fn svd_rows(doc: &mut Doc, label: &str, thesis: &[f64; 3], ours: &[f64; 3], why:
 }
 
 /// The whole report, deterministic.
-pub fn report() -> Result<String> {
+/// The report and its figures `(file name under figures/, SVG)`.
+pub fn report() -> Result<(String, Vec<(String, String)>)> {
     let mut d = Doc(String::new());
     let base = Params::default();
     let m1 = case(base, Model::M1, Order::First)?;
@@ -469,7 +482,8 @@ pub fn report() -> Result<String> {
     }
     d.line("");
 
-    chapter5(&mut d, base)?;
+    let time_domain = chapter5(&mut d, base)?;
+    let figures = crate::reproduce_flight::section(&mut d, base, time_domain)?;
 
     d.line("## Beyond the thesis: the exact periodic orbit (Floquet)");
     d.line("");
@@ -597,7 +611,7 @@ pub fn report() -> Result<String> {
         tp.controls[1].to_degrees(),
         m2.trim.controls[1].to_degrees()
     ));
-    Ok(d.0)
+    Ok((d.0, figures))
 }
 
 const TABLE_5_1_M1: [(f64, f64, f64); 5] =
@@ -642,7 +656,9 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("none".into(), |x| format!("{x:.3}"))
 }
 
-fn chapter5(d: &mut Doc, base: Params) -> Result<()> {
+/// Chapter 5's tables; returns where the time-domain bandwidth study loses the periodic Model 1 (the last
+/// input crossover flown, the first not).
+fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     use hawkmoth::control::design::best_for_crossover;
     use hawkmoth::control::loops::{input_crossover, settling_time};
     use hawkmoth::control::{design_servo, Weights};
@@ -805,7 +821,9 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<()> {
         ]);
     }
     d.line("");
-    Ok(())
+    let last = bw.points.iter().take_while(|p| p.periodic_ok).last().map(|p| p.input_crossover);
+    let first = bw.points.iter().find(|p| !p.periodic_ok).map(|p| p.input_crossover);
+    Ok((last, first))
 }
 
 fn unstable_of(poles: &[Pole]) -> String {
