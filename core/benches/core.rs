@@ -61,6 +61,31 @@ fn benches(c: &mut Criterion) {
     c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat", |b| {
         b.iter(|| integrate(|tt, xx| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())
     });
+    // The exact hover of the real vehicle and its beat-synchronous control.
+    c.bench_function("hover/exact_trim_m2_100_steps_per_beat", |b| {
+        b.iter(|| hawkmoth::beatmap::hover(black_box(&m2), 100).unwrap())
+    });
+    let h2 = hawkmoth::beatmap::hover(&m2, 100).unwrap();
+    c.bench_function("hover/beat_map_m2", |b| {
+        b.iter(|| hawkmoth::beatmap::BeatMap::about(&m2, black_box(&h2.map.start), &h2.controls, 100).unwrap())
+    });
+    c.bench_function("hover/beat_map_servo_design_m2", |b| {
+        b.iter(|| hawkmoth::control::design_beat_servo(black_box(&h2.map), &w).unwrap())
+    });
+    c.bench_function("hover/beat_map_and_design_m2", |b| {
+        b.iter(|| {
+            let m = hawkmoth::beatmap::BeatMap::about(&m2, black_box(&h2.map.start), &h2.controls, 100).unwrap();
+            hawkmoth::control::design_beat_servo(&m, &w).unwrap()
+        })
+    });
+    let hc = hawkmoth::flight::design_hover(&m2, &w, hawkmoth::flight::Feedback::BeatMap, 100).unwrap();
+    let flight = hawkmoth::flight::Flight::step([0.0, 0.3, 0.0], 5.0);
+    c.bench_function("hover/fly_m2_beat_map_5s", |b| {
+        b.iter(|| hawkmoth::flight::fly(&m2, &hc, &h2.map.start, black_box(&flight)).unwrap())
+    });
+    c.bench_function("hover/closed_loop_floquet_m2_beat_map", |b| {
+        b.iter(|| hawkmoth::flight::closed_loop_floquet(&m2, black_box(&hc)).unwrap())
+    });
 }
 
 criterion_group! {
