@@ -71,6 +71,11 @@ pub struct BeatMap {
     /// `D̄ = ∂x̄_k/∂u_k`.
     #[serde(serialize_with = "crate::linearize::serialize_rows")]
     pub d_mean: Matrix4x3<f64>,
+    /// The flap amplitude `φ_m` of the orbit (rad).
+    pub flap_amplitude: f64,
+    /// `∂x_{k+1}/∂φ_m` and `∂x̄_k/∂φ_m`, when linearised for the amplitude as a fourth control
+    /// ([`BeatMap::with_amplitude`]).
+    pub amplitude: Option<([f64; 4], [f64; 4])>,
 }
 
 /// Relative step of the central differences of the flow.
@@ -117,7 +122,23 @@ impl BeatMap {
             gamma: j.fixed_view::<4, 3>(0, 4).into_owned(),
             c_mean: j.fixed_view::<4, 4>(4, 0).into_owned(),
             d_mean: j.fixed_view::<4, 3>(4, 4).into_owned(),
+            flap_amplitude: plant.params().stroke.flap_amplitude,
+            amplitude: None,
         })
+    }
+
+    /// The same map with the columns of the flap amplitude `φ_m` held over the beat (central differences
+    /// of the flow at `φ_m ± 10⁻⁶`), for the servo that uses it as a fourth control.
+    pub fn with_amplitude(mut self, plant: &Plant) -> Result<Self> {
+        let a = plant.params().stroke.flap_amplitude;
+        let d = FD_STEP;
+        let (ep, mp) = beat(&plant.with_flap_amplitude(a + d)?, &self.controls, &self.start, self.steps_per_beat)?;
+        let (em, mm) = beat(&plant.with_flap_amplitude(a - d)?, &self.controls, &self.start, self.steps_per_beat)?;
+        self.amplitude = Some((
+            std::array::from_fn(|i| (ep[i] - em[i]) / (2.0 * d)),
+            std::array::from_fn(|i| (mp[i] - mm[i]) / (2.0 * d)),
+        ));
+        Ok(self)
     }
 
     /// Floquet multipliers: the eigenvalues of `Φ`, as `(re, im)`, largest modulus first.

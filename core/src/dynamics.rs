@@ -110,6 +110,16 @@ impl Plant {
         Ok(Plant { params, model, sin_beta, cos_beta, wing, body, aero_on: true, wing_inertia })
     }
 
+    /// The same plant with the flap amplitude `φ_m` (rad) set to `flap_amplitude` (checked like the
+    /// parameter): the fourth stroke control of the amplitude servo.
+    pub fn with_flap_amplitude(&self, flap_amplitude: f64) -> Result<Plant> {
+        let mut p = self.params;
+        p.stroke.flap_amplitude = flap_amplitude;
+        let mut out = Plant::new(p, self.model)?;
+        out.aero_on = self.aero_on;
+        Ok(out)
+    }
+
     /// The same plant with every aerodynamic load switched off (for conservation checks).
     pub fn without_aero(mut self) -> Self {
         self.aero_on = false;

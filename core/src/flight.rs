@@ -47,7 +47,13 @@ pub enum Feedback {
     /// The discrete LQ servo on the beat-to-beat map, once per beat.
     #[default]
     BeatMap,
+    /// The same with the flap amplitude `φ_m` as a fourth control, within [`AMPLITUDE_LIMITS`].
+    BeatMapAmplitude,
 }
+
+/// Limits of the flap amplitude when it is a control (rad): 30°…70° around the nominal 50° of the stroke
+/// (a drive that sets its stroke amplitude; beyond 70° the wings of a real insect-scale flapper collide).
+pub const AMPLITUDE_LIMITS: (f64, f64) = (std::f64::consts::PI / 6.0, 7.0 * std::f64::consts::PI / 18.0);
 
 impl Feedback {
     /// Every kind, in the order the studies list them.
@@ -59,6 +65,7 @@ impl Feedback {
             Feedback::Continuous => "continuous",
             Feedback::BeatMean => "beat-mean",
             Feedback::BeatMap => "beat-map",
+            Feedback::BeatMapAmplitude => "beat-map-amplitude",
         }
     }
 }
@@ -70,10 +77,11 @@ impl std::str::FromStr for Feedback {
             "continuous" => Ok(Feedback::Continuous),
             "beat-mean" => Ok(Feedback::BeatMean),
             "beat-map" => Ok(Feedback::BeatMap),
+            "beat-map-amplitude" => Ok(Feedback::BeatMapAmplitude),
             _ => Err(Error::BadSetting {
                 name: "feedback",
                 value: f64::NAN,
-                expected: "feedback must be continuous, beat-mean or beat-map",
+                expected: "feedback must be continuous, beat-mean, beat-map or beat-map-amplitude",
             }),
         }
     }
@@ -94,6 +102,8 @@ pub struct HoverController {
     pub continuous: ServoDesign,
     /// The discrete servo on the beat map; used by [`Feedback::BeatMap`].
     pub beat: BeatServo,
+    /// The same with the flap amplitude as a fourth input; used by [`Feedback::BeatMapAmplitude`].
+    pub beat_amplitude: BeatServo,
     /// The lift peak of the design model ([`crate::envelope::lift_peak`]).
     pub lift_peak: LiftPeak,
     /// The design orbit's states at the beat-mean feedback's sampling phases over one beat, oldest first
@@ -112,6 +122,7 @@ impl HoverController {
             feedback,
             continuous: design_servo(&self.continuous.plant, w)?,
             beat: design_beat_servo(&self.hover.map, w)?,
+            beat_amplitude: design_beat_servo(&self.beat_amplitude.map, w)?,
             ..self.clone()
         })
     }
@@ -145,11 +156,12 @@ pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_be
     lin.operating_point = hover_trim(&hover);
     let continuous = design_servo(&lin, w)?;
     let beat = design_beat_servo(&hover.map, w)?;
+    let beat_amplitude = design_beat_servo(&hover.map.clone().with_amplitude(plant)?, w)?;
     let lift_peak = crate::envelope::lift_peak(plant, &hover)?;
     let mut limits = ControlLimits::default();
     limits.upper[1] = limits.upper[1].min(lift_peak.alpha_m);
     let window = orbit_window(plant, &hover, steps_per_beat, beat_mean_samples(steps_per_beat));
-    Ok(HoverController { feedback, hover, continuous, beat, lift_peak, window, limits })
+    Ok(HoverController { feedback, hover, continuous, beat, beat_amplitude, lift_peak, window, limits })
 }
 
 /// One run's settings.
@@ -220,10 +232,17 @@ impl BeatMapLaw {
             self.z[i] += map.period * (r[i] - (m[i] - map.mean[i]));
         }
     }
-    fn update(&self, x: &State, limits: &ControlLimits) -> (Controls, bool) {
+    /// The held command, the flap amplitude if the servo commands it, and whether anything is clamped.
+    fn update(&self, x: &State, limits: &ControlLimits) -> (Controls, Option<f64>, bool) {
         let map = &self.servo.map;
         let dx: State = std::array::from_fn(|i| x[i] - map.start[i]);
-        clamp(&map.controls, &self.servo.control(&dx, &self.z), limits)
+        let (u, clamped) = clamp(&map.controls, &self.servo.control(&dx, &self.z), limits);
+        if self.servo.k_amplitude.is_none() {
+            return (u, None, clamped);
+        }
+        let v = map.flap_amplitude + self.servo.amplitude_control(&dx, &self.z);
+        let a = v.clamp(AMPLITUDE_LIMITS.0, AMPLITUDE_LIMITS.1);
+        (u, Some(a), clamped || a != v)
     }
 }
 
@@ -307,6 +326,8 @@ pub struct Autopilot {
     /// Grid point of the next update.
     next: u64,
     held: Controls,
+    /// The held flap amplitude, for the amplitude servo.
+    amplitude: Option<f64>,
     clamped: bool,
 }
 
@@ -317,6 +338,9 @@ impl Autopilot {
         let n = c.hover.map.steps_per_beat as u64;
         let (law, every) = match c.feedback {
             Feedback::BeatMap => (Law::BeatMap(BeatMapLaw { servo: c.beat.clone(), z: [0.0; 3] }), n),
+            Feedback::BeatMapAmplitude => {
+                (Law::BeatMap(BeatMapLaw { servo: c.beat_amplitude.clone(), z: [0.0; 3] }), n)
+            }
             Feedback::BeatMean => (Law::BeatMean(BeatMeanLaw::new(c)), n / c.window.len() as u64),
             Feedback::Continuous => {
                 return Err(Error::BadSetting {
@@ -340,8 +364,14 @@ impl Autopilot {
             last: None,
             next: 0,
             held: c.hover.controls,
+            amplitude: (c.feedback == Feedback::BeatMapAmplitude).then_some(c.beat_amplitude.map.flap_amplitude),
             clamped: false,
         })
+    }
+
+    /// The flap amplitude the servo holds (rad), for the amplitude servo; `None` otherwise.
+    pub fn amplitude(&self) -> Option<f64> {
+        self.amplitude
     }
 
     /// RK4 grid steps between updates.
@@ -375,11 +405,14 @@ impl Autopilot {
     pub fn observe(&mut self, k: u64, x: &State) -> (Controls, bool) {
         self.close(k, x);
         if k >= self.next {
-            let (u, c) = match &mut self.law {
+            let (u, a, c) = match &mut self.law {
                 Law::BeatMap(l) => l.update(x, &self.limits),
-                Law::BeatMean(l) => l.update(x, &self.references, !self.clamped, &self.limits),
+                Law::BeatMean(l) => {
+                    let (u, c) = l.update(x, &self.references, !self.clamped, &self.limits);
+                    (u, None, c)
+                }
             };
-            (self.held, self.clamped) = (u, c);
+            (self.held, self.amplitude, self.clamped) = (u, a, c);
             self.next = (k / self.every + 1) * self.every;
         }
         (self.held, self.clamped)
@@ -417,6 +450,7 @@ impl Autopilot {
         s.push(f64::from(u8::from(self.clamped)));
         s.push(self.since as f64);
         s.push(self.next as f64);
+        s.push(self.amplitude.unwrap_or(f64::NAN));
         match self.last {
             Some((k, x)) => {
                 s.push(k as f64);
@@ -430,7 +464,11 @@ impl Autopilot {
     /// Restores what [`Autopilot::state`] returned; `false` if the length does not match.
     pub fn set_state(&mut self, s: &[f64]) -> bool {
         let n = self.core_len();
-        if s.len() != n + 15 || s.iter().any(|v| !v.is_finite()) || s[n + 8] < 0.0 || s[n + 9] < 0.0 {
+        if s.len() != n + 16 || s[n + 11] < -1.0 || s[n + 8] < 0.0 || s[n + 9] < 0.0 {
+            return false;
+        }
+        let finite = s.iter().enumerate().all(|(i, v)| i == n + 10 || v.is_finite());
+        if !finite || self.amplitude.is_some() != s[n + 10].is_finite() {
             return false;
         }
         self.set_core_state(&s[..n]);
@@ -439,7 +477,8 @@ impl Autopilot {
         self.clamped = s[n + 7] != 0.0;
         self.since = s[n + 8] as u64;
         self.next = s[n + 9] as u64;
-        self.last = (s[n + 10] >= 0.0).then(|| (s[n + 10] as u64, std::array::from_fn(|i| s[n + 11 + i])));
+        self.amplitude = s[n + 10].is_finite().then_some(s[n + 10]);
+        self.last = (s[n + 11] >= 0.0).then(|| (s[n + 11] as u64, std::array::from_fn(|i| s[n + 12 + i])));
         true
     }
 
@@ -533,15 +572,40 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Fli
         x: std::array::from_fn(|i| x[i] - op.state[i]),
         u: std::array::from_fn(|i| u[i] - op.controls[i]),
         r: s.references,
+        d_phi_m: None,
     };
     let limits = *ap.limits();
     let mut diverged = None;
+    // The amplitude servo changes the stroke's φ_m: the plant flown is rebuilt when it does.
+    let hover_amplitude = ap.amplitude();
+    let mut flown: Option<(f64, Plant)> = None;
+    let mut amp_sat = hover_amplitude.map(|_| Saturation::default());
     for k in 0..n {
         let (u, _) = ap.observe(k as u64, &x);
-        if k == 0 {
-            samples.push(sample(0.0, &x, &u));
+        let a = ap.amplitude();
+        if let Some(a) = a {
+            if flown.as_ref().is_none_or(|(b, _)| *b != a) {
+                match plant.with_flap_amplitude(a) {
+                    Ok(p) => flown = Some((a, p)),
+                    Err(e) => {
+                        diverged = Some(e);
+                        break;
+                    }
+                }
+            }
+            if a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1 {
+                if let Some(s) = amp_sat.as_mut() {
+                    s.first.get_or_insert(k as f64 * h);
+                    s.duration += h;
+                }
+            }
         }
-        let next = rk4_step(&|t, y| plant.rhs(t, y, &u), k as f64 * h, &x, h);
+        let p = flown.as_ref().map_or(plant, |(_, p)| p);
+        let d_phi_m = a.zip(hover_amplitude).map(|(a, b)| a - b);
+        if k == 0 {
+            samples.push(ClosedLoopSample { d_phi_m, ..sample(0.0, &x, &u) });
+        }
+        let next = rk4_step(&|t, y| p.rhs(t, y, &u), k as f64 * h, &x, h);
         let t1 = (k + 1) as f64 * h;
         if !bounded(&next, op.state[2]) {
             diverged = Some(Error::Diverged { time: t1, state: next.to_vec() });
@@ -555,7 +619,7 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Fli
             }
         }
         if (k + 1) % s.decimate == 0 || k + 1 == n {
-            samples.push(sample(t1, &x, &u));
+            samples.push(ClosedLoopSample { d_phi_m, ..sample(t1, &x, &u) });
         }
     }
     if diverged.is_none() {
@@ -563,7 +627,7 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Fli
         // state its next update starts from.
         ap.close(n as u64, &x);
     }
-    ClosedLoopRun { fidelity: Fidelity::Periodic, samples, diverged, saturation: sat }
+    ClosedLoopRun { fidelity: Fidelity::Periodic, samples, diverged, saturation: sat, amplitude_saturation: amp_sat }
 }
 
 /// Flies `controller` on the time-periodic `plant` (which may be another model than the controller's),
@@ -598,7 +662,7 @@ pub fn fly(plant: &Plant, controller: &HoverController, start: &State, s: &Fligh
                 &s.scenario(*start),
             )
         }
-        Feedback::BeatMap | Feedback::BeatMean => {
+        Feedback::BeatMap | Feedback::BeatMean | Feedback::BeatMapAmplitude => {
             let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
             Ok(run_sampled(plant, &mut ap, &op, start, s, n))
         }
@@ -647,7 +711,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
             };
             (Box::new(f), vec![0.0; 3])
         }
-        Feedback::BeatMap | Feedback::BeatMean => {
+        Feedback::BeatMap | Feedback::BeatMean | Feedback::BeatMapAmplitude => {
             let template = Autopilot::new(controller, &wide, [0.0; 3])?;
             let rest = template.core_state();
             let f = move |v: &[f64]| {

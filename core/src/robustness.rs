@@ -312,6 +312,30 @@ fn flies(plant: &Plant, controller: &HoverController, refs: [f64; 3]) -> Result<
     Ok(survived(&run, &refs))
 }
 
+/// Exact hovers found so far, to warm-start the next search of a bisection (continuation in the
+/// parameter): a heavier vehicle's hover orbit is found from the nearest lighter one's.
+#[derive(Default)]
+struct Warm(Vec<(f64, crate::beatmap::ExactHover)>);
+
+impl Warm {
+    /// Whether `plant` has a hover orbit: from the nearest known orbit (by wing mass), else from the
+    /// averaged trim.
+    fn hovers(&mut self, plant: &Plant, n: usize) -> bool {
+        let m = plant.params().vehicle.wing_mass;
+        let near = self.0.iter().min_by(|a, b| (a.0 - m).abs().total_cmp(&(b.0 - m).abs())).map(|(_, h)| h.clone());
+        let found = near
+            .and_then(|h| crate::beatmap::exact_hover(plant, &h.controls, &h.map.start, h.map.mean[2], n).ok())
+            .or_else(|| crate::beatmap::hover(plant, n).ok());
+        match found {
+            Some(h) => {
+                self.0.push((m, h));
+                true
+            }
+            None => false,
+        }
+    }
+}
+
 /// One row of the exact wing-mass study.
 #[derive(Debug, Clone, Serialize)]
 pub struct WingMassRow {
@@ -344,9 +368,14 @@ pub struct ExactWingMassStudy {
     pub rows: Vec<WingMassRow>,
 }
 
-/// Largest wing mass in % of the body mass (0…`hi`, 8 bisections) for which `ok` holds.
-fn largest_wing_mass(params: Params, hi: f64, mut ok: impl FnMut(Params) -> Result<bool>) -> Result<Option<f64>> {
-    largest(0.0, hi, 8, |pct| {
+/// Largest wing mass in % of the body mass (0…`hi`, `iterations` bisections) for which `ok` holds.
+fn largest_wing_mass(
+    params: Params,
+    hi: f64,
+    iterations: usize,
+    mut ok: impl FnMut(Params) -> Result<bool>,
+) -> Result<Option<f64>> {
+    largest(0.0, hi, iterations, |pct| {
         let mut p = params;
         p.vehicle.wing_mass = pct / 100.0 * params.vehicle.body_mass;
         ok(p)
@@ -360,15 +389,16 @@ pub fn exact_wing_mass_study(params: Params, progress: &mut dyn FnMut(&str)) -> 
     const N: usize = 100;
     let command = [0.0, 0.1, 0.0];
     let body = params.vehicle.body_mass;
-    let exists = largest_wing_mass(params, 10.0, |p| {
+    let mut warm = Warm::default();
+    let exists = largest_wing_mass(params, 10.0, 8, |p| {
         progress(&format!("hover orbit at wing mass {:.2} mg", p.vehicle.wing_mass * 1e6));
-        Ok(crate::beatmap::hover(&Plant::new(p, Model::M2)?, N).is_ok())
+        Ok(warm.hovers(&Plant::new(p, Model::M2)?, N))
     })?
     .unwrap_or(0.0);
     let mut rows = Vec::new();
     for cm in [Model::M1, Model::M2] {
         for fb in Feedback::ALL {
-            let limit = largest_wing_mass(params, exists, |p| {
+            let limit = largest_wing_mass(params, exists, 8, |p| {
                 progress(&format!("{} controller on {} at {:.2} mg", fb.name(), cm.name(), p.vehicle.wing_mass * 1e6));
                 let m2 = Plant::new(p, Model::M2)?;
                 let c = match design_hover(&Plant::new(p, cm)?, &Weights::default(), fb, N) {
@@ -442,4 +472,47 @@ pub fn exact_speed_study(
         horizontal: axis(1, 1.0, "horizontal")?,
         envelope,
     })
+}
+
+/// One flap amplitude of the amplitude study.
+#[derive(Debug, Clone, Serialize)]
+pub struct AmplitudeRow {
+    /// Flap amplitude `φ_m` (deg).
+    pub phi_m_deg: f64,
+    /// Exact hover `α_m` of the nominal vehicle at this amplitude (deg); `None`: no hover orbit.
+    pub hover_alpha_m_deg: Option<f64>,
+    /// Fastest steady climb at this amplitude (m/s), at the lift peak.
+    pub climb_speed: Option<f64>,
+    /// Largest mass of one wing (mg) with a hover orbit at this amplitude.
+    pub max_wing_mass_mg: Option<f64>,
+}
+
+/// How far the flap amplitude as a fourth control extends the envelope: per `φ_m`, the exact hover, the
+/// fastest climb and the heaviest wings that can hover (bisection on 0…30 % of the body mass).
+pub fn amplitude_study(
+    params: Params,
+    amplitudes_deg: &[f64],
+    progress: &mut dyn FnMut(&str),
+) -> Result<Vec<AmplitudeRow>> {
+    let mut rows = Vec::new();
+    for &deg in amplitudes_deg {
+        progress(&format!("flap amplitude {deg:.0} deg"));
+        let mut p = params;
+        p.stroke.flap_amplitude = deg.to_radians();
+        let plant = Plant::new(p, Model::M2)?;
+        let h = crate::beatmap::hover(&plant, 100).ok();
+        let climb = match &h {
+            Some(h) => crate::envelope::lift_peak(&plant, h).ok().map(|l| l.climb_speed),
+            None => None,
+        };
+        let mut warm = Warm::default();
+        let wm = largest_wing_mass(p, 30.0, 11, |q| Ok(warm.hovers(&Plant::new(q, Model::M2)?, 100)))?;
+        rows.push(AmplitudeRow {
+            phi_m_deg: deg,
+            hover_alpha_m_deg: h.map(|h| h.controls[1].to_degrees()),
+            climb_speed: climb,
+            max_wing_mass_mg: wm.map(|pct| pct / 100.0 * p.vehicle.body_mass * 1e6),
+        });
+    }
+    Ok(rows)
 }

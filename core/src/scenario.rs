@@ -119,6 +119,8 @@ pub struct ClosedLoopSample {
     pub u: [f64; 3],
     /// References `[u, w, θ]`.
     pub r: [f64; 3],
+    /// Applied flap amplitude minus its hover value, when the servo commands it (the amplitude servo).
+    pub d_phi_m: Option<f64>,
 }
 
 /// Time spent on a command limit.
@@ -142,6 +144,8 @@ pub struct ClosedLoopRun {
     pub diverged: Option<Error>,
     /// Saturation of `[φ₀, α_m, α₀]`.
     pub saturation: [Saturation; 3],
+    /// Saturation of the flap amplitude, when the servo commands it.
+    pub amplitude_saturation: Option<Saturation>,
 }
 
 impl ClosedLoopRun {
@@ -285,6 +289,7 @@ pub fn run_closed_loop(
             x: std::array::from_fn(|i| x[i] - op.state[i]),
             u: std::array::from_fn(|i| u[i] - op.controls[i]),
             r: s.references,
+            d_phi_m: None,
         }
     };
     let mut samples = Vec::with_capacity(n / decimate + 2);
@@ -326,7 +331,7 @@ pub fn run_closed_loop(
             samples.push(sample(t1, &x));
         }
     }
-    Ok(ClosedLoopRun { fidelity, samples, diverged, saturation: sat })
+    Ok(ClosedLoopRun { fidelity, samples, diverged, saturation: sat, amplitude_saturation: None })
 }
 
 /// One wing beat of the continuous servo (per-stage update) on the time-periodic model from the stacked

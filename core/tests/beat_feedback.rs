@@ -145,3 +145,22 @@ fn beat_map_closed_loop_multipliers_equal_the_discrete_design_and_time_domain_ru
     }
     assert!(seen[0] && seen[1], "one design on each side of the Floquet limit");
 }
+
+#[test]
+fn with_the_flap_amplitude_as_a_fourth_control_model_2_climbs_at_0_3_m_s() {
+    let p = plant(Model::M2);
+    let c = controller(Model::M2, Feedback::BeatMapAmplitude);
+    let r = run(Model::M2, &c, [0.3, 0.0, 0.0], 5.0);
+    let m = tail(&r);
+    let last = r.samples.last().unwrap().d_phi_m.unwrap();
+    eprintln!("amplitude servo, climb 0.3: {m:?}, d_phi_m {:.2} deg", last.to_degrees());
+    assert!(r.diverged.is_none() && r.saturation.iter().all(|s| s.first.is_none()));
+    assert!(r.amplitude_saturation.unwrap().first.is_none());
+    assert!((m[0] - 0.3).abs() < 0.03 && m[1].abs() < 0.01, "{m:?}");
+    // Three controls cannot: the climb edge of the envelope is about 0.1 m/s.
+    assert!(c.lift_peak.climb_speed < 0.15);
+    // The closed loop's Floquet multipliers are the design's (four inputs).
+    let f = closed_loop_floquet(&p, &c).unwrap();
+    let designed = c.beat_amplitude.multipliers[0].0.hypot(c.beat_amplitude.multipliers[0].1);
+    assert!((f.spectral_radius - designed).abs() < 1e-6, "{} vs {designed}", f.spectral_radius);
+}

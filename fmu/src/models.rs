@@ -81,6 +81,9 @@ impl Config {
                 1 => Feedback::Continuous,
                 2 => Feedback::BeatMean,
                 3 => Feedback::BeatMap,
+                4 => {
+                    return Err("feedback 4 (the flap amplitude as a fourth control) needs the plant's flap amplitude as an input, which these FMUs do not have: use 1, 2 or 3".into())
+                }
                 other => return Err(format!("feedback must be 1, 2 or 3, got {other}")),
             },
         };

@@ -275,8 +275,10 @@ enum Command {
         #[arg(long, value_enum, default_value = "exact")]
         trim: crate::hover_cmds::TrimArg,
         /// Feedback on the periodic model about the exact hover: beat-map (discrete LQ servo on the
-        /// beat-to-beat map), beat-mean (the continuous design fed the beat mean) or continuous (the
-        /// thesis's servo fed the instantaneous state). The averaged trim always uses continuous.
+        /// beat-to-beat map), beat-map-amplitude (the same with the flap amplitude as a fourth control;
+        /// the CSV gains a d_phi_m column), beat-mean (the continuous design fed the beat mean) or
+        /// continuous (the thesis's servo fed the instantaneous state). The averaged trim always uses
+        /// continuous.
         #[arg(long, value_enum, default_value = "beat-map")]
         feedback: crate::hover_cmds::FeedbackArg,
         /// CSV output file, or - for standard output.

@@ -15,7 +15,7 @@ use hawkmoth::linearize::Pole;
 use hawkmoth::robustness::{
     bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, flown, speed_study, wing_mass_study,
 };
-use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Scenario};
+use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Saturation, Scenario};
 use hawkmoth::sim::Fidelity;
 use serde::Serialize;
 use std::io::{IsTerminal, Write};
@@ -312,10 +312,12 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
         Box::new(std::io::BufWriter::new(std::fs::File::create(a.csv)?))
     };
     let many = runs.len() > 1;
+    let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));
     writeln!(
         sink,
-        "{}time,u,w,theta,q,phi_0,alpha_m,alpha_0,u_ref,w_ref,theta_ref",
-        if many { "fidelity," } else { "" }
+        "{}time,u,w,theta,q,phi_0,alpha_m,alpha_0,u_ref,w_ref,theta_ref{}",
+        if many { "fidelity," } else { "" },
+        if amplitude { ",d_phi_m" } else { "" }
     )?;
     for run in &runs {
         for smp in &run.samples {
@@ -323,12 +325,19 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
             let [u, w, th, q] = smp.x;
             let [p0, am, a0] = smp.u;
             let [ru, rw, rt] = smp.r;
-            writeln!(sink, "{tag}{},{u},{w},{th},{q},{p0},{am},{a0},{ru},{rw},{rt}", smp.t)?;
+            let extra = if amplitude { format!(",{}", smp.d_phi_m.unwrap_or(0.0)) } else { String::new() };
+            writeln!(sink, "{tag}{},{u},{w},{th},{q},{p0},{am},{a0},{ru},{rw},{rt}{extra}", smp.t)?;
         }
     }
     sink.flush()?;
     drop(sink);
     for run in &runs {
+        if let Some(Saturation { first: Some(t0), duration }) = run.amplitude_saturation {
+            eprintln!(
+                "hawkmoth: {} run: phi_m on its limit from t = {t0:.3} s, {duration:.3} s in all",
+                run.fidelity.name()
+            );
+        }
         for (name, sat) in ["phi_0", "alpha_m", "alpha_0"].iter().zip(run.saturation.iter()) {
             if let Some(t0) = sat.first {
                 eprintln!(
@@ -385,6 +394,9 @@ pub enum StudyArg {
     /// peak, for both models.
     Envelope,
 }
+
+/// Flap amplitudes of the envelope study's amplitude table (deg).
+pub const AMPLITUDES_DEG: [f64; 5] = [45.0, 50.0, 55.0, 60.0, 70.0];
 
 /// Crossovers of the Floquet bandwidth study (rad/s): 17 points, logarithmic from 10 to 400.
 pub fn floquet_crossovers() -> Vec<f64> {
@@ -489,7 +501,8 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                     "envelope": e,
                 }));
             }
-            serde_json::json!({"study": "envelope", "models": rows})
+            let amplitude = hawkmoth::robustness::amplitude_study(params, &AMPLITUDES_DEG, &mut pr)?;
+            serde_json::json!({"study": "envelope", "models": rows, "flap_amplitude_m2": amplitude})
         }
         StudyArg::Bandwidth => {
             let r = bandwidth_study(params, model, &BANDWIDTH_CROSSOVERS, &mut pr)?;

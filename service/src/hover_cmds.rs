@@ -185,6 +185,8 @@ pub enum FeedbackArg {
     BeatMean,
     /// A discrete LQ servo on the beat-to-beat map, updated once per beat.
     BeatMap,
+    /// The beat-map servo with the flap amplitude phi_m as a fourth control (30–70 deg).
+    BeatMapAmplitude,
 }
 
 impl From<FeedbackArg> for Feedback {
@@ -193,6 +195,7 @@ impl From<FeedbackArg> for Feedback {
             FeedbackArg::Continuous => Feedback::Continuous,
             FeedbackArg::BeatMean => Feedback::BeatMean,
             FeedbackArg::BeatMap => Feedback::BeatMap,
+            FeedbackArg::BeatMapAmplitude => Feedback::BeatMapAmplitude,
         }
     }
 }

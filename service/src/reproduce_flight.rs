@@ -164,6 +164,24 @@ pub fn section(
             }
         }
     }
+    let amp = design_hover(&m2, &Weights::default(), Feedback::BeatMapAmplitude, n)?;
+    let climbs =
+        [("u +0.3 (climb)", [0.3, 0.0, 0.0]), ("u +0.5 (climb)", [0.5, 0.0, 0.0]), ("w +0.3", [0.0, 0.3, 0.0])];
+    for (label, refs) in climbs {
+        let r = fly(&m2, &amp, &start, &Flight::step(refs, 5.0))?;
+        let dphi = r.samples.last().and_then(|s| s.d_phi_m).map_or("–".into(), |v| format!("{:+.2}", v.to_degrees()));
+        let mut sat = saturated(&r);
+        if r.amplitude_saturation.is_some_and(|s| s.first.is_some()) {
+            sat += ", φ_m";
+        }
+        d.row(&[
+            "Model 2".into(),
+            format!("{} (φ_m {dphi}° at the end)", Feedback::BeatMapAmplitude.name()),
+            label.into(),
+            tail(&r, period),
+            sat,
+        ]);
+    }
     d.line("");
     d.line(
         "Both beat-synchronous servos hold the nominal vehicle and follow every command inside the envelope with no",
@@ -172,7 +190,26 @@ pub fn section(
     d.line(
         "the fastest steady climb, upright. The thesis's continuous servo cannot hold Model 2: the ripple drives α_m",
     );
-    d.line("onto its limit and the vehicle sinks. The Model 1 beat-synchronous controllers also hold Model 2.");
+    d.line(
+        "onto its limit and the vehicle sinks. The Model 1 beat-synchronous controllers also hold Model 2. With the",
+    );
+    d.line("flap amplitude as a fourth control (`beat-map-amplitude`, φ_m held in 30°…70°), climbs of 0.3 and 0.5 m/s");
+    d.line("are followed with a few degrees more amplitude: lift grows with the square of the stroke velocity.");
+    d.line("");
+    d.line("How far the flap amplitude extends the envelope (`hawkmoth study envelope`; wing masses by continuation,");
+    d.line("the largest for which a hover orbit is found):");
+    d.line("");
+    d.header(&["φ_m (deg)", "exact hover α_m (deg)", "fastest climb (m/s)", "largest wing mass that hovers (mg)"]);
+    let mut quiet0 = |_: &str| {};
+    for r in hawkmoth::robustness::amplitude_study(base, &crate::control_cmds::AMPLITUDES_DEG, &mut quiet0)? {
+        let o = |v: Option<f64>, p: usize| v.map_or("no hover".to_string(), |x| format!("{x:.p$}"));
+        d.row(&[
+            format!("{:.0}", r.phi_m_deg),
+            o(r.hover_alpha_m_deg, 2),
+            o(r.climb_speed, 3),
+            o(r.max_wing_mass_mg, 1),
+        ]);
+    }
     d.line("");
     let pts = |r: &ClosedLoopRun, i: usize| beat_means(r, 10).iter().map(|(t, m)| (*t, m[i])).collect::<Vec<_>>();
     let panels: Vec<Panel> = ["u (climb, m/s)", "w (horizontal, m/s)"]

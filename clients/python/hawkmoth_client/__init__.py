@@ -41,7 +41,8 @@ def _trim_kind(kind: str) -> int:
     return kinds[kind]
 
 
-_FEEDBACKS = {"continuous": pb.FEEDBACK_CONTINUOUS, "beat-mean": pb.FEEDBACK_BEAT_MEAN, "beat-map": pb.FEEDBACK_BEAT_MAP}
+_FEEDBACKS = {"continuous": pb.FEEDBACK_CONTINUOUS, "beat-mean": pb.FEEDBACK_BEAT_MEAN, "beat-map": pb.FEEDBACK_BEAT_MAP,
+              "beat-map-amplitude": pb.FEEDBACK_BEAT_MAP_AMPLITUDE}
 
 
 def _params(params: Optional[Dict[str, float]]) -> List[pb.ParameterOverride]:

@@ -31,6 +31,8 @@ pub struct BeatServo {
     pub map: BeatMap,
     /// `K = [K_x, K_z]` (3×7), row-major; `δu = −K [δx; z]`.
     pub k: [[f64; 7]; 3],
+    /// The fourth row, on the flap amplitude, when the map carries it; `δφ_m = −k_amplitude [δx; z]`.
+    pub k_amplitude: Option<[f64; 7]>,
     /// Relative residual of the discrete Riccati equation.
     pub riccati_residual: f64,
     /// Eigenvalues of the augmented closed loop (per beat), as `(re, im)`, largest modulus first.
@@ -39,11 +41,20 @@ pub struct BeatServo {
     pub exponents: Vec<Pole>,
 }
 
-/// The augmented per-beat matrices `(A_d, B_d)` of the module docs.
+/// The augmented per-beat matrices `(A_d, B_d)` of the module docs; `B_d` has a fourth column when the
+/// map carries the flap amplitude.
 pub fn augment(map: &BeatMap) -> (DMatrix<f64>, DMatrix<f64>) {
     let t = map.period;
     let mut a = DMatrix::<f64>::identity(7, 7);
-    let mut b = DMatrix::<f64>::zeros(7, 3);
+    let mut b = DMatrix::<f64>::zeros(7, if map.amplitude.is_some() { 4 } else { 3 });
+    if let Some((g, dm)) = &map.amplitude {
+        for i in 0..4 {
+            b[(i, 3)] = g[i];
+        }
+        for i in 0..3 {
+            b[(4 + i, 3)] = -t * dm[i];
+        }
+    }
     for i in 0..4 {
         for j in 0..4 {
             a[(i, j)] = map.phi[(i, j)];
@@ -64,24 +75,43 @@ pub fn augment(map: &BeatMap) -> (DMatrix<f64>, DMatrix<f64>) {
     (a, b)
 }
 
-/// Designs the beat-synchronous servo on `map` with `w`.
+/// Designs the beat-synchronous servo on `map` with `w`; a map that carries the flap amplitude gets a
+/// fourth input, weighted like `α_m` (`R[1]`).
 pub fn design_beat_servo(map: &BeatMap, w: &Weights) -> Result<BeatServo> {
     w.validate()?;
     let (a, b) = augment(map);
     let t = map.period;
+    let m = b.ncols();
     let q = DMatrix::from_diagonal(&DVector::from_iterator(7, w.q.iter().map(|v| v * t)));
-    let r = DMatrix::from_diagonal(&DVector::from_iterator(3, w.r.iter().map(|v| v * t)));
+    let r_of = |i: usize| if i < 3 { w.r[i] } else { w.r[1] };
+    let r = DMatrix::from_diagonal(&DVector::from_iterator(m, (0..m).map(|i| r_of(i) * t)));
     let sol = solve_dare(&a, &b, &q, &r)?;
     let k: [[f64; 7]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| sol.k[(i, j)]));
+    let k_amplitude = (m == 4).then(|| std::array::from_fn(|j| sol.k[(3, j)]));
     let mut multipliers = sol.closed_loop.clone();
     multipliers.sort_by(|x, y| y.0.hypot(y.1).total_cmp(&x.0.hypot(x.1)).then(y.1.total_cmp(&x.1)));
     let mut exponents: Vec<Pole> =
         multipliers.iter().map(|&(re, im)| Pole::new(re.hypot(im).ln() / t, im.atan2(re) / t)).collect();
     sort_poles(&mut exponents);
-    Ok(BeatServo { weights: *w, map: map.clone(), k, riccati_residual: sol.residual, multipliers, exponents })
+    Ok(BeatServo {
+        weights: *w,
+        map: map.clone(),
+        k,
+        k_amplitude,
+        riccati_residual: sol.residual,
+        multipliers,
+        exponents,
+    })
 }
 
 impl BeatServo {
+    /// The amplitude correction `δφ_m = −k_amplitude [δx; z]` (zero without the fourth input).
+    #[inline]
+    pub fn amplitude_control(&self, dx: &[f64; 4], z: &[f64; 3]) -> f64 {
+        self.k_amplitude
+            .map_or(0.0, |k| -(0..4).map(|j| k[j] * dx[j]).sum::<f64>() - (0..3).map(|j| k[4 + j] * z[j]).sum::<f64>())
+    }
+
     /// The correction `δu = −K_x δx − K_z z`.
     #[inline]
     pub fn control(&self, dx: &[f64; 4], z: &[f64; 3]) -> [f64; 3] {

@@ -77,6 +77,7 @@ pub fn feedback(f: i32) -> Result<Feedback, Status> {
         Ok(pb::Feedback::Continuous) => Ok(Feedback::Continuous),
         Ok(pb::Feedback::BeatMean) => Ok(Feedback::BeatMean),
         Ok(pb::Feedback::BeatMap) | Ok(pb::Feedback::Unspecified) => Ok(Feedback::BeatMap),
+        Ok(pb::Feedback::BeatMapAmplitude) => Ok(Feedback::BeatMapAmplitude),
         Err(_) => Err(invalid("feedback", format!("unknown feedback {f}"))),
     }
 }
