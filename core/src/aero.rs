@@ -1,6 +1,6 @@
 //! Quasi-steady blade-element aerodynamics (eqs. 2.30–2.47) and body parasitic forces (eq. 2.48).
 //!
-//! Conventions, decided in `docs/model.md` (MODEL-NOTES 1–6):
+//! Conventions, decided in `docs/model.md` :
 //! - the wing's velocity `U` is that of its centre of pressure relative to still air (eq. 2.34),
 //!   including the body's rates and the wing's own flapping **and pitching** rates;
 //! - only its components in the chord plane (`x'`, `z'`) count (blade element);
@@ -54,9 +54,9 @@ pub struct WingAero {
     pub cp_chord: f64,
     /// Spanwise position of the centre of pressure, `r̂₂ b_w`.
     pub cp_span: f64,
-    /// 1 if the wing pitch rate enters the velocity (MODEL-NOTES 5), else 0.
+    /// 1 if the wing pitch rate enters the velocity, else 0.
     pub pitch_rate_gain: f64,
-    /// 1 if the body pitch rate enters the velocity (MODEL-NOTES 11), else 0.
+    /// 1 if the body pitch rate enters the velocity, else 0.
     pub body_rate_gain: f64,
 }
 

@@ -3,7 +3,7 @@
 //! - **Model 1** (eq. 2.6): the body alone, the wings massless.
 //! - **Model 2** (first four rows of eq. 2.28): the body with the inertia of two rigid wings whose motion
 //!   is prescribed by the stroke. The coupling is derived here from Newton–Euler for the three bodies
-//!   (eqs. 2.9–2.21) instead of taken from the printed mass matrix (MODEL-NOTES 7); the printed `m14`,
+//!   (eqs. 2.9–2.21) instead of taken from the printed mass matrix; the printed `m14`,
 //!   `m24` are reproduced exactly, and the tests check conservation of linear momentum and of angular
 //!   momentum about the system's centre of mass with aerodynamics and gravity off.
 //!

@@ -1,7 +1,7 @@
 //! Prescribed wing kinematics: flapping (eq. 2.24) and pitching (eq. 2.25), with exact rates.
 //!
 //! `t = 0` is mid-downstroke: `φ̇ < 0` (the right wing sweeps forward), `α = α_m + α₀`.
-//! At mid-upstroke (`ωt = π`) the chord has flipped to `α = π − α_m + α₀` (MODEL-NOTES 5).
+//! At mid-upstroke (`ωt = π`) the chord has flipped to `α = π − α_m + α₀`.
 
 use crate::params::Stroke;
 use std::f64::consts::FRAC_PI_2;

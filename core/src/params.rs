@@ -33,7 +33,7 @@ pub struct Vehicle {
     pub body_cp_offset: f64,
     /// Area of one wing `A_w` (m²).
     pub wing_area: f64,
-    /// Air density `ρ` (kg/m³); not given in the thesis, ISA sea level by default (MODEL-NOTES 4).
+    /// Air density `ρ` (kg/m³); not given in the thesis, ISA sea level by default.
     pub air_density: f64,
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
@@ -45,9 +45,9 @@ pub struct Vehicle {
     pub body_area: f64,
     /// Whether the body parasitic forces of eq. 2.48 act (off at hover, as in the thesis).
     pub body_forces: bool,
-    /// Whether the wing's pitch rate `α̇` moves its centre of pressure in eq. 2.34 (MODEL-NOTES 5).
+    /// Whether the wing's pitch rate `α̇` moves its centre of pressure in eq. 2.34.
     pub pitch_rate_aero: bool,
-    /// Whether the body's pitch rate `q` enters the wing velocity of eq. 2.34 (MODEL-NOTES 11).
+    /// Whether the body's pitch rate `q` enters the wing velocity of eq. 2.34.
     pub body_rate_aero: bool,
 }
 
@@ -442,7 +442,7 @@ impl Params {
 }
 
 /// Checks a control vector against the stroke's parameter rules (the stroke-parametrisation domain of
-/// MODEL-NOTES 13).
+/// docs/model.md).
 pub fn validate_controls(c: &Controls) -> Result<()> {
     for (i, name) in ["flap_offset_deg", "pitch_amplitude_deg", "pitch_offset_deg"].iter().enumerate() {
         let s = spec(name)?;

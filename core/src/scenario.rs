@@ -2,7 +2,7 @@
 //! linearisation flies the linear, the averaged or the time-periodic model of another (or the same) model.
 //!
 //! The wing stroke is the controller's trim plus the servo correction, recomputed at every integration
-//! stage. Commands are clamped to [`ControlLimits`] (MODEL-NOTES 13); while any command sits on a limit the
+//! stage. Commands are clamped to [`ControlLimits`]; while any command sits on a limit the
 //! integrators are frozen (conditional integration, the simplest anti-windup), and the run reports when and
 //! for how long each command was limited. A run that leaves the model's domain (the limits of
 //! [`crate::sim::LIMITS`], or a pitch more than 90° from trim) stops and reports when and where.

@@ -1,6 +1,6 @@
 //! Equilibrium of the averaged model (Tables 4.1, 4.3), at hover and in forward flight.
 //!
-//! Hover trim is not unique (MODEL-NOTES 12): `ω`, `β`, `φ_m` are held at the stroke's values and the
+//! Hover trim is not unique: `ω`, `β`, `φ_m` are held at the stroke's values and the
 //! three averaged equilibrium equations (`u̇ = ẇ = q̇ = 0`, i.e. `X = M g`, `Z = 0`, `M = 0` at hover)
 //! are solved for the controls `(φ₀, α_m, α₀)` by Newton's method with a finite-difference Jacobian and
 //! a backtracking line search. Forward flight at speed `V` keeps the body vertical (`θ = 90°`) and
@@ -45,7 +45,7 @@ pub enum Unknowns {
     /// The controls `(φ₀, α_m, α₀)`, with the body vertical (`θ = 90°`) — Tables 4.1, 4.3.
     Controls,
     /// `(θ, φ₀, α_m)` with `α₀` held at its starting value: in forward flight the body tilts and the
-    /// stroke tilts with it, which reaches speeds the vertical body cannot (MODEL-NOTES 12, docs/model.md).
+    /// stroke tilts with it, which reaches speeds the vertical body cannot (docs/model.md).
     PitchAndStroke,
 }
 

@@ -1,4 +1,4 @@
-//! The physical checks of MODEL-NOTES ("checks any correct implementation passes").
+//! The physical checks any correct implementation passes (docs/model.md).
 
 mod common;
 use common::*;
