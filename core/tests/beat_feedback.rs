@@ -164,3 +164,13 @@ fn with_the_flap_amplitude_as_a_fourth_control_model_2_climbs_at_0_3_m_s() {
     let designed = c.beat_amplitude.multipliers[0].0.hypot(c.beat_amplitude.multipliers[0].1);
     assert!((f.spectral_radius - designed).abs() < 1e-6, "{} vs {designed}", f.spectral_radius);
 }
+
+#[test]
+fn model_1_stays_in_hover_too() {
+    for fb in [Feedback::BeatMap, Feedback::BeatMean, Feedback::Continuous] {
+        let c = controller(Model::M1, fb);
+        let m = tail(&run(Model::M1, &c, [0.0; 3], 5.0));
+        eprintln!("M1 {} hover: {m:?}", fb.name());
+        assert!(m[0].abs() < 1e-3 && m[1].abs() < 1e-3, "{} {m:?}", fb.name());
+    }
+}

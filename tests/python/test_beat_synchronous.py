@@ -99,8 +99,10 @@ def test_model_2_fmus_hover_at_zero_input_and_follow_a_horizontal_step(fmus):  #
     plant = simulate_fmu(fmus["fmi2"]["HawkmothPlant"], stop_time=2.0, output_interval=1 / 3000, start_values={"model": 2})
     assert abs(np.mean(plant["u"][-1000:])) < 1e-3 and abs(np.mean(plant["w"][-1000:])) < 1e-3
     for fb in (3, 2):
-        r = simulate_fmu(fmus["fmi3"]["HawkmothClosedLoop"], stop_time=5.0, output_interval=1 / 3000,
-                         start_values={"model": 2, "feedback": fb, "w_ref": 0.3})
-        w = np.mean(r["w"][-1000:])
-        assert abs(w - 0.3) < 0.03, (fb, w)
-        assert abs(np.mean(r["u"][-1000:])) < 0.01
+        for refs in [{}, {"w_ref": 0.3}, {"w_ref": -0.3}, {"u_ref": -0.3}, {"u_ref": 0.05}]:
+            r = simulate_fmu(fmus["fmi3"]["HawkmothClosedLoop"], stop_time=5.0, output_interval=1 / 3000,
+                             start_values={"model": 2, "feedback": fb, **refs})
+            for name in ("u", "w"):
+                want = refs.get(name + "_ref", 0.0)
+                got = np.mean(r[name][-1000:])
+                assert abs(got - want) <= (0.1 * abs(want) if want else 1e-3), (fb, refs, name, got)

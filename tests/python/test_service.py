@@ -273,9 +273,18 @@ def test_the_exact_hover_through_the_service_matches_the_cli_and_model_2_flies(c
     with client.session(model="m2") as s:
         out = s.simulate(5.0)
         assert abs(np.mean(out["u"][-1000:])) < 1e-3 and abs(np.mean(out["w"][-1000:])) < 1e-3
-    # The default scenario flies Model 2 with the beat-map servo; the thesis's servo does not hold it.
-    run = client.scenario(model="m2", w=0.3, duration=5.0)
-    assert run["summary"].followed and all(s.first_time < 0 for s in run["summary"].saturation)
+    # The default scenario flies Model 2 with the beat-map servo, and the beat-mean servo too: hover and
+    # the four steps of a real vehicle's envelope; the thesis's servo does not hold it.
+    for feedback in ["beat-map", "beat-mean"]:
+        for cmd in [{}, {"w": 0.3}, {"w": -0.3}, {"u": -0.3}, {"u": 0.05}]:
+            run = client.scenario(model="m2", duration=5.0, feedback=feedback, **cmd)
+            assert run["summary"].followed, (feedback, cmd, run["summary"])
+            assert all(s.first_time < 0 for s in run["summary"].saturation), (feedback, cmd)
+            tail = slice(-100, None)  # ten whole beats at 10 samples per beat
+            for name in ("u", "w"):
+                want = cmd.get(name, 0.0)
+                tol = 0.1 * abs(want) if want else 1e-3
+                assert abs(run[name][tail].mean() - want) <= tol, (feedback, cmd, name, run[name][tail].mean())
     thesis = client.scenario(model="m2", duration=5.0, feedback="continuous")
     assert not thesis["summary"].followed
     with pytest.raises(ValueError):
