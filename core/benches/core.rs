@@ -79,9 +79,12 @@ fn benches(c: &mut Criterion) {
         })
     });
     let hc = hawkmoth::flight::design_hover(&m2, &w, hawkmoth::flight::Feedback::BeatMap, 100).unwrap();
-    let flight = hawkmoth::flight::Flight::step([0.0, 0.3, 0.0], 5.0);
+    let flight = hawkmoth::scenario::Scenario {
+        start: Some(h2.map.start),
+        ..hawkmoth::scenario::Scenario::step([0.0, 0.3, 0.0], 5.0)
+    };
     c.bench_function("hover/fly_m2_beat_map_5s", |b| {
-        b.iter(|| hawkmoth::flight::fly(&m2, &hc, &h2.map.start, black_box(&flight)).unwrap())
+        b.iter(|| hawkmoth::flight::fly(&m2, &hc, black_box(&flight)).unwrap())
     });
     c.bench_function("hover/closed_loop_floquet_m2_beat_map", |b| {
         b.iter(|| hawkmoth::flight::closed_loop_floquet(&m2, black_box(&hc)).unwrap())

@@ -28,9 +28,7 @@ use crate::envelope::LiftPeak;
 use crate::error::{Error, Result};
 use crate::linearize::{linearize, Pole, StateSpace};
 use crate::params::Controls;
-use crate::scenario::{
-    run_closed_loop, ClosedLoopRun, ClosedLoopSample, ControlLimits, ControlUpdate, Saturation, Scenario,
-};
+use crate::scenario::{run_closed_loop, ClosedLoopRun, ClosedLoopSample, ControlLimits, Saturation, Scenario};
 use crate::sim::{rk4_step, Fidelity, LIMITS};
 use crate::trim::Trim;
 use nalgebra::DMatrix;
@@ -162,49 +160,6 @@ pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_be
     limits.upper[1] = limits.upper[1].min(lift_peak.alpha_m);
     let window = orbit_window(plant, &hover, steps_per_beat, beat_mean_samples(steps_per_beat));
     Ok(HoverController { feedback, hover, continuous, beat, beat_amplitude, lift_peak, window, limits })
-}
-
-/// One run's settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Flight {
-    /// Step commands at `t = 0` in beat-mean `[u (m/s), w (m/s), θ (rad)]`, deviations from hover.
-    pub references: [f64; 3],
-    /// Simulated time (s).
-    pub duration: f64,
-    /// RK4 steps per beat.
-    pub steps_per_beat: usize,
-    /// Keep every `decimate`-th step.
-    pub decimate: usize,
-    /// Command limits.
-    pub limits: ControlLimits,
-    /// When the continuous servo's output is recomputed ([`Feedback::Continuous`] only).
-    pub update: ControlUpdate,
-}
-
-impl Flight {
-    /// A step of `references` for `duration` s at 100 steps per beat, every 10th step kept.
-    pub fn step(references: [f64; 3], duration: f64) -> Self {
-        Flight {
-            references,
-            duration,
-            steps_per_beat: 100,
-            decimate: 10,
-            limits: ControlLimits::default(),
-            update: ControlUpdate::Stage,
-        }
-    }
-
-    fn scenario(&self, start: State) -> Scenario {
-        Scenario {
-            references: self.references,
-            duration: self.duration,
-            steps_per_beat: self.steps_per_beat,
-            decimate: self.decimate,
-            limits: self.limits,
-            update: self.update,
-            start: Some(start),
-        }
-    }
 }
 
 fn clamp(u_star: &Controls, du: &[f64; 3], limits: &ControlLimits) -> (Controls, bool) {
@@ -549,20 +504,13 @@ fn orbit_window(plant: &Plant, h: &ExactHover, steps_per_beat: usize, m: usize) 
     out
 }
 
-/// Checks the run settings; returns the number of RK4 steps.
-fn validate(s: &Flight, period: f64) -> Result<usize> {
-    let mut sc = s.scenario([0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0]);
-    sc.start = None;
-    crate::scenario::validate(&sc, period)
-}
-
 fn bounded(x: &State, theta: f64) -> bool {
     x.iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l)
         && (x[2] - theta).abs() <= std::f64::consts::FRAC_PI_2
 }
 
 /// The run of a sampled controller on the time-periodic `plant` from `x0`, `n` RK4 steps.
-fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Flight, n: usize) -> ClosedLoopRun {
+fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Scenario, n: usize) -> ClosedLoopRun {
     let h = plant.period() / s.steps_per_beat as f64;
     let mut x = *x0;
     let mut samples = Vec::with_capacity(n / s.decimate + 2);
@@ -630,12 +578,12 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Fli
     ClosedLoopRun { fidelity: Fidelity::Periodic, samples, diverged, saturation: sat, amplitude_saturation: amp_sat }
 }
 
-/// Flies `controller` on the time-periodic `plant` (which may be another model than the controller's),
-/// starting on the plant's own exact hover orbit (`start`, usually `beatmap::hover(plant).map.start`),
-/// with the step `s.references`. Samples are deviations from the controller's operating point.
-pub fn fly(plant: &Plant, controller: &HoverController, start: &State, s: &Flight) -> Result<ClosedLoopRun> {
-    crate::dynamics::validate_state(start)?;
-    let n = validate(s, plant.period())?;
+/// Flies `controller` on the time-periodic `plant` (which may be another model than the controller's)
+/// with the step `s.references`, from `s.start` or, if `None`, the plant's own exact hover orbit (so a run
+/// with no command starts, and stays, in hover). Samples are deviations from the controller's operating
+/// point. [`Scenario::update`] applies to [`Feedback::Continuous`] only.
+pub fn fly(plant: &Plant, controller: &HoverController, s: &Scenario) -> Result<ClosedLoopRun> {
+    let n = crate::scenario::validate(s, plant.period())?;
     if controller.hover.map.steps_per_beat != s.steps_per_beat {
         return Err(Error::BadSetting {
             name: "steps_per_beat",
@@ -643,24 +591,27 @@ pub fn fly(plant: &Plant, controller: &HoverController, start: &State, s: &Fligh
             expected: "must equal the steps per beat the controller's exact hover was computed with",
         });
     }
+    let start = match s.start {
+        Some(x) => {
+            crate::dynamics::validate_state(&x)?;
+            x
+        }
+        None => beatmap::hover(plant, s.steps_per_beat)?.map.start,
+    };
+    let start = &start;
     let op = controller.operating_point();
     match controller.feedback {
         Feedback::Continuous => {
             let avg = Averaged::first(plant.clone());
-            let s = Flight {
+            let s = Scenario {
                 limits: ControlLimits {
                     lower: std::array::from_fn(|i| s.limits.lower[i].max(controller.limits.lower[i])),
                     upper: std::array::from_fn(|i| s.limits.upper[i].min(controller.limits.upper[i])),
                 },
+                start: Some(*start),
                 ..*s
             };
-            run_closed_loop(
-                Fidelity::Periodic,
-                &avg,
-                &controller.continuous.plant,
-                &controller.continuous,
-                &s.scenario(*start),
-            )
+            run_closed_loop(Fidelity::Periodic, &avg, &controller.continuous.plant, &controller.continuous, &s)
         }
         Feedback::BeatMap | Feedback::BeatMean | Feedback::BeatMapAmplitude => {
             let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
@@ -698,8 +649,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     let period = plant.period();
     let x0 = controller.hover.map.start;
     let wide = ControlLimits { lower: [-10.0; 3], upper: [10.0; 3] };
-    let flight =
-        Flight { duration: period, steps_per_beat: n, decimate: n, limits: wide, ..Flight::step([0.0; 3], period) };
+    let flight = Scenario { steps_per_beat: n, decimate: n, limits: wide, ..Scenario::step([0.0; 3], period) };
     // The beat map on the stacked state [x; controller state].
     let (map, rest): (Box<BeatFn>, Vec<f64>) = match controller.feedback {
         Feedback::Continuous => {

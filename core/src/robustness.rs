@@ -13,7 +13,7 @@ use crate::control::loops::{input_crossover, output_bandwidth};
 use crate::control::{design_servo, ServoDesign, Weights};
 use crate::dynamics::{Model, Plant};
 use crate::error::Result;
-use crate::flight::{closed_loop_floquet, design_hover, fly, Feedback, Flight, HoverController};
+use crate::flight::{closed_loop_floquet, design_hover, fly, Feedback, HoverController};
 use crate::linearize::{linearize, StateSpace};
 use crate::params::Params;
 use crate::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
@@ -307,8 +307,7 @@ pub fn floquet_bandwidth(
 /// Whether `controller` flying the time-periodic `plant` from its exact hover follows `refs` (the
 /// module's "survives" criterion on the beat means over the last second, no divergence).
 fn flies(plant: &Plant, controller: &HoverController, refs: [f64; 3]) -> Result<bool> {
-    let start = crate::beatmap::hover(plant, controller.hover.map.steps_per_beat)?.map.start;
-    let run = fly(plant, controller, &start, &Flight::step(refs, RUN_SECONDS))?;
+    let run = fly(plant, controller, &Scenario::step(refs, RUN_SECONDS))?;
     Ok(survived(&run, &refs))
 }
 

@@ -4,13 +4,13 @@
 
 mod common;
 use common::*;
-use hawkmoth::beatmap::hover;
 use hawkmoth::control::design::match_crossover;
 use hawkmoth::control::{solve_dare, Weights};
 use hawkmoth::dynamics::Model;
-use hawkmoth::flight::{closed_loop_floquet, design_hover, fly, Feedback, Flight, HoverController};
+use hawkmoth::flight::{closed_loop_floquet, design_hover, fly, Feedback, HoverController};
 use hawkmoth::robustness::flown;
 use hawkmoth::scenario::ClosedLoopRun;
+use hawkmoth::scenario::Scenario;
 use nalgebra::DMatrix;
 
 fn controller(model: Model, fb: Feedback) -> HoverController {
@@ -19,8 +19,7 @@ fn controller(model: Model, fb: Feedback) -> HoverController {
 
 fn run(flown_model: Model, c: &HoverController, refs: [f64; 3], seconds: f64) -> ClosedLoopRun {
     let p = plant(flown_model);
-    let start = hover(&p, 100).unwrap().map.start;
-    fly(&p, c, &start, &Flight::step(refs, seconds)).unwrap()
+    fly(&p, c, &Scenario::step(refs, seconds)).unwrap()
 }
 
 /// Beat mean of `[u, w, θ]` deviations over the last 10 beats.
@@ -136,7 +135,7 @@ fn beat_map_closed_loop_multipliers_equal_the_discrete_design_and_time_domain_ru
         let rho = closed_loop_floquet(&p, &cb).unwrap().spectral_radius;
         let mut start = c.hover.map.start;
         start[1] += 0.01;
-        let r = fly(&p, &cb, &start, &Flight::step([0.0; 3], 10.0)).unwrap();
+        let r = fly(&p, &cb, &Scenario { start: Some(start), ..Scenario::step([0.0; 3], 10.0) }).unwrap();
         let m = r.final_beat_mean(p.period(), 10).unwrap();
         let held = r.diverged.is_none() && m[0].abs() < 1e-3 && m[1].abs() < 1e-3;
         eprintln!("beat-mean at {wc} rad/s: rho {rho:.4}, held {held}, {m:?}");

@@ -10,7 +10,7 @@ use hawkmoth::control::loops::{
 };
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::dynamics::Model;
-use hawkmoth::flight::{design_hover, fly, Feedback, Flight};
+use hawkmoth::flight::{design_hover, fly, Feedback};
 use hawkmoth::linearize::Pole;
 use hawkmoth::robustness::{
     bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, flown, speed_study, wing_mass_study,
@@ -297,12 +297,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     let runs: Vec<ClosedLoopRun> = fids
         .iter()
         .map(|&f| match (&hover_controller, f) {
-            (Some(hc), Fidelity::Periodic) => {
-                let p = flown_plant.avg.plant();
-                let start = hawkmoth::beatmap::hover(p, a.steps_per_beat)?.map.start;
-                let flight = Flight { update, ..Flight::step(refs, a.duration) };
-                fly(p, hc, &start, &Flight { steps_per_beat: a.steps_per_beat, decimate: a.decimate, ..flight })
-            }
+            (Some(hc), Fidelity::Periodic) => fly(flown_plant.avg.plant(), hc, &s),
             _ => run_closed_loop(f, &flown_plant.avg, &flown_plant.linear, &controller, &s),
         })
         .collect::<std::result::Result<_, _>>()?;

@@ -8,10 +8,11 @@ use hawkmoth::beatmap::hover;
 use hawkmoth::control::Weights;
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::envelope::{envelope, lift_peak};
-use hawkmoth::flight::{design_hover, fly, Feedback, Flight};
+use hawkmoth::flight::{design_hover, fly, Feedback};
 use hawkmoth::params::Params;
 use hawkmoth::robustness::{exact_speed_study, exact_wing_mass_study, floquet_bandwidth};
 use hawkmoth::scenario::ClosedLoopRun;
+use hawkmoth::scenario::Scenario;
 
 type Result<T> = std::result::Result<T, CliError>;
 
@@ -156,7 +157,7 @@ pub fn section(
             let c = design_hover(cp, &Weights::default(), fb, n)?;
             let list: &[(&str, [f64; 3])] = if cm == "Model 2" { &commands } else { &commands[..2] };
             for (label, refs) in list {
-                let r = fly(&m2, &c, &start, &Flight::step(*refs, 5.0))?;
+                let r = fly(&m2, &c, &Scenario { start: Some(start), ..Scenario::step(*refs, 5.0) })?;
                 d.row(&[cm.into(), fb.name().into(), (*label).into(), tail(&r, period), saturated(&r)]);
                 if cm == "Model 2" && *label == "w +0.3" {
                     traces.push((fb.name().to_string(), r));
@@ -168,7 +169,7 @@ pub fn section(
     let climbs =
         [("u +0.3 (climb)", [0.3, 0.0, 0.0]), ("u +0.5 (climb)", [0.5, 0.0, 0.0]), ("w +0.3", [0.0, 0.3, 0.0])];
     for (label, refs) in climbs {
-        let r = fly(&m2, &amp, &start, &Flight::step(refs, 5.0))?;
+        let r = fly(&m2, &amp, &Scenario { start: Some(start), ..Scenario::step(refs, 5.0) })?;
         let dphi = r.samples.last().and_then(|s| s.d_phi_m).map_or("–".into(), |v| format!("{:+.2}", v.to_degrees()));
         let mut sat = saturated(&r);
         if r.amplitude_saturation.is_some_and(|s| s.first.is_some()) {

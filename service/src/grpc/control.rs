@@ -10,7 +10,7 @@ use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time}
 use hawkmoth::control::{design_servo, Weights};
 use hawkmoth::dynamics::Model;
 use hawkmoth::dynamics::Plant;
-use hawkmoth::flight::{design_hover, fly, Feedback, Flight};
+use hawkmoth::flight::{design_hover, fly, Feedback};
 use hawkmoth::params::Params;
 use hawkmoth::robustness::{flown, survived};
 use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
@@ -87,10 +87,7 @@ fn run(sp: &Spec) -> hawkmoth::Result<(ClosedLoopRun, Trim)> {
         let n = sp.scenario.steps_per_beat;
         let flown_plant = Plant::new(sp.params, sp.model)?;
         let c = design_hover(&Plant::new(sp.params, sp.controller_model)?, &sp.weights, fb, n)?;
-        let start = hawkmoth::beatmap::hover(&flown_plant, n)?.map.start;
-        let s = &sp.scenario;
-        let flight = Flight { steps_per_beat: n, decimate: s.decimate, ..Flight::step(s.references, s.duration) };
-        return Ok((fly(&flown_plant, &c, &start, &flight)?, c.operating_point()));
+        return Ok((fly(&flown_plant, &c, &sp.scenario)?, c.operating_point()));
     }
     let plant = flown(sp.params, sp.model)?;
     let ctrl = if sp.controller_model == sp.model {
