@@ -55,7 +55,7 @@ impl std::str::FromStr for Model {
         match s.to_ascii_lowercase().as_str() {
             "m1" | "1" => Ok(Model::M1),
             "m2" | "2" => Ok(Model::M2),
-            _ => Err(Error::OutOfRange { name: "model", value: f64::NAN, expected: "model must be m1 or m2" }),
+            _ => Err(Error::UnknownName { kind: "model", got: crate::error::echo(s), expected: "m1, m2".into() }),
         }
     }
 }

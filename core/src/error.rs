@@ -26,13 +26,57 @@ pub enum Error {
         /// The rule it broke, for the message.
         expected: &'static str,
     },
-    /// A parameter name that does not exist.
-    #[error("unknown parameter `{name}` (known: {known})")]
-    UnknownParameter {
-        /// The name that was given.
+    /// A parameter is outside its interval.
+    #[error("parameter `{name}` = {value} is outside {}{lo}, {hi}{}", if *closed { "[" } else { "(" }, if *closed { "]" } else { ")" })]
+    Range {
+        /// Parameter name.
+        name: &'static str,
+        /// The rejected value (in the parameter's public unit: degrees for `_deg` names).
+        value: f64,
+        /// Lower end.
+        lo: f64,
+        /// Upper end.
+        hi: f64,
+        /// Whether the ends belong to the interval.
+        closed: bool,
+    },
+    /// A name that does not exist: a parameter, a model, a fidelity, a feedback kind, a state or command.
+    #[error("unknown {kind} `{got}` (expected one of: {expected})")]
+    UnknownName {
+        /// What kind of name (`parameter`, `model`, ...).
+        kind: &'static str,
+        /// The name that was given (long inputs shortened).
+        got: String,
+        /// The valid names, comma-separated.
+        expected: String,
+    },
+    /// Text that does not read as what it should be (a number, `NAME=VALUE`).
+    #[error("`{name}`: cannot read `{input}`: {expected}")]
+    Parse {
+        /// The field or option.
         name: String,
-        /// Comma-separated list of valid names.
-        known: String,
+        /// The text given (long inputs shortened).
+        input: String,
+        /// What was expected.
+        expected: &'static str,
+    },
+    /// A list of the wrong length.
+    #[error("`{name}` needs exactly {expected} entries, got {got}")]
+    Length {
+        /// The list (`Q`, `R`, ...).
+        name: &'static str,
+        /// Entries given.
+        got: usize,
+        /// Entries needed.
+        expected: usize,
+    },
+    /// An option that is not numeric is unusable (a setting that does not apply, a file of the wrong kind).
+    #[error("invalid `{name}`: {expected}")]
+    Setting {
+        /// The option.
+        name: &'static str,
+        /// What is allowed.
+        expected: &'static str,
     },
     /// A state vector entry is NaN or infinite.
     #[error("state component `{name}` must be finite, got {value}")]
@@ -107,6 +151,18 @@ pub enum Error {
     /// A linear-algebra step failed (singular matrix and the like).
     #[error("numerical failure: {0}")]
     Numerical(&'static str),
+}
+
+/// The user's text as an error message repeats it: whole if short, else its first 60 characters and its
+/// length, so that a message stays readable (and fits a gRPC status) whatever was sent.
+pub fn echo(input: &str) -> String {
+    const MAX: usize = 60;
+    if input.chars().count() <= MAX {
+        input.to_string()
+    } else {
+        let head: String = input.chars().take(MAX).collect();
+        format!("{head}… ({} characters)", input.chars().count())
+    }
 }
 
 /// Result alias for the core crate.

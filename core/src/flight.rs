@@ -76,10 +76,10 @@ impl std::str::FromStr for Feedback {
             "beat-mean" => Ok(Feedback::BeatMean),
             "beat-map" => Ok(Feedback::BeatMap),
             "beat-map-amplitude" => Ok(Feedback::BeatMapAmplitude),
-            _ => Err(Error::BadSetting {
-                name: "feedback",
-                value: f64::NAN,
-                expected: "feedback must be continuous, beat-mean, beat-map or beat-map-amplitude",
+            _ => Err(Error::UnknownName {
+                kind: "feedback",
+                got: crate::error::echo(s),
+                expected: "continuous, beat-mean, beat-map, beat-map-amplitude".into(),
             }),
         }
     }
@@ -298,10 +298,9 @@ impl Autopilot {
             }
             Feedback::BeatMean => (Law::BeatMean(BeatMeanLaw::new(c)), n / c.window.len() as u64),
             Feedback::Continuous => {
-                return Err(Error::BadSetting {
+                return Err(Error::Setting {
                     name: "feedback",
-                    value: f64::NAN,
-                    expected: "the continuous servo is not a sampled controller",
+                    expected: "a sampled controller is beat-map, beat-map-amplitude or beat-mean, not continuous",
                 })
             }
         };

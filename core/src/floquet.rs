@@ -129,10 +129,12 @@ pub fn periodic_trim(
         let r = [o.beat_mean[0], o.beat_mean[1], o.beat_mean[2] - theta];
         Ok((o, r))
     };
+    let mut residual = f64::INFINITY;
     for _ in 0..20 {
         let (o, r) = eval(&c, &x)?;
         x = o.start;
-        if r.iter().map(|v| v * v).sum::<f64>().sqrt() < 1e-10 {
+        residual = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if residual < 1e-10 {
             return Ok((c, o));
         }
         let mut j = nalgebra::Matrix3::zeros();
@@ -154,5 +156,5 @@ pub fn periodic_trim(
         c = std::array::from_fn(|i| c[i] + d[i]);
         crate::params::validate_controls(&c)?;
     }
-    Err(Error::TrimNotConverged { iterations: 20, residual: f64::NAN })
+    Err(Error::TrimNotConverged { iterations: 20, residual })
 }

@@ -39,4 +39,4 @@ pub mod sim;
 pub mod studies;
 pub mod trim;
 
-pub use error::{Error, Result};
+pub use error::{echo, Error, Result};

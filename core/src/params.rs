@@ -179,8 +179,13 @@ impl Rule {
             Rule::Finite => (true, ""),
             Rule::Positive => (v > 0.0, "must be > 0"),
             Rule::NonNegative => (v >= 0.0, "must be >= 0"),
-            Rule::Between(a, b) => (v >= a && v <= b, "outside its allowed closed interval (see `hawkmoth params`)"),
-            Rule::Inside(a, b) => (v > a && v < b, "outside its allowed open interval (see `hawkmoth params`)"),
+            Rule::Between(lo, hi) if !(v >= lo && v <= hi) => {
+                return Err(Error::Range { name, value: v, lo, hi, closed: true })
+            }
+            Rule::Inside(lo, hi) if !(v > lo && v < hi) => {
+                return Err(Error::Range { name, value: v, lo, hi, closed: false })
+            }
+            Rule::Between(..) | Rule::Inside(..) => (true, ""),
             Rule::Switch => (v == 0.0 || v == 1.0, "must be 0 or 1"),
         };
         if ok {
@@ -214,6 +219,13 @@ impl ParamSpec {
             Error::OutOfRange { name, value, expected } if self.degrees => {
                 Error::OutOfRange { name, value: value.to_degrees(), expected }
             }
+            Error::Range { name, value, lo, hi, closed } if self.degrees => Error::Range {
+                name,
+                value: value.to_degrees(),
+                lo: (lo.to_degrees() * 1e6).round() / 1e6,
+                hi: (hi.to_degrees() * 1e6).round() / 1e6,
+                closed,
+            },
             other => other,
         }
     }
@@ -376,9 +388,10 @@ pub fn all_parameters() -> impl Iterator<Item = &'static ParamSpec> {
 
 /// Looks a parameter up by name.
 pub fn spec(name: &str) -> Result<&'static ParamSpec> {
-    all_parameters().find(|s| s.name == name).ok_or_else(|| Error::UnknownParameter {
-        name: name.to_string(),
-        known: all_parameters().map(|s| s.name).collect::<Vec<_>>().join(", "),
+    all_parameters().find(|s| s.name == name).ok_or_else(|| Error::UnknownName {
+        kind: "parameter",
+        got: crate::error::echo(name),
+        expected: all_parameters().map(|s| s.name).collect::<Vec<_>>().join(", "),
     })
 }
 
@@ -403,15 +416,7 @@ impl Params {
 
     /// Parses `NAME=VALUE` and applies it.
     pub fn apply_override(&mut self, assignment: &str) -> Result<()> {
-        let (name, value) = assignment.split_once('=').ok_or_else(|| Error::UnknownParameter {
-            name: assignment.to_string(),
-            known: "expected NAME=VALUE".to_string(),
-        })?;
-        let name = name.trim();
-        let v: f64 = value
-            .trim()
-            .parse()
-            .map_err(|_| Error::NotFinite { name: spec(name).map(|s| s.name).unwrap_or("value"), value: f64::NAN })?;
+        let (name, v) = parse_assignment("param", assignment)?;
         self.set(name, v)
     }
 
@@ -439,6 +444,15 @@ impl Params {
         }
         Ok(p)
     }
+}
+
+/// Splits one `NAME=VALUE` item of the option `option` (`param`, `command`, `perturb`) and reads the value
+/// as a number; the one parser of every such option. Errors repeat the input.
+pub fn parse_assignment<'a>(option: &str, item: &'a str) -> Result<(&'a str, f64)> {
+    let bad = |expected| Error::Parse { name: option.to_string(), input: crate::error::echo(item), expected };
+    let (name, value) = item.split_once('=').ok_or_else(|| bad("expected NAME=VALUE"))?;
+    let v: f64 = value.trim().parse().map_err(|_| bad("the value is not a number"))?;
+    Ok((name.trim(), v))
 }
 
 /// Checks a control vector against the stroke's parameter rules (the stroke-parametrisation domain of

@@ -134,10 +134,10 @@ impl std::str::FromStr for Fidelity {
             "periodic" => Ok(Fidelity::Periodic),
             "averaged" => Ok(Fidelity::Averaged),
             "linear" => Ok(Fidelity::Linear),
-            _ => Err(Error::BadSetting {
-                name: "fidelity",
-                value: f64::NAN,
-                expected: "fidelity must be periodic, averaged or linear",
+            _ => Err(Error::UnknownName {
+                kind: "fidelity",
+                got: crate::error::echo(s),
+                expected: "periodic, averaged, linear".into(),
             }),
         }
     }

@@ -34,13 +34,20 @@ fn named_errors() {
     assert!(matches!(p.set("body_mass", -1.0), Err(Error::OutOfRange { name: "body_mass", .. })));
     assert!(matches!(p.set("frequency_hz", 0.0), Err(Error::OutOfRange { name: "frequency_hz", .. })));
     assert!(
-        matches!(p.set("flap_amplitude_deg", 91.0), Err(Error::OutOfRange { name: "flap_amplitude_deg", value, .. }) if value == 91.0)
+        matches!(p.set("flap_amplitude_deg", 91.0), Err(Error::Range { name: "flap_amplitude_deg", value, lo, hi, .. }) if value == 91.0 && lo == 0.0 && hi == 90.0)
     );
     assert!(matches!(p.set("body_inertia_y", f64::INFINITY), Err(Error::NotFinite { name: "body_inertia_y", .. })));
     assert!(matches!(p.set("wing_mass", f64::NAN), Err(Error::NotFinite { name: "wing_mass", .. })));
-    assert!(matches!(p.set("nonsense", 1.0), Err(Error::UnknownParameter { .. })));
-    assert!(matches!(p.apply_override("air_density"), Err(Error::UnknownParameter { .. })));
-    assert!(matches!(p.apply_override("air_density=abc"), Err(Error::NotFinite { name: "air_density", .. })));
+    assert!(matches!(p.set("nonsense", 1.0), Err(Error::UnknownName { kind: "parameter", .. })));
+    assert!(matches!(p.apply_override("air_density"), Err(Error::Parse { .. })));
+    assert!(
+        matches!(p.apply_override("air_density=abc"), Err(Error::Parse { ref input, .. }) if input == "air_density=abc")
+    );
+    // Messages repeat the input, never a NaN placeholder, and stay short whatever was sent.
+    let long = format!("{}=1", "x".repeat(100_000));
+    let e = p.apply_override(&long).unwrap_err().to_string();
+    assert!(e.len() < 2000 && e.contains("100000 characters"), "{}", &e[..e.len().min(200)]);
+    assert!(!p.apply_override("air_density=abc").unwrap_err().to_string().contains("NaN"));
     assert_eq!(p, before, "a rejected value must change nothing");
     let e = p.set("body_mass", -1.0).unwrap_err().to_string();
     assert!(e.contains("body_mass") && e.contains("-1"), "{e}");

@@ -19,6 +19,13 @@ pub enum CliError {
     Input(hawkmoth::Error),
     /// A simulation left the model's domain (exit 3).
     Diverged(hawkmoth::Error),
+    /// A file named on the command line cannot be written or read (exit 2).
+    File {
+        /// The path given.
+        path: String,
+        /// What the system said.
+        error: String,
+    },
     /// Anything else: trim failure, I/O (exit 1).
     Other(String),
     /// Standard output was closed by the reader (`| head`): stop quietly (exit 0).
@@ -29,6 +36,7 @@ impl std::fmt::Display for CliError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             CliError::Input(e) | CliError::Diverged(e) => write!(f, "{e}"),
+            CliError::File { path, error } => write!(f, "cannot write `{path}`: {error}"),
             CliError::Other(s) => f.write_str(s),
             CliError::Closed => f.write_str("output closed"),
         }
@@ -39,7 +47,7 @@ impl CliError {
     /// Process exit code.
     pub fn exit_code(&self) -> i32 {
         match self {
-            CliError::Input(_) => 2,
+            CliError::Input(_) | CliError::File { .. } => 2,
             CliError::Diverged(_) => 3,
             CliError::Other(_) => 1,
             CliError::Closed => 0,
@@ -393,19 +401,26 @@ pub fn emit(s: &str) -> Result<()> {
 fn parse_perturbation(items: &[String]) -> Result<State> {
     let mut dx = [0.0; 4];
     for item in items {
-        let bad =
-            |expected| CliError::Input(hawkmoth::Error::BadSetting { name: "perturb", value: f64::NAN, expected });
-        let (name, value) = item.split_once('=').ok_or_else(|| bad("expected NAME=VALUE"))?;
-        let v: f64 = value.trim().parse().map_err(|_| bad("value is not a number"))?;
+        let (name, v) = hawkmoth::params::parse_assignment("perturb", item)?;
         if !v.is_finite() {
-            return Err(bad("value must be finite"));
+            return Err(CliError::Input(hawkmoth::Error::Parse {
+                name: "perturb".into(),
+                input: hawkmoth::echo(item),
+                expected: "the value must be finite",
+            }));
         }
-        match name.trim() {
+        match name {
             "u" => dx[0] = v,
             "w" => dx[1] = v,
             "theta_deg" => dx[2] = v.to_radians(),
             "q" => dx[3] = v,
-            _ => return Err(bad("NAME must be u, w, theta_deg or q")),
+            _ => {
+                return Err(CliError::Input(hawkmoth::Error::UnknownName {
+                    kind: "perturbation",
+                    got: hawkmoth::echo(name),
+                    expected: "u, w, theta_deg, q".into(),
+                }))
+            }
         }
     }
     Ok(dx)
@@ -475,7 +490,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let mut sink: Box<dyn Write> = if csv == "-" {
                 Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
             } else {
-                Box::new(std::io::BufWriter::new(std::fs::File::create(&csv)?))
+                Box::new(std::io::BufWriter::new(crate::control_cmds::create(&csv)?))
             };
             output::write_csv(&mut sink, avg.plant(), fid, &tr, &t.controls)?;
             sink.flush()?;

@@ -37,11 +37,10 @@ fn parse_list(name: &'static str, s: &str) -> Result<Vec<f64>> {
     s.split(',')
         .map(|v| {
             v.trim().parse::<f64>().map_err(|_| {
-                CliError::Input(hawkmoth::Error::BadWeight {
-                    name,
-                    index: 0,
-                    value: f64::NAN,
-                    expected: "not a number",
+                CliError::Input(hawkmoth::Error::Parse {
+                    name: name.into(),
+                    input: hawkmoth::echo(v),
+                    expected: "a comma-separated list of numbers",
                 })
             })
         })
@@ -126,9 +125,8 @@ fn write_loops(path: &Path, maps: &LoopMaps) -> Result<()> {
             s
         }
         _ => {
-            return Err(CliError::Input(hawkmoth::Error::BadSetting {
+            return Err(CliError::Input(hawkmoth::Error::Setting {
                 name: "loops",
-                value: f64::NAN,
                 expected: "give a path ending in .json or .csv",
             }))
         }
@@ -236,18 +234,27 @@ pub struct ScenarioArgs<'a> {
 
 fn parse_commands(items: &[String]) -> Result<[f64; 3]> {
     let mut r = [0.0; 3];
-    let bad = |expected| CliError::Input(hawkmoth::Error::BadSetting { name: "command", value: f64::NAN, expected });
     for item in items {
-        let (name, value) = item.split_once('=').ok_or_else(|| bad("expected NAME=VALUE"))?;
-        let v: f64 = value.trim().parse().map_err(|_| bad("value is not a number"))?;
-        match name.trim() {
+        let (name, v) = hawkmoth::params::parse_assignment("command", item)?;
+        match name {
             "u" => r[0] = v,
             "w" => r[1] = v,
             "theta_deg" => r[2] = v.to_radians(),
-            _ => return Err(bad("NAME must be u, w or theta_deg")),
+            _ => {
+                return Err(CliError::Input(hawkmoth::Error::UnknownName {
+                    kind: "command",
+                    got: hawkmoth::echo(name),
+                    expected: "u, w, theta_deg".into(),
+                }))
+            }
         }
     }
     Ok(r)
+}
+
+/// Creates an output file; the error names the path (exit 2: the path given cannot be written).
+pub fn create(path: &str) -> Result<std::fs::File> {
+    std::fs::File::create(path).map_err(|e| CliError::File { path: hawkmoth::echo(path), error: e.to_string() })
 }
 
 fn fidelities(s: &str) -> Result<Vec<Fidelity>> {
@@ -271,11 +278,11 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     let update = match a.control_update {
         "stage" => ControlUpdate::Stage,
         "step" => ControlUpdate::Step,
-        _ => {
-            return Err(CliError::Input(hawkmoth::Error::BadSetting {
-                name: "control_update",
-                value: f64::NAN,
-                expected: "control_update must be stage or step",
+        other => {
+            return Err(CliError::Input(hawkmoth::Error::UnknownName {
+                kind: "control update",
+                got: hawkmoth::echo(other),
+                expected: "stage, step".into(),
             }))
         }
     };
@@ -304,7 +311,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     let mut sink: Box<dyn Write> = if a.csv == "-" {
         Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
     } else {
-        Box::new(std::io::BufWriter::new(std::fs::File::create(a.csv)?))
+        Box::new(std::io::BufWriter::new(create(a.csv)?))
     };
     let many = runs.len() > 1;
     let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));

@@ -51,14 +51,14 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 /// Writes the panels stacked vertically to an `.svg` file.
 pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
     if path.extension().and_then(|e| e.to_str()) != Some("svg") {
-        return Err(CliError::Input(hawkmoth::Error::BadSetting {
+        return Err(CliError::Input(hawkmoth::Error::Setting {
             name: "plot",
-            value: f64::NAN,
             expected: "plots are written as SVG: give a path ending in .svg",
         }));
     }
     let svg = render_svg(panels)?;
-    std::fs::write(path, svg).map_err(|e| CliError::Other(format!("{}: {e}", path.display())))
+    std::fs::write(path, svg)
+        .map_err(|e| CliError::File { path: hawkmoth::echo(&path.display().to_string()), error: e.to_string() })
 }
 
 /// The panels stacked vertically, as an SVG document.

@@ -291,3 +291,29 @@ def test_the_exact_hover_through_the_service_matches_the_cli_and_model_2_flies(c
         client.scenario(feedback="no-such")
     got, details = code_of(lambda: client.trim(model="m2", kind="periodic", params={"wing_mass": 7e-5}))
     assert got == grpc.StatusCode.INVALID_ARGUMENT and "alpha_m" in details
+
+
+def test_errors_repeat_the_input_shortened_and_never_say_nan(client):
+    got, details = code_of(lambda: client.trim(params={"x" * 100_000: 1.0}))
+    assert got == grpc.StatusCode.INVALID_ARGUMENT and "100000 characters" in details and len(details) < 2000
+    got, details = code_of(lambda: client._sim.GetSession(pb.GetSessionRequest(session_id="s" * 1_000_000)))
+    assert got == grpc.StatusCode.NOT_FOUND and "1000000 characters" in details
+    got, details = code_of(lambda: client.trim(params={"pitch_amplitude_deg": 95.0}))
+    assert got == grpc.StatusCode.INVALID_ARGUMENT and "(0, 90)" in details and "NaN" not in details
+    got, details = code_of(lambda: client.design_lqr(q=[1, 2]))
+    assert "exactly 7 entries, got 2" in details and "NaN" not in details
+
+
+def test_cli_errors_name_the_field_and_echo_the_input():
+    cases = [
+        (["trim", "--param", "body_mass=abc"], "body_mass=abc"),
+        (["trim", "--param", "body_mass"], "NAME=VALUE"),
+        (["scenario", "--command", "u=abc"], "u=abc"),
+        (["scenario", "--command", "x=1"], "`x`"),
+        (["scenario", "--command", "u=0.1", "--fidelity", "linear", "--csv", "/no/such/folder/x.csv"], "/no/such/folder/x.csv"),
+        (["trim", "--param", "pitch_amplitude_deg=95"], "(0, 90)"),
+    ]
+    for args, word in cases:
+        p = subprocess.run([HAWKMOTH, *args], capture_output=True, text=True)
+        assert p.returncode == 2, (args, p.returncode, p.stderr)
+        assert word in p.stderr and "NaN" not in p.stderr, (args, p.stderr)

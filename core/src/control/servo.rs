@@ -44,20 +44,10 @@ impl Weights {
     /// From slices (for CLI and service input), checking the lengths.
     pub fn from_slices(q: &[f64], r: &[f64]) -> Result<Self> {
         if q.len() != 7 {
-            return Err(Error::BadWeight {
-                name: "Q",
-                index: q.len(),
-                value: f64::NAN,
-                expected: "Q needs exactly 7 entries",
-            });
+            return Err(Error::Length { name: "Q", got: q.len(), expected: 7 });
         }
         if r.len() != 3 {
-            return Err(Error::BadWeight {
-                name: "R",
-                index: r.len(),
-                value: f64::NAN,
-                expected: "R needs exactly 3 entries",
-            });
+            return Err(Error::Length { name: "R", got: r.len(), expected: 3 });
         }
         let w = Weights { q: std::array::from_fn(|i| q[i]), r: std::array::from_fn(|i| r[i]) };
         w.validate()?;

@@ -16,7 +16,11 @@ pub fn status(e: Error) -> Status {
     match e {
         Error::NotFinite { .. }
         | Error::OutOfRange { .. }
-        | Error::UnknownParameter { .. }
+        | Error::UnknownName { .. }
+        | Error::Range { .. }
+        | Error::Parse { .. }
+        | Error::Length { .. }
+        | Error::Setting { .. }
         | Error::BadState { .. }
         | Error::BadSetting { .. }
         | Error::BadWeight { .. }

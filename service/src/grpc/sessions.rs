@@ -130,7 +130,7 @@ impl Store {
             .expect("session map lock")
             .get(id)
             .cloned()
-            .ok_or_else(|| Status::not_found(format!("no session `{id}`")))
+            .ok_or_else(|| Status::not_found(format!("no session `{}`", hawkmoth::echo(id))))
     }
 
     /// Removes a session, or `NOT_FOUND`.
@@ -140,7 +140,7 @@ impl Store {
             .expect("session map lock")
             .remove(id)
             .map(|_| ())
-            .ok_or_else(|| Status::not_found(format!("no session `{id}`")))
+            .ok_or_else(|| Status::not_found(format!("no session `{}`", hawkmoth::echo(id))))
     }
 
     /// All sessions with their ids, sorted by id.
