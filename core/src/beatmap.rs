@@ -19,7 +19,7 @@ use crate::dynamics::{validate_state, Plant, State};
 use crate::error::{Error, Result};
 use crate::linearize::{sort_poles, Pole};
 use crate::params::{spec, Controls, CONTROL_NAMES};
-use crate::sim::{rk4_step, LIMITS};
+use crate::stepper::Stepper;
 use nalgebra::{Matrix4, Matrix4x3, SMatrix};
 use serde::Serialize;
 
@@ -28,22 +28,30 @@ pub const MIN_STEPS_PER_BEAT: usize = 4;
 
 /// State after one wing beat from `x0` at held controls `c`, and the beat mean of the state
 /// (trapezoidal rule on the `steps` RK4 grid points, which is exact for the mean of a periodic orbit's
-/// grid samples). Fails with [`Error::Diverged`] if the state leaves [`LIMITS`].
+/// grid samples). Fails with [`Error::Diverged`] if the state leaves the model's domain.
 pub fn beat(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<(State, State)> {
-    let h = plant.period() / steps as f64;
-    let mut x = *x0;
+    beat_with(plant, c, x0, steps, |_| {})
+}
+
+/// [`beat`], calling `each` with every new grid state.
+pub fn beat_with(
+    plant: &Plant,
+    c: &Controls,
+    x0: &State,
+    steps: usize,
+    mut each: impl FnMut(&State),
+) -> Result<(State, State)> {
+    let mut stepper = Stepper::new(plant.period(), steps, *x0);
     let mut sum = [0.0; 4];
-    for k in 0..steps {
-        let next = rk4_step(&|t, y| plant.rhs(t, y, c), k as f64 * h, &x, h);
-        if !next.iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l) {
-            return Err(Error::Diverged { time: (k + 1) as f64 * h, state: next.to_vec() });
-        }
+    for _ in 0..steps {
+        let x = *stepper.state();
+        let next = stepper.step(&|t, y| plant.rhs(t, y, c))?;
         for i in 0..4 {
             sum[i] += 0.5 * (x[i] + next[i]);
         }
-        x = next;
+        each(next);
     }
-    Ok((x, sum.map(|s| s / steps as f64)))
+    Ok((*stepper.state(), sum.map(|s| s / steps as f64)))
 }
 
 /// The linearised beat-to-beat map about a periodic orbit, controls held over each beat.
@@ -285,7 +293,7 @@ pub fn exact_trim(
     let (mut map, mut norm, mut r) = solve(&c, guess)?;
     for it in 0..HOVER_ITERATIONS {
         if norm < HOVER_TOLERANCE {
-            let q_ripple = q_ripple(plant, &c, &map.start, steps_per_beat);
+            let q_ripple = q_ripple(plant, &c, &map.start, steps_per_beat)?;
             return Ok(ExactHover { controls: c, map, q_ripple, residual: norm, iterations: it });
         }
         let dxdc = (map.phi - Matrix4::identity())
@@ -346,15 +354,13 @@ fn no_orbit(e: Error, c: &Controls, wing_mass: f64) -> Error {
     }
 }
 
-fn q_ripple(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> f64 {
-    let h = plant.period() / steps as f64;
-    let (mut x, mut lo, mut hi) = (*x0, x0[3], x0[3]);
-    for k in 0..steps {
-        x = rk4_step(&|t, y| plant.rhs(t, y, c), k as f64 * h, &x, h);
+fn q_ripple(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<f64> {
+    let (mut lo, mut hi) = (x0[3], x0[3]);
+    beat_with(plant, c, x0, steps, |x| {
         lo = lo.min(x[3]);
         hi = hi.max(x[3]);
-    }
-    hi - lo
+    })?;
+    Ok(hi - lo)
 }
 
 /// [`exact_hover`] at `θ* = 90°`, started from the first-order averaged trim and its orbit start: the

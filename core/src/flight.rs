@@ -29,7 +29,8 @@ use crate::error::{Error, Result};
 use crate::linearize::{linearize, Pole, StateSpace};
 use crate::params::Controls;
 use crate::scenario::{run_closed_loop, ClosedLoopRun, ClosedLoopSample, ControlLimits, Saturation, Scenario};
-use crate::sim::{rk4_step, Fidelity, LIMITS};
+use crate::sim::Fidelity;
+use crate::stepper::Stepper;
 use crate::trim::Trim;
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
@@ -158,7 +159,7 @@ pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_be
     let lift_peak = crate::envelope::lift_peak(plant, &hover)?;
     let mut limits = ControlLimits::default();
     limits.upper[1] = limits.upper[1].min(lift_peak.alpha_m);
-    let window = orbit_window(plant, &hover, steps_per_beat, beat_mean_samples(steps_per_beat));
+    let window = orbit_window(plant, &hover, steps_per_beat, beat_mean_samples(steps_per_beat))?;
     Ok(HoverController { feedback, hover, continuous, beat, beat_amplitude, lift_peak, window, limits })
 }
 
@@ -487,25 +488,21 @@ fn beat_mean_samples(steps_per_beat: usize) -> usize {
 
 /// The orbit's states at the `m` sampling phases of the last beat before `t = 0`, oldest first (the
 /// window's memory when the vehicle has hovered forever).
-fn orbit_window(plant: &Plant, h: &ExactHover, steps_per_beat: usize, m: usize) -> Vec<State> {
+fn orbit_window(plant: &Plant, h: &ExactHover, steps_per_beat: usize, m: usize) -> Result<Vec<State>> {
     let per = steps_per_beat / m;
-    let dt = plant.period() / steps_per_beat as f64;
-    let mut x = h.map.start;
     let mut out = Vec::with_capacity(m);
-    for k in 0..steps_per_beat {
-        if k % per == 0 && k > 0 {
-            out.push(x);
+    let mut k = 0;
+    // The states at grid points per, 2 per, …, then phase 0 of the next beat, which closes the window (the
+    // first update replaces the oldest).
+    let end = crate::beatmap::beat_with(plant, &h.controls, &h.map.start, steps_per_beat, |x| {
+        k += 1;
+        if k % per == 0 && k < steps_per_beat {
+            out.push(*x);
         }
-        x = rk4_step(&|t, y| plant.rhs(t, y, &h.controls), k as f64 * dt, &x, dt);
-    }
-    out.push(x); // phase 0 of the next beat closes the window; the first update replaces the oldest.
+    })?;
+    out.push(end.0);
     out.rotate_right(1);
-    out
-}
-
-fn bounded(x: &State, theta: f64) -> bool {
-    x.iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l)
-        && (x[2] - theta).abs() <= std::f64::consts::FRAC_PI_2
+    Ok(out)
 }
 
 /// The run of a sampled controller on the time-periodic `plant` from `x0`, `n` RK4 steps.
@@ -523,6 +520,7 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Sce
     };
     let limits = *ap.limits();
     let mut diverged = None;
+    let mut stepper = Stepper::at(h, 0, x);
     // The amplitude servo changes the stroke's φ_m: the plant flown is rebuilt when it does.
     let hover_amplitude = ap.amplitude();
     let mut flown: Option<(f64, Plant)> = None;
@@ -552,13 +550,18 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Sce
         if k == 0 {
             samples.push(ClosedLoopSample { d_phi_m, ..sample(0.0, &x, &u) });
         }
-        let next = rk4_step(&|t, y| p.rhs(t, y, &u), k as f64 * h, &x, h);
         let t1 = (k + 1) as f64 * h;
-        if !bounded(&next, op.state[2]) {
-            diverged = Some(Error::Diverged { time: t1, state: next.to_vec() });
-            break;
+        match stepper.step(&|t, y| p.rhs(t, y, &u)) {
+            Ok(next) if (next[2] - op.state[2]).abs() <= std::f64::consts::FRAC_PI_2 => x = *next,
+            Ok(next) => {
+                diverged = Some(Error::Diverged { time: t1, state: next.to_vec() });
+                break;
+            }
+            Err(e) => {
+                diverged = Some(e);
+                break;
+            }
         }
-        x = next;
         for i in 0..3 {
             if u[i] <= limits.lower[i] || u[i] >= limits.upper[i] {
                 sat[i].first.get_or_insert(k as f64 * h);

@@ -7,7 +7,6 @@ use crate::dynamics::{validate_state, Plant, State};
 use crate::error::{Error, Result};
 use crate::linearize::Pole;
 use crate::params::Controls;
-use crate::sim::rk4_step;
 use nalgebra::Matrix4;
 use serde::Serialize;
 
@@ -30,29 +29,23 @@ pub struct PeriodicOrbit {
     pub iterations: usize,
 }
 
-fn flow(plant: &Plant, c: &Controls, x0: &State, steps: usize, mut each: impl FnMut(&State)) -> State {
-    let h = plant.period() / steps as f64;
-    let mut x = *x0;
-    for k in 0..steps {
-        x = rk4_step(&|t, y| plant.rhs(t, y, c), k as f64 * h, &x, h);
-        each(&x);
-    }
-    x
+fn flow(plant: &Plant, c: &Controls, x0: &State, steps: usize, each: impl FnMut(&State)) -> Result<State> {
+    crate::beatmap::beat_with(plant, c, x0, steps, each).map(|(end, _)| end)
 }
 
-fn monodromy(plant: &Plant, c: &Controls, x: &State, steps: usize) -> Matrix4<f64> {
+fn monodromy(plant: &Plant, c: &Controls, x: &State, steps: usize) -> Result<Matrix4<f64>> {
     let mut m = Matrix4::zeros();
     for j in 0..4 {
         let d = 1e-6 * (1.0 + x[j].abs());
         let (mut xp, mut xm) = (*x, *x);
         xp[j] += d;
         xm[j] -= d;
-        let (fp, fm) = (flow(plant, c, &xp, steps, |_| {}), flow(plant, c, &xm, steps, |_| {}));
+        let (fp, fm) = (flow(plant, c, &xp, steps, |_| {})?, flow(plant, c, &xm, steps, |_| {})?);
         for i in 0..4 {
             m[(i, j)] = (fp[i] - fm[i]) / (2.0 * d);
         }
     }
-    m
+    Ok(m)
 }
 
 /// Shoots for `x(T) = x(0)` from `guess` with Newton's method (RK4, `steps_per_beat` steps per beat).
@@ -67,13 +60,13 @@ pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat
     }
     let mut x = *guess;
     for it in 0..30 {
-        let fx = flow(plant, c, &x, steps_per_beat, |_| {});
+        let fx = flow(plant, c, &x, steps_per_beat, |_| {})?;
         let r: [f64; 4] = std::array::from_fn(|i| fx[i] - x[i]);
         let norm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
         if !norm.is_finite() {
             return Err(Error::Diverged { time: plant.period(), state: fx.to_vec() });
         }
-        let m = monodromy(plant, c, &x, steps_per_beat);
+        let m = monodromy(plant, c, &x, steps_per_beat)?;
         if norm < 1e-11 {
             let mut sum = [0.0; 4];
             let (mut q_lo, mut q_hi) = (f64::MAX, f64::MIN);
@@ -81,7 +74,7 @@ pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat
                 (0..4).for_each(|i| sum[i] += y[i]);
                 q_lo = q_lo.min(y[3]);
                 q_hi = q_hi.max(y[3]);
-            });
+            })?;
             let beat_mean = sum.map(|s| s / steps_per_beat as f64);
             let t = plant.period();
             let ev = m.complex_eigenvalues();

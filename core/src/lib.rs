@@ -36,6 +36,7 @@ pub mod params;
 pub mod robustness;
 pub mod scenario;
 pub mod sim;
+pub mod stepper;
 pub mod studies;
 pub mod trim;
 

@@ -13,7 +13,8 @@ use crate::dynamics::State;
 use crate::error::{Error, Result};
 use crate::linearize::StateSpace;
 use crate::params::Controls;
-use crate::sim::{rk4_step, Fidelity, LIMITS, MAX_STEPS};
+use crate::sim::{Fidelity, MAX_STEPS};
+use crate::stepper::Stepper;
 use serde::Serialize;
 
 /// Where the stroke commands are clamped (rad).
@@ -296,30 +297,33 @@ pub fn run_closed_loop(
     samples.push(sample(0.0, &x));
     let mut sat = [Saturation::default(); 3];
     let mut diverged = None;
+    let mut stepper = Stepper::at(h, 0, x);
     for k in 0..n {
-        let t = k as f64 * h;
-        let next = match s.update {
-            ControlUpdate::Stage => rk4_step(&|t, x: &[f64; 7]| field(t, x, None), t, &x, h),
+        let stepped = match s.update {
+            ControlUpdate::Stage => stepper.step(&|t, x: &[f64; 7]| field(t, x, None)),
             ControlUpdate::Step => {
                 // Sampled: command from the step's start, held; integrators by forward Euler.
-                let held = lp.controls(&x);
-                let mut n = rk4_step(&|t, x: &[f64; 7]| field(t, x, Some(held)), t, &x, h);
-                let zdot = integrator_rate(controller, &s.references, &[x[0], x[1], x[2], x[3]], held.1);
-                for i in 0..3 {
-                    n[4 + i] = x[4 + i] + h * zdot[i];
-                }
-                n
+                let held = lp.controls(stepper.state());
+                stepper.step_then(&|t, x: &[f64; 7]| field(t, x, Some(held)), |x, n| {
+                    let zdot = integrator_rate(controller, &s.references, &[x[0], x[1], x[2], x[3]], held.1);
+                    for i in 0..3 {
+                        n[4 + i] = x[4 + i] + h * zdot[i];
+                    }
+                })
             }
         };
         let t1 = (k + 1) as f64 * h;
-        let bounded = next[..4].iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l)
-            && next[4..].iter().all(|v| v.is_finite())
-            && (next[2] - op.state[2]).abs() <= std::f64::consts::FRAC_PI_2;
-        if !bounded {
-            diverged = Some(Error::Diverged { time: t1, state: next[..4].to_vec() });
-            break;
+        match stepped {
+            Ok(next) if (next[2] - op.state[2]).abs() <= std::f64::consts::FRAC_PI_2 => x = *next,
+            Ok(next) => {
+                diverged = Some(Error::Diverged { time: t1, state: next[..4].to_vec() });
+                break;
+            }
+            Err(e) => {
+                diverged = Some(e);
+                break;
+            }
         }
-        x = next;
         let (u, _) = lp.controls(&x);
         for i in 0..3 {
             if u[i] <= s.limits.lower[i] || u[i] >= s.limits.upper[i] {
@@ -345,13 +349,9 @@ pub fn closed_loop_beat(
     steps_per_beat: usize,
 ) -> Result<[f64; 7]> {
     let lp = Loop { controller, limits: *limits, r: [0.0; 3] };
-    let h = plant.plant().period() / steps_per_beat as f64;
-    let mut y = *x;
-    for k in 0..steps_per_beat {
-        y = rk4_step(&|t, v: &[f64; 7]| lp.field(v, None, |xs, u| plant.plant().rhs(t, xs, u)), k as f64 * h, &y, h);
-        if !y.iter().all(|v| v.is_finite()) {
-            return Err(Error::Diverged { time: (k + 1) as f64 * h, state: y[..4].to_vec() });
-        }
+    let mut stepper = Stepper::new(plant.plant().period(), steps_per_beat, *x);
+    for _ in 0..steps_per_beat {
+        stepper.step(&|t, v: &[f64; 7]| lp.field(v, None, |xs, u| plant.plant().rhs(t, xs, u)))?;
     }
-    Ok(y)
+    Ok(*stepper.state())
 }

@@ -200,14 +200,6 @@ pub struct Sample {
     pub x: State,
 }
 
-fn check_bounds(t: f64, x: &State) -> Result<()> {
-    if x.iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l) {
-        Ok(())
-    } else {
-        Err(Error::Diverged { time: t, state: x.to_vec() })
-    }
-}
-
 /// The result of a simulation: the samples, and the divergence if it stopped early.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Trajectory {
@@ -221,20 +213,17 @@ pub struct Trajectory {
 pub fn integrate(f: impl Fn(f64, &State) -> State, x0: &State, period: f64, s: &SimSettings) -> Result<Trajectory> {
     validate_state(x0)?;
     let n = s.validate(period)?;
-    let h = period / s.steps_per_beat as f64;
+    let mut stepper = crate::stepper::Stepper::new(period, s.steps_per_beat, *x0);
     let mut samples = Vec::with_capacity(n / s.decimate + 2);
-    let mut x = *x0;
-    samples.push(Sample { t: 0.0, x });
+    samples.push(Sample { t: 0.0, x: *x0 });
     for k in 0..n {
-        let t = k as f64 * h;
-        let next = rk4_step(&f, t, &x, h);
-        let t_next = (k + 1) as f64 * h;
-        if let Err(e) = check_bounds(t_next, &next) {
-            return Ok(Trajectory { samples, diverged: Some(e) });
-        }
-        x = next;
-        if (k + 1) % s.decimate == 0 || k + 1 == n {
-            samples.push(Sample { t: t_next, x });
+        match stepper.step(&f) {
+            Ok(&x) => {
+                if (k + 1) % s.decimate == 0 || k + 1 == n {
+                    samples.push(Sample { t: stepper.time(), x });
+                }
+            }
+            Err(e) => return Ok(Trajectory { samples, diverged: Some(e) }),
         }
     }
     Ok(Trajectory { samples, diverged: None })

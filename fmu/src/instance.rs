@@ -75,7 +75,7 @@ pub struct Instance {
 
 const MAX_VR: usize = 128;
 /// Saved-state format tag (bumped on any layout change).
-const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x02\x00";
+const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x03\x00";
 
 impl Instance {
     /// A new instance with every variable at its start value.
@@ -313,7 +313,7 @@ impl Instance {
         let result = match self.sim.as_mut().expect("built in step mode") {
             Sim::Plant(p) => {
                 let c: [f64; 3] = std::array::from_fn(|i| p.trim.controls[i] + inputs[i]);
-                (0..p.steps_to(t_end)).try_for_each(|_| p.step(&c))
+                (0..p.steps_to(t_end)).try_for_each(|_| p.step(&c)).and_then(|_| p.settle(t_end, &c))
             }
             Sim::Controller { servo } => {
                 // A sampled servo updates at grid points: the communication points must be grid points, and
@@ -339,11 +339,17 @@ impl Instance {
                     Ok(())
                 }
             }
-            Sim::Closed { plant, servo } => (0..plant.steps_to(t_end)).try_for_each(|_| {
-                let x = plant.body();
-                let c = servo.advance(plant.k, &refs, &x, plant.h());
-                plant.step(&c)
-            }),
+            Sim::Closed { plant, servo } => (0..plant.steps_to(t_end))
+                .try_for_each(|_| {
+                    let x = plant.grid_body();
+                    let c = servo.advance(plant.k, &refs, &x, plant.h());
+                    plant.step(&c)
+                })
+                .and_then(|_| {
+                    // Between grid points: the command the next grid step will hold, over the partial step.
+                    let c = servo.command(plant.k, &refs, &plant.grid_body());
+                    plant.settle(t_end, &c)
+                }),
         };
         if let Some(w) = warn {
             (self.log)(Status::Warning, "logStatusWarning", &w);
@@ -391,9 +397,12 @@ impl Instance {
         for v in &s.values {
             put(*v);
         }
-        let (k, x, applied, z) = dynamics(s.sim.as_ref());
+        let (k, x, applied, at, z) = dynamics(s.sim.as_ref());
         put(k as f64);
         x.iter().chain(applied.iter()).for_each(|v| put(*v));
+        let (t_at, x_at) = at.unwrap_or((f64::NAN, [f64::NAN; 6]));
+        put(t_at);
+        x_at.iter().for_each(|v| put(*v));
         put(z.len() as f64);
         z.iter().for_each(|v| put(*v));
         b
@@ -401,7 +410,7 @@ impl Instance {
 
     /// Inverse of [`Self::serialize`]; rebuilds the simulation from the saved parameters.
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
-        let n = 8 + 3 + 8 * (1 + MAX_VR + 1 + 9 + 1);
+        let n = 8 + 3 + 8 * (1 + MAX_VR + 1 + 9 + 7 + 1);
         if bytes.len() < n || (bytes.len() - n) % 8 != 0 || &bytes[..8] != STATE_TAG {
             return Err("not a serialized hawkmoth FMU state of this version".into());
         }
@@ -440,12 +449,15 @@ fn command_output(servo: &Servo, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: u32)
     (i < 3).then(|| servo.command(k, refs, x)[i] - servo.trim_controls()[i])
 }
 
-fn dynamics(sim: Option<&Sim>) -> (u64, [f64; 6], [f64; 3], Vec<f64>) {
+/// Grid point, grid state, applied controls, off-grid point and the servo's memory of a simulation.
+type Dynamics = (u64, [f64; 6], [f64; 3], Option<(f64, [f64; 6])>, Vec<f64>);
+
+fn dynamics(sim: Option<&Sim>) -> Dynamics {
     match sim {
-        Some(Sim::Plant(p)) => (p.k, p.x, p.applied, Vec::new()),
-        Some(Sim::Controller { servo }) => (0, [0.0; 6], [0.0; 3], servo.state()),
-        Some(Sim::Closed { plant, servo }) => (plant.k, plant.x, plant.applied, servo.state()),
-        None => (0, [0.0; 6], [0.0; 3], Vec::new()),
+        Some(Sim::Plant(p)) => (p.k, p.x, p.applied, p.at, Vec::new()),
+        Some(Sim::Controller { servo }) => (0, [0.0; 6], [0.0; 3], None, servo.state()),
+        Some(Sim::Closed { plant, servo }) => (plant.k, plant.x, plant.applied, plant.at, servo.state()),
+        None => (0, [0.0; 6], [0.0; 3], None, Vec::new()),
     }
 }
 
@@ -454,19 +466,16 @@ fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> bool {
     let k = d[0] as u64;
     let x: [f64; 6] = std::array::from_fn(|i| d[1 + i]);
     let applied: [f64; 3] = std::array::from_fn(|i| d[7 + i]);
-    let servo = &d[11..];
+    let at = d[10].is_finite().then(|| (d[10], std::array::from_fn(|i| d[11 + i])));
+    let servo = &d[18..];
     match sim {
         Some(Sim::Plant(p)) => {
-            p.k = k;
-            p.x = x;
-            p.applied = applied;
+            (p.k, p.x, p.applied, p.at) = (k, x, applied, at);
             true
         }
         Some(Sim::Controller { servo: s }) => s.set_state(servo),
         Some(Sim::Closed { plant, servo: s }) => {
-            plant.k = k;
-            plant.x = x;
-            plant.applied = applied;
+            (plant.k, plant.x, plant.applied, plant.at) = (k, x, applied, at);
             s.set_state(servo)
         }
         None => true,

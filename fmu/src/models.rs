@@ -15,7 +15,7 @@ use hawkmoth::kinematics::wing_angles;
 use hawkmoth::linearize::linearize;
 use hawkmoth::params::{validate_controls, Controls, Params};
 use hawkmoth::scenario::{integrator_rate, servo_command, ControlLimits};
-use hawkmoth::sim::{rk4_step, LIMITS};
+use hawkmoth::stepper::Stepper;
 use hawkmoth::trim::{trim, Trim};
 
 /// Parameters read from the variables at the end of initialisation.
@@ -104,6 +104,18 @@ pub struct PlantSim {
     pub x: [f64; 6],
     /// Controls applied over the last step.
     pub applied: Controls,
+    /// The time and state of an off-grid communication point, reached by a partial step from grid point
+    /// `k` (the grid does not move, so the next step stays locked to the wing phase).
+    pub at: Option<(f64, [f64; 6])>,
+}
+
+/// The plant's right-hand side with the inertial position riding along (it does not feed back).
+fn with_position<'a>(plant: &'a Plant, c: &'a Controls) -> impl Fn(f64, &[f64; 6]) -> [f64; 6] + 'a {
+    move |t, y| {
+        let d = plant.rhs(t, &[y[0], y[1], y[2], y[3]], c);
+        let (s, co) = y[2].sin_cos();
+        [d[0], d[1], d[2], d[3], co * y[0] + s * y[1], -s * y[0] + co * y[1]]
+    }
 }
 
 impl PlantSim {
@@ -120,7 +132,8 @@ impl PlantSim {
             (t, avg.periodic_start(&t.state, &t.controls).map_err(|e| e.to_string())?)
         };
         let h = plant.period() / cfg.steps_per_beat as f64;
-        Ok(PlantSim { plant, trim: t, h, k: k0, x: [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0], applied: t.controls })
+        let x = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0];
+        Ok(PlantSim { plant, trim: t, h, k: k0, x, applied: t.controls, at: None })
     }
 
     /// Grid step (s).
@@ -128,51 +141,56 @@ impl PlantSim {
         self.h
     }
 
-    /// Body state.
-    pub fn body(&self) -> State {
+    /// Body state at the current grid point (where the next step starts).
+    pub fn grid_body(&self) -> State {
         [self.x[0], self.x[1], self.x[2], self.x[3]]
+    }
+
+    /// Body state at the current communication point (on the grid, or reached by a partial step).
+    pub fn body(&self) -> State {
+        let x = self.at.map_or(self.x, |(_, x)| x);
+        [x[0], x[1], x[2], x[3]]
     }
 
     /// One RK4 step with controls `c`; position rides along (it does not feed back).
     pub fn step(&mut self, c: &Controls) -> Result<(), String> {
         validate_controls(c).map_err(|e| format!("stroke command out of range: {e}"))?;
-        let t = self.k as f64 * self.h;
-        let plant = &self.plant;
-        let f = |t: f64, y: &[f64; 6]| -> [f64; 6] {
-            let d = plant.rhs(t, &[y[0], y[1], y[2], y[3]], c);
-            let (s, co) = y[2].sin_cos();
-            [d[0], d[1], d[2], d[3], co * y[0] + s * y[1], -s * y[0] + co * y[1]]
-        };
-        let next = rk4_step(&f, t, &self.x, self.h);
-        if !next[..4].iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l) {
-            return Err(format!(
-                "the vehicle left the model's domain at t = {:.6} s (state {:?})",
-                t + self.h,
-                &next[..4]
-            ));
+        let mut stepper = Stepper::at(self.h, self.k, self.x);
+        stepper
+            .step(&with_position(&self.plant, c))
+            .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
+        (self.k, self.x, self.applied, self.at) = (stepper.k(), *stepper.state(), *c, None);
+        Ok(())
+    }
+
+    /// After the grid steps of a communication step, the state at `t_end` itself when it falls between
+    /// grid points: a partial step with the controls `c` held.
+    pub fn settle(&mut self, t_end: f64, c: &Controls) -> Result<(), String> {
+        let stepper = Stepper::at(self.h, self.k, self.x);
+        if (t_end - stepper.time()).abs() <= 1e-12 * t_end.abs().max(self.h) {
+            self.at = None;
+            return Ok(());
         }
-        self.x = next;
-        self.k += 1;
+        validate_controls(c).map_err(|e| format!("stroke command out of range: {e}"))?;
+        let x = stepper
+            .state_at(t_end, &with_position(&self.plant, c))
+            .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
+        self.at = Some((t_end, x));
         self.applied = *c;
         Ok(())
     }
 
     /// Grid steps needed to reach `t_end` (s).
     pub fn steps_to(&self, t_end: f64) -> u64 {
-        let target = (t_end / self.h * (1.0 + 1e-12) + 1e-9).floor();
-        if target <= self.k as f64 {
-            0
-        } else {
-            target as u64 - self.k
-        }
+        Stepper::at(self.h, self.k, self.x).steps_to(t_end)
     }
 
     /// A plant output by value reference.
     pub fn output(&self, vr: u32) -> Option<f64> {
-        let t = self.k as f64 * self.h;
+        let (t, x) = self.at.unwrap_or((self.k as f64 * self.h, self.x));
         let i = vr.checked_sub(VR_PLANT_OUT)? as usize;
         Some(match i {
-            0..=5 => self.x[i],
+            0..=5 => x[i],
             6 | 7 => {
                 let a = wing_angles(&self.plant.stroke(&self.applied), t);
                 if i == 6 {

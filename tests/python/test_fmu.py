@@ -236,3 +236,30 @@ def test_bad_input_is_an_error_and_the_importer_lives(fmus, tmp_path):
     # ... and the process still runs FMUs.
     r = simulate_fmu(fmus["fmi2"]["HawkmothPlant"], stop_time=0.1, output_interval=0.001)
     assert np.all(np.isfinite(r["u"]))
+
+
+def test_an_off_grid_communication_point_is_exact_and_leaves_the_grid_alone(fmus, tmp_path):
+    # trim = 1 starts on the averaged orbit, the same state at any steps_per_beat: a fine grid is then a
+    # reference for the coarse one.
+    def run(name, steps_per_beat, step, n):
+        s = Slave(fmus["fmi2"]["HawkmothPlant"], tmp_path, name)
+        s.f.setupExperiment(startTime=0.0)
+        s.f.enterInitializationMode()
+        s.f.setInteger([s.vr["trim"], s.vr["steps_per_beat"]], [1, steps_per_beat])
+        s.f.exitInitializationMode()
+        out = []
+        for k in range(n):
+            s.f.doStep(currentCommunicationPoint=k * step, communicationStepSize=step)
+            out.append(s.get("u", "w", "theta", "q"))
+        s.f.terminate()
+        s.f.freeInstance()
+        return np.array(out)
+
+    coarse = run("coarse", 100, 0.0005, 4)  # 1.5 grid steps per communication step
+    fine = run("fine", 1200, 0.0005, 1)  # 18 grid steps: on its grid
+    on_grid = run("grid", 100, 1 / 3000, 6)
+    err = np.abs(coarse[0] - fine[0]).max()
+    stale = np.abs(on_grid[0] - fine[0]).max()  # the last grid point before 0.0005 s, as before
+    assert err < 1e-6 and stale > 1e-3, (err, stale)
+    # At 0.002 s both coarse runs are on the grid again, bit for bit: the partial steps moved nothing.
+    np.testing.assert_array_equal(coarse[3], on_grid[5])

@@ -3,7 +3,7 @@
 use super::convert::invalid;
 use hawkmoth::dynamics::{Model, Plant, State};
 use hawkmoth::params::{Controls, Params};
-use hawkmoth::sim::{rk4_step, LIMITS};
+use hawkmoth::stepper::Stepper;
 use hawkmoth::trim::Trim;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -53,19 +53,16 @@ impl Session {
         cancel: &AtomicBool,
         mut each: impl FnMut(&Session) -> bool,
     ) -> bool {
-        let h = self.h();
+        let mut stepper = Stepper::at(self.h(), self.steps, self.x);
         for k in 0..n {
             if k % 1024 == 0 && cancel.load(Ordering::Relaxed) {
                 return true;
             }
-            let t = self.time();
-            let next = rk4_step(&|t, x| self.plant.rhs(t, x, c), t, &self.x, h);
-            if !next.iter().zip(LIMITS.iter()).all(|(v, l)| v.is_finite() && v.abs() <= *l) {
-                self.diverged = Some(format!("diverged at t = {:.6} s (state {:?})", t + h, next));
+            if let Err(e) = stepper.step(&|t, x| self.plant.rhs(t, x, c)) {
+                self.diverged = Some(e.to_string());
                 return false;
             }
-            self.x = next;
-            self.steps += 1;
+            (self.x, self.steps) = (*stepper.state(), stepper.k());
             if !each(self) {
                 return true;
             }

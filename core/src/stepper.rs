@@ -1,0 +1,121 @@
+//! The one fixed-step integrator of every simulation of the time-periodic model.
+//!
+//! RK4 on a grid locked to the wing beat: grid point `k` is the time `t = k h` with `h = T / steps_per_beat`,
+//! so every beat is integrated at the same wing phases. Every caller (open-loop runs, closed-loop
+//! scenarios, the beat map, Floquet shooting, service sessions, the FMUs) advances through a [`Stepper`],
+//! which checks every new state against [`LIMITS`] and stops with [`Error::Diverged`] (time and state)
+//! instead of carrying a non-finite or meaningless state on.
+//!
+//! The state is `[f64; N]`: the body state `[u, w, θ, q]` first, then whatever a caller integrates with
+//! it (servo integrators, inertial position); only the body state is held to [`LIMITS`], the rest must
+//! be finite. [`Stepper::state_at`] gives the state at any time between grid points by a partial RK4 step
+//! from the last grid point, without moving the grid, so an off-grid communication point is exact and the
+//! next step is still phase-locked.
+
+use crate::error::{Error, Result};
+use crate::sim::{rk4_step, LIMITS};
+
+/// A phase-locked RK4 integrator of an `N`-component state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stepper<const N: usize> {
+    h: f64,
+    k: u64,
+    x: [f64; N],
+}
+
+/// Whether `x` is a state the model means anything at: finite, body state inside [`LIMITS`].
+#[inline]
+pub fn in_domain<const N: usize>(x: &[f64; N]) -> bool {
+    x.iter().all(|v| v.is_finite()) && x.iter().zip(LIMITS.iter()).all(|(v, l)| v.abs() <= *l)
+}
+
+impl<const N: usize> Stepper<N> {
+    /// At grid point `k` with state `x`, grid step `h` (s).
+    pub fn at(h: f64, k: u64, x: [f64; N]) -> Self {
+        Stepper { h, k, x }
+    }
+
+    /// At `t = 0` on the grid of `steps_per_beat` steps per beat of period `period`.
+    pub fn new(period: f64, steps_per_beat: usize, x: [f64; N]) -> Self {
+        Stepper::at(period / steps_per_beat as f64, 0, x)
+    }
+
+    /// Grid step (s).
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+
+    /// Grid points passed.
+    pub fn k(&self) -> u64 {
+        self.k
+    }
+
+    /// Time of the current grid point (s).
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.h
+    }
+
+    /// The state at the current grid point.
+    pub fn state(&self) -> &[f64; N] {
+        &self.x
+    }
+
+    /// One grid step of `ẋ = f(t, x)`. A new state outside the model's domain is refused with
+    /// [`Error::Diverged`] and nothing changes.
+    #[inline]
+    pub fn step(&mut self, f: &impl Fn(f64, &[f64; N]) -> [f64; N]) -> Result<&[f64; N]> {
+        self.step_then(f, |_, _| {})
+    }
+
+    /// One grid step, with `finish(start, end)` applied to the new state before it is checked (for parts
+    /// of the state advanced otherwise than by RK4, such as a sampled servo's forward-Euler integrators).
+    #[inline]
+    pub fn step_then(
+        &mut self,
+        f: &impl Fn(f64, &[f64; N]) -> [f64; N],
+        finish: impl FnOnce(&[f64; N], &mut [f64; N]),
+    ) -> Result<&[f64; N]> {
+        let t = self.time();
+        let mut next = rk4_step(f, t, &self.x, self.h);
+        finish(&self.x, &mut next);
+        if !in_domain(&next) {
+            return Err(Error::Diverged { time: t + self.h, state: next.iter().take(4).copied().collect() });
+        }
+        self.x = next;
+        self.k += 1;
+        Ok(&self.x)
+    }
+
+    /// Grid steps needed to reach the last grid point at or before `t_end` (s) (a time within 1e-12
+    /// relative of a grid point counts as on it).
+    pub fn steps_to(&self, t_end: f64) -> u64 {
+        let target = (t_end / self.h * (1.0 + 1e-12) + 1e-9).floor();
+        if target <= self.k as f64 {
+            0
+        } else {
+            target as u64 - self.k
+        }
+    }
+
+    /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
+    /// of length `t − k h` from the current grid point; the grid does not move.
+    pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64; N]) -> [f64; N]) -> Result<[f64; N]> {
+        let dt = t - self.time();
+        if !(dt.is_finite() && dt >= 0.0 && dt <= self.h * (1.0 + 1e-9)) {
+            return Err(Error::BadSetting {
+                name: "time",
+                value: t,
+                expected: "a partial step must end between the current grid point and the next",
+            });
+        }
+        if dt <= self.h * 1e-12 {
+            return Ok(self.x);
+        }
+        let x = rk4_step(f, self.time(), &self.x, dt);
+        if in_domain(&x) {
+            Ok(x)
+        } else {
+            Err(Error::Diverged { time: t, state: x.iter().take(4).copied().collect() })
+        }
+    }
+}
