@@ -285,7 +285,7 @@ impl Instance {
 
     /// The controller's RK4 grid step (s): one beat of its configuration over its steps per beat.
     fn grid_step(&self) -> f64 {
-        let beat = 1.0 / self.values[VR_VEHICLE as usize + 7];
+        let beat = 1.0 / self.values[VR_FREQUENCY as usize];
         beat / self.values[VR_STEPS as usize]
     }
 
@@ -318,7 +318,7 @@ impl Instance {
             Sim::Controller { servo } => {
                 // A sampled servo updates at grid points: the communication points must be grid points, and
                 // a step that skips update instants makes the updates late (logged once).
-                let per_grid = self.values[VR_STEPS as usize] * self.values[VR_VEHICLE as usize + 7];
+                let per_grid = self.values[VR_STEPS as usize] * self.values[VR_FREQUENCY as usize];
                 let (g, m) = (t * per_grid, h * per_grid);
                 let on_grid = |v: f64| (v - v.round()).abs() < 1e-6;
                 if servo.every() > 1 && !(on_grid(g) && on_grid(m)) {

@@ -60,9 +60,9 @@ impl Config {
             return Err(format!("steps_per_beat must be in 4..=100000, got {spb}"));
         }
         let mut params = Params::default();
-        for (i, (name, core, _, _, deg, _)) in VEHICLE.iter().enumerate() {
+        for (i, (name, core, _)) in VEHICLE.iter().enumerate() {
             let v = get(VR_VEHICLE + i as u32);
-            let v = if *deg { v.to_degrees() } else { v };
+            let v = if vehicle_spec(i).0.degrees { v.to_degrees() } else { v };
             params.set(core, v).map_err(|e| format!("{name}: {e}"))?;
         }
         let w: Vec<f64> = (0..10).map(|i| get(VR_WEIGHTS + i)).collect();

@@ -170,6 +170,10 @@ pub const VR_MODEL: u32 = 1;
 pub const VR_STEPS: u32 = 2;
 /// First vehicle parameter; see [`VEHICLE`].
 pub const VR_VEHICLE: u32 = 3;
+/// `frequency_hz`, the eighth vehicle parameter (the grid step of the controller FMU depends on it).
+pub const VR_FREQUENCY: u32 = VR_VEHICLE + 7;
+const _: () = assert!(matches!(VEHICLE[7].0.as_bytes(), b"frequency_hz"));
+
 /// `trim`: which operating point (all three FMUs).
 pub const VR_TRIM: u32 = 17;
 /// `feedback` (controller and closed loop).
@@ -189,26 +193,28 @@ pub const VR_PLANT_OUT: u32 = 100;
 /// First command output.
 pub const VR_CMD_OUT: u32 = 120;
 
-/// Vehicle parameters: FMU name, core parameter name, unit, default (SI), degrees in core.
-pub const VEHICLE: [(&str, &str, &str, f64, bool, &str); 10] = [
-    ("body_mass", "body_mass", "kg", 1554e-6, false, "body mass M_b (Table 2.1)"),
-    ("body_inertia_y", "body_inertia_y", "kg.m2", 2.435e-7, false, "body pitch inertia I_by"),
-    ("wing_mass", "wing_mass", "kg", 47e-6, false, "mass of one wing M_w"),
-    ("wing_span", "wing_span", "m", 51.9e-3, false, "wing semispan b_w"),
-    ("wing_chord", "wing_chord", "m", 18.4e-3, false, "wing chord c_w"),
-    ("hinge_offset", "hinge_offset", "m", 0.2846 * 42.1e-3, false, "wing hinge x_b coordinate l1"),
-    ("air_density", "air_density", "kg/m3", 1.225, false, "air density rho"),
-    ("frequency_hz", "frequency_hz", "Hz", 30.0, false, "flapping frequency"),
-    (
-        "flap_amplitude",
-        "flap_amplitude_deg",
-        "rad",
-        50.0 * std::f64::consts::PI / 180.0,
-        true,
-        "flapping amplitude phi_m",
-    ),
-    ("stroke_plane", "stroke_plane_deg", "rad", -std::f64::consts::FRAC_PI_2, true, "stroke plane angle beta"),
+/// Vehicle parameters: FMU name, core parameter name, FMU unit (SI; angles in rad). Start values,
+/// descriptions and whether core takes degrees come from core's parameter table ([`vehicle_spec`]), so a
+/// changed default in core changes the FMU's start value.
+pub const VEHICLE: [(&str, &str, &str); 10] = [
+    ("body_mass", "body_mass", "kg"),
+    ("body_inertia_y", "body_inertia_y", "kg.m2"),
+    ("wing_mass", "wing_mass", "kg"),
+    ("wing_span", "wing_span", "m"),
+    ("wing_chord", "wing_chord", "m"),
+    ("hinge_offset", "hinge_offset", "m"),
+    ("air_density", "air_density", "kg/m3"),
+    ("frequency_hz", "frequency_hz", "Hz"),
+    ("flap_amplitude", "flap_amplitude_deg", "rad"),
+    ("stroke_plane", "stroke_plane_deg", "rad"),
 ];
+
+/// Core's entry for the `i`-th vehicle parameter, and its default in the FMU's unit (SI, radians).
+pub fn vehicle_spec(i: usize) -> (&'static hawkmoth::params::ParamSpec, f64) {
+    let s = hawkmoth::params::spec(VEHICLE[i].1).expect("every FMU vehicle parameter is a core parameter");
+    let v = s.get(&hawkmoth::params::Params::default());
+    (s, if s.degrees { v.to_radians() } else { v })
+}
 
 fn configuration() -> Vec<Var> {
     let mut v = vec![
@@ -231,8 +237,9 @@ fn configuration() -> Vec<Var> {
             "operating point: 2 = hover on the exact periodic orbit (the plant starts there and hovers at zero input), 1 = the first-order averaged trim (the thesis)",
         ),
     ];
-    for (i, (name, _, unit, start, _, desc)) in VEHICLE.iter().enumerate() {
-        v.push(real(VR_VEHICLE + i as u32, name, Causality::Parameter, Some(*start), unit, desc));
+    for (i, (name, _, unit)) in VEHICLE.iter().enumerate() {
+        let (spec, start) = vehicle_spec(i);
+        v.push(real(VR_VEHICLE + i as u32, name, Causality::Parameter, Some(start), unit, spec.description));
     }
     v
 }

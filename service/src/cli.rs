@@ -260,8 +260,8 @@ enum Command {
         #[arg(long = "command", value_name = "NAME=VALUE")]
         commands: Vec<String>,
         /// linear, averaged, periodic or all.
-        #[arg(long, default_value = "all")]
-        fidelity: String,
+        #[arg(long, value_enum, default_value = "all")]
+        fidelity: crate::control_cmds::FidelityChoice,
         /// Simulated time (s).
         #[arg(long, default_value_t = 5.0)]
         duration: f64,
@@ -276,8 +276,8 @@ enum Command {
         decimate: usize,
         /// When the continuous servo's output is recomputed: stage (every RK4 stage) or step (once per
         /// step, held: what a plant + controller co-simulation at the step does).
-        #[arg(long, default_value = "stage")]
-        control_update: String,
+        #[arg(long, value_enum, default_value = "stage")]
+        control_update: crate::control_cmds::UpdateArg,
         /// Operating point of the periodic run: exact (hover on the exact periodic orbit, the run
         /// starts there) or averaged (the thesis's first-order averaged trim).
         #[arg(long, value_enum, default_value = "exact")]
@@ -530,13 +530,13 @@ pub fn run(cli: Cli) -> Result<()> {
             csv,
             plot,
         } => crate::control_cmds::scenario(crate::control_cmds::ScenarioArgs {
-            control_update: &control_update,
+            control_update,
             trim,
             feedback: feedback.into(),
             model: &model,
             weights: &weights,
             commands: &commands,
-            fidelity: &fidelity,
+            fidelity,
             duration,
             controller_model: controller_model.map(Into::into),
             steps_per_beat,

@@ -210,8 +210,8 @@ pub struct ScenarioArgs<'a> {
     pub weights: &'a WeightArgs,
     /// `NAME=VALUE` commands.
     pub commands: &'a [String],
-    /// `linear|averaged|periodic|all`.
-    pub fidelity: &'a str,
+    /// Which fidelities.
+    pub fidelity: FidelityChoice,
     /// Seconds.
     pub duration: f64,
     /// Model the controller is designed on.
@@ -220,8 +220,8 @@ pub struct ScenarioArgs<'a> {
     pub steps_per_beat: usize,
     /// Keep every N-th step.
     pub decimate: usize,
-    /// `stage` or `step`.
-    pub control_update: &'a str,
+    /// When the continuous servo's output is recomputed.
+    pub control_update: UpdateArg,
     /// Operating point of the periodic run.
     pub trim: crate::hover_cmds::TrimArg,
     /// Feedback of the periodic run about the exact hover.
@@ -257,18 +257,44 @@ pub fn create(path: &str) -> Result<std::fs::File> {
     std::fs::File::create(path).map_err(|e| CliError::File { path: hawkmoth::echo(path), error: e.to_string() })
 }
 
-fn fidelities(s: &str) -> Result<Vec<Fidelity>> {
-    if s == "all" {
-        return Ok(vec![Fidelity::Linear, Fidelity::Averaged, Fidelity::Periodic]);
+/// `--fidelity`.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum FidelityChoice {
+    /// The linearised averaged model.
+    Linear,
+    /// The first-order averaged model.
+    Averaged,
+    /// The time-periodic model.
+    Periodic,
+    /// All three, one after the other.
+    All,
+}
+
+impl FidelityChoice {
+    fn fidelities(self) -> Vec<Fidelity> {
+        match self {
+            FidelityChoice::Linear => vec![Fidelity::Linear],
+            FidelityChoice::Averaged => vec![Fidelity::Averaged],
+            FidelityChoice::Periodic => vec![Fidelity::Periodic],
+            FidelityChoice::All => vec![Fidelity::Linear, Fidelity::Averaged, Fidelity::Periodic],
+        }
     }
-    Ok(vec![s.parse::<Fidelity>()?])
+}
+
+/// `--control-update`.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum UpdateArg {
+    /// At every RK4 stage (a continuous controller).
+    Stage,
+    /// Once per RK4 step, held (what a plant + controller co-simulation at the step does).
+    Step,
 }
 
 /// `hawkmoth scenario`.
 pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     let refs = parse_commands(a.commands)?;
     let weights = a.weights.weights()?;
-    let fids = fidelities(a.fidelity)?;
+    let fids = a.fidelity.fidelities();
     let params = *plant(a.model)?.params();
     let flown_model: Model = a.model.model.into();
     let flown_plant = flown(params, flown_model)?;
@@ -276,15 +302,8 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     let ctrl_plant = if ctrl_model == flown_model { None } else { Some(flown(params, ctrl_model)?) };
     let controller = design_servo(&ctrl_plant.as_ref().unwrap_or(&flown_plant).linear, &weights)?;
     let update = match a.control_update {
-        "stage" => ControlUpdate::Stage,
-        "step" => ControlUpdate::Step,
-        other => {
-            return Err(CliError::Input(hawkmoth::Error::UnknownName {
-                kind: "control update",
-                got: hawkmoth::echo(other),
-                expected: "stage, step".into(),
-            }))
-        }
+        UpdateArg::Stage => ControlUpdate::Stage,
+        UpdateArg::Step => ControlUpdate::Step,
     };
     let s = Scenario {
         references: refs,

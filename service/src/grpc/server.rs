@@ -94,8 +94,24 @@ async fn shutdown_signal() {
 pub const SERVICES: [&str; 3] =
     ["hawkmoth.v1.SimulationService", "hawkmoth.v1.AnalysisService", "hawkmoth.v1.ControlService"];
 
-/// Serves until SIGINT/SIGTERM, then drains for at most `drain`.
+/// Serves on `opts.addr` until SIGINT/SIGTERM, then drains for at most `drain`. Prints the bound address
+/// (`hawkmoth serving on …`), which tests and scripts read when binding port 0.
 pub async fn serve(opts: Options) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+    let listener = tokio::net::TcpListener::bind(opts.addr).await?;
+    let local = listener.local_addr()?;
+    println!("hawkmoth serving on {local}");
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+    serve_with(listener, opts, shutdown_signal()).await
+}
+
+/// Serves on an already bound `listener` until `shutdown` completes, then drains for at most
+/// `opts.drain` (`opts.addr` is not used): the server in-process, for tests and embedding.
+pub async fn serve_with(
+    listener: tokio::net::TcpListener,
+    opts: Options,
+    shutdown: impl std::future::Future<Output = ()>,
+) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let store = Arc::new(Store::new(opts.limits));
     let (health_reporter, health_service) = tonic_health::server::health_reporter();
     health_reporter.set_service_status("", tonic_health::ServingStatus::Serving).await;
@@ -129,12 +145,6 @@ pub async fn serve(opts: Options) -> Result<(), Box<dyn std::error::Error + Send
             reaper_store.reap();
         }
     });
-    let listener = tokio::net::TcpListener::bind(opts.addr).await?;
-    let local = listener.local_addr()?;
-    // Tests and scripts read this line to learn the port when binding port 0.
-    println!("hawkmoth serving on {local}");
-    use std::io::Write;
-    let _ = std::io::stdout().flush();
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
     let server = tonic::transport::Server::builder()
         .add_service(health_service)
@@ -149,7 +159,7 @@ pub async fn serve(opts: Options) -> Result<(), Box<dyn std::error::Error + Send
     let mut server = Box::pin(server);
     tokio::select! {
         r = &mut server => return Ok(r?),
-        _ = shutdown_signal() => {}
+        _ = shutdown => {}
     }
     eprintln!("hawkmoth: shutting down, draining for at most {:?}", opts.drain);
     health_reporter.set_service_status("", tonic_health::ServingStatus::NotServing).await;

@@ -1,0 +1,61 @@
+//! The gRPC server started in-process on a free loopback port, driven by a tonic client: the same numbers
+//! as core, precise status codes, the Model 2 scenario, health; then a clean shutdown.
+
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::params::Params;
+use hawkmoth_service::grpc::{pb, server};
+use std::time::Duration;
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_server_in_process_answers_like_core() {
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
+    let opts = server::Options { addr, token: None, limits: Default::default(), drain: Duration::from_secs(2) };
+    let handle = tokio::spawn(server::serve_with(listener, opts, async {
+        let _ = stopped.await;
+    }));
+    let ch = tonic::transport::Endpoint::from_shared(format!("http://{addr}")).unwrap().connect().await.unwrap();
+
+    // The exact hover of Model 2, bit for bit what core computes.
+    let mut ana = pb::analysis_service_client::AnalysisServiceClient::new(ch.clone());
+    let req = pb::ComputeTrimRequest {
+        model: pb::Model::M2 as i32,
+        kind: pb::TrimKind::Periodic as i32,
+        ..Default::default()
+    };
+    let got = ana.compute_trim(req.clone()).await.unwrap().into_inner();
+    let core = hawkmoth::beatmap::hover(&Plant::new(Params::default(), Model::M2).unwrap(), 100).unwrap();
+    assert_eq!(got.trim.unwrap().controls.unwrap().alpha_m, core.controls[1]);
+    assert_eq!(got.orbit_start.unwrap().q, core.map.start[3]);
+
+    // No hover orbit: INVALID_ARGUMENT naming the control; a bad feedback enum: INVALID_ARGUMENT too.
+    let heavy = pb::ComputeTrimRequest {
+        parameters: vec![pb::ParameterOverride { name: "wing_mass".into(), value: 7e-5 }],
+        ..req
+    };
+    let e = ana.compute_trim(heavy).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument, "{e:?}");
+    assert!(e.message().contains("alpha_m"), "{}", e.message());
+    let mut ctl = pb::control_service_client::ControlServiceClient::new(ch.clone());
+    let bad = pb::ScenarioSpec { model: pb::Model::M2 as i32, feedback: 99, ..Default::default() };
+    let e = ctl.run_scenario(pb::RunScenarioRequest { scenario: Some(bad) }).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument);
+
+    // The default scenario flies Model 2 (exact hover, beat-map servo) and follows a horizontal step.
+    let spec = pb::ScenarioSpec { model: pb::Model::M2 as i32, w_command: 0.3, ..Default::default() };
+    let mut stream = ctl.run_scenario(pb::RunScenarioRequest { scenario: Some(spec) }).await.unwrap().into_inner();
+    let mut summary = None;
+    while let Some(m) = stream.message().await.unwrap() {
+        summary = m.summary.or(summary);
+    }
+    let summary = summary.unwrap();
+    assert!(summary.followed && !summary.diverged, "{summary:?}");
+
+    // Health, then a clean stop.
+    let mut health = tonic_health::pb::health_client::HealthClient::new(ch);
+    let h = health.check(tonic_health::pb::HealthCheckRequest { service: String::new() }).await.unwrap();
+    assert_eq!(h.into_inner().status, tonic_health::pb::health_check_response::ServingStatus::Serving as i32);
+    stop.send(()).unwrap();
+    tokio::time::timeout(Duration::from_secs(10), handle).await.unwrap().unwrap().unwrap();
+}
