@@ -26,6 +26,7 @@ pub async fn blocking<T: Send + 'static>(
 }
 
 /// Sets a flag when dropped: a request future dropped by a cancelled or timed-out call stops its work.
+#[derive(Default)]
 pub struct CancelOnDrop(Arc<AtomicBool>);
 
 impl CancelOnDrop {
