@@ -1,6 +1,15 @@
 //! What the FMI 2.0 and 3.0 C layers share: the instance handle, panic-catching entry, pointer checks,
 //! typed get/set loops and the FMU-state functions. Both versions use the same status codes
 //! (OK 0, Warning 1, Error 3, Fatal 4).
+//!
+//! # Safety contract
+//!
+//! Every function here that takes raw pointers, and every exported FMI function built on them, relies on
+//! what the FMI standard requires of the importer: an instance handle is NULL or one this library
+//! returned and has not freed, used from one thread at a time; an FMU state is NULL or one this library
+//! returned for that instance; an array argument is NULL (refused with an error) or points to at least the
+//! number of elements its size argument gives; a string is NULL or NUL-terminated. NULL is always checked
+//! and answered with an error status, never dereferenced.
 
 use crate::instance::{Instance, Phase, Snapshot, Status};
 use crate::variables::Type;
@@ -28,8 +37,12 @@ pub fn into_handle(inst: Instance) -> *mut c_void {
 }
 
 /// Frees a handle (NULL is fine).
-pub fn free_handle(c: *mut c_void) {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn free_handle(c: *mut c_void) {
     if !c.is_null() {
+        // SAFETY: `c` is a handle from `into_handle`, not yet freed (the contract).
         let _ = catch_unwind(|| drop(unsafe { Box::from_raw(c as *mut Comp) }));
     }
 }
@@ -44,10 +57,14 @@ pub fn status(s: Status) -> FmiStatus {
 }
 
 /// Runs `f` on the instance behind `c`, catching panics (one across the C ABI would kill the importer).
-pub fn with(c: *mut c_void, f: impl FnOnce(&mut Instance) -> FmiStatus) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn with(c: *mut c_void, f: impl FnOnce(&mut Instance) -> FmiStatus) -> FmiStatus {
     if c.is_null() {
         return ERROR;
     }
+    // SAFETY: non-NULL, and a live handle from `into_handle` used by one thread (the contract).
     let comp = unsafe { &mut *(c as *mut Comp) };
     match catch_unwind(AssertUnwindSafe(|| f(&mut comp.inst))) {
         Ok(s) => s,
@@ -60,11 +77,18 @@ pub fn with(c: *mut c_void, f: impl FnOnce(&mut Instance) -> FmiStatus) -> FmiSt
 }
 
 /// A C string, or `None` for NULL.
-pub fn cstr(p: *const c_char) -> Option<String> {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn cstr(p: *const c_char) -> Option<String> {
+    // SAFETY: non-NULL and NUL-terminated (the contract).
     (!p.is_null()).then(|| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
 }
 
 /// `n` elements at `p`; `None` if `p` is NULL and `n > 0`.
+///
+/// # Safety
+/// `p` is NULL or points to `n` initialised elements that outlive `'a`.
 pub unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     if n == 0 {
         Some(&[])
@@ -76,6 +100,9 @@ pub unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
 }
 
 /// Mutable [`slice`].
+///
+/// # Safety
+/// As [`slice`], and nothing else refers to those elements while the slice lives.
 pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     if n == 0 {
         Some(&mut [])
@@ -88,7 +115,10 @@ pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
 
 /// Reads `n` values of type `ty`; value reference 0 is `time` where `time_vr0` (FMI 3.0).
 #[allow(clippy::too_many_arguments)] // the C signature, plus the type and the conversion
-pub fn get_values<T>(
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn get_values<T>(
     c: *mut c_void,
     vr: *const u32,
     n: usize,
@@ -99,6 +129,7 @@ pub fn get_values<T>(
     conv: fn(f64) -> T,
 ) -> FmiStatus {
     with(c, |i| {
+        // SAFETY: the arrays hold `n` and `n_out` elements or are NULL, which `slice` refuses.
         let (Some(vr), Some(out)) = (unsafe { slice(vr, n) }, unsafe { slice_mut(out, n_out) }) else {
             return status(i.error("NULL value reference or value array"));
         };
@@ -120,7 +151,10 @@ pub fn get_values<T>(
 }
 
 /// Writes `n` values of type `ty`.
-pub fn set_values<T: Copy>(
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn set_values<T: Copy>(
     c: *mut c_void,
     vr: *const u32,
     n: usize,
@@ -130,6 +164,7 @@ pub fn set_values<T: Copy>(
     conv: fn(T) -> f64,
 ) -> FmiStatus {
     with(c, |i| {
+        // SAFETY: the arrays hold `n` and `n_vals` elements or are NULL, which `slice` refuses.
         let (Some(vr), Some(vals)) = (unsafe { slice(vr, n) }, unsafe { slice(vals, n_vals) }) else {
             return status(i.error("NULL value reference or value array"));
         };
@@ -147,17 +182,26 @@ pub fn set_values<T: Copy>(
 }
 
 /// A type with no variables in these models: fine for zero references.
-pub fn no_such_type(c: *mut c_void, n: usize, what: &str) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn no_such_type(c: *mut c_void, n: usize, what: &str) -> FmiStatus {
     with(c, |i| if n == 0 { OK } else { status(i.error(&format!("this model has no {what} variables"))) })
 }
 
 /// Logs that `name` is not supported and returns an error.
-pub fn unsupported(c: *mut c_void, name: &str) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn unsupported(c: *mut c_void, name: &str) -> FmiStatus {
     with(c, |i| status(i.error(&format!("{name} is not supported by this FMU"))))
 }
 
 /// GetFMUstate: a new snapshot, or an overwrite of the one `*state` points to.
-pub fn get_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn get_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
     with(c, |i| {
         if state.is_null() {
             return status(i.error("GetFMUstate: NULL FMUstate pointer"));
@@ -175,18 +219,25 @@ pub fn get_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
 }
 
 /// SetFMUstate.
-pub fn set_state(c: *mut c_void, state: *mut c_void) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn set_state(c: *mut c_void, state: *mut c_void) -> FmiStatus {
     with(c, |i| {
         if state.is_null() {
             return status(i.error("SetFMUstate: NULL FMUstate"));
         }
+        // SAFETY: non-NULL (checked above) and a state this library returned (the contract).
         i.restore(unsafe { &*(state as *const Snapshot) });
         OK
     })
 }
 
 /// FreeFMUstate (NULL is fine).
-pub fn free_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn free_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
     with(c, |_| {
         if !state.is_null() && unsafe { !(*state).is_null() } {
             unsafe {
@@ -199,34 +250,47 @@ pub fn free_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
 }
 
 /// SerializedFMUstateSize.
-pub fn serialized_size(c: *mut c_void, state: *mut c_void, size: *mut usize) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn serialized_size(c: *mut c_void, state: *mut c_void, size: *mut usize) -> FmiStatus {
     with(c, |i| {
         if state.is_null() || size.is_null() {
             return status(i.error("SerializedFMUstateSize: NULL argument"));
         }
+        // SAFETY: `size` and `state` checked non-NULL above; `state` is one of ours (the contract).
         unsafe { *size = i.serialize(&*(state as *const Snapshot)).len() };
         OK
     })
 }
 
 /// SerializeFMUstate.
-pub fn serialize(c: *mut c_void, state: *mut c_void, buf: *mut u8, size: usize) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn serialize(c: *mut c_void, state: *mut c_void, buf: *mut u8, size: usize) -> FmiStatus {
     with(c, |i| {
         if state.is_null() || buf.is_null() {
             return status(i.error("SerializeFMUstate: NULL argument"));
         }
+        // SAFETY: `state` checked non-NULL above and one of ours (the contract).
         let bytes = i.serialize(unsafe { &*(state as *const Snapshot) });
         if bytes.len() > size {
             return status(i.error(&format!("SerializeFMUstate: buffer of {size} bytes, need {}", bytes.len())));
         }
+        // SAFETY: `buf` is non-NULL and holds `size >= bytes.len()` bytes (checked above).
         unsafe { std::ptr::copy_nonoverlapping(bytes.as_ptr(), buf, bytes.len()) };
         OK
     })
 }
 
 /// DeSerializeFMUstate: a new snapshot from bytes.
-pub fn deserialize(c: *mut c_void, buf: *const u8, size: usize, state: *mut *mut c_void) -> FmiStatus {
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn deserialize(c: *mut c_void, buf: *const u8, size: usize, state: *mut *mut c_void) -> FmiStatus {
     with(c, |i| {
+        // SAFETY: `buf` holds `size` bytes or is NULL, which `slice` refuses.
         let Some(bytes) = (unsafe { slice(buf, size) }) else {
             return status(i.error("DeSerializeFMUstate: NULL buffer"));
         };
@@ -235,6 +299,7 @@ pub fn deserialize(c: *mut c_void, buf: *const u8, size: usize, state: *mut *mut
         }
         match i.deserialize(bytes) {
             Ok(snap) => {
+                // SAFETY: `state` checked non-NULL above.
                 unsafe { *state = Box::into_raw(Box::new(snap)) as *mut c_void };
                 OK
             }

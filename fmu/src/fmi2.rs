@@ -1,6 +1,6 @@
 //! The FMI 2.0 C ABI (co-simulation). Model-exchange functions are exported and refuse.
 
-#![allow(non_snake_case, non_camel_case_types, clippy::not_unsafe_ptr_arg_deref, missing_docs)]
+#![allow(non_snake_case, non_camel_case_types, missing_docs)]
 
 use crate::abi::{self, cstr, no_such_type, status, unsupported, with, OK};
 use crate::instance::{Instance, Status};
@@ -23,18 +23,24 @@ pub struct fmi2CallbackFunctions {
     pub component_environment: *mut c_void,
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
+pub unsafe extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
     c"default".as_ptr()
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetVersion() -> *const c_char {
+pub unsafe extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetDebugLogging(
+pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: fmi2Component,
     on: c_int,
     _n: usize,
@@ -46,8 +52,10 @@ pub extern "C" fn fmi2SetDebugLogging(
     })
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2Instantiate(
+pub unsafe extern "C" fn fmi2Instantiate(
     name: *const c_char,
     fmu_type: c_int,
     guid: *const c_char,
@@ -61,6 +69,7 @@ pub extern "C" fn fmi2Instantiate(
         let (logger, env) = if functions.is_null() {
             (None, std::ptr::null_mut())
         } else {
+            // SAFETY: non-NULL (checked above) and valid for the instance's life (the contract).
             let f = unsafe { &*functions };
             (f.logger, f.component_environment)
         };
@@ -70,6 +79,7 @@ pub extern "C" fn fmi2Instantiate(
             if let Some(l) = logger {
                 let cat = CString::new(cat).unwrap_or_default();
                 let msg = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+                // SAFETY: the importer's logger with NUL-terminated strings that outlive the call.
                 unsafe {
                     l(env_addr as *mut c_void, iname.as_ptr(), status(s), cat.as_ptr(), c"%s".as_ptr(), msg.as_ptr())
                 };
@@ -93,13 +103,17 @@ pub extern "C" fn fmi2Instantiate(
     .unwrap_or(std::ptr::null_mut())
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
     abi::free_handle(c)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetupExperiment(
+pub unsafe extern "C" fn fmi2SetupExperiment(
     c: fmi2Component,
     _tol_def: c_int,
     _tol: f64,
@@ -110,63 +124,97 @@ pub extern "C" fn fmi2SetupExperiment(
     with(c, |i| status(i.setup(start)))
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.enter_initialization()))
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.exit_initialization()))
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.terminate()))
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.reset()))
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> fmi2Status {
     abi::get_values(c, vr, n, v, n, Type::Real, false, |x| x)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> fmi2Status {
     abi::get_values(c, vr, n, v, n, Type::Integer, false, |x| x as c_int)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetBoolean(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *mut c_int) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *mut c_int) -> fmi2Status {
     no_such_type(c, n, "Boolean")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetString(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *mut *const c_char) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetString(
+    c: fmi2Component,
+    _vr: *const c_uint,
+    n: usize,
+    _v: *mut *const c_char,
+) -> fmi2Status {
     no_such_type(c, n, "String")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> fmi2Status {
     abi::set_values(c, vr, n, v, n, Type::Real, |x| x)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> fmi2Status {
     abi::set_values(c, vr, n, v, n, Type::Integer, |x| x as f64)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetBoolean(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *const c_int) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetBoolean(
+    c: fmi2Component,
+    _vr: *const c_uint,
+    n: usize,
+    _v: *const c_int,
+) -> fmi2Status {
     no_such_type(c, n, "Boolean")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetString(
+pub unsafe extern "C" fn fmi2SetString(
     c: fmi2Component,
     _vr: *const c_uint,
     n: usize,
@@ -175,28 +223,42 @@ pub extern "C" fn fmi2SetString(
     no_such_type(c, n, "String")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     abi::get_state(c, state)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
     abi::set_state(c, state)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
     abi::free_state(c, state)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SerializedFMUstateSize(c: fmi2Component, state: fmi2FMUstate, size: *mut usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
     abi::serialized_size(c, state, size)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SerializeFMUstate(
+pub unsafe extern "C" fn fmi2SerializeFMUstate(
     c: fmi2Component,
     state: fmi2FMUstate,
     buf: *mut u8,
@@ -205,8 +267,10 @@ pub extern "C" fn fmi2SerializeFMUstate(
     abi::serialize(c, state, buf, size)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2DeSerializeFMUstate(
+pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: fmi2Component,
     buf: *const u8,
     size: usize,
@@ -215,8 +279,10 @@ pub extern "C" fn fmi2DeSerializeFMUstate(
     abi::deserialize(c, buf, size, state)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetDirectionalDerivative(
+pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
     _u: *const c_uint,
     _nu: usize,
@@ -228,23 +294,31 @@ pub extern "C" fn fmi2GetDirectionalDerivative(
     unsupported(c, "fmi2GetDirectionalDerivative")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
     unsupported(c, "fmi2EnterEventMode (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, _info: *mut c_void) -> fmi2Status {
+pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, _info: *mut c_void) -> fmi2Status {
     unsupported(c, "fmi2NewDiscreteStates (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
     unsupported(c, "fmi2EnterContinuousTimeMode (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2CompletedIntegratorStep(
+pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
     c: fmi2Component,
     _no_set: c_int,
     _event: *mut c_int,
@@ -253,38 +327,52 @@ pub extern "C" fn fmi2CompletedIntegratorStep(
     unsupported(c, "fmi2CompletedIntegratorStep (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetTime(c: fmi2Component, _t: f64) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, _t: f64) -> fmi2Status {
     unsupported(c, "fmi2SetTime (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetContinuousStates(c: fmi2Component, _x: *const f64, _n: usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, _x: *const f64, _n: usize) -> fmi2Status {
     unsupported(c, "fmi2SetContinuousStates (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetDerivatives(c: fmi2Component, _dx: *mut f64, _n: usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, _dx: *mut f64, _n: usize) -> fmi2Status {
     unsupported(c, "fmi2GetDerivatives (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, _n: usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, _n: usize) -> fmi2Status {
     unsupported(c, "fmi2GetEventIndicators (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetContinuousStates(c: fmi2Component, _x: *mut f64, _n: usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, _x: *mut f64, _n: usize) -> fmi2Status {
     unsupported(c, "fmi2GetContinuousStates (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, _x: *mut f64, _n: usize) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, _x: *mut f64, _n: usize) -> fmi2Status {
     unsupported(c, "fmi2GetNominalsOfContinuousStates (model exchange)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2SetRealInputDerivatives(
+pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: fmi2Component,
     _vr: *const c_uint,
     _n: usize,
@@ -294,8 +382,10 @@ pub extern "C" fn fmi2SetRealInputDerivatives(
     unsupported(c, "fmi2SetRealInputDerivatives")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetRealOutputDerivatives(
+pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: fmi2Component,
     _vr: *const c_uint,
     _n: usize,
@@ -305,49 +395,65 @@ pub extern "C" fn fmi2GetRealOutputDerivatives(
     unsupported(c, "fmi2GetRealOutputDerivatives")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2DoStep(c: fmi2Component, t: f64, h: f64, _no_set_prior: c_int) -> fmi2Status {
+pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, t: f64, h: f64, _no_set_prior: c_int) -> fmi2Status {
     with(c, |i| status(i.do_step(t, h)))
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     unsupported(c, "fmi2CancelStep (steps are synchronous)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetStatus(c: fmi2Component, _kind: c_int, _v: *mut fmi2Status) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, _kind: c_int, _v: *mut fmi2Status) -> fmi2Status {
     unsupported(c, "fmi2GetStatus (steps are synchronous)")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: c_int, v: *mut f64) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: c_int, v: *mut f64) -> fmi2Status {
     with(c, |i| {
         if kind != 2 || v.is_null() {
             return status(i.error("fmi2GetRealStatus supports only fmi2LastSuccessfulTime with a non-NULL value"));
         }
+        // SAFETY: `v` checked non-NULL above.
         unsafe { *v = i.time() };
         OK
     })
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, _kind: c_int, _v: *mut c_int) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, _kind: c_int, _v: *mut c_int) -> fmi2Status {
     unsupported(c, "fmi2GetIntegerStatus")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, v: *mut c_int) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, v: *mut c_int) -> fmi2Status {
     with(c, |i| {
         if kind != 3 || v.is_null() {
             return status(i.error("fmi2GetBooleanStatus supports only fmi2Terminated with a non-NULL value"));
         }
+        // SAFETY: `v` checked non-NULL above.
         unsafe { *v = 0 };
         OK
     })
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi2GetStringStatus(c: fmi2Component, _kind: c_int, _v: *mut *const c_char) -> fmi2Status {
+pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, _kind: c_int, _v: *mut *const c_char) -> fmi2Status {
     unsupported(c, "fmi2GetStringStatus")
 }

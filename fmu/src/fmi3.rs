@@ -1,13 +1,7 @@
 //! The FMI 3.0 C ABI (co-simulation). Every function of `fmi3Functions.h` is exported; model exchange,
 //! scheduled execution, clocks and the types this model does not use refuse with a logged error.
 
-#![allow(
-    non_snake_case,
-    non_camel_case_types,
-    clippy::not_unsafe_ptr_arg_deref,
-    clippy::too_many_arguments,
-    missing_docs
-)]
+#![allow(non_snake_case, non_camel_case_types, clippy::too_many_arguments, missing_docs)]
 
 use crate::abi::{self, cstr, status, unsupported, with, ERROR, OK};
 use crate::instance::{Instance, Phase, Status};
@@ -22,13 +16,22 @@ pub type fmi3ValueReference = u32;
 
 type LogMessage = unsafe extern "C" fn(*mut c_void, fmi3Status, *const c_char, *const c_char);
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetVersion() -> *const c_char {
+pub unsafe extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3SetDebugLogging(c: fmi3Instance, on: bool, _n: usize, _cats: *const *const c_char) -> fmi3Status {
+pub unsafe extern "C" fn fmi3SetDebugLogging(
+    c: fmi3Instance,
+    on: bool,
+    _n: usize,
+    _cats: *const *const c_char,
+) -> fmi3Status {
     with(c, |i| {
         i.logging = on;
         OK
@@ -43,16 +46,19 @@ fn instantiate(
     log: Option<LogMessage>,
 ) -> fmi3Instance {
     catch_unwind(|| {
-        let name = cstr(name).unwrap_or_else(|| "hawkmoth".into());
+        // SAFETY: NULL or NUL-terminated strings (the contract).
+        let name = unsafe { cstr(name) }.unwrap_or_else(|| "hawkmoth".into());
         let env_addr = env as usize;
         let logger = move |s: Status, cat: &str, msg: &str| {
             if let Some(l) = log {
                 let cat = CString::new(cat).unwrap_or_default();
                 let msg = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+                // SAFETY: the importer's logger and environment, with NUL-terminated strings.
                 unsafe { l(env_addr as *mut c_void, status(s), cat.as_ptr(), msg.as_ptr()) };
             }
         };
-        let Some(token) = cstr(token) else {
+        // SAFETY: as above.
+        let Some(token) = (unsafe { cstr(token) }) else {
             logger(Status::Error, "logStatusError", "instantiationToken is NULL");
             return std::ptr::null_mut();
         };
@@ -71,8 +77,10 @@ fn instantiate(
     .unwrap_or(std::ptr::null_mut())
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3InstantiateCoSimulation(
+pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     name: *const c_char,
     token: *const c_char,
     _resources: *const c_char,
@@ -89,8 +97,10 @@ pub extern "C" fn fmi3InstantiateCoSimulation(
     instantiate(name, token, logging_on, env, log)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3InstantiateModelExchange(
+pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     _name: *const c_char,
     _token: *const c_char,
     _resources: *const c_char,
@@ -102,8 +112,10 @@ pub extern "C" fn fmi3InstantiateModelExchange(
     refuse_instantiation(env, log, c"model exchange is not supported by this FMU")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3InstantiateScheduledExecution(
+pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     _name: *const c_char,
     _token: *const c_char,
     _resources: *const c_char,
@@ -121,18 +133,23 @@ pub extern "C" fn fmi3InstantiateScheduledExecution(
 /// Logs why an interface type is refused (there is no instance yet) and returns NULL.
 fn refuse_instantiation(env: *mut c_void, log: Option<LogMessage>, why: &std::ffi::CStr) -> fmi3Instance {
     if let Some(l) = log {
+        // SAFETY: the importer's logger and environment, with NUL-terminated strings.
         unsafe { l(env, ERROR, c"logStatusError".as_ptr(), why.as_ptr()) };
     }
     std::ptr::null_mut()
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3FreeInstance(c: fmi3Instance) {
+pub unsafe extern "C" fn fmi3FreeInstance(c: fmi3Instance) {
     abi::free_handle(c)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3EnterInitializationMode(
+pub unsafe extern "C" fn fmi3EnterInitializationMode(
     c: fmi3Instance,
     _tol_def: bool,
     _tol: f64,
@@ -149,24 +166,32 @@ pub extern "C" fn fmi3EnterInitializationMode(
     })
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3ExitInitializationMode(c: fmi3Instance) -> fmi3Status {
+pub unsafe extern "C" fn fmi3ExitInitializationMode(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.exit_initialization()))
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3Terminate(c: fmi3Instance) -> fmi3Status {
+pub unsafe extern "C" fn fmi3Terminate(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.terminate()))
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3Reset(c: fmi3Instance) -> fmi3Status {
+pub unsafe extern "C" fn fmi3Reset(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.reset()))
 }
 
 /// Float64 get: value reference 0 is the independent variable `time`.
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetFloat64(
+pub unsafe extern "C" fn fmi3GetFloat64(
     c: fmi3Instance,
     vr: *const fmi3ValueReference,
     nvr: usize,
@@ -176,22 +201,27 @@ pub extern "C" fn fmi3GetFloat64(
     abi::get_values(c, vr, nvr, v, nv, Type::Real, true, |x| x)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3SetFloat64(
+pub unsafe extern "C" fn fmi3SetFloat64(
     c: fmi3Instance,
     vr: *const fmi3ValueReference,
     nvr: usize,
     v: *const f64,
     nv: usize,
 ) -> fmi3Status {
+    // SAFETY: `vr` holds `nvr` references or is NULL, which `slice` refuses.
     if unsafe { abi::slice(vr, nvr) }.is_some_and(|r| r.contains(&0)) {
         return with(c, |i| status(i.error("time (value reference 0) is the independent variable and cannot be set")));
     }
     abi::set_values(c, vr, nvr, v, nv, Type::Real, |x| x)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetInt32(
+pub unsafe extern "C" fn fmi3GetInt32(
     c: fmi3Instance,
     vr: *const fmi3ValueReference,
     nvr: usize,
@@ -201,8 +231,10 @@ pub extern "C" fn fmi3GetInt32(
     abi::get_values(c, vr, nvr, v, nv, Type::Integer, false, |x| x as i32)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3SetInt32(
+pub unsafe extern "C" fn fmi3SetInt32(
     c: fmi3Instance,
     vr: *const fmi3ValueReference,
     nvr: usize,
@@ -215,8 +247,10 @@ pub extern "C" fn fmi3SetInt32(
 /// Getters and setters of the types this model has no variables of: fine for zero references.
 macro_rules! absent_type {
     ($get:ident, $set:ident, $t:ty, $name:literal) => {
+        /// # Safety
+        /// The [FMI layers' contract](crate::abi).
         #[no_mangle]
-        pub extern "C" fn $get(
+        pub unsafe extern "C" fn $get(
             c: fmi3Instance,
             _vr: *const fmi3ValueReference,
             nvr: usize,
@@ -225,8 +259,10 @@ macro_rules! absent_type {
         ) -> fmi3Status {
             abi::no_such_type(c, nvr, $name)
         }
+        /// # Safety
+        /// The [FMI layers' contract](crate::abi).
         #[no_mangle]
-        pub extern "C" fn $set(
+        pub unsafe extern "C" fn $set(
             c: fmi3Instance,
             _vr: *const fmi3ValueReference,
             nvr: usize,
@@ -249,8 +285,10 @@ absent_type!(fmi3GetUInt64, fmi3SetUInt64, u64, "UInt64");
 absent_type!(fmi3GetBoolean, fmi3SetBoolean, bool, "Boolean");
 absent_type!(fmi3GetString, fmi3SetString, *const c_char, "String");
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetBinary(
+pub unsafe extern "C" fn fmi3GetBinary(
     c: fmi3Instance,
     _vr: *const fmi3ValueReference,
     nvr: usize,
@@ -261,8 +299,10 @@ pub extern "C" fn fmi3GetBinary(
     abi::no_such_type(c, nvr, "Binary")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3SetBinary(
+pub unsafe extern "C" fn fmi3SetBinary(
     c: fmi3Instance,
     _vr: *const fmi3ValueReference,
     nvr: usize,
@@ -273,8 +313,10 @@ pub extern "C" fn fmi3SetBinary(
     abi::no_such_type(c, nvr, "Binary")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetClock(
+pub unsafe extern "C" fn fmi3GetClock(
     c: fmi3Instance,
     _vr: *const fmi3ValueReference,
     nvr: usize,
@@ -283,8 +325,10 @@ pub extern "C" fn fmi3GetClock(
     abi::no_such_type(c, nvr, "Clock")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3SetClock(
+pub unsafe extern "C" fn fmi3SetClock(
     c: fmi3Instance,
     _vr: *const fmi3ValueReference,
     nvr: usize,
@@ -293,8 +337,10 @@ pub extern "C" fn fmi3SetClock(
     abi::no_such_type(c, nvr, "Clock")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetNumberOfVariableDependencies(
+pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
     c: fmi3Instance,
     _vr: fmi3ValueReference,
     _n: *mut usize,
@@ -302,8 +348,10 @@ pub extern "C" fn fmi3GetNumberOfVariableDependencies(
     unsupported(c, "fmi3GetNumberOfVariableDependencies")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetVariableDependencies(
+pub unsafe extern "C" fn fmi3GetVariableDependencies(
     c: fmi3Instance,
     _dep: fmi3ValueReference,
     _e: *mut usize,
@@ -315,33 +363,54 @@ pub extern "C" fn fmi3GetVariableDependencies(
     unsupported(c, "fmi3GetVariableDependencies")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
+pub unsafe extern "C" fn fmi3GetFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
     abi::get_state(c, state)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3SetFMUState(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
+pub unsafe extern "C" fn fmi3SetFMUState(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
     abi::set_state(c, state)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3FreeFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
+pub unsafe extern "C" fn fmi3FreeFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
     abi::free_state(c, state)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3SerializedFMUStateSize(c: fmi3Instance, state: fmi3FMUState, size: *mut usize) -> fmi3Status {
+pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+    c: fmi3Instance,
+    state: fmi3FMUState,
+    size: *mut usize,
+) -> fmi3Status {
     abi::serialized_size(c, state, size)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3SerializeFMUState(c: fmi3Instance, state: fmi3FMUState, buf: *mut u8, size: usize) -> fmi3Status {
+pub unsafe extern "C" fn fmi3SerializeFMUState(
+    c: fmi3Instance,
+    state: fmi3FMUState,
+    buf: *mut u8,
+    size: usize,
+) -> fmi3Status {
     abi::serialize(c, state, buf, size)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3DeserializeFMUState(
+pub unsafe extern "C" fn fmi3DeserializeFMUState(
     c: fmi3Instance,
     buf: *const u8,
     size: usize,
@@ -350,8 +419,10 @@ pub extern "C" fn fmi3DeserializeFMUState(
     abi::deserialize(c, buf, size, state)
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetDirectionalDerivative(
+pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
     c: fmi3Instance,
     _u: *const u32,
     _nu: usize,
@@ -365,8 +436,10 @@ pub extern "C" fn fmi3GetDirectionalDerivative(
     unsupported(c, "fmi3GetDirectionalDerivative")
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3GetAdjointDerivative(
+pub unsafe extern "C" fn fmi3GetAdjointDerivative(
     c: fmi3Instance,
     _u: *const u32,
     _nu: usize,
@@ -383,8 +456,10 @@ pub extern "C" fn fmi3GetAdjointDerivative(
 macro_rules! refuse {
     ($($name:ident ( $($arg:ident : $t:ty),* )),* $(,)?) => {
         $(
+            /// # Safety
+            /// The [FMI layers' contract](crate::abi).
             #[no_mangle]
-            pub extern "C" fn $name(c: fmi3Instance $(, $arg: $t)*) -> fmi3Status {
+            pub unsafe extern "C" fn $name(c: fmi3Instance $(, $arg: $t)*) -> fmi3Status {
                 $(let _ = $arg;)*
                 unsupported(c, stringify!($name))
             }
@@ -420,8 +495,10 @@ refuse!(
     fmi3ActivateModelPartition(_vr: u32, _t: f64),
 );
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> fmi3Status {
+pub unsafe extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> fmi3Status {
     with(c, |i| {
         if i.phase == Phase::StepMode {
             OK
@@ -431,8 +508,10 @@ pub extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> fmi3Status {
     })
 }
 
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub extern "C" fn fmi3DoStep(
+pub unsafe extern "C" fn fmi3DoStep(
     c: fmi3Instance,
     t: f64,
     h: f64,
@@ -444,6 +523,7 @@ pub extern "C" fn fmi3DoStep(
 ) -> fmi3Status {
     with(c, |i| {
         let s = i.do_step(t, h);
+        // SAFETY: each out-pointer is NULL (skipped) or valid (the contract).
         unsafe {
             if !event_needed.is_null() {
                 *event_needed = false;

@@ -73,7 +73,11 @@ pub struct Instance {
     warned: bool,
 }
 
-const MAX_VR: usize = 128;
+/// Value slots of a model: one per value reference up to the largest its table uses (references are
+/// small integers, unique across types), so every table lookup has a slot and nothing can index past it.
+fn slots(vars: &[Var]) -> usize {
+    vars.iter().map(|v| v.vr as usize + 1).max().unwrap_or(0)
+}
 /// Saved-state format tag (bumped on any layout change).
 const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x03\x00";
 
@@ -88,7 +92,7 @@ impl Instance {
             logging: false,
             log,
             vars,
-            values: vec![f64::NAN; MAX_VR],
+            values: Vec::new(),
             start_time: 0.0,
             time: 0.0,
             sim: None,
@@ -100,7 +104,7 @@ impl Instance {
     }
 
     fn reset_values(&mut self) {
-        self.values = vec![f64::NAN; MAX_VR];
+        self.values = vec![f64::NAN; slots(&self.vars)];
         for v in &self.vars {
             if let Some(s) = v.start {
                 self.values[v.vr as usize] = s;
@@ -139,7 +143,7 @@ impl Instance {
     }
 
     fn config(&self) -> Result<Config, String> {
-        Config::read(self.kind, |vr| self.values[vr as usize])
+        Config::read(self.kind, |vr| self.value(vr))
     }
 
     fn build(&mut self) -> Result<(), String> {
@@ -275,18 +279,23 @@ impl Instance {
         out.ok_or_else(|| self.error(&format!("{} has no value", v.name)))
     }
 
+    /// The value in slot `vr`, NaN for a reference this model does not have.
+    fn value(&self, vr: u32) -> f64 {
+        self.values.get(vr as usize).copied().unwrap_or(f64::NAN)
+    }
+
     fn refs(&self) -> [f64; 3] {
-        std::array::from_fn(|i| self.values[VR_REFS as usize + i])
+        std::array::from_fn(|i| self.value(VR_REFS + i as u32))
     }
 
     fn meas(&self) -> [f64; 4] {
-        std::array::from_fn(|i| self.values[VR_MEAS as usize + i])
+        std::array::from_fn(|i| self.value(VR_MEAS + i as u32))
     }
 
     /// The controller's RK4 grid step (s): one beat of its configuration over its steps per beat.
     fn grid_step(&self) -> f64 {
-        let beat = 1.0 / self.values[VR_FREQUENCY as usize];
-        beat / self.values[VR_STEPS as usize]
+        let beat = 1.0 / self.value(VR_FREQUENCY);
+        beat / self.value(VR_STEPS)
     }
 
     /// The grid point of the current communication time (the controller FMU's phase in the beat).
@@ -308,8 +317,9 @@ impl Instance {
         let t_end = t + h;
         let refs = self.refs();
         let meas = self.meas();
-        let inputs: [f64; 3] = std::array::from_fn(|i| self.values[VR_STROKE_IN as usize + i]);
+        let inputs: [f64; 3] = std::array::from_fn(|i| self.value(VR_STROKE_IN + i as u32));
         let mut warn = None;
+        let per_grid = self.value(VR_STEPS) * self.value(VR_FREQUENCY);
         let result = match self.sim.as_mut().expect("built in step mode") {
             Sim::Plant(p) => {
                 let c: [f64; 3] = std::array::from_fn(|i| p.trim.controls[i] + inputs[i]);
@@ -318,7 +328,6 @@ impl Instance {
             Sim::Controller { servo } => {
                 // A sampled servo updates at grid points: the communication points must be grid points, and
                 // a step that skips update instants makes the updates late (logged once).
-                let per_grid = self.values[VR_STEPS as usize] * self.values[VR_FREQUENCY as usize];
                 let (g, m) = (t * per_grid, h * per_grid);
                 let on_grid = |v: f64| (v - v.round()).abs() < 1e-6;
                 if servo.every() > 1 && !(on_grid(g) && on_grid(m)) {
@@ -387,7 +396,7 @@ impl Instance {
 
     /// Serialises a snapshot: tag, model, phase, time, values, then the dynamic state of the simulation.
     pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
-        let mut b = Vec::with_capacity(8 + 8 * (MAX_VR + 20));
+        let mut b = Vec::with_capacity(8 + 8 * (self.values.len() + 40));
         b.extend_from_slice(STATE_TAG);
         b.push(self.kind as u8);
         b.push(s.phase as u8);
@@ -410,7 +419,8 @@ impl Instance {
 
     /// Inverse of [`Self::serialize`]; rebuilds the simulation from the saved parameters.
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
-        let n = 8 + 3 + 8 * (1 + MAX_VR + 1 + 9 + 7 + 1);
+        let slots = slots(&self.vars);
+        let n = 8 + 3 + 8 * (1 + slots + 1 + 9 + 7 + 1);
         if bytes.len() < n || (bytes.len() - n) % 8 != 0 || &bytes[..8] != STATE_TAG {
             return Err("not a serialized hawkmoth FMU state of this version".into());
         }
@@ -431,8 +441,8 @@ impl Instance {
         let has_sim = bytes[10] != 0;
         let f: Vec<f64> = bytes[11..].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
         let time = f[0];
-        let values = f[1..1 + MAX_VR].to_vec();
-        let dynamic = &f[1 + MAX_VR..];
+        let values = f[1..1 + slots].to_vec();
+        let dynamic = &f[1 + slots..];
         let saved = (std::mem::replace(&mut self.values, values.clone()), self.sim.take(), self.built_with.take());
         let built = if has_sim { self.build().map(|_| self.sim.take()) } else { Ok(None) };
         (self.values, self.sim, self.built_with) = saved;
