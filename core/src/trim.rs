@@ -31,6 +31,18 @@ pub const TOLERANCE: f64 = 1e-9;
 pub const TOLERANCE_SECOND: f64 = 1e-7;
 const MAX_ITERATIONS: usize = 50;
 
+/// Largest forward speed of a trim request (m/s).
+pub const MAX_SPEED: f64 = 10.0;
+
+/// Checks a requested trim speed: finite, `|speed| ≤` [`MAX_SPEED`].
+pub fn check_speed(speed: f64) -> Result<f64> {
+    if speed.is_finite() && speed.abs() <= MAX_SPEED {
+        Ok(speed)
+    } else {
+        Err(Error::BadSetting { name: "speed", value: speed, expected: "must be finite with |speed| <= 10 m/s" })
+    }
+}
+
 /// The state at hover, or at forward speed `speed` (m/s) with the body vertical.
 pub fn operating_state(speed: f64) -> Result<State> {
     let x = [0.0, speed, std::f64::consts::FRAC_PI_2, 0.0];

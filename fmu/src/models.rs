@@ -56,9 +56,7 @@ impl Config {
             _ => model,
         };
         let spb = get(VR_STEPS);
-        if !(4.0..=100_000.0).contains(&spb) {
-            return Err(format!("steps_per_beat must be in 4..=100000, got {spb}"));
-        }
+        hawkmoth::sim::check_steps_per_beat(spb as usize).map_err(|e| e.to_string())?;
         let mut params = Params::default();
         for (i, (name, core, _)) in VEHICLE.iter().enumerate() {
             let v = get(VR_VEHICLE + i as u32);

@@ -379,11 +379,8 @@ fn averaged(m: &ModelArgs, order: u32) -> Result<Averaged> {
 }
 
 fn check_speed(speed: f64) -> Result<()> {
-    if speed.is_finite() && speed.abs() <= 10.0 {
-        Ok(())
-    } else {
-        Err(CliError::Input(hawkmoth::Error::BadSetting { name: "speed", value: speed, expected: "|speed| <= 10 m/s" }))
-    }
+    hawkmoth::trim::check_speed(speed)?;
+    Ok(())
 }
 
 /// Pretty JSON on standard output.

@@ -17,11 +17,7 @@ use tonic::{Request, Response, Status};
 pub struct Analysis;
 
 fn speed(v: f64) -> Result<f64, Status> {
-    if v.is_finite() && v.abs() <= 10.0 {
-        Ok(v)
-    } else {
-        Err(invalid("speed", format!("must be finite with |speed| <= 10 m/s, got {v}")))
-    }
+    hawkmoth::trim::check_speed(v).map_err(super::convert::status)
 }
 
 fn unknowns(free_pitch: bool) -> Unknowns {

@@ -88,11 +88,8 @@ pub fn feedback(f: i32) -> Result<Feedback, Status> {
 
 /// RK4 steps per beat; 0 means 100.
 pub fn steps_per_beat(v: u32) -> Result<usize, Status> {
-    let n = if v == 0 { 100 } else { v };
-    if !(4..=100_000).contains(&n) {
-        return Err(invalid("steps_per_beat", format!("must be in 4..=100000, got {n}")));
-    }
-    Ok(n as usize)
+    let n = if v == 0 { 100 } else { v as usize };
+    hawkmoth::sim::check_steps_per_beat(n).map_err(status)
 }
 
 /// A matrix message from a nalgebra matrix.

@@ -17,11 +17,16 @@ fn jobs() -> &'static Semaphore {
     JOBS.get_or_init(|| Semaphore::new(std::thread::available_parallelism().map_or(2, |n| n.get()) * 4))
 }
 
+/// A slot of the bounded work pool, held for as long as a CPU-heavy job runs (streams included).
+pub async fn job_permit() -> Result<tokio::sync::SemaphorePermit<'static>, Status> {
+    jobs().acquire().await.map_err(|_| Status::unavailable("server is shutting down"))
+}
+
 /// Runs CPU-heavy work on the blocking pool, bounded by [`jobs`]; core errors become statuses.
 pub async fn blocking<T: Send + 'static>(
     f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
 ) -> Result<T, Status> {
-    let _permit = jobs().acquire().await.map_err(|_| Status::unavailable("server is shutting down"))?;
+    let _permit = job_permit().await?;
     tokio::task::spawn_blocking(f).await.map_err(|e| Status::internal(format!("worker failed: {e}")))?.map_err(status)
 }
 

@@ -202,7 +202,10 @@ impl SimulationService for Simulation {
             steps_for(&self.store, &s, r.horizon, "horizon")?
         };
         let (tx, rx) = tokio::sync::mpsc::channel::<Result<pb::SimulateResponse, Status>>(4);
+        // Through the same bounded pool as every other heavy call: the stream's work holds a slot.
+        let permit = super::server::job_permit().await?;
         tokio::task::spawn_blocking(move || {
+            let _permit = permit;
             let mut s = sess.lock().expect("session lock");
             s.last_used = Instant::now();
             let c = c.unwrap_or(s.trim.controls);
