@@ -1,7 +1,8 @@
 """Couple HawkmothPlant.fmu and HawkmothController.fmu in a fixed-step co-simulation loop written with
 fmpy's FMU2Slave class: measure, command, step both. At a communication step equal to the plant's internal
-step (1/3000 s at 30 Hz, 100 steps per beat) this is the closed-loop FMU and `hawkmoth scenario
---control-update step`, to round-off.
+step (1/3000 s at 30 Hz, 100 steps per beat) this is the closed-loop FMU and `hawkmoth scenario --fidelity
+periodic`, to round-off: all three start on the exact hover orbit and fly the beat-map servo by default
+(`feedback = 1` and `--feedback continuous --control-update step` are the thesis's servo).
 
     cargo xtask fmu
     python clients/python/examples/fmu_cosimulation.py
