@@ -17,7 +17,7 @@
 
 use crate::dynamics::{validate_state, Plant, State};
 use crate::error::{Error, Result};
-use crate::linearize::{sort_poles, Pole};
+use crate::linearize::{exponents_of, sort_multipliers, Pole};
 use crate::params::{spec, Controls, CONTROL_NAMES};
 use crate::stepper::Stepper;
 use nalgebra::{Matrix4, Matrix4x3, SMatrix};
@@ -152,20 +152,13 @@ impl BeatMap {
     /// Floquet multipliers: the eigenvalues of `Φ`, as `(re, im)`, largest modulus first.
     pub fn multipliers(&self) -> Vec<(f64, f64)> {
         let mut m: Vec<(f64, f64)> = self.phi.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
-        m.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)).then(b.1.total_cmp(&a.1)));
+        sort_multipliers(&mut m);
         m
     }
 
-    /// Floquet exponents `ln μ / T`, sorted as poles are. For a multiplier on the negative real axis the
-    /// imaginary part is `π/T` (the exponent is defined modulo `2πj/T`).
+    /// Floquet exponents `ln μ / T`, sorted as poles are ([`exponents_of`]).
     pub fn exponents(&self) -> Vec<Pole> {
-        let mut p: Vec<Pole> = self
-            .multipliers()
-            .iter()
-            .map(|&(re, im)| Pole::new(re.hypot(im).ln() / self.period, im.atan2(re) / self.period))
-            .collect();
-        sort_poles(&mut p);
-        p
+        exponents_of(&self.multipliers(), self.period)
     }
 }
 

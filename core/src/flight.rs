@@ -724,14 +724,9 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
         return Err(Error::Numerical("no closed-loop periodic orbit near the hover"));
     }
     let mut multipliers: Vec<(f64, f64)> = jac.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
-    multipliers.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)).then(b.1.total_cmp(&a.1)));
+    crate::linearize::sort_multipliers(&mut multipliers);
     let spectral_radius = multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
-    let mut exponents: Vec<Pole> = multipliers
-        .iter()
-        .take(8)
-        .map(|&(re, im)| Pole::new(re.hypot(im).ln() / period, im.atan2(re) / period))
-        .collect();
-    crate::linearize::sort_poles(&mut exponents);
+    let exponents = crate::linearize::exponents_of(&multipliers[..multipliers.len().min(8)], period);
     Ok(ClosedLoopFloquet {
         feedback: controller.feedback,
         dimension: dim,

@@ -153,6 +153,21 @@ pub fn poles(a: &[[f64; 4]; 4]) -> Vec<Pole> {
     p
 }
 
+/// The one multiplier ordering: largest modulus first, then by imaginary part, descending.
+pub fn sort_multipliers(m: &mut [(f64, f64)]) {
+    m.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)).then(b.1.total_cmp(&a.1)));
+}
+
+/// Floquet exponents `ln μ / T` (1/s) of multipliers `μ = (re, im)` of a map of period `period`, sorted
+/// as poles. A multiplier on the negative real axis gets the imaginary part `π/T` (the exponent is defined
+/// modulo `2πj/T`).
+pub fn exponents_of(multipliers: &[(f64, f64)], period: f64) -> Vec<Pole> {
+    let mut p: Vec<Pole> =
+        multipliers.iter().map(|&(re, im)| Pole::new(re.hypot(im).ln() / period, im.atan2(re) / period)).collect();
+    sort_poles(&mut p);
+    p
+}
+
 /// The one pole ordering: by real part, then imaginary part.
 pub fn sort_poles(p: &mut [Pole]) {
     p.sort_by(|x, y| x.re.total_cmp(&y.re).then(x.im.total_cmp(&y.im)));

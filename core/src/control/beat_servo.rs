@@ -18,7 +18,7 @@ use super::dare::solve_dare;
 use super::Weights;
 use crate::beatmap::BeatMap;
 use crate::error::Result;
-use crate::linearize::{sort_poles, Pole};
+use crate::linearize::{exponents_of, sort_multipliers, Pole};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -89,10 +89,8 @@ pub fn design_beat_servo(map: &BeatMap, w: &Weights) -> Result<BeatServo> {
     let k: [[f64; 7]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| sol.k[(i, j)]));
     let k_amplitude = (m == 4).then(|| std::array::from_fn(|j| sol.k[(3, j)]));
     let mut multipliers = sol.closed_loop.clone();
-    multipliers.sort_by(|x, y| y.0.hypot(y.1).total_cmp(&x.0.hypot(x.1)).then(y.1.total_cmp(&x.1)));
-    let mut exponents: Vec<Pole> =
-        multipliers.iter().map(|&(re, im)| Pole::new(re.hypot(im).ln() / t, im.atan2(re) / t)).collect();
-    sort_poles(&mut exponents);
+    sort_multipliers(&mut multipliers);
+    let exponents = exponents_of(&multipliers, t);
     Ok(BeatServo {
         weights: *w,
         map: map.clone(),
