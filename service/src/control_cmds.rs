@@ -1,7 +1,7 @@
 //! The control subcommands: `lqr`, `scenario`, `study`.
 
-use crate::cli::{emit, plant, print_json, CliError, ModelArgs, Result};
 use crate::plot::{write_svg, Panel, Series};
+use crate::support::{emit, plant, print_json, CliError, ModelArgs, Result};
 use clap::{Args, ValueEnum};
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{

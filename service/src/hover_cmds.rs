@@ -1,7 +1,7 @@
 //! The commands on the exact hover of the time-periodic model: `trim --periodic` and `floquet`.
 
-use crate::cli::{emit, plant, print_json, ModelArgs, Result};
 use crate::output::{ControlsOut, StateOut};
+use crate::support::{emit, plant, print_json, ModelArgs, Result};
 use hawkmoth::averaging::Averaged;
 use hawkmoth::beatmap::{exact_trim, hover, ExactHover};
 use hawkmoth::control::Weights;

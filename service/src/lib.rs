@@ -3,6 +3,7 @@
 //! [`grpc::server::serve_with`]).
 
 pub mod cli;
+pub mod cmd;
 pub mod control_cmds;
 pub mod grpc;
 pub mod hover_cmds;
@@ -10,3 +11,4 @@ pub mod output;
 pub mod plot;
 pub mod reproduce;
 pub mod reproduce_flight;
+pub mod support;

@@ -1,6 +1,6 @@
 //! SVG plots of scenario runs, loop singular values and study results (plotters, no system fonts needed).
 
-use crate::cli::CliError;
+use crate::support::CliError;
 use plotters::prelude::*;
 use std::path::Path;
 

@@ -3,7 +3,7 @@
 //!
 //! The thesis's numbers are typed in here once, from the thesis, *Modeling and Control of Flapping Wing Micro Aerial Vehicles*.
 
-use crate::cli::CliError;
+use crate::support::CliError;
 use hawkmoth::averaging::{Averaged, Order};
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian, Pole, StateSpace};

@@ -2,8 +2,8 @@
 //! on its time-periodic model about the exact hover, the flight envelope, the wing-mass and speed studies
 //! redone there, and the closed-loop Floquet answer to the bandwidth question; with the figures.
 
-use crate::cli::CliError;
 use crate::plot::{render_svg, Panel, Series};
+use crate::support::CliError;
 use hawkmoth::beatmap::hover;
 use hawkmoth::control::Weights;
 use hawkmoth::dynamics::{Model, Plant};

@@ -1,0 +1,27 @@
+//! One module per command of the command line that is not a control or hover command: its options and its
+//! run function. (`lqr`, `scenario`, `study` are in `control_cmds`, `floquet` and `trim --periodic` in
+//! `hover_cmds`.)
+
+pub mod health;
+pub mod linearize;
+pub mod params;
+pub mod reproduce;
+pub mod serve;
+pub mod simulate;
+pub mod sweep;
+pub mod trim;
+
+/// What the command modules share.
+mod prelude {
+    pub(crate) use crate::output;
+    pub(crate) use crate::support::{averaged, check_speed, emit, parse_perturbation, plant, print_json, unknowns};
+    pub(crate) use crate::support::{CliError, ModelArgs, Result};
+    pub(crate) use hawkmoth::averaging::Averaged;
+    pub(crate) use hawkmoth::dynamics::State;
+    pub(crate) use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian};
+    pub(crate) use hawkmoth::sim::{simulate, Fidelity, SimSettings};
+    pub(crate) use hawkmoth::studies;
+    pub(crate) use hawkmoth::trim::{trim, trim_with};
+    pub(crate) use std::io::Write;
+    pub(crate) use std::path::PathBuf;
+}

@@ -1,0 +1,54 @@
+//! `hawkmoth trim`: Equilibrium of the averaged model at hover or a forward speed (Tables 4.1, 4.3).
+
+use super::prelude::*;
+
+/// The options of `hawkmoth trim`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Forward speed (m/s); the body stays vertical.
+    #[arg(long, default_value_t = 0.0)]
+    pub speed: f64,
+    /// Averaging order, 1 or 2.
+    #[arg(long, default_value_t = 1)]
+    pub order: u32,
+    /// In forward flight, solve for body pitch, phi_0 and alpha_m (alpha_0 held) instead of keeping
+    /// the body vertical and solving for the three controls.
+    #[arg(long)]
+    pub free_pitch: bool,
+    /// Trim on the exact periodic orbit of the time-periodic model instead of the averaged model: the
+    /// controls whose orbit has beat-mean u = 0, w = --speed and the body upright (beyond the thesis;
+    /// Model 2 needs 11 deg more alpha_m than its averaged trim).
+    #[arg(long)]
+    pub periodic: bool,
+    /// RK4 steps per wing beat of the periodic trim.
+    #[arg(long, default_value_t = 100)]
+    pub steps_per_beat: usize,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `hawkmoth trim`.
+pub fn run(Args { model, speed, order, free_pitch, periodic, steps_per_beat, json }: Args) -> Result<()> {
+    check_speed(speed)?;
+    if periodic {
+        if free_pitch || order != 1 {
+            return Err(CliError::Input(hawkmoth::Error::BadSetting {
+                name: "periodic",
+                value: 1.0,
+                expected: "--periodic trims the time-periodic model: it takes neither --order nor --free-pitch",
+            }));
+        }
+        return crate::hover_cmds::exact_trim_cmd(&model, speed, steps_per_beat, json);
+    }
+    let avg = averaged(&model, order)?;
+    let t = trim_with(&avg, speed, unknowns(free_pitch))?;
+    let out = output::TrimOut::new(avg.plant().model(), order, &t);
+    if json {
+        print_json(&out)
+    } else {
+        emit(&out.text())
+    }
+}

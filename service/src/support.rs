@@ -1,0 +1,173 @@
+//! What the commands share: the error type and its exit codes, the model options, and output helpers.
+
+use clap::{Args, ValueEnum};
+use hawkmoth::averaging::{Averaged, Order};
+use hawkmoth::dynamics::{Model, Plant, State};
+use hawkmoth::params::Params;
+use hawkmoth::trim::Unknowns;
+use std::io::Write;
+
+/// Errors of the command line, each with its exit code.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad parameters, settings or states (exit 2).
+    Input(hawkmoth::Error),
+    /// A simulation left the model's domain (exit 3).
+    Diverged(hawkmoth::Error),
+    /// A file named on the command line cannot be written or read (exit 2).
+    File {
+        /// The path given.
+        path: String,
+        /// What the system said.
+        error: String,
+    },
+    /// Anything else: trim failure, I/O (exit 1).
+    Other(String),
+    /// Standard output was closed by the reader (`| head`): stop quietly (exit 0).
+    Closed,
+}
+
+impl std::fmt::Display for CliError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CliError::Input(e) | CliError::Diverged(e) => write!(f, "{e}"),
+            CliError::File { path, error } => write!(f, "cannot write `{path}`: {error}"),
+            CliError::Other(s) => f.write_str(s),
+            CliError::Closed => f.write_str("output closed"),
+        }
+    }
+}
+
+impl CliError {
+    /// Process exit code.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Input(_) | CliError::File { .. } => 2,
+            CliError::Diverged(_) => 3,
+            CliError::Other(_) => 1,
+            CliError::Closed => 0,
+        }
+    }
+}
+
+impl From<hawkmoth::Error> for CliError {
+    fn from(e: hawkmoth::Error) -> Self {
+        use hawkmoth::Error as E;
+        match e {
+            E::Diverged { .. } => CliError::Diverged(e),
+            E::TrimNotConverged { .. } | E::Numerical(_) => CliError::Other(e.to_string()),
+            _ => CliError::Input(e),
+        }
+    }
+}
+
+impl From<std::io::Error> for CliError {
+    fn from(e: std::io::Error) -> Self {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            return CliError::Closed;
+        }
+        CliError::Other(format!("I/O error: {e}"))
+    }
+}
+
+/// Result of a command.
+pub type Result<T> = std::result::Result<T, CliError>;
+
+/// Options every model command takes.
+#[derive(Debug, Args, Clone)]
+pub struct ModelArgs {
+    /// Equations of motion: m1 (body only) or m2 (body with wing inertia).
+    #[arg(long, value_enum, default_value = "m1")]
+    pub model: ModelArg,
+    /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable.
+    /// Names: hinge_offset, body_inertia_y, wing_mass, body_mass, air_density, frequency_hz,
+    /// flap_amplitude_deg, stroke_plane_deg, wing_span, wing_chord, r2_hat, body_forces, ...
+    /// (`hawkmoth params` lists them all).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+}
+
+/// `--model` values.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ModelArg {
+    /// Model 1.
+    M1,
+    /// Model 2.
+    M2,
+}
+
+impl From<ModelArg> for Model {
+    fn from(m: ModelArg) -> Model {
+        match m {
+            ModelArg::M1 => Model::M1,
+            ModelArg::M2 => Model::M2,
+        }
+    }
+}
+
+/// Builds the plant of the model arguments.
+pub fn plant(m: &ModelArgs) -> Result<Plant> {
+    let p = Params::with_overrides(&m.params)?;
+    Ok(Plant::new(p, m.model.into())?)
+}
+
+/// A helper of the command modules.
+pub(crate) fn averaged(m: &ModelArgs, order: u32) -> Result<Averaged> {
+    Ok(Averaged::with_default_nodes(plant(m)?, Order::from_number(order)?))
+}
+
+/// A helper of the command modules.
+pub(crate) fn check_speed(speed: f64) -> Result<()> {
+    hawkmoth::trim::check_speed(speed)?;
+    Ok(())
+}
+
+/// Pretty JSON on standard output.
+pub fn print_json(v: &impl serde::Serialize) -> Result<()> {
+    let s = serde_json::to_string_pretty(v).map_err(|e| CliError::Other(e.to_string()))?;
+    emit(&s)
+}
+
+/// Writes a line to standard output; a closed pipe (`| head`) becomes [`CliError::Closed`].
+pub fn emit(s: &str) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    Ok(writeln!(out, "{s}").and_then(|_| out.flush())?)
+}
+
+/// A helper of the command modules.
+pub(crate) fn parse_perturbation(items: &[String]) -> Result<State> {
+    let mut dx = [0.0; 4];
+    for item in items {
+        let (name, v) = hawkmoth::params::parse_assignment("perturb", item)?;
+        if !v.is_finite() {
+            return Err(CliError::Input(hawkmoth::Error::Parse {
+                name: "perturb".into(),
+                input: hawkmoth::echo(item),
+                expected: "the value must be finite",
+            }));
+        }
+        match name {
+            "u" => dx[0] = v,
+            "w" => dx[1] = v,
+            "theta_deg" => dx[2] = v.to_radians(),
+            "q" => dx[3] = v,
+            _ => {
+                return Err(CliError::Input(hawkmoth::Error::UnknownName {
+                    kind: "perturbation",
+                    got: hawkmoth::echo(name),
+                    expected: "u, w, theta_deg, q".into(),
+                }))
+            }
+        }
+    }
+    Ok(dx)
+}
+
+/// A helper of the command modules.
+pub(crate) fn unknowns(free_pitch: bool) -> Unknowns {
+    if free_pitch {
+        Unknowns::PitchAndStroke
+    } else {
+        Unknowns::Controls
+    }
+}
