@@ -361,6 +361,16 @@ fn q_ripple(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<f64
 pub fn hover(plant: &Plant, steps_per_beat: usize) -> Result<ExactHover> {
     let avg = crate::averaging::Averaged::first(plant.clone());
     let t = crate::trim::trim(&avg, 0.0)?;
+    hover_from(plant, &avg, &t, steps_per_beat)
+}
+
+/// [`hover`] from an averaged trim the caller already has (`avg` is `plant`'s first-order average).
+pub fn hover_from(
+    plant: &Plant,
+    avg: &crate::averaging::Averaged,
+    t: &crate::trim::Trim,
+    steps_per_beat: usize,
+) -> Result<ExactHover> {
     let guess = avg.periodic_start(&t.state, &t.controls)?;
     exact_hover(plant, &t.controls, &guess, t.state[2], steps_per_beat)
 }

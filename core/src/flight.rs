@@ -23,11 +23,12 @@
 use crate::averaging::Averaged;
 use crate::beatmap::{self, ExactHover};
 use crate::control::{design_beat_servo, design_servo, BeatServo, ServoDesign, Weights};
-use crate::dynamics::{Plant, State};
+use crate::dynamics::{Model, Plant, State};
 use crate::envelope::LiftPeak;
 use crate::error::{Error, Result};
 use crate::linearize::{linearize, Pole, StateSpace};
 use crate::params::Controls;
+use crate::params::Params;
 use crate::scenario::{run_closed_loop, ClosedLoopRun, ClosedLoopSample, ControlLimits, Saturation, Scenario};
 use crate::sim::Fidelity;
 use crate::stepper::Stepper;
@@ -108,6 +109,8 @@ pub struct HoverController {
     /// The design orbit's states at the beat-mean feedback's sampling phases over one beat, oldest first
     /// (its memory when the vehicle has hovered forever).
     pub window: Vec<State>,
+    /// The parameters and model it was designed on: a run on that same plant starts on [`Self::hover`].
+    pub design: (Params, Model),
     /// The command limits this controller respects: [`ControlLimits::default`] with the upper `α_m`
     /// limit at the lift peak, so that a climb command beyond the envelope saturates at the fastest climb
     /// instead of losing lift.
@@ -148,9 +151,9 @@ pub fn hover_trim(h: &ExactHover) -> Trim {
 /// linearisation (first order, about the averaged trim) moved to that operating point, and the beat-map
 /// servo.
 pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_beat: usize) -> Result<HoverController> {
-    let hover = beatmap::hover(plant, steps_per_beat)?;
     let avg = Averaged::first(plant.clone());
     let t = crate::trim::trim(&avg, 0.0)?;
+    let hover = beatmap::hover_from(plant, &avg, &t, steps_per_beat)?;
     let mut lin: StateSpace = linearize(&avg, &t);
     lin.operating_point = hover_trim(&hover);
     let continuous = design_servo(&lin, w)?;
@@ -160,7 +163,8 @@ pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_be
     let mut limits = ControlLimits::default();
     limits.upper[1] = limits.upper[1].min(lift_peak.alpha_m);
     let window = orbit_window(plant, &hover, steps_per_beat, beat_mean_samples(steps_per_beat))?;
-    Ok(HoverController { feedback, hover, continuous, beat, beat_amplitude, lift_peak, window, limits })
+    let design = (*plant.params(), plant.model());
+    Ok(HoverController { feedback, hover, continuous, beat, beat_amplitude, lift_peak, window, design, limits })
 }
 
 fn clamp(u_star: &Controls, du: &[f64; 3], limits: &ControlLimits) -> (Controls, bool) {
@@ -582,7 +586,7 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Sce
 
 /// Flies `controller` on the time-periodic `plant` (which may be another model than the controller's)
 /// with the step `s.references`, from `s.start` or, if `None`, the plant's own exact hover orbit (so a run
-/// with no command starts, and stays, in hover). Samples are deviations from the controller's operating
+/// with no command starts, and stays, in hover; the controller's when it was designed on this plant). Samples are deviations from the controller's operating
 /// point. [`Scenario::update`] applies to [`Feedback::Continuous`] only.
 pub fn fly(plant: &Plant, controller: &HoverController, s: &Scenario) -> Result<ClosedLoopRun> {
     let n = crate::scenario::validate(s, plant.period())?;
@@ -598,6 +602,8 @@ pub fn fly(plant: &Plant, controller: &HoverController, s: &Scenario) -> Result<
             crate::dynamics::validate_state(&x)?;
             x
         }
+        // The controller's own plant: its exact hover is already known.
+        None if controller.design == (*plant.params(), plant.model()) => controller.hover.map.start,
         None => beatmap::hover(plant, s.steps_per_beat)?.map.start,
     };
     let start = &start;

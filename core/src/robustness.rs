@@ -395,15 +395,18 @@ pub fn exact_wing_mass_study(params: Params, progress: &mut dyn FnMut(&str)) -> 
     })?
     .unwrap_or(0.0);
     let mut rows = Vec::new();
+    // Model 1 has massless wings: its controller is the same at every wing mass, designed once.
+    let m1 = design_hover(&Plant::new(params, Model::M1)?, &Weights::default(), Feedback::BeatMap, N)?;
     for cm in [Model::M1, Model::M2] {
         for fb in Feedback::ALL {
             let limit = largest_wing_mass(params, exists, 8, |p| {
                 progress(&format!("{} controller on {} at {:.2} mg", fb.name(), cm.name(), p.vehicle.wing_mass * 1e6));
                 let m2 = Plant::new(p, Model::M2)?;
-                let c = match design_hover(&Plant::new(p, cm)?, &Weights::default(), fb, N) {
-                    Ok(c) => c,
-                    Err(_) => return Ok(false),
+                let designed = match cm {
+                    Model::M1 => Ok(m1.with_feedback(fb)),
+                    Model::M2 => design_hover(&m2, &Weights::default(), fb, N),
                 };
+                let Ok(c) = designed else { return Ok(false) };
                 match flies(&m2, &c, command) {
                     Ok(v) => Ok(v),
                     Err(_) => Ok(false),
@@ -445,16 +448,18 @@ pub struct ExactSpeedStudy {
 }
 
 /// Section 5.1 redone: per direction, the largest step (0.01…3 m/s, bisection) that the `feedback`
-/// controller designed on `model` follows on its periodic model, beside the envelope.
+/// controller designed on `model` follows on its periodic model, beside `envelope` (that model's, from
+/// [`crate::envelope::envelope`]: the caller computes it once for all feedback kinds).
 pub fn exact_speed_study(
     params: Params,
     model: Model,
     feedback: Feedback,
+    envelope: &crate::envelope::Envelope,
     progress: &mut dyn FnMut(&str),
 ) -> Result<ExactSpeedStudy> {
     let plant = Plant::new(params, model)?;
     let c = design_hover(&plant, &Weights::default(), feedback, 100)?;
-    let envelope = crate::envelope::envelope(&plant, &c.hover)?;
+    let envelope = envelope.clone();
     let mut axis = |i: usize, sign: f64, name: &str| {
         largest(0.01, 3.0, 9, |v| {
             let mut r = [0.0; 3];

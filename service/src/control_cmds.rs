@@ -450,9 +450,11 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
         StudyArg::Speed => {
             let a = speed_study(params, &controller, Model::M1, &mut pr)?;
             let b = speed_study(params, &controller, Model::M2, &mut pr)?;
+            let m2 = hawkmoth::dynamics::Plant::new(params, Model::M2)?;
+            let env = hawkmoth::envelope::envelope(&m2, &hawkmoth::beatmap::hover(&m2, 100)?)?;
             let exact: Vec<_> = [Feedback::BeatMap, Feedback::BeatMean]
                 .iter()
-                .map(|&fb| exact_speed_study(params, Model::M2, fb, &mut pr))
+                .map(|&fb| exact_speed_study(params, Model::M2, fb, &env, &mut pr))
                 .collect::<std::result::Result<_, _>>()?;
             serde_json::json!({
                 "study": "speed",

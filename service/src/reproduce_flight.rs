@@ -4,7 +4,7 @@
 
 use crate::plot::{render_svg, Panel, Series};
 use crate::support::CliError;
-use hawkmoth::beatmap::hover;
+use hawkmoth::beatmap::hover_from;
 use hawkmoth::control::Weights;
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::envelope::{envelope, lift_peak};
@@ -93,10 +93,11 @@ pub fn section(
         "fastest descent (m/s)",
         "fastest level horizontal (m/s)",
     ]);
+    let mut m2_hover_envelope = None;
     for (name, p, thesis) in [("1", &m1, "25.219"), ("2", &m2, "27.17")] {
-        let h = hover(p, n)?;
         let avg = hawkmoth::averaging::Averaged::first(p.clone());
         let t = hawkmoth::trim::trim(&avg, 0.0)?;
+        let h = hover_from(p, &avg, &t, n)?;
         let peak = lift_peak(p, &h)?;
         let e = envelope(p, &h)?;
         let ex: Vec<String> = h.map.exponents().iter().map(|z| format!("{:.2}{:+.2}j", z.re, z.im)).collect();
@@ -112,6 +113,9 @@ pub fn section(
             format!("{:.3}", e.descent.speed),
             format!("{:.3}", e.horizontal.speed),
         ]);
+        if p.model() == Model::M2 {
+            m2_hover_envelope = Some((h, e));
+        }
     }
     d.line("");
     d.line(
@@ -142,7 +146,8 @@ pub fn section(
     d.line("delay-compensated); `beat-map` is a discrete LQ servo on the beat-to-beat map, updated once per beat.");
     d.line("");
     d.header(&["controller (designed on)", "feedback", "command", "final beat-mean u / w (m/s)", "on a limit"]);
-    let start = hover(&m2, n)?.map.start;
+    let (m2_hover, m2_envelope) = m2_hover_envelope.ok_or_else(|| CliError::Other("no Model 2 row".into()))?;
+    let start = m2_hover.map.start;
     let commands: [(&str, [f64; 3]); 6] = [
         ("none", [0.0; 3]),
         ("w +0.3", [0.0, 0.3, 0.0]),
@@ -273,7 +278,7 @@ pub fn section(
         "envelope: climb / descent / horizontal (m/s)",
     ]);
     for fb in [Feedback::BeatMap, Feedback::BeatMean] {
-        let s = exact_speed_study(base, Model::M2, fb, &mut quiet)?;
+        let s = exact_speed_study(base, Model::M2, fb, &m2_envelope, &mut quiet)?;
         let o = |v: Option<f64>| v.map_or("fails at 0.01".to_string(), |x| format!("{x:.3}"));
         d.row(&[
             fb.name().into(),
