@@ -18,13 +18,10 @@
 use crate::dynamics::{validate_state, Plant, State};
 use crate::error::{Error, Result};
 use crate::linearize::{exponents_of, sort_multipliers, Pole};
-use crate::params::{spec, Controls, CONTROL_NAMES};
+use crate::params::{check_control, Controls, CONTROL_NAMES};
 use crate::stepper::Stepper;
 use nalgebra::{Matrix4, Matrix4x3, SMatrix};
 use serde::Serialize;
-
-/// Smallest RK4 step count per beat accepted by the beat-map routines.
-pub const MIN_STEPS_PER_BEAT: usize = 4;
 
 /// State after one wing beat from `x0` at held controls `c`, and the beat mean of the state
 /// (trapezoidal rule on the `steps` RK4 grid points, which is exact for the mean of a periodic orbit's
@@ -116,7 +113,7 @@ impl BeatMap {
     /// Linearises the beat map about the orbit that starts at `start` with controls `controls` (which
     /// should be periodic: use [`exact_hover`] or [`crate::floquet::periodic_orbit`]).
     pub fn about(plant: &Plant, start: &State, controls: &Controls, steps_per_beat: usize) -> Result<Self> {
-        check_steps(steps_per_beat)?;
+        crate::sim::check_steps_per_beat(steps_per_beat)?;
         validate_state(start)?;
         let (_, mean) = beat(plant, controls, start, steps_per_beat)?;
         let j = flow_jacobian(plant, controls, start, steps_per_beat)?;
@@ -162,17 +159,6 @@ impl BeatMap {
     }
 }
 
-fn check_steps(steps_per_beat: usize) -> Result<()> {
-    if steps_per_beat < MIN_STEPS_PER_BEAT {
-        return Err(Error::BadSetting {
-            name: "steps_per_beat",
-            value: steps_per_beat as f64,
-            expected: "must be >= 4",
-        });
-    }
-    Ok(())
-}
-
 /// Hover (or another steady beat-mean motion) on an exact periodic orbit of the time-periodic model.
 #[derive(Debug, Clone, Serialize)]
 pub struct ExactHover {
@@ -197,9 +183,8 @@ const MAX_CONTROL_STEP: f64 = 0.1;
 /// Checks an iterate's controls against the stroke's domain; out of it, no hover orbit exists within the
 /// quasi-steady model, and the error names the control that ran out.
 fn check_hover_controls(c: &Controls, wing_mass: f64) -> Result<()> {
-    for (i, name) in ["flap_offset_deg", "pitch_amplitude_deg", "pitch_offset_deg"].iter().enumerate() {
-        let s = spec(name)?;
-        if s.rule_check(c[i]).is_err() {
+    for i in 0..3 {
+        if check_control(i, c[i]).is_err() {
             return Err(Error::NoHoverOrbit {
                 control: CONTROL_NAMES[i],
                 value_deg: c[i].to_degrees(),
@@ -214,7 +199,7 @@ fn check_hover_controls(c: &Controls, wing_mass: f64) -> Result<()> {
 /// The periodic orbit at held controls `c`, by Newton's method on `x(T) = x₀` from `guess`, and the
 /// beat map about it (which holds the Jacobians the caller needs).
 pub fn orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) -> Result<BeatMap> {
-    check_steps(steps_per_beat)?;
+    crate::sim::check_steps_per_beat(steps_per_beat)?;
     validate_state(guess)?;
     let mut x = *guess;
     // Chord iterations: the monodromy of the first iterate serves every step (the orbit moves little

@@ -167,17 +167,6 @@ pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_be
     Ok(HoverController { feedback, hover, continuous, beat, beat_amplitude, lift_peak, window, design, limits })
 }
 
-fn clamp(u_star: &Controls, du: &[f64; 3], limits: &ControlLimits) -> (Controls, bool) {
-    let mut clamped = false;
-    let u = std::array::from_fn(|i| {
-        let v = u_star[i] + du[i];
-        let c = v.clamp(limits.lower[i], limits.upper[i]);
-        clamped |= c != v;
-        c
-    });
-    (u, clamped)
-}
-
 /// The beat-map servo's memory: the integrators.
 #[derive(Debug, Clone)]
 struct BeatMapLaw {
@@ -196,7 +185,7 @@ impl BeatMapLaw {
     fn update(&self, x: &State, limits: &ControlLimits) -> (Controls, Option<f64>, bool) {
         let map = &self.servo.map;
         let dx: State = std::array::from_fn(|i| x[i] - map.start[i]);
-        let (u, clamped) = clamp(&map.controls, &self.servo.control(&dx, &self.z), limits);
+        let (u, clamped) = limits.apply(&map.controls, &self.servo.control(&dx, &self.z));
         if self.servo.k_amplitude.is_none() {
             return (u, None, clamped);
         }
@@ -254,7 +243,7 @@ impl BeatMeanLaw {
                 self.z[i] += self.dt * (r[i] - dx[i]);
             }
         }
-        let (u, c) = clamp(&op.controls, &self.servo.control(&xh, &self.z), limits);
+        let (u, c) = limits.apply(&op.controls, &self.servo.control(&xh, &self.z));
         self.us.rotate_left(1);
         *self.us.last_mut().expect("M >= 1") = u;
         (u, c)
@@ -309,10 +298,7 @@ impl Autopilot {
                 })
             }
         };
-        let limits = ControlLimits {
-            lower: std::array::from_fn(|i| limits.lower[i].max(c.limits.lower[i])),
-            upper: std::array::from_fn(|i| limits.upper[i].min(c.limits.upper[i])),
-        };
+        let limits = limits.within(&c.limits);
         Ok(Autopilot {
             law,
             every,
@@ -611,14 +597,7 @@ pub fn fly(plant: &Plant, controller: &HoverController, s: &Scenario) -> Result<
     match controller.feedback {
         Feedback::Continuous => {
             let avg = Averaged::first(plant.clone());
-            let s = Scenario {
-                limits: ControlLimits {
-                    lower: std::array::from_fn(|i| s.limits.lower[i].max(controller.limits.lower[i])),
-                    upper: std::array::from_fn(|i| s.limits.upper[i].min(controller.limits.upper[i])),
-                },
-                start: Some(*start),
-                ..*s
-            };
+            let s = Scenario { limits: s.limits.within(&controller.limits), start: Some(*start), ..*s };
             run_closed_loop(Fidelity::Periodic, &avg, &controller.continuous.plant, &controller.continuous, &s)
         }
         Feedback::BeatMap | Feedback::BeatMean | Feedback::BeatMapAmplitude => {

@@ -3,11 +3,10 @@
 //! orbit exists (Theorem 3.1.2) and that its Floquet exponents `ln μ / T` approach the averaged model's poles
 //! as `1/ω → 0`; this module measures how close they are for this vehicle.
 
-use crate::dynamics::{validate_state, Plant, State};
-use crate::error::{Error, Result};
+use crate::dynamics::{Plant, State};
+use crate::error::Result;
 use crate::linearize::Pole;
 use crate::params::Controls;
-use nalgebra::Matrix4;
 use serde::Serialize;
 
 /// A periodic orbit and its stability.
@@ -25,129 +24,24 @@ pub struct PeriodicOrbit {
     pub exponents: Vec<Pole>,
     /// `‖x(T) − x(0)‖` at the solution.
     pub residual: f64,
-    /// Newton iterations used.
-    pub iterations: usize,
 }
 
-fn flow(plant: &Plant, c: &Controls, x0: &State, steps: usize, each: impl FnMut(&State)) -> Result<State> {
-    crate::beatmap::beat_with(plant, c, x0, steps, each).map(|(end, _)| end)
-}
-
-fn monodromy(plant: &Plant, c: &Controls, x: &State, steps: usize) -> Result<Matrix4<f64>> {
-    let mut m = Matrix4::zeros();
-    for j in 0..4 {
-        let d = 1e-6 * (1.0 + x[j].abs());
-        let (mut xp, mut xm) = (*x, *x);
-        xp[j] += d;
-        xm[j] -= d;
-        let (fp, fm) = (flow(plant, c, &xp, steps, |_| {})?, flow(plant, c, &xm, steps, |_| {})?);
-        for i in 0..4 {
-            m[(i, j)] = (fp[i] - fm[i]) / (2.0 * d);
-        }
-    }
-    Ok(m)
-}
-
-/// Shoots for `x(T) = x(0)` from `guess` with Newton's method (RK4, `steps_per_beat` steps per beat).
+/// Shoots for `x(T) = x(0)` from `guess` ([`crate::beatmap::orbit`], RK4 at `steps_per_beat` steps per
+/// beat) and reports the orbit with its Floquet multipliers.
 pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) -> Result<PeriodicOrbit> {
-    validate_state(guess)?;
-    if steps_per_beat < 4 {
-        return Err(Error::BadSetting {
-            name: "steps_per_beat",
-            value: steps_per_beat as f64,
-            expected: "must be >= 4",
-        });
-    }
-    let mut x = *guess;
-    for it in 0..30 {
-        let fx = flow(plant, c, &x, steps_per_beat, |_| {})?;
-        let r: [f64; 4] = std::array::from_fn(|i| fx[i] - x[i]);
-        let norm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if !norm.is_finite() {
-            return Err(Error::Diverged { time: plant.period(), state: fx.to_vec() });
-        }
-        let m = monodromy(plant, c, &x, steps_per_beat)?;
-        if norm < 1e-11 {
-            let mut sum = [0.0; 4];
-            let (mut q_lo, mut q_hi) = (f64::MAX, f64::MIN);
-            flow(plant, c, &x, steps_per_beat, |y| {
-                (0..4).for_each(|i| sum[i] += y[i]);
-                q_lo = q_lo.min(y[3]);
-                q_hi = q_hi.max(y[3]);
-            })?;
-            let beat_mean = sum.map(|s| s / steps_per_beat as f64);
-            let t = plant.period();
-            let ev = m.complex_eigenvalues();
-            let multipliers: Vec<(f64, f64)> = ev.iter().map(|z| (z.re, z.im)).collect();
-            let mut exponents: Vec<Pole> =
-                ev.iter().map(|z| Pole::new(z.norm().ln() / t, z.im.atan2(z.re) / t)).collect();
-            crate::linearize::sort_poles(&mut exponents);
-            return Ok(PeriodicOrbit {
-                start: x,
-                beat_mean,
-                q_ripple: q_hi - q_lo,
-                multipliers,
-                exponents,
-                residual: norm,
-                iterations: it,
-            });
-        }
-        let step = (m - Matrix4::identity())
-            .lu()
-            .solve(&nalgebra::Vector4::new(-r[0], -r[1], -r[2], -r[3]))
-            .ok_or(Error::Numerical("monodromy has a multiplier at 1: no isolated periodic orbit"))?;
-        for i in 0..4 {
-            x[i] += step[i];
-        }
-    }
-    Err(Error::Numerical("shooting for the periodic orbit did not converge in 30 Newton steps"))
-}
-
-/// Hover on the exact periodic orbit: the controls `(φ₀, α_m, α₀)` whose periodic orbit has beat-mean
-/// `u = w = 0` and `θ = θ_target`, by Newton on the shooting solution (finite-difference Jacobian),
-/// starting from `start` (e.g. the averaged trim). The counterpart of the averaged trim that does not
-/// rely on averaging.
-pub fn periodic_trim(
-    plant: &Plant,
-    start: &Controls,
-    guess: &State,
-    theta: f64,
-    steps_per_beat: usize,
-) -> Result<(Controls, PeriodicOrbit)> {
-    crate::params::validate_controls(start)?;
-    let mut c = *start;
-    let mut x = *guess;
-    let eval = |c: &Controls, x: &State| -> Result<(PeriodicOrbit, [f64; 3])> {
-        let o = periodic_orbit(plant, c, x, steps_per_beat)?;
-        let r = [o.beat_mean[0], o.beat_mean[1], o.beat_mean[2] - theta];
-        Ok((o, r))
-    };
-    let mut residual = f64::INFINITY;
-    for _ in 0..20 {
-        let (o, r) = eval(&c, &x)?;
-        x = o.start;
-        residual = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if residual < 1e-10 {
-            return Ok((c, o));
-        }
-        let mut j = nalgebra::Matrix3::zeros();
-        for m in 0..3 {
-            let h = 1e-6;
-            let (mut cp, mut cm) = (c, c);
-            cp[m] += h;
-            cm[m] -= h;
-            let (_, rp) = eval(&cp, &x)?;
-            let (_, rm) = eval(&cm, &x)?;
-            for i in 0..3 {
-                j[(i, m)] = (rp[i] - rm[i]) / (2.0 * h);
-            }
-        }
-        let d = j
-            .lu()
-            .solve(&nalgebra::Vector3::new(-r[0], -r[1], -r[2]))
-            .ok_or(Error::Numerical("singular periodic-trim Jacobian"))?;
-        c = std::array::from_fn(|i| c[i] + d[i]);
-        crate::params::validate_controls(&c)?;
-    }
-    Err(Error::TrimNotConverged { iterations: 20, residual })
+    let map = crate::beatmap::orbit(plant, c, guess, steps_per_beat)?;
+    let (mut q_lo, mut q_hi) = (map.start[3], map.start[3]);
+    let (end, _) = crate::beatmap::beat_with(plant, c, &map.start, steps_per_beat, |y| {
+        q_lo = q_lo.min(y[3]);
+        q_hi = q_hi.max(y[3]);
+    })?;
+    let residual = (0..4).map(|i| (end[i] - map.start[i]).powi(2)).sum::<f64>().sqrt();
+    Ok(PeriodicOrbit {
+        start: map.start,
+        beat_mean: map.mean,
+        q_ripple: q_hi - q_lo,
+        multipliers: map.multipliers(),
+        exponents: map.exponents(),
+        residual,
+    })
 }

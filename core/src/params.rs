@@ -458,9 +458,13 @@ pub fn parse_assignment<'a>(option: &str, item: &'a str) -> Result<(&'a str, f64
 /// Checks a control vector against the stroke's parameter rules (the stroke-parametrisation domain of
 /// docs/model.md).
 pub fn validate_controls(c: &Controls) -> Result<()> {
-    for (i, name) in ["flap_offset_deg", "pitch_amplitude_deg", "pitch_offset_deg"].iter().enumerate() {
-        let s = spec(name)?;
-        s.rule.check(s.name, c[i]).map_err(|e| s.public_error(e))?;
-    }
-    Ok(())
+    (0..3).try_for_each(|i| check_control(i, c[i]))
+}
+
+/// The parameters whose rules bound the controls `[φ₀, α_m, α₀]`.
+const CONTROL_PARAMETERS: [&str; 3] = ["flap_offset_deg", "pitch_amplitude_deg", "pitch_offset_deg"];
+
+/// Checks control `i` of `[φ₀, α_m, α₀]` (rad) against its parameter's rule.
+pub fn check_control(i: usize, value: f64) -> Result<()> {
+    spec(CONTROL_PARAMETERS[i])?.rule_check(value)
 }

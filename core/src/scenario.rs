@@ -26,6 +26,29 @@ pub struct ControlLimits {
     pub upper: Controls,
 }
 
+impl ControlLimits {
+    /// `u* + du` clamped to these limits, and whether any component was clamped.
+    #[inline]
+    pub fn apply(&self, u_star: &Controls, du: &[f64; 3]) -> (Controls, bool) {
+        let mut clamped = false;
+        let u = std::array::from_fn(|i| {
+            let v = u_star[i] + du[i];
+            let c = v.clamp(self.lower[i], self.upper[i]);
+            clamped |= c != v;
+            c
+        });
+        (u, clamped)
+    }
+
+    /// The tighter of these limits and `other`, component by component.
+    pub fn within(&self, other: &ControlLimits) -> ControlLimits {
+        ControlLimits {
+            lower: std::array::from_fn(|i| self.lower[i].max(other.lower[i])),
+            upper: std::array::from_fn(|i| self.upper[i].min(other.upper[i])),
+        }
+    }
+}
+
 impl Default for ControlLimits {
     /// `|φ₀| ≤ 30°`, `5° ≤ α_m ≤ 70°`, `|α₀| ≤ 30°`: inside the stroke parametrisation's domain.
     fn default() -> Self {
@@ -73,15 +96,7 @@ pub enum ControlUpdate {
 pub fn servo_command(controller: &ServoDesign, limits: &ControlLimits, x: &State, z: &[f64; 3]) -> (Controls, bool) {
     let op = &controller.plant.operating_point;
     let dx: [f64; 4] = std::array::from_fn(|i| x[i] - op.state[i]);
-    let du = controller.control(&dx, z);
-    let mut clamped = false;
-    let u = std::array::from_fn(|i| {
-        let v = op.controls[i] + du[i];
-        let c = v.clamp(limits.lower[i], limits.upper[i]);
-        clamped |= c != v;
-        c
-    });
-    (u, clamped)
+    limits.apply(&op.controls, &controller.control(&dx, z))
 }
 
 /// `ż = r − C δx`: the integrators' rate (zero while a command is clamped: conditional integration).
@@ -214,9 +229,7 @@ pub(crate) fn validate(s: &Scenario, period: f64) -> Result<usize> {
     if !(s.duration.is_finite() && s.duration > 0.0) {
         return bad("duration", s.duration, "must be finite and > 0");
     }
-    if s.steps_per_beat < 4 {
-        return bad("steps_per_beat", s.steps_per_beat as f64, "must be >= 4");
-    }
+    crate::sim::check_steps_per_beat(s.steps_per_beat)?;
     if s.decimate == 0 {
         return bad("decimate", 0.0, "must be >= 1");
     }

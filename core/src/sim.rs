@@ -181,13 +181,7 @@ impl SimSettings {
                 expected: "must be finite and > 0",
             });
         }
-        if self.steps_per_beat < 4 {
-            return Err(Error::BadSetting {
-                name: "steps_per_beat",
-                value: self.steps_per_beat as f64,
-                expected: "must be >= 4",
-            });
-        }
+        check_steps_per_beat(self.steps_per_beat)?;
         if self.decimate == 0 {
             return Err(Error::BadSetting { name: "decimate", value: 0.0, expected: "must be >= 1" });
         }

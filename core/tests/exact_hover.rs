@@ -1,11 +1,11 @@
 //! The exact hover on the periodic orbit, the beat-to-beat map about it, and the flight envelope.
 
 mod common;
+use common::independent::{periodic_orbit, periodic_trim};
 use common::*;
-use hawkmoth::beatmap::{beat, hover, BeatMap};
+use hawkmoth::beatmap::{beat, hover};
 use hawkmoth::dynamics::Model;
 use hawkmoth::envelope::{edge, lift_peak, RESOLUTION};
-use hawkmoth::floquet::{periodic_orbit, periodic_trim};
 use hawkmoth::params::Params;
 use hawkmoth::Error;
 
@@ -17,7 +17,7 @@ fn exact_hover_agrees_with_the_independent_nested_periodic_trim() {
         assert!(h.residual < 1e-10, "{}", h.residual);
         assert!(h.map.mean[0].abs() < 1e-10 && h.map.mean[1].abs() < 1e-10);
         assert!((h.map.mean[2] - std::f64::consts::FRAC_PI_2).abs() < 1e-10);
-        // floquet::periodic_trim solves the same problem another way (shooting inside Newton on the
+        // The tests' independent periodic_trim solves the same problem another way (shooting inside Newton on the
         // controls, its Jacobian by differences of whole orbits).
         let (avg, t, _) = common::hover(model);
         let guess = avg.periodic_start(&t.state, &t.controls).unwrap();
@@ -67,7 +67,7 @@ fn the_beat_map_predicts_one_beat_of_the_flow_to_second_order() {
 fn the_monodromy_eigenvalues_are_the_floquet_multipliers_of_the_independent_orbit() {
     let p = plant(Model::M2);
     let h = hover(&p, 100).unwrap();
-    // floquet::periodic_orbit has its own shooting and its own monodromy (forward steps per column).
+    // The tests' independent periodic_orbit has its own shooting and its own monodromy (forward steps per column).
     let o = periodic_orbit(&p, &h.controls, &h.map.start, 100).unwrap();
     let ours = h.map.exponents();
     for (a, b) in ours.iter().zip(o.exponents.iter()) {
@@ -81,7 +81,6 @@ fn the_monodromy_eigenvalues_are_the_floquet_multipliers_of_the_independent_orbi
     }
     // Unstable through an oscillatory pair, like the averaged model.
     assert!(ours.iter().any(|p| p.re > 0.0 && p.im.abs() > 1.0));
-    let _ = BeatMap::about(&p, &h.map.start, &h.controls, 100).unwrap();
 }
 
 #[test]

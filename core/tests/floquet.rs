@@ -39,7 +39,7 @@ fn periodic_trim_hovers_on_the_exact_orbit() {
     for model in [Model::M1, Model::M2] {
         let (avg, t, _) = hover(model);
         let guess = avg.periodic_start(&t.state, &t.controls).unwrap();
-        let (c, orbit) = hawkmoth::floquet::periodic_trim(avg.plant(), &t.controls, &guess, t.state[2], 200).unwrap();
+        let (c, orbit) = common::independent::periodic_trim(avg.plant(), &t.controls, &guess, t.state[2], 200).unwrap();
         eprintln!(
             "{model:?}: averaged trim {:?} deg, periodic trim {:?} deg",
             t.controls.map(f64::to_degrees),

@@ -220,6 +220,7 @@ impl Instance {
         self.phase = Phase::Instantiated;
         self.reset_values();
         self.sim = None;
+        self.warned = false;
         self.built_with = None;
         self.start_time = 0.0;
         self.time = 0.0;
@@ -336,7 +337,7 @@ impl Instance {
                         1.0 / per_grid
                     ))
                 } else {
-                    if servo.every() > 1 && servo.every() % (m.round() as u64).max(1) != 0 && !self.warned {
+                    if !servo.on_schedule(m.round() as u64) && !self.warned {
                         self.warned = true;
                         warn = Some(format!(
                             "communication step {h} s does not divide the servo's update interval ({} grid steps of {} s): updates happen at the first communication point after each instant",

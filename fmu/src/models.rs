@@ -301,6 +301,15 @@ impl Servo {
         }
     }
 
+    /// Whether communicating every `m` grid steps keeps the servo's update schedule (always for the
+    /// continuous servo, which updates at every communication point).
+    pub fn on_schedule(&self, m: u64) -> bool {
+        match self {
+            Servo::Continuous { .. } => true,
+            Servo::Sampled { ap, .. } => ap.on_schedule(m),
+        }
+    }
+
     /// The servo's memory, flattened (for serialised FMU state).
     pub fn state(&self) -> Vec<f64> {
         match self {

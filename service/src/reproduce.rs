@@ -503,7 +503,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     for (name, c, thesis) in [("1", &m1, "25.219"), ("2", &m2, "27.17")] {
         let guess = c.avg.periodic_start(&c.trim.state, &c.trim.controls)?;
         let orbit = hawkmoth::floquet::periodic_orbit(c.avg.plant(), &c.trim.controls, &guess, 200)?;
-        let (pc, _) = hawkmoth::floquet::periodic_trim(c.avg.plant(), &c.trim.controls, &guess, c.trim.state[2], 200)?;
+        let pc = hawkmoth::beatmap::hover_from(c.avg.plant(), &c.avg, &c.trim, 200)?.controls;
         let poles = c.ss.poles();
         let worst = orbit
             .exponents
@@ -533,7 +533,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
         "orbit at the eq. 3.12 trim descends, and hover on the exact orbit needs about 11° more α_m than the averaged",
     );
     d.line(
-        "trim: first-order averaging misses the lift the rocking body loses (docs/model.md). `floquet::periodic_trim`",
+        "trim: first-order averaging misses the lift the rocking body loses (docs/model.md). `beatmap::exact_hover`",
     );
     d.line("solves the three conditions (beat-mean u = w = 0, θ = 90°) on the shooting solution.");
     d.line("");
