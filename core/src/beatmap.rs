@@ -17,7 +17,7 @@
 
 use crate::dynamics::{validate_state, Plant, State};
 use crate::error::{Error, Result};
-use crate::linearize::{exponents_of, sort_multipliers, Pole};
+use crate::linearize::{central_jacobian, exponents_of, sort_multipliers, Pole};
 use crate::params::{check_control, Controls, CONTROL_NAMES};
 use crate::stepper::Stepper;
 use nalgebra::{Matrix4, Matrix4x3, SMatrix};
@@ -88,25 +88,15 @@ const FD_STEP: f64 = 1e-6;
 
 /// The Jacobian of `(x(T), x̄)` with respect to `(x₀, c)`: an 8×7 matrix, central differences.
 fn flow_jacobian(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<SMatrix<f64, 8, 7>> {
-    let mut j = SMatrix::<f64, 8, 7>::zeros();
-    for col in 0..7 {
-        let (mut xp, mut xm, mut cp, mut cm) = (*x0, *x0, *c, *c);
-        let d = if col < 4 { FD_STEP * (1.0 + x0[col].abs()) } else { FD_STEP };
-        if col < 4 {
-            xp[col] += d;
-            xm[col] -= d;
-        } else {
-            cp[col - 4] += d;
-            cm[col - 4] -= d;
-        }
-        let (ep, mp) = beat(plant, &cp, &xp, steps)?;
-        let (em, mm) = beat(plant, &cm, &xm, steps)?;
-        for i in 0..4 {
-            j[(i, col)] = (ep[i] - em[i]) / (2.0 * d);
-            j[(4 + i, col)] = (mp[i] - mm[i]) / (2.0 * d);
-        }
-    }
-    Ok(j)
+    let flow = |v: &[f64]| -> Result<Vec<f64>> {
+        let (x, u): (State, Controls) = (std::array::from_fn(|i| v[i]), std::array::from_fn(|i| v[4 + i]));
+        let (end, mean) = beat(plant, &u, &x, steps)?;
+        Ok(end.iter().chain(mean.iter()).copied().collect())
+    };
+    let at: Vec<f64> = x0.iter().chain(c.iter()).copied().collect();
+    // Relative steps in the state, absolute in the controls (radians of order one).
+    let j = central_jacobian(flow, &at, |col, v| if col < 4 { FD_STEP * (1.0 + v.abs()) } else { FD_STEP })?;
+    Ok(SMatrix::<f64, 8, 7>::from_fn(|r, k| j[(r, k)]))
 }
 
 impl BeatMap {

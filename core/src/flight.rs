@@ -672,20 +672,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     let mut v: Vec<f64> = x0.to_vec();
     v.extend_from_slice(&rest);
     let dim = v.len();
-    let jacobian = |v: &[f64]| -> Result<DMatrix<f64>> {
-        let mut jac = DMatrix::<f64>::zeros(dim, dim);
-        for j in 0..dim {
-            let d = 1e-6 * (1.0 + v[j].abs());
-            let (mut vp, mut vm) = (v.to_vec(), v.to_vec());
-            vp[j] += d;
-            vm[j] -= d;
-            let (fp, fm) = (map(&vp)?, map(&vm)?);
-            for i in 0..dim {
-                jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * d);
-            }
-        }
-        Ok(jac)
-    };
+    let jacobian = |v: &[f64]| crate::linearize::central_jacobian(&map, v, |_, x| 1e-6 * (1.0 + x.abs()));
     // The closed-loop periodic orbit: for the sampled kinds the open-loop hover orbit with the controller
     // at rest is one (the commands are then the hover controls); the continuous servo feeds the ripple
     // back, so its closed-loop orbit is another, found here by Newton on the stacked beat map.

@@ -153,6 +153,30 @@ pub fn poles(a: &[[f64; 4]; 4]) -> Vec<Pole> {
     p
 }
 
+/// Central-difference Jacobian of `f` at `x`, column `j` with the step `step(j, x[j])`: the one such
+/// helper of the beat map and of the closed-loop Floquet analysis, whatever their dimension.
+pub fn central_jacobian(
+    f: impl Fn(&[f64]) -> crate::Result<Vec<f64>>,
+    x: &[f64],
+    step: impl Fn(usize, f64) -> f64,
+) -> crate::Result<nalgebra::DMatrix<f64>> {
+    let mut jac = nalgebra::DMatrix::<f64>::zeros(0, x.len());
+    for j in 0..x.len() {
+        let d = step(j, x[j]);
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[j] += d;
+        xm[j] -= d;
+        let (fp, fm) = (f(&xp)?, f(&xm)?);
+        if j == 0 {
+            jac = nalgebra::DMatrix::zeros(fp.len(), x.len());
+        }
+        for i in 0..fp.len() {
+            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * d);
+        }
+    }
+    Ok(jac)
+}
+
 /// The one multiplier ordering: largest modulus first, then by imaginary part, descending.
 pub fn sort_multipliers(m: &mut [(f64, f64)]) {
     m.sort_by(|a, b| b.0.hypot(b.1).total_cmp(&a.0.hypot(a.1)).then(b.1.total_cmp(&a.1)));
