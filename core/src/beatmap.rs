@@ -20,7 +20,7 @@ use crate::error::{Error, Result};
 use crate::linearize::{central_jacobian, exponents_of, sort_multipliers, Pole};
 use crate::params::{check_control, Controls, CONTROL_NAMES};
 use crate::stepper::Stepper;
-use nalgebra::{Matrix4, Matrix4x3, SMatrix};
+use nalgebra::{DMatrix, Matrix4, Matrix4x3, SMatrix};
 use serde::Serialize;
 
 /// State after one wing beat from `x0` at held controls `c`, and the beat mean of the state
@@ -137,15 +137,15 @@ impl BeatMap {
     }
 
     /// Floquet multipliers: the eigenvalues of `Φ`, as `(re, im)`, largest modulus first.
-    pub fn multipliers(&self) -> Vec<(f64, f64)> {
-        let mut m: Vec<(f64, f64)> = self.phi.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+    pub fn multipliers(&self) -> Result<Vec<(f64, f64)>> {
+        let mut m = crate::linearize::eigenvalues(&DMatrix::from_fn(4, 4, |i, j| self.phi[(i, j)]))?;
         sort_multipliers(&mut m);
-        m
+        Ok(m)
     }
 
     /// Floquet exponents `ln μ / T`, sorted as poles are ([`exponents_of`]).
-    pub fn exponents(&self) -> Vec<Pole> {
-        exponents_of(&self.multipliers(), self.period)
+    pub fn exponents(&self) -> Result<Vec<Pole>> {
+        Ok(exponents_of(&self.multipliers()?, self.period))
     }
 }
 

@@ -695,7 +695,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     if residual.is_nan() || residual >= 1e-8 {
         return Err(Error::Numerical("no closed-loop periodic orbit near the hover"));
     }
-    let mut multipliers: Vec<(f64, f64)> = jac.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+    let mut multipliers = crate::linearize::eigenvalues(&jac)?;
     crate::linearize::sort_multipliers(&mut multipliers);
     let spectral_radius = multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
     let exponents = crate::linearize::exponents_of(&multipliers[..multipliers.len().min(8)], period);

@@ -40,8 +40,8 @@ pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat
         start: map.start,
         beat_mean: map.mean,
         q_ripple: q_hi - q_lo,
-        multipliers: map.multipliers(),
-        exponents: map.exponents(),
+        multipliers: map.multipliers()?,
+        exponents: map.exponents()?,
         residual,
     })
 }

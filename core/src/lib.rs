@@ -14,7 +14,7 @@
 //! let avg = Averaged::first(plant);
 //! let t = trim::trim(&avg, 0.0)?;
 //! let ss = linearize::linearize(&avg, &t);
-//! assert!(ss.poles().iter().any(|p| p.re > 0.0)); // hover is open-loop unstable
+//! assert!(ss.poles()?.iter().any(|p| p.re > 0.0)); // hover is open-loop unstable
 //! # Ok::<(), hawkmoth::Error>(())
 //! ```
 

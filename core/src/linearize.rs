@@ -6,7 +6,7 @@ use crate::dynamics::{State, STATE_NAMES, STATE_UNITS};
 use crate::error::{Error, Result};
 use crate::params::{Controls, CONTROL_NAMES};
 use crate::trim::Trim;
-use nalgebra::{Matrix3, Matrix4, SMatrix};
+use nalgebra::{DMatrix, Matrix3, Matrix4, SMatrix, Schur};
 use serde::{Deserialize, Serialize};
 
 /// A continuous-time linear model `ẋ = A x + B u`, `y = C x + D u`, in deviations from its operating
@@ -146,11 +146,34 @@ fn a_matrix(ss: &StateSpace) -> Matrix4<f64> {
 }
 
 /// Poles of `A`, sorted by real part then imaginary part.
-pub fn poles(a: &[[f64; 4]; 4]) -> Vec<Pole> {
-    let m = Matrix4::from_fn(|i, j| a[i][j]);
-    let mut p: Vec<Pole> = m.complex_eigenvalues().iter().map(|z| Pole::new(z.re, z.im)).collect();
+pub fn poles(a: &[[f64; 4]; 4]) -> Result<Vec<Pole>> {
+    let mut p: Vec<Pole> =
+        eigenvalues(&DMatrix::from_fn(4, 4, |i, j| a[i][j]))?.into_iter().map(|(re, im)| Pole::new(re, im)).collect();
     sort_poles(&mut p);
-    p
+    Ok(p)
+}
+
+/// Eigenvalues of a square matrix as `(re, im)`, in no particular order: the one eigenvalue routine of the
+/// project. nalgebra's `complex_eigenvalues` iterates without bound, and its shifted QR (no exceptional
+/// shifts) was caught cycling forever on a random 5 × 5 closed loop; here the iteration is bounded and, if it
+/// stalls, retried once on an orthogonally similar matrix (same eigenvalues, different Hessenberg form).
+pub fn eigenvalues(m: &DMatrix<f64>) -> Result<Vec<(f64, f64)>> {
+    let n = m.nrows();
+    if m.ncols() != n || m.iter().any(|v| !v.is_finite()) {
+        return Err(Error::Numerical("eigenvalues of a non-square or non-finite matrix"));
+    }
+    let max_sweeps = 100 * n.max(1);
+    let of = |m: DMatrix<f64>| {
+        Schur::try_new(m, f64::EPSILON, max_sweeps)
+            .map(|s| s.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect())
+    };
+    if let Some(e) = of(m.clone()) {
+        return Ok(e);
+    }
+    // Householder reflector P = I − 2vvᵀ/vᵀv (P = Pᵀ = P⁻¹) with a fixed, generic v.
+    let v = DMatrix::from_fn(n, 1, |i, _| 1.0 + (i as f64 + 1.0).sqrt());
+    let p = DMatrix::<f64>::identity(n, n) - &v * v.transpose() * (2.0 / v.norm_squared());
+    of(&p * m * &p).ok_or(Error::Numerical("the eigenvalue (Schur) iteration did not converge"))
 }
 
 /// Central-difference Jacobian of `f` at `x`, column `j` with the step `step(j, x[j])`: the one such
@@ -232,7 +255,7 @@ pub fn dc_svd(ss: &StateSpace) -> Result<DcSvd> {
 
 impl StateSpace {
     /// Poles of `A`.
-    pub fn poles(&self) -> Vec<Pole> {
+    pub fn poles(&self) -> Result<Vec<Pole>> {
         poles(&self.a)
     }
 

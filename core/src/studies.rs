@@ -29,7 +29,7 @@ fn point(params: Params, model: Model, value: f64, nodes: usize) -> Result<Trade
     let s = SimSettings { duration: 3.0 * avg.plant().period(), steps_per_beat: 200, decimate: 1 };
     let tr = simulate(Fidelity::Periodic, &avg, &ss, &t.state, &t.controls, &s)?;
     let max_q = tr.samples.iter().map(|s| s.x[3].abs()).fold(0.0, f64::max);
-    Ok(TradePoint { value, controls: t.controls, poles: ss.poles(), max_abs_q_3_beats: max_q })
+    Ok(TradePoint { value, controls: t.controls, poles: ss.poles()?, max_abs_q_3_beats: max_q })
 }
 
 /// Table 4.6: `l₁` from the base value down to zero, as fractions `1.0, 0.9, …, 0.0`.

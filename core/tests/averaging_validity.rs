@@ -110,7 +110,10 @@ fn second_order_hover_trim_and_poles_stay_close_to_first_order() {
     let a1 = Averaged::first(p.clone());
     let a2 = Averaged::with_default_nodes(p, Order::Second);
     let (t1, t2) = (trim(&a1, 0.0).unwrap(), trim(&a2, 0.0).unwrap());
-    let (p1, p2) = (hawkmoth::linearize::linearize(&a1, &t1).poles(), hawkmoth::linearize::linearize(&a2, &t2).poles());
+    let (p1, p2) = (
+        hawkmoth::linearize::linearize(&a1, &t1).poles().unwrap(),
+        hawkmoth::linearize::linearize(&a2, &t2).poles().unwrap(),
+    );
     for (x, y) in p1.iter().zip(p2.iter()) {
         assert!(rel(y.wn, x.wn) < 0.2, "{p1:?} vs {p2:?}");
     }

@@ -160,23 +160,88 @@ fn random_system(n: usize, m: usize, seed: &[f64]) -> (DMatrix<f64>, DMatrix<f64
     (a, b)
 }
 
+/// `σ_min / σ_max` of the controllability matrix `[B, AB, …, Aⁿ⁻¹B]`.
+fn controllability_ratio(a: &DMatrix<f64>, b: &DMatrix<f64>) -> f64 {
+    let (n, m) = b.shape();
+    let mut ctrb = DMatrix::zeros(n, n * m);
+    let mut ak = DMatrix::identity(n, n);
+    for k in 0..n {
+        ctrb.view_mut((0, k * m), (n, m)).copy_from(&(&ak * b));
+        ak = a * ak;
+    }
+    let sv = ctrb.svd(false, false).singular_values;
+    sv.min() / sv.max()
+}
+
+/// A draw the property test once found (controllability ratio 8.9e-6): scipy's `solve_continuous_are` leaves a
+/// relative residual of 2e-7 on it and Newton defect correction does not improve that. Our solver must say so
+/// with a typed error rather than return an inaccurate gain.
+#[test]
+fn nearly_uncontrollable_systems_are_refused() {
+    let mut seed = vec![
+        -0.8038159613467258,
+        -1.2368314163342087,
+        0.0,
+        -1.2197152655032728,
+        -1.5675806581562648,
+        -1.16260267613775,
+        2.6156923888381978,
+        -2.775358400142201,
+        -2.1341532621040558,
+        -2.3888460794624713,
+        -2.5132676966669045,
+        1.547066924710739,
+        -2.7906268667367904,
+        -2.5881330800563656,
+        0.4830912226725062,
+        -2.1860911857508545,
+        -2.034891456868978,
+        -2.1746417501954274,
+        2.780186259843756,
+        -2.739594398577602,
+        1.0887146306923954,
+        -2.0773819324993417,
+        1.513702771550315,
+        -0.7237008798677345,
+        2.2179780784545455,
+    ];
+    seed.resize(40, 0.0);
+    let (a, b) = random_system(5, 1, &seed);
+    assert!(controllability_ratio(&a, &b) < 1e-5);
+    let eye = DMatrix::identity(5, 5) * 0.01;
+    match solve_care(&a, &b, &eye, &(DMatrix::identity(1, 1) * 0.01)) {
+        Err(Error::NoStabilizingSolution { reason }) => assert!(reason.contains("residual"), "{reason}"),
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(64))]
-    /// Random (generically controllable) systems: the solution satisfies the equation and stabilises.
+    // A quarter of the draws are rejected as ill-conditioned; allow that many rejects for long runs.
+    #![proptest_config(ProptestConfig { max_global_rejects: 1 << 16, ..ProptestConfig::with_cases(64) })]
+    /// Random controllable systems (controllability ratio above 1e-2): solved, stabilising and symmetric, to the
+    /// solver's accepted residual of 1e-8. The residual's floor grows with ‖X‖: on the worst draw found
+    /// (‖X‖ = 8.7e5, Q/R = 8.6e3) ours is 3.1e-9 and scipy's `solve_continuous_are` 3.3e-9.
     #[test]
     fn random_stabilisable_systems(n in 1usize..6, m in 1usize..3, seed in proptest::collection::vec(-3.0f64..3.0, 40), q in 0.01f64..100.0, r in 0.01f64..100.0) {
         let (a, b) = random_system(n, m, &seed);
-        // Skip the measure-zero uncontrollable draws by checking the controllability matrix's rank.
-        let mut ctrb = DMatrix::zeros(n, n * m);
-        let mut ak = DMatrix::identity(n, n);
-        for k in 0..n {
-            ctrb.view_mut((0, k * m), (n, m)).copy_from(&(&ak * &b));
-            ak = &a * ak;
-        }
-        prop_assume!(ctrb.clone().svd(false, false).rank(1e-8 * ctrb.norm()) == n);
+        prop_assume!(controllability_ratio(&a, &b) > 1e-2);
         let s = solve_care(&a, &b, &(DMatrix::identity(n, n) * q), &(DMatrix::identity(m, m) * r)).unwrap();
-        prop_assert!(s.residual < 1e-9, "residual {}", s.residual);
+        prop_assert!(s.residual < 1e-8, "residual {}", s.residual);
         prop_assert!(s.closed_loop.iter().all(|(re, _)| *re < 0.0));
         prop_assert!((&s.x - s.x.transpose()).norm() < 1e-9 * s.x.norm().max(1.0));
+    }
+
+    /// Any draw, however badly conditioned: either a checked solution (residual below the solver's 1e-8,
+    /// stabilising) or a typed refusal, never an unchecked gain.
+    #[test]
+    fn any_system_is_solved_or_refused(n in 1usize..6, m in 1usize..3, seed in proptest::collection::vec(-3.0f64..3.0, 40), q in 0.01f64..100.0, r in 0.01f64..100.0) {
+        let (a, b) = random_system(n, m, &seed);
+        match solve_care(&a, &b, &(DMatrix::identity(n, n) * q), &(DMatrix::identity(m, m) * r)) {
+            Ok(s) => {
+                prop_assert!(s.residual < 1e-8, "residual {}", s.residual);
+                prop_assert!(s.closed_loop.iter().all(|(re, _)| *re < 0.0));
+            }
+            Err(e) => prop_assert!(matches!(e, Error::NoStabilizingSolution { .. }), "{e:?}"),
+        }
     }
 }

@@ -69,12 +69,12 @@ fn the_monodromy_eigenvalues_are_the_floquet_multipliers_of_the_independent_orbi
     let h = hover(&p, 100).unwrap();
     // The tests' independent periodic_orbit has its own shooting and its own monodromy (forward steps per column).
     let o = periodic_orbit(&p, &h.controls, &h.map.start, 100).unwrap();
-    let ours = h.map.exponents();
+    let ours = h.map.exponents().unwrap();
     for (a, b) in ours.iter().zip(o.exponents.iter()) {
         assert!((a.re - b.re).abs() < 1e-5 && (a.im - b.im).abs() < 1e-5, "{a:?} vs {b:?}");
     }
     // exp(λT) of the exponents is the multiplier.
-    for (re, im) in h.map.multipliers() {
+    for (re, im) in h.map.multipliers().unwrap() {
         let z = nalgebra::Complex::new(re, im);
         let lam = z.ln() / h.map.period;
         assert!(ours.iter().any(|p| (p.re - lam.re).abs() < 1e-9 && (p.im.abs() - lam.im.abs()).abs() < 1e-9));

@@ -10,12 +10,17 @@ fn model_1_orbit_stays_at_hover_and_its_floquet_exponents_match_the_averaged_pol
     let (avg, t, ss) = hover(Model::M1);
     let guess = avg.periodic_start(&t.state, &t.controls).unwrap();
     let orbit = periodic_orbit(avg.plant(), &t.controls, &guess, 200).unwrap();
-    eprintln!("M1 orbit beat mean {:?}\nexponents {:?}\naveraged {:?}", orbit.beat_mean, orbit.exponents, ss.poles());
+    eprintln!(
+        "M1 orbit beat mean {:?}\nexponents {:?}\naveraged {:?}",
+        orbit.beat_mean,
+        orbit.exponents,
+        ss.poles().unwrap()
+    );
     assert!(orbit.residual < 1e-11);
     // Its beat mean sits at the averaged equilibrium to O(1/ω): hover, not a climb or a sink.
     assert!(orbit.beat_mean[0].abs() < 0.05 && orbit.beat_mean[1].abs() < 0.05, "{:?}", orbit.beat_mean);
     // Unstable through an oscillatory pair, like the averaged model, with exponents within 20 % in ω_n.
-    let avg_poles = ss.poles();
+    let avg_poles = ss.poles().unwrap();
     for (f, a) in orbit.exponents.iter().zip(avg_poles.iter()) {
         assert!(rel(f.wn, a.wn) < 0.2, "{f:?} vs {a:?}");
         assert_eq!(f.re > 0.0, a.re > 0.0);

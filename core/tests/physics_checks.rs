@@ -43,7 +43,7 @@ fn stability_derivative_signs() {
         assert!(a[0][0] < 0.0, "{model:?}: X_u = {} must be < 0 (climbing reduces lift)", a[0][0]);
         assert!(b[0][1] > 0.0, "{model:?}: X_alpha_m = {} must be > 0", b[0][1]);
         assert!(a[1][1] < 0.0, "{model:?}: Z_w = {} must be < 0", a[1][1]);
-        let poles = ss.poles();
+        let poles = ss.poles().unwrap();
         let unstable: Vec<_> = poles.iter().filter(|p| p.re > 0.0).collect();
         assert_eq!(unstable.len(), 2, "{model:?}: {poles:?}");
         assert!(unstable.iter().all(|p| p.im.abs() > 1.0), "unstable pair must be oscillatory: {poles:?}");

@@ -56,7 +56,7 @@ pub fn exact_trim_cmd(m: &ModelArgs, speed: f64, steps_per_beat: usize, json: bo
         controls: controls_out(&h.controls),
         orbit_start: h.map.start,
         q_ripple: h.q_ripple,
-        floquet_exponents: h.map.exponents(),
+        floquet_exponents: h.map.exponents()?,
         residual: h.residual,
         iterations: h.iterations,
         averaged_controls: controls_out(&t.controls),
@@ -124,7 +124,7 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
         "orbit_q_ripple": orbit.q_ripple,
         "floquet_multipliers": orbit.multipliers,
         "floquet_exponents": orbit.exponents,
-        "averaged_poles": ss.poles(),
+        "averaged_poles": ss.poles()?,
         "residual": orbit.residual,
         "exact_hover": {
             "controls_deg": h.controls.map(f64::to_degrees),
@@ -132,8 +132,8 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
             "beat_mean": h.map.mean,
             "q_ripple": h.q_ripple,
             "beat_map": &h.map,
-            "floquet_multipliers": h.map.multipliers(),
-            "floquet_exponents": h.map.exponents(),
+            "floquet_multipliers": h.map.multipliers()?,
+            "floquet_exponents": h.map.exponents()?,
         },
         "lift_peak": {"alpha_m_deg": c.lift_peak.alpha_m.to_degrees(), "climb_speed": c.lift_peak.climb_speed},
         "beat_servo": {"k": c.beat.k, "multipliers": c.beat.multipliers, "riccati_residual": c.beat.riccati_residual},
@@ -157,7 +157,7 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
         c.lift_peak.climb_speed
     );
     s += "Floquet exponent at the averaged trim   at the exact hover      averaged pole\n";
-    for ((f, e), a) in orbit.exponents.iter().zip(h.map.exponents().iter()).zip(ss.poles().iter()) {
+    for ((f, e), a) in orbit.exponents.iter().zip(h.map.exponents()?.iter()).zip(ss.poles()?.iter()) {
         s += &format!(
             "{:>9.3} {:+9.3}j            {:>9.3} {:+9.3}j    {:>9.3} {:+9.3}j\n",
             f.re, f.im, e.re, e.im, a.re, a.im

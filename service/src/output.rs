@@ -126,8 +126,14 @@ pub struct StrokeJacobianOut {
 
 impl LinearOut {
     /// From a core state-space model.
-    pub fn new(model: Model, order: u32, ss: &StateSpace, svd: Option<DcSvd>, jac: [[f64; 6]; 3]) -> Self {
-        LinearOut {
+    pub fn new(
+        model: Model,
+        order: u32,
+        ss: &StateSpace,
+        svd: Option<DcSvd>,
+        jac: [[f64; 6]; 3],
+    ) -> hawkmoth::Result<Self> {
+        Ok(LinearOut {
             model: model.name(),
             order,
             states: ss.states,
@@ -138,7 +144,7 @@ impl LinearOut {
             b: ss.b,
             c: ss.c,
             d: ss.d,
-            poles: ss.poles(),
+            poles: ss.poles()?,
             operating_point: TrimOut::new(model, order, &ss.operating_point),
             dc_svd: svd,
             stroke_jacobian: StrokeJacobianOut {
@@ -147,7 +153,7 @@ impl LinearOut {
                 units: "N or N m per rad (omega: per rad/s)",
                 values: jac,
             },
-        }
+        })
     }
 
     /// Human-readable form.

@@ -305,15 +305,15 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.line("");
     d.line("### Model 1, first-order averaging (Tables 3.1 and 4.2)");
     d.line("");
-    pole_rows(&mut d, &TABLE_4_2, &m1.ss.poles(), &|_| WHY_STABILITY);
+    pole_rows(&mut d, &TABLE_4_2, &m1.ss.poles()?, &|_| WHY_STABILITY);
     d.line("With α̇ dropped:");
     d.line("");
-    pole_rows(&mut d, &TABLE_4_2, &m1_nop.ss.poles(), &|_| WHY_STABILITY);
+    pole_rows(&mut d, &TABLE_4_2, &m1_nop.ss.poles()?, &|_| WHY_STABILITY);
     d.line("### Model 1, second-order averaging (Table 3.2)");
     d.line("");
-    pole_rows(&mut d, &TABLE_3_2, &m1_2.ss.poles(), &|_| "as for first order; our second-order shift is smaller");
-    let p1 = m1.ss.poles();
-    let p2 = m1_2.ss.poles();
+    pole_rows(&mut d, &TABLE_3_2, &m1_2.ss.poles()?, &|_| "as for first order; our second-order shift is smaller");
+    let p1 = m1.ss.poles()?;
+    let p2 = m1_2.ss.poles()?;
     d.line("Shift from first to second order, thesis vs ours (ω_n of each pole):");
     d.line("");
     d.header(&["pole", "thesis shift", "our shift"]);
@@ -324,10 +324,10 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.line("");
     d.line("### Model 2 (Table 4.4)");
     d.line("");
-    pole_rows(&mut d, &TABLE_4_4, &m2.ss.poles(), &|_| WHY_STABILITY);
+    pole_rows(&mut d, &TABLE_4_4, &m2.ss.poles()?, &|_| WHY_STABILITY);
     d.line("With α̇ dropped:");
     d.line("");
-    pole_rows(&mut d, &TABLE_4_4, &m2_nop.ss.poles(), &|_| WHY_STABILITY);
+    pole_rows(&mut d, &TABLE_4_4, &m2_nop.ss.poles()?, &|_| WHY_STABILITY);
 
     // Stroke Jacobian.
     d.line("## Control derivatives with respect to the six stroke parameters, eq. 4.7");
@@ -404,7 +404,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     let mut p12 = base;
     p12.set("hinge_offset", 0.012)?;
     let c12 = case(p12, Model::M1, Order::First)?;
-    pole_rows(&mut d, &TABLE_4_5, &c12.ss.poles(), &|_| WHY_STABILITY);
+    pole_rows(&mut d, &TABLE_4_5, &c12.ss.poles()?, &|_| WHY_STABILITY);
     d.line(
         "Table 4.6: the thesis's \"input ω_c\" is the largest input crossover at which its controller still stabilises",
     );
@@ -504,7 +504,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
         let guess = c.avg.periodic_start(&c.trim.state, &c.trim.controls)?;
         let orbit = hawkmoth::floquet::periodic_orbit(c.avg.plant(), &c.trim.controls, &guess, 200)?;
         let pc = hawkmoth::beatmap::hover_from(c.avg.plant(), &c.avg, &c.trim, 200)?.controls;
-        let poles = c.ss.poles();
+        let poles = c.ss.poles()?;
         let worst = orbit
             .exponents
             .iter()
@@ -552,7 +552,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
         ("α̇ and q dropped", Some(&m1_none)),
     ] {
         let (a, b, pair) = match c {
-            Some(c) => (c.ss.a, c.ss.b, unstable_of(&c.ss.poles())),
+            Some(c) => (c.ss.a, c.ss.b, unstable_of(&c.ss.poles()?)),
             None => (EQ_4_8_A, EQ_4_8_B, "4.73 ± 9.81j".to_string()),
         };
         d.row(&[
@@ -717,12 +717,12 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     closed_loop_pole_rows(d, &TABLE_5_2, &c1.closed_loop_poles, "different weights on a plant with more pitch damping");
     d.line("### Table 5.3: the same gains on Model 2's linear plant");
     d.line("");
-    let c12 = c1.transplant(&f2.linear);
+    let c12 = c1.transplant(&f2.linear)?;
     closed_loop_pole_rows(d, &TABLE_5_3, &c12.closed_loop_poles, "as Table 5.2");
     d.line("## Table 5.4: designed on Model 2, flown on Model 1");
     d.line("");
     let c2 = best_for_crossover(&f2.linear, &w0, 28.4, 0.5)?;
-    let c21 = c2.transplant(&f1.linear);
+    let c21 = c2.transplant(&f1.linear)?;
     d.header(&["model", "thesis min ζ", "our min ζ", "thesis T_s", "our T_s", "thesis L_u ω_c", "our L_u ω_c"]);
     d.row(&[
         "II (designed)".into(),

@@ -100,7 +100,7 @@ pub fn section(
         let h = hover_from(p, &avg, &t, n)?;
         let peak = lift_peak(p, &h)?;
         let e = envelope(p, &h)?;
-        let ex: Vec<String> = h.map.exponents().iter().map(|z| format!("{:.2}{:+.2}j", z.re, z.im)).collect();
+        let ex: Vec<String> = h.map.exponents()?.iter().map(|z| format!("{:.2}{:+.2}j", z.re, z.im)).collect();
         d.row(&[
             name.into(),
             thesis.into(),

@@ -109,24 +109,31 @@ pub fn solve_care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
     let mut rhs = DMatrix::<f64>::zeros(2 * n, n);
     rhs.view_mut((0, 0), (n, n)).copy_from(&(-(w.view((0, 0), (n, n)) + &eye)));
     rhs.view_mut((n, 0), (n, n)).copy_from(&(-w.view((n, 0), (n, n))));
-    let svd = lhs.svd(true, true);
-    let mut x = svd.solve(&rhs, 1e-14).map_err(|_| Error::Numerical("least-squares solve for X failed"))?;
+    // Householder QR rather than nalgebra's SVD: on ill-conditioned stacks (cond ~ 1e6) the SVD solve lost
+    // three digits of X here, enough to leave A − BK unstable, where QR keeps the accuracy of LAPACK's lstsq.
+    let qr = lhs.qr();
+    let mut x =
+        qr.r().solve_upper_triangular(&(qr.q().transpose() * &rhs)).ok_or_else(|| Error::NoStabilizingSolution {
+            reason:
+                "the stable invariant subspace is not a graph [I; X]: (A, B) not stabilisable or (Q, A) not detectable"
+                    .into(),
+        })?;
     x = (&x + x.transpose()) * 0.5;
-    // Newton–Kleinman polish from the (stabilising) sign-function solution.
+    // Newton–Kleinman polish from the (stabilising) sign-function solution, in defect-correction form: each
+    // step solves `FᵀΔ + ΔF = −Res(X)` with `F = A − GX` for a small correction, which keeps the accuracy
+    // that forming `Q + KᵀRK` afresh loses when ‖X‖ is large. The best iterate is kept.
     let mut res = residual(a, &g, q, &x);
-    for _ in 0..6 {
+    for _ in 0..8 {
         if res < 1e-14 {
             break;
         }
-        let k = &r_inv * b.transpose() * &x;
-        let f = a - b * &k;
-        let m = q + k.transpose() * r * &k;
-        let next = match lyapunov(&f, &m) {
-            Ok(v) => v,
-            Err(_) => break,
-        };
+        let f = a - &g * &x;
+        let defect = a.transpose() * &x + &x * a - &x * &g * &x + q;
+        let Ok(delta) = lyapunov(&f, &defect) else { break };
+        let next = &x + delta;
+        let next = (&next + next.transpose()) * 0.5;
         let nres = residual(a, &g, q, &next);
-        if nres >= res {
+        if nres.is_nan() || nres >= res {
             break;
         }
         x = next;
@@ -134,7 +141,7 @@ pub fn solve_care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
     }
     let k = &r_inv * b.transpose() * &x;
     let acl = a - b * &k;
-    let eig: Vec<(f64, f64)> = acl.complex_eigenvalues().iter().map(|z| (z.re, z.im)).collect();
+    let eig = crate::linearize::eigenvalues(&acl)?;
     if let Some(&(re, im)) = eig.iter().find(|(re, _)| *re >= 0.0) {
         return Err(Error::NoStabilizingSolution {
             reason: format!(

@@ -123,12 +123,19 @@ pub fn design_servo(ss: &StateSpace, w: &Weights) -> Result<ServoDesign> {
 impl ServoDesign {
     /// The same gains on another plant (e.g. Model 1's controller on Model 2, Table 5.3): the augmented
     /// matrices and closed-loop poles are recomputed, the weights and Riccati residual kept.
-    pub fn transplant(&self, ss: &StateSpace) -> ServoDesign {
+    pub fn transplant(&self, ss: &StateSpace) -> Result<ServoDesign> {
         let (a, b) = augment(ss);
         let k = DMatrix::from_fn(3, 7, |i, j| self.k[i][j]);
-        let mut poles: Vec<Pole> = (&a - &b * k).complex_eigenvalues().iter().map(|z| Pole::new(z.re, z.im)).collect();
+        let mut poles: Vec<Pole> =
+            crate::linearize::eigenvalues(&(&a - &b * k))?.into_iter().map(|(re, im)| Pole::new(re, im)).collect();
         crate::linearize::sort_poles(&mut poles);
-        ServoDesign { plant: ss.clone(), a_aug: rows(&a), b_aug: rows(&b), closed_loop_poles: poles, ..self.clone() }
+        Ok(ServoDesign {
+            plant: ss.clone(),
+            a_aug: rows(&a),
+            b_aug: rows(&b),
+            closed_loop_poles: poles,
+            ..self.clone()
+        })
     }
 
     /// Smallest damping ratio of the closed-loop poles.

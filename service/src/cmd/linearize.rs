@@ -29,7 +29,7 @@ pub fn run(Args { model, order, speed, free_pitch, json }: Args) -> Result<()> {
     let ss = linearize(&avg, &t);
     let svd = dc_svd(&ss).ok();
     let jac = stroke_jacobian(&Averaged::first(avg.plant().clone()), &t)?;
-    let out = output::LinearOut::new(avg.plant().model(), order, &ss, svd, jac);
+    let out = output::LinearOut::new(avg.plant().model(), order, &ss, svd, jac)?;
     if json {
         print_json(&out)
     } else {

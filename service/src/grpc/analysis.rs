@@ -55,7 +55,7 @@ impl AnalysisService for Analysis {
                 trim: Some(trim_out(&hover_trim(&h))),
                 orbit_start: Some(state_out(&h.map.start)),
                 q_ripple: h.q_ripple,
-                floquet_exponents: poles_out(&h.map.exponents()),
+                floquet_exponents: poles_out(&h.map.exponents().map_err(super::convert::status)?),
             }));
         }
         let t = blocking(move || {
@@ -74,8 +74,12 @@ impl AnalysisService for Analysis {
         let (m, p, n) = (model(r.model)?, params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
         let h = blocking(move || hover(&Plant::new(p, m)?, n)).await?;
         let map = &h.map;
-        let multipliers: Vec<hawkmoth::linearize::Pole> =
-            map.multipliers().iter().map(|&(re, im)| hawkmoth::linearize::Pole::new(re, im)).collect();
+        let multipliers: Vec<hawkmoth::linearize::Pole> = map
+            .multipliers()
+            .map_err(super::convert::status)?
+            .iter()
+            .map(|&(re, im)| hawkmoth::linearize::Pole::new(re, im))
+            .collect();
         Ok(Response::new(pb::LinearizeBeatMapResponse {
             trim: Some(trim_out(&hover_trim(&h))),
             orbit_start: Some(state_out(&map.start)),
@@ -85,7 +89,7 @@ impl AnalysisService for Analysis {
             c_mean: Some(matrix_of(&map.c_mean)),
             d_mean: Some(matrix_of(&map.d_mean)),
             floquet_multipliers: poles_out(&multipliers),
-            floquet_exponents: poles_out(&map.exponents()),
+            floquet_exponents: poles_out(&map.exponents().map_err(super::convert::status)?),
         }))
     }
 
@@ -109,7 +113,7 @@ impl AnalysisService for Analysis {
             input_names: names(&ss.inputs),
             output_names: names(&ss.outputs),
             operating_point: Some(trim_out(&ss.operating_point)),
-            poles: poles_out(&ss.poles()),
+            poles: poles_out(&ss.poles().map_err(super::convert::status)?),
         }))
     }
 }
