@@ -64,11 +64,34 @@ impl WingAero {
     /// Loads of both wings at body velocity `(u, w)`, pitch rate `q`, for the given frames and rates.
     #[inline]
     pub fn loads(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> Loads {
-        let (ux, uz) = self.chord_plane_velocity(u, w, q, f, a);
+        let Some((force, _)) = self.right_wing_force(u, w, q, f, a) else { return Loads::default() };
         let p = self.hinge + f.exw * self.cp_chord + f.ey1 * self.cp_span;
+        // Both wings: twice the right wing's longitudinal loads; M = (R_h + R_ac) × F (eq. 2.40).
+        Loads { fx: 2.0 * force.x, fz: 2.0 * force.z, my: 2.0 * (p.z * force.x - p.x * force.z) }
+    }
+
+    /// The aerodynamic moment of the right wing about its flapping axis `z_sp` through the hinge (N m),
+    /// `z_sp · (R_ac × F)`: the hinge moment of eq. 2.47 that a flapping drive works against (Model 3).
+    #[inline]
+    pub fn flap_hinge_moment(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> f64 {
+        self.right_wing_force(u, w, q, f, a).map_or(0.0, |(force, arm)| f.ez.dot(&arm.cross(&force)))
+    }
+
+    /// The right wing's force (body axes) and its point of application relative to the hinge, `R_ac`;
+    /// `None` in still air.
+    #[inline]
+    fn right_wing_force(
+        &self,
+        u: f64,
+        w: f64,
+        q: f64,
+        f: &WingFrame,
+        a: &WingAngles,
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let (ux, uz) = self.chord_plane_velocity(u, w, q, f, a);
         let speed = ux.hypot(uz);
         if speed == 0.0 {
-            return Loads::default();
+            return None;
         }
         // Chord direction in the (x', z') plane.
         let (cx, cz) = (f.cos_alpha, -f.sin_alpha);
@@ -79,9 +102,7 @@ impl WingAero {
         let k = self.half_rho_area * speed;
         let fx1 = k * (-cl * uz - cd * ux);
         let fz1 = k * (cl * ux - cd * uz);
-        let force = f.ex1 * fx1 + f.ez * fz1;
-        // Both wings: twice the right wing's longitudinal loads; M = (R_h + R_ac) × F (eq. 2.40).
-        Loads { fx: 2.0 * force.x, fz: 2.0 * force.z, my: 2.0 * (p.z * force.x - p.x * force.z) }
+        Some((f.ex1 * fx1 + f.ez * fz1, f.exw * self.cp_chord + f.ey1 * self.cp_span))
     }
 
     /// Velocity of the centre of pressure relative to still air in the chord plane, `(U_x', U_z')`:

@@ -67,7 +67,7 @@ pub struct Plant {
     model: Model,
     sin_beta: f64,
     cos_beta: f64,
-    wing: WingAero,
+    pub(crate) wing: WingAero,
     body: Option<BodyAero>,
     aero_on: bool,
     /// Wing inertia about its C.G. in wing axes `(x_w, y_w, z_w)`.
@@ -76,13 +76,13 @@ pub struct Plant {
 
 /// Inertial and gravitational quantities of the right wing at one instant, shared by the equations of
 /// motion and the momentum check.
-struct WingMotion {
+pub(crate) struct WingMotion {
     /// Wing C.G. relative to the body C.G. (body axes).
-    r: Vector3<f64>,
+    pub(crate) r: Vector3<f64>,
     /// Velocity of the wing C.G. relative to the body frame.
-    r_dot_rel: Vector3<f64>,
+    pub(crate) r_dot_rel: Vector3<f64>,
     /// Absolute angular velocity of the wing.
-    omega: Vector3<f64>,
+    pub(crate) omega: Vector3<f64>,
 }
 
 impl Plant {
@@ -126,6 +126,11 @@ impl Plant {
         self
     }
 
+    /// Whether aerodynamic loads are on ([`Plant::without_aero`] turns them off).
+    pub(crate) fn aero_on(&self) -> bool {
+        self.aero_on
+    }
+
     /// The parameters this plant was built from.
     pub fn params(&self) -> &Params {
         &self.params
@@ -161,7 +166,7 @@ impl Plant {
     }
 
     #[inline]
-    fn loads_at(&self, x: &State, a: &WingAngles, f: &WingFrame) -> Loads {
+    pub(crate) fn loads_at(&self, x: &State, a: &WingAngles, f: &WingFrame) -> Loads {
         if !self.aero_on {
             return Loads::default();
         }
@@ -206,7 +211,7 @@ impl Plant {
     }
 
     #[inline]
-    fn wing_motion(&self, q: f64, a: &WingAngles, f: &WingFrame) -> WingMotion {
+    pub(crate) fn wing_motion(&self, q: f64, a: &WingAngles, f: &WingFrame) -> WingMotion {
         let r_rel = f.ey1 * (0.5 * self.params.vehicle.wing_span);
         let r = self.wing.hinge + r_rel;
         // The C.G. sits on the pitch axis, so only flapping moves it relative to the body.
@@ -217,7 +222,7 @@ impl Plant {
 
     /// Wing inertia tensor (about its C.G., in body axes) applied to `v`.
     #[inline]
-    fn wing_inertia_times(&self, f: &WingFrame, v: &Vector3<f64>) -> Vector3<f64> {
+    pub(crate) fn wing_inertia_times(&self, f: &WingFrame, v: &Vector3<f64>) -> Vector3<f64> {
         let i = &self.wing_inertia;
         f.exw * (i.x * f.exw.dot(v)) + f.ey1 * (i.y * f.ey1.dot(v)) + f.ezw * (i.z * f.ezw.dot(v))
     }
@@ -234,7 +239,7 @@ impl Plant {
     }
 
     #[inline]
-    fn mass_terms(&self, f: &WingFrame) -> (f64, f64, f64) {
+    pub(crate) fn mass_terms(&self, f: &WingFrame) -> (f64, f64, f64) {
         let v = &self.params.vehicle;
         let mw = v.wing_mass;
         let r = self.wing.hinge + f.ey1 * (0.5 * v.wing_span);
@@ -250,7 +255,7 @@ impl Plant {
 
     /// Model 2 as `M(t) [u̇, ẇ, q̇] = F(x, t)` (eq. 2.29): returns `(m13, m23, m33)` and `F`, the
     /// generalised forces with every term not proportional to an acceleration.
-    fn model2_terms(&self, x: &State, a: &WingAngles, f: &WingFrame, l: &Loads) -> ([f64; 3], [f64; 3]) {
+    pub(crate) fn model2_terms(&self, x: &State, a: &WingAngles, f: &WingFrame, l: &Loads) -> ([f64; 3], [f64; 3]) {
         let v = &self.params.vehicle;
         let [u, w, theta, q] = *x;
         let (st, ct) = theta.sin_cos();
@@ -298,9 +303,14 @@ impl Plant {
     /// Linear momentum in inertial axes `(x_e, z_e)` and angular momentum about the system's centre of
     /// mass (`y` component), of body plus both wings. Conserved when aerodynamics and gravity are off.
     pub fn momentum(&self, t: f64, x: &State, c: &Controls) -> ([f64; 2], f64) {
+        self.momentum_at(x, &wing_angles(&self.stroke(c), t))
+    }
+
+    /// [`Plant::momentum`] for given wing angles (Model 3 takes `φ`, `φ̇` from its state).
+    pub(crate) fn momentum_at(&self, x: &State, a: &WingAngles) -> ([f64; 2], f64) {
         let v = &self.params.vehicle;
         let [u, w, theta, q] = *x;
-        let a = wing_angles(&self.stroke(c), t);
+        let a = *a;
         let f = self.frame(&a);
         let wm = self.wing_motion(q, &a, &f);
         let mw = match self.model {

@@ -32,6 +32,7 @@ pub mod floquet;
 pub mod frames;
 pub mod kinematics;
 pub mod linearize;
+pub mod model3;
 pub mod params;
 pub mod robustness;
 pub mod scenario;
