@@ -89,6 +89,23 @@ fn benches(c: &mut Criterion) {
     c.bench_function("hover/closed_loop_floquet_m2_beat_map", |b| {
         b.iter(|| hawkmoth::flight::closed_loop_floquet(&m2, black_box(&hc)).unwrap())
     });
+    // Model 3: the flap driven through a resonant actuator, its inner loop, the outer beat-map servo.
+    let p = hawkmoth::params::Params::default();
+    let act = hawkmoth::model3::Actuator::resonant(&p, 1.0, 5.0).unwrap();
+    let m3 = hawkmoth::model3::Plant3::new(p, act).unwrap();
+    let lp = hawkmoth::model3::inner::FlapLoop::design(&m3, 2.0 * p.stroke.omega()).unwrap();
+    let x6 = [0.0, 0.0, 1.5, 0.0, 0.1, -100.0];
+    c.bench_function("rhs/m3", |b| {
+        b.iter(|| m3.rhs(black_box(0.0123), black_box(&x6), black_box(1e-4), black_box(&u)))
+    });
+    let h3 = hawkmoth::model3::drive::hover3(&m3, &lp, 100).unwrap();
+    let one_second = hawkmoth::scenario::Scenario::step([0.0, 0.3, 0.0], 1.0);
+    c.bench_function("model3/fly_hierarchical_1s_100_steps_per_beat", |b| {
+        b.iter(|| hawkmoth::model3::drive::fly3(&m3, &lp, &hc, &h3.start, black_box(&one_second)).unwrap())
+    });
+    c.bench_function("model3/hover_orbit", |b| {
+        b.iter(|| hawkmoth::model3::drive::hover3(black_box(&m3), &lp, 100).unwrap())
+    });
 }
 
 criterion_group! {

@@ -162,3 +162,30 @@ fn a_stiffer_inner_loop_converges_to_model_2() {
         assert!(w[1] < 0.5 * w[0], "{errs:?}");
     }
 }
+
+#[test]
+fn the_hierarchical_controller_holds_hover_and_follows_steps() {
+    use hawkmoth::control::Weights;
+    use hawkmoth::flight::{design_hover, Feedback};
+    use hawkmoth::model3::drive::fly3;
+    use hawkmoth::scenario::Scenario;
+    let p = Params::default();
+    let m2 = Plant::new(p, Model::M2).unwrap();
+    // The outer loop is designed on Model 2: Model 3 with a perfect inner loop.
+    let outer = design_hover(&m2, &Weights::default(), Feedback::BeatMap, 100).unwrap();
+    let m3 = Plant3::new(p, resonant(&p)).unwrap();
+    let lp = FlapLoop::design(&m3, 2.0 * p.stroke.omega()).unwrap();
+    let h = hover3(&m3, &lp, 100).unwrap();
+    let period = m3.period();
+    for r in [[0.0, 0.0, 0.0], [0.0, 0.3, 0.0], [0.0, -0.3, 0.0], [-0.3, 0.0, 0.0], [0.05, 0.0, 0.0]] {
+        let (run, torque) = fly3(&m3, &lp, &outer, &h.start, &Scenario::step(r, 5.0)).unwrap();
+        assert!(run.diverged.is_none(), "{r:?}: {:?}", run.diverged);
+        let m = run.final_beat_mean(period, 3).unwrap();
+        let peak = torque.iter().map(|t| t.abs()).fold(0.0, f64::max);
+        eprintln!("command {r:?}: beat mean after 5 s [u, w, θ, q] = {m:.4?}, peak torque {peak:.2e} N m");
+        for i in 0..2 {
+            let tol = if r[i] != 0.0 { 0.1 * r[i].abs() } else { 0.003 };
+            assert!((m[i] - r[i]).abs() <= tol, "{r:?}: {m:?}");
+        }
+    }
+}
