@@ -127,6 +127,9 @@ enum Command {
     Serve(crate::cmd::serve::Args),
     /// Ask a running server for its health (exit 0 if SERVING): for container HEALTHCHECKs.
     Health(crate::cmd::health::Args),
+    /// Model 3 (section 2.2.4, Fig. 5.32): the flap driven by a resonant drive; its hover power, hover
+    /// orbit with the inner flap loop, and a closed-loop run of the hierarchical controller.
+    Model3(crate::cmd::model3::Args),
     /// List every parameter with its unit, default and description.
     Params(crate::cmd::params::Args),
     /// Regenerate docs/reproduction.md: the thesis's tables beside our numbers.
@@ -137,6 +140,7 @@ enum Command {
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Trim(a) => crate::cmd::trim::run(a),
+        Command::Model3(a) => crate::cmd::model3::run(a),
         Command::Linearize(a) => crate::cmd::linearize::run(a),
         Command::Simulate(a) => crate::cmd::simulate::run(a),
         Command::Sweep(a) => crate::cmd::sweep::run(a),

@@ -232,7 +232,7 @@ pub struct ScenarioArgs<'a> {
     pub plot: Option<&'a Path>,
 }
 
-fn parse_commands(items: &[String]) -> Result<[f64; 3]> {
+pub(crate) fn parse_commands(items: &[String]) -> Result<[f64; 3]> {
     let mut r = [0.0; 3];
     for item in items {
         let (name, v) = hawkmoth::params::parse_assignment("command", item)?;

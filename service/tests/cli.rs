@@ -26,6 +26,7 @@ fn every_subcommand_has_help() {
         "sweep",
         "params",
         "reproduce",
+        "model3",
         "lqr",
         "scenario",
         "study",
@@ -180,4 +181,34 @@ fn committed_reproduction_report_is_current() {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/reproduction.md");
     let out = hawkmoth(&["reproduce", "--check", "--output", path]);
     assert!(out.status.success(), "{}", stderr(&out));
+}
+
+#[test]
+fn model3_reports_its_drive_hover_and_closed_loop() {
+    let dir = std::env::temp_dir().join(format!("hawkmoth-m3-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("m3.csv");
+    let v = json(&["model3", "--command", "u=-0.3", "--duration", "5", "--json", "--csv", csv.to_str().unwrap()]);
+    // The spring cuts the drive's positive power; the net power (what the air takes) is the same.
+    let d = &v["hover_drive"];
+    assert!(d["spring_saves"].as_f64().unwrap() > 0.0);
+    let net = |k: &str| d[k]["mean_power"].as_f64().unwrap();
+    assert!((net("with_spring") - net("without_spring")).abs() < 1e-9);
+    assert!(v["tracking"]["amplitude_error"].as_f64().unwrap().abs() < 0.02);
+    assert!(v["tracking"]["phase_error_deg"].as_f64().unwrap().abs() < 5.0);
+    let m = v["closed_loop"]["final_beat_mean"].as_array().unwrap();
+    assert!((m[0].as_f64().unwrap() + 0.3).abs() < 0.03, "{m:?}");
+    assert!(v["closed_loop"]["diverged"].is_null());
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(text.lines().next(), Some("t,u,w,theta,q,d_phi_0,d_alpha_m,d_alpha_0,torque"));
+    assert!(text.lines().count() > 100);
+    std::fs::remove_dir_all(&dir).ok();
+    // Bad drive settings are refused with the name of the option.
+    for (arg, name) in [("--quality=0", "quality"), ("--rotor-ratio=-1", "rotor_ratio")] {
+        let out = hawkmoth(&["model3", arg]);
+        assert_eq!(out.status.code(), Some(2), "{arg}");
+        assert!(stderr(&out).contains(name), "{}", stderr(&out));
+    }
+    let out = hawkmoth(&["model3", "--inner-bandwidth", "0"]);
+    assert_eq!(out.status.code(), Some(2));
 }

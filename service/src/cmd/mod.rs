@@ -4,6 +4,7 @@
 
 pub mod health;
 pub mod linearize;
+pub mod model3;
 pub mod params;
 pub mod reproduce;
 pub mod serve;

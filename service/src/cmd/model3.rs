@@ -1,0 +1,133 @@
+//! `hawkmoth model3`: Model 3 (thesis section 2.2.4, Fig. 5.32): the flap driven by a resonant drive, the
+//! drive's torque and power in hover, Model 3's hover orbit with its inner loop, and a closed-loop run of
+//! the hierarchical controller.
+
+use super::prelude::*;
+use hawkmoth::control::Weights;
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::flight::{design_hover, Feedback};
+use hawkmoth::model3::drive::{fly3, hover3, hover_drive, tracking_error};
+use hawkmoth::model3::inner::FlapLoop;
+use hawkmoth::model3::{Actuator, Plant3};
+use hawkmoth::params::Params;
+use hawkmoth::scenario::Scenario;
+
+/// The options of `hawkmoth model3`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable
+    /// (`hawkmoth params` lists them).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+    /// Rotor inertia of the drive as a multiple of the wing's own flap inertia (J / I_w).
+    #[arg(long, default_value_t = 1.0)]
+    pub rotor_ratio: f64,
+    /// Mechanical quality factor of the drive without air (sets its loss B).
+    #[arg(long, default_value_t = 5.0)]
+    pub quality: f64,
+    /// Bandwidth of the inner flap loop as a multiple of the flapping frequency omega.
+    #[arg(long, default_value_t = 2.0)]
+    pub inner_bandwidth: f64,
+    /// Step command, NAME=VALUE with NAME one of u, w (m/s), theta_deg. Repeatable.
+    #[arg(long = "command", value_name = "NAME=VALUE")]
+    pub commands: Vec<String>,
+    /// Simulated time of the closed-loop run (s).
+    #[arg(long, default_value_t = 5.0)]
+    pub duration: f64,
+    /// RK4 steps per wing beat.
+    #[arg(long, default_value_t = 100)]
+    pub steps_per_beat: usize,
+    /// Write the closed-loop samples (deviations from hover, and the motor torque) to this CSV file.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `hawkmoth model3`.
+pub fn run(a: Args) -> Result<()> {
+    let p = Params::with_overrides(&a.params)?;
+    let refs = crate::control_cmds::parse_commands(&a.commands)?;
+    let act = Actuator::resonant(&p, a.rotor_ratio, a.quality)?;
+    let m3 = Plant3::new(p, act)?;
+    let lp = FlapLoop::design(&m3, a.inner_bandwidth * p.stroke.omega())?;
+    let drive = hover_drive(&p, &act, a.steps_per_beat)?;
+    let hover = hover3(&m3, &lp, a.steps_per_beat)?;
+    let (amp, phase) = tracking_error(&m3, &lp, &hover.controls, &hover.start, a.steps_per_beat)?;
+    // The outer loop is designed on Model 2: Model 3 with a perfect inner loop.
+    let outer = design_hover(&Plant::new(p, Model::M2)?, &Weights::default(), Feedback::BeatMap, a.steps_per_beat)?;
+    let s = Scenario { steps_per_beat: a.steps_per_beat, ..Scenario::step(refs, a.duration) };
+    let (run, torque) = fly3(&m3, &lp, &outer, &hover.start, &s)?;
+    let mean = run.final_beat_mean(m3.period(), 3);
+    if let Some(path) = &a.csv {
+        let path = path.to_string_lossy();
+        let mut f = std::io::BufWriter::new(crate::control_cmds::create(&path)?);
+        writeln!(f, "t,u,w,theta,q,d_phi_0,d_alpha_m,d_alpha_0,torque")?;
+        for (smp, tau) in run.samples.iter().zip(&torque) {
+            let [u, w, th, q] = smp.x;
+            let [c1, c2, c3] = smp.u;
+            writeln!(f, "{},{u},{w},{th},{q},{c1},{c2},{c3},{tau}", smp.t)?;
+        }
+        f.flush()?;
+    }
+    let spectral_radius = hover.multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
+    let out = serde_json::json!({
+        "actuator": act,
+        "inner_loop": lp,
+        "hover_drive": drive,
+        "hover": {
+            "controls_deg": hover.controls.map(f64::to_degrees),
+            "start": hover.start,
+            "floquet_multipliers": hover.multipliers,
+            "spectral_radius": spectral_radius,
+        },
+        "tracking": { "amplitude_error": amp, "phase_error_deg": phase },
+        "closed_loop": {
+            "commands": refs,
+            "duration_s": a.duration,
+            "final_beat_mean": mean,
+            "diverged": run.diverged.as_ref().map(|e| e.to_string()),
+            "peak_torque": torque.iter().map(|t| t.abs()).fold(0.0, f64::max),
+        },
+    });
+    if a.json {
+        return print_json(&out);
+    }
+    let d = &drive;
+    let mut t = format!(
+        "Model 3 drive (per wing): J = {:.3e} kg m2 (wing {:.3e}), B = {:.3e} N m s/rad, K = {:.3e} N m/rad\n",
+        act.inertia, d.wing_flap_inertia, act.damping, act.stiffness
+    );
+    t += &format!(
+        "hover stroke: peak torque {:.3e} N m with the spring, {:.3e} without; power of both drives {:.4} W net, \
+         {:.4} W positive ({:.4} W without the spring: it saves {:.4} W)\n",
+        d.with_spring.peak_torque,
+        d.without_spring.peak_torque,
+        d.with_spring.mean_power,
+        d.with_spring.positive_power,
+        d.without_spring.positive_power,
+        d.spring_saves
+    );
+    t += &format!(
+        "Model 3 hover (inner loop {:.0} rad/s): controls [phi_0, alpha_m, alpha_0] = [{:.3}, {:.3}, {:.3}] deg, \
+         largest Floquet multiplier |mu| = {spectral_radius:.4}\n",
+        lp.bandwidth,
+        hover.controls[0].to_degrees(),
+        hover.controls[1].to_degrees(),
+        hover.controls[2].to_degrees()
+    );
+    t += &format!("flap tracking, first harmonic: amplitude {:+.4} %, phase {phase:+.4} deg\n", 100.0 * amp);
+    match (&run.diverged, mean) {
+        (Some(e), _) => t += &format!("closed loop diverged: {e}"),
+        (None, Some(m)) => {
+            t += &format!(
+                "closed loop, commands [u, w, theta] = {refs:?}: beat mean after {} s [u, w, theta, q] = \
+                 [{:.4}, {:.4}, {:.4}, {:.4}]",
+                a.duration, m[0], m[1], m[2], m[3]
+            )
+        }
+        (None, None) => t += "closed loop: too short for a three-beat mean",
+    }
+    emit(&t)
+}
