@@ -447,7 +447,7 @@ impl Autopilot {
         }
     }
 
-    fn set_core_state(&mut self, s: &[f64]) {
+    pub(crate) fn set_core_state(&mut self, s: &[f64]) {
         match &mut self.law {
             Law::BeatMap(l) => l.z.copy_from_slice(&s[..3]),
             Law::BeatMean(l) => {
@@ -463,7 +463,7 @@ impl Autopilot {
 
     /// Forgets the open interval (used when a beat map starts at an update point with the integrators
     /// already advanced).
-    fn start_interval(&mut self) {
+    pub(crate) fn start_interval(&mut self) {
         self.sum = [0.0; 4];
         self.since = 0;
         self.last = None;
@@ -608,7 +608,7 @@ pub fn fly(plant: &Plant, controller: &HoverController, s: &Scenario) -> Result<
 }
 
 /// A closed-loop beat map on the stacked state.
-type BeatFn<'a> = dyn Fn(&[f64]) -> Result<Vec<f64>> + 'a;
+pub(crate) type BeatFn<'a> = dyn Fn(&[f64]) -> Result<Vec<f64>> + 'a;
 
 /// The closed loop's Floquet multipliers at hover.
 #[derive(Debug, Clone, Serialize)]
@@ -672,10 +672,28 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     let mut v: Vec<f64> = x0.to_vec();
     v.extend_from_slice(&rest);
     let dim = v.len();
-    let jacobian = |v: &[f64]| crate::linearize::central_jacobian(&map, v, |_, x| 1e-6 * (1.0 + x.abs()));
     // The closed-loop periodic orbit: for the sampled kinds the open-loop hover orbit with the controller
     // at rest is one (the commands are then the hover controls); the continuous servo feeds the ripple
-    // back, so its closed-loop orbit is another, found here by Newton on the stacked beat map.
+    // back, so its closed-loop orbit is another, found by Newton on the stacked beat map.
+    let (v, multipliers) = fixed_point_multipliers(&map, v)?;
+    let spectral_radius = multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
+    let exponents = crate::linearize::exponents_of(&multipliers[..multipliers.len().min(8)], period);
+    Ok(ClosedLoopFloquet {
+        feedback: controller.feedback,
+        dimension: dim,
+        multipliers,
+        spectral_radius,
+        exponents,
+        orbit_start: std::array::from_fn(|i| v[i]),
+    })
+}
+
+/// The fixed point of a stacked closed-loop beat map near `v` (Newton, the Jacobian by central differences
+/// refreshed every iteration) and the eigenvalues of the map's Jacobian there, largest modulus first: the
+/// closed-loop Floquet analysis of any plant flown by a sampled or continuous controller.
+pub(crate) fn fixed_point_multipliers(map: &BeatFn, mut v: Vec<f64>) -> Result<(Vec<f64>, Vec<(f64, f64)>)> {
+    let dim = v.len();
+    let jacobian = |v: &[f64]| crate::linearize::central_jacobian(map, v, |_, x| 1e-6 * (1.0 + x.abs()));
     let mut jac = jacobian(&v)?;
     let mut residual = f64::INFINITY;
     for _ in 0..12 {
@@ -697,14 +715,5 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     }
     let mut multipliers = crate::linearize::eigenvalues(&jac)?;
     crate::linearize::sort_multipliers(&mut multipliers);
-    let spectral_radius = multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
-    let exponents = crate::linearize::exponents_of(&multipliers[..multipliers.len().min(8)], period);
-    Ok(ClosedLoopFloquet {
-        feedback: controller.feedback,
-        dimension: dim,
-        multipliers,
-        spectral_radius,
-        exponents,
-        orbit_start: std::array::from_fn(|i| v[i]),
-    })
+    Ok((v, multipliers))
 }

@@ -189,3 +189,33 @@ fn the_hierarchical_controller_holds_hover_and_follows_steps() {
         }
     }
 }
+
+#[test]
+fn the_hierarchical_loop_is_floquet_stable_and_model_3_tends_to_model_2_as_the_loop_stiffens() {
+    use hawkmoth::control::Weights;
+    use hawkmoth::flight::{closed_loop_floquet, design_hover, Feedback};
+    use hawkmoth::model3::drive::closed_loop_floquet3;
+    let p = Params::default();
+    let m2 = Plant::new(p, Model::M2).unwrap();
+    let outer = design_hover(&m2, &Weights::default(), Feedback::BeatMap, 100).unwrap();
+    let m2_open = outer.hover.map.multipliers().unwrap()[0];
+    let m2_closed = closed_loop_floquet(&m2, &outer).unwrap().spectral_radius;
+    let m3 = Plant3::new(p, resonant(&p)).unwrap();
+    let mut gaps = vec![];
+    // At 100 steps per beat RK4 holds the inner loop up to 8 ω (λh = 0.5); 16 ω needs a finer grid.
+    for mult in [2.0, 4.0, 8.0] {
+        let lp = FlapLoop::design(&m3, mult * p.stroke.omega()).unwrap();
+        let h = hover3(&m3, &lp, 100).unwrap();
+        let open = h.multipliers[0];
+        let closed = closed_loop_floquet3(&m3, &lp, &outer, &h).unwrap();
+        eprintln!(
+            "inner loop {mult} ω: open-loop dominant multiplier {:.5}{:+.5}j (Model 2 {:.5}{:+.5}j), closed-loop spectral radius {:.5} (Model 2 {m2_closed:.5}), α_m {:.3}°",
+            open.0, open.1, m2_open.0, m2_open.1, closed.spectral_radius, h.controls[1].to_degrees()
+        );
+        assert!(open.0.hypot(open.1) > 1.0, "the body is open-loop unstable");
+        assert!(closed.spectral_radius < 1.0, "the hierarchical loop is stable");
+        gaps.push((open.0 - m2_open.0).hypot(open.1 - m2_open.1.abs()));
+    }
+    eprintln!("distance of the dominant multiplier from Model 2's: {gaps:?}");
+    assert!(gaps.windows(2).all(|w| w[1] < w[0]), "{gaps:?}");
+}

@@ -175,7 +175,20 @@ pub fn fly3(
 ) -> Result<(ClosedLoopRun, Vec<f64>)> {
     let n = crate::scenario::validate(s, plant.period())?;
     let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
-    let op = controller.operating_point();
+    let (run, torques, _) = run3(plant, lp, &mut ap, &controller.operating_point(), start, s, n);
+    Ok((run, torques))
+}
+
+/// `n` grid steps of the hierarchical loop from `start`; also returns the last state.
+fn run3(
+    plant: &Plant3,
+    lp: &FlapLoop,
+    ap: &mut Autopilot,
+    op: &crate::trim::Trim,
+    start: &State8,
+    s: &Scenario,
+    n: usize,
+) -> (ClosedLoopRun, Vec<f64>, State8) {
     let h = plant.period() / s.steps_per_beat as f64;
     let mut stepper = Stepper::at(h, 0, *start);
     let mut samples = Vec::with_capacity(n / s.decimate + 2);
@@ -221,9 +234,67 @@ pub fn fly3(
             torques.push(lp.torque(t, &x, u[0]));
         }
     }
+    let end = *stepper.state();
+    if diverged.is_none() {
+        // Close the last interval, as the Model 2 runs do, so a whole beat leaves the servo at its next update.
+        ap.close(n as u64, &body(&end));
+    }
     let run =
         ClosedLoopRun { fidelity: Fidelity::Periodic, samples, diverged, saturation: sat, amplitude_saturation: None };
-    Ok((run, torques))
+    (run, torques, end)
+}
+
+/// Floquet multipliers of the hierarchical closed loop in hover: the stacked beat map on Model 3's state
+/// with the inner loop, `[u, w, θ, q, φ, φ̇, ξ₁, ξ₂]`, plus the outer servo's state, at its fixed point (no
+/// command limits). The outer servo must be sampled (beat map or beat mean).
+pub fn closed_loop_floquet3(
+    plant: &Plant3,
+    lp: &FlapLoop,
+    controller: &HoverController,
+    hover: &Hover3,
+) -> Result<ClosedLoopFloquet3> {
+    let n = controller.hover.map.steps_per_beat;
+    let period = plant.period();
+    let wide = crate::scenario::ControlLimits { lower: [-10.0; 3], upper: [10.0; 3] };
+    let flight = Scenario { steps_per_beat: n, decimate: n, limits: wide, ..Scenario::step([0.0; 3], period) };
+    let template = Autopilot::new(controller, &wide, [0.0; 3])?;
+    let op = controller.operating_point();
+    let map = |v: &[f64]| -> Result<Vec<f64>> {
+        let mut ap = template.clone();
+        ap.set_core_state(&v[8..]);
+        ap.start_interval();
+        let x0: State8 = std::array::from_fn(|i| v[i]);
+        let (run, _, end) = run3(plant, lp, &mut ap, &op, &x0, &flight, n);
+        if let Some(e) = run.diverged {
+            return Err(e);
+        }
+        let mut out = end.to_vec();
+        out.extend(ap.core_state());
+        Ok(out)
+    };
+    let mut v = hover.start.to_vec();
+    v.extend(template.core_state());
+    let (v, multipliers) = crate::flight::fixed_point_multipliers(&map, v)?;
+    let spectral_radius = multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
+    Ok(ClosedLoopFloquet3 {
+        dimension: v.len(),
+        multipliers,
+        spectral_radius,
+        orbit_start: std::array::from_fn(|i| v[i]),
+    })
+}
+
+/// The hierarchical closed loop's Floquet multipliers at hover.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClosedLoopFloquet3 {
+    /// Dimension of the stacked beat map.
+    pub dimension: usize,
+    /// Multipliers `(re, im)`, largest modulus first.
+    pub multipliers: Vec<(f64, f64)>,
+    /// Largest modulus: below 1 the closed loop is asymptotically stable.
+    pub spectral_radius: f64,
+    /// Model 3's state (with the inner loop) at mid-downstroke on the closed-loop orbit.
+    pub orbit_start: State8,
 }
 
 /// The stiff-drive limit: the first-harmonic amplitude (relative) and phase (deg) error of `φ` against

@@ -6,7 +6,7 @@ use super::prelude::*;
 use hawkmoth::control::Weights;
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::flight::{design_hover, Feedback};
-use hawkmoth::model3::drive::{fly3, hover3, hover_drive, tracking_error};
+use hawkmoth::model3::drive::{closed_loop_floquet3, fly3, hover3, hover_drive, tracking_error};
 use hawkmoth::model3::inner::FlapLoop;
 use hawkmoth::model3::{Actuator, Plant3};
 use hawkmoth::params::Params;
@@ -59,6 +59,7 @@ pub fn run(a: Args) -> Result<()> {
     let outer = design_hover(&Plant::new(p, Model::M2)?, &Weights::default(), Feedback::BeatMap, a.steps_per_beat)?;
     let s = Scenario { steps_per_beat: a.steps_per_beat, ..Scenario::step(refs, a.duration) };
     let (run, torque) = fly3(&m3, &lp, &outer, &hover.start, &s)?;
+    let closed = closed_loop_floquet3(&m3, &lp, &outer, &hover)?;
     let mean = run.final_beat_mean(m3.period(), 3);
     if let Some(path) = &a.csv {
         let path = path.to_string_lossy();
@@ -82,6 +83,7 @@ pub fn run(a: Args) -> Result<()> {
             "floquet_multipliers": hover.multipliers,
             "spectral_radius": spectral_radius,
         },
+        "closed_loop_floquet": closed,
         "tracking": { "amplitude_error": amp, "phase_error_deg": phase },
         "closed_loop": {
             "commands": refs,
@@ -111,11 +113,12 @@ pub fn run(a: Args) -> Result<()> {
     );
     t += &format!(
         "Model 3 hover (inner loop {:.0} rad/s): controls [phi_0, alpha_m, alpha_0] = [{:.3}, {:.3}, {:.3}] deg, \
-         largest Floquet multiplier |mu| = {spectral_radius:.4}\n",
+         largest Floquet multiplier |mu| = {spectral_radius:.4} (closed loop: {:.4})\n",
         lp.bandwidth,
         hover.controls[0].to_degrees(),
         hover.controls[1].to_degrees(),
-        hover.controls[2].to_degrees()
+        hover.controls[2].to_degrees(),
+        closed.spectral_radius
     );
     t += &format!("flap tracking, first harmonic: amplitude {:+.4} %, phase {phase:+.4} deg\n", 100.0 * amp);
     match (&run.diverged, mean) {
