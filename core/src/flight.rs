@@ -694,7 +694,6 @@ pub(crate) type FixedPoint = (Vec<f64>, Vec<(f64, f64)>);
 /// The fixed point of a stacked closed-loop beat map near `v` (Newton, the Jacobian by central differences
 /// refreshed every iteration) and the eigenvalues of the map's Jacobian there, largest modulus first: the
 /// closed-loop Floquet analysis of any plant flown by a sampled or continuous controller.
-
 pub(crate) fn fixed_point_multipliers(map: &BeatFn, mut v: Vec<f64>) -> Result<FixedPoint> {
     let dim = v.len();
     let jacobian = |v: &[f64]| crate::linearize::central_jacobian(map, v, |_, x| 1e-6 * (1.0 + x.abs()));
