@@ -11,4 +11,5 @@ pub mod output;
 pub mod plot;
 pub mod reproduce;
 pub mod reproduce_flight;
+pub mod reproduce_model3;
 pub mod support;

@@ -482,6 +482,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
 
     let time_domain = chapter5(&mut d, base)?;
     let figures = crate::reproduce_flight::section(&mut d, base, time_domain)?;
+    crate::reproduce_model3::section(&mut d, &base)?;
 
     d.line("## Beyond the thesis: the exact periodic orbit (Floquet)");
     d.line("");

@@ -1,0 +1,166 @@
+//! The Model 3 part of `hawkmoth reproduce`: the motor-driven wing of the thesis's section 2.2.4 and its
+//! hierarchical controller (section 5.4, Fig. 5.32). The thesis has no numbers for it; everything here is
+//! ours, produced by the same calls as `hawkmoth model3`.
+
+use crate::reproduce_flight::Lines;
+use crate::support::CliError;
+use hawkmoth::control::Weights;
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::flight::{closed_loop_floquet, design_hover, Feedback};
+use hawkmoth::kinematics::wing_angles;
+use hawkmoth::model3::drive::{closed_loop_floquet3, fly3, hover3, hover_drive, tracking_error};
+use hawkmoth::model3::inner::{FlapLoop, State8};
+use hawkmoth::model3::{Actuator, Plant3};
+use hawkmoth::params::Params;
+use hawkmoth::scenario::Scenario;
+use hawkmoth::sim::rk4_step;
+
+type Result<T> = std::result::Result<T, CliError>;
+
+/// Writes the section.
+pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
+    let act = Actuator::resonant(base, 1.0, 5.0)?;
+    let m3 = Plant3::new(*base, act)?;
+    let m2 = Plant::new(*base, Model::M2)?;
+    let w = base.stroke.omega();
+    d.line("## Model 3: the motor-driven wing (section 2.2.4, Fig. 5.32)");
+    d.line("");
+    d.line("The thesis derives Model 3 — the flap angle a state, the hinge torque the input — but gives neither");
+    d.line("actuator values nor results, so there is nothing to compare with: every number below is ours");
+    d.line("(`hawkmoth model3`). The flap row is derived from the wing's moment balance about its hinge (the");
+    d.line("printed matrix leaves `m68` undefined); the assembled mass matrix is symmetric, with `φ` on the");
+    d.line("stroke the body accelerations are Model 2's, and the momentum of body plus wings is conserved with a");
+    d.line("driven, spring-loaded flap (tests).");
+    d.line("");
+    d.line(&format!(
+        "The drive (eq. 5.2, per wing) is chosen as resonant flapping drives are built: rotor inertia `J` equal to the \
+         wing's flap inertia `I_w = M_w (b²/3 + c²/24)` = {:.3e} kg m², a spring `K = (I_w + J) ω²` = {:.3e} N m/rad \
+         tuning the wing and rotor to {} Hz, and a loss `B` = {:.3e} N m s/rad for a mechanical quality factor of 5 \
+         without air.",
+        act.inertia,
+        act.stiffness,
+        base.stroke.frequency_hz,
+        act.damping
+    ));
+    d.line("");
+    let r = hover_drive(base, &act, 200)?;
+    d.line("What the drives must deliver to fly Model 2's exact hover stroke (inverse dynamics of the flap row):");
+    d.line("");
+    d.header(&[
+        "drive",
+        "peak torque per wing (mN m)",
+        "RMS torque (mN m)",
+        "net power, both (W)",
+        "positive power, both (W)",
+    ]);
+    for (name, p) in [("with the spring", r.with_spring), ("without the spring (K = 0)", r.without_spring)] {
+        d.row(&[
+            name.into(),
+            format!("{:.3}", 1e3 * p.peak_torque),
+            format!("{:.3}", 1e3 * p.rms_torque),
+            format!("{:.4}", p.mean_power),
+            format!("{:.4}", p.positive_power),
+        ]);
+    }
+    d.line("");
+    d.line(&format!(
+        "The spring leaves the net power (what the air and the loss absorb) unchanged and saves {:.4} W of positive \
+         power ({:.0} %) and {:.0} % of the peak torque: without it the drive accelerates the wing's inertia twice per \
+         beat.",
+        r.spring_saves,
+        100.0 * r.spring_saves / r.without_spring.positive_power,
+        100.0 * (1.0 - r.with_spring.peak_torque / r.without_spring.peak_torque)
+    ));
+    d.line("");
+    d.line(
+        "The inner loop tracks `φ₀ − φ_m sin ωt` with state feedback and the resonant internal model `1/(s² + ω²)`,",
+    );
+    d.line("its four closed-loop roots at `−λ`; the outer loop is the beat-map LQ servo designed on Model 2 (which is");
+    d.line("Model 3 with a perfect inner loop). Model 3's own hover (beat-mean `u = w = 0`, `θ = 90°`, inner loop");
+    d.line("closed) and its Floquet multipliers, as the inner loop stiffens:");
+    d.line("");
+    let outer = design_hover(&m2, &Weights::default(), Feedback::BeatMap, 100)?;
+    let m2_open = outer.hover.map.multipliers()?[0];
+    let m2_closed = closed_loop_floquet(&m2, &outer)?.spectral_radius;
+    d.header(&[
+        "inner loop λ",
+        "hover α_m (deg)",
+        "flap tracking: amplitude / phase error",
+        "dominant open-loop multiplier",
+        "closed-loop spectral radius",
+    ]);
+    let mut nominal = None;
+    for mult in [2.0, 4.0, 8.0] {
+        let lp = FlapLoop::design(&m3, mult * w)?;
+        let h = hover3(&m3, &lp, 100)?;
+        let (amp, phase) = tracking_error(&m3, &lp, &h.controls, &h.start, 100)?;
+        let closed = closed_loop_floquet3(&m3, &lp, &outer, &h)?;
+        let m = h.multipliers[0];
+        d.row(&[
+            format!("{mult} ω"),
+            format!("{:.3}", h.controls[1].to_degrees()),
+            format!("{:+.4} % / {:+.4}°", 100.0 * amp, phase),
+            format!("{:.4} {:+.4}j", m.0, m.1.abs()),
+            format!("{:.4}", closed.spectral_radius),
+        ]);
+        if nominal.is_none() {
+            nominal = Some((lp, h));
+        }
+    }
+    d.row(&[
+        "Model 2 (perfect)".into(),
+        format!("{:.3}", outer.hover.controls[1].to_degrees()),
+        "–".into(),
+        format!("{:.4} {:+.4}j", m2_open.0, m2_open.1.abs()),
+        format!("{m2_closed:.4}"),
+    ]);
+    d.line("");
+    d.line("At 100 steps per beat RK4 holds the inner loop up to λ = 8 ω (λh = 0.5). The body trajectory converges");
+    d.line("to Model 2's as λ grows: the body-state difference after two beats from the same state on Model 2's");
+    d.line("hover orbit, at 200 steps per beat:");
+    d.line("");
+    d.header(&["inner loop λ", "norm of Δ[u, w, θ, q] after 2 beats (m/s, rad, rad/s)"]);
+    let h200 = hawkmoth::beatmap::hover(&m2, 200)?;
+    let c = h200.controls;
+    let step = m3.period() / 200.0;
+    let start = h200.map.start;
+    let mut x2 = start;
+    for k in 0..400 {
+        x2 = rk4_step(&|t, x| m2.rhs(t, x, &c), k as f64 * step, &x2, step);
+    }
+    let a0 = wing_angles(&m2.stroke(&c), 0.0);
+    for mult in [2.0, 4.0, 8.0, 16.0] {
+        let lp = FlapLoop::design(&m3, mult * w)?;
+        let mut x: State8 = [start[0], start[1], start[2], start[3], a0.phi, a0.phi_dot, 0.0, 0.0];
+        for k in 0..400 {
+            x = rk4_step(&|t, y| lp.rhs(&m3, t, y, &c), k as f64 * step, &x, step);
+        }
+        let e = (0..4).map(|i| (x[i] - x2[i]).powi(2)).sum::<f64>().sqrt();
+        d.row(&[format!("{mult} ω"), format!("{e:.3e}")]);
+    }
+    d.line("");
+    let (lp, h) = nominal.expect("the loop above ran");
+    d.line("The hierarchical closed loop (λ = 2 ω) on the time-periodic Model 3, steps from Model 3's hover, beat");
+    d.line("means over the last 3 beats of 5 s (`hawkmoth model3 --command …`):");
+    d.line("");
+    d.header(&["command", "beat-mean u (m/s)", "beat-mean w (m/s)", "peak torque per wing (mN m)"]);
+    for (name, r) in [
+        ("hold hover", [0.0, 0.0, 0.0]),
+        ("w = +0.3 m/s", [0.0, 0.3, 0.0]),
+        ("w = −0.3 m/s", [0.0, -0.3, 0.0]),
+        ("u = −0.3 m/s (descend)", [-0.3, 0.0, 0.0]),
+        ("u = +0.05 m/s (climb)", [0.05, 0.0, 0.0]),
+    ] {
+        let (run, torque) = fly3(&m3, &lp, &outer, &h.start, &Scenario::step(r, 5.0))?;
+        let (u, w) = match (&run.diverged, run.final_beat_mean(m3.period(), 3)) {
+            (None, Some(m)) => (format!("{:+.4}", m[0]), format!("{:+.4}", m[1])),
+            _ => ("diverged".into(), "diverged".into()),
+        };
+        let peak = torque.iter().map(|t| t.abs()).fold(0.0, f64::max);
+        d.row(&[name.into(), u, w, format!("{:.3}", 1e3 * peak)]);
+    }
+    d.line("");
+    d.line("Not done yet: Model 3 in the gRPC service and the FMUs, and the flap amplitude as an outer-loop control.");
+    d.line("");
+    Ok(())
+}
