@@ -23,7 +23,7 @@ from hawkmoth.v1 import hawkmoth_pb2_grpc as rpc
 
 __all__ = ["Client", "Session", "Trim", "pb"]
 
-_MODELS = {"m1": pb.MODEL_M1, "m2": pb.MODEL_M2}
+_MODELS = {"m1": pb.MODEL_M1, "m2": pb.MODEL_M2, "m3": pb.MODEL_M3}
 _FIDELITIES = {"linear": pb.FIDELITY_LINEAR, "averaged": pb.FIDELITY_AVERAGED, "periodic": pb.FIDELITY_PERIODIC}
 
 

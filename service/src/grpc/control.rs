@@ -1,7 +1,8 @@
 //! `hawkmoth.v1.ControlService`: LQ design, closed-loop scenarios and sweeps.
 
 use super::convert::{
-    controls_out, feedback, fidelity, invalid, matrix, model, params, periodic_trim, poles_out, state_out, trim_out,
+    controls_out, feedback, fidelity, invalid, matrix, model, model_or_m3, params, periodic_trim, poles_out, state_out,
+    trim_out,
 };
 use super::pb::{self, control_service_server::ControlService};
 use super::server::blocking;
@@ -49,12 +50,15 @@ struct Spec {
     scenario: Scenario,
     /// Fly the periodic model about the exact hover with this feedback (`None`: the averaged trim).
     exact: Option<Feedback>,
+    /// Model 3: its drive's rotor ratio and quality factor, and the inner loop's bandwidth (multiple of ω).
+    model3: Option<[f64; 3]>,
 }
 
 fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
     let s = s.ok_or_else(|| invalid("scenario", "required"))?;
-    let m = model(s.model)?;
+    let (m, is_m3) = model_or_m3(s.model)?;
     let cm = if s.controller_model == pb::Model::Unspecified as i32 { m } else { model(s.controller_model)? };
+    let model3 = if is_m3 { Some(model3_spec(s, cm)?) } else { None };
     let duration = if s.duration == 0.0 { 5.0 } else { s.duration };
     if !(duration.is_finite() && duration > 0.0) {
         return Err(invalid("duration", format!("must be finite and > 0, got {duration}")));
@@ -73,6 +77,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
         weights: weights(&s.q, &s.r)?,
         fidelity: fidelity(s.fidelity)?,
         exact: if periodic_trim(s.trim, true)? { Some(feedback(s.feedback)?) } else { None },
+        model3,
         scenario: Scenario {
             steps_per_beat: if s.steps_per_beat == 0 { base.steps_per_beat } else { s.steps_per_beat as usize },
             decimate: if s.decimate == 0 { base.decimate } else { s.decimate as usize },
@@ -81,8 +86,51 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
     })
 }
 
+/// What Model 3 takes beyond a Model 2 scenario, checked: `[rotor ratio, quality, inner bandwidth / ω]`.
+fn model3_spec(s: &pb::ScenarioSpec, controller_model: Model) -> Result<[f64; 3], Status> {
+    let or = |v: f64, d: f64| if v == 0.0 { d } else { v };
+    let fb = feedback(s.feedback)?;
+    if fidelity(s.fidelity)? != Fidelity::Periodic || !periodic_trim(s.trim, true)? {
+        return Err(invalid("fidelity", "MODEL_M3 flies its time-periodic model from its exact hover only"));
+    }
+    if !matches!(fb, Feedback::BeatMap | Feedback::BeatMean) {
+        return Err(invalid("feedback", "MODEL_M3's outer loop is BEAT_MAP or BEAT_MEAN"));
+    }
+    if controller_model != Model::M2 {
+        return Err(invalid(
+            "controller_model",
+            "MODEL_M3's outer loop is designed on MODEL_M2 (or leave it unspecified)",
+        ));
+    }
+    let v = [or(s.drive_rotor_ratio, 1.0), or(s.drive_quality, 5.0), or(s.inner_bandwidth, 2.0)];
+    for (name, x) in [("drive_rotor_ratio", v[0]), ("drive_quality", v[1]), ("inner_bandwidth", v[2])] {
+        if !(x.is_finite() && x > 0.0) {
+            return Err(invalid(name, format!("must be finite and > 0, got {x}")));
+        }
+    }
+    Ok(v)
+}
+
+/// Model 3 flown by the hierarchical controller from its own hover (what `hawkmoth model3` runs).
+fn run_model3(
+    sp: &Spec,
+    [ratio, quality, bandwidth]: [f64; 3],
+    fb: Feedback,
+) -> hawkmoth::Result<(ClosedLoopRun, Trim)> {
+    use hawkmoth::model3::{drive, inner::FlapLoop, Actuator, Plant3};
+    let n = sp.scenario.steps_per_beat;
+    let m3 = Plant3::new(sp.params, Actuator::resonant(&sp.params, ratio, quality)?)?;
+    let lp = FlapLoop::design(&m3, bandwidth * sp.params.stroke.omega())?;
+    let c = design_hover(m3.body(), &sp.weights, fb, n)?;
+    let h = drive::hover3(&m3, &lp, n)?;
+    Ok((drive::fly3(&m3, &lp, &c, &h.start, &sp.scenario)?.0, c.operating_point()))
+}
+
 /// The run and the controller's operating point.
 fn run(sp: &Spec) -> hawkmoth::Result<(ClosedLoopRun, Trim)> {
+    if let (Some(m3), Some(fb)) = (sp.model3, sp.exact) {
+        return run_model3(sp, m3, fb);
+    }
     if let (Fidelity::Periodic, Some(fb)) = (sp.fidelity, sp.exact) {
         let n = sp.scenario.steps_per_beat;
         let flown_plant = Plant::new(sp.params, sp.model)?;

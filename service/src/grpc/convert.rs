@@ -38,12 +38,25 @@ pub fn invalid(field: &str, why: impl std::fmt::Display) -> Status {
     Status::invalid_argument(format!("{field}: {why}"))
 }
 
-/// The model enum; unspecified means Model 1.
+/// The model enum; unspecified means Model 1. `MODEL_M3` is refused: only the scenario calls fly it
+/// ([`model_or_m3`]).
 pub fn model(m: i32) -> Result<Model, Status> {
+    match model_or_m3(m)? {
+        (m, false) => Ok(m),
+        (_, true) => Err(invalid(
+            "model",
+            "MODEL_M3 is served by ControlService.RunScenario and RunSweep only (MODEL_M1 or MODEL_M2 here)",
+        )),
+    }
+}
+
+/// The model enum with Model 3: `(Model::M2, true)` for `MODEL_M3`, whose body is Model 2's.
+pub fn model_or_m3(m: i32) -> Result<(Model, bool), Status> {
     match pb::Model::try_from(m) {
-        Ok(pb::Model::M1) | Ok(pb::Model::Unspecified) => Ok(Model::M1),
-        Ok(pb::Model::M2) => Ok(Model::M2),
-        Err(_) => Err(invalid("model", format!("unknown model {m} (MODEL_M1 or MODEL_M2)"))),
+        Ok(pb::Model::M1) | Ok(pb::Model::Unspecified) => Ok((Model::M1, false)),
+        Ok(pb::Model::M2) => Ok((Model::M2, false)),
+        Ok(pb::Model::M3) => Ok((Model::M2, true)),
+        Err(_) => Err(invalid("model", format!("unknown model {m} (MODEL_M1, MODEL_M2 or MODEL_M3)"))),
     }
 }
 
