@@ -219,3 +219,24 @@ fn the_hierarchical_loop_is_floquet_stable_and_model_3_tends_to_model_2_as_the_l
     eprintln!("distance of the dominant multiplier from Model 2's: {gaps:?}");
     assert!(gaps.windows(2).all(|w| w[1] < w[0]), "{gaps:?}");
 }
+
+#[test]
+fn with_the_flap_amplitude_as_a_fourth_outer_control_model_3_climbs_at_0_3_m_s() {
+    use hawkmoth::control::Weights;
+    use hawkmoth::flight::{design_hover, Feedback};
+    use hawkmoth::model3::drive::fly3;
+    use hawkmoth::scenario::Scenario;
+    let p = Params::default();
+    let m2 = Plant::new(p, Model::M2).unwrap();
+    let outer = design_hover(&m2, &Weights::default(), Feedback::BeatMapAmplitude, 100).unwrap();
+    let m3 = Plant3::new(p, resonant(&p)).unwrap();
+    let lp = FlapLoop::design(&m3, 2.0 * p.stroke.omega()).unwrap();
+    let h = hover3(&m3, &lp, 100).unwrap();
+    let (run, _) = fly3(&m3, &lp, &outer, &h.start, &Scenario::step([0.3, 0.0, 0.0], 5.0)).unwrap();
+    assert!(run.diverged.is_none(), "{:?}", run.diverged);
+    let m = run.final_beat_mean(m3.period(), 3).unwrap();
+    let d = run.samples.last().unwrap().d_phi_m.unwrap();
+    eprintln!("Model 3, amplitude servo, climb 0.3 m/s: beat mean {m:.4?}, flap amplitude {:+.2} deg", d.to_degrees());
+    assert!((m[0] - 0.3).abs() < 0.03 && m[1].abs() < 0.01, "{m:?}");
+    assert!(run.amplitude_saturation.unwrap().first.is_none());
+}

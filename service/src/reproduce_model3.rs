@@ -159,8 +159,22 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
         let peak = torque.iter().map(|t| t.abs()).fold(0.0, f64::max);
         d.row(&[name.into(), u, w, format!("{:.3}", 1e3 * peak)]);
     }
+    let amp = design_hover(&m2, &Weights::default(), Feedback::BeatMapAmplitude, 100)?;
+    let (run, torque) = fly3(&m3, &lp, &amp, &h.start, &Scenario::step([0.3, 0.0, 0.0], 5.0))?;
+    let (u, w) = match (&run.diverged, run.final_beat_mean(m3.period(), 3)) {
+        (None, Some(m)) => (format!("{:+.4}", m[0]), format!("{:+.4}", m[1])),
+        _ => ("diverged".into(), "diverged".into()),
+    };
+    let peak = torque.iter().map(|t| t.abs()).fold(0.0, f64::max);
+    let da = run.samples.last().and_then(|s| s.d_phi_m).unwrap_or(f64::NAN).to_degrees();
+    d.row(&[format!("u = +0.3 m/s (climb; φ_m a fourth control, {da:+.2}°)"), u, w, format!("{:.3}", 1e3 * peak)]);
     d.line("");
-    d.line("Not done yet: Model 3 in the gRPC service and the FMUs, and the flap amplitude as an outer-loop control.");
+    d.line("With three controls Model 3 climbs no faster than Model 2 (about 0.1 m/s, the lift peak of α_m); with");
+    d.line("the flap amplitude as a fourth outer control, commanded to the inner loop's reference amplitude, it");
+    d.line("climbs at 0.3 m/s (`hawkmoth model3 --feedback beat-map-amplitude --command u=0.3`).");
+    d.line("");
+    d.line("Not done yet: Model 3 in the FMUs, and a core whose integration, averaging and proto carry any number of");
+    d.line("states (Model 3 has its own plant type and functions beside Models 1 and 2).");
     d.line("");
     Ok(())
 }

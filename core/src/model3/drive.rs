@@ -7,7 +7,7 @@ use super::{Actuator, Plant3, State3};
 use crate::beatmap;
 use crate::dynamics::State;
 use crate::error::{Error, Result};
-use crate::flight::{Autopilot, HoverController};
+use crate::flight::{Autopilot, HoverController, AMPLITUDE_LIMITS};
 use crate::kinematics::wing_angles;
 use crate::linearize::central_jacobian;
 use crate::params::{Controls, Params};
@@ -197,18 +197,32 @@ fn run3(
     let limits = *ap.limits();
     let mut diverged = None;
     let body = |x: &State8| -> State { [x[0], x[1], x[2], x[3]] };
-    let sample = |t: f64, x: &State8, u: &Controls| ClosedLoopSample {
+    // The amplitude servo commands the flap amplitude: it becomes the inner loop's reference amplitude.
+    let hover_amplitude = ap.amplitude();
+    let mut amp_sat = hover_amplitude.map(|_| Saturation::default());
+    let mut lp = *lp;
+    let sample = |t: f64, x: &State8, u: &Controls, a: Option<f64>| ClosedLoopSample {
         t,
         x: std::array::from_fn(|i| x[i] - op.state[i]),
         u: std::array::from_fn(|i| u[i] - op.controls[i]),
         r: s.references,
-        d_phi_m: None,
+        d_phi_m: a.zip(hover_amplitude).map(|(a, b)| a - b),
     };
     for k in 0..n {
         let x = *stepper.state();
         let (u, _) = ap.observe(k as u64, &body(&x));
+        let a = ap.amplitude();
+        if let Some(a) = a {
+            lp.amplitude = a;
+            if a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1 {
+                if let Some(s) = amp_sat.as_mut() {
+                    s.first.get_or_insert(k as f64 * h);
+                    s.duration += h;
+                }
+            }
+        }
         if k == 0 {
-            samples.push(sample(0.0, &x, &u));
+            samples.push(sample(0.0, &x, &u, a));
             torques.push(lp.torque(0.0, &x, u[0]));
         }
         match stepper.step(&|t, y| lp.rhs(plant, t, y, &u)) {
@@ -230,7 +244,7 @@ fn run3(
         }
         if (k + 1) % s.decimate == 0 || k + 1 == n {
             let (t, x) = (stepper.time(), *stepper.state());
-            samples.push(sample(t, &x, &u));
+            samples.push(sample(t, &x, &u, a));
             torques.push(lp.torque(t, &x, u[0]));
         }
     }
@@ -239,8 +253,13 @@ fn run3(
         // Close the last interval, as the Model 2 runs do, so a whole beat leaves the servo at its next update.
         ap.close(n as u64, &body(&end));
     }
-    let run =
-        ClosedLoopRun { fidelity: Fidelity::Periodic, samples, diverged, saturation: sat, amplitude_saturation: None };
+    let run = ClosedLoopRun {
+        fidelity: Fidelity::Periodic,
+        samples,
+        diverged,
+        saturation: sat,
+        amplitude_saturation: amp_sat,
+    };
     (run, torques, end)
 }
 

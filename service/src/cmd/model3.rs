@@ -28,6 +28,10 @@ pub struct Args {
     /// Bandwidth of the inner flap loop as a multiple of the flapping frequency omega.
     #[arg(long, default_value_t = 2.0)]
     pub inner_bandwidth: f64,
+    /// The outer loop (designed on Model 2): beat-map, beat-mean or beat-map-amplitude (the flap amplitude
+    /// as a fourth control, commanded to the inner loop's reference).
+    #[arg(long, value_enum, default_value = "beat-map")]
+    pub feedback: crate::hover_cmds::FeedbackArg,
     /// Step command, NAME=VALUE with NAME one of u, w (m/s), theta_deg. Repeatable.
     #[arg(long = "command", value_name = "NAME=VALUE")]
     pub commands: Vec<String>,
@@ -56,7 +60,15 @@ pub fn run(a: Args) -> Result<()> {
     let hover = hover3(&m3, &lp, a.steps_per_beat)?;
     let (amp, phase) = tracking_error(&m3, &lp, &hover.controls, &hover.start, a.steps_per_beat)?;
     // The outer loop is designed on Model 2: Model 3 with a perfect inner loop.
-    let outer = design_hover(&Plant::new(p, Model::M2)?, &Weights::default(), Feedback::BeatMap, a.steps_per_beat)?;
+    let feedback: Feedback = a.feedback.into();
+    if feedback == Feedback::Continuous {
+        return Err(CliError::Input(hawkmoth::Error::BadSetting {
+            name: "feedback",
+            value: 1.0,
+            expected: "Model 3's outer loop is sampled: beat-map, beat-mean or beat-map-amplitude",
+        }));
+    }
+    let outer = design_hover(&Plant::new(p, Model::M2)?, &Weights::default(), feedback, a.steps_per_beat)?;
     let s = Scenario { steps_per_beat: a.steps_per_beat, ..Scenario::step(refs, a.duration) };
     let (run, torque) = fly3(&m3, &lp, &outer, &hover.start, &s)?;
     let closed = closed_loop_floquet3(&m3, &lp, &outer, &hover)?;
@@ -86,6 +98,7 @@ pub fn run(a: Args) -> Result<()> {
         "closed_loop_floquet": closed,
         "tracking": { "amplitude_error": amp, "phase_error_deg": phase },
         "closed_loop": {
+            "feedback": feedback,
             "commands": refs,
             "duration_s": a.duration,
             "final_beat_mean": mean,

@@ -93,8 +93,8 @@ fn model3_spec(s: &pb::ScenarioSpec, controller_model: Model) -> Result<[f64; 3]
     if fidelity(s.fidelity)? != Fidelity::Periodic || !periodic_trim(s.trim, true)? {
         return Err(invalid("fidelity", "MODEL_M3 flies its time-periodic model from its exact hover only"));
     }
-    if !matches!(fb, Feedback::BeatMap | Feedback::BeatMean) {
-        return Err(invalid("feedback", "MODEL_M3's outer loop is BEAT_MAP or BEAT_MEAN"));
+    if fb == Feedback::Continuous {
+        return Err(invalid("feedback", "MODEL_M3's outer loop is BEAT_MAP, BEAT_MEAN or BEAT_MAP_AMPLITUDE"));
     }
     if controller_model != Model::M2 {
         return Err(invalid(
