@@ -169,9 +169,10 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     let da = run.samples.last().and_then(|s| s.d_phi_m).unwrap_or(f64::NAN).to_degrees();
     d.row(&[format!("u = +0.3 m/s (climb; φ_m a fourth control, {da:+.2}°)"), u, w, format!("{:.3}", 1e3 * peak)]);
     d.line("");
-    d.line("With three controls Model 3 climbs no faster than Model 2 (about 0.1 m/s, the lift peak of α_m); with");
-    d.line("the flap amplitude as a fourth outer control, commanded to the inner loop's reference amplitude, it");
-    d.line("climbs at 0.3 m/s (`hawkmoth model3 --feedback beat-map-amplitude --command u=0.3`).");
+    d.line("Model 2's three-control envelope climbs at about 0.1 m/s (the lift peak of α_m, above; Model 3's own");
+    d.line("envelope is not computed yet); with the flap amplitude as a fourth outer control, commanded to the inner");
+    d.line("loop's reference amplitude, Model 3 climbs at 0.3 m/s");
+    d.line("(`hawkmoth model3 --feedback beat-map-amplitude --command u=0.3`).");
     d.line("");
     d.line("Not done yet: Model 3 in the FMUs, and a core whose integration, averaging and proto carry any number of");
     d.line("states (Model 3 has its own plant type and functions beside Models 1 and 2).");
