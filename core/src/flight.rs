@@ -528,11 +528,8 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Sce
                     }
                 }
             }
-            if a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1 {
-                if let Some(s) = amp_sat.as_mut() {
-                    s.first.get_or_insert(k as f64 * h);
-                    s.duration += h;
-                }
+            if let Some(s) = amp_sat.as_mut() {
+                s.record(a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1, k as f64 * h, h);
             }
         }
         let p = flown.as_ref().map_or(plant, |(_, p)| p);
@@ -541,23 +538,14 @@ fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Sce
             samples.push(ClosedLoopSample { d_phi_m, ..sample(0.0, &x, &u) });
         }
         let t1 = (k + 1) as f64 * h;
-        match stepper.step(&|t, y| p.rhs(t, y, &u)) {
-            Ok(next) if (next[2] - op.state[2]).abs() <= std::f64::consts::FRAC_PI_2 => x = *next,
-            Ok(next) => {
-                diverged = Some(Error::Diverged { time: t1, state: next.to_vec() });
-                break;
-            }
+        match crate::scenario::upright(stepper.step(&|t, y| p.rhs(t, y, &u)), op.state[2], t1) {
+            Ok(next) => x = next,
             Err(e) => {
                 diverged = Some(e);
                 break;
             }
         }
-        for i in 0..3 {
-            if u[i] <= limits.lower[i] || u[i] >= limits.upper[i] {
-                sat[i].first.get_or_insert(k as f64 * h);
-                sat[i].duration += h;
-            }
-        }
+        limits.record(&mut sat, &u, k as f64 * h, h);
         if (k + 1) % s.decimate == 0 || k + 1 == n {
             samples.push(ClosedLoopSample { d_phi_m, ..sample(t1, &x, &u) });
         }

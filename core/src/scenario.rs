@@ -148,6 +148,35 @@ pub struct Saturation {
     pub duration: f64,
 }
 
+impl Saturation {
+    /// Counts a step of length `h` from `t` if the command was on a limit over it.
+    pub(crate) fn record(&mut self, on_limit: bool, t: f64, h: f64) {
+        if on_limit {
+            self.first.get_or_insert(t);
+            self.duration += h;
+        }
+    }
+}
+
+impl ControlLimits {
+    /// Counts a step of length `h` from `t` with command `u` in the saturation of each control.
+    pub(crate) fn record(&self, sat: &mut [Saturation; 3], u: &Controls, t: f64, h: f64) {
+        for i in 0..3 {
+            sat[i].record(u[i] <= self.lower[i] || u[i] >= self.upper[i], t, h);
+        }
+    }
+}
+
+/// A closed loop's step result, with a tumble — pitch more than 90° from the operating point's `theta` —
+/// reported as [`Error::Diverged`] at `time`.
+pub(crate) fn upright<const N: usize>(stepped: Result<&[f64; N]>, theta: f64, time: f64) -> Result<[f64; N]> {
+    match stepped {
+        Ok(next) if (next[2] - theta).abs() <= std::f64::consts::FRAC_PI_2 => Ok(*next),
+        Ok(next) => Err(Error::Diverged { time, state: next[..4].to_vec() }),
+        Err(e) => Err(e),
+    }
+}
+
 /// The result of a closed-loop run.
 #[derive(Debug, Clone, Serialize)]
 pub struct ClosedLoopRun {
@@ -326,24 +355,15 @@ pub fn run_closed_loop(
             }
         };
         let t1 = (k + 1) as f64 * h;
-        match stepped {
-            Ok(next) if (next[2] - op.state[2]).abs() <= std::f64::consts::FRAC_PI_2 => x = *next,
-            Ok(next) => {
-                diverged = Some(Error::Diverged { time: t1, state: next[..4].to_vec() });
-                break;
-            }
+        match upright(stepped, op.state[2], t1) {
+            Ok(next) => x = next,
             Err(e) => {
                 diverged = Some(e);
                 break;
             }
         }
         let (u, _) = lp.controls(&x);
-        for i in 0..3 {
-            if u[i] <= s.limits.lower[i] || u[i] >= s.limits.upper[i] {
-                sat[i].first.get_or_insert(t1);
-                sat[i].duration += h;
-            }
-        }
+        s.limits.record(&mut sat, &u, t1, h);
         if (k + 1) % decimate == 0 || k + 1 == n {
             samples.push(sample(t1, &x));
         }

@@ -214,34 +214,20 @@ fn run3(
         let a = ap.amplitude();
         if let Some(a) = a {
             lp.amplitude = a;
-            if a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1 {
-                if let Some(s) = amp_sat.as_mut() {
-                    s.first.get_or_insert(k as f64 * h);
-                    s.duration += h;
-                }
+            if let Some(s) = amp_sat.as_mut() {
+                s.record(a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1, k as f64 * h, h);
             }
         }
         if k == 0 {
             samples.push(sample(0.0, &x, &u, a));
             torques.push(lp.torque(0.0, &x, u[0]));
         }
-        match stepper.step(&|t, y| lp.rhs(plant, t, y, &u)) {
-            Ok(next) if (next[2] - op.state[2]).abs() <= std::f64::consts::FRAC_PI_2 => {}
-            Ok(next) => {
-                diverged = Some(Error::Diverged { time: (k + 1) as f64 * h, state: next[..4].to_vec() });
-                break;
-            }
-            Err(e) => {
-                diverged = Some(e);
-                break;
-            }
+        let stepped = stepper.step(&|t, y| lp.rhs(plant, t, y, &u));
+        if let Err(e) = crate::scenario::upright(stepped, op.state[2], (k + 1) as f64 * h) {
+            diverged = Some(e);
+            break;
         }
-        for i in 0..3 {
-            if u[i] <= limits.lower[i] || u[i] >= limits.upper[i] {
-                sat[i].first.get_or_insert(k as f64 * h);
-                sat[i].duration += h;
-            }
-        }
+        limits.record(&mut sat, &u, k as f64 * h, h);
         if (k + 1) % s.decimate == 0 || k + 1 == n {
             let (t, x) = (stepper.time(), *stepper.state());
             samples.push(sample(t, &x, &u, a));
