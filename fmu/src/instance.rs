@@ -467,7 +467,12 @@ fn dynamics(sim: Option<&Sim>) -> Dynamics {
     match sim {
         Some(Sim::Plant(p)) => (p.k, p.x, p.applied, p.at, Vec::new()),
         Some(Sim::Controller { servo }) => (0, [0.0; 6], [0.0; 3], None, servo.state()),
-        Some(Sim::Closed { plant, servo }) => (plant.k, plant.x, plant.applied, plant.at, servo.state()),
+        Some(Sim::Closed { plant, servo }) => {
+            // Model 3's flap rides in front of the servo's memory.
+            let mut z = plant.flap_state();
+            z.extend(servo.state());
+            (plant.k, plant.x, plant.applied, plant.at, z)
+        }
         None => (0, [0.0; 6], [0.0; 3], None, Vec::new()),
     }
 }
@@ -487,7 +492,8 @@ fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> bool {
         Some(Sim::Controller { servo: s }) => s.set_state(servo),
         Some(Sim::Closed { plant, servo: s }) => {
             (plant.k, plant.x, plant.applied, plant.at) = (k, x, applied, at);
-            s.set_state(servo)
+            let n = plant.flap_len();
+            servo.len() >= n && plant.set_flap_state(&servo[..n]) && s.set_state(&servo[n..])
         }
         None => true,
     }

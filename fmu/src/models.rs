@@ -13,6 +13,9 @@ use hawkmoth::dynamics::{Model, Plant, State};
 use hawkmoth::flight::{design_hover, hover_trim, Autopilot, Feedback};
 use hawkmoth::kinematics::wing_angles;
 use hawkmoth::linearize::linearize;
+use hawkmoth::model3::drive::hover3;
+use hawkmoth::model3::inner::FlapLoop;
+use hawkmoth::model3::{Actuator, Plant3};
 use hawkmoth::params::{validate_controls, Controls, Params};
 use hawkmoth::scenario::{integrator_rate, servo_command, ControlLimits};
 use hawkmoth::stepper::Stepper;
@@ -35,20 +38,30 @@ pub struct Config {
     pub periodic: bool,
     /// Feedback of the servo about the exact hover.
     pub feedback: Feedback,
+    /// Model 3 (closed-loop FMU only): the Model 2 vehicle with its flap driven through the resonant drive
+    /// and the inner flap loop (`hawkmoth model3`'s defaults); `model` is then Model 2, its body.
+    pub model3: bool,
 }
 
 fn model_of(v: f64, name: &str) -> Result<Model, String> {
     match v as i64 {
         1 => Ok(Model::M1),
         2 => Ok(Model::M2),
-        other => Err(format!("{name} must be 1 or 2, got {other}")),
+        other => Err(format!(
+            "{name} must be 1 or 2{}, got {other}",
+            if name == "model" { " (3: closed-loop FMU)" } else { "" }
+        )),
     }
 }
 
 impl Config {
     /// Reads and validates the configuration from the variable values (`get` by value reference).
     pub fn read(kind: ModelKind, get: impl Fn(u32) -> f64) -> Result<Config, String> {
-        let model = model_of(get(VR_MODEL), "model")?;
+        let model3 = get(VR_MODEL) as i64 == 3;
+        if model3 && kind != ModelKind::ClosedLoop {
+            return Err("model 3 (the motor-driven wing) is flown by the closed-loop FMU only: this plant FMU's inputs are the stroke controls, not the hinge torque".into());
+        }
+        let model = if model3 { Model::M2 } else { model_of(get(VR_MODEL), "model")? };
         let controller_model = match kind {
             ModelKind::ClosedLoop if get(VR_CONTROLLER_MODEL) != 0.0 => {
                 model_of(get(VR_CONTROLLER_MODEL), "controller_model")?
@@ -85,7 +98,10 @@ impl Config {
                 other => return Err(format!("feedback must be 1, 2 or 3, got {other}")),
             },
         };
-        Ok(Config { model, controller_model, steps_per_beat: spb as u32, params, weights, periodic, feedback })
+        if model3 && (!periodic || feedback == Feedback::Continuous || controller_model != Model::M2) {
+            return Err("model 3 flies from its exact hover (trim = 2) with a sampled outer loop (feedback 2 or 3) designed on Model 2 (controller_model 0 or 2)".into());
+        }
+        Ok(Config { model, controller_model, steps_per_beat: spb as u32, params, weights, periodic, feedback, model3 })
     }
 }
 
@@ -105,6 +121,38 @@ pub struct PlantSim {
     /// The time and state of an off-grid communication point, reached by a partial step from grid point
     /// `k` (the grid does not move, so the next step stays locked to the wing phase).
     pub at: Option<(f64, [f64; 6])>,
+    /// Model 3: the driven flap and its inner loop.
+    pub flap: Option<Flap>,
+}
+
+/// Model 3's part of the plant: the flap `[φ, φ̇]` and the inner loop's internal model `[ξ₁, ξ₂]`, at the
+/// grid point and at an off-grid communication point.
+#[derive(Debug, Clone)]
+pub struct Flap {
+    plant: Plant3,
+    inner: FlapLoop,
+    /// `[φ, φ̇, ξ₁, ξ₂]` at the grid point.
+    pub y: [f64; 4],
+    /// The same at the off-grid point.
+    pub y_at: Option<[f64; 4]>,
+}
+
+/// Model 3 with its inner loop and the position: `[u, w, θ, q, x_e, z_e, φ, φ̇, ξ₁, ξ₂]`.
+fn with_position3<'a>(f: &'a Flap, c: &'a Controls) -> impl Fn(f64, &[f64; 10]) -> [f64; 10] + 'a {
+    move |t, y| {
+        let x8 = [y[0], y[1], y[2], y[3], y[6], y[7], y[8], y[9]];
+        let d = f.inner.rhs(&f.plant, t, &x8, c);
+        let (s, co) = y[2].sin_cos();
+        [d[0], d[1], d[2], d[3], co * y[0] + s * y[1], -s * y[0] + co * y[1], d[4], d[5], d[6], d[7]]
+    }
+}
+
+fn join(x: &[f64; 6], y: &[f64; 4]) -> [f64; 10] {
+    std::array::from_fn(|i| if i < 6 { x[i] } else { y[i - 6] })
+}
+
+fn split(z: &[f64; 10]) -> ([f64; 6], [f64; 4]) {
+    (std::array::from_fn(|i| z[i]), std::array::from_fn(|i| z[6 + i]))
 }
 
 /// The plant's right-hand side with the inertial position riding along (it does not feed back).
@@ -121,6 +169,20 @@ impl PlantSim {
     /// exact hover orbit (so zero input hovers), or the averaged orbit through the averaged trim.
     pub fn new(cfg: &Config, k0: u64) -> Result<PlantSim, String> {
         let plant = Plant::new(cfg.params, cfg.model).map_err(|e| e.to_string())?;
+        if cfg.model3 {
+            let e = |e: hawkmoth::Error| e.to_string();
+            let act = Actuator::resonant(&cfg.params, 1.0, 5.0).map_err(e)?;
+            let p3 = Plant3::new(cfg.params, act).map_err(e)?;
+            let inner = FlapLoop::design(&p3, 2.0 * cfg.params.stroke.omega()).map_err(e)?;
+            let h3 = hover3(&p3, &inner, cfg.steps_per_beat as usize).map_err(e)?;
+            let m = h3.beat_mean;
+            let t = Trim { state: [m[0], m[1], m[2], m[3]], controls: h3.controls, residual: 0.0, iterations: 0 };
+            let s = h3.start;
+            let x = [s[0], s[1], s[2], s[3], 0.0, 0.0];
+            let flap = Flap { plant: p3, inner, y: [s[4], s[5], s[6], s[7]], y_at: None };
+            let h = plant.period() / cfg.steps_per_beat as f64;
+            return Ok(PlantSim { plant, trim: t, h, k: k0, x, applied: t.controls, at: None, flap: Some(flap) });
+        }
         let (t, x0) = if cfg.periodic {
             let h = hover(&plant, cfg.steps_per_beat as usize).map_err(|e| e.to_string())?;
             (hover_trim(&h), h.map.start)
@@ -131,7 +193,7 @@ impl PlantSim {
         };
         let h = plant.period() / cfg.steps_per_beat as f64;
         let x = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0];
-        Ok(PlantSim { plant, trim: t, h, k: k0, x, applied: t.controls, at: None })
+        Ok(PlantSim { plant, trim: t, h, k: k0, x, applied: t.controls, at: None, flap: None })
     }
 
     /// Grid step (s).
@@ -153,6 +215,13 @@ impl PlantSim {
     /// One RK4 step with controls `c`; position rides along (it does not feed back).
     pub fn step(&mut self, c: &Controls) -> Result<(), String> {
         validate_controls(c).map_err(|e| format!("stroke command out of range: {e}"))?;
+        if let Some(f) = self.flap.as_mut() {
+            let mut stepper = Stepper::at(self.h, self.k, join(&self.x, &f.y));
+            stepper.step(&with_position3(f, c)).map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
+            let (x, y) = split(stepper.state());
+            (self.k, self.x, f.y, self.applied, self.at, f.y_at) = (stepper.k(), x, y, *c, None, None);
+            return Ok(());
+        }
         let mut stepper = Stepper::at(self.h, self.k, self.x);
         stepper
             .step(&with_position(&self.plant, c))
@@ -167,15 +236,61 @@ impl PlantSim {
         let stepper = Stepper::at(self.h, self.k, self.x);
         if (t_end - stepper.time()).abs() <= 1e-12 * t_end.abs().max(self.h) {
             self.at = None;
+            if let Some(f) = self.flap.as_mut() {
+                f.y_at = None;
+            }
             return Ok(());
         }
         validate_controls(c).map_err(|e| format!("stroke command out of range: {e}"))?;
+        if let Some(f) = self.flap.as_mut() {
+            let z = Stepper::at(self.h, self.k, join(&self.x, &f.y))
+                .state_at(t_end, &with_position3(f, c))
+                .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
+            let (x, y) = split(&z);
+            (self.at, f.y_at, self.applied) = (Some((t_end, x)), Some(y), *c);
+            return Ok(());
+        }
         let x = stepper
             .state_at(t_end, &with_position(&self.plant, c))
             .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
         self.at = Some((t_end, x));
         self.applied = *c;
         Ok(())
+    }
+
+    /// Model 3's `[φ, φ̇, ξ₁, ξ₂]` at the communication point.
+    fn flap_now(&self) -> [f64; 4] {
+        self.flap.as_ref().map_or([0.0; 4], |f| f.y_at.unwrap_or(f.y))
+    }
+
+    /// Model 3's flap state for a serialised FMU state: grid point, then the off-grid point (NaN if none);
+    /// empty for Models 1 and 2.
+    pub fn flap_state(&self) -> Vec<f64> {
+        self.flap
+            .as_ref()
+            .map_or(Vec::new(), |f| f.y.iter().chain(f.y_at.as_ref().unwrap_or(&[f64::NAN; 4])).copied().collect())
+    }
+
+    /// Length of [`PlantSim::flap_state`].
+    pub fn flap_len(&self) -> usize {
+        if self.flap.is_some() {
+            8
+        } else {
+            0
+        }
+    }
+
+    /// Restores [`PlantSim::flap_state`]; `false` if it does not fit.
+    pub fn set_flap_state(&mut self, s: &[f64]) -> bool {
+        match self.flap.as_mut() {
+            None => s.is_empty(),
+            Some(f) if s.len() == 8 && s[..4].iter().all(|v| v.is_finite()) => {
+                f.y = std::array::from_fn(|i| s[i]);
+                f.y_at = s[4].is_finite().then(|| std::array::from_fn(|i| s[4 + i]));
+                true
+            }
+            Some(_) => false,
+        }
     }
 
     /// Grid steps needed to reach `t_end` (s).
@@ -189,6 +304,12 @@ impl PlantSim {
         let i = vr.checked_sub(VR_PLANT_OUT)? as usize;
         Some(match i {
             0..=5 => x[i],
+            6 if self.flap.is_some() => self.flap_now()[0],
+            8..=10 if self.flap.is_some() => {
+                let (f, y) = (self.flap.as_ref().expect("model 3"), self.flap_now());
+                let l = f.plant.loads(t, &[x[0], x[1], x[2], x[3], y[0], y[1]], &self.applied);
+                [l.fx, l.fz, l.my][i - 8]
+            }
             6 | 7 => {
                 let a = wing_angles(&self.plant.stroke(&self.applied), t);
                 if i == 6 {

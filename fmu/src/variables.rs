@@ -222,7 +222,7 @@ fn configuration() -> Vec<Var> {
             VR_MODEL,
             "model",
             1,
-            "equations of motion: 1 = Model 1 (body only), 2 = Model 2 (with wing inertia)",
+            "equations of motion: 1 = Model 1 (body only), 2 = Model 2 (with wing inertia), 3 = Model 3 (closed-loop FMU only: the flap driven by a resonant drive and an inner flap loop, hawkmoth model3's defaults)",
         ),
         int_param(
             VR_STEPS,

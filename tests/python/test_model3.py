@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import HAWKMOTH
+from test_fmu import fmus  # noqa: F401  (fixture)
 
 
 def model3_json(*args):
@@ -59,3 +60,24 @@ def test_the_service_refuses_model3_where_it_does_not_fly_it(client):
     with pytest.raises(grpc.RpcError) as e:
         client.scenario(model="m3", feedback="continuous")
     assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+
+
+def test_the_closed_loop_fmu_flies_model3_as_the_cli_does(fmus, tmp_path):  # noqa: F811
+    from fmpy import simulate_fmu
+
+    path = tmp_path / "m3.csv"
+    model3_json("--command", "w=0.3", "--csv", str(path))
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    cli_t = np.array([float(r["t"]) for r in rows])
+    cli_w = np.array([float(r["w"]) for r in rows])
+    for version in ("fmi2", "fmi3"):
+        # Communicating at every RK4 grid step (1/3000 s) is the CLI's sampled loop exactly.
+        r = simulate_fmu(fmus[version]["HawkmothClosedLoop"], stop_time=5.0, output_interval=1 / 3000,
+                         start_values={"model": 3, "w_ref": 0.3})
+        got = np.interp(cli_t, r["time"], r["w"])
+        np.testing.assert_allclose(got, cli_w, rtol=0, atol=1e-9)
+        assert abs(np.mean(r["w"][-300:]) - 0.3) < 0.03
+    # The plant FMU has no hinge-torque input: model 3 is refused at initialisation.
+    with pytest.raises(Exception):
+        simulate_fmu(fmus["fmi2"]["HawkmothPlant"], stop_time=0.01, start_values={"model": 3})

@@ -242,6 +242,13 @@ impl Plant3 {
         self.body.momentum_at(&Self::body_state(x), &self.angles(t, x, c))
     }
 
+    /// Aerodynamic loads (wings + body) in state `x`, with the flap where the state has it.
+    pub fn loads(&self, t: f64, x: &State3, c: &Controls) -> crate::aero::Loads {
+        let a = self.angles(t, x, c);
+        let f = self.body.frame(&a);
+        self.body.loads_at(&Self::body_state(x), &a, &f)
+    }
+
     /// The aerodynamic flap moment on the right wing (N m) in state `x`.
     pub fn flap_hinge_moment(&self, t: f64, x: &State3, c: &Controls) -> f64 {
         let a = self.angles(t, x, c);
