@@ -1,14 +1,17 @@
-//! One module per command of the command line that is not a control or hover command: its options and its
-//! run function. (`lqr`, `scenario`, `study` are in `control_cmds`, `floquet` and `trim --periodic` in
-//! `hover_cmds`.)
+//! One module per command of the command line: its options and its run function. (The control and hover
+//! commands' work is in `control_cmds` and `hover_cmds`, shared with `reproduce`.)
 
+pub mod floquet;
 pub mod health;
 pub mod linearize;
+pub mod lqr;
 pub mod model3;
 pub mod params;
 pub mod reproduce;
+pub mod scenario;
 pub mod serve;
 pub mod simulate;
+pub mod study;
 pub mod sweep;
 pub mod trim;
 

@@ -1,0 +1,71 @@
+//! `hawkmoth scenario`: closed-loop step commands on the linear, averaged and time-periodic models (Figs. 5.10–5.31).
+
+use super::prelude::*;
+use crate::support::ModelArg;
+
+/// The options of `hawkmoth scenario`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub weights: crate::control_cmds::WeightArgs,
+    /// Step command NAME=VALUE with NAME in u, w (m/s), theta_deg. Repeatable.
+    #[arg(long = "command", value_name = "NAME=VALUE")]
+    pub commands: Vec<String>,
+    /// linear, averaged, periodic or all.
+    #[arg(long, value_enum, default_value = "all")]
+    pub fidelity: crate::control_cmds::FidelityChoice,
+    /// Simulated time (s).
+    #[arg(long, default_value_t = 5.0)]
+    pub duration: f64,
+    /// Model the controller is designed on (default: the flown model).
+    #[arg(long, value_enum)]
+    pub controller_model: Option<ModelArg>,
+    /// RK4 steps per wing beat (periodic model; the others take a tenth).
+    #[arg(long, default_value_t = 100)]
+    pub steps_per_beat: usize,
+    /// Write every N-th step.
+    #[arg(long, default_value_t = 10)]
+    pub decimate: usize,
+    /// When the continuous servo's output is recomputed: stage (every RK4 stage) or step (once per
+    /// step, held: what a plant + controller co-simulation at the step does).
+    #[arg(long, value_enum, default_value = "stage")]
+    pub control_update: crate::control_cmds::UpdateArg,
+    /// Operating point of the periodic run: exact (hover on the exact periodic orbit, the run
+    /// starts there) or averaged (the thesis's first-order averaged trim).
+    #[arg(long, value_enum, default_value = "exact")]
+    pub trim: crate::hover_cmds::TrimArg,
+    /// Feedback on the periodic model about the exact hover: beat-map (discrete LQ servo on the
+    /// beat-to-beat map), beat-map-amplitude (the same with the flap amplitude as a fourth control;
+    /// the CSV gains a d_phi_m column), beat-mean (the continuous design fed the beat mean) or
+    /// continuous (the thesis's servo fed the instantaneous state). The averaged trim always uses
+    /// continuous.
+    #[arg(long, value_enum, default_value = "beat-map")]
+    pub feedback: crate::hover_cmds::FeedbackArg,
+    /// CSV output file, or - for standard output.
+    #[arg(long, default_value = "-")]
+    pub csv: String,
+    /// Plot the runs to this .svg file.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// Runs `hawkmoth scenario`.
+pub fn run(a: Args) -> Result<()> {
+    crate::control_cmds::scenario(crate::control_cmds::ScenarioArgs {
+        control_update: a.control_update,
+        trim: a.trim,
+        feedback: a.feedback.into(),
+        model: &a.model,
+        weights: &a.weights,
+        commands: &a.commands,
+        fidelity: a.fidelity,
+        duration: a.duration,
+        controller_model: a.controller_model.map(Into::into),
+        steps_per_beat: a.steps_per_beat,
+        decimate: a.decimate,
+        csv: &a.csv,
+        plot: a.plot.as_deref(),
+    })
+}
