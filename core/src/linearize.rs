@@ -62,29 +62,15 @@ const STEP: f64 = 1e-5;
 pub fn linearize(avg: &Averaged, trim: &Trim) -> StateSpace {
     let x0 = trim.state;
     let c0 = trim.controls;
-    let mut a = [[0.0; 4]; 4];
-    for m in 0..4 {
-        let h = STEP * (1.0 + x0[m].abs());
-        let (mut xp, mut xm) = (x0, x0);
-        xp[m] += h;
-        xm[m] -= h;
-        let (fp, fm) = (avg.rhs(&xp, &c0), avg.rhs(&xm, &c0));
-        for i in 0..4 {
-            a[i][m] = (fp[i] - fm[i]) / (2.0 * h);
-        }
-    }
+    // Central differences (the one helper), steps relative to the state and absolute in the controls.
+    let state = |x: &[f64]| Ok(avg.rhs(&std::array::from_fn(|i| x[i]), &c0).to_vec());
+    let control = |c: &[f64]| Ok(avg.rhs(&x0, &std::array::from_fn(|i| c[i])).to_vec());
+    let ja = central_jacobian(state, &x0, |_, v| STEP * (1.0 + v.abs())).expect("the averaged field is total");
+    let jb = central_jacobian(control, &c0, |_, _| STEP).expect("the averaged field is total");
+    let mut a: [[f64; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|m| ja[(i, m)]));
     // θ̇ = q exactly.
     a[2] = [0.0, 0.0, 0.0, 1.0];
-    let mut b = [[0.0; 3]; 4];
-    for m in 0..3 {
-        let (mut cp, mut cm) = (c0, c0);
-        cp[m] += STEP;
-        cm[m] -= STEP;
-        let (fp, fm) = (avg.rhs(&x0, &cp), avg.rhs(&x0, &cm));
-        for i in 0..4 {
-            b[i][m] = if i == 2 { 0.0 } else { (fp[i] - fm[i]) / (2.0 * STEP) };
-        }
-    }
+    let b: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|m| if i == 2 { 0.0 } else { jb[(i, m)] }));
     StateSpace {
         a,
         b,

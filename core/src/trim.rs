@@ -128,20 +128,12 @@ fn solve(pb: &Problem<'_>, x0: &State, c0: &Controls) -> Result<Trim> {
             let (x, c) = pb.split(&z);
             return Ok(Trim { state: x, controls: c, residual: norm, iterations: it });
         }
-        let mut jac = nalgebra::Matrix3::zeros();
-        for m in 0..3 {
-            let h = 1e-6;
-            let (mut zp, mut zm) = (z, z);
-            zp[m] += h;
-            zm[m] -= h;
-            let (rp, rm) = match (pb.residual(&zp), pb.residual(&zm)) {
-                (Some(a), Some(b)) => (a, b),
-                _ => return Err(Error::TrimNotConverged { iterations: it + 1, residual: norm }),
-            };
-            for i in 0..3 {
-                jac[(i, m)] = (rp[i] - rm[i]) / (2.0 * h);
-            }
-        }
+        let not_converged = Error::TrimNotConverged { iterations: it + 1, residual: norm };
+        let residual = |v: &[f64]| {
+            pb.residual(&std::array::from_fn(|i| v[i])).map(|r| r.to_vec()).ok_or_else(|| not_converged.clone())
+        };
+        let d = crate::linearize::central_jacobian(residual, &z, |_, _| 1e-6)?;
+        let jac = nalgebra::Matrix3::from_fn(|i, m| d[(i, m)]);
         let step = jac
             .lu()
             .solve(&nalgebra::Vector3::new(-r[0], -r[1], -r[2]))
