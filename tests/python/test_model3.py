@@ -48,6 +48,11 @@ def test_cli_and_service_fly_model3_to_the_same_numbers(client, tmp_path):
     np.testing.assert_allclose(run["u"], cli_u, rtol=0, atol=1e-12)
     assert run["summary"].followed and not run["summary"].diverged
     assert abs(v["closed_loop"]["final_beat_mean"][1] - 0.3) < 0.03
+    # The drive settings reach the server: a stiffer inner loop flies the same step a little differently.
+    stiff = client.scenario(model="m3", w=0.3, drive={"inner_bandwidth": 4.0})
+    assert stiff["summary"].followed and np.max(np.abs(stiff["w"] - run["w"])) > 1e-9
+    with pytest.raises(ValueError):
+        client.scenario(model="m3", drive={"stiffness": 1.0})
 
 
 def test_the_service_refuses_model3_where_it_does_not_fly_it(client):

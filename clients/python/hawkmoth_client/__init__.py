@@ -27,6 +27,16 @@ _MODELS = {"m1": pb.MODEL_M1, "m2": pb.MODEL_M2, "m3": pb.MODEL_M3}
 _FIDELITIES = {"linear": pb.FIDELITY_LINEAR, "averaged": pb.FIDELITY_AVERAGED, "periodic": pb.FIDELITY_PERIODIC}
 
 
+def _drive(drive: Optional[Dict[str, float]]) -> Dict[str, float]:
+    """Model 3's drive and inner-loop settings as ScenarioSpec fields (0 = the server's default)."""
+    names = {"rotor_ratio": "drive_rotor_ratio", "quality": "drive_quality", "inner_bandwidth": "inner_bandwidth"}
+    drive = drive or {}
+    unknown = set(drive) - set(names)
+    if unknown:
+        raise ValueError(f"drive settings are {sorted(names)}, got {sorted(unknown)}")
+    return {names[k]: float(v) for k, v in drive.items()}
+
+
 def _model(name: str) -> int:
     try:
         return _MODELS[name.lower()]
@@ -234,7 +244,7 @@ class Client:
 
     @staticmethod
     def _spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate,
-              trim="periodic", feedback="beat-map") -> pb.ScenarioSpec:
+              trim="periodic", feedback="beat-map", drive=None) -> pb.ScenarioSpec:
         if fidelity not in _FIDELITIES:
             raise ValueError(f"fidelity must be one of {sorted(_FIDELITIES)}")
         if feedback not in _FEEDBACKS:
@@ -254,16 +264,20 @@ class Client:
             decimate=decimate,
             trim=_trim_kind(trim),
             feedback=_FEEDBACKS[feedback],
+            **_drive(drive),
         )
 
     def scenario(self, u: float = 0.0, w: float = 0.0, theta: float = 0.0, fidelity: str = "periodic", model: str = "m1",
                  controller_model: Optional[str] = None, duration: float = 5.0, q=(), r=(), params=None,
-                 steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map") -> dict:
+                 steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map",
+                 drive: Optional[Dict[str, float]] = None) -> dict:
         """A closed-loop step; returns arrays 'time', 'u', 'w', 'theta', 'q', 'phi_0', 'alpha_m', 'alpha_0'
         (deviations from trim) and 'summary' (the ScenarioSummary message). A periodic run starts in exact hover
-        and flies `feedback` ('beat-map', 'beat-mean' or 'continuous') unless trim='averaged' (the thesis)."""
+        and flies `feedback` ('beat-map', 'beat-mean' or 'continuous') unless trim='averaged' (the thesis).
+        model='m3' flies Model 3 under the hierarchical controller; `drive` may set 'rotor_ratio', 'quality'
+        and 'inner_bandwidth' (a multiple of the flapping frequency)."""
         spec = self._spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate,
-                          trim, feedback)
+                          trim, feedback, drive)
         rows, summary = [], None
         for chunk in self._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), **self._kw):
             for s in chunk.samples:
