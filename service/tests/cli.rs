@@ -187,8 +187,20 @@ fn committed_reproduction_report_is_current() {
 fn model3_reports_its_drive_hover_and_closed_loop() {
     let dir = std::env::temp_dir().join(format!("hawkmoth-m3-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let csv = dir.join("m3.csv");
-    let v = json(&["model3", "--command", "u=-0.3", "--duration", "5", "--json", "--csv", csv.to_str().unwrap()]);
+    let (csv, svg) = (dir.join("m3.csv"), dir.join("m3.svg"));
+    let v = json(&[
+        "model3",
+        "--command",
+        "u=-0.3",
+        "--duration",
+        "5",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
     // The spring cuts the drive's positive power; the net power (what the air takes) is the same.
     let d = &v["hover_drive"];
     assert!(d["spring_saves"].as_f64().unwrap() > 0.0);

@@ -44,6 +44,9 @@ pub struct Args {
     /// Write the closed-loop samples (deviations from hover, and the motor torque) to this CSV file.
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Plot the closed-loop run (u, w and the motor torque against time) to this .svg file.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -83,6 +86,44 @@ pub fn run(a: Args) -> Result<()> {
             writeln!(f, "{},{u},{w},{th},{q},{c1},{c2},{c3},{tau}", smp.t)?;
         }
         f.flush()?;
+    }
+    if let Some(path) = &a.plot {
+        use crate::plot::{render_svg, Panel, Series};
+        let trace = |label: &str, f: &dyn Fn(usize) -> f64| Series {
+            label: label.into(),
+            points: run.samples.iter().enumerate().map(|(i, smp)| (smp.t, f(i))).collect(),
+        };
+        // Beat means at each beat's end, from the samples of that beat (10 per beat at the defaults).
+        let per_beat = (s.steps_per_beat / s.decimate).max(1);
+        let beat_mean = |label: &str, k: usize| Series {
+            label: label.into(),
+            points: run.samples[1..]
+                .chunks_exact(per_beat)
+                .map(|c| (c[c.len() - 1].t, c.iter().map(|smp| smp.x[k]).sum::<f64>() / c.len() as f64))
+                .collect(),
+        };
+        let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
+            title: title.into(),
+            x_label: "time (s)".into(),
+            y_label: y.into(),
+            series,
+            log_x: false,
+        };
+        let panels = [
+            panel(
+                &format!("Model 3, hierarchical controller, commands [u, w, theta] = {refs:?}: velocities, deviation from hover"),
+                "m/s",
+                vec![
+                    trace("u", &|i| run.samples[i].x[0]),
+                    trace("w", &|i| run.samples[i].x[1]),
+                    beat_mean("u, beat mean", 0),
+                    beat_mean("w, beat mean", 1),
+                ],
+            ),
+            panel("motor torque per wing", "N m", vec![trace("torque", &|i| torque[i])]),
+        ];
+        let path = path.to_string_lossy();
+        std::io::Write::write_all(&mut crate::control_cmds::create(&path)?, render_svg(&panels)?.as_bytes())?;
     }
     let spectral_radius = hover.multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
     let out = serde_json::json!({
