@@ -342,11 +342,12 @@ pub fn solve_model2(mt: f64, m: &[f64; 3], g: &[f64; 3], q: f64) -> State {
     [(f1 - m13 * q_dot) / mt, (f2 - m23 * q_dot) / mt, q, q_dot]
 }
 
-/// Checks a state for NaN/inf.
+/// Checks a state: finite and inside the model's domain ([`crate::sim::LIMITS`], where a run stops as
+/// diverged), so that a start no run could continue from is refused up front.
 pub fn validate_state(x: &State) -> Result<()> {
-    for (i, &v) in x.iter().enumerate() {
-        if !v.is_finite() {
-            return Err(Error::BadState { name: STATE_NAMES[i], value: v });
+    for (i, (&v, &bound)) in x.iter().zip(crate::sim::LIMITS.iter()).enumerate() {
+        if !(v.is_finite() && v.abs() <= bound) {
+            return Err(Error::BadState { name: STATE_NAMES[i], value: v, bound });
         }
     }
     Ok(())

@@ -78,13 +78,17 @@ pub enum Error {
         /// What is allowed.
         expected: &'static str,
     },
-    /// A state vector entry is NaN or infinite.
-    #[error("state component `{name}` must be finite, got {value}")]
+    /// A state vector entry is NaN, infinite or beyond the model's domain.
+    #[error(
+        "state component `{name}` must be finite and at most {bound} in magnitude (the model's domain), got {value}"
+    )]
     BadState {
         /// State name (`u`, `w`, `theta`, `q`).
         name: &'static str,
         /// The rejected value.
         value: f64,
+        /// The domain's bound on its magnitude ([`crate::sim::LIMITS`]).
+        bound: f64,
     },
     /// Newton iteration for the trim did not reach the tolerance.
     #[error("trim did not converge after {iterations} iterations (residual {residual:.3e})")]

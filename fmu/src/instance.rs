@@ -4,6 +4,10 @@
 use crate::models::{Config, PlantSim, Servo};
 use crate::variables::*;
 
+/// Most RK4 grid steps one doStep integrates: 333 s of flight at the default 3000 steps per second, about
+/// 0.7 s of work for Model 2 and 1.3 s for Model 3's closed loop (from the core benchmarks' 1 s runs).
+pub const MAX_GRID_STEPS_PER_DO_STEP: u64 = 1_000_000;
+
 /// Instance states (FMI 2.0 §4.2.4; FMI 3.0 co-simulation has the same ones that matter here).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
@@ -304,7 +308,8 @@ impl Instance {
         (self.time / self.grid_step()).round().max(0.0) as u64
     }
 
-    /// DoStep from `t` over `h`.
+    /// DoStep from `t` over `h`. A step needing more grid steps than [`MAX_GRID_STEPS_PER_DO_STEP`] is
+    /// refused at once (an error status, logged), so that no call runs for minutes.
     pub fn do_step(&mut self, t: f64, h: f64) -> Status {
         if let Err(s) = self.require("DoStep", &[Phase::StepMode]) {
             return s;
@@ -316,6 +321,16 @@ impl Instance {
             return self.error(&format!("current communication point {t} differs from the FMU time {}", self.time));
         }
         let t_end = t + h;
+        // Bounded work: a doStep never integrates more than MAX_GRID_STEPS_PER_DO_STEP grid steps.
+        let steps = match self.sim.as_ref() {
+            Some(Sim::Plant(p)) | Some(Sim::Closed { plant: p, .. }) => p.steps_to(t_end),
+            _ => 0,
+        };
+        if steps > MAX_GRID_STEPS_PER_DO_STEP {
+            return self.error(&format!(
+                "communication step {h} s needs {steps} RK4 grid steps, more than the {MAX_GRID_STEPS_PER_DO_STEP} one doStep may take: use shorter communication steps"
+            ));
+        }
         let refs = self.refs();
         let meas = self.meas();
         let inputs: [f64; 3] = std::array::from_fn(|i| self.value(VR_STROKE_IN + i as u32));

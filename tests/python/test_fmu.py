@@ -1,6 +1,7 @@
 """The FMUs, through fmpy: validation, exports, simulation, coupling, state, and bad input."""
 import ctypes
 import os
+import time
 import subprocess
 
 import numpy as np
@@ -219,6 +220,15 @@ def test_bad_input_is_an_error_and_the_importer_lives(fmus, tmp_path):
     s.f.reset()
     s.init()
     s.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    # A huge communication step is refused at once instead of integrating for minutes.
+    for huge in (1e6, 1e300):
+        t0 = time.monotonic()
+        with pytest.raises(FMICallException):
+            s.f.doStep(currentCommunicationPoint=0.001, communicationStepSize=huge)
+        assert time.monotonic() - t0 < 1.0
+        s.f.reset()
+        s.init()
+        s.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
     # NULL arrays straight through the C ABI.
     lib = s.f.dll
     lib.fmi2GetReal.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]

@@ -245,6 +245,9 @@ impl ControlService for Control {
         if r.values.is_empty() {
             return Err(invalid("values", "give at least one value"));
         }
+        if let Some(v) = r.values.iter().find(|v| !v.is_finite()) {
+            return Err(invalid("values", format!("every value must be finite, got {v}")));
+        }
         if r.values.len() > MAX_SWEEP {
             return Err(Status::resource_exhausted(format!(
                 "values: at most {MAX_SWEEP} per sweep, got {}",
