@@ -139,6 +139,9 @@ def test_errors_have_precise_codes_and_the_server_lives_on(client):
         (lambda: client.design_lqr(r=[1, -1, 1]), I, "R"),
         (lambda: client.scenario(duration=1e6), R, "duration"),
         (lambda: client.sweep("hinge_offset", [0.005, float("nan")]), I, "values"),
+        # Inputs that leave the numerics without an answer blame the request, not the server.
+        (lambda: client.trim(params={"body_mass": 1e308}), F, "numerical"),
+        (lambda: client.design_lqr(r=[1e-300] * 3), F, "R"),
         (lambda: client.sweep("hinge_offset", [float("inf")]), I, "values"),
         (lambda: client.session(initial_state=[51.0, 0.0, 1.57, 0.0]).__enter__(), I, "`u`"),
         (lambda: client.session(initial_state=[0.0, 0.0, 1.57, 1e308]).__enter__(), I, "`q`"),

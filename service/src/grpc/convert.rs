@@ -29,6 +29,11 @@ pub fn status(e: Error) -> Status {
         Error::TrimNotConverged { .. } | Error::NoStabilizingSolution { .. } | Error::Diverged { .. } => {
             Status::failed_precondition(e.to_string())
         }
+        // A singular Jacobian, a multiplier at 1, a solver that stalls: the requested configuration has no
+        // (computable) answer, which the client can change; not a fault of the server.
+        Error::Numerical(why) => {
+            Status::failed_precondition(format!("the requested configuration has no numerical solution: {why}"))
+        }
         _ => Status::internal(e.to_string()),
     }
 }
