@@ -228,8 +228,7 @@ pub unsafe fn set_state(c: *mut c_void, state: *mut c_void) -> FmiStatus {
             return status(i.error("SetFMUstate: NULL FMUstate"));
         }
         // SAFETY: non-NULL (checked above) and a state this library returned (the contract).
-        i.restore(unsafe { &*(state as *const Snapshot) });
-        OK
+        status(i.restore(unsafe { &*(state as *const Snapshot) }))
     })
 }
 

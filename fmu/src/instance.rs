@@ -48,6 +48,8 @@ enum Sim {
 /// A saved instance (FMUstate).
 #[derive(Debug, Clone)]
 pub struct Snapshot {
+    /// The FMU the state was taken from: another kind's state is refused.
+    kind: ModelKind,
     phase: Phase,
     values: Vec<f64>,
     time: f64,
@@ -398,16 +400,31 @@ impl Instance {
 
     /// Saves everything that changes.
     pub fn snapshot(&self) -> Snapshot {
-        Snapshot { phase: self.phase, values: self.values.clone(), time: self.time, sim: self.sim.clone() }
+        Snapshot {
+            kind: self.kind,
+            phase: self.phase,
+            values: self.values.clone(),
+            time: self.time,
+            sim: self.sim.clone(),
+        }
     }
 
-    /// Restores a snapshot (bit-for-bit continuation).
-    pub fn restore(&mut self, s: &Snapshot) {
+    /// Restores a snapshot (bit-for-bit continuation); a snapshot of another FMU is refused and nothing
+    /// changes.
+    pub fn restore(&mut self, s: &Snapshot) -> Status {
+        if s.kind != self.kind {
+            return self.error(&format!(
+                "SetFMUstate: the state was taken from {}, this is {}",
+                s.kind.identifier(),
+                self.kind.identifier()
+            ));
+        }
         self.phase = s.phase;
         self.values = s.values.clone();
         self.time = s.time;
         self.sim = s.sim.clone();
         self.built_with = None;
+        Status::Ok
     }
 
     /// Serialises a snapshot: tag, model, phase, time, values, then the dynamic state of the simulation.
@@ -466,7 +483,7 @@ impl Instance {
         if !set_dynamics(sim.as_mut(), dynamic) {
             return Err("serialized servo state does not fit this configuration".into());
         }
-        Ok(Snapshot { phase, values, time, sim })
+        Ok(Snapshot { kind: self.kind, phase, values, time, sim })
     }
 }
 

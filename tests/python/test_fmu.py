@@ -229,6 +229,16 @@ def test_bad_input_is_an_error_and_the_importer_lives(fmus, tmp_path):
         s.f.reset()
         s.init()
         s.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    # A state taken from another FMU is refused, and the instance steps on unchanged.
+    closed = Slave(fmus["fmi2"]["HawkmothClosedLoop"], tmp_path, "kind")
+    closed.init()
+    foreign = s.f.getFMUstate()
+    with pytest.raises(FMICallException):
+        closed.f.setFMUstate(foreign)
+    closed.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    s.f.freeFMUstate(foreign)
+    closed.f.terminate()
+    closed.f.freeInstance()
     # NULL arrays straight through the C ABI.
     lib = s.f.dll
     lib.fmi2GetReal.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t, ctypes.c_void_p]
