@@ -476,12 +476,29 @@ impl Instance {
         let time = f[0];
         let values = f[1..1 + slots].to_vec();
         let dynamic = &f[1 + slots..];
+        // Nothing NaN, infinite or outside the model's domain gets in; the instance is untouched on refusal.
+        if !time.is_finite() {
+            return Err(format!("serialized FMU state has a non-finite time {time}"));
+        }
+        if let Some(v) =
+            self.vars.iter().find(|v| v.causality != Causality::Output && !values[v.vr as usize].is_finite())
+        {
+            return Err(format!("serialized FMU state has a non-finite {}", v.name));
+        }
         let saved = (std::mem::replace(&mut self.values, values.clone()), self.sim.take(), self.built_with.take());
         let built = if has_sim { self.build().map(|_| self.sim.take()) } else { Ok(None) };
         (self.values, self.sim, self.built_with) = saved;
         let mut sim = built?;
         if !set_dynamics(sim.as_mut(), dynamic) {
-            return Err("serialized servo state does not fit this configuration".into());
+            return Err("serialized state does not fit this configuration (servo memory, or a plant state that is not finite or outside the model's domain)".into());
+        }
+        if let Some(Sim::Plant(p)) | Some(Sim::Closed { plant: p, .. }) = sim.as_ref() {
+            // The plant must be within a grid step of the saved communication time (a start time off the
+            // grid starts at the nearest grid point).
+            let t = p.at.map_or(p.k as f64 * p.h(), |(t, _)| t);
+            if !((t - time).abs() <= p.h() * (1.0 + 1e-9)) {
+                return Err(format!("serialized FMU state is inconsistent: time {time} but its plant is at {t}"));
+            }
         }
         Ok(Snapshot { kind: self.kind, phase, values, time, sim })
     }
@@ -516,6 +533,14 @@ fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> bool {
     let applied: [f64; 3] = std::array::from_fn(|i| d[7 + i]);
     let at = d[10].is_finite().then(|| (d[10], std::array::from_fn(|i| d[11 + i])));
     let servo = &d[18..];
+    let body_ok = |x: &[f64; 6]| hawkmoth::stepper::in_domain(x) && x.iter().all(|v| v.is_finite());
+    if !(body_ok(&x)
+        && applied.iter().all(|v| v.is_finite())
+        && at.as_ref().is_none_or(|(t, x)| t.is_finite() && body_ok(x)))
+        && !matches!(sim, Some(Sim::Controller { .. }) | None)
+    {
+        return false;
+    }
     match sim {
         Some(Sim::Plant(p)) => {
             (p.k, p.x, p.applied, p.at) = (k, x, applied, at);

@@ -182,6 +182,17 @@ def test_state_save_restore_serialize_and_reset(fmus, tmp_path, version):
     s.load(s.deserialize(blob))
     c = run(1.0, 1000)
     np.testing.assert_array_equal(a, c)
+    # Forged blobs are refused when deserialised: a NaN time, a step counter of 2^64 - 1, u = 1e308.
+    import struct
+    slots = max(v.valueReference for v in s.md.modelVariables if v.name != "time") + 1
+    dyn = 11 + 8 * (1 + slots)
+    for offset, value in [(11, float("nan")), (dyn, 2.0**64 - 1), (dyn + 8, 1e308)]:
+        forged = bytearray(blob)
+        forged[offset:offset + 8] = struct.pack("<d", value)
+        with pytest.raises(Exception):
+            s.deserialize(bytes(forged))
+    s.load(s.deserialize(blob))
+    np.testing.assert_array_equal(a, run(1.0, 1000))
     s.f.reset()
     s.init(u_ref=0.3)
     np.testing.assert_array_equal(first_1s, run(0.0, 1000))
