@@ -496,7 +496,7 @@ impl Instance {
             // The plant must be within a grid step of the saved communication time (a start time off the
             // grid starts at the nearest grid point).
             let t = p.at.map_or(p.k as f64 * p.h(), |(t, _)| t);
-            if !((t - time).abs() <= p.h() * (1.0 + 1e-9)) {
+            if t.is_nan() || (t - time).abs() > p.h() * (1.0 + 1e-9) {
                 return Err(format!("serialized FMU state is inconsistent: time {time} but its plant is at {t}"));
             }
         }
