@@ -533,12 +533,13 @@ fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> bool {
     let applied: [f64; 3] = std::array::from_fn(|i| d[7 + i]);
     let at = d[10].is_finite().then(|| (d[10], std::array::from_fn(|i| d[11 + i])));
     let servo = &d[18..];
+    // A plant's state must be finite and in the model's domain (the controller FMU has none).
     let body_ok = |x: &[f64; 6]| hawkmoth::stepper::in_domain(x) && x.iter().all(|v| v.is_finite());
-    if !(body_ok(&x)
+    let plant_ok = body_ok(&x)
         && applied.iter().all(|v| v.is_finite())
-        && at.as_ref().is_none_or(|(t, x)| t.is_finite() && body_ok(x)))
-        && !matches!(sim, Some(Sim::Controller { .. }) | None)
-    {
+        && at.as_ref().is_none_or(|(t, x)| t.is_finite() && body_ok(x));
+    let has_plant = matches!(sim, Some(Sim::Plant(_)) | Some(Sim::Closed { .. }));
+    if has_plant && !plant_ok {
         return false;
     }
     match sim {
