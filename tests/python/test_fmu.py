@@ -240,6 +240,17 @@ def test_bad_input_is_an_error_and_the_importer_lives(fmus, tmp_path):
         s.f.reset()
         s.init()
         s.f.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.001)
+    # A start time the wing phase cannot be computed at is refused at setup.
+    late = Slave(fmus["fmi2"]["HawkmothPlant"], tmp_path, "late")
+    for start in (1e15, 1e300):
+        with pytest.raises(FMICallException):
+            late.f.setupExperiment(startTime=start)
+    late.f.setupExperiment(startTime=10.0)
+    late.f.enterInitializationMode()
+    late.f.exitInitializationMode()
+    late.f.doStep(currentCommunicationPoint=10.0, communicationStepSize=0.001)
+    late.f.terminate()
+    late.f.freeInstance()
     # A state taken from another FMU is refused, and the instance steps on unchanged.
     closed = Slave(fmus["fmi2"]["HawkmothClosedLoop"], tmp_path, "kind")
     closed.init()
