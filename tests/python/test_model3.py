@@ -55,9 +55,19 @@ def test_cli_and_service_fly_model3_to_the_same_numbers(client, tmp_path):
         client.scenario(model="m3", drive={"stiffness": 1.0})
 
 
+def test_the_service_trims_model3_as_the_cli_does(client):
+    v = model3_json("--duration", "0.1")
+    t = client.trim(model="m3", kind="periodic")
+    np.testing.assert_allclose(np.degrees(t.controls), v["hover"]["controls_deg"], rtol=0, atol=1e-12)
+    assert abs(t.state[0]) < 1e-9 and abs(t.state[1]) < 1e-9
+
+
 def test_the_service_refuses_model3_where_it_does_not_fly_it(client):
     with pytest.raises(grpc.RpcError) as e:
         client.trim(model="m3")
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "MODEL_M3" in e.value.details()
+    with pytest.raises(grpc.RpcError) as e:
+        client.linearize(model="m3")
     assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "MODEL_M3" in e.value.details()
     with pytest.raises(grpc.RpcError) as e:
         client.scenario(model="m3", fidelity="linear")

@@ -89,11 +89,24 @@ pub fn hover_drive(params: &Params, actuator: &Actuator, steps_per_beat: usize) 
 /// One beat of Model 3 with the inner loop closed, from `x0` at `t = 0`; returns the end state and the
 /// beat-mean state (trapezoidal over the grid).
 pub fn beat8(plant: &Plant3, lp: &FlapLoop, c: &Controls, x0: &State8, steps: usize) -> Result<(State8, State8)> {
+    beat8_with(plant, lp, c, x0, steps, |_| {})
+}
+
+/// [`beat8`], showing every grid state after the start to `visit`.
+fn beat8_with(
+    plant: &Plant3,
+    lp: &FlapLoop,
+    c: &Controls,
+    x0: &State8,
+    steps: usize,
+    mut visit: impl FnMut(&State8),
+) -> Result<(State8, State8)> {
     let mut s = Stepper::new(plant.period(), steps, *x0);
     let mut sum = [0.0; 8];
     for _ in 0..steps {
         let a = *s.state();
         let b = *s.step(&|t, x| lp.rhs(plant, t, x, c))?;
+        visit(&b);
         for i in 0..8 {
             sum[i] += 0.5 * (a[i] + b[i]);
         }
@@ -113,6 +126,8 @@ pub struct Hover3 {
     pub beat_mean: State8,
     /// Eigenvalues of the one-beat map, `(re, im)`, largest modulus first.
     pub multipliers: Vec<(f64, f64)>,
+    /// Peak-to-peak pitch rate over the beat (rad/s).
+    pub q_ripple: f64,
     /// Newton iterations used.
     pub iterations: usize,
 }
@@ -142,7 +157,10 @@ pub fn hover3(plant: &Plant3, lp: &FlapLoop, steps_per_beat: usize) -> Result<Ho
         if norm < 1e-11 {
             let c = [z[8], z[9], z[10]];
             let x0: State8 = std::array::from_fn(|i| z[i]);
-            let (_, mean) = beat8(plant, lp, &c, &x0, steps_per_beat)?;
+            let (mut q_min, mut q_max) = (x0[3], x0[3]);
+            let (_, mean) = beat8_with(plant, lp, &c, &x0, steps_per_beat, |x| {
+                (q_min, q_max) = (q_min.min(x[3]), q_max.max(x[3]));
+            })?;
             let x = x0;
             let beat = |v: &[f64]| -> Result<Vec<f64>> {
                 let x: State8 = std::array::from_fn(|i| v[i]);
@@ -151,7 +169,8 @@ pub fn hover3(plant: &Plant3, lp: &FlapLoop, steps_per_beat: usize) -> Result<Ho
             let mono = central_jacobian(beat, &x, scale)?;
             let mut multipliers = crate::linearize::eigenvalues(&mono)?;
             crate::linearize::sort_multipliers(&mut multipliers);
-            return Ok(Hover3 { controls: c, start: x, beat_mean: mean, multipliers, iterations: it });
+            let q_ripple = q_max - q_min;
+            return Ok(Hover3 { controls: c, start: x, beat_mean: mean, multipliers, q_ripple, iterations: it });
         }
         let jac = central_jacobian(residual, &z, scale)?;
         let step =

@@ -1,7 +1,8 @@
 //! `hawkmoth.v1.AnalysisService`: trim and averaged linearisation.
 
 use super::convert::{
-    invalid, matrix, matrix_of, model, order, params, periodic_trim, poles_out, state_out, steps_per_beat, trim_out,
+    invalid, matrix, matrix_of, model, model_or_m3, order, params, periodic_trim, poles_out, state_out, steps_per_beat,
+    trim_out,
 };
 use super::pb::{self, analysis_service_server::AnalysisService};
 use super::server::blocking;
@@ -28,6 +29,38 @@ fn unknowns(free_pitch: bool) -> Unknowns {
     }
 }
 
+/// Model 3's hover with its inner loop (what `hawkmoth model3` reports), at `hawkmoth model3`'s default
+/// drive and inner loop: the beat-mean state and controls, the orbit start, the pitch-rate ripple and the
+/// Floquet exponents of the 8-state one-beat map (inner loop closed, outer loop open).
+async fn trim_model3(r: &pb::ComputeTrimRequest) -> Result<Response<pb::ComputeTrimResponse>, Status> {
+    use hawkmoth::model3::{drive::hover3, inner::FlapLoop, Actuator, Plant3};
+    if r.kind == pb::TrimKind::Averaged as i32 || r.free_pitch || r.order > 1 || r.speed != 0.0 {
+        return Err(invalid(
+            "kind",
+            "MODEL_M3 is trimmed on its exact periodic hover only (PERIODIC, no order, free_pitch or speed)",
+        ));
+    }
+    let (p, n) = (params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
+    let h = blocking(move || {
+        let m3 = Plant3::new(p, Actuator::resonant(&p, 1.0, 5.0)?)?;
+        let lp = FlapLoop::design(&m3, 2.0 * p.stroke.omega())?;
+        let h = hover3(&m3, &lp, n)?;
+        Ok((h, m3.period()))
+    })
+    .await?;
+    let (h, period) = h;
+    let m = h.beat_mean;
+    let t =
+        hawkmoth::trim::Trim { state: [m[0], m[1], m[2], m[3]], controls: h.controls, residual: 0.0, iterations: 0 };
+    let s = h.start;
+    Ok(Response::new(pb::ComputeTrimResponse {
+        trim: Some(trim_out(&t)),
+        orbit_start: Some(state_out(&[s[0], s[1], s[2], s[3]])),
+        q_ripple: h.q_ripple,
+        floquet_exponents: poles_out(&hawkmoth::linearize::exponents_of(&h.multipliers, period)),
+    }))
+}
+
 #[tonic::async_trait]
 impl AnalysisService for Analysis {
     async fn compute_trim(
@@ -35,6 +68,9 @@ impl AnalysisService for Analysis {
         req: Request<pb::ComputeTrimRequest>,
     ) -> Result<Response<pb::ComputeTrimResponse>, Status> {
         let r = req.into_inner();
+        if model_or_m3(r.model)?.1 {
+            return trim_model3(&r).await;
+        }
         let (m, p, o, v) = (model(r.model)?, params(&r.parameters)?, order(r.order)?, speed(r.speed)?);
         if periodic_trim(r.kind, false)? {
             if r.free_pitch || r.order > 1 {
