@@ -300,6 +300,38 @@ def test_the_exact_hover_through_the_service_matches_the_cli_and_model_2_flies(c
     assert got == grpc.StatusCode.INVALID_ARGUMENT and "alpha_m" in details
 
 
+def _fnv1a(b):
+    h = 0xCBF29CE484222325
+    for x in b:
+        h = ((h ^ x) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def test_a_forged_or_corrupt_saved_state_is_refused_and_the_session_kept(client):
+    import struct
+
+    with client.session() as s:
+        s.step(duration=0.1)
+        blob = s.save()
+        before = s.info()
+
+        def forged(offset, fmt, value):
+            b = bytearray(blob[:-8])
+            b[offset:offset + struct.calcsize(fmt)] = struct.pack(fmt, value)
+            return bytes(b) + struct.pack("<Q", _fnv1a(b))
+
+        corrupt = bytearray(blob)
+        corrupt[30] ^= 1
+        for bad, word in [(bytes(corrupt), "checksum"), (forged(14, "<Q", 2**64 - 1), "step counter"),
+                          (forged(22, "<d", 1e308), "`u`"), (forged(22, "<d", float("nan")), "`u`")]:
+            got, details = code_of(lambda: s.restore(bad))
+            assert got == grpc.StatusCode.INVALID_ARGUMENT and word in details, (word, details)
+        # The session is unchanged and the genuine blob still restores.
+        assert s.info().time == before.time
+        s.restore(blob)
+        s.step(duration=0.01)
+
+
 def test_errors_repeat_the_input_shortened_and_never_say_nan(client):
     got, details = code_of(lambda: client.trim(params={"x" * 100_000: 1.0}))
     assert got == grpc.StatusCode.INVALID_ARGUMENT and "100000 characters" in details and len(details) < 2000

@@ -167,7 +167,9 @@ pub fn try_lock<'a>(s: &'a Mutex<Session>, id: &str) -> Result<std::sync::MutexG
 
 /// Saved-state format: magic, version, then fixed fields, little endian.
 const MAGIC: &[u8; 4] = b"HMS\0";
-const VERSION: u16 = 1;
+const VERSION: u16 = 2;
+/// Latest session time a saved state may carry (s), as the FMUs' latest start time.
+const MAX_TIME: f64 = 1e8;
 
 /// A 64-bit FNV-1a fingerprint of the configuration, so state is only restored where it belongs.
 pub fn fingerprint(params: &Params, model: Model, steps_per_beat: u32) -> u64 {
@@ -175,7 +177,14 @@ pub fn fingerprint(params: &Params, model: Model, steps_per_beat: u32) -> u64 {
     text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
 }
 
-/// Serialises the dynamic state of a session.
+/// FNV-1a over bytes: the saved state's checksum (it catches corruption and casual edits; it is not a
+/// signature).
+fn checksum(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x100_0000_01b3))
+}
+
+/// Serialises the dynamic state of a session: magic, version, configuration fingerprint, step counter,
+/// state, diverged flag, then a checksum over all of it.
 pub fn encode(s: &Session) -> Vec<u8> {
     let mut v = Vec::with_capacity(64);
     v.extend_from_slice(MAGIC);
@@ -186,14 +195,20 @@ pub fn encode(s: &Session) -> Vec<u8> {
         v.extend_from_slice(&x.to_le_bytes());
     }
     v.push(u8::from(s.diverged.is_some()));
+    let sum = checksum(&v);
+    v.extend_from_slice(&sum.to_le_bytes());
     v
 }
 
 /// Restores bytes from [`encode`] into `s`, checking magic, version and fingerprint.
 pub fn decode_into(s: &mut Session, bytes: &[u8]) -> Result<(), Status> {
     let bad = |why: &str| invalid("state", why);
-    if bytes.len() != 4 + 2 + 8 + 8 + 32 + 1 || &bytes[..4] != MAGIC {
-        return Err(bad("not a hawkmoth saved state"));
+    const LEN: usize = 4 + 2 + 8 + 8 + 32 + 1;
+    if bytes.len() != LEN + 8 || &bytes[..4] != MAGIC {
+        return Err(bad("not a hawkmoth saved state of this version"));
+    }
+    if u64::from_le_bytes(bytes[LEN..].try_into().expect("8 bytes")) != checksum(&bytes[..LEN]) {
+        return Err(bad("saved state is corrupt or was edited (checksum mismatch)"));
     }
     let version = u16::from_le_bytes([bytes[4], bytes[5]]);
     if version != VERSION {
@@ -210,8 +225,15 @@ pub fn decode_into(s: &mut Session, bytes: &[u8]) -> Result<(), Status> {
     for (i, xi) in x.iter_mut().enumerate() {
         *xi = f64::from_le_bytes(bytes[22 + 8 * i..30 + 8 * i].try_into().expect("8 bytes"));
     }
-    if x.iter().any(|v| !v.is_finite()) {
-        return Err(bad("state contains non-finite values"));
+    hawkmoth::dynamics::validate_state(&x).map_err(|e| bad(&e.to_string()))?;
+    let time = steps as f64 * s.h();
+    if time > MAX_TIME {
+        return Err(bad(&format!(
+            "saved step counter {steps} means t = {time:e} s, beyond the {MAX_TIME:e} s a session may reach"
+        )));
+    }
+    if bytes[54] > 1 {
+        return Err(bad("saved diverged flag is neither 0 nor 1"));
     }
     s.steps = steps;
     s.x = x;
