@@ -19,7 +19,6 @@ use crate::dynamics::{validate_state, Plant, State};
 use crate::error::{Error, Result};
 use crate::linearize::{central_jacobian, exponents_of, sort_multipliers, Pole};
 use crate::params::{check_control, Controls, CONTROL_NAMES};
-use crate::stepper::Stepper;
 use nalgebra::{DMatrix, Matrix4, Matrix4x3, SMatrix};
 use serde::Serialize;
 
@@ -36,19 +35,9 @@ pub fn beat_with(
     c: &Controls,
     x0: &State,
     steps: usize,
-    mut each: impl FnMut(&State),
+    each: impl FnMut(&State),
 ) -> Result<(State, State)> {
-    let mut stepper = Stepper::new(plant.period(), steps, *x0);
-    let mut sum = [0.0; 4];
-    for _ in 0..steps {
-        let x = *stepper.state();
-        let next = stepper.step(&|t, y| plant.rhs(t, y, c))?;
-        for i in 0..4 {
-            sum[i] += 0.5 * (x[i] + next[i]);
-        }
-        each(next);
-    }
-    Ok((*stepper.state(), sum.map(|s| s / steps as f64)))
+    crate::stepper::one_beat(plant.period(), steps, x0, &|t, y| plant.rhs(t, y, c), each)
 }
 
 /// The linearised beat-to-beat map about a periodic orbit, controls held over each beat.

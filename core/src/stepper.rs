@@ -119,3 +119,26 @@ impl<const N: usize> Stepper<N> {
         }
     }
 }
+
+/// One wing beat of `ẋ = f(t, x)` from `x0` at `t = 0` on a grid of `steps` steps over `period`: the end
+/// state and the beat mean (trapezoidal over the grid), calling `each` with every new grid state. The one
+/// beat loop of the beat maps, orbits and hovers of every model.
+pub fn one_beat<const N: usize>(
+    period: f64,
+    steps: usize,
+    x0: &[f64; N],
+    f: &impl Fn(f64, &[f64; N]) -> [f64; N],
+    mut each: impl FnMut(&[f64; N]),
+) -> Result<([f64; N], [f64; N])> {
+    let mut stepper = Stepper::new(period, steps, *x0);
+    let mut sum = [0.0; N];
+    for _ in 0..steps {
+        let x = *stepper.state();
+        let next = stepper.step(f)?;
+        for i in 0..N {
+            sum[i] += 0.5 * (x[i] + next[i]);
+        }
+        each(next);
+    }
+    Ok((*stepper.state(), sum.map(|v| v / steps as f64)))
+}

@@ -99,19 +99,9 @@ fn beat8_with(
     c: &Controls,
     x0: &State8,
     steps: usize,
-    mut visit: impl FnMut(&State8),
+    visit: impl FnMut(&State8),
 ) -> Result<(State8, State8)> {
-    let mut s = Stepper::new(plant.period(), steps, *x0);
-    let mut sum = [0.0; 8];
-    for _ in 0..steps {
-        let a = *s.state();
-        let b = *s.step(&|t, x| lp.rhs(plant, t, x, c))?;
-        visit(&b);
-        for i in 0..8 {
-            sum[i] += 0.5 * (a[i] + b[i]);
-        }
-    }
-    Ok((*s.state(), sum.map(|v| v / steps as f64)))
+    crate::stepper::one_beat(plant.period(), steps, x0, &|t, x| lp.rhs(plant, t, x, c), visit)
 }
 
 /// Model 3's hover: the periodic orbit of the inner-loop-closed vehicle whose beat means are
