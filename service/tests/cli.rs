@@ -114,6 +114,13 @@ fn bad_parameters_exit_2_with_a_one_line_message_naming_them() {
     assert_eq!(out.status.code(), Some(2));
     let out = hawkmoth(&["simulate", "--duration", "1e9"]);
     assert_eq!(out.status.code(), Some(2));
+    // Negative numbers are values, not flags: refused by the rule that names them, or taken.
+    let out = hawkmoth(&["simulate", "--duration", "-1"]);
+    assert!(stderr(&out).contains("`duration` = -1"), "{}", stderr(&out));
+    let out = hawkmoth(&["model3", "--rotor-ratio", "-1"]);
+    assert!(stderr(&out).contains("`rotor_ratio` = -1"), "{}", stderr(&out));
+    let v = json(&["trim", "--speed", "-1", "--json"]);
+    assert_eq!(v["state"]["w"].as_f64(), Some(-1.0), "{v}");
 }
 
 #[test]

@@ -11,7 +11,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub order: u32,
     /// Forward speed of the operating point (m/s).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub speed: f64,
     /// Trim with free body pitch in forward flight (see `trim --help`).
     #[arg(long)]

@@ -11,7 +11,7 @@ pub struct Args {
     pub weights: crate::control_cmds::WeightArgs,
     /// Search the pitch and integrator weights for this input crossover (rad/s) instead of using
     /// the weights as given (Table 5.1's design families).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub crossover: Option<f64>,
     /// Write the singular values of every loop map (Figs. 5.2–5.9) to this .json or .csv file.
     #[arg(long)]

@@ -20,13 +20,13 @@ pub struct Args {
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
     /// Rotor inertia of the drive as a multiple of the wing's own flap inertia (J / I_w).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub rotor_ratio: f64,
     /// Mechanical quality factor of the drive without air (sets its loss B).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 5.0)]
     pub quality: f64,
     /// Bandwidth of the inner flap loop as a multiple of the flapping frequency omega.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 2.0)]
     pub inner_bandwidth: f64,
     /// The outer loop (designed on Model 2): beat-map, beat-mean or beat-map-amplitude (the flap amplitude
     /// as a fourth control, commanded to the inner loop's reference).
@@ -36,7 +36,7 @@ pub struct Args {
     #[arg(long = "command", value_name = "NAME=VALUE")]
     pub commands: Vec<String>,
     /// Simulated time of the closed-loop run (s).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 5.0)]
     pub duration: f64,
     /// RK4 steps per wing beat.
     #[arg(long, default_value_t = 100)]

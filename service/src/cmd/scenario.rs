@@ -17,7 +17,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "all")]
     pub fidelity: crate::control_cmds::FidelityChoice,
     /// Simulated time (s).
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 5.0)]
     pub duration: f64,
     /// Model the controller is designed on (default: the flown model).
     #[arg(long, value_enum)]

@@ -32,7 +32,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value = "periodic")]
     pub fidelity: FidelityArg,
     /// Simulated time (s).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub duration: f64,
     /// RK4 steps per wing beat.
     #[arg(long, default_value_t = 100)]
@@ -41,7 +41,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub decimate: usize,
     /// Forward speed of the trim (m/s).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub speed: f64,
     /// Initial perturbation from the trim, NAME=VALUE with NAME in u, w, theta_deg, q. Repeatable.
     #[arg(long, value_name = "NAME=VALUE")]

@@ -8,7 +8,7 @@ pub struct Args {
     #[command(flatten)]
     pub model: ModelArgs,
     /// Forward speed (m/s); the body stays vertical.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub speed: f64,
     /// Averaging order, 1 or 2.
     #[arg(long, default_value_t = 1)]
