@@ -148,6 +148,7 @@ pub fn lqr(
     plot: Option<&Path>,
     json: bool,
 ) -> Result<()> {
+    crate::support::check_output_paths([loops, plot])?;
     let weights = w.weights()?;
     let f = flown(*plant(m)?.params(), m.model.into())?;
     let d = match crossover {
@@ -292,6 +293,7 @@ pub enum UpdateArg {
 
 /// `hawkmoth scenario`.
 pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
+    crate::support::check_output_paths([Some(Path::new(a.csv)), a.plot])?;
     let refs = parse_commands(a.commands)?;
     let weights = a.weights.weights()?;
     let fids = a.fidelity.fidelities();
@@ -442,6 +444,7 @@ pub const BANDWIDTH_CROSSOVERS: [f64; 12] =
 
 /// `hawkmoth study`.
 pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) -> Result<()> {
+    crate::support::check_output_paths([plot])?;
     let params = *plant(m)?.params();
     let model: Model = m.model.into();
     let mut pr = progress();

@@ -122,6 +122,28 @@ pub(crate) fn check_speed(speed: f64) -> Result<()> {
     Ok(())
 }
 
+/// Refuses, before any work, output paths that cannot be written: a folder that does not exist, or a path
+/// that is a folder. `None` and `-` (standard output) pass.
+pub fn check_output_paths<'a>(paths: impl IntoIterator<Item = Option<&'a std::path::Path>>) -> Result<()> {
+    for p in paths.into_iter().flatten() {
+        if p.as_os_str() == "-" {
+            continue;
+        }
+        let error = if p.is_dir() {
+            Some("it is a folder")
+        } else {
+            match p.parent() {
+                Some(d) if !d.as_os_str().is_empty() && !d.is_dir() => Some("its folder does not exist"),
+                _ => None,
+            }
+        };
+        if let Some(error) = error {
+            return Err(CliError::File { path: hawkmoth::echo(&p.to_string_lossy()), error: error.into() });
+        }
+    }
+    Ok(())
+}
+
 /// Pretty JSON on standard output.
 pub fn print_json(v: &impl serde::Serialize) -> Result<()> {
     let s = serde_json::to_string_pretty(v).map_err(|e| CliError::Other(e.to_string()))?;

@@ -119,6 +119,20 @@ fn bad_parameters_exit_2_with_a_one_line_message_naming_them() {
     assert!(stderr(&out).contains("`duration` = -1"), "{}", stderr(&out));
     let out = hawkmoth(&["model3", "--rotor-ratio", "-1"]);
     assert!(stderr(&out).contains("`rotor_ratio` = -1"), "{}", stderr(&out));
+    // Output paths are checked before any work, and the message names them.
+    for args in [
+        &["scenario", "--csv", "/no/such/dir/x.csv"][..],
+        &["scenario", "--csv", "-", "--plot", "/no/such/dir/p.svg"],
+        &["lqr", "--loops", "/no/such/dir/l.json"],
+        &["study", "speed", "--plot", "/no/such/dir/s.svg"],
+        &["model3", "--csv", "/no/such/dir/m.csv"],
+        &["simulate", "--csv", "/tmp"],
+    ] {
+        let out = hawkmoth(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&out).contains("cannot write `/"), "{args:?}: {}", stderr(&out));
+        assert!(out.stdout.is_empty(), "{args:?} wrote before failing");
+    }
     let v = json(&["trim", "--speed", "-1", "--json"]);
     assert_eq!(v["state"]["w"].as_f64(), Some(-1.0), "{v}");
 }

@@ -60,6 +60,7 @@ pub struct Args {
 pub fn run(
     Args { model, fidelity, duration, steps_per_beat, decimate, speed, perturb, trim: start, csv }: Args,
 ) -> Result<()> {
+    crate::support::check_output_paths([Some(std::path::Path::new(&csv))])?;
     check_speed(speed)?;
     let dx = parse_perturbation(&perturb)?;
     let avg = averaged(&model, 1)?;
