@@ -8,7 +8,7 @@ use hawkmoth::control::Weights;
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::flight::{closed_loop_floquet, design_hover, Feedback};
 use hawkmoth::kinematics::wing_angles;
-use hawkmoth::model3::drive::{closed_loop_floquet3, fly3, hover3, hover_drive, tracking_error};
+use hawkmoth::model3::drive::{closed_loop_floquet3, fly3, hover3_from, hover_drive_from, tracking_error};
 use hawkmoth::model3::inner::{FlapLoop, State8};
 use hawkmoth::model3::{Actuator, Plant3};
 use hawkmoth::params::Params;
@@ -43,7 +43,10 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
         act.damping
     ));
     d.line("");
-    let r = hover_drive(base, &act, 200)?;
+    // Model 2's exact hover at 200 steps per beat: the stroke the drive report flies and the start of the
+    // stiff-limit comparison below.
+    let h200 = hawkmoth::beatmap::hover(&m2, 200)?;
+    let r = hover_drive_from(base, &act, &h200)?;
     d.line("What the drives must deliver to fly Model 2's exact hover stroke (inverse dynamics of the flap row):");
     d.line("");
     d.header(&[
@@ -92,7 +95,7 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     let mut nominal = None;
     for mult in [2.0, 4.0, 8.0] {
         let lp = FlapLoop::design(&m3, mult * w)?;
-        let h = hover3(&m3, &lp, 100)?;
+        let h = hover3_from(&m3, &lp, &outer.hover)?;
         let (amp, phase) = tracking_error(&m3, &lp, &h.controls, &h.start, 100)?;
         let closed = closed_loop_floquet3(&m3, &lp, &outer, &h)?;
         let m = h.multipliers[0];
@@ -120,7 +123,6 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     d.line("hover orbit, at 200 steps per beat:");
     d.line("");
     d.header(&["inner loop λ", "norm of Δ[u, w, θ, q] after 2 beats (m/s, rad, rad/s)"]);
-    let h200 = hawkmoth::beatmap::hover(&m2, 200)?;
     let c = h200.controls;
     let step = m3.period() / 200.0;
     let start = h200.map.start;
@@ -159,7 +161,7 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
         let peak = torque.iter().map(|t| t.abs()).fold(0.0, f64::max);
         d.row(&[name.into(), u, w, format!("{:.3}", 1e3 * peak)]);
     }
-    let amp = design_hover(&m2, &Weights::default(), Feedback::BeatMapAmplitude, 100)?;
+    let amp = outer.with_feedback(Feedback::BeatMapAmplitude);
     let (run, torque) = fly3(&m3, &lp, &amp, &h.start, &Scenario::step([0.3, 0.0, 0.0], 5.0))?;
     let (u, w) = match (&run.diverged, run.final_beat_mean(m3.period(), 3)) {
         (None, Some(m)) => (format!("{:+.4}", m[0]), format!("{:+.4}", m[1])),

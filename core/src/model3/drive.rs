@@ -50,9 +50,15 @@ pub struct DriveReport {
 /// The drive's torque and power along Model 2's exact hover orbit, where `φ` follows eq. 2.24 exactly:
 /// inverse dynamics of Model 3's flap row at every grid point of one beat.
 pub fn hover_drive(params: &Params, actuator: &Actuator, steps_per_beat: usize) -> Result<DriveReport> {
+    let h = beatmap::hover(&crate::dynamics::Plant::new(*params, crate::dynamics::Model::M2)?, steps_per_beat)?;
+    hover_drive_from(params, actuator, &h)
+}
+
+/// [`hover_drive`] along a Model 2 exact hover the caller already has (its grid is the hover's).
+pub fn hover_drive_from(params: &Params, actuator: &Actuator, h: &beatmap::ExactHover) -> Result<DriveReport> {
     let with = Plant3::new(*params, *actuator)?;
     let without = Plant3::new(*params, Actuator { stiffness: 0.0, ..*actuator })?;
-    let h = beatmap::hover(with.body(), steps_per_beat)?;
+    let steps_per_beat = h.map.steps_per_beat;
     let c = h.controls;
     let stroke = with.body().stroke(&c);
     let mut stepper = Stepper::new(with.period(), steps_per_beat, h.map.start);
@@ -126,7 +132,13 @@ pub struct Hover3 {
 /// map's fixed point and the three beat means), from Model 2's exact hover.
 pub fn hover3(plant: &Plant3, lp: &FlapLoop, steps_per_beat: usize) -> Result<Hover3> {
     crate::sim::check_steps_per_beat(steps_per_beat)?;
-    let h2 = beatmap::hover(plant.body(), steps_per_beat)?;
+    hover3_from(plant, lp, &beatmap::hover(plant.body(), steps_per_beat)?)
+}
+
+/// [`hover3`] from a Model 2 exact hover of `plant`'s body the caller already has (a hover controller's,
+/// say); its grid is the hover's.
+pub fn hover3_from(plant: &Plant3, lp: &FlapLoop, h2: &beatmap::ExactHover) -> Result<Hover3> {
+    let steps_per_beat = h2.map.steps_per_beat;
     let s = h2.map.start;
     let a = wing_angles(&plant.body().stroke(&h2.controls), 0.0);
     let mut z: Vec<f64> = vec![s[0], s[1], s[2], s[3], a.phi, a.phi_dot, 0.0, 0.0];

@@ -6,7 +6,7 @@ use super::prelude::*;
 use hawkmoth::control::Weights;
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::flight::{design_hover, Feedback};
-use hawkmoth::model3::drive::{closed_loop_floquet3, fly3, hover3, hover_drive, tracking_error};
+use hawkmoth::model3::drive::{closed_loop_floquet3, fly3, hover3_from, hover_drive_from, tracking_error};
 use hawkmoth::model3::inner::FlapLoop;
 use hawkmoth::model3::{Actuator, Plant3};
 use hawkmoth::params::Params;
@@ -60,10 +60,8 @@ pub fn run(a: Args) -> Result<()> {
     let act = Actuator::resonant(&p, a.rotor_ratio, a.quality)?;
     let m3 = Plant3::new(p, act)?;
     let lp = FlapLoop::design(&m3, a.inner_bandwidth * p.stroke.omega())?;
-    let drive = hover_drive(&p, &act, a.steps_per_beat)?;
-    let hover = hover3(&m3, &lp, a.steps_per_beat)?;
-    let (amp, phase) = tracking_error(&m3, &lp, &hover.controls, &hover.start, a.steps_per_beat)?;
-    // The outer loop is designed on Model 2: Model 3 with a perfect inner loop.
+    // The outer loop is designed on Model 2: Model 3 with a perfect inner loop. Its exact hover is the
+    // stroke the drive report flies and the start of Model 3's hover search.
     let feedback: Feedback = a.feedback.into();
     if feedback == Feedback::Continuous {
         return Err(CliError::Input(hawkmoth::Error::BadSetting {
@@ -73,6 +71,9 @@ pub fn run(a: Args) -> Result<()> {
         }));
     }
     let outer = design_hover(&Plant::new(p, Model::M2)?, &Weights::default(), feedback, a.steps_per_beat)?;
+    let drive = hover_drive_from(&p, &act, &outer.hover)?;
+    let hover = hover3_from(&m3, &lp, &outer.hover)?;
+    let (amp, phase) = tracking_error(&m3, &lp, &hover.controls, &hover.start, a.steps_per_beat)?;
     let s = Scenario { steps_per_beat: a.steps_per_beat, ..Scenario::step(refs, a.duration) };
     let (run, torque) = fly3(&m3, &lp, &outer, &hover.start, &s)?;
     let closed = closed_loop_floquet3(&m3, &lp, &outer, &hover)?;

@@ -122,7 +122,7 @@ fn run_model3(
     let m3 = Plant3::new(sp.params, Actuator::resonant(&sp.params, ratio, quality)?)?;
     let lp = FlapLoop::design(&m3, bandwidth * sp.params.stroke.omega())?;
     let c = design_hover(m3.body(), &sp.weights, fb, n)?;
-    let h = drive::hover3(&m3, &lp, n)?;
+    let h = drive::hover3_from(&m3, &lp, &c.hover)?;
     Ok((drive::fly3(&m3, &lp, &c, &h.start, &sp.scenario)?.0, c.operating_point()))
 }
 
