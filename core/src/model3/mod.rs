@@ -66,13 +66,10 @@ impl Actuator {
         if !(quality.is_finite() && quality > 0.0) {
             return Err(Error::OutOfRange { name: "quality", value: quality, expected: "must be finite and > 0" });
         }
-        let i = wing_flap_inertia(params) * (1.0 + rotor_ratio);
+        let wing = wing_flap_inertia(params);
+        let i = wing * (1.0 + rotor_ratio);
         let w = params.stroke.omega();
-        Ok(Actuator {
-            inertia: rotor_ratio * wing_flap_inertia(params),
-            damping: i * w / quality,
-            stiffness: i * w * w,
-        })
+        Ok(Actuator { inertia: rotor_ratio * wing, damping: i * w / quality, stiffness: i * w * w })
     }
 
     fn validate(&self) -> Result<()> {
