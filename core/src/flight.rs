@@ -495,67 +495,117 @@ fn orbit_window(plant: &Plant, h: &ExactHover, steps_per_beat: usize, m: usize) 
     Ok(out)
 }
 
+/// What a sampled closed loop flies: a vector field of `N` states (the body's first) under the held
+/// command, and what follows the amplitude servo's commanded flap amplitude.
+pub(crate) trait Flown<const N: usize> {
+    /// Wing-beat period (s).
+    fn period(&self) -> f64;
+    /// The commanded flap amplitude `φ_m` (rad) from now on; an error ends the run.
+    fn set_amplitude(&mut self, a: f64) -> Result<()>;
+    /// `ẋ = f(t, x)` under the held command `u`.
+    fn rhs(&self, t: f64, x: &[f64; N], u: &Controls) -> [f64; N];
+    /// Called with every kept sample (for outputs beyond the state).
+    fn sampled(&mut self, _t: f64, _x: &[f64; N], _u: &Controls) {}
+}
+
+/// Model 1 or 2: the amplitude servo changes the stroke's `φ_m`, so the plant flown is rebuilt when it does.
+struct Stroked<'a> {
+    plant: &'a Plant,
+    flown: Option<(f64, Plant)>,
+}
+
+impl Flown<4> for Stroked<'_> {
+    fn period(&self) -> f64 {
+        self.plant.period()
+    }
+    fn set_amplitude(&mut self, a: f64) -> Result<()> {
+        if self.flown.as_ref().is_none_or(|(b, _)| *b != a) {
+            self.flown = Some((a, self.plant.with_flap_amplitude(a)?));
+        }
+        Ok(())
+    }
+    fn rhs(&self, t: f64, x: &State, u: &Controls) -> State {
+        self.flown.as_ref().map_or(self.plant, |(_, p)| p).rhs(t, x, u)
+    }
+}
+
 /// The run of a sampled controller on the time-periodic `plant` from `x0`, `n` RK4 steps.
 fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Scenario, n: usize) -> ClosedLoopRun {
+    run_autopilot(&mut Stroked { plant, flown: None }, ap, op, x0, s, n).0
+}
+
+/// The one sampled closed-loop runner (Models 1–2 and Model 3): the autopilot observes the body state on
+/// the grid, its command is held over each step; samples are deviations from `op`. Returns the run and the
+/// last state.
+pub(crate) fn run_autopilot<const N: usize>(
+    plant: &mut impl Flown<N>,
+    ap: &mut Autopilot,
+    op: &Trim,
+    x0: &[f64; N],
+    s: &Scenario,
+    n: usize,
+) -> (ClosedLoopRun, [f64; N]) {
     let h = plant.period() / s.steps_per_beat as f64;
-    let mut x = *x0;
+    let body = |x: &[f64; N]| -> State { std::array::from_fn(|i| x[i]) };
     let mut samples = Vec::with_capacity(n / s.decimate + 2);
     let mut sat = [Saturation::default(); 3];
-    let sample = |t: f64, x: &State, u: &Controls| ClosedLoopSample {
+    let sample = |t: f64, x: &[f64; N], u: &Controls, d_phi_m: Option<f64>| ClosedLoopSample {
         t,
         x: std::array::from_fn(|i| x[i] - op.state[i]),
         u: std::array::from_fn(|i| u[i] - op.controls[i]),
         r: s.references,
-        d_phi_m: None,
+        d_phi_m,
     };
     let limits = *ap.limits();
     let mut diverged = None;
-    let mut stepper = Stepper::at(h, 0, x);
-    // The amplitude servo changes the stroke's φ_m: the plant flown is rebuilt when it does.
+    let mut stepper = Stepper::at(h, 0, *x0);
     let hover_amplitude = ap.amplitude();
-    let mut flown: Option<(f64, Plant)> = None;
     let mut amp_sat = hover_amplitude.map(|_| Saturation::default());
     for k in 0..n {
-        let (u, _) = ap.observe(k as u64, &x);
+        let x = *stepper.state();
+        let (u, _) = ap.observe(k as u64, &body(&x));
         let a = ap.amplitude();
         if let Some(a) = a {
-            if flown.as_ref().is_none_or(|(b, _)| *b != a) {
-                match plant.with_flap_amplitude(a) {
-                    Ok(p) => flown = Some((a, p)),
-                    Err(e) => {
-                        diverged = Some(e);
-                        break;
-                    }
-                }
+            if let Err(e) = plant.set_amplitude(a) {
+                diverged = Some(e);
+                break;
             }
             if let Some(s) = amp_sat.as_mut() {
                 s.record(a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1, k as f64 * h, h);
             }
         }
-        let p = flown.as_ref().map_or(plant, |(_, p)| p);
         let d_phi_m = a.zip(hover_amplitude).map(|(a, b)| a - b);
         if k == 0 {
-            samples.push(ClosedLoopSample { d_phi_m, ..sample(0.0, &x, &u) });
+            samples.push(sample(0.0, &x, &u, d_phi_m));
+            plant.sampled(0.0, &x, &u);
         }
         let t1 = (k + 1) as f64 * h;
-        match crate::scenario::upright(stepper.step(&|t, y| p.rhs(t, y, &u)), op.state[2], t1) {
-            Ok(next) => x = next,
-            Err(e) => {
-                diverged = Some(e);
-                break;
-            }
+        let stepped = stepper.step(&|t, y| plant.rhs(t, y, &u));
+        if let Err(e) = crate::scenario::upright(stepped, op.state[2], t1) {
+            diverged = Some(e);
+            break;
         }
         limits.record(&mut sat, &u, k as f64 * h, h);
         if (k + 1) % s.decimate == 0 || k + 1 == n {
-            samples.push(ClosedLoopSample { d_phi_m, ..sample(t1, &x, &u) });
+            let x = *stepper.state();
+            samples.push(sample(t1, &x, &u, d_phi_m));
+            plant.sampled(t1, &x, &u);
         }
     }
+    let end = *stepper.state();
     if diverged.is_none() {
         // Close the last interval, so that a run of whole update intervals leaves the controller at the
         // state its next update starts from.
-        ap.close(n as u64, &x);
+        ap.close(n as u64, &body(&end));
     }
-    ClosedLoopRun { fidelity: Fidelity::Periodic, samples, diverged, saturation: sat, amplitude_saturation: amp_sat }
+    let run = ClosedLoopRun {
+        fidelity: Fidelity::Periodic,
+        samples,
+        diverged,
+        saturation: sat,
+        amplitude_saturation: amp_sat,
+    };
+    (run, end)
 }
 
 /// Flies `controller` on the time-periodic `plant` (which may be another model than the controller's)

@@ -5,14 +5,12 @@
 use super::inner::{FlapLoop, State8};
 use super::{Actuator, Plant3, State3};
 use crate::beatmap;
-use crate::dynamics::State;
 use crate::error::{Error, Result};
-use crate::flight::{Autopilot, HoverController, AMPLITUDE_LIMITS};
+use crate::flight::{run_autopilot, Autopilot, Flown, HoverController};
 use crate::kinematics::wing_angles;
 use crate::linearize::central_jacobian;
 use crate::params::{Controls, Params};
-use crate::scenario::{ClosedLoopRun, ClosedLoopSample, Saturation, Scenario};
-use crate::sim::Fidelity;
+use crate::scenario::{ClosedLoopRun, Scenario};
 use crate::stepper::Stepper;
 use nalgebra::DVector;
 use serde::Serialize;
@@ -200,7 +198,31 @@ pub fn fly3(
     Ok((run, torques))
 }
 
-/// `n` grid steps of the hierarchical loop from `start`; also returns the last state.
+/// Model 3 with its inner loop as the sampled runner flies it: the amplitude servo's command becomes the
+/// inner loop's reference amplitude; the motor torque is recorded at every kept sample.
+struct Driven<'a> {
+    plant: &'a Plant3,
+    lp: FlapLoop,
+    torques: Vec<f64>,
+}
+
+impl Flown<8> for Driven<'_> {
+    fn period(&self) -> f64 {
+        self.plant.period()
+    }
+    fn set_amplitude(&mut self, a: f64) -> Result<()> {
+        self.lp.amplitude = a;
+        Ok(())
+    }
+    fn rhs(&self, t: f64, x: &State8, u: &Controls) -> State8 {
+        self.lp.rhs(self.plant, t, x, u)
+    }
+    fn sampled(&mut self, t: f64, x: &State8, u: &Controls) {
+        self.torques.push(self.lp.torque(t, x, u[0]));
+    }
+}
+
+/// `n` grid steps of the hierarchical loop from `start`: the run, the torques at its samples, the last state.
 fn run3(
     plant: &Plant3,
     lp: &FlapLoop,
@@ -210,64 +232,9 @@ fn run3(
     s: &Scenario,
     n: usize,
 ) -> (ClosedLoopRun, Vec<f64>, State8) {
-    let h = plant.period() / s.steps_per_beat as f64;
-    let mut stepper = Stepper::at(h, 0, *start);
-    let mut samples = Vec::with_capacity(n / s.decimate + 2);
-    let mut torques = Vec::with_capacity(n / s.decimate + 2);
-    let mut sat = [Saturation::default(); 3];
-    let limits = *ap.limits();
-    let mut diverged = None;
-    let body = |x: &State8| -> State { [x[0], x[1], x[2], x[3]] };
-    // The amplitude servo commands the flap amplitude: it becomes the inner loop's reference amplitude.
-    let hover_amplitude = ap.amplitude();
-    let mut amp_sat = hover_amplitude.map(|_| Saturation::default());
-    let mut lp = *lp;
-    let sample = |t: f64, x: &State8, u: &Controls, a: Option<f64>| ClosedLoopSample {
-        t,
-        x: std::array::from_fn(|i| x[i] - op.state[i]),
-        u: std::array::from_fn(|i| u[i] - op.controls[i]),
-        r: s.references,
-        d_phi_m: a.zip(hover_amplitude).map(|(a, b)| a - b),
-    };
-    for k in 0..n {
-        let x = *stepper.state();
-        let (u, _) = ap.observe(k as u64, &body(&x));
-        let a = ap.amplitude();
-        if let Some(a) = a {
-            lp.amplitude = a;
-            if let Some(s) = amp_sat.as_mut() {
-                s.record(a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1, k as f64 * h, h);
-            }
-        }
-        if k == 0 {
-            samples.push(sample(0.0, &x, &u, a));
-            torques.push(lp.torque(0.0, &x, u[0]));
-        }
-        let stepped = stepper.step(&|t, y| lp.rhs(plant, t, y, &u));
-        if let Err(e) = crate::scenario::upright(stepped, op.state[2], (k + 1) as f64 * h) {
-            diverged = Some(e);
-            break;
-        }
-        limits.record(&mut sat, &u, k as f64 * h, h);
-        if (k + 1) % s.decimate == 0 || k + 1 == n {
-            let (t, x) = (stepper.time(), *stepper.state());
-            samples.push(sample(t, &x, &u, a));
-            torques.push(lp.torque(t, &x, u[0]));
-        }
-    }
-    let end = *stepper.state();
-    if diverged.is_none() {
-        // Close the last interval, as the Model 2 runs do, so a whole beat leaves the servo at its next update.
-        ap.close(n as u64, &body(&end));
-    }
-    let run = ClosedLoopRun {
-        fidelity: Fidelity::Periodic,
-        samples,
-        diverged,
-        saturation: sat,
-        amplitude_saturation: amp_sat,
-    };
-    (run, torques, end)
+    let mut flown = Driven { plant, lp: *lp, torques: Vec::with_capacity(n / s.decimate + 2) };
+    let (run, end) = run_autopilot(&mut flown, ap, op, start, s, n);
+    (run, flown.torques, end)
 }
 
 /// Floquet multipliers of the hierarchical closed loop in hover: the stacked beat map on Model 3's state
