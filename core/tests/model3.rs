@@ -7,6 +7,7 @@ use hawkmoth::model3::inner::{FlapLoop, State8};
 use hawkmoth::model3::{Actuator, Plant3, State3};
 use hawkmoth::params::Params;
 use hawkmoth::sim::rk4_step;
+use hawkmoth::stepper::Stepper;
 
 fn offset_params() -> Params {
     let mut p = Params::default();
@@ -239,4 +240,61 @@ fn with_the_flap_amplitude_as_a_fourth_outer_control_model_3_climbs_at_0_3_m_s()
     eprintln!("Model 3, amplitude servo, climb 0.3 m/s: beat mean {m:.4?}, flap amplitude {:+.2} deg", d.to_degrees());
     assert!((m[0] - 0.3).abs() < 0.03 && m[1].abs() < 0.01, "{m:?}");
     assert!(run.amplitude_saturation.unwrap().first.is_none());
+}
+
+/// One beat of the feedforward-driven plant from its hover start at zero input: how far the end state is
+/// from the start (the orbit is Model 2's, so only RK4's own error on Model 3 remains).
+fn driven_closure(steps_per_beat: usize) -> f64 {
+    use hawkmoth::model3::open_loop::DrivenPlant;
+    let p = Params::default();
+    let h = hawkmoth::beatmap::hover(&Plant::new(p, Model::M2).unwrap(), steps_per_beat).unwrap();
+    let d = DrivenPlant::new(&p, &resonant(&p), &h).unwrap();
+    let u = d.hover_input();
+    let mut s = Stepper::new(d.plant().period(), steps_per_beat, *d.start());
+    for _ in 0..steps_per_beat {
+        s.step(&|t, x| d.rhs(t, x, &u)).unwrap();
+    }
+    let scale = [1.0, 1.0, 1.0, 10.0, 1.0, 100.0];
+    (0..6).map(|i| ((s.state()[i] - d.start()[i]) / scale[i]).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn the_torque_driven_plant_hovers_at_zero_input_on_model_2s_orbit() {
+    // Driven by the hover feedforward, Model 3 started on Model 2's exact hover closes its beat to RK4's
+    // accuracy: the closure error falls with the fourth power of the step.
+    let e: Vec<f64> = [50, 100, 200].iter().map(|&n| driven_closure(n)).collect();
+    println!("one-beat closure at 50/100/200 steps per beat: {e:?}, ratios {:.1} {:.1}", e[0] / e[1], e[1] / e[2]);
+    assert!(e[1] < 1e-5, "{e:?}");
+    assert!(e[0] / e[1] > 10.0 && e[1] / e[2] > 10.0, "not fourth order: {e:?}");
+}
+
+#[test]
+fn the_hover_feedforward_interpolates_the_inverse_dynamics_between_grid_points() {
+    use hawkmoth::model3::open_loop::DrivenPlant;
+    let p = Params::default();
+    let n = 100;
+    let m2 = Plant::new(p, Model::M2).unwrap();
+    let h = hawkmoth::beatmap::hover(&m2, n).unwrap();
+    let d = DrivenPlant::new(&p, &resonant(&p), &h).unwrap();
+    let c = h.controls;
+    let f = |t: f64, y: &[f64; 4]| m2.rhs(t, y, &c);
+    let (mut worst, mut peak) = (0.0f64, 0.0f64);
+    let mut s = Stepper::new(m2.period(), n, h.map.start);
+    for _ in 0..n {
+        for frac in [0.0, 0.25, 0.5, 0.8] {
+            let t = s.time() + frac * s.h();
+            let x = s.state_at(t, &f).unwrap();
+            let a = wing_angles(&m2.stroke(&c), t);
+            let direct =
+                d.plant().torque_for(t, &[x[0], x[1], x[2], x[3], a.phi, a.phi_dot], a.phi_ddot, &c).unwrap().0;
+            worst = worst.max((d.feedforward().at(t) - direct).abs());
+            peak = peak.max(direct.abs());
+            if frac == 0.0 || frac == 0.5 {
+                assert_eq!(d.feedforward().at(t), direct, "a tabulated phase reads the table exactly");
+            }
+        }
+        s.step(&f).unwrap();
+    }
+    println!("feedforward interpolation error {worst:.3e} N m against a peak of {peak:.3e} N m");
+    assert!(worst < 1e-5 * peak, "{worst} vs {peak}");
 }

@@ -18,6 +18,7 @@
 
 pub mod drive;
 pub mod inner;
+pub mod open_loop;
 
 use crate::dynamics::{Model, Plant, State};
 use crate::error::{Error, Result};

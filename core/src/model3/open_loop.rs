@@ -1,0 +1,155 @@
+//! Model 3 as a plant with the hinge torque as its input, for whoever closes the flap loop themselves (the
+//! driven-plant FMU, `hawkmoth simulate --model m3`).
+//!
+//! Left at zero input a torque-driven plant must hover, as the Model 1–2 plants do at zero stroke deviation.
+//! So the input is the torque's deviation from a hover feedforward `τ*(t)`: the motor torque per wing that
+//! holds Model 2's exact hover stroke (eq. 2.24) on Model 3, by inverse dynamics of the flap row along Model
+//! 2's exact hover orbit. With `τ*` the vehicle, started on that orbit with `φ`, `φ̇` from eq. 2.24, is on a
+//! solution of Model 3: Model 2's orbit. `τ*` is tabulated at every time the phase-locked RK4 grid evaluates
+//! (grid points and half steps, the orbit state at a half step from a partial RK4 step), so a grid step reads
+//! it exactly; any other time (an off-grid communication point) reads the trigonometric interpolant through
+//! the table.
+//!
+//! The drive's flap dynamics are damped (`B`, the air), so the flap settles onto the forced motion on its own;
+//! the body is as unstable as Model 2's hover.
+
+use super::{Actuator, Plant3, State3};
+use crate::beatmap::ExactHover;
+use crate::error::Result;
+use crate::kinematics::wing_angles;
+use crate::params::{Controls, Params};
+use crate::stepper::Stepper;
+
+/// The hover torque `τ*(t)` per wing (N m) over one beat, tabulated at `2 n` equally spaced phases.
+#[derive(Debug, Clone)]
+pub struct HoverTorque {
+    period: f64,
+    table: Vec<f64>,
+}
+
+impl HoverTorque {
+    /// `τ*` at `t` (s): the table entry when `t` is one of its phases, else the trigonometric interpolant.
+    #[inline]
+    pub fn at(&self, t: f64) -> f64 {
+        let m = self.table.len();
+        let pos = (t / self.period).rem_euclid(1.0) * m as f64;
+        let j = pos.round();
+        if (pos - j).abs() < 1e-7 {
+            return self.table[j as usize % m];
+        }
+        self.interpolate(pos)
+    }
+
+    /// The trigonometric interpolant (even number of nodes: the Nyquist term is split evenly) at table
+    /// position `pos`: `Σ_j τ_j D(pos − j)` with the periodic Dirichlet kernel.
+    fn interpolate(&self, pos: f64) -> f64 {
+        let m = self.table.len() as f64;
+        self.table
+            .iter()
+            .enumerate()
+            .map(|(j, v)| {
+                let d = std::f64::consts::PI * (pos - j as f64) / m;
+                v * (m * d).sin() / (m * d.tan())
+            })
+            .sum()
+    }
+
+    /// The table: `τ*` at `t = j T / (2 n)`, `j = 0 … 2n − 1`.
+    pub fn table(&self) -> &[f64] {
+        &self.table
+    }
+}
+
+/// Model 3 driven by the hover feedforward plus an input torque deviation.
+#[derive(Debug, Clone)]
+pub struct DrivenPlant {
+    plant: Plant3,
+    feedforward: HoverTorque,
+    controls: Controls,
+    start: State3,
+}
+
+/// The inputs of [`DrivenPlant`]: the torque per wing beyond the hover feedforward (N m), and the pitch
+/// controls `α_m`, `α₀` (rad, absolute).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveInput {
+    /// Motor torque per wing minus `τ*(t)` (N m).
+    pub torque: f64,
+    /// Pitch magnitude `α_m` (rad).
+    pub alpha_m: f64,
+    /// Pitch offset `α₀` (rad).
+    pub alpha_0: f64,
+}
+
+impl DrivenPlant {
+    /// Model 3 with `actuator`, driven about Model 2's exact hover `hover` of the same parameters (its grid
+    /// is the hover's).
+    pub fn new(params: &Params, actuator: &Actuator, hover: &ExactHover) -> Result<DrivenPlant> {
+        let plant = Plant3::new(*params, *actuator)?;
+        let c = hover.controls;
+        let n = hover.map.steps_per_beat;
+        let body = plant.body();
+        let stroke = body.stroke(&c);
+        let f = |t: f64, y: &[f64; 4]| body.rhs(t, y, &c);
+        let torque = |t: f64, x: &[f64; 4]| -> Result<f64> {
+            let a = wing_angles(&stroke, t);
+            Ok(plant.torque_for(t, &[x[0], x[1], x[2], x[3], a.phi, a.phi_dot], a.phi_ddot, &c)?.0)
+        };
+        let mut stepper = Stepper::new(plant.period(), n, hover.map.start);
+        let mut table = Vec::with_capacity(2 * n);
+        for _ in 0..n {
+            let t = stepper.time();
+            table.push(torque(t, stepper.state())?);
+            let half = t + 0.5 * stepper.h();
+            table.push(torque(half, &stepper.state_at(half, &f)?)?);
+            stepper.step(&f)?;
+        }
+        let a = wing_angles(&stroke, 0.0);
+        let s = hover.map.start;
+        Ok(DrivenPlant {
+            feedforward: HoverTorque { period: plant.period(), table },
+            start: [s[0], s[1], s[2], s[3], a.phi, a.phi_dot],
+            controls: c,
+            plant,
+        })
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &Plant3 {
+        &self.plant
+    }
+
+    /// The hover feedforward.
+    pub fn feedforward(&self) -> &HoverTorque {
+        &self.feedforward
+    }
+
+    /// Hover controls `[φ₀, α_m, α₀]` (rad): Model 2's exact hover (`φ₀` is the offset of the flap motion
+    /// the feedforward produces, not an input).
+    pub fn controls(&self) -> &Controls {
+        &self.controls
+    }
+
+    /// The hover inputs: no torque deviation, the hover pitch controls.
+    pub fn hover_input(&self) -> DriveInput {
+        DriveInput { torque: 0.0, alpha_m: self.controls[1], alpha_0: self.controls[2] }
+    }
+
+    /// The state at `t = 0` on the hover orbit (mid-downstroke).
+    pub fn start(&self) -> &State3 {
+        &self.start
+    }
+
+    /// The motor torque per wing at `t` for input `u` (N m).
+    #[inline]
+    pub fn torque(&self, t: f64, u: &DriveInput) -> f64 {
+        self.feedforward.at(t) + u.torque
+    }
+
+    /// `ẋ = f(t, x, u)`.
+    #[inline]
+    pub fn rhs(&self, t: f64, x: &State3, u: &DriveInput) -> State3 {
+        let c = [self.controls[0], u.alpha_m, u.alpha_0];
+        self.plant.rhs(t, x, self.torque(t, u), &c)
+    }
+}
