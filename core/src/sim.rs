@@ -218,21 +218,34 @@ pub struct Trajectory {
 /// Fixed-step RK4 of any field `ẋ = f(t, x)`, sampled every `decimate` steps; `h = T / steps_per_beat`.
 pub fn integrate(f: impl Fn(f64, &State) -> State, x0: &State, period: f64, s: &SimSettings) -> Result<Trajectory> {
     validate_state(x0)?;
+    let mut samples = Vec::with_capacity(s.validate(period)? / s.decimate + 2);
+    let diverged = integrate_sampled(f, x0, period, s, |t, x| samples.push(Sample { t, x: *x }))?;
+    Ok(Trajectory { samples, diverged })
+}
+
+/// [`integrate`] for a state of any size, handing each kept sample (the start, every `decimate`-th step
+/// and the last) to `keep`; returns the divergence if the run stopped early (its samples stop before it).
+pub fn integrate_sampled<const N: usize>(
+    f: impl Fn(f64, &[f64; N]) -> [f64; N],
+    x0: &[f64; N],
+    period: f64,
+    s: &SimSettings,
+    mut keep: impl FnMut(f64, &[f64; N]),
+) -> Result<Option<Error>> {
     let n = s.validate(period)?;
     let mut stepper = crate::stepper::Stepper::new(period, s.steps_per_beat, *x0);
-    let mut samples = Vec::with_capacity(n / s.decimate + 2);
-    samples.push(Sample { t: 0.0, x: *x0 });
+    keep(0.0, x0);
     for k in 0..n {
         match stepper.step(&f) {
             Ok(&x) => {
                 if (k + 1) % s.decimate == 0 || k + 1 == n {
-                    samples.push(Sample { t: stepper.time(), x });
+                    keep(stepper.time(), &x);
                 }
             }
-            Err(e) => return Ok(Trajectory { samples, diverged: Some(e) }),
+            Err(e) => return Ok(Some(e)),
         }
     }
-    Ok(Trajectory { samples, diverged: None })
+    Ok(None)
 }
 
 /// Open-loop simulation at fixed controls from `x0`. The linear fidelity integrates deviations from

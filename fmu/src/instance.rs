@@ -89,7 +89,7 @@ fn slots(vars: &[Var]) -> usize {
     vars.iter().map(|v| v.vr as usize + 1).max().unwrap_or(0)
 }
 /// Saved-state format tag (bumped on any layout change).
-const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x03\x00";
+const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x04\x00";
 
 impl Instance {
     /// A new instance with every variable at its start value.
@@ -169,6 +169,12 @@ impl Instance {
         };
         self.sim = Some(match self.kind {
             ModelKind::Plant => Sim::Plant(plant()?),
+            ModelKind::DrivenPlant => {
+                // The torque output reads the input from initialisation on, as the stroke outputs do.
+                let mut p = plant()?;
+                p.set_torque(self.value(VR_TORQUE_IN))?;
+                Sim::Plant(p)
+            }
             ModelKind::Controller => Sim::Controller { servo: Servo::new(&cfg)? },
             ModelKind::ClosedLoop => Sim::Closed { plant: plant()?, servo: Servo::new(&cfg)? },
         });
@@ -341,13 +347,19 @@ impl Instance {
         }
         let refs = self.refs();
         let meas = self.meas();
-        let inputs: [f64; 3] = std::array::from_fn(|i| self.value(VR_STROKE_IN + i as u32));
+        // The driven plant has no flapping-offset input: its flap is moved by the hinge torque.
+        let driven = self.kind == ModelKind::DrivenPlant;
+        let inputs: [f64; 3] =
+            std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
+        let torque = self.value(VR_TORQUE_IN);
         let mut warn = None;
         let per_grid = self.value(VR_STEPS) * self.value(VR_FREQUENCY);
         let result = match self.sim.as_mut().expect("built in step mode") {
             Sim::Plant(p) => {
                 let c: [f64; 3] = std::array::from_fn(|i| p.trim.controls[i] + inputs[i]);
-                (0..p.steps_to(t_end)).try_for_each(|_| p.step(&c)).and_then(|_| p.settle(t_end, &c))
+                (if driven { p.set_torque(torque) } else { Ok(()) })
+                    .and_then(|_| (0..p.steps_to(t_end)).try_for_each(|_| p.step(&c)))
+                    .and_then(|_| p.settle(t_end, &c))
             }
             Sim::Controller { servo } => {
                 // A sampled servo updates at grid points: the communication points must be grid points, and
@@ -520,7 +532,7 @@ type Dynamics = (u64, [f64; 6], [f64; 3], Option<(f64, [f64; 6])>, Vec<f64>);
 
 fn dynamics(sim: Option<&Sim>) -> Dynamics {
     match sim {
-        Some(Sim::Plant(p)) => (p.k, p.x, p.applied, p.at, Vec::new()),
+        Some(Sim::Plant(p)) => (p.k, p.x, p.applied, p.at, p.flap_state()),
         Some(Sim::Controller { servo }) => (0, [0.0; 6], [0.0; 3], None, servo.state()),
         Some(Sim::Closed { plant, servo }) => {
             // Model 3's flap rides in front of the servo's memory.
@@ -551,7 +563,7 @@ fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> bool {
     match sim {
         Some(Sim::Plant(p)) => {
             (p.k, p.x, p.applied, p.at) = (k, x, applied, at);
-            true
+            p.set_flap_state(servo)
         }
         Some(Sim::Controller { servo: s }) => s.set_state(servo),
         Some(Sim::Closed { plant, servo: s }) => {

@@ -15,6 +15,7 @@ use hawkmoth::kinematics::wing_angles;
 use hawkmoth::linearize::linearize;
 use hawkmoth::model3::drive::hover3;
 use hawkmoth::model3::inner::FlapLoop;
+use hawkmoth::model3::open_loop::{DriveInput, DrivenPlant};
 use hawkmoth::model3::{Actuator, Plant3};
 use hawkmoth::params::{validate_controls, Controls, Params};
 use hawkmoth::scenario::{integrator_rate, servo_command, ControlLimits};
@@ -38,9 +39,12 @@ pub struct Config {
     pub periodic: bool,
     /// Feedback of the servo about the exact hover.
     pub feedback: Feedback,
-    /// Model 3 (closed-loop FMU only): the Model 2 vehicle with its flap driven through the resonant drive
-    /// and the inner flap loop (`hawkmoth model3`'s defaults); `model` is then Model 2, its body.
-    pub model3: bool,
+    /// Model 3 (closed-loop and driven-plant FMUs): the Model 2 vehicle with its flap driven through this
+    /// resonant drive; `model` is then Model 2, its body.
+    pub drive: Option<Actuator>,
+    /// The flap is driven by the hinge-torque input about the hover feedforward (the driven-plant FMU), not
+    /// by the inner flap loop.
+    pub torque_input: bool,
 }
 
 fn model_of(v: f64, name: &str) -> Result<Model, String> {
@@ -57,9 +61,13 @@ fn model_of(v: f64, name: &str) -> Result<Model, String> {
 impl Config {
     /// Reads and validates the configuration from the variable values (`get` by value reference).
     pub fn read(kind: ModelKind, get: impl Fn(u32) -> f64) -> Result<Config, String> {
-        let model3 = get(VR_MODEL) as i64 == 3;
-        if model3 && kind != ModelKind::ClosedLoop {
-            return Err("model 3 (the motor-driven wing) is flown by the closed-loop FMU only: this plant FMU's inputs are the stroke controls, not the hinge torque".into());
+        let torque_input = kind == ModelKind::DrivenPlant;
+        let model3 = torque_input || get(VR_MODEL) as i64 == 3;
+        if model3 && kind == ModelKind::Plant {
+            return Err("model 3 (the motor-driven wing) takes the hinge torque as its input: use HawkmothDrivenPlant (or the closed-loop FMU with model = 3); this plant FMU's inputs are the stroke controls".into());
+        }
+        if model3 && kind == ModelKind::Controller {
+            return Err("the controller FMU designs on Model 1 or 2; Model 3's outer loop is designed on Model 2: use model = 2".into());
         }
         let model = if model3 { Model::M2 } else { model_of(get(VR_MODEL), "model")? };
         let controller_model = match kind {
@@ -78,16 +86,17 @@ impl Config {
         }
         let w: Vec<f64> = (0..10).map(|i| get(VR_WEIGHTS + i)).collect();
         let weights = match kind {
-            ModelKind::Plant => Weights::default(),
+            ModelKind::Plant | ModelKind::DrivenPlant => Weights::default(),
             _ => Weights::from_slices(&w[..7], &w[7..]).map_err(|e| e.to_string())?,
         };
-        let periodic = match get(VR_TRIM) as i64 {
+        let periodic = match if torque_input { 2 } else { get(VR_TRIM) as i64 } {
             1 => false,
             2 => true,
             other => return Err(format!("trim must be 1 (averaged) or 2 (exact periodic hover), got {other}")),
         };
         let feedback = match kind {
             ModelKind::Plant => Feedback::Continuous,
+            ModelKind::DrivenPlant => Feedback::BeatMap,
             _ => match get(VR_FEEDBACK) as i64 {
                 1 => Feedback::Continuous,
                 2 => Feedback::BeatMean,
@@ -101,7 +110,24 @@ impl Config {
         if model3 && (!periodic || feedback == Feedback::Continuous || controller_model != Model::M2) {
             return Err("model 3 flies from its exact hover (trim = 2) with a sampled outer loop (feedback 2 or 3) designed on Model 2 (controller_model 0 or 2)".into());
         }
-        Ok(Config { model, controller_model, steps_per_beat: spb as u32, params, weights, periodic, feedback, model3 })
+        let drive = if !model3 {
+            None
+        } else if torque_input {
+            Some(Actuator::resonant(&params, get(VR_ROTOR_RATIO), get(VR_QUALITY)).map_err(|e| e.to_string())?)
+        } else {
+            Some(Actuator::default_for(&params).map_err(|e| e.to_string())?)
+        };
+        Ok(Config {
+            model,
+            controller_model,
+            steps_per_beat: spb as u32,
+            params,
+            weights,
+            periodic,
+            feedback,
+            drive,
+            torque_input,
+        })
     }
 }
 
@@ -125,23 +151,42 @@ pub struct PlantSim {
     pub flap: Option<Flap>,
 }
 
-/// Model 3's part of the plant: the flap `[φ, φ̇]` and the inner loop's internal model `[ξ₁, ξ₂]`, at the
-/// grid point and at an off-grid communication point.
+/// Model 3's part of the plant: the flap `[φ, φ̇]` and the inner loop's internal model `[ξ₁, ξ₂]` (zero when
+/// the torque is the input), at the grid point and at an off-grid communication point.
 #[derive(Debug, Clone)]
 pub struct Flap {
     plant: Plant3,
-    inner: FlapLoop,
+    drive: FlapDrive,
     /// `[φ, φ̇, ξ₁, ξ₂]` at the grid point.
     pub y: [f64; 4],
     /// The same at the off-grid point.
     pub y_at: Option<[f64; 4]>,
+    /// The torque deviation held over the last step (driven plant; N m per wing).
+    pub torque: f64,
 }
 
-/// Model 3 with its inner loop and the position: `[u, w, θ, q, x_e, z_e, φ, φ̇, ξ₁, ξ₂]`.
-fn with_position3<'a>(f: &'a Flap, c: &'a Controls) -> impl Fn(f64, &[f64; 10]) -> [f64; 10] + 'a {
+/// What moves the flap.
+#[derive(Debug, Clone)]
+#[allow(clippy::large_enum_variant)] // one per instance
+enum FlapDrive {
+    /// The inner flap loop (the closed-loop FMU).
+    Inner(FlapLoop),
+    /// The hinge-torque input about the hover feedforward (the driven-plant FMU).
+    Torque(DrivenPlant),
+}
+
+/// Model 3 with its flap drive and the position: `[u, w, θ, q, x_e, z_e, φ, φ̇, ξ₁, ξ₂]`.
+fn with_position3<'a>(f: &'a Flap, c: &'a Controls, torque: f64) -> impl Fn(f64, &[f64; 10]) -> [f64; 10] + 'a {
     move |t, y| {
         let x8 = [y[0], y[1], y[2], y[3], y[6], y[7], y[8], y[9]];
-        let d = f.inner.rhs(&f.plant, t, &x8, c);
+        let d = match &f.drive {
+            FlapDrive::Inner(lp) => lp.rhs(&f.plant, t, &x8, c),
+            FlapDrive::Torque(dp) => {
+                let u = DriveInput { torque, alpha_m: c[1], alpha_0: c[2] };
+                let d = dp.rhs(t, &[y[0], y[1], y[2], y[3], y[6], y[7]], &u);
+                [d[0], d[1], d[2], d[3], d[4], d[5], 0.0, 0.0]
+            }
+        };
         let (s, co) = y[2].sin_cos();
         [d[0], d[1], d[2], d[3], co * y[0] + s * y[1], -s * y[0] + co * y[1], d[4], d[5], d[6], d[7]]
     }
@@ -169,17 +214,23 @@ impl PlantSim {
     /// exact hover orbit (so zero input hovers), or the averaged orbit through the averaged trim.
     pub fn new(cfg: &Config, k0: u64) -> Result<PlantSim, String> {
         let plant = Plant::new(cfg.params, cfg.model).map_err(|e| e.to_string())?;
-        if cfg.model3 {
+        if let Some(act) = cfg.drive {
             let e = |e: hawkmoth::Error| e.to_string();
-            let act = Actuator::resonant(&cfg.params, 1.0, 5.0).map_err(e)?;
             let p3 = Plant3::new(cfg.params, act).map_err(e)?;
-            let inner = FlapLoop::design(&p3, 2.0 * cfg.params.stroke.omega()).map_err(e)?;
-            let h3 = hover3(&p3, &inner, cfg.steps_per_beat as usize).map_err(e)?;
-            let m = h3.beat_mean;
-            let t = Trim { state: [m[0], m[1], m[2], m[3]], controls: h3.controls, residual: 0.0, iterations: 0 };
-            let s = h3.start;
+            let (t, s, drive) = if cfg.torque_input {
+                let h2 = hover(&plant, cfg.steps_per_beat as usize).map_err(e)?;
+                let dp = DrivenPlant::new(&cfg.params, &act, &h2).map_err(e)?;
+                let s = *dp.start();
+                (hover_trim(&h2), [s[0], s[1], s[2], s[3], s[4], s[5], 0.0, 0.0], FlapDrive::Torque(dp))
+            } else {
+                let inner = FlapLoop::design_default(&p3).map_err(e)?;
+                let h3 = hover3(&p3, &inner, cfg.steps_per_beat as usize).map_err(e)?;
+                let m = h3.beat_mean;
+                let t = Trim { state: [m[0], m[1], m[2], m[3]], controls: h3.controls, residual: 0.0, iterations: 0 };
+                (t, h3.start, FlapDrive::Inner(inner))
+            };
             let x = [s[0], s[1], s[2], s[3], 0.0, 0.0];
-            let flap = Flap { plant: p3, inner, y: [s[4], s[5], s[6], s[7]], y_at: None };
+            let flap = Flap { plant: p3, drive, y: [s[4], s[5], s[6], s[7]], y_at: None, torque: 0.0 };
             let h = plant.period() / cfg.steps_per_beat as f64;
             return Ok(PlantSim { plant, trim: t, h, k: k0, x, applied: t.controls, at: None, flap: Some(flap) });
         }
@@ -217,7 +268,9 @@ impl PlantSim {
         validate_controls(c).map_err(|e| format!("stroke command out of range: {e}"))?;
         if let Some(f) = self.flap.as_mut() {
             let mut stepper = Stepper::at(self.h, self.k, join(&self.x, &f.y));
-            stepper.step(&with_position3(f, c)).map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
+            stepper
+                .step(&with_position3(f, c, f.torque))
+                .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
             let (x, y) = split(stepper.state());
             (self.k, self.x, f.y, self.applied, self.at, f.y_at) = (stepper.k(), x, y, *c, None, None);
             return Ok(());
@@ -244,7 +297,7 @@ impl PlantSim {
         validate_controls(c).map_err(|e| format!("stroke command out of range: {e}"))?;
         if let Some(f) = self.flap.as_mut() {
             let z = Stepper::at(self.h, self.k, join(&self.x, &f.y))
-                .state_at(t_end, &with_position3(f, c))
+                .state_at(t_end, &with_position3(f, c, f.torque))
                 .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
             let (x, y) = split(&z);
             (self.at, f.y_at, self.applied) = (Some((t_end, x)), Some(y), *c);
@@ -263,18 +316,18 @@ impl PlantSim {
         self.flap.as_ref().map_or([0.0; 4], |f| f.y_at.unwrap_or(f.y))
     }
 
-    /// Model 3's flap state for a serialised FMU state: grid point, then the off-grid point (NaN if none);
-    /// empty for Models 1 and 2.
+    /// Model 3's flap state for a serialised FMU state: grid point, then the off-grid point (NaN if none),
+    /// then the torque deviation held; empty for Models 1 and 2.
     pub fn flap_state(&self) -> Vec<f64> {
-        self.flap
-            .as_ref()
-            .map_or(Vec::new(), |f| f.y.iter().chain(f.y_at.as_ref().unwrap_or(&[f64::NAN; 4])).copied().collect())
+        self.flap.as_ref().map_or(Vec::new(), |f| {
+            f.y.iter().chain(f.y_at.as_ref().unwrap_or(&[f64::NAN; 4])).chain([f.torque].iter()).copied().collect()
+        })
     }
 
     /// Length of [`PlantSim::flap_state`].
     pub fn flap_len(&self) -> usize {
         if self.flap.is_some() {
-            8
+            9
         } else {
             0
         }
@@ -284,12 +337,36 @@ impl PlantSim {
     pub fn set_flap_state(&mut self, s: &[f64]) -> bool {
         match self.flap.as_mut() {
             None => s.is_empty(),
-            Some(f) if s.len() == 8 && s[..4].iter().all(|v| v.is_finite()) => {
+            Some(f) if s.len() == 9 && s[..4].iter().chain(&s[8..]).all(|v| v.is_finite()) => {
                 f.y = std::array::from_fn(|i| s[i]);
                 f.y_at = s[4].is_finite().then(|| std::array::from_fn(|i| s[4 + i]));
+                f.torque = s[8];
                 true
             }
             Some(_) => false,
+        }
+    }
+
+    /// Sets the hinge-torque deviation held over the following steps (driven plant).
+    pub fn set_torque(&mut self, torque: f64) -> Result<(), String> {
+        if !torque.is_finite() {
+            return Err(format!("d_hinge_torque must be finite, got {torque}"));
+        }
+        if let Some(f) = self.flap.as_mut() {
+            f.torque = torque;
+        }
+        Ok(())
+    }
+
+    /// The motor torque per wing at the communication point and the hover feedforward at that time
+    /// (driven plant only).
+    fn drive_torque(&self, t: f64) -> Option<(f64, f64)> {
+        match self.flap.as_ref().map(|f| (&f.drive, f.torque)) {
+            Some((FlapDrive::Torque(dp), dt)) => {
+                let ff = dp.feedforward().at(t);
+                Some((ff + dt, ff))
+            }
+            _ => None,
         }
     }
 
@@ -324,6 +401,15 @@ impl PlantSim {
             }
             11..=13 => self.applied[i - 11],
             14 => self.trim.controls[1],
+            15 => self.flap.as_ref().map(|_| self.flap_now()[1])?,
+            16 | 17 => {
+                let (tau, ff) = self.drive_torque(t)?;
+                if i == 16 {
+                    tau
+                } else {
+                    ff
+                }
+            }
             _ => return None,
         })
     }

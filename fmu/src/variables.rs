@@ -10,11 +10,14 @@ pub enum ModelKind {
     Controller,
     /// Plant and servo together.
     ClosedLoop,
+    /// Model 3 with the hinge torque as its input.
+    DrivenPlant,
 }
 
 impl ModelKind {
-    /// All three.
-    pub const ALL: [ModelKind; 3] = [ModelKind::Plant, ModelKind::Controller, ModelKind::ClosedLoop];
+    /// All four.
+    pub const ALL: [ModelKind; 4] =
+        [ModelKind::Plant, ModelKind::Controller, ModelKind::ClosedLoop, ModelKind::DrivenPlant];
 
     /// `modelIdentifier` (also the binary's file name).
     pub fn identifier(self) -> &'static str {
@@ -22,6 +25,7 @@ impl ModelKind {
             ModelKind::Plant => "HawkmothPlant",
             ModelKind::Controller => "HawkmothController",
             ModelKind::ClosedLoop => "HawkmothClosedLoop",
+            ModelKind::DrivenPlant => "HawkmothDrivenPlant",
         }
     }
 
@@ -31,6 +35,7 @@ impl ModelKind {
             ModelKind::Plant => "Hovering hawkmoth MAV: time-periodic Model 1/2 under quasi-steady wing forces, RK4 locked to the wing beat",
             ModelKind::Controller => "LQ servo with integrators on u, w, theta, designed on the averaged hover model at initialisation",
             ModelKind::ClosedLoop => "Hawkmoth plant flown by its LQ servo (sampled once per integration step)",
+            ModelKind::DrivenPlant => "Hovering hawkmoth MAV, Model 3: the flap angle driven through a resonant drive by the hinge torque (input: its deviation from the hover feedforward), time-periodic, RK4 locked to the wing beat",
         }
     }
 
@@ -64,6 +69,21 @@ impl ModelKind {
                 v.extend(references());
                 v.extend(plant_outputs());
                 v.extend(command_outputs());
+            }
+            ModelKind::DrivenPlant => {
+                v.extend(configuration().into_iter().filter(|v| v.vr != VR_MODEL && v.vr != VR_TRIM));
+                v.extend(drive_params());
+                v.push(real(
+                    VR_TORQUE_IN,
+                    "d_hinge_torque",
+                    Causality::Input,
+                    Some(0.0),
+                    "N.m",
+                    "motor torque per wing, deviation from the hover feedforward (zero input hovers)",
+                ));
+                v.extend(stroke_inputs().into_iter().skip(1));
+                v.extend(plant_outputs().into_iter().filter(|v| v.vr != VR_PLANT_OUT + 11));
+                v.extend(driven_outputs());
             }
         }
         v
@@ -163,7 +183,7 @@ pub const UNITS: &[Unit] = &[
 ];
 
 // Value references. Configuration 1–19, weights 20–29, references 30–32, measurements 40–43,
-// stroke inputs 50–52, plant outputs 100–119, command outputs 120–122.
+// stroke inputs 50–52, hinge torque 53, plant outputs 100–119, command outputs 120–122.
 /// `model`.
 pub const VR_MODEL: u32 = 1;
 /// `steps_per_beat`.
@@ -188,8 +208,16 @@ pub const VR_REFS: u32 = 30;
 pub const VR_MEAS: u32 = 40;
 /// First stroke input.
 pub const VR_STROKE_IN: u32 = 50;
+/// The driven plant's hinge-torque input.
+pub const VR_TORQUE_IN: u32 = 53;
 /// First plant output.
 pub const VR_PLANT_OUT: u32 = 100;
+/// The driven plant's outputs beyond the plant's: `phi_dot`, `hinge_torque`, `hinge_torque_hover`.
+pub const VR_DRIVEN_OUT: u32 = 115;
+/// `rotor_ratio` (driven plant).
+pub const VR_ROTOR_RATIO: u32 = 13;
+/// `quality` (driven plant).
+pub const VR_QUALITY: u32 = 14;
 /// First command output.
 pub const VR_CMD_OUT: u32 = 120;
 
@@ -242,6 +270,43 @@ fn configuration() -> Vec<Var> {
         v.push(real(VR_VEHICLE + i as u32, name, Causality::Parameter, Some(start), unit, spec.description));
     }
     v
+}
+
+fn drive_params() -> Vec<Var> {
+    use hawkmoth::model3::Actuator;
+    vec![
+        real(
+            VR_ROTOR_RATIO,
+            "rotor_ratio",
+            Causality::Parameter,
+            Some(Actuator::DEFAULT_ROTOR_RATIO),
+            "",
+            "rotor and transmission inertia of the drive as a multiple of the wing's own flap inertia (J / I_w); its spring tunes the flap to resonate at the flapping frequency",
+        ),
+        real(
+            VR_QUALITY,
+            "quality",
+            Causality::Parameter,
+            Some(Actuator::DEFAULT_QUALITY),
+            "",
+            "mechanical quality factor of the drive without air (sets its viscous loss B)",
+        ),
+    ]
+}
+
+/// The driven plant's extra outputs, in VR order from [`VR_DRIVEN_OUT`].
+pub const DRIVEN_OUTPUTS: [(&str, &str, &str); 3] = [
+    ("phi_dot", "rad/s", "flapping rate of the right wing"),
+    ("hinge_torque", "N.m", "motor torque per wing applied (hover feedforward plus d_hinge_torque)"),
+    ("hinge_torque_hover", "N.m", "hover feedforward torque per wing at this time"),
+];
+
+fn driven_outputs() -> Vec<Var> {
+    DRIVEN_OUTPUTS
+        .iter()
+        .enumerate()
+        .map(|(i, (n, u, d))| real(VR_DRIVEN_OUT + i as u32, n, Causality::Output, None, u, d))
+        .collect()
 }
 
 fn feedback_param() -> Var {

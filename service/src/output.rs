@@ -263,3 +263,21 @@ pub fn write_csv(
     }
     Ok(())
 }
+
+/// Model 3's open-loop samples: time, body state, flap angle and rate, wing pitch and the motor torque per
+/// wing.
+pub fn write_driven_csv(
+    out: &mut dyn Write,
+    body: &Plant,
+    c: &Controls,
+    samples: &[hawkmoth::model3::open_loop::DrivenSample],
+) -> std::io::Result<()> {
+    writeln!(out, "time,u,w,theta,q,phi,phi_dot,alpha,hinge_torque")?;
+    let stroke = body.stroke(c);
+    for s in samples {
+        let [u, w, th, q, phi, phi_dot] = s.x;
+        let alpha = wing_angles(&stroke, s.t).alpha;
+        writeln!(out, "{},{},{},{},{},{},{},{},{}", s.t, u, w, th, q, phi, phi_dot, alpha, s.torque)?;
+    }
+    Ok(())
+}

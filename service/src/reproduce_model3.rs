@@ -19,7 +19,7 @@ type Result<T> = std::result::Result<T, CliError>;
 
 /// Writes the section.
 pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
-    let act = Actuator::resonant(base, 1.0, 5.0)?;
+    let act = Actuator::default_for(base)?;
     let m3 = Plant3::new(*base, act)?;
     let m2 = Plant::new(*base, Model::M2)?;
     let w = base.stroke.omega();

@@ -76,7 +76,8 @@ pub type Result<T> = std::result::Result<T, CliError>;
 /// Options every model command takes.
 #[derive(Debug, Args, Clone)]
 pub struct ModelArgs {
-    /// Equations of motion: m1 (body only) or m2 (body with wing inertia).
+    /// Equations of motion: m1 (body only), m2 (body with wing inertia) or, for `simulate` only, m3 (the
+    /// flap driven by the hinge torque).
     #[arg(long, value_enum, default_value = "m1")]
     pub model: ModelArg,
     /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable.
@@ -94,13 +95,16 @@ pub enum ModelArg {
     M1,
     /// Model 2.
     M2,
+    /// Model 3 (`simulate` only; `hawkmoth model3` analyses and flies it).
+    M3,
 }
 
 impl From<ModelArg> for Model {
     fn from(m: ModelArg) -> Model {
         match m {
             ModelArg::M1 => Model::M1,
-            ModelArg::M2 => Model::M2,
+            // Model 3's body is Model 2; every command but `simulate` refuses m3 in `plant` before this.
+            ModelArg::M2 | ModelArg::M3 => Model::M2,
         }
     }
 }
@@ -108,6 +112,13 @@ impl From<ModelArg> for Model {
 /// Builds the plant of the model arguments.
 pub fn plant(m: &ModelArgs) -> Result<Plant> {
     let p = Params::with_overrides(&m.params)?;
+    if matches!(m.model, ModelArg::M3) {
+        return Err(CliError::Input(hawkmoth::Error::BadSetting {
+            name: "model",
+            value: 3.0,
+            expected: "m1 or m2 here: Model 3 has no averaged model of its own (its body is Model 2's); `hawkmoth model3` analyses and flies it, `hawkmoth simulate --model m3` runs it open loop",
+        }));
+    }
     Ok(Plant::new(p, m.model.into())?)
 }
 

@@ -93,6 +93,62 @@ def test_the_closed_loop_fmu_flies_model3_as_the_cli_does(fmus, tmp_path):  # no
         got = np.interp(cli_t, r["time"], r["w"])
         np.testing.assert_allclose(got, cli_w, rtol=0, atol=1e-9)
         assert abs(np.mean(r["w"][-300:]) - 0.3) < 0.03
-    # The plant FMU has no hinge-torque input: model 3 is refused at initialisation.
+    # The plant FMU has no hinge-torque input: model 3 is refused at initialisation (HawkmothDrivenPlant has it).
     with pytest.raises(Exception):
         simulate_fmu(fmus["fmi2"]["HawkmothPlant"], stop_time=0.01, start_values={"model": 3})
+
+
+def simulate_m3_csv(tmp_path, *args):
+    path = tmp_path / "open.csv"
+    subprocess.run([HAWKMOTH, "simulate", "--model", "m3", "--csv", str(path), *args], check=True, timeout=120)
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+
+def test_the_driven_plant_fmu_takes_the_hinge_torque_as_the_cli_does(fmus, tmp_path):  # noqa: F811
+    from fmpy import simulate_fmu
+
+    # Zero input hovers on Model 2's exact orbit; a torque step of 1e-4 N m (12 % of the hover torque's
+    # peak) is a different run. Both must equal `hawkmoth simulate --model m3` at every grid step.
+    for torque in (0.0, 1e-4):
+        cli = simulate_m3_csv(tmp_path, "--duration", "0.5", "--hinge-torque", str(torque))
+        for version in ("fmi2", "fmi3"):
+            r = simulate_fmu(fmus[version]["HawkmothDrivenPlant"], stop_time=0.5, output_interval=1 / 3000,
+                             start_values={"d_hinge_torque": torque})
+            assert len(r) == len(cli["time"])
+            for name in ("u", "w", "theta", "q", "phi", "phi_dot", "alpha", "hinge_torque"):
+                np.testing.assert_allclose(r[name], cli[name], rtol=0, atol=1e-12 * (1 + np.max(np.abs(cli[name]))),
+                                           err_msg=f"{version} {name} at torque {torque}")
+    hover = simulate_m3_csv(tmp_path, "--duration", "0.5")
+    pushed = simulate_m3_csv(tmp_path, "--duration", "0.5", "--hinge-torque", "1e-4")
+    # The flap amplitude grows under the extra torque; at zero input it stays on the stroke.
+    assert np.max(np.abs(pushed["phi"] - hover["phi"])) > 1e-3
+    stroke = simulate_m3_csv(tmp_path, "--duration", "0.1")
+    assert np.max(np.abs(stroke["phi"])) == pytest.approx(np.radians(50), rel=1e-3)
+
+
+def test_the_driven_plant_fmu_state_round_trips_and_bad_input_is_refused(fmus, tmp_path):  # noqa: F811
+    from test_fmu import Slave
+
+    for version in ("fmi2", "fmi3"):
+        s = Slave(fmus[version]["HawkmothDrivenPlant"], tmp_path, "drv", version)
+        s.init(d_hinge_torque=2e-5)
+        dt = 1 / 3000
+
+        def run(t0, n):
+            out = []
+            for k in range(n):
+                s.f.doStep(currentCommunicationPoint=t0 + k * dt, communicationStepSize=dt)
+                out.append(s.get("u", "w", "theta", "q", "phi", "phi_dot", "hinge_torque"))
+            return np.array(out)
+
+        run(0.0, 300)
+        state = s.save()
+        a = run(0.1, 300)
+        s.load(s.deserialize(s.serialize(state)))
+        np.testing.assert_array_equal(a, run(0.1, 300))
+        s.f.freeInstance()
+    for bad in ({"quality": 0.0}, {"rotor_ratio": -1.0}):
+        with pytest.raises(Exception):
+            simulate_fmu(fmus["fmi2"]["HawkmothDrivenPlant"], stop_time=0.01, start_values=bad)

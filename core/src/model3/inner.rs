@@ -35,6 +35,14 @@ pub struct FlapLoop {
 }
 
 impl FlapLoop {
+    /// The default inner-loop bandwidth as a multiple of the flapping frequency `ω`.
+    pub const DEFAULT_BANDWIDTH_RATIO: f64 = 2.0;
+
+    /// The loop at the default bandwidth, `2ω`.
+    pub fn design_default(plant: &Plant3) -> Result<FlapLoop> {
+        Self::design(plant, Self::DEFAULT_BANDWIDTH_RATIO * plant.params().stroke.omega())
+    }
+
     /// Places the loop's roots at `−bandwidth` for `plant`'s wing and drive, tracking its stroke's
     /// amplitude and frequency.
     pub fn design(plant: &Plant3, bandwidth: f64) -> Result<FlapLoop> {

@@ -52,6 +52,16 @@ impl Actuator {
     /// An ideal torque source: no rotor inertia, loss or spring.
     pub const IDEAL: Actuator = Actuator { inertia: 0.0, damping: 0.0, stiffness: 0.0 };
 
+    /// The project's default drive: rotor inertia equal to the wing's flap inertia (`J / I_w`)...
+    pub const DEFAULT_ROTOR_RATIO: f64 = 1.0;
+    /// ...and a mechanical quality factor of 5 (see [`Actuator::resonant`] and `docs/model.md`).
+    pub const DEFAULT_QUALITY: f64 = 5.0;
+
+    /// [`Actuator::resonant`] with the default rotor ratio and quality factor.
+    pub fn default_for(params: &Params) -> Result<Actuator> {
+        Actuator::resonant(params, Self::DEFAULT_ROTOR_RATIO, Self::DEFAULT_QUALITY)
+    }
+
     /// A resonant drive as flapping-wing vehicles use (an elastic element at the wing root): rotor inertia
     /// `J = rotor_ratio · I_w`, the spring tuning `(I_w + J)` to resonate at the flapping frequency `ω`,
     /// `K = (I_w + J) ω²`, and the loss for a mechanical quality factor `quality` (without air),

@@ -153,3 +153,40 @@ impl DrivenPlant {
         self.plant.rhs(t, x, self.torque(t, u), &c)
     }
 }
+
+/// One kept sample of [`DrivenPlant::simulate`].
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct DrivenSample {
+    /// Time (s).
+    pub t: f64,
+    /// `[u, w, θ, q, φ, φ̇]`.
+    pub x: State3,
+    /// Motor torque per wing (N m).
+    pub torque: f64,
+}
+
+impl DrivenPlant {
+    /// Open-loop run from `x0` with the inputs `u` held: the kept samples and the divergence, if the run left
+    /// the model's domain (the samples stop before it).
+    pub fn simulate(
+        &self,
+        x0: &State3,
+        u: &DriveInput,
+        s: &crate::sim::SimSettings,
+    ) -> Result<(Vec<DrivenSample>, Option<crate::Error>)> {
+        crate::dynamics::validate_state(&[x0[0], x0[1], x0[2], x0[3]])?;
+        crate::params::validate_controls(&[self.controls[0], u.alpha_m, u.alpha_0])?;
+        if !u.torque.is_finite() {
+            return Err(crate::Error::OutOfRange { name: "hinge_torque", value: u.torque, expected: "must be finite" });
+        }
+        let mut samples = Vec::new();
+        let diverged = crate::sim::integrate_sampled(
+            |t, x| self.rhs(t, x, u),
+            x0,
+            self.plant.period(),
+            s,
+            |t, x| samples.push(DrivenSample { t, x: *x, torque: self.torque(t, u) }),
+        )?;
+        Ok((samples, diverged))
+    }
+}

@@ -20,13 +20,13 @@ pub struct Args {
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
     /// Rotor inertia of the drive as a multiple of the wing's own flap inertia (J / I_w).
-    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = Actuator::DEFAULT_ROTOR_RATIO)]
     pub rotor_ratio: f64,
     /// Mechanical quality factor of the drive without air (sets its loss B).
-    #[arg(long, allow_negative_numbers = true, default_value_t = 5.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = Actuator::DEFAULT_QUALITY)]
     pub quality: f64,
     /// Bandwidth of the inner flap loop as a multiple of the flapping frequency omega.
-    #[arg(long, allow_negative_numbers = true, default_value_t = 2.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = FlapLoop::DEFAULT_BANDWIDTH_RATIO)]
     pub inner_bandwidth: f64,
     /// The outer loop (designed on Model 2): beat-map, beat-mean or beat-map-amplitude (the flap amplitude
     /// as a fourth control, commanded to the inner loop's reference).

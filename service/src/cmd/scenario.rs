@@ -62,7 +62,16 @@ pub fn run(a: Args) -> Result<()> {
         commands: &a.commands,
         fidelity: a.fidelity,
         duration: a.duration,
-        controller_model: a.controller_model.map(Into::into),
+        controller_model: match a.controller_model {
+            Some(ModelArg::M3) => {
+                return Err(CliError::Input(hawkmoth::Error::BadSetting {
+                    name: "controller_model",
+                    value: 3.0,
+                    expected: "m1 or m2 (Model 3's outer loop is designed on Model 2)",
+                }))
+            }
+            m => m.map(Into::into),
+        },
         steps_per_beat: a.steps_per_beat,
         decimate: a.decimate,
         csv: &a.csv,

@@ -54,12 +54,23 @@ pub struct Args {
     /// CSV output file, or - for standard output.
     #[arg(long, default_value = "-")]
     pub csv: String,
+    /// Model 3 only: the motor torque per wing beyond the hover feedforward, held (N m).
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
+    pub hinge_torque: f64,
+    /// Model 3 only: rotor inertia of the drive as a multiple of the wing's flap inertia (J / I_w).
+    #[arg(long, allow_negative_numbers = true, default_value_t = hawkmoth::model3::Actuator::DEFAULT_ROTOR_RATIO)]
+    pub rotor_ratio: f64,
+    /// Model 3 only: mechanical quality factor of the drive without air.
+    #[arg(long, allow_negative_numbers = true, default_value_t = hawkmoth::model3::Actuator::DEFAULT_QUALITY)]
+    pub quality: f64,
 }
 
 /// Runs `hawkmoth simulate`.
-pub fn run(
-    Args { model, fidelity, duration, steps_per_beat, decimate, speed, perturb, trim: start, csv }: Args,
-) -> Result<()> {
+pub fn run(a: Args) -> Result<()> {
+    if matches!(a.model.model, crate::support::ModelArg::M3) {
+        return run_model3(a);
+    }
+    let Args { model, fidelity, duration, steps_per_beat, decimate, speed, perturb, trim: start, csv, .. } = a;
     crate::support::check_output_paths([Some(std::path::Path::new(&csv))])?;
     check_speed(speed)?;
     let dx = parse_perturbation(&perturb)?;
@@ -91,6 +102,50 @@ pub fn run(
     output::write_csv(&mut sink, avg.plant(), fid, &tr, &t.controls)?;
     sink.flush()?;
     match tr.diverged {
+        Some(e) => Err(CliError::Diverged(e)),
+        None => Ok(()),
+    }
+}
+
+/// `simulate --model m3`: Model 3 open loop, its flap driven by the hover feedforward torque plus
+/// `--hinge-torque`, from Model 2's exact hover orbit (perturbed), at the hover pitch controls.
+fn run_model3(a: Args) -> Result<()> {
+    use hawkmoth::model3::open_loop::DrivenPlant;
+    use hawkmoth::model3::Actuator;
+    crate::support::check_output_paths([Some(std::path::Path::new(&a.csv))])?;
+    let refuse = |name: &'static str, value: f64, expected: &'static str| {
+        Err(CliError::Input(hawkmoth::Error::BadSetting { name, value, expected }))
+    };
+    if !matches!(a.fidelity, FidelityArg::Periodic) || a.trim != crate::hover_cmds::TrimArg::Exact {
+        return refuse(
+            "model",
+            3.0,
+            "Model 3 runs on its time-periodic model from the exact hover only (--fidelity periodic --trim exact)",
+        );
+    }
+    if a.speed != 0.0 {
+        return refuse("speed", a.speed, "Model 3 runs about hover only (0)");
+    }
+    let dx = parse_perturbation(&a.perturb)?;
+    let params = hawkmoth::params::Params::with_overrides(&a.model.params)?;
+    let act = Actuator::resonant(&params, a.rotor_ratio, a.quality)?;
+    let settings = SimSettings { duration: a.duration, steps_per_beat: a.steps_per_beat, decimate: a.decimate };
+    settings.validate(params.stroke.period())?;
+    let body = hawkmoth::dynamics::Plant::new(params, hawkmoth::dynamics::Model::M2)?;
+    let h = hawkmoth::beatmap::hover(&body, a.steps_per_beat)?;
+    let dp = DrivenPlant::new(&params, &act, &h)?;
+    let s = dp.start();
+    let x0 = [s[0] + dx[0], s[1] + dx[1], s[2] + dx[2], s[3] + dx[3], s[4], s[5]];
+    let input = hawkmoth::model3::open_loop::DriveInput { torque: a.hinge_torque, ..dp.hover_input() };
+    let (samples, diverged) = dp.simulate(&x0, &input, &settings)?;
+    let mut sink: Box<dyn Write> = if a.csv == "-" {
+        Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
+    } else {
+        Box::new(std::io::BufWriter::new(crate::control_cmds::create(&a.csv)?))
+    };
+    output::write_driven_csv(&mut sink, dp.plant().body(), dp.controls(), &samples)?;
+    sink.flush()?;
+    match diverged {
         Some(e) => Err(CliError::Diverged(e)),
         None => Ok(()),
     }

@@ -42,8 +42,8 @@ async fn trim_model3(r: &pb::ComputeTrimRequest) -> Result<Response<pb::ComputeT
     }
     let (p, n) = (params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
     let h = blocking(move || {
-        let m3 = Plant3::new(p, Actuator::resonant(&p, 1.0, 5.0)?)?;
-        let lp = FlapLoop::design(&m3, 2.0 * p.stroke.omega())?;
+        let m3 = Plant3::new(p, Actuator::default_for(&p)?)?;
+        let lp = FlapLoop::design_default(&m3)?;
         let h = hover3(&m3, &lp, n)?;
         Ok((h, m3.period()))
     })

@@ -12,6 +12,7 @@ use hawkmoth::control::{design_servo, Weights};
 use hawkmoth::dynamics::Model;
 use hawkmoth::dynamics::Plant;
 use hawkmoth::flight::{design_hover, fly, Feedback};
+use hawkmoth::model3::{inner::FlapLoop, Actuator};
 use hawkmoth::params::Params;
 use hawkmoth::robustness::{flown, survived};
 use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
@@ -102,7 +103,11 @@ fn model3_spec(s: &pb::ScenarioSpec, controller_model: Model) -> Result<[f64; 3]
             "MODEL_M3's outer loop is designed on MODEL_M2 (or leave it unspecified)",
         ));
     }
-    let v = [or(s.drive_rotor_ratio, 1.0), or(s.drive_quality, 5.0), or(s.inner_bandwidth, 2.0)];
+    let v = [
+        or(s.drive_rotor_ratio, Actuator::DEFAULT_ROTOR_RATIO),
+        or(s.drive_quality, Actuator::DEFAULT_QUALITY),
+        or(s.inner_bandwidth, FlapLoop::DEFAULT_BANDWIDTH_RATIO),
+    ];
     for (name, x) in [("drive_rotor_ratio", v[0]), ("drive_quality", v[1]), ("inner_bandwidth", v[2])] {
         if !(x.is_finite() && x > 0.0) {
             return Err(invalid(name, format!("must be finite and > 0, got {x}")));
@@ -117,7 +122,7 @@ fn run_model3(
     [ratio, quality, bandwidth]: [f64; 3],
     fb: Feedback,
 ) -> hawkmoth::Result<(ClosedLoopRun, Trim)> {
-    use hawkmoth::model3::{drive, inner::FlapLoop, Actuator, Plant3};
+    use hawkmoth::model3::{drive, Plant3};
     let n = sp.scenario.steps_per_beat;
     let m3 = Plant3::new(sp.params, Actuator::resonant(&sp.params, ratio, quality)?)?;
     let lp = FlapLoop::design(&m3, bandwidth * sp.params.stroke.omega())?;
