@@ -352,3 +352,42 @@ pub fn validate_state(x: &State) -> Result<()> {
     }
     Ok(())
 }
+
+/// Models 1 and 2 as adapters step them: the body state and the three stroke controls.
+impl crate::periodic::Periodic for Plant {
+    fn name(&self) -> &'static str {
+        self.model.name()
+    }
+    fn states(&self) -> &'static [crate::periodic::Signal] {
+        &BODY_SIGNALS
+    }
+    fn inputs(&self) -> &'static [crate::periodic::Signal] {
+        &STROKE_SIGNALS
+    }
+    fn period(&self) -> f64 {
+        Plant::period(self)
+    }
+    fn check_inputs(&self, u: &[f64]) -> Result<()> {
+        crate::periodic::check_count("inputs", u, 3)?;
+        crate::params::validate_controls(&[u[0], u[1], u[2]])
+    }
+    #[inline]
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        dx.copy_from_slice(&Plant::rhs(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]]));
+    }
+}
+
+/// The body state `[u, w, θ, q]`, first in every model's state.
+pub const BODY_SIGNALS: [crate::periodic::Signal; 4] = [
+    crate::periodic::Signal { name: "u", unit: "m/s", description: "body velocity along x_b (up at hover)" },
+    crate::periodic::Signal { name: "w", unit: "m/s", description: "body velocity along z_b" },
+    crate::periodic::Signal { name: "theta", unit: "rad", description: "pitch angle" },
+    crate::periodic::Signal { name: "q", unit: "rad/s", description: "pitch rate" },
+];
+
+/// The stroke controls of Models 1 and 2.
+pub const STROKE_SIGNALS: [crate::periodic::Signal; 3] = [
+    crate::periodic::Signal { name: "phi_0", unit: "rad", description: "flapping offset" },
+    crate::periodic::Signal { name: "alpha_m", unit: "rad", description: "pitch magnitude" },
+    crate::periodic::Signal { name: "alpha_0", unit: "rad", description: "pitch offset" },
+];

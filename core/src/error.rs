@@ -106,6 +106,16 @@ pub enum Error {
         /// The state at that time.
         state: Vec<f64>,
     },
+    /// A model input (a control, a torque) is unusable.
+    #[error("input `{name}` = {value}: {expected}")]
+    BadInput {
+        /// Input name, as the model declares it.
+        name: &'static str,
+        /// The rejected value.
+        value: f64,
+        /// The rule it broke.
+        expected: &'static str,
+    },
     /// An integrator or simulation option is unusable.
     #[error("invalid simulation setting `{name}` = {value}: {expected}")]
     BadSetting {

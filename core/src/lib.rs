@@ -34,6 +34,7 @@ pub mod kinematics;
 pub mod linearize;
 pub mod model3;
 pub mod params;
+pub mod periodic;
 pub mod robustness;
 pub mod scenario;
 pub mod sim;

@@ -175,10 +175,7 @@ impl DrivenPlant {
         s: &crate::sim::SimSettings,
     ) -> Result<(Vec<DrivenSample>, Option<crate::Error>)> {
         crate::dynamics::validate_state(&[x0[0], x0[1], x0[2], x0[3]])?;
-        crate::params::validate_controls(&[self.controls[0], u.alpha_m, u.alpha_0])?;
-        if !u.torque.is_finite() {
-            return Err(crate::Error::OutOfRange { name: "hinge_torque", value: u.torque, expected: "must be finite" });
-        }
+        crate::periodic::Periodic::check_inputs(self, &[u.torque, u.alpha_m, u.alpha_0])?;
         let mut samples = Vec::new();
         let diverged = crate::sim::integrate_sampled(
             |t, x| self.rhs(t, x, u),
@@ -188,5 +185,64 @@ impl DrivenPlant {
             |t, x| samples.push(DrivenSample { t, x: *x, torque: self.torque(t, u) }),
         )?;
         Ok((samples, diverged))
+    }
+}
+
+/// Largest torque deviation an input may ask for (N m per wing): a thousand times the hawkmoth's hover peak.
+pub const MAX_TORQUE: f64 = 1.0;
+
+/// Model 3's state.
+pub const STATE_SIGNALS: [crate::periodic::Signal; 6] = {
+    use crate::dynamics::BODY_SIGNALS as B;
+    [
+        B[0],
+        B[1],
+        B[2],
+        B[3],
+        crate::periodic::Signal { name: "phi", unit: "rad", description: "flapping angle of the right wing" },
+        crate::periodic::Signal { name: "phi_dot", unit: "rad/s", description: "flapping rate of the right wing" },
+    ]
+};
+
+/// Model 3's inputs.
+pub const INPUT_SIGNALS: [crate::periodic::Signal; 3] = [
+    crate::periodic::Signal {
+        name: "d_hinge_torque",
+        unit: "N.m",
+        description: "motor torque per wing beyond the hover feedforward",
+    },
+    crate::dynamics::STROKE_SIGNALS[1],
+    crate::dynamics::STROKE_SIGNALS[2],
+];
+
+/// Model 3 open loop as adapters step it: `[u, w, θ, q, φ, φ̇]`, inputs `[d_hinge_torque, α_m, α₀]`.
+impl crate::periodic::Periodic for DrivenPlant {
+    fn name(&self) -> &'static str {
+        "m3"
+    }
+    fn states(&self) -> &'static [crate::periodic::Signal] {
+        &STATE_SIGNALS
+    }
+    fn inputs(&self) -> &'static [crate::periodic::Signal] {
+        &INPUT_SIGNALS
+    }
+    fn period(&self) -> f64 {
+        self.plant.period()
+    }
+    fn check_inputs(&self, u: &[f64]) -> Result<()> {
+        crate::periodic::check_count("inputs", u, 3)?;
+        if u[0].abs() > MAX_TORQUE {
+            return Err(crate::Error::BadInput {
+                name: "d_hinge_torque",
+                value: u[0],
+                expected: "must be within ±1 N m (the hover torque peaks near 1e-3 N m)",
+            });
+        }
+        crate::params::validate_controls(&[self.controls[0], u[1], u[2]])
+    }
+    #[inline]
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        let input = DriveInput { torque: u[0], alpha_m: u[1], alpha_0: u[2] };
+        dx.copy_from_slice(&DrivenPlant::rhs(self, t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &input));
     }
 }

@@ -23,6 +23,7 @@ pub fn status(e: Error) -> Status {
         | Error::Setting { .. }
         | Error::BadState { .. }
         | Error::BadSetting { .. }
+        | Error::BadInput { .. }
         | Error::BadWeight { .. }
         | Error::NoHoverOrbit { .. }
         | Error::Unreachable(_) => Status::invalid_argument(e.to_string()),

@@ -1,0 +1,112 @@
+//! A time-periodic plant as the adapters see it: the states and inputs the model declares, and its vector
+//! field on slices. Service sessions (and whatever else steps "a model" without knowing which) hold a
+//! `dyn Periodic` and an [`AnyStepper`], so a new model is its own file plus an `impl Periodic`, and the
+//! adapters carry its state and inputs by the names it declares.
+//!
+//! [`AnyStepper`] is [`crate::stepper::Stepper`] on a slice: the same RK4 arithmetic in the same order, so a
+//! model stepped through it gives the same bits as through its own typed stepper; the same grid locked to
+//! the wing beat, and the same domain check (the body state `[u, w, θ, q]`, which every model has first,
+//! held to [`crate::sim::LIMITS`], everything finite).
+
+use crate::error::{Error, Result};
+
+/// One named component of a model's state or input.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Signal {
+    /// Name (`u`, `phi_dot`, `d_hinge_torque`, ...).
+    pub name: &'static str,
+    /// SI unit.
+    pub unit: &'static str,
+    /// One line.
+    pub description: &'static str,
+}
+
+/// Most states a model may declare (the slice integrator's stack buffers).
+pub const MAX_STATES: usize = 16;
+
+/// A time-periodic plant: its declared shape and `ẋ = f(t, x, u)`.
+pub trait Periodic: Send + Sync + std::fmt::Debug {
+    /// Short name (`m1`, `m2`, `m3`).
+    fn name(&self) -> &'static str;
+    /// Its states, in order; the first four are the body state `[u, w, θ, q]`.
+    fn states(&self) -> &'static [Signal];
+    /// Its inputs, in order.
+    fn inputs(&self) -> &'static [Signal];
+    /// Wing-beat period (s).
+    fn period(&self) -> f64;
+    /// Refuses inputs outside the model's domain (wrong count, non-finite, outside a control's range).
+    fn check_inputs(&self, u: &[f64]) -> Result<()>;
+    /// `dx = f(t, x, u)`; `x`, `dx` have [`Periodic::states`]' length, `u` [`Periodic::inputs`]'.
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
+}
+
+/// Checks that `u` has `n` finite components.
+pub fn check_count(name: &'static str, u: &[f64], n: usize) -> Result<()> {
+    if u.len() != n {
+        return Err(Error::Length { name, expected: n, got: u.len() });
+    }
+    if let Some(v) = u.iter().find(|v| !v.is_finite()) {
+        return Err(Error::BadInput { name, value: *v, expected: "must be finite" });
+    }
+    Ok(())
+}
+
+/// A phase-locked RK4 integrator of a model's state, of the length the model declares.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnyStepper {
+    h: f64,
+    k: u64,
+    x: Vec<f64>,
+}
+
+impl AnyStepper {
+    /// At grid point `k` with state `x`, grid step `h` (s). `x` must have at least four and at most
+    /// [`MAX_STATES`] components.
+    pub fn at(h: f64, k: u64, x: Vec<f64>) -> Result<Self> {
+        if !(4..=MAX_STATES).contains(&x.len()) {
+            return Err(Error::Length { name: "state", expected: 4, got: x.len() });
+        }
+        Ok(AnyStepper { h, k, x })
+    }
+
+    /// Grid points passed.
+    pub fn k(&self) -> u64 {
+        self.k
+    }
+
+    /// Time of the current grid point (s).
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.h
+    }
+
+    /// The state.
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// One grid step of `plant` with inputs `u` (checked by the caller). A new state outside the model's
+    /// domain is refused with [`Error::Diverged`] and nothing changes.
+    pub fn step(&mut self, plant: &dyn Periodic, u: &[f64]) -> Result<&[f64]> {
+        let n = self.x.len();
+        let (t, h, x) = (self.time(), self.h, &self.x[..]);
+        let f = |t: f64, y: &[f64], dy: &mut [f64]| plant.rhs(t, y, u, dy);
+        // The arithmetic of `sim::rk4_step`, term for term.
+        let ([mut k1, mut k2, mut k3, mut k4], mut y) = ([[0.0; MAX_STATES]; 4], [0.0; MAX_STATES]);
+        f(t, x, &mut k1[..n]);
+        (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k1[i]);
+        f(t + 0.5 * h, &y[..n], &mut k2[..n]);
+        (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k2[i]);
+        f(t + 0.5 * h, &y[..n], &mut k3[..n]);
+        (0..n).for_each(|i| y[i] = x[i] + h * k3[i]);
+        f(t + h, &y[..n], &mut k4[..n]);
+        (0..n).for_each(|i| y[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+        let next = &y[..n];
+        let body: [f64; 4] = std::array::from_fn(|i| next[i]);
+        if !(crate::stepper::in_domain(&body) && next.iter().all(|v| v.is_finite())) {
+            return Err(Error::Diverged { time: t + h, state: body.to_vec() });
+        }
+        self.x.copy_from_slice(next);
+        self.k += 1;
+        Ok(&self.x)
+    }
+}
