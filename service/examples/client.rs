@@ -40,7 +40,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
     let step = pb::StepRequest {
         session_id: s.id.clone(),
         amount: Some(pb::step_request::Amount::WingBeats(30)),
-        controls: None,
+        ..Default::default()
     };
     let r = sim.step(step).await?.into_inner();
     let x = r.state.unwrap_or_default();

@@ -29,7 +29,7 @@ async fn stepper(ch: tonic::transport::Channel) -> Result<Vec<Duration>, tonic::
         let req = pb::StepRequest {
             session_id: id.clone(),
             amount: Some(pb::step_request::Amount::Duration(1.0 / 3000.0)),
-            controls: None,
+            ..Default::default()
         };
         let t0 = Instant::now();
         c.step(req).await?;
@@ -77,7 +77,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
     let id = session(&mut c).await?;
     let t0 = Instant::now();
     let mut stream = c
-        .simulate(pb::SimulateRequest { session_id: id.clone(), horizon: 60.0, controls: None, decimate: 1 })
+        .simulate(pb::SimulateRequest { session_id: id.clone(), horizon: 60.0, decimate: 1, ..Default::default() })
         .await?
         .into_inner();
     let mut n = 0usize;

@@ -152,3 +152,53 @@ def test_the_driven_plant_fmu_state_round_trips_and_bad_input_is_refused(fmus, t
     for bad in ({"quality": 0.0}, {"rotor_ratio": -1.0}):
         with pytest.raises(Exception):
             simulate_fmu(fmus["fmi2"]["HawkmothDrivenPlant"], stop_time=0.01, start_values=bad)
+
+
+def test_a_model3_session_steps_the_torque_driven_plant_as_the_cli_does(client, tmp_path):
+    # Zero torque input hovers; every Step equals `hawkmoth simulate --model m3` bit for bit, with the
+    # model's own six states and three inputs named by the session.
+    hover = simulate_m3_csv(tmp_path, "--duration", "0.1")
+    pushed = simulate_m3_csv(tmp_path, "--duration", "0.1", "--hinge-torque", "1e-4")
+    names = ["u", "w", "theta", "q", "phi", "phi_dot"]
+    with client.session(model="m3") as s:
+        assert s.state_names == names
+        assert s.input_names == ["d_hinge_torque", "alpha_m", "alpha_0"]
+        assert s.trim_inputs[0] == 0.0 and s.trim_inputs[1] == pytest.approx(s.trim.controls[1])
+        for k in range(1, 31):
+            t, x = s.step(duration=1 / 3000)
+            assert t == pytest.approx(hover["time"][k], abs=1e-15)
+            np.testing.assert_array_equal(x, np.array([hover[n][k] for n in names]))
+        saved = s.save()
+        sim = s.simulate(0.1 - 30 / 3000)
+        np.testing.assert_array_equal(sim["phi_dot"], hover["phi_dot"][31:])
+        s.restore(saved)
+        assert s.info().steps == 30
+    with client.session(model="m3") as s:
+        u = [1e-4, *s.trim_inputs[1:]]
+        sim = s.simulate(0.1, inputs=u)
+        for n in names:
+            np.testing.assert_array_equal(sim[n], pushed[n][1:])
+
+
+def test_model3_sessions_refuse_what_does_not_apply(client):
+    with client.session(model="m3") as s:
+        for call, field in [
+            (lambda: s.step(wing_beats=1, controls=[0.0, 0.7, 0.0]), "controls"),
+            (lambda: s.step(wing_beats=1, inputs=[5.0, 0.7, 0.0]), "d_hinge_torque"),
+            (lambda: s.step(wing_beats=1, inputs=[0.0, 0.7]), "inputs"),
+        ]:
+            with pytest.raises(grpc.RpcError) as e:
+                call()
+            assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and field in e.value.details(), e.value.details()
+        # A Model 2 session's saved state does not restore into Model 3's (another state length).
+        with client.session(model="m2") as m2:
+            with pytest.raises(grpc.RpcError) as e:
+                s.restore(m2.save())
+            assert e.value.code() == grpc.StatusCode.FAILED_PRECONDITION
+    for bad in (dict(trim="averaged"), dict(drive={"quality": 0.0})):
+        with pytest.raises(grpc.RpcError) as e:
+            client.session(model="m3", **bad)
+        assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT
+    with pytest.raises(grpc.RpcError) as e:
+        client.session(model="m2", drive={"quality": 3.0})
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT

@@ -323,7 +323,8 @@ def test_a_forged_or_corrupt_saved_state_is_refused_and_the_session_kept(client)
         corrupt = bytearray(blob)
         corrupt[30] ^= 1
         for bad, word in [(bytes(corrupt), "checksum"), (forged(14, "<Q", 2**64 - 1), "step counter"),
-                          (forged(22, "<d", 1e308), "`u`"), (forged(22, "<d", float("nan")), "`u`")]:
+                          (forged(23, "<d", 1e308), "`u`"), (forged(23, "<d", float("nan")), "`u`"),
+                          (forged(22, "<B", 200), "truncated")]:
             got, details = code_of(lambda: s.restore(bad))
             assert got == grpc.StatusCode.INVALID_ARGUMENT and word in details, (word, details)
         # The session is unchanged and the genuine blob still restores.

@@ -95,6 +95,10 @@ class Session:
         self._c = client
         self.id = info.id
         self.trim = Trim.from_pb(info.trim)
+        # The model's own state and inputs (Model 3: u, w, theta, q, phi, phi_dot; d_hinge_torque, alpha_m, alpha_0).
+        self.state_names = list(info.state_names)
+        self.input_names = list(info.input_names)
+        self.trim_inputs = np.array(info.trim_inputs)
 
     def __enter__(self) -> "Session":
         return self
@@ -105,8 +109,11 @@ class Session:
     def info(self) -> pb.Session:
         return self._c._sim.GetSession(pb.GetSessionRequest(session_id=self.id), **self._c._kw).session
 
-    def step(self, duration: Optional[float] = None, wing_beats: Optional[int] = None, controls: Optional[Sequence[float]] = None):
-        """Advances by `duration` seconds or `wing_beats` beats; returns (time, state)."""
+    def step(self, duration: Optional[float] = None, wing_beats: Optional[int] = None, controls: Optional[Sequence[float]] = None,
+             inputs: Optional[Sequence[float]] = None):
+        """Advances by `duration` seconds or `wing_beats` beats with the stroke `controls` (Models 1-2) or the
+        model's `inputs` (in `input_names` order; default: the trim's); returns (time, state), the state in
+        `state_names` order."""
         req = pb.StepRequest(session_id=self.id)
         if (duration is None) == (wing_beats is None):
             raise ValueError("give exactly one of duration and wing_beats")
@@ -116,21 +123,26 @@ class Session:
             req.wing_beats = int(wing_beats)
         if controls is not None:
             req.controls.CopyFrom(pb.StrokeControls(phi_0=controls[0], alpha_m=controls[1], alpha_0=controls[2]))
+        if inputs is not None:
+            req.inputs.extend(float(v) for v in inputs)
         r = self._c._sim.Step(req, **self._c._kw)
-        return r.time, _state(r.state)
+        return r.time, np.array(r.state_vector)
 
-    def simulate(self, horizon: float, decimate: int = 1, controls: Optional[Sequence[float]] = None) -> Dict[str, np.ndarray]:
-        """Advances over `horizon` seconds; returns {'time', 'u', 'w', 'theta', 'q'} arrays."""
+    def simulate(self, horizon: float, decimate: int = 1, controls: Optional[Sequence[float]] = None,
+                 inputs: Optional[Sequence[float]] = None) -> Dict[str, np.ndarray]:
+        """Advances over `horizon` seconds; returns {'time', and one array per name of `state_names`}."""
         req = pb.SimulateRequest(session_id=self.id, horizon=float(horizon), decimate=int(decimate))
         if controls is not None:
             req.controls.CopyFrom(pb.StrokeControls(phi_0=controls[0], alpha_m=controls[1], alpha_0=controls[2]))
+        if inputs is not None:
+            req.inputs.extend(float(v) for v in inputs)
         t, x = [], []
         for chunk in self._c._sim.Simulate(req, **self._c._kw):
             for s in chunk.samples:
                 t.append(s.time)
-                x.append((s.state.u, s.state.w, s.state.theta, s.state.q))
-        x = np.array(x).reshape(-1, 4)
-        return {"time": np.array(t), "u": x[:, 0], "w": x[:, 1], "theta": x[:, 2], "q": x[:, 3]}
+                x.append(tuple(s.state_vector))
+        x = np.array(x).reshape(-1, len(self.state_names))
+        return {"time": np.array(t), **{n: x[:, i] for i, n in enumerate(self.state_names)}}
 
     def save(self) -> bytes:
         return self._c._sim.SaveState(pb.SaveStateRequest(session_id=self.id), **self._c._kw).state
@@ -215,13 +227,24 @@ class Client:
         }
 
     def session(self, model: str = "m1", steps_per_beat: int = 100, initial_state: Optional[Sequence[float]] = None, params=None,
-                trim: str = "periodic") -> Session:
-        """A vehicle; by default on the exact hover orbit at its controls (trim='periodic'), or at the averaged trim."""
+                trim: str = "periodic", drive: Optional[Dict[str, float]] = None) -> Session:
+        """A vehicle; by default on the exact hover orbit at its controls (trim='periodic'), or at the averaged trim.
+        `initial_state` is the body state [u, w, theta, q] or the model's whole state; Model 3 ('m3', the flap driven
+        by the hinge torque) takes `drive={'rotor_ratio': .., 'quality': ..}`."""
         req = pb.CreateSessionRequest(model=_model(model), parameters=_params(params), steps_per_beat=steps_per_beat,
                                       trim=_trim_kind(trim))
-        if initial_state is not None:
+        d = _drive(drive)
+        if "inner_bandwidth" in d:
+            raise ValueError("an open-loop session has no inner loop: drive takes rotor_ratio and quality")
+        if "drive_rotor_ratio" in d:
+            req.drive_rotor_ratio = d["drive_rotor_ratio"]
+        if "drive_quality" in d:
+            req.drive_quality = d["drive_quality"]
+        if initial_state is not None and len(initial_state) == 4:
             u, w, th, q = initial_state
             req.initial_state.CopyFrom(pb.State(u=u, w=w, theta=th, q=q))
+        elif initial_state is not None:
+            req.initial_state_vector.extend(float(v) for v in initial_state)
         return Session(self, self._sim.CreateSession(req, **self._kw).session)
 
     def design_lqr(self, model: str = "m1", q: Sequence[float] = (), r: Sequence[float] = (), input_crossover: float = 0.0, params=None) -> dict:

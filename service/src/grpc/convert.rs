@@ -51,7 +51,7 @@ pub fn model(m: i32) -> Result<Model, Status> {
         (m, false) => Ok(m),
         (_, true) => Err(invalid(
             "model",
-            "MODEL_M3 is served by AnalysisService.ComputeTrim and ControlService.RunScenario and RunSweep only (MODEL_M1 or MODEL_M2 here)",
+            "MODEL_M3 is served by the sessions, AnalysisService.ComputeTrim and ControlService.RunScenario and RunSweep only (MODEL_M1 or MODEL_M2 here)",
         )),
     }
 }

@@ -1,9 +1,8 @@
 //! Server-side sessions: a bounded map of vehicles, each behind its own lock, reaped when idle.
 
 use super::convert::invalid;
-use hawkmoth::dynamics::{Model, Plant, State};
-use hawkmoth::params::{Controls, Params};
-use hawkmoth::stepper::Stepper;
+use hawkmoth::params::Params;
+use hawkmoth::periodic::{AnyStepper, Periodic};
 use hawkmoth::trim::Trim;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -11,22 +10,24 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 use tonic::Status;
 
-/// One vehicle.
+/// One vehicle, of whichever model: its state and inputs are the model's declared ones.
 pub struct Session {
     /// Identifier.
     pub id: String,
-    /// Parameters it was created with (also fingerprinted into saved state).
+    /// Parameters it was created with.
     pub params: Params,
     /// The time-periodic plant.
-    pub plant: Plant,
-    /// Its hover trim.
+    pub plant: Arc<dyn Periodic>,
+    /// Its hover trim (body state and stroke controls; Model 3's is Model 2's exact hover).
     pub trim: Trim,
+    /// The model's inputs that hold the trim (the default of Step and Simulate).
+    pub trim_inputs: Vec<f64>,
     /// RK4 steps per wing beat.
     pub steps_per_beat: u32,
     /// Steps taken; time is `steps · T / steps_per_beat`, so steps stay phase-locked to the beat.
     pub steps: u64,
-    /// Current state.
-    pub x: State,
+    /// Current state, of the model's declared length.
+    pub x: Vec<f64>,
     /// Why it diverged, if it did.
     pub diverged: Option<String>,
     /// Last request that touched it.
@@ -44,25 +45,29 @@ impl Session {
         self.steps as f64 * self.h()
     }
 
-    /// Advances `n` RK4 steps with controls `c`, calling `each` after every step; stops at divergence or
-    /// when `cancel` is set. Returns whether it was cancelled.
-    pub fn advance(
-        &mut self,
-        n: u64,
-        c: &Controls,
-        cancel: &AtomicBool,
-        mut each: impl FnMut(&Session) -> bool,
-    ) -> bool {
-        let mut stepper = Stepper::at(self.h(), self.steps, self.x);
+    /// The body state `[u, w, θ, q]` (the first four of every model's state).
+    pub fn body(&self) -> [f64; 4] {
+        [self.x[0], self.x[1], self.x[2], self.x[3]]
+    }
+
+    /// Advances `n` RK4 steps with inputs `u` (checked by the caller), calling `each` after every step;
+    /// stops at divergence or when `cancel` is set. Returns whether it was cancelled.
+    pub fn advance(&mut self, n: u64, u: &[f64], cancel: &AtomicBool, mut each: impl FnMut(&Session) -> bool) -> bool {
+        let Ok(mut stepper) = AnyStepper::at(self.h(), self.steps, self.x.clone()) else {
+            self.diverged = Some("the session's state has an unusable length".into());
+            return false;
+        };
+        let plant = self.plant.clone();
         for k in 0..n {
             if k % 1024 == 0 && cancel.load(Ordering::Relaxed) {
                 return true;
             }
-            if let Err(e) = stepper.step(&|t, x| self.plant.rhs(t, x, c)) {
+            if let Err(e) = stepper.step(plant.as_ref(), u) {
                 self.diverged = Some(e.to_string());
                 return false;
             }
-            (self.x, self.steps) = (*stepper.state(), stepper.k());
+            self.x.copy_from_slice(stepper.state());
+            self.steps = stepper.k();
             if !each(self) {
                 return true;
             }
@@ -167,14 +172,14 @@ pub fn try_lock<'a>(s: &'a Mutex<Session>, id: &str) -> Result<std::sync::MutexG
 
 /// Saved-state format: magic, version, then fixed fields, little endian.
 const MAGIC: &[u8; 4] = b"HMS\0";
-const VERSION: u16 = 2;
+const VERSION: u16 = 3;
 /// Latest session time a saved state may carry (s), as the FMUs' latest start time.
 const MAX_TIME: f64 = 1e8;
 
-/// A 64-bit FNV-1a fingerprint of the configuration, so state is only restored where it belongs.
-pub fn fingerprint(params: &Params, model: Model, steps_per_beat: u32) -> u64 {
-    let text = format!("{params:?}|{model:?}|{steps_per_beat}");
-    text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3))
+/// A 64-bit FNV-1a fingerprint of the configuration (the plant with every parameter, drive and table it
+/// was built from, and the grid), so state is only restored where it belongs.
+pub fn fingerprint(plant: &dyn Periodic, steps_per_beat: u32) -> u64 {
+    checksum(format!("{plant:?}|{steps_per_beat}").as_bytes())
 }
 
 /// FNV-1a over bytes: the saved state's checksum (it catches corruption and casual edits; it is not a
@@ -184,14 +189,15 @@ fn checksum(bytes: &[u8]) -> u64 {
 }
 
 /// Serialises the dynamic state of a session: magic, version, configuration fingerprint, step counter,
-/// state, diverged flag, then a checksum over all of it.
+/// state length and state, diverged flag, then a checksum over all of it.
 pub fn encode(s: &Session) -> Vec<u8> {
     let mut v = Vec::with_capacity(64);
     v.extend_from_slice(MAGIC);
     v.extend_from_slice(&VERSION.to_le_bytes());
-    v.extend_from_slice(&fingerprint(&s.params, s.plant.model(), s.steps_per_beat).to_le_bytes());
+    v.extend_from_slice(&fingerprint(s.plant.as_ref(), s.steps_per_beat).to_le_bytes());
     v.extend_from_slice(&s.steps.to_le_bytes());
-    for x in s.x {
+    v.push(s.x.len() as u8);
+    for x in &s.x {
         v.extend_from_slice(&x.to_le_bytes());
     }
     v.push(u8::from(s.diverged.is_some()));
@@ -200,43 +206,57 @@ pub fn encode(s: &Session) -> Vec<u8> {
     v
 }
 
-/// Restores bytes from [`encode`] into `s`, checking magic, version and fingerprint.
+/// Restores bytes from [`encode`] into `s`, checking magic, version, fingerprint, checksum and every field;
+/// on refusal the session is unchanged.
 pub fn decode_into(s: &mut Session, bytes: &[u8]) -> Result<(), Status> {
     let bad = |why: &str| invalid("state", why);
-    const LEN: usize = 4 + 2 + 8 + 8 + 32 + 1;
-    if bytes.len() != LEN + 8 || &bytes[..4] != MAGIC {
-        return Err(bad("not a hawkmoth saved state of this version"));
-    }
-    if u64::from_le_bytes(bytes[LEN..].try_into().expect("8 bytes")) != checksum(&bytes[..LEN]) {
-        return Err(bad("saved state is corrupt or was edited (checksum mismatch)"));
+    if bytes.len() < 23 || &bytes[..4] != MAGIC {
+        return Err(bad("not a hawkmoth saved state"));
     }
     let version = u16::from_le_bytes([bytes[4], bytes[5]]);
     if version != VERSION {
         return Err(bad(&format!("saved-state version {version} is not supported (this server writes {VERSION})")));
     }
+    // The layout the blob declares (its state length), its checksum, then whether it fits this session.
+    let saved_n = bytes[22] as usize;
+    let len = 23 + 8 * saved_n + 1;
+    if bytes.len() != len + 8 {
+        return Err(bad("saved state is truncated or has trailing bytes"));
+    }
+    if u64::from_le_bytes(bytes[len..].try_into().expect("8 bytes")) != checksum(&bytes[..len]) {
+        return Err(bad("saved state is corrupt or was edited (checksum mismatch)"));
+    }
+    let n = s.x.len();
+    if saved_n != n {
+        return Err(Status::failed_precondition(format!(
+            "saved state has {saved_n} states, this session's model has {n}: it belongs to a session of another model"
+        )));
+    }
     let fp = u64::from_le_bytes(bytes[6..14].try_into().expect("8 bytes"));
-    if fp != fingerprint(&s.params, s.plant.model(), s.steps_per_beat) {
+    if fp != fingerprint(s.plant.as_ref(), s.steps_per_beat) {
         return Err(Status::failed_precondition(
             "saved state belongs to a session with another model, parameters or step",
         ));
     }
     let steps = u64::from_le_bytes(bytes[14..22].try_into().expect("8 bytes"));
-    let mut x = [0.0; 4];
-    for (i, xi) in x.iter_mut().enumerate() {
-        *xi = f64::from_le_bytes(bytes[22 + 8 * i..30 + 8 * i].try_into().expect("8 bytes"));
+    let x: Vec<f64> =
+        bytes[23..23 + 8 * n].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
+    hawkmoth::dynamics::validate_state(&[x[0], x[1], x[2], x[3]]).map_err(|e| bad(&e.to_string()))?;
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        return Err(bad(&format!("saved {} is not finite", s.plant.states()[i].name)));
     }
-    hawkmoth::dynamics::validate_state(&x).map_err(|e| bad(&e.to_string()))?;
     let time = steps as f64 * s.h();
     if time > MAX_TIME {
         return Err(bad(&format!(
             "saved step counter {steps} means t = {time:e} s, beyond the {MAX_TIME:e} s a session may reach"
         )));
     }
-    if bytes[54] > 1 {
+    let flag = bytes[len - 1];
+    if flag > 1 {
         return Err(bad("saved diverged flag is neither 0 nor 1"));
     }
     s.steps = steps;
     s.x = x;
-    s.diverged = (bytes[54] != 0).then(|| "restored a diverged state".to_string());
+    s.diverged = (flag != 0).then(|| "restored a diverged state".to_string());
     Ok(())
 }

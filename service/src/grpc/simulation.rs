@@ -1,13 +1,16 @@
 //! `hawkmoth.v1.SimulationService`: sessions stepping the time-periodic model.
 
 use super::convert::{
-    controls, invalid, model, model_out, params, periodic_trim, positive, state, state_out, steps_per_beat, trim_out,
+    controls, invalid, model_or_m3, params, periodic_trim, positive, state, state_out, status, steps_per_beat, trim_out,
 };
 use super::pb::{self, simulation_service_server::SimulationService};
 use super::server::{blocking, CancelOnDrop};
 use super::sessions::{decode_into, encode, try_lock, Session, Store};
 use hawkmoth::averaging::Averaged;
-use hawkmoth::dynamics::Plant;
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::model3::open_loop::DrivenPlant;
+use hawkmoth::model3::Actuator;
+use hawkmoth::periodic::Periodic;
 use hawkmoth::trim::trim;
 use std::pin::Pin;
 use std::sync::Arc;
@@ -33,18 +36,85 @@ fn status_of(s: &Session) -> i32 {
     }
 }
 
+/// The model enum of a plant, by the name it declares.
+fn model_out(p: &dyn Periodic) -> i32 {
+    match p.name() {
+        "m1" => pb::Model::M1 as i32,
+        "m2" => pb::Model::M2 as i32,
+        "m3" => pb::Model::M3 as i32,
+        _ => pb::Model::Unspecified as i32,
+    }
+}
+
 /// A session as a message.
 pub fn session_out(s: &Session) -> pb::Session {
+    let names = |v: &[hawkmoth::periodic::Signal], unit: bool| -> Vec<String> {
+        v.iter().map(|x| if unit { x.unit } else { x.name }.to_string()).collect()
+    };
     pb::Session {
         id: s.id.clone(),
-        model: model_out(s.plant.model()),
+        model: model_out(s.plant.as_ref()),
         time: s.time(),
-        state: Some(state_out(&s.x)),
+        state: Some(state_out(&s.body())),
         trim: Some(trim_out(&s.trim)),
         status: status_of(s),
         steps_per_beat: s.steps_per_beat,
         steps: s.steps,
         diverged_reason: s.diverged.clone().unwrap_or_default(),
+        state_vector: s.x.clone(),
+        state_names: names(s.plant.states(), false),
+        state_units: names(s.plant.states(), true),
+        input_names: names(s.plant.inputs(), false),
+        input_units: names(s.plant.inputs(), true),
+        trim_inputs: s.trim_inputs.clone(),
+    }
+}
+
+/// The inputs of a Step or Simulate: `controls` (Models 1 and 2), `inputs` (any model, checked by it), or
+/// the session's trim inputs.
+fn inputs_for(s: &Session, controls: Option<[f64; 3]>, inputs: &[f64]) -> Result<Vec<f64>, Status> {
+    match (controls, inputs.is_empty()) {
+        (Some(_), false) => Err(invalid("inputs", "give `controls` or `inputs`, not both")),
+        (Some(_), true) if s.plant.name() == "m3" => Err(invalid(
+            "controls",
+            "Model 3's inputs are d_hinge_torque, alpha_m, alpha_0 (Session.input_names): give them as `inputs`",
+        )),
+        (Some(c), true) => Ok(c.to_vec()),
+        (None, false) => {
+            s.plant.check_inputs(inputs).map_err(status)?;
+            Ok(inputs.to_vec())
+        }
+        (None, true) => Ok(s.trim_inputs.clone()),
+    }
+}
+
+/// A new session's plant, trim, start state and trim inputs.
+type Built = (Arc<dyn Periodic>, hawkmoth::trim::Trim, Vec<f64>, Vec<f64>);
+
+/// Builds a session's plant: Models 1–2 at the exact or averaged hover, Model 3 (`drive` given) driven
+/// about Model 2's exact hover.
+fn build(
+    p: hawkmoth::params::Params,
+    m: Model,
+    drive: Option<Actuator>,
+    exact: bool,
+    spb: usize,
+) -> hawkmoth::Result<Built> {
+    let plant = Plant::new(p, m)?;
+    if let Some(act) = drive {
+        let h = hawkmoth::beatmap::hover(&plant, spb)?;
+        let dp = DrivenPlant::new(&p, &act, &h)?;
+        let u = dp.hover_input();
+        let start = dp.start().to_vec();
+        return Ok((Arc::new(dp), hawkmoth::flight::hover_trim(&h), start, vec![0.0, u.alpha_m, u.alpha_0]));
+    }
+    if exact {
+        let h = hawkmoth::beatmap::hover(&plant, spb)?;
+        let t = hawkmoth::flight::hover_trim(&h);
+        Ok((Arc::new(plant), t, h.map.start.to_vec(), t.controls.to_vec()))
+    } else {
+        let t = trim(&Averaged::first(plant.clone()), 0.0)?;
+        Ok((Arc::new(plant), t, t.state.to_vec(), t.controls.to_vec()))
     }
 }
 
@@ -71,31 +141,58 @@ impl SimulationService for Simulation {
         req: Request<pb::CreateSessionRequest>,
     ) -> Result<Response<pb::CreateSessionResponse>, Status> {
         let r = req.into_inner();
-        let m = model(r.model)?;
+        let (m, is_m3) = model_or_m3(r.model)?;
         let p = params(&r.parameters)?;
         let spb = steps_per_beat(r.steps_per_beat)? as u32;
-        let x0 = r.initial_state.as_ref().map(state).transpose()?;
+        let body0 = r.initial_state.as_ref().map(state).transpose()?;
         let exact = periodic_trim(r.trim, true)?;
-        let (plant, t, start) = blocking(move || {
-            let plant = Plant::new(p, m)?;
-            if exact {
-                let h = hawkmoth::beatmap::hover(&plant, spb as usize)?;
-                Ok((plant, hawkmoth::flight::hover_trim(&h), h.map.start))
-            } else {
-                let t = trim(&Averaged::first(plant.clone()), 0.0)?;
-                Ok((plant, t, t.state))
+        let drive = if is_m3 {
+            if !exact {
+                return Err(invalid(
+                    "trim",
+                    "MODEL_M3 starts on Model 2's exact hover orbit only (TRIM_KIND_PERIODIC)",
+                ));
             }
-        })
-        .await?;
+            let ratio = r.drive_rotor_ratio.unwrap_or(Actuator::DEFAULT_ROTOR_RATIO);
+            let quality = r.drive_quality.unwrap_or(Actuator::DEFAULT_QUALITY);
+            Some(Actuator::resonant(&p, ratio, quality).map_err(status)?)
+        } else {
+            if r.drive_rotor_ratio.is_some() || r.drive_quality.is_some() {
+                return Err(invalid("drive_rotor_ratio", "the drive applies to MODEL_M3 only"));
+            }
+            None
+        };
+        let (plant, t, start, trim_inputs) = blocking(move || build(p, m, drive, exact, spb as usize)).await?;
+        let x0 = if r.initial_state_vector.is_empty() {
+            let mut x = start;
+            if let Some(b) = body0 {
+                x[..4].copy_from_slice(&b);
+            }
+            x
+        } else {
+            let v = r.initial_state_vector;
+            if v.len() != plant.states().len() {
+                return Err(invalid(
+                    "initial_state_vector",
+                    format!("this model has {} states, got {}", plant.states().len(), v.len()),
+                ));
+            }
+            hawkmoth::dynamics::validate_state(&[v[0], v[1], v[2], v[3]]).map_err(status)?;
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid("initial_state_vector", "every component must be finite"));
+            }
+            v
+        };
         let store = self.store.clone();
         let s = store.insert(|id| Session {
             id,
             params: p,
             plant,
             trim: t,
+            trim_inputs,
             steps_per_beat: spb,
             steps: 0,
-            x: x0.unwrap_or(start),
+            x: x0,
             diverged: None,
             last_used: Instant::now(),
         })?;
@@ -171,15 +268,19 @@ impl SimulationService for Simulation {
                 Ok(n) => n,
                 Err(e) => return Ok(Err(e)),
             };
-            let c = c.unwrap_or(s.trim.controls);
-            if s.advance(n, &c, &flag, |_| true) {
+            let u = match inputs_for(&s, c, &r.inputs) {
+                Ok(u) => u,
+                Err(e) => return Ok(Err(e)),
+            };
+            if s.advance(n, &u, &flag, |_| true) {
                 return Ok(Err(Status::cancelled("step cancelled")));
             }
             Ok(Ok(pb::StepResponse {
                 time: s.time(),
-                state: Some(state_out(&s.x)),
+                state: Some(state_out(&s.body())),
                 status: status_of(&s),
                 diverged_reason: s.diverged.clone().unwrap_or_default(),
+                state_vector: s.x.clone(),
             }))
         })
         .await??;
@@ -194,12 +295,12 @@ impl SimulationService for Simulation {
         let sess = self.store.get(&r.session_id)?;
         let c = r.controls.as_ref().map(controls).transpose()?;
         let decimate = r.decimate.max(1) as u64;
-        let n = {
+        let (n, u) = {
             let s = try_lock(&sess, &r.session_id)?;
             if let Some(why) = &s.diverged {
                 return Err(Status::failed_precondition(format!("session {} has diverged: {why}", s.id)));
             }
-            steps_for(&self.store, &s, r.horizon, "horizon")?
+            (steps_for(&self.store, &s, r.horizon, "horizon")?, inputs_for(&s, c, &r.inputs)?)
         };
         let (tx, rx) = tokio::sync::mpsc::channel::<Result<pb::SimulateResponse, Status>>(4);
         // Through the same bounded pool as every other heavy call: the stream's work holds a slot.
@@ -208,15 +309,18 @@ impl SimulationService for Simulation {
             let _permit = permit;
             let mut s = sess.lock().expect("session lock");
             s.last_used = Instant::now();
-            let c = c.unwrap_or(s.trim.controls);
             let never = std::sync::atomic::AtomicBool::new(false);
             let mut chunk = Vec::with_capacity(CHUNK);
             let mut k = 0u64;
             let mut gone = false;
-            s.advance(n, &c, &never, |s| {
+            s.advance(n, &u, &never, |s| {
                 k += 1;
                 if k % decimate == 0 {
-                    chunk.push(pb::Sample { time: s.time(), state: Some(state_out(&s.x)) });
+                    chunk.push(pb::Sample {
+                        time: s.time(),
+                        state: Some(state_out(&s.body())),
+                        state_vector: s.x.clone(),
+                    });
                     if chunk.len() == CHUNK {
                         let msg = pb::SimulateResponse { samples: std::mem::take(&mut chunk), ..Default::default() };
                         if tx.blocking_send(Ok(msg)).is_err() {
