@@ -52,3 +52,30 @@ fn inputs_are_checked_by_the_model_that_declares_them() {
     assert!(e.contains("d_hinge_torque"), "{e}");
     assert!(d.check_inputs(&[1e-4, 0.5, 0.0]).is_ok());
 }
+
+#[test]
+fn the_generic_orbit_finds_model_2s_floquet_multipliers_and_model_3s_flap_modes() {
+    use hawkmoth::periodic::orbit;
+    let params = Params::default();
+    let m2 = Plant::new(params, Model::M2).unwrap();
+    let h = hover(&m2, 100).unwrap();
+    let ours = orbit(&m2, &h.controls, &h.map.start, 100).unwrap();
+    let theirs = h.map.multipliers().unwrap();
+    for (a, b) in ours.multipliers.iter().zip(&theirs) {
+        assert!((a.0 - b.0).abs() + (a.1 - b.1).abs() < 1e-6 * (1.0 + b.0.hypot(b.1)), "{a:?} vs {b:?}");
+    }
+    // Model 3 driven by the hover feedforward: the body's four multipliers near Model 2's, and a pair for
+    // the flap, damped by the drive's loss and the air.
+    let d = DrivenPlant::new(&params, &Actuator::default_for(&params).unwrap(), &h).unwrap();
+    let u = d.hover_input();
+    let m3 = orbit(&d, &[0.0, u.alpha_m, u.alpha_0], d.start(), 100).unwrap();
+    println!("Model 2 {theirs:?}\nModel 3 {:?}", m3.multipliers);
+    assert_eq!(m3.multipliers.len(), 6);
+    // RK4's one-beat closure (4.6e-7 at 100 steps per beat, scaled as below) moves the discrete orbit by
+    // about that over |μ − 1|.
+    let scale = [1.0, 1.0, 1.0, 10.0, 1.0, 100.0];
+    let off = (0..6).map(|i| ((m3.start[i] - d.start()[i]) / scale[i]).abs()).fold(0.0, f64::max);
+    println!("Model 3's RK4 orbit is {off:.2e} (scaled) from Model 2's continuous one");
+    assert!(off < 1e-5, "the orbit is where the feedforward puts it: {off}");
+    assert!((m3.multipliers[0].0.hypot(m3.multipliers[0].1) - theirs[0].0.hypot(theirs[0].1)).abs() < 0.1);
+}

@@ -245,3 +245,24 @@ fn model3_reports_its_drive_hover_and_closed_loop() {
     let out = hawkmoth(&["model3", "--inner-bandwidth", "0"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn model3_runs_open_loop_and_other_commands_refuse_it() {
+    // The torque-driven plant: six states, a damped flap pair, the body's unstable pair near Model 2's.
+    let v = json(&["floquet", "--model", "m3", "--steps-per-beat", "100", "--json"]);
+    let open = v["torque_driven"]["floquet_multipliers"].as_array().unwrap();
+    let m2 = v["model2_exact_hover"]["floquet_multipliers"].as_array().unwrap();
+    assert_eq!((open.len(), m2.len()), (6, 4));
+    let modulus = |m: &Value| m[0].as_f64().unwrap().hypot(m[1].as_f64().unwrap());
+    assert!((modulus(&open[0]) - modulus(&m2[0])).abs() < 0.01, "{open:?} vs {m2:?}");
+    assert!(modulus(&open[5]) < 0.5, "the flap mode is damped: {open:?}");
+    let out = hawkmoth(&["simulate", "--model", "m3", "--duration", "0.01"]);
+    assert!(out.status.success());
+    let csv = String::from_utf8(out.stdout).unwrap();
+    assert!(csv.starts_with("time,u,w,theta,q,phi,phi_dot,alpha,hinge_torque\n"), "{csv}");
+    for args in [&["trim", "--model", "m3"][..], &["simulate", "--model", "m3", "--fidelity", "averaged"]] {
+        let out = hawkmoth(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&out).contains("Model 3"), "{}", stderr(&out));
+    }
+}
