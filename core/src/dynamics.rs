@@ -375,6 +375,12 @@ impl crate::periodic::Periodic for Plant {
     fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
         dx.copy_from_slice(&Plant::rhs(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]]));
     }
+    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::periodic::Wing {
+        let c = [u[0], u[1], u[2]];
+        let a = wing_angles(&self.stroke(&c), t);
+        let loads = self.loads(t, &[x[0], x[1], x[2], x[3]], &c);
+        crate::periodic::Wing { phi: a.phi, phi_dot: a.phi_dot, alpha: a.alpha, loads }
+    }
 }
 
 /// The body state `[u, w, θ, q]`, first in every model's state.

@@ -38,6 +38,26 @@ pub trait Periodic: Send + Sync + std::fmt::Debug {
     fn check_inputs(&self, u: &[f64]) -> Result<()>;
     /// `dx = f(t, x, u)`; `x`, `dx` have [`Periodic::states`]' length, `u` [`Periodic::inputs`]'.
     fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
+    /// The right wing's angles and the aerodynamic loads at `t` in state `x` with inputs `u` (what the FMUs
+    /// and plots read besides the state).
+    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> Wing;
+    /// The flapping drive's motor torque per wing (N m), for a model with a drive.
+    fn motor_torque(&self, _t: f64, _x: &[f64], _u: &[f64]) -> Option<f64> {
+        None
+    }
+}
+
+/// The right wing at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Wing {
+    /// Flapping angle `φ` (rad).
+    pub phi: f64,
+    /// Flapping rate `φ̇` (rad/s).
+    pub phi_dot: f64,
+    /// Pitch angle `α` (rad).
+    pub alpha: f64,
+    /// Aerodynamic loads on the body (both wings, and the body's own if on).
+    pub loads: crate::aero::Loads,
 }
 
 /// Checks that `u` has `n` finite components.
@@ -87,27 +107,66 @@ impl AnyStepper {
     /// One grid step of `plant` with inputs `u` (checked by the caller). A new state outside the model's
     /// domain is refused with [`Error::Diverged`] and nothing changes.
     pub fn step(&mut self, plant: &dyn Periodic, u: &[f64]) -> Result<&[f64]> {
-        let n = self.x.len();
-        let (t, h, x) = (self.time(), self.h, &self.x[..]);
-        let f = |t: f64, y: &[f64], dy: &mut [f64]| plant.rhs(t, y, u, dy);
-        // The arithmetic of `sim::rk4_step`, term for term.
-        let ([mut k1, mut k2, mut k3, mut k4], mut y) = ([[0.0; MAX_STATES]; 4], [0.0; MAX_STATES]);
-        f(t, x, &mut k1[..n]);
-        (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k1[i]);
-        f(t + 0.5 * h, &y[..n], &mut k2[..n]);
-        (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k2[i]);
-        f(t + 0.5 * h, &y[..n], &mut k3[..n]);
-        (0..n).for_each(|i| y[i] = x[i] + h * k3[i]);
-        f(t + h, &y[..n], &mut k4[..n]);
-        (0..n).for_each(|i| y[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-        let next = &y[..n];
-        let body: [f64; 4] = std::array::from_fn(|i| next[i]);
-        if !(crate::stepper::in_domain(&body) && next.iter().all(|v| v.is_finite())) {
-            return Err(Error::Diverged { time: t + h, state: body.to_vec() });
-        }
+        self.step_with(&|t, y, dy| plant.rhs(t, y, u, dy))
+    }
+
+    /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such
+    /// as the inertial position).
+    pub fn step_with(&mut self, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<&[f64]> {
+        let (t, h) = (self.time(), self.h);
+        let mut next = [0.0; MAX_STATES];
+        rk4(f, t, &self.x, h, &mut next);
+        let next = &next[..self.x.len()];
+        check(next, t + h)?;
         self.x.copy_from_slice(next);
         self.k += 1;
         Ok(&self.x)
+    }
+
+    /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
+    /// from the current grid point; the grid does not move (as [`crate::stepper::Stepper::state_at`]).
+    pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<Vec<f64>> {
+        let dt = t - self.time();
+        if !(dt.is_finite() && dt >= 0.0 && dt <= self.h * (1.0 + 1e-9)) {
+            return Err(Error::BadSetting {
+                name: "time",
+                value: t,
+                expected: "a partial step must end between the current grid point and the next",
+            });
+        }
+        if dt <= self.h * 1e-12 {
+            return Ok(self.x.clone());
+        }
+        let mut next = [0.0; MAX_STATES];
+        rk4(f, self.time(), &self.x, dt, &mut next);
+        let next = &next[..self.x.len()];
+        check(next, t)?;
+        Ok(next.to_vec())
+    }
+}
+
+/// One RK4 step of length `h` from `x` at `t` into `out`: the arithmetic of `sim::rk4_step`, term for term.
+#[inline]
+fn rk4(f: &impl Fn(f64, &[f64], &mut [f64]), t: f64, x: &[f64], h: f64, out: &mut [f64; MAX_STATES]) {
+    let n = x.len();
+    let ([mut k1, mut k2, mut k3, mut k4], mut y) = ([[0.0; MAX_STATES]; 4], [0.0; MAX_STATES]);
+    f(t, x, &mut k1[..n]);
+    (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k1[i]);
+    f(t + 0.5 * h, &y[..n], &mut k2[..n]);
+    (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k2[i]);
+    f(t + 0.5 * h, &y[..n], &mut k3[..n]);
+    (0..n).for_each(|i| y[i] = x[i] + h * k3[i]);
+    f(t + h, &y[..n], &mut k4[..n]);
+    (0..n).for_each(|i| out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+}
+
+/// The domain check of every stepper: body state in [`crate::sim::LIMITS`], everything finite.
+fn check(x: &[f64], t: f64) -> Result<()> {
+    let body: [f64; 4] = std::array::from_fn(|i| x[i]);
+    if crate::stepper::in_domain(&body) && x.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::Diverged { time: t, state: body.to_vec() })
     }
 }
 

@@ -89,7 +89,7 @@ fn slots(vars: &[Var]) -> usize {
     vars.iter().map(|v| v.vr as usize + 1).max().unwrap_or(0)
 }
 /// Saved-state format tag (bumped on any layout change).
-const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x04\x00";
+const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x05\x00";
 
 impl Instance {
     /// A new instance with every variable at its start value.
@@ -170,9 +170,10 @@ impl Instance {
         self.sim = Some(match self.kind {
             ModelKind::Plant => Sim::Plant(plant()?),
             ModelKind::DrivenPlant => {
-                // The torque output reads the input from initialisation on, as the stroke outputs do.
+                // The torque outputs read the input from initialisation on.
                 let mut p = plant()?;
-                p.set_torque(self.value(VR_TORQUE_IN))?;
+                let d = std::array::from_fn(|i| if i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
+                p.hold(&p.inputs(&d, self.value(VR_TORQUE_IN)))?;
                 Sim::Plant(p)
             }
             ModelKind::Controller => Sim::Controller { servo: Servo::new(&cfg)? },
@@ -351,15 +352,13 @@ impl Instance {
         let driven = self.kind == ModelKind::DrivenPlant;
         let inputs: [f64; 3] =
             std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
-        let torque = self.value(VR_TORQUE_IN);
+        let torque = if driven { self.value(VR_TORQUE_IN) } else { 0.0 };
         let mut warn = None;
         let per_grid = self.value(VR_STEPS) * self.value(VR_FREQUENCY);
         let result = match self.sim.as_mut().expect("built in step mode") {
             Sim::Plant(p) => {
-                let c: [f64; 3] = std::array::from_fn(|i| p.trim.controls[i] + inputs[i]);
-                (if driven { p.set_torque(torque) } else { Ok(()) })
-                    .and_then(|_| (0..p.steps_to(t_end)).try_for_each(|_| p.step(&c)))
-                    .and_then(|_| p.settle(t_end, &c))
+                let u = p.inputs(&inputs, torque);
+                (0..p.steps_to(t_end)).try_for_each(|_| p.step(&u)).and_then(|_| p.settle(t_end, &u))
             }
             Sim::Controller { servo } => {
                 // A sampled servo updates at grid points: the communication points must be grid points, and
@@ -445,7 +444,8 @@ impl Instance {
         Status::Ok
     }
 
-    /// Serialises a snapshot: tag, model, phase, time, values, then the dynamic state of the simulation.
+    /// Serialises a snapshot: tag, model, phase, time, values, then the length and the values of the
+    /// simulation's dynamic state (the plant's, self-describing, then the servo's memory).
     pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
         let mut b = Vec::with_capacity(8 + 8 * (self.values.len() + 40));
         b.extend_from_slice(STATE_TAG);
@@ -457,12 +457,7 @@ impl Instance {
         for v in &s.values {
             put(*v);
         }
-        let (k, x, applied, at, z) = dynamics(s.sim.as_ref());
-        put(k as f64);
-        x.iter().chain(applied.iter()).for_each(|v| put(*v));
-        let (t_at, x_at) = at.unwrap_or((f64::NAN, [f64::NAN; 6]));
-        put(t_at);
-        x_at.iter().for_each(|v| put(*v));
+        let z = dynamics(s.sim.as_ref());
         put(z.len() as f64);
         z.iter().for_each(|v| put(*v));
         b
@@ -471,13 +466,13 @@ impl Instance {
     /// Inverse of [`Self::serialize`]; rebuilds the simulation from the saved parameters.
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
         let slots = slots(&self.vars);
-        let n = 8 + 3 + 8 * (1 + slots + 1 + 9 + 7 + 1);
+        let n = 8 + 3 + 8 * (1 + slots + 1);
         if bytes.len() < n || (bytes.len() - n) % 8 != 0 || &bytes[..8] != STATE_TAG {
             return Err("not a serialized hawkmoth FMU state of this version".into());
         }
-        let servo_len = f64::from_le_bytes(bytes[n - 8..n].try_into().expect("8"));
-        if servo_len != ((bytes.len() - n) / 8) as f64 {
-            return Err("serialized FMU state is truncated or corrupt (servo state length)".into());
+        let dynamic_len = f64::from_le_bytes(bytes[n - 8..n].try_into().expect("8"));
+        if dynamic_len != ((bytes.len() - n) / 8) as f64 {
+            return Err("serialized FMU state is truncated or corrupt (dynamic state length)".into());
         }
         if bytes[8] != self.kind as u8 {
             return Err("serialized state belongs to another model".into());
@@ -493,7 +488,7 @@ impl Instance {
         let f: Vec<f64> = bytes[11..].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
         let time = f[0];
         let values = f[1..1 + slots].to_vec();
-        let dynamic = &f[1 + slots..];
+        let dynamic = &f[2 + slots..];
         // Nothing NaN, infinite or outside the model's domain gets in; the instance is untouched on refusal.
         if !time.is_finite() {
             return Err(format!("serialized FMU state has a non-finite time {time}"));
@@ -507,13 +502,12 @@ impl Instance {
         let built = if has_sim { self.build().map(|_| self.sim.take()) } else { Ok(None) };
         (self.values, self.sim, self.built_with) = saved;
         let mut sim = built?;
-        if !set_dynamics(sim.as_mut(), dynamic) {
-            return Err("serialized state does not fit this configuration (servo memory, or a plant state that is not finite or outside the model's domain)".into());
-        }
+        set_dynamics(sim.as_mut(), dynamic)
+            .map_err(|e| format!("serialized state does not fit this configuration: {e}"))?;
         if let Some(Sim::Plant(p)) | Some(Sim::Closed { plant: p, .. }) = sim.as_ref() {
             // The plant must be within a grid step of the saved communication time (a start time off the
             // grid starts at the nearest grid point).
-            let t = p.at.map_or(p.k as f64 * p.h(), |(t, _)| t);
+            let t = p.at.as_ref().map_or(p.k as f64 * p.h(), |(t, _)| *t);
             if t.is_nan() || (t - time).abs() > p.h() * (1.0 + 1e-9) {
                 return Err(format!("serialized FMU state is inconsistent: time {time} but its plant is at {t}"));
             }
@@ -527,50 +521,33 @@ fn command_output(servo: &Servo, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: u32)
     (i < 3).then(|| servo.command(k, refs, x)[i] - servo.trim_controls()[i])
 }
 
-/// Grid point, grid state, applied controls, off-grid point and the servo's memory of a simulation.
-type Dynamics = (u64, [f64; 6], [f64; 3], Option<(f64, [f64; 6])>, Vec<f64>);
-
-fn dynamics(sim: Option<&Sim>) -> Dynamics {
+/// The dynamic state of a simulation: the plant's ([`PlantSim::save`]), then the servo's memory.
+fn dynamics(sim: Option<&Sim>) -> Vec<f64> {
     match sim {
-        Some(Sim::Plant(p)) => (p.k, p.x, p.applied, p.at, p.flap_state()),
-        Some(Sim::Controller { servo }) => (0, [0.0; 6], [0.0; 3], None, servo.state()),
+        Some(Sim::Plant(p)) => p.save(),
+        Some(Sim::Controller { servo }) => servo.state(),
         Some(Sim::Closed { plant, servo }) => {
-            // Model 3's flap rides in front of the servo's memory.
-            let mut z = plant.flap_state();
+            let mut z = plant.save();
             z.extend(servo.state());
-            (plant.k, plant.x, plant.applied, plant.at, z)
+            z
         }
-        None => (0, [0.0; 6], [0.0; 3], None, Vec::new()),
+        None => Vec::new(),
     }
 }
 
-/// Restores the dynamic part of a serialised state; `false` if the servo's part does not fit.
-fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> bool {
-    let k = d[0] as u64;
-    let x: [f64; 6] = std::array::from_fn(|i| d[1 + i]);
-    let applied: [f64; 3] = std::array::from_fn(|i| d[7 + i]);
-    let at = d[10].is_finite().then(|| (d[10], std::array::from_fn(|i| d[11 + i])));
-    let servo = &d[18..];
-    // A plant's state must be finite and in the model's domain (the controller FMU has none).
-    let body_ok = |x: &[f64; 6]| hawkmoth::stepper::in_domain(x) && x.iter().all(|v| v.is_finite());
-    let plant_ok = body_ok(&x)
-        && applied.iter().all(|v| v.is_finite())
-        && at.as_ref().is_none_or(|(t, x)| t.is_finite() && body_ok(x));
-    let has_plant = matches!(sim, Some(Sim::Plant(_)) | Some(Sim::Closed { .. }));
-    if has_plant && !plant_ok {
-        return false;
-    }
+/// Restores [`dynamics`]; why not, if it does not fit.
+fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> Result<(), String> {
+    let servo_fits = |ok: bool| if ok { Ok(()) } else { Err("the servo's memory has another shape".to_string()) };
     match sim {
-        Some(Sim::Plant(p)) => {
-            (p.k, p.x, p.applied, p.at) = (k, x, applied, at);
-            p.set_flap_state(servo)
+        Some(Sim::Plant(p)) => match p.restore(d)? {
+            used if used == d.len() => Ok(()),
+            _ => Err("trailing values after the plant's state".into()),
+        },
+        Some(Sim::Controller { servo }) => servo_fits(servo.set_state(d)),
+        Some(Sim::Closed { plant, servo }) => {
+            let used = plant.restore(d)?;
+            servo_fits(servo.set_state(&d[used..]))
         }
-        Some(Sim::Controller { servo: s }) => s.set_state(servo),
-        Some(Sim::Closed { plant, servo: s }) => {
-            (plant.k, plant.x, plant.applied, plant.at) = (k, x, applied, at);
-            let n = plant.flap_len();
-            servo.len() >= n && plant.set_flap_state(&servo[..n]) && s.set_state(&servo[n..])
-        }
-        None => true,
+        None => Ok(()),
     }
 }

@@ -1,9 +1,10 @@
-//! What the three FMUs compute, free of any FMI detail: built from a configuration at the end of
-//! initialisation, advanced to a communication point, read by value reference.
+//! What the FMUs compute, free of any FMI detail: built from a configuration at the end of initialisation,
+//! advanced to a communication point, read by value reference.
 //!
-//! All three integrate the time-periodic model with RK4 on a fixed grid `h = T / steps_per_beat` that is
-//! locked to the wing phase (`t = k h`), exactly as `hawkmoth simulate` and `hawkmoth scenario` do. A
-//! communication point between grid points returns the state of the last grid point reached.
+//! The plant of every FMU is a model behind [`Periodic`] (Models 1–2, Model 3 driven by its torque input or
+//! with its inner loop), integrated with RK4 on a fixed grid `h = T / steps_per_beat` locked to the wing
+//! phase (`t = k h`), exactly as `hawkmoth simulate` and `hawkmoth scenario` do. A communication point between
+//! grid points is reached by a partial RK4 step from the last grid point; the grid does not move.
 
 use crate::variables::*;
 use hawkmoth::averaging::Averaged;
@@ -11,16 +12,17 @@ use hawkmoth::beatmap::hover;
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::dynamics::{Model, Plant, State};
 use hawkmoth::flight::{design_hover, hover_trim, Autopilot, Feedback};
-use hawkmoth::kinematics::wing_angles;
 use hawkmoth::linearize::linearize;
 use hawkmoth::model3::drive::hover3;
-use hawkmoth::model3::inner::FlapLoop;
-use hawkmoth::model3::open_loop::{DriveInput, DrivenPlant};
+use hawkmoth::model3::inner::{Closed, FlapLoop};
+use hawkmoth::model3::open_loop::DrivenPlant;
 use hawkmoth::model3::{Actuator, Plant3};
-use hawkmoth::params::{validate_controls, Controls, Params};
+use hawkmoth::params::{Controls, Params};
+use hawkmoth::periodic::{AnyStepper, Periodic};
 use hawkmoth::scenario::{integrator_rate, servo_command, ControlLimits};
 use hawkmoth::stepper::Stepper;
 use hawkmoth::trim::{trim, Trim};
+use std::sync::Arc;
 
 /// Parameters read from the variables at the end of initialisation.
 #[derive(Debug, Clone, PartialEq)]
@@ -131,125 +133,98 @@ impl Config {
     }
 }
 
-/// The time-periodic vehicle on its grid, with inertial position.
+/// The time-periodic vehicle on its grid, with inertial position: any model, through the state and inputs
+/// it declares ([`Periodic`]).
 #[derive(Debug, Clone)]
 pub struct PlantSim {
-    plant: Plant,
+    model: Arc<dyn Periodic>,
+    /// Whether the model's inputs are the driven plant's `[d_hinge_torque, α_m, α₀]` (else the stroke
+    /// controls `[φ₀, α_m, α₀]`).
+    driven: bool,
     /// Hover trim of this configuration.
     pub trim: Trim,
     h: f64,
     /// Grid steps taken.
     pub k: u64,
-    /// `[u, w, θ, q, x_e, z_e]`.
-    pub x: [f64; 6],
-    /// Controls applied over the last step.
-    pub applied: Controls,
+    /// The model's state, then `[x_e, z_e]`.
+    pub x: Vec<f64>,
+    /// The model's inputs applied over the last step.
+    pub applied: Vec<f64>,
     /// The time and state of an off-grid communication point, reached by a partial step from grid point
     /// `k` (the grid does not move, so the next step stays locked to the wing phase).
-    pub at: Option<(f64, [f64; 6])>,
-    /// Model 3: the driven flap and its inner loop.
-    pub flap: Option<Flap>,
+    pub at: Option<(f64, Vec<f64>)>,
 }
 
-/// Model 3's part of the plant: the flap `[φ, φ̇]` and the inner loop's internal model `[ξ₁, ξ₂]` (zero when
-/// the torque is the input), at the grid point and at an off-grid communication point.
-#[derive(Debug, Clone)]
-pub struct Flap {
-    plant: Plant3,
-    drive: FlapDrive,
-    /// `[φ, φ̇, ξ₁, ξ₂]` at the grid point.
-    pub y: [f64; 4],
-    /// The same at the off-grid point.
-    pub y_at: Option<[f64; 4]>,
-    /// The torque deviation held over the last step (driven plant; N m per wing).
-    pub torque: f64,
-}
-
-/// What moves the flap.
-#[derive(Debug, Clone)]
-#[allow(clippy::large_enum_variant)] // one per instance
-enum FlapDrive {
-    /// The inner flap loop (the closed-loop FMU).
-    Inner(FlapLoop),
-    /// The hinge-torque input about the hover feedforward (the driven-plant FMU).
-    Torque(DrivenPlant),
-}
-
-/// Model 3 with its flap drive and the position: `[u, w, θ, q, x_e, z_e, φ, φ̇, ξ₁, ξ₂]`.
-fn with_position3<'a>(f: &'a Flap, c: &'a Controls, torque: f64) -> impl Fn(f64, &[f64; 10]) -> [f64; 10] + 'a {
-    move |t, y| {
-        let x8 = [y[0], y[1], y[2], y[3], y[6], y[7], y[8], y[9]];
-        let d = match &f.drive {
-            FlapDrive::Inner(lp) => lp.rhs(&f.plant, t, &x8, c),
-            FlapDrive::Torque(dp) => {
-                let u = DriveInput { torque, alpha_m: c[1], alpha_0: c[2] };
-                let d = dp.rhs(t, &[y[0], y[1], y[2], y[3], y[6], y[7]], &u);
-                [d[0], d[1], d[2], d[3], d[4], d[5], 0.0, 0.0]
-            }
-        };
+/// The model's field with the inertial position riding along (it does not feed back): `y` is the model's
+/// state followed by `[x_e, z_e]`.
+fn with_position<'a>(model: &'a dyn Periodic, u: &'a [f64]) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
+    move |t, y, dy| {
+        let n = y.len() - 2;
+        model.rhs(t, &y[..n], u, &mut dy[..n]);
         let (s, co) = y[2].sin_cos();
-        [d[0], d[1], d[2], d[3], co * y[0] + s * y[1], -s * y[0] + co * y[1], d[4], d[5], d[6], d[7]]
+        dy[n] = co * y[0] + s * y[1];
+        dy[n + 1] = -s * y[0] + co * y[1];
     }
 }
 
-fn join(x: &[f64; 6], y: &[f64; 4]) -> [f64; 10] {
-    std::array::from_fn(|i| if i < 6 { x[i] } else { y[i - 6] })
-}
-
-fn split(z: &[f64; 10]) -> ([f64; 6], [f64; 4]) {
-    (std::array::from_fn(|i| z[i]), std::array::from_fn(|i| z[6 + i]))
-}
-
-/// The plant's right-hand side with the inertial position riding along (it does not feed back).
-fn with_position<'a>(plant: &'a Plant, c: &'a Controls) -> impl Fn(f64, &[f64; 6]) -> [f64; 6] + 'a {
-    move |t, y| {
-        let d = plant.rhs(t, &[y[0], y[1], y[2], y[3]], c);
-        let (s, co) = y[2].sin_cos();
-        [d[0], d[1], d[2], d[3], co * y[0] + s * y[1], -s * y[0] + co * y[1]]
-    }
+fn domain(e: hawkmoth::Error) -> String {
+    format!("the vehicle left the model's domain: {e}")
 }
 
 impl PlantSim {
     /// Trims the configuration and starts on the periodic orbit through the trim, at grid step `k0`: the
     /// exact hover orbit (so zero input hovers), or the averaged orbit through the averaged trim.
     pub fn new(cfg: &Config, k0: u64) -> Result<PlantSim, String> {
-        let plant = Plant::new(cfg.params, cfg.model).map_err(|e| e.to_string())?;
-        if let Some(act) = cfg.drive {
-            let e = |e: hawkmoth::Error| e.to_string();
-            let p3 = Plant3::new(cfg.params, act).map_err(e)?;
-            let (t, s, drive) = if cfg.torque_input {
-                let h2 = hover(&plant, cfg.steps_per_beat as usize).map_err(e)?;
+        let e = |e: hawkmoth::Error| e.to_string();
+        let plant = Plant::new(cfg.params, cfg.model).map_err(e)?;
+        let spb = cfg.steps_per_beat as usize;
+        let (model, trim, start, inputs): (Arc<dyn Periodic>, Trim, Vec<f64>, Vec<f64>) = match cfg.drive {
+            Some(act) if cfg.torque_input => {
+                let h2 = hover(&plant, spb).map_err(e)?;
                 let dp = DrivenPlant::new(&cfg.params, &act, &h2).map_err(e)?;
-                let s = *dp.start();
-                (hover_trim(&h2), [s[0], s[1], s[2], s[3], s[4], s[5], 0.0, 0.0], FlapDrive::Torque(dp))
-            } else {
+                let (start, u) = (dp.start().to_vec(), dp.hover_input());
+                (Arc::new(dp), hover_trim(&h2), start, vec![0.0, u.alpha_m, u.alpha_0])
+            }
+            Some(act) => {
+                let p3 = Plant3::new(cfg.params, act).map_err(e)?;
                 let inner = FlapLoop::design_default(&p3).map_err(e)?;
-                let h3 = hover3(&p3, &inner, cfg.steps_per_beat as usize).map_err(e)?;
+                let h3 = hover3(&p3, &inner, spb).map_err(e)?;
                 let m = h3.beat_mean;
                 let t = Trim { state: [m[0], m[1], m[2], m[3]], controls: h3.controls, residual: 0.0, iterations: 0 };
-                (t, h3.start, FlapDrive::Inner(inner))
-            };
-            let x = [s[0], s[1], s[2], s[3], 0.0, 0.0];
-            let flap = Flap { plant: p3, drive, y: [s[4], s[5], s[6], s[7]], y_at: None, torque: 0.0 };
-            let h = plant.period() / cfg.steps_per_beat as f64;
-            return Ok(PlantSim { plant, trim: t, h, k: k0, x, applied: t.controls, at: None, flap: Some(flap) });
-        }
-        let (t, x0) = if cfg.periodic {
-            let h = hover(&plant, cfg.steps_per_beat as usize).map_err(|e| e.to_string())?;
-            (hover_trim(&h), h.map.start)
-        } else {
-            let avg = Averaged::first(plant.clone());
-            let t = trim(&avg, 0.0).map_err(|e| e.to_string())?;
-            (t, avg.periodic_start(&t.state, &t.controls).map_err(|e| e.to_string())?)
+                (Arc::new(Closed { plant: p3, inner }), t, h3.start.to_vec(), h3.controls.to_vec())
+            }
+            None if cfg.periodic => {
+                let h = hover(&plant, spb).map_err(e)?;
+                let t = hover_trim(&h);
+                (Arc::new(plant.clone()), t, h.map.start.to_vec(), t.controls.to_vec())
+            }
+            None => {
+                let avg = Averaged::first(plant.clone());
+                let t = trim(&avg, 0.0).map_err(e)?;
+                let x0 = avg.periodic_start(&t.state, &t.controls).map_err(e)?;
+                (Arc::new(plant.clone()), t, x0.to_vec(), t.controls.to_vec())
+            }
         };
+        let mut x = start;
+        x.extend([0.0, 0.0]);
         let h = plant.period() / cfg.steps_per_beat as f64;
-        let x = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0];
-        Ok(PlantSim { plant, trim: t, h, k: k0, x, applied: t.controls, at: None, flap: None })
+        Ok(PlantSim { model, driven: cfg.torque_input, trim, h, k: k0, x, applied: inputs, at: None })
     }
 
     /// Grid step (s).
     pub fn h(&self) -> f64 {
         self.h
+    }
+
+    /// The model's inputs for stroke deviations `d` from the hover trim (and, for the driven plant, the
+    /// torque deviation `torque`; its `d[0]` is unused).
+    pub fn inputs(&self, d: &[f64; 3], torque: f64) -> Vec<f64> {
+        let c = self.trim.controls;
+        if self.driven {
+            vec![torque, c[1] + d[1], c[2] + d[2]]
+        } else {
+            (0..3).map(|i| c[i] + d[i]).collect()
+        }
     }
 
     /// Body state at the current grid point (where the next step starts).
@@ -259,156 +234,143 @@ impl PlantSim {
 
     /// Body state at the current communication point (on the grid, or reached by a partial step).
     pub fn body(&self) -> State {
-        let x = self.at.map_or(self.x, |(_, x)| x);
+        let x = self.at.as_ref().map_or(&self.x, |(_, x)| x);
         [x[0], x[1], x[2], x[3]]
     }
 
-    /// One RK4 step with controls `c`; position rides along (it does not feed back).
-    pub fn step(&mut self, c: &Controls) -> Result<(), String> {
-        validate_controls(c).map_err(|e| format!("stroke command out of range: {e}"))?;
-        if let Some(f) = self.flap.as_mut() {
-            let mut stepper = Stepper::at(self.h, self.k, join(&self.x, &f.y));
-            stepper
-                .step(&with_position3(f, c, f.torque))
-                .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
-            let (x, y) = split(stepper.state());
-            (self.k, self.x, f.y, self.applied, self.at, f.y_at) = (stepper.k(), x, y, *c, None, None);
-            return Ok(());
-        }
-        let mut stepper = Stepper::at(self.h, self.k, self.x);
-        stepper
-            .step(&with_position(&self.plant, c))
-            .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
-        (self.k, self.x, self.applied, self.at) = (stepper.k(), *stepper.state(), *c, None);
+    /// Holds the inputs `u` (checked) as the applied ones, before any step.
+    pub fn hold(&mut self, u: &[f64]) -> Result<(), String> {
+        self.check(u)?;
+        self.applied.copy_from_slice(u);
+        Ok(())
+    }
+
+    fn check(&self, u: &[f64]) -> Result<(), String> {
+        self.model.check_inputs(u).map_err(|e| format!("command out of range: {e}"))
+    }
+
+    fn stepper(&self) -> AnyStepper {
+        AnyStepper::at(self.h, self.k, self.x.clone()).expect("a model state with its position fits the stepper")
+    }
+
+    /// One RK4 step with the model's inputs `u`; position rides along (it does not feed back).
+    pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
+        self.check(u)?;
+        let mut stepper = self.stepper();
+        stepper.step_with(&with_position(self.model.as_ref(), u)).map_err(domain)?;
+        self.x.copy_from_slice(stepper.state());
+        (self.k, self.at) = (stepper.k(), None);
+        self.applied.copy_from_slice(u);
         Ok(())
     }
 
     /// After the grid steps of a communication step, the state at `t_end` itself when it falls between
-    /// grid points: a partial step with the controls `c` held.
-    pub fn settle(&mut self, t_end: f64, c: &Controls) -> Result<(), String> {
-        let stepper = Stepper::at(self.h, self.k, self.x);
+    /// grid points: a partial step with the inputs `u` held.
+    pub fn settle(&mut self, t_end: f64, u: &[f64]) -> Result<(), String> {
+        let stepper = self.stepper();
         if (t_end - stepper.time()).abs() <= 1e-12 * t_end.abs().max(self.h) {
             self.at = None;
-            if let Some(f) = self.flap.as_mut() {
-                f.y_at = None;
-            }
             return Ok(());
         }
-        validate_controls(c).map_err(|e| format!("stroke command out of range: {e}"))?;
-        if let Some(f) = self.flap.as_mut() {
-            let z = Stepper::at(self.h, self.k, join(&self.x, &f.y))
-                .state_at(t_end, &with_position3(f, c, f.torque))
-                .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
-            let (x, y) = split(&z);
-            (self.at, f.y_at, self.applied) = (Some((t_end, x)), Some(y), *c);
-            return Ok(());
-        }
-        let x = stepper
-            .state_at(t_end, &with_position(&self.plant, c))
-            .map_err(|e| format!("the vehicle left the model's domain: {e}"))?;
+        self.check(u)?;
+        let x = stepper.state_at(t_end, &with_position(self.model.as_ref(), u)).map_err(domain)?;
         self.at = Some((t_end, x));
-        self.applied = *c;
+        self.applied.copy_from_slice(u);
         Ok(())
-    }
-
-    /// Model 3's `[φ, φ̇, ξ₁, ξ₂]` at the communication point.
-    fn flap_now(&self) -> [f64; 4] {
-        self.flap.as_ref().map_or([0.0; 4], |f| f.y_at.unwrap_or(f.y))
-    }
-
-    /// Model 3's flap state for a serialised FMU state: grid point, then the off-grid point (NaN if none),
-    /// then the torque deviation held; empty for Models 1 and 2.
-    pub fn flap_state(&self) -> Vec<f64> {
-        self.flap.as_ref().map_or(Vec::new(), |f| {
-            f.y.iter().chain(f.y_at.as_ref().unwrap_or(&[f64::NAN; 4])).chain([f.torque].iter()).copied().collect()
-        })
-    }
-
-    /// Length of [`PlantSim::flap_state`].
-    pub fn flap_len(&self) -> usize {
-        if self.flap.is_some() {
-            9
-        } else {
-            0
-        }
-    }
-
-    /// Restores [`PlantSim::flap_state`]; `false` if it does not fit.
-    pub fn set_flap_state(&mut self, s: &[f64]) -> bool {
-        match self.flap.as_mut() {
-            None => s.is_empty(),
-            Some(f) if s.len() == 9 && s[..4].iter().chain(&s[8..]).all(|v| v.is_finite()) => {
-                f.y = std::array::from_fn(|i| s[i]);
-                f.y_at = s[4].is_finite().then(|| std::array::from_fn(|i| s[4 + i]));
-                f.torque = s[8];
-                true
-            }
-            Some(_) => false,
-        }
-    }
-
-    /// Sets the hinge-torque deviation held over the following steps (driven plant).
-    pub fn set_torque(&mut self, torque: f64) -> Result<(), String> {
-        if !torque.is_finite() {
-            return Err(format!("d_hinge_torque must be finite, got {torque}"));
-        }
-        if let Some(f) = self.flap.as_mut() {
-            f.torque = torque;
-        }
-        Ok(())
-    }
-
-    /// The motor torque per wing at the communication point and the hover feedforward at that time
-    /// (driven plant only).
-    fn drive_torque(&self, t: f64) -> Option<(f64, f64)> {
-        match self.flap.as_ref().map(|f| (&f.drive, f.torque)) {
-            Some((FlapDrive::Torque(dp), dt)) => {
-                let ff = dp.feedforward().at(t);
-                Some((ff + dt, ff))
-            }
-            _ => None,
-        }
     }
 
     /// Grid steps needed to reach `t_end` (s).
     pub fn steps_to(&self, t_end: f64) -> u64 {
-        Stepper::at(self.h, self.k, self.x).steps_to(t_end)
+        Stepper::at(self.h, self.k, [0.0; 4]).steps_to(t_end)
+    }
+
+    /// The dynamic state for a serialised FMU state: `k`, the state's length and the state, the inputs'
+    /// length and the inputs, then the off-grid point's time and state (NaN if none).
+    pub fn save(&self) -> Vec<f64> {
+        let n = self.x.len();
+        let mut v = vec![self.k as f64, n as f64];
+        v.extend(&self.x);
+        v.push(self.applied.len() as f64);
+        v.extend(&self.applied);
+        match &self.at {
+            Some((t, x)) => {
+                v.push(*t);
+                v.extend(x);
+            }
+            None => v.extend(std::iter::repeat_n(f64::NAN, 1 + n)),
+        }
+        v
+    }
+
+    /// Restores [`PlantSim::save`] from the front of `d`; the length it used, or why it does not fit (a
+    /// state of another length, not finite or outside the model's domain, inputs out of range).
+    pub fn restore(&mut self, d: &[f64]) -> Result<usize, String> {
+        let (n, m) = (self.x.len(), self.applied.len());
+        let len = 2 + n + 1 + m + 1 + n;
+        if d.len() < len || d[1] != n as f64 || d[2 + n] != m as f64 {
+            return Err(format!("the plant's state must have {n} components and {m} inputs"));
+        }
+        let k = d[0];
+        if !(k.is_finite() && k >= 0.0 && k.fract() == 0.0 && k < 2f64.powi(53)) {
+            return Err(format!("the step counter {k} is not a whole number of steps"));
+        }
+        let x = &d[2..2 + n];
+        let body = |x: &[f64]| {
+            let b: State = std::array::from_fn(|i| x[i]);
+            hawkmoth::stepper::in_domain(&b) && x.iter().all(|v| v.is_finite())
+        };
+        if !body(x) {
+            return Err("the plant's state is not finite or outside the model's domain".into());
+        }
+        let u = &d[3 + n..3 + n + m];
+        self.check(u)?;
+        let t_at = d[3 + n + m];
+        let x_at = &d[4 + n + m..len];
+        let at = if t_at.is_nan() {
+            None
+        } else if t_at.is_finite() && body(x_at) {
+            Some((t_at, x_at.to_vec()))
+        } else {
+            return Err("the off-grid point is not finite or outside the model's domain".into());
+        };
+        self.k = k as u64;
+        self.x.copy_from_slice(x);
+        self.applied.copy_from_slice(u);
+        self.at = at;
+        Ok(len)
     }
 
     /// A plant output by value reference.
     pub fn output(&self, vr: u32) -> Option<f64> {
-        let (t, x) = self.at.unwrap_or((self.k as f64 * self.h, self.x));
+        let (t, x) = self.at.as_ref().map_or((self.k as f64 * self.h, &self.x), |(t, x)| (*t, x));
+        let n = x.len() - 2;
+        let m = &*self.model;
+        let c = |i: usize| {
+            if self.driven {
+                [self.trim.controls[0], self.applied[1], self.applied[2]][i]
+            } else {
+                self.applied[i]
+            }
+        };
         let i = vr.checked_sub(VR_PLANT_OUT)? as usize;
         Some(match i {
-            0..=5 => x[i],
-            6 if self.flap.is_some() => self.flap_now()[0],
-            8..=10 if self.flap.is_some() => {
-                let (f, y) = (self.flap.as_ref().expect("model 3"), self.flap_now());
-                let l = f.plant.loads(t, &[x[0], x[1], x[2], x[3], y[0], y[1]], &self.applied);
-                [l.fx, l.fz, l.my][i - 8]
-            }
-            6 | 7 => {
-                let a = wing_angles(&self.plant.stroke(&self.applied), t);
-                if i == 6 {
-                    a.phi
-                } else {
-                    a.alpha
-                }
+            0..=3 => x[i],
+            4 | 5 => x[n + i - 4],
+            6 | 7 | 15 => {
+                let w = m.wing(t, &x[..n], &self.applied);
+                [w.phi, w.alpha, w.phi_dot][[6, 7, 15].iter().position(|j| *j == i).expect("listed")]
             }
             8..=10 => {
-                let l = self.plant.loads(t, &self.body(), &self.applied);
+                let l = m.wing(t, &x[..n], &self.applied).loads;
                 [l.fx, l.fz, l.my][i - 8]
             }
-            11..=13 => self.applied[i - 11],
+            11..=13 => c(i - 11),
             14 => self.trim.controls[1],
-            15 => self.flap.as_ref().map(|_| self.flap_now()[1])?,
-            16 | 17 => {
-                let (tau, ff) = self.drive_torque(t)?;
-                if i == 16 {
-                    tau
-                } else {
-                    ff
-                }
+            16 => m.motor_torque(t, &x[..n], &self.applied)?,
+            17 if self.driven => {
+                let mut zero = self.applied.clone();
+                zero[0] = 0.0;
+                m.motor_torque(t, &x[..n], &zero)?
             }
             _ => return None,
         })

@@ -182,11 +182,12 @@ def test_state_save_restore_serialize_and_reset(fmus, tmp_path, version):
     s.load(s.deserialize(blob))
     c = run(1.0, 1000)
     np.testing.assert_array_equal(a, c)
-    # Forged blobs are refused when deserialised: a NaN time, a step counter of 2^64 - 1, u = 1e308.
+    # Forged blobs are refused when deserialised: a NaN time, a step counter of 2^64 - 1, u = 1e308, a
+    # state of another length. The dynamic part: its length, then k, the state's length, the state, ...
     import struct
     slots = max(v.valueReference for v in s.md.modelVariables if v.name != "time") + 1
     dyn = 11 + 8 * (1 + slots)
-    for offset, value in [(11, float("nan")), (dyn, 2.0**64 - 1), (dyn + 8, 1e308)]:
+    for offset, value in [(11, float("nan")), (dyn + 8, 2.0**64 - 1), (dyn + 24, 1e308), (dyn + 16, 5.0)]:
         forged = bytearray(blob)
         forged[offset:offset + 8] = struct.pack("<d", value)
         with pytest.raises(Exception):

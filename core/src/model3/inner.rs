@@ -101,3 +101,66 @@ impl FlapLoop {
         [d[0], d[1], d[2], d[3], d[4], d[5], x[7], -self.omega * self.omega * x[6] + e]
     }
 }
+
+/// Model 3 with its inner loop closed, as adapters step it: `[u, w, θ, q, φ, φ̇, ξ₁, ξ₂]`, inputs the stroke
+/// controls `[φ₀, α_m, α₀]` (`φ₀` the flap reference's offset).
+#[derive(Debug, Clone)]
+pub struct Closed {
+    /// The plant.
+    pub plant: Plant3,
+    /// Its inner loop.
+    pub inner: FlapLoop,
+}
+
+/// The state of [`Closed`].
+pub const STATE_SIGNALS: [crate::periodic::Signal; 8] = {
+    use super::open_loop::STATE_SIGNALS as S;
+    [
+        S[0],
+        S[1],
+        S[2],
+        S[3],
+        S[4],
+        S[5],
+        crate::periodic::Signal {
+            name: "xi_1",
+            unit: "rad.s2",
+            description: "inner loop's internal model, first state",
+        },
+        crate::periodic::Signal {
+            name: "xi_2",
+            unit: "rad.s",
+            description: "inner loop's internal model, second state",
+        },
+    ]
+};
+
+impl crate::periodic::Periodic for Closed {
+    fn name(&self) -> &'static str {
+        "m3"
+    }
+    fn states(&self) -> &'static [crate::periodic::Signal] {
+        &STATE_SIGNALS
+    }
+    fn inputs(&self) -> &'static [crate::periodic::Signal] {
+        &crate::dynamics::STROKE_SIGNALS
+    }
+    fn period(&self) -> f64 {
+        self.plant.period()
+    }
+    fn check_inputs(&self, u: &[f64]) -> Result<()> {
+        crate::periodic::check_count("inputs", u, 3)?;
+        crate::params::validate_controls(&[u[0], u[1], u[2]])
+    }
+    #[inline]
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        let x8: State8 = std::array::from_fn(|i| x[i]);
+        dx.copy_from_slice(&self.inner.rhs(&self.plant, t, &x8, &[u[0], u[1], u[2]]));
+    }
+    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::periodic::Wing {
+        self.plant.wing_at(t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &[u[0], u[1], u[2]])
+    }
+    fn motor_torque(&self, t: f64, x: &[f64], u: &[f64]) -> Option<f64> {
+        Some(self.inner.torque(t, &std::array::from_fn(|i| x[i]), u[0]))
+    }
+}

@@ -257,6 +257,14 @@ impl Plant3 {
         self.body.loads_at(&Self::body_state(x), &a, &f)
     }
 
+    /// The right wing's angles (the flap from the state) and the loads at `t` in state `x` with controls `c`.
+    pub fn wing_at(&self, t: f64, x: &State3, c: &Controls) -> crate::periodic::Wing {
+        let a = self.angles(t, x, c);
+        let f = self.body.frame(&a);
+        let loads = self.body.loads_at(&Self::body_state(x), &a, &f);
+        crate::periodic::Wing { phi: x[4], phi_dot: x[5], alpha: a.alpha, loads }
+    }
+
     /// The aerodynamic flap moment on the right wing (N m) in state `x`.
     pub fn flap_hinge_moment(&self, t: f64, x: &State3, c: &Controls) -> f64 {
         let a = self.angles(t, x, c);

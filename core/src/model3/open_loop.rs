@@ -245,4 +245,10 @@ impl crate::periodic::Periodic for DrivenPlant {
         let input = DriveInput { torque: u[0], alpha_m: u[1], alpha_0: u[2] };
         dx.copy_from_slice(&DrivenPlant::rhs(self, t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &input));
     }
+    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::periodic::Wing {
+        self.plant.wing_at(t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &[self.controls[0], u[1], u[2]])
+    }
+    fn motor_torque(&self, t: f64, _x: &[f64], u: &[f64]) -> Option<f64> {
+        Some(self.feedforward.at(t) + u[0])
+    }
 }
