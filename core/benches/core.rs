@@ -106,6 +106,22 @@ fn benches(c: &mut Criterion) {
     c.bench_function("model3/hover_orbit", |b| {
         b.iter(|| hawkmoth::model3::drive::hover3(black_box(&m3), &lp, 100).unwrap())
     });
+    // The model-agnostic path (sessions, FMUs) against the typed one above (simulate/m2_...): 3000 grid steps.
+    let steps = |plant: &dyn hawkmoth::periodic::Periodic, x0: &[f64], u: &[f64]| {
+        let mut st = hawkmoth::periodic::AnyStepper::at(plant.period() / 100.0, 0, x0.to_vec()).unwrap();
+        for _ in 0..3000 {
+            st.step(plant, u).unwrap();
+        }
+        st.state()[0]
+    };
+    c.bench_function("periodic/m2_any_stepper_1s_100_steps_per_beat", |b| {
+        b.iter(|| steps(&m2, black_box(&t2.state), &t2.controls))
+    });
+    let dp = hawkmoth::model3::open_loop::DrivenPlant::new(&p, &act, &h2).unwrap();
+    let du = dp.hover_input();
+    c.bench_function("periodic/m3_torque_driven_any_stepper_1s_100_steps_per_beat", |b| {
+        b.iter(|| steps(&dp, black_box(dp.start()), &[0.0, du.alpha_m, du.alpha_0]))
+    });
 }
 
 criterion_group! {

@@ -126,17 +126,9 @@ impl AnyStepper {
     /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
     /// from the current grid point; the grid does not move (as [`crate::stepper::Stepper::state_at`]).
     pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<Vec<f64>> {
-        let dt = t - self.time();
-        if !(dt.is_finite() && dt >= 0.0 && dt <= self.h * (1.0 + 1e-9)) {
-            return Err(Error::BadSetting {
-                name: "time",
-                value: t,
-                expected: "a partial step must end between the current grid point and the next",
-            });
-        }
-        if dt <= self.h * 1e-12 {
+        let Some(dt) = crate::stepper::partial_step(t, self.time(), self.h)? else {
             return Ok(self.x.clone());
-        }
+        };
         let mut next = [0.0; MAX_STATES];
         rk4(f, self.time(), &self.x, dt, &mut next);
         let next = &next[..self.x.len()];

@@ -100,17 +100,9 @@ impl<const N: usize> Stepper<N> {
     /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
     /// of length `t − k h` from the current grid point; the grid does not move.
     pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64; N]) -> [f64; N]) -> Result<[f64; N]> {
-        let dt = t - self.time();
-        if !(dt.is_finite() && dt >= 0.0 && dt <= self.h * (1.0 + 1e-9)) {
-            return Err(Error::BadSetting {
-                name: "time",
-                value: t,
-                expected: "a partial step must end between the current grid point and the next",
-            });
-        }
-        if dt <= self.h * 1e-12 {
+        let Some(dt) = partial_step(t, self.time(), self.h)? else {
             return Ok(self.x);
-        }
+        };
         let x = rk4_step(f, self.time(), &self.x, dt);
         if in_domain(&x) {
             Ok(x)
@@ -118,6 +110,20 @@ impl<const N: usize> Stepper<N> {
             Err(Error::Diverged { time: t, state: x.iter().take(4).copied().collect() })
         }
     }
+}
+
+/// The length of the partial step from the grid point at `from` to `t` within a grid step `h`: `None` when
+/// `t` is the grid point itself, an error when it is not before the next.
+pub(crate) fn partial_step(t: f64, from: f64, h: f64) -> Result<Option<f64>> {
+    let dt = t - from;
+    if !(dt.is_finite() && dt >= 0.0 && dt <= h * (1.0 + 1e-9)) {
+        return Err(Error::BadSetting {
+            name: "time",
+            value: t,
+            expected: "a partial step must end between the current grid point and the next",
+        });
+    }
+    Ok((dt > h * 1e-12).then_some(dt))
 }
 
 /// One wing beat of `ẋ = f(t, x)` from `x0` at `t = 0` on a grid of `steps` steps over `period`: the end
