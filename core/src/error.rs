@@ -106,6 +106,9 @@ pub enum Error {
         /// The state at that time.
         state: Vec<f64>,
     },
+    /// The caller stopped the computation ([`crate::cancel`]).
+    #[error("cancelled: the caller stopped waiting (or the server is shutting down)")]
+    Cancelled,
     /// A model input (a control, a torque) is unusable.
     #[error("input `{name}` = {value}: {expected}")]
     BadInput {

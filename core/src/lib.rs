@@ -23,6 +23,7 @@
 pub mod aero;
 pub mod averaging;
 pub mod beatmap;
+pub mod cancel;
 pub mod control;
 pub mod dynamics;
 pub mod envelope;

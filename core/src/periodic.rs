@@ -113,6 +113,9 @@ impl AnyStepper {
     /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such
     /// as the inertial position).
     pub fn step_with(&mut self, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<&[f64]> {
+        if self.k % crate::cancel::POLL_EVERY == 0 {
+            crate::cancel::check()?;
+        }
         let (t, h) = (self.time(), self.h);
         let mut next = [0.0; MAX_STATES];
         rk4(f, t, &self.x, h, &mut next);

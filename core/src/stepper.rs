@@ -75,6 +75,9 @@ impl<const N: usize> Stepper<N> {
         f: &impl Fn(f64, &[f64; N]) -> [f64; N],
         finish: impl FnOnce(&[f64; N], &mut [f64; N]),
     ) -> Result<&[f64; N]> {
+        if self.k % crate::cancel::POLL_EVERY == 0 {
+            crate::cancel::check()?;
+        }
         let t = self.time();
         let mut next = rk4_step(f, t, &self.x, self.h);
         finish(&self.x, &mut next);

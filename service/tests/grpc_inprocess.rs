@@ -11,7 +11,7 @@ async fn the_server_in_process_answers_like_core() {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
     let addr = listener.local_addr().unwrap();
     let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let opts = server::Options { addr, token: None, limits: Default::default(), drain: Duration::from_secs(2) };
+    let opts = server::Options { addr, tokens: Vec::new(), limits: Default::default(), drain: Duration::from_secs(2) };
     let handle = tokio::spawn(server::serve_with(listener, opts, async {
         let _ = stopped.await;
     }));

@@ -8,7 +8,8 @@ pub struct Args {
     /// Listen address (use 0.0.0.0:50051 inside a container).
     #[arg(long, default_value = "127.0.0.1:50051")]
     pub addr: std::net::SocketAddr,
-    /// File holding a bearer token the hawkmoth services then require (health and reflection stay open).
+    /// File of bearer tokens the hawkmoth services then require, one per line, one per tenant: a tenant sees
+    /// only its own sessions (health and reflection stay open).
     #[arg(long)]
     pub token_file: Option<PathBuf>,
     /// Most sessions at once.
@@ -24,22 +25,24 @@ pub struct Args {
 
 /// Runs `hawkmoth serve`.
 pub fn run(Args { addr, token_file, max_sessions, idle_timeout, drain }: Args) -> Result<()> {
-    let token = match token_file {
+    let tokens: Vec<String> = match token_file {
         Some(p) => {
-            let t = std::fs::read_to_string(&p)?.trim().to_string();
+            let text = std::fs::read_to_string(&p)
+                .map_err(|e| CliError::Other(format!("cannot read `{}`: {e}", p.display())))?;
+            let t: Vec<String> = text.lines().map(str::trim).filter(|l| !l.is_empty()).map(String::from).collect();
             if t.is_empty() {
-                return Err(CliError::Other(format!("{}: empty token", p.display())));
+                return Err(CliError::Other(format!("{}: no token in it", p.display())));
             }
-            Some(t)
+            t
         }
-        None => None,
+        None => Vec::new(),
     };
-    if !addr.ip().is_loopback() && token.is_none() {
+    if !addr.ip().is_loopback() && tokens.is_empty() {
         eprintln!("hawkmoth: warning: serving on {addr} without --token-file: anyone who can reach it can use it");
     }
     let opts = crate::grpc::server::Options {
         addr,
-        token,
+        tokens,
         limits: crate::grpc::sessions::Limits {
             max_sessions,
             idle_timeout: std::time::Duration::from_secs(idle_timeout),

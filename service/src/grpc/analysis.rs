@@ -5,7 +5,7 @@ use super::convert::{
     trim_out,
 };
 use super::pb::{self, analysis_service_server::AnalysisService};
-use super::server::blocking;
+use super::server::analysis as analysis_job;
 use hawkmoth::averaging::Averaged;
 use hawkmoth::beatmap::{exact_trim, hover};
 use hawkmoth::dynamics::Plant;
@@ -41,7 +41,7 @@ async fn trim_model3(r: &pb::ComputeTrimRequest) -> Result<Response<pb::ComputeT
         ));
     }
     let (p, n) = (params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
-    let h = blocking(move || {
+    let h = analysis_job(move || {
         let m3 = Plant3::new(p, Actuator::default_for(&p)?)?;
         let lp = FlapLoop::design_default(&m3)?;
         let h = hover3(&m3, &lp, n)?;
@@ -77,7 +77,7 @@ impl AnalysisService for Analysis {
                 return Err(invalid("kind", "a PERIODIC trim takes neither order nor free_pitch"));
             }
             let n = steps_per_beat(r.steps_per_beat)?;
-            let h = blocking(move || {
+            let h = analysis_job(move || {
                 let plant = Plant::new(p, m)?;
                 let h0 = hover(&plant, n)?;
                 if v == 0.0 {
@@ -94,7 +94,7 @@ impl AnalysisService for Analysis {
                 floquet_exponents: poles_out(&h.map.exponents().map_err(super::convert::status)?),
             }));
         }
-        let t = blocking(move || {
+        let t = analysis_job(move || {
             let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
             trim_with(&avg, v, unknowns(r.free_pitch))
         })
@@ -108,7 +108,7 @@ impl AnalysisService for Analysis {
     ) -> Result<Response<pb::LinearizeBeatMapResponse>, Status> {
         let r = req.into_inner();
         let (m, p, n) = (model(r.model)?, params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
-        let h = blocking(move || hover(&Plant::new(p, m)?, n)).await?;
+        let h = analysis_job(move || hover(&Plant::new(p, m)?, n)).await?;
         let map = &h.map;
         let multipliers: Vec<hawkmoth::linearize::Pole> = map
             .multipliers()
@@ -132,7 +132,7 @@ impl AnalysisService for Analysis {
     async fn linearize(&self, req: Request<pb::LinearizeRequest>) -> Result<Response<pb::LinearizeResponse>, Status> {
         let r = req.into_inner();
         let (m, p, o, v) = (model(r.model)?, params(&r.parameters)?, order(r.order)?, speed(r.speed)?);
-        let ss = blocking(move || {
+        let ss = analysis_job(move || {
             let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
             let t = trim_with(&avg, v, unknowns(r.free_pitch))?;
             Ok(linearize(&avg, &t))

@@ -32,6 +32,24 @@ pub const MAX_DURATION: f64 = 600.0;
 pub const MAX_SWEEP: usize = 256;
 /// Samples per streamed message.
 const CHUNK: usize = 4096;
+/// Most memory the samples of one scenario may hold (bytes), checked before the work starts.
+pub const MEMORY_BUDGET: usize = 256 << 20;
+
+/// Refuses, before any work, a scenario whose kept samples would exceed [`MEMORY_BUDGET`].
+fn check_memory(sp: &Spec) -> Result<(), Status> {
+    let s = &sp.scenario;
+    let steps = s.duration * sp.params.stroke.frequency_hz * s.steps_per_beat as f64;
+    let kept = steps / s.decimate.max(1) as f64 + 2.0;
+    let bytes = kept * std::mem::size_of::<hawkmoth::scenario::ClosedLoopSample>() as f64;
+    if bytes > MEMORY_BUDGET as f64 {
+        return Err(Status::resource_exhausted(format!(
+            "the run would keep {kept:.0} samples ({:.0} MiB), more than the {} MiB one request may hold: raise decimate or shorten duration",
+            bytes / (1 << 20) as f64,
+            MEMORY_BUDGET >> 20
+        )));
+    }
+    Ok(())
+}
 
 fn weights(q: &[f64], r: &[f64]) -> Result<Weights, Status> {
     let d = Weights::default();
@@ -71,7 +89,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
     }
     let refs = [s.u_command, s.w_command, s.theta_command];
     let base = Scenario::step(refs, duration);
-    Ok(Spec {
+    let sp = Spec {
         model: m,
         params: params(&s.parameters)?,
         controller_model: cm,
@@ -84,7 +102,10 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
             decimate: if s.decimate == 0 { base.decimate } else { s.decimate as usize },
             ..base
         },
-    })
+    };
+    hawkmoth::sim::check_steps_per_beat(sp.scenario.steps_per_beat).map_err(super::convert::status)?;
+    check_memory(&sp)?;
+    Ok(sp)
 }
 
 /// What Model 3 takes beyond a Model 2 scenario, checked: `[rotor ratio, quality, inner bandwidth / ω]`.
@@ -185,7 +206,7 @@ impl ControlService for Control {
         if !wc.is_finite() || wc < 0.0 {
             return Err(invalid("input_crossover", format!("must be finite and >= 0, got {wc}")));
         }
-        let d = blocking(move || {
+        let d = super::server::analysis(move || {
             let f = flown(p, m)?;
             if wc > 0.0 {
                 design_for_crossover(&f.linear, &w, wc, 0.5)
@@ -271,7 +292,12 @@ impl ControlService for Control {
                     }
                     Ok(()) => {
                         sp.params = p;
-                        match blocking(move || run(&sp)).await {
+                        // A client that stops reading cancels the values still running.
+                        let work = tokio::select! {
+                            r = blocking(move || run(&sp)) => r,
+                            _ = tx.closed() => return,
+                        };
+                        match work {
                             Ok((run, d)) => pb::RunSweepResponse {
                                 index: i as u32,
                                 value: v,

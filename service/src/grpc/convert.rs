@@ -27,6 +27,7 @@ pub fn status(e: Error) -> Status {
         | Error::BadWeight { .. }
         | Error::NoHoverOrbit { .. }
         | Error::Unreachable(_) => Status::invalid_argument(e.to_string()),
+        Error::Cancelled => Status::cancelled(e.to_string()),
         Error::TrimNotConverged { .. } | Error::NoStabilizingSolution { .. } | Error::Diverged { .. } => {
             Status::failed_precondition(e.to_string())
         }

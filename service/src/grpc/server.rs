@@ -11,23 +11,76 @@ use std::time::Duration;
 use tokio::sync::Semaphore;
 use tonic::{Request, Status};
 
-/// CPU-heavy jobs running at once (the rest wait): bounded so a burst cannot start hundreds of threads.
-fn jobs() -> &'static Semaphore {
-    static JOBS: OnceLock<Semaphore> = OnceLock::new();
-    JOBS.get_or_init(|| Semaphore::new(std::thread::available_parallelism().map_or(2, |n| n.get()) * 4))
+/// Which bounded pool a call's work waits in: analysis calls (trim, linearisation, designs; milliseconds
+/// each) have their own, so they are never queued behind simulations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pool {
+    /// ComputeTrim, Linearize, LinearizeBeatMap, DesignLqr, CreateSession.
+    Analysis,
+    /// Step, Simulate, RunScenario, RunSweep.
+    Simulation,
 }
 
-/// A slot of the bounded work pool, held for as long as a CPU-heavy job runs (streams included).
-pub async fn job_permit() -> Result<tokio::sync::SemaphorePermit<'static>, Status> {
-    jobs().acquire().await.map_err(|_| Status::unavailable("server is shutting down"))
+/// Jobs of a pool running at once (the rest wait): bounded so a burst cannot start hundreds of threads.
+fn jobs(pool: Pool) -> &'static Semaphore {
+    static SIM: OnceLock<Semaphore> = OnceLock::new();
+    static ANALYSIS: OnceLock<Semaphore> = OnceLock::new();
+    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+    match pool {
+        Pool::Simulation => SIM.get_or_init(|| Semaphore::new(cores * 4)),
+        Pool::Analysis => ANALYSIS.get_or_init(|| Semaphore::new(cores * 2)),
+    }
 }
 
-/// Runs CPU-heavy work on the blocking pool, bounded by [`jobs`]; core errors become statuses.
+/// Set when the server starts shutting down: every running job watches it and stops.
+pub static SHUTDOWN: OnceLock<Arc<AtomicBool>> = OnceLock::new();
+
+fn shutdown_flag() -> Arc<AtomicBool> {
+    SHUTDOWN.get_or_init(|| Arc::new(AtomicBool::new(false))).clone()
+}
+
+/// Whether the server is shutting down.
+pub fn shutting_down() -> bool {
+    shutdown_flag().load(Ordering::Relaxed)
+}
+
+/// A slot of a bounded pool, held for as long as a job runs (streams included).
+pub async fn job_permit(pool: Pool) -> Result<tokio::sync::SemaphorePermit<'static>, Status> {
+    if shutting_down() {
+        return Err(Status::unavailable("server is shutting down"));
+    }
+    jobs(pool).acquire().await.map_err(|_| Status::unavailable("server is shutting down"))
+}
+
+/// Runs `f` on the blocking pool in the simulation pool; core errors become statuses. The work stops
+/// (core's [`hawkmoth::cancel`]) when this future is dropped (the client cancelled or its deadline passed)
+/// or the server shuts down.
 pub async fn blocking<T: Send + 'static>(
     f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
 ) -> Result<T, Status> {
-    let _permit = job_permit().await?;
-    tokio::task::spawn_blocking(f).await.map_err(|e| Status::internal(format!("worker failed: {e}")))?.map_err(status)
+    blocking_in(Pool::Simulation, f).await
+}
+
+/// [`blocking`] in the analysis pool.
+pub async fn analysis<T: Send + 'static>(
+    f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
+) -> Result<T, Status> {
+    blocking_in(Pool::Analysis, f).await
+}
+
+async fn blocking_in<T: Send + 'static>(
+    pool: Pool,
+    f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
+) -> Result<T, Status> {
+    let _permit = job_permit(pool).await?;
+    let guard = CancelOnDrop::new();
+    let flags = [guard.flag(), shutdown_flag()];
+    let r = tokio::task::spawn_blocking(move || hawkmoth::cancel::cancellable(&flags, f))
+        .await
+        .map_err(|e| Status::internal(format!("worker failed: {e}")))?
+        .map_err(status);
+    drop(guard);
+    r
 }
 
 /// Sets a flag when dropped: a request future dropped by a cancelled or timed-out call stops its work.
@@ -56,27 +109,52 @@ impl Drop for CancelOnDrop {
 pub struct Options {
     /// Listen address.
     pub addr: SocketAddr,
-    /// Bearer token required on the hawkmoth services (health and reflection stay open).
-    pub token: Option<String>,
+    /// Bearer tokens accepted on the hawkmoth services, one per tenant (health and reflection stay open);
+    /// empty: no token required. A tenant sees only the sessions created with its token.
+    pub tokens: Vec<String>,
     /// Session limits.
     pub limits: Limits,
     /// How long in-flight calls may run after SIGINT/SIGTERM.
     pub drain: Duration,
 }
 
-fn check_token(token: Option<Arc<str>>) -> impl Fn(Request<()>) -> Result<Request<()>, Status> + Clone {
-    move |req: Request<()>| {
-        let Some(t) = &token else { return Ok(req) };
-        let ok = req
+/// Who is calling: the index of the bearer token it presented (0 when the server requires none). Sessions
+/// belong to the tenant that created them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Tenant(pub usize);
+
+/// The caller's tenant (set by the token check; the default when no token is configured).
+pub fn tenant<T>(req: &Request<T>) -> Tenant {
+    req.extensions().get::<Tenant>().copied().unwrap_or_default()
+}
+
+/// Equality that takes the same time wherever the strings differ (a token check must not leak how much
+/// of a guess was right).
+fn same(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
+}
+
+fn check_token(tokens: Arc<[String]>) -> impl Fn(Request<()>) -> Result<Request<()>, Status> + Clone {
+    move |mut req: Request<()>| {
+        if tokens.is_empty() {
+            return Ok(req);
+        }
+        let given = req
             .metadata()
             .get("authorization")
             .and_then(|v| v.to_str().ok())
             .and_then(|v| v.strip_prefix("Bearer "))
-            .is_some_and(|v| v == &**t);
-        if ok {
-            Ok(req)
-        } else {
-            Err(Status::unauthenticated("missing or wrong bearer token"))
+            .map(str::as_bytes);
+        // Every token is compared, so the time does not tell which one matched.
+        let found = given.and_then(|g| {
+            tokens.iter().enumerate().fold(None, |hit, (i, t)| if same(g, t.as_bytes()) { Some(i) } else { hit })
+        });
+        match found {
+            Some(i) => {
+                req.extensions_mut().insert(Tenant(i + 1));
+                Ok(req)
+            }
+            None => Err(Status::unauthenticated("missing or wrong bearer token")),
         }
     }
 }
@@ -132,7 +210,7 @@ pub async fn serve_with(
         .register_encoded_file_descriptor_set(pb::FILE_DESCRIPTOR_SET)
         .register_encoded_file_descriptor_set(tonic_health::pb::FILE_DESCRIPTOR_SET)
         .build_v1alpha()?;
-    let auth = check_token(opts.token.as_deref().map(Arc::from));
+    let auth = check_token(opts.tokens.clone().into());
     const MAX_MESSAGE: usize = 4 * 1024 * 1024;
     let sim = pb::simulation_service_server::SimulationServiceServer::new(super::simulation::Simulation {
         store: store.clone(),
@@ -168,6 +246,8 @@ pub async fn serve_with(
         _ = shutdown => {}
     }
     eprintln!("hawkmoth: shutting down, draining for at most {:?}", opts.drain);
+    // Running work stops at its next poll; calls still arriving are answered UNAVAILABLE.
+    shutdown_flag().store(true, Ordering::Relaxed);
     health_reporter.set_service_status("", tonic_health::ServingStatus::NotServing).await;
     let _ = stop_tx.send(());
     match tokio::time::timeout(opts.drain, server).await {

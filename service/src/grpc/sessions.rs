@@ -1,6 +1,7 @@
 //! Server-side sessions: a bounded map of vehicles, each behind its own lock, reaped when idle.
 
 use super::convert::invalid;
+use super::server::Tenant;
 use hawkmoth::params::Params;
 use hawkmoth::periodic::{AnyStepper, Periodic};
 use hawkmoth::trim::Trim;
@@ -14,6 +15,8 @@ use tonic::Status;
 pub struct Session {
     /// Identifier.
     pub id: String,
+    /// The tenant that created it: the only one that sees it.
+    pub owner: Tenant,
     /// Parameters it was created with.
     pub params: Params,
     /// The time-periodic plant.
@@ -62,9 +65,14 @@ impl Session {
             if k % 1024 == 0 && cancel.load(Ordering::Relaxed) {
                 return true;
             }
-            if let Err(e) = stepper.step(plant.as_ref(), u) {
-                self.diverged = Some(e.to_string());
-                return false;
+            match stepper.step(plant.as_ref(), u) {
+                Ok(_) => {}
+                // The caller went away or the server is stopping: the state stays at the last step.
+                Err(hawkmoth::Error::Cancelled) => return true,
+                Err(e) => {
+                    self.diverged = Some(e.to_string());
+                    return false;
+                }
             }
             self.x.copy_from_slice(stepper.state());
             self.steps = stepper.k();
@@ -93,10 +101,15 @@ impl Default for Limits {
     }
 }
 
+/// One stored session: its owner beside it, so a lookup can refuse another tenant without locking it.
+type Entry = (Tenant, Arc<Mutex<Session>>);
+
 /// The session store.
 pub struct Store {
-    sessions: Mutex<HashMap<String, Arc<Mutex<Session>>>>,
+    sessions: Mutex<HashMap<String, Entry>>,
     next: AtomicU64,
+    /// Keys for the ids: random per process (the standard library seeds them from the OS).
+    keys: std::collections::hash_map::RandomState,
     /// Limits.
     pub limits: Limits,
 }
@@ -104,11 +117,24 @@ pub struct Store {
 impl Store {
     /// An empty store.
     pub fn new(limits: Limits) -> Self {
-        Store { sessions: Mutex::new(HashMap::new()), next: AtomicU64::new(1), limits }
+        Store {
+            sessions: Mutex::new(HashMap::new()),
+            next: AtomicU64::new(1),
+            keys: std::collections::hash_map::RandomState::new(),
+            limits,
+        }
     }
 
-    /// Inserts a new session built by `make` (given its id), or `RESOURCE_EXHAUSTED` at the limit.
-    pub fn insert(&self, make: impl FnOnce(String) -> Session) -> Result<Arc<Mutex<Session>>, Status> {
+    /// An unguessable id: 128 bits of keyed SipHash over a counter (the keys never leave the process).
+    fn fresh_id(&self) -> String {
+        use std::hash::BuildHasher;
+        let n = self.next.fetch_add(1, Ordering::Relaxed);
+        let (a, b) = (self.keys.hash_one((n, 0u8)), self.keys.hash_one((n, 1u8)));
+        format!("s{a:016x}{b:016x}")
+    }
+
+    /// Inserts a new session of `owner` built by `make` (given its id), or `RESOURCE_EXHAUSTED` at the limit.
+    pub fn insert(&self, owner: Tenant, make: impl FnOnce(String) -> Session) -> Result<Arc<Mutex<Session>>, Status> {
         let mut map = self.sessions.lock().expect("session map lock");
         if map.len() >= self.limits.max_sessions {
             return Err(Status::resource_exhausted(format!(
@@ -116,39 +142,44 @@ impl Store {
                 self.limits.max_sessions
             )));
         }
-        let id = format!("s{:08x}", self.next.fetch_add(1, Ordering::Relaxed));
+        let id = self.fresh_id();
         let s = Arc::new(Mutex::new(make(id.clone())));
-        map.insert(id, s.clone());
+        map.insert(id, (owner, s.clone()));
         Ok(s)
     }
 
-    /// A session by id, or `NOT_FOUND`.
-    pub fn get(&self, id: &str) -> Result<Arc<Mutex<Session>>, Status> {
+    fn not_found(id: &str) -> Status {
+        Status::not_found(format!("no session `{}`", hawkmoth::echo(id)))
+    }
+
+    /// A session of `owner` by id, or `NOT_FOUND` (also for another tenant's: it does not learn it exists).
+    pub fn get(&self, owner: Tenant, id: &str) -> Result<Arc<Mutex<Session>>, Status> {
         if id.is_empty() {
             return Err(invalid("session_id", "must not be empty"));
         }
-        self.sessions
-            .lock()
-            .expect("session map lock")
-            .get(id)
-            .cloned()
-            .ok_or_else(|| Status::not_found(format!("no session `{}`", hawkmoth::echo(id))))
+        match self.sessions.lock().expect("session map lock").get(id) {
+            Some((o, s)) if *o == owner => Ok(s.clone()),
+            _ => Err(Self::not_found(id)),
+        }
     }
 
-    /// Removes a session, or `NOT_FOUND`.
-    pub fn remove(&self, id: &str) -> Result<(), Status> {
-        self.sessions
-            .lock()
-            .expect("session map lock")
-            .remove(id)
-            .map(|_| ())
-            .ok_or_else(|| Status::not_found(format!("no session `{}`", hawkmoth::echo(id))))
+    /// Removes a session of `owner`, or `NOT_FOUND`.
+    pub fn remove(&self, owner: Tenant, id: &str) -> Result<(), Status> {
+        let mut map = self.sessions.lock().expect("session map lock");
+        match map.get(id) {
+            Some((o, _)) if *o == owner => {
+                map.remove(id);
+                Ok(())
+            }
+            _ => Err(Self::not_found(id)),
+        }
     }
 
-    /// All sessions with their ids, sorted by id.
-    pub fn all(&self) -> Vec<(String, Arc<Mutex<Session>>)> {
+    /// The sessions of `owner` with their ids, sorted by id.
+    pub fn all(&self, owner: Tenant) -> Vec<(String, Arc<Mutex<Session>>)> {
+        let map = self.sessions.lock().expect("session map lock");
         let mut v: Vec<_> =
-            self.sessions.lock().expect("session map lock").iter().map(|(k, s)| (k.clone(), s.clone())).collect();
+            map.iter().filter(|(_, (o, _))| *o == owner).map(|(k, (_, s))| (k.clone(), s.clone())).collect();
         v.sort_by(|a, b| a.0.cmp(&b.0));
         v
     }
@@ -158,7 +189,7 @@ impl Store {
         let mut map = self.sessions.lock().expect("session map lock");
         let before = map.len();
         let timeout = self.limits.idle_timeout;
-        map.retain(|_, s| s.try_lock().map(|s| s.last_used.elapsed() < timeout).unwrap_or(true));
+        map.retain(|_, (_, s)| s.try_lock().map(|s| s.last_used.elapsed() < timeout).unwrap_or(true));
         before - map.len()
     }
 }

@@ -4,7 +4,7 @@ use super::convert::{
     controls, invalid, model_or_m3, params, periodic_trim, positive, state, state_out, status, steps_per_beat, trim_out,
 };
 use super::pb::{self, simulation_service_server::SimulationService};
-use super::server::{blocking, CancelOnDrop};
+use super::server::{blocking, tenant, CancelOnDrop};
 use super::sessions::{decode_into, encode, try_lock, Session, Store};
 use hawkmoth::averaging::Averaged;
 use hawkmoth::dynamics::{Model, Plant};
@@ -140,6 +140,7 @@ impl SimulationService for Simulation {
         &self,
         req: Request<pb::CreateSessionRequest>,
     ) -> Result<Response<pb::CreateSessionResponse>, Status> {
+        let owner = tenant(&req);
         let r = req.into_inner();
         let (m, is_m3) = model_or_m3(r.model)?;
         let p = params(&r.parameters)?;
@@ -162,7 +163,8 @@ impl SimulationService for Simulation {
             }
             None
         };
-        let (plant, t, start, trim_inputs) = blocking(move || build(p, m, drive, exact, spb as usize)).await?;
+        let (plant, t, start, trim_inputs) =
+            super::server::analysis(move || build(p, m, drive, exact, spb as usize)).await?;
         let x0 = if r.initial_state_vector.is_empty() {
             let mut x = start;
             if let Some(b) = body0 {
@@ -184,8 +186,9 @@ impl SimulationService for Simulation {
             v
         };
         let store = self.store.clone();
-        let s = store.insert(|id| Session {
+        let s = store.insert(owner, |id| Session {
             id,
+            owner,
             params: p,
             plant,
             trim: t,
@@ -204,8 +207,9 @@ impl SimulationService for Simulation {
         &self,
         req: Request<pb::GetSessionRequest>,
     ) -> Result<Response<pb::GetSessionResponse>, Status> {
+        let owner = tenant(&req);
         let id = req.into_inner().session_id;
-        let s = self.store.get(&id)?;
+        let s = self.store.get(owner, &id)?;
         let guard = try_lock(&s, &id)?;
         let out = session_out(&guard);
         Ok(Response::new(pb::GetSessionResponse { session: Some(out) }))
@@ -213,12 +217,12 @@ impl SimulationService for Simulation {
 
     async fn list_sessions(
         &self,
-        _: Request<pb::ListSessionsRequest>,
+        req: Request<pb::ListSessionsRequest>,
     ) -> Result<Response<pb::ListSessionsResponse>, Status> {
         // A session busy with a step is listed by id only.
         let sessions = self
             .store
-            .all()
+            .all(tenant(&req))
             .iter()
             .map(|(id, s)| {
                 s.try_lock()
@@ -233,13 +237,15 @@ impl SimulationService for Simulation {
         &self,
         req: Request<pb::DeleteSessionRequest>,
     ) -> Result<Response<pb::DeleteSessionResponse>, Status> {
-        self.store.remove(&req.into_inner().session_id)?;
+        let owner = tenant(&req);
+        self.store.remove(owner, &req.into_inner().session_id)?;
         Ok(Response::new(pb::DeleteSessionResponse {}))
     }
 
     async fn step(&self, req: Request<pb::StepRequest>) -> Result<Response<pb::StepResponse>, Status> {
+        let owner = tenant(&req);
         let r = req.into_inner();
-        let sess = self.store.get(&r.session_id)?;
+        let sess = self.store.get(owner, &r.session_id)?;
         let c = r.controls.as_ref().map(controls).transpose()?;
         let store = self.store.clone();
         let cancel = CancelOnDrop::new();
@@ -291,8 +297,9 @@ impl SimulationService for Simulation {
     type SimulateStream = SimStream;
 
     async fn simulate(&self, req: Request<pb::SimulateRequest>) -> Result<Response<Self::SimulateStream>, Status> {
+        let owner = tenant(&req);
         let r = req.into_inner();
-        let sess = self.store.get(&r.session_id)?;
+        let sess = self.store.get(owner, &r.session_id)?;
         let c = r.controls.as_ref().map(controls).transpose()?;
         let decimate = r.decimate.max(1) as u64;
         let (n, u) = {
@@ -304,17 +311,23 @@ impl SimulationService for Simulation {
         };
         let (tx, rx) = tokio::sync::mpsc::channel::<Result<pb::SimulateResponse, Status>>(4);
         // Through the same bounded pool as every other heavy call: the stream's work holds a slot.
-        let permit = super::server::job_permit().await?;
+        let permit = super::server::job_permit(super::server::Pool::Simulation).await?;
         tokio::task::spawn_blocking(move || {
             let _permit = permit;
             let mut s = sess.lock().expect("session lock");
             s.last_used = Instant::now();
             let never = std::sync::atomic::AtomicBool::new(false);
+            let stopped = |tx: &tokio::sync::mpsc::Sender<_>| tx.is_closed() || super::server::shutting_down();
             let mut chunk = Vec::with_capacity(CHUNK);
             let mut k = 0u64;
             let mut gone = false;
             s.advance(n, &u, &never, |s| {
                 k += 1;
+                // The client went away (or the server is stopping): stop within 1024 steps, whatever the decimation.
+                if k % 1024 == 0 && stopped(&tx) {
+                    gone = true;
+                    return false;
+                }
                 if k % decimate == 0 {
                     chunk.push(pb::Sample {
                         time: s.time(),
@@ -345,8 +358,9 @@ impl SimulationService for Simulation {
     }
 
     async fn save_state(&self, req: Request<pb::SaveStateRequest>) -> Result<Response<pb::SaveStateResponse>, Status> {
+        let owner = tenant(&req);
         let id = req.into_inner().session_id;
-        let s = self.store.get(&id)?;
+        let s = self.store.get(owner, &id)?;
         let guard = try_lock(&s, &id)?;
         let bytes = encode(&guard);
         Ok(Response::new(pb::SaveStateResponse { state: bytes }))
@@ -356,8 +370,9 @@ impl SimulationService for Simulation {
         &self,
         req: Request<pb::RestoreStateRequest>,
     ) -> Result<Response<pb::RestoreStateResponse>, Status> {
+        let owner = tenant(&req);
         let r = req.into_inner();
-        let sess = self.store.get(&r.session_id)?;
+        let sess = self.store.get(owner, &r.session_id)?;
         let mut s = try_lock(&sess, &r.session_id)?;
         decode_into(&mut s, &r.state)?;
         s.last_used = Instant::now();
