@@ -99,14 +99,34 @@ pub fn servo_command(controller: &ServoDesign, limits: &ControlLimits, x: &State
     limits.apply(&op.controls, &controller.control(&dx, z))
 }
 
-/// `ż = r − C δx`: the integrators' rate (zero while a command is clamped: conditional integration).
+/// `ż = r − C δx`, the integrators' rate, with directional conditional integration (anti-windup): the
+/// integrators stop while integrating would drive a command that is beyond its limit further beyond it,
+/// and run again as soon as the tracking error turns the other way, so a loop that saturated recovers
+/// when its references come back within reach (freezing them whenever anything is clamped could lock the
+/// loop on its limit for good).
 #[inline]
-pub fn integrator_rate(controller: &ServoDesign, r: &[f64; 3], x: &State, clamped: bool) -> [f64; 3] {
-    if clamped {
-        return [0.0; 3];
+pub fn integrator_rate(
+    controller: &ServoDesign,
+    limits: &ControlLimits,
+    r: &[f64; 3],
+    x: &State,
+    z: &[f64; 3],
+) -> [f64; 3] {
+    let op = &controller.plant.operating_point;
+    let e: [f64; 3] = std::array::from_fn(|i| r[i] - (x[i] - op.state[i]));
+    let dx: [f64; 4] = std::array::from_fn(|i| x[i] - op.state[i]);
+    let du = controller.control(&dx, z);
+    // The command's rate from integrating `e`: −K_z e.
+    let pushed: [f64; 3] = std::array::from_fn(|i| -(0..3).map(|j| controller.k[i][4 + j] * e[j]).sum::<f64>());
+    let outward = (0..3).any(|i| {
+        let v = op.controls[i] + du[i];
+        (v > limits.upper[i] && pushed[i] > 0.0) || (v < limits.lower[i] && pushed[i] < 0.0)
+    });
+    if outward {
+        [0.0; 3]
+    } else {
+        e
     }
-    let op = &controller.plant.operating_point.state;
-    std::array::from_fn(|i| r[i] - (x[i] - op[i]))
 }
 
 impl Scenario {
@@ -240,13 +260,19 @@ impl Loop<'_> {
         held: Option<(Controls, bool)>,
         plant_rhs: impl Fn(&State, &Controls) -> State,
     ) -> [f64; 7] {
-        let (u, clamped) = held.unwrap_or_else(|| self.controls(x));
+        let (u, _) = held.unwrap_or_else(|| self.controls(x));
         let xs = [x[0], x[1], x[2], x[3]];
         let f = plant_rhs(&xs, &u);
         let mut out = [0.0; 7];
         out[..4].copy_from_slice(&f);
         if held.is_none() {
-            out[4..].copy_from_slice(&integrator_rate(self.controller, &self.r, &xs, clamped));
+            out[4..].copy_from_slice(&integrator_rate(
+                self.controller,
+                &self.limits,
+                &self.r,
+                &xs,
+                &[x[4], x[5], x[6]],
+            ));
         }
         out
     }
@@ -347,7 +373,13 @@ pub fn run_closed_loop(
                 // Sampled: command from the step's start, held; integrators by forward Euler.
                 let held = lp.controls(stepper.state());
                 stepper.step_then(&|t, x: &[f64; 7]| field(t, x, Some(held)), |x, n| {
-                    let zdot = integrator_rate(controller, &s.references, &[x[0], x[1], x[2], x[3]], held.1);
+                    let zdot = integrator_rate(
+                        controller,
+                        &lp.limits,
+                        &s.references,
+                        &[x[0], x[1], x[2], x[3]],
+                        &[x[4], x[5], x[6]],
+                    );
                     for i in 0..3 {
                         n[4 + i] = x[4 + i] + h * zdot[i];
                     }

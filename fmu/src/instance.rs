@@ -81,6 +81,10 @@ pub struct Instance {
     built_with: Option<(Config, f64)>,
     /// Whether the late-update warning was logged.
     warned: bool,
+    /// Whether a servo command was on its limit at the last communication point.
+    saturated: bool,
+    /// Whether the saturation warning was logged.
+    warned_saturation: bool,
 }
 
 /// Value slots of a model: one per value reference up to the largest its table uses (references are
@@ -108,6 +112,8 @@ impl Instance {
             sim: None,
             built_with: None,
             warned: false,
+            saturated: false,
+            warned_saturation: false,
         };
         inst.reset_values();
         inst
@@ -240,6 +246,8 @@ impl Instance {
         self.reset_values();
         self.sim = None;
         self.warned = false;
+        self.saturated = false;
+        self.warned_saturation = false;
         self.built_with = None;
         self.start_time = 0.0;
         self.time = 0.0;
@@ -401,6 +409,7 @@ impl Instance {
         match result {
             Ok(()) => {
                 self.time = t_end;
+                self.watch_saturation();
                 Status::Ok
             }
             Err(e) => {
@@ -408,6 +417,29 @@ impl Instance {
                 self.error(&format!("DoStep at t = {t}: {e}"))
             }
         }
+    }
+
+    /// Logs a warning the first time the servo's commands reach their limits (a servo that rides its limit
+    /// with the wing-beat ripple would otherwise log at every step) and a debug message when they leave.
+    fn watch_saturation(&mut self) {
+        if !self.vars.iter().any(|v| v.vr == VR_CMD_OUT + 3) {
+            return;
+        }
+        let now = self.get(VR_CMD_OUT + 3, Type::Real).is_ok_and(|v| v != 0.0);
+        if now && !self.saturated && !self.warned_saturation {
+            self.warned_saturation = true;
+            (self.log)(
+                Status::Warning,
+                "logStatusWarning",
+                &format!(
+                    "t = {:.4} s: a servo command is on its limit (output `saturated` = 1): the references are out of reach and the commands are clamped",
+                    self.time
+                ),
+            );
+        } else if !now && self.saturated {
+            self.debug(&format!("t = {:.4} s: the servo's commands are within their limits again", self.time));
+        }
+        self.saturated = now;
     }
 
     /// Current communication time.
@@ -518,7 +550,12 @@ impl Instance {
 
 fn command_output(servo: &Servo, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: u32) -> Option<f64> {
     let i = vr.checked_sub(VR_CMD_OUT)? as usize;
-    (i < 3).then(|| servo.command(k, refs, x)[i] - servo.trim_controls()[i])
+    let (c, clamped) = servo.command_clamped(k, refs, x);
+    match i {
+        0..=2 => Some(c[i] - servo.trim_controls()[i]),
+        3 => Some(f64::from(u8::from(clamped))),
+        _ => None,
+    }
 }
 
 /// The dynamic state of a simulation: the plant's ([`PlantSim::save`]), then the servo's memory.

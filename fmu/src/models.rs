@@ -433,12 +433,17 @@ impl Servo {
     /// The (clamped) command for measured state `x` at grid point `k`, without changing the servo (what a
     /// get of the command outputs reports).
     pub fn command(&self, k: u64, refs: &[f64; 3], x: &State) -> Controls {
+        self.command_clamped(k, refs, x).0
+    }
+
+    /// [`Servo::command`] and whether any command is on its limit.
+    pub fn command_clamped(&self, k: u64, refs: &[f64; 3], x: &State) -> (Controls, bool) {
         match self {
-            Servo::Continuous { design, limits, z } => servo_command(design, limits, x, z).0,
+            Servo::Continuous { design, limits, z } => servo_command(design, limits, x, z),
             Servo::Sampled { ap, .. } => {
                 let mut ap = ap.clone();
                 ap.set_references(*refs);
-                ap.observe(k, x).0
+                ap.observe(k, x)
             }
         }
     }
@@ -448,8 +453,8 @@ impl Servo {
     pub fn advance(&mut self, k: u64, refs: &[f64; 3], x: &State, dt: f64) -> Controls {
         match self {
             Servo::Continuous { design, limits, z } => {
-                let (c, clamped) = servo_command(design, limits, x, z);
-                let r = integrator_rate(design, refs, x, clamped);
+                let (c, _) = servo_command(design, limits, x, z);
+                let r = integrator_rate(design, limits, refs, x, z);
                 for i in 0..3 {
                     z[i] += dt * r[i];
                 }

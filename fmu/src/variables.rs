@@ -441,5 +441,13 @@ fn command_outputs() -> Vec<Var> {
             "rad",
             "servo command: pitch offset minus trim (clamped)",
         ),
+        real(
+            VR_CMD_OUT + 3,
+            "saturated",
+            Causality::Output,
+            None,
+            "",
+            "1 while a servo command sits on its limit (the references are out of reach; a warning is logged when it starts), else 0",
+        ),
     ]
 }

@@ -306,3 +306,22 @@ def test_an_off_grid_communication_point_is_exact_and_leaves_the_grid_alone(fmus
     assert err < 1e-6 and stale > 1e-3, (err, stale)
     # At 0.002 s both coarse runs are on the grid again, bit for bit: the partial steps moved nothing.
     np.testing.assert_array_equal(coarse[3], on_grid[5])
+
+
+def test_saturation_is_visible_and_the_beat_map_servo_recovers_from_it(fmus):
+    # References u 0.5, w 0.3, then theta 0.2 (out of reach together), then all back to zero.
+    dt = [("time", float), ("u_ref", float), ("w_ref", float), ("theta_ref", float)]
+    sig = np.array([(0, 0.5, 0, 0), (5, 0.5, 0, 0), (5, 0.5, 0.3, 0), (10, 0.5, 0.3, 0), (10, 0.5, 0.3, 0.2),
+                    (15, 0.5, 0.3, 0.2), (15, 0, 0, 0), (30, 0, 0, 0)], dtype=dt)
+    # The thesis's continuous servo on the periodic model reaches its alpha_m limit (the lift peak) and stays:
+    # the flag says so (the one warning it logs is checked in fmu/tests/saturation.rs: fmpy's `logger`
+    # argument leaves a dangling global logger proxy behind that crashes later FMUs in the same process).
+    r = simulate_fmu(fmus["fmi2"]["HawkmothClosedLoop"], stop_time=30, output_interval=0.01, input=sig,
+                     start_values={"feedback": 1})
+    t = r["time"]
+    assert r["saturated"][t.searchsorted(14.9)] == 1.0 and r["saturated"][-1] == 1.0
+    # The beat-map servo (the default) flies the same references within its limits and returns to hover.
+    r = simulate_fmu(fmus["fmi2"]["HawkmothClosedLoop"], stop_time=30, output_interval=0.01, input=sig)
+    late = r["time"] > 25
+    assert np.all(r["saturated"] == 0.0)
+    assert abs(np.mean(r["u"][late])) < 0.02 and abs(np.mean(r["w"][late])) < 0.02
