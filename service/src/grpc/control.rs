@@ -5,7 +5,7 @@ use super::convert::{
     trim_out,
 };
 use super::pb::{self, control_service_server::ControlService};
-use super::server::blocking;
+use super::server::scenario_job;
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::{design_servo, Weights};
@@ -239,7 +239,7 @@ impl ControlService for Control {
     ) -> Result<Response<Self::RunScenarioStream>, Status> {
         let sp = spec(req.into_inner().scenario.as_ref())?;
         let refs = sp.scenario.references;
-        let (r, _) = blocking(move || run(&sp)).await?;
+        let (r, _) = scenario_job(move || run(&sp)).await?;
         let (tx, rx) = tokio::sync::mpsc::channel(4);
         tokio::spawn(async move {
             let chunks: Vec<_> = r.samples.chunks(CHUNK).collect();
@@ -294,7 +294,7 @@ impl ControlService for Control {
                         sp.params = p;
                         // A client that stops reading cancels the values still running.
                         let work = tokio::select! {
-                            r = blocking(move || run(&sp)) => r,
+                            r = scenario_job(move || run(&sp)) => r,
                             _ = tx.closed() => return,
                         };
                         match work {

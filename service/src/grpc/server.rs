@@ -11,24 +11,29 @@ use std::time::Duration;
 use tokio::sync::Semaphore;
 use tonic::{Request, Status};
 
-/// Which bounded pool a call's work waits in: analysis calls (trim, linearisation, designs; milliseconds
-/// each) have their own, so they are never queued behind simulations.
+/// Which bounded pool a call's work waits in. Each kind of call has its own, so short calls are never
+/// queued behind long ones; the long scenarios get one slot per core, which is all the throughput CPU-bound
+/// work can have and leaves the scheduler room for the others.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Pool {
-    /// ComputeTrim, Linearize, LinearizeBeatMap, DesignLqr, CreateSession.
+    /// ComputeTrim, Linearize, LinearizeBeatMap, DesignLqr, CreateSession (milliseconds each).
     Analysis,
-    /// Step, Simulate, RunScenario, RunSweep.
+    /// Step and Simulate on sessions.
     Simulation,
+    /// RunScenario and every value of RunSweep (seconds each).
+    Scenario,
 }
 
 /// Jobs of a pool running at once (the rest wait): bounded so a burst cannot start hundreds of threads.
 fn jobs(pool: Pool) -> &'static Semaphore {
     static SIM: OnceLock<Semaphore> = OnceLock::new();
     static ANALYSIS: OnceLock<Semaphore> = OnceLock::new();
+    static SCENARIO: OnceLock<Semaphore> = OnceLock::new();
     let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
     match pool {
-        Pool::Simulation => SIM.get_or_init(|| Semaphore::new(cores * 4)),
+        Pool::Simulation => SIM.get_or_init(|| Semaphore::new(cores * 2)),
         Pool::Analysis => ANALYSIS.get_or_init(|| Semaphore::new(cores * 2)),
+        Pool::Scenario => SCENARIO.get_or_init(|| Semaphore::new(cores)),
     }
 }
 
@@ -59,6 +64,13 @@ pub async fn blocking<T: Send + 'static>(
     f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
 ) -> Result<T, Status> {
     blocking_in(Pool::Simulation, f).await
+}
+
+/// [`blocking`] in the scenario pool.
+pub async fn scenario_job<T: Send + 'static>(
+    f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
+) -> Result<T, Status> {
+    blocking_in(Pool::Scenario, f).await
 }
 
 /// [`blocking`] in the analysis pool.
@@ -230,7 +242,9 @@ pub async fn serve_with(
         }
     });
     let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    // TCP_NODELAY: small responses must not wait for a delayed ACK (a 40 ms tail otherwise).
     let server = tonic::transport::Server::builder()
+        .tcp_nodelay(true)
         .add_service(health_service)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
