@@ -77,7 +77,7 @@ def test_analysis_calls_are_not_queued_behind_simulations():
     try:
         with Client(srv.target) as c:
             c.trim()
-            # Twice as many heavy calls as the simulation pool has slots (4 per core).
+            # Many more heavy calls than the scenario pool has slots (one per core).
             heavy = [c._ctl.RunScenario(pb.RunScenarioRequest(scenario=long_spec()), timeout=60)
                      for _ in range(4 * 2 * (os.cpu_count() or 2))]
             time.sleep(0.5)
