@@ -146,3 +146,16 @@ def test_sessions_belong_to_the_tenant_that_created_them(tmp_path):
             sb.delete()
     finally:
         assert srv.stop()[0] == 0
+
+
+def test_input_caused_failures_blame_the_input_not_the_server():
+    srv = Server()
+    try:
+        with Client(srv.target) as c:
+            for call in (lambda: c.trim(params={"body_mass": 1e308}), lambda: c.design_lqr(r=[1e-300] * 3),
+                         lambda: c.session(params={"body_mass": 1e308})):
+                with pytest.raises(grpc.RpcError) as e:
+                    call()
+                assert e.value.code() in (grpc.StatusCode.INVALID_ARGUMENT, grpc.StatusCode.FAILED_PRECONDITION), e.value
+    finally:
+        assert srv.stop()[0] == 0
