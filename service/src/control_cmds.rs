@@ -227,8 +227,10 @@ pub struct ScenarioArgs<'a> {
     pub trim: crate::hover_cmds::TrimArg,
     /// Feedback of the periodic run about the exact hover.
     pub feedback: hawkmoth::flight::Feedback,
-    /// CSV path or `-`.
-    pub csv: &'a str,
+    /// CSV path or `-` (standard output); `None`: no samples written.
+    pub csv: Option<&'a str>,
+    /// Print the summary as JSON.
+    pub json: bool,
     /// SVG plot.
     pub plot: Option<&'a Path>,
 }
@@ -293,7 +295,13 @@ pub enum UpdateArg {
 
 /// `hawkmoth scenario`.
 pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
-    crate::support::check_output_paths([Some(Path::new(a.csv)), a.plot])?;
+    crate::support::check_output_paths([a.csv.map(Path::new), a.plot])?;
+    if a.json && a.csv == Some("-") {
+        return Err(CliError::Input(hawkmoth::Error::Setting {
+            name: "json",
+            expected: "the JSON summary and CSV samples cannot both go to standard output: give --csv a file",
+        }));
+    }
     let refs = parse_commands(a.commands)?;
     let weights = a.weights.weights()?;
     let fids = a.fidelity.fidelities();
@@ -329,46 +337,19 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
             _ => run_closed_loop(f, &flown_plant.avg, &flown_plant.linear, &controller, &s),
         })
         .collect::<std::result::Result<_, _>>()?;
-    let mut sink: Box<dyn Write> = if a.csv == "-" {
-        Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
-    } else {
-        Box::new(std::io::BufWriter::new(create(a.csv)?))
-    };
-    let many = runs.len() > 1;
-    let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));
-    writeln!(
-        sink,
-        "{}time,u,w,theta,q,phi_0,alpha_m,alpha_0,u_ref,w_ref,theta_ref{}",
-        if many { "fidelity," } else { "" },
-        if amplitude { ",d_phi_m" } else { "" }
-    )?;
-    for run in &runs {
-        for smp in &run.samples {
-            let tag = if many { format!("{},", run.fidelity.name()) } else { String::new() };
-            let [u, w, th, q] = smp.x;
-            let [p0, am, a0] = smp.u;
-            let [ru, rw, rt] = smp.r;
-            let extra = if amplitude { format!(",{}", smp.d_phi_m.unwrap_or(0.0)) } else { String::new() };
-            writeln!(sink, "{tag}{},{u},{w},{th},{q},{p0},{am},{a0},{ru},{rw},{rt}{extra}", smp.t)?;
-        }
+    if let Some(csv) = a.csv {
+        write_scenario_csv(csv, &runs)?;
     }
-    sink.flush()?;
-    drop(sink);
-    for run in &runs {
-        if let Some(Saturation { first: Some(t0), duration }) = run.amplitude_saturation {
-            eprintln!(
-                "hawkmoth: {} run: phi_m on its limit from t = {t0:.3} s, {duration:.3} s in all",
-                run.fidelity.name()
-            );
-        }
-        for (name, sat) in ["phi_0", "alpha_m", "alpha_0"].iter().zip(run.saturation.iter()) {
-            if let Some(t0) = sat.first {
-                eprintln!(
-                    "hawkmoth: {} run: {name} on its limit from t = {t0:.3} s, {:.3} s in all",
-                    run.fidelity.name(),
-                    sat.duration
-                );
-            }
+    let summaries: Vec<RunSummary> = runs.iter().map(|r| RunSummary::of(r, &refs)).collect();
+    if a.json {
+        print_json(&serde_json::json!({ "references": refs, "runs": summaries }))?;
+    } else {
+        // The summary is the answer; it goes to stdout unless the samples do.
+        let text: String = summaries.iter().map(|s| s.line() + "\n").collect();
+        if a.csv == Some("-") {
+            eprint!("{text}");
+        } else {
+            print!("{text}");
         }
     }
     if let Some(p) = a.plot {
@@ -398,7 +379,92 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     if let Some(e) = runs.iter().find_map(|r| r.diverged.clone()) {
         return Err(CliError::Diverged(e));
     }
+    if let Some(s) = summaries.iter().find(|s| !s.followed) {
+        return Err(CliError::NotFollowed(format!("the {} run did not follow the command", s.fidelity)));
+    }
     Ok(())
+}
+
+fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
+    let mut sink: Box<dyn Write> = if csv == "-" {
+        Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
+    } else {
+        Box::new(std::io::BufWriter::new(create(csv)?))
+    };
+    let many = runs.len() > 1;
+    let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));
+    writeln!(
+        sink,
+        "{}time,u,w,theta,q,phi_0,alpha_m,alpha_0,u_ref,w_ref,theta_ref{}",
+        if many { "fidelity," } else { "" },
+        if amplitude { ",d_phi_m" } else { "" }
+    )?;
+    for run in runs {
+        for smp in &run.samples {
+            let tag = if many { format!("{},", run.fidelity.name()) } else { String::new() };
+            let [u, w, th, q] = smp.x;
+            let [p0, am, a0] = smp.u;
+            let [ru, rw, rt] = smp.r;
+            let extra = if amplitude { format!(",{}", smp.d_phi_m.unwrap_or(0.0)) } else { String::new() };
+            writeln!(sink, "{tag}{},{u},{w},{th},{q},{p0},{am},{a0},{ru},{rw},{rt}{extra}", smp.t)?;
+        }
+    }
+    sink.flush()?;
+    Ok(())
+}
+
+/// What a scenario run answers: followed or not, where it ended, which control sat on its limit and when.
+#[derive(Debug, serde::Serialize)]
+struct RunSummary {
+    fidelity: &'static str,
+    followed: bool,
+    /// Mean of `[u, w, θ, q]` deviations over the last second.
+    final_mean: Option<[f64; 4]>,
+    /// Per control (`phi_0`, `alpha_m`, `alpha_0`, and `phi_m` for the amplitude servo): first time on its
+    /// limit and the time spent there (s).
+    limits: Vec<(&'static str, f64, f64)>,
+    diverged: Option<String>,
+}
+
+impl RunSummary {
+    fn of(r: &ClosedLoopRun, refs: &[f64; 3]) -> RunSummary {
+        let mut limits: Vec<_> = ["phi_0", "alpha_m", "alpha_0"]
+            .iter()
+            .zip(r.saturation.iter())
+            .filter_map(|(n, s)| s.first.map(|t| (*n, t, s.duration)))
+            .collect();
+        if let Some(Saturation { first: Some(t), duration }) = r.amplitude_saturation {
+            limits.push(("phi_m", t, duration));
+        }
+        RunSummary {
+            fidelity: r.fidelity.name(),
+            followed: hawkmoth::robustness::survived(r, refs),
+            final_mean: r.final_mean(1.0),
+            limits,
+            diverged: r.diverged.as_ref().map(|e| e.to_string()),
+        }
+    }
+
+    fn line(&self) -> String {
+        let verdict = if self.followed { "followed" } else { "NOT followed" };
+        let end = match (&self.diverged, self.final_mean) {
+            (Some(e), _) => format!("diverged: {e}"),
+            (None, Some(m)) => {
+                format!("last-second mean u {:+.4} m/s, w {:+.4} m/s, theta {:+.3} deg", m[0], m[1], m[2].to_degrees())
+            }
+            (None, None) => "too short for a last-second mean".into(),
+        };
+        let lim = if self.limits.is_empty() {
+            "no control on its limit".to_string()
+        } else {
+            self.limits
+                .iter()
+                .map(|(n, t, d)| format!("{n} on its limit from t = {t:.2} s ({d:.2} s in all)"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        format!("{:<9} {verdict}: {end}; {lim}", self.fidelity)
+    }
 }
 
 /// Studies of `hawkmoth study`.

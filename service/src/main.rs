@@ -2,7 +2,8 @@
 //! does the work).
 //!
 //! Every subcommand prints JSON with `--json` (or CSV where it says so); errors are one line on stderr
-//! and a non-zero exit: 2 for bad input, 3 for a simulation that diverged, 1 for anything else.
+//! and a non-zero exit: 2 for bad input, 3 for a simulation that diverged, 4 for a closed-loop run that did
+//! not follow its command, 1 for anything else.
 
 use clap::Parser;
 use hawkmoth_service::cli;

@@ -23,6 +23,8 @@ pub enum CliError {
     },
     /// Anything else: trim failure, I/O (exit 1).
     Other(String),
+    /// A closed-loop run did not follow its command (exit 4; its summary was printed).
+    NotFollowed(String),
     /// Standard output was closed by the reader (`| head`): stop quietly (exit 0).
     Closed,
 }
@@ -32,7 +34,7 @@ impl std::fmt::Display for CliError {
         match self {
             CliError::Input(e) | CliError::Diverged(e) => write!(f, "{e}"),
             CliError::File { path, error } => write!(f, "cannot write `{path}`: {error}"),
-            CliError::Other(s) => f.write_str(s),
+            CliError::Other(s) | CliError::NotFollowed(s) => f.write_str(s),
             CliError::Closed => f.write_str("output closed"),
         }
     }
@@ -45,6 +47,7 @@ impl CliError {
             CliError::Input(_) | CliError::File { .. } => 2,
             CliError::Diverged(_) => 3,
             CliError::Other(_) => 1,
+            CliError::NotFollowed(_) => 4,
             CliError::Closed => 0,
         }
     }

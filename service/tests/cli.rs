@@ -266,3 +266,23 @@ fn model3_runs_open_loop_and_other_commands_refuse_it() {
         assert!(stderr(&out).contains("Model 3"), "{}", stderr(&out));
     }
 }
+
+#[test]
+fn scenarios_answer_with_a_summary_and_exit_4_when_the_command_is_not_followed() {
+    let out = hawkmoth(&["scenario", "--command", "u=0.3", "--fidelity", "periodic", "--duration", "3"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("periodic  followed: last-second mean u +0.3"), "{text}");
+    assert_eq!(text.lines().count(), 1, "a summary, not the samples: {text}");
+    // Beyond the envelope: the summary says why, the exit code says it failed.
+    let out = hawkmoth(&["scenario", "--command", "u=1.5", "--fidelity", "periodic", "--duration", "3"]);
+    assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("NOT followed") && text.contains("alpha_m on its limit from t ="), "{text}");
+    let v = json(&["scenario", "--command", "u=0.3", "--fidelity", "linear", "--json"]);
+    assert_eq!(v["runs"][0]["followed"], true);
+    // CSV on stdout moves the summary to stderr.
+    let out = hawkmoth(&["scenario", "--command", "u=0.3", "--fidelity", "linear", "--csv", "-"]);
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("time,u,w,theta"));
+    assert!(stderr(&out).contains("linear    followed"));
+}

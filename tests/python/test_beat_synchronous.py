@@ -85,7 +85,7 @@ def test_model_2_hovers_and_follows_through_the_cli():
             for i, target in enumerate(want):
                 tol = 0.1 * abs(target) if target else 1e-3
                 assert abs(tail[:, 1 + i].mean() - target) <= tol, (feedback, cmd, tail[:, 1 + i].mean())
-            assert "on its limit" not in out.stderr, out.stderr
+            assert "followed" in out.stderr and "no control on its limit" in out.stderr, out.stderr
 
 
 def test_trim_periodic_names_the_control_when_no_hover_orbit_exists():

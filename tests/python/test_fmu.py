@@ -149,8 +149,10 @@ def test_closed_loop_fmu_pair_and_cli_give_one_trajectory(fmus, tmp_path):
     assert np.max(np.abs(a - b)) < 1e-9, np.max(np.abs(a - b))
     cli = subprocess.run(
         [HAWKMOTH, "scenario", "--command", "u=0.5", "--fidelity", "periodic", "--control-update", "step", "--duration", str(steps * H), "--decimate", "1", "--csv", "-"],
-        capture_output=True, text=True, check=True,
-    ).stdout.splitlines()
+        capture_output=True, text=True,
+    )
+    assert cli.returncode == 4 and "NOT followed" in cli.stderr  # half a second is too short to settle
+    cli = cli.stdout.splitlines()
     rows = np.array([[float(c) for c in l.split(",")] for l in cli[1:]])
     dev = a - np.array([0.0, 0.0, np.pi / 2, 0.0])
     assert np.max(np.abs(rows[1:, 1:5] - dev)) < 1e-9, np.max(np.abs(rows[1:, 1:5] - dev))

@@ -43,9 +43,13 @@ pub struct Args {
     /// continuous.
     #[arg(long, value_enum, default_value = "beat-map")]
     pub feedback: crate::hover_cmds::FeedbackArg,
-    /// CSV output file, or - for standard output.
-    #[arg(long, default_value = "-")]
-    pub csv: String,
+    /// Write the samples (deviations from trim) to this CSV file, or - for standard output (the summary
+    /// then goes to standard error). Without it only the summary is printed.
+    #[arg(long)]
+    pub csv: Option<String>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
     /// Plot the runs to this .svg file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -74,7 +78,8 @@ pub fn run(a: Args) -> Result<()> {
         },
         steps_per_beat: a.steps_per_beat,
         decimate: a.decimate,
-        csv: &a.csv,
+        csv: a.csv.as_deref(),
+        json: a.json,
         plot: a.plot.as_deref(),
     })
 }
