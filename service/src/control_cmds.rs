@@ -511,6 +511,13 @@ pub const BANDWIDTH_CROSSOVERS: [f64; 12] =
 /// `hawkmoth study`.
 pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) -> Result<()> {
     crate::support::check_output_paths([plot])?;
+    if plot.is_some() && !matches!(which, StudyArg::Floquet | StudyArg::Bandwidth) {
+        return Err(CliError::Input(hawkmoth::Error::Setting {
+            name: "plot",
+            expected:
+                "only the floquet and bandwidth studies draw a plot (the others print a table: use --json for the data)",
+        }));
+    }
     let params = *plant(m)?.params();
     let model: Model = m.model.into();
     let mut pr = progress();
@@ -628,6 +635,113 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
     if json {
         print_json(&value)
     } else {
-        emit(&serde_json::to_string_pretty(&value).map_err(|e| CliError::Other(e.to_string()))?)
+        emit(&study_text(&value))
     }
+}
+
+/// The human answer of a study, from its JSON (the same numbers `--json` gives).
+fn study_text(v: &serde_json::Value) -> String {
+    let num = |x: &serde_json::Value, unit: &str, digits: usize| match x.as_f64() {
+        Some(f) => format!("{f:.digits$} {unit}").trim_end().to_string(),
+        None => "none".to_string(),
+    };
+    let mut s = String::new();
+    match v["study"].as_str().unwrap_or("") {
+        "speed" => {
+            s += "largest step followed on the periodic model (thesis: 0.6 m/s on Model 1, 0.4 m/s on Model 2)\n";
+            s += "  averaged trim, Model 1's continuous servo:\n";
+            for r in v["averaged_trim"]["runs"].as_array().into_iter().flatten() {
+                s += &format!(
+                    "    flown on {}: u {}, w {}\n",
+                    r["plant_model"].as_str().unwrap_or("?"),
+                    num(&r["max_u_step"], "m/s", 2),
+                    num(&r["max_w_step"], "m/s", 2)
+                );
+            }
+            s += "  exact hover, Model 2's beat-synchronous servos:\n";
+            for r in v["exact_hover_m2"].as_array().into_iter().flatten() {
+                s += &format!(
+                    "    {}: climb {}, descent {}, horizontal {}\n",
+                    r["feedback"].as_str().unwrap_or("?"),
+                    num(&r["climb"], "m/s", 2),
+                    num(&r["descent"], "m/s", 2),
+                    num(&r["horizontal"], "m/s", 2)
+                );
+            }
+        }
+        "wing-mass" => {
+            let e = &v["exact_hover"];
+            s += &format!(
+                "heaviest wings flown (thesis: about 6 % of the body mass per wing); nominal {} ({} %), a hover orbit exists up to {} ({} %)\n",
+                num(&e["nominal_mg"], "mg", 1),
+                num(&e["nominal_percent"], "", 2),
+                num(&e["hover_exists_mg"], "mg", 1),
+                num(&e["hover_exists_percent"], "", 2)
+            );
+            for r in e["rows"].as_array().into_iter().flatten() {
+                s += &format!(
+                    "  {} servo designed on {}: up to {} ({} %)\n",
+                    r["feedback"].as_str().unwrap_or("?"),
+                    r["controller_model"].as_str().unwrap_or("?"),
+                    num(&r["max_wing_mass_mg"], "mg", 1),
+                    num(&r["max_wing_mass_percent"], "", 2)
+                );
+            }
+            let a = &v["averaged_trim"]["result"];
+            s += &format!(
+                "  the thesis's way (averaged trim, Model 1's continuous servo, u step {}): up to {} %\n",
+                num(&a["u_step"], "m/s", 2),
+                num(&a["max_wing_mass_percent"], "", 2)
+            );
+        }
+        "floquet" => {
+            let r = &v["result"];
+            s += &format!(
+                "largest closed-loop bandwidth that keeps the periodic loop stable (closed-loop Floquet), model {}, flapping at {} (thesis: about 30 rad/s)\n",
+                r["model"].as_str().unwrap_or("?"),
+                num(&r["flapping_frequency"], "rad/s", 1)
+            );
+            for (k, fb) in Feedback::ALL.iter().enumerate() {
+                s += &format!(
+                    "  {}: input crossover {}, T_o bandwidth {}\n",
+                    fb.name(),
+                    num(&r["max_stable_crossover"][k], "rad/s", 1),
+                    num(&r["max_stable_bandwidth"][k], "rad/s", 1)
+                );
+            }
+        }
+        "bandwidth" => {
+            let r = &v["result"];
+            s += &format!(
+                "largest T_o bandwidth still flown on the periodic model {}: {} (flapping at {}; thesis: about 30 rad/s)\n",
+                r["model"].as_str().unwrap_or("?"),
+                num(&r["max_periodic_bandwidth"], "rad/s", 1),
+                num(&r["flapping_frequency"], "rad/s", 1)
+            );
+        }
+        "envelope" => {
+            for r in v["models"].as_array().into_iter().flatten() {
+                s += &format!(
+                    "model {}: hover alpha_m {}, lift peak at alpha_m {} with a steady climb of {}\n",
+                    r["model"].as_str().unwrap_or("?"),
+                    num(&r["hover_alpha_m_deg"], "deg", 2),
+                    num(&r["lift_peak_alpha_m_deg"], "deg", 2),
+                    num(&r["lift_peak_climb_speed"], "m/s", 3)
+                );
+            }
+            s += "Model 2 against the flap amplitude:\n";
+            for r in v["flap_amplitude_m2"].as_array().into_iter().flatten() {
+                s += &format!(
+                    "  phi_m {}: hover alpha_m {}, climb {}, heaviest wings {}\n",
+                    num(&r["phi_m_deg"], "deg", 0),
+                    num(&r["hover_alpha_m_deg"], "deg", 2),
+                    num(&r["climb_speed"], "m/s", 3),
+                    num(&r["max_wing_mass_mg"], "mg", 1)
+                );
+            }
+        }
+        _ => s += &serde_json::to_string_pretty(v).unwrap_or_default(),
+    }
+    s += "(--json for every number)";
+    s
 }

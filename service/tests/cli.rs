@@ -286,3 +286,16 @@ fn scenarios_answer_with_a_summary_and_exit_4_when_the_command_is_not_followed()
     assert!(String::from_utf8_lossy(&out.stdout).starts_with("time,u,w,theta"));
     assert!(stderr(&out).contains("linear    followed"));
 }
+
+#[test]
+fn studies_answer_in_words_unless_json_is_asked_and_refuse_plots_they_cannot_draw() {
+    let out = hawkmoth(&["study", "floquet"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("largest closed-loop bandwidth") && !text.contains('{'), "{text}");
+    let v = json(&["study", "floquet", "--json"]);
+    assert_eq!(v["study"], "floquet");
+    let out = hawkmoth(&["study", "envelope", "--plot", "/tmp/hawkmoth-envelope.svg"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("only the floquet and bandwidth studies draw a plot"), "{}", stderr(&out));
+}
