@@ -9,11 +9,16 @@
         run = c.scenario(u=0.5)             # dict of numpy arrays
 
 Units are SI and radians. Parameters are given by the names `hawkmoth params` lists.
+
+Every failure the server reports is raised as a `HawkmothError` subclass named after its status
+(`InvalidArgument`, `NotFound`, ...); they are also `grpc.RpcError`s with `code()` and `details()`, and a
+server that cannot be reached raises `Unavailable` saying at which address.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
-from typing import Dict, Iterable, List, Optional, Sequence
+from typing import Any, Callable, Dict, Iterable, List, Optional, Sequence, TypeVar
 
 import grpc
 import numpy as np
@@ -21,7 +26,106 @@ import numpy as np
 from hawkmoth.v1 import hawkmoth_pb2 as pb
 from hawkmoth.v1 import hawkmoth_pb2_grpc as rpc
 
-__all__ = ["Client", "Session", "Trim", "pb"]
+__all__ = [
+    "Client", "Session", "Trim", "pb", "HawkmothError", "InvalidArgument", "NotFound", "FailedPrecondition",
+    "ResourceExhausted", "Unavailable", "Unauthenticated", "Cancelled", "DeadlineExceeded", "ServerError",
+]
+
+
+class HawkmothError(grpc.RpcError):
+    """A call the server refused or could not complete: `code()` (a `grpc.StatusCode`), `details()` (the
+    server's message, which names the offending field)."""
+
+    def __init__(self, code: grpc.StatusCode, details: str):
+        super().__init__(f"{code.name}: {details}")
+        self._code, self._details = code, details
+
+    def code(self) -> grpc.StatusCode:
+        """The gRPC status code."""
+        return self._code
+
+    def details(self) -> str:
+        """The server's message."""
+        return self._details
+
+    def __str__(self) -> str:
+        return f"{self._code.name}: {self._details}"
+
+
+class InvalidArgument(HawkmothError):
+    """Bad input: the message names the field and repeats (a prefix of) the value."""
+
+
+class NotFound(HawkmothError):
+    """No such session (or not one of this token's)."""
+
+
+class FailedPrecondition(HawkmothError):
+    """The request is well formed but has no answer here: a diverged session, no hover orbit, no solution."""
+
+
+class ResourceExhausted(HawkmothError):
+    """A limit: sessions, steps per request, memory budget, sweep size."""
+
+
+class Unavailable(HawkmothError):
+    """The server is not reachable, shutting down, or the session is busy (retry)."""
+
+
+class Unauthenticated(HawkmothError):
+    """Missing or wrong bearer token."""
+
+
+class Cancelled(HawkmothError):
+    """The call was cancelled."""
+
+
+class DeadlineExceeded(HawkmothError):
+    """The call's deadline (the client's `timeout`) passed; the server stopped the work."""
+
+
+class ServerError(HawkmothError):
+    """Anything else, `INTERNAL` included: a bug worth reporting."""
+
+
+_ERRORS = {
+    grpc.StatusCode.INVALID_ARGUMENT: InvalidArgument,
+    grpc.StatusCode.NOT_FOUND: NotFound,
+    grpc.StatusCode.FAILED_PRECONDITION: FailedPrecondition,
+    grpc.StatusCode.RESOURCE_EXHAUSTED: ResourceExhausted,
+    grpc.StatusCode.UNAVAILABLE: Unavailable,
+    grpc.StatusCode.UNAUTHENTICATED: Unauthenticated,
+    grpc.StatusCode.CANCELLED: Cancelled,
+    grpc.StatusCode.DEADLINE_EXCEEDED: DeadlineExceeded,
+}
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _errors(target_of: Callable[[Any], str]) -> Callable[[_F], _F]:
+    """Turns the `grpc.RpcError`s of a method into `HawkmothError`s (the address where it cannot connect)."""
+
+    def wrap(f: _F) -> _F:
+        @functools.wraps(f)
+        def inner(self, *a, **kw):
+            try:
+                return f(self, *a, **kw)
+            except HawkmothError:
+                raise
+            except grpc.RpcError as e:
+                code = e.code() if callable(getattr(e, "code", None)) else grpc.StatusCode.UNKNOWN
+                details = e.details() if callable(getattr(e, "details", None)) else str(e)
+                if code == grpc.StatusCode.UNAVAILABLE and "connect" in (details or "").lower():
+                    details = f"server not reachable at {target_of(self)}: {details}"
+                raise _ERRORS.get(code, ServerError)(code, details or "") from None
+
+        return inner  # type: ignore[return-value]
+
+    return wrap
+
+
+_client_errors = _errors(lambda c: c.target)
+_session_errors = _errors(lambda s: s._c.target)
 
 _MODELS = {"m1": pb.MODEL_M1, "m2": pb.MODEL_M2, "m3": pb.MODEL_M3}
 _FIDELITIES = {"linear": pb.FIDELITY_LINEAR, "averaged": pb.FIDELITY_AVERAGED, "periodic": pb.FIDELITY_PERIODIC}
@@ -106,9 +210,12 @@ class Session:
     def __exit__(self, *exc) -> None:
         self.delete()
 
+    @_session_errors
     def info(self) -> pb.Session:
+        """The session as the server holds it (time, state, status, the model's state and input names)."""
         return self._c._sim.GetSession(pb.GetSessionRequest(session_id=self.id), **self._c._kw).session
 
+    @_session_errors
     def step(self, duration: Optional[float] = None, wing_beats: Optional[int] = None, controls: Optional[Sequence[float]] = None,
              inputs: Optional[Sequence[float]] = None):
         """Advances by `duration` seconds or `wing_beats` beats with the stroke `controls` (Models 1-2) or the
@@ -128,6 +235,7 @@ class Session:
         r = self._c._sim.Step(req, **self._c._kw)
         return r.time, np.array(r.state_vector)
 
+    @_session_errors
     def simulate(self, horizon: float, decimate: int = 1, controls: Optional[Sequence[float]] = None,
                  inputs: Optional[Sequence[float]] = None) -> Dict[str, np.ndarray]:
         """Advances over `horizon` seconds; returns {'time', and one array per name of `state_names`}."""
@@ -144,13 +252,18 @@ class Session:
         x = np.array(x).reshape(-1, len(self.state_names))
         return {"time": np.array(t), **{n: x[:, i] for i, n in enumerate(self.state_names)}}
 
+    @_session_errors
     def save(self) -> bytes:
+        """The session's dynamic state, versioned and checksummed, for `restore`."""
         return self._c._sim.SaveState(pb.SaveStateRequest(session_id=self.id), **self._c._kw).state
 
+    @_session_errors
     def restore(self, state: bytes) -> None:
+        """Puts a state from `save` back (the same model, parameters and grid only)."""
         self._c._sim.RestoreState(pb.RestoreStateRequest(session_id=self.id, state=state), **self._c._kw)
 
     def delete(self) -> None:
+        """Deletes the session on the server (a session already gone is fine)."""
         try:
             self._c._sim.DeleteSession(pb.DeleteSessionRequest(session_id=self.id), **self._c._kw)
         except grpc.RpcError as e:
@@ -162,6 +275,9 @@ class Client:
     """Connection to a hawkmoth server."""
 
     def __init__(self, target: str = "127.0.0.1:50051", token: Optional[str] = None, timeout: float = 60.0):
+        """Connects (lazily) to `target`; `token` is the bearer token if the server requires one; `timeout` the
+        deadline of every call (s), after which the server stops the work."""
+        self.target = target
         self._channel = grpc.insecure_channel(target)
         self._sim = rpc.SimulationServiceStub(self._channel)
         self._ana = rpc.AnalysisServiceStub(self._channel)
@@ -177,8 +293,10 @@ class Client:
         self.close()
 
     def close(self) -> None:
+        """Closes the connection."""
         self._channel.close()
 
+    @_client_errors
     def trim(self, model: str = "m1", speed: float = 0.0, order: int = 1, free_pitch: bool = False, params=None,
              kind: str = "averaged", steps_per_beat: int = 100) -> Trim:
         """The averaged trim (kind='averaged', the thesis) or hover on the exact periodic orbit (kind='periodic':
@@ -190,6 +308,7 @@ class Client:
         )
         return Trim.from_pb(r.trim)
 
+    @_client_errors
     def beat_map(self, model: str = "m1", steps_per_beat: int = 100, params=None) -> dict:
         """The beat-to-beat map linearised about the exact hover: {'phi', 'gamma', 'c_mean', 'd_mean', 'trim',
         'orbit_start', 'period', 'multipliers' (complex), 'exponents'}."""
@@ -208,6 +327,7 @@ class Client:
             "exponents": _poles(r.floquet_exponents),
         }
 
+    @_client_errors
     def linearize(self, model: str = "m1", order: int = 1, speed: float = 0.0, free_pitch: bool = False, params=None) -> dict:
         """Returns {'A', 'B', 'C', 'D', 'poles', 'trim', 'state_names', 'input_names', 'output_names'}."""
         r = self._ana.Linearize(
@@ -226,6 +346,15 @@ class Client:
             "output_names": list(r.output_names),
         }
 
+    def to_control(self, lin: dict):
+        """A python-control `StateSpace` of a `linearize` result, with its named states, inputs and outputs
+        (needs the `control` package)."""
+        import control  # optional dependency
+
+        return control.ss(lin["A"], lin["B"], lin["C"], lin["D"], states=lin["state_names"], inputs=lin["input_names"],
+                          outputs=lin["output_names"])
+
+    @_client_errors
     def session(self, model: str = "m1", steps_per_beat: int = 100, initial_state: Optional[Sequence[float]] = None, params=None,
                 trim: str = "periodic", drive: Optional[Dict[str, float]] = None) -> Session:
         """A vehicle; by default on the exact hover orbit at its controls (trim='periodic'), or at the averaged trim.
@@ -247,7 +376,12 @@ class Client:
             req.initial_state_vector.extend(float(v) for v in initial_state)
         return Session(self, self._sim.CreateSession(req, **self._kw).session)
 
+    @_client_errors
     def design_lqr(self, model: str = "m1", q: Sequence[float] = (), r: Sequence[float] = (), input_crossover: float = 0.0, params=None) -> dict:
+        """The LQ servo on the averaged hover model (Q on [u, w, theta, q] and the three error integrals, R on the
+        controls; empty: the defaults), or the design matched to `input_crossover` (rad/s): {'K', 'A_aug',
+        'B_aug', 'Q', 'R', 'closed_loop_poles', 'min_damping', 'settling_time_s', 'input_crossover_rad_s',
+        'riccati_residual'}."""
         resp = self._ctl.DesignLqr(
             pb.DesignLqrRequest(model=_model(model), parameters=_params(params), q=list(q), r=list(r), input_crossover=input_crossover),
             **self._kw,
@@ -290,6 +424,7 @@ class Client:
             **_drive(drive),
         )
 
+    @_client_errors
     def scenario(self, u: float = 0.0, w: float = 0.0, theta: float = 0.0, fidelity: str = "periodic", model: str = "m1",
                  controller_model: Optional[str] = None, duration: float = 5.0, q=(), r=(), params=None,
                  steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map",
@@ -313,6 +448,7 @@ class Client:
         out["summary"] = summary
         return out
 
+    @_client_errors
     def sweep(self, parameter: str, values: Sequence[float], **scenario) -> List[pb.RunSweepResponse]:
         """One closed-loop scenario per value of `parameter`, run in parallel; results sorted by index."""
         keys = dict(model="m1", controller_model=None, fidelity="periodic", u=0.0, w=0.0, theta=0.0, duration=5.0, q=(), r=(),
