@@ -12,4 +12,5 @@ pub mod fmi2;
 pub mod fmi3;
 pub mod instance;
 pub mod models;
+pub mod ssp;
 pub mod variables;

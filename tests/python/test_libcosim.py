@@ -4,6 +4,8 @@ libcosim's fixed-step master is a Jacobi scheme: every slave steps with the inpu
 previous step (the controller therefore sees the plant one communication step late), after an initial
 propagation of the connected values. The same scheme written with fmpy gives the same trajectory, bit
 for bit; both stay close to the sequential coupling of test_fmu.py (one step of measurement delay)."""
+import os
+
 import numpy as np
 import pytest
 
@@ -72,3 +74,59 @@ def test_libcosim_reproduces_the_coupled_trajectory(fmus, tmp_path):
     assert np.all(np.isfinite(a))
     assert np.max(np.abs(a - b)) < 1e-12, np.max(np.abs(a - b), axis=0)
     assert a[-1, 0] > 0.15  # following the 0.5 m/s command
+
+
+def test_the_ssp_system_runs_in_libcosim_as_the_pair_coupled_by_hand(fmus, tmp_path):
+    # HawkmothLoop.ssp: Model 2 flown by its beat-map servo through a w = 0.3 m/s step, 1 ms master step
+    # (from the file's OSP annotation), against the same pair connected through libcosimpy's API.
+    import zipfile
+
+    ssp = os.path.join(os.path.dirname(fmus["fmi2"]["HawkmothPlant"]), "..", "HawkmothLoop.ssp")
+    with zipfile.ZipFile(ssp) as z:
+        z.extractall(tmp_path / "ssp")
+    ex = CosimExecution.from_ssp_file(str(tmp_path / "ssp"))
+    idx = {s.name.decode(): s.index for s in ex.slave_infos()}
+    p = idx["plant"]
+    vr = {v.name.decode(): v.reference for v in ex.slave_variables(p)}
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    a = []
+    for _ in range(3000):
+        assert ex.step()
+        a.append(obs.last_real_values(p, [vr[n] for n in STATES]))
+    a = np.array(a)
+
+    ref = CosimExecution.from_step_size(step_size=1_000_000)
+    rp = ref.add_local_slave(CosimLocalSlave(fmu_path=fmus["fmi2"]["HawkmothPlant"], instance_name="plant"))
+    rc = ref.add_local_slave(CosimLocalSlave(fmu_path=fmus["fmi2"]["HawkmothController"], instance_name="controller"))
+
+    def ref_vr(i, name):
+        return next(v.reference for v in ref.slave_variables(i) if v.name.decode() == name)
+
+    for n in STATES:
+        ref.connect_real_variables(rp, ref_vr(rp, n), rc, ref_vr(rc, n))
+    for n in CMDS:
+        ref.connect_real_variables(rc, ref_vr(rc, "cmd_d_" + n), rp, ref_vr(rp, "d_" + n))
+    for i in (rp, rc):
+        ref.integer_initial_value(i, ref_vr(i, "model"), 2)
+    ref.integer_initial_value(rc, ref_vr(rc, "feedback"), 3)
+    ref.real_initial_value(rc, ref_vr(rc, "w_ref"), 0.3)
+    robs = CosimObserver.create_last_value()
+    ref.add_observer(robs)
+    b = []
+    for _ in range(3000):
+        assert ref.step()
+        b.append(robs.last_real_values(rp, [ref_vr(rp, n) for n in STATES]))
+    np.testing.assert_array_equal(a, np.array(b))
+    assert abs(a[-1000:, 1].mean() - 0.3) < 0.03  # following the horizontal step
+
+
+def test_fmpys_basic_ssp_importer_runs_the_system(fmus):
+    from fmpy.ssp.simulation import simulate_ssp
+
+    ssp = os.path.join(os.path.dirname(fmus["fmi2"]["HawkmothPlant"]), "..", "HawkmothLoop.ssp")
+    # fmpy's importer connects the FMUs but applies no parameter bindings: both run their defaults
+    # (Model 1 and its beat-map servo, no command), so the pair hovers.
+    r = simulate_ssp(ssp, stop_time=2.0, step_size=1e-3)
+    assert len(r) >= 2000
+    assert np.all(np.isfinite(r["plant.u"])) and abs(r["plant.w"][-500:].mean()) < 1e-3
