@@ -5,7 +5,9 @@
 //! be free of NaN and infinity, and the server must answer a health check at the end. Deterministic (fixed
 //! seed); each call has a 1 s deadline, so heavy random requests are cut off (and stop: cancellation).
 
-use hawkmoth_service::grpc::{pb, server};
+use hawkmoth_service::grpc::pb;
+
+mod common;
 use prost::Message;
 use std::time::Duration;
 
@@ -69,14 +71,8 @@ fn deadline<T>(m: T) -> tonic::Request<T> {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn random_and_mutated_requests_get_precise_statuses_and_the_server_lives() {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let opts = server::Options { addr, tokens: Vec::new(), limits: Default::default(), drain: Duration::from_secs(2) };
-    let handle = tokio::spawn(server::serve_with(listener, opts, async {
-        let _ = stopped.await;
-    }));
-    let ch = tonic::transport::Endpoint::from_shared(format!("http://{addr}")).unwrap().connect().await.unwrap();
+    let server = common::start().await;
+    let ch = server.channel.clone();
     let mut sim = pb::simulation_service_client::SimulationServiceClient::new(ch.clone());
     let mut ana = pb::analysis_service_client::AnalysisServiceClient::new(ch.clone());
     let mut ctl = pb::control_service_client::ControlServiceClient::new(ch.clone());
@@ -136,6 +132,5 @@ async fn random_and_mutated_requests_get_precise_statuses_and_the_server_lives()
     let mut health = tonic_health::pb::health_client::HealthClient::new(ch);
     let h = health.check(tonic_health::pb::HealthCheckRequest { service: String::new() }).await.unwrap().into_inner();
     assert_eq!(h.status, tonic_health::pb::health_check_response::ServingStatus::Serving as i32);
-    let _ = stop.send(());
-    handle.await.unwrap().unwrap();
+    server.stop().await;
 }

@@ -3,19 +3,14 @@
 
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::params::Params;
-use hawkmoth_service::grpc::{pb, server};
-use std::time::Duration;
+use hawkmoth_service::grpc::pb;
+
+mod common;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_server_in_process_answers_like_core() {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let addr = listener.local_addr().unwrap();
-    let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-    let opts = server::Options { addr, tokens: Vec::new(), limits: Default::default(), drain: Duration::from_secs(2) };
-    let handle = tokio::spawn(server::serve_with(listener, opts, async {
-        let _ = stopped.await;
-    }));
-    let ch = tonic::transport::Endpoint::from_shared(format!("http://{addr}")).unwrap().connect().await.unwrap();
+    let server = common::start().await;
+    let ch = server.channel.clone();
 
     // The exact hover of Model 2, bit for bit what core computes.
     let mut ana = pb::analysis_service_client::AnalysisServiceClient::new(ch.clone());
@@ -56,6 +51,5 @@ async fn the_server_in_process_answers_like_core() {
     let mut health = tonic_health::pb::health_client::HealthClient::new(ch);
     let h = health.check(tonic_health::pb::HealthCheckRequest { service: String::new() }).await.unwrap();
     assert_eq!(h.into_inner().status, tonic_health::pb::health_check_response::ServingStatus::Serving as i32);
-    stop.send(()).unwrap();
-    tokio::time::timeout(Duration::from_secs(10), handle).await.unwrap().unwrap().unwrap();
+    tokio::time::timeout(std::time::Duration::from_secs(10), server.stop()).await.unwrap();
 }

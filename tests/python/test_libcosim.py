@@ -23,26 +23,37 @@ STATES = ["u", "w", "theta", "q"]
 CMDS = ["phi_0", "alpha_m", "alpha_0"]
 
 
-def run_libcosim(fmus):
-    ex = CosimExecution.from_step_size(step_size=int(round(STEP * 1e9)))
-    p = ex.add_local_slave(CosimLocalSlave(fmu_path=fmus["fmi2"]["HawkmothPlant"], instance_name="plant"))
-    c = ex.add_local_slave(CosimLocalSlave(fmu_path=fmus["fmi2"]["HawkmothController"], instance_name="ctrl"))
-
-    def vr(idx, name):
-        return next(v.reference for v in ex.slave_variables(idx) if v.name.decode() == name)
-
-    for n in STATES:
-        ex.connect_real_variables(p, vr(p, n), c, vr(c, n))
-    for n in CMDS:
-        ex.connect_real_variables(c, vr(c, "cmd_d_" + n), p, vr(p, "d_" + n))
-    ex.real_initial_value(c, vr(c, "u_ref"), 0.5)
+def observe(ex, plant, n):
+    """Steps `ex` `n` times; the plant's body state after each step."""
+    vr = {v.name.decode(): v.reference for v in ex.slave_variables(plant)}
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
     out = []
-    for _ in range(N):
+    for _ in range(n):
         assert ex.step()
-        out.append(obs.last_real_values(p, [vr(p, n) for n in STATES]))
+        out.append(obs.last_real_values(plant, [vr[s] for s in STATES]))
     return np.array(out)
+
+
+def run_libcosim(fmus, n=N, step=STEP, integers=(), reals=(("controller", "u_ref", 0.5),)):
+    """The plant and controller coupled through libcosimpy's API; start values as (instance, name, value)."""
+    ex = CosimExecution.from_step_size(step_size=int(round(step * 1e9)))
+    idx = {name: ex.add_local_slave(CosimLocalSlave(fmu_path=fmus["fmi2"][fmu], instance_name=name))
+           for name, fmu in (("plant", "HawkmothPlant"), ("controller", "HawkmothController"))}
+    p, c = idx["plant"], idx["controller"]
+
+    def vr(i, name):
+        return next(v.reference for v in ex.slave_variables(i) if v.name.decode() == name)
+
+    for s in STATES:
+        ex.connect_real_variables(p, vr(p, s), c, vr(c, s))
+    for s in CMDS:
+        ex.connect_real_variables(c, vr(c, "cmd_d_" + s), p, vr(p, "d_" + s))
+    for inst, name, value in integers:
+        ex.integer_initial_value(idx[inst], vr(idx[inst], name), value)
+    for inst, name, value in reals:
+        ex.real_initial_value(idx[inst], vr(idx[inst], name), value)
+    return observe(ex, p, n)
 
 
 def run_fmpy_jacobi(fmus, tmp_path):
@@ -86,38 +97,10 @@ def test_the_ssp_system_runs_in_libcosim_as_the_pair_coupled_by_hand(fmus, tmp_p
         z.extractall(tmp_path / "ssp")
     ex = CosimExecution.from_ssp_file(str(tmp_path / "ssp"))
     idx = {s.name.decode(): s.index for s in ex.slave_infos()}
-    p = idx["plant"]
-    vr = {v.name.decode(): v.reference for v in ex.slave_variables(p)}
-    obs = CosimObserver.create_last_value()
-    ex.add_observer(obs)
-    a = []
-    for _ in range(3000):
-        assert ex.step()
-        a.append(obs.last_real_values(p, [vr[n] for n in STATES]))
-    a = np.array(a)
-
-    ref = CosimExecution.from_step_size(step_size=1_000_000)
-    rp = ref.add_local_slave(CosimLocalSlave(fmu_path=fmus["fmi2"]["HawkmothPlant"], instance_name="plant"))
-    rc = ref.add_local_slave(CosimLocalSlave(fmu_path=fmus["fmi2"]["HawkmothController"], instance_name="controller"))
-
-    def ref_vr(i, name):
-        return next(v.reference for v in ref.slave_variables(i) if v.name.decode() == name)
-
-    for n in STATES:
-        ref.connect_real_variables(rp, ref_vr(rp, n), rc, ref_vr(rc, n))
-    for n in CMDS:
-        ref.connect_real_variables(rc, ref_vr(rc, "cmd_d_" + n), rp, ref_vr(rp, "d_" + n))
-    for i in (rp, rc):
-        ref.integer_initial_value(i, ref_vr(i, "model"), 2)
-    ref.integer_initial_value(rc, ref_vr(rc, "feedback"), 3)
-    ref.real_initial_value(rc, ref_vr(rc, "w_ref"), 0.3)
-    robs = CosimObserver.create_last_value()
-    ref.add_observer(robs)
-    b = []
-    for _ in range(3000):
-        assert ref.step()
-        b.append(robs.last_real_values(rp, [ref_vr(rp, n) for n in STATES]))
-    np.testing.assert_array_equal(a, np.array(b))
+    a = observe(ex, idx["plant"], 3000)
+    b = run_libcosim(fmus, n=3000, step=1e-3, reals=(("controller", "w_ref", 0.3),),
+                     integers=(("plant", "model", 2), ("controller", "model", 2), ("controller", "feedback", 3)))
+    np.testing.assert_array_equal(a, b)
     assert abs(a[-1000:, 1].mean() - 0.3) < 0.03  # following the horizontal step
 
 
