@@ -1,0 +1,41 @@
+"""Every `hawkmoth` command the README shows runs as the README says: exit 0, or 4 where the README says
+"(exit 4)", with something on stdout or in the file it names. Run in a scratch folder, in README order.
+(`hawkmoth reproduce` is run with --check by the Rust suite instead of rewriting the committed report.)"""
+import os
+import re
+import shlex
+import subprocess
+
+import pytest
+
+from conftest import HAWKMOTH
+
+README = os.path.join(os.path.dirname(__file__), "..", "..", "README.md")
+
+
+def readme_commands():
+    text = open(README).read()
+    blocks = re.findall(r"```sh\n(.*?)```", text, re.S)
+    lines = [l.strip() for b in blocks for l in b.splitlines()]
+    return [l for l in lines if l.startswith("hawkmoth ") and not l.startswith("hawkmoth reproduce")]
+
+
+COMMANDS = readme_commands()
+
+
+def test_the_readme_shows_the_commands_this_test_runs():
+    assert len(COMMANDS) >= 25, COMMANDS
+    assert any(c.startswith("hawkmoth simulate --model m3") for c in COMMANDS)
+
+
+@pytest.mark.parametrize("line", COMMANDS)
+def test_a_readme_command_does_what_the_readme_says(line, tmp_path):
+    command, _, comment = line.partition("#")
+    args = shlex.split(command)[1:]
+    p = subprocess.run([HAWKMOTH, *args], cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    want = 4 if "exit 4" in comment else 0
+    assert p.returncode == want, f"{line}\nexit {p.returncode}\n{p.stderr[-2000:]}"
+    files = [a for a in args if re.search(r"\.(csv|svg|json)$", a)]
+    for f in files:
+        assert (tmp_path / f).stat().st_size > 0, f
+    assert p.stdout.strip() or files, f"{line}: no output"
