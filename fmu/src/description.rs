@@ -63,16 +63,23 @@ fn causality(c: Causality) -> &'static str {
         Causality::Parameter => "parameter",
         Causality::Input => "input",
         Causality::Output => "output",
+        Causality::Local => "local",
     }
 }
 
 /// The XML of one model for one FMI version.
 pub fn model_description(kind: ModelKind, version: Version) -> String {
-    let vars = kind.variables();
+    // Model exchange (its state derivatives) is offered in FMI 2.0; the FMI 3.0 FMUs are co-simulation only.
+    let vars: Vec<Var> =
+        kind.variables().into_iter().filter(|v| version == Version::Fmi2 || v.derivative_of.is_none()).collect();
+    let exchange = version == Version::Fmi2 && vars.iter().any(|v| v.derivative_of.is_some());
     let id = kind.identifier();
     let mut x = header(kind, version);
     match version {
         Version::Fmi2 => {
+            if exchange {
+                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" completedIntegratorStepNotNeeded=\"true\" canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\"/>");
+            }
             let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" canNotUseMemoryManagementFunctions=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\"/>");
         }
         Version::Fmi3 => {
@@ -86,7 +93,9 @@ pub fn model_description(kind: ModelKind, version: Version) -> String {
     match version {
         Version::Fmi2 => {
             for v in &vars {
-                fmi2_var(&mut x, v);
+                // A derivative names its state by the state's 1-based position in this list.
+                let of = v.derivative_of.and_then(|vr| vars.iter().position(|s| s.vr == vr)).map(|i| i + 1);
+                fmi2_var(&mut x, v, of);
             }
         }
         Version::Fmi3 => {
@@ -105,9 +114,21 @@ pub fn model_description(kind: ModelKind, version: Version) -> String {
             for (i, _) in &outputs {
                 let _ = writeln!(x, "      <Unknown index=\"{}\"/>", i + 1);
             }
-            x.push_str("    </Outputs>\n    <InitialUnknowns>\n");
-            for (i, _) in &outputs {
-                let _ = writeln!(x, "      <Unknown index=\"{}\"/>", i + 1);
+            x.push_str("    </Outputs>\n");
+            let ders: Vec<usize> =
+                vars.iter().enumerate().filter(|(_, v)| v.derivative_of.is_some()).map(|(i, _)| i + 1).collect();
+            if !ders.is_empty() {
+                x.push_str("    <Derivatives>\n");
+                for i in &ders {
+                    let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
+                }
+                x.push_str("    </Derivatives>\n");
+            }
+            x.push_str("    <InitialUnknowns>\n");
+            let mut initial: Vec<usize> = outputs.iter().map(|(i, _)| i + 1).chain(ders.iter().copied()).collect();
+            initial.sort_unstable();
+            for i in initial {
+                let _ = writeln!(x, "      <Unknown index=\"{i}\"/>");
             }
             x.push_str("    </InitialUnknowns>\n");
         }
@@ -134,12 +155,13 @@ fn unit_attrs(v: &Var) -> String {
     }
 }
 
-fn fmi2_var(x: &mut String, v: &Var) {
+fn fmi2_var(x: &mut String, v: &Var, derivative_of: Option<usize>) {
     let (variability, initial) = match v.causality {
         Causality::Parameter => ("fixed", " initial=\"exact\""),
         Causality::Input => ("continuous", ""),
-        Causality::Output => ("continuous", " initial=\"calculated\""),
+        Causality::Output | Causality::Local => ("continuous", " initial=\"calculated\""),
     };
+    let derivative = derivative_of.map(|i| format!(" derivative=\"{i}\"")).unwrap_or_default();
     let _ = writeln!(
         x,
         "    <ScalarVariable name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{variability}\"{initial}>",
@@ -154,7 +176,7 @@ fn fmi2_var(x: &mut String, v: &Var) {
     });
     match v.ty {
         Type::Real => {
-            let _ = writeln!(x, "      <Real{}{}/>", start.unwrap_or_default(), unit_attrs(v));
+            let _ = writeln!(x, "      <Real{}{}{derivative}/>", start.unwrap_or_default(), unit_attrs(v));
         }
         Type::Integer => {
             let _ = writeln!(x, "      <Integer{}/>", start.unwrap_or_default());
@@ -171,7 +193,7 @@ fn fmi3_var(x: &mut String, v: &Var) {
     let (variability, initial) = match v.causality {
         Causality::Parameter => ("fixed", " initial=\"exact\""),
         Causality::Input => (if v.ty == Type::Integer { "discrete" } else { "continuous" }, ""),
-        Causality::Output => ("continuous", " initial=\"calculated\""),
+        Causality::Output | Causality::Local => ("continuous", " initial=\"calculated\""),
     };
     let unit = if v.ty == Type::Real { unit_attrs(v) } else { String::new() };
     let _ = writeln!(

@@ -2,7 +2,7 @@
 
 #![allow(non_snake_case, non_camel_case_types, missing_docs)]
 
-use crate::abi::{self, cstr, no_such_type, status, unsupported, with, OK};
+use crate::abi::{self, cstr, no_such_type, slice, slice_mut, status, unsupported, with, OK};
 use crate::instance::{Instance, Status};
 use crate::variables::{ModelKind, Type};
 use std::ffi::{c_char, c_int, c_uint, c_void, CString};
@@ -89,18 +89,34 @@ pub unsafe extern "C" fn fmi2Instantiate(
             log(Status::Error, "logStatusError", why);
             std::ptr::null_mut()
         };
-        if fmu_type != 1 {
-            return fail("only co-simulation (fmi2CoSimulation) is supported");
-        }
         let Some(guid) = cstr(guid) else { return fail("fmuGUID is NULL") };
         let Some(kind) = ModelKind::ALL.into_iter().find(|k| k.guid() == guid) else {
             return fail(&format!("fmuGUID {guid} matches none of this binary's models (stale modelDescription.xml?)"));
         };
+        let exchange = match fmu_type {
+            1 => false,
+            0 if !crate::variables::continuous_states(kind).is_empty() => true,
+            0 => return fail("model exchange is offered by the plant FMUs only: use fmi2CoSimulation"),
+            other => return fail(&format!("unknown fmuType {other}")),
+        };
         let mut inst = Instance::new(kind, &name, Box::new(log));
         inst.logging = logging_on != 0;
+        inst.exchange = exchange;
         abi::into_handle(inst)
     })
     .unwrap_or(std::ptr::null_mut())
+}
+
+/// fmi2EventInfo: nothing ever happens (no events, no next event time).
+#[repr(C)]
+#[derive(Default)]
+struct EventInfo {
+    new_discrete_states_needed: c_int,
+    terminate_simulation: c_int,
+    nominals_of_continuous_states_changed: c_int,
+    values_of_continuous_states_changed: c_int,
+    next_event_time_defined: c_int,
+    next_event_time: f64,
 }
 
 /// # Safety
@@ -298,21 +314,30 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
-    unsupported(c, "fmi2EnterEventMode (model exchange)")
+    // No events: the wing beat is a smooth function of time.
+    with(c, |i| status(i.exchange_call("fmi2EnterEventMode")))
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, _info: *mut c_void) -> fmi2Status {
-    unsupported(c, "fmi2NewDiscreteStates (model exchange)")
+pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, info: *mut c_void) -> fmi2Status {
+    with(c, |i| {
+        if info.is_null() {
+            return status(i.error("fmi2NewDiscreteStates: eventInfo is NULL"));
+        }
+        let s = i.exchange_call("fmi2NewDiscreteStates");
+        // SAFETY: non-NULL, an fmi2EventInfo of the importer (the contract).
+        unsafe { *(info as *mut EventInfo) = EventInfo::default() };
+        status(s)
+    })
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
-    unsupported(c, "fmi2EnterContinuousTimeMode (model exchange)")
+    with(c, |i| status(i.exchange_call("fmi2EnterContinuousTimeMode")))
 }
 
 /// # Safety
@@ -321,52 +346,82 @@ pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2St
 pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
     c: fmi2Component,
     _no_set: c_int,
-    _event: *mut c_int,
-    _term: *mut c_int,
+    event: *mut c_int,
+    term: *mut c_int,
 ) -> fmi2Status {
-    unsupported(c, "fmi2CompletedIntegratorStep (model exchange)")
+    with(c, |i| {
+        for p in [event, term] {
+            if !p.is_null() {
+                // SAFETY: non-NULL, an fmi2Boolean of the importer (the contract).
+                unsafe { *p = 0 };
+            }
+        }
+        status(i.exchange_call("fmi2CompletedIntegratorStep"))
+    })
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, _t: f64) -> fmi2Status {
-    unsupported(c, "fmi2SetTime (model exchange)")
+pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, t: f64) -> fmi2Status {
+    with(c, |i| status(i.set_time(t)))
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, _x: *const f64, _n: usize) -> fmi2Status {
-    unsupported(c, "fmi2SetContinuousStates (model exchange)")
+pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const f64, n: usize) -> fmi2Status {
+    with(c, |i| match unsafe { slice(x, n) } {
+        Some(x) => status(i.set_states(x)),
+        None => status(i.error("fmi2SetContinuousStates: x is NULL")),
+    })
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, _dx: *mut f64, _n: usize) -> fmi2Status {
-    unsupported(c, "fmi2GetDerivatives (model exchange)")
+pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, dx: *mut f64, n: usize) -> fmi2Status {
+    with(c, |i| match unsafe { slice_mut(dx, n) } {
+        Some(dx) => status(i.derivatives(dx)),
+        None => status(i.error("fmi2GetDerivatives: derivatives is NULL")),
+    })
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, _n: usize) -> fmi2Status {
-    unsupported(c, "fmi2GetEventIndicators (model exchange)")
+pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, n: usize) -> fmi2Status {
+    with(c, |i| {
+        if n == 0 {
+            status(i.exchange_call("fmi2GetEventIndicators"))
+        } else {
+            status(i.error(&format!("fmi2GetEventIndicators: this model has no event indicators, asked for {n}")))
+        }
+    })
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, _x: *mut f64, _n: usize) -> fmi2Status {
-    unsupported(c, "fmi2GetContinuousStates (model exchange)")
+pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut f64, n: usize) -> fmi2Status {
+    with(c, |i| match unsafe { slice_mut(x, n) } {
+        Some(x) => status(i.get_states(x)),
+        None => status(i.error("fmi2GetContinuousStates: x is NULL")),
+    })
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
-pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, _x: *mut f64, _n: usize) -> fmi2Status {
-    unsupported(c, "fmi2GetNominalsOfContinuousStates (model exchange)")
+pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, x: *mut f64, n: usize) -> fmi2Status {
+    with(c, |i| match unsafe { slice_mut(x, n) } {
+        Some(x) => {
+            let s = i.exchange_call("fmi2GetNominalsOfContinuousStates");
+            x.iter_mut().for_each(|v| *v = 1.0);
+            status(s)
+        }
+        None => status(i.error("fmi2GetNominalsOfContinuousStates: x_nominal is NULL")),
+    })
 }
 
 /// # Safety

@@ -85,6 +85,8 @@ pub struct Instance {
     saturated: bool,
     /// Whether the saturation warning was logged.
     warned_saturation: bool,
+    /// Instantiated for model exchange (the importer integrates the continuous states).
+    pub exchange: bool,
 }
 
 /// Value slots of a model: one per value reference up to the largest its table uses (references are
@@ -114,6 +116,7 @@ impl Instance {
             warned: false,
             saturated: false,
             warned_saturation: false,
+            exchange: false,
         };
         inst.reset_values();
         inst
@@ -263,7 +266,9 @@ impl Instance {
         let allowed: &[Phase] = match v.causality {
             Causality::Parameter => &[Phase::Instantiated, Phase::Initialization],
             Causality::Input => &[Phase::Instantiated, Phase::Initialization, Phase::StepMode],
-            Causality::Output => return self.error(&format!("{} is an output and cannot be set", v.name)),
+            Causality::Output | Causality::Local => {
+                return self.error(&format!("{} is computed and cannot be set", v.name))
+            }
         };
         if !allowed.contains(&self.phase) {
             return self
@@ -287,7 +292,7 @@ impl Instance {
                 self.error(&format!("get {}: illegal call sequence (instance is in state Instantiated)", v.name))
             );
         }
-        if v.causality != Causality::Output {
+        if !matches!(v.causality, Causality::Output | Causality::Local) {
             return Ok(self.values[vr as usize]);
         }
         if self.sim.is_none() {
@@ -295,6 +300,13 @@ impl Instance {
             if let Err(e) = self.build() {
                 return Err(self.error(&format!("cannot compute {} yet: {e}", v.name)));
             }
+        }
+        if let Some(i) = v.derivative_of.and_then(|_| vr.checked_sub(VR_DER)) {
+            let mut d = vec![0.0; continuous_states(self.kind).len()];
+            return match self.derivatives(&mut d) {
+                Status::Ok => Ok(d[i as usize]),
+                s => Err(s),
+            };
         }
         let (meas, refs, k) = (self.meas(), self.refs(), self.grid_index());
         let out = match self.sim.as_ref().expect("built") {
@@ -331,11 +343,122 @@ impl Instance {
         (self.time / self.grid_step()).round().max(0.0) as u64
     }
 
+    /// The plant of a model-exchange instance, after initialisation.
+    fn exchange_plant(&mut self, call: &str) -> Result<&mut PlantSim, Status> {
+        if !self.exchange {
+            return Err(self.error(&format!("{call}: this instance was instantiated for co-simulation")));
+        }
+        self.plant_now(call)
+    }
+
+    /// The plant, built: in co-simulation its state is the communication point's, in model exchange the
+    /// one the importer set.
+    fn plant_now(&mut self, call: &str) -> Result<&mut PlantSim, Status> {
+        self.require(call, &[Phase::StepMode, Phase::Initialization, Phase::Terminated, Phase::Error])?;
+        if self.sim.is_none() {
+            if let Err(e) = self.build() {
+                return Err(self.error(&format!("{call}: {e}")));
+            }
+        }
+        match self.sim.as_mut() {
+            Some(Sim::Plant(p)) => Ok(p),
+            _ => Err(Status::Error),
+        }
+    }
+
+    /// A model-exchange call with nothing to do but check that it is one (event and mode switches).
+    pub fn exchange_call(&mut self, call: &str) -> Status {
+        match self.exchange_plant(call) {
+            Ok(_) => Status::Ok,
+            Err(s) => s,
+        }
+    }
+
+    /// fmi2SetTime (model exchange).
+    pub fn set_time(&mut self, t: f64) -> Status {
+        if !t.is_finite() {
+            return self.error(&format!("fmi2SetTime: time must be finite, got {t}"));
+        }
+        match self.exchange_plant("fmi2SetTime") {
+            Ok(p) => {
+                let x = p.at.as_ref().map_or_else(|| p.x.clone(), |(_, x)| x.clone());
+                p.at = Some((t, x));
+                self.time = t;
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    }
+
+    /// fmi2SetContinuousStates (model exchange): the states in [`continuous_states`] order.
+    pub fn set_states(&mut self, x: &[f64]) -> Status {
+        let n = continuous_states(self.kind).len();
+        if x.len() != n {
+            return self
+                .error(&format!("fmi2SetContinuousStates: this model has {n} continuous states, got {}", x.len()));
+        }
+        if let Some(v) = x.iter().find(|v| !v.is_finite()) {
+            return self.error(&format!("fmi2SetContinuousStates: every state must be finite, got {v}"));
+        }
+        let t = self.time;
+        match self.exchange_plant("fmi2SetContinuousStates") {
+            Ok(p) => {
+                p.at = Some((t, x.to_vec()));
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    }
+
+    /// fmi2GetContinuousStates (model exchange).
+    pub fn get_states(&mut self, out: &mut [f64]) -> Status {
+        let n = continuous_states(self.kind).len();
+        if out.len() != n {
+            return self
+                .error(&format!("fmi2GetContinuousStates: this model has {n} continuous states, got {}", out.len()));
+        }
+        match self.exchange_plant("fmi2GetContinuousStates") {
+            Ok(p) => {
+                out.copy_from_slice(p.at.as_ref().map_or(&p.x, |(_, x)| x));
+                Status::Ok
+            }
+            Err(s) => s,
+        }
+    }
+
+    /// fmi2GetDerivatives (model exchange): the model's field at the current time, states and inputs.
+    pub fn derivatives(&mut self, out: &mut [f64]) -> Status {
+        let n = continuous_states(self.kind).len();
+        if out.len() != n {
+            return self.error(&format!("fmi2GetDerivatives: this model has {n} continuous states, got {}", out.len()));
+        }
+        let driven = self.kind == ModelKind::DrivenPlant;
+        let d: [f64; 3] =
+            std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
+        let torque = if driven { self.value(VR_TORQUE_IN) } else { 0.0 };
+        let t = self.time;
+        let r = match self.plant_now("fmi2GetDerivatives") {
+            Ok(p) => {
+                let u = p.inputs(&d, torque);
+                let x = p.at.as_ref().map_or_else(|| p.x.clone(), |(_, x)| x.clone());
+                p.derivatives(t, &x, &u).map(|dx| out.copy_from_slice(&dx))
+            }
+            Err(s) => return s,
+        };
+        match r {
+            Ok(()) => Status::Ok,
+            Err(e) => self.error(&format!("fmi2GetDerivatives at t = {t}: {e}")),
+        }
+    }
+
     /// DoStep from `t` over `h`. A step needing more grid steps than [`MAX_GRID_STEPS_PER_DO_STEP`] is
     /// refused at once (an error status, logged), so that no call runs for minutes.
     pub fn do_step(&mut self, t: f64, h: f64) -> Status {
         if let Err(s) = self.require("DoStep", &[Phase::StepMode]) {
             return s;
+        }
+        if self.exchange {
+            return self.error("DoStep: this instance was instantiated for model exchange");
         }
         if !(h.is_finite() && h > 0.0) {
             return self.error(&format!("communication step size must be finite and > 0, got {h}"));
@@ -525,9 +648,9 @@ impl Instance {
         if !time.is_finite() {
             return Err(format!("serialized FMU state has a non-finite time {time}"));
         }
-        if let Some(v) =
-            self.vars.iter().find(|v| v.causality != Causality::Output && !values[v.vr as usize].is_finite())
-        {
+        if let Some(v) = self.vars.iter().find(|v| {
+            matches!(v.causality, Causality::Parameter | Causality::Input) && !values[v.vr as usize].is_finite()
+        }) {
             return Err(format!("serialized FMU state has a non-finite {}", v.name));
         }
         let saved = (std::mem::replace(&mut self.values, values.clone()), self.sim.take(), self.built_with.take());

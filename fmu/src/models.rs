@@ -279,6 +279,19 @@ impl PlantSim {
         Ok(())
     }
 
+    /// The time derivative of the state `x` (the model's state then the position) at `t` with the model's
+    /// inputs `u` (model exchange).
+    pub fn derivatives(&self, t: f64, x: &[f64], u: &[f64]) -> Result<Vec<f64>, String> {
+        self.check(u)?;
+        let mut dx = vec![0.0; x.len()];
+        with_position(self.model.as_ref(), u)(t, x, &mut dx);
+        if dx.iter().all(|v| v.is_finite()) {
+            Ok(dx)
+        } else {
+            Err("the model's field is not finite at this state".into())
+        }
+    }
+
     /// Grid steps needed to reach `t_end` (s).
     pub fn steps_to(&self, t_end: f64) -> u64 {
         Stepper::at(self.h, self.k, [0.0; 4]).steps_to(t_end)

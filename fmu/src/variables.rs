@@ -47,6 +47,7 @@ impl ModelKind {
                 v.extend(configuration());
                 v.extend(stroke_inputs());
                 v.extend(plant_outputs());
+                v.extend(derivatives(&PLANT_STATES));
             }
             ModelKind::Controller => {
                 v.extend(configuration());
@@ -84,6 +85,7 @@ impl ModelKind {
                 v.extend(stroke_inputs().into_iter().skip(1));
                 v.extend(plant_outputs().into_iter().filter(|v| v.vr != VR_PLANT_OUT + 11));
                 v.extend(driven_outputs());
+                v.extend(derivatives(&DRIVEN_STATES));
             }
         }
         v
@@ -117,6 +119,8 @@ pub enum Type {
 pub enum Causality {
     /// Set before initialisation.
     Parameter,
+    /// Computed, not an output (the state derivatives of model exchange).
+    Local,
     /// Set at every communication point.
     Input,
     /// Computed.
@@ -126,6 +130,8 @@ pub enum Causality {
 /// One variable.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Var {
+    /// For a state derivative (model exchange): the value reference of its state.
+    pub derivative_of: Option<u32>,
     /// Value reference (unique across types, so one table serves FMI 2.0 and 3.0).
     pub vr: u32,
     /// Name.
@@ -150,7 +156,16 @@ fn real(
     unit: &'static str,
     description: &'static str,
 ) -> Var {
-    Var { vr, name, ty: Type::Real, causality, start, unit: (!unit.is_empty()).then_some(unit), description }
+    Var {
+        vr,
+        name,
+        ty: Type::Real,
+        causality,
+        start,
+        unit: (!unit.is_empty()).then_some(unit),
+        description,
+        derivative_of: None,
+    }
 }
 
 fn int_param(vr: u32, name: &'static str, start: i32, description: &'static str) -> Var {
@@ -162,6 +177,7 @@ fn int_param(vr: u32, name: &'static str, start: i32, description: &'static str)
         start: Some(start as f64),
         unit: None,
         description,
+        derivative_of: None,
     }
 }
 
@@ -180,6 +196,8 @@ pub const UNITS: &[Unit] = &[
     ("N.m", [1, 2, -2, 0], None),
     ("Hz", [0, 0, -1, 0], None),
     ("kg/m3", [1, -3, 0, 0], None),
+    ("m/s2", [0, 1, -2, 0], None),
+    ("rad/s2", [0, 0, -2, 1], None),
 ];
 
 // Value references. Configuration 1–19, weights 20–29, references 30–32, measurements 40–43,
@@ -292,6 +310,59 @@ fn drive_params() -> Vec<Var> {
             "mechanical quality factor of the drive without air (sets its viscous loss B)",
         ),
     ]
+}
+
+/// First state derivative (model exchange).
+pub const VR_DER: u32 = 130;
+
+/// The continuous states of the plant FMUs in model exchange, in the model's state order with the position
+/// last: `(value reference of the state's output, derivative name, unit)`.
+pub const PLANT_STATES: [(u32, &str, &str); 6] = [
+    (VR_PLANT_OUT, "der(u)", "m/s2"),
+    (VR_PLANT_OUT + 1, "der(w)", "m/s2"),
+    (VR_PLANT_OUT + 2, "der(theta)", "rad/s"),
+    (VR_PLANT_OUT + 3, "der(q)", "rad/s2"),
+    (VR_PLANT_OUT + 4, "der(x_e)", "m/s"),
+    (VR_PLANT_OUT + 5, "der(z_e)", "m/s"),
+];
+
+/// The driven plant's: the body, the flap `φ`, `φ̇`, then the position.
+pub const DRIVEN_STATES: [(u32, &str, &str); 8] = [
+    PLANT_STATES[0],
+    PLANT_STATES[1],
+    PLANT_STATES[2],
+    PLANT_STATES[3],
+    (VR_PLANT_OUT + 6, "der(phi)", "rad/s"),
+    (VR_DRIVEN_OUT, "der(phi_dot)", "rad/s2"),
+    PLANT_STATES[4],
+    PLANT_STATES[5],
+];
+
+/// The continuous states of a plant kind, in the order of `fmi2GetContinuousStates`.
+pub fn continuous_states(kind: ModelKind) -> &'static [(u32, &'static str, &'static str)] {
+    match kind {
+        ModelKind::Plant => &PLANT_STATES,
+        ModelKind::DrivenPlant => &DRIVEN_STATES,
+        _ => &[],
+    }
+}
+
+fn derivatives(states: &[(u32, &'static str, &'static str)]) -> Vec<Var> {
+    states
+        .iter()
+        .enumerate()
+        .map(|(i, (of, name, unit))| Var {
+            derivative_of: Some(*of),
+            ..real(
+                VR_DER + i as u32,
+                name,
+                Causality::Local,
+                None,
+                unit,
+                "time derivative of a continuous state (model exchange)",
+            )
+        })
+        .collect()
 }
 
 /// The driven plant's extra outputs, in VR order from [`VR_DRIVEN_OUT`].
