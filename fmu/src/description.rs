@@ -69,10 +69,9 @@ fn causality(c: Causality) -> &'static str {
 
 /// The XML of one model for one FMI version.
 pub fn model_description(kind: ModelKind, version: Version) -> String {
-    // Model exchange (its state derivatives) is offered in FMI 2.0; the FMI 3.0 FMUs are co-simulation only.
-    let vars: Vec<Var> =
-        kind.variables().into_iter().filter(|v| version == Version::Fmi2 || v.derivative_of.is_none()).collect();
-    let exchange = version == Version::Fmi2 && vars.iter().any(|v| v.derivative_of.is_some());
+    // Model exchange is offered by the FMUs whose table has state derivatives (the plants).
+    let vars: Vec<Var> = kind.variables();
+    let exchange = vars.iter().any(|v| v.derivative_of.is_some());
     let id = kind.identifier();
     let mut x = header(kind, version);
     match version {
@@ -83,6 +82,9 @@ pub fn model_description(kind: ModelKind, version: Version) -> String {
             let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" canNotUseMemoryManagementFunctions=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\"/>");
         }
         Version::Fmi3 => {
+            if exchange {
+                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" needsCompletedIntegratorStep=\"false\" canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\"/>");
+            }
             let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\" providesIntermediateUpdate=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"/>");
         }
     }
@@ -136,7 +138,11 @@ pub fn model_description(kind: ModelKind, version: Version) -> String {
             for (_, v) in &outputs {
                 let _ = writeln!(x, "    <Output valueReference=\"{}\"/>", v.vr);
             }
-            for (_, v) in &outputs {
+            let ders: Vec<&Var> = vars.iter().filter(|v| v.derivative_of.is_some()).collect();
+            for v in &ders {
+                let _ = writeln!(x, "    <ContinuousStateDerivative valueReference=\"{}\"/>", v.vr);
+            }
+            for v in outputs.iter().map(|(_, v)| *v).chain(ders.iter().copied()) {
                 let _ = writeln!(x, "    <InitialUnknown valueReference=\"{}\"/>", v.vr);
             }
         }
@@ -196,6 +202,7 @@ fn fmi3_var(x: &mut String, v: &Var) {
         Causality::Output | Causality::Local => ("continuous", " initial=\"calculated\""),
     };
     let unit = if v.ty == Type::Real { unit_attrs(v) } else { String::new() };
+    let unit = unit + &v.derivative_of.map(|vr| format!(" derivative=\"{vr}\"")).unwrap_or_default();
     let _ = writeln!(
         x,
         "    <{tag} name=\"{}\" valueReference=\"{}\" description=\"{}\" causality=\"{}\" variability=\"{variability}\"{initial}{}{unit}/>",

@@ -3,7 +3,7 @@
 
 #![allow(non_snake_case, non_camel_case_types, clippy::too_many_arguments, missing_docs)]
 
-use crate::abi::{self, cstr, status, unsupported, with, ERROR, OK};
+use crate::abi::{self, cstr, slice, slice_mut, status, unsupported, with, ERROR, OK};
 use crate::instance::{Instance, Phase, Status};
 use crate::variables::{ModelKind, Type};
 use std::ffi::{c_char, c_int, c_void, CString};
@@ -44,6 +44,7 @@ fn instantiate(
     logging_on: bool,
     env: *mut c_void,
     log: Option<LogMessage>,
+    exchange: bool,
 ) -> fmi3Instance {
     catch_unwind(|| {
         // SAFETY: NULL or NUL-terminated strings (the contract).
@@ -70,8 +71,13 @@ fn instantiate(
             );
             return std::ptr::null_mut();
         };
+        if exchange && crate::variables::continuous_states(kind).is_empty() {
+            logger(Status::Error, "logStatusError", "model exchange is offered by the plant FMUs only");
+            return std::ptr::null_mut();
+        }
         let mut inst = Instance::new(kind, &name, Box::new(logger));
         inst.logging = logging_on;
+        inst.exchange = exchange;
         abi::into_handle(inst)
     })
     .unwrap_or(std::ptr::null_mut())
@@ -94,22 +100,22 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     log: Option<LogMessage>,
     _intermediate: *mut c_void,
 ) -> fmi3Instance {
-    instantiate(name, token, logging_on, env, log)
+    instantiate(name, token, logging_on, env, log, false)
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateModelExchange(
-    _name: *const c_char,
-    _token: *const c_char,
+    name: *const c_char,
+    token: *const c_char,
     _resources: *const c_char,
     _visible: bool,
-    _logging_on: bool,
+    logging_on: bool,
     env: *mut c_void,
     log: Option<LogMessage>,
 ) -> fmi3Instance {
-    refuse_instantiation(env, log, c"model exchange is not supported by this FMU")
+    instantiate(name, token, logging_on, env, log, true)
 }
 
 /// # Safety
@@ -479,18 +485,6 @@ refuse!(
     fmi3SetShiftDecimal(_vr: *const u32, _n: usize, _s: *const f64),
     fmi3SetShiftFraction(_vr: *const u32, _n: usize, _counter: *const u64, _r: *const u64),
     fmi3EvaluateDiscreteStates(),
-    fmi3UpdateDiscreteStates(_a: *mut bool, _b: *mut bool, _cs: *mut bool, _d: *mut bool, _e: *mut bool, _f: *mut f64),
-    fmi3EnterEventMode(),
-    fmi3EnterContinuousTimeMode(),
-    fmi3CompletedIntegratorStep(_no_set: bool, _event: *mut bool, _term: *mut bool),
-    fmi3SetTime(_t: f64),
-    fmi3SetContinuousStates(_x: *const f64, _n: usize),
-    fmi3GetContinuousStateDerivatives(_dx: *mut f64, _n: usize),
-    fmi3GetEventIndicators(_z: *mut f64, _n: usize),
-    fmi3GetContinuousStates(_x: *mut f64, _n: usize),
-    fmi3GetNominalsOfContinuousStates(_x: *mut f64, _n: usize),
-    fmi3GetNumberOfEventIndicators(_n: *mut usize),
-    fmi3GetNumberOfContinuousStates(_n: *mut usize),
     fmi3GetOutputDerivatives(_vr: *const u32, _n: usize, _o: *const i32, _v: *mut f64, _nv: usize),
     fmi3ActivateModelPartition(_vr: u32, _t: f64),
 );
@@ -539,5 +533,163 @@ pub unsafe extern "C" fn fmi3DoStep(
             }
         }
         status(s)
+    })
+}
+
+/// Sets each non-NULL out-flag to `false`.
+///
+/// # Safety
+/// Each pointer is NULL or valid (the contract).
+unsafe fn all_false(flags: &[*mut bool]) {
+    for &p in flags {
+        if !p.is_null() {
+            // SAFETY: non-NULL, a bool of the importer (the contract).
+            unsafe { *p = false };
+        }
+    }
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
+    c: fmi3Instance,
+    needed: *mut bool,
+    terminate: *mut bool,
+    nominals_changed: *mut bool,
+    values_changed: *mut bool,
+    next_defined: *mut bool,
+    _next: *mut f64,
+) -> fmi3Status {
+    // No discrete states and no events: the wing beat is a smooth function of time.
+    with(c, |i| {
+        // SAFETY: NULL or valid out-pointers (the contract).
+        unsafe { all_false(&[needed, terminate, nominals_changed, values_changed, next_defined]) };
+        status(i.exchange_call("fmi3UpdateDiscreteStates"))
+    })
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterEventMode(c: fmi3Instance) -> fmi3Status {
+    with(c, |i| status(i.exchange_call("fmi3EnterEventMode")))
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> fmi3Status {
+    with(c, |i| status(i.exchange_call("fmi3EnterContinuousTimeMode")))
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
+    c: fmi3Instance,
+    _no_set: bool,
+    event: *mut bool,
+    terminate: *mut bool,
+) -> fmi3Status {
+    with(c, |i| {
+        // SAFETY: NULL or valid out-pointers (the contract).
+        unsafe { all_false(&[event, terminate]) };
+        status(i.exchange_call("fmi3CompletedIntegratorStep"))
+    })
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, t: f64) -> fmi3Status {
+    with(c, |i| status(i.set_time(t)))
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const f64, n: usize) -> fmi3Status {
+    // SAFETY: NULL or `n` elements (the contract).
+    with(c, |i| match unsafe { slice(x, n) } {
+        Some(x) => status(i.set_states(x)),
+        None => status(i.error("fmi3SetContinuousStates: continuousStates is NULL")),
+    })
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: *mut f64, n: usize) -> fmi3Status {
+    // SAFETY: NULL or `n` elements (the contract).
+    with(c, |i| match unsafe { slice_mut(dx, n) } {
+        Some(dx) => status(i.derivatives(dx)),
+        None => status(i.error("fmi3GetContinuousStateDerivatives: derivatives is NULL")),
+    })
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, _z: *mut f64, n: usize) -> fmi3Status {
+    with(c, |i| {
+        if n == 0 {
+            status(i.exchange_call("fmi3GetEventIndicators"))
+        } else {
+            status(i.error(&format!("fmi3GetEventIndicators: this model has no event indicators, asked for {n}")))
+        }
+    })
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
+    // SAFETY: NULL or `n` elements (the contract).
+    with(c, |i| match unsafe { slice_mut(x, n) } {
+        Some(x) => status(i.get_states(x)),
+        None => status(i.error("fmi3GetContinuousStates: continuousStates is NULL")),
+    })
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
+    // SAFETY: NULL or `n` elements (the contract).
+    with(c, |i| match unsafe { slice_mut(x, n) } {
+        Some(x) => {
+            x.iter_mut().for_each(|v| *v = 1.0);
+            status(i.exchange_call("fmi3GetNominalsOfContinuousStates"))
+        }
+        None => status(i.error("fmi3GetNominalsOfContinuousStates: nominals is NULL")),
+    })
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, n: *mut usize) -> fmi3Status {
+    with(c, |i| {
+        if n.is_null() {
+            return status(i.error("fmi3GetNumberOfEventIndicators: nEventIndicators is NULL"));
+        }
+        // SAFETY: non-NULL (checked), a size_t of the importer.
+        unsafe { *n = 0 };
+        OK
+    })
+}
+
+/// # Safety
+/// The [FMI layers' contract](crate::abi).
+#[no_mangle]
+pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: fmi3Instance, n: *mut usize) -> fmi3Status {
+    with(c, |i| {
+        if n.is_null() {
+            return status(i.error("fmi3GetNumberOfContinuousStates: nContinuousStates is NULL"));
+        }
+        // SAFETY: non-NULL (checked), a size_t of the importer.
+        unsafe { *n = crate::variables::continuous_states(i.kind).len() };
+        OK
     })
 }

@@ -374,12 +374,12 @@ impl Instance {
         }
     }
 
-    /// fmi2SetTime (model exchange).
+    /// SetTime (model exchange).
     pub fn set_time(&mut self, t: f64) -> Status {
         if !t.is_finite() {
-            return self.error(&format!("fmi2SetTime: time must be finite, got {t}"));
+            return self.error(&format!("SetTime: time must be finite, got {t}"));
         }
-        match self.exchange_plant("fmi2SetTime") {
+        match self.exchange_plant("SetTime") {
             Ok(p) => {
                 let x = p.at.as_ref().map_or_else(|| p.x.clone(), |(_, x)| x.clone());
                 p.at = Some((t, x));
@@ -390,18 +390,17 @@ impl Instance {
         }
     }
 
-    /// fmi2SetContinuousStates (model exchange): the states in [`continuous_states`] order.
+    /// SetContinuousStates (model exchange): the states in [`continuous_states`] order.
     pub fn set_states(&mut self, x: &[f64]) -> Status {
         let n = continuous_states(self.kind).len();
         if x.len() != n {
-            return self
-                .error(&format!("fmi2SetContinuousStates: this model has {n} continuous states, got {}", x.len()));
+            return self.error(&format!("SetContinuousStates: this model has {n} continuous states, got {}", x.len()));
         }
         if let Some(v) = x.iter().find(|v| !v.is_finite()) {
-            return self.error(&format!("fmi2SetContinuousStates: every state must be finite, got {v}"));
+            return self.error(&format!("SetContinuousStates: every state must be finite, got {v}"));
         }
         let t = self.time;
-        match self.exchange_plant("fmi2SetContinuousStates") {
+        match self.exchange_plant("SetContinuousStates") {
             Ok(p) => {
                 p.at = Some((t, x.to_vec()));
                 Status::Ok
@@ -410,14 +409,14 @@ impl Instance {
         }
     }
 
-    /// fmi2GetContinuousStates (model exchange).
+    /// GetContinuousStates (model exchange).
     pub fn get_states(&mut self, out: &mut [f64]) -> Status {
         let n = continuous_states(self.kind).len();
         if out.len() != n {
             return self
-                .error(&format!("fmi2GetContinuousStates: this model has {n} continuous states, got {}", out.len()));
+                .error(&format!("GetContinuousStates: this model has {n} continuous states, got {}", out.len()));
         }
-        match self.exchange_plant("fmi2GetContinuousStates") {
+        match self.exchange_plant("GetContinuousStates") {
             Ok(p) => {
                 out.copy_from_slice(p.at.as_ref().map_or(&p.x, |(_, x)| x));
                 Status::Ok
@@ -426,18 +425,18 @@ impl Instance {
         }
     }
 
-    /// fmi2GetDerivatives (model exchange): the model's field at the current time, states and inputs.
+    /// GetDerivatives (model exchange): the model's field at the current time, states and inputs.
     pub fn derivatives(&mut self, out: &mut [f64]) -> Status {
         let n = continuous_states(self.kind).len();
         if out.len() != n {
-            return self.error(&format!("fmi2GetDerivatives: this model has {n} continuous states, got {}", out.len()));
+            return self.error(&format!("GetDerivatives: this model has {n} continuous states, got {}", out.len()));
         }
         let driven = self.kind == ModelKind::DrivenPlant;
         let d: [f64; 3] =
             std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
         let torque = if driven { self.value(VR_TORQUE_IN) } else { 0.0 };
         let t = self.time;
-        let r = match self.plant_now("fmi2GetDerivatives") {
+        let r = match self.plant_now("GetDerivatives") {
             Ok(p) => {
                 let u = p.inputs(&d, torque);
                 let x = p.at.as_ref().map_or_else(|| p.x.clone(), |(_, x)| x.clone());
@@ -447,7 +446,7 @@ impl Instance {
         };
         match r {
             Ok(()) => Status::Ok,
-            Err(e) => self.error(&format!("fmi2GetDerivatives at t = {t}: {e}")),
+            Err(e) => self.error(&format!("GetDerivatives at t = {t}: {e}")),
         }
     }
 

@@ -329,13 +329,14 @@ def test_saturation_is_visible_and_the_beat_map_servo_recovers_from_it(fmus):
     assert abs(np.mean(r["u"][late])) < 0.02 and abs(np.mean(r["w"][late])) < 0.02
 
 
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
 @pytest.mark.parametrize("model,start", [("HawkmothPlant", {"model": 1}), ("HawkmothPlant", {"model": 2}), ("HawkmothDrivenPlant", {})])
-def test_model_exchange_with_cvode_matches_co_simulation(fmus, model, start):
+def test_model_exchange_with_cvode_matches_co_simulation(fmus, version, model, start):
     # CVode at a tight tolerance against the CS plant's RK4 at 400 steps per beat (its own error ~5e-8), 1 s.
     sv = {**start, "steps_per_beat": 400}
-    me = simulate_fmu(fmus["fmi2"][model], fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10,
+    me = simulate_fmu(fmus[version][model], fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10,
                       stop_time=1.0, output_interval=1 / 3000, start_values=sv)
-    cs = simulate_fmu(fmus["fmi2"][model], stop_time=1.0, output_interval=1 / 3000, start_values=sv)
+    cs = simulate_fmu(fmus[version][model], stop_time=1.0, output_interval=1 / 3000, start_values=sv)
     for n in ("u", "w", "theta", "q"):
         rel = np.max(np.abs(me[n] - cs[n])) / np.max(np.abs(cs[n]))
         assert rel < 1e-6, (model, start, n, rel)
@@ -353,8 +354,8 @@ def test_model_exchange_with_fmpys_euler_converges_at_first_order(fmus):
 
 
 def test_only_the_plants_offer_model_exchange(fmus):
-    for model in ("HawkmothController", "HawkmothClosedLoop"):
-        assert read_model_description(fmus["fmi2"][model]).modelExchange is None
-    for model in ("HawkmothPlant", "HawkmothDrivenPlant"):
-        assert read_model_description(fmus["fmi2"][model]).modelExchange is not None
-        assert read_model_description(fmus["fmi3"][model]).modelExchange is None  # FMI 3.0: co-simulation only
+    for version in ("fmi2", "fmi3"):
+        for model in ("HawkmothController", "HawkmothClosedLoop"):
+            assert read_model_description(fmus[version][model]).modelExchange is None
+        for model in ("HawkmothPlant", "HawkmothDrivenPlant"):
+            assert read_model_description(fmus[version][model]).modelExchange is not None
