@@ -30,3 +30,12 @@ cli_s = best(lambda: subprocess.run([CLI, "scenario", "--command", "u=0.5", "--f
 print(f"fmpy + HawkmothClosedLoop.fmu, 10 s at 1 ms: {fmu_s * 1e3:.0f} ms ({10 / fmu_s:.0f}x real time)")
 print(f"hawkmoth scenario, same run:                 {cli_s * 1e3:.0f} ms ({10 / cli_s:.0f}x real time)")
 print(f"ratio fmpy/CLI: {fmu_s / cli_s:.1f}")
+
+# The plant alone, open loop from hover, 1 s (longer and the unstable hover leaves the model's domain):
+# model exchange integrated by fmpy's CVode beside co-simulation's internal RK4 (100 steps per beat).
+PLANT = os.path.join(ROOT, "target", "fmu", "fmi2", "HawkmothPlant.fmu")
+me_s = best(lambda: simulate_fmu(PLANT, fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-8, stop_time=1.0,
+                                 output_interval=1 / 3000, start_values={"model": 2}))
+cs_s = best(lambda: simulate_fmu(PLANT, stop_time=1.0, output_interval=1 / 3000, start_values={"model": 2}))
+print(f"HawkmothPlant 1 s, model exchange (CVode, rtol 1e-8): {me_s * 1e3:.0f} ms; co-simulation: {cs_s * 1e3:.0f} ms;"
+      f" ratio ME/CS {me_s / cs_s:.1f}")
