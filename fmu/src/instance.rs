@@ -437,11 +437,7 @@ impl Instance {
         let torque = if driven { self.value(VR_TORQUE_IN) } else { 0.0 };
         let t = self.time;
         let r = match self.plant_now("GetDerivatives") {
-            Ok(p) => {
-                let u = p.inputs(&d, torque);
-                let x = p.at.as_ref().map_or_else(|| p.x.clone(), |(_, x)| x.clone());
-                p.derivatives(t, &x, &u).map(|dx| out.copy_from_slice(&dx))
-            }
+            Ok(p) => p.derivatives(t, &p.inputs(&d, torque), out),
             Err(s) => return s,
         };
         match r {
@@ -484,6 +480,8 @@ impl Instance {
             std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
         let torque = if driven { self.value(VR_TORQUE_IN) } else { 0.0 };
         let mut warn = None;
+        // Whether the servo (if there is one) ends the step with a command on its limit.
+        let mut clamped = None;
         let per_grid = self.value(VR_STEPS) * self.value(VR_FREQUENCY);
         let result = match self.sim.as_mut().expect("built in step mode") {
             Sim::Plant(p) => {
@@ -509,19 +507,20 @@ impl Instance {
                             1.0 / per_grid
                         ));
                     }
-                    servo.advance(g.round().max(0.0) as u64, &refs, &meas, h);
+                    clamped = Some(servo.advance(g.round().max(0.0) as u64, &refs, &meas, h).1);
                     Ok(())
                 }
             }
             Sim::Closed { plant, servo } => (0..plant.steps_to(t_end))
                 .try_for_each(|_| {
                     let x = plant.grid_body();
-                    let c = servo.advance(plant.k, &refs, &x, plant.h());
+                    let (c, _) = servo.advance(plant.k, &refs, &x, plant.h());
                     plant.step(&c)
                 })
                 .and_then(|_| {
                     // Between grid points: the command the next grid step will hold, over the partial step.
-                    let c = servo.command(plant.k, &refs, &plant.grid_body());
+                    let (c, on_limit) = servo.command_clamped(plant.k, &refs, &plant.grid_body());
+                    clamped = Some(on_limit);
                     plant.settle(t_end, &c)
                 }),
         };
@@ -531,7 +530,9 @@ impl Instance {
         match result {
             Ok(()) => {
                 self.time = t_end;
-                self.watch_saturation();
+                if let Some(now) = clamped {
+                    self.watch_saturation(now);
+                }
                 Status::Ok
             }
             Err(e) => {
@@ -542,12 +543,9 @@ impl Instance {
     }
 
     /// Logs a warning the first time the servo's commands reach their limits (a servo that rides its limit
-    /// with the wing-beat ripple would otherwise log at every step) and a debug message when they leave.
-    fn watch_saturation(&mut self) {
-        if !self.vars.iter().any(|v| v.vr == VR_CMD_OUT + 3) {
-            return;
-        }
-        let now = self.get(VR_CMD_OUT + 3, Type::Real).is_ok_and(|v| v != 0.0);
+    /// with the wing-beat ripple would otherwise log at every step) and a debug message when they leave;
+    /// `now`: whether a command is on its limit at the end of the step (from the servo's own update).
+    fn watch_saturation(&mut self, now: bool) {
         if now && !self.saturated && !self.warned_saturation {
             self.warned_saturation = true;
             (self.log)(

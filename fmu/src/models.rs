@@ -279,14 +279,16 @@ impl PlantSim {
         Ok(())
     }
 
-    /// The time derivative of the state `x` (the model's state then the position) at `t` with the model's
-    /// inputs `u` (model exchange).
-    pub fn derivatives(&self, t: f64, x: &[f64], u: &[f64]) -> Result<Vec<f64>, String> {
+    /// The time derivative of the state (the model's state then the position) at `t` with the model's
+    /// inputs `u`,
+    /// into `dx`, at the current time and state (the importer's in model exchange, the communication
+    /// point's in co-simulation).
+    pub fn derivatives(&self, t: f64, u: &[f64], dx: &mut [f64]) -> Result<(), String> {
         self.check(u)?;
-        let mut dx = vec![0.0; x.len()];
-        with_position(self.model.as_ref(), u)(t, x, &mut dx);
+        let x = self.at.as_ref().map_or(&self.x, |(_, x)| x);
+        with_position(self.model.as_ref(), u)(t, x, dx);
         if dx.iter().all(|v| v.is_finite()) {
-            Ok(dx)
+            Ok(())
         } else {
             Err("the model's field is not finite at this state".into())
         }
@@ -444,12 +446,7 @@ impl Servo {
     }
 
     /// The (clamped) command for measured state `x` at grid point `k`, without changing the servo (what a
-    /// get of the command outputs reports).
-    pub fn command(&self, k: u64, refs: &[f64; 3], x: &State) -> Controls {
-        self.command_clamped(k, refs, x).0
-    }
-
-    /// [`Servo::command`] and whether any command is on its limit.
+    /// get of the command outputs reports), and whether any command is on its limit.
     pub fn command_clamped(&self, k: u64, refs: &[f64; 3], x: &State) -> (Controls, bool) {
         match self {
             Servo::Continuous { design, limits, z } => servo_command(design, limits, x, z),
@@ -462,20 +459,20 @@ impl Servo {
     }
 
     /// Takes the measurement `x` at grid point `k` and advances the servo over the `dt` that follows;
-    /// returns the command to hold over it.
-    pub fn advance(&mut self, k: u64, refs: &[f64; 3], x: &State, dt: f64) -> Controls {
+    /// returns the command to hold over it and whether any command is on its limit.
+    pub fn advance(&mut self, k: u64, refs: &[f64; 3], x: &State, dt: f64) -> (Controls, bool) {
         match self {
             Servo::Continuous { design, limits, z } => {
-                let (c, _) = servo_command(design, limits, x, z);
+                let out = servo_command(design, limits, x, z);
                 let r = integrator_rate(design, limits, refs, x, z);
                 for i in 0..3 {
                     z[i] += dt * r[i];
                 }
-                c
+                out
             }
             Servo::Sampled { ap, .. } => {
                 ap.set_references(*refs);
-                ap.observe(k, x).0
+                ap.observe(k, x)
             }
         }
     }
