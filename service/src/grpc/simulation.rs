@@ -75,9 +75,10 @@ pub fn session_out(s: &Session) -> pb::Session {
 fn inputs_for(s: &Session, controls: Option<[f64; 3]>, inputs: &[f64]) -> Result<Vec<f64>, Status> {
     match (controls, inputs.is_empty()) {
         (Some(_), false) => Err(invalid("inputs", "give `controls` or `inputs`, not both")),
-        (Some(_), true) if s.plant.name() == "m3" => Err(invalid(
+        // `controls` are the stroke controls: only for a model whose inputs they are.
+        (Some(_), true) if s.plant.inputs() != hawkmoth::dynamics::STROKE_SIGNALS => Err(invalid(
             "controls",
-            "Model 3's inputs are d_hinge_torque, alpha_m, alpha_0 (Session.input_names): give them as `inputs`",
+            "this model's inputs are not the stroke controls (Session.input_names): give them as `inputs`",
         )),
         (Some(c), true) => Ok(c.to_vec()),
         (None, false) => {
