@@ -63,6 +63,21 @@ fn verdict<T: std::fmt::Debug>(what: &str, r: Result<tonic::Response<T>, tonic::
     }
 }
 
+/// [`verdict`] on a streaming call: its opening status and every message or status after it.
+async fn stream<T: std::fmt::Debug>(what: &str, r: Result<tonic::Response<tonic::Streaming<T>>, tonic::Status>) {
+    let mut s = match r {
+        Ok(s) => s.into_inner(),
+        Err(e) => return verdict::<T>(what, Err(e)),
+    };
+    loop {
+        match s.message().await {
+            Ok(Some(msg)) => verdict(what, Ok(tonic::Response::new(msg))),
+            Ok(None) => return,
+            Err(e) => return verdict::<T>(what, Err(e)),
+        }
+    }
+}
+
 fn deadline<T>(m: T) -> tonic::Request<T> {
     let mut r = tonic::Request::new(m);
     r.set_timeout(Duration::from_secs(1));
@@ -111,20 +126,12 @@ async fn random_and_mutated_requests_get_precise_statuses_and_the_server_lives()
         verdict("RestoreState", sim.restore_state(deadline(m)).await);
         let spec = pb::ScenarioSpec { u_command: 0.1, duration: 0.2, ..Default::default() };
         let m = request(&mut rng, &pb::RunScenarioRequest { scenario: Some(spec.clone()) });
-        if let Ok(mut s) = ctl.run_scenario(deadline(m)).await.map(|r| r.into_inner()) {
-            while let Ok(Some(msg)) = s.message().await {
-                verdict("RunScenario", Ok(tonic::Response::new(msg)));
-            }
-        }
+        stream("RunScenario", ctl.run_scenario(deadline(m)).await).await;
         let m = request(
             &mut rng,
             &pb::RunSweepRequest { scenario: Some(spec), parameter: "wing_mass".into(), values: vec![1e-5, 2e-5] },
         );
-        if let Ok(mut s) = ctl.run_sweep(deadline(m)).await.map(|r| r.into_inner()) {
-            while let Ok(Some(msg)) = s.message().await {
-                verdict("RunSweep", Ok(tonic::Response::new(msg)));
-            }
-        }
+        stream("RunSweep", ctl.run_sweep(deadline(m)).await).await;
         // The session may have been restored into any state or have diverged; a fresh one keeps the cases going.
         let _ =
             sim.restore_state(pb::RestoreStateRequest { session_id: session.id.clone(), state: saved.clone() }).await;
