@@ -337,9 +337,10 @@ def test_model_exchange_with_cvode_matches_co_simulation(fmus, version, model, s
     me = simulate_fmu(fmus[version][model], fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10,
                       stop_time=1.0, output_interval=1 / 3000, start_values=sv)
     cs = simulate_fmu(fmus[version][model], stop_time=1.0, output_interval=1 / 3000, start_values=sv)
-    for n in ("u", "w", "theta", "q"):
-        rel = np.max(np.abs(me[n] - cs[n])) / np.max(np.abs(cs[n]))
-        assert rel < 1e-6, (model, start, n, rel)
+    rel = {n: np.max(np.abs(me[n] - cs[n])) / np.max(np.abs(cs[n])) for n in ("u", "w", "theta", "q")}
+    print(f"{version} {model} {start}: ME (CVode) against CS, relative to each state's range: "
+          + ", ".join(f"{n} {v:.1e}" for n, v in rel.items()))
+    assert max(rel.values()) < 1e-6, (model, start, rel)
 
 
 def test_model_exchange_with_fmpys_euler_converges_at_first_order(fmus):
@@ -350,6 +351,7 @@ def test_model_exchange_with_fmpys_euler_converges_at_first_order(fmus):
         me = simulate_fmu(fmus["fmi2"]["HawkmothPlant"], fmi_type="ModelExchange", solver="Euler", stop_time=0.2,
                           output_interval=1 / n, step_size=1 / n, start_values=sv)
         errors.append(np.max(np.abs(np.interp(cs["time"], me["time"], me["w"]) - cs["w"])))
+    print(f"fmpy Euler at 1/30000 and 1/120000 s: w error {errors[0]:.2e}, {errors[1]:.2e}, ratio {errors[0] / errors[1]:.2f}")
     assert 3.0 < errors[0] / errors[1] < 5.0, errors  # a quarter of the step, a quarter of the error
 
 

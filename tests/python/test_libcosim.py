@@ -101,6 +101,7 @@ def test_the_ssp_system_runs_in_libcosim_as_the_pair_coupled_by_hand(fmus, tmp_p
     b = run_libcosim(fmus, n=3000, step=1e-3, reals=(("controller", "w_ref", 0.3),),
                      integers=(("plant", "model", 2), ("controller", "model", 2), ("controller", "feedback", 3)))
     np.testing.assert_array_equal(a, b)
+    print(f"HawkmothLoop.ssp in libcosim: mean w over the last second {a[-1000:, 1].mean():.4f} m/s (command 0.3)")
     assert abs(a[-1000:, 1].mean() - 0.3) < 0.03  # following the horizontal step
 
 
