@@ -12,34 +12,35 @@
 //!
 //! Both wings move symmetrically; their longitudinal loads add, their lateral loads cancel.
 
+use crate::dual::Real;
 use crate::frames::WingFrame;
 use crate::kinematics::WingAngles;
 use nalgebra::Vector3;
 
 /// Longitudinal loads in body axes: force along `x_b`, `z_b` and moment about `y_b` at the body C.G.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Loads {
+pub struct Loads<T = f64> {
     /// `X` (N).
-    pub fx: f64,
+    pub fx: T,
     /// `Z` (N).
-    pub fz: f64,
+    pub fz: T,
     /// `M` (N m).
-    pub my: f64,
+    pub my: T,
 }
 
-impl std::ops::Add for Loads {
-    type Output = Loads;
-    fn add(self, o: Loads) -> Loads {
+impl<T: Real> std::ops::Add for Loads<T> {
+    type Output = Loads<T>;
+    fn add(self, o: Loads<T>) -> Loads<T> {
         Loads { fx: self.fx + o.fx, fz: self.fz + o.fz, my: self.my + o.my }
     }
 }
 
 /// Translational force coefficients `(C_l, C_d)` of eqs. 2.37–2.38 from `sin α_A`, `cos α_A`.
 #[inline]
-pub fn coefficients(s: f64, c: f64) -> (f64, f64) {
-    let cn = 3.4 * s;
+pub fn coefficients<T: Real>(s: T, c: T) -> (T, T) {
+    let cn = s * 3.4;
     let c2 = c * c - s * s; // cos 2α
-    let ct = 0.4 * c2 * c2;
+    let ct = c2 * 0.4 * c2;
     (cn * c - ct * s, cn * s + ct * c)
 }
 
@@ -63,34 +64,37 @@ pub struct WingAero {
 impl WingAero {
     /// Loads of both wings at body velocity `(u, w)`, pitch rate `q`, for the given frames and rates.
     #[inline]
-    pub fn loads(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> Loads {
-        let Some((force, _)) = self.right_wing_force(u, w, q, f, a) else { return Loads::default() };
-        let p = self.hinge + f.exw * self.cp_chord + f.ey1 * self.cp_span;
+    pub fn loads<T: Real>(&self, u: T, w: T, q: T, f: &WingFrame<T>, a: &WingAngles<T>) -> Loads<T> {
+        let zero = T::cst(0.0);
+        let Some((force, _)) = self.right_wing_force(u, w, q, f, a) else {
+            return Loads { fx: zero, fz: zero, my: zero };
+        };
+        let p = self.hinge.map(T::cst) + f.exw * T::cst(self.cp_chord) + f.ey1 * T::cst(self.cp_span);
         // Both wings: twice the right wing's longitudinal loads; M = (R_h + R_ac) × F (eq. 2.40).
-        Loads { fx: 2.0 * force.x, fz: 2.0 * force.z, my: 2.0 * (p.z * force.x - p.x * force.z) }
+        Loads { fx: force.x * 2.0, fz: force.z * 2.0, my: (p.z * force.x - p.x * force.z) * 2.0 }
     }
 
     /// The aerodynamic moment of the right wing about its flapping axis `z_sp` through the hinge (N m),
     /// `z_sp · (R_ac × F)`: the hinge moment of eq. 2.47 that a flapping drive works against (Model 3).
     #[inline]
-    pub fn flap_hinge_moment(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> f64 {
-        self.right_wing_force(u, w, q, f, a).map_or(0.0, |(force, arm)| f.ez.dot(&arm.cross(&force)))
+    pub fn flap_hinge_moment<T: Real>(&self, u: T, w: T, q: T, f: &WingFrame<T>, a: &WingAngles<T>) -> T {
+        self.right_wing_force(u, w, q, f, a).map_or(T::cst(0.0), |(force, arm)| f.ez.dot(&arm.cross(&force)))
     }
 
     /// The right wing's force (body axes) and its point of application relative to the hinge, `R_ac`;
     /// `None` in still air.
     #[inline]
-    fn right_wing_force(
+    fn right_wing_force<T: Real>(
         &self,
-        u: f64,
-        w: f64,
-        q: f64,
-        f: &WingFrame,
-        a: &WingAngles,
-    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        u: T,
+        w: T,
+        q: T,
+        f: &WingFrame<T>,
+        a: &WingAngles<T>,
+    ) -> Option<(Vector3<T>, Vector3<T>)> {
         let (ux, uz) = self.chord_plane_velocity(u, w, q, f, a);
         let speed = ux.hypot(uz);
-        if speed == 0.0 {
+        if speed.re() == 0.0 {
             return None;
         }
         // Chord direction in the (x', z') plane.
@@ -99,20 +103,21 @@ impl WingAero {
         let cos_a = (ux * cx + uz * cz) / speed;
         let (cl, cd) = coefficients(sin_a, cos_a);
         // Lift along U turned +90° in (x', z'); drag along −U. |U|² × unit vector = |U| × components.
-        let k = self.half_rho_area * speed;
+        let k = speed * self.half_rho_area;
         let fx1 = k * (-cl * uz - cd * ux);
         let fz1 = k * (cl * ux - cd * uz);
-        Some((f.ex1 * fx1 + f.ez * fz1, f.exw * self.cp_chord + f.ey1 * self.cp_span))
+        Some((f.ex1 * fx1 + f.ez * fz1, f.exw * T::cst(self.cp_chord) + f.ey1 * T::cst(self.cp_span)))
     }
 
     /// Velocity of the centre of pressure relative to still air in the chord plane, `(U_x', U_z')`:
     /// eq. 2.34, `V_b + ω_b × R_h + Ω_w × R_ac` with `Ω_w = ω_b + φ̇ z_sp + α̇ y'`.
     #[inline]
-    fn chord_plane_velocity(&self, u: f64, w: f64, q: f64, f: &WingFrame, a: &WingAngles) -> (f64, f64) {
+    fn chord_plane_velocity<T: Real>(&self, u: T, w: T, q: T, f: &WingFrame<T>, a: &WingAngles<T>) -> (T, T) {
         let q = q * self.body_rate_gain;
-        let arm = f.exw * self.cp_chord + f.ey1 * self.cp_span;
-        let omega_w = Vector3::new(0.0, q, 0.0) + f.ez * a.phi_dot + f.ey1 * (a.alpha_dot * self.pitch_rate_gain);
-        let v = Vector3::new(u, 0.0, w - q * self.hinge.x) + omega_w.cross(&arm);
+        let zero = T::cst(0.0);
+        let arm = f.exw * T::cst(self.cp_chord) + f.ey1 * T::cst(self.cp_span);
+        let omega_w = Vector3::new(zero, q, zero) + f.ez * a.phi_dot + f.ey1 * (a.alpha_dot * self.pitch_rate_gain);
+        let v = Vector3::new(u, zero, w - q * self.hinge.x) + omega_w.cross(&arm);
         (v.dot(&f.ex1), v.dot(&f.ez))
     }
 
@@ -140,14 +145,14 @@ pub struct BodyAero {
 impl BodyAero {
     /// Drag opposes the velocity of the body's centre of pressure; lift is perpendicular to it.
     #[inline]
-    pub fn loads(&self, u: f64, w: f64, q: f64) -> Loads {
+    pub fn loads<T: Real>(&self, u: T, w: T, q: T) -> Loads<T> {
         // Velocity of the point (−l₂, 0, 0): V_b + ω × r = (u, 0, w + q l₂).
         let (vx, vz) = (u, w + q * self.cp_offset);
         let speed = vx.hypot(vz);
-        let k = self.half_rho_area * speed;
-        let fx = k * (-self.drag * vx - self.lift * vz);
-        let fz = k * (-self.drag * vz + self.lift * vx);
-        Loads { fx, fz, my: self.cp_offset * fz }
+        let k = speed * self.half_rho_area;
+        let fx = k * (vx * -self.drag - vz * self.lift);
+        let fz = k * (vz * -self.drag + vx * self.lift);
+        Loads { fx, fz, my: fz * self.cp_offset }
     }
 }
 

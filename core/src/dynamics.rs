@@ -14,9 +14,10 @@
 //! State `x = [u, w, θ, q]`: body velocity along `x_b`, `z_b` (m/s), pitch angle (rad), pitch rate (rad/s).
 
 use crate::aero::{BodyAero, Loads, WingAero};
+use crate::dual::Real;
 use crate::error::{Error, Result};
 use crate::frames::WingFrame;
-use crate::kinematics::{wing_angles, WingAngles};
+use crate::kinematics::{wing_angles, wing_angles_with, WingAngles};
 use crate::params::{Controls, Params, Stroke};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -76,13 +77,13 @@ pub struct Plant {
 
 /// Inertial and gravitational quantities of the right wing at one instant, shared by the equations of
 /// motion and the momentum check.
-pub(crate) struct WingMotion {
+pub(crate) struct WingMotion<T: Real = f64> {
     /// Wing C.G. relative to the body C.G. (body axes).
-    pub(crate) r: Vector3<f64>,
+    pub(crate) r: Vector3<T>,
     /// Velocity of the wing C.G. relative to the body frame.
-    pub(crate) r_dot_rel: Vector3<f64>,
+    pub(crate) r_dot_rel: Vector3<T>,
     /// Absolute angular velocity of the wing.
-    pub(crate) omega: Vector3<f64>,
+    pub(crate) omega: Vector3<T>,
 }
 
 impl Plant {
@@ -154,7 +155,7 @@ impl Plant {
 
     /// Frames of the right wing for these angles.
     #[inline]
-    pub fn frame(&self, a: &WingAngles) -> WingFrame {
+    pub fn frame<T: Real>(&self, a: &WingAngles<T>) -> WingFrame<T> {
         WingFrame::new(self.sin_beta, self.cos_beta, a.phi, a.alpha)
     }
 
@@ -166,9 +167,10 @@ impl Plant {
     }
 
     #[inline]
-    pub(crate) fn loads_at(&self, x: &State, a: &WingAngles, f: &WingFrame) -> Loads {
+    pub(crate) fn loads_at<T: Real>(&self, x: &[T; 4], a: &WingAngles<T>, f: &WingFrame<T>) -> Loads<T> {
         if !self.aero_on {
-            return Loads::default();
+            let zero = T::cst(0.0);
+            return Loads { fx: zero, fz: zero, my: zero };
         }
         let [u, w, _, q] = *x;
         let l = self.wing.loads(u, w, q, f, a);
@@ -187,7 +189,14 @@ impl Plant {
     /// The time-periodic vector field `ẋ = f(x, t)` with the stroke controls `c`.
     #[inline]
     pub fn rhs(&self, t: f64, x: &State, c: &Controls) -> State {
-        let a = wing_angles(&self.stroke(c), t);
+        self.rhs_on(t, x, c)
+    }
+
+    /// [`Plant::rhs`] on any scalar: with [`crate::dual::Dual`] states and controls, the field and its
+    /// derivative along their seeded direction.
+    #[inline]
+    pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> [T; 4] {
+        let a = wing_angles_with(&self.params.stroke, c, t);
         let f = self.frame(&a);
         let l = self.loads_at(x, &a, &f);
         match self.model {
@@ -198,33 +207,34 @@ impl Plant {
 
     /// eq. 2.6.
     #[inline]
-    fn rhs_model1(&self, x: &State, l: &Loads) -> State {
+    fn rhs_model1<T: Real>(&self, x: &[T; 4], l: &Loads<T>) -> [T; 4] {
         let v = &self.params.vehicle;
         let [u, w, theta, q] = *x;
         let (st, ct) = theta.sin_cos();
         [
-            l.fx / v.body_mass - v.gravity * st - q * w,
-            l.fz / v.body_mass + v.gravity * ct + q * u,
+            l.fx / v.body_mass - st * v.gravity - q * w,
+            l.fz / v.body_mass + ct * v.gravity + q * u,
             q,
             l.my / v.body_inertia_y,
         ]
     }
 
     #[inline]
-    pub(crate) fn wing_motion(&self, q: f64, a: &WingAngles, f: &WingFrame) -> WingMotion {
-        let r_rel = f.ey1 * (0.5 * self.params.vehicle.wing_span);
-        let r = self.wing.hinge + r_rel;
+    pub(crate) fn wing_motion<T: Real>(&self, q: T, a: &WingAngles<T>, f: &WingFrame<T>) -> WingMotion<T> {
+        let r_rel = f.ey1 * T::cst(0.5 * self.params.vehicle.wing_span);
+        let r = self.wing.hinge.map(T::cst) + r_rel;
         // The C.G. sits on the pitch axis, so only flapping moves it relative to the body.
         let r_dot_rel = f.ez.cross(&r_rel) * a.phi_dot;
-        let omega = Vector3::new(0.0, q, 0.0) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
+        let zero = T::cst(0.0);
+        let omega = Vector3::new(zero, q, zero) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
         WingMotion { r, r_dot_rel, omega }
     }
 
     /// Wing inertia tensor (about its C.G., in body axes) applied to `v`.
     #[inline]
-    pub(crate) fn wing_inertia_times(&self, f: &WingFrame, v: &Vector3<f64>) -> Vector3<f64> {
+    pub(crate) fn wing_inertia_times<T: Real>(&self, f: &WingFrame<T>, v: &Vector3<T>) -> Vector3<T> {
         let i = &self.wing_inertia;
-        f.exw * (i.x * f.exw.dot(v)) + f.ey1 * (i.y * f.ey1.dot(v)) + f.ezw * (i.z * f.ezw.dot(v))
+        f.exw * (f.exw.dot(v) * i.x) + f.ey1 * (f.ey1.dot(v) * i.y) + f.ezw * (f.ezw.dot(v) * i.z)
     }
 
     /// Model 2's mass matrix on `[u̇, ẇ, q̇]` (two wings) at time `t`: the symmetric matrix of eq. 2.29
@@ -239,38 +249,45 @@ impl Plant {
     }
 
     #[inline]
-    pub(crate) fn mass_terms(&self, f: &WingFrame) -> (f64, f64, f64) {
+    pub(crate) fn mass_terms<T: Real>(&self, f: &WingFrame<T>) -> (T, T, T) {
         let v = &self.params.vehicle;
         let mw = v.wing_mass;
-        let r = self.wing.hinge + f.ey1 * (0.5 * v.wing_span);
+        let r = self.wing.hinge.map(T::cst) + f.ey1 * T::cst(0.5 * v.wing_span);
         let iyy = self.wing_inertia_times(f, &Vector3::y()).y;
-        (2.0 * mw * r.z, -2.0 * mw * r.x, v.body_inertia_y + 2.0 * mw * (r.x * r.x + r.z * r.z) + 2.0 * iyy)
+        (r.z * (2.0 * mw), r.x * (-2.0 * mw), (r.x * r.x + r.z * r.z) * (2.0 * mw) + v.body_inertia_y + iyy * 2.0)
     }
 
     /// Newton–Euler for body + two wings with prescribed wing motion, solved for `[u̇, ẇ, q̇]`.
-    fn rhs_model2(&self, x: &State, a: &WingAngles, f: &WingFrame, l: &Loads) -> State {
+    fn rhs_model2<T: Real>(&self, x: &[T; 4], a: &WingAngles<T>, f: &WingFrame<T>, l: &Loads<T>) -> [T; 4] {
         let (m, g) = self.model2_terms(x, a, f, l);
         solve_model2(self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass, &m, &g, x[3])
     }
 
     /// Model 2 as `M(t) [u̇, ẇ, q̇] = F(x, t)` (eq. 2.29): returns `(m13, m23, m33)` and `F`, the
     /// generalised forces with every term not proportional to an acceleration.
-    pub(crate) fn model2_terms(&self, x: &State, a: &WingAngles, f: &WingFrame, l: &Loads) -> ([f64; 3], [f64; 3]) {
+    pub(crate) fn model2_terms<T: Real>(
+        &self,
+        x: &[T; 4],
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        l: &Loads<T>,
+    ) -> ([T; 3], [T; 3]) {
         let v = &self.params.vehicle;
         let [u, w, theta, q] = *x;
         let (st, ct) = theta.sin_cos();
         let mw = v.wing_mass;
         let mt = v.body_mass + 2.0 * mw;
-        let g = Vector3::new(-v.gravity * st, 0.0, v.gravity * ct);
+        let zero = T::cst(0.0);
+        let g = Vector3::new(st * -v.gravity, zero, ct * v.gravity);
         let wm = self.wing_motion(q, a, f);
         let r = wm.r;
-        let omega_b = Vector3::new(0.0, q, 0.0);
-        let r_rel = r - self.wing.hinge;
+        let omega_b = Vector3::new(zero, q, zero);
+        let r_rel = r - self.wing.hinge.map(T::cst);
         // Acceleration of the wing C.G. not proportional to [u̇, ẇ, q̇]:
         // ω×(ω×r) + 2ω×ṙ_rel + r̈_rel, with r̈_rel = φ̈ z_sp×r_rel + φ̇ z_sp×ṙ_rel.
         let r_ddot_rel = f.ez.cross(&r_rel) * a.phi_ddot + f.ez.cross(&wm.r_dot_rel) * a.phi_dot;
-        let b = omega_b.cross(&omega_b.cross(&r)) + omega_b.cross(&wm.r_dot_rel) * 2.0 + r_ddot_rel;
-        let a_b0 = Vector3::new(q * w, 0.0, -q * u);
+        let b = omega_b.cross(&omega_b.cross(&r)) + omega_b.cross(&wm.r_dot_rel) * T::cst(2.0) + r_ddot_rel;
+        let a_b0 = Vector3::new(q * w, zero, -q * u);
         // Wing angular acceleration not proportional to q̇: d/dt|_b ω_rel + ω_b × ω_rel.
         let omega_rel = wm.omega - omega_b;
         let alpha0 = f.ez * a.phi_ddot
@@ -280,9 +297,10 @@ impl Plant {
         let h_dot0 = self.wing_inertia_times(f, &alpha0) + wm.omega.cross(&self.wing_inertia_times(f, &wm.omega));
         let (m13, m23, m33) = self.mass_terms(f);
         let acc = a_b0 + b;
-        let f1 = l.fx + mt * g.x - mt * a_b0.x - 2.0 * mw * b.x;
-        let f2 = l.fz + mt * g.z - mt * a_b0.z - 2.0 * mw * b.z;
-        let f3 = l.my + 2.0 * mw * (r.z * g.x - r.x * g.z) - 2.0 * mw * (r.z * acc.x - r.x * acc.z) - 2.0 * h_dot0.y;
+        let f1 = l.fx + g.x * mt - a_b0.x * mt - b.x * (2.0 * mw);
+        let f2 = l.fz + g.z * mt - a_b0.z * mt - b.z * (2.0 * mw);
+        let f3 =
+            l.my + (r.z * g.x - r.x * g.z) * (2.0 * mw) - (r.z * acc.x - r.x * acc.z) * (2.0 * mw) - h_dot0.y * 2.0;
         ([m13, m23, m33], [f1, f2, f3])
     }
 
@@ -335,7 +353,7 @@ impl Plant {
 /// Solves `[[M_t, 0, m13], [0, M_t, m23], [m13, m23, m33]] a = F` for `a = [u̇, ẇ, q̇]` and returns the
 /// full state derivative (with `θ̇ = q`).
 #[inline]
-pub fn solve_model2(mt: f64, m: &[f64; 3], g: &[f64; 3], q: f64) -> State {
+pub fn solve_model2<T: Real>(mt: f64, m: &[T; 3], g: &[T; 3], q: T) -> [T; 4] {
     let [m13, m23, m33] = *m;
     let [f1, f2, f3] = *g;
     let q_dot = (f3 - (m13 * f1 + m23 * f2) / mt) / (m33 - (m13 * m13 + m23 * m23) / mt);
@@ -376,9 +394,26 @@ impl crate::periodic::Periodic for Plant {
         dx.copy_from_slice(&Plant::rhs(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]]));
     }
     fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::periodic::Wing {
-        let c = [u[0], u[1], u[2]];
-        let a = wing_angles(&self.stroke(&c), t);
-        let loads = self.loads(t, &[x[0], x[1], x[2], x[3]], &c);
+        self.wing_on(t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]])
+    }
+    fn tangent(
+        &self,
+        t: f64,
+        x: &[crate::dual::Dual],
+        u: &[crate::dual::Dual],
+        dx: &mut [crate::dual::Dual],
+    ) -> Option<crate::periodic::Tangent> {
+        let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
+        dx.copy_from_slice(&self.rhs_on(t, &x, &c));
+        Some(crate::periodic::Tangent { wing: self.wing_on(t, &x, &c), motor_torque: None })
+    }
+}
+
+impl Plant {
+    /// The right wing's angles and the loads at `t` in state `x` with controls `c`, on any scalar.
+    fn wing_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> crate::periodic::Wing<T> {
+        let a = wing_angles_with(&self.params.stroke, c, t);
+        let loads = self.loads_at(x, &a, &self.frame(&a));
         crate::periodic::Wing { phi: a.phi, phi_dot: a.phi_dot, alpha: a.alpha, loads }
     }
 }

@@ -4,35 +4,36 @@
 //! the rows of their products are the frames' unit vectors in body coordinates. Working with these
 //! vectors keeps the hot path free of 3×3 matrix products.
 
+use crate::dual::Real;
 use nalgebra::Vector3;
 
 /// Unit vectors of the stroke-plane, flapping and wing frames of the right wing, in body axes.
 #[derive(Debug, Clone, Copy)]
-pub struct WingFrame {
+pub struct WingFrame<T: Real = f64> {
     /// `z_sp`: the flapping axis (normal to the stroke plane).
-    pub ez: Vector3<f64>,
+    pub ez: Vector3<T>,
     /// `x'_sp`: chordwise direction in the stroke plane, before pitching.
-    pub ex1: Vector3<f64>,
+    pub ex1: Vector3<T>,
     /// `y'_sp = y_w`: the span axis, about which the wing pitches.
-    pub ey1: Vector3<f64>,
+    pub ey1: Vector3<T>,
     /// `x_w`: the chord, pointing to the leading edge.
-    pub exw: Vector3<f64>,
+    pub exw: Vector3<T>,
     /// `z_w`: the wing normal.
-    pub ezw: Vector3<f64>,
+    pub ezw: Vector3<T>,
     /// `cos α`, `sin α`: the chord in the (`x'`, `z'`) plane is `(cos α, −sin α)`.
-    pub cos_alpha: f64,
+    pub cos_alpha: T,
     /// See `cos_alpha`.
-    pub sin_alpha: f64,
+    pub sin_alpha: T,
 }
 
-impl WingFrame {
+impl<T: Real> WingFrame<T> {
     /// Frames for stroke plane angle `β` (given as `sin β`, `cos β`), flapping `φ` and pitch `α`.
     #[inline]
-    pub fn new(sin_beta: f64, cos_beta: f64, phi: f64, alpha: f64) -> Self {
+    pub fn new(sin_beta: f64, cos_beta: f64, phi: T, alpha: T) -> Self {
         let (sp, cp) = phi.sin_cos();
         let (sa, ca) = alpha.sin_cos();
         // Rows of R_β: x_sp = (cβ, 0, −sβ), y_sp = (0, 1, 0), z_sp = (sβ, 0, cβ).
-        let ez = Vector3::new(sin_beta, 0.0, cos_beta);
+        let ez = Vector3::new(T::cst(sin_beta), T::cst(0.0), T::cst(cos_beta));
         // Rows of R_φ R_β.
         let ex1 = Vector3::new(cp * cos_beta, sp, -cp * sin_beta);
         let ey1 = Vector3::new(-sp * cos_beta, cp, sp * sin_beta);

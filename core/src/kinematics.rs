@@ -3,48 +3,57 @@
 //! `t = 0` is mid-downstroke: `φ̇ < 0` (the right wing sweeps forward), `α = α_m + α₀`.
 //! At mid-upstroke (`ωt = π`) the chord has flipped to `α = π − α_m + α₀`.
 
+use crate::dual::Real;
 use crate::params::Stroke;
 use std::f64::consts::FRAC_PI_2;
 
 /// Wing angles and their first two time derivatives at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct WingAngles {
+pub struct WingAngles<T = f64> {
     /// Flapping angle `φ` (rad).
-    pub phi: f64,
+    pub phi: T,
     /// `φ̇` (rad/s).
-    pub phi_dot: f64,
+    pub phi_dot: T,
     /// `φ̈` (rad/s²).
-    pub phi_ddot: f64,
+    pub phi_ddot: T,
     /// Pitch angle `α` (rad).
-    pub alpha: f64,
+    pub alpha: T,
     /// `α̇` (rad/s).
-    pub alpha_dot: f64,
+    pub alpha_dot: T,
     /// `α̈` (rad/s²).
-    pub alpha_ddot: f64,
+    pub alpha_ddot: T,
 }
 
 /// `φ`, `α` and their rates at time `t` (s) for the given stroke.
 #[inline]
 pub fn wing_angles(stroke: &Stroke, t: f64) -> WingAngles {
+    wing_angles_with(stroke, &[stroke.flap_offset, stroke.pitch_amplitude, stroke.pitch_offset], t)
+}
+
+/// [`wing_angles`] with the stroke controls `[φ₀, α_m, α₀]` given on any scalar (to differentiate with
+/// respect to them); the stroke's own three fields are ignored.
+#[inline]
+pub fn wing_angles_with<T: Real>(stroke: &Stroke, controls: &[T; 3], t: f64) -> WingAngles<T> {
+    let [flap_offset, pitch_amplitude, pitch_offset] = *controls;
     let w = stroke.omega();
     let (s, c) = (w * t).sin_cos();
     let pm = stroke.flap_amplitude;
     // eq. 2.24: φ = φ₀ − φ_m sin ωt
-    let phi = stroke.flap_offset - pm * s;
+    let phi = flap_offset - pm * s;
     let phi_dot = -pm * w * c;
     let phi_ddot = pm * w * w * s;
     // eq. 2.25: α = (α_m − π/2) tanh(k sin(ωt + π/2)) + α₀ + π/2, and sin(ωt + π/2) = cos ωt.
-    let a = stroke.pitch_amplitude - FRAC_PI_2;
+    let a = pitch_amplitude - FRAC_PI_2;
     let k = stroke.pitch_sharpness;
     let arg = k * c;
     let th = arg.tanh();
     let sech2 = 1.0 - th * th;
     let darg = -k * w * s;
     let ddarg = -k * w * w * c;
-    let alpha = a * th + stroke.pitch_offset + FRAC_PI_2;
+    let alpha = a * th + pitch_offset + FRAC_PI_2;
     let alpha_dot = a * sech2 * darg;
     let alpha_ddot = a * sech2 * (ddarg - 2.0 * th * darg * darg);
-    WingAngles { phi, phi_dot, phi_ddot, alpha, alpha_dot, alpha_ddot }
+    WingAngles { phi, phi_dot: T::cst(phi_dot), phi_ddot: T::cst(phi_ddot), alpha, alpha_dot, alpha_ddot }
 }
 
 #[cfg(test)]

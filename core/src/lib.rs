@@ -25,6 +25,7 @@ pub mod averaging;
 pub mod beatmap;
 pub mod cancel;
 pub mod control;
+pub mod dual;
 pub mod dynamics;
 pub mod envelope;
 mod error;

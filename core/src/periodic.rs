@@ -8,6 +8,7 @@
 //! the wing beat, and the same domain check (the body state `[u, w, θ, q]`, which every model has first,
 //! held to [`crate::sim::LIMITS`], everything finite).
 
+use crate::dual::Dual;
 use crate::error::{Error, Result};
 
 /// One named component of a model's state or input.
@@ -45,19 +46,34 @@ pub trait Periodic: Send + Sync + std::fmt::Debug {
     fn motor_torque(&self, _t: f64, _x: &[f64], _u: &[f64]) -> Option<f64> {
         None
     }
+    /// The field, the wing and the motor torque on dual numbers: their values and their exact derivatives
+    /// along the direction seeded in the dual parts of `x` and `u` (a Jacobian-vector product in one
+    /// evaluation). `None` for a model that does not provide it.
+    fn tangent(&self, _t: f64, _x: &[Dual], _u: &[Dual], _dx: &mut [Dual]) -> Option<Tangent> {
+        None
+    }
+}
+
+/// What [`Periodic::tangent`] returns besides the field.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tangent {
+    /// The right wing and the loads.
+    pub wing: Wing<Dual>,
+    /// The motor torque per wing, for a model with a drive.
+    pub motor_torque: Option<Dual>,
 }
 
 /// The right wing at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Wing {
+pub struct Wing<T = f64> {
     /// Flapping angle `φ` (rad).
-    pub phi: f64,
+    pub phi: T,
     /// Flapping rate `φ̇` (rad/s).
-    pub phi_dot: f64,
+    pub phi_dot: T,
     /// Pitch angle `α` (rad).
-    pub alpha: f64,
+    pub alpha: T,
     /// Aerodynamic loads on the body (both wings, and the body's own if on).
-    pub loads: crate::aero::Loads,
+    pub loads: crate::aero::Loads<T>,
 }
 
 /// Checks that `u` has `n` finite components.

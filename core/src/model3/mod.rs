@@ -20,12 +20,13 @@ pub mod drive;
 pub mod inner;
 pub mod open_loop;
 
-use crate::dynamics::{Model, Plant, State};
+use crate::dual::Real;
+use crate::dynamics::{Model, Plant};
 use crate::error::{Error, Result};
 use crate::frames::WingFrame;
-use crate::kinematics::{wing_angles, WingAngles};
+use crate::kinematics::{wing_angles_with, WingAngles};
 use crate::params::{Controls, Params};
-use nalgebra::{Matrix4, Vector3, Vector4};
+use nalgebra::Vector3;
 use serde::Serialize;
 
 /// Model 3's state `[u, w, θ, q, φ, φ̇]`.
@@ -111,11 +112,11 @@ pub struct Plant3 {
 /// `M [u̇, ẇ, q̇, φ̈] = F` at one instant: the mass matrix as assembled (rows 1–3 from the body's equations,
 /// row 4 from the flap balance; not symmetrised) and the generalised forces.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct System3 {
+pub struct System3<T = f64> {
     /// Mass matrix.
-    pub mass: [[f64; 4]; 4],
+    pub mass: [[T; 4]; 4],
     /// Generalised forces; the last is twice the flap balance (two wings), so that `mass` is symmetric.
-    pub force: [f64; 4],
+    pub force: [T; 4],
 }
 
 impl Plant3 {
@@ -153,28 +154,34 @@ impl Plant3 {
 
     /// The wing angles at `t`: `φ`, `φ̇` from the state, `α` and its rates prescribed by eq. 2.25.
     #[inline]
-    fn angles(&self, t: f64, x: &State3, c: &Controls) -> WingAngles {
-        let mut a = wing_angles(&self.body.stroke(c), t);
+    fn angles<T: Real>(&self, t: f64, x: &[T; 6], c: &[T; 3]) -> WingAngles<T> {
+        let mut a = wing_angles_with(&self.body.params().stroke, c, t);
         a.phi = x[4];
         a.phi_dot = x[5];
-        a.phi_ddot = 0.0;
+        a.phi_ddot = T::cst(0.0);
         a
     }
 
-    fn body_state(x: &State3) -> State {
+    fn body_state<T: Real>(x: &[T; 6]) -> [T; 4] {
         [x[0], x[1], x[2], x[3]]
     }
 
     /// The equations of motion at time `t` with per-wing motor torque `torque` (N m) and controls `c`
     /// (`φ₀` unused: the flap angle is the state).
     pub fn system(&self, t: f64, x: &State3, torque: f64, c: &Controls) -> System3 {
+        self.system_on(t, x, torque, c)
+    }
+
+    /// [`Plant3::system`] on any scalar.
+    #[inline]
+    pub fn system_on<T: Real>(&self, t: f64, x: &[T; 6], torque: T, c: &[T; 3]) -> System3<T> {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
         self.system_at(x, torque, &a, &f)
     }
 
     #[inline]
-    fn system_at(&self, x: &State3, torque: f64, a: &WingAngles, f: &WingFrame) -> System3 {
+    fn system_at<T: Real>(&self, x: &[T; 6], torque: T, a: &WingAngles<T>, f: &WingFrame<T>) -> System3<T> {
         let v = &self.body.params().vehicle;
         let body = Self::body_state(x);
         let [u, w, theta, q] = body;
@@ -184,37 +191,42 @@ impl Plant3 {
         let mt = self.body.total_mass();
         let mw = v.wing_mass;
         let e = f.ez;
-        let rho = f.ey1 * (0.5 * v.wing_span);
+        let rho = f.ey1 * T::cst(0.5 * v.wing_span);
         let wm = self.body.wing_motion(q, a, f);
         let r = wm.r;
         // The φ̈ column of the body rows: wing C.G. acceleration (z_sp × ρ) φ̈, wing angular acceleration z_sp φ̈.
         let e_rho = e.cross(&rho);
         let ie = self.body.wing_inertia_times(f, &e);
-        let col = [2.0 * mw * e_rho.x, 2.0 * mw * e_rho.z, 2.0 * mw * (r.z * e_rho.x - r.x * e_rho.z) + 2.0 * ie.y];
+        let col =
+            [e_rho.x * (2.0 * mw), e_rho.z * (2.0 * mw), (r.z * e_rho.x - r.x * e_rho.z) * (2.0 * mw) + ie.y * 2.0];
         // The flap row: z_sp · [I α_w + ω × Iω + M_w ρ × a_G] = τ_w + z_sp · (M_aero + ρ × M_w g), per wing.
         let y = Vector3::y();
         let iy = self.body.wing_inertia_times(f, &y);
         let row = [
-            2.0 * mw * e.dot(&rho.cross(&Vector3::x())),
-            2.0 * mw * e.dot(&rho.cross(&Vector3::z())),
-            2.0 * e.dot(&iy) + 2.0 * mw * e.dot(&rho.cross(&y.cross(&r))),
-            2.0 * e.dot(&ie) + 2.0 * mw * e_rho.norm_squared() + 2.0 * self.actuator.inertia,
+            e.dot(&rho.cross(&Vector3::x())) * (2.0 * mw),
+            e.dot(&rho.cross(&Vector3::z())) * (2.0 * mw),
+            e.dot(&iy) * 2.0 + e.dot(&rho.cross(&y.cross(&r))) * (2.0 * mw),
+            // e_rho · e_rho is nalgebra's norm_squared of a 3-vector, term for term.
+            e.dot(&ie) * 2.0 + e_rho.dot(&e_rho) * (2.0 * mw) + 2.0 * self.actuator.inertia,
         ];
-        let omega_b = Vector3::new(0.0, q, 0.0);
+        let zero = T::cst(0.0);
+        let omega_b = Vector3::new(zero, q, zero);
         let omega_rel = wm.omega - omega_b;
         let alpha0 = f.ey1 * a.alpha_ddot + e.cross(&f.ey1) * (a.alpha_dot * a.phi_dot) + omega_b.cross(&omega_rel);
         let h0 = self.body.wing_inertia_times(f, &alpha0) + wm.omega.cross(&self.body.wing_inertia_times(f, &wm.omega));
-        let b0 =
-            omega_b.cross(&omega_b.cross(&r)) + omega_b.cross(&wm.r_dot_rel) * 2.0 + e.cross(&wm.r_dot_rel) * a.phi_dot;
-        let a_g0 = Vector3::new(q * w, 0.0, -q * u) + b0;
+        let b0 = omega_b.cross(&omega_b.cross(&r))
+            + omega_b.cross(&wm.r_dot_rel) * T::cst(2.0)
+            + e.cross(&wm.r_dot_rel) * a.phi_dot;
+        let a_g0 = Vector3::new(q * w, zero, -q * u) + b0;
         let (st, ct) = theta.sin_cos();
-        let g = Vector3::new(-v.gravity * st, 0.0, v.gravity * ct);
-        let aero = if self.body.aero_on() { self.body.wing.flap_hinge_moment(u, w, q, f, a) } else { 0.0 };
+        let g = Vector3::new(st * -v.gravity, zero, ct * v.gravity);
+        let aero = if self.body.aero_on() { self.body.wing.flap_hinge_moment(u, w, q, f, a) } else { zero };
         let act = &self.actuator;
-        let tau_w = torque - act.damping * x[5] - act.stiffness * x[4];
-        let f4 = 2.0 * (tau_w + aero + e.dot(&rho.cross(&(g * mw))) - e.dot(&h0) - mw * e.dot(&rho.cross(&a_g0)));
+        let tau_w = torque - x[5] * act.damping - x[4] * act.stiffness;
+        let f4 =
+            (tau_w + aero + e.dot(&rho.cross(&(g * T::cst(mw)))) - e.dot(&h0) - e.dot(&rho.cross(&a_g0)) * mw) * 2.0;
         System3 {
-            mass: [[mt, 0.0, m13, col[0]], [0.0, mt, m23, col[1]], [m13, m23, m33, col[2]], row],
+            mass: [[T::cst(mt), zero, m13, col[0]], [zero, T::cst(mt), m23, col[1]], [m13, m23, m33, col[2]], row],
             force: [f1, f2, f3, f4],
         }
     }
@@ -223,9 +235,15 @@ impl Plant3 {
     /// NaN, which every stepper reports as divergence.
     #[inline]
     pub fn rhs(&self, t: f64, x: &State3, torque: f64, c: &Controls) -> State3 {
-        let s = self.system(t, x, torque, c);
-        let m = Matrix4::from_fn(|i, j| s.mass[i][j]);
-        let acc = m.cholesky().map_or(Vector4::repeat(f64::NAN), |ch| ch.solve(&Vector4::from(s.force)));
+        self.rhs_on(t, x, torque, c)
+    }
+
+    /// [`Plant3::rhs`] on any scalar: with [`crate::dual::Dual`] arguments, the field and its derivative
+    /// along their seeded direction.
+    #[inline]
+    pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 6], torque: T, c: &[T; 3]) -> [T; 6] {
+        let s = self.system_on(t, x, torque, c);
+        let acc = T::solve_spd4(&s.mass, &s.force).unwrap_or([T::cst(f64::NAN); 4]);
         [acc[0], acc[1], x[3], acc[2], x[5], acc[3]]
     }
 
@@ -259,6 +277,11 @@ impl Plant3 {
 
     /// The right wing's angles (the flap from the state) and the loads at `t` in state `x` with controls `c`.
     pub fn wing_at(&self, t: f64, x: &State3, c: &Controls) -> crate::periodic::Wing {
+        self.wing_on(t, x, c)
+    }
+
+    /// [`Plant3::wing_at`] on any scalar.
+    pub fn wing_on<T: Real>(&self, t: f64, x: &[T; 6], c: &[T; 3]) -> crate::periodic::Wing<T> {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
         let loads = self.body.loads_at(&Self::body_state(x), &a, &f);

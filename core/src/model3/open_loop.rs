@@ -251,4 +251,18 @@ impl crate::periodic::Periodic for DrivenPlant {
     fn motor_torque(&self, t: f64, _x: &[f64], u: &[f64]) -> Option<f64> {
         Some(self.feedforward.at(t) + u[0])
     }
+    fn tangent(
+        &self,
+        t: f64,
+        x: &[crate::dual::Dual],
+        u: &[crate::dual::Dual],
+        dx: &mut [crate::dual::Dual],
+    ) -> Option<crate::periodic::Tangent> {
+        use crate::dual::Real;
+        let x: [crate::dual::Dual; 6] = std::array::from_fn(|i| x[i]);
+        let c = [crate::dual::Dual::cst(self.controls[0]), u[1], u[2]];
+        let torque = u[0] + self.feedforward.at(t);
+        dx.copy_from_slice(&self.plant.rhs_on(t, &x, torque, &c));
+        Some(crate::periodic::Tangent { wing: self.plant.wing_on(t, &x, &c), motor_torque: Some(torque) })
+    }
 }
