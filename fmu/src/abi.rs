@@ -189,6 +189,33 @@ pub unsafe fn no_such_type(c: *mut c_void, n: usize, what: &str) -> FmiStatus {
     with(c, |i| if n == 0 { OK } else { status(i.error(&format!("this model has no {what} variables"))) })
 }
 
+/// GetDirectionalDerivative (FMI 2.0 and 3.0): `nu` unknowns, `nk` knowns with `ns` seed values, `nsens`
+/// sensitivities out.
+///
+/// # Safety
+/// The [module's contract](self).
+#[allow(clippy::too_many_arguments)] // the C signature
+pub unsafe fn directional(
+    c: *mut c_void,
+    unknowns: *const u32,
+    nu: usize,
+    knowns: *const u32,
+    nk: usize,
+    seed: *const f64,
+    ns: usize,
+    sens: *mut f64,
+    nsens: usize,
+) -> FmiStatus {
+    with(c, |i| {
+        // SAFETY: each array holds its count of elements or is NULL, which `slice` refuses.
+        let arrays = unsafe { (slice(unknowns, nu), slice(knowns, nk), slice(seed, ns), slice_mut(sens, nsens)) };
+        let (Some(u), Some(k), Some(s), Some(out)) = arrays else {
+            return status(i.error("GetDirectionalDerivative: a NULL array"));
+        };
+        status(i.directional_derivative(u, k, s, out))
+    })
+}
+
 /// Logs that `name` is not supported and returns an error.
 ///
 /// # Safety

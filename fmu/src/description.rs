@@ -73,19 +73,25 @@ pub fn model_description(kind: ModelKind, version: Version) -> String {
     let vars: Vec<Var> = kind.variables();
     let exchange = vars.iter().any(|v| v.derivative_of.is_some());
     let id = kind.identifier();
+    // The plants (the FMUs with states) give exact directional derivatives, in both interfaces.
+    let (dd2, dd3) = if exchange {
+        (" providesDirectionalDerivative=\"true\"", " providesDirectionalDerivatives=\"true\"")
+    } else {
+        ("", "")
+    };
     let mut x = header(kind, version);
     match version {
         Version::Fmi2 => {
             if exchange {
-                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" completedIntegratorStepNotNeeded=\"true\" canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\"/>");
+                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" completedIntegratorStepNotNeeded=\"true\" canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\" providesDirectionalDerivative=\"true\"/>");
             }
-            let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" canNotUseMemoryManagementFunctions=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\"/>");
+            let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" canNotUseMemoryManagementFunctions=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\"{}/>", dd2);
         }
         Version::Fmi3 => {
             if exchange {
-                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" needsCompletedIntegratorStep=\"false\" canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\"/>");
+                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" needsCompletedIntegratorStep=\"false\" canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\" providesDirectionalDerivatives=\"true\"/>");
             }
-            let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\" providesIntermediateUpdate=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"/>");
+            let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\" providesIntermediateUpdate=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"{}/>", dd3);
         }
     }
     units_xml(&mut x);

@@ -300,14 +300,14 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
-    _u: *const c_uint,
-    _nu: usize,
-    _k: *const c_uint,
-    _nk: usize,
-    _dk: *const f64,
-    _du: *mut f64,
+    u: *const c_uint,
+    nu: usize,
+    k: *const c_uint,
+    nk: usize,
+    dk: *const f64,
+    du: *mut f64,
 ) -> fmi2Status {
-    unsupported(c, "fmi2GetDirectionalDerivative")
+    abi::directional(c, u, nu, k, nk, dk, nk, du, nu)
 }
 
 /// # Safety

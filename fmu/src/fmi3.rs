@@ -430,16 +430,16 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
     c: fmi3Instance,
-    _u: *const u32,
-    _nu: usize,
-    _k: *const u32,
-    _nk: usize,
-    _s: *const f64,
-    _ns: usize,
-    _sens: *mut f64,
-    _nsens: usize,
+    u: *const u32,
+    nu: usize,
+    k: *const u32,
+    nk: usize,
+    s: *const f64,
+    ns: usize,
+    sens: *mut f64,
+    nsens: usize,
 ) -> fmi3Status {
-    unsupported(c, "fmi3GetDirectionalDerivative")
+    abi::directional(c, u, nu, k, nk, s, ns, sens, nsens)
 }
 
 /// # Safety

@@ -181,8 +181,8 @@ impl Instance {
             ModelKind::DrivenPlant => {
                 // The torque outputs read the input from initialisation on.
                 let mut p = plant()?;
-                let d = std::array::from_fn(|i| if i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
-                p.hold(&p.inputs(&d, self.value(VR_TORQUE_IN)))?;
+                let (d, torque) = self.input_values();
+                p.hold(&p.inputs(&d, torque))?;
                 Sim::Plant(p)
             }
             ModelKind::Controller => Sim::Controller { servo: Servo::new(&cfg)? },
@@ -308,6 +308,15 @@ impl Instance {
                 s => Err(s),
             };
         }
+        if self.exchange {
+            // In model exchange the outputs see the inputs as set now (nothing steps to apply them).
+            let (d, torque) = self.input_values();
+            if let Some(Sim::Plant(p)) = self.sim.as_mut() {
+                if let Err(e) = p.hold(&p.inputs(&d, torque)) {
+                    return Err(self.error(&format!("get {}: {e}", v.name)));
+                }
+            }
+        }
         let (meas, refs, k) = (self.meas(), self.refs(), self.grid_index());
         let out = match self.sim.as_ref().expect("built") {
             Sim::Plant(p) => p.output(vr),
@@ -431,10 +440,7 @@ impl Instance {
         if out.len() != n {
             return self.error(&format!("GetDerivatives: this model has {n} continuous states, got {}", out.len()));
         }
-        let driven = self.kind == ModelKind::DrivenPlant;
-        let d: [f64; 3] =
-            std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
-        let torque = if driven { self.value(VR_TORQUE_IN) } else { 0.0 };
+        let (d, torque) = self.input_values();
         let t = self.time;
         let r = match self.plant_now("GetDerivatives") {
             Ok(p) => p.derivatives(t, &p.inputs(&d, torque), out),
@@ -443,6 +449,91 @@ impl Instance {
         match r {
             Ok(()) => Status::Ok,
             Err(e) => self.error(&format!("GetDerivatives at t = {t}: {e}")),
+        }
+    }
+
+    /// The plant inputs as set: the stroke deviations (the driven plant has no flapping-offset input, its
+    /// slot is 0) and the hinge-torque deviation (0 for the body-only plant).
+    fn input_values(&self) -> ([f64; 3], f64) {
+        let driven = self.kind == ModelKind::DrivenPlant;
+        let d = std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
+        (d, if driven { self.value(VR_TORQUE_IN) } else { 0.0 })
+    }
+
+    /// GetDirectionalDerivative: `Σ_j ∂unknown_i/∂known_j · seed_j` at the current time, state and inputs,
+    /// exact (dual numbers through the model's own equations). The knowns are inputs and, in model
+    /// exchange, continuous states; the unknowns are outputs and state derivatives.
+    pub fn directional_derivative(
+        &mut self,
+        unknowns: &[u32],
+        knowns: &[u32],
+        seed: &[f64],
+        out: &mut [f64],
+    ) -> Status {
+        const CALL: &str = "GetDirectionalDerivative";
+        if !matches!(self.kind, ModelKind::Plant | ModelKind::DrivenPlant) {
+            return self.error(&format!("{CALL}: {} provides no directional derivatives", self.kind.identifier()));
+        }
+        if seed.len() != knowns.len() || out.len() != unknowns.len() {
+            return self.error(&format!(
+                "{CALL}: {} knowns with {} seed values, {} unknowns with room for {}",
+                knowns.len(),
+                seed.len(),
+                unknowns.len(),
+                out.len()
+            ));
+        }
+        let states = continuous_states(self.kind);
+        let (mut dx, mut du) = (vec![0.0; states.len()], [0.0; 4]);
+        for (&k, &s) in knowns.iter().zip(seed) {
+            let name =
+                self.vars.iter().find(|v| v.vr == k).map_or(format!("value reference {k}"), |v| v.name.to_string());
+            if !s.is_finite() {
+                return self.error(&format!("{CALL}: the seed of {name} must be finite, got {s}"));
+            }
+            match (states.iter().position(|st| st.0 == k), self.var(k, Type::Real).map(|v| v.causality)) {
+                (Some(i), _) if self.exchange => dx[i] += s,
+                (Some(_), _) => {
+                    return self.error(&format!("{CALL}: {name} is a state; in co-simulation the knowns are inputs"))
+                }
+                (None, Ok(Causality::Input)) => du[(k - VR_STROKE_IN) as usize] += s,
+                _ => return self.error(&format!("{CALL}: {name} is neither an input nor a continuous state")),
+            }
+        }
+        let (d, torque) = self.input_values();
+        // Model inputs from the FMU's: a stroke deviation moves its control one for one; the driven
+        // plant's first model input is the hinge-torque deviation.
+        let d_model = if self.kind == ModelKind::DrivenPlant { [du[3], du[1], du[2]] } else { [du[0], du[1], du[2]] };
+        let t = self.time;
+        let dirs = match self.plant_now(CALL) {
+            Ok(p) => p.directional(t, &p.inputs(&d, torque), &d_model, &dx).map(|r| {
+                let n = r.field.len();
+                let one = |vr: u32| match vr.checked_sub(VR_DER).map(|i| i as usize) {
+                    Some(i) if i < n => Some(r.field[i].d),
+                    _ => p.output_tangent(vr, &r),
+                };
+                unknowns.iter().map(|&vr| (vr, one(vr))).collect::<Vec<_>>()
+            }),
+            Err(s) => return s,
+        };
+        match dirs {
+            Ok(v) => {
+                for (o, (vr, val)) in out.iter_mut().zip(v) {
+                    match val {
+                        Some(val) if self.vars.iter().any(|v| v.vr == vr) => *o = val,
+                        _ => {
+                            let name = self
+                                .vars
+                                .iter()
+                                .find(|v| v.vr == vr)
+                                .map_or(format!("value reference {vr}"), |v| v.name.to_string());
+                            return self.error(&format!("{CALL}: {name} is neither an output nor a state derivative"));
+                        }
+                    }
+                }
+                Status::Ok
+            }
+            Err(e) => self.error(&format!("{CALL} at t = {t}: {e}")),
         }
     }
 
@@ -475,10 +566,7 @@ impl Instance {
         let refs = self.refs();
         let meas = self.meas();
         // The driven plant has no flapping-offset input: its flap is moved by the hinge torque.
-        let driven = self.kind == ModelKind::DrivenPlant;
-        let inputs: [f64; 3] =
-            std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
-        let torque = if driven { self.value(VR_TORQUE_IN) } else { 0.0 };
+        let (inputs, torque) = self.input_values();
         let mut warn = None;
         // Whether the servo (if there is one) ends the step with a command on its limit.
         let mut clamped = None;

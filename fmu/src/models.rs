@@ -10,6 +10,7 @@ use crate::variables::*;
 use hawkmoth::averaging::Averaged;
 use hawkmoth::beatmap::hover;
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
+use hawkmoth::dual::{Dual, Real};
 use hawkmoth::dynamics::{Model, Plant, State};
 use hawkmoth::flight::{design_hover, hover_trim, Autopilot, Feedback};
 use hawkmoth::linearize::linearize;
@@ -18,7 +19,7 @@ use hawkmoth::model3::inner::{Closed, FlapLoop};
 use hawkmoth::model3::open_loop::DrivenPlant;
 use hawkmoth::model3::{Actuator, Plant3};
 use hawkmoth::params::{Controls, Params};
-use hawkmoth::periodic::{AnyStepper, Periodic};
+use hawkmoth::periodic::{AnyStepper, Periodic, Tangent, Wing};
 use hawkmoth::scenario::{integrator_rate, servo_command, ControlLimits};
 use hawkmoth::stepper::Stepper;
 use hawkmoth::trim::{trim, Trim};
@@ -161,10 +162,29 @@ fn with_position<'a>(model: &'a dyn Periodic, u: &'a [f64]) -> impl Fn(f64, &[f6
     move |t, y, dy| {
         let n = y.len() - 2;
         model.rhs(t, &y[..n], u, &mut dy[..n]);
-        let (s, co) = y[2].sin_cos();
-        dy[n] = co * y[0] + s * y[1];
-        dy[n + 1] = -s * y[0] + co * y[1];
+        [dy[n], dy[n + 1]] = position_rate(y);
     }
+}
+
+/// `[ẋ_e, ż_e]`: the body velocity `(u, w)` turned by the pitch angle `θ` into inertial axes.
+#[inline]
+fn position_rate<T: Real>(y: &[T]) -> [T; 2] {
+    let (s, co) = y[2].sin_cos();
+    [co * y[0] + s * y[1], -s * y[0] + co * y[1]]
+}
+
+/// The state derivatives and the wing, with their exact derivatives along a direction of the state and
+/// the inputs ([`PlantSim::directional`]).
+#[derive(Debug, Clone)]
+pub struct Directional {
+    /// The model's state derivatives then the position's, as dual numbers.
+    pub field: Vec<Dual>,
+    /// The state, seeded.
+    pub x: Vec<Dual>,
+    /// The inputs, seeded.
+    pub u: Vec<Dual>,
+    /// The wing and motor torque.
+    pub tangent: Tangent,
 }
 
 fn domain(e: hawkmoth::Error) -> String {
@@ -294,6 +314,30 @@ impl PlantSim {
         }
     }
 
+    /// The field and the wing at `t` with the model's inputs `u`, and their exact derivatives along the
+    /// direction `dx` of the state (the model's then the position) and `du` of the inputs: dual numbers
+    /// through the model's own equations ([`Periodic::tangent`]), no difference step.
+    pub fn directional(&self, t: f64, u: &[f64], du: &[f64], dx: &[f64]) -> Result<Directional, String> {
+        self.check(u)?;
+        let x = self.at.as_ref().map_or(&self.x, |(_, x)| x);
+        let n = x.len() - 2;
+        let (x, u) = (Dual::seed(x, dx), Dual::seed(u, du));
+        let mut field = vec![Dual::default(); n + 2];
+        let tangent = self
+            .model
+            .tangent(t, &x[..n], &u, &mut field[..n])
+            .ok_or_else(|| format!("model {} provides no directional derivatives", self.model.name()))?;
+        [field[n], field[n + 1]] = position_rate(&x);
+        Ok(Directional { field, x, u, tangent })
+    }
+
+    /// The derivative of output `vr` along the direction of [`PlantSim::directional`].
+    pub fn output_tangent(&self, vr: u32, d: &Directional) -> Option<f64> {
+        // The hover torque is the feedforward: a function of time alone.
+        let on = self.output_on(vr, &d.x, &d.u, || d.tangent.wing, || d.tangent.motor_torque, || Some(0.0));
+        on.map(|v| v.d)
+    }
+
     /// Grid steps needed to reach `t_end` (s).
     pub fn steps_to(&self, t_end: f64) -> u64 {
         Stepper::at(self.h, self.k, [0.0; 4]).steps_to(t_end)
@@ -359,34 +403,44 @@ impl PlantSim {
     pub fn output(&self, vr: u32) -> Option<f64> {
         let (t, x) = self.at.as_ref().map_or((self.k as f64 * self.h, &self.x), |(t, x)| (*t, x));
         let n = x.len() - 2;
-        let m = &*self.model;
-        let c = |i: usize| {
-            if self.driven {
-                [self.trim.controls[0], self.applied[1], self.applied[2]][i]
-            } else {
-                self.applied[i]
-            }
+        let (m, u) = (&*self.model, &self.applied);
+        let hover_torque = || {
+            let mut zero = u.clone();
+            zero[0] = 0.0;
+            m.motor_torque(t, &x[..n], &zero)
         };
+        self.output_on(vr, x, u, || m.wing(t, &x[..n], u), || m.motor_torque(t, &x[..n], u), hover_torque)
+    }
+
+    /// Output `vr` from the state `x` (the model's then the position), the applied inputs `u`, and the
+    /// wing, motor torque and hover torque at that point, on any scalar.
+    fn output_on<T: Real>(
+        &self,
+        vr: u32,
+        x: &[T],
+        u: &[T],
+        wing: impl Fn() -> Wing<T>,
+        torque: impl Fn() -> Option<T>,
+        hover_torque: impl Fn() -> Option<f64>,
+    ) -> Option<T> {
+        let n = x.len() - 2;
+        let c = |i: usize| if self.driven { [T::cst(self.trim.controls[0]), u[1], u[2]][i] } else { u[i] };
         let i = vr.checked_sub(VR_PLANT_OUT)? as usize;
         Some(match i {
             0..=3 => x[i],
             4 | 5 => x[n + i - 4],
             6 | 7 | 15 => {
-                let w = m.wing(t, &x[..n], &self.applied);
+                let w = wing();
                 [w.phi, w.alpha, w.phi_dot][[6, 7, 15].iter().position(|j| *j == i).expect("listed")]
             }
             8..=10 => {
-                let l = m.wing(t, &x[..n], &self.applied).loads;
+                let l = wing().loads;
                 [l.fx, l.fz, l.my][i - 8]
             }
             11..=13 => c(i - 11),
-            14 => self.trim.controls[1],
-            16 => m.motor_torque(t, &x[..n], &self.applied)?,
-            17 if self.driven => {
-                let mut zero = self.applied.clone();
-                zero[0] = 0.0;
-                m.motor_torque(t, &x[..n], &zero)?
-            }
+            14 => T::cst(self.trim.controls[1]),
+            16 => torque()?,
+            17 if self.driven => T::cst(hover_torque()?),
             _ => return None,
         })
     }
