@@ -52,6 +52,21 @@ impl Order {
     }
 }
 
+/// The near-identity transformation `x = y + u₁(y, t)` of second-order averaging, fixed by the constant of
+/// integration of `u₁`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Gauge {
+    /// `u₁(y, 0) = 0` (the thesis's eqs. 3.15–3.17 with `c₁ = 0`): `y` is the state at mid-downstroke, up to
+    /// second order.
+    #[default]
+    Stroboscopic,
+    /// `u₁` of zero mean over the beat: `y` is the beat mean of the state up to second order, so hover is
+    /// `y = [0, 0, 90°, 0]`, the definition the exact periodic hover uses. Then
+    /// `g₂ = mean(D f · u₁)` (the `D u₁ g₁` term has zero mean), with `D f` exact (dual numbers).
+    Mean,
+}
+
 /// The averaged, autonomous vector field of a plant.
 #[derive(Debug, Clone)]
 pub struct Averaged {
@@ -64,6 +79,8 @@ pub struct Averaged {
     plain_mean: bool,
     /// Column means of the antiderivative operator, computed on first use by [`Self::periodic_start`].
     w_mean: std::sync::OnceLock<Vec<f64>>,
+    /// Second order's near-identity transformation.
+    gauge: Gauge,
 }
 
 /// The quadrature of second-order averaging for any field of period `T` on `n` nodes.
@@ -132,6 +149,39 @@ impl SecondOrderQuadrature {
     }
 }
 
+impl SecondOrderQuadrature {
+    /// `(g₁(y), g₂(y))` in the zero-mean gauge ([`Gauge::Mean`]): `g₂ = mean_j J_j ũ₁_j` with
+    /// `ũ₁_j = Σ_l (W_jl − w̄_l) f_l` and `J_j = ∂f/∂x(y, t_j)` from `jac`.
+    pub fn terms_mean_gauge(
+        &self,
+        f: impl Fn(f64, &State) -> State,
+        jac: impl Fn(f64, &State) -> [[f64; 4]; 4],
+        y: &State,
+    ) -> (State, State) {
+        let n = self.nodes;
+        let times: Vec<f64> = (0..n).map(|k| self.period * k as f64 / n as f64).collect();
+        let fs: Vec<State> = times.iter().map(|&t| f(t, y)).collect();
+        let g1: State = std::array::from_fn(|i| fs.iter().map(|v| v[i]).sum::<f64>() / n as f64);
+        let mut g2 = [0.0; 4];
+        for (j, &t) in times.iter().enumerate() {
+            let row = &self.w[j * n..(j + 1) * n];
+            let mut u1 = [0.0; 4];
+            for (l, (wl, wm)) in row.iter().zip(&self.w_mean).enumerate() {
+                for i in 0..4 {
+                    u1[i] += (wl - wm) * fs[l][i];
+                }
+            }
+            let jj = jac(t, y);
+            for i in 0..4 {
+                for m in 0..4 {
+                    g2[i] += jj[i][m] * u1[m] / n as f64;
+                }
+            }
+        }
+        (g1, g2)
+    }
+}
+
 fn check_nodes(nodes: usize) -> Result<()> {
     if !(8..=1 << 16).contains(&nodes) || nodes % 2 != 0 {
         return Err(Error::BadSetting { name: "nodes", value: nodes as f64, expected: "an even number in 8..=65536" });
@@ -147,7 +197,15 @@ impl Averaged {
             Order::First => None,
             Order::Second => Some(SecondOrderQuadrature::new(plant.period(), nodes)?),
         };
-        Ok(Averaged { plant, order, nodes, quadrature, plain_mean: false, w_mean: std::sync::OnceLock::new() })
+        Ok(Averaged {
+            plant,
+            order,
+            nodes,
+            quadrature,
+            plain_mean: false,
+            w_mean: std::sync::OnceLock::new(),
+            gauge: Gauge::Stroboscopic,
+        })
     }
 
     /// First order with the default quadrature.
@@ -169,6 +227,17 @@ impl Averaged {
     pub fn with_plain_mean(mut self) -> Self {
         self.plain_mean = true;
         self
+    }
+
+    /// The same object with second order's transformation in `gauge` (first order is the same in both).
+    pub fn with_gauge(mut self, gauge: Gauge) -> Self {
+        self.gauge = gauge;
+        self
+    }
+
+    /// Second order's near-identity transformation.
+    pub fn gauge(&self) -> Gauge {
+        self.gauge
     }
 
     /// The underlying time-periodic plant.
@@ -271,6 +340,9 @@ impl Averaged {
     pub fn second_order_terms(&self, y: &State, c: &Controls) -> (State, State) {
         match &self.quadrature {
             None => (self.first_order(y, c), [0.0; 4]),
+            Some(q) if self.gauge == Gauge::Mean => {
+                q.terms_mean_gauge(|t, x| self.plant.rhs(t, x, c), |t, x| self.plant.jacobian(t, x, c), y)
+            }
             Some(q) => q.terms(|t, x| self.plant.rhs(t, x, c), y),
         }
     }

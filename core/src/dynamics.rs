@@ -205,6 +205,21 @@ impl Plant {
         }
     }
 
+    /// `∂f/∂x` at `(t, x)` with controls `c`, exact (four dual-number evaluations of the field).
+    pub fn jacobian(&self, t: f64, x: &State, c: &Controls) -> [[f64; 4]; 4] {
+        use crate::dual::Dual;
+        let cd = c.map(|v| Dual::new(v, 0.0));
+        let mut j = [[0.0; 4]; 4];
+        for m in 0..4 {
+            let xd: [Dual; 4] = std::array::from_fn(|i| Dual::new(x[i], if i == m { 1.0 } else { 0.0 }));
+            let col = self.rhs_on(t, &xd, &cd);
+            for i in 0..4 {
+                j[i][m] = col[i].d;
+            }
+        }
+        j
+    }
+
     /// eq. 2.6.
     #[inline]
     fn rhs_model1<T: Real>(&self, x: &[T; 4], l: &Loads<T>) -> [T; 4] {

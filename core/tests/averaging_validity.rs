@@ -104,6 +104,67 @@ fn second_order_averaging_is_an_order_more_accurate_on_a_linear_periodic_system(
     assert!(s1 < f1 / 5.0);
 }
 
+/// The same system in the zero-mean gauge: there the averaged state is the beat mean, so the monodromy
+/// matrix is the averaged flow only up to a change of coordinates; its similarity invariants (the traces of
+/// its powers, i.e. the Floquet multipliers) must still match to one order more than first order.
+#[test]
+fn second_order_averaging_in_the_mean_gauge_is_an_order_more_accurate_on_a_linear_periodic_system() {
+    let a0 = [[-0.5, 1.0, 0.0, 0.2], [0.3, -1.0, 0.5, 0.0], [0.0, 0.2, -0.3, 1.0], [0.1, 0.0, -0.4, -0.2]];
+    let a1 = [[0.0, 2.0, 0.0, 1.0], [-1.0, 0.5, 0.0, 0.0], [0.5, 0.0, 1.0, -1.0], [0.0, 1.5, 0.0, 0.3]];
+    let a2 = [[1.0, 0.0, -1.0, 0.0], [0.0, 0.0, 2.0, 0.5], [0.0, -1.5, 0.0, 0.0], [1.0, 0.0, 0.5, -1.0]];
+    let errors = |omega: f64| -> (f64, f64) {
+        let period = std::f64::consts::TAU / omega;
+        let a = |t: f64| -> [[f64; 4]; 4] {
+            let (s, c) = (omega * t).sin_cos();
+            std::array::from_fn(|i| std::array::from_fn(|j| a0[i][j] + a1[i][j] * c + a2[i][j] * s))
+        };
+        let field = |t: f64, x: &[f64; 4]| -> [f64; 4] {
+            let m = a(t);
+            std::array::from_fn(|i| (0..4).map(|j| m[i][j] * x[j]).sum())
+        };
+        let q = SecondOrderQuadrature::new(period, 64).unwrap();
+        let (mut mono, mut gen1, mut gen2) =
+            (nalgebra::Matrix4::zeros(), nalgebra::Matrix4::zeros(), nalgebra::Matrix4::zeros());
+        for j in 0..4 {
+            let mut e = [0.0; 4];
+            e[j] = 1.0;
+            let n = 4000;
+            let h = period / n as f64;
+            let mut x = e;
+            for k in 0..n {
+                x = hawkmoth::sim::rk4_step(&field, k as f64 * h, &x, h);
+            }
+            let (g1, g2) = q.terms_mean_gauge(field, |t, _| a(t), &e);
+            for i in 0..4 {
+                mono[(i, j)] = x[i];
+                gen1[(i, j)] = g1[i];
+                gen2[(i, j)] = g1[i] + g2[i];
+            }
+        }
+        let invariants = |m: nalgebra::Matrix4<f64>| -> [f64; 4] {
+            let mut p = m;
+            std::array::from_fn(|k| {
+                if k > 0 {
+                    p *= m;
+                }
+                p.trace()
+            })
+        };
+        let diff = |g: nalgebra::Matrix4<f64>| {
+            let (x, y) = (invariants(mono), invariants((g * period).exp()));
+            (0..4).map(|k| (x[k] - y[k]).abs()).fold(0.0, f64::max)
+        };
+        (diff(gen1), diff(gen2))
+    };
+    // At ω = 20–80 the invariants' errors still cross zero; from 160 rad/s on they are asymptotic.
+    let (f1, s1) = errors(160.0);
+    let (f2, s2) = errors(320.0);
+    eprintln!("mean gauge, multiplier invariants: first order {f1:e} → {f2:e} ({:.1}×); second order {s1:e} → {s2:e} ({:.1}×)", f1 / f2, s1 / s2);
+    assert!(f1 / f2 > 3.0, "first-order error must fall at least like T²");
+    assert!(s1 / s2 > 10.0, "second-order error must fall faster, like T⁴ here");
+    assert!(s2 < f2 / 5.0);
+}
+
 #[test]
 fn second_order_hover_trim_and_poles_stay_close_to_first_order() {
     let p = plant(Model::M1);
