@@ -47,3 +47,8 @@ pub fn check() -> Result<()> {
         Ok(())
     }
 }
+
+/// The flags this thread watches, to hand to threads it spawns for the same work.
+pub fn watched() -> Vec<Arc<AtomicBool>> {
+    FLAGS.with(|s| s.borrow().clone())
+}

@@ -43,5 +43,6 @@ pub mod sim;
 pub mod stepper;
 pub mod studies;
 pub mod trim;
+pub mod validity;
 
 pub use error::{echo, Error, Result};

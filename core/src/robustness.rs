@@ -255,6 +255,12 @@ pub struct FloquetBandwidth {
     pub max_stable_bandwidth: [Option<f64>; 3],
 }
 
+/// Crossovers of the closed-loop Floquet bandwidth search (rad/s): 17 points, logarithmic from 10 to 400
+/// (`hawkmoth study floquet`, and the validity maps at 30 Hz).
+pub fn floquet_crossovers() -> Vec<f64> {
+    crate::control::loops::log_grid(10.0, 400.0, 17)
+}
+
 /// Designs of rising input crossover (the default weights with `R` scaled, matched on the averaged
 /// linearisation), each with the closed-loop Floquet multipliers of the three feedback kinds at the exact
 /// hover of the time-periodic model (the same weights for the beat-map design).

@@ -37,6 +37,10 @@ enum Command {
     /// the averaged trim controls, the exact hover with its beat-to-beat map, the lift peak, and the
     /// closed-loop Floquet multipliers of the three feedback kinds.
     Floquet(crate::cmd::floquet::Args),
+    /// Validity maps over wing mass x flapping frequency from the exact periodic hover of Model 2: the
+    /// error of first- and second-order averaging, the cost of neglecting wing mass, the averaged against
+    /// the Floquet growth rate, and the fastest stable closed loop (beyond the thesis).
+    Map(crate::cmd::map::Args),
     /// Start the gRPC service (the main job): hawkmoth.v1 Simulation/Analysis/Control services, health,
     /// reflection. Loopback only unless --addr says otherwise.
     Serve(crate::cmd::serve::Args),
@@ -63,6 +67,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Scenario(a) => crate::cmd::scenario::run(a),
         Command::Study(a) => crate::cmd::study::run(a),
         Command::Floquet(a) => crate::cmd::floquet::run(a),
+        Command::Map(a) => crate::cmd::map::run(a),
         Command::Serve(a) => crate::cmd::serve::run(a),
         Command::Health(a) => crate::cmd::health::run(a),
         Command::Params(a) => crate::cmd::params::run(a),

@@ -487,10 +487,7 @@ pub enum StudyArg {
 /// Flap amplitudes of the envelope study's amplitude table (deg).
 pub const AMPLITUDES_DEG: [f64; 5] = [45.0, 50.0, 55.0, 60.0, 70.0];
 
-/// Crossovers of the Floquet bandwidth study (rad/s): 17 points, logarithmic from 10 to 400.
-pub fn floquet_crossovers() -> Vec<f64> {
-    log_grid(10.0, 400.0, 17)
-}
+pub use hawkmoth::robustness::floquet_crossovers;
 
 /// Progress on stderr: one updating line on a terminal, nothing otherwise.
 fn progress() -> impl FnMut(&str) {

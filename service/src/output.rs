@@ -46,6 +46,9 @@ impl ControlsOut {
 pub struct TrimOut {
     model: &'static str,
     order: u32,
+    /// Second order's transformation (absent for first order).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gauge: Option<&'static str>,
     state: StateOut,
     controls: ControlsOut,
     residual: f64,
@@ -60,6 +63,7 @@ impl TrimOut {
         TrimOut {
             model: model.name(),
             order,
+            gauge: None,
             state: StateOut { u, w, theta_deg: th.to_degrees(), q },
             controls: ControlsOut {
                 phi_0_deg: p0.to_degrees(),
@@ -71,13 +75,25 @@ impl TrimOut {
         }
     }
 
+    /// Names second order's gauge of `avg`.
+    pub fn with_gauge(mut self, avg: &hawkmoth::averaging::Averaged) -> Self {
+        if avg.order() == hawkmoth::averaging::Order::Second {
+            self.gauge = Some(match avg.gauge() {
+                hawkmoth::averaging::Gauge::Stroboscopic => "stroboscopic",
+                hawkmoth::averaging::Gauge::Mean => "mean",
+            });
+        }
+        self
+    }
+
     /// Human-readable form.
     pub fn text(&self) -> String {
         format!(
-            "model {} (averaging order {})\nstate    u = {:.4} m/s  w = {:.4} m/s  theta = {:.3} deg  q = {:.4} rad/s\n\
+            "model {} (averaging order {}{})\nstate    u = {:.4} m/s  w = {:.4} m/s  theta = {:.3} deg  q = {:.4} rad/s\n\
              controls phi_0 = {:.4} deg  alpha_m = {:.4} deg  alpha_0 = {:.4} deg\nresidual {:.2e} ({} Newton iterations)",
             self.model,
             self.order,
+            self.gauge.map_or(String::new(), |g| format!(", {g} gauge")),
             self.state.u,
             self.state.w,
             self.state.theta_deg,

@@ -120,3 +120,208 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
     root.present().map_err(err)?;
     Ok(())
 }
+
+/// A map over a grid: one value per cell (row `j` at `y_values[j]`, column `i` at `x_values[i]`), drawn as
+/// coloured cells with their values written in, `None` cells grey with their `missing` text.
+pub struct Heatmap {
+    /// Title.
+    pub title: String,
+    /// X axis label.
+    pub x_label: String,
+    /// Y axis label.
+    pub y_label: String,
+    /// Column values (the x axis is by column index, labelled with these).
+    pub x_values: Vec<f64>,
+    /// Row values.
+    pub y_values: Vec<f64>,
+    /// `values[j * nx + i]`.
+    pub values: Vec<Option<f64>>,
+    /// Text of a `None` cell.
+    pub missing: String,
+    /// Colours diverge from zero (errors) rather than run low to high.
+    pub diverging: bool,
+    /// Decimals of the cell text.
+    pub digits: usize,
+    /// A point to mark, in axis values, with its label.
+    pub marker: Option<(f64, f64, String)>,
+    /// Horizontal lines at a row value, with labels.
+    pub hlines: Vec<(f64, String)>,
+    /// Iso-lines of `values` at a level, with labels (marching squares through the cell centres).
+    pub contours: Vec<(f64, String)>,
+}
+
+/// Where value `v` falls on the index axis of sorted `vals` (linear between neighbours).
+fn index_of(vals: &[f64], v: f64) -> f64 {
+    for k in 1..vals.len() {
+        if v <= vals[k] || k == vals.len() - 1 {
+            let (a, b) = (vals[k - 1], vals[k]);
+            return (k - 1) as f64 + if b == a { 0.0 } else { (v - a) / (b - a) };
+        }
+    }
+    0.0
+}
+
+/// Segments of the iso-line at `level` of the grid `z[j][i]` (cell centres at integer coordinates).
+fn iso_segments(z: &[Vec<Option<f64>>], level: f64) -> Vec<[(f64, f64); 2]> {
+    let mut out = Vec::new();
+    for j in 0..z.len().saturating_sub(1) {
+        for i in 0..z[j].len().saturating_sub(1) {
+            let c = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+            let v: Option<Vec<f64>> = c.iter().map(|&(a, b)| z[b][a]).collect();
+            let Some(v) = v else { continue };
+            // Crossings on the four edges of the square, in order.
+            let mut pts = Vec::new();
+            for e in 0..4 {
+                let (p, q) = (e, (e + 1) % 4);
+                if (v[p] - level) * (v[q] - level) < 0.0 {
+                    let s = (level - v[p]) / (v[q] - v[p]);
+                    let (x0, y0) = (c[p].0 as f64, c[p].1 as f64);
+                    let (x1, y1) = (c[q].0 as f64, c[q].1 as f64);
+                    pts.push((x0 + s * (x1 - x0), y0 + s * (y1 - y0)));
+                }
+            }
+            if pts.len() >= 2 {
+                out.push([pts[0], pts[1]]);
+            }
+            if pts.len() == 4 {
+                out.push([pts[2], pts[3]]);
+            }
+        }
+    }
+    out
+}
+
+fn heat_colour(t: f64, diverging: bool) -> RGBColor {
+    let t = t.clamp(0.0, 1.0);
+    let mix = |a: (f64, f64, f64), b: (f64, f64, f64), s: f64| {
+        RGBColor((a.0 + s * (b.0 - a.0)) as u8, (a.1 + s * (b.1 - a.1)) as u8, (a.2 + s * (b.2 - a.2)) as u8)
+    };
+    if diverging {
+        // Blue (negative) through white to red (positive); t = 0.5 is zero.
+        if t < 0.5 {
+            mix((59.0, 76.0, 192.0), (247.0, 247.0, 247.0), t / 0.5)
+        } else {
+            mix((247.0, 247.0, 247.0), (180.0, 4.0, 38.0), (t - 0.5) / 0.5)
+        }
+    } else {
+        mix((247.0, 251.0, 255.0), (8.0, 81.0, 156.0), t)
+    }
+}
+
+/// Writes a [`Heatmap`] to an `.svg` file.
+pub fn write_heatmap(path: &Path, map: &Heatmap) -> Result<(), CliError> {
+    let mut out = String::new();
+    draw_heatmap(&mut out, map)?;
+    std::fs::write(path, out)
+        .map_err(|e| CliError::File { path: hawkmoth::echo(&path.display().to_string()), error: e.to_string() })
+}
+
+fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
+    let (nx, ny) = (m.x_values.len(), m.y_values.len());
+    let root = SVGBackend::with_string(out, (900, 560)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(&m.title, ("sans-serif", 16))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)
+        .map_err(err)?;
+    let label = |vals: &[f64], v: f64| {
+        let k = v.round();
+        if (v - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < vals.len() {
+            let x = vals[k as usize];
+            if x.fract() == 0.0 {
+                format!("{x:.0}")
+            } else {
+                format!("{x:.1}")
+            }
+        } else {
+            String::new()
+        }
+    };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_labels(nx)
+        .y_labels(ny)
+        .x_label_formatter(&|v| label(&m.x_values, *v))
+        .y_label_formatter(&|v| label(&m.y_values, *v))
+        .x_desc(m.x_label.as_str())
+        .y_desc(m.y_label.as_str())
+        .draw()
+        .map_err(err)?;
+    let finite: Vec<f64> = m.values.iter().flatten().copied().filter(|v| v.is_finite()).collect();
+    let (lo, hi) = finite.iter().fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
+    let scale = |v: f64| {
+        if m.diverging {
+            let a = lo.abs().max(hi.abs()).max(1e-300);
+            0.5 + 0.5 * v / a
+        } else if hi > lo {
+            (v - lo) / (hi - lo)
+        } else {
+            0.5
+        }
+    };
+    for j in 0..ny {
+        for i in 0..nx {
+            let (x, y) = (i as f64, j as f64);
+            let v = m.values.get(j * nx + i).copied().flatten().filter(|v| v.is_finite());
+            let fill = v.map_or(RGBColor(200, 200, 200), |v| heat_colour(scale(v), m.diverging));
+            chart
+                .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], fill.filled())))
+                .map_err(err)?;
+            let text = v.map_or(m.missing.clone(), |v| format!("{v:.*}", m.digits));
+            let dark = v.is_some_and(|v| (scale(v) - 0.5).abs() > 0.35 || (!m.diverging && scale(v) > 0.6));
+            let colour = if dark { WHITE } else { BLACK };
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    text,
+                    (x - 0.32, y + 0.1),
+                    ("sans-serif", 11).into_font().color(&colour),
+                )))
+                .map_err(err)?;
+        }
+    }
+    let z: Vec<Vec<Option<f64>>> = (0..ny).map(|j| (0..nx).map(|i| m.values[j * nx + i]).collect()).collect();
+    for (k, (level, text)) in m.contours.iter().enumerate() {
+        let c = COLORS[(k + 2) % COLORS.len()];
+        let segs = iso_segments(&z, *level);
+        for s in &segs {
+            chart.draw_series(std::iter::once(PathElement::new(s.to_vec(), c.stroke_width(3)))).map_err(err)?;
+        }
+        if !segs.is_empty() {
+            chart
+                .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (0.0, 0.0)], c.stroke_width(3))))
+                .map_err(err)?
+                .label(text.as_str())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(3)));
+        }
+    }
+    for (k, (v, text)) in m.hlines.iter().enumerate() {
+        let c = COLORS[(k + 4) % COLORS.len()];
+        let y = index_of(&m.y_values, *v);
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![(-0.5, y), (nx as f64 - 0.5, y)], c.stroke_width(2))))
+            .map_err(err)?
+            .label(text.as_str())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+    }
+    if let Some((xv, yv, text)) = &m.marker {
+        let p = (index_of(&m.x_values, *xv), index_of(&m.y_values, *yv));
+        chart
+            .draw_series(std::iter::once(Circle::new(p, 9, BLACK.stroke_width(3))))
+            .map_err(err)?
+            .label(text.as_str())
+            .legend(|(x, y)| Circle::new((x + 9, y), 5, BLACK.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)?;
+    root.present().map_err(err)?;
+    Ok(())
+}

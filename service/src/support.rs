@@ -125,9 +125,31 @@ pub fn plant(m: &ModelArgs) -> Result<Plant> {
     Ok(Plant::new(p, m.model.into())?)
 }
 
-/// A helper of the command modules.
-pub(crate) fn averaged(m: &ModelArgs, order: u32) -> Result<Averaged> {
-    Ok(Averaged::with_default_nodes(plant(m)?, Order::from_number(order)?))
+/// Second-order averaging's near-identity transformation (`--gauge`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
+pub enum GaugeArg {
+    /// The state at mid-downstroke (eqs. 3.15–3.17 with c1 = 0, the thesis)
+    #[default]
+    Stroboscopic,
+    /// The beat-mean state (u1 of zero mean): hover is the beat mean, as on the exact periodic orbit
+    Mean,
+}
+
+/// A helper of the command modules: the averaged model of `order`, in `gauge` for second order.
+pub(crate) fn averaged(m: &ModelArgs, order: u32, gauge: GaugeArg) -> Result<Averaged> {
+    let order = Order::from_number(order)?;
+    if order == Order::First && gauge == GaugeArg::Mean {
+        return Err(CliError::Input(hawkmoth::Error::BadSetting {
+            name: "gauge",
+            value: 1.0,
+            expected: "--gauge chooses second order's transformation: give it with --order 2",
+        }));
+    }
+    let gauge = match gauge {
+        GaugeArg::Stroboscopic => hawkmoth::averaging::Gauge::Stroboscopic,
+        GaugeArg::Mean => hawkmoth::averaging::Gauge::Mean,
+    };
+    Ok(Averaged::with_default_nodes(plant(m)?, order).with_gauge(gauge))
 }
 
 /// A helper of the command modules.

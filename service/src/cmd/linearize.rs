@@ -10,6 +10,10 @@ pub struct Args {
     /// Averaging order, 1 or 2.
     #[arg(long, default_value_t = 1)]
     pub order: u32,
+    /// Second order's transformation: stroboscopic (the thesis; the averaged state is the state at
+    /// mid-downstroke) or mean (the averaged state is the beat mean, as hover on the exact orbit is defined).
+    #[arg(long, value_enum, default_value_t = GaugeArg::Stroboscopic)]
+    pub gauge: GaugeArg,
     /// Forward speed of the operating point (m/s).
     #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub speed: f64,
@@ -22,9 +26,9 @@ pub struct Args {
 }
 
 /// Runs `hawkmoth linearize`.
-pub fn run(Args { model, order, speed, free_pitch, json }: Args) -> Result<()> {
+pub fn run(Args { model, order, gauge, speed, free_pitch, json }: Args) -> Result<()> {
     check_speed(speed)?;
-    let avg = averaged(&model, order)?;
+    let avg = averaged(&model, order, gauge)?;
     let t = trim_with(&avg, speed, unknowns(free_pitch))?;
     let ss = linearize(&avg, &t);
     let svd = dc_svd(&ss).ok();

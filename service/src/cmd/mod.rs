@@ -5,6 +5,7 @@ pub mod floquet;
 pub mod health;
 pub mod linearize;
 pub mod lqr;
+pub mod map;
 pub mod model3;
 pub mod params;
 pub mod reproduce;
@@ -19,7 +20,7 @@ pub mod trim;
 mod prelude {
     pub(crate) use crate::output;
     pub(crate) use crate::support::{averaged, check_speed, emit, parse_perturbation, plant, print_json, unknowns};
-    pub(crate) use crate::support::{CliError, ModelArgs, Result};
+    pub(crate) use crate::support::{CliError, GaugeArg, ModelArgs, Result};
     pub(crate) use hawkmoth::averaging::Averaged;
     pub(crate) use hawkmoth::dynamics::State;
     pub(crate) use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian};

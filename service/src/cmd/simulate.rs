@@ -74,7 +74,7 @@ pub fn run(a: Args) -> Result<()> {
     crate::support::check_output_paths([Some(std::path::Path::new(&csv))])?;
     check_speed(speed)?;
     let dx = parse_perturbation(&perturb)?;
-    let avg = averaged(&model, 1)?;
+    let avg = averaged(&model, 1, GaugeArg::Stroboscopic)?;
     let fid: Fidelity = fidelity.into();
     let mut t = trim(&avg, speed)?;
     let ss = linearize(&avg, &t);

@@ -13,6 +13,10 @@ pub struct Args {
     /// Averaging order, 1 or 2.
     #[arg(long, default_value_t = 1)]
     pub order: u32,
+    /// Second order's transformation: stroboscopic (the thesis; the averaged state is the state at
+    /// mid-downstroke) or mean (the averaged state is the beat mean, as hover on the exact orbit is defined).
+    #[arg(long, value_enum, default_value_t = GaugeArg::Stroboscopic)]
+    pub gauge: GaugeArg,
     /// In forward flight, solve for body pitch, phi_0 and alpha_m (alpha_0 held) instead of keeping
     /// the body vertical and solving for the three controls.
     #[arg(long)]
@@ -31,21 +35,22 @@ pub struct Args {
 }
 
 /// Runs `hawkmoth trim`.
-pub fn run(Args { model, speed, order, free_pitch, periodic, steps_per_beat, json }: Args) -> Result<()> {
+pub fn run(Args { model, speed, order, gauge, free_pitch, periodic, steps_per_beat, json }: Args) -> Result<()> {
     check_speed(speed)?;
     if periodic {
-        if free_pitch || order != 1 {
+        if free_pitch || order != 1 || gauge != GaugeArg::Stroboscopic {
             return Err(CliError::Input(hawkmoth::Error::BadSetting {
                 name: "periodic",
                 value: 1.0,
-                expected: "--periodic trims the time-periodic model: it takes neither --order nor --free-pitch",
+                expected:
+                    "--periodic trims the time-periodic model: it takes neither --order, --gauge nor --free-pitch",
             }));
         }
         return crate::hover_cmds::exact_trim_cmd(&model, speed, steps_per_beat, json);
     }
-    let avg = averaged(&model, order)?;
+    let avg = averaged(&model, order, gauge)?;
     let t = trim_with(&avg, speed, unknowns(free_pitch))?;
-    let out = output::TrimOut::new(avg.plant().model(), order, &t);
+    let out = output::TrimOut::new(avg.plant().model(), order, &t).with_gauge(&avg);
     if json {
         print_json(&out)
     } else {

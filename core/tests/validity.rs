@@ -1,0 +1,101 @@
+//! The validity maps: their limits behave physically, and a point without a hover orbit is marked, not an
+//! error. (That the map equals the single-point commands at the hawkmoth's point is a CLI test,
+//! `tests/python/test_validity_map.py`.)
+
+use hawkmoth::averaging::{Averaged, Gauge, Order};
+use hawkmoth::beatmap::hover;
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::params::Params;
+use hawkmoth::trim::trim;
+use hawkmoth::validity::{map_point, mg_to_kg, validity_map, MapGrid};
+
+fn grid(masses_mg: &[f64], freqs: &[f64]) -> MapGrid {
+    MapGrid {
+        wing_masses: masses_mg.iter().map(|&m| mg_to_kg(m)).collect(),
+        frequencies_hz: freqs.to_vec(),
+        // No closed-loop search here: it is what makes a point cost a second.
+        crossovers_at_30_hz: vec![],
+        ..MapGrid::default_grid()
+    }
+}
+
+#[test]
+fn as_wing_mass_vanishes_model_2_becomes_model_1() {
+    let g = grid(&[0.0, 0.5, 2.0], &[30.0]);
+    let map = validity_map(Params::default(), &g, 2, &|_, _| {}).unwrap();
+    let [zero, half, two] = [&map.points[0], &map.points[1], &map.points[2]];
+    // At zero mass the two models are one: no gap, and Model 2's averaging error is Model 1's.
+    assert!(zero.m1_m2_gap_deg.unwrap().abs() < 1e-9, "{:?}", zero.m1_m2_gap_deg);
+    assert!((zero.first_order_error_deg.unwrap() - zero.m1_first_order_error_deg.unwrap()).abs() < 1e-9);
+    // And the gap grows from zero in proportion to the mass.
+    let (g_half, g_two) = (half.m1_m2_gap_deg.unwrap(), two.m1_m2_gap_deg.unwrap());
+    println!("Model 2 - Model 1 exact hover alpha_m at 30 Hz: 0.5 mg {g_half:.4} deg, 2 mg {g_two:.4} deg");
+    assert!(g_half > 0.0 && (g_two / g_half - 4.0).abs() < 0.2, "{g_half} {g_two}");
+    let e = |p: &hawkmoth::validity::MapPoint| p.first_order_error_deg.unwrap();
+    assert!((e(half) - e(zero)).abs() < (e(two) - e(zero)).abs());
+}
+
+#[test]
+fn points_without_a_hover_orbit_are_marked_and_the_map_goes_on() {
+    let g = grid(&[47.0], &[20.0, 30.0]);
+    let map = validity_map(Params::default(), &g, 1, &|_, _| {}).unwrap();
+    let (low, nominal) = (&map.points[0], &map.points[1]);
+    println!("47 mg at 20 Hz: {:?}", low.no_orbit);
+    assert!(low.no_orbit.is_some());
+    assert!(low.exact_alpha_m_deg.is_none() && low.first_order_error_deg.is_none());
+    assert!(nominal.no_orbit.is_none() && nominal.exact_alpha_m_deg.is_some());
+}
+
+/// Near the heaviest wings that hover at 30 Hz (between 52 and 54 mg) the exact `α_m` climbs towards the
+/// angle where more pitch no longer buys more lift (about 46°), the edge of the controls' useful range.
+#[test]
+fn near_the_existence_limit_alpha_m_approaches_the_lift_authority_peak() {
+    let g = grid(&[30.0, 47.0, 52.0, 54.0], &[30.0]);
+    let p: Vec<_> = g.wing_masses.iter().map(|&m| map_point(Params::default(), m, 30.0, &g).unwrap()).collect();
+    let a: Vec<f64> = p[..3].iter().map(|p| p.exact_alpha_m_deg.unwrap()).collect();
+    println!("exact alpha_m at 30, 47, 52 mg: {a:?}; 54 mg: {:?}", p[3].no_orbit);
+    assert!(a[0] < a[1] && a[1] < a[2] && a[2] > 43.0);
+    let why = p[3].no_orbit.as_deref().expect("no orbit at 54 mg");
+    assert!(why.contains("authority peaks"), "{why}");
+    let peak: f64 = why.split("`alpha_m` at ").nth(1).and_then(|s| s.split(' ').next()).unwrap().parse().unwrap();
+    assert!((peak - a[2]).abs() < 4.0 && peak > a[2], "{peak} vs {}", a[2]);
+}
+
+/// The clean limit of averaging: raise the frequency with the body's mass and inertia growing as `ω²`, so
+/// the averaged trim stays put while the in-beat oscillation shrinks as `1/ω`. Massless wings: the errors of
+/// first- and second-order averaging in the hover `α_m` both fall as `1/ω²` (the `O(1/ω)` term vanishes at
+/// hover by the half-stroke symmetry, so second order changes only the constant). Wings of 1 % of the body's
+/// mass: the first-order error tends to a finite limit, the wing-inertia rectification that no order of
+/// averaging in `1/ω` removes.
+#[test]
+fn along_the_clean_limit_averaging_errors_fall_as_one_over_omega_squared_but_not_the_wing_inertia_error() {
+    let errors = |ratio: f64, f: f64| -> (f64, Option<f64>) {
+        let mut p = Params::default();
+        let s = (f / 30.0f64).powi(2);
+        p.vehicle.body_mass *= s;
+        p.vehicle.body_inertia_y *= s;
+        p.vehicle.wing_mass = ratio * p.vehicle.body_mass;
+        p.stroke.frequency_hz = f;
+        let m = Plant::new(p, Model::M2).unwrap();
+        let deg = |c: [f64; 3]| c[1].to_degrees();
+        let exact = deg(hover(&m, 100).unwrap().controls);
+        let first = deg(trim(&Averaged::first(m.clone()), 0.0).unwrap().controls);
+        let second = Averaged::with_default_nodes(m, Order::Second).with_gauge(Gauge::Mean);
+        (first - exact, trim(&second, 0.0).ok().map(|t| deg(t.controls) - exact))
+    };
+    let (f1, s1) = errors(0.0, 120.0);
+    let (f2, s2) = errors(0.0, 240.0);
+    let (s1, s2) = (s1.unwrap(), s2.unwrap());
+    println!(
+        "massless wings, 120 -> 240 Hz: first order {f1:.3e} -> {f2:.3e} (slope {:.2}), second order {s1:.3e} -> {s2:.3e} (slope {:.2})",
+        (f2 / f1).abs().log2(),
+        (s2 / s1).abs().log2()
+    );
+    assert!(((f2 / f1).abs().log2() + 2.0).abs() < 0.15, "first order must fall as 1/omega^2");
+    assert!(((s2 / s1).abs().log2() + 2.0).abs() < 0.25, "second order falls as 1/omega^2 too");
+    assert!(s2.abs() < f2.abs() && s2 * f2 < 0.0, "second order overcorrects, by less");
+    let (w1, _) = errors(0.01, 120.0);
+    let (w2, _) = errors(0.01, 240.0);
+    println!("wings of 1 % of the body, 120 -> 240 Hz: first-order error {w1:.3} -> {w2:.3} deg");
+    assert!(w2 < -2.0 && (w2 - w1).abs() < 0.05 * w1.abs(), "a finite limit");
+}
