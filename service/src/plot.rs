@@ -225,7 +225,8 @@ fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(64)
-        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)
+        // A band above the top row for the legend, so that it covers no cell.
+        .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 + 0.6)
         .map_err(err)?;
     let label = |vals: &[f64], v: f64| {
         let k = v.round();
@@ -272,7 +273,8 @@ fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
                 .draw_series(std::iter::once(Rectangle::new([(x - 0.5, y - 0.5), (x + 0.5, y + 0.5)], fill.filled())))
                 .map_err(err)?;
             let text = v.map_or(m.missing.clone(), |v| format!("{v:.*}", m.digits));
-            let dark = v.is_some_and(|v| (scale(v) - 0.5).abs() > 0.35 || (!m.diverging && scale(v) > 0.6));
+            // White text on the dark end(s) of the colour scale.
+            let dark = v.is_some_and(|v| if m.diverging { (scale(v) - 0.5).abs() > 0.3 } else { scale(v) > 0.55 });
             let colour = if dark { WHITE } else { BLACK };
             chart
                 .draw_series(std::iter::once(Text::new(
@@ -308,12 +310,20 @@ fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
     }
     if let Some((xv, yv, text)) = &m.marker {
-        let p = (index_of(&m.x_values, *xv), index_of(&m.y_values, *yv));
+        // A frame around the cell, so that its value stays readable.
+        let (x, y) = (index_of(&m.x_values, *xv), index_of(&m.y_values, *yv));
+        let frame = vec![
+            (x - 0.47, y - 0.47),
+            (x + 0.47, y - 0.47),
+            (x + 0.47, y + 0.47),
+            (x - 0.47, y + 0.47),
+            (x - 0.47, y - 0.47),
+        ];
         chart
-            .draw_series(std::iter::once(Circle::new(p, 9, BLACK.stroke_width(3))))
+            .draw_series(std::iter::once(PathElement::new(frame, BLACK.stroke_width(3))))
             .map_err(err)?
             .label(text.as_str())
-            .legend(|(x, y)| Circle::new((x + 9, y), 5, BLACK.stroke_width(2)));
+            .legend(|(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], BLACK.stroke_width(2)));
     }
     chart
         .configure_series_labels()

@@ -13,10 +13,10 @@ pub struct Args {
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
     /// Masses of one wing (mg), comma-separated [default: 0,10,20,30,47,60,80,100].
-    #[arg(long, value_delimiter = ',', value_name = "MG,...")]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_name = "MG,...")]
     pub wing_mass_mg: Vec<f64>,
     /// Flapping frequencies (Hz), comma-separated [default: 20,25,30,35,40,50,60,80,100,120].
-    #[arg(long, value_delimiter = ',', value_name = "HZ,...")]
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true, value_name = "HZ,...")]
     pub frequency_hz: Vec<f64>,
     /// RK4 steps per wing beat of the periodic orbits.
     #[arg(long, default_value_t = 100)]
