@@ -99,3 +99,24 @@ fn along_the_clean_limit_averaging_errors_fall_as_one_over_omega_squared_but_not
     println!("wings of 1 % of the body, 120 -> 240 Hz: first-order error {w1:.3} -> {w2:.3} deg");
     assert!(w2 < -2.0 && (w2 - w1).abs() < 0.05 * w1.abs(), "a finite limit");
 }
+
+/// At the hawkmoth's hover, second-order averaging's correction to the beat-mean climb acceleration is half
+/// the weight for Model 2 and a few per cent of it for Model 1: the expansion in `1/ω` is not small for
+/// wing inertia.
+#[test]
+fn model_2s_second_order_correction_is_half_the_weight() {
+    let x = [0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
+    let g = Params::default().vehicle.gravity;
+    let mut share = [0.0; 2];
+    for (k, model) in [Model::M1, Model::M2].into_iter().enumerate() {
+        let plant = Plant::new(Params::default(), model).unwrap();
+        // At the first-order trim of the same (plain-mean) field the second-order term stands alone.
+        let first = Averaged::first(plant.clone()).with_plain_mean();
+        let c = trim(&first, 0.0).unwrap().controls;
+        let (g1, g2) =
+            Averaged::with_default_nodes(plant, Order::Second).with_gauge(Gauge::Mean).second_order_terms(&x, &c);
+        share[k] = g2[0] / g;
+        println!("{}: g1_u {:.1e} m/s2, second-order g2_u {:.3} m/s2 = {:.3} g", model.name(), g1[0], g2[0], g2[0] / g);
+    }
+    assert!(share[0].abs() < 0.06 && share[1] < -0.4, "{share:?}");
+}
