@@ -96,7 +96,7 @@ async fn random_and_mutated_requests_get_precise_statuses_and_the_server_lives()
         sim.save_state(pb::SaveStateRequest { session_id: session.id.clone() }).await.unwrap().into_inner().state;
     let mut rng = Rng(SEED);
     let p = |name: &str, value: f64| vec![pb::ParameterOverride { name: name.into(), value }];
-    for _ in 0..CASES {
+    for case in 0..CASES {
         let m = request(
             &mut rng,
             &pb::ComputeTrimRequest { model: 2, kind: 2, parameters: p("wing_mass", 4e-5), ..Default::default() },
@@ -132,6 +132,15 @@ async fn random_and_mutated_requests_get_precise_statuses_and_the_server_lives()
             &pb::RunSweepRequest { scenario: Some(spec), parameter: "wing_mass".into(), values: vec![1e-5, 2e-5] },
         );
         stream("RunSweep", ctl.run_sweep(deadline(m)).await).await;
+        if case % 4 == 0 {
+            // A map point costs about a second: a quarter of the cases, each cut off by its deadline.
+            let valid = pb::ComputeValidityMapRequest {
+                wing_masses: vec![4.7e-5],
+                frequencies_hz: vec![30.0],
+                ..Default::default()
+            };
+            stream("ComputeValidityMap", ana.compute_validity_map(deadline(request(&mut rng, &valid))).await).await;
+        }
         // The session may have been restored into any state or have diverged; a fresh one keeps the cases going.
         let _ =
             sim.restore_state(pb::RestoreStateRequest { session_id: session.id.clone(), state: saved.clone() }).await;

@@ -66,3 +66,25 @@ def test_bad_input_is_refused_before_any_work(args, needle):
     r = run("map", *args, check=False)
     assert r.returncode == 2, r.stderr
     assert needle in r.stderr
+
+
+def test_the_service_computes_the_same_map_as_the_cli(client):
+    # The map RPC, through the client, against `hawkmoth map --json` on the same grid: the same numbers.
+    cli = js("map", "--wing-mass-mg", "0,47", "--frequency-hz", "20,30", "--json")["points"]
+    rpc = client.validity_map(wing_masses=[0.0, 47e-6], frequencies_hz=[20.0, 30.0])
+    assert len(rpc) == len(cli) == 4
+    for a, b in zip(rpc, cli):
+        assert (a["wing_mass"], a["frequency_hz"]) == (b["wing_mass"], b["frequency_hz"])
+        assert (a["no_orbit"] is None) == (b["no_orbit"] is None)
+        for k in ("exact_alpha_m_deg", "first_order_error_deg", "second_order_error_deg", "m1_m2_gap_deg",
+                  "floquet_max_real", "omega_over_wn", "max_stable_crossover"):
+            assert a[k] == b[k], (k, a[k], b[k])
+
+
+def test_the_service_refuses_a_bad_or_oversized_map(client):
+    from hawkmoth_client import InvalidArgument, ResourceExhausted
+
+    with pytest.raises(InvalidArgument, match="frequency_hz"):
+        client.validity_map(wing_masses=[47e-6], frequencies_hz=[-1.0])
+    with pytest.raises(ResourceExhausted, match="400"):
+        client.validity_map(wing_masses=[i * 1e-6 for i in range(21)], frequencies_hz=[30.0 + i for i in range(20)])

@@ -328,6 +328,29 @@ class Client:
         }
 
     @_client_errors
+    def validity_map(self, wing_masses: Sequence[float] = (), frequencies_hz: Sequence[float] = (), steps_per_beat: int = 100,
+                     params=None) -> List[Dict[str, Any]]:
+        """Model 2's validity map over wing mass (kg per wing) x flapping frequency (Hz), what `hawkmoth map`
+        computes: one dict per grid point in grid order (wing mass outer), with the quantity names of
+        `hawkmoth map --json` and None where a quantity does not exist (no hover orbit, no trim or stable
+        design); 'no_orbit' is None or the reason. Empty lists take the default grid (80 points, about 40 s on
+        two cores)."""
+        req = pb.ComputeValidityMapRequest(parameters=_params(params), wing_masses=[float(m) for m in wing_masses],
+                                           frequencies_hz=[float(f) for f in frequencies_hz], steps_per_beat=steps_per_beat)
+        names = ["exact_alpha_m_deg", "m1_exact_alpha_m_deg", "m1_m2_gap_deg", "first_order_alpha_m_deg",
+                 "second_order_alpha_m_deg", "first_order_error_deg", "second_order_error_deg", "m1_first_order_error_deg",
+                 "m1_second_order_error_deg", "floquet_max_real", "averaged_max_real", "growth_rate_error", "omega_over_wn"]
+        points = []
+        for m in sorted(self._ana.ComputeValidityMap(req, **self._kw), key=lambda m: m.index):
+            d: Dict[str, Any] = {"wing_mass": m.wing_mass, "frequency_hz": m.frequency_hz, "no_orbit": m.no_orbit_reason or None}
+            for n in names:
+                d[n] = getattr(m, n) if m.HasField(n) else None
+            d["max_stable_crossover"] = [getattr(m, f"max_stable_crossover_{k}") if m.HasField(f"max_stable_crossover_{k}") else None
+                                         for k in ("continuous", "beat_mean", "beat_map")]
+            points.append(d)
+        return points
+
+    @_client_errors
     def linearize(self, model: str = "m1", order: int = 1, speed: float = 0.0, free_pitch: bool = False, params=None) -> dict:
         """Returns {'A', 'B', 'C', 'D', 'poles', 'trim', 'state_names', 'input_names', 'output_names'}."""
         r = self._ana.Linearize(

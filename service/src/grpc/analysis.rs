@@ -61,8 +61,101 @@ async fn trim_model3(r: &pb::ComputeTrimRequest) -> Result<Response<pb::ComputeT
     }))
 }
 
+/// Most grid points of one validity map (each costs about a second of one core).
+pub const MAX_MAP_POINTS: usize = 400;
+
+type MapStream =
+    std::pin::Pin<Box<dyn tokio_stream::Stream<Item = Result<pb::ComputeValidityMapResponse, Status>> + Send>>;
+
+fn map_point_out(index: usize, p: &hawkmoth::validity::MapPoint) -> pb::ComputeValidityMapResponse {
+    let [c, bm, bp] = p.max_stable_crossover;
+    pb::ComputeValidityMapResponse {
+        index: index as u32,
+        wing_mass: p.wing_mass,
+        frequency_hz: p.frequency_hz,
+        no_orbit_reason: p.no_orbit.clone().unwrap_or_default(),
+        exact_alpha_m_deg: p.exact_alpha_m_deg,
+        m1_exact_alpha_m_deg: p.m1_exact_alpha_m_deg,
+        m1_m2_gap_deg: p.m1_m2_gap_deg,
+        first_order_alpha_m_deg: p.first_order_alpha_m_deg,
+        second_order_alpha_m_deg: p.second_order_alpha_m_deg,
+        first_order_error_deg: p.first_order_error_deg,
+        second_order_error_deg: p.second_order_error_deg,
+        m1_first_order_error_deg: p.m1_first_order_error_deg,
+        m1_second_order_error_deg: p.m1_second_order_error_deg,
+        floquet_max_real: p.floquet_max_real,
+        averaged_max_real: p.averaged_max_real,
+        growth_rate_error: p.growth_rate_error,
+        omega_over_wn: p.omega_over_wn,
+        max_stable_crossover_continuous: c,
+        max_stable_crossover_beat_mean: bm,
+        max_stable_crossover_beat_map: bp,
+    }
+}
+
+/// The grid of a map request: the default one where a list is empty; every point's parameters checked.
+fn map_grid(
+    r: &pb::ComputeValidityMapRequest,
+    base: &hawkmoth::params::Params,
+) -> Result<hawkmoth::validity::MapGrid, Status> {
+    let mut g = hawkmoth::validity::MapGrid::default_grid();
+    if !r.wing_masses.is_empty() {
+        g.wing_masses = r.wing_masses.clone();
+    }
+    if !r.frequencies_hz.is_empty() {
+        g.frequencies_hz = r.frequencies_hz.clone();
+    }
+    g.steps_per_beat = steps_per_beat(r.steps_per_beat)?;
+    let n = g.wing_masses.len() * g.frequencies_hz.len();
+    if n > MAX_MAP_POINTS {
+        return Err(Status::resource_exhausted(format!(
+            "a map has at most {MAX_MAP_POINTS} grid points, asked for {n}"
+        )));
+    }
+    for &m in &g.wing_masses {
+        for &f in &g.frequencies_hz {
+            hawkmoth::validity::point_params(*base, m, f).validate().map_err(super::convert::status)?;
+        }
+    }
+    Ok(g)
+}
+
 #[tonic::async_trait]
 impl AnalysisService for Analysis {
+    type ComputeValidityMapStream = MapStream;
+
+    async fn compute_validity_map(
+        &self,
+        req: Request<pb::ComputeValidityMapRequest>,
+    ) -> Result<Response<Self::ComputeValidityMapStream>, Status> {
+        let deadline = super::server::deadline_of(&req);
+        let r = req.into_inner();
+        let base = params(&r.parameters)?;
+        let grid = std::sync::Arc::new(map_grid(&r, &base)?);
+        let (tx, rx) = tokio::sync::mpsc::channel(16);
+        let nf = grid.frequencies_hz.len();
+        let cells: Vec<(usize, f64, f64)> = grid
+            .wing_masses
+            .iter()
+            .enumerate()
+            .flat_map(|(j, &m)| grid.frequencies_hz.iter().enumerate().map(move |(i, &f)| (j * nf + i, m, f)))
+            .collect();
+        for (index, m, f) in cells {
+            let (tx, grid) = (tx.clone(), grid.clone());
+            tokio::spawn(async move {
+                // A client that stops reading cancels the points still running; the scenario pool bounds
+                // how many run at once.
+                let work = tokio::select! {
+                    r = super::server::scenario_job(move || hawkmoth::validity::map_point(base, m, f, &grid)) => r,
+                    _ = tx.closed() => return,
+                    _ = super::server::until(deadline) => Err(Status::deadline_exceeded("the map's deadline passed")),
+                };
+                let _ = tx.send(work.map(|p| map_point_out(index, &p))).await;
+            });
+        }
+        Ok(Response::new(Box::pin(tokio_stream::wrappers::ReceiverStream::new(rx))))
+    }
+
     async fn compute_trim(
         &self,
         req: Request<pb::ComputeTrimRequest>,

@@ -265,6 +265,7 @@ impl ControlService for Control {
     type RunSweepStream = SweepStream;
 
     async fn run_sweep(&self, req: Request<pb::RunSweepRequest>) -> Result<Response<Self::RunSweepStream>, Status> {
+        let deadline = super::server::deadline_of(&req);
         let r = req.into_inner();
         let sp = spec(r.scenario.as_ref())?;
         hawkmoth::params::spec(&r.parameter).map_err(super::convert::status)?;
@@ -296,6 +297,10 @@ impl ControlService for Control {
                         let work = tokio::select! {
                             r = scenario_job(move || run(&sp)) => r,
                             _ = tx.closed() => return,
+                            _ = super::server::until(deadline) => {
+                                let _ = tx.send(Err(Status::deadline_exceeded("the sweep's deadline passed"))).await;
+                                return;
+                            }
                         };
                         match work {
                             Ok((run, d)) => pb::RunSweepResponse {

@@ -66,6 +66,32 @@ pub async fn blocking<T: Send + 'static>(
     blocking_in(Pool::Simulation, f).await
 }
 
+/// When the client's `grpc-timeout` (its deadline, sent with the request) runs out, if it sent one. A
+/// streaming call's handler returns at once, so the streams keep their own watch on it.
+pub fn deadline_of<T>(req: &tonic::Request<T>) -> Option<tokio::time::Instant> {
+    let v = req.metadata().get("grpc-timeout")?.to_str().ok()?;
+    let (digits, unit) = v.split_at(v.len().checked_sub(1)?);
+    let n: u64 = digits.parse().ok()?;
+    let d = match unit {
+        "H" => Duration::from_secs(n.saturating_mul(3600)),
+        "M" => Duration::from_secs(n.saturating_mul(60)),
+        "S" => Duration::from_secs(n),
+        "m" => Duration::from_millis(n),
+        "u" => Duration::from_micros(n),
+        "n" => Duration::from_nanos(n),
+        _ => return None,
+    };
+    tokio::time::Instant::now().checked_add(d)
+}
+
+/// Resolves at `deadline` (never without one).
+pub async fn until(deadline: Option<tokio::time::Instant>) {
+    match deadline {
+        Some(d) => tokio::time::sleep_until(d).await,
+        None => std::future::pending().await,
+    }
+}
+
 /// [`blocking`] in the scenario pool.
 pub async fn scenario_job<T: Send + 'static>(
     f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
