@@ -122,6 +122,25 @@ fn benches(c: &mut Criterion) {
     c.bench_function("periodic/m3_torque_driven_any_stepper_1s_100_steps_per_beat", |b| {
         b.iter(|| steps(&dp, black_box(dp.start()), &[0.0, du.alpha_m, du.alpha_0]))
     });
+    // The exact directional derivative (dual numbers) beside the plain field: one Jacobian-vector product.
+    let xd: Vec<hawkmoth::dual::Dual> =
+        x.iter().enumerate().map(|(i, &v)| hawkmoth::dual::Dual::new(v, if i == 1 { 1.0 } else { 0.0 })).collect();
+    let ud: Vec<hawkmoth::dual::Dual> = u.iter().map(|&v| hawkmoth::dual::Dual::new(v, 0.0)).collect();
+    c.bench_function("tangent/m2_one_direction", |b| {
+        let mut out = [hawkmoth::dual::Dual::default(); 4];
+        b.iter(|| {
+            hawkmoth::periodic::Periodic::tangent(&m2, black_box(0.0123), black_box(&xd), black_box(&ud), &mut out);
+            out[0]
+        })
+    });
+    // One point of the validity map at the hawkmoth (exact hovers, trims, the closed-loop Floquet search).
+    let grid = hawkmoth::validity::MapGrid::default_grid();
+    let mut slow = c.benchmark_group("validity");
+    slow.sample_size(10).measurement_time(std::time::Duration::from_secs(8));
+    slow.bench_function("map_point_hawkmoth", |b| {
+        b.iter(|| hawkmoth::validity::map_point(p, black_box(47e-6), 30.0, &grid).unwrap())
+    });
+    slow.finish();
 }
 
 criterion_group! {

@@ -120,3 +120,58 @@ fn model_2s_second_order_correction_is_half_the_weight() {
     }
     assert!(share[0].abs() < 0.06 && share[1] < -0.4, "{share:?}");
 }
+
+/// Which terms carry the rectification: `g₂_u = Σ_m mean(∂f_u/∂x_m · ũ₁_m)`, split by the state whose in-beat
+/// oscillation `ũ₁_m` correlates with the climb acceleration's sensitivity to it. Computed here independently
+/// of the library's spectral quadrature (cumulative trapezoid on 4096 nodes), so the sum also checks
+/// `Averaged::second_order_terms`.
+#[test]
+fn the_rectification_of_model_2_comes_through_the_pitch_rocking() {
+    let x = [0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
+    let mut parts = Vec::new();
+    for model in [Model::M1, Model::M2] {
+        let plant = Plant::new(Params::default(), model).unwrap();
+        let c = trim(&Averaged::first(plant.clone()).with_plain_mean(), 0.0).unwrap().controls;
+        let n = 4096;
+        let period = plant.period();
+        let t: Vec<f64> = (0..n).map(|k| period * k as f64 / n as f64).collect();
+        let f: Vec<[f64; 4]> = t.iter().map(|&t| plant.rhs(t, &x, &c)).collect();
+        let g1: [f64; 4] = std::array::from_fn(|i| f.iter().map(|v| v[i]).sum::<f64>() / n as f64);
+        // u1 = ∫ (f − g1), by the trapezoid rule, then made zero-mean.
+        let h = period / n as f64;
+        let mut u1 = vec![[0.0; 4]; n];
+        for k in 1..n {
+            for i in 0..4 {
+                u1[k][i] = u1[k - 1][i] + 0.5 * h * (f[k - 1][i] + f[k][i] - 2.0 * g1[i]);
+            }
+        }
+        let mean: [f64; 4] = std::array::from_fn(|i| u1.iter().map(|v| v[i]).sum::<f64>() / n as f64);
+        let mut part = [0.0; 4];
+        for k in 0..n {
+            let j = plant.jacobian(t[k], &x, &c);
+            for m in 0..4 {
+                part[m] += j[0][m] * (u1[k][m] - mean[m]) / n as f64;
+            }
+        }
+        let (_, g2) =
+            Averaged::with_default_nodes(plant, Order::Second).with_gauge(Gauge::Mean).second_order_terms(&x, &c);
+        let sum: f64 = part.iter().sum();
+        println!(
+            "{}: g2_u {:.4} m/s2 (library {:.4}) = through u {:.4} + w {:.4} + theta {:.4} + q {:.4}",
+            model.name(),
+            sum,
+            g2[0],
+            part[0],
+            part[1],
+            part[2],
+            part[3]
+        );
+        assert!((sum - g2[0]).abs() < 1e-3 * g2[0].abs().max(0.1), "{sum} vs {}", g2[0]);
+        parts.push(part);
+    }
+    let m2 = parts[1];
+    let total: f64 = m2.iter().sum();
+    let (k, big) = m2.iter().enumerate().max_by(|a, b| a.1.abs().total_cmp(&b.1.abs())).unwrap();
+    println!("Model 2: the largest share is state {k}, {:.0} % of g2_u", 100.0 * big / total);
+    assert!(k == 3 && big / total > 0.7, "the pitch rate carries it: {m2:?}");
+}
