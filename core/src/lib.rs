@@ -24,6 +24,7 @@ pub mod aero;
 pub mod averaging;
 pub mod beatmap;
 pub mod cancel;
+pub mod closed_loop;
 pub mod control;
 pub mod dual;
 pub mod dynamics;

@@ -3,6 +3,7 @@
 use crate::plot::{write_svg, Panel, Series};
 use crate::support::{emit, plant, print_json, CliError, ModelArgs, Result};
 use clap::{Args, ValueEnum};
+use hawkmoth::closed_loop::RunSummary;
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{
     closed_loop_bandwidth, input_crossover, log_grid, loop_maps, output_bandwidth, output_crossover, settling_time,
@@ -15,7 +16,7 @@ use hawkmoth::linearize::Pole;
 use hawkmoth::robustness::{
     bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, flown, speed_study, wing_mass_study,
 };
-use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Saturation, Scenario};
+use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Scenario};
 use hawkmoth::sim::Fidelity;
 use serde::Serialize;
 use std::io::{IsTerminal, Write};
@@ -413,38 +414,12 @@ fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
     Ok(())
 }
 
-/// What a scenario run answers: followed or not, where it ended, which control sat on its limit and when.
-#[derive(Debug, serde::Serialize)]
-struct RunSummary {
-    fidelity: &'static str,
-    followed: bool,
-    /// Mean of `[u, w, θ, q]` deviations over the last second.
-    final_mean: Option<[f64; 4]>,
-    /// Per control (`phi_0`, `alpha_m`, `alpha_0`, and `phi_m` for the amplitude servo): first time on its
-    /// limit and the time spent there (s).
-    limits: Vec<(&'static str, f64, f64)>,
-    diverged: Option<String>,
+/// A scenario summary's one-line human form.
+trait SummaryLine {
+    fn line(&self) -> String;
 }
 
-impl RunSummary {
-    fn of(r: &ClosedLoopRun, refs: &[f64; 3]) -> RunSummary {
-        let mut limits: Vec<_> = ["phi_0", "alpha_m", "alpha_0"]
-            .iter()
-            .zip(r.saturation.iter())
-            .filter_map(|(n, s)| s.first.map(|t| (*n, t, s.duration)))
-            .collect();
-        if let Some(Saturation { first: Some(t), duration }) = r.amplitude_saturation {
-            limits.push(("phi_m", t, duration));
-        }
-        RunSummary {
-            fidelity: r.fidelity.name(),
-            followed: hawkmoth::robustness::survived(r, refs),
-            final_mean: r.final_mean(1.0),
-            limits,
-            diverged: r.diverged.as_ref().map(|e| e.to_string()),
-        }
-    }
-
+impl SummaryLine for RunSummary {
     fn line(&self) -> String {
         let verdict = if self.followed { "followed" } else { "NOT followed" };
         let end = match (&self.diverged, self.final_mean) {
@@ -459,7 +434,7 @@ impl RunSummary {
         } else {
             self.limits
                 .iter()
-                .map(|(n, t, d)| format!("{n} on its limit from t = {t:.2} s ({d:.2} s in all)"))
+                .map(|l| format!("{} on its limit from t = {:.2} s ({:.2} s in all)", l.control, l.first, l.duration))
                 .collect::<Vec<_>>()
                 .join(", ")
         };

@@ -6,16 +6,15 @@ use super::convert::{
 };
 use super::pb::{self, control_service_server::ControlService};
 use super::server::scenario_job;
+use hawkmoth::closed_loop::{run_spec, ClosedLoopSpec};
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::{design_servo, Weights};
 use hawkmoth::dynamics::Model;
-use hawkmoth::dynamics::Plant;
-use hawkmoth::flight::{design_hover, fly, Feedback};
+use hawkmoth::flight::Feedback;
 use hawkmoth::model3::{inner::FlapLoop, Actuator};
-use hawkmoth::params::Params;
 use hawkmoth::robustness::{flown, survived};
-use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
+use hawkmoth::scenario::{ClosedLoopRun, Scenario};
 use hawkmoth::sim::Fidelity;
 use hawkmoth::trim::Trim;
 use std::pin::Pin;
@@ -58,20 +57,7 @@ fn weights(q: &[f64], r: &[f64]) -> Result<Weights, Status> {
     Weights::from_slices(&q, &r).map_err(super::convert::status)
 }
 
-/// A parsed scenario request.
-#[derive(Clone)]
-struct Spec {
-    model: Model,
-    params: Params,
-    controller_model: Model,
-    weights: Weights,
-    fidelity: Fidelity,
-    scenario: Scenario,
-    /// Fly the periodic model about the exact hover with this feedback (`None`: the averaged trim).
-    exact: Option<Feedback>,
-    /// Model 3: its drive's rotor ratio and quality factor, and the inner loop's bandwidth (multiple of ω).
-    model3: Option<[f64; 3]>,
-}
+type Spec = ClosedLoopSpec;
 
 fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
     let s = s.ok_or_else(|| invalid("scenario", "required"))?;
@@ -137,41 +123,9 @@ fn model3_spec(s: &pb::ScenarioSpec, controller_model: Model) -> Result<[f64; 3]
     Ok(v)
 }
 
-/// Model 3 flown by the hierarchical controller from its own hover (what `hawkmoth model3` runs).
-fn run_model3(
-    sp: &Spec,
-    [ratio, quality, bandwidth]: [f64; 3],
-    fb: Feedback,
-) -> hawkmoth::Result<(ClosedLoopRun, Trim)> {
-    use hawkmoth::model3::{drive, Plant3};
-    let n = sp.scenario.steps_per_beat;
-    let m3 = Plant3::new(sp.params, Actuator::resonant(&sp.params, ratio, quality)?)?;
-    let lp = FlapLoop::design(&m3, bandwidth * sp.params.stroke.omega())?;
-    let c = design_hover(m3.body(), &sp.weights, fb, n)?;
-    let h = drive::hover3_from(&m3, &lp, &c.hover)?;
-    Ok((drive::fly3(&m3, &lp, &c, &h.start, &sp.scenario)?.0, c.operating_point()))
-}
-
 /// The run and the controller's operating point.
 fn run(sp: &Spec) -> hawkmoth::Result<(ClosedLoopRun, Trim)> {
-    if let (Some(m3), Some(fb)) = (sp.model3, sp.exact) {
-        return run_model3(sp, m3, fb);
-    }
-    if let (Fidelity::Periodic, Some(fb)) = (sp.fidelity, sp.exact) {
-        let n = sp.scenario.steps_per_beat;
-        let flown_plant = Plant::new(sp.params, sp.model)?;
-        let c = design_hover(&Plant::new(sp.params, sp.controller_model)?, &sp.weights, fb, n)?;
-        return Ok((fly(&flown_plant, &c, &sp.scenario)?, c.operating_point()));
-    }
-    let plant = flown(sp.params, sp.model)?;
-    let ctrl = if sp.controller_model == sp.model {
-        plant.linear.clone()
-    } else {
-        flown(sp.params, sp.controller_model)?.linear
-    };
-    let d = design_servo(&ctrl, &sp.weights)?;
-    let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
-    Ok((r, d.plant.operating_point))
+    run_spec(sp)
 }
 
 fn summary(r: &ClosedLoopRun, refs: &[f64; 3]) -> pb::ScenarioSummary {

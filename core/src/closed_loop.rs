@@ -1,0 +1,126 @@
+//! One closed-loop scenario from its description, and what it answers: the orchestration every adapter
+//! (the gRPC service, the Python package) runs, so a scenario means the same run everywhere.
+
+use crate::control::{design_servo, Weights};
+use crate::dynamics::{Model, Plant};
+use crate::error::Result;
+use crate::flight::{design_hover, fly, Feedback};
+use crate::model3::{inner::FlapLoop, Actuator};
+use crate::params::Params;
+use crate::robustness::{flown, survived};
+use crate::scenario::{run_closed_loop, ClosedLoopRun, Saturation, Scenario};
+use crate::sim::Fidelity;
+use crate::trim::Trim;
+
+/// A closed-loop scenario, fully described.
+#[derive(Debug, Clone)]
+pub struct ClosedLoopSpec {
+    /// The model flown (Model 2's equations for Model 3, with `model3` set).
+    pub model: Model,
+    /// Parameters.
+    pub params: Params,
+    /// The model the servo is designed on.
+    pub controller_model: Model,
+    /// LQ weights.
+    pub weights: Weights,
+    /// Which model integrates.
+    pub fidelity: Fidelity,
+    /// The commands, duration and settings.
+    pub scenario: Scenario,
+    /// Fly the periodic model about the exact hover with this feedback (`None`: the averaged trim).
+    pub exact: Option<Feedback>,
+    /// Model 3: its drive's rotor ratio and quality factor, and the inner loop's bandwidth (multiple of ω).
+    pub model3: Option<[f64; 3]>,
+}
+
+/// Runs `sp`: the run and the controller's operating point.
+pub fn run_spec(sp: &ClosedLoopSpec) -> Result<(ClosedLoopRun, Trim)> {
+    if let (Some(m3), Some(fb)) = (sp.model3, sp.exact) {
+        return run_model3(sp, m3, fb);
+    }
+    if let (Fidelity::Periodic, Some(fb)) = (sp.fidelity, sp.exact) {
+        let n = sp.scenario.steps_per_beat;
+        let flown_plant = Plant::new(sp.params, sp.model)?;
+        let c = design_hover(&Plant::new(sp.params, sp.controller_model)?, &sp.weights, fb, n)?;
+        return Ok((fly(&flown_plant, &c, &sp.scenario)?, c.operating_point()));
+    }
+    let plant = flown(sp.params, sp.model)?;
+    let ctrl = if sp.controller_model == sp.model {
+        plant.linear.clone()
+    } else {
+        flown(sp.params, sp.controller_model)?.linear
+    };
+    let d = design_servo(&ctrl, &sp.weights)?;
+    let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
+    Ok((r, d.plant.operating_point))
+}
+
+/// Model 3 flown by the hierarchical controller from its own hover (what `hawkmoth model3` runs).
+fn run_model3(
+    sp: &ClosedLoopSpec,
+    [ratio, quality, bandwidth]: [f64; 3],
+    fb: Feedback,
+) -> Result<(ClosedLoopRun, Trim)> {
+    use crate::model3::{drive, Plant3};
+    let n = sp.scenario.steps_per_beat;
+    let m3 = Plant3::new(sp.params, Actuator::resonant(&sp.params, ratio, quality)?)?;
+    let lp = FlapLoop::design(&m3, bandwidth * sp.params.stroke.omega())?;
+    let c = design_hover(m3.body(), &sp.weights, fb, n)?;
+    let h = drive::hover3_from(&m3, &lp, &c.hover)?;
+    Ok((drive::fly3(&m3, &lp, &c, &h.start, &sp.scenario)?.0, c.operating_point()))
+}
+
+/// One control's time on its limit.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct OnLimit {
+    /// `phi_0`, `alpha_m`, `alpha_0` or `phi_m`.
+    pub control: &'static str,
+    /// First time on the limit (s).
+    pub first: f64,
+    /// Time on the limit in all (s).
+    pub duration: f64,
+}
+
+/// What a scenario run answers: followed or not, where it ended, which control sat on its limit and when.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct RunSummary {
+    /// `linear`, `averaged` or `periodic`.
+    pub fidelity: &'static str,
+    /// Whether the command was followed ([`crate::robustness::survived`]: no divergence, the last second's
+    /// mean within 10 % + 0.01 of each command, 0.05 of a zero one).
+    pub followed: bool,
+    /// Mean of `[u, w, θ, q]` deviations over the last second.
+    pub final_mean: Option<[f64; 4]>,
+    /// The controls that sat on a limit.
+    pub limits: Vec<OnLimit>,
+    /// Why the run stopped early, if it did.
+    pub diverged: Option<String>,
+    /// When, if it diverged (s).
+    pub diverged_time: Option<f64>,
+}
+
+impl RunSummary {
+    /// The summary of `r` against the commands `refs`.
+    pub fn of(r: &ClosedLoopRun, refs: &[f64; 3]) -> RunSummary {
+        let mut limits: Vec<OnLimit> = ["phi_0", "alpha_m", "alpha_0"]
+            .iter()
+            .zip(r.saturation.iter())
+            .filter_map(|(n, s)| s.first.map(|t| OnLimit { control: n, first: t, duration: s.duration }))
+            .collect();
+        if let Some(Saturation { first: Some(t), duration }) = r.amplitude_saturation {
+            limits.push(OnLimit { control: "phi_m", first: t, duration });
+        }
+        let diverged_time = match &r.diverged {
+            Some(crate::Error::Diverged { time, .. }) => Some(*time),
+            _ => None,
+        };
+        RunSummary {
+            fidelity: r.fidelity.name(),
+            followed: survived(r, refs),
+            final_mean: r.final_mean(1.0),
+            limits,
+            diverged: r.diverged.as_ref().map(|e| e.to_string()),
+            diverged_time,
+        }
+    }
+}
