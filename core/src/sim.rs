@@ -12,6 +12,7 @@ use crate::dynamics::{validate_state, Plant, State};
 use crate::error::{Error, Result};
 use crate::linearize::StateSpace;
 use crate::params::Controls;
+use crate::trim::Trim;
 use serde::{Deserialize, Serialize};
 
 /// One classical RK4 step of `ẋ = f(t, x)`.
@@ -274,4 +275,34 @@ pub fn simulate(
             Ok(tr)
         }
     }
+}
+
+/// An open-loop run from the trim, as `hawkmoth simulate` does it: the averaged trim at `speed`, or, for the
+/// periodic model with `exact`, the exact periodic orbit (its start, and its controls held), perturbed by
+/// `dx`. Returns the trajectory and the operating point whose controls were held.
+pub fn open_loop_run(
+    avg: &Averaged,
+    fidelity: Fidelity,
+    exact: bool,
+    speed: f64,
+    dx: &State,
+    settings: &SimSettings,
+) -> Result<(Trajectory, Trim)> {
+    let mut t = crate::trim::trim(avg, speed)?;
+    let ss = crate::linearize::linearize(avg, &t);
+    let mut from = t.state;
+    if fidelity == Fidelity::Periodic && exact {
+        let p = avg.plant();
+        let n = settings.steps_per_beat;
+        let h0 = crate::beatmap::hover(p, n)?;
+        let h = if speed == 0.0 {
+            h0
+        } else {
+            crate::beatmap::exact_trim(p, &h0.controls, &h0.map.start, [0.0, speed, h0.map.mean[2]], n)?
+        };
+        t = crate::flight::hover_trim(&h);
+        from = h.map.start;
+    }
+    let x0: State = std::array::from_fn(|i| from[i] + dx[i]);
+    Ok((simulate(fidelity, avg, &ss, &x0, &t.controls, settings)?, t))
 }

@@ -22,11 +22,10 @@ mod prelude {
     pub(crate) use crate::support::{averaged, check_speed, emit, parse_perturbation, plant, print_json, unknowns};
     pub(crate) use crate::support::{CliError, GaugeArg, ModelArgs, Result};
     pub(crate) use hawkmoth::averaging::Averaged;
-    pub(crate) use hawkmoth::dynamics::State;
     pub(crate) use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian};
-    pub(crate) use hawkmoth::sim::{simulate, Fidelity, SimSettings};
+    pub(crate) use hawkmoth::sim::{Fidelity, SimSettings};
     pub(crate) use hawkmoth::studies;
-    pub(crate) use hawkmoth::trim::{trim, trim_with};
+    pub(crate) use hawkmoth::trim::trim_with;
     pub(crate) use std::io::Write;
     pub(crate) use std::path::PathBuf;
 }

@@ -76,24 +76,9 @@ pub fn run(a: Args) -> Result<()> {
     let dx = parse_perturbation(&perturb)?;
     let avg = averaged(&model, 1, GaugeArg::Stroboscopic)?;
     let fid: Fidelity = fidelity.into();
-    let mut t = trim(&avg, speed)?;
-    let ss = linearize(&avg, &t);
-    let mut from = t.state;
-    if fid == Fidelity::Periodic && start == crate::hover_cmds::TrimArg::Exact {
-        let p = avg.plant();
-        let h0 = hawkmoth::beatmap::hover(p, steps_per_beat)?;
-        let h = if speed == 0.0 {
-            h0
-        } else {
-            let target = [0.0, speed, h0.map.mean[2]];
-            hawkmoth::beatmap::exact_trim(p, &h0.controls, &h0.map.start, target, steps_per_beat)?
-        };
-        t = hawkmoth::flight::hover_trim(&h);
-        from = h.map.start;
-    }
-    let x0: State = std::array::from_fn(|i| from[i] + dx[i]);
     let settings = SimSettings { duration, steps_per_beat, decimate };
-    let tr = simulate(fid, &avg, &ss, &x0, &t.controls, &settings)?;
+    let exact = start == crate::hover_cmds::TrimArg::Exact;
+    let (tr, t) = hawkmoth::sim::open_loop_run(&avg, fid, exact, speed, &dx, &settings)?;
     let mut sink: Box<dyn Write> = if csv == "-" {
         Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
     } else {
