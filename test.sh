@@ -13,6 +13,8 @@ cargo build --release --workspace --all-targets --locked
 
 echo "== clippy"
 cargo clippy --release --workspace --all-targets --locked -- -D warnings
+echo "== the Python extension crate (its own workspace: python/)"
+(cd python && cargo fmt -- --check && cargo clippy --release --locked -- -D warnings)
 
 echo "== Rust tests"
 if cargo nextest --version >/dev/null 2>&1; then
@@ -29,6 +31,8 @@ if [ ! -x "$VENV/bin/python" ]; then
 fi
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check ./clients/python
+echo "== the in-process package (PyO3, built by maturin from python/)"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "./python[studies,control]"
 
 echo "== buf lint (proto, STANDARD)"
 "$VENV/bin/buf" lint

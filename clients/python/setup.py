@@ -35,10 +35,11 @@ class BuildWithStubs(build_py):
         ]
         if protoc.main(args) != 0:
             raise RuntimeError("protoc failed")
-        for pkg in ("hawkmoth", "hawkmoth/v1"):
-            init = out / pkg / "__init__.py"
-            init.parent.mkdir(parents=True, exist_ok=True)
-            init.touch()
+        # `hawkmoth` itself stays a namespace package: the in-process package (python/) owns
+        # hawkmoth/__init__.py, and the two install side by side.
+        init = out / "hawkmoth" / "v1" / "__init__.py"
+        init.parent.mkdir(parents=True, exist_ok=True)
+        init.touch()
 
 
 setup(cmdclass={"build_py": BuildWithStubs})

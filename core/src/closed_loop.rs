@@ -31,6 +31,17 @@ pub struct ClosedLoopSpec {
     pub exact: Option<Feedback>,
     /// Model 3: its drive's rotor ratio and quality factor, and the inner loop's bandwidth (multiple of ω).
     pub model3: Option<[f64; 3]>,
+    /// The parameters the servo is designed on, when they differ from the flown vehicle's (a robustness
+    /// run: the nominal design flown on a perturbed vehicle, which starts on its own exact hover orbit, so a
+    /// vehicle without one fails with [`crate::Error::NoHoverOrbit`]).
+    pub design_params: Option<Params>,
+}
+
+impl ClosedLoopSpec {
+    /// The parameters the servo is designed on.
+    pub fn design(&self) -> Params {
+        self.design_params.unwrap_or(self.params)
+    }
 }
 
 /// Runs `sp`: the run and the controller's operating point.
@@ -41,14 +52,14 @@ pub fn run_spec(sp: &ClosedLoopSpec) -> Result<(ClosedLoopRun, Trim)> {
     if let (Fidelity::Periodic, Some(fb)) = (sp.fidelity, sp.exact) {
         let n = sp.scenario.steps_per_beat;
         let flown_plant = Plant::new(sp.params, sp.model)?;
-        let c = design_hover(&Plant::new(sp.params, sp.controller_model)?, &sp.weights, fb, n)?;
+        let c = design_hover(&Plant::new(sp.design(), sp.controller_model)?, &sp.weights, fb, n)?;
         return Ok((fly(&flown_plant, &c, &sp.scenario)?, c.operating_point()));
     }
     let plant = flown(sp.params, sp.model)?;
-    let ctrl = if sp.controller_model == sp.model {
+    let ctrl = if sp.controller_model == sp.model && sp.design_params.is_none() {
         plant.linear.clone()
     } else {
-        flown(sp.params, sp.controller_model)?.linear
+        flown(sp.design(), sp.controller_model)?.linear
     };
     let d = design_servo(&ctrl, &sp.weights)?;
     let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;

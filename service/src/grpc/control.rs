@@ -83,6 +83,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
         fidelity: fidelity(s.fidelity)?,
         exact: if periodic_trim(s.trim, true)? { Some(feedback(s.feedback)?) } else { None },
         model3,
+        design_params: None,
         scenario: Scenario {
             steps_per_beat: if s.steps_per_beat == 0 { base.steps_per_beat } else { s.steps_per_beat as usize },
             decimate: if s.decimate == 0 { base.decimate } else { s.decimate as usize },

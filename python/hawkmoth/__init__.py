@@ -1,0 +1,33 @@
+"""The hawkmoth flapping-wing MAV model in-process.
+
+    import hawkmoth
+    t = hawkmoth.trim(model="m2", kind="periodic")      # hover on the exact periodic orbit
+    lin = hawkmoth.linearize(model="m1")                 # A, B, C, D as numpy arrays
+    run = hawkmoth.scenario(u=0.3, model="m2")           # closed loop: summary and named arrays
+    sys = hawkmoth.to_control(lin)                       # a python-control StateSpace
+
+Every function is the same core computation as the `hawkmoth` command line and the gRPC service, so the
+numbers are theirs to the bit. Units are SI and radians; parameters are given as a dict of the names
+`hawkmoth.parameters()` lists (degrees for names ending in `_deg`). The interpreter lock is released while
+the model computes, so threads run in parallel. Bad input raises `ValueError` naming the field; a search
+or run the model cannot complete raises `RuntimeError`.
+
+Sweeps and Monte Carlo studies on a Dask cluster: `hawkmoth.studies`.
+"""
+from __future__ import annotations
+
+from typing import Any, Dict
+
+from ._native import __version__, design_lqr, floquet, linearize, parameters, scenario, simulate, trim
+
+__all__ = ["__version__", "parameters", "trim", "linearize", "design_lqr", "simulate", "scenario", "floquet", "to_control"]
+
+
+def to_control(lin: Dict[str, Any]):
+    """A `python-control` `StateSpace` of a `linearize()` result (or of `design_lqr()["plant"]`), with its
+    signals named (states `u, w, theta, q`; inputs `phi_0, alpha_m, alpha_0`; outputs `u, w, theta`).
+    Needs the `control` extra: `pip install "./python[control]"`."""
+    import control
+
+    return control.ss(lin["A"], lin["B"], lin["C"], lin["D"], states=list(lin["state_names"]),
+                      inputs=list(lin["input_names"]), outputs=list(lin["output_names"]))

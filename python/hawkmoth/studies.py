@@ -1,0 +1,183 @@
+"""Sweeps and Monte Carlo studies of closed-loop scenarios, fanned out on a Dask cluster.
+
+    from dask.distributed import Client
+    from hawkmoth.studies import Normal, Uniform, monte_carlo, sweep
+
+    df = sweep({"wing_mass": [3e-5, 4.7e-5, 6e-5]}, scenario={"w": 0.3, "model": "m2"})
+    mc = monte_carlo({"wing_mass": Normal(4.7e-5, 0.1, relative=True)}, n=200, seed=1, client=Client("tcp://host:8786"))
+
+Runs are grouped into chunks (many runs per task, as FMPy's parameter-variation example does) and submitted
+to the `dask.distributed.Client` given, else to a `LocalCluster` with one single-threaded worker process per
+core. Every run is one `hawkmoth.scenario(..., samples=False)` and becomes one row of a pandas DataFrame: the
+run's index, its inputs, the verdict (`followed`, `not followed`, `diverged` or `error`), the first control
+on its limit and when, the final beat means and the run's wall time. The inputs are drawn in this process
+from the seed before anything is submitted, so the rows do not depend on how many workers ran them, nor on
+a worker lost and its tasks retried.
+
+Needs the `studies` extra: `pip install "./python[studies]"`.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import sys
+import time
+from dataclasses import dataclass
+from typing import Any, Dict, List, Mapping, Optional, Sequence
+
+import numpy as np
+
+__all__ = ["Normal", "Uniform", "sweep", "monte_carlo", "run_rows", "success_rate", "importance", "DEFAULT_SCENARIO"]
+
+#: The scenario a study flies unless told otherwise: Model 2 (the real vehicle) from its exact hover, the
+#: beat-map LQ servo designed on the nominal vehicle, a 0.3 m/s horizontal step, 5 s.
+DEFAULT_SCENARIO: Dict[str, Any] = {"model": "m2", "w": 0.3, "duration": 5.0, "feedback": "beat-map"}
+
+
+@dataclass(frozen=True)
+class Normal:
+    """A normal spread about `mean`; `sd` is absolute, or a fraction of the mean with `relative=True`."""
+
+    mean: float
+    sd: float
+    relative: bool = False
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """`n` draws."""
+        sd = self.sd * abs(self.mean) if self.relative else self.sd
+        return rng.normal(self.mean, sd, n)
+
+
+@dataclass(frozen=True)
+class Uniform:
+    """A uniform spread on `[lo, hi]`."""
+
+    lo: float
+    hi: float
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        """`n` draws."""
+        return rng.uniform(self.lo, self.hi, n)
+
+
+def _verdict(summary: Dict[str, Any]) -> str:
+    if summary["diverged"]:
+        return "diverged"
+    return "followed" if summary["followed"] else "not followed"
+
+
+def run_rows(rows: Sequence[Dict[str, Any]], scenario: Mapping[str, Any], robust: bool = True) -> List[Dict[str, Any]]:
+    """Runs the scenario once per row (a row: `run` and parameter values) and returns one record each.
+    With `robust`, the servo is designed on the nominal vehicle (defaults plus the scenario's own `params`)
+    and flown on the row's; otherwise designed on the row's vehicle itself. This is what one Dask task does."""
+    import hawkmoth
+
+    base = dict(scenario)
+    base_params = dict(base.pop("params", None) or {})
+    out = []
+    for row in rows:
+        params = {**base_params, **{k: v for k, v in row.items() if k != "run"}}
+        rec: Dict[str, Any] = dict(row)
+        t0 = time.perf_counter()
+        try:
+            r = hawkmoth.scenario(params=params, design_params=base_params if robust else None, samples=False, **base)
+            s = r["summary"]
+            rec["verdict"] = _verdict(s)
+            first = min(s["limits"], key=lambda l: l["first"]) if s["limits"] else None
+            rec["limit_control"] = first["control"] if first else None
+            rec["limit_time"] = first["first"] if first else math.nan
+            rec["diverged_time"] = s["diverged_time"] if s["diverged_time"] is not None else math.nan
+            mean = s["final_mean"] or [math.nan] * 4
+            rec.update(final_u=mean[0], final_w=mean[1], final_theta=mean[2])
+            rec["error"] = s["diverged"]
+        except (ValueError, RuntimeError) as e:
+            # A vehicle that has no hover orbit cannot be flown at all: its own verdict, not an error.
+            rec.update(verdict="no hover" if "no periodic orbit" in str(e) else "error", limit_control=None, limit_time=math.nan, diverged_time=math.nan,
+                       final_u=math.nan, final_w=math.nan, final_theta=math.nan, error=str(e))
+        rec["seconds"] = time.perf_counter() - t0
+        out.append(rec)
+    return out
+
+
+def _client(client):
+    if client is not None:
+        return client, None
+    import os
+
+    from dask.distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                           dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def _run(rows: List[Dict[str, Any]], scenario: Mapping[str, Any], client, chunk_size: int, robust: bool,
+         progress: Optional[bool]):
+    import pandas as pd
+
+    if chunk_size < 1:
+        raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    c, own = _client(client)
+    try:
+        chunks = [rows[i:i + chunk_size] for i in range(0, len(rows), chunk_size)]
+        # pure=False: identical chunks of a sweep are still separate runs; retries keep every row.
+        futures = [c.submit(run_rows, ch, dict(scenario), robust, pure=False, retries=3) for ch in chunks]
+        if progress if progress is not None else sys.stderr.isatty():
+            from dask.distributed import progress as show
+
+            show(futures)
+        records = list(itertools.chain.from_iterable(c.gather(futures)))
+    finally:
+        if own is not None:
+            c.close()
+            own.close()
+    return pd.DataFrame.from_records(records).sort_values("run", ignore_index=True)
+
+
+def sweep(grid: Mapping[str, Sequence[float]], scenario: Optional[Mapping[str, Any]] = None, *, client=None,
+          chunk_size: int = 8, robust: bool = True, progress: Optional[bool] = None):
+    """One run per point of the full grid of `grid` (parameter name -> values), on `client`. Returns a DataFrame
+    with a row per point, in grid order (the last name varies fastest)."""
+    names = list(grid)
+    rows = [{"run": i, **dict(zip(names, vals))} for i, vals in enumerate(itertools.product(*(grid[n] for n in names)))]
+    return _run(rows, scenario or DEFAULT_SCENARIO, client, chunk_size, robust, progress)
+
+
+def monte_carlo(distributions: Mapping[str, Any], n: int, seed: int, scenario: Optional[Mapping[str, Any]] = None, *,
+                client=None, chunk_size: int = 10, robust: bool = True, progress: Optional[bool] = None):
+    """`n` runs with the parameters in `distributions` (name -> `Normal`/`Uniform`) drawn from `seed`, on `client`.
+    Returns a DataFrame with a row per run, in draw order."""
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    rng = np.random.default_rng(seed)
+    # One column per parameter, in the order given: the draws depend on the seed alone.
+    draws = {name: d.sample(rng, n) for name, d in distributions.items()}
+    rows = [{"run": i, **{k: float(v[i]) for k, v in draws.items()}} for i in range(n)]
+    return _run(rows, scenario or DEFAULT_SCENARIO, client, chunk_size, robust, progress)
+
+
+def success_rate(df, z: float = 1.959963984540054) -> Dict[str, float]:
+    """The share of runs `followed`, with its Wilson score interval (95 % by default)."""
+    n = len(df)
+    k = int((df["verdict"] == "followed").sum())
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return {"runs": n, "followed": k, "rate": p, "low": centre - half, "high": centre + half}
+
+
+def importance(df, names: Sequence[str]):
+    """How much each parameter matters to the outcome: the point-biserial correlation of the parameter with
+    failure (not `followed`), and the shift of its mean between failed and followed runs in standard
+    deviations. Sorted by the size of the correlation."""
+    import pandas as pd
+
+    fail = (df["verdict"] != "followed").astype(float)
+    rows = []
+    for n in names:
+        x = df[n].astype(float)
+        sd = x.std(ddof=0)
+        corr = float(np.corrcoef(x, fail)[0, 1]) if sd > 0 and 0 < fail.mean() < 1 else 0.0
+        shift = float((x[fail == 1].mean() - x[fail == 0].mean()) / sd) if sd > 0 and 0 < fail.mean() < 1 else 0.0
+        rows.append({"parameter": n, "correlation_with_failure": corr, "mean_shift_sd": shift})
+    return pd.DataFrame(rows).sort_values("correlation_with_failure", key=np.abs, ascending=False, ignore_index=True)

@@ -1,0 +1,419 @@
+//! `hawkmoth._native`: the hawkmoth core in-process for Python. Each function is a thin wrapper over the
+//! same core calls the command line and the gRPC service make, so the numbers are theirs to the bit. The
+//! interpreter lock is released while the core computes; bad input raises `ValueError` with core's message
+//! (which names the field and echoes the value), a run or search that fails raises `RuntimeError`.
+
+use hawkmoth::averaging::{Averaged, Gauge, Order};
+use hawkmoth::closed_loop::{run_spec, ClosedLoopSpec, RunSummary};
+use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
+use hawkmoth::control::{design_servo, Weights};
+use hawkmoth::dynamics::{Model, Plant};
+use hawkmoth::flight::Feedback;
+use hawkmoth::linearize::{linearize as core_linearize, Pole, StateSpace};
+use hawkmoth::params::Params;
+use hawkmoth::scenario::Scenario;
+use hawkmoth::sim::{Fidelity, SimSettings};
+use hawkmoth::trim::{trim_with, Trim, Unknowns};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+/// Core's error as the Python exception a caller expects: `ValueError` for what the caller gave,
+/// `RuntimeError` for what the model could not do with it.
+fn err(e: hawkmoth::Error) -> PyErr {
+    use hawkmoth::Error as E;
+    match e {
+        E::NotFinite { .. }
+        | E::OutOfRange { .. }
+        | E::Range { .. }
+        | E::UnknownName { .. }
+        | E::Parse { .. }
+        | E::Length { .. }
+        | E::Setting { .. }
+        | E::BadState { .. }
+        | E::BadInput { .. }
+        | E::BadSetting { .. }
+        | E::BadWeight { .. } => PyValueError::new_err(e.to_string()),
+        _ => PyRuntimeError::new_err(e.to_string()),
+    }
+}
+
+type R<T> = Result<T, PyErr>;
+
+fn parse<T: std::str::FromStr<Err = hawkmoth::Error>>(s: &str) -> R<T> {
+    s.parse().map_err(err)
+}
+
+/// The parameters: the defaults with `params` (a mapping of names `hawkmoth params` lists to values in
+/// their public units, degrees for `_deg` names) applied.
+fn params(p: Option<&Bound<'_, PyDict>>) -> R<Params> {
+    let mut out = Params::default();
+    if let Some(p) = p {
+        for (k, v) in p.iter() {
+            let name: String = k.extract()?;
+            let value: f64 = v.extract().map_err(|_| {
+                PyValueError::new_err(format!(
+                    "parameter `{name}` must be a number, got {}",
+                    v.repr().map_or("?".into(), |r| r.to_string())
+                ))
+            })?;
+            out.set(&name, value).map_err(err)?;
+        }
+    }
+    Ok(out)
+}
+
+fn body_model(model: &str) -> R<Model> {
+    parse(model)
+}
+
+fn gauge(g: &str) -> R<Gauge> {
+    match g {
+        "stroboscopic" => Ok(Gauge::Stroboscopic),
+        "mean" => Ok(Gauge::Mean),
+        _ => Err(err(hawkmoth::Error::UnknownName {
+            kind: "gauge",
+            got: hawkmoth::echo(g),
+            expected: "stroboscopic, mean".into(),
+        })),
+    }
+}
+
+fn arr1<'py>(py: Python<'py>, v: impl IntoIterator<Item = f64>) -> Bound<'py, PyArray1<f64>> {
+    v.into_iter().collect::<Vec<f64>>().into_pyarray(py)
+}
+
+fn arr2<'py, const C: usize>(py: Python<'py>, rows: &[[f64; C]]) -> R<Bound<'py, PyArray2<f64>>> {
+    let v: Vec<Vec<f64>> = rows.iter().map(|r| r.to_vec()).collect();
+    Ok(PyArray2::from_vec2(py, &v)?)
+}
+
+fn poles<'py>(py: Python<'py>, p: &[Pole]) -> Bound<'py, PyArray1<numpy::Complex64>> {
+    p.iter().map(|p| numpy::Complex64::new(p.re, p.im)).collect::<Vec<_>>().into_pyarray(py)
+}
+
+fn trim_dict<'py>(py: Python<'py>, t: &Trim) -> R<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("state", arr1(py, t.state))?;
+    d.set_item("controls", arr1(py, t.controls))?;
+    d.set_item("residual", t.residual)?;
+    d.set_item("iterations", t.iterations)?;
+    Ok(d)
+}
+
+/// Every parameter: a list of dicts with `name`, `unit`, `default` (in that unit) and `description`.
+#[pyfunction]
+fn parameters(py: Python<'_>) -> R<Bound<'_, PyList>> {
+    let defaults = Params::default();
+    let list = PyList::empty(py);
+    for s in hawkmoth::params::all_parameters() {
+        let d = PyDict::new(py);
+        d.set_item("name", s.name)?;
+        d.set_item("unit", s.unit)?;
+        d.set_item("default", s.get(&defaults))?;
+        d.set_item("description", s.description)?;
+        list.append(d)?;
+    }
+    Ok(list)
+}
+
+/// The hover trim (or at forward speed `speed`, m/s) of the averaged model (`kind="averaged"`, the thesis;
+/// `order` 1 or 2, `gauge` "stroboscopic" or "mean" for second order), or hover on the exact periodic orbit
+/// (`kind="periodic"`: `state` is then the beat mean, with `orbit_start`, `q_ripple` and the Floquet
+/// exponents). Controls `[phi_0, alpha_m, alpha_0]` in radians. As `hawkmoth trim [--periodic] --json`.
+#[pyfunction]
+#[pyo3(signature = (model="m1", order=1, gauge="stroboscopic", speed=0.0, kind="averaged", steps_per_beat=100, params=None))]
+#[allow(clippy::too_many_arguments)]
+fn trim<'py>(
+    py: Python<'py>,
+    model: &str,
+    order: u32,
+    gauge: &str,
+    speed: f64,
+    kind: &str,
+    steps_per_beat: usize,
+    params: Option<&Bound<'py, PyDict>>,
+) -> R<Bound<'py, PyDict>> {
+    let (m, p, o, g) =
+        (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?, self::gauge(gauge)?);
+    hawkmoth::trim::check_speed(speed).map_err(err)?;
+    match kind {
+        "averaged" => {
+            let t = py
+                .detach(|| {
+                    let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_gauge(g);
+                    trim_with(&avg, speed, Unknowns::Controls)
+                })
+                .map_err(err)?;
+            trim_dict(py, &t)
+        }
+        "periodic" => {
+            if order != 1 || speed != 0.0 {
+                return Err(err(hawkmoth::Error::BadSetting {
+                    name: "kind",
+                    value: 1.0,
+                    expected: "a periodic trim is hover on the exact orbit: no order, no speed",
+                }));
+            }
+            let h = py.detach(|| hawkmoth::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
+            let d = trim_dict(py, &hawkmoth::flight::hover_trim(&h))?;
+            d.set_item("orbit_start", arr1(py, h.map.start))?;
+            d.set_item("q_ripple", h.q_ripple)?;
+            d.set_item("floquet_exponents", poles(py, &h.map.exponents().map_err(err)?))?;
+            Ok(d)
+        }
+        _ => Err(err(hawkmoth::Error::UnknownName {
+            kind: "kind",
+            got: hawkmoth::echo(kind),
+            expected: "averaged, periodic".into(),
+        })),
+    }
+}
+
+fn state_space<'py>(py: Python<'py>, ss: &StateSpace) -> R<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("A", arr2(py, &ss.a)?)?;
+    d.set_item("B", arr2(py, &ss.b)?)?;
+    d.set_item("C", arr2(py, &ss.c)?)?;
+    d.set_item("D", arr2(py, &ss.d)?)?;
+    d.set_item("poles", poles(py, &ss.poles().map_err(err)?))?;
+    d.set_item("state_names", ss.states.to_vec())?;
+    d.set_item("state_units", ss.state_units.to_vec())?;
+    d.set_item("input_names", ss.inputs.to_vec())?;
+    d.set_item("output_names", ss.outputs.to_vec())?;
+    d.set_item("operating_point", trim_dict(py, &ss.operating_point)?)?;
+    Ok(d)
+}
+
+/// The averaged linear model about the hover trim (or at `speed`): `A, B, C, D` as arrays, the poles
+/// (complex), the signal names and the operating point. As `hawkmoth linearize --json`.
+#[pyfunction]
+#[pyo3(signature = (model="m1", order=1, speed=0.0, params=None))]
+fn linearize<'py>(
+    py: Python<'py>,
+    model: &str,
+    order: u32,
+    speed: f64,
+    params: Option<&Bound<'py, PyDict>>,
+) -> R<Bound<'py, PyDict>> {
+    let (m, p, o) = (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?);
+    hawkmoth::trim::check_speed(speed).map_err(err)?;
+    let ss = py
+        .detach(|| {
+            let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
+            let t = trim_with(&avg, speed, Unknowns::Controls)?;
+            Ok(core_linearize(&avg, &t))
+        })
+        .map_err(err)?;
+    state_space(py, &ss)
+}
+
+fn weights(q: Option<Vec<f64>>, r: Option<Vec<f64>>) -> R<Weights> {
+    let d = Weights::default();
+    Weights::from_slices(&q.unwrap_or(d.q.to_vec()), &r.unwrap_or(d.r.to_vec())).map_err(err)
+}
+
+/// The LQ servo with integrators on `u, w, theta` designed on the averaged hover model (section 5.1): the
+/// gain `K` (3x7), the closed-loop poles, the input crossover, output bandwidth and settling time. `q` (7)
+/// and `r` (3) are the diagonal weights (default: the project's). As `hawkmoth lqr --json`.
+#[pyfunction]
+#[pyo3(signature = (model="m1", q=None, r=None, params=None))]
+fn design_lqr<'py>(
+    py: Python<'py>,
+    model: &str,
+    q: Option<Vec<f64>>,
+    r: Option<Vec<f64>>,
+    params: Option<&Bound<'py, PyDict>>,
+) -> R<Bound<'py, PyDict>> {
+    let (m, p, w) = (body_model(model)?, self::params(params)?, weights(q, r)?);
+    let d = py.detach(|| design_servo(&hawkmoth::robustness::flown(p, m)?.linear, &w)).map_err(err)?;
+    let out = PyDict::new(py);
+    out.set_item("K", arr2(py, &d.k)?)?;
+    out.set_item("closed_loop_poles", poles(py, &d.closed_loop_poles))?;
+    out.set_item("input_crossover", input_crossover(&d))?;
+    out.set_item("output_bandwidth", output_bandwidth(&d))?;
+    out.set_item("settling_time", settling_time(&d))?;
+    out.set_item("riccati_residual", d.riccati_residual)?;
+    out.set_item("q", d.weights.q.to_vec())?;
+    out.set_item("r", d.weights.r.to_vec())?;
+    out.set_item("plant", state_space(py, &d.plant)?)?;
+    Ok(out)
+}
+
+/// An open-loop run from the trim with its controls held, as `hawkmoth simulate`: the periodic model from
+/// the exact hover orbit (`start="exact"`) or the averaged trim (`"averaged"`), or the averaged or linear
+/// model; `perturbation` is added to the start state. Returns `t, u, w, theta, q` (absolute states) as
+/// arrays, the held `controls`, and `diverged` (None, or why the run stopped early).
+#[pyfunction]
+#[pyo3(signature = (model="m1", fidelity="periodic", start="exact", duration=1.0, steps_per_beat=100, decimate=1, perturbation=None, params=None))]
+#[allow(clippy::too_many_arguments)]
+fn simulate<'py>(
+    py: Python<'py>,
+    model: &str,
+    fidelity: &str,
+    start: &str,
+    duration: f64,
+    steps_per_beat: usize,
+    decimate: usize,
+    perturbation: Option<[f64; 4]>,
+    params: Option<&Bound<'py, PyDict>>,
+) -> R<Bound<'py, PyDict>> {
+    let (m, p, fid) = (body_model(model)?, self::params(params)?, parse::<Fidelity>(fidelity)?);
+    let exact = exact_start(start)?;
+    let settings = SimSettings { duration, steps_per_beat, decimate };
+    let dx = perturbation.unwrap_or([0.0; 4]);
+    let (tr, t) = py
+        .detach(|| {
+            let avg = Averaged::first(Plant::new(p, m)?);
+            hawkmoth::sim::open_loop_run(&avg, fid, exact, 0.0, &dx, &settings)
+        })
+        .map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item("t", arr1(py, tr.samples.iter().map(|s| s.t)))?;
+    for (i, n) in ["u", "w", "theta", "q"].iter().enumerate() {
+        d.set_item(*n, arr1(py, tr.samples.iter().map(|s| s.x[i])))?;
+    }
+    d.set_item("controls", arr1(py, t.controls))?;
+    d.set_item("diverged", tr.diverged.map(|e| e.to_string()))?;
+    Ok(d)
+}
+
+fn exact_start(s: &str) -> R<bool> {
+    match s {
+        "exact" | "periodic" => Ok(true),
+        "averaged" => Ok(false),
+        _ => Err(err(hawkmoth::Error::UnknownName {
+            kind: "trim",
+            got: hawkmoth::echo(s),
+            expected: "exact, averaged".into(),
+        })),
+    }
+}
+
+fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("fidelity", s.fidelity)?;
+    d.set_item("followed", s.followed)?;
+    d.set_item("final_mean", s.final_mean.map(|m| m.to_vec()))?;
+    let limits = PyList::empty(py);
+    for l in &s.limits {
+        let e = PyDict::new(py);
+        e.set_item("control", l.control)?;
+        e.set_item("first", l.first)?;
+        e.set_item("duration", l.duration)?;
+        limits.append(e)?;
+    }
+    d.set_item("limits", limits)?;
+    d.set_item("diverged", s.diverged.clone())?;
+    d.set_item("diverged_time", s.diverged_time)?;
+    Ok(d)
+}
+
+/// A closed-loop step scenario (Figs. 5.10–5.31), the run the gRPC `RunScenario` makes: commands `u`, `w`
+/// (m/s) and `theta` (rad) as steps at t = 0, flown on `fidelity` from the exact hover (`trim="exact"`)
+/// with `feedback` ("beat-map", "beat-mean", "continuous", "beat-map-amplitude") or about the averaged
+/// trim (`"averaged"`, the thesis's continuous servo). With `design_params` the servo is designed on those
+/// parameters and flown on `params` (a robustness run: the nominal design on a perturbed vehicle, which
+/// starts on its own exact hover orbit; a vehicle without one raises `RuntimeError`). Returns `summary` (followed, final beat mean, the
+/// controls that sat on a limit and when, divergence) and, with `samples=True`, the deviations from trim
+/// `t, u, w, theta, q, phi_0, alpha_m, alpha_0` as arrays, every `decimate`-th step.
+#[pyfunction]
+#[pyo3(signature = (u=0.0, w=0.0, theta=0.0, model="m1", controller_model=None, fidelity="periodic", trim="exact", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true))]
+#[allow(clippy::too_many_arguments)]
+fn scenario<'py>(
+    py: Python<'py>,
+    u: f64,
+    w: f64,
+    theta: f64,
+    model: &str,
+    controller_model: Option<&str>,
+    fidelity: &str,
+    trim: &str,
+    feedback: &str,
+    duration: f64,
+    steps_per_beat: usize,
+    decimate: usize,
+    q: Option<Vec<f64>>,
+    r: Option<Vec<f64>>,
+    params: Option<&Bound<'py, PyDict>>,
+    design_params: Option<&Bound<'py, PyDict>>,
+    samples: bool,
+) -> R<Bound<'py, PyDict>> {
+    let m = body_model(model)?;
+    let refs = [u, w, theta];
+    if let Some(v) = refs.iter().find(|v| !v.is_finite()) {
+        return Err(err(hawkmoth::Error::BadInput { name: "command", value: *v, expected: "must be finite" }));
+    }
+    let sp = ClosedLoopSpec {
+        model: m,
+        params: self::params(params)?,
+        controller_model: controller_model.map_or(Ok(m), body_model)?,
+        weights: weights(q, r)?,
+        fidelity: parse(fidelity)?,
+        scenario: Scenario { steps_per_beat, decimate, ..Scenario::step(refs, duration) },
+        exact: if exact_start(trim)? { Some(parse::<Feedback>(feedback)?) } else { None },
+        model3: None,
+        design_params: design_params.map(|d| self::params(Some(d))).transpose()?,
+    };
+    if !(duration.is_finite() && duration > 0.0) {
+        return Err(err(hawkmoth::Error::BadSetting {
+            name: "duration",
+            value: duration,
+            expected: "must be finite and > 0",
+        }));
+    }
+    hawkmoth::sim::check_steps_per_beat(steps_per_beat).map_err(err)?;
+    let (run, op) = py.detach(|| run_spec(&sp)).map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item("summary", summary_dict(py, &RunSummary::of(&run, &refs))?)?;
+    d.set_item("operating_point", trim_dict(py, &op)?)?;
+    if samples {
+        let s = &run.samples;
+        d.set_item("t", arr1(py, s.iter().map(|x| x.t)))?;
+        for (i, n) in ["u", "w", "theta", "q"].iter().enumerate() {
+            d.set_item(*n, arr1(py, s.iter().map(|x| x.x[i])))?;
+        }
+        for (i, n) in ["phi_0", "alpha_m", "alpha_0"].iter().enumerate() {
+            d.set_item(*n, arr1(py, s.iter().map(|x| x.u[i])))?;
+        }
+    }
+    Ok(d)
+}
+
+/// The exact hover orbit and its Floquet multipliers and exponents (as `hawkmoth floquet`'s exact hover):
+/// `controls`, `orbit_start`, beat `mean`, `multipliers` and `exponents` (complex), `q_ripple`.
+#[pyfunction]
+#[pyo3(signature = (model="m1", steps_per_beat=100, params=None))]
+fn floquet<'py>(
+    py: Python<'py>,
+    model: &str,
+    steps_per_beat: usize,
+    params: Option<&Bound<'py, PyDict>>,
+) -> R<Bound<'py, PyDict>> {
+    let (m, p) = (body_model(model)?, self::params(params)?);
+    let h = py.detach(|| hawkmoth::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
+    let d = PyDict::new(py);
+    d.set_item("controls", arr1(py, h.controls))?;
+    d.set_item("orbit_start", arr1(py, h.map.start))?;
+    d.set_item("mean", arr1(py, h.map.mean))?;
+    let mu: Vec<Pole> = h.map.multipliers().map_err(err)?.iter().map(|&(re, im)| Pole::new(re, im)).collect();
+    d.set_item("multipliers", poles(py, &mu))?;
+    d.set_item("exponents", poles(py, &h.map.exponents().map_err(err)?))?;
+    d.set_item("q_ripple", h.q_ripple)?;
+    Ok(d)
+}
+
+/// The extension module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(parameters, m)?)?;
+    m.add_function(wrap_pyfunction!(trim, m)?)?;
+    m.add_function(wrap_pyfunction!(linearize, m)?)?;
+    m.add_function(wrap_pyfunction!(design_lqr, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(floquet, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

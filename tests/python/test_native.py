@@ -1,0 +1,195 @@
+"""The in-process package (`import hawkmoth`, PyO3): the CLI's numbers to the bit, typed errors, the
+interpreter lock released; and its Dask studies on a real distributed cluster on loopback (a scheduler and
+two worker processes), equal to the same study run serially, surviving a killed worker."""
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import hawkmoth
+from conftest import HAWKMOTH
+
+# A short scenario keeps the distributed tests to tens of seconds.
+SCENARIO = {"model": "m2", "w": 0.3, "duration": 2.0}
+
+
+def cli(*args):
+    return json.loads(subprocess.run([HAWKMOTH, *args], check=True, capture_output=True, text=True, timeout=300).stdout)
+
+
+@pytest.mark.parametrize("model", ["m1", "m2"])
+def test_trim_and_linearisation_equal_the_cli_to_the_bit(model):
+    t, c = hawkmoth.trim(model=model), cli("trim", "--model", model, "--json")
+    assert [math.degrees(v) for v in t["controls"]] == [c["controls"][k] for k in ("phi_0_deg", "alpha_m_deg", "alpha_0_deg")]
+    assert t["residual"] == c["residual"] and t["iterations"] == c["iterations"]
+    p, c = hawkmoth.trim(model=model, kind="periodic"), cli("trim", "--model", model, "--periodic", "--json")
+    assert math.degrees(p["controls"][1]) == c["controls"]["alpha_m_deg"]
+    assert list(p["orbit_start"]) == c["orbit_start"]
+    assert [complex(e["re"], e["im"]) for e in c["floquet_exponents"]] == list(p["floquet_exponents"])
+    lin, c = hawkmoth.linearize(model=model), cli("linearize", "--model", model, "--json")
+    assert np.array_equal(lin["A"], np.array(c["A"])) and np.array_equal(lin["B"], np.array(c["B"]))
+    assert list(lin["state_names"]) == c["states"] and list(lin["input_names"]) == c["inputs"]
+
+
+def test_a_scenario_equals_the_cli_to_the_bit():
+    r = hawkmoth.scenario(w=0.3, model="m2", fidelity="periodic", samples=True)
+    c = cli("scenario", "--model", "m2", "--fidelity", "periodic", "--command", "w=0.3", "--json")
+    s = c["runs"][0]
+    assert r["summary"]["followed"] is True and s["followed"] is True
+    assert r["summary"]["final_mean"] == s["final_mean"]
+    assert len(r["t"]) == len(r["u"]) == len(r["alpha_m"]) > 100
+
+
+def test_the_lq_design_and_floquet_and_python_control():
+    d = hawkmoth.design_lqr(model="m1")
+    assert d["K"].shape == (3, 7) and np.all(d["closed_loop_poles"].real < 0)
+    f = hawkmoth.floquet(model="m2")
+    assert np.max(np.abs(f["multipliers"])) > 1.0  # open-loop hover is unstable
+    pytest.importorskip("control")
+    sys_ = hawkmoth.to_control(hawkmoth.linearize(model="m1"))
+    assert sys_.ninputs == 3 and sys_.noutputs == 3 and sys_.nstates == 4
+    assert sorted(np.round(sys_.poles(), 9), key=lambda z: (z.real, z.imag)) == sorted(
+        np.round(hawkmoth.linearize(model="m1")["poles"], 9), key=lambda z: (z.real, z.imag))
+
+
+@pytest.mark.parametrize("call,needle", [
+    (lambda: hawkmoth.trim(params={"body_mass": -1.0}), "body_mass"),
+    (lambda: hawkmoth.trim(params={"no_such_parameter": 1.0}), "no_such_parameter"),
+    (lambda: hawkmoth.trim(params={"body_mass": "heavy"}), "body_mass"),
+    (lambda: hawkmoth.trim(model="m9"), "m9"),
+    (lambda: hawkmoth.scenario(u=float("nan")), "command"),
+    (lambda: hawkmoth.scenario(feedback="psychic"), "psychic"),
+    (lambda: hawkmoth.simulate(duration=-1.0), "duration"),
+])
+def test_bad_input_raises_value_error_naming_the_field(call, needle):
+    with pytest.raises(ValueError, match=needle):
+        call()
+
+
+def test_a_vehicle_without_a_hover_orbit_raises_runtime_error():
+    with pytest.raises(RuntimeError, match="no periodic orbit"):
+        hawkmoth.trim(model="m2", kind="periodic", params={"wing_mass": 6e-5})
+
+
+def test_the_interpreter_lock_is_released_while_the_model_computes():
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (hawkmoth.scenario(w=0.3, model="m2", duration=10.0, samples=False), done.set()))
+    worker.start()
+    count = 0
+    while not done.is_set():
+        count += 1
+    worker.join()
+    # Holding the lock for the whole run would leave this thread a handful of iterations at most.
+    assert count > 10_000, count
+
+
+# --- Dask ------------------------------------------------------------------------------------------------
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Cluster:
+    """`dask scheduler` and two `dask worker` processes on loopback."""
+
+    def __init__(self):
+        exe = os.path.join(os.path.dirname(sys.executable), "dask")
+        self.port = free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        self.scheduler = subprocess.Popen([exe, "scheduler", "--host", "127.0.0.1", "--port", str(self.port), "--no-dashboard"],
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.workers = [subprocess.Popen([exe, "worker", self.address, "--no-nanny", "--nthreads", "1", "--no-dashboard",
+                                          "--host", "127.0.0.1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                        for _ in range(2)]
+        from dask.distributed import Client
+
+        self.client = Client(self.address, timeout=60)
+        self.client.wait_for_workers(2, timeout=60)
+
+    def stop(self):
+        self.client.close()
+        for p in self.workers + [self.scheduler]:
+            p.terminate()
+        for p in self.workers + [self.scheduler]:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+@pytest.fixture
+def cluster():
+    pytest.importorskip("dask.distributed")
+    c = Cluster()
+    yield c
+    c.stop()
+
+
+def spread():
+    from hawkmoth.studies import Normal, Uniform
+
+    nominal = {p["name"]: p["default"] for p in hawkmoth.parameters()}
+    return {"wing_mass": Normal(nominal["wing_mass"], 0.05, relative=True), "air_density": Uniform(1.15, 1.25),
+            "body_inertia_y": Normal(nominal["body_inertia_y"], 0.1, relative=True)}
+
+
+def serial_rows(n, seed):
+    """The same study without Dask: the same draws, run one after the other in this process."""
+    import pandas as pd
+    from hawkmoth.studies import run_rows
+
+    rng = np.random.default_rng(seed)
+    draws = {k: d.sample(rng, n) for k, d in spread().items()}
+    rows = [{"run": i, **{k: float(v[i]) for k, v in draws.items()}} for i in range(n)]
+    return pd.DataFrame.from_records(run_rows(rows, SCENARIO)).sort_values("run", ignore_index=True)
+
+
+def same_rows(a, b):
+    cols = [c for c in a.columns if c != "seconds"]
+    assert list(a.columns) == list(b.columns)
+    pd = pytest.importorskip("pandas")
+    pd.testing.assert_frame_equal(a[cols], b[cols], check_exact=True)
+
+
+def test_a_monte_carlo_on_a_distributed_cluster_gives_exactly_the_serial_rows(cluster):
+    from hawkmoth.studies import monte_carlo, success_rate
+
+    df = monte_carlo(spread(), n=200, seed=7, scenario=SCENARIO, client=cluster.client, chunk_size=10, progress=False)
+    assert len(df) == 200 and list(df["run"]) == list(range(200))
+    same_rows(df, serial_rows(200, 7))
+    r = success_rate(df)
+    assert r["followed"] > 100, df["verdict"].value_counts()  # a study of real flights, not of errors
+    print(f"200 runs on 2 workers: {r['followed']} followed, rate {r['rate']:.3f} [{r['low']:.3f}, {r['high']:.3f}];"
+          f" verdicts {df['verdict'].value_counts().to_dict()}")
+
+
+def test_killing_a_worker_mid_study_still_gives_every_row(cluster):
+    from hawkmoth.studies import monte_carlo
+
+    result = {}
+    t = threading.Thread(target=lambda: result.setdefault("df", monte_carlo(
+        spread(), n=60, seed=11, scenario=SCENARIO, client=cluster.client, chunk_size=3, progress=False)))
+    t.start()
+    # Let some tasks finish, then kill one worker (no goodbye: SIGKILL) while others are in flight.
+    deadline = time.time() + 60
+    while time.time() < deadline and not any(
+            s == "memory" for s in cluster.client.run_on_scheduler(lambda dask_scheduler: [
+                ts.state for ts in dask_scheduler.tasks.values()])):
+        time.sleep(0.2)
+    os.kill(cluster.workers[0].pid, signal.SIGKILL)
+    t.join(timeout=300)
+    assert not t.is_alive(), "the study did not finish after a worker was killed"
+    df = result["df"]
+    assert len(df) == 60 and list(df["run"]) == list(range(60))
+    same_rows(df, serial_rows(60, 11))
