@@ -56,7 +56,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     grid.steps_per_beat = a.steps_per_beat;
     for (name, v) in [("wing_mass_mg", &grid.wing_masses), ("frequency_hz", &grid.frequencies_hz)] {
-        if v.windows(2).any(|w| !(w[0] < w[1])) {
+        if v.windows(2).any(|w| w[0].partial_cmp(&w[1]) != Some(std::cmp::Ordering::Less)) {
             return Err(CliError::Input(hawkmoth::Error::Setting {
                 name,
                 expected: "the grid values must be given in increasing order without repeats",
