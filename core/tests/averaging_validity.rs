@@ -57,43 +57,57 @@ fn periodic_beat_means_follow_the_averaged_model_within_the_wing_beat_ripple() {
     }
 }
 
-/// ẋ = A(t) x with A = A0 + A1 cos ωt + A2 sin ωt: the monodromy matrix over one period is known to high
-/// accuracy by integration; stroboscopic averaging of order k should match it with error O(T^{k+1}).
-#[test]
-fn second_order_averaging_is_an_order_more_accurate_on_a_linear_periodic_system() {
+/// ẋ = A(t) x with A = A0 + A1 cos ωt + A2 sin ωt at frequency `omega`: its period, the monodromy matrix by
+/// fine RK4 (accurate far beyond the averaging errors), and the generators of order one and two from `terms`
+/// (`g₁`, `g₂` of the field and its Jacobian `A(t)` at each unit vector).
+fn linear_periodic_system(
+    omega: f64,
+    terms: impl Fn(
+        &SecondOrderQuadrature,
+        &dyn Fn(f64, &[f64; 4]) -> [f64; 4],
+        &dyn Fn(f64) -> [[f64; 4]; 4],
+        &[f64; 4],
+    ) -> ([f64; 4], [f64; 4]),
+) -> (f64, nalgebra::Matrix4<f64>, nalgebra::Matrix4<f64>, nalgebra::Matrix4<f64>) {
     let a0 = [[-0.5, 1.0, 0.0, 0.2], [0.3, -1.0, 0.5, 0.0], [0.0, 0.2, -0.3, 1.0], [0.1, 0.0, -0.4, -0.2]];
     let a1 = [[0.0, 2.0, 0.0, 1.0], [-1.0, 0.5, 0.0, 0.0], [0.5, 0.0, 1.0, -1.0], [0.0, 1.5, 0.0, 0.3]];
     let a2 = [[1.0, 0.0, -1.0, 0.0], [0.0, 0.0, 2.0, 0.5], [0.0, -1.5, 0.0, 0.0], [1.0, 0.0, 0.5, -1.0]];
-    let errors = |omega: f64| -> (f64, f64) {
-        let period = std::f64::consts::TAU / omega;
-        let a = |t: f64| -> [[f64; 4]; 4] {
-            let (s, c) = (omega * t).sin_cos();
-            std::array::from_fn(|i| std::array::from_fn(|j| a0[i][j] + a1[i][j] * c + a2[i][j] * s))
-        };
-        let field = |t: f64, x: &[f64; 4]| -> [f64; 4] {
-            let m = a(t);
-            std::array::from_fn(|i| (0..4).map(|j| m[i][j] * x[j]).sum())
-        };
-        let q = SecondOrderQuadrature::new(period, 64).unwrap();
-        let mut mono = nalgebra::Matrix4::zeros();
-        let mut gen1 = nalgebra::Matrix4::zeros();
-        let mut gen2 = nalgebra::Matrix4::zeros();
-        for j in 0..4 {
-            let mut e = [0.0; 4];
-            e[j] = 1.0;
-            let n = 4000;
-            let h = period / n as f64;
-            let mut x = e;
-            for k in 0..n {
-                x = hawkmoth::sim::rk4_step(&field, k as f64 * h, &x, h);
-            }
-            let (g1, g2) = q.terms(field, &e);
-            for i in 0..4 {
-                mono[(i, j)] = x[i];
-                gen1[(i, j)] = g1[i];
-                gen2[(i, j)] = g1[i] + g2[i];
-            }
+    let period = std::f64::consts::TAU / omega;
+    let a = |t: f64| -> [[f64; 4]; 4] {
+        let (s, c) = (omega * t).sin_cos();
+        std::array::from_fn(|i| std::array::from_fn(|j| a0[i][j] + a1[i][j] * c + a2[i][j] * s))
+    };
+    let field = |t: f64, x: &[f64; 4]| -> [f64; 4] {
+        let m = a(t);
+        std::array::from_fn(|i| (0..4).map(|j| m[i][j] * x[j]).sum())
+    };
+    let q = SecondOrderQuadrature::new(period, 64).unwrap();
+    let (mut mono, mut gen1, mut gen2) =
+        (nalgebra::Matrix4::zeros(), nalgebra::Matrix4::zeros(), nalgebra::Matrix4::zeros());
+    for j in 0..4 {
+        let mut e = [0.0; 4];
+        e[j] = 1.0;
+        let n = 4000;
+        let h = period / n as f64;
+        let mut x = e;
+        for k in 0..n {
+            x = hawkmoth::sim::rk4_step(&field, k as f64 * h, &x, h);
         }
+        let (g1, g2) = terms(&q, &field, &a, &e);
+        for i in 0..4 {
+            mono[(i, j)] = x[i];
+            gen1[(i, j)] = g1[i];
+            gen2[(i, j)] = g1[i] + g2[i];
+        }
+    }
+    (period, mono, gen1, gen2)
+}
+
+/// Stroboscopic averaging of order k matches the monodromy matrix with error O(T^{k+1}).
+#[test]
+fn second_order_averaging_is_an_order_more_accurate_on_a_linear_periodic_system() {
+    let errors = |omega: f64| -> (f64, f64) {
+        let (period, mono, gen1, gen2) = linear_periodic_system(omega, |q, f, _, e| q.terms(f, e));
         ((mono - (gen1 * period).exp()).norm(), (mono - (gen2 * period).exp()).norm())
     };
     let (f1, s1) = errors(20.0);
@@ -109,47 +123,18 @@ fn second_order_averaging_is_an_order_more_accurate_on_a_linear_periodic_system(
 /// its powers, i.e. the Floquet multipliers) must still match to one order more than first order.
 #[test]
 fn second_order_averaging_in_the_mean_gauge_is_an_order_more_accurate_on_a_linear_periodic_system() {
-    let a0 = [[-0.5, 1.0, 0.0, 0.2], [0.3, -1.0, 0.5, 0.0], [0.0, 0.2, -0.3, 1.0], [0.1, 0.0, -0.4, -0.2]];
-    let a1 = [[0.0, 2.0, 0.0, 1.0], [-1.0, 0.5, 0.0, 0.0], [0.5, 0.0, 1.0, -1.0], [0.0, 1.5, 0.0, 0.3]];
-    let a2 = [[1.0, 0.0, -1.0, 0.0], [0.0, 0.0, 2.0, 0.5], [0.0, -1.5, 0.0, 0.0], [1.0, 0.0, 0.5, -1.0]];
+    let invariants = |m: nalgebra::Matrix4<f64>| -> [f64; 4] {
+        let mut p = m;
+        std::array::from_fn(|k| {
+            if k > 0 {
+                p *= m;
+            }
+            p.trace()
+        })
+    };
     let errors = |omega: f64| -> (f64, f64) {
-        let period = std::f64::consts::TAU / omega;
-        let a = |t: f64| -> [[f64; 4]; 4] {
-            let (s, c) = (omega * t).sin_cos();
-            std::array::from_fn(|i| std::array::from_fn(|j| a0[i][j] + a1[i][j] * c + a2[i][j] * s))
-        };
-        let field = |t: f64, x: &[f64; 4]| -> [f64; 4] {
-            let m = a(t);
-            std::array::from_fn(|i| (0..4).map(|j| m[i][j] * x[j]).sum())
-        };
-        let q = SecondOrderQuadrature::new(period, 64).unwrap();
-        let (mut mono, mut gen1, mut gen2) =
-            (nalgebra::Matrix4::zeros(), nalgebra::Matrix4::zeros(), nalgebra::Matrix4::zeros());
-        for j in 0..4 {
-            let mut e = [0.0; 4];
-            e[j] = 1.0;
-            let n = 4000;
-            let h = period / n as f64;
-            let mut x = e;
-            for k in 0..n {
-                x = hawkmoth::sim::rk4_step(&field, k as f64 * h, &x, h);
-            }
-            let (g1, g2) = q.terms_mean_gauge(field, |t, _| a(t), &e);
-            for i in 0..4 {
-                mono[(i, j)] = x[i];
-                gen1[(i, j)] = g1[i];
-                gen2[(i, j)] = g1[i] + g2[i];
-            }
-        }
-        let invariants = |m: nalgebra::Matrix4<f64>| -> [f64; 4] {
-            let mut p = m;
-            std::array::from_fn(|k| {
-                if k > 0 {
-                    p *= m;
-                }
-                p.trace()
-            })
-        };
+        let (period, mono, gen1, gen2) =
+            linear_periodic_system(omega, |q, f, a, e| q.terms_mean_gauge(f, |t, _| a(t), e));
         let diff = |g: nalgebra::Matrix4<f64>| {
             let (x, y) = (invariants(mono), invariants((g * period).exp()));
             (0..4).map(|k| (x[k] - y[k]).abs()).fold(0.0, f64::max)
