@@ -193,3 +193,15 @@ def test_killing_a_worker_mid_study_still_gives_every_row(cluster):
     df = result["df"]
     assert len(df) == 60 and list(df["run"]) == list(range(60))
     same_rows(df, serial_rows(60, 11))
+
+
+def test_a_sweep_on_the_cluster_gives_the_grid_in_order(cluster):
+    import pandas as pd
+    from hawkmoth.studies import run_rows, sweep
+
+    grid = {"wing_mass": [4.0e-5, 4.7e-5], "air_density": [1.2, 1.25]}
+    df = sweep(grid, scenario=SCENARIO, client=cluster.client, chunk_size=3, progress=False)
+    assert [(r.wing_mass, r.air_density) for r in df.itertuples()] == [(4.0e-5, 1.2), (4.0e-5, 1.25), (4.7e-5, 1.2), (4.7e-5, 1.25)]
+    rows = [{"run": i, "wing_mass": m, "air_density": d} for i, (m, d) in enumerate([(4.0e-5, 1.2), (4.0e-5, 1.25), (4.7e-5, 1.2), (4.7e-5, 1.25)])]
+    same_rows(df, pd.DataFrame.from_records(run_rows(rows, SCENARIO)))
+    assert set(df["verdict"]) <= {"followed", "not followed", "diverged", "no hover"}
