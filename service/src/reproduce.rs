@@ -610,7 +610,79 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
         tp.controls[1].to_degrees(),
         m2.trim.controls[1].to_degrees()
     ));
+    let glance = at_a_glance(&m1, &m2, &m1_nop, &m2_nop)?;
+    let at = d.0.find("## Hover trim").expect("the report has its trim section");
+    d.0.insert_str(at, &glance);
     Ok((d.0, figures))
+}
+
+/// How many entries of a thesis matrix ours matches within 5 % (entries the thesis gives as nonzero).
+fn within_5_percent<const R: usize, const C: usize>(thesis: &[[f64; C]; R], ours: &[[f64; C]; R]) -> (usize, usize) {
+    let pairs = thesis.iter().flatten().zip(ours.iter().flatten()).filter(|(t, _)| **t != 0.0);
+    pairs.fold((0, 0), |(k, n), (t, o)| (k + usize::from(rel(*o, *t).is_some_and(|r| r.abs() <= 0.05)), n + 1))
+}
+
+/// The report's first table: the headline numbers beside the thesis's, each pointing to its section.
+fn at_a_glance(m1: &Case, m2: &Case, m1_nop: &Case, m2_nop: &Case) -> Result<String> {
+    let mut s = Doc(String::new());
+    s.line("## At a glance");
+    s.line("");
+    s.header(&["what", "thesis", "ours", "agreement", "section"]);
+    for (label, thesis, c, sec) in
+        [("Model 1 hover α_m (deg)", 25.219, m1, "Hover trim"), ("Model 2 hover α_m (deg)", 27.17, m2, "Hover trim")]
+    {
+        let ours = c.trim.controls[1].to_degrees();
+        s.row(&[label.into(), num(thesis), num(ours), fmt_rel(rel(ours, thesis)), sec.into()]);
+    }
+    let unstable = |c: &Case| -> Result<Pole> {
+        Ok(c.ss.poles()?.into_iter().filter(|p| p.im > 0.0).fold(Pole::new(f64::MIN, 0.0), |a, p| {
+            if p.re > a.re {
+                p
+            } else {
+                a
+            }
+        }))
+    };
+    let (p, q) = (unstable(m1)?, Pole::new(TABLE_4_2[3].0, TABLE_4_2[3].1));
+    s.row(&[
+        "Model 1 unstable open-loop pair (Table 4.2)".into(),
+        format!("{:.2} ± {:.2}j", q.re, q.im),
+        format!("{:.2} ± {:.2}j", p.re, p.im),
+        format!("ω_n {}", fmt_rel(rel(p.wn, q.wn))),
+        "Open-loop poles".into(),
+    ]);
+    for (label, ours, dropped, sec) in [
+        (
+            "eq. 4.8 (Model 1): A and B entries within 5 %",
+            (within_5_percent(&EQ_4_8_A, &m1.ss.a), within_5_percent(&EQ_4_8_B, &m1.ss.b)),
+            (within_5_percent(&EQ_4_8_A, &m1_nop.ss.a), within_5_percent(&EQ_4_8_B, &m1_nop.ss.b)),
+            "Model 1 linear model",
+        ),
+        (
+            "eq. 4.15 (Model 2): A and B entries within 5 %",
+            (within_5_percent(&EQ_4_15_A, &m2.ss.a), within_5_percent(&EQ_4_15_B, &m2.ss.b)),
+            (within_5_percent(&EQ_4_15_A, &m2_nop.ss.a), within_5_percent(&EQ_4_15_B, &m2_nop.ss.b)),
+            "Model 2 linear model",
+        ),
+    ] {
+        let count = |((a, na), (b, nb)): ((usize, usize), (usize, usize))| format!("{} of {}", a + b, na + nb);
+        s.row(&[
+            label.into(),
+            "—".into(),
+            count(ours),
+            format!("{} with α̇ dropped from the wing velocity", count(dropped)),
+            format!("{sec}; Why the derivatives differ"),
+        ]);
+    }
+    s.line("");
+    s.line("Beyond the thesis, the real vehicle (Model 2, 47 mg wings) does not hover on its averaged trim: its exact");
+    s.line(
+        "periodic hover needs a larger α_m, and feedback synchronised to the wing beat flies it (section \"Flying the",
+    );
+    s.line("real vehicle\"). The thesis's three questions are answered on maps over wing mass and frequency in");
+    s.line("`docs/validity.md`.");
+    s.line("");
+    Ok(s.0)
 }
 
 const TABLE_5_1_M1: [(f64, f64, f64); 5] =
