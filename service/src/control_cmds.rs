@@ -1,6 +1,6 @@
 //! The control subcommands: `lqr`, `scenario`, `study`.
 
-use crate::plot::{write_svg, Panel, Series};
+use crate::plot::{write_svg, Panel, Series, Style};
 use crate::support::{emit, plant, print_json, CliError, ModelArgs, Result};
 use clap::{Args, ValueEnum};
 use hawkmoth::closed_loop::RunSummary;
@@ -171,10 +171,12 @@ pub fn lqr(
                 log_x: true,
                 series: vec![
                     Series {
+                        style: Style::Line,
                         label: "max".into(),
                         points: maps.frequencies.iter().zip(&mp.sigma_max).map(|(w, s)| (*w, db(*s))).collect(),
                     },
                     Series {
+                        style: Style::Line,
                         label: "min".into(),
                         points: maps.frequencies.iter().zip(&mp.sigma_min).map(|(w, s)| (*w, db(*s))).collect(),
                     },
@@ -355,24 +357,70 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     }
     if let Some(p) = a.plot {
         let names = ["u (m/s)", "w (m/s)", "theta (rad)", "q (rad/s)", "phi_0 (rad)", "alpha_m (rad)", "alpha_0 (rad)"];
+        // The controls' limits as deviations from the operating point the commands are about.
+        let op = hover_controller
+            .as_ref()
+            .map_or(controller.plant.operating_point.controls, |h| h.operating_point().controls);
+        // The limits the run respects: the hover controller's own (the lift peak caps α_m) within the scenario's.
+        let limits = hover_controller.as_ref().map_or(s.limits, |h| s.limits.within(&h.limits));
+        let end = a.duration;
         let panels: Vec<Panel> = (0..7)
-            .map(|i| Panel {
-                title: format!(
-                    "{} — deviation from trim, controller on {}, flown on {}",
-                    names[i],
-                    ctrl_model.name(),
-                    flown_model.name()
-                ),
-                x_label: "time (s)".into(),
-                y_label: names[i].into(),
-                log_x: false,
-                series: runs
-                    .iter()
-                    .map(|r| Series {
-                        label: r.fidelity.name().into(),
-                        points: r.samples.iter().map(|s| (s.t, if i < 4 { s.x[i] } else { s.u[i - 4] })).collect(),
-                    })
-                    .collect(),
+            .map(|i| {
+                let value = |s: &hawkmoth::scenario::ClosedLoopSample| if i < 4 { s.x[i] } else { s.u[i - 4] };
+                let mut series = Vec::new();
+                for r in &runs {
+                    let pts: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.t, value(s))).collect();
+                    if r.fidelity == Fidelity::Periodic {
+                        // The wing-beat ripple thin and pale, its beat mean over it.
+                        let per_beat = (a.steps_per_beat / a.decimate.max(1)).max(1);
+                        series.push(Series {
+                            style: Style::Trace,
+                            label: "periodic (in the beat)".into(),
+                            points: pts.clone(),
+                        });
+                        series.push(Series {
+                            style: Style::Line,
+                            label: "periodic, beat mean".into(),
+                            points: pts
+                                .windows(per_beat)
+                                .map(|w| (w[w.len() - 1].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64))
+                                .collect(),
+                        });
+                    } else {
+                        series.push(Series { style: Style::Line, label: r.fidelity.name().into(), points: pts });
+                    }
+                }
+                if i < 3 {
+                    series.push(Series {
+                        style: Style::Guide,
+                        label: "command".into(),
+                        points: vec![(0.0, refs[i]), (end, refs[i])],
+                    });
+                } else if i >= 4 {
+                    let (lo, hi) = (limits.lower[i - 4] - op[i - 4], limits.upper[i - 4] - op[i - 4]);
+                    series.push(Series {
+                        style: Style::Guide,
+                        label: "lower limit".into(),
+                        points: vec![(0.0, lo), (end, lo)],
+                    });
+                    series.push(Series {
+                        style: Style::Guide,
+                        label: "upper limit".into(),
+                        points: vec![(0.0, hi), (end, hi)],
+                    });
+                }
+                Panel {
+                    title: format!(
+                        "{} — deviation from trim, controller on {}, flown on {}",
+                        names[i],
+                        ctrl_model.name(),
+                        flown_model.name()
+                    ),
+                    x_label: "time (s)".into(),
+                    y_label: names[i].into(),
+                    log_x: false,
+                    series,
+                }
             })
             .collect();
         write_svg(p, &panels)?;
@@ -528,6 +576,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                     .iter()
                     .enumerate()
                     .map(|(k, fb)| Series {
+                        style: Style::Line,
                         label: fb.name().into(),
                         points: r
                             .points
@@ -536,6 +585,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                             .collect(),
                     })
                     .chain(std::iter::once(Series {
+                        style: Style::Guide,
                         label: "|mu| = 1".into(),
                         points: r.points.iter().map(|q| (q.input_crossover, 1.0)).collect(),
                     }))
@@ -592,8 +642,8 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                         y_label: "T_o bandwidth (rad/s)".into(),
                         log_x: true,
                         series: vec![
-                            Series { label: "averaged".into(), points: ok(|q| q.averaged_ok) },
-                            Series { label: "periodic".into(), points: ok(|q| q.periodic_ok) },
+                            Series { style: Style::Line, label: "averaged".into(), points: ok(|q| q.averaged_ok) },
+                            Series { style: Style::Line, label: "periodic".into(), points: ok(|q| q.periodic_ok) },
                         ],
                     }],
                 )?;

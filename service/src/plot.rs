@@ -4,8 +4,21 @@ use crate::support::CliError;
 use plotters::prelude::*;
 use std::path::Path;
 
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Style {
+    /// A solid line in the series' colour.
+    Line,
+    /// A thin, pale line drawn behind the others (a periodic run's wing-beat ripple under its beat mean).
+    Trace,
+    /// A dashed grey reference line (a command, a limit, a stability bound).
+    Guide,
+}
+
 /// One line of a panel.
 pub struct Series {
+    /// How it is drawn.
+    pub style: Style,
     /// Legend label.
     pub label: String,
     /// `(x, y)` points.
@@ -48,6 +61,24 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
+/// The y range of the data, widened to a guide line only when it lies within one data span of it (a limit
+/// far from the data would flatten the curves; it is then off the chart).
+fn y_range(panel: &Panel) -> (f64, f64) {
+    let data = || panel.series.iter().filter(|s| s.style != Style::Guide).flat_map(|s| s.points.iter().map(|p| p.1));
+    if data().next().is_none() {
+        return range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    }
+    let (lo, hi) = range(data());
+    let span = hi - lo;
+    let near = panel
+        .series
+        .iter()
+        .filter(|s| s.style == Style::Guide)
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .filter(|y| y.is_finite() && *y >= lo - span && *y <= hi + span);
+    range(data().chain(near))
+}
+
 /// Writes the panels stacked vertically to an `.svg` file.
 pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
     if path.extension().and_then(|e| e.to_str()) != Some("svg") {
@@ -75,7 +106,7 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
     let areas = root.split_evenly((panels.len().max(1), 1));
     for (panel, area) in panels.iter().zip(areas.iter()) {
         let (x0, x1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
-        let (y0, y1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+        let (y0, y1) = y_range(panel);
         let mut builder = ChartBuilder::on(area);
         builder.caption(&panel.title, ("sans-serif", 16)).margin(8).x_label_area_size(32).y_label_area_size(60);
         // The same drawing for both axis kinds (their chart types differ).
@@ -88,16 +119,43 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
                     .y_desc(panel.y_label.as_str())
                     .draw()
                     .map_err(err)?;
-                for (k, s) in panel.series.iter().enumerate() {
-                    let c = COLORS[k % COLORS.len()];
-                    chart
-                        .draw_series(LineSeries::new(
-                            s.points.iter().cloned().filter(|p| p.1.is_finite()),
-                            c.stroke_width(2),
-                        ))
-                        .map_err(err)?
-                        .label(s.label.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                // Traces first, so that the lines over them stay visible; a line keeps the colour of its index.
+                let order = panel
+                    .series
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| s.style == Style::Trace)
+                    .chain(panel.series.iter().enumerate().filter(|(_, s)| s.style != Style::Trace));
+                for (k, s) in order {
+                    let pts = s.points.iter().cloned().filter(|p| p.1.is_finite());
+                    match s.style {
+                        Style::Line => {
+                            let c = COLORS[k % COLORS.len()];
+                            chart
+                                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                                .map_err(err)?
+                                .label(s.label.as_str())
+                                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                        }
+                        Style::Trace => {
+                            let c = COLORS[k % COLORS.len()].mix(0.35);
+                            chart
+                                .draw_series(LineSeries::new(pts, c.stroke_width(1)))
+                                .map_err(err)?
+                                .label(s.label.as_str())
+                                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1)));
+                        }
+                        // A guide off the chart (a limit far from the data) is left out, legend and all.
+                        Style::Guide if !s.points.iter().all(|p| (y0..=y1).contains(&p.1)) => {}
+                        Style::Guide => {
+                            let c = RGBColor(90, 90, 90);
+                            chart
+                                .draw_series(DashedLineSeries::new(pts, 6, 4, c.stroke_width(1)))
+                                .map_err(err)?
+                                .label(s.label.as_str())
+                                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1)));
+                        }
+                    }
                 }
                 chart
                     .configure_series_labels()

@@ -2,7 +2,7 @@
 //! on its time-periodic model about the exact hover, the flight envelope, the wing-mass and speed studies
 //! redone there, and the closed-loop Floquet answer to the bandwidth question; with the figures.
 
-use crate::plot::{render_svg, Panel, Series};
+use crate::plot::{render_svg, Panel, Series, Style};
 use crate::support::CliError;
 use hawkmoth::beatmap::hover_from;
 use hawkmoth::control::Weights;
@@ -226,7 +226,10 @@ pub fn section(
             x_label: "time (s)".into(),
             y_label: (*lab).into(),
             log_x: false,
-            series: traces.iter().map(|(name, r)| Series { label: name.clone(), points: pts(r, i) }).collect(),
+            series: traces
+                .iter()
+                .map(|(name, r)| Series { style: Style::Line, label: name.clone(), points: pts(r, i) })
+                .collect(),
         })
         .collect();
     figures.push(("m2_horizontal_step.svg".to_string(), render_svg(&panels)?));
@@ -360,11 +363,13 @@ pub fn section(
             .iter()
             .enumerate()
             .map(|(k, fb)| Series {
+                style: Style::Line,
                 label: fb.name().into(),
                 points: f.points.iter().filter_map(|p| p.spectral_radius[k].map(|v| (p.input_crossover, v))).collect(),
             })
             .collect();
         series.push(Series {
+            style: Style::Line,
             label: "stability limit".into(),
             points: vec![(grid[0], 1.0), (grid[grid.len() - 1], 1.0)],
         });

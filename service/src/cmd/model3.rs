@@ -90,14 +90,16 @@ pub fn run(a: Args) -> Result<()> {
         f.flush()?;
     }
     if let Some(path) = &a.plot {
-        use crate::plot::{render_svg, Panel, Series};
+        use crate::plot::{render_svg, Panel, Series, Style};
         let trace = |label: &str, f: &dyn Fn(usize) -> f64| Series {
+            style: Style::Line,
             label: label.into(),
             points: run.samples.iter().enumerate().map(|(i, smp)| (smp.t, f(i))).collect(),
         };
         // Beat means at each beat's end, from the samples of that beat (10 per beat at the defaults).
         let per_beat = (s.steps_per_beat / s.decimate).max(1);
         let beat_mean = |label: &str, k: usize| Series {
+            style: Style::Line,
             label: label.into(),
             points: run.samples[1..]
                 .chunks_exact(per_beat)

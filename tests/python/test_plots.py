@@ -1,0 +1,29 @@
+"""The plots a control engineer reads: the periodic run's beat mean drawn over its thin wing-beat trace, the
+command and the limits the run respects as dashed guides; converted to PNG."""
+import subprocess
+
+import pytest
+
+from conftest import HAWKMOTH
+
+
+def plot(tmp_path, *args):
+    out = tmp_path / "plot.svg"
+    subprocess.run([HAWKMOTH, "scenario", *args, "--plot", str(out)], capture_output=True, text=True, timeout=300)
+    return out, out.read_text()
+
+
+def test_a_scenario_plot_shows_the_beat_mean_over_the_trace_and_the_command(tmp_path):
+    path, svg = plot(tmp_path, "--model", "m2", "--command", "w=0.3")
+    for label in ("periodic (in the beat)", "periodic, beat mean", "averaged", "linear", "command"):
+        assert label in svg, label
+    assert svg.count('stroke="#5A5A5A"') > 20  # the dashed grey guides, drawn as dash segments
+    cairosvg = pytest.importorskip("cairosvg")
+    png = cairosvg.svg2png(url=str(path))
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 50_000
+
+
+def test_a_saturated_run_shows_the_limit_it_sits_on(tmp_path):
+    # Beyond the envelope alpha_m sits on its upper limit, which is drawn; the far lower one is off the data.
+    _, svg = plot(tmp_path, "--command", "u=1.5", "--fidelity", "periodic")
+    assert "upper limit" in svg
