@@ -512,16 +512,17 @@ pub const AMPLITUDES_DEG: [f64; 5] = [45.0, 50.0, 55.0, 60.0, 70.0];
 
 pub use hawkmoth::robustness::floquet_crossovers;
 
-/// Progress on stderr: one updating line on a terminal, nothing otherwise.
+/// Progress on stderr (a spinner naming the current step, on a terminal only); it clears itself when the
+/// returned closure is dropped.
 fn progress() -> impl FnMut(&str) {
-    let tty = std::io::stderr().is_terminal();
-    let mut n = 0usize;
-    move |msg: &str| {
-        n += 1;
-        if tty {
-            eprint!("\r\x1b[2K[{n:>3}] {msg}");
+    struct Clear(indicatif::ProgressBar);
+    impl Drop for Clear {
+        fn drop(&mut self) {
+            self.0.finish_and_clear();
         }
     }
+    let bar = Clear(crate::progress::spinner("study"));
+    move |msg: &str| bar.0.set_message(msg.to_string())
 }
 
 /// The crossovers of the bandwidth study (rad/s).

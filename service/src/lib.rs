@@ -9,6 +9,7 @@ pub mod grpc;
 pub mod hover_cmds;
 pub mod output;
 pub mod plot;
+pub mod progress;
 pub mod reproduce;
 pub mod reproduce_flight;
 pub mod reproduce_model3;

@@ -3,7 +3,6 @@
 
 use super::prelude::*;
 use hawkmoth::validity::{validity_map, MapGrid, MapPoint, ValidityMap};
-use std::io::IsTerminal;
 
 /// The options of `hawkmoth map`.
 #[derive(Debug, clap::Args)]
@@ -64,16 +63,10 @@ pub fn run(a: Args) -> Result<()> {
         }
     }
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let tty = std::io::stderr().is_terminal();
     let t0 = std::time::Instant::now();
-    let map = validity_map(base, &grid, threads, &|done, total| {
-        if tty {
-            eprint!("\r\x1b[2K[{done}/{total}] grid points, {:.0} s", t0.elapsed().as_secs_f64());
-        }
-    })?;
-    if tty {
-        eprintln!();
-    }
+    let bar = crate::progress::bar((grid.wing_masses.len() * grid.frequencies_hz.len()) as u64, "grid points");
+    let map = validity_map(base, &grid, threads, &|done, _| bar.set_position(done as u64))?;
+    bar.finish_and_clear();
     if let Some(path) = &a.csv {
         write_csv(path, &map)?;
     }

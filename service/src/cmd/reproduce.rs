@@ -15,7 +15,23 @@ pub struct Args {
 
 /// Runs `hawkmoth reproduce`.
 pub fn run(Args { output, check }: Args) -> Result<()> {
-    let (text, figures) = crate::reproduce::report()?;
+    // Refuse before a minute of work: outside the repository there is no report to check or folder to write.
+    let folder = output.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    if (check && !output.is_file()) || !folder.is_dir() {
+        return Err(CliError::File {
+            path: hawkmoth::echo(&output.display().to_string()),
+            error: if check {
+                "no report there to check (run from the repository root)"
+            } else {
+                "its folder does not exist (run from the repository root, or give --output)"
+            }
+            .into(),
+        });
+    }
+    let spin = crate::progress::spinner("computing the reproduction report (about 20 s)");
+    let report = crate::reproduce::report();
+    spin.finish_and_clear();
+    let (text, figures) = report?;
     let dir = output.parent().unwrap_or(std::path::Path::new(".")).join("figures");
     let files: Vec<(PathBuf, String)> = std::iter::once((output.clone(), text))
         .chain(figures.into_iter().map(|(name, svg)| (dir.join(name), svg)))
