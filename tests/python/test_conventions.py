@@ -1,0 +1,64 @@
+"""The names table of docs/model.md ("One set of names across the interfaces") against the interfaces
+themselves: every name it lists exists in the proto, the FMUs' model descriptions, the CLI's JSON and CSV
+headers, and the Python package, in the column it is listed in."""
+import json
+import os
+import re
+import subprocess
+import zipfile
+
+import pytest
+
+from conftest import HAWKMOTH
+
+ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
+
+
+def table():
+    text = open(os.path.join(ROOT, "docs", "model.md")).read()
+    section = text.split("## One set of names across the interfaces", 1)[1].split("\n## ", 1)[0]
+    rows = [l for l in section.splitlines() if l.startswith("|") and not l.startswith("|---")][1:]
+    cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
+    assert len(cells) >= 9, cells
+    return cells
+
+
+def names(cell):
+    return re.findall(r"`([a-z_0-9]+)`", cell)
+
+
+@pytest.fixture(scope="module")
+def interfaces(tmp_path_factory):
+    proto = open(os.path.join(ROOT, "proto", "hawkmoth", "v1", "hawkmoth.proto")).read()
+    proto_fields = set(re.findall(r"\b([a-z_0-9]+) = \d+;", proto))
+    subprocess.run(["cargo", "xtask", "fmu"], cwd=ROOT, check=True, capture_output=True, timeout=900)
+    fmu_vars = set()
+    for m in ("HawkmothPlant", "HawkmothController", "HawkmothClosedLoop", "HawkmothDrivenPlant"):
+        xml = zipfile.ZipFile(os.path.join(ROOT, "target", "fmu", "fmi2", f"{m}.fmu")).read("modelDescription.xml").decode()
+        fmu_vars |= set(re.findall(r'name="([a-z_0-9]+)"', xml))
+    tmp = tmp_path_factory.mktemp("cli")
+    trim = json.loads(subprocess.run([HAWKMOTH, "trim", "--json"], check=True, capture_output=True, text=True).stdout)
+    cli = set(trim["state"]) | set(trim["controls"])
+    subprocess.run([HAWKMOTH, "scenario", "--fidelity", "linear", "--duration", "1", "--csv", str(tmp / "s.csv")], check=True,
+                   capture_output=True)
+    cli |= set((tmp / "s.csv").read_text().splitlines()[0].split(","))
+    subprocess.run([HAWKMOTH, "simulate", "--model", "m3", "--duration", "0.01", "--csv", str(tmp / "m3.csv")], check=True,
+                   capture_output=True)
+    cli |= set((tmp / "m3.csv").read_text().splitlines()[0].split(","))
+    import hawkmoth
+
+    run = hawkmoth.scenario(fidelity="linear", duration=1.0)
+    py = set(run) | set(hawkmoth.linearize()["state_names"]) | set(hawkmoth.linearize()["input_names"])
+    py |= {"u", "w", "theta"}  # scenario's keyword arguments
+    return {"cli": cli, "proto": proto_fields, "fmu": fmu_vars, "python": py}
+
+
+def test_every_name_in_the_table_exists_where_the_table_says(interfaces):
+    missing = []
+    for row in table():
+        quantity, _, cli, proto, fmu, py = row
+        for column, cell in (("cli", cli), ("proto", proto), ("fmu", fmu), ("python", py)):
+            for n in names(cell):
+                if n not in interfaces[column]:
+                    missing.append((quantity, column, n))
+    assert not missing, missing
