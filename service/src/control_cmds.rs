@@ -136,6 +136,10 @@ fn write_loops(path: &Path, maps: &LoopMaps) -> Result<()> {
     Ok(())
 }
 
+/// Input crossovers of the design family `lqr --plot` draws behind the chosen design (rad/s), spanning the
+/// thesis's Table 5.1.
+const FAMILY_CROSSOVERS: [f64; 6] = [10.0, 20.0, 30.0, 48.0, 75.0, 120.0];
+
 fn db(v: f64) -> f64 {
     20.0 * v.log10()
 }
@@ -161,26 +165,50 @@ pub fn lqr(
         write_loops(p, &maps)?;
     }
     if let Some(p) = plot {
+        // The design among its family, as the thesis's Figs. 5.2–5.9 show it: the same weights matched to a
+        // range of input crossovers, drawn thin behind the chosen design.
+        let family: Vec<_> = FAMILY_CROSSOVERS
+            .iter()
+            .filter_map(|&wc| design_for_crossover(&f.linear, &weights, wc, 0.5).ok())
+            .map(|d| loop_maps(&d, &maps.frequencies))
+            .collect();
+        let sv = |v: &[f64]| -> Vec<(f64, f64)> { maps.frequencies.iter().zip(v).map(|(w, s)| (*w, db(*s))).collect() };
+        let chosen = input_crossover(&d).map_or(String::new(), |w| format!(", input crossover {w:.1} rad/s"));
         let panels: Vec<Panel> = maps
             .maps
             .iter()
-            .map(|mp| Panel {
-                title: format!("{}: {}", mp.name, mp.description),
-                x_label: "frequency (rad/s)".into(),
-                y_label: "singular value (dB)".into(),
-                log_x: true,
-                series: vec![
-                    Series {
-                        style: Style::Line,
-                        label: "max".into(),
-                        points: maps.frequencies.iter().zip(&mp.sigma_max).map(|(w, s)| (*w, db(*s))).collect(),
-                    },
-                    Series {
-                        style: Style::Line,
-                        label: "min".into(),
-                        points: maps.frequencies.iter().zip(&mp.sigma_min).map(|(w, s)| (*w, db(*s))).collect(),
-                    },
-                ],
+            .enumerate()
+            .map(|(k, mp)| {
+                let mut series: Vec<Series> = family
+                    .iter()
+                    .enumerate()
+                    .map(|(j, fm)| Series {
+                        style: Style::Trace,
+                        label: if j == 0 {
+                            format!(
+                                "family: crossover {:.0}–{:.0} rad/s",
+                                FAMILY_CROSSOVERS[0],
+                                FAMILY_CROSSOVERS[FAMILY_CROSSOVERS.len() - 1]
+                            )
+                        } else {
+                            String::new()
+                        },
+                        points: sv(&fm.maps[k].sigma_max),
+                    })
+                    .collect();
+                series.push(Series {
+                    style: Style::Line,
+                    label: format!("this design, max{chosen}"),
+                    points: sv(&mp.sigma_max),
+                });
+                series.push(Series { style: Style::Line, label: "this design, min".into(), points: sv(&mp.sigma_min) });
+                Panel {
+                    title: format!("{}: {}", mp.name, mp.description),
+                    x_label: "frequency (rad/s)".into(),
+                    y_label: "singular value (dB)".into(),
+                    log_x: true,
+                    series,
+                }
             })
             .collect();
         write_svg(p, &panels)?;

@@ -108,7 +108,12 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
         let (x0, x1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
         let (y0, y1) = y_range(panel);
         let mut builder = ChartBuilder::on(area);
-        builder.caption(&panel.title, ("sans-serif", 16)).margin(8).x_label_area_size(32).y_label_area_size(60);
+        builder
+            .caption(&panel.title, ("sans-serif", 16))
+            .margin(8)
+            .margin_right(28)
+            .x_label_area_size(32)
+            .y_label_area_size(60);
         // The same drawing for both axis kinds (their chart types differ).
         macro_rules! draw {
             ($chart:expr) => {{
@@ -139,11 +144,13 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
                         }
                         Style::Trace => {
                             let c = COLORS[k % COLORS.len()].mix(0.35);
-                            chart
-                                .draw_series(LineSeries::new(pts, c.stroke_width(1)))
-                                .map_err(err)?
-                                .label(s.label.as_str())
-                                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1)));
+                            let drawn = chart.draw_series(LineSeries::new(pts, c.stroke_width(1))).map_err(err)?;
+                            // Unlabelled traces (the rest of a family) stay out of the legend.
+                            if !s.label.is_empty() {
+                                drawn.label(s.label.as_str()).legend(move |(x, y)| {
+                                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1))
+                                });
+                            }
                         }
                         // A guide off the chart (a limit far from the data) is left out, legend and all.
                         Style::Guide if !s.points.iter().all(|p| (y0..=y1).contains(&p.1)) => {}

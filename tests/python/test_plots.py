@@ -27,3 +27,11 @@ def test_a_saturated_run_shows_the_limit_it_sits_on(tmp_path):
     # Beyond the envelope alpha_m sits on its upper limit, which is drawn; the far lower one is off the data.
     _, svg = plot(tmp_path, "--command", "u=1.5", "--fidelity", "periodic")
     assert "upper limit" in svg
+
+
+def test_the_lqr_plot_shows_the_design_among_its_family(tmp_path):
+    out = tmp_path / "lqr.svg"
+    subprocess.run([HAWKMOTH, "lqr", "--plot", str(out)], check=True, capture_output=True, timeout=300)
+    svg = out.read_text()
+    assert "family: crossover 10–120 rad/s" in svg and "this design, max" in svg
+    assert "10000" in svg and "0.1" in svg  # log ticks across the whole range, the last one inside the frame
