@@ -657,22 +657,36 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
         StudyArg::Bandwidth => {
             let r = bandwidth_study(params, model, &BANDWIDTH_CROSSOVERS, &mut pr)?;
             if let Some(p) = plot {
-                let ok = |f: fn(&hawkmoth::robustness::BandwidthPoint) -> bool| {
+                // Every design thin; each model's line runs up to the last design it still flies (a lost
+                // design ends the line instead of pulling it to zero).
+                let all: Vec<(f64, f64)> =
+                    r.points.iter().filter_map(|q| q.output_bandwidth.map(|b| (q.input_crossover, b))).collect();
+                let flown = |f: fn(&hawkmoth::robustness::BandwidthPoint) -> bool| {
                     r.points
                         .iter()
-                        .filter_map(|q| q.output_bandwidth.map(|b| (q.input_crossover, if f(q) { b } else { 0.0 })))
+                        .take_while(|q| f(q))
+                        .filter_map(|q| q.output_bandwidth.map(|b| (q.input_crossover, b)))
                         .collect()
                 };
                 write_svg(
                     p,
                     &[Panel {
-                        title: "T_o bandwidth of designs that fly (0 = lost) vs input crossover".into(),
+                        title: "T_o bandwidth of the designs, and up to where each model flies them".into(),
                         x_label: "input crossover (rad/s)".into(),
                         y_label: "T_o bandwidth (rad/s)".into(),
                         log_x: true,
                         series: vec![
-                            Series { style: Style::Line, label: "averaged".into(), points: ok(|q| q.averaged_ok) },
-                            Series { style: Style::Line, label: "periodic".into(), points: ok(|q| q.periodic_ok) },
+                            Series { style: Style::Trace, label: "every design".into(), points: all },
+                            Series {
+                                style: Style::Line,
+                                label: "flown on the averaged model".into(),
+                                points: flown(|q| q.averaged_ok),
+                            },
+                            Series {
+                                style: Style::Line,
+                                label: "flown on the periodic model".into(),
+                                points: flown(|q| q.periodic_ok),
+                            },
                         ],
                     }],
                 )?;

@@ -79,6 +79,21 @@ fn y_range(panel: &Panel) -> (f64, f64) {
     range(data().chain(near))
 }
 
+/// Ticks of a log axis on `[lo, hi]`: 1, 2 and 5 times each power of ten inside it (plotters' own choice
+/// leaves a range such as 30–500 rad/s without a label below 100).
+fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
+    let (a, b) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let mut ticks: Vec<f64> = (a..=b)
+        .flat_map(|k| [1.0, 2.0, 5.0].map(|m| m * 10f64.powi(k)))
+        .filter(|t| *t >= lo * (1.0 - 1e-9) && *t <= hi * (1.0 + 1e-9))
+        .collect();
+    // Over many decades, the powers of ten alone.
+    if ticks.len() > 12 {
+        ticks.retain(|t| (t.log10() - t.log10().round()).abs() < 1e-9);
+    }
+    ticks
+}
+
 /// Writes the panels stacked vertically to an `.svg` file.
 pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
     if path.extension().and_then(|e| e.to_str()) != Some("svg") {
@@ -177,7 +192,9 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
             let xs = || panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).filter(|x| *x > 0.0);
             let lo = xs().fold(f64::MAX, f64::min).min(1e9);
             let hi = xs().fold(f64::MIN, f64::max).max(lo * 10.0);
-            draw!(builder.build_cartesian_2d((lo..hi).log_scale(), y0..y1).map_err(err)?);
+            draw!(builder
+                .build_cartesian_2d((lo..hi).log_scale().with_key_points(log_ticks(lo, hi)), y0..y1)
+                .map_err(err)?);
         } else {
             draw!(builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?);
         }
