@@ -286,7 +286,7 @@ def test_the_exact_hover_through_the_service_matches_the_cli_and_model_2_flies(c
         for cmd in [{}, {"w": 0.3}, {"w": -0.3}, {"u": -0.3}, {"u": 0.05}]:
             run = client.scenario(model="m2", duration=5.0, feedback=feedback, **cmd)
             assert run["summary"].followed, (feedback, cmd, run["summary"])
-            assert all(s.first_time < 0 for s in run["summary"].saturation), (feedback, cmd)
+            assert all(first is None for first, _ in run["summary"].saturation), (feedback, cmd)
             tail = slice(-100, None)  # ten whole beats at 10 samples per beat
             for name in ("u", "w"):
                 want = cmd.get(name, 0.0)

@@ -27,7 +27,7 @@ from hawkmoth.v1 import hawkmoth_pb2 as pb
 from hawkmoth.v1 import hawkmoth_pb2_grpc as rpc
 
 __all__ = [
-    "Client", "Session", "Trim", "pb", "HawkmothError", "InvalidArgument", "NotFound", "FailedPrecondition",
+    "Client", "Session", "Trim", "ScenarioSummary", "SweepResult", "pb", "HawkmothError", "InvalidArgument", "NotFound", "FailedPrecondition",
     "ResourceExhausted", "Unavailable", "Unauthenticated", "Cancelled", "DeadlineExceeded", "ServerError",
 ]
 
@@ -190,6 +190,43 @@ class Trim:
     @classmethod
     def from_pb(cls, t: pb.Trim) -> "Trim":
         return cls(_state(t.state), _controls(t.controls), t.residual)
+
+
+@dataclass(frozen=True)
+class ScenarioSummary:
+    """What a closed-loop run answers: `followed` (no divergence, the last second's mean within 10 % + 0.01 of
+    each command, 0.05 of a zero one), `final_mean` (the last second's mean of [u, w, theta, q], deviations),
+    `saturation` per control [phi_0, alpha_m, alpha_0] as (first time on its limit or None, time on it, s),
+    and `diverged` with its time and reason."""
+
+    followed: bool
+    final_mean: np.ndarray
+    saturation: List[tuple]
+    diverged: bool
+    diverged_time: Optional[float]
+    diverged_reason: str
+
+    @classmethod
+    def from_pb(cls, m: pb.ScenarioSummary) -> "ScenarioSummary":
+        return cls(m.followed, np.array(m.final_mean), [(s.first_time if s.first_time >= 0 else None, s.duration) for s in m.saturation],
+                   m.diverged, m.diverged_time if m.diverged else None, m.diverged_reason)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """One value of a sweep: its `index` and `value`, and either `error` (why it could not run) or the
+    `trim` it flew about and its `summary`."""
+
+    index: int
+    value: float
+    error: str
+    trim: Optional[Trim]
+    summary: Optional[ScenarioSummary]
+
+    @classmethod
+    def from_pb(cls, m: pb.RunSweepResponse) -> "SweepResult":
+        return cls(m.index, m.value, m.error, Trim.from_pb(m.trim) if m.HasField("trim") else None,
+                   ScenarioSummary.from_pb(m.summary) if m.HasField("summary") else None)
 
 
 class Session:
@@ -453,7 +490,7 @@ class Client:
                  steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map",
                  drive: Optional[Dict[str, float]] = None) -> dict:
         """A closed-loop step; returns arrays 'time', 'u', 'w', 'theta', 'q', 'phi_0', 'alpha_m', 'alpha_0'
-        (deviations from trim) and 'summary' (the ScenarioSummary message). A periodic run starts in exact hover
+        (deviations from trim) and 'summary' (a `ScenarioSummary`). A periodic run starts in exact hover
         and flies `feedback` ('beat-map', 'beat-mean' or 'continuous') unless trim='averaged' (the thesis).
         model='m3' flies Model 3 under the hierarchical controller; `drive` may set 'rotor_ratio', 'quality'
         and 'inner_bandwidth' (a multiple of the flapping frequency)."""
@@ -464,7 +501,7 @@ class Client:
             for s in chunk.samples:
                 rows.append((s.time, s.state.u, s.state.w, s.state.theta, s.state.q, s.controls.phi_0, s.controls.alpha_m, s.controls.alpha_0))
             if chunk.HasField("summary"):
-                summary = chunk.summary
+                summary = ScenarioSummary.from_pb(chunk.summary)
         a = np.array(rows).reshape(-1, 8)
         names = ["time", "u", "w", "theta", "q", "phi_0", "alpha_m", "alpha_0"]
         out = {n: a[:, i] for i, n in enumerate(names)}
@@ -472,11 +509,12 @@ class Client:
         return out
 
     @_client_errors
-    def sweep(self, parameter: str, values: Sequence[float], **scenario) -> List[pb.RunSweepResponse]:
-        """One closed-loop scenario per value of `parameter`, run in parallel; results sorted by index."""
+    def sweep(self, parameter: str, values: Sequence[float], **scenario) -> List[SweepResult]:
+        """One closed-loop scenario per value of `parameter` (any `scenario` keyword), run in parallel on the
+        server; a `SweepResult` per value, sorted by index."""
         keys = dict(model="m1", controller_model=None, fidelity="periodic", u=0.0, w=0.0, theta=0.0, duration=5.0, q=(), r=(),
                     params=None, steps_per_beat=100, decimate=10, trim="periodic", feedback="beat-map")
         keys.update(scenario)
         spec = self._spec(**keys)
         req = pb.RunSweepRequest(scenario=spec, parameter=parameter, values=[float(v) for v in values])
-        return sorted(self._ctl.RunSweep(req, **self._kw), key=lambda m: m.index)
+        return sorted((SweepResult.from_pb(m) for m in self._ctl.RunSweep(req, **self._kw)), key=lambda m: m.index)
