@@ -59,3 +59,12 @@ def test_a_linearisation_becomes_a_python_control_state_space(client):
     sys = client.to_control(lin)
     assert sys.input_labels == ["phi_0", "alpha_m", "alpha_0"]
     np.testing.assert_allclose(np.sort_complex(sys.poles()), np.sort_complex(lin["poles"]), rtol=1e-9)
+
+
+def test_whole_beats_read_as_round_times(client):
+    # 3 beats at 30 Hz are 0.1 s, not 0.09999999999999999 (the time is steps / (f * steps_per_beat)).
+    with client.session() as s:
+        t, _ = s.step(wing_beats=3)
+        assert t == 0.1
+        t, _ = s.step(wing_beats=27)
+        assert t == 1.0

@@ -43,9 +43,10 @@ impl Session {
         self.plant.period() / self.steps_per_beat as f64
     }
 
-    /// Current time (s).
+    /// Current time (s): `steps / (f · steps_per_beat)`, one rounding, so 3 beats at 30 Hz read 0.1 s (the
+    /// product `steps · h` reads 0.09999999999999999).
     pub fn time(&self) -> f64 {
-        self.steps as f64 * self.h()
+        self.steps as f64 / (self.params.stroke.frequency_hz * self.steps_per_beat as f64)
     }
 
     /// The body state `[u, w, θ, q]` (the first four of every model's state).
