@@ -170,6 +170,47 @@ pub enum Error {
     Numerical(&'static str),
 }
 
+/// What kind of failure an error is, so each adapter maps it to its own form (a gRPC status, a Python
+/// exception, an exit code) from one classification.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The caller's input is outside the model's domain: a value, a name, a setting.
+    Input,
+    /// The input is well formed but has no answer: no hover orbit, no trim, no stabilising design, a
+    /// numerical dead end.
+    NoSolution,
+    /// A run left the model's domain.
+    Diverged,
+    /// The caller stopped the work.
+    Cancelled,
+}
+
+impl Error {
+    /// The kind of this failure.
+    pub fn kind(&self) -> ErrorKind {
+        match self {
+            Error::NotFinite { .. }
+            | Error::OutOfRange { .. }
+            | Error::UnknownName { .. }
+            | Error::Range { .. }
+            | Error::Parse { .. }
+            | Error::Length { .. }
+            | Error::Setting { .. }
+            | Error::BadState { .. }
+            | Error::BadSetting { .. }
+            | Error::BadInput { .. }
+            | Error::BadWeight { .. } => ErrorKind::Input,
+            Error::NoHoverOrbit { .. }
+            | Error::Unreachable(_)
+            | Error::TrimNotConverged { .. }
+            | Error::NoStabilizingSolution { .. }
+            | Error::Numerical(_) => ErrorKind::NoSolution,
+            Error::Diverged { .. } => ErrorKind::Diverged,
+            Error::Cancelled => ErrorKind::Cancelled,
+        }
+    }
+}
+
 /// The user's text as an error message repeats it: whole if short, else its first 60 characters and its
 /// length, so that a message stays readable (and fits a gRPC status) whatever was sent.
 pub fn echo(input: &str) -> String {

@@ -46,4 +46,4 @@ pub mod studies;
 pub mod trim;
 pub mod validity;
 
-pub use error::{echo, Error, Result};
+pub use error::{echo, Error, ErrorKind, Result};

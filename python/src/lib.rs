@@ -22,19 +22,8 @@ use pyo3::types::{PyDict, PyList};
 /// Core's error as the Python exception a caller expects: `ValueError` for what the caller gave,
 /// `RuntimeError` for what the model could not do with it.
 fn err(e: hawkmoth::Error) -> PyErr {
-    use hawkmoth::Error as E;
-    match e {
-        E::NotFinite { .. }
-        | E::OutOfRange { .. }
-        | E::Range { .. }
-        | E::UnknownName { .. }
-        | E::Parse { .. }
-        | E::Length { .. }
-        | E::Setting { .. }
-        | E::BadState { .. }
-        | E::BadInput { .. }
-        | E::BadSetting { .. }
-        | E::BadWeight { .. } => PyValueError::new_err(e.to_string()),
+    match e.kind() {
+        hawkmoth::ErrorKind::Input => PyValueError::new_err(e.to_string()),
         _ => PyRuntimeError::new_err(e.to_string()),
     }
 }

@@ -13,30 +13,21 @@ use tonic::Status;
 
 /// Maps a core error to the status a client can act on.
 pub fn status(e: Error) -> Status {
-    match e {
-        Error::NotFinite { .. }
-        | Error::OutOfRange { .. }
-        | Error::UnknownName { .. }
-        | Error::Range { .. }
-        | Error::Parse { .. }
-        | Error::Length { .. }
-        | Error::Setting { .. }
-        | Error::BadState { .. }
-        | Error::BadSetting { .. }
-        | Error::BadInput { .. }
-        | Error::BadWeight { .. }
-        | Error::NoHoverOrbit { .. }
-        | Error::Unreachable(_) => Status::invalid_argument(e.to_string()),
-        Error::Cancelled => Status::cancelled(e.to_string()),
-        Error::TrimNotConverged { .. } | Error::NoStabilizingSolution { .. } | Error::Diverged { .. } => {
-            Status::failed_precondition(e.to_string())
+    use hawkmoth::ErrorKind;
+    match (e.kind(), &e) {
+        (ErrorKind::Input, _) => Status::invalid_argument(e.to_string()),
+        // A vehicle with no hover orbit, a state no trim reaches: the request asks the impossible, and the
+        // client changes its input.
+        (ErrorKind::NoSolution, Error::NoHoverOrbit { .. } | Error::Unreachable(_)) => {
+            Status::invalid_argument(e.to_string())
         }
         // A singular Jacobian, a multiplier at 1, a solver that stalls: the requested configuration has no
         // (computable) answer, which the client can change; not a fault of the server.
-        Error::Numerical(why) => {
+        (ErrorKind::NoSolution, Error::Numerical(why)) => {
             Status::failed_precondition(format!("the requested configuration has no numerical solution: {why}"))
         }
-        _ => Status::internal(e.to_string()),
+        (ErrorKind::NoSolution | ErrorKind::Diverged, _) => Status::failed_precondition(e.to_string()),
+        (ErrorKind::Cancelled, _) => Status::cancelled(e.to_string()),
     }
 }
 
