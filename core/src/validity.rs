@@ -97,6 +97,30 @@ pub struct MapPoint {
     pub seconds: f64,
 }
 
+impl MapPoint {
+    /// A mapped quantity by its field name (`exact_alpha_m_deg`, `first_order_error_deg`, ...), for tables
+    /// and plots that pick quantities by name; `None` where it does not exist here or the name is not one.
+    pub fn quantity(&self, name: &str) -> Option<f64> {
+        match name {
+            "exact_alpha_m_deg" => self.exact_alpha_m_deg,
+            "m1_exact_alpha_m_deg" => self.m1_exact_alpha_m_deg,
+            "m1_m2_gap_deg" => self.m1_m2_gap_deg,
+            "first_order_alpha_m_deg" => self.first_order_alpha_m_deg,
+            "second_order_alpha_m_deg" => self.second_order_alpha_m_deg,
+            "first_order_error_deg" => self.first_order_error_deg,
+            "second_order_error_deg" => self.second_order_error_deg,
+            "m1_first_order_error_deg" => self.m1_first_order_error_deg,
+            "m1_second_order_error_deg" => self.m1_second_order_error_deg,
+            "floquet_max_real" => self.floquet_max_real,
+            "averaged_max_real" => self.averaged_max_real,
+            "growth_rate_error" => self.growth_rate_error,
+            "omega_over_wn" => self.omega_over_wn,
+            "continuous_crossover_over_omega" => self.continuous_crossover_over_omega,
+            _ => None,
+        }
+    }
+}
+
 /// The map.
 #[derive(Debug, Clone, Serialize)]
 pub struct ValidityMap {

@@ -175,3 +175,19 @@ fn the_rectification_of_model_2_comes_through_the_pitch_rocking() {
     println!("Model 2: the largest share is state {k}, {:.0} % of g2_u", 100.0 * big / total);
     assert!(k == 3 && big / total > 0.7, "the pitch rate carries it: {m2:?}");
 }
+
+/// Every quantity the tables and plots pick by name is a field of the point's JSON, with the same value.
+#[test]
+fn quantities_by_name_are_the_json_fields() {
+    let g = grid(&[47.0], &[30.0]);
+    let p = map_point(Params::default(), mg_to_kg(47.0), 30.0, &g).unwrap();
+    let json = serde_json::to_value(&p).unwrap();
+    let names = json.as_object().unwrap().iter().filter(|(_, v)| v.is_f64() || v.is_null()).map(|(k, _)| k.clone());
+    let mut n = 0;
+    for name in names.filter(|k| k.ends_with("_deg") || k.contains("real") || k.contains("over") || k.contains("error"))
+    {
+        assert_eq!(p.quantity(&name), json[&name].as_f64(), "{name}");
+        n += 1;
+    }
+    assert!(n >= 14, "{n}");
+}

@@ -2,7 +2,7 @@
 //! mass matters, and how fast the controller may be — from the exact periodic hover of Model 2.
 
 use super::prelude::*;
-use hawkmoth::validity::{validity_map, MapGrid, MapPoint, ValidityMap};
+use hawkmoth::validity::{validity_map, MapGrid, ValidityMap};
 
 /// The options of `hawkmoth map`.
 #[derive(Debug, clap::Args)]
@@ -96,10 +96,6 @@ const QUANTITIES: [(&str, &str, usize); 8] = [
     ),
 ];
 
-fn value(p: &MapPoint, name: &str) -> Option<f64> {
-    serde_json::to_value(p).ok().and_then(|v| v[name].as_f64())
-}
-
 fn tables(map: &ValidityMap, seconds: f64) -> String {
     let g = &map.grid;
     let no_orbit = map.points.iter().filter(|p| p.no_orbit.is_some()).count();
@@ -122,7 +118,7 @@ fn tables(map: &ValidityMap, seconds: f64) -> String {
             s += &format!("{:>10.0}", m * 1e6);
             for i in 0..g.frequencies_hz.len() {
                 let p = &map.points[j * g.frequencies_hz.len() + i];
-                s += &match value(p, name) {
+                s += &match p.quantity(name) {
                     Some(v) => format!("{v:>8.digits$}"),
                     None if p.no_orbit.is_some() => format!("{:>8}", "-"),
                     None => format!("{:>8}", "none"),
@@ -161,7 +157,7 @@ fn write_csv(path: &std::path::Path, map: &ValidityMap) -> Result<()> {
         text += &format!("{},{},{},{}", p.wing_mass * 1e6, p.wing_mass_percent, p.frequency_hz, p.no_orbit.is_none());
         let cell = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
         for n in names {
-            text += &format!(",{}", cell(value(p, n)));
+            text += &format!(",{}", cell(p.quantity(n)));
         }
         for c in p.max_stable_crossover {
             text += &format!(",{}", cell(c));
@@ -182,7 +178,7 @@ fn plots(dir: &std::path::Path, map: &ValidityMap) -> Result<()> {
     let mg: Vec<f64> = g.wing_masses.iter().map(|m| m * 1e6).collect();
     let six_percent = 0.06 * map.body_mass * 1e6;
     for (name, title, digits) in QUANTITIES {
-        let values: Vec<Option<f64>> = map.points.iter().map(|p| value(p, name)).collect();
+        let values: Vec<Option<f64>> = map.points.iter().map(|p| p.quantity(name)).collect();
         let mut contours = Vec::new();
         if name == "continuous_crossover_over_omega" {
             contours.push((1.0 / 6.0, "crossover = omega/6 (the thesis's rule of thumb)".to_string()));
