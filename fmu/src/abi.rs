@@ -216,6 +216,45 @@ pub unsafe fn directional(
     })
 }
 
+/// A model-exchange call on an array of `n` states: `f` with the array, or an error naming `call` and
+/// `what` when it is NULL. Shared by the FMI 2.0 and 3.0 state and derivative calls.
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn with_states(
+    c: *mut c_void,
+    x: *const f64,
+    n: usize,
+    call: &str,
+    what: &str,
+    f: impl FnOnce(&mut Instance, &[f64]) -> Status,
+) -> FmiStatus {
+    // SAFETY: NULL or `n` elements (the contract).
+    with(c, |i| match unsafe { slice(x, n) } {
+        Some(x) => status(f(i, x)),
+        None => status(i.error(&format!("{call}: {what} is NULL"))),
+    })
+}
+
+/// [`with_states`] for an array the call writes.
+///
+/// # Safety
+/// The [module's contract](self).
+pub unsafe fn with_states_mut(
+    c: *mut c_void,
+    x: *mut f64,
+    n: usize,
+    call: &str,
+    what: &str,
+    f: impl FnOnce(&mut Instance, &mut [f64]) -> Status,
+) -> FmiStatus {
+    // SAFETY: NULL or `n` elements, not aliased during the call (the contract).
+    with(c, |i| match unsafe { slice_mut(x, n) } {
+        Some(x) => status(f(i, x)),
+        None => status(i.error(&format!("{call}: {what} is NULL"))),
+    })
+}
+
 /// Logs that `name` is not supported and returns an error.
 ///
 /// # Safety

@@ -2,7 +2,7 @@
 
 #![allow(non_snake_case, non_camel_case_types, missing_docs)]
 
-use crate::abi::{self, cstr, no_such_type, slice, slice_mut, status, unsupported, with, OK};
+use crate::abi::{self, cstr, no_such_type, status, unsupported, with, OK};
 use crate::instance::{Instance, Status};
 use crate::variables::{ModelKind, Type};
 use std::ffi::{c_char, c_int, c_uint, c_void, CString};
@@ -371,20 +371,14 @@ pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, t: f64) -> fmi2Status {
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const f64, n: usize) -> fmi2Status {
-    with(c, |i| match unsafe { slice(x, n) } {
-        Some(x) => status(i.set_states(x)),
-        None => status(i.error("fmi2SetContinuousStates: x is NULL")),
-    })
+    abi::with_states(c, x, n, "fmi2SetContinuousStates", "x", |i, x| i.set_states(x))
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, dx: *mut f64, n: usize) -> fmi2Status {
-    with(c, |i| match unsafe { slice_mut(dx, n) } {
-        Some(dx) => status(i.derivatives(dx)),
-        None => status(i.error("fmi2GetDerivatives: derivatives is NULL")),
-    })
+    abi::with_states_mut(c, dx, n, "fmi2GetDerivatives", "derivatives", |i, dx| i.derivatives(dx))
 }
 
 /// # Safety
@@ -404,23 +398,18 @@ pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, 
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut f64, n: usize) -> fmi2Status {
-    with(c, |i| match unsafe { slice_mut(x, n) } {
-        Some(x) => status(i.get_states(x)),
-        None => status(i.error("fmi2GetContinuousStates: x is NULL")),
-    })
+    abi::with_states_mut(c, x, n, "fmi2GetContinuousStates", "x", |i, x| i.get_states(x))
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, x: *mut f64, n: usize) -> fmi2Status {
-    with(c, |i| match unsafe { slice_mut(x, n) } {
-        Some(x) => {
-            let s = i.exchange_call("fmi2GetNominalsOfContinuousStates");
-            x.iter_mut().for_each(|v| *v = 1.0);
-            status(s)
-        }
-        None => status(i.error("fmi2GetNominalsOfContinuousStates: x_nominal is NULL")),
+    const CALL: &str = "fmi2GetNominalsOfContinuousStates";
+    abi::with_states_mut(c, x, n, CALL, "x_nominal", |i, x| {
+        let s = i.exchange_call(CALL);
+        x.fill(1.0);
+        s
     })
 }
 

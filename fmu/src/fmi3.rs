@@ -3,7 +3,7 @@
 
 #![allow(non_snake_case, non_camel_case_types, clippy::too_many_arguments, missing_docs)]
 
-use crate::abi::{self, cstr, slice, slice_mut, status, unsupported, with, ERROR, OK};
+use crate::abi::{self, cstr, status, unsupported, with, ERROR, OK};
 use crate::instance::{Instance, Phase, Status};
 use crate::variables::{ModelKind, Type};
 use std::ffi::{c_char, c_int, c_void, CString};
@@ -610,22 +610,14 @@ pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, t: f64) -> fmi3Status {
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const f64, n: usize) -> fmi3Status {
-    // SAFETY: NULL or `n` elements (the contract).
-    with(c, |i| match unsafe { slice(x, n) } {
-        Some(x) => status(i.set_states(x)),
-        None => status(i.error("fmi3SetContinuousStates: continuousStates is NULL")),
-    })
+    abi::with_states(c, x, n, "fmi3SetContinuousStates", "continuousStates", |i, x| i.set_states(x))
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: *mut f64, n: usize) -> fmi3Status {
-    // SAFETY: NULL or `n` elements (the contract).
-    with(c, |i| match unsafe { slice_mut(dx, n) } {
-        Some(dx) => status(i.derivatives(dx)),
-        None => status(i.error("fmi3GetContinuousStateDerivatives: derivatives is NULL")),
-    })
+    abi::with_states_mut(c, dx, n, "fmi3GetContinuousStateDerivatives", "derivatives", |i, dx| i.derivatives(dx))
 }
 
 /// # Safety
@@ -645,24 +637,17 @@ pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, _z: *mut f64, n
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
-    // SAFETY: NULL or `n` elements (the contract).
-    with(c, |i| match unsafe { slice_mut(x, n) } {
-        Some(x) => status(i.get_states(x)),
-        None => status(i.error("fmi3GetContinuousStates: continuousStates is NULL")),
-    })
+    abi::with_states_mut(c, x, n, "fmi3GetContinuousStates", "continuousStates", |i, x| i.get_states(x))
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
-    // SAFETY: NULL or `n` elements (the contract).
-    with(c, |i| match unsafe { slice_mut(x, n) } {
-        Some(x) => {
-            x.iter_mut().for_each(|v| *v = 1.0);
-            status(i.exchange_call("fmi3GetNominalsOfContinuousStates"))
-        }
-        None => status(i.error("fmi3GetNominalsOfContinuousStates: nominals is NULL")),
+    const CALL: &str = "fmi3GetNominalsOfContinuousStates";
+    abi::with_states_mut(c, x, n, CALL, "nominals", |i, x| {
+        x.fill(1.0);
+        i.exchange_call(CALL)
     })
 }
 

@@ -452,6 +452,11 @@ impl Instance {
         }
     }
 
+    /// A variable's name for a message, or its value reference when this model has none.
+    fn var_name(&self, vr: u32) -> String {
+        self.vars.iter().find(|v| v.vr == vr).map_or(format!("value reference {vr}"), |v| v.name.to_string())
+    }
+
     /// The plant inputs as set: the stroke deviations (the driven plant has no flapping-offset input, its
     /// slot is 0) and the hinge-torque deviation (0 for the body-only plant).
     fn input_values(&self) -> ([f64; 3], f64) {
@@ -486,8 +491,7 @@ impl Instance {
         let states = continuous_states(self.kind);
         let (mut dx, mut du) = (vec![0.0; states.len()], [0.0; 4]);
         for (&k, &s) in knowns.iter().zip(seed) {
-            let name =
-                self.vars.iter().find(|v| v.vr == k).map_or(format!("value reference {k}"), |v| v.name.to_string());
+            let name = self.var_name(k);
             if !s.is_finite() {
                 return self.error(&format!("{CALL}: the seed of {name} must be finite, got {s}"));
             }
@@ -522,11 +526,7 @@ impl Instance {
                     match val {
                         Some(val) if self.vars.iter().any(|v| v.vr == vr) => *o = val,
                         _ => {
-                            let name = self
-                                .vars
-                                .iter()
-                                .find(|v| v.vr == vr)
-                                .map_or(format!("value reference {vr}"), |v| v.name.to_string());
+                            let name = self.var_name(vr);
                             return self.error(&format!("{CALL}: {name} is neither an output nor a state derivative"));
                         }
                     }
