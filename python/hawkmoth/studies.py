@@ -177,7 +177,9 @@ def importance(df, names: Sequence[str]):
     for n in names:
         x = df[n].astype(float)
         sd = x.std(ddof=0)
-        corr = float(np.corrcoef(x, fail)[0, 1]) if sd > 0 and 0 < fail.mean() < 1 else 0.0
-        shift = float((x[fail == 1].mean() - x[fail == 0].mean()) / sd) if sd > 0 and 0 < fail.mean() < 1 else 0.0
+        # Undefined without spread in the parameter or without both outcomes: reported as 0.
+        defined = sd > 0 and 0 < fail.mean() < 1
+        corr = float(np.corrcoef(x, fail)[0, 1]) if defined else 0.0
+        shift = float((x[fail == 1].mean() - x[fail == 0].mean()) / sd) if defined else 0.0
         rows.append({"parameter": n, "correlation_with_failure": corr, "mean_shift_sd": shift})
     return pd.DataFrame(rows).sort_values("correlation_with_failure", key=np.abs, ascending=False, ignore_index=True)
