@@ -192,11 +192,26 @@ impl ControlService for Control {
         &self,
         req: Request<pb::RunScenarioRequest>,
     ) -> Result<Response<Self::RunScenarioStream>, Status> {
+        // The handler returns the stream at once and the run happens inside it, watching the deadline
+        // itself: a handler still computing when `grpc-timeout` runs out is ended by tonic with
+        // CANCELLED ("Timeout expired"), where gRPC's status for a passed deadline is DEADLINE_EXCEEDED.
+        let deadline = super::server::deadline_of(&req);
         let sp = spec(req.into_inner().scenario.as_ref())?;
         let refs = sp.scenario.references;
-        let (r, _) = scenario_job(move || run(&sp)).await?;
         let (tx, rx) = tokio::sync::mpsc::channel(4);
         tokio::spawn(async move {
+            let work = tokio::select! {
+                r = scenario_job(move || run(&sp)) => r,
+                _ = tx.closed() => return,
+                _ = super::server::until(deadline) => Err(Status::deadline_exceeded("the scenario's deadline passed")),
+            };
+            let r = match work {
+                Ok((r, _)) => r,
+                Err(e) => {
+                    let _ = tx.send(Err(e)).await;
+                    return;
+                }
+            };
             let chunks: Vec<_> = r.samples.chunks(CHUNK).collect();
             let n = chunks.len();
             for (i, c) in chunks.into_iter().enumerate() {
