@@ -17,6 +17,12 @@ fn benches(c: &mut Criterion) {
     c.bench_function("baseline/sin_cos", |b| b.iter(|| black_box(black_box(0.37f64).sin_cos())));
     c.bench_function("rhs/m1", |b| b.iter(|| m1.rhs(black_box(0.0123), black_box(&x), black_box(&u))));
     c.bench_function("rhs/m2", |b| b.iter(|| m2.rhs(black_box(0.0123), black_box(&x), black_box(&u))));
+    // What a stage costs on the grid once the phase's kinematics are cached.
+    let k1 = m1.kinematics(0.0123, &u);
+    let k2 = m2.kinematics(0.0123, &u);
+    c.bench_function("rhs/m1_given_kinematics", |b| b.iter(|| m1.rhs_given(black_box(&k1), black_box(&x))));
+    c.bench_function("rhs/m2_given_kinematics", |b| b.iter(|| m2.rhs_given(black_box(&k2), black_box(&x))));
+    c.bench_function("rhs/kinematics", |b| b.iter(|| m1.kinematics(black_box(0.0123), black_box(&u))));
     let a1 = Averaged::first(m1.clone());
     let a2 = Averaged::first(m2.clone());
     c.bench_function("average/m1_256_nodes", |b| b.iter(|| a1.rhs(black_box(&x), black_box(&u))));
@@ -41,7 +47,13 @@ fn benches(c: &mut Criterion) {
     let t = trim(&a1, 0.0).unwrap();
     let s = SimSettings { duration: 1.0, steps_per_beat: 100, decimate: 100 };
     let period = m1.period();
+    // The production path (the wing's kinematics per phase from a `PhaseCache`), and the field evaluated
+    // afresh at every stage beside it.
+    let h = period / 100.0;
     c.bench_function("simulate/m1_periodic_1s_100_steps_per_beat", |b| {
+        b.iter(|| integrate(m1.held(&t.controls, h), &t.state, period, &s).unwrap())
+    });
+    c.bench_function("simulate/m1_periodic_1s_100_steps_per_beat_uncached", |b| {
         b.iter(|| integrate(|tt, xx| m1.rhs(tt, xx, &t.controls), &t.state, period, &s).unwrap())
     });
     let ss1 = linearize(&a1, &t);
@@ -59,6 +71,9 @@ fn benches(c: &mut Criterion) {
     });
     let t2 = trim(&a2, 0.0).unwrap();
     c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat", |b| {
+        b.iter(|| integrate(m2.held(&t2.controls, h), &t2.state, period, &s).unwrap())
+    });
+    c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat_uncached", |b| {
         b.iter(|| integrate(|tt, xx| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())
     });
     // The exact hover of the real vehicle and its beat-synchronous control.

@@ -37,7 +37,7 @@ pub fn beat_with(
     steps: usize,
     each: impl FnMut(&State),
 ) -> Result<(State, State)> {
-    crate::stepper::one_beat(plant.period(), steps, x0, &|t, y| plant.rhs(t, y, c), each)
+    crate::stepper::one_beat(plant.period(), steps, x0, &plant.held(c, plant.period() / steps as f64), each)
 }
 
 /// The linearised beat-to-beat map about a periodic orbit, controls held over each beat.

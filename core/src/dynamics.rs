@@ -75,6 +75,15 @@ pub struct Plant {
     wing_inertia: Vector3<f64>,
 }
 
+/// The wing's kinematics at one instant: everything the field takes from time.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Kinematics<T: Real = f64> {
+    /// The stroke's angles and rates.
+    pub angles: WingAngles<T>,
+    /// The wing frames for those angles.
+    pub frame: WingFrame<T>,
+}
+
 /// Inertial and gravitational quantities of the right wing at one instant, shared by the equations of
 /// motion and the momentum check.
 pub(crate) struct WingMotion<T: Real = f64> {
@@ -196,12 +205,40 @@ impl Plant {
     /// derivative along their seeded direction.
     #[inline]
     pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> [T; 4] {
-        let a = wing_angles_with(&self.params.stroke, c, t);
-        let f = self.frame(&a);
-        let l = self.loads_at(x, &a, &f);
+        self.rhs_given(&self.kinematics(t, c), x)
+    }
+
+    /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` held: the wing's kinematics
+    /// come from `cache` (see [`crate::phase`]), computed once per phase of the beat.
+    #[inline]
+    pub fn rhs_cached(&self, cache: &crate::phase::PhaseCache, h: f64, t: f64, x: &State, c: &Controls) -> State {
+        cache.with(t, h, &self.stroke(c), |tau| self.kinematics(tau, c), |k| self.rhs_given(k, x))
+    }
+
+    /// The field with the controls `c` held on a phase-locked grid of step `h`, as a closure owning its
+    /// [`crate::phase::PhaseCache`]: what a stepper integrates.
+    pub fn held<'a>(&'a self, c: &'a Controls, h: f64) -> impl Fn(f64, &State) -> State + 'a {
+        // The stroke is fixed, so its slots are used without the cache's key check.
+        let phases = std::cell::RefCell::new(crate::phase::Phases::new(self.period(), h));
+        move |t, x| phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given(k, x))
+    }
+
+    /// What the field needs of time: the stroke's angles and rates and the wing frames at `t` with the
+    /// controls `c`.
+    #[inline]
+    pub fn kinematics<T: Real>(&self, t: f64, c: &[T; 3]) -> Kinematics<T> {
+        let angles = wing_angles_with(&self.params.stroke, c, t);
+        Kinematics { frame: self.frame(&angles), angles }
+    }
+
+    /// The field at state `x` given the wing's kinematics.
+    #[inline]
+    pub fn rhs_given<T: Real>(&self, k: &Kinematics<T>, x: &[T; 4]) -> [T; 4] {
+        let (a, f) = (&k.angles, &k.frame);
+        let l = self.loads_at(x, a, f);
         match self.model {
             Model::M1 => self.rhs_model1(x, &l),
-            Model::M2 => self.rhs_model2(x, &a, &f, &l),
+            Model::M2 => self.rhs_model2(x, a, f, &l),
         }
     }
 
@@ -407,6 +444,11 @@ impl crate::periodic::Periodic for Plant {
     #[inline]
     fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
         dx.copy_from_slice(&Plant::rhs(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]]));
+    }
+    #[inline]
+    fn rhs_cached(&self, cache: &crate::phase::PhaseCache, h: f64, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
+        dx.copy_from_slice(&Plant::rhs_cached(self, cache, h, t, &x, &c));
     }
     fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::periodic::Wing {
         self.wing_on(t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]])

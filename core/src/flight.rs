@@ -512,6 +512,9 @@ pub(crate) trait Flown<const N: usize> {
 struct Stroked<'a> {
     plant: &'a Plant,
     flown: Option<(f64, Plant)>,
+    /// The grid step, and the kinematics per phase of the stroke flown.
+    h: f64,
+    cache: crate::phase::PhaseCache,
 }
 
 impl Flown<4> for Stroked<'_> {
@@ -525,13 +528,14 @@ impl Flown<4> for Stroked<'_> {
         Ok(())
     }
     fn rhs(&self, t: f64, x: &State, u: &Controls) -> State {
-        self.flown.as_ref().map_or(self.plant, |(_, p)| p).rhs(t, x, u)
+        self.flown.as_ref().map_or(self.plant, |(_, p)| p).rhs_cached(&self.cache, self.h, t, x, u)
     }
 }
 
 /// The run of a sampled controller on the time-periodic `plant` from `x0`, `n` RK4 steps.
 fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Scenario, n: usize) -> ClosedLoopRun {
-    run_autopilot(&mut Stroked { plant, flown: None }, ap, op, x0, s, n).0
+    let (h, cache) = (plant.period() / s.steps_per_beat as f64, crate::phase::PhaseCache::new());
+    run_autopilot(&mut Stroked { plant, flown: None, h, cache }, ap, op, x0, s, n).0
 }
 
 /// The one sampled closed-loop runner (Models 1–2 and Model 3): the autopilot observes the body state on

@@ -8,7 +8,7 @@ use crate::dual::Real;
 use nalgebra::Vector3;
 
 /// Unit vectors of the stroke-plane, flapping and wing frames of the right wing, in body axes.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct WingFrame<T: Real = f64> {
     /// `z_sp`: the flapping axis (normal to the stroke plane).
     pub ez: Vector3<T>,

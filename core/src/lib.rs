@@ -38,6 +38,7 @@ pub mod linearize;
 pub mod model3;
 pub mod params;
 pub mod periodic;
+pub mod phase;
 pub mod robustness;
 pub mod scenario;
 pub mod sim;

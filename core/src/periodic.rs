@@ -10,6 +10,7 @@
 
 use crate::dual::Dual;
 use crate::error::{Error, Result};
+use crate::phase::PhaseCache;
 
 /// One named component of a model's state or input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -39,6 +40,13 @@ pub trait Periodic: Send + Sync + std::fmt::Debug {
     fn check_inputs(&self, u: &[f64]) -> Result<()>;
     /// `dx = f(t, x, u)`; `x`, `dx` have [`Periodic::states`]' length, `u` [`Periodic::inputs`]'.
     fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
+    /// [`Periodic::rhs`] on a phase-locked grid of step `h` with `u` held over the step, reusing what
+    /// depends on the wing phase alone through `cache` ([`crate::phase`]). A model with nothing to reuse
+    /// (its wing is a state) evaluates its field.
+    #[inline]
+    fn rhs_cached(&self, _cache: &PhaseCache, _h: f64, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        self.rhs(t, x, u, dx)
+    }
     /// The right wing's angles and the aerodynamic loads at `t` in state `x` with inputs `u` (what the FMUs
     /// and plots read besides the state).
     fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> Wing;
@@ -87,22 +95,42 @@ pub fn check_count(name: &'static str, u: &[f64], n: usize) -> Result<()> {
     Ok(())
 }
 
-/// A phase-locked RK4 integrator of a model's state, of the length the model declares.
-#[derive(Debug, Clone, PartialEq)]
+/// A phase-locked RK4 integrator of a model's state, of the length the model declares, with the
+/// [`PhaseCache`] of its grid.
+#[derive(Debug, Clone)]
 pub struct AnyStepper {
     h: f64,
     k: u64,
     x: Vec<f64>,
+    cache: PhaseCache,
+}
+
+impl PartialEq for AnyStepper {
+    /// The grid and the state (the cache holds nothing but what they determine).
+    fn eq(&self, o: &Self) -> bool {
+        (self.h, self.k, &self.x) == (o.h, o.k, &o.x)
+    }
 }
 
 impl AnyStepper {
     /// At grid point `k` with state `x`, grid step `h` (s). `x` must have at least four and at most
     /// [`MAX_STATES`] components.
     pub fn at(h: f64, k: u64, x: Vec<f64>) -> Result<Self> {
+        AnyStepper::with_cache(h, k, x, PhaseCache::new())
+    }
+
+    /// [`AnyStepper::at`] reusing a cache kept from an earlier stepper (a caller that holds the state between
+    /// calls, such as a service session); [`AnyStepper::into_cache`] gives it back.
+    pub fn with_cache(h: f64, k: u64, x: Vec<f64>, cache: PhaseCache) -> Result<Self> {
         if !(4..=MAX_STATES).contains(&x.len()) {
             return Err(Error::Length { name: "state", expected: 4, got: x.len() });
         }
-        Ok(AnyStepper { h, k, x })
+        Ok(AnyStepper { h, k, x, cache })
+    }
+
+    /// The cache, to keep for the next stepper on the same grid.
+    pub fn into_cache(self) -> PhaseCache {
+        self.cache
     }
 
     /// Grid points passed.
@@ -123,7 +151,15 @@ impl AnyStepper {
     /// One grid step of `plant` with inputs `u` (checked by the caller). A new state outside the model's
     /// domain is refused with [`Error::Diverged`] and nothing changes.
     pub fn step(&mut self, plant: &dyn Periodic, u: &[f64]) -> Result<&[f64]> {
-        self.step_with(&|t, y, dy| plant.rhs(t, y, u, dy))
+        let (cache, h) = (std::mem::take(&mut self.cache), self.h);
+        let stepped = self.step_with(&|t, y, dy| plant.rhs_cached(&cache, h, t, y, u, dy)).map(|_| ());
+        self.cache = cache;
+        stepped.map(|_| self.x.as_slice())
+    }
+
+    /// Grid step (s).
+    pub fn h(&self) -> f64 {
+        self.h
     }
 
     /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such

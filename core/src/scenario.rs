@@ -327,9 +327,10 @@ pub fn run_closed_loop(
         },
         _ => op.state,
     };
+    let (cache, h_periodic) = (crate::phase::PhaseCache::new(), period / s.steps_per_beat as f64);
     let field = |t: f64, x: &[f64; 7], held: Option<(Controls, bool)>| -> [f64; 7] {
         match fidelity {
-            Fidelity::Periodic => lp.field(x, held, |xs, u| plant.plant().rhs(t, xs, u)),
+            Fidelity::Periodic => lp.field(x, held, |xs, u| plant.plant().rhs_cached(&cache, h_periodic, t, xs, u)),
             Fidelity::Averaged => lp.field(x, held, |xs, u| plant.rhs(xs, u)),
             Fidelity::Linear => lp.field(x, held, |xs, u| {
                 let dx: State = std::array::from_fn(|i| xs[i] - lin_op.state[i]);
@@ -415,8 +416,9 @@ pub fn closed_loop_beat(
 ) -> Result<[f64; 7]> {
     let lp = Loop { controller, limits: *limits, r: [0.0; 3] };
     let mut stepper = Stepper::new(plant.plant().period(), steps_per_beat, *x);
+    let (cache, h) = (crate::phase::PhaseCache::new(), stepper.h());
     for _ in 0..steps_per_beat {
-        stepper.step(&|t, v: &[f64; 7]| lp.field(v, None, |xs, u| plant.plant().rhs(t, xs, u)))?;
+        stepper.step(&|t, v: &[f64; 7]| lp.field(v, None, |xs, u| plant.plant().rhs_cached(&cache, h, t, xs, u)))?;
     }
     Ok(*stepper.state())
 }

@@ -236,11 +236,15 @@ pub fn integrate_sampled<const N: usize>(
     let n = s.validate(period)?;
     let mut stepper = crate::stepper::Stepper::new(period, s.steps_per_beat, *x0);
     keep(0.0, x0);
+    // A countdown rather than `(k + 1) % decimate`: an integer division per step is a tenth of the step.
+    let mut until_kept = s.decimate;
     for k in 0..n {
         match stepper.step(&f) {
             Ok(&x) => {
-                if (k + 1) % s.decimate == 0 || k + 1 == n {
+                until_kept -= 1;
+                if until_kept == 0 || k + 1 == n {
                     keep(stepper.time(), &x);
+                    until_kept = s.decimate;
                 }
             }
             Err(e) => return Ok(Some(e)),
@@ -262,7 +266,7 @@ pub fn simulate(
     let plant: &Plant = avg.plant();
     let period = plant.period();
     match fidelity {
-        Fidelity::Periodic => integrate(|t, x| plant.rhs(t, x, controls), x0, period, s),
+        Fidelity::Periodic => integrate(plant.held(controls, period / s.steps_per_beat as f64), x0, period, s),
         Fidelity::Averaged => integrate(|_, x| avg.rhs(x, controls), x0, period, s),
         Fidelity::Linear => {
             let op = linear.operating_point;

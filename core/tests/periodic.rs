@@ -28,7 +28,7 @@ fn every_model_steps_to_the_same_bits_through_the_generic_interface() {
         let h = hover(&plant, 100).unwrap();
         let c = h.controls;
         assert_eq!(plant.states().len(), 4);
-        same_bits(&plant, |t, x| plant.rhs(t, x, &c), h.map.start, &c);
+        same_bits(&plant, plant.held(&c, plant.period() / 100.0), h.map.start, &c);
     }
     let h = hover(&Plant::new(params, Model::M2).unwrap(), 100).unwrap();
     let d = DrivenPlant::new(&params, &Actuator::default_for(&params).unwrap(), &h).unwrap();

@@ -20,6 +20,7 @@ use hawkmoth::model3::open_loop::DrivenPlant;
 use hawkmoth::model3::{Actuator, Plant3};
 use hawkmoth::params::{Controls, Params};
 use hawkmoth::periodic::{AnyStepper, Periodic, Tangent, Wing};
+use hawkmoth::phase::PhaseCache;
 use hawkmoth::scenario::{integrator_rate, servo_command, ControlLimits};
 use hawkmoth::stepper::Stepper;
 use hawkmoth::trim::{trim, Trim};
@@ -154,6 +155,8 @@ pub struct PlantSim {
     /// The time and state of an off-grid communication point, reached by a partial step from grid point
     /// `k` (the grid does not move, so the next step stays locked to the wing phase).
     pub at: Option<(f64, Vec<f64>)>,
+    /// The wing's kinematics per phase of the grid, for the inputs held (core's `phase`).
+    cache: PhaseCache,
 }
 
 /// The model's field with the inertial position riding along (it does not feed back): `y` is the model's
@@ -162,6 +165,20 @@ fn with_position<'a>(model: &'a dyn Periodic, u: &'a [f64]) -> impl Fn(f64, &[f6
     move |t, y, dy| {
         let n = y.len() - 2;
         model.rhs(t, &y[..n], u, &mut dy[..n]);
+        [dy[n], dy[n + 1]] = position_rate(y);
+    }
+}
+
+/// [`with_position`] on the grid of step `h` with `u` held, through `cache`.
+fn with_position_held<'a>(
+    model: &'a dyn Periodic,
+    u: &'a [f64],
+    cache: &'a PhaseCache,
+    h: f64,
+) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
+    move |t, y, dy| {
+        let n = y.len() - 2;
+        model.rhs_cached(cache, h, t, &y[..n], u, &mut dy[..n]);
         [dy[n], dy[n + 1]] = position_rate(y);
     }
 }
@@ -228,7 +245,17 @@ impl PlantSim {
         let mut x = start;
         x.extend([0.0, 0.0]);
         let h = plant.period() / cfg.steps_per_beat as f64;
-        Ok(PlantSim { model, driven: cfg.torque_input, trim, h, k: k0, x, applied: inputs, at: None })
+        Ok(PlantSim {
+            model,
+            driven: cfg.torque_input,
+            trim,
+            h,
+            k: k0,
+            x,
+            applied: inputs,
+            at: None,
+            cache: PhaseCache::new(),
+        })
     }
 
     /// Grid step (s).
@@ -277,7 +304,7 @@ impl PlantSim {
     pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
         self.check(u)?;
         let mut stepper = self.stepper();
-        stepper.step_with(&with_position(self.model.as_ref(), u)).map_err(domain)?;
+        stepper.step_with(&with_position_held(self.model.as_ref(), u, &self.cache, self.h)).map_err(domain)?;
         self.x.copy_from_slice(stepper.state());
         (self.k, self.at) = (stepper.k(), None);
         self.applied.copy_from_slice(u);
@@ -293,7 +320,9 @@ impl PlantSim {
             return Ok(());
         }
         self.check(u)?;
-        let x = stepper.state_at(t_end, &with_position(self.model.as_ref(), u)).map_err(domain)?;
+        let x = stepper
+            .state_at(t_end, &with_position_held(self.model.as_ref(), u, &self.cache, self.h))
+            .map_err(domain)?;
         self.at = Some((t_end, x));
         self.applied.copy_from_slice(u);
         Ok(())

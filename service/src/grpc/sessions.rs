@@ -4,6 +4,7 @@ use super::convert::invalid;
 use super::server::Tenant;
 use hawkmoth::params::Params;
 use hawkmoth::periodic::{AnyStepper, Periodic};
+use hawkmoth::phase::PhaseCache;
 use hawkmoth::trim::Trim;
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -35,6 +36,8 @@ pub struct Session {
     pub diverged: Option<String>,
     /// Last request that touched it.
     pub last_used: Instant,
+    /// The wing's kinematics per phase of its grid, kept between requests (core's `phase`).
+    pub cache: PhaseCache,
 }
 
 impl Session {
@@ -56,11 +59,25 @@ impl Session {
 
     /// Advances `n` RK4 steps with inputs `u` (checked by the caller), calling `each` after every step;
     /// stops at divergence or when `cancel` is set. Returns whether it was cancelled.
-    pub fn advance(&mut self, n: u64, u: &[f64], cancel: &AtomicBool, mut each: impl FnMut(&Session) -> bool) -> bool {
-        let Ok(mut stepper) = AnyStepper::at(self.h(), self.steps, self.x.clone()) else {
+    pub fn advance(&mut self, n: u64, u: &[f64], cancel: &AtomicBool, each: impl FnMut(&Session) -> bool) -> bool {
+        let cache = std::mem::take(&mut self.cache);
+        let Ok(mut stepper) = AnyStepper::with_cache(self.h(), self.steps, self.x.clone(), cache) else {
             self.diverged = Some("the session's state has an unusable length".into());
             return false;
         };
+        let cancelled = self.advance_with(&mut stepper, n, u, cancel, each);
+        self.cache = stepper.into_cache();
+        cancelled
+    }
+
+    fn advance_with(
+        &mut self,
+        stepper: &mut AnyStepper,
+        n: u64,
+        u: &[f64],
+        cancel: &AtomicBool,
+        mut each: impl FnMut(&Session) -> bool,
+    ) -> bool {
         let plant = self.plant.clone();
         for k in 0..n {
             if k % 1024 == 0 && cancel.load(Ordering::Relaxed) {

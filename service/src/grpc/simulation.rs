@@ -199,6 +199,7 @@ impl SimulationService for Simulation {
             x: x0,
             diverged: None,
             last_used: Instant::now(),
+            cache: Default::default(),
         })?;
         let out = session_out(&s.lock().expect("session lock"));
         Ok(Response::new(pb::CreateSessionResponse { session: Some(out) }))
