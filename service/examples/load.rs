@@ -39,6 +39,19 @@ async fn stepper(ch: tonic::transport::Channel) -> Result<Vec<Duration>, tonic::
     Ok(lat)
 }
 
+/// The transport's own cost: `CALLS_PER_CLIENT` health checks (the cheapest unary call the server has) on
+/// one connection, as the baseline the `Step` latency is read against.
+async fn baseline(ch: tonic::transport::Channel) -> Result<Vec<Duration>, tonic::Status> {
+    let mut c = tonic_health::pb::health_client::HealthClient::new(ch);
+    let mut lat = Vec::with_capacity(CALLS_PER_CLIENT);
+    for _ in 0..CALLS_PER_CLIENT {
+        let t0 = Instant::now();
+        c.check(tonic_health::pb::HealthCheckRequest { service: String::new() }).await?;
+        lat.push(t0.elapsed());
+    }
+    Ok(lat)
+}
+
 fn pct(v: &mut [Duration], p: f64) -> Duration {
     v.sort();
     v[((v.len() as f64 - 1.0) * p).round() as usize]
@@ -51,6 +64,13 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("the load benchmark only targets loopback addresses".into());
     }
     let ch = tonic::transport::Endpoint::from_shared(format!("http://{addr}"))?.connect().await?;
+    let mut base = baseline(ch.clone()).await?;
+    let base_p50 = pct(&mut base, 0.5);
+    println!(
+        "baseline (health Check, 1 client): p50 {:.0} µs, p99 {:.0} µs",
+        base_p50.as_secs_f64() * 1e6,
+        pct(&mut base, 0.99).as_secs_f64() * 1e6
+    );
     for clients in [1usize, 16] {
         let t0 = Instant::now();
         let mut tasks = Vec::new();
@@ -65,11 +85,13 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let wall = t0.elapsed();
         let n = all.len();
+        let p50 = pct(&mut all, 0.5);
         println!(
-            "Step, {clients:>2} client(s): {n} calls in {:.2} s = {:.0} calls/s; p50 {:.0} µs, p99 {:.0} µs",
+            "Step, {clients:>2} client(s): {n} calls in {:.2} s = {:.0} calls/s; p50 {:.0} µs ({:.2}× baseline), p99 {:.0} µs",
             wall.as_secs_f64(),
             n as f64 / wall.as_secs_f64(),
-            pct(&mut all, 0.5).as_secs_f64() * 1e6,
+            p50.as_secs_f64() * 1e6,
+            p50.as_secs_f64() / base_p50.as_secs_f64(),
             pct(&mut all, 0.99).as_secs_f64() * 1e6
         );
     }

@@ -119,6 +119,52 @@ fn build(
     }
 }
 
+/// Most RK4 steps a `Step` runs on the request's task instead of the blocking pool (at most about 0.1 ms
+/// of Model 3).
+const INLINE_STEPS: u64 = 64;
+
+/// The RK4 steps a `Step` request asks of session `s`.
+fn planned_steps(store: &Store, s: &Session, r: &pb::StepRequest) -> Result<u64, Status> {
+    match r.amount {
+        Some(pb::step_request::Amount::Duration(d)) => steps_for(store, s, d, "duration"),
+        Some(pb::step_request::Amount::WingBeats(b)) if b > 0 => {
+            let n = b as u64 * s.steps_per_beat as u64;
+            if n > store.limits.max_steps_per_request {
+                Err(Status::resource_exhausted(format!("wing_beats: {b} beats exceed the per-request step limit")))
+            } else {
+                Ok(n)
+            }
+        }
+        _ => Err(invalid("amount", "give a positive duration or wing_beats")),
+    }
+}
+
+/// A `Step` on the locked session `s`.
+fn step_locked(
+    store: &Store,
+    s: &mut Session,
+    r: &pb::StepRequest,
+    c: Option<[f64; 3]>,
+    cancel: &std::sync::atomic::AtomicBool,
+) -> Result<pb::StepResponse, Status> {
+    s.last_used = Instant::now();
+    if let Some(why) = &s.diverged {
+        return Err(Status::failed_precondition(format!("session {} has diverged: {why}", s.id)));
+    }
+    let n = planned_steps(store, s, r)?;
+    let u = inputs_for(s, c, &r.inputs)?;
+    if s.advance(n, &u, cancel, |_| true) {
+        return Err(Status::cancelled("step cancelled"));
+    }
+    Ok(pb::StepResponse {
+        time: s.time(),
+        state: Some(state_out(&s.body())),
+        status: status_of(s),
+        diverged_reason: s.diverged.clone().unwrap_or_default(),
+        state_vector: s.x.clone(),
+    })
+}
+
 fn steps_for(store: &Store, s: &Session, seconds: f64, field: &str) -> Result<u64, Status> {
     let n = (positive(field, seconds)? / s.h()).round();
     if n < 1.0 {
@@ -252,46 +298,25 @@ impl SimulationService for Simulation {
         let store = self.store.clone();
         let cancel = CancelOnDrop::new();
         let flag = cancel.flag();
-        let out = blocking(move || {
-            let mut s = sess.lock().expect("session lock");
-            s.last_used = Instant::now();
-            if let Some(why) = &s.diverged {
-                return Ok(Err(Status::failed_precondition(format!("session {} has diverged: {why}", s.id))));
+        // A short step on a free session runs on the request's own task: handing a few RK4 steps (a
+        // microsecond each) to the blocking pool and back costs more than the work. A longer one, or one
+        // whose session is busy, goes through the bounded pool.
+        let inline = match sess.try_lock() {
+            Ok(mut s) if planned_steps(&store, &s, &r).is_ok_and(|n| n <= INLINE_STEPS) => {
+                Some(step_locked(&store, &mut s, &r, c, &flag))
             }
-            let n = match r.amount {
-                Some(pb::step_request::Amount::Duration(d)) => steps_for(&store, &s, d, "duration"),
-                Some(pb::step_request::Amount::WingBeats(b)) if b > 0 => {
-                    let n = b as u64 * s.steps_per_beat as u64;
-                    if n > store.limits.max_steps_per_request {
-                        Err(Status::resource_exhausted(format!(
-                            "wing_beats: {b} beats exceed the per-request step limit"
-                        )))
-                    } else {
-                        Ok(n)
-                    }
-                }
-                _ => Err(invalid("amount", "give a positive duration or wing_beats")),
-            };
-            let n = match n {
-                Ok(n) => n,
-                Err(e) => return Ok(Err(e)),
-            };
-            let u = match inputs_for(&s, c, &r.inputs) {
-                Ok(u) => u,
-                Err(e) => return Ok(Err(e)),
-            };
-            if s.advance(n, &u, &flag, |_| true) {
-                return Ok(Err(Status::cancelled("step cancelled")));
+            _ => None,
+        };
+        let out = match inline {
+            Some(out) => out?,
+            None => {
+                blocking(move || {
+                    let mut s = sess.lock().expect("session lock");
+                    Ok(step_locked(&store, &mut s, &r, c, &flag))
+                })
+                .await??
             }
-            Ok(Ok(pb::StepResponse {
-                time: s.time(),
-                state: Some(state_out(&s.body())),
-                status: status_of(&s),
-                diverged_reason: s.diverged.clone().unwrap_or_default(),
-                state_vector: s.x.clone(),
-            }))
-        })
-        .await??;
+        };
         drop(cancel);
         Ok(Response::new(out))
     }
