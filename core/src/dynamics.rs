@@ -82,6 +82,32 @@ pub struct Kinematics<T: Real = f64> {
     pub angles: WingAngles<T>,
     /// The wing frames for those angles.
     pub frame: WingFrame<T>,
+    /// Model 2's terms of the wing's motion that depend on time alone (zero for Model 1).
+    pub inertial: Inertial<T>,
+}
+
+/// The parts of Model 2's equations that depend on the wing's prescribed motion alone, not on the body
+/// state: evaluated once per phase with the kinematics, each with the arithmetic (and order) the full
+/// equations use, so the field is the same to the bit either way.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Inertial<T: Real = f64> {
+    /// `(m13, m23, m33)` of the mass matrix.
+    mass: [T; 3],
+    /// Wing C.G. relative to the body C.G.
+    r: Vector3<T>,
+    /// Velocity and the acceleration (not proportional to body accelerations) of the C.G. relative to
+    /// the body frame.
+    r_dot_rel: Vector3<T>,
+    r_ddot_rel: Vector3<T>,
+    /// The wing's angular acceleration relative to the body: `φ̈ z_sp + α̈ y' + α̇ φ̇ z_sp × y'`.
+    alpha_rel: Vector3<T>,
+}
+
+impl<T: Real> Inertial<T> {
+    fn zero() -> Self {
+        let z = Vector3::new(T::cst(0.0), T::cst(0.0), T::cst(0.0));
+        Inertial { mass: [T::cst(0.0); 3], r: z, r_dot_rel: z, r_ddot_rel: z, alpha_rel: z }
+    }
 }
 
 /// Inertial and gravitational quantities of the right wing at one instant, shared by the equations of
@@ -205,7 +231,9 @@ impl Plant {
     /// derivative along their seeded direction.
     #[inline]
     pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> [T; 4] {
-        self.rhs_given(&self.kinematics(t, c), x)
+        let a = wing_angles_with(&self.params.stroke, c, t);
+        let f = self.frame(&a);
+        self.field(x, &a, &f, || self.inertial(&a, &f))
     }
 
     /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` held: the wing's kinematics
@@ -228,17 +256,37 @@ impl Plant {
     #[inline]
     pub fn kinematics<T: Real>(&self, t: f64, c: &[T; 3]) -> Kinematics<T> {
         let angles = wing_angles_with(&self.params.stroke, c, t);
-        Kinematics { frame: self.frame(&angles), angles }
+        let frame = self.frame(&angles);
+        let inertial = match self.model {
+            Model::M1 => Inertial::zero(),
+            Model::M2 => self.inertial(&angles, &frame),
+        };
+        Kinematics { angles, frame, inertial }
     }
 
     /// The field at state `x` given the wing's kinematics.
     #[inline]
     pub fn rhs_given<T: Real>(&self, k: &Kinematics<T>, x: &[T; 4]) -> [T; 4] {
-        let (a, f) = (&k.angles, &k.frame);
+        self.field(x, &k.angles, &k.frame, || k.inertial)
+    }
+
+    /// The field from the wing's angles and frames, taking Model 2's time-only terms from `inertial` (only
+    /// Model 2 asks, so Model 1 never builds them).
+    #[inline]
+    fn field<T: Real>(
+        &self,
+        x: &[T; 4],
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        inertial: impl FnOnce() -> Inertial<T>,
+    ) -> [T; 4] {
         let l = self.loads_at(x, a, f);
         match self.model {
             Model::M1 => self.rhs_model1(x, &l),
-            Model::M2 => self.rhs_model2(x, a, f, &l),
+            Model::M2 => {
+                let (m, g) = self.model2_terms_given(x, a, f, &l, &inertial());
+                solve_model2(self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass, &m, &g, x[3])
+            }
         }
     }
 
@@ -309,12 +357,6 @@ impl Plant {
         (r.z * (2.0 * mw), r.x * (-2.0 * mw), (r.x * r.x + r.z * r.z) * (2.0 * mw) + v.body_inertia_y + iyy * 2.0)
     }
 
-    /// Newton–Euler for body + two wings with prescribed wing motion, solved for `[u̇, ẇ, q̇]`.
-    fn rhs_model2<T: Real>(&self, x: &[T; 4], a: &WingAngles<T>, f: &WingFrame<T>, l: &Loads<T>) -> [T; 4] {
-        let (m, g) = self.model2_terms(x, a, f, l);
-        solve_model2(self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass, &m, &g, x[3])
-    }
-
     /// Model 2 as `M(t) [u̇, ẇ, q̇] = F(x, t)` (eq. 2.29): returns `(m13, m23, m33)` and `F`, the
     /// generalised forces with every term not proportional to an acceleration.
     pub(crate) fn model2_terms<T: Real>(
@@ -324,6 +366,31 @@ impl Plant {
         f: &WingFrame<T>,
         l: &Loads<T>,
     ) -> ([T; 3], [T; 3]) {
+        self.model2_terms_given(x, a, f, l, &self.inertial(a, f))
+    }
+
+    /// What [`Plant::model2_terms`] takes from the wing's motion alone.
+    fn inertial<T: Real>(&self, a: &WingAngles<T>, f: &WingFrame<T>) -> Inertial<T> {
+        // The pitch rate enters `wing_motion` only through ω, which is not used here.
+        let wm = self.wing_motion(T::cst(0.0), a, f);
+        let r_rel = wm.r - self.wing.hinge.map(T::cst);
+        // r̈_rel = φ̈ z_sp×r_rel + φ̇ z_sp×ṙ_rel.
+        let r_ddot_rel = f.ez.cross(&r_rel) * a.phi_ddot + f.ez.cross(&wm.r_dot_rel) * a.phi_dot;
+        let alpha_rel = f.ez * a.phi_ddot + f.ey1 * a.alpha_ddot + f.ez.cross(&f.ey1) * (a.alpha_dot * a.phi_dot);
+        let (m13, m23, m33) = self.mass_terms(f);
+        Inertial { mass: [m13, m23, m33], r: wm.r, r_dot_rel: wm.r_dot_rel, r_ddot_rel, alpha_rel }
+    }
+
+    /// [`Plant::model2_terms`] with its time-only part given.
+    #[inline]
+    fn model2_terms_given<T: Real>(
+        &self,
+        x: &[T; 4],
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        l: &Loads<T>,
+        i: &Inertial<T>,
+    ) -> ([T; 3], [T; 3]) {
         let v = &self.params.vehicle;
         let [u, w, theta, q] = *x;
         let (st, ct) = theta.sin_cos();
@@ -331,23 +398,17 @@ impl Plant {
         let mt = v.body_mass + 2.0 * mw;
         let zero = T::cst(0.0);
         let g = Vector3::new(st * -v.gravity, zero, ct * v.gravity);
-        let wm = self.wing_motion(q, a, f);
-        let r = wm.r;
+        let omega = Vector3::new(zero, q, zero) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
+        let r = i.r;
         let omega_b = Vector3::new(zero, q, zero);
-        let r_rel = r - self.wing.hinge.map(T::cst);
-        // Acceleration of the wing C.G. not proportional to [u̇, ẇ, q̇]:
-        // ω×(ω×r) + 2ω×ṙ_rel + r̈_rel, with r̈_rel = φ̈ z_sp×r_rel + φ̇ z_sp×ṙ_rel.
-        let r_ddot_rel = f.ez.cross(&r_rel) * a.phi_ddot + f.ez.cross(&wm.r_dot_rel) * a.phi_dot;
-        let b = omega_b.cross(&omega_b.cross(&r)) + omega_b.cross(&wm.r_dot_rel) * T::cst(2.0) + r_ddot_rel;
+        // Acceleration of the wing C.G. not proportional to [u̇, ẇ, q̇]: ω×(ω×r) + 2ω×ṙ_rel + r̈_rel.
+        let b = omega_b.cross(&omega_b.cross(&r)) + omega_b.cross(&i.r_dot_rel) * T::cst(2.0) + i.r_ddot_rel;
         let a_b0 = Vector3::new(q * w, zero, -q * u);
         // Wing angular acceleration not proportional to q̇: d/dt|_b ω_rel + ω_b × ω_rel.
-        let omega_rel = wm.omega - omega_b;
-        let alpha0 = f.ez * a.phi_ddot
-            + f.ey1 * a.alpha_ddot
-            + f.ez.cross(&f.ey1) * (a.alpha_dot * a.phi_dot)
-            + omega_b.cross(&omega_rel);
-        let h_dot0 = self.wing_inertia_times(f, &alpha0) + wm.omega.cross(&self.wing_inertia_times(f, &wm.omega));
-        let (m13, m23, m33) = self.mass_terms(f);
+        let omega_rel = omega - omega_b;
+        let alpha0 = i.alpha_rel + omega_b.cross(&omega_rel);
+        let h_dot0 = self.wing_inertia_times(f, &alpha0) + omega.cross(&self.wing_inertia_times(f, &omega));
+        let [m13, m23, m33] = i.mass;
         let acc = a_b0 + b;
         let f1 = l.fx + g.x * mt - a_b0.x * mt - b.x * (2.0 * mw);
         let f2 = l.fz + g.z * mt - a_b0.z * mt - b.z * (2.0 * mw);
