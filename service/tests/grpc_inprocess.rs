@@ -53,3 +53,40 @@ async fn the_server_in_process_answers_like_core() {
     assert_eq!(h.into_inner().status, tonic_health::pb::health_check_response::ServingStatus::Serving as i32);
     tokio::time::timeout(std::time::Duration::from_secs(10), server.stop()).await.unwrap();
 }
+
+/// A unary call still computing at the client's deadline is answered DEADLINE_EXCEEDED, every time (tonic's
+/// own timer would say CANCELLED), and its work stops.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_passed_deadline_is_deadline_exceeded() {
+    let server = common::start().await;
+    let mut sim = pb::simulation_service_client::SimulationServiceClient::new(server.channel.clone());
+    for _ in 0..5 {
+        let s = sim.create_session(pb::CreateSessionRequest::default()).await.unwrap().into_inner().session.unwrap();
+        // 9e6 RK4 steps: seconds of work.
+        let long = pb::StepRequest {
+            session_id: s.id.clone(),
+            amount: Some(pb::step_request::Amount::Duration(3000.0)),
+            ..Default::default()
+        };
+        let mut req = tonic::Request::new(long);
+        req.set_timeout(std::time::Duration::from_millis(200));
+        let t0 = std::time::Instant::now();
+        let e = sim.step(req).await.unwrap_err();
+        assert_eq!(e.code(), tonic::Code::DeadlineExceeded, "{e:?}");
+        assert!(t0.elapsed() < std::time::Duration::from_secs(1), "{:?}", t0.elapsed());
+        // The work stops: the session is stepped part of the way, then left alone.
+        let steps = loop {
+            match sim.get_session(pb::GetSessionRequest { session_id: s.id.clone() }).await {
+                Ok(r) => break r.into_inner().session.unwrap().steps,
+                Err(busy) => {
+                    assert_eq!(busy.code(), tonic::Code::Unavailable, "{busy:?}");
+                    assert!(t0.elapsed() < std::time::Duration::from_secs(3), "the step kept running");
+                    tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+                }
+            }
+        };
+        assert!(steps > 0 && steps < 9_000_000, "{steps}");
+        sim.delete_session(pb::DeleteSessionRequest { session_id: s.id }).await.unwrap();
+    }
+    tokio::time::timeout(std::time::Duration::from_secs(10), server.stop()).await.unwrap();
+}

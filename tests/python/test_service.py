@@ -233,9 +233,9 @@ def test_a_deadline_stops_the_work_and_the_session_stays_usable(client):
         t0 = time.monotonic()
         with pytest.raises(grpc.RpcError) as e:
             client._sim.Step(long, timeout=0.3)
-        # Whichever side notices first: the client (DEADLINE_EXCEEDED) or tonic's grpc-timeout on the server,
-        # which answers CANCELLED "Timeout expired".
-        assert e.value.code() in (grpc.StatusCode.DEADLINE_EXCEEDED, grpc.StatusCode.CANCELLED), e.value
+        # Whichever side notices first, the status is DEADLINE_EXCEEDED: the server answers it just before
+        # the deadline (tonic's own timer would say CANCELLED "Timeout expired").
+        assert e.value.code() == grpc.StatusCode.DEADLINE_EXCEEDED, e.value
         # The worker notices: the session is free again within a moment (UNAVAILABLE until then), part-way through.
         while True:
             try:

@@ -3,6 +3,7 @@
 pub mod analysis;
 pub mod control;
 pub mod convert;
+pub mod deadline;
 pub mod server;
 pub mod sessions;
 pub mod simulation;

@@ -70,17 +70,7 @@ pub async fn blocking<T: Send + 'static>(
 /// streaming call's handler returns at once, so the streams keep their own watch on it.
 pub fn deadline_of<T>(req: &tonic::Request<T>) -> Option<tokio::time::Instant> {
     let v = req.metadata().get("grpc-timeout")?.to_str().ok()?;
-    let (digits, unit) = v.split_at(v.len().checked_sub(1)?);
-    let n: u64 = digits.parse().ok()?;
-    let d = match unit {
-        "H" => Duration::from_secs(n.saturating_mul(3600)),
-        "M" => Duration::from_secs(n.saturating_mul(60)),
-        "S" => Duration::from_secs(n),
-        "m" => Duration::from_millis(n),
-        "u" => Duration::from_micros(n),
-        "n" => Duration::from_nanos(n),
-        _ => return None,
-    };
+    let d = super::deadline::parse_timeout(v)?.saturating_sub(super::deadline::MARGIN);
     tokio::time::Instant::now().checked_add(d)
 }
 
@@ -271,6 +261,7 @@ pub async fn serve_with(
     // TCP_NODELAY: small responses must not wait for a delayed ACK (a 40 ms tail otherwise).
     let server = tonic::transport::Server::builder()
         .tcp_nodelay(true)
+        .layer(super::deadline::DeadlineLayer)
         .add_service(health_service)
         .add_service(reflection_v1)
         .add_service(reflection_v1alpha)
