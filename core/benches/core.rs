@@ -76,6 +76,24 @@ fn benches(c: &mut Criterion) {
     c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat_uncached", |b| {
         b.iter(|| integrate(|tt, xx| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())
     });
+    // A batch of 16 Model 2 vehicles (a spread of wing masses), 1 s each, on one and on two threads:
+    // vehicle-seconds per second per core against `simulate/m2_periodic_1s_100_steps_per_beat`.
+    let batch: Vec<hawkmoth::batch::Vehicle> = (0..16)
+        .map(|i| {
+            let mut p = Params::default();
+            p.vehicle.wing_mass *= 0.6 + 0.05 * i as f64;
+            hawkmoth::batch::Vehicle {
+                plant: Plant::new(p, Model::M2).unwrap(),
+                controls: t2.controls,
+                start: t2.state,
+            }
+        })
+        .collect();
+    for threads in [1, 2] {
+        c.bench_function(&format!("batch/m2_16_vehicles_1s_{threads}_threads"), |b| {
+            b.iter(|| hawkmoth::batch::fly(black_box(&batch), &s, threads).unwrap())
+        });
+    }
     // The exact hover of the real vehicle and its beat-synchronous control.
     c.bench_function("hover/exact_trim_m2_100_steps_per_beat", |b| {
         b.iter(|| hawkmoth::beatmap::hover(black_box(&m2), 100).unwrap())

@@ -22,6 +22,7 @@
 
 pub mod aero;
 pub mod averaging;
+pub mod batch;
 pub mod beatmap;
 pub mod cancel;
 pub mod closed_loop;
@@ -36,6 +37,7 @@ pub mod frames;
 pub mod kinematics;
 pub mod linearize;
 pub mod model3;
+pub mod parallel;
 pub mod params;
 pub mod periodic;
 pub mod phase;

@@ -229,28 +229,8 @@ pub fn validity_map(
     for &(m, f) in &cells {
         point_params(base, m, f).validate()?;
     }
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let results: Vec<std::sync::Mutex<Option<Result<MapPoint>>>> =
-        cells.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    // The caller's cancellation flags follow the work onto the worker threads.
-    let flags = crate::cancel::watched();
-    std::thread::scope(|s| {
-        for _ in 0..threads.clamp(1, cells.len().max(1)) {
-            s.spawn(|| {
-                crate::cancel::cancellable(&flags, || loop {
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some(&(m, f)) = cells.get(i) else { break };
-                    let r = map_point(base, m, f, grid);
-                    *results[i].lock().expect("no panic while holding") = Some(r);
-                    progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, cells.len());
-                })
-            });
-        }
-    });
-    let points = results
+    let points = crate::parallel::map(&cells, threads, |&(m, f)| map_point(base, m, f, grid), progress)
         .into_iter()
-        .map(|r| r.into_inner().expect("no panic while holding").expect("every cell computed"))
         .collect::<Result<Vec<_>>>()?;
     Ok(ValidityMap { grid: grid.clone(), body_mass: base.vehicle.body_mass, points })
 }

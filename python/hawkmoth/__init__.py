@@ -18,9 +18,9 @@ from __future__ import annotations
 
 from typing import Any, Dict
 
-from ._native import __version__, design_lqr, floquet, linearize, parameters, scenario, simulate, trim
+from ._native import __version__, design_lqr, floquet, linearize, parameters, scenario, simulate, simulate_batch, trim
 
-__all__ = ["__version__", "parameters", "trim", "linearize", "design_lqr", "simulate", "scenario", "floquet", "to_control"]
+__all__ = ["__version__", "parameters", "trim", "linearize", "design_lqr", "simulate", "simulate_batch", "scenario", "floquet", "to_control"]
 
 
 def to_control(lin: Dict[str, Any]):

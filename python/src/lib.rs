@@ -268,6 +268,56 @@ fn simulate<'py>(
     Ok(d)
 }
 
+/// Many vehicles flown open loop at once (core's `batch`): `params` is one dict of parameter overrides
+/// per vehicle, `controls` their held stroke controls `[phi_0, alpha_m, alpha_0]` (rad) and `starts` their
+/// states `[u, w, theta, q]` at `t = 0`, one row per vehicle. Every vehicle must flap at the same frequency,
+/// so the samples line up. Runs on `threads` threads (default: the machine's cores) with the GIL released;
+/// returns one dict per vehicle, as [`simulate`] does, each equal to flying that vehicle alone.
+#[pyfunction]
+#[pyo3(signature = (params, controls, starts, model="m1", duration=1.0, steps_per_beat=100, decimate=1, threads=None))]
+#[allow(clippy::too_many_arguments)]
+fn simulate_batch<'py>(
+    py: Python<'py>,
+    params: Vec<Bound<'py, PyDict>>,
+    controls: Vec<[f64; 3]>,
+    starts: Vec<[f64; 4]>,
+    model: &str,
+    duration: f64,
+    steps_per_beat: usize,
+    decimate: usize,
+    threads: Option<usize>,
+) -> R<Vec<Bound<'py, PyDict>>> {
+    let m = body_model(model)?;
+    if controls.len() != params.len() || starts.len() != params.len() {
+        return Err(PyValueError::new_err(format!(
+            "give one row of controls and one start per vehicle: {} params, {} controls, {} starts",
+            params.len(),
+            controls.len(),
+            starts.len()
+        )));
+    }
+    let mut vehicles = Vec::with_capacity(params.len());
+    for (i, ((p, c), x)) in params.iter().zip(&controls).zip(&starts).enumerate() {
+        let plant =
+            Plant::new(self::params(Some(p))?, m).map_err(|e| PyValueError::new_err(format!("vehicle {i}: {e}")))?;
+        vehicles.push(hawkmoth::batch::Vehicle { plant, controls: *c, start: *x });
+    }
+    let settings = SimSettings { duration, steps_per_beat, decimate };
+    let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let runs = py.detach(|| hawkmoth::batch::fly(&vehicles, &settings, threads)).map_err(err)?;
+    runs.iter()
+        .map(|tr| {
+            let d = PyDict::new(py);
+            d.set_item("t", arr1(py, tr.samples.iter().map(|s| s.t)))?;
+            for (i, n) in ["u", "w", "theta", "q"].iter().enumerate() {
+                d.set_item(*n, arr1(py, tr.samples.iter().map(|s| s.x[i])))?;
+            }
+            d.set_item("diverged", tr.diverged.as_ref().map(|e| e.to_string()))?;
+            Ok(d)
+        })
+        .collect()
+}
+
 fn exact_start(s: &str) -> R<bool> {
     match s {
         "exact" | "periodic" => Ok(true),
@@ -401,6 +451,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(linearize, m)?)?;
     m.add_function(wrap_pyfunction!(design_lqr, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate_batch, m)?)?;
     m.add_function(wrap_pyfunction!(scenario, m)?)?;
     m.add_function(wrap_pyfunction!(floquet, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -48,6 +48,27 @@ def test_a_scenario_equals_the_cli_to_the_bit():
     assert len(r["t"]) == len(r["u"]) == len(r["alpha_m"]) > 100
 
 
+def test_a_batch_flies_each_vehicle_as_simulate_flies_it_alone():
+    # Three Model 2 vehicles with lighter and heavier wings, each from its own exact hover.
+    params = [{"wing_mass": m} for m in (3.0e-5, 4.0e-5, 4.7e-5)]
+    hovers = [hawkmoth.trim(model="m2", kind="periodic", params=p) for p in params]
+    args = (params, [h["controls"] for h in hovers], [h["orbit_start"] for h in hovers])
+    runs = hawkmoth.simulate_batch(*args, model="m2", duration=0.5, decimate=10)
+    serial = hawkmoth.simulate_batch(*args, model="m2", duration=0.5, decimate=10, threads=1)
+    for p, run, one in zip(params, runs, serial):
+        for k in ("t", "u", "w", "theta", "q"):
+            np.testing.assert_array_equal(run[k], one[k])
+        alone = hawkmoth.simulate(model="m2", start="exact", duration=0.5, decimate=10, params=p)
+        for k in ("t", "u", "w", "theta", "q"):
+            np.testing.assert_array_equal(run[k], alone[k])
+        assert run["diverged"] is None
+        np.testing.assert_array_equal(run["t"], runs[0]["t"])  # the samples line up
+    with pytest.raises(ValueError, match="frequency_hz"):
+        hawkmoth.simulate_batch([{}, {"frequency_hz": 31.0}], [hovers[0]["controls"]] * 2, [hovers[0]["orbit_start"]] * 2)
+    with pytest.raises(ValueError, match="one start per vehicle"):
+        hawkmoth.simulate_batch([{}], [], [])
+
+
 def test_the_lq_design_and_floquet_and_python_control():
     d = hawkmoth.design_lqr(model="m1")
     assert d["K"].shape == (3, 7) and np.all(d["closed_loop_poles"].real < 0)
