@@ -94,17 +94,66 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     ticks
 }
 
-/// Writes the panels stacked vertically to an `.svg` file.
+/// Writes the panels stacked vertically to an `.svg` or `.png` file.
 pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
-    if path.extension().and_then(|e| e.to_str()) != Some("svg") {
-        return Err(CliError::Input(hawkmoth::Error::Setting {
+    plot_format(path)?;
+    write_plot(path, &render_svg(panels)?)
+}
+
+/// Refuses, before any work, a plot path that names neither an SVG nor a PNG file.
+pub fn check_plot_paths<'a>(paths: impl IntoIterator<Item = Option<&'a Path>>) -> Result<(), CliError> {
+    paths.into_iter().flatten().try_for_each(|p| plot_format(p).map(|_| ()))
+}
+
+/// The formats a plot is written in, by the path's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum PlotFormat {
+    Svg,
+    Png,
+}
+
+fn plot_format(path: &Path) -> Result<PlotFormat, CliError> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("svg") => Ok(PlotFormat::Svg),
+        Some("png") => Ok(PlotFormat::Png),
+        _ => Err(CliError::Input(hawkmoth::Error::Setting {
             name: "plot",
-            expected: "plots are written as SVG: give a path ending in .svg",
-        }));
+            expected: "plots are written as SVG or PNG: give a path ending in .svg or .png",
+        })),
     }
-    let svg = render_svg(panels)?;
-    std::fs::write(path, svg)
+}
+
+/// Writes an SVG document to `path` as it is, or rasterised to PNG for a `.png` path.
+pub fn write_plot(path: &Path, svg: &str) -> Result<(), CliError> {
+    let bytes = match plot_format(path)? {
+        PlotFormat::Svg => svg.as_bytes().to_vec(),
+        PlotFormat::Png => png(svg)?,
+    };
+    std::fs::write(path, bytes)
         .map_err(|e| CliError::File { path: hawkmoth::echo(&path.display().to_string()), error: e.to_string() })
+}
+
+/// The font every plot's text is set in, shipped with the program (DejaVu Sans, under the Bitstream Vera
+/// licence in `service/assets/`), so a PNG looks the same on a machine without fonts.
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+
+/// Pixels per SVG unit of a PNG: twice the SVG's size, for screens and print.
+const PNG_SCALE: f32 = 2.0;
+
+/// An SVG document rasterised by resvg (pure Rust) with the shipped font.
+pub fn png(svg: &str) -> Result<Vec<u8>, CliError> {
+    let mut opt = resvg::usvg::Options::default();
+    let fonts = opt.fontdb_mut();
+    fonts.load_font_data(FONT.to_vec());
+    fonts.set_sans_serif_family("DejaVu Sans");
+    let tree = resvg::usvg::Tree::from_str(svg, &opt).map_err(|e| CliError::Other(format!("plot: {e}")))?;
+    let size = tree.size();
+    let (w, h) = ((size.width() * PNG_SCALE).ceil() as u32, (size.height() * PNG_SCALE).ceil() as u32);
+    let mut pixels =
+        resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| CliError::Other(format!("plot: no {w}×{h} image")))?;
+    pixels.fill(resvg::tiny_skia::Color::WHITE);
+    resvg::render(&tree, resvg::tiny_skia::Transform::from_scale(PNG_SCALE, PNG_SCALE), &mut pixels.as_mut());
+    pixels.encode_png().map_err(|e| CliError::Other(format!("plot: {e}")))
 }
 
 /// The panels stacked vertically, as an SVG document.
@@ -290,12 +339,11 @@ fn heat_colour(t: f64, diverging: bool) -> RGBColor {
     }
 }
 
-/// Writes a [`Heatmap`] to an `.svg` file.
+/// Writes a [`Heatmap`] to an `.svg` or `.png` file.
 pub fn write_heatmap(path: &Path, map: &Heatmap) -> Result<(), CliError> {
     let mut out = String::new();
     draw_heatmap(&mut out, map)?;
-    std::fs::write(path, out)
-        .map_err(|e| CliError::File { path: hawkmoth::echo(&path.display().to_string()), error: e.to_string() })
+    write_plot(path, &out)
 }
 
 fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {

@@ -35,3 +35,32 @@ def test_the_lqr_plot_shows_the_design_among_its_family(tmp_path):
     svg = out.read_text()
     assert "family: crossover 10–120 rad/s" in svg and "this design, max" in svg
     assert "10000" in svg and "0.1" in svg  # log ticks across the whole range, the last one inside the frame
+
+
+def test_a_png_plot_is_the_svg_rasterised_with_the_shipped_font(tmp_path):
+    """`--plot x.png` rasterises the same document in Rust (resvg, the font the program ships); an
+    independent rasteriser (cairo) of the SVG gives the same picture to a few grey levels on average."""
+    np = pytest.importorskip("numpy")
+    cairosvg = pytest.importorskip("cairosvg")
+    from io import BytesIO
+
+    from PIL import Image
+
+    svg, png = tmp_path / "lqr.svg", tmp_path / "lqr.png"
+    for out in (svg, png):
+        subprocess.run([HAWKMOTH, "lqr", "--plot", str(out)], check=True, capture_output=True, timeout=300)
+    ours = Image.open(png)
+    assert ours.format == "PNG"
+    grey = np.asarray(ours.convert("L"), dtype=float)
+    theirs = Image.open(BytesIO(cairosvg.svg2png(url=str(svg), scale=2.0, background_color="white")))
+    assert theirs.size == ours.size and ours.size[0] == 2 * 900  # twice the SVG's width
+    ref = np.asarray(theirs.convert("L"), dtype=float)
+    ink = grey < 128  # text, lines and the frame
+    assert 0.005 < ink.mean() < 0.2
+    diff = np.abs(grey - ref)
+    print(f"mean |resvg - cairo| = {diff.mean():.2f} grey levels; ink {ink.mean():.3f} vs {(ref < 128).mean():.3f}")
+    assert diff.mean() < 6.0
+    assert abs(ink.mean() - (ref < 128).mean()) < 0.3 * ink.mean()
+    # Refused before any work: a plot path that is neither .svg nor .png.
+    r = subprocess.run([HAWKMOTH, "lqr", "--plot", str(tmp_path / "lqr.jpg")], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and ".svg or .png" in r.stderr

@@ -16,7 +16,7 @@ pub struct Args {
     /// Write the singular values of every loop map (Figs. 5.2–5.9) to this .json or .csv file.
     #[arg(long)]
     pub loops: Option<PathBuf>,
-    /// Plot those singular values to this .svg file.
+    /// Plot those singular values to this .svg or .png file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Print JSON.

@@ -44,7 +44,7 @@ pub struct Args {
     /// Write the closed-loop samples (deviations from hover, and the motor torque) to this CSV file.
     #[arg(long)]
     pub csv: Option<PathBuf>,
-    /// Plot the closed-loop run (u, w and the motor torque against time) to this .svg file.
+    /// Plot the closed-loop run (u, w and the motor torque against time) to this .svg or .png file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Print JSON.
@@ -55,6 +55,7 @@ pub struct Args {
 /// Runs `hawkmoth model3`.
 pub fn run(a: Args) -> Result<()> {
     crate::support::check_output_paths([a.csv.as_deref(), a.plot.as_deref()])?;
+    crate::plot::check_plot_paths([a.plot.as_deref()])?;
     let p = Params::with_overrides(&a.params)?;
     let refs = crate::control_cmds::parse_commands(&a.commands)?;
     let act = Actuator::resonant(&p, a.rotor_ratio, a.quality)?;

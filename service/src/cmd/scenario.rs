@@ -50,7 +50,7 @@ pub struct Args {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Plot the runs to this .svg file.
+    /// Plot the runs to this .svg or .png file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
 }

@@ -10,7 +10,7 @@ pub struct Args {
     /// speed, wing-mass, bandwidth, floquet or envelope.
     #[arg(value_enum)]
     pub study: crate::control_cmds::StudyArg,
-    /// Plot to this .svg file (bandwidth and floquet studies).
+    /// Plot to this .svg or .png file (bandwidth and floquet studies).
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Print JSON.
