@@ -94,8 +94,8 @@ impl Phases {
         compute: impl Fn(f64) -> Kinematics,
         then: impl FnOnce(&Kinematics) -> R,
     ) -> R {
-        // Rounding and `mod 2n` by casts and floating-point products (exact for whole numbers below 2⁵³):
-        // libm's `round`, `floor` and an integer division would each cost more than the rest of the lookup.
+        // Rounding and `mod 2n` by casts and floating-point products (exact for whole numbers below 2⁵³),
+        // not libm's `round` and `floor` calls and an integer division, on the path of every stage.
         let halves = t * self.inv_half_h;
         let s = (halves + 0.5) as u64 as f64;
         if self.count == 0.0 || !(halves > -0.5 && (halves - s).abs() < 1e-6) {

@@ -236,15 +236,11 @@ pub fn integrate_sampled<const N: usize>(
     let n = s.validate(period)?;
     let mut stepper = crate::stepper::Stepper::new(period, s.steps_per_beat, *x0);
     keep(0.0, x0);
-    // A countdown rather than `(k + 1) % decimate`: an integer division per step is a tenth of the step.
-    let mut until_kept = s.decimate;
     for k in 0..n {
         match stepper.step(&f) {
             Ok(&x) => {
-                until_kept -= 1;
-                if until_kept == 0 || k + 1 == n {
+                if (k + 1) % s.decimate == 0 || k + 1 == n {
                     keep(stepper.time(), &x);
-                    until_kept = s.decimate;
                 }
             }
             Err(e) => return Ok(Some(e)),

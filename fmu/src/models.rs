@@ -159,26 +159,12 @@ pub struct PlantSim {
     cache: PhaseCache,
 }
 
-/// The model's field with the inertial position riding along (it does not feed back): `y` is the model's
-/// state followed by `[x_e, z_e]`.
-fn with_position<'a>(model: &'a dyn Periodic, u: &'a [f64]) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
+/// The model's field `model_field(t, x, dx)` with the inertial position riding along (it does not feed
+/// back): `y` is the model's state followed by `[x_e, z_e]`.
+fn with_position(model_field: impl Fn(f64, &[f64], &mut [f64])) -> impl Fn(f64, &[f64], &mut [f64]) {
     move |t, y, dy| {
         let n = y.len() - 2;
-        model.rhs(t, &y[..n], u, &mut dy[..n]);
-        [dy[n], dy[n + 1]] = position_rate(y);
-    }
-}
-
-/// [`with_position`] on the grid of step `h` with `u` held, through `cache`.
-fn with_position_held<'a>(
-    model: &'a dyn Periodic,
-    u: &'a [f64],
-    cache: &'a PhaseCache,
-    h: f64,
-) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
-    move |t, y, dy| {
-        let n = y.len() - 2;
-        model.rhs_cached(cache, h, t, &y[..n], u, &mut dy[..n]);
+        model_field(t, &y[..n], &mut dy[..n]);
         [dy[n], dy[n + 1]] = position_rate(y);
     }
 }
@@ -300,11 +286,18 @@ impl PlantSim {
         AnyStepper::at(self.h, self.k, self.x.clone()).expect("a model state with its position fits the stepper")
     }
 
+    /// The field stepped on the grid with the inputs `u` held, position riding along: the model's through
+    /// this plant's phase cache.
+    fn held_field<'a>(&'a self, u: &'a [f64]) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
+        let (model, cache, h) = (self.model.as_ref(), &self.cache, self.h);
+        with_position(move |t, x, dx| model.rhs_cached(cache, h, t, x, u, dx))
+    }
+
     /// One RK4 step with the model's inputs `u`; position rides along (it does not feed back).
     pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
         self.check(u)?;
         let mut stepper = self.stepper();
-        stepper.step_with(&with_position_held(self.model.as_ref(), u, &self.cache, self.h)).map_err(domain)?;
+        stepper.step_with(&self.held_field(u)).map_err(domain)?;
         self.x.copy_from_slice(stepper.state());
         (self.k, self.at) = (stepper.k(), None);
         self.applied.copy_from_slice(u);
@@ -320,9 +313,7 @@ impl PlantSim {
             return Ok(());
         }
         self.check(u)?;
-        let x = stepper
-            .state_at(t_end, &with_position_held(self.model.as_ref(), u, &self.cache, self.h))
-            .map_err(domain)?;
+        let x = stepper.state_at(t_end, &self.held_field(u)).map_err(domain)?;
         self.at = Some((t_end, x));
         self.applied.copy_from_slice(u);
         Ok(())
@@ -335,7 +326,7 @@ impl PlantSim {
     pub fn derivatives(&self, t: f64, u: &[f64], dx: &mut [f64]) -> Result<(), String> {
         self.check(u)?;
         let x = self.at.as_ref().map_or(&self.x, |(_, x)| x);
-        with_position(self.model.as_ref(), u)(t, x, dx);
+        with_position(|t, x, dx| self.model.rhs(t, x, u, dx))(t, x, dx);
         if dx.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {

@@ -258,13 +258,19 @@ fn simulate<'py>(
             hawkmoth::sim::open_loop_run(&avg, fid, exact, 0.0, &dx, &settings)
         })
         .map_err(err)?;
+    let d = trajectory_dict(py, &tr)?;
+    d.set_item("controls", arr1(py, t.controls))?;
+    Ok(d)
+}
+
+/// An open-loop trajectory as `t, u, w, theta, q` arrays and `diverged` (None, or why it stopped early).
+fn trajectory_dict<'py>(py: Python<'py>, tr: &hawkmoth::sim::Trajectory) -> R<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("t", arr1(py, tr.samples.iter().map(|s| s.t)))?;
     for (i, n) in ["u", "w", "theta", "q"].iter().enumerate() {
         d.set_item(*n, arr1(py, tr.samples.iter().map(|s| s.x[i])))?;
     }
-    d.set_item("controls", arr1(py, t.controls))?;
-    d.set_item("diverged", tr.diverged.map(|e| e.to_string()))?;
+    d.set_item("diverged", tr.diverged.as_ref().map(|e| e.to_string()))?;
     Ok(d)
 }
 
@@ -305,17 +311,7 @@ fn simulate_batch<'py>(
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let runs = py.detach(|| hawkmoth::batch::fly(&vehicles, &settings, threads)).map_err(err)?;
-    runs.iter()
-        .map(|tr| {
-            let d = PyDict::new(py);
-            d.set_item("t", arr1(py, tr.samples.iter().map(|s| s.t)))?;
-            for (i, n) in ["u", "w", "theta", "q"].iter().enumerate() {
-                d.set_item(*n, arr1(py, tr.samples.iter().map(|s| s.x[i])))?;
-            }
-            d.set_item("diverged", tr.diverged.as_ref().map(|e| e.to_string()))?;
-            Ok(d)
-        })
-        .collect()
+    runs.iter().map(|tr| trajectory_dict(py, tr)).collect()
 }
 
 fn exact_start(s: &str) -> R<bool> {
