@@ -49,7 +49,7 @@ def main():
     threading.Thread(target=watch, daemon=True).start()
     with Client(srv.target) as c:
         idle = percentiles(trims(c, TRIMS))
-        spec = pb.ScenarioSpec(fidelity=pb.FIDELITY_PERIODIC, u_command=0.3, duration=60.0, decimate=30)
+        spec = pb.ScenarioSpec(fidelity=pb.FIDELITY_PERIODIC, u_ref=0.3, duration=60.0, decimate=30)
         calls = [c._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), timeout=120) for _ in range(HEAVY)]
         time.sleep(1.0)
         loaded = percentiles(trims(c, TRIMS))

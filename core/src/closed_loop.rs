@@ -92,6 +92,36 @@ pub struct OnLimit {
     pub duration: f64,
 }
 
+/// The body state's deviation from the operating point, by name: `d_` marks a deviation wherever a value
+/// is one (the CLI's JSON and CSV, the FMUs' inputs, the Python packages).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct StateDeviation {
+    /// Climb speed (m/s).
+    pub d_u: f64,
+    /// Horizontal speed (m/s).
+    pub d_w: f64,
+    /// Pitch (rad).
+    pub d_theta: f64,
+    /// Pitch rate (rad/s).
+    pub d_q: f64,
+}
+
+impl StateDeviation {
+    /// The names, in the state's order.
+    pub const NAMES: [&'static str; 4] = ["d_u", "d_w", "d_theta", "d_q"];
+
+    /// As `[u, w, θ, q]`.
+    pub fn to_array(self) -> [f64; 4] {
+        [self.d_u, self.d_w, self.d_theta, self.d_q]
+    }
+}
+
+impl From<[f64; 4]> for StateDeviation {
+    fn from([d_u, d_w, d_theta, d_q]: [f64; 4]) -> Self {
+        StateDeviation { d_u, d_w, d_theta, d_q }
+    }
+}
+
 /// What a scenario run answers: followed or not, where it ended, which control sat on its limit and when.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunSummary {
@@ -100,8 +130,8 @@ pub struct RunSummary {
     /// Whether the command was followed ([`crate::robustness::survived`]: no divergence, the last second's
     /// mean within 10 % + 0.01 of each command, 0.05 of a zero one).
     pub followed: bool,
-    /// Mean of `[u, w, θ, q]` deviations over the last second.
-    pub final_mean: Option<[f64; 4]>,
+    /// Mean of the state's deviation over the last second (`None`: shorter than a second, or diverged).
+    pub final_mean_deviation: Option<StateDeviation>,
     /// The controls that sat on a limit.
     pub limits: Vec<OnLimit>,
     /// Why the run stopped early, if it did.
@@ -128,7 +158,7 @@ impl RunSummary {
         RunSummary {
             fidelity: r.fidelity.name(),
             followed: survived(r, refs),
-            final_mean: r.final_mean(1.0),
+            final_mean_deviation: r.final_mean(1.0).map(StateDeviation::from),
             limits,
             diverged: r.diverged.as_ref().map(|e| e.to_string()),
             diverged_time,

@@ -3,7 +3,7 @@
     import hawkmoth
     t = hawkmoth.trim(model="m2", kind="periodic")      # hover on the exact periodic orbit
     lin = hawkmoth.linearize(model="m1")                 # A, B, C, D as numpy arrays
-    run = hawkmoth.scenario(u=0.3, model="m2")           # closed loop: summary and named arrays
+    run = hawkmoth.scenario(u_ref=0.3, model="m2")       # a climb command, closed loop: summary and named arrays
     sys = hawkmoth.to_control(lin)                       # a python-control StateSpace
 
 Every function is the same core computation as the `hawkmoth` command line and the gRPC service, so the

@@ -3,14 +3,14 @@
     from dask.distributed import Client
     from hawkmoth.studies import Normal, Uniform, monte_carlo, sweep
 
-    df = sweep({"wing_mass": [3e-5, 4.7e-5, 6e-5]}, scenario={"w": 0.3, "model": "m2"})
+    df = sweep({"wing_mass": [3e-5, 4.7e-5, 6e-5]}, scenario={"w_ref": 0.3, "model": "m2"})
     mc = monte_carlo({"wing_mass": Normal(4.7e-5, 0.1, relative=True)}, n=200, seed=1, client=Client("tcp://host:8786"))
 
 Runs are grouped into chunks (many runs per task, as FMPy's parameter-variation example does) and submitted
 to the `dask.distributed.Client` given, else to a `LocalCluster` with one single-threaded worker process per
 core. Every run is one `hawkmoth.scenario(..., samples=False)` and becomes one row of a pandas DataFrame: the
 run's index, its inputs, the verdict (`followed`, `not followed`, `diverged` or `error`), the first control
-on its limit and when, the final beat means and the run's wall time. The inputs are drawn in this process
+on its limit and when, the last second's mean deviations (`final_d_u`, `final_d_w`, `final_d_theta`) and the run's wall time. The inputs are drawn in this process
 from the seed before anything is submitted, so the rows do not depend on how many workers ran them, nor on
 a worker lost and its tasks retried.
 
@@ -31,7 +31,7 @@ __all__ = ["Normal", "Uniform", "sweep", "monte_carlo", "run_rows", "success_rat
 
 #: The scenario a study flies unless told otherwise: Model 2 (the real vehicle) from its exact hover, the
 #: beat-map LQ servo designed on the nominal vehicle, a 0.3 m/s horizontal step, 5 s.
-DEFAULT_SCENARIO: Dict[str, Any] = {"model": "m2", "w": 0.3, "duration": 5.0, "feedback": "beat-map"}
+DEFAULT_SCENARIO: Dict[str, Any] = {"model": "m2", "w_ref": 0.3, "duration": 5.0, "feedback": "beat-map"}
 
 
 @dataclass(frozen=True)
@@ -87,13 +87,13 @@ def run_rows(rows: Sequence[Dict[str, Any]], scenario: Mapping[str, Any], robust
             rec["limit_control"] = first["control"] if first else None
             rec["limit_time"] = first["first"] if first else math.nan
             rec["diverged_time"] = s["diverged_time"] if s["diverged_time"] is not None else math.nan
-            mean = s["final_mean"] or [math.nan] * 4
-            rec.update(final_u=mean[0], final_w=mean[1], final_theta=mean[2])
+            mean = s["final_mean_deviation"] or {}
+            rec.update({f"final_{n}": mean.get(n, math.nan) for n in ("d_u", "d_w", "d_theta")})
             rec["error"] = s["diverged"]
         except (ValueError, RuntimeError) as e:
             # A vehicle that has no hover orbit cannot be flown at all: its own verdict, not an error.
             rec.update(verdict="no hover" if "no periodic orbit" in str(e) else "error", limit_control=None, limit_time=math.nan, diverged_time=math.nan,
-                       final_u=math.nan, final_w=math.nan, final_theta=math.nan, error=str(e))
+                       final_d_u=math.nan, final_d_w=math.nan, final_d_theta=math.nan, error=str(e))
         rec["seconds"] = time.perf_counter() - t0
         out.append(rec)
     return out

@@ -4,7 +4,7 @@
 //! (which names the field and echoes the value), a run or search that fails raises `RuntimeError`.
 
 use hawkmoth::averaging::{Averaged, Gauge, Order};
-use hawkmoth::closed_loop::{run_spec, ClosedLoopSpec, RunSummary};
+use hawkmoth::closed_loop::{run_spec, ClosedLoopSpec, RunSummary, StateDeviation};
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::{design_servo, Weights};
 use hawkmoth::dynamics::{Model, Plant};
@@ -232,7 +232,7 @@ fn design_lqr<'py>(
 
 /// An open-loop run from the trim with its controls held, as `hawkmoth simulate`: the periodic model from
 /// the exact hover orbit (`start="exact"`) or the averaged trim (`"averaged"`), or the averaged or linear
-/// model; `perturbation` is added to the start state. Returns `t, u, w, theta, q` (absolute states) as
+/// model; `perturbation` is added to the start state. Returns `time, u, w, theta, q` (absolute states) as
 /// arrays, the held `controls`, and `diverged` (None, or why the run stopped early).
 #[pyfunction]
 #[pyo3(signature = (model="m1", fidelity="periodic", start="exact", duration=1.0, steps_per_beat=100, decimate=1, perturbation=None, params=None))]
@@ -263,10 +263,10 @@ fn simulate<'py>(
     Ok(d)
 }
 
-/// An open-loop trajectory as `t, u, w, theta, q` arrays and `diverged` (None, or why it stopped early).
+/// An open-loop trajectory as `time, u, w, theta, q` arrays (absolute) and `diverged` (None, or why it stopped early).
 fn trajectory_dict<'py>(py: Python<'py>, tr: &hawkmoth::sim::Trajectory) -> R<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
-    d.set_item("t", arr1(py, tr.samples.iter().map(|s| s.t)))?;
+    d.set_item("time", arr1(py, tr.samples.iter().map(|s| s.t)))?;
     for (i, n) in ["u", "w", "theta", "q"].iter().enumerate() {
         d.set_item(*n, arr1(py, tr.samples.iter().map(|s| s.x[i])))?;
     }
@@ -330,7 +330,17 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("fidelity", s.fidelity)?;
     d.set_item("followed", s.followed)?;
-    d.set_item("final_mean", s.final_mean.map(|m| m.to_vec()))?;
+    let mean = match s.final_mean_deviation {
+        Some(m) => {
+            let e = PyDict::new(py);
+            for (n, v) in StateDeviation::NAMES.iter().zip(m.to_array()) {
+                e.set_item(*n, v)?;
+            }
+            Some(e)
+        }
+        None => None,
+    };
+    d.set_item("final_mean_deviation", mean)?;
     let limits = PyList::empty(py);
     for l in &s.limits {
         let e = PyDict::new(py);
@@ -345,22 +355,23 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// A closed-loop step scenario (Figs. 5.10–5.31), the run the gRPC `RunScenario` makes: commands `u`, `w`
-/// (m/s) and `theta` (rad) as steps at t = 0, flown on `fidelity` from the exact hover (`trim="exact"`)
+/// A closed-loop step scenario (Figs. 5.10–5.31), the run the gRPC `RunScenario` makes: commands `u_ref`,
+/// `w_ref` (climb and horizontal speed, m/s) and `theta_ref` (rad), deviations from hover, as steps at t = 0, flown on `fidelity` from the exact hover (`trim="exact"`)
 /// with `feedback` ("beat-map", "beat-mean", "continuous", "beat-map-amplitude") or about the averaged
 /// trim (`"averaged"`, the thesis's continuous servo). With `design_params` the servo is designed on those
 /// parameters and flown on `params` (a robustness run: the nominal design on a perturbed vehicle, which
-/// starts on its own exact hover orbit; a vehicle without one raises `RuntimeError`). Returns `summary` (followed, final beat mean, the
+/// starts on its own exact hover orbit; a vehicle without one raises `RuntimeError`). Returns `summary` (followed, the last second's mean deviation, the
 /// controls that sat on a limit and when, divergence) and, with `samples=True`, the deviations from trim
-/// `t, u, w, theta, q, phi_0, alpha_m, alpha_0` as arrays, every `decimate`-th step.
+/// `time, d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0` as arrays (the CLI's scenario CSV columns),
+/// every `decimate`-th step.
 #[pyfunction]
-#[pyo3(signature = (u=0.0, w=0.0, theta=0.0, model="m1", controller_model=None, fidelity="periodic", trim="exact", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true))]
+#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="exact", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true))]
 #[allow(clippy::too_many_arguments)]
 fn scenario<'py>(
     py: Python<'py>,
-    u: f64,
-    w: f64,
-    theta: f64,
+    u_ref: f64,
+    w_ref: f64,
+    theta_ref: f64,
     model: &str,
     controller_model: Option<&str>,
     fidelity: &str,
@@ -376,9 +387,9 @@ fn scenario<'py>(
     samples: bool,
 ) -> R<Bound<'py, PyDict>> {
     let m = body_model(model)?;
-    let refs = [u, w, theta];
-    if let Some(v) = refs.iter().find(|v| !v.is_finite()) {
-        return Err(err(hawkmoth::Error::BadInput { name: "command", value: *v, expected: "must be finite" }));
+    let refs = [u_ref, w_ref, theta_ref];
+    if let Some((name, value)) = ["u_ref", "w_ref", "theta_ref"].into_iter().zip(refs).find(|(_, v)| !v.is_finite()) {
+        return Err(err(hawkmoth::Error::BadInput { name, value, expected: "must be finite" }));
     }
     let sp = ClosedLoopSpec {
         model: m,
@@ -405,11 +416,11 @@ fn scenario<'py>(
     d.set_item("operating_point", trim_dict(py, &op)?)?;
     if samples {
         let s = &run.samples;
-        d.set_item("t", arr1(py, s.iter().map(|x| x.t)))?;
-        for (i, n) in ["u", "w", "theta", "q"].iter().enumerate() {
+        d.set_item("time", arr1(py, s.iter().map(|x| x.t)))?;
+        for (i, n) in StateDeviation::NAMES.iter().enumerate() {
             d.set_item(*n, arr1(py, s.iter().map(|x| x.x[i])))?;
         }
-        for (i, n) in ["phi_0", "alpha_m", "alpha_0"].iter().enumerate() {
+        for (i, n) in ["d_phi_0", "d_alpha_m", "d_alpha_0"].iter().enumerate() {
             d.set_item(*n, arr1(py, s.iter().map(|x| x.u[i])))?;
         }
     }

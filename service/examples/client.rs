@@ -53,20 +53,17 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
     sim.delete_session(pb::DeleteSessionRequest { session_id: s.id }).await?;
 
     let mut control = ControlServiceClient::new(channel);
-    let spec = pb::ScenarioSpec {
-        fidelity: pb::Fidelity::Periodic as i32,
-        u_command: 0.5,
-        duration: 5.0,
-        ..Default::default()
-    };
+    let spec =
+        pb::ScenarioSpec { fidelity: pb::Fidelity::Periodic as i32, u_ref: 0.5, duration: 5.0, ..Default::default() };
     let mut stream = control.run_scenario(pb::RunScenarioRequest { scenario: Some(spec) }).await?.into_inner();
     let mut n = 0;
     while let Some(msg) = stream.message().await? {
         n += msg.samples.len();
         if let Some(sum) = msg.summary {
             println!(
-                "0.5 m/s step on the periodic model: {n} samples, followed = {}, final mean u = {:.3}",
-                sum.followed, sum.final_mean[0]
+                "0.5 m/s step on the periodic model: {n} samples, followed = {}, last-second mean climb-speed deviation = {:.3} m/s",
+                sum.followed,
+                sum.final_mean_deviation.map_or(f64::NAN, |m| m.u)
             );
         }
     }

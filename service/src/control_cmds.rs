@@ -375,7 +375,8 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     }
     let summaries: Vec<RunSummary> = runs.iter().map(|r| RunSummary::of(r, &refs)).collect();
     if a.json {
-        print_json(&serde_json::json!({ "references": refs, "runs": summaries }))?;
+        let command = serde_json::json!({ "u_ref": refs[0], "w_ref": refs[1], "theta_ref": refs[2] });
+        print_json(&serde_json::json!({ "command": command, "runs": summaries }))?;
     } else {
         // The summary is the answer; it goes to stdout unless the samples do.
         let text: String = summaries.iter().map(|s| s.line() + "\n").collect();
@@ -474,7 +475,7 @@ fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
     let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));
     writeln!(
         sink,
-        "{}time,u,w,theta,q,phi_0,alpha_m,alpha_0,u_ref,w_ref,theta_ref{}",
+        "{}time,d_u,d_w,d_theta,d_q,d_phi_0,d_alpha_m,d_alpha_0,u_ref,w_ref,theta_ref{}",
         if many { "fidelity," } else { "" },
         if amplitude { ",d_phi_m" } else { "" }
     )?;
@@ -500,11 +501,14 @@ trait SummaryLine {
 impl SummaryLine for RunSummary {
     fn line(&self) -> String {
         let verdict = if self.followed { "followed" } else { "NOT followed" };
-        let end = match (&self.diverged, self.final_mean) {
+        let end = match (&self.diverged, self.final_mean_deviation) {
             (Some(e), _) => format!("diverged: {e}"),
-            (None, Some(m)) => {
-                format!("last-second mean u {:+.4} m/s, w {:+.4} m/s, theta {:+.3} deg", m[0], m[1], m[2].to_degrees())
-            }
+            (None, Some(m)) => format!(
+                "last-second mean deviation u {:+.4} m/s, w {:+.4} m/s, theta {:+.3} deg",
+                m.d_u,
+                m.d_w,
+                m.d_theta.to_degrees()
+            ),
             (None, None) => "too short for a last-second mean".into(),
         };
         let lim = if self.limits.is_empty() {

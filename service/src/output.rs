@@ -203,20 +203,38 @@ pub struct SweepOut<'a> {
     model: &'static str,
     study: &'static str,
     value_meaning: &'static str,
-    points: &'a [TradePoint],
+    points: Vec<SweepPointOut<'a>>,
+}
+
+/// One point of `hawkmoth sweep --json`: the trim controls named and in degrees, as `trim --json` gives them.
+#[derive(Debug, Serialize)]
+struct SweepPointOut<'a> {
+    value: f64,
+    controls: ControlsOut,
+    poles: &'a [Pole],
+    max_abs_q_3_beats: f64,
 }
 
 impl<'a> SweepOut<'a> {
     /// From the core study.
     pub fn new(model: Model, study: &'static str, points: &'a [TradePoint]) -> Self {
         let value_meaning = if study == "hinge-offset" { "fraction of nominal l1" } else { "I_by (kg m^2)" };
+        let points = points
+            .iter()
+            .map(|p| SweepPointOut {
+                value: p.value,
+                controls: ControlsOut::new(&p.controls),
+                poles: &p.poles,
+                max_abs_q_3_beats: p.max_abs_q_3_beats,
+            })
+            .collect();
         SweepOut { model: model.name(), study, value_meaning, points }
     }
 
     /// Human-readable form: one line per point with the unstable pair.
     pub fn text(&self) -> String {
         let mut s = format!("{} sweep, model {} ({})\n", self.study, self.model, self.value_meaning);
-        for p in self.points {
+        for p in &self.points {
             let unstable: Vec<String> = p
                 .poles
                 .iter()
@@ -226,7 +244,7 @@ impl<'a> SweepOut<'a> {
             s += &format!(
                 "  {:<10.3e} alpha_m {:>7.3} deg  unstable {}  max|q| {:.2} rad/s\n",
                 p.value,
-                p.controls[1].to_degrees(),
+                p.controls.alpha_m_deg,
                 unstable.join(", "),
                 p.max_abs_q_3_beats
             );

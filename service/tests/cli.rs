@@ -177,6 +177,9 @@ fn sweeps_run() {
     assert!(wn.windows(2).all(|w| w[1] < w[0]), "{wn:?}");
     let v = json(&["sweep", "hinge-offset", "--json"]);
     assert_eq!(v["points"].as_array().unwrap().len(), 11);
+    // Named and in degrees, as `trim --json` gives the controls: the nominal point is the trim.
+    let trim = json(&["trim", "--json"]);
+    assert_eq!(v["points"][0]["controls"], trim["controls"]);
 }
 
 #[test]
@@ -229,11 +232,11 @@ fn model3_reports_its_drive_hover_and_closed_loop() {
     assert!((net("with_spring") - net("without_spring")).abs() < 1e-9);
     assert!(v["tracking"]["amplitude_error"].as_f64().unwrap().abs() < 0.02);
     assert!(v["tracking"]["phase_error_deg"].as_f64().unwrap().abs() < 5.0);
-    let m = v["closed_loop"]["final_beat_mean"].as_array().unwrap();
-    assert!((m[0].as_f64().unwrap() + 0.3).abs() < 0.03, "{m:?}");
+    let m = &v["closed_loop"]["final_beat_mean_deviation"];
+    assert!((m["d_u"].as_f64().unwrap() + 0.3).abs() < 0.03, "{m:?}");
     assert!(v["closed_loop"]["diverged"].is_null());
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert_eq!(text.lines().next(), Some("t,u,w,theta,q,d_phi_0,d_alpha_m,d_alpha_0,torque"));
+    assert_eq!(text.lines().next(), Some("time,d_u,d_w,d_theta,d_q,d_phi_0,d_alpha_m,d_alpha_0,hinge_torque"));
     assert!(text.lines().count() > 100);
     std::fs::remove_dir_all(&dir).ok();
     // Bad drive settings are refused with the name of the option.
@@ -272,7 +275,7 @@ fn scenarios_answer_with_a_summary_and_exit_4_when_the_command_is_not_followed()
     let out = hawkmoth(&["scenario", "--command", "u=0.3", "--fidelity", "periodic", "--duration", "3"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.starts_with("periodic  followed: last-second mean u +0.3"), "{text}");
+    assert!(text.starts_with("periodic  followed: last-second mean deviation u +0.3"), "{text}");
     assert_eq!(text.lines().count(), 1, "a summary, not the samples: {text}");
     // Beyond the envelope: the summary says why, the exit code says it failed.
     let out = hawkmoth(&["scenario", "--command", "u=1.5", "--fidelity", "periodic", "--duration", "3"]);
@@ -283,7 +286,9 @@ fn scenarios_answer_with_a_summary_and_exit_4_when_the_command_is_not_followed()
     assert_eq!(v["runs"][0]["followed"], true);
     // CSV on stdout moves the summary to stderr.
     let out = hawkmoth(&["scenario", "--command", "u=0.3", "--fidelity", "linear", "--csv", "-"]);
-    assert!(String::from_utf8_lossy(&out.stdout).starts_with("time,u,w,theta"));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).starts_with("time,d_u,d_w,d_theta,d_q,d_phi_0,d_alpha_m,d_alpha_0,u_ref")
+    );
     assert!(stderr(&out).contains("linear    followed"));
 }
 

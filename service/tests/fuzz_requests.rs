@@ -124,7 +124,7 @@ async fn random_and_mutated_requests_get_precise_statuses_and_the_server_lives()
         verdict("Step", sim.step(deadline(request(&mut rng, &valid_step))).await);
         let m = request(&mut rng, &pb::RestoreStateRequest { session_id: session.id.clone(), state: saved.clone() });
         verdict("RestoreState", sim.restore_state(deadline(m)).await);
-        let spec = pb::ScenarioSpec { u_command: 0.1, duration: 0.2, ..Default::default() };
+        let spec = pb::ScenarioSpec { u_ref: 0.1, duration: 0.2, ..Default::default() };
         let m = request(&mut rng, &pb::RunScenarioRequest { scenario: Some(spec.clone()) });
         stream("RunScenario", ctl.run_scenario(deadline(m)).await).await;
         let m = request(

@@ -38,7 +38,7 @@ async fn the_server_in_process_answers_like_core() {
     assert_eq!(e.code(), tonic::Code::InvalidArgument);
 
     // The default scenario flies Model 2 (exact hover, beat-map servo) and follows a horizontal step.
-    let spec = pb::ScenarioSpec { model: pb::Model::M2 as i32, w_command: 0.3, ..Default::default() };
+    let spec = pb::ScenarioSpec { model: pb::Model::M2 as i32, w_ref: 0.3, ..Default::default() };
     let mut stream = ctl.run_scenario(pb::RunScenarioRequest { scenario: Some(spec) }).await.unwrap().into_inner();
     let mut summary = None;
     while let Some(m) = stream.message().await.unwrap() {
@@ -46,6 +46,8 @@ async fn the_server_in_process_answers_like_core() {
     }
     let summary = summary.unwrap();
     assert!(summary.followed && !summary.diverged, "{summary:?}");
+    let mean = summary.final_mean_deviation.expect("a 5 s run has a last-second mean");
+    assert!((mean.w - 0.3).abs() < 0.03 && mean.u.abs() < 0.01, "{mean:?}");
 
     // Health, then a clean stop.
     let mut health = tonic_health::pb::health_client::HealthClient::new(ch);

@@ -1,6 +1,7 @@
 """The names table of docs/model.md ("One set of names across the interfaces") against the interfaces
 themselves: every name it lists exists in the proto, the FMUs' model descriptions, the CLI's JSON and CSV
 headers, and the Python package, in the column it is listed in."""
+import inspect
 import json
 import os
 import re
@@ -33,23 +34,34 @@ def interfaces(tmp_path_factory):
     proto_fields = set(re.findall(r"\b([a-z_0-9]+) = \d+;", proto))
     subprocess.run(["cargo", "xtask", "fmu"], cwd=ROOT, check=True, capture_output=True, timeout=900)
     fmu_vars = set()
-    for m in ("HawkmothPlant", "HawkmothController", "HawkmothClosedLoop", "HawkmothDrivenPlant"):
-        xml = zipfile.ZipFile(os.path.join(ROOT, "target", "fmu", "fmi2", f"{m}.fmu")).read("modelDescription.xml").decode()
-        fmu_vars |= set(re.findall(r'name="([a-z_0-9]+)"', xml))
+    for version in ("fmi2", "fmi3"):
+        for m in ("HawkmothPlant", "HawkmothController", "HawkmothClosedLoop", "HawkmothDrivenPlant"):
+            xml = zipfile.ZipFile(os.path.join(ROOT, "target", "fmu", version, f"{m}.fmu")).read("modelDescription.xml").decode()
+            fmu_vars |= set(re.findall(r'name="([a-z_0-9]+)"', xml))
     tmp = tmp_path_factory.mktemp("cli")
     trim = json.loads(subprocess.run([HAWKMOTH, "trim", "--json"], check=True, capture_output=True, text=True).stdout)
     cli = set(trim["state"]) | set(trim["controls"])
     subprocess.run([HAWKMOTH, "scenario", "--fidelity", "linear", "--duration", "1", "--csv", str(tmp / "s.csv")], check=True,
                    capture_output=True)
     cli |= set((tmp / "s.csv").read_text().splitlines()[0].split(","))
+    summary = json.loads(subprocess.run([HAWKMOTH, "scenario", "--fidelity", "linear", "--duration", "1", "--json"], check=True,
+                                        capture_output=True, text=True).stdout)
+    cli |= set(summary["command"]) | set(summary["runs"][0]) | set(summary["runs"][0]["final_mean_deviation"])
     subprocess.run([HAWKMOTH, "simulate", "--model", "m3", "--duration", "0.01", "--csv", str(tmp / "m3.csv")], check=True,
                    capture_output=True)
     cli |= set((tmp / "m3.csv").read_text().splitlines()[0].split(","))
     import hawkmoth
 
+    import hawkmoth_client
+
     run = hawkmoth.scenario(fidelity="linear", duration=1.0)
-    py = set(run) | set(hawkmoth.linearize()["state_names"]) | set(hawkmoth.linearize()["input_names"])
-    py |= {"u", "w", "theta"}  # scenario's keyword arguments
+    py = set(run) | set(run["summary"]) | set(run["summary"]["final_mean_deviation"])
+    py |= set(hawkmoth.linearize()["state_names"]) | set(hawkmoth.linearize()["input_names"])
+    py |= set(inspect.signature(hawkmoth.scenario).parameters)
+    # The client names what the package names: the same scenario arrays and command keywords.
+    assert set(hawkmoth_client.SCENARIO_COLUMNS) == set(run) - {"summary", "operating_point"}
+    client_keywords = set(inspect.signature(hawkmoth_client.Client.scenario).parameters)
+    assert {"u_ref", "w_ref", "theta_ref"} <= client_keywords & py
     return {"cli": cli, "proto": proto_fields, "fmu": fmu_vars, "python": py}
 
 

@@ -41,16 +41,16 @@ def test_cli_and_service_fly_model3_to_the_same_numbers(client, tmp_path):
     v = model3_json("--command", "w=0.3", "--csv", str(path))
     with open(path) as f:
         rows = list(csv.DictReader(f))
-    cli_w = np.array([float(r["w"]) for r in rows])
-    cli_u = np.array([float(r["u"]) for r in rows])
-    run = client.scenario(model="m3", w=0.3, fidelity="periodic")
-    np.testing.assert_allclose(run["w"], cli_w, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(run["u"], cli_u, rtol=0, atol=1e-12)
+    cli_w = np.array([float(r["d_w"]) for r in rows])
+    cli_u = np.array([float(r["d_u"]) for r in rows])
+    run = client.scenario(model="m3", w_ref=0.3, fidelity="periodic")
+    np.testing.assert_allclose(run["d_w"], cli_w, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(run["d_u"], cli_u, rtol=0, atol=1e-12)
     assert run["summary"].followed and not run["summary"].diverged
-    assert abs(v["closed_loop"]["final_beat_mean"][1] - 0.3) < 0.03
+    assert abs(v["closed_loop"]["final_beat_mean_deviation"]["d_w"] - 0.3) < 0.03
     # The drive settings reach the server: a stiffer inner loop flies the same step a little differently.
-    stiff = client.scenario(model="m3", w=0.3, drive={"inner_bandwidth": 4.0})
-    assert stiff["summary"].followed and np.max(np.abs(stiff["w"] - run["w"])) > 1e-9
+    stiff = client.scenario(model="m3", w_ref=0.3, drive={"inner_bandwidth": 4.0})
+    assert stiff["summary"].followed and np.max(np.abs(stiff["d_w"] - run["d_w"])) > 1e-9
     with pytest.raises(ValueError):
         client.scenario(model="m3", drive={"stiffness": 1.0})
 
@@ -84,8 +84,8 @@ def test_the_closed_loop_fmu_flies_model3_as_the_cli_does(fmus, tmp_path):  # no
     model3_json("--command", "w=0.3", "--csv", str(path))
     with open(path) as f:
         rows = list(csv.DictReader(f))
-    cli_t = np.array([float(r["t"]) for r in rows])
-    cli_w = np.array([float(r["w"]) for r in rows])
+    cli_t = np.array([float(r["time"]) for r in rows])
+    cli_w = np.array([float(r["d_w"]) for r in rows])  # hover's w is 0: the deviation is the FMU's absolute w
     for version in ("fmi2", "fmi3"):
         # Communicating at every RK4 grid step (1/3000 s) is the CLI's sampled loop exactly.
         r = simulate_fmu(fmus[version]["HawkmothClosedLoop"], stop_time=5.0, output_interval=1 / 3000,

@@ -18,7 +18,7 @@ import hawkmoth
 from conftest import HAWKMOTH
 
 # A short scenario keeps the distributed tests to tens of seconds.
-SCENARIO = {"model": "m2", "w": 0.3, "duration": 2.0}
+SCENARIO = {"model": "m2", "w_ref": 0.3, "duration": 2.0}
 
 
 def cli(*args):
@@ -40,12 +40,13 @@ def test_trim_and_linearisation_equal_the_cli_to_the_bit(model):
 
 
 def test_a_scenario_equals_the_cli_to_the_bit():
-    r = hawkmoth.scenario(w=0.3, model="m2", fidelity="periodic", samples=True)
+    r = hawkmoth.scenario(w_ref=0.3, model="m2", fidelity="periodic", samples=True)
     c = cli("scenario", "--model", "m2", "--fidelity", "periodic", "--command", "w=0.3", "--json")
     s = c["runs"][0]
     assert r["summary"]["followed"] is True and s["followed"] is True
-    assert r["summary"]["final_mean"] == s["final_mean"]
-    assert len(r["t"]) == len(r["u"]) == len(r["alpha_m"]) > 100
+    assert r["summary"]["final_mean_deviation"] == s["final_mean_deviation"]
+    assert set(s["final_mean_deviation"]) == {"d_u", "d_w", "d_theta", "d_q"}
+    assert len(r["time"]) == len(r["d_u"]) == len(r["d_alpha_m"]) > 100
 
 
 def test_a_batch_flies_each_vehicle_as_simulate_flies_it_alone():
@@ -56,13 +57,13 @@ def test_a_batch_flies_each_vehicle_as_simulate_flies_it_alone():
     runs = hawkmoth.simulate_batch(*args, model="m2", duration=0.5, decimate=10)
     serial = hawkmoth.simulate_batch(*args, model="m2", duration=0.5, decimate=10, threads=1)
     for p, run, one in zip(params, runs, serial):
-        for k in ("t", "u", "w", "theta", "q"):
+        for k in ("time", "u", "w", "theta", "q"):
             np.testing.assert_array_equal(run[k], one[k])
         alone = hawkmoth.simulate(model="m2", start="exact", duration=0.5, decimate=10, params=p)
-        for k in ("t", "u", "w", "theta", "q"):
+        for k in ("time", "u", "w", "theta", "q"):
             np.testing.assert_array_equal(run[k], alone[k])
         assert run["diverged"] is None
-        np.testing.assert_array_equal(run["t"], runs[0]["t"])  # the samples line up
+        np.testing.assert_array_equal(run["time"], runs[0]["time"])  # the samples line up
     with pytest.raises(ValueError, match="frequency_hz"):
         hawkmoth.simulate_batch([{}, {"frequency_hz": 31.0}], [hovers[0]["controls"]] * 2, [hovers[0]["orbit_start"]] * 2)
     with pytest.raises(ValueError, match="one start per vehicle"):
@@ -86,7 +87,7 @@ def test_the_lq_design_and_floquet_and_python_control():
     (lambda: hawkmoth.trim(params={"no_such_parameter": 1.0}), "no_such_parameter"),
     (lambda: hawkmoth.trim(params={"body_mass": "heavy"}), "body_mass"),
     (lambda: hawkmoth.trim(model="m9"), "m9"),
-    (lambda: hawkmoth.scenario(u=float("nan")), "command"),
+    (lambda: hawkmoth.scenario(u_ref=float("nan")), "u_ref"),
     (lambda: hawkmoth.scenario(feedback="psychic"), "psychic"),
     (lambda: hawkmoth.simulate(duration=-1.0), "duration"),
 ])
@@ -102,7 +103,7 @@ def test_a_vehicle_without_a_hover_orbit_raises_runtime_error():
 
 def test_the_interpreter_lock_is_released_while_the_model_computes():
     done = threading.Event()
-    worker = threading.Thread(target=lambda: (hawkmoth.scenario(w=0.3, model="m2", duration=10.0, samples=False), done.set()))
+    worker = threading.Thread(target=lambda: (hawkmoth.scenario(w_ref=0.3, model="m2", duration=10.0, samples=False), done.set()))
     worker.start()
     count = 0
     while not done.is_set():

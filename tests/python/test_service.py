@@ -99,17 +99,18 @@ def test_simulate_streams_in_chunks(client):
 
 
 def test_a_ten_second_periodic_scenario_streams(client):
-    run = client.scenario(u=0.3, fidelity="periodic", duration=10.0)
+    run = client.scenario(u_ref=0.3, fidelity="periodic", duration=10.0)
     assert len(run["time"]) == 3001
     assert run["summary"].followed and not run["summary"].diverged
-    assert np.mean(run["u"][-300:]) == pytest.approx(0.3, rel=0.1)
-    lin = client.scenario(u=0.3, fidelity="linear", duration=10.0)
+    assert np.mean(run["d_u"][-300:]) == pytest.approx(0.3, rel=0.1)
+    assert run["summary"].final_mean_deviation["d_u"] == pytest.approx(0.3, rel=0.1)
+    lin = client.scenario(u_ref=0.3, fidelity="linear", duration=10.0)
     assert len(lin["time"]) == len(run["time"])
 
 
 def test_a_sweep_runs_in_parallel_and_reports_each_value(client):
     vals = [0.0, 0.006, 0.012, -1.0e9]
-    res = client.sweep("hinge_offset", vals, u=0.1, duration=2.0, fidelity="averaged")
+    res = client.sweep("hinge_offset", vals, u_ref=0.1, duration=2.0, fidelity="averaged")
     assert [r.index for r in res] == [0, 1, 2, 3]
     for r in res[:3]:
         assert r.error == "" and r.summary.followed
@@ -283,15 +284,16 @@ def test_the_exact_hover_through_the_service_matches_the_cli_and_model_2_flies(c
     # The default scenario flies Model 2 with the beat-map servo, and the beat-mean servo too: hover and
     # the four steps of a real vehicle's envelope; the thesis's servo does not hold it.
     for feedback in ["beat-map", "beat-mean"]:
-        for cmd in [{}, {"w": 0.3}, {"w": -0.3}, {"u": -0.3}, {"u": 0.05}]:
+        for cmd in [{}, {"w_ref": 0.3}, {"w_ref": -0.3}, {"u_ref": -0.3}, {"u_ref": 0.05}]:
             run = client.scenario(model="m2", duration=5.0, feedback=feedback, **cmd)
             assert run["summary"].followed, (feedback, cmd, run["summary"])
             assert all(first is None for first, _ in run["summary"].saturation), (feedback, cmd)
             tail = slice(-100, None)  # ten whole beats at 10 samples per beat
             for name in ("u", "w"):
-                want = cmd.get(name, 0.0)
+                want = cmd.get(f"{name}_ref", 0.0)
                 tol = 0.1 * abs(want) if want else 1e-3
-                assert abs(run[name][tail].mean() - want) <= tol, (feedback, cmd, name, run[name][tail].mean())
+                got = run[f"d_{name}"][tail].mean()
+                assert abs(got - want) <= tol, (feedback, cmd, name, got)
     thesis = client.scenario(model="m2", duration=5.0, feedback="continuous")
     assert not thesis["summary"].followed
     with pytest.raises(ValueError):

@@ -19,7 +19,7 @@ def cpu_seconds(pid):
 
 def long_spec(**kw):
     # 600 s of the periodic Model 1 closed loop: about 10 s of CPU, far longer than any test waits.
-    return pb.ScenarioSpec(fidelity=pb.FIDELITY_PERIODIC, u_command=0.1, duration=600.0, decimate=3000, **kw)
+    return pb.ScenarioSpec(fidelity=pb.FIDELITY_PERIODIC, u_ref=0.1, duration=600.0, decimate=3000, **kw)
 
 
 def settles(pid, seconds=1.5):

@@ -6,7 +6,7 @@
         lin = c.linearize(model="m2")       # A, B, C, D as numpy arrays
         with c.session() as s:              # a server-side vehicle, deleted on exit
             s.step(wing_beats=10)
-        run = c.scenario(u=0.5)             # dict of numpy arrays
+        run = c.scenario(u_ref=0.5)         # a 0.5 m/s climb command: dict of numpy arrays
 
 Units are SI and radians. Parameters are given by the names `hawkmoth params` lists.
 
@@ -29,7 +29,12 @@ from hawkmoth.v1 import hawkmoth_pb2_grpc as rpc
 __all__ = [
     "Client", "Session", "Trim", "ScenarioSummary", "SweepResult", "pb", "HawkmothError", "InvalidArgument", "NotFound", "FailedPrecondition",
     "ResourceExhausted", "Unavailable", "Unauthenticated", "Cancelled", "DeadlineExceeded", "ServerError",
+    "SCENARIO_COLUMNS",
 ]
+
+#: The arrays of a scenario run, as the CLI's scenario CSV names them: time, then the state's and the
+#: controls' deviations from the operating point (`d_` marks a deviation everywhere).
+SCENARIO_COLUMNS = ("time", "d_u", "d_w", "d_theta", "d_q", "d_phi_0", "d_alpha_m", "d_alpha_0")
 
 
 class HawkmothError(grpc.RpcError):
@@ -195,12 +200,13 @@ class Trim:
 @dataclass(frozen=True)
 class ScenarioSummary:
     """What a closed-loop run answers: `followed` (no divergence, the last second's mean within 10 % + 0.01 of
-    each command, 0.05 of a zero one), `final_mean` (the last second's mean of [u, w, theta, q], deviations),
+    each command, 0.05 of a zero one), `final_mean_deviation` (the last second's mean deviation from the operating
+    point, {'d_u', 'd_w', 'd_theta', 'd_q'}, or None for a run shorter than a second or diverged),
     `saturation` per control [phi_0, alpha_m, alpha_0] as (first time on its limit or None, time on it, s),
     and `diverged` with its time and reason."""
 
     followed: bool
-    final_mean: np.ndarray
+    final_mean_deviation: Optional[Dict[str, float]]
     saturation: List[tuple]
     diverged: bool
     diverged_time: Optional[float]
@@ -208,7 +214,9 @@ class ScenarioSummary:
 
     @classmethod
     def from_pb(cls, m: pb.ScenarioSummary) -> "ScenarioSummary":
-        return cls(m.followed, np.array(m.final_mean), [(s.first_time if s.first_time >= 0 else None, s.duration) for s in m.saturation],
+        mean = ({"d_u": m.final_mean_deviation.u, "d_w": m.final_mean_deviation.w, "d_theta": m.final_mean_deviation.theta,
+                 "d_q": m.final_mean_deviation.q} if m.HasField("final_mean_deviation") else None)
+        return cls(m.followed, mean, [(s.first_time if s.first_time >= 0 else None, s.duration) for s in m.saturation],
                    m.diverged, m.diverged_time if m.diverged else None, m.diverged_reason)
 
 
@@ -460,7 +468,7 @@ class Client:
         }
 
     @staticmethod
-    def _spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate,
+    def _spec(model, controller_model, fidelity, u_ref, w_ref, theta_ref, duration, q, r, params, steps_per_beat, decimate,
               trim="periodic", feedback="beat-map", drive=None) -> pb.ScenarioSpec:
         if fidelity not in _FIDELITIES:
             raise ValueError(f"fidelity must be one of {sorted(_FIDELITIES)}")
@@ -473,9 +481,9 @@ class Client:
             q=list(q),
             r=list(r),
             fidelity=_FIDELITIES[fidelity],
-            u_command=u,
-            w_command=w,
-            theta_command=theta,
+            u_ref=u_ref,
+            w_ref=w_ref,
+            theta_ref=theta_ref,
             duration=duration,
             steps_per_beat=steps_per_beat,
             decimate=decimate,
@@ -485,26 +493,28 @@ class Client:
         )
 
     @_client_errors
-    def scenario(self, u: float = 0.0, w: float = 0.0, theta: float = 0.0, fidelity: str = "periodic", model: str = "m1",
+    def scenario(self, u_ref: float = 0.0, w_ref: float = 0.0, theta_ref: float = 0.0, fidelity: str = "periodic", model: str = "m1",
                  controller_model: Optional[str] = None, duration: float = 5.0, q=(), r=(), params=None,
                  steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map",
                  drive: Optional[Dict[str, float]] = None) -> dict:
-        """A closed-loop step; returns arrays 'time', 'u', 'w', 'theta', 'q', 'phi_0', 'alpha_m', 'alpha_0'
-        (deviations from trim) and 'summary' (a `ScenarioSummary`). A periodic run starts in exact hover
+        """A closed-loop step of the commands `u_ref`, `w_ref` (climb and horizontal speed, m/s) and `theta_ref`
+        (rad), deviations from hover; returns arrays 'time' and the deviations from the operating point 'd_u',
+        'd_w', 'd_theta', 'd_q', 'd_phi_0', 'd_alpha_m', 'd_alpha_0', and 'summary' (a `ScenarioSummary`), the
+        names of the CLI's scenario CSV. A periodic run starts in exact hover
         and flies `feedback` ('beat-map', 'beat-mean' or 'continuous') unless trim='averaged' (the thesis).
         model='m3' flies Model 3 under the hierarchical controller; `drive` may set 'rotor_ratio', 'quality'
         and 'inner_bandwidth' (a multiple of the flapping frequency)."""
-        spec = self._spec(model, controller_model, fidelity, u, w, theta, duration, q, r, params, steps_per_beat, decimate,
+        spec = self._spec(model, controller_model, fidelity, u_ref, w_ref, theta_ref, duration, q, r, params, steps_per_beat, decimate,
                           trim, feedback, drive)
         rows, summary = [], None
         for chunk in self._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), **self._kw):
             for s in chunk.samples:
-                rows.append((s.time, s.state.u, s.state.w, s.state.theta, s.state.q, s.controls.phi_0, s.controls.alpha_m, s.controls.alpha_0))
+                d, c = s.deviation, s.control_deviation
+                rows.append((s.time, d.u, d.w, d.theta, d.q, c.phi_0, c.alpha_m, c.alpha_0))
             if chunk.HasField("summary"):
                 summary = ScenarioSummary.from_pb(chunk.summary)
         a = np.array(rows).reshape(-1, 8)
-        names = ["time", "u", "w", "theta", "q", "phi_0", "alpha_m", "alpha_0"]
-        out = {n: a[:, i] for i, n in enumerate(names)}
+        out = {n: a[:, i] for i, n in enumerate(SCENARIO_COLUMNS)}
         out["summary"] = summary
         return out
 
@@ -512,7 +522,7 @@ class Client:
     def sweep(self, parameter: str, values: Sequence[float], **scenario) -> List[SweepResult]:
         """One closed-loop scenario per value of `parameter` (any `scenario` keyword), run in parallel on the
         server; a `SweepResult` per value, sorted by index."""
-        keys = dict(model="m1", controller_model=None, fidelity="periodic", u=0.0, w=0.0, theta=0.0, duration=5.0, q=(), r=(),
+        keys = dict(model="m1", controller_model=None, fidelity="periodic", u_ref=0.0, w_ref=0.0, theta_ref=0.0, duration=5.0, q=(), r=(),
                     params=None, steps_per_beat=100, decimate=10, trim="periodic", feedback="beat-map")
         keys.update(scenario)
         spec = self._spec(**keys)

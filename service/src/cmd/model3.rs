@@ -82,7 +82,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(path) = &a.csv {
         let path = path.to_string_lossy();
         let mut f = std::io::BufWriter::new(crate::control_cmds::create(&path)?);
-        writeln!(f, "t,u,w,theta,q,d_phi_0,d_alpha_m,d_alpha_0,torque")?;
+        writeln!(f, "time,d_u,d_w,d_theta,d_q,d_phi_0,d_alpha_m,d_alpha_0,hinge_torque")?;
         for (smp, tau) in run.samples.iter().zip(&torque) {
             let [u, w, th, q] = smp.x;
             let [c1, c2, c3] = smp.u;
@@ -147,7 +147,7 @@ pub fn run(a: Args) -> Result<()> {
             "feedback": feedback,
             "commands": refs,
             "duration_s": a.duration,
-            "final_beat_mean": mean,
+            "final_beat_mean_deviation": mean.map(hawkmoth::closed_loop::StateDeviation::from),
             "diverged": run.diverged.as_ref().map(|e| e.to_string()),
             "peak_torque": torque.iter().map(|t| t.abs()).fold(0.0, f64::max),
         },

@@ -73,7 +73,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
             "duration: at most {MAX_DURATION} s per scenario, got {duration}"
         )));
     }
-    let refs = [s.u_command, s.w_command, s.theta_command];
+    let refs = [s.u_ref, s.w_ref, s.theta_ref];
     let base = Scenario::step(refs, duration);
     let sp = Spec {
         model: m,
@@ -144,7 +144,7 @@ fn summary(r: &ClosedLoopRun, refs: &[f64; 3]) -> pb::ScenarioSummary {
             .iter()
             .map(|s| pb::Saturation { first_time: s.first.unwrap_or(-1.0), duration: s.duration })
             .collect(),
-        final_mean: r.final_mean(1.0).map(|m| m.to_vec()).unwrap_or_default(),
+        final_mean_deviation: r.final_mean(1.0).map(|m| state_out(&m)),
         followed: survived(r, refs),
     }
 }
@@ -219,8 +219,8 @@ impl ControlService for Control {
                     .iter()
                     .map(|s| pb::ScenarioSample {
                         time: s.t,
-                        state: Some(state_out(&s.x)),
-                        controls: Some(controls_out(&s.u)),
+                        deviation: Some(state_out(&s.x)),
+                        control_deviation: Some(controls_out(&s.u)),
                     })
                     .collect();
                 let msg = pb::RunScenarioResponse { samples, summary: (i + 1 == n).then(|| summary(&r, &refs)) };
