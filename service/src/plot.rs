@@ -156,16 +156,31 @@ pub fn png(svg: &str) -> Result<Vec<u8>, CliError> {
     pixels.encode_png().map_err(|e| CliError::Other(format!("plot: {e}")))
 }
 
+/// SVG units per pixel of a line plot. plotters' SVG backend writes whole units, so the panels are drawn
+/// at this multiple of their size and the document says its size in pixels: a curve's points fall on
+/// quarter pixels instead of whole ones (a staircase on the slow curves, a jagged wing-beat trace).
+const SUB: u32 = 4;
+
 /// The panels stacked vertically, as an SVG document.
 pub fn render_svg(panels: &[Panel]) -> Result<String, CliError> {
     let mut out = String::new();
-    draw_panels(&mut out, panels)?;
-    Ok(out)
+    let (w, h) = draw_panels(&mut out, panels)?;
+    Ok(in_pixels(out, (w, h), SUB))
 }
 
-fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
-    let height = 260 * panels.len() as u32;
-    let root = SVGBackend::with_string(out, (900, height.max(260))).into_drawing_area();
+/// The document drawn at `sub` units per pixel, its width and height restated in pixels (the view box
+/// keeps the units).
+fn in_pixels(svg: String, (w, h): (u32, u32), sub: u32) -> String {
+    let drawn = format!(r#"<svg width="{w}" height="{h}" viewBox="0 0 {w} {h}""#);
+    let shown = format!(r#"<svg width="{}" height="{}" viewBox="0 0 {w} {h}""#, w / sub, h / sub);
+    svg.replacen(&drawn, &shown, 1)
+}
+
+/// Draws the panels at [`SUB`] units per pixel; returns the document's size in units.
+fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(u32, u32), CliError> {
+    let size = (900 * SUB, 260 * SUB * panels.len().max(1) as u32);
+    let font = |px: u32| ("sans-serif", px * SUB);
+    let root = SVGBackend::with_string(out, size).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
     let areas = root.split_evenly((panels.len().max(1), 1));
     for (panel, area) in panels.iter().zip(areas.iter()) {
@@ -173,11 +188,11 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
         let (y0, y1) = y_range(panel);
         let mut builder = ChartBuilder::on(area);
         builder
-            .caption(&panel.title, ("sans-serif", 16))
-            .margin(8)
-            .margin_right(28)
-            .x_label_area_size(32)
-            .y_label_area_size(60);
+            .caption(&panel.title, font(16))
+            .margin(8 * SUB)
+            .margin_right(28 * SUB)
+            .x_label_area_size(32 * SUB)
+            .y_label_area_size(60 * SUB);
         // The same drawing for both axis kinds (their chart types differ).
         macro_rules! draw {
             ($chart:expr) => {{
@@ -186,8 +201,17 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
                     .configure_mesh()
                     .x_desc(panel.x_label.as_str())
                     .y_desc(panel.y_label.as_str())
+                    .label_style(font(12))
+                    .axis_desc_style(font(12))
+                    .bold_line_style(BLACK.mix(0.2).stroke_width(SUB))
+                    .light_line_style(BLACK.mix(0.1).stroke_width(SUB))
+                    .axis_style(BLACK.stroke_width(SUB))
+                    .set_all_tick_mark_size(5 * SUB)
                     .draw()
                     .map_err(err)?;
+                let legend = |(x, y): (i32, i32), style: ShapeStyle| {
+                    PathElement::new(vec![(x, y), (x + 18 * SUB as i32, y)], style)
+                };
                 // Traces first, so that the lines over them stay visible; a line keeps the colour of its index.
                 let order = panel
                     .series
@@ -199,39 +223,41 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
                     let pts = s.points.iter().cloned().filter(|p| p.1.is_finite());
                     match s.style {
                         Style::Line => {
-                            let c = COLORS[k % COLORS.len()];
+                            let c = COLORS[k % COLORS.len()].stroke_width(2 * SUB);
                             chart
-                                .draw_series(LineSeries::new(pts, c.stroke_width(2)))
+                                .draw_series(LineSeries::new(pts, c))
                                 .map_err(err)?
                                 .label(s.label.as_str())
-                                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                                .legend(move |p| legend(p, c));
                         }
                         Style::Trace => {
-                            let c = COLORS[k % COLORS.len()].mix(0.35);
-                            let drawn = chart.draw_series(LineSeries::new(pts, c.stroke_width(1))).map_err(err)?;
+                            let c = COLORS[k % COLORS.len()].mix(0.35).stroke_width(SUB);
+                            let drawn = chart.draw_series(LineSeries::new(pts, c)).map_err(err)?;
                             // Unlabelled traces (the rest of a family) stay out of the legend.
                             if !s.label.is_empty() {
-                                drawn.label(s.label.as_str()).legend(move |(x, y)| {
-                                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1))
-                                });
+                                drawn.label(s.label.as_str()).legend(move |p| legend(p, c));
                             }
                         }
                         // A guide off the chart (a limit far from the data) is left out, legend and all.
                         Style::Guide if !s.points.iter().all(|p| (y0..=y1).contains(&p.1)) => {}
                         Style::Guide => {
-                            let c = RGBColor(90, 90, 90);
+                            let c = RGBColor(90, 90, 90).stroke_width(SUB);
                             chart
-                                .draw_series(DashedLineSeries::new(pts, 6, 4, c.stroke_width(1)))
+                                .draw_series(DashedLineSeries::new(pts, 6 * SUB, 4 * SUB, c))
                                 .map_err(err)?
                                 .label(s.label.as_str())
-                                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1)));
+                                .legend(move |p| legend(p, c));
                         }
                     }
                 }
                 chart
                     .configure_series_labels()
                     .background_style(WHITE.mix(0.8))
+                    // A hairline: plotters writes no stroke width for a rectangle, so it is a quarter pixel wide.
                     .border_style(BLACK)
+                    .label_font(font(12))
+                    .legend_area_size(30 * SUB)
+                    .margin(10 * SUB)
                     .draw()
                     .map_err(err)?;
             }};
@@ -249,7 +275,7 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(), CliError> {
         }
     }
     root.present().map_err(err)?;
-    Ok(())
+    Ok(size)
 }
 
 /// A map over a grid: one value per cell (row `j` at `y_values[j]`, column `i` at `x_values[i]`), drawn as

@@ -1,5 +1,6 @@
 """The plots a control engineer reads: the periodic run's beat mean drawn over its thin wing-beat trace, the
 command and the limits the run respects as dashed guides; converted to PNG."""
+import re
 import subprocess
 
 import pytest
@@ -64,3 +65,25 @@ def test_a_png_plot_is_the_svg_rasterised_with_the_shipped_font(tmp_path):
     # Refused before any work: a plot path that is neither .svg nor .png.
     r = subprocess.run([HAWKMOTH, "lqr", "--plot", str(tmp_path / "lqr.jpg")], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and ".svg or .png" in r.stderr
+
+
+def test_curves_are_drawn_to_a_quarter_pixel(tmp_path):
+    """The document is drawn at four units per pixel and says its size in pixels, so a curve's points fall
+    between whole pixels (plotters writes whole units): the linear run's slow curve is no staircase."""
+    _, svg = plot(tmp_path, "--command", "u=0.3", "--fidelity", "linear", "--duration", "2")
+    w, h, vw, vh = map(int, re.match(r'<svg width="(\d+)" height="(\d+)" viewBox="0 0 (\d+) (\d+)"', svg).groups())
+    assert (w, vw // w, vh // h) == (900, 4, 4)
+    # The data lines are 2 px wide: 8 units.
+    lines = re.findall(r'<polyline[^>]*stroke-width="8" points="([^"]+)"', svg)
+    coords = [int(c) for line in lines for pt in line.split() for c in pt.split(",")]
+    assert len(coords) > 1000
+    between = sum(c % 4 != 0 for c in coords) / len(coords)
+    print(f"{between:.0%} of the curves' coordinates fall between whole pixels")
+    assert between > 0.5
+
+
+def test_every_plot_option_writes_the_format_its_path_names(tmp_path):
+    for args in (["model3", "--duration", "1"], ["study", "floquet"]):
+        out = tmp_path / f"{args[0]}.png"
+        subprocess.run([HAWKMOTH, *args, "--plot", str(out)], check=True, capture_output=True, timeout=300)
+        assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", args

@@ -54,6 +54,13 @@ def test_csv_plots_and_marked_points(tmp_path):
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
     # The tables name the points without an orbit.
     assert "without a hover orbit" in r.stdout and " - " in r.stdout
+    # The same maps as PNG, rasterised by the program.
+    pngs = tmp_path / "png"
+    pngs.mkdir()
+    run("map", "--wing-mass-mg", "0,47", "--frequency-hz", "20,30", "--plot-dir", str(pngs), "--plot-format", "png")
+    files = sorted(pngs.glob("map_*.png"))
+    assert [f.name.replace(".png", ".svg") for f in files] == svgs
+    assert all(f.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for f in files)
 
 
 @pytest.mark.parametrize("args,needle", [

@@ -26,12 +26,33 @@ pub struct Args {
     /// Write every grid point as CSV to this file (`-` for standard output).
     #[arg(long)]
     pub csv: Option<PathBuf>,
-    /// Write one SVG map per quantity into this folder (it must exist).
+    /// Write one map per quantity into this folder (it must exist), as `map_<quantity>.svg` or `.png`.
     #[arg(long)]
     pub plot_dir: Option<PathBuf>,
+    /// The format of the `--plot-dir` maps.
+    #[arg(long, value_enum, default_value_t = MapFormat::Svg, requires = "plot_dir")]
+    pub plot_format: MapFormat,
     /// Print JSON (every grid point) instead of the tables.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The file format of the maps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MapFormat {
+    /// SVG (vector)
+    Svg,
+    /// PNG, rasterised by the program with the font it ships
+    Png,
+}
+
+impl MapFormat {
+    fn extension(self) -> &'static str {
+        match self {
+            MapFormat::Svg => "svg",
+            MapFormat::Png => "png",
+        }
+    }
 }
 
 /// Runs `hawkmoth map`.
@@ -71,7 +92,7 @@ pub fn run(a: Args) -> Result<()> {
         write_csv(path, &map)?;
     }
     if let Some(dir) = &a.plot_dir {
-        plots(dir, &map)?;
+        plots(dir, a.plot_format, &map)?;
     }
     if a.json {
         print_json(&map)
@@ -172,7 +193,7 @@ fn write_csv(path: &std::path::Path, map: &ValidityMap) -> Result<()> {
         .map_err(|e| CliError::File { path: hawkmoth::echo(&path.display().to_string()), error: e.to_string() })
 }
 
-fn plots(dir: &std::path::Path, map: &ValidityMap) -> Result<()> {
+fn plots(dir: &std::path::Path, format: MapFormat, map: &ValidityMap) -> Result<()> {
     let g = &map.grid;
     let nominal = hawkmoth::params::Params::default();
     let mg: Vec<f64> = g.wing_masses.iter().map(|m| m * 1e6).collect();
@@ -204,7 +225,7 @@ fn plots(dir: &std::path::Path, map: &ValidityMap) -> Result<()> {
             hlines: vec![(six_percent, "wing mass 6 % of the body (the thesis's limit)".into())],
             contours,
         };
-        crate::plot::write_heatmap(&dir.join(format!("map_{name}.svg")), &map_plot)?;
+        crate::plot::write_heatmap(&dir.join(format!("map_{name}.{}", format.extension())), &map_plot)?;
     }
     Ok(())
 }

@@ -127,8 +127,7 @@ pub fn run(a: Args) -> Result<()> {
             ),
             panel("motor torque per wing", "N m", vec![trace("torque", &|i| torque[i])]),
         ];
-        let path = path.to_string_lossy();
-        std::io::Write::write_all(&mut crate::control_cmds::create(&path)?, render_svg(&panels)?.as_bytes())?;
+        crate::plot::write_plot(path, &render_svg(&panels)?)?;
     }
     let spectral_radius = hover.multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
     let out = serde_json::json!({
