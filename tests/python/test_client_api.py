@@ -61,6 +61,19 @@ def test_a_linearisation_becomes_a_python_control_state_space(client):
     np.testing.assert_allclose(np.sort_complex(sys.poles()), np.sort_complex(lin["poles"]), rtol=1e-9)
 
 
+def test_a_step_returns_its_trajectory_when_asked(client):
+    with client.session(model="m2") as a, client.session(model="m2") as b:
+        t, x = a.step(wing_beats=2)
+        run = b.step(wing_beats=2, trajectory=True)
+        assert set(run) == {"time", *b.state_names}
+        assert len(run["time"]) == 200 and run["time"][-1] == t  # every RK4 step of two beats at 100 per beat
+        np.testing.assert_array_equal([run[n][-1] for n in b.state_names], x)  # the same steps, to the bit
+        coarse = b.step(duration=0.1, trajectory=True, decimate=10)
+        assert len(coarse["time"]) == 30 and coarse["time"][-1] == pytest.approx(t + 0.1, abs=1e-15)
+        with pytest.raises(InvalidArgument, match="wing_beats"):
+            b.simulate(0.1, wing_beats=1)
+
+
 def test_whole_beats_read_as_round_times(client):
     # 3 beats at 30 Hz are 0.1 s, not 0.09999999999999999 (the time is steps / (f * steps_per_beat)).
     with client.session() as s:

@@ -127,15 +127,18 @@ const INLINE_STEPS: u64 = 64;
 fn planned_steps(store: &Store, s: &Session, r: &pb::StepRequest) -> Result<u64, Status> {
     match r.amount {
         Some(pb::step_request::Amount::Duration(d)) => steps_for(store, s, d, "duration"),
-        Some(pb::step_request::Amount::WingBeats(b)) if b > 0 => {
-            let n = b as u64 * s.steps_per_beat as u64;
-            if n > store.limits.max_steps_per_request {
-                Err(Status::resource_exhausted(format!("wing_beats: {b} beats exceed the per-request step limit")))
-            } else {
-                Ok(n)
-            }
-        }
+        Some(pb::step_request::Amount::WingBeats(b)) if b > 0 => beat_steps(store, s, b),
         _ => Err(invalid("amount", "give a positive duration or wing_beats")),
+    }
+}
+
+/// The RK4 steps of `beats` whole wing beats of session `s`, within the per-request limit.
+fn beat_steps(store: &Store, s: &Session, beats: u32) -> Result<u64, Status> {
+    let n = beats as u64 * s.steps_per_beat as u64;
+    if n > store.limits.max_steps_per_request {
+        Err(Status::resource_exhausted(format!("wing_beats: {beats} beats exceed the per-request step limit")))
+    } else {
+        Ok(n)
     }
 }
 
@@ -334,7 +337,12 @@ impl SimulationService for Simulation {
             if let Some(why) = &s.diverged {
                 return Err(Status::failed_precondition(format!("session {} has diverged: {why}", s.id)));
             }
-            (steps_for(&self.store, &s, r.horizon, "horizon")?, inputs_for(&s, c, &r.inputs)?)
+            let n = match (r.wing_beats, r.horizon) {
+                (0, horizon) => steps_for(&self.store, &s, horizon, "horizon")?,
+                (beats, 0.0) => beat_steps(&self.store, &s, beats)?,
+                _ => return Err(invalid("wing_beats", "give horizon or wing_beats, not both")),
+            };
+            (n, inputs_for(&s, c, &r.inputs)?)
         };
         let (tx, rx) = tokio::sync::mpsc::channel::<Result<pb::SimulateResponse, Status>>(4);
         // Through the same bounded pool as every other heavy call: the stream's work holds a slot.
