@@ -20,6 +20,9 @@
 
 #![deny(missing_docs)]
 
+/// The linear algebra every matrix of this crate is held in, for callers that name its types.
+pub use nalgebra;
+
 pub mod aero;
 pub mod averaging;
 pub mod batch;

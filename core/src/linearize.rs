@@ -13,14 +13,18 @@ use serde::{Deserialize, Serialize};
 /// point, SI units and radians.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StateSpace {
-    /// `A` (4×4), row-major.
-    pub a: [[f64; 4]; 4],
-    /// `B` (4×3), row-major.
-    pub b: [[f64; 3]; 4],
+    /// `A` (4×4); serialised row by row, as every matrix here.
+    #[serde(serialize_with = "serialize_rows")]
+    pub a: Matrix4<f64>,
+    /// `B` (4×3).
+    #[serde(serialize_with = "serialize_rows")]
+    pub b: SMatrix<f64, 4, 3>,
     /// `C` (3×4): outputs `u, w, θ`.
-    pub c: [[f64; 4]; 3],
+    #[serde(serialize_with = "serialize_rows")]
+    pub c: SMatrix<f64, 3, 4>,
     /// `D` (3×3), zero.
-    pub d: [[f64; 3]; 3],
+    #[serde(serialize_with = "serialize_rows")]
+    pub d: Matrix3<f64>,
     /// State names.
     pub states: [&'static str; 4],
     /// State units.
@@ -67,15 +71,14 @@ pub fn linearize(avg: &Averaged, trim: &Trim) -> StateSpace {
     let control = |c: &[f64]| Ok(avg.rhs(&x0, &std::array::from_fn(|i| c[i])).to_vec());
     let ja = central_jacobian(state, &x0, |_, v| STEP * (1.0 + v.abs())).expect("the averaged field is total");
     let jb = central_jacobian(control, &c0, |_, _| STEP).expect("the averaged field is total");
-    let mut a: [[f64; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|m| ja[(i, m)]));
     // θ̇ = q exactly.
-    a[2] = [0.0, 0.0, 0.0, 1.0];
-    let b: [[f64; 3]; 4] = std::array::from_fn(|i| std::array::from_fn(|m| if i == 2 { 0.0 } else { jb[(i, m)] }));
+    let a = Matrix4::from_fn(|i, m| if i == 2 { f64::from(m == 3) } else { ja[(i, m)] });
+    let b = SMatrix::<f64, 4, 3>::from_fn(|i, m| if i == 2 { 0.0 } else { jb[(i, m)] });
     StateSpace {
         a,
         b,
-        c: [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]],
-        d: [[0.0; 3]; 3],
+        c: SMatrix::<f64, 3, 4>::identity(),
+        d: Matrix3::zeros(),
         states: STATE_NAMES,
         state_units: STATE_UNITS,
         inputs: CONTROL_NAMES,
@@ -127,14 +130,10 @@ pub fn stroke_jacobian(avg: &Averaged, trim: &Trim) -> Result<[[f64; 6]; 3]> {
     Ok(out)
 }
 
-fn a_matrix(ss: &StateSpace) -> Matrix4<f64> {
-    Matrix4::from_fn(|i, j| ss.a[i][j])
-}
-
 /// Poles of `A`, sorted by real part then imaginary part.
-pub fn poles(a: &[[f64; 4]; 4]) -> Result<Vec<Pole>> {
+pub fn poles(a: &Matrix4<f64>) -> Result<Vec<Pole>> {
     let mut p: Vec<Pole> =
-        eigenvalues(&DMatrix::from_fn(4, 4, |i, j| a[i][j]))?.into_iter().map(|(re, im)| Pole::new(re, im)).collect();
+        eigenvalues(&DMatrix::from_fn(4, 4, |i, j| a[(i, j)]))?.into_iter().map(|(re, im)| Pole::new(re, im)).collect();
     sort_poles(&mut p);
     Ok(p)
 }
@@ -221,10 +220,8 @@ pub struct DcSvd {
 
 /// SVD of the DC gain (eq. 4.9). Fails if `A` is singular.
 pub fn dc_svd(ss: &StateSpace) -> Result<DcSvd> {
-    let a_inv = a_matrix(ss).try_inverse().ok_or(Error::Numerical("A is singular: no DC gain"))?;
-    let b = SMatrix::<f64, 4, 3>::from_fn(|i, j| ss.b[i][j]);
-    let c = SMatrix::<f64, 3, 4>::from_fn(|i, j| ss.c[i][j]);
-    let g: Matrix3<f64> = -(c * a_inv * b);
+    let a_inv = ss.a.try_inverse().ok_or(Error::Numerical("A is singular: no DC gain"))?;
+    let g: Matrix3<f64> = -(ss.c * a_inv * ss.b);
     let svd = g.svd(true, true);
     let (u, vt) = (svd.u.ok_or(Error::Numerical("SVD failed"))?, svd.v_t.ok_or(Error::Numerical("SVD failed"))?);
     let mut idx = [0usize, 1, 2];
@@ -248,14 +245,19 @@ impl StateSpace {
     /// `A x + B u` for deviations `x`, `u`.
     pub fn rhs(&self, x: &State, u: &Controls) -> State {
         std::array::from_fn(|i| {
-            (0..4).map(|j| self.a[i][j] * x[j]).sum::<f64>() + (0..3).map(|j| self.b[i][j] * u[j]).sum::<f64>()
+            (0..4).map(|j| self.a[(i, j)] * x[j]).sum::<f64>() + (0..3).map(|j| self.b[(i, j)] * u[j]).sum::<f64>()
         })
     }
 }
 
+/// A matrix's rows as nested arrays (the shape of every matrix in JSON and of the thesis's printed ones).
+pub fn rows<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> [[f64; C]; R] {
+    std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)]))
+}
+
 /// Serialises a nalgebra matrix as row-major nested arrays (the JSON shape every matrix here has).
 pub fn serialize_rows<S, const R: usize, const C: usize>(
-    m: &nalgebra::SMatrix<f64, R, C>,
+    m: &SMatrix<f64, R, C>,
     s: S,
 ) -> std::result::Result<S::Ok, S::Error>
 where
@@ -263,9 +265,8 @@ where
 {
     use serde::ser::SerializeSeq;
     let mut seq = s.serialize_seq(Some(R))?;
-    for i in 0..R {
-        let row: Vec<f64> = (0..C).map(|j| m[(i, j)]).collect();
-        seq.serialize_element(&row)?;
+    for row in rows(m) {
+        seq.serialize_element(&row[..])?;
     }
     seq.end()
 }

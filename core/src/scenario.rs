@@ -117,7 +117,7 @@ pub fn integrator_rate(
     let dx: [f64; 4] = std::array::from_fn(|i| x[i] - op.state[i]);
     let du = controller.control(&dx, z);
     // The command's rate from integrating `e`: −K_z e.
-    let pushed: [f64; 3] = std::array::from_fn(|i| -(0..3).map(|j| controller.k[i][4 + j] * e[j]).sum::<f64>());
+    let pushed: [f64; 3] = std::array::from_fn(|i| -(0..3).map(|j| controller.k[(i, 4 + j)] * e[j]).sum::<f64>());
     let outward = (0..3).any(|i| {
         let v = op.controls[i] + du[i];
         (v > limits.upper[i] && pushed[i] > 0.0) || (v < limits.lower[i] && pushed[i] < 0.0)

@@ -40,9 +40,9 @@ fn stability_derivative_signs() {
     for model in MODELS {
         let (_, _, ss) = hover(model);
         let (a, b) = (ss.a, ss.b);
-        assert!(a[0][0] < 0.0, "{model:?}: X_u = {} must be < 0 (climbing reduces lift)", a[0][0]);
-        assert!(b[0][1] > 0.0, "{model:?}: X_alpha_m = {} must be > 0", b[0][1]);
-        assert!(a[1][1] < 0.0, "{model:?}: Z_w = {} must be < 0", a[1][1]);
+        assert!(a[(0, 0)] < 0.0, "{model:?}: X_u = {} must be < 0 (climbing reduces lift)", a[(0, 0)]);
+        assert!(b[(0, 1)] > 0.0, "{model:?}: X_alpha_m = {} must be > 0", b[(0, 1)]);
+        assert!(a[(1, 1)] < 0.0, "{model:?}: Z_w = {} must be < 0", a[(1, 1)]);
         let poles = ss.poles().unwrap();
         let unstable: Vec<_> = poles.iter().filter(|p| p.re > 0.0).collect();
         assert_eq!(unstable.len(), 2, "{model:?}: {poles:?}");
@@ -55,16 +55,16 @@ fn hover_decouples_heave_from_pitch_and_horizontal() {
     for model in MODELS {
         let (_, _, ss) = hover(model);
         let (a, b) = (ss.a, ss.b);
-        let scale_b = b.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+        let scale_b = b.amax();
         // alpha_m moves only X (row u); phi_0 and alpha_0 move only Z and M.
         for (i, j) in [(0, 0), (0, 2), (1, 1), (3, 1)] {
-            assert!(b[i][j].abs() < 1e-8 * scale_b, "{model:?}: B[{i}][{j}] = {}", b[i][j]);
+            assert!(b[(i, j)].abs() < 1e-8 * scale_b, "{model:?}: B[{i}][{j}] = {}", b[(i, j)]);
         }
         for (i, j) in [(0, 1), (0, 3), (1, 0), (3, 0)] {
-            assert!(a[i][j].abs() < 1e-6, "{model:?}: A[{i}][{j}] = {}", a[i][j]);
+            assert!(a[(i, j)].abs() < 1e-6, "{model:?}: A[{i}][{j}] = {}", a[(i, j)]);
         }
         for (i, j) in [(0, 1), (1, 0), (1, 2), (3, 0), (3, 2)] {
-            assert!(b[i][j].abs() > 1.0, "{model:?}: B[{i}][{j}] must be a real control path");
+            assert!(b[(i, j)].abs() > 1.0, "{model:?}: B[{i}][{j}] must be a real control path");
         }
     }
 }

@@ -73,9 +73,12 @@ fn arr1<'py>(py: Python<'py>, v: impl IntoIterator<Item = f64>) -> Bound<'py, Py
     v.into_iter().collect::<Vec<f64>>().into_pyarray(py)
 }
 
-fn arr2<'py, const C: usize>(py: Python<'py>, rows: &[[f64; C]]) -> R<Bound<'py, PyArray2<f64>>> {
-    let v: Vec<Vec<f64>> = rows.iter().map(|r| r.to_vec()).collect();
-    Ok(PyArray2::from_vec2(py, &v)?)
+fn arr2<'py, const ROWS: usize, const COLS: usize>(
+    py: Python<'py>,
+    m: &hawkmoth::nalgebra::SMatrix<f64, ROWS, COLS>,
+) -> R<Bound<'py, PyArray2<f64>>> {
+    let rows: Vec<Vec<f64>> = m.row_iter().map(|r| r.iter().copied().collect()).collect();
+    Ok(PyArray2::from_vec2(py, &rows)?)
 }
 
 fn poles<'py>(py: Python<'py>, p: &[Pole]) -> Bound<'py, PyArray1<numpy::Complex64>> {

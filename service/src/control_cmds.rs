@@ -72,12 +72,12 @@ struct LqrOut {
     q: [f64; 7],
     #[serde(rename = "R")]
     r: [f64; 3],
-    #[serde(rename = "A_aug")]
-    a_aug: Vec<Vec<f64>>,
-    #[serde(rename = "B_aug")]
-    b_aug: Vec<Vec<f64>>,
-    #[serde(rename = "K")]
-    k: [[f64; 7]; 3],
+    #[serde(rename = "A_aug", serialize_with = "hawkmoth::linearize::serialize_rows")]
+    a_aug: nalgebra::SMatrix<f64, 7, 7>,
+    #[serde(rename = "B_aug", serialize_with = "hawkmoth::linearize::serialize_rows")]
+    b_aug: nalgebra::SMatrix<f64, 7, 3>,
+    #[serde(rename = "K", serialize_with = "hawkmoth::linearize::serialize_rows")]
+    k: nalgebra::SMatrix<f64, 3, 7>,
     closed_loop_poles: Vec<Pole>,
     min_damping: f64,
     settling_time_s: Option<f64>,
@@ -93,8 +93,8 @@ fn lqr_out(model: Model, d: &ServoDesign) -> LqrOut {
         model: model.name(),
         q: d.weights.q,
         r: d.weights.r,
-        a_aug: d.a_aug.clone(),
-        b_aug: d.b_aug.clone(),
+        a_aug: d.a_aug,
+        b_aug: d.b_aug,
         k: d.k,
         closed_loop_poles: d.closed_loop_poles.clone(),
         min_damping: d.min_damping(),

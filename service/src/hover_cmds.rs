@@ -136,7 +136,7 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
             "floquet_exponents": h.map.exponents()?,
         },
         "lift_peak": {"alpha_m_deg": c.lift_peak.alpha_m.to_degrees(), "climb_speed": c.lift_peak.climb_speed},
-        "beat_servo": {"k": c.beat.k, "multipliers": c.beat.multipliers, "riccati_residual": c.beat.riccati_residual},
+        "beat_servo": {"k": hawkmoth::linearize::rows(&c.beat.k), "multipliers": c.beat.multipliers, "riccati_residual": c.beat.riccati_residual},
         "closed_loop": closed,
     });
     if json {

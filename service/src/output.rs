@@ -2,7 +2,7 @@
 
 use hawkmoth::dynamics::{Model, Plant};
 use hawkmoth::kinematics::wing_angles;
-use hawkmoth::linearize::{DcSvd, Pole, StateSpace, STROKE_PARAMETER_NAMES};
+use hawkmoth::linearize::{serialize_rows, DcSvd, Pole, StateSpace, STROKE_PARAMETER_NAMES};
 use hawkmoth::params::{Controls, Params};
 use hawkmoth::sim::{Fidelity, Trajectory};
 use hawkmoth::studies::TradePoint;
@@ -116,14 +116,14 @@ pub struct LinearOut {
     state_units: [&'static str; 4],
     inputs: [&'static str; 3],
     outputs: [&'static str; 3],
-    #[serde(rename = "A")]
-    a: [[f64; 4]; 4],
-    #[serde(rename = "B")]
-    b: [[f64; 3]; 4],
-    #[serde(rename = "C")]
-    c: [[f64; 4]; 3],
-    #[serde(rename = "D")]
-    d: [[f64; 3]; 3],
+    #[serde(rename = "A", serialize_with = "serialize_rows")]
+    a: nalgebra::Matrix4<f64>,
+    #[serde(rename = "B", serialize_with = "serialize_rows")]
+    b: nalgebra::SMatrix<f64, 4, 3>,
+    #[serde(rename = "C", serialize_with = "serialize_rows")]
+    c: nalgebra::SMatrix<f64, 3, 4>,
+    #[serde(rename = "D", serialize_with = "serialize_rows")]
+    d: nalgebra::Matrix3<f64>,
     poles: Vec<Pole>,
     operating_point: TrimOut,
     dc_svd: Option<DcSvd>,
@@ -179,11 +179,11 @@ impl LinearOut {
             self.model, self.order
         );
         s += "A =\n";
-        for r in &self.a {
+        for r in self.a.row_iter() {
             s += &format!("  {}\n", r.iter().map(|v| format!("{v:>11.4}")).collect::<String>());
         }
         s += "B =\n";
-        for r in &self.b {
+        for r in self.b.row_iter() {
             s += &format!("  {}\n", r.iter().map(|v| format!("{v:>11.3}")).collect::<String>());
         }
         s += "poles:\n";

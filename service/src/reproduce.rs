@@ -10,6 +10,7 @@ use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian, Pole, StateSpace};
 use hawkmoth::params::Params;
 use hawkmoth::studies::{body_inertia_sweep, hinge_offset_sweep, TradePoint};
 use hawkmoth::trim::{trim, trim_with, Trim, Unknowns};
+use nalgebra::SMatrix;
 
 type Result<T> = std::result::Result<T, CliError>;
 
@@ -169,14 +170,14 @@ fn matrix_rows<const R: usize, const C: usize>(
     doc: &mut Doc,
     label: &str,
     thesis: &[[f64; C]; R],
-    ours: &[[f64; C]; R],
-    dropped: &[[f64; C]; R],
+    ours: &SMatrix<f64, R, C>,
+    dropped: &SMatrix<f64, R, C>,
     names: (&[&str], &[&str]),
 ) {
     doc.header(&["entry", "thesis", "ours", "rel. diff", "ours, α̇ dropped", "rel. diff", "why it differs"]);
     for i in 0..R {
         for j in 0..C {
-            let (t, o, d) = (thesis[i][j], ours[i][j], dropped[i][j]);
+            let (t, o, d) = (thesis[i][j], ours[(i, j)], dropped[(i, j)]);
             if t == 0.0 && o.abs() < 1e-6 && d.abs() < 1e-6 {
                 continue;
             }
@@ -554,18 +555,18 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     ] {
         let (a, b, pair) = match c {
             Some(c) => (c.ss.a, c.ss.b, unstable_of(&c.ss.poles()?)),
-            None => (EQ_4_8_A, EQ_4_8_B, "4.73 ± 9.81j".to_string()),
+            None => (as_matrix(&EQ_4_8_A), as_matrix(&EQ_4_8_B), "4.73 ± 9.81j".to_string()),
         };
         d.row(&[
             name.into(),
-            num(a[0][0]),
-            num(a[1][1]),
-            num(a[3][1]),
-            num(a[3][3]),
-            num(b[0][1]),
-            num(b[1][2]),
-            num(b[3][0]),
-            num(b[3][2]),
+            num(a[(0, 0)]),
+            num(a[(1, 1)]),
+            num(a[(3, 1)]),
+            num(a[(3, 3)]),
+            num(b[(0, 1)]),
+            num(b[(1, 2)]),
+            num(b[(3, 0)]),
+            num(b[(3, 2)]),
             pair,
         ]);
     }
@@ -577,23 +578,23 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
          so the flip at stroke reversal moves it at metres per second) brings `Z_w` within {:.1} %, `Z_α₀` within {:.1} %, `|M_φ₀|` within \
          {:.1} %, `X_u` within {:.1} % and `X_αm` within {:.1} % of the thesis's, and makes `Z_φ₀` vanish as in eq. 4.8: the thesis \
          almost certainly computed without it. We keep it by default because eq. 2.34 includes it.",
-        pct(a0[1][1], EQ_4_8_A[1][1]),
-        pct(b0[1][2], EQ_4_8_B[1][2]),
-        pct(b0[3][0].abs(), EQ_4_8_B[3][0]),
-        pct(a0[0][0], EQ_4_8_A[0][0]),
-        pct(b0[0][1], EQ_4_8_B[0][1]),
+        pct(a0[(1, 1)], EQ_4_8_A[1][1]),
+        pct(b0[(1, 2)], EQ_4_8_B[1][2]),
+        pct(b0[(3, 0)].abs(), EQ_4_8_B[3][0]),
+        pct(a0[(0, 0)], EQ_4_8_A[0][0]),
+        pct(b0[(0, 1)], EQ_4_8_B[0][1]),
     ));
     d.line(&format!(
         "- The thesis's tiny `M_q = −0.308` is what remains when the body rate barely enters the wing velocity; with it \
          (eq. 2.34 as printed) the wings damp pitch {:.0} times more. We keep it: the thesis's own \
          equation includes it, and dropping it makes hover far more unstable (table above).",
-        m1.ss.a[3][3] / EQ_4_8_A[3][3]
+        m1.ss.a[(3, 3)] / EQ_4_8_A[3][3]
     ));
     let ratios = [
-        m1.ss.a[3][1] / EQ_4_8_A[3][1],
-        m1.ss.b[3][2] / EQ_4_8_B[3][2],
-        a0[3][1] / EQ_4_8_A[3][1],
-        b0[3][2] / EQ_4_8_B[3][2],
+        m1.ss.a[(3, 1)] / EQ_4_8_A[3][1],
+        m1.ss.b[(3, 2)] / EQ_4_8_B[3][2],
+        a0[(3, 1)] / EQ_4_8_A[3][1],
+        b0[(3, 2)] / EQ_4_8_B[3][2],
     ];
     let (lo, hi) = ratios.iter().fold((f64::MAX, f64::MIN), |(l, h), &r| (l.min(r), h.max(r)));
     d.line(&format!(
@@ -617,9 +618,18 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
 }
 
 /// How many entries of a thesis matrix ours matches within 5 % (entries the thesis gives as nonzero).
-fn within_5_percent<const R: usize, const C: usize>(thesis: &[[f64; C]; R], ours: &[[f64; C]; R]) -> (usize, usize) {
-    let pairs = thesis.iter().flatten().zip(ours.iter().flatten()).filter(|(t, _)| **t != 0.0);
-    pairs.fold((0, 0), |(k, n), (t, o)| (k + usize::from(rel(*o, *t).is_some_and(|r| r.abs() <= 0.05)), n + 1))
+/// A matrix the thesis prints, row by row, as ours are held.
+fn as_matrix<const R: usize, const C: usize>(rows: &[[f64; C]; R]) -> SMatrix<f64, R, C> {
+    SMatrix::from_fn(|i, j| rows[i][j])
+}
+
+fn within_5_percent<const R: usize, const C: usize>(
+    thesis: &[[f64; C]; R],
+    ours: &SMatrix<f64, R, C>,
+) -> (usize, usize) {
+    let pairs = (0..R).flat_map(|i| (0..C).map(move |j| (i, j))).map(|(i, j)| (thesis[i][j], ours[(i, j)]));
+    let pairs = pairs.filter(|(t, _)| *t != 0.0);
+    pairs.fold((0, 0), |(k, n), (t, o)| (k + usize::from(rel(o, t).is_some_and(|r| r.abs() <= 0.05)), n + 1))
 }
 
 /// The report's first table: the headline numbers beside the thesis's, each pointing to its section.
@@ -761,7 +771,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
             let why = if (oz - z).abs() / z > FLAG {
                 format!(
                     "plausibly our {:.0}× larger pitch damping M_q (see below); not isolated",
-                    f1.linear.a[3][3] / EQ_4_8_A[3][3]
+                    f1.linear.a[(3, 3)] / EQ_4_8_A[3][3]
                 )
             } else {
                 String::new()

@@ -29,8 +29,9 @@ pub struct BeatServo {
     pub weights: Weights,
     /// The beat map it was designed on.
     pub map: BeatMap,
-    /// `K = [K_x, K_z]` (3×7), row-major; `δu = −K [δx; z]`.
-    pub k: [[f64; 7]; 3],
+    /// `K = [K_x, K_z]` (3×7); `δu = −K [δx; z]`. Serialised row by row.
+    #[serde(serialize_with = "crate::linearize::serialize_rows")]
+    pub k: nalgebra::SMatrix<f64, 3, 7>,
     /// The fourth row, on the flap amplitude, when the map carries it; `δφ_m = −k_amplitude [δx; z]`.
     pub k_amplitude: Option<[f64; 7]>,
     /// Relative residual of the discrete Riccati equation.
@@ -86,7 +87,7 @@ pub fn design_beat_servo(map: &BeatMap, w: &Weights) -> Result<BeatServo> {
     let r_of = |i: usize| if i < 3 { w.r[i] } else { w.r[1] };
     let r = DMatrix::from_diagonal(&DVector::from_iterator(m, (0..m).map(|i| r_of(i) * t)));
     let sol = solve_dare(&a, &b, &q, &r)?;
-    let k: [[f64; 7]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| sol.k[(i, j)]));
+    let k = nalgebra::SMatrix::<f64, 3, 7>::from_fn(|i, j| sol.k[(i, j)]);
     let k_amplitude = (m == 4).then(|| std::array::from_fn(|j| sol.k[(3, j)]));
     let mut multipliers = sol.closed_loop.clone();
     sort_multipliers(&mut multipliers);
@@ -114,7 +115,8 @@ impl BeatServo {
     #[inline]
     pub fn control(&self, dx: &[f64; 4], z: &[f64; 3]) -> [f64; 3] {
         std::array::from_fn(|i| {
-            -(0..4).map(|j| self.k[i][j] * dx[j]).sum::<f64>() - (0..3).map(|j| self.k[i][4 + j] * z[j]).sum::<f64>()
+            -(0..4).map(|j| self.k[(i, j)] * dx[j]).sum::<f64>()
+                - (0..3).map(|j| self.k[(i, 4 + j)] * z[j]).sum::<f64>()
         })
     }
 }

@@ -9,7 +9,7 @@
 //! `K_y(s) = K_{x,y} − K_z / s` (3×3). `T_o` in the sense of the thesis's bandwidth discussion ("the
 //! closed-loop map from reference to output") is `T_ry`.
 
-use super::servo::ServoDesign;
+use super::servo::{dynamic, ServoDesign};
 use nalgebra::{Complex, DMatrix};
 use serde::Serialize;
 
@@ -61,11 +61,11 @@ fn inv(m: DMatrix<C64>) -> DMatrix<C64> {
 
 fn at(d: &ServoDesign, w: f64) -> Frequency {
     let s = C64::new(0.0, w);
-    let a = DMatrix::from_fn(4, 4, |i, j| d.plant.a[i][j]);
-    let b = DMatrix::from_fn(4, 3, |i, j| d.plant.b[i][j]);
-    let c = DMatrix::from_fn(3, 4, |i, j| d.plant.c[i][j]);
-    let kx = DMatrix::from_fn(3, 4, |i, j| d.k[i][j]);
-    let kz = DMatrix::from_fn(3, 3, |i, j| d.k[i][4 + j]);
+    let a = dynamic(&d.plant.a);
+    let b = dynamic(&d.plant.b);
+    let c = dynamic(&d.plant.c);
+    let kx = dynamic(&d.k.fixed_columns::<4>(0).into_owned());
+    let kz = dynamic(&d.k.fixed_columns::<3>(4).into_owned());
     let eye4 = DMatrix::<C64>::identity(4, 4);
     let px = inv(&eye4 * s - cplx(&a)) * cplx(&b);
     let kfb = cplx(&kx) - cplx(&(&kz * &c)) / s;
@@ -74,17 +74,17 @@ fn at(d: &ServoDesign, w: f64) -> Frequency {
     let mut a_q = a.clone();
     for i in 0..4 {
         for j in 0..3 {
-            a_q[(i, 3)] -= b[(i, j)] * d.k[j][3];
+            a_q[(i, 3)] -= b[(i, j)] * d.k[(j, 3)];
         }
     }
     let g_q = cplx(&c) * inv(&eye4 * s - cplx(&a_q)) * cplx(&b);
     let ky = cplx(&kx.columns(0, 3).into_owned()) - cplx(&kz) / s;
     let l_o = g_q * ky;
     let (acl, br) = d.closed_loop();
-    let bau = DMatrix::from_fn(7, 3, |i, j| d.b_aug[i][j]);
+    let bau = dynamic(&d.b_aug);
     let mut caug = DMatrix::<f64>::zeros(3, 7);
-    caug.view_mut((0, 0), (3, 4)).copy_from(&DMatrix::from_fn(3, 4, |i, j| d.plant.c[i][j]));
-    let kall = DMatrix::from_fn(3, 7, |i, j| d.k[i][j]);
+    caug.view_mut((0, 0), (3, 4)).copy_from(&dynamic(&d.plant.c));
+    let kall = dynamic(&d.k);
     let res = inv(DMatrix::<C64>::identity(7, 7) * s - cplx(&acl));
     let t_ry = cplx(&caug) * &res * cplx(&br);
     let t_ru = -(cplx(&kall) * &res * cplx(&br));
@@ -164,13 +164,13 @@ fn last_crossing(g: impl Fn(f64) -> f64, level: f64) -> Option<f64> {
 /// `L_i(jω)` alone (the hot path of the weight search).
 fn input_loop(d: &ServoDesign, w: f64) -> DMatrix<C64> {
     let s = C64::new(0.0, w);
-    let a = DMatrix::from_fn(4, 4, |i, j| C64::new(d.plant.a[i][j], 0.0));
-    let b = DMatrix::from_fn(4, 3, |i, j| C64::new(d.plant.b[i][j], 0.0));
+    let a = DMatrix::from_fn(4, 4, |i, j| C64::new(d.plant.a[(i, j)], 0.0));
+    let b = DMatrix::from_fn(4, 3, |i, j| C64::new(d.plant.b[(i, j)], 0.0));
     let px = inv(DMatrix::<C64>::identity(4, 4) * s - a) * b;
     // K_fb = K_x − K_z C / s, with C selecting the first three states.
     let kfb = DMatrix::from_fn(3, 4, |i, j| {
-        let kz = if j < 3 { C64::new(d.k[i][4 + j], 0.0) / s } else { C64::new(0.0, 0.0) };
-        C64::new(d.k[i][j], 0.0) - kz
+        let kz = if j < 3 { C64::new(d.k[(i, 4 + j)], 0.0) / s } else { C64::new(0.0, 0.0) };
+        C64::new(d.k[(i, j)], 0.0) - kz
     });
     kfb * px
 }

@@ -5,7 +5,7 @@
 use super::care::solve_care;
 use crate::error::{Error, Result};
 use crate::linearize::{Pole, StateSpace};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, SMatrix};
 use serde::{Deserialize, Serialize};
 
 /// Diagonal LQ weights: `q` on `[u, w, θ, q, ∫e_u, ∫e_w, ∫e_θ]`, `r` on `[φ₀, α_m, α₀]`.
@@ -63,12 +63,15 @@ pub struct ServoDesign {
     /// The plant it was designed on.
     #[serde(skip)]
     pub plant: StateSpace,
-    /// `A_aug = [[A, 0], [−C, 0]]` (7×7), row-major.
-    pub a_aug: Vec<Vec<f64>>,
-    /// `B_aug = [[B], [0]]` (7×3), row-major.
-    pub b_aug: Vec<Vec<f64>>,
-    /// `K = [K_x, K_z]` (3×7), row-major; `u = −K [x; z]`.
-    pub k: [[f64; 7]; 3],
+    /// `A_aug = [[A, 0], [−C, 0]]` (7×7); serialised row by row.
+    #[serde(serialize_with = "crate::linearize::serialize_rows")]
+    pub a_aug: SMatrix<f64, 7, 7>,
+    /// `B_aug = [[B], [0]]` (7×3).
+    #[serde(serialize_with = "crate::linearize::serialize_rows")]
+    pub b_aug: SMatrix<f64, 7, 3>,
+    /// `K = [K_x, K_z]` (3×7); `u = −K [x; z]`.
+    #[serde(serialize_with = "crate::linearize::serialize_rows")]
+    pub k: SMatrix<f64, 3, 7>,
     /// Relative residual of the Riccati equation.
     pub riccati_residual: f64,
     /// Poles of `A_aug − B_aug K`, sorted by real part.
@@ -76,27 +79,18 @@ pub struct ServoDesign {
 }
 
 /// The augmented matrices of Fig. 5.1.
-pub fn augment(ss: &StateSpace) -> (DMatrix<f64>, DMatrix<f64>) {
-    let mut a = DMatrix::<f64>::zeros(7, 7);
-    let mut b = DMatrix::<f64>::zeros(7, 3);
-    for i in 0..4 {
-        for j in 0..4 {
-            a[(i, j)] = ss.a[i][j];
-        }
-        for j in 0..3 {
-            b[(i, j)] = ss.b[i][j];
-        }
-    }
-    for i in 0..3 {
-        for j in 0..4 {
-            a[(4 + i, j)] = -ss.c[i][j];
-        }
-    }
+pub fn augment(ss: &StateSpace) -> (SMatrix<f64, 7, 7>, SMatrix<f64, 7, 3>) {
+    let mut a = SMatrix::<f64, 7, 7>::zeros();
+    let mut b = SMatrix::<f64, 7, 3>::zeros();
+    a.fixed_view_mut::<4, 4>(0, 0).copy_from(&ss.a);
+    a.fixed_view_mut::<3, 4>(4, 0).copy_from(&-ss.c);
+    b.fixed_view_mut::<4, 3>(0, 0).copy_from(&ss.b);
     (a, b)
 }
 
-fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
-    (0..m.nrows()).map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect()).collect()
+/// A static matrix as the dynamic one the solvers take.
+pub fn dynamic<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
+    DMatrix::from_column_slice(R, C, m.as_slice())
 }
 
 /// Designs the LQ servo for a linear plant.
@@ -105,15 +99,15 @@ pub fn design_servo(ss: &StateSpace, w: &Weights) -> Result<ServoDesign> {
     let (a, b) = augment(ss);
     let q = DMatrix::from_diagonal(&DVector::from_column_slice(&w.q));
     let r = DMatrix::from_diagonal(&DVector::from_column_slice(&w.r));
-    let sol = solve_care(&a, &b, &q, &r)?;
-    let k: [[f64; 7]; 3] = std::array::from_fn(|i| std::array::from_fn(|j| sol.k[(i, j)]));
+    let sol = solve_care(&dynamic(&a), &dynamic(&b), &q, &r)?;
+    let k = SMatrix::<f64, 3, 7>::from_fn(|i, j| sol.k[(i, j)]);
     let mut poles: Vec<Pole> = sol.closed_loop.iter().map(|&(re, im)| Pole::new(re, im)).collect();
     crate::linearize::sort_poles(&mut poles);
     Ok(ServoDesign {
         weights: *w,
         plant: ss.clone(),
-        a_aug: rows(&a),
-        b_aug: rows(&b),
+        a_aug: a,
+        b_aug: b,
         k,
         riccati_residual: sol.residual,
         closed_loop_poles: poles,
@@ -125,17 +119,12 @@ impl ServoDesign {
     /// matrices and closed-loop poles are recomputed, the weights and Riccati residual kept.
     pub fn transplant(&self, ss: &StateSpace) -> Result<ServoDesign> {
         let (a, b) = augment(ss);
-        let k = DMatrix::from_fn(3, 7, |i, j| self.k[i][j]);
-        let mut poles: Vec<Pole> =
-            crate::linearize::eigenvalues(&(&a - &b * k))?.into_iter().map(|(re, im)| Pole::new(re, im)).collect();
+        let mut poles: Vec<Pole> = crate::linearize::eigenvalues(&dynamic(&(a - b * self.k)))?
+            .into_iter()
+            .map(|(re, im)| Pole::new(re, im))
+            .collect();
         crate::linearize::sort_poles(&mut poles);
-        Ok(ServoDesign {
-            plant: ss.clone(),
-            a_aug: rows(&a),
-            b_aug: rows(&b),
-            closed_loop_poles: poles,
-            ..self.clone()
-        })
+        Ok(ServoDesign { plant: ss.clone(), a_aug: a, b_aug: b, closed_loop_poles: poles, ..self.clone() })
     }
 
     /// Smallest damping ratio of the closed-loop poles.
@@ -147,15 +136,16 @@ impl ServoDesign {
     #[inline]
     pub fn control(&self, dx: &[f64; 4], z: &[f64; 3]) -> [f64; 3] {
         std::array::from_fn(|i| {
-            -(0..4).map(|j| self.k[i][j] * dx[j]).sum::<f64>() - (0..3).map(|j| self.k[i][4 + j] * z[j]).sum::<f64>()
+            -(0..4).map(|j| self.k[(i, j)] * dx[j]).sum::<f64>()
+                - (0..3).map(|j| self.k[(i, 4 + j)] * z[j]).sum::<f64>()
         })
     }
 
     /// Closed-loop matrices `(A_cl, B_r)` with `r` as input: `A_cl = A_aug − B_aug K`, `B_r = [0; I]`.
     pub fn closed_loop(&self) -> (DMatrix<f64>, DMatrix<f64>) {
-        let a = DMatrix::from_fn(7, 7, |i, j| self.a_aug[i][j]);
-        let b = DMatrix::from_fn(7, 3, |i, j| self.b_aug[i][j]);
-        let k = DMatrix::from_fn(3, 7, |i, j| self.k[i][j]);
+        let a = dynamic(&self.a_aug);
+        let b = dynamic(&self.b_aug);
+        let k = dynamic(&self.k);
         let mut br = DMatrix::zeros(7, 3);
         for i in 0..3 {
             br[(4 + i, i)] = 1.0;

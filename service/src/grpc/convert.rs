@@ -164,14 +164,9 @@ pub fn poles_out(p: &[Pole]) -> Vec<pb::Pole> {
     p.iter().map(|p| pb::Pole { re: p.re, im: p.im, damping: p.damping, wn: p.wn }).collect()
 }
 
-/// A row-major matrix from nested rows.
-pub fn matrix<R: AsRef<[f64]>>(rows: &[R]) -> pb::Matrix {
-    let cols = rows.first().map_or(0, |r| r.as_ref().len());
-    pb::Matrix {
-        rows: rows.len() as u32,
-        cols: cols as u32,
-        data: rows.iter().flat_map(|r| r.as_ref().to_vec()).collect(),
-    }
+/// A matrix, row-major on the wire.
+pub fn matrix<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> pb::Matrix {
+    pb::Matrix { rows: R as u32, cols: C as u32, data: (0..R).flat_map(|i| (0..C).map(move |j| m[(i, j)])).collect() }
 }
 
 /// A finite, non-negative duration field.
