@@ -92,7 +92,7 @@ pub const STROKE_PARAMETER_NAMES: [&str; 6] = ["omega", "beta", "phi_m", "phi_0"
 
 /// Control-derivative Jacobian of the averaged aerodynamic loads `[X, Z, M]` (N, N, N m) with respect to
 /// the six stroke parameters `[ω (rad/s), β, φ_m, φ₀, α_m, α₀ (rad)]` at the trim (eq. 4.7).
-pub fn stroke_jacobian(avg: &Averaged, trim: &Trim) -> Result<[[f64; 6]; 3]> {
+pub fn stroke_jacobian(avg: &Averaged, trim: &Trim) -> Result<SMatrix<f64, 3, 6>> {
     let base = *avg.plant().params();
     let loads_at = |m: usize, d: f64| -> Result<[f64; 3]> {
         let mut p = base;
@@ -110,7 +110,7 @@ pub fn stroke_jacobian(avg: &Averaged, trim: &Trim) -> Result<[[f64; 6]; 3]> {
         let l = Averaged::new(plant, crate::averaging::Order::First, avg.nodes())?.loads(&trim.state, &c);
         Ok([l.fx, l.fz, l.my])
     };
-    let mut out = [[0.0; 6]; 3];
+    let mut out = SMatrix::<f64, 3, 6>::zeros();
     for m in 0..6 {
         let h = if m == 0 { 1e-4 * base.stroke.omega() } else { STEP };
         // At the edge of β's range (±90°, the hover value) use a one-sided second-order stencil inward.
@@ -123,9 +123,7 @@ pub fn stroke_jacobian(avg: &Averaged, trim: &Trim) -> Result<[[f64; 6]; 3]> {
             let (fp, fm) = (loads_at(m, h)?, loads_at(m, -h)?);
             std::array::from_fn(|i| (fp[i] - fm[i]) / (2.0 * h))
         };
-        for i in 0..3 {
-            out[i][m] = d[i];
-        }
+        out.set_column(m, &d.into());
     }
     Ok(out)
 }
@@ -206,16 +204,19 @@ pub fn sort_poles(p: &mut [Pole]) {
 }
 
 /// Singular value decomposition of the DC gain `G(0) = −C A⁻¹ B + D`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DcSvd {
-    /// `G(0)` (3×3), row-major.
-    pub gain: [[f64; 3]; 3],
-    /// Output directions (columns), row-major.
-    pub u: [[f64; 3]; 3],
+    /// `G(0)` (3×3); serialised row by row.
+    #[serde(serialize_with = "serialize_rows")]
+    pub gain: Matrix3<f64>,
+    /// Output directions (columns, in the order of `sigma`).
+    #[serde(serialize_with = "serialize_rows")]
+    pub u: Matrix3<f64>,
     /// Singular values, descending.
     pub sigma: [f64; 3],
-    /// Input directions (columns), row-major.
-    pub v: [[f64; 3]; 3],
+    /// Input directions (columns, in the order of `sigma`).
+    #[serde(serialize_with = "serialize_rows")]
+    pub v: Matrix3<f64>,
 }
 
 /// SVD of the DC gain (eq. 4.9). Fails if `A` is singular.
@@ -226,13 +227,12 @@ pub fn dc_svd(ss: &StateSpace) -> Result<DcSvd> {
     let (u, vt) = (svd.u.ok_or(Error::Numerical("SVD failed"))?, svd.v_t.ok_or(Error::Numerical("SVD failed"))?);
     let mut idx = [0usize, 1, 2];
     idx.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
-    let rows = |m: &Matrix3<f64>| -> [[f64; 3]; 3] { std::array::from_fn(|i| std::array::from_fn(|j| m[(i, j)])) };
     let v = vt.transpose();
     Ok(DcSvd {
-        gain: rows(&g),
-        u: std::array::from_fn(|i| std::array::from_fn(|j| u[(i, idx[j])])),
+        gain: g,
+        u: Matrix3::from_fn(|i, j| u[(i, idx[j])]),
         sigma: std::array::from_fn(|j| svd.singular_values[idx[j]]),
-        v: std::array::from_fn(|i| std::array::from_fn(|j| v[(i, idx[j])])),
+        v: Matrix3::from_fn(|i, j| v[(i, idx[j])]),
     })
 }
 

@@ -137,7 +137,8 @@ pub struct StrokeJacobianOut {
     rows: [&'static str; 3],
     columns: [&'static str; 6],
     units: &'static str,
-    values: [[f64; 6]; 3],
+    #[serde(serialize_with = "serialize_rows")]
+    values: nalgebra::SMatrix<f64, 3, 6>,
 }
 
 impl LinearOut {
@@ -147,7 +148,7 @@ impl LinearOut {
         order: u32,
         ss: &StateSpace,
         svd: Option<DcSvd>,
-        jac: [[f64; 6]; 3],
+        jac: nalgebra::SMatrix<f64, 3, 6>,
     ) -> hawkmoth::Result<Self> {
         Ok(LinearOut {
             model: model.name(),

@@ -344,9 +344,9 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.header(&["entry", "thesis", "ours (SI)", "thesis / row max", "ours / row max", "why it differs"]);
     for i in 0..3 {
         let tmax = EQ_4_7[i].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let omax = jac[i].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let omax = jac.row(i).iter().fold(0.0f64, |m, v| m.max(v.abs()));
         for j in 0..6 {
-            let (t, o) = (EQ_4_7[i][j] / tmax, jac[i][j] / omax);
+            let (t, o) = (EQ_4_7[i][j] / tmax, jac[(i, j)] / omax);
             let why = if (t - o).abs() > FLAG {
                 match (i, j) {
                     (_, 0) => "ω enters as rad/s for us; the thesis's unit for ω (Hz?) is not stated",
@@ -362,7 +362,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
             d.row(&[
                 format!("∂{}/∂{}", rows3[i], names6[j]),
                 num(EQ_4_7[i][j]),
-                num(jac[i][j]),
+                num(jac[(i, j)]),
                 format!("{t:+.3}"),
                 format!("{o:+.3}"),
                 why.to_string(),
