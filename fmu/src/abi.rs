@@ -12,7 +12,7 @@
 //! and answered with an error status, never dereferenced.
 
 use crate::instance::{Instance, Phase, Snapshot, Status};
-use crate::variables::Type;
+use crate::variables::{Type, Vr};
 use std::ffi::{c_char, c_int, c_void, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -141,7 +141,7 @@ pub unsafe fn get_values<T>(
                 out[k] = conv(i.time());
                 continue;
             }
-            match i.get(r, ty) {
+            match i.get(Vr(r), ty) {
                 Ok(v) => out[k] = conv(v),
                 Err(s) => return status(s),
             }
@@ -172,7 +172,7 @@ pub unsafe fn set_values<T: Copy>(
             return status(i.error("fewer values than value references"));
         }
         for (k, &r) in vr.iter().enumerate() {
-            let s = i.set(r, conv(vals[k]), ty);
+            let s = i.set(Vr(r), conv(vals[k]), ty);
             if s != Status::Ok {
                 return status(s);
             }
@@ -212,7 +212,8 @@ pub unsafe fn directional(
         let (Some(u), Some(k), Some(s), Some(out)) = arrays else {
             return status(i.error("GetDirectionalDerivative: a NULL array"));
         };
-        status(i.directional_derivative(u, k, s, out))
+        let (u, k): (Vec<Vr>, Vec<Vr>) = (u.iter().map(|&r| Vr(r)).collect(), k.iter().map(|&r| Vr(r)).collect());
+        status(i.directional_derivative(&u, &k, s, out))
     })
 }
 

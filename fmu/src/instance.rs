@@ -92,7 +92,7 @@ pub struct Instance {
 /// Value slots of a model: one per value reference up to the largest its table uses (references are
 /// small integers, unique across types), so every table lookup has a slot and nothing can index past it.
 fn slots(vars: &[Var]) -> usize {
-    vars.iter().map(|v| v.vr as usize + 1).max().unwrap_or(0)
+    vars.iter().map(|v| v.vr.slot() + 1).max().unwrap_or(0)
 }
 /// Saved-state format tag (bumped on any layout change).
 const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x05\x00";
@@ -126,7 +126,7 @@ impl Instance {
         self.values = vec![f64::NAN; slots(&self.vars)];
         for v in &self.vars {
             if let Some(s) = v.start {
-                self.values[v.vr as usize] = s;
+                self.values[v.vr.slot()] = s;
             }
         }
     }
@@ -153,7 +153,7 @@ impl Instance {
         }
     }
 
-    fn var(&self, vr: u32, ty: Type) -> Result<&Var, String> {
+    fn var(&self, vr: Vr, ty: Type) -> Result<&Var, String> {
         match self.vars.iter().find(|v| v.vr == vr) {
             Some(v) if v.ty == ty => Ok(v),
             Some(v) => Err(format!("value reference {vr} ({}) is not of type {ty:?}", v.name)),
@@ -258,7 +258,7 @@ impl Instance {
     }
 
     /// Sets a Real (or an Integer, `ty`), checking type, causality and state.
-    pub fn set(&mut self, vr: u32, value: f64, ty: Type) -> Status {
+    pub fn set(&mut self, vr: Vr, value: f64, ty: Type) -> Status {
         let v = match self.var(vr, ty) {
             Ok(v) => v.clone(),
             Err(e) => return self.error(&e),
@@ -277,12 +277,12 @@ impl Instance {
         if !value.is_finite() {
             return self.error(&format!("{} must be finite, got {value}", v.name));
         }
-        self.values[vr as usize] = value;
+        self.values[vr.slot()] = value;
         Status::Ok
     }
 
     /// Gets a Real or an Integer.
-    pub fn get(&mut self, vr: u32, ty: Type) -> Result<f64, Status> {
+    pub fn get(&mut self, vr: Vr, ty: Type) -> Result<f64, Status> {
         let v = match self.var(vr, ty) {
             Ok(v) => v.clone(),
             Err(e) => return Err(self.error(&e)),
@@ -293,7 +293,7 @@ impl Instance {
             );
         }
         if !matches!(v.causality, Causality::Output | Causality::Local) {
-            return Ok(self.values[vr as usize]);
+            return Ok(self.values[vr.slot()]);
         }
         if self.sim.is_none() {
             // Outputs during initialisation: computed from the current parameters.
@@ -301,10 +301,10 @@ impl Instance {
                 return Err(self.error(&format!("cannot compute {} yet: {e}", v.name)));
             }
         }
-        if let Some(i) = v.derivative_of.and_then(|_| vr.checked_sub(VR_DER)) {
+        if let Some(i) = v.derivative_of.and_then(|_| vr.index_from(VR_DER)) {
             let mut d = vec![0.0; continuous_states(self.kind).len()];
             return match self.derivatives(&mut d) {
-                Status::Ok => Ok(d[i as usize]),
+                Status::Ok => d.get(i).copied().ok_or_else(|| self.error(&format!("{} has no state", v.name))),
                 s => Err(s),
             };
         }
@@ -329,16 +329,16 @@ impl Instance {
     }
 
     /// The value in slot `vr`, NaN for a reference this model does not have.
-    fn value(&self, vr: u32) -> f64 {
-        self.values.get(vr as usize).copied().unwrap_or(f64::NAN)
+    fn value(&self, vr: Vr) -> f64 {
+        self.values.get(vr.slot()).copied().unwrap_or(f64::NAN)
     }
 
     fn refs(&self) -> [f64; 3] {
-        std::array::from_fn(|i| self.value(VR_REFS + i as u32))
+        std::array::from_fn(|i| self.value(VR_REFS.offset(i as u32)))
     }
 
     fn meas(&self) -> [f64; 4] {
-        std::array::from_fn(|i| self.value(VR_MEAS + i as u32))
+        std::array::from_fn(|i| self.value(VR_MEAS.offset(i as u32)))
     }
 
     /// The controller's RK4 grid step (s): one beat of its configuration over its steps per beat.
@@ -453,7 +453,7 @@ impl Instance {
     }
 
     /// A variable's name for a message, or its value reference when this model has none.
-    fn var_name(&self, vr: u32) -> String {
+    fn var_name(&self, vr: Vr) -> String {
         self.vars.iter().find(|v| v.vr == vr).map_or(format!("value reference {vr}"), |v| v.name.to_string())
     }
 
@@ -461,20 +461,14 @@ impl Instance {
     /// slot is 0) and the hinge-torque deviation (0 for the body-only plant).
     fn input_values(&self) -> ([f64; 3], f64) {
         let driven = self.kind == ModelKind::DrivenPlant;
-        let d = std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN + i as u32) });
+        let d = std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN.offset(i as u32)) });
         (d, if driven { self.value(VR_TORQUE_IN) } else { 0.0 })
     }
 
     /// GetDirectionalDerivative: `Σ_j ∂unknown_i/∂known_j · seed_j` at the current time, state and inputs,
     /// exact (dual numbers through the model's own equations). The knowns are inputs and, in model
     /// exchange, continuous states; the unknowns are outputs and state derivatives.
-    pub fn directional_derivative(
-        &mut self,
-        unknowns: &[u32],
-        knowns: &[u32],
-        seed: &[f64],
-        out: &mut [f64],
-    ) -> Status {
+    pub fn directional_derivative(&mut self, unknowns: &[Vr], knowns: &[Vr], seed: &[f64], out: &mut [f64]) -> Status {
         const CALL: &str = "GetDirectionalDerivative";
         if !matches!(self.kind, ModelKind::Plant | ModelKind::DrivenPlant) {
             return self.error(&format!("{CALL}: {} provides no directional derivatives", self.kind.identifier()));
@@ -500,7 +494,10 @@ impl Instance {
                 (Some(_), _) => {
                     return self.error(&format!("{CALL}: {name} is a state; in co-simulation the knowns are inputs"))
                 }
-                (None, Ok(Causality::Input)) => du[(k - VR_STROKE_IN) as usize] += s,
+                (None, Ok(Causality::Input)) => match k.index_from(VR_STROKE_IN).filter(|i| *i < du.len()) {
+                    Some(i) => du[i] += s,
+                    None => return self.error(&format!("{CALL}: {name} is not one of the plant's inputs")),
+                },
                 _ => return self.error(&format!("{CALL}: {name} is neither an input nor a continuous state")),
             }
         }
@@ -512,7 +509,7 @@ impl Instance {
         let dirs = match self.plant_now(CALL) {
             Ok(p) => p.directional(t, &p.inputs(&d, torque), &d_model, &dx).map(|r| {
                 let n = r.field.len();
-                let one = |vr: u32| match vr.checked_sub(VR_DER).map(|i| i as usize) {
+                let one = |vr: Vr| match vr.index_from(VR_DER) {
                     Some(i) if i < n => Some(r.field[i].d),
                     _ => p.output_tangent(vr, &r),
                 };
@@ -734,7 +731,7 @@ impl Instance {
             return Err(format!("serialized FMU state has a non-finite time {time}"));
         }
         if let Some(v) = self.vars.iter().find(|v| {
-            matches!(v.causality, Causality::Parameter | Causality::Input) && !values[v.vr as usize].is_finite()
+            matches!(v.causality, Causality::Parameter | Causality::Input) && !values[v.vr.slot()].is_finite()
         }) {
             return Err(format!("serialized FMU state has a non-finite {}", v.name));
         }
@@ -756,8 +753,8 @@ impl Instance {
     }
 }
 
-fn command_output(servo: &Servo, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: u32) -> Option<f64> {
-    let i = vr.checked_sub(VR_CMD_OUT)? as usize;
+fn command_output(servo: &Servo, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: Vr) -> Option<f64> {
+    let i = vr.index_from(VR_CMD_OUT)?;
     let (c, clamped) = servo.command_clamped(k, refs, x);
     match i {
         0..=2 => Some(c[i] - servo.trim_controls()[i]),

@@ -64,7 +64,7 @@ fn model_of(v: f64, name: &str) -> Result<Model, String> {
 
 impl Config {
     /// Reads and validates the configuration from the variable values (`get` by value reference).
-    pub fn read(kind: ModelKind, get: impl Fn(u32) -> f64) -> Result<Config, String> {
+    pub fn read(kind: ModelKind, get: impl Fn(Vr) -> f64) -> Result<Config, String> {
         let torque_input = kind == ModelKind::DrivenPlant;
         let model3 = torque_input || get(VR_MODEL) as i64 == 3;
         if model3 && kind == ModelKind::Plant {
@@ -84,11 +84,11 @@ impl Config {
         hawkmoth::sim::check_steps_per_beat(spb as usize).map_err(|e| e.to_string())?;
         let mut params = Params::default();
         for (i, (name, core, _)) in VEHICLE.iter().enumerate() {
-            let v = get(VR_VEHICLE + i as u32);
+            let v = get(VR_VEHICLE.offset(i as u32));
             let v = if vehicle_spec(i).0.degrees { v.to_degrees() } else { v };
             params.set(core, v).map_err(|e| format!("{name}: {e}"))?;
         }
-        let w: Vec<f64> = (0..10).map(|i| get(VR_WEIGHTS + i)).collect();
+        let w: Vec<f64> = (0..10).map(|i| get(VR_WEIGHTS.offset(i))).collect();
         let weights = match kind {
             ModelKind::Plant | ModelKind::DrivenPlant => Weights::default(),
             _ => Weights::from_slices(&w[..7], &w[7..]).map_err(|e| e.to_string())?,
@@ -352,7 +352,7 @@ impl PlantSim {
     }
 
     /// The derivative of output `vr` along the direction of [`PlantSim::directional`].
-    pub fn output_tangent(&self, vr: u32, d: &Directional) -> Option<f64> {
+    pub fn output_tangent(&self, vr: Vr, d: &Directional) -> Option<f64> {
         // The hover torque is the feedforward: a function of time alone.
         let on = self.output_on(vr, &d.x, &d.u, || d.tangent.wing, || d.tangent.motor_torque, || Some(0.0));
         on.map(|v| v.d)
@@ -420,7 +420,7 @@ impl PlantSim {
     }
 
     /// A plant output by value reference.
-    pub fn output(&self, vr: u32) -> Option<f64> {
+    pub fn output(&self, vr: Vr) -> Option<f64> {
         let (t, x) = self.at.as_ref().map_or((self.k as f64 * self.h, &self.x), |(t, x)| (*t, x));
         let n = x.len() - 2;
         let (m, u) = (&*self.model, &self.applied);
@@ -436,7 +436,7 @@ impl PlantSim {
     /// wing, motor torque and hover torque at that point, on any scalar.
     fn output_on<T: Real>(
         &self,
-        vr: u32,
+        vr: Vr,
         x: &[T],
         u: &[T],
         wing: impl Fn() -> Wing<T>,
@@ -445,7 +445,7 @@ impl PlantSim {
     ) -> Option<T> {
         let n = x.len() - 2;
         let c = |i: usize| if self.driven { [T::cst(self.trim.controls[0]), u[1], u[2]][i] } else { u[i] };
-        let i = vr.checked_sub(VR_PLANT_OUT)? as usize;
+        let i = vr.index_from(VR_PLANT_OUT)?;
         Some(match i {
             0..=3 => x[i],
             4 | 5 => x[n + i - 4],

@@ -83,7 +83,7 @@ impl ModelKind {
                     "motor torque per wing, deviation from the hover feedforward (zero input hovers)",
                 ));
                 v.extend(stroke_inputs().into_iter().skip(1));
-                v.extend(plant_outputs().into_iter().filter(|v| v.vr != VR_PLANT_OUT + 11));
+                v.extend(plant_outputs().into_iter().filter(|v| v.vr != VR_PLANT_OUT.offset(11)));
                 v.extend(driven_outputs());
                 v.extend(derivatives(&DRIVEN_STATES));
             }
@@ -127,13 +127,42 @@ pub enum Causality {
     Output,
 }
 
+/// A value reference: the number an importer names a variable by. Its own type, so that it is never
+/// confused with an index or a count; [`Vr::index_from`] is the one way from a reference to a position
+/// in a block of consecutive references, and it says when the reference is not in the block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct Vr(pub u32);
+
+impl Vr {
+    /// The reference `i` after this one (blocks of consecutive references).
+    pub const fn offset(self, i: u32) -> Vr {
+        Vr(self.0 + i)
+    }
+
+    /// This reference's position in the block that starts at `first`, if it is at or after `first`.
+    pub fn index_from(self, first: Vr) -> Option<usize> {
+        self.0.checked_sub(first.0).map(|i| i as usize)
+    }
+
+    /// Its slot in a table with one slot per reference.
+    pub fn slot(self) -> usize {
+        self.0 as usize
+    }
+}
+
+impl std::fmt::Display for Vr {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
 /// One variable.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Var {
     /// For a state derivative (model exchange): the value reference of its state.
-    pub derivative_of: Option<u32>,
+    pub derivative_of: Option<Vr>,
     /// Value reference (unique across types, so one table serves FMI 2.0 and 3.0).
-    pub vr: u32,
+    pub vr: Vr,
     /// Name.
     pub name: &'static str,
     /// Type.
@@ -149,7 +178,7 @@ pub struct Var {
 }
 
 fn real(
-    vr: u32,
+    vr: Vr,
     name: &'static str,
     causality: Causality,
     start: Option<f64>,
@@ -168,7 +197,7 @@ fn real(
     }
 }
 
-fn int_param(vr: u32, name: &'static str, start: i32, description: &'static str) -> Var {
+fn int_param(vr: Vr, name: &'static str, start: i32, description: &'static str) -> Var {
     Var {
         vr,
         name,
@@ -203,41 +232,41 @@ pub const UNITS: &[Unit] = &[
 // Value references. Configuration 1–19, weights 20–29, references 30–32, measurements 40–43,
 // stroke inputs 50–52, hinge torque 53, plant outputs 100–119, command outputs 120–122.
 /// `model`.
-pub const VR_MODEL: u32 = 1;
+pub const VR_MODEL: Vr = Vr(1);
 /// `steps_per_beat`.
-pub const VR_STEPS: u32 = 2;
+pub const VR_STEPS: Vr = Vr(2);
 /// First vehicle parameter; see [`VEHICLE`].
-pub const VR_VEHICLE: u32 = 3;
+pub const VR_VEHICLE: Vr = Vr(3);
 /// `frequency_hz`, the eighth vehicle parameter (the grid step of the controller FMU depends on it).
-pub const VR_FREQUENCY: u32 = VR_VEHICLE + 7;
+pub const VR_FREQUENCY: Vr = VR_VEHICLE.offset(7);
 const _: () = assert!(matches!(VEHICLE[7].0.as_bytes(), b"frequency_hz"));
 
 /// `trim`: which operating point (all three FMUs).
-pub const VR_TRIM: u32 = 17;
+pub const VR_TRIM: Vr = Vr(17);
 /// `feedback` (controller and closed loop).
-pub const VR_FEEDBACK: u32 = 18;
+pub const VR_FEEDBACK: Vr = Vr(18);
 /// `controller_model` (closed loop).
-pub const VR_CONTROLLER_MODEL: u32 = 19;
+pub const VR_CONTROLLER_MODEL: Vr = Vr(19);
 /// First of the 10 weights (`Q` 7, `R` 3).
-pub const VR_WEIGHTS: u32 = 20;
+pub const VR_WEIGHTS: Vr = Vr(20);
 /// First reference.
-pub const VR_REFS: u32 = 30;
+pub const VR_REFS: Vr = Vr(30);
 /// First measurement.
-pub const VR_MEAS: u32 = 40;
+pub const VR_MEAS: Vr = Vr(40);
 /// First stroke input.
-pub const VR_STROKE_IN: u32 = 50;
+pub const VR_STROKE_IN: Vr = Vr(50);
 /// The driven plant's hinge-torque input.
-pub const VR_TORQUE_IN: u32 = 53;
+pub const VR_TORQUE_IN: Vr = Vr(53);
 /// First plant output.
-pub const VR_PLANT_OUT: u32 = 100;
+pub const VR_PLANT_OUT: Vr = Vr(100);
 /// The driven plant's outputs beyond the plant's: `phi_dot`, `hinge_torque`, `hinge_torque_hover`.
-pub const VR_DRIVEN_OUT: u32 = 115;
+pub const VR_DRIVEN_OUT: Vr = Vr(115);
 /// `rotor_ratio` (driven plant).
-pub const VR_ROTOR_RATIO: u32 = 13;
+pub const VR_ROTOR_RATIO: Vr = Vr(13);
 /// `quality` (driven plant).
-pub const VR_QUALITY: u32 = 14;
+pub const VR_QUALITY: Vr = Vr(14);
 /// First command output.
-pub const VR_CMD_OUT: u32 = 120;
+pub const VR_CMD_OUT: Vr = Vr(120);
 
 /// Vehicle parameters: FMU name, core parameter name, FMU unit (SI; angles in rad). Start values,
 /// descriptions and whether core takes degrees come from core's parameter table ([`vehicle_spec`]), so a
@@ -285,7 +314,7 @@ fn configuration() -> Vec<Var> {
     ];
     for (i, (name, _, unit)) in VEHICLE.iter().enumerate() {
         let (spec, start) = vehicle_spec(i);
-        v.push(real(VR_VEHICLE + i as u32, name, Causality::Parameter, Some(start), unit, spec.description));
+        v.push(real(VR_VEHICLE.offset(i as u32), name, Causality::Parameter, Some(start), unit, spec.description));
     }
     v
 }
@@ -313,33 +342,33 @@ fn drive_params() -> Vec<Var> {
 }
 
 /// First state derivative (model exchange).
-pub const VR_DER: u32 = 130;
+pub const VR_DER: Vr = Vr(130);
 
 /// The continuous states of the plant FMUs in model exchange, in the model's state order with the position
 /// last: `(value reference of the state's output, derivative name, unit)`.
-pub const PLANT_STATES: [(u32, &str, &str); 6] = [
+pub const PLANT_STATES: [(Vr, &str, &str); 6] = [
     (VR_PLANT_OUT, "der(u)", "m/s2"),
-    (VR_PLANT_OUT + 1, "der(w)", "m/s2"),
-    (VR_PLANT_OUT + 2, "der(theta)", "rad/s"),
-    (VR_PLANT_OUT + 3, "der(q)", "rad/s2"),
-    (VR_PLANT_OUT + 4, "der(x_e)", "m/s"),
-    (VR_PLANT_OUT + 5, "der(z_e)", "m/s"),
+    (VR_PLANT_OUT.offset(1), "der(w)", "m/s2"),
+    (VR_PLANT_OUT.offset(2), "der(theta)", "rad/s"),
+    (VR_PLANT_OUT.offset(3), "der(q)", "rad/s2"),
+    (VR_PLANT_OUT.offset(4), "der(x_e)", "m/s"),
+    (VR_PLANT_OUT.offset(5), "der(z_e)", "m/s"),
 ];
 
 /// The driven plant's: the body, the flap `φ`, `φ̇`, then the position.
-pub const DRIVEN_STATES: [(u32, &str, &str); 8] = [
+pub const DRIVEN_STATES: [(Vr, &str, &str); 8] = [
     PLANT_STATES[0],
     PLANT_STATES[1],
     PLANT_STATES[2],
     PLANT_STATES[3],
-    (VR_PLANT_OUT + 6, "der(phi)", "rad/s"),
+    (VR_PLANT_OUT.offset(6), "der(phi)", "rad/s"),
     (VR_DRIVEN_OUT, "der(phi_dot)", "rad/s2"),
     PLANT_STATES[4],
     PLANT_STATES[5],
 ];
 
 /// The continuous states of a plant kind, in the order of `fmi2GetContinuousStates`.
-pub fn continuous_states(kind: ModelKind) -> &'static [(u32, &'static str, &'static str)] {
+pub fn continuous_states(kind: ModelKind) -> &'static [(Vr, &'static str, &'static str)] {
     match kind {
         ModelKind::Plant => &PLANT_STATES,
         ModelKind::DrivenPlant => &DRIVEN_STATES,
@@ -347,14 +376,14 @@ pub fn continuous_states(kind: ModelKind) -> &'static [(u32, &'static str, &'sta
     }
 }
 
-fn derivatives(states: &[(u32, &'static str, &'static str)]) -> Vec<Var> {
+fn derivatives(states: &[(Vr, &'static str, &'static str)]) -> Vec<Var> {
     states
         .iter()
         .enumerate()
         .map(|(i, (of, name, unit))| Var {
             derivative_of: Some(*of),
             ..real(
-                VR_DER + i as u32,
+                VR_DER.offset(i as u32),
                 name,
                 Causality::Local,
                 None,
@@ -376,7 +405,7 @@ fn driven_outputs() -> Vec<Var> {
     DRIVEN_OUTPUTS
         .iter()
         .enumerate()
-        .map(|(i, (n, u, d))| real(VR_DRIVEN_OUT + i as u32, n, Causality::Output, None, u, d))
+        .map(|(i, (n, u, d))| real(VR_DRIVEN_OUT.offset(i as u32), n, Causality::Output, None, u, d))
         .collect()
 }
 
@@ -402,7 +431,7 @@ fn weights() -> Vec<Var> {
         .enumerate()
         .map(|(i, (n, val))| {
             real(
-                VR_WEIGHTS + i as u32,
+                VR_WEIGHTS.offset(i as u32),
                 n,
                 Causality::Parameter,
                 Some(val),
@@ -416,17 +445,31 @@ fn weights() -> Vec<Var> {
 fn references() -> Vec<Var> {
     vec![
         real(VR_REFS, "u_ref", Causality::Input, Some(0.0), "m/s", "commanded u, deviation from hover"),
-        real(VR_REFS + 1, "w_ref", Causality::Input, Some(0.0), "m/s", "commanded w, deviation from hover"),
-        real(VR_REFS + 2, "theta_ref", Causality::Input, Some(0.0), "rad", "commanded pitch, deviation from hover"),
+        real(VR_REFS.offset(1), "w_ref", Causality::Input, Some(0.0), "m/s", "commanded w, deviation from hover"),
+        real(
+            VR_REFS.offset(2),
+            "theta_ref",
+            Causality::Input,
+            Some(0.0),
+            "rad",
+            "commanded pitch, deviation from hover",
+        ),
     ]
 }
 
 fn measurements() -> Vec<Var> {
     vec![
         real(VR_MEAS, "u", Causality::Input, Some(0.0), "m/s", "measured body velocity along x_b"),
-        real(VR_MEAS + 1, "w", Causality::Input, Some(0.0), "m/s", "measured body velocity along z_b"),
-        real(VR_MEAS + 2, "theta", Causality::Input, Some(std::f64::consts::FRAC_PI_2), "rad", "measured pitch angle"),
-        real(VR_MEAS + 3, "q", Causality::Input, Some(0.0), "rad/s", "measured pitch rate"),
+        real(VR_MEAS.offset(1), "w", Causality::Input, Some(0.0), "m/s", "measured body velocity along z_b"),
+        real(
+            VR_MEAS.offset(2),
+            "theta",
+            Causality::Input,
+            Some(std::f64::consts::FRAC_PI_2),
+            "rad",
+            "measured pitch angle",
+        ),
+        real(VR_MEAS.offset(3), "q", Causality::Input, Some(0.0), "rad/s", "measured pitch rate"),
     ]
 }
 
@@ -441,7 +484,7 @@ fn stroke_inputs() -> Vec<Var> {
             "flapping offset, deviation from the hover trim",
         ),
         real(
-            VR_STROKE_IN + 1,
+            VR_STROKE_IN.offset(1),
             "d_alpha_m",
             Causality::Input,
             Some(0.0),
@@ -449,7 +492,7 @@ fn stroke_inputs() -> Vec<Var> {
             "pitch magnitude, deviation from the hover trim",
         ),
         real(
-            VR_STROKE_IN + 2,
+            VR_STROKE_IN.offset(2),
             "d_alpha_0",
             Causality::Input,
             Some(0.0),
@@ -482,7 +525,7 @@ fn plant_outputs() -> Vec<Var> {
     PLANT_OUTPUTS
         .iter()
         .enumerate()
-        .map(|(i, (n, u, d))| real(VR_PLANT_OUT + i as u32, n, Causality::Output, None, u, d))
+        .map(|(i, (n, u, d))| real(VR_PLANT_OUT.offset(i as u32), n, Causality::Output, None, u, d))
         .collect()
 }
 
@@ -497,7 +540,7 @@ fn command_outputs() -> Vec<Var> {
             "servo command: flapping offset minus trim (clamped)",
         ),
         real(
-            VR_CMD_OUT + 1,
+            VR_CMD_OUT.offset(1),
             "cmd_d_alpha_m",
             Causality::Output,
             None,
@@ -505,7 +548,7 @@ fn command_outputs() -> Vec<Var> {
             "servo command: pitch magnitude minus trim (clamped)",
         ),
         real(
-            VR_CMD_OUT + 2,
+            VR_CMD_OUT.offset(2),
             "cmd_d_alpha_0",
             Causality::Output,
             None,
@@ -513,7 +556,7 @@ fn command_outputs() -> Vec<Var> {
             "servo command: pitch offset minus trim (clamped)",
         ),
         real(
-            VR_CMD_OUT + 3,
+            VR_CMD_OUT.offset(3),
             "saturated",
             Causality::Output,
             None,

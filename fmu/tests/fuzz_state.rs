@@ -6,7 +6,7 @@
 //! replays the same cases; the seed and case count are the corpus.
 
 use hawkmoth_fmu::instance::{Instance, Status};
-use hawkmoth_fmu::variables::{Causality, ModelKind, Type};
+use hawkmoth_fmu::variables::{Causality, ModelKind, Type, Vr};
 
 /// xorshift64*: deterministic, dependency-free.
 struct Rng(u64);
@@ -40,7 +40,7 @@ fn started(kind: ModelKind) -> Instance {
     i
 }
 
-fn outputs(kind: ModelKind) -> Vec<u32> {
+fn outputs(kind: ModelKind) -> Vec<Vr> {
     kind.variables().iter().filter(|v| v.causality == Causality::Output).map(|v| v.vr).collect()
 }
 

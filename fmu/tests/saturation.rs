@@ -29,10 +29,10 @@ fn out_of_reach_references_raise_the_saturated_flag_and_one_warning() {
             [0.5, 0.3, 0.2]
         };
         for (j, r) in refs.iter().enumerate() {
-            assert_eq!(i.set(VR_REFS + j as u32, *r, Type::Real), Status::Ok);
+            assert_eq!(i.set(VR_REFS.offset(j as u32), *r, Type::Real), Status::Ok);
         }
         assert_eq!(i.do_step(t, dt), Status::Ok);
-        flags.push(i.get(VR_CMD_OUT + 3, Type::Real).unwrap());
+        flags.push(i.get(VR_CMD_OUT.offset(3), Type::Real).unwrap());
     }
     assert_eq!(*flags.last().unwrap(), 1.0);
     let warnings: Vec<_> = log
