@@ -444,8 +444,22 @@ fn weights() -> Vec<Var> {
 
 fn references() -> Vec<Var> {
     vec![
-        real(VR_REFS, "u_ref", Causality::Input, Some(0.0), "m/s", "commanded u, deviation from hover"),
-        real(VR_REFS.offset(1), "w_ref", Causality::Input, Some(0.0), "m/s", "commanded w, deviation from hover"),
+        real(
+            VR_REFS,
+            "u_ref",
+            Causality::Input,
+            Some(0.0),
+            "m/s",
+            "commanded climb speed u (along x_b, up at hover), deviation from hover",
+        ),
+        real(
+            VR_REFS.offset(1),
+            "w_ref",
+            Causality::Input,
+            Some(0.0),
+            "m/s",
+            "commanded horizontal speed w (along z_b, forward at hover), deviation from hover",
+        ),
         real(
             VR_REFS.offset(2),
             "theta_ref",
@@ -459,8 +473,22 @@ fn references() -> Vec<Var> {
 
 fn measurements() -> Vec<Var> {
     vec![
-        real(VR_MEAS, "u", Causality::Input, Some(0.0), "m/s", "measured body velocity along x_b"),
-        real(VR_MEAS.offset(1), "w", Causality::Input, Some(0.0), "m/s", "measured body velocity along z_b"),
+        real(
+            VR_MEAS,
+            "u",
+            Causality::Input,
+            Some(0.0),
+            "m/s",
+            "measured climb speed: body velocity along x_b (up at hover)",
+        ),
+        real(
+            VR_MEAS.offset(1),
+            "w",
+            Causality::Input,
+            Some(0.0),
+            "m/s",
+            "measured horizontal speed: body velocity along z_b (forward at hover)",
+        ),
         real(
             VR_MEAS.offset(2),
             "theta",
@@ -504,8 +532,8 @@ fn stroke_inputs() -> Vec<Var> {
 
 /// Plant output names, in VR order from [`VR_PLANT_OUT`].
 pub const PLANT_OUTPUTS: [(&str, &str, &str); 15] = [
-    ("u", "m/s", "body velocity along x_b"),
-    ("w", "m/s", "body velocity along z_b"),
+    ("u", "m/s", "climb speed: body velocity along x_b (up at hover)"),
+    ("w", "m/s", "horizontal speed: body velocity along z_b (forward at hover)"),
     ("theta", "rad", "pitch angle"),
     ("q", "rad/s", "pitch rate"),
     ("x_e", "m", "position along x_e (inertial, from the start)"),

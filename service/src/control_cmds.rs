@@ -375,8 +375,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     }
     let summaries: Vec<RunSummary> = runs.iter().map(|r| RunSummary::of(r, &refs)).collect();
     if a.json {
-        let command = serde_json::json!({ "u_ref": refs[0], "w_ref": refs[1], "theta_ref": refs[2] });
-        print_json(&serde_json::json!({ "command": command, "runs": summaries }))?;
+        print_json(&serde_json::json!({ "command": crate::output::command_json(&refs), "runs": summaries }))?;
     } else {
         // The summary is the answer; it goes to stdout unless the samples do.
         let text: String = summaries.iter().map(|s| s.line() + "\n").collect();

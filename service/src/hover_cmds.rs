@@ -117,8 +117,8 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
     let out = serde_json::json!({
         "model": p.model().name(),
         "steps_per_beat": steps_per_beat,
-        "trim_controls_deg": t.controls.map(f64::to_degrees),
-        "periodic_trim_controls_deg": h.controls.map(f64::to_degrees),
+        "trim_controls": crate::output::ControlsOut::new(&t.controls),
+        "periodic_trim_controls": crate::output::ControlsOut::new(&h.controls),
         "orbit_start": orbit.start,
         "orbit_beat_mean": orbit.beat_mean,
         "orbit_q_ripple": orbit.q_ripple,
@@ -127,7 +127,7 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
         "averaged_poles": ss.poles()?,
         "residual": orbit.residual,
         "exact_hover": {
-            "controls_deg": h.controls.map(f64::to_degrees),
+            "controls": crate::output::ControlsOut::new(&h.controls),
             "orbit_start": h.map.start,
             "beat_mean": h.map.mean,
             "q_ripple": h.q_ripple,

@@ -41,6 +41,11 @@ impl ControlsOut {
     }
 }
 
+/// A step command as JSON, by the names every interface gives it.
+pub fn command_json(refs: &[f64; 3]) -> serde_json::Value {
+    serde_json::json!({ "u_ref": refs[0], "w_ref": refs[1], "theta_ref": refs[2] })
+}
+
 /// `hawkmoth trim --json`.
 #[derive(Debug, Serialize)]
 pub struct TrimOut {

@@ -58,7 +58,9 @@ def test_cli_and_service_fly_model3_to_the_same_numbers(client, tmp_path):
 def test_the_service_trims_model3_as_the_cli_does(client):
     v = model3_json("--duration", "0.1")
     t = client.trim(model="m3", kind="periodic")
-    np.testing.assert_allclose(np.degrees(t.controls), v["hover"]["controls_deg"], rtol=0, atol=1e-12)
+    named = [v["hover"]["controls"][f"{n}_deg"] for n in ("phi_0", "alpha_m", "alpha_0")]
+    np.testing.assert_allclose(np.degrees(t.controls), named, rtol=0, atol=1e-12)
+    assert v["closed_loop"]["command"] == {"u_ref": 0.0, "w_ref": 0.0, "theta_ref": 0.0}
     assert abs(t.state[0]) < 1e-9 and abs(t.state[1]) < 1e-9
 
 

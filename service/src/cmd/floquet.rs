@@ -43,7 +43,7 @@ fn model3(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
         "model": "m3",
         "steps_per_beat": steps_per_beat,
         "actuator": act,
-        "hover_controls_deg": h.controls.map(f64::to_degrees),
+        "hover_controls": crate::output::ControlsOut::new(&h.controls),
         "torque_driven": {
             "state_names": hawkmoth::model3::open_loop::STATE_SIGNALS.map(|s| s.name),
             "orbit_start": open.start,
@@ -51,7 +51,7 @@ fn model3(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
             "floquet_multipliers": open.multipliers,
             "floquet_exponents": open.exponents,
         },
-        "inner_loop": {"bandwidth": lp.bandwidth, "controls_deg": inner.controls.map(f64::to_degrees), "floquet_multipliers": inner.multipliers},
+        "inner_loop": {"bandwidth": lp.bandwidth, "controls": crate::output::ControlsOut::new(&inner.controls), "floquet_multipliers": inner.multipliers},
         "model2_exact_hover": {"floquet_multipliers": m2, "floquet_exponents": h.map.exponents()?},
     });
     if json {

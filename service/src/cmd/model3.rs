@@ -135,7 +135,7 @@ pub fn run(a: Args) -> Result<()> {
         "inner_loop": lp,
         "hover_drive": drive,
         "hover": {
-            "controls_deg": hover.controls.map(f64::to_degrees),
+            "controls": crate::output::ControlsOut::new(&hover.controls),
             "start": hover.start,
             "floquet_multipliers": hover.multipliers,
             "spectral_radius": spectral_radius,
@@ -144,7 +144,7 @@ pub fn run(a: Args) -> Result<()> {
         "tracking": { "amplitude_error": amp, "phase_error_deg": phase },
         "closed_loop": {
             "feedback": feedback,
-            "commands": refs,
+            "command": crate::output::command_json(&refs),
             "duration_s": a.duration,
             "final_beat_mean_deviation": mean.map(hawkmoth::closed_loop::StateDeviation::from),
             "diverged": run.diverged.as_ref().map(|e| e.to_string()),
