@@ -130,8 +130,7 @@ pub fn stroke_jacobian(avg: &Averaged, trim: &Trim) -> Result<SMatrix<f64, 3, 6>
 
 /// Poles of `A`, sorted by real part then imaginary part.
 pub fn poles(a: &Matrix4<f64>) -> Result<Vec<Pole>> {
-    let mut p: Vec<Pole> =
-        eigenvalues(&DMatrix::from_fn(4, 4, |i, j| a[(i, j)]))?.into_iter().map(|(re, im)| Pole::new(re, im)).collect();
+    let mut p: Vec<Pole> = eigenvalues(&dynamic(a))?.into_iter().map(|(re, im)| Pole::new(re, im)).collect();
     sort_poles(&mut p);
     Ok(p)
 }
@@ -248,6 +247,11 @@ impl StateSpace {
             (0..4).map(|j| self.a[(i, j)] * x[j]).sum::<f64>() + (0..3).map(|j| self.b[(i, j)] * u[j]).sum::<f64>()
         })
     }
+}
+
+/// A static matrix as the dynamic one the eigenvalue and Riccati solvers take.
+pub fn dynamic<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
+    DMatrix::from_column_slice(R, C, m.as_slice())
 }
 
 /// A matrix's rows as nested arrays (the shape of every matrix in JSON and of the thesis's printed ones).

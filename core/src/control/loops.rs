@@ -9,7 +9,8 @@
 //! `K_y(s) = K_{x,y} − K_z / s` (3×3). `T_o` in the sense of the thesis's bandwidth discussion ("the
 //! closed-loop map from reference to output") is `T_ry`.
 
-use super::servo::{dynamic, ServoDesign};
+use super::servo::ServoDesign;
+use crate::linearize::dynamic;
 use nalgebra::{Complex, DMatrix};
 use serde::Serialize;
 

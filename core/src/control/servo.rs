@@ -4,7 +4,7 @@
 
 use super::care::solve_care;
 use crate::error::{Error, Result};
-use crate::linearize::{Pole, StateSpace};
+use crate::linearize::{dynamic, Pole, StateSpace};
 use nalgebra::{DMatrix, DVector, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -86,11 +86,6 @@ pub fn augment(ss: &StateSpace) -> (SMatrix<f64, 7, 7>, SMatrix<f64, 7, 3>) {
     a.fixed_view_mut::<3, 4>(4, 0).copy_from(&-ss.c);
     b.fixed_view_mut::<4, 3>(0, 0).copy_from(&ss.b);
     (a, b)
-}
-
-/// A static matrix as the dynamic one the solvers take.
-pub fn dynamic<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> DMatrix<f64> {
-    DMatrix::from_column_slice(R, C, m.as_slice())
 }
 
 /// Designs the LQ servo for a linear plant.
