@@ -92,6 +92,13 @@ pub struct OnLimit {
     pub duration: f64,
 }
 
+/// The names of a step command `[u, w, θ]` in every interface (deviations from hover).
+pub const COMMAND_NAMES: [&str; 3] = ["u_ref", "w_ref", "theta_ref"];
+
+/// The names of the stroke controls' deviations from the operating point, as a scenario's samples carry
+/// them (`d_` and [`crate::params::CONTROL_NAMES`]).
+pub const CONTROL_DEVIATION_NAMES: [&str; 3] = ["d_phi_0", "d_alpha_m", "d_alpha_0"];
+
 /// The body state's deviation from the operating point, by name: `d_` marks a deviation wherever a value
 /// is one (the CLI's JSON and CSV, the FMUs' inputs, the Python packages).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -107,7 +114,7 @@ pub struct StateDeviation {
 }
 
 impl StateDeviation {
-    /// The names, in the state's order.
+    /// The names, in the state's order (`d_` and [`crate::dynamics::STATE_NAMES`]).
     pub const NAMES: [&'static str; 4] = ["d_u", "d_w", "d_theta", "d_q"];
 
     /// As `[u, w, θ, q]`.
@@ -163,5 +170,17 @@ impl RunSummary {
             diverged: r.diverged.as_ref().map(|e| e.to_string()),
             diverged_time,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_deviation_is_named_d_and_the_quantity() {
+        let d = |names: &[&str]| names.iter().map(|n| format!("d_{n}")).collect::<Vec<_>>();
+        assert_eq!(StateDeviation::NAMES.to_vec(), d(&crate::dynamics::STATE_NAMES));
+        assert_eq!(CONTROL_DEVIATION_NAMES.to_vec(), d(&crate::params::CONTROL_NAMES));
     }
 }

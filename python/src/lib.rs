@@ -4,7 +4,9 @@
 //! (which names the field and echoes the value), a run or search that fails raises `RuntimeError`.
 
 use hawkmoth::averaging::{Averaged, Gauge, Order};
-use hawkmoth::closed_loop::{run_spec, ClosedLoopSpec, RunSummary, StateDeviation};
+use hawkmoth::closed_loop::{
+    run_spec, ClosedLoopSpec, RunSummary, StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES,
+};
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::{design_servo, Weights};
 use hawkmoth::dynamics::{Model, Plant};
@@ -359,12 +361,12 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
 }
 
 /// A closed-loop step scenario (Figs. 5.10–5.31), the run the gRPC `RunScenario` makes: commands `u_ref`,
-/// `w_ref` (climb and horizontal speed, m/s) and `theta_ref` (rad), deviations from hover, as steps at t = 0, flown on `fidelity` from the exact hover (`trim="exact"`)
-/// with `feedback` ("beat-map", "beat-mean", "continuous", "beat-map-amplitude") or about the averaged
+/// `w_ref` (climb and horizontal speed, m/s) and `theta_ref` (rad), deviations from hover, as steps at
+/// t = 0, flown on `fidelity` from the exact hover (`trim="exact"`) with `feedback` ("beat-map", "beat-mean", "continuous", "beat-map-amplitude") or about the averaged
 /// trim (`"averaged"`, the thesis's continuous servo). With `design_params` the servo is designed on those
 /// parameters and flown on `params` (a robustness run: the nominal design on a perturbed vehicle, which
-/// starts on its own exact hover orbit; a vehicle without one raises `RuntimeError`). Returns `summary` (followed, the last second's mean deviation, the
-/// controls that sat on a limit and when, divergence) and, with `samples=True`, the deviations from trim
+/// starts on its own exact hover orbit; a vehicle without one raises `RuntimeError`). Returns `summary`
+/// (followed, the last second's mean deviation, the controls that sat on a limit and when, divergence) and, with `samples=True`, the deviations from trim
 /// `time, d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0` as arrays (the CLI's scenario CSV columns),
 /// every `decimate`-th step.
 #[pyfunction]
@@ -391,7 +393,7 @@ fn scenario<'py>(
 ) -> R<Bound<'py, PyDict>> {
     let m = body_model(model)?;
     let refs = [u_ref, w_ref, theta_ref];
-    if let Some((name, value)) = ["u_ref", "w_ref", "theta_ref"].into_iter().zip(refs).find(|(_, v)| !v.is_finite()) {
+    if let Some((name, value)) = COMMAND_NAMES.into_iter().zip(refs).find(|(_, v)| !v.is_finite()) {
         return Err(err(hawkmoth::Error::BadInput { name, value, expected: "must be finite" }));
     }
     let sp = ClosedLoopSpec {
@@ -423,7 +425,7 @@ fn scenario<'py>(
         for (i, n) in StateDeviation::NAMES.iter().enumerate() {
             d.set_item(*n, arr1(py, s.iter().map(|x| x.x[i])))?;
         }
-        for (i, n) in ["d_phi_0", "d_alpha_m", "d_alpha_0"].iter().enumerate() {
+        for (i, n) in CONTROL_DEVIATION_NAMES.iter().enumerate() {
             d.set_item(*n, arr1(py, s.iter().map(|x| x.u[i])))?;
         }
     }

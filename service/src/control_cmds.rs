@@ -472,12 +472,9 @@ fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
     };
     let many = runs.len() > 1;
     let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));
-    writeln!(
-        sink,
-        "{}time,d_u,d_w,d_theta,d_q,d_phi_0,d_alpha_m,d_alpha_0,u_ref,w_ref,theta_ref{}",
-        if many { "fidelity," } else { "" },
-        if amplitude { ",d_phi_m" } else { "" }
-    )?;
+    use hawkmoth::closed_loop::{StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES};
+    let names = [&StateDeviation::NAMES[..], &CONTROL_DEVIATION_NAMES, &COMMAND_NAMES].concat().join(",");
+    writeln!(sink, "{}time,{names}{}", if many { "fidelity," } else { "" }, if amplitude { ",d_phi_m" } else { "" })?;
     for run in runs {
         for smp in &run.samples {
             let tag = if many { format!("{},", run.fidelity.name()) } else { String::new() };

@@ -43,7 +43,7 @@ impl ControlsOut {
 
 /// A step command as JSON, by the names every interface gives it.
 pub fn command_json(refs: &[f64; 3]) -> serde_json::Value {
-    serde_json::json!({ "u_ref": refs[0], "w_ref": refs[1], "theta_ref": refs[2] })
+    hawkmoth::closed_loop::COMMAND_NAMES.iter().zip(refs).map(|(n, v)| (n.to_string(), serde_json::json!(v))).collect()
 }
 
 /// `hawkmoth trim --json`.

@@ -82,7 +82,8 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(path) = &a.csv {
         let path = path.to_string_lossy();
         let mut f = std::io::BufWriter::new(crate::control_cmds::create(&path)?);
-        writeln!(f, "time,d_u,d_w,d_theta,d_q,d_phi_0,d_alpha_m,d_alpha_0,hinge_torque")?;
+        use hawkmoth::closed_loop::{StateDeviation, CONTROL_DEVIATION_NAMES};
+        writeln!(f, "time,{},{},hinge_torque", StateDeviation::NAMES.join(","), CONTROL_DEVIATION_NAMES.join(","))?;
         for (smp, tau) in run.samples.iter().zip(&torque) {
             let [u, w, th, q] = smp.x;
             let [c1, c2, c3] = smp.u;
