@@ -153,8 +153,8 @@ pub fn lqr(
     plot: Option<&Path>,
     json: bool,
 ) -> Result<()> {
-    crate::support::check_output_paths([loops, plot])?;
-    crate::plot::check_plot_paths([plot])?;
+    crate::support::check_output_paths([loops])?;
+    crate::plot::check_plot_path(plot)?;
     let weights = w.weights()?;
     let f = flown(*plant(m)?.params(), m.model.into())?;
     let d = match crossover {
@@ -327,8 +327,8 @@ pub enum UpdateArg {
 
 /// `hawkmoth scenario`.
 pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
-    crate::support::check_output_paths([a.csv.map(Path::new), a.plot])?;
-    crate::plot::check_plot_paths([a.plot])?;
+    crate::support::check_output_paths([a.csv.map(Path::new)])?;
+    crate::plot::check_plot_path(a.plot)?;
     if a.json && a.csv == Some("-") {
         return Err(CliError::Input(hawkmoth::Error::Setting {
             name: "json",
@@ -561,8 +561,7 @@ pub const BANDWIDTH_CROSSOVERS: [f64; 12] =
 
 /// `hawkmoth study`.
 pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) -> Result<()> {
-    crate::support::check_output_paths([plot])?;
-    crate::plot::check_plot_paths([plot])?;
+    crate::plot::check_plot_path(plot)?;
     if plot.is_some() && !matches!(which, StudyArg::Floquet | StudyArg::Bandwidth) {
         return Err(CliError::Input(hawkmoth::Error::Setting {
             name: "plot",

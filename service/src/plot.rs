@@ -96,13 +96,14 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
 
 /// Writes the panels stacked vertically to an `.svg` or `.png` file.
 pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
-    plot_format(path)?;
     write_plot(path, &render_svg(panels)?)
 }
 
-/// Refuses, before any work, a plot path that names neither an SVG nor a PNG file.
-pub fn check_plot_paths<'a>(paths: impl IntoIterator<Item = Option<&'a Path>>) -> Result<(), CliError> {
-    paths.into_iter().flatten().try_for_each(|p| plot_format(p).map(|_| ()))
+/// Refuses, before any work, a plot path that cannot be written ([`crate::support::check_output_paths`])
+/// or names neither an SVG nor a PNG file.
+pub fn check_plot_path(path: Option<&Path>) -> Result<(), CliError> {
+    crate::support::check_output_paths([path])?;
+    path.map_or(Ok(()), |p| plot_format(p).map(|_| ()))
 }
 
 /// The formats a plot is written in, by the path's extension.

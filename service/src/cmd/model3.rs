@@ -54,8 +54,8 @@ pub struct Args {
 
 /// Runs `hawkmoth model3`.
 pub fn run(a: Args) -> Result<()> {
-    crate::support::check_output_paths([a.csv.as_deref(), a.plot.as_deref()])?;
-    crate::plot::check_plot_paths([a.plot.as_deref()])?;
+    crate::support::check_output_paths([a.csv.as_deref()])?;
+    crate::plot::check_plot_path(a.plot.as_deref())?;
     let p = Params::with_overrides(&a.params)?;
     let refs = crate::control_cmds::parse_commands(&a.commands)?;
     let act = Actuator::resonant(&p, a.rotor_ratio, a.quality)?;

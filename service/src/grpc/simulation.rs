@@ -142,11 +142,12 @@ fn beat_steps(store: &Store, s: &Session, beats: u32) -> Result<u64, Status> {
     }
 }
 
-/// A `Step` on the locked session `s`.
+/// A `Step` on the locked session `s`; `planned` is its step count when the caller has worked it out.
 fn step_locked(
     store: &Store,
     s: &mut Session,
     r: &pb::StepRequest,
+    planned: Option<u64>,
     c: Option<[f64; 3]>,
     cancel: &std::sync::atomic::AtomicBool,
 ) -> Result<pb::StepResponse, Status> {
@@ -154,7 +155,10 @@ fn step_locked(
     if let Some(why) = &s.diverged {
         return Err(Status::failed_precondition(format!("session {} has diverged: {why}", s.id)));
     }
-    let n = planned_steps(store, s, r)?;
+    let n = match planned {
+        Some(n) => n,
+        None => planned_steps(store, s, r)?,
+    };
     let u = inputs_for(s, c, &r.inputs)?;
     if s.advance(n, &u, cancel, |_| true) {
         return Err(Status::cancelled("step cancelled"));
@@ -305,17 +309,18 @@ impl SimulationService for Simulation {
         // microsecond each) to the blocking pool and back costs more than the work. A longer one, or one
         // whose session is busy, goes through the bounded pool.
         let inline = match sess.try_lock() {
-            Ok(mut s) if planned_steps(&store, &s, &r).is_ok_and(|n| n <= INLINE_STEPS) => {
-                Some(step_locked(&store, &mut s, &r, c, &flag))
-            }
-            _ => None,
+            Ok(mut s) => match planned_steps(&store, &s, &r) {
+                Ok(n) if n <= INLINE_STEPS => Some(step_locked(&store, &mut s, &r, Some(n), c, &flag)),
+                _ => None,
+            },
+            Err(_) => None,
         };
         let out = match inline {
             Some(out) => out?,
             None => {
                 blocking(move || {
                     let mut s = sess.lock().expect("session lock");
-                    Ok(step_locked(&store, &mut s, &r, c, &flag))
+                    Ok(step_locked(&store, &mut s, &r, None, c, &flag))
                 })
                 .await??
             }
