@@ -62,6 +62,14 @@ fn benches(c: &mut Criterion) {
         b.iter(|| hawkmoth::control::design_servo(black_box(&ss1), black_box(&w)).unwrap())
     });
     let servo = hawkmoth::control::design_servo(&ss1, &w).unwrap();
+    // The frequency-response searches of a design summary: input and output crossovers, both bandwidths.
+    c.bench_function("control/loop_summary_m1", |b| {
+        use hawkmoth::control::loops::*;
+        b.iter(|| {
+            let d = black_box(&servo);
+            (input_crossover(d), output_crossover(d), output_bandwidth(d), closed_loop_bandwidth(d))
+        })
+    });
     let scen = hawkmoth::scenario::Scenario::step([0.5, 0.0, 0.0], 5.0);
     c.bench_function("control/scenario_m1_periodic_5s_100_steps_per_beat", |b| {
         b.iter(|| {

@@ -60,37 +60,85 @@ fn inv(m: DMatrix<C64>) -> DMatrix<C64> {
     m.try_inverse().unwrap_or_else(|| DMatrix::from_element(1, 1, C64::new(f64::NAN, 0.0)))
 }
 
-fn at(d: &ServoDesign, w: f64) -> Frequency {
-    let s = C64::new(0.0, w);
-    let a = dynamic(&d.plant.a);
-    let b = dynamic(&d.plant.b);
-    let c = dynamic(&d.plant.c);
-    let kx = dynamic(&d.k.fixed_columns::<4>(0).into_owned());
-    let kz = dynamic(&d.k.fixed_columns::<3>(4).into_owned());
-    let eye4 = DMatrix::<C64>::identity(4, 4);
-    let px = inv(&eye4 * s - cplx(&a)) * cplx(&b);
-    let kfb = cplx(&kx) - cplx(&(&kz * &c)) / s;
-    let l_i = &kfb * &px;
-    // Output loop at y with the q feedback closed.
-    let mut a_q = a.clone();
-    for i in 0..4 {
-        for j in 0..3 {
-            a_q[(i, 3)] -= b[(i, j)] * d.k[(j, 3)];
+/// A design's matrices as the frequency responses use them, converted once per design rather than at
+/// every frequency (a crossover search evaluates a map at about 190 frequencies).
+struct Realisation {
+    a: DMatrix<C64>,
+    b: DMatrix<C64>,
+    c: DMatrix<C64>,
+    /// `K_x`, and `K_z C` (the integrators' gains on the measured state).
+    kx: DMatrix<C64>,
+    kz_c: DMatrix<C64>,
+    /// `K_{x,y}` and `K_z` of the output loop.
+    kxy: DMatrix<C64>,
+    kz: DMatrix<C64>,
+    /// `A` with the pitch-rate feedback closed.
+    a_q: DMatrix<C64>,
+    acl: DMatrix<C64>,
+    br: DMatrix<C64>,
+    bau: DMatrix<C64>,
+    caug: DMatrix<C64>,
+    kall: DMatrix<C64>,
+}
+
+impl Realisation {
+    fn of(d: &ServoDesign) -> Realisation {
+        let (a, b, c) = (dynamic(&d.plant.a), dynamic(&d.plant.b), dynamic(&d.plant.c));
+        let kx = dynamic(&d.k.fixed_columns::<4>(0).into_owned());
+        let kz = dynamic(&d.k.fixed_columns::<3>(4).into_owned());
+        let mut a_q = a.clone();
+        for i in 0..4 {
+            for j in 0..3 {
+                a_q[(i, 3)] -= b[(i, j)] * d.k[(j, 3)];
+            }
+        }
+        let (acl, br) = d.closed_loop();
+        let mut caug = DMatrix::<f64>::zeros(3, 7);
+        caug.view_mut((0, 0), (3, 4)).copy_from(&c);
+        Realisation {
+            kz_c: cplx(&(&kz * &c)),
+            kxy: cplx(&kx.columns(0, 3).into_owned()),
+            kz: cplx(&kz),
+            kx: cplx(&kx),
+            a: cplx(&a),
+            b: cplx(&b),
+            c: cplx(&c),
+            a_q: cplx(&a_q),
+            acl: cplx(&acl),
+            br: cplx(&br),
+            bau: cplx(&dynamic(&d.b_aug)),
+            caug: cplx(&caug),
+            kall: cplx(&dynamic(&d.k)),
         }
     }
-    let g_q = cplx(&c) * inv(&eye4 * s - cplx(&a_q)) * cplx(&b);
-    let ky = cplx(&kx.columns(0, 3).into_owned()) - cplx(&kz) / s;
-    let l_o = g_q * ky;
-    let (acl, br) = d.closed_loop();
-    let bau = dynamic(&d.b_aug);
-    let mut caug = DMatrix::<f64>::zeros(3, 7);
-    caug.view_mut((0, 0), (3, 4)).copy_from(&dynamic(&d.plant.c));
-    let kall = dynamic(&d.k);
-    let res = inv(DMatrix::<C64>::identity(7, 7) * s - cplx(&acl));
-    let t_ry = cplx(&caug) * &res * cplx(&br);
-    let t_ru = -(cplx(&kall) * &res * cplx(&br));
-    let t_di = cplx(&caug) * &res * cplx(&bau);
-    Frequency { l_i, l_o, t_ry, t_ru, t_di }
+
+    /// `L_i(jω) = K_fb P_x`.
+    fn l_i(&self, s: C64) -> DMatrix<C64> {
+        let px = inv(DMatrix::<C64>::identity(4, 4) * s - &self.a) * &self.b;
+        let kfb = &self.kx - &self.kz_c / s;
+        &kfb * &px
+    }
+
+    /// `L_o(jω) = G_q K_y`: the output loop at `y` with the q feedback closed.
+    fn l_o(&self, s: C64) -> DMatrix<C64> {
+        let g_q = &self.c * inv(DMatrix::<C64>::identity(4, 4) * s - &self.a_q) * &self.b;
+        g_q * (&self.kxy - &self.kz / s)
+    }
+
+    /// `(T_ry, T_ru, T_di)` at `s`.
+    fn closed(&self, s: C64) -> (DMatrix<C64>, DMatrix<C64>, DMatrix<C64>) {
+        let res = inv(DMatrix::<C64>::identity(7, 7) * s - &self.acl);
+        let t_ry = &self.caug * &res * &self.br;
+        let t_ru = -(&self.kall * &res * &self.br);
+        let t_di = &self.caug * &res * &self.bau;
+        (t_ry, t_ru, t_di)
+    }
+
+    fn at(&self, w: f64) -> Frequency {
+        let s = C64::new(0.0, w);
+        let (t_ry, t_ru, t_di) = self.closed(s);
+        Frequency { l_i: self.l_i(s), l_o: self.l_o(s), t_ry, t_ru, t_di }
+    }
 }
 
 fn sigma(m: &DMatrix<C64>) -> (f64, f64) {
@@ -128,8 +176,9 @@ pub fn loop_maps(d: &ServoDesign, freqs: &[f64]) -> LoopMaps {
         .iter()
         .map(|&(name, description)| MapSigma { name, description, sigma_max: Vec::new(), sigma_min: Vec::new() })
         .collect();
+    let r = Realisation::of(d);
     for &w in freqs {
-        let f = at(d, w);
+        let f = r.at(w);
         let (s_o, t_o) = sensitivity(&f.l_o);
         let (s_i, t_i) = sensitivity(&f.l_i);
         for (m, mat) in maps.iter_mut().zip([&f.l_o, &f.l_i, &s_o, &s_i, &t_o, &t_i, &f.t_ru, &f.t_di, &f.t_ry]) {
@@ -162,35 +211,24 @@ fn last_crossing(g: impl Fn(f64) -> f64, level: f64) -> Option<f64> {
     Some((lo * hi).sqrt())
 }
 
-/// `L_i(jω)` alone (the hot path of the weight search).
-fn input_loop(d: &ServoDesign, w: f64) -> DMatrix<C64> {
-    let s = C64::new(0.0, w);
-    let a = DMatrix::from_fn(4, 4, |i, j| C64::new(d.plant.a[(i, j)], 0.0));
-    let b = DMatrix::from_fn(4, 3, |i, j| C64::new(d.plant.b[(i, j)], 0.0));
-    let px = inv(DMatrix::<C64>::identity(4, 4) * s - a) * b;
-    // K_fb = K_x − K_z C / s, with C selecting the first three states.
-    let kfb = DMatrix::from_fn(3, 4, |i, j| {
-        let kz = if j < 3 { C64::new(d.k[(i, 4 + j)], 0.0) / s } else { C64::new(0.0, 0.0) };
-        C64::new(d.k[(i, j)], 0.0) - kz
-    });
-    kfb * px
-}
-
 /// Crossover of `σ_max(L_i)` (rad/s): Table 5.1's "L_u ω_c".
 pub fn input_crossover(d: &ServoDesign) -> Option<f64> {
-    last_crossing(|w| sigma(&input_loop(d, w)).0, 1.0)
+    let r = Realisation::of(d);
+    last_crossing(|w| sigma(&r.l_i(C64::new(0.0, w))).0, 1.0)
 }
 
 /// Crossover of `σ_max(L_o)` (rad/s).
 pub fn output_crossover(d: &ServoDesign) -> Option<f64> {
-    last_crossing(|w| sigma(&at(d, w).l_o).0, 1.0)
+    let r = Realisation::of(d);
+    last_crossing(|w| sigma(&r.l_o(C64::new(0.0, w))).0, 1.0)
 }
 
 /// Bandwidth of the complementary sensitivity at the outputs: where `σ_max(T_o)` falls below `1/√2`.
 pub fn output_bandwidth(d: &ServoDesign) -> Option<f64> {
+    let r = Realisation::of(d);
     last_crossing(
         |w| {
-            let (_, t) = sensitivity(&at(d, w).l_o);
+            let (_, t) = sensitivity(&r.l_o(C64::new(0.0, w)));
             sigma(&t).0
         },
         std::f64::consts::FRAC_1_SQRT_2,
@@ -199,7 +237,8 @@ pub fn output_bandwidth(d: &ServoDesign) -> Option<f64> {
 
 /// Bandwidth of the reference-to-output map: where `σ_max(T_ry)` falls below `1/√2` (rad/s).
 pub fn closed_loop_bandwidth(d: &ServoDesign) -> Option<f64> {
-    last_crossing(|w| sigma(&at(d, w).t_ry).0, std::f64::consts::FRAC_1_SQRT_2)
+    let r = Realisation::of(d);
+    last_crossing(|w| sigma(&r.closed(C64::new(0.0, w)).0).0, std::f64::consts::FRAC_1_SQRT_2)
 }
 
 /// 2 % settling time (s) of the unit step responses `r_i → y_i`, the largest over the three channels,
