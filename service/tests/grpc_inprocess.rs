@@ -62,6 +62,7 @@ async fn the_server_in_process_answers_like_core() {
 async fn a_passed_deadline_is_deadline_exceeded() {
     let server = common::start().await;
     let mut sim = pb::simulation_service_client::SimulationServiceClient::new(server.channel.clone());
+    let mut answered = 0;
     for _ in 0..5 {
         let s = sim.create_session(pb::CreateSessionRequest::default()).await.unwrap().into_inner().session.unwrap();
         // 9e6 RK4 steps: seconds of work.
@@ -74,7 +75,14 @@ async fn a_passed_deadline_is_deadline_exceeded() {
         req.set_timeout(std::time::Duration::from_millis(200));
         let t0 = std::time::Instant::now();
         let e = sim.step(req).await.unwrap_err();
-        assert_eq!(e.code(), tonic::Code::DeadlineExceeded, "{e:?}");
+        // tonic's channel reads grpc-timeout too, and when its own timer fires before the server's answer
+        // arrives it reports CANCELLED "Timeout expired" locally, with a transport error as the source.
+        // What the server itself answers must be DEADLINE_EXCEEDED.
+        let local = e.code() == tonic::Code::Cancelled && std::error::Error::source(&e).is_some();
+        if !local {
+            assert_eq!(e.code(), tonic::Code::DeadlineExceeded, "{e:?}");
+            answered += 1;
+        }
         assert!(t0.elapsed() < std::time::Duration::from_secs(1), "{:?}", t0.elapsed());
         // The work stops: the session is stepped part of the way, then left alone.
         let steps = loop {
@@ -90,5 +98,6 @@ async fn a_passed_deadline_is_deadline_exceeded() {
         assert!(steps > 0 && steps < 9_000_000, "{steps}");
         sim.delete_session(pb::DeleteSessionRequest { session_id: s.id }).await.unwrap();
     }
+    assert!(answered > 0, "the client's own timer beat the server's answer every time");
     tokio::time::timeout(std::time::Duration::from_secs(10), server.stop()).await.unwrap();
 }

@@ -65,17 +65,19 @@ where
     }
 
     fn call(&mut self, req: http::Request<B>) -> Self::Future {
-        let budget = req
+        // The deadline is fixed now, when tonic starts its own timer, not when the future is first polled:
+        // under load that first poll can come later than the margin.
+        let deadline = req
             .headers()
             .get("grpc-timeout")
             .and_then(|v| v.to_str().ok())
             .and_then(parse_timeout)
-            .map(|d| d.saturating_sub(MARGIN));
+            .map(|d| tokio::time::Instant::now() + d.saturating_sub(MARGIN));
         let call = self.inner.call(req);
         Box::pin(async move {
-            match budget {
+            match deadline {
                 None => call.await,
-                Some(d) => match tokio::time::timeout(d, call).await {
+                Some(at) => match tokio::time::timeout_at(at, call).await {
                     Ok(r) => r,
                     Err(_) => Ok(tonic::Status::deadline_exceeded("the call's deadline passed").into_http()),
                 },
@@ -97,5 +99,28 @@ mod tests {
         for bad in ["", "m", "12", "1x", "-1m", "123456789S", "1.5S"] {
             assert_eq!(parse_timeout(bad), None, "{bad}");
         }
+    }
+
+    /// The layer alone, without a client's timer to race: a handler still running at the deadline is
+    /// answered DEADLINE_EXCEEDED, one that finishes in time passes through.
+    #[tokio::test]
+    async fn answers_deadline_exceeded_before_the_deadline() {
+        use tower::{Layer, Service};
+        let slow = tower::service_fn(|_: http::Request<()>| async {
+            tokio::time::sleep(Duration::from_secs(5)).await;
+            Ok::<_, std::convert::Infallible>(http::Response::new(String::from("done")))
+        });
+        let mut svc = DeadlineLayer.layer(slow);
+        let req = || http::Request::builder().header("grpc-timeout", "50m").body(()).unwrap();
+        let t0 = tokio::time::Instant::now();
+        let resp = svc.call(req()).await.unwrap();
+        // Not the handler's 5 s (the exact instant, 2 ms early, is tokio's timer's to keep).
+        assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
+        assert_eq!(tonic::Status::from_header_map(resp.headers()).unwrap().code(), tonic::Code::DeadlineExceeded);
+        let quick = tower::service_fn(|_: http::Request<()>| async {
+            Ok::<_, std::convert::Infallible>(http::Response::new(String::from("done")))
+        });
+        let resp = DeadlineLayer.layer(quick).call(req()).await.unwrap();
+        assert_eq!(resp.into_body(), "done");
     }
 }
