@@ -95,19 +95,21 @@ impl Phases {
         then: impl FnOnce(&Kinematics) -> R,
     ) -> R {
         // Rounding and `mod 2n` by casts and floating-point products (exact for whole numbers below 2⁵³),
-        // not libm's `round` and `floor` calls and an integer division, on the path of every stage.
+        // not libm's `round` and `floor` calls and an integer division, on the path of every stage; signed
+        // casts, one instruction each where unsigned ones take several (a negative time fails the test below
+        // either way).
         let halves = t * self.inv_half_h;
-        let s = (halves + 0.5) as u64 as f64;
+        let s = (halves + 0.5) as i64 as f64;
         if self.count == 0.0 || !(halves > -0.5 && (halves - s).abs() < 1e-6) {
             return then(&compute(t));
         }
-        let mut i = s - ((s * self.inv_count) as u64 as f64) * self.count;
+        let mut i = s - ((s * self.inv_count) as i64 as f64) * self.count;
         if i >= self.count {
             i -= self.count;
         } else if i < 0.0 {
             i += self.count;
         }
-        let i = i as usize;
+        let i = i as i64 as usize;
         let (generation, h) = (self.generation, self.h);
         let slot = &mut self.slots[i];
         if slot.0 != generation {

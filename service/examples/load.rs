@@ -57,17 +57,31 @@ fn pct(v: &mut [Duration], p: f64) -> Duration {
     v[((v.len() as f64 - 1.0) * p).round() as usize]
 }
 
-#[tokio::main]
-async fn main() -> Result<(), Box<dyn std::error::Error>> {
+/// The client on one thread, then on a thread pool: a client's latency is mostly its own runtime's (a
+/// pool hands every response from the connection's thread to the caller's, a wake-up across threads that
+/// costs more than the server's whole answer on loopback), so both are measured, each against its own
+/// baseline.
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let addr: std::net::SocketAddr = std::env::args().nth(1).unwrap_or_else(|| "127.0.0.1:50051".into()).parse()?;
     if !addr.ip().is_loopback() {
         return Err("the load benchmark only targets loopback addresses".into());
     }
+    println!("client on one thread (tokio current-thread runtime):");
+    tokio::runtime::Builder::new_current_thread().enable_all().build()?.block_on(suite(addr))?;
+    println!(
+        "client on a thread pool (tokio multi-thread runtime, {} workers):",
+        std::thread::available_parallelism()?
+    );
+    tokio::runtime::Builder::new_multi_thread().enable_all().build()?.block_on(suite(addr))
+}
+
+/// The health-check baseline, `Step` with 1 and 16 clients, and one `Simulate` stream.
+async fn suite(addr: std::net::SocketAddr) -> Result<(), Box<dyn std::error::Error>> {
     let ch = tonic::transport::Endpoint::from_shared(format!("http://{addr}"))?.connect().await?;
     let mut base = baseline(ch.clone()).await?;
     let base_p50 = pct(&mut base, 0.5);
     println!(
-        "baseline (health Check, 1 client): p50 {:.0} µs, p99 {:.0} µs",
+        "  baseline (health Check, 1 client): p50 {:.0} µs, p99 {:.0} µs",
         base_p50.as_secs_f64() * 1e6,
         pct(&mut base, 0.99).as_secs_f64() * 1e6
     );
@@ -87,7 +101,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
         let n = all.len();
         let p50 = pct(&mut all, 0.5);
         println!(
-            "Step, {clients:>2} client(s): {n} calls in {:.2} s = {:.0} calls/s; p50 {:.0} µs ({:.2}× baseline), p99 {:.0} µs",
+            "  Step, {clients:>2} client(s): {n} calls in {:.2} s = {:.0} calls/s; p50 {:.0} µs ({:.2}× baseline), p99 {:.0} µs",
             wall.as_secs_f64(),
             n as f64 / wall.as_secs_f64(),
             p50.as_secs_f64() * 1e6,
@@ -108,7 +122,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     let wall = t0.elapsed().as_secs_f64();
     println!(
-        "Simulate: {n} samples (60 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s",
+        "  Simulate: {n} samples (60 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s",
         n as f64 / wall / 1e6
     );
     c.delete_session(pb::DeleteSessionRequest { session_id: id }).await?;
