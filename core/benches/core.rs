@@ -155,6 +155,10 @@ fn benches(c: &mut Criterion) {
         }
         st.state()[0]
     };
+    // A service session's default (Model 1): what one second of a `Simulate` stream costs before encoding.
+    c.bench_function("periodic/m1_any_stepper_1s_100_steps_per_beat", |b| {
+        b.iter(|| steps(&m1, black_box(&t.state), &t.controls))
+    });
     c.bench_function("periodic/m2_any_stepper_1s_100_steps_per_beat", |b| {
         b.iter(|| steps(&m2, black_box(&t2.state), &t2.controls))
     });
