@@ -755,19 +755,39 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     );
     d.line("below about 30 rad/s no design reaches ζ ≥ 0.5.");
     d.line("");
+    d.line("The search is local (Nelder–Mead from the default weights) on an objective that jumps where the 2 %");
+    d.line("settling time does, so the design it returns depends on the last bits of the model: the column \"min ζ, M_b −/+ 1");
+    d.line("ulp\" is the search again with the body mass one unit in the last place above and below its value (the");
+    d.line("same vehicle to sixteen digits). Where it differs from \"our min ζ\", that digit is not determined by the");
+    d.line("model; the trend across crossovers is.");
+    d.line("");
     d.header(&[
         "model",
         "L_u ω_c (rad/s)",
         "thesis min ζ",
         "our min ζ",
+        "min ζ, M_b −/+ 1 ulp",
         "thesis T_s (s)",
         "our T_s (s)",
         "why it differs",
     ]);
-    for (model, rows, f) in [("1", &TABLE_5_1_M1, &f1), ("2", &TABLE_5_1_M2, &f2)] {
+    // The same vehicle with the body mass one unit in the last place off, either way.
+    let nudged = |model: Model, up: bool| {
+        let mut p = base;
+        // The neighbouring double of a positive finite number is one step of its bit pattern away.
+        let bits = p.vehicle.body_mass.to_bits();
+        p.vehicle.body_mass = f64::from_bits(if up { bits + 1 } else { bits - 1 });
+        flown(p, model)
+    };
+    let (m1, m2) = (Model::M1, Model::M2);
+    let ulp_off = [[nudged(m1, false)?, nudged(m1, true)?], [nudged(m2, false)?, nudged(m2, true)?]];
+    for (model, rows, f, off) in [("1", &TABLE_5_1_M1, &f1, &ulp_off[0]), ("2", &TABLE_5_1_M2, &f2, &ulp_off[1])] {
         for &(z, ts, wc) in rows.iter() {
             let des = best_for_crossover(&f.linear, &w0, wc, 0.5)?;
             let oz = des.min_damping();
+            let [lo, hi] = [&off[0], &off[1]]
+                .map(|g| best_for_crossover(&g.linear, &w0, wc, 0.5).map(|d| format!("{:.3}", d.min_damping())));
+            let spread = format!("{}, {}", lo?, hi?);
             let why = if (oz - z).abs() / z > FLAG {
                 format!(
                     "plausibly our {:.0}× larger pitch damping M_q (see below); not isolated",
@@ -776,7 +796,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
             } else {
                 String::new()
             };
-            d.row(&[model.into(), num(wc), num(z), format!("{oz:.3}"), num(ts), opt(settling_time(&des)), why]);
+            d.row(&[model.into(), num(wc), num(z), format!("{oz:.3}"), spread, num(ts), opt(settling_time(&des)), why]);
         }
     }
     d.line("");
@@ -825,6 +845,14 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
         "32.4".into(),
         opt(input_crossover(&c21)),
     ]);
+    d.line("");
+    let [lo, hi] = [&ulp_off[1][0], &ulp_off[1][1]].map(|g| best_for_crossover(&g.linear, &w0, 28.4, 0.5));
+    d.line("The design's search depends on the last bits of the model, as in Table 5.1: with the body mass one unit");
+    d.line(&format!(
+        "in the last place below and above its value it returns min ζ {:.3} and {:.3} on Model 2.",
+        lo?.min_damping(),
+        hi?.min_damping()
+    ));
     d.line("");
     d.line("## Closed-loop studies (sections 5.1, 5.2, 5.5)");
     d.line("");
