@@ -114,9 +114,6 @@ impl BeatServo {
     /// The correction `δu = −K_x δx − K_z z`.
     #[inline]
     pub fn control(&self, dx: &[f64; 4], z: &[f64; 3]) -> [f64; 3] {
-        std::array::from_fn(|i| {
-            -(0..4).map(|j| self.k[(i, j)] * dx[j]).sum::<f64>()
-                - (0..3).map(|j| self.k[(i, 4 + j)] * z[j]).sum::<f64>()
-        })
+        super::servo::servo_law(&self.k, dx, z)
     }
 }

@@ -88,6 +88,14 @@ pub fn augment(ss: &StateSpace) -> (SMatrix<f64, 7, 7>, SMatrix<f64, 7, 3>) {
     (a, b)
 }
 
+/// The servo law `−K_x δx − K_z z` of a gain `K = [K_x, K_z]`, continuous or beat-synchronous.
+#[inline]
+pub(crate) fn servo_law(k: &SMatrix<f64, 3, 7>, dx: &[f64; 4], z: &[f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|i| {
+        -(0..4).map(|j| k[(i, j)] * dx[j]).sum::<f64>() - (0..3).map(|j| k[(i, 4 + j)] * z[j]).sum::<f64>()
+    })
+}
+
 /// Designs the LQ servo for a linear plant.
 pub fn design_servo(ss: &StateSpace, w: &Weights) -> Result<ServoDesign> {
     w.validate()?;
@@ -130,10 +138,7 @@ impl ServoDesign {
     /// The correction `δu = −K_x δx − K_z z`.
     #[inline]
     pub fn control(&self, dx: &[f64; 4], z: &[f64; 3]) -> [f64; 3] {
-        std::array::from_fn(|i| {
-            -(0..4).map(|j| self.k[(i, j)] * dx[j]).sum::<f64>()
-                - (0..3).map(|j| self.k[(i, 4 + j)] * z[j]).sum::<f64>()
-        })
+        servo_law(&self.k, dx, z)
     }
 
     /// Closed-loop matrices `(A_cl, B_r)` with `r` as input: `A_cl = A_aug − B_aug K`, `B_r = [0; I]`.
