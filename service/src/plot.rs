@@ -125,7 +125,7 @@ fn plot_format(path: &Path) -> Result<PlotFormat, CliError> {
 }
 
 /// Writes an SVG document to `path` as it is, or rasterised to PNG for a `.png` path.
-pub fn write_plot(path: &Path, svg: &str) -> Result<(), CliError> {
+fn write_plot(path: &Path, svg: &str) -> Result<(), CliError> {
     let bytes = match plot_format(path)? {
         PlotFormat::Svg => svg.as_bytes().to_vec(),
         PlotFormat::Png => png(svg)?,
@@ -166,15 +166,18 @@ const SUB: u32 = 4;
 pub fn render_svg(panels: &[Panel]) -> Result<String, CliError> {
     let mut out = String::new();
     let (w, h) = draw_panels(&mut out, panels)?;
-    Ok(in_pixels(out, (w, h), SUB))
+    in_pixels(out, (w, h), SUB)
 }
 
 /// The document drawn at `sub` units per pixel, its width and height restated in pixels (the view box
-/// keeps the units).
-fn in_pixels(svg: String, (w, h): (u32, u32), sub: u32) -> String {
+/// keeps the units). An error, not a plot `sub` times too large, if plotters' header is not the one expected.
+fn in_pixels(svg: String, (w, h): (u32, u32), sub: u32) -> Result<String, CliError> {
     let drawn = format!(r#"<svg width="{w}" height="{h}" viewBox="0 0 {w} {h}""#);
+    if !svg.contains(&drawn) {
+        return Err(CliError::Other("plot: the SVG backend wrote an unexpected header".into()));
+    }
     let shown = format!(r#"<svg width="{}" height="{}" viewBox="0 0 {w} {h}""#, w / sub, h / sub);
-    svg.replacen(&drawn, &shown, 1)
+    Ok(svg.replacen(&drawn, &shown, 1))
 }
 
 /// Draws the panels at [`SUB`] units per pixel; returns the document's size in units.
@@ -491,4 +494,17 @@ fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
         .map_err(err)?;
     root.present().map_err(err)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_document_is_restated_in_pixels_or_refused() {
+        let svg = r#"<svg width="3600" height="1040" viewBox="0 0 3600 1040" xmlns="x"></svg>"#;
+        let shown = in_pixels(svg.into(), (3600, 1040), 4).unwrap();
+        assert!(shown.starts_with(r#"<svg width="900" height="260" viewBox="0 0 3600 1040""#), "{shown}");
+        assert!(in_pixels(r#"<svg width="10" height="10">"#.into(), (3600, 1040), 4).is_err());
+    }
 }

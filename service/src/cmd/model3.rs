@@ -92,7 +92,7 @@ pub fn run(a: Args) -> Result<()> {
         f.flush()?;
     }
     if let Some(path) = &a.plot {
-        use crate::plot::{render_svg, Panel, Series, Style};
+        use crate::plot::{Panel, Series, Style};
         let trace = |label: &str, f: &dyn Fn(usize) -> f64| Series {
             style: Style::Line,
             label: label.into(),
@@ -128,7 +128,7 @@ pub fn run(a: Args) -> Result<()> {
             ),
             panel("motor torque per wing", "N m", vec![trace("torque", &|i| torque[i])]),
         ];
-        crate::plot::write_plot(path, &render_svg(&panels)?)?;
+        crate::plot::write_svg(path, &panels)?;
     }
     let spectral_radius = hover.multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
     let out = serde_json::json!({
