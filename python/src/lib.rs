@@ -79,7 +79,7 @@ fn arr2<'py, const ROWS: usize, const COLS: usize>(
     py: Python<'py>,
     m: &hawkmoth::nalgebra::SMatrix<f64, ROWS, COLS>,
 ) -> R<Bound<'py, PyArray2<f64>>> {
-    let rows: Vec<Vec<f64>> = m.row_iter().map(|r| r.iter().copied().collect()).collect();
+    let rows: Vec<Vec<f64>> = hawkmoth::linearize::rows(m).iter().map(|r| r.to_vec()).collect();
     Ok(PyArray2::from_vec2(py, &rows)?)
 }
 

@@ -344,7 +344,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.header(&["entry", "thesis", "ours (SI)", "thesis / row max", "ours / row max", "why it differs"]);
     for i in 0..3 {
         let tmax = EQ_4_7[i].iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let omax = jac.row(i).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let omax = jac.row(i).amax();
         for j in 0..6 {
             let (t, o) = (EQ_4_7[i][j] / tmax, jac[(i, j)] / omax);
             let why = if (t - o).abs() > FLAG {

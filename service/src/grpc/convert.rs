@@ -105,7 +105,7 @@ pub fn steps_per_beat(v: u32) -> Result<usize, Status> {
 
 /// A matrix message from a nalgebra matrix.
 pub fn matrix_of<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> pb::Matrix {
-    pb::Matrix { rows: R as u32, cols: C as u32, data: (0..R).flat_map(|i| (0..C).map(move |j| m[(i, j)])).collect() }
+    pb::Matrix { rows: R as u32, cols: C as u32, data: hawkmoth::linearize::rows(m).concat() }
 }
 
 /// Default parameters with the overrides applied.
@@ -166,7 +166,7 @@ pub fn poles_out(p: &[Pole]) -> Vec<pb::Pole> {
 
 /// A matrix, row-major on the wire.
 pub fn matrix<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> pb::Matrix {
-    pb::Matrix { rows: R as u32, cols: C as u32, data: (0..R).flat_map(|i| (0..C).map(move |j| m[(i, j)])).collect() }
+    pb::Matrix { rows: R as u32, cols: C as u32, data: hawkmoth::linearize::rows(m).concat() }
 }
 
 /// A finite, non-negative duration field.
