@@ -442,92 +442,59 @@ fn weights() -> Vec<Var> {
         .collect()
 }
 
+/// A block of consecutive Real variables from `first`, one per row `(name, start, unit, description)`:
+/// the position in the table is the offset of the reference, so a block cannot be misnumbered.
+fn block(
+    first: Vr,
+    causality: Causality,
+    rows: &[(&'static str, Option<f64>, &'static str, &'static str)],
+) -> Vec<Var> {
+    rows.iter()
+        .enumerate()
+        .map(|(i, &(n, start, u, d))| real(first.offset(i as u32), n, causality, start, u, d))
+        .collect()
+}
+
 fn references() -> Vec<Var> {
-    vec![
-        real(
-            VR_REFS,
-            "u_ref",
-            Causality::Input,
-            Some(0.0),
-            "m/s",
-            "commanded climb speed u (along x_b, up at hover), deviation from hover",
-        ),
-        real(
-            VR_REFS.offset(1),
-            "w_ref",
-            Causality::Input,
-            Some(0.0),
-            "m/s",
-            "commanded horizontal speed w (along z_b, forward at hover), deviation from hover",
-        ),
-        real(
-            VR_REFS.offset(2),
-            "theta_ref",
-            Causality::Input,
-            Some(0.0),
-            "rad",
-            "commanded pitch, deviation from hover",
-        ),
-    ]
+    block(
+        VR_REFS,
+        Causality::Input,
+        &[
+            ("u_ref", Some(0.0), "m/s", "commanded climb speed u (along x_b, up at hover), deviation from hover"),
+            (
+                "w_ref",
+                Some(0.0),
+                "m/s",
+                "commanded horizontal speed w (along z_b, forward at hover), deviation from hover",
+            ),
+            ("theta_ref", Some(0.0), "rad", "commanded pitch, deviation from hover"),
+        ],
+    )
 }
 
 fn measurements() -> Vec<Var> {
-    vec![
-        real(
-            VR_MEAS,
-            "u",
-            Causality::Input,
-            Some(0.0),
-            "m/s",
-            "measured climb speed: body velocity along x_b (up at hover)",
-        ),
-        real(
-            VR_MEAS.offset(1),
-            "w",
-            Causality::Input,
-            Some(0.0),
-            "m/s",
-            "measured horizontal speed: body velocity along z_b (forward at hover)",
-        ),
-        real(
-            VR_MEAS.offset(2),
-            "theta",
-            Causality::Input,
-            Some(std::f64::consts::FRAC_PI_2),
-            "rad",
-            "measured pitch angle",
-        ),
-        real(VR_MEAS.offset(3), "q", Causality::Input, Some(0.0), "rad/s", "measured pitch rate"),
-    ]
+    block(
+        VR_MEAS,
+        Causality::Input,
+        &[
+            ("u", Some(0.0), "m/s", "measured climb speed: body velocity along x_b (up at hover)"),
+            ("w", Some(0.0), "m/s", "measured horizontal speed: body velocity along z_b (forward at hover)"),
+            ("theta", Some(std::f64::consts::FRAC_PI_2), "rad", "measured pitch angle"),
+            ("q", Some(0.0), "rad/s", "measured pitch rate"),
+        ],
+    )
 }
 
 fn stroke_inputs() -> Vec<Var> {
-    vec![
-        real(
-            VR_STROKE_IN,
-            "d_phi_0",
-            Causality::Input,
-            Some(0.0),
-            "rad",
-            "flapping offset, deviation from the hover trim",
-        ),
-        real(
-            VR_STROKE_IN.offset(1),
-            "d_alpha_m",
-            Causality::Input,
-            Some(0.0),
-            "rad",
-            "pitch magnitude, deviation from the hover trim",
-        ),
-        real(
-            VR_STROKE_IN.offset(2),
-            "d_alpha_0",
-            Causality::Input,
-            Some(0.0),
-            "rad",
-            "pitch offset, deviation from the hover trim",
-        ),
-    ]
+    block(
+        VR_STROKE_IN,
+        Causality::Input,
+        &[
+            ("d_phi_0", Some(0.0), "rad", "flapping offset, deviation from the hover trim"),
+            ("d_alpha_m", Some(0.0), "rad", "pitch magnitude, deviation from the hover trim"),
+            ("d_alpha_0", Some(0.0), "rad", "pitch offset, deviation from the hover trim"),
+        ],
+    )
 }
 
 /// Plant output names, in VR order from [`VR_PLANT_OUT`].
@@ -558,38 +525,19 @@ fn plant_outputs() -> Vec<Var> {
 }
 
 fn command_outputs() -> Vec<Var> {
-    vec![
-        real(
-            VR_CMD_OUT,
-            "cmd_d_phi_0",
-            Causality::Output,
-            None,
-            "rad",
-            "servo command: flapping offset minus trim (clamped)",
-        ),
-        real(
-            VR_CMD_OUT.offset(1),
-            "cmd_d_alpha_m",
-            Causality::Output,
-            None,
-            "rad",
-            "servo command: pitch magnitude minus trim (clamped)",
-        ),
-        real(
-            VR_CMD_OUT.offset(2),
-            "cmd_d_alpha_0",
-            Causality::Output,
-            None,
-            "rad",
-            "servo command: pitch offset minus trim (clamped)",
-        ),
-        real(
-            VR_CMD_OUT.offset(3),
-            "saturated",
-            Causality::Output,
-            None,
-            "",
-            "1 while a servo command sits on its limit (the references are out of reach; a warning is logged when it starts), else 0",
-        ),
-    ]
+    block(
+        VR_CMD_OUT,
+        Causality::Output,
+        &[
+            ("cmd_d_phi_0", None, "rad", "servo command: flapping offset minus trim (clamped)"),
+            ("cmd_d_alpha_m", None, "rad", "servo command: pitch magnitude minus trim (clamped)"),
+            ("cmd_d_alpha_0", None, "rad", "servo command: pitch offset minus trim (clamped)"),
+            (
+                "saturated",
+                None,
+                "",
+                "1 while a servo command sits on its limit (the references are out of reach; a warning is logged when it starts), else 0",
+            ),
+        ],
+    )
 }
