@@ -2,12 +2,12 @@
 //! `baseline/sin_cos` is in every run so figures can be quoted as ratios on the same machine.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hawkmoth::averaging::{Averaged, Order};
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::linearize::linearize;
-use hawkmoth::params::Params;
-use hawkmoth::sim::{integrate, SimSettings};
-use hawkmoth::trim::trim;
+use hawkmoth::analysis::averaging::{Averaged, Order};
+use hawkmoth::analysis::linearize::linearize;
+use hawkmoth::analysis::trim::trim;
+use hawkmoth::integrate::sampled::{integrate, SimSettings};
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
 
 fn benches(c: &mut Criterion) {
     let m1 = Plant::new(Params::default(), Model::M1).unwrap();
@@ -70,11 +70,17 @@ fn benches(c: &mut Criterion) {
             (input_crossover(d), output_crossover(d), output_bandwidth(d), closed_loop_bandwidth(d))
         })
     });
-    let scen = hawkmoth::scenario::Scenario::step([0.5, 0.0, 0.0], 5.0);
+    let scen = hawkmoth::flight::scenario::Scenario::step([0.5, 0.0, 0.0], 5.0);
     c.bench_function("control/scenario_m1_periodic_5s_100_steps_per_beat", |b| {
         b.iter(|| {
-            hawkmoth::scenario::run_closed_loop(hawkmoth::sim::Fidelity::Periodic, &a1, &ss1, &servo, black_box(&scen))
-                .unwrap()
+            hawkmoth::flight::scenario::run_closed_loop(
+                hawkmoth::flight::fidelity::Fidelity::Periodic,
+                &a1,
+                &ss1,
+                &servo,
+                black_box(&scen),
+            )
+            .unwrap()
         })
     });
     let t2 = trim(&a2, 0.0).unwrap();
@@ -86,11 +92,11 @@ fn benches(c: &mut Criterion) {
     });
     // A batch of 16 Model 2 vehicles (a spread of wing masses), 1 s each, on one and on two threads:
     // vehicle-seconds per second per core against `simulate/m2_periodic_1s_100_steps_per_beat`.
-    let batch: Vec<hawkmoth::batch::Vehicle> = (0..16)
+    let batch: Vec<hawkmoth::integrate::batch::Vehicle> = (0..16)
         .map(|i| {
             let mut p = Params::default();
             p.vehicle.wing_mass *= 0.6 + 0.05 * i as f64;
-            hawkmoth::batch::Vehicle {
+            hawkmoth::integrate::batch::Vehicle {
                 plant: Plant::new(p, Model::M2).unwrap(),
                 controls: t2.controls,
                 start: t2.state,
@@ -99,57 +105,60 @@ fn benches(c: &mut Criterion) {
         .collect();
     for threads in [1, 2] {
         c.bench_function(&format!("batch/m2_16_vehicles_1s_{threads}_threads"), |b| {
-            b.iter(|| hawkmoth::batch::fly(black_box(&batch), &s, threads).unwrap())
+            b.iter(|| hawkmoth::integrate::batch::fly(black_box(&batch), &s, threads).unwrap())
         });
     }
     // The exact hover of the real vehicle and its beat-synchronous control.
     c.bench_function("hover/exact_trim_m2_100_steps_per_beat", |b| {
-        b.iter(|| hawkmoth::beatmap::hover(black_box(&m2), 100).unwrap())
+        b.iter(|| hawkmoth::analysis::beatmap::hover(black_box(&m2), 100).unwrap())
     });
-    let h2 = hawkmoth::beatmap::hover(&m2, 100).unwrap();
+    let h2 = hawkmoth::analysis::beatmap::hover(&m2, 100).unwrap();
     c.bench_function("hover/beat_map_m2", |b| {
-        b.iter(|| hawkmoth::beatmap::BeatMap::about(&m2, black_box(&h2.map.start), &h2.controls, 100).unwrap())
+        b.iter(|| {
+            hawkmoth::analysis::beatmap::BeatMap::about(&m2, black_box(&h2.map.start), &h2.controls, 100).unwrap()
+        })
     });
     c.bench_function("hover/beat_map_servo_design_m2", |b| {
         b.iter(|| hawkmoth::control::design_beat_servo(black_box(&h2.map), &w).unwrap())
     });
     c.bench_function("hover/beat_map_and_design_m2", |b| {
         b.iter(|| {
-            let m = hawkmoth::beatmap::BeatMap::about(&m2, black_box(&h2.map.start), &h2.controls, 100).unwrap();
+            let m =
+                hawkmoth::analysis::beatmap::BeatMap::about(&m2, black_box(&h2.map.start), &h2.controls, 100).unwrap();
             hawkmoth::control::design_beat_servo(&m, &w).unwrap()
         })
     });
-    let hc = hawkmoth::flight::design_hover(&m2, &w, hawkmoth::flight::Feedback::BeatMap, 100).unwrap();
-    let flight = hawkmoth::scenario::Scenario {
+    let hc = hawkmoth::flight::hover::design_hover(&m2, &w, hawkmoth::flight::hover::Feedback::BeatMap, 100).unwrap();
+    let flight = hawkmoth::flight::scenario::Scenario {
         start: Some(h2.map.start),
-        ..hawkmoth::scenario::Scenario::step([0.0, 0.3, 0.0], 5.0)
+        ..hawkmoth::flight::scenario::Scenario::step([0.0, 0.3, 0.0], 5.0)
     };
     c.bench_function("hover/fly_m2_beat_map_5s", |b| {
-        b.iter(|| hawkmoth::flight::fly(&m2, &hc, black_box(&flight)).unwrap())
+        b.iter(|| hawkmoth::flight::hover::fly(&m2, &hc, black_box(&flight)).unwrap())
     });
     c.bench_function("hover/closed_loop_floquet_m2_beat_map", |b| {
-        b.iter(|| hawkmoth::flight::closed_loop_floquet(&m2, black_box(&hc)).unwrap())
+        b.iter(|| hawkmoth::flight::hover::closed_loop_floquet(&m2, black_box(&hc)).unwrap())
     });
     // Model 3: the flap driven through a resonant actuator, its inner loop, the outer beat-map servo.
-    let p = hawkmoth::params::Params::default();
-    let act = hawkmoth::model3::Actuator::resonant(&p, 1.0, 5.0).unwrap();
-    let m3 = hawkmoth::model3::Plant3::new(p, act).unwrap();
-    let lp = hawkmoth::model3::inner::FlapLoop::design(&m3, 2.0 * p.stroke.omega()).unwrap();
+    let p = hawkmoth::model::params::Params::default();
+    let act = hawkmoth::model::model3::Actuator::resonant(&p, 1.0, 5.0).unwrap();
+    let m3 = hawkmoth::model::model3::Plant3::new(p, act).unwrap();
+    let lp = hawkmoth::control::flap_loop::FlapLoop::design(&m3, 2.0 * p.stroke.omega()).unwrap();
     let x6 = [0.0, 0.0, 1.5, 0.0, 0.1, -100.0];
     c.bench_function("rhs/m3", |b| {
         b.iter(|| m3.rhs(black_box(0.0123), black_box(&x6), black_box(1e-4), black_box(&u)))
     });
-    let h3 = hawkmoth::model3::drive::hover3(&m3, &lp, 100).unwrap();
-    let one_second = hawkmoth::scenario::Scenario::step([0.0, 0.3, 0.0], 1.0);
+    let h3 = hawkmoth::flight::model3::hover3(&m3, &lp, 100).unwrap();
+    let one_second = hawkmoth::flight::scenario::Scenario::step([0.0, 0.3, 0.0], 1.0);
     c.bench_function("model3/fly_hierarchical_1s_100_steps_per_beat", |b| {
-        b.iter(|| hawkmoth::model3::drive::fly3(&m3, &lp, &hc, &h3.start, black_box(&one_second)).unwrap())
+        b.iter(|| hawkmoth::flight::model3::fly3(&m3, &lp, &hc, &h3.start, black_box(&one_second)).unwrap())
     });
     c.bench_function("model3/hover_orbit", |b| {
-        b.iter(|| hawkmoth::model3::drive::hover3(black_box(&m3), &lp, 100).unwrap())
+        b.iter(|| hawkmoth::flight::model3::hover3(black_box(&m3), &lp, 100).unwrap())
     });
     // The model-agnostic path (sessions, FMUs) against the typed one above (simulate/m2_...): 3000 grid steps.
-    let steps = |plant: &dyn hawkmoth::periodic::Periodic, x0: &[f64], u: &[f64]| {
-        let mut st = hawkmoth::periodic::AnyStepper::at(plant.period() / 100.0, 0, x0.to_vec()).unwrap();
+    let steps = |plant: &dyn hawkmoth::model::periodic::Periodic, x0: &[f64], u: &[f64]| {
+        let mut st = hawkmoth::integrate::stepper::AnyStepper::at(plant.period() / 100.0, 0, x0.to_vec()).unwrap();
         for _ in 0..3000 {
             st.step(plant, u).unwrap();
         }
@@ -162,28 +171,37 @@ fn benches(c: &mut Criterion) {
     c.bench_function("periodic/m2_any_stepper_1s_100_steps_per_beat", |b| {
         b.iter(|| steps(&m2, black_box(&t2.state), &t2.controls))
     });
-    let dp = hawkmoth::model3::open_loop::DrivenPlant::new(&p, &act, &h2).unwrap();
+    let dp = hawkmoth::analysis::driven::DrivenPlant::new(&p, &act, &h2).unwrap();
     let du = dp.hover_input();
     c.bench_function("periodic/m3_torque_driven_any_stepper_1s_100_steps_per_beat", |b| {
         b.iter(|| steps(&dp, black_box(dp.start()), &[0.0, du.alpha_m, du.alpha_0]))
     });
     // The exact directional derivative (dual numbers) beside the plain field: one Jacobian-vector product.
-    let xd: Vec<hawkmoth::dual::Dual> =
-        x.iter().enumerate().map(|(i, &v)| hawkmoth::dual::Dual::new(v, if i == 1 { 1.0 } else { 0.0 })).collect();
-    let ud: Vec<hawkmoth::dual::Dual> = u.iter().map(|&v| hawkmoth::dual::Dual::new(v, 0.0)).collect();
+    let xd: Vec<hawkmoth::model::dual::Dual> = x
+        .iter()
+        .enumerate()
+        .map(|(i, &v)| hawkmoth::model::dual::Dual::new(v, if i == 1 { 1.0 } else { 0.0 }))
+        .collect();
+    let ud: Vec<hawkmoth::model::dual::Dual> = u.iter().map(|&v| hawkmoth::model::dual::Dual::new(v, 0.0)).collect();
     c.bench_function("tangent/m2_one_direction", |b| {
-        let mut out = [hawkmoth::dual::Dual::default(); 4];
+        let mut out = [hawkmoth::model::dual::Dual::default(); 4];
         b.iter(|| {
-            hawkmoth::periodic::Periodic::tangent(&m2, black_box(0.0123), black_box(&xd), black_box(&ud), &mut out);
+            hawkmoth::model::periodic::Periodic::tangent(
+                &m2,
+                black_box(0.0123),
+                black_box(&xd),
+                black_box(&ud),
+                &mut out,
+            );
             out[0]
         })
     });
     // One point of the validity map at the hawkmoth (exact hovers, trims, the closed-loop Floquet search).
-    let grid = hawkmoth::validity::MapGrid::default_grid();
+    let grid = hawkmoth::studies::validity::MapGrid::default_grid();
     let mut slow = c.benchmark_group("validity");
     slow.sample_size(10).measurement_time(std::time::Duration::from_secs(8));
     slow.bench_function("map_point_hawkmoth", |b| {
-        b.iter(|| hawkmoth::validity::map_point(p, black_box(47e-6), 30.0, &grid).unwrap())
+        b.iter(|| hawkmoth::studies::validity::map_point(p, black_box(47e-6), 30.0, &grid).unwrap())
     });
     slow.finish();
 }

@@ -11,7 +11,7 @@ pub enum Error {
     /// A parameter is NaN or infinite.
     #[error("parameter `{name}` must be finite, got {value}")]
     NotFinite {
-        /// Parameter name, as in [`crate::params::PARAMETERS`].
+        /// Parameter name, as in [`crate::model::params::PARAMETERS`].
         name: &'static str,
         /// The rejected value.
         value: f64,
@@ -87,7 +87,7 @@ pub enum Error {
         name: &'static str,
         /// The rejected value.
         value: f64,
-        /// The domain's bound on its magnitude ([`crate::sim::LIMITS`]).
+        /// The domain's bound on its magnitude ([`crate::model::limits::LIMITS`]).
         bound: f64,
     },
     /// Newton iteration for the trim did not reach the tolerance.

@@ -9,7 +9,7 @@
 //! with the equation it replaces.
 //!
 //! ```
-//! use hawkmoth::{averaging::Averaged, dynamics::{Model, Plant}, params::Params, trim, linearize};
+//! use hawkmoth::{analysis::averaging::Averaged, model::dynamics::{Model, Plant}, model::params::Params, analysis::trim, analysis::linearize};
 //! let plant = Plant::new(Params::default(), Model::M1)?;
 //! let avg = Averaged::first(plant);
 //! let t = trim::trim(&avg, 0.0)?;
@@ -23,33 +23,15 @@
 /// The linear algebra every matrix of this crate is held in, for callers that name its types.
 pub use nalgebra;
 
-pub mod aero;
-pub mod averaging;
-pub mod batch;
-pub mod beatmap;
+pub mod analysis;
 pub mod cancel;
-pub mod closed_loop;
 pub mod control;
-pub mod dual;
-pub mod dynamics;
-pub mod envelope;
 mod error;
 pub mod flight;
-pub mod floquet;
-pub mod frames;
-pub mod kinematics;
-pub mod linearize;
-pub mod model3;
+pub mod integrate;
+pub mod model;
 pub mod parallel;
-pub mod params;
-pub mod periodic;
-pub mod phase;
-pub mod robustness;
-pub mod scenario;
-pub mod sim;
-pub mod stepper;
 pub mod studies;
-pub mod trim;
-pub mod validity;
+pub mod vehicle;
 
 pub use error::{echo, Error, ErrorKind, Result};

@@ -3,10 +3,10 @@
 
 mod common;
 use common::*;
-use hawkmoth::averaging::{Averaged, Order, SecondOrderQuadrature};
-use hawkmoth::dynamics::Model;
-use hawkmoth::sim::{integrate, SimSettings};
-use hawkmoth::trim::trim;
+use hawkmoth::analysis::averaging::{Averaged, Order, SecondOrderQuadrature};
+use hawkmoth::analysis::trim::trim;
+use hawkmoth::integrate::sampled::{integrate, SimSettings};
+use hawkmoth::model::dynamics::Model;
 
 /// Over the first 0.2 s: the largest deviation of each state's wing-beat means of the periodic
 /// trajectory from the averaged trajectory at the beat midpoints, and each state's ripple (peak-to-peak
@@ -91,7 +91,7 @@ fn linear_periodic_system(
         let h = period / n as f64;
         let mut x = e;
         for k in 0..n {
-            x = hawkmoth::sim::rk4_step(&field, k as f64 * h, &x, h);
+            x = hawkmoth::integrate::rk4::rk4_step(&field, k as f64 * h, &x, h);
         }
         let (g1, g2) = terms(&q, &field, &a, &e);
         for i in 0..4 {
@@ -157,8 +157,8 @@ fn second_order_hover_trim_and_poles_stay_close_to_first_order() {
     let a2 = Averaged::with_default_nodes(p, Order::Second);
     let (t1, t2) = (trim(&a1, 0.0).unwrap(), trim(&a2, 0.0).unwrap());
     let (p1, p2) = (
-        hawkmoth::linearize::linearize(&a1, &t1).poles().unwrap(),
-        hawkmoth::linearize::linearize(&a2, &t2).poles().unwrap(),
+        hawkmoth::analysis::linearize::linearize(&a1, &t1).poles().unwrap(),
+        hawkmoth::analysis::linearize::linearize(&a2, &t2).poles().unwrap(),
     );
     for (x, y) in p1.iter().zip(p2.iter()) {
         assert!(rel(y.wn, x.wn) < 0.2, "{p1:?} vs {p2:?}");

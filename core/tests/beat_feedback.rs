@@ -6,11 +6,11 @@ mod common;
 use common::*;
 use hawkmoth::control::design::match_crossover;
 use hawkmoth::control::{solve_dare, Weights};
-use hawkmoth::dynamics::Model;
-use hawkmoth::flight::{closed_loop_floquet, design_hover, fly, Feedback, HoverController};
-use hawkmoth::robustness::flown;
-use hawkmoth::scenario::ClosedLoopRun;
-use hawkmoth::scenario::Scenario;
+use hawkmoth::flight::hover::{closed_loop_floquet, design_hover, fly, Feedback, HoverController};
+use hawkmoth::flight::scenario::ClosedLoopRun;
+use hawkmoth::flight::scenario::Scenario;
+use hawkmoth::model::dynamics::Model;
+use hawkmoth::vehicle::spec::flown;
 use nalgebra::DMatrix;
 
 fn controller(model: Model, fb: Feedback) -> HoverController {

@@ -1,11 +1,11 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
-use hawkmoth::averaging::Averaged;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::linearize::{linearize, StateSpace};
-use hawkmoth::params::Params;
-use hawkmoth::trim::{trim, Trim};
+use hawkmoth::analysis::averaging::Averaged;
+use hawkmoth::analysis::linearize::{linearize, StateSpace};
+use hawkmoth::analysis::trim::{trim, Trim};
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
 
 pub fn plant(model: Model) -> Plant {
     Plant::new(Params::default(), model).unwrap()
@@ -30,15 +30,15 @@ pub fn norm(v: &[f64]) -> f64 {
 /// `beatmap::exact_hover`) against: Newton with a monodromy matrix of its own on every iterate, and the
 /// hover trim by Newton on whole orbits with a finite-difference Jacobian in the controls.
 pub mod independent {
-    use hawkmoth::dynamics::{validate_state, Plant, State};
-    use hawkmoth::floquet::PeriodicOrbit;
-    use hawkmoth::linearize::Pole;
-    use hawkmoth::params::Controls;
+    use hawkmoth::analysis::floquet::PeriodicOrbit;
+    use hawkmoth::analysis::numeric::Pole;
+    use hawkmoth::model::dynamics::{validate_state, Plant, State};
+    use hawkmoth::model::params::Controls;
     use hawkmoth::{Error, Result};
     use nalgebra::Matrix4;
 
     fn flow(plant: &Plant, c: &Controls, x0: &State, steps: usize, each: impl FnMut(&State)) -> Result<State> {
-        hawkmoth::beatmap::beat_with(plant, c, x0, steps, each).map(|(end, _)| end)
+        hawkmoth::analysis::beatmap::beat_with(plant, c, x0, steps, each).map(|(end, _)| end)
     }
 
     fn monodromy(plant: &Plant, c: &Controls, x: &State, steps: usize) -> Result<Matrix4<f64>> {
@@ -59,7 +59,7 @@ pub mod independent {
     /// Shoots for `x(T) = x(0)` from `guess` with Newton's method (RK4, `steps_per_beat` steps per beat).
     pub fn periodic_orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) -> Result<PeriodicOrbit> {
         validate_state(guess)?;
-        hawkmoth::sim::check_steps_per_beat(steps_per_beat)?;
+        hawkmoth::model::limits::check_steps_per_beat(steps_per_beat)?;
         let mut x = *guess;
         for _ in 0..30 {
             let fx = flow(plant, c, &x, steps_per_beat, |_| {})?;
@@ -83,7 +83,7 @@ pub mod independent {
                 let multipliers: Vec<(f64, f64)> = ev.iter().map(|z| (z.re, z.im)).collect();
                 let mut exponents: Vec<Pole> =
                     ev.iter().map(|z| Pole::new(z.norm().ln() / t, z.im.atan2(z.re) / t)).collect();
-                hawkmoth::linearize::sort_poles(&mut exponents);
+                hawkmoth::analysis::numeric::sort_poles(&mut exponents);
                 return Ok(PeriodicOrbit {
                     start: x,
                     beat_mean,
@@ -115,7 +115,7 @@ pub mod independent {
         theta: f64,
         steps_per_beat: usize,
     ) -> Result<(Controls, PeriodicOrbit)> {
-        hawkmoth::params::validate_controls(start)?;
+        hawkmoth::model::params::validate_controls(start)?;
         let mut c = *start;
         let mut x = *guess;
         let eval = |c: &Controls, x: &State| -> Result<(PeriodicOrbit, [f64; 3])> {
@@ -148,7 +148,7 @@ pub mod independent {
                 .solve(&nalgebra::Vector3::new(-r[0], -r[1], -r[2]))
                 .ok_or(Error::Numerical("singular periodic-trim Jacobian"))?;
             c = std::array::from_fn(|i| c[i] + d[i]);
-            hawkmoth::params::validate_controls(&c)?;
+            hawkmoth::model::params::validate_controls(&c)?;
         }
         Err(Error::TrimNotConverged { iterations: 20, residual })
     }

@@ -3,9 +3,9 @@
 //! constant to integrator accuracy over 100 wing beats.
 
 mod common;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::params::Params;
-use hawkmoth::sim::rk4_step;
+use hawkmoth::integrate::rk4::rk4_step;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
 
 fn drift(steps_per_beat: usize, beats: usize) -> (f64, f64, f64, f64) {
     let mut p = Params::default();

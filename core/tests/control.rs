@@ -4,12 +4,12 @@ use hawkmoth::control::care::solve_care;
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{input_crossover, settling_time};
 use hawkmoth::control::{design_servo, Weights};
-use hawkmoth::dynamics::Model;
-use hawkmoth::params::Params;
-use hawkmoth::robustness::{flown, survived};
-use hawkmoth::scenario::{run_closed_loop, ControlLimits, Scenario};
-use hawkmoth::sim::Fidelity;
+use hawkmoth::flight::fidelity::Fidelity;
+use hawkmoth::flight::scenario::{run_closed_loop, ControlLimits, Scenario};
+use hawkmoth::model::dynamics::Model;
+use hawkmoth::model::params::Params;
 use hawkmoth::Error;
+use hawkmoth::{flight::summary::survived, vehicle::spec::flown};
 use nalgebra::DMatrix;
 use proptest::prelude::*;
 
@@ -60,7 +60,7 @@ fn design_families_meet_their_crossover_or_refuse() {
     assert!(matches!(design_for_crossover(&f.linear, &Weights::default(), 20.0, 0.5), Err(Error::Unreachable(_))));
 }
 
-fn hover_run(fid: Fidelity, refs: [f64; 3]) -> hawkmoth::scenario::ClosedLoopRun {
+fn hover_run(fid: Fidelity, refs: [f64; 3]) -> hawkmoth::flight::scenario::ClosedLoopRun {
     let f = flown(Params::default(), Model::M1).unwrap();
     let d = design_servo(&f.linear, &Weights::default()).unwrap();
     run_closed_loop(fid, &f.avg, &f.linear, &d, &Scenario::step(refs, 5.0)).unwrap()
@@ -93,7 +93,7 @@ fn linear_averaged_and_periodic_responses_overlay() {
     assert_eq!(l.samples.len(), p.samples.len());
     assert_eq!(a.samples.len(), p.samples.len());
     for t in [0.5, 1.0, 2.0, 4.0] {
-        let at = |r: &hawkmoth::scenario::ClosedLoopRun| {
+        let at = |r: &hawkmoth::flight::scenario::ClosedLoopRun| {
             let k = r.samples.iter().position(|s| s.t >= t - 1e-9).unwrap();
             // beat mean around t for the periodic one (10 samples per beat)
             let w = &r.samples[k - 5..k + 5];

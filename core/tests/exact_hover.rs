@@ -3,10 +3,10 @@
 mod common;
 use common::independent::{periodic_orbit, periodic_trim};
 use common::*;
-use hawkmoth::beatmap::{beat, hover};
-use hawkmoth::dynamics::Model;
-use hawkmoth::envelope::{edge, lift_peak, RESOLUTION};
-use hawkmoth::params::Params;
+use hawkmoth::analysis::beatmap::{beat, hover};
+use hawkmoth::analysis::envelope::{edge, lift_peak, RESOLUTION};
+use hawkmoth::model::dynamics::Model;
+use hawkmoth::model::params::Params;
 use hawkmoth::Error;
 
 #[test]
@@ -87,7 +87,7 @@ fn the_monodromy_eigenvalues_are_the_floquet_multipliers_of_the_independent_orbi
 fn heavy_wings_have_no_hover_orbit_and_the_error_names_alpha_m() {
     let mut params = Params::default();
     params.vehicle.wing_mass = 7e-5;
-    let p = hawkmoth::dynamics::Plant::new(params, Model::M2).unwrap();
+    let p = hawkmoth::model::dynamics::Plant::new(params, Model::M2).unwrap();
     let e = hover(&p, 100).unwrap_err();
     let msg = e.to_string();
     eprintln!("{msg}");

@@ -2,8 +2,8 @@
 
 mod common;
 use common::*;
-use hawkmoth::dynamics::Model;
-use hawkmoth::floquet::periodic_orbit;
+use hawkmoth::analysis::floquet::periodic_orbit;
+use hawkmoth::model::dynamics::Model;
 
 #[test]
 fn model_1_orbit_stays_at_hover_and_its_floquet_exponents_match_the_averaged_poles() {

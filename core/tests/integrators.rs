@@ -2,8 +2,11 @@
 
 mod common;
 use common::*;
-use hawkmoth::dynamics::Model;
-use hawkmoth::sim::{dopri5, integrate, SimSettings, Tolerance};
+use hawkmoth::model::dynamics::Model;
+use hawkmoth::{
+    integrate::rk4::{dopri5, Tolerance},
+    integrate::sampled::{integrate, SimSettings},
+};
 
 fn rk4_final(model: Model, steps_per_beat: usize) -> [f64; 4] {
     let (avg, t, _) = hover(model);

@@ -1,13 +1,13 @@
 //! Model 3: the flap angle as a torque-driven state (thesis section 2.2.4), its drive and inner loop.
 
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::kinematics::wing_angles;
-use hawkmoth::model3::drive::{beat8, hover3, hover_drive, tracking_error};
-use hawkmoth::model3::inner::{FlapLoop, State8};
-use hawkmoth::model3::{Actuator, Plant3, State3};
-use hawkmoth::params::Params;
-use hawkmoth::sim::rk4_step;
-use hawkmoth::stepper::Stepper;
+use hawkmoth::control::flap_loop::{FlapLoop, State8};
+use hawkmoth::flight::model3::{beat8, hover3, hover_drive, tracking_error};
+use hawkmoth::integrate::rk4::rk4_step;
+use hawkmoth::integrate::stepper::Stepper;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::kinematics::wing_angles;
+use hawkmoth::model::model3::{Actuator, Plant3, State3};
+use hawkmoth::model::params::Params;
 
 fn offset_params() -> Params {
     let mut p = Params::default();
@@ -138,7 +138,7 @@ fn a_stiffer_inner_loop_converges_to_model_2() {
     let p = Params::default();
     let m2 = Plant::new(p, Model::M2).unwrap();
     let m3 = Plant3::new(p, resonant(&p)).unwrap();
-    let h2 = hawkmoth::beatmap::hover(&m2, 200).unwrap();
+    let h2 = hawkmoth::analysis::beatmap::hover(&m2, 200).unwrap();
     let c = h2.controls;
     let n = 400;
     let h = m3.period() / 200.0;
@@ -167,9 +167,9 @@ fn a_stiffer_inner_loop_converges_to_model_2() {
 #[test]
 fn the_hierarchical_controller_holds_hover_and_follows_steps() {
     use hawkmoth::control::Weights;
-    use hawkmoth::flight::{design_hover, Feedback};
-    use hawkmoth::model3::drive::fly3;
-    use hawkmoth::scenario::Scenario;
+    use hawkmoth::flight::hover::{design_hover, Feedback};
+    use hawkmoth::flight::model3::fly3;
+    use hawkmoth::flight::scenario::Scenario;
     let p = Params::default();
     let m2 = Plant::new(p, Model::M2).unwrap();
     // The outer loop is designed on Model 2: Model 3 with a perfect inner loop.
@@ -194,8 +194,8 @@ fn the_hierarchical_controller_holds_hover_and_follows_steps() {
 #[test]
 fn the_hierarchical_loop_is_floquet_stable_and_model_3_tends_to_model_2_as_the_loop_stiffens() {
     use hawkmoth::control::Weights;
-    use hawkmoth::flight::{closed_loop_floquet, design_hover, Feedback};
-    use hawkmoth::model3::drive::closed_loop_floquet3;
+    use hawkmoth::flight::hover::{closed_loop_floquet, design_hover, Feedback};
+    use hawkmoth::flight::model3::closed_loop_floquet3;
     let p = Params::default();
     let m2 = Plant::new(p, Model::M2).unwrap();
     let outer = design_hover(&m2, &Weights::default(), Feedback::BeatMap, 100).unwrap();
@@ -224,9 +224,9 @@ fn the_hierarchical_loop_is_floquet_stable_and_model_3_tends_to_model_2_as_the_l
 #[test]
 fn with_the_flap_amplitude_as_a_fourth_outer_control_model_3_climbs_at_0_3_m_s() {
     use hawkmoth::control::Weights;
-    use hawkmoth::flight::{design_hover, Feedback};
-    use hawkmoth::model3::drive::fly3;
-    use hawkmoth::scenario::Scenario;
+    use hawkmoth::flight::hover::{design_hover, Feedback};
+    use hawkmoth::flight::model3::fly3;
+    use hawkmoth::flight::scenario::Scenario;
     let p = Params::default();
     let m2 = Plant::new(p, Model::M2).unwrap();
     let outer = design_hover(&m2, &Weights::default(), Feedback::BeatMapAmplitude, 100).unwrap();
@@ -245,9 +245,9 @@ fn with_the_flap_amplitude_as_a_fourth_outer_control_model_3_climbs_at_0_3_m_s()
 /// One beat of the feedforward-driven plant from its hover start at zero input: how far the end state is
 /// from the start (the orbit is Model 2's, so only RK4's own error on Model 3 remains).
 fn driven_closure(steps_per_beat: usize) -> f64 {
-    use hawkmoth::model3::open_loop::DrivenPlant;
+    use hawkmoth::analysis::driven::DrivenPlant;
     let p = Params::default();
-    let h = hawkmoth::beatmap::hover(&Plant::new(p, Model::M2).unwrap(), steps_per_beat).unwrap();
+    let h = hawkmoth::analysis::beatmap::hover(&Plant::new(p, Model::M2).unwrap(), steps_per_beat).unwrap();
     let d = DrivenPlant::new(&p, &resonant(&p), &h).unwrap();
     let u = d.hover_input();
     let mut s = Stepper::new(d.plant().period(), steps_per_beat, *d.start());
@@ -270,11 +270,11 @@ fn the_torque_driven_plant_hovers_at_zero_input_on_model_2s_orbit() {
 
 #[test]
 fn the_hover_feedforward_interpolates_the_inverse_dynamics_between_grid_points() {
-    use hawkmoth::model3::open_loop::DrivenPlant;
+    use hawkmoth::analysis::driven::DrivenPlant;
     let p = Params::default();
     let n = 100;
     let m2 = Plant::new(p, Model::M2).unwrap();
-    let h = hawkmoth::beatmap::hover(&m2, n).unwrap();
+    let h = hawkmoth::analysis::beatmap::hover(&m2, n).unwrap();
     let d = DrivenPlant::new(&p, &resonant(&p), &h).unwrap();
     let c = h.controls;
     let f = |t: f64, y: &[f64; 4]| m2.rhs(t, y, &c);

@@ -1,6 +1,6 @@
 //! Parameter validation: every bad value is a typed error naming the field, and changes nothing.
 
-use hawkmoth::params::{Params, PARAMETERS};
+use hawkmoth::model::params::{Params, PARAMETERS};
 use hawkmoth::Error;
 use proptest::prelude::*;
 
@@ -91,6 +91,6 @@ proptest! {
         p.set("hinge_offset", l1).unwrap();
         prop_assert_eq!(p.get("body_mass").unwrap(), mass);
         prop_assert!((p.get("flap_amplitude_deg").unwrap() - amp).abs() < 1e-9);
-        prop_assert!(hawkmoth::dynamics::Plant::new(p, hawkmoth::dynamics::Model::M2).is_ok());
+        prop_assert!(hawkmoth::model::dynamics::Plant::new(p, hawkmoth::model::dynamics::Model::M2).is_ok());
     }
 }

@@ -1,13 +1,13 @@
-//! The model-agnostic path (`periodic::AnyStepper` over `dyn Periodic`) against each model's own typed
+//! The model-agnostic path (`integrate::stepper::AnyStepper` over `dyn Periodic`) against each model's own typed
 //! stepper: the same bits, for every model.
 
-use hawkmoth::beatmap::hover;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::model3::open_loop::DrivenPlant;
-use hawkmoth::model3::Actuator;
-use hawkmoth::params::Params;
-use hawkmoth::periodic::{AnyStepper, Periodic};
-use hawkmoth::stepper::Stepper;
+use hawkmoth::analysis::beatmap::hover;
+use hawkmoth::analysis::driven::DrivenPlant;
+use hawkmoth::integrate::stepper::Stepper;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::model3::Actuator;
+use hawkmoth::model::params::Params;
+use hawkmoth::{integrate::stepper::AnyStepper, model::periodic::Periodic};
 
 fn same_bits<const N: usize>(p: &dyn Periodic, typed: impl Fn(f64, &[f64; N]) -> [f64; N], x0: [f64; N], u: &[f64]) {
     let h = p.period() / 100.0;
@@ -34,7 +34,7 @@ fn every_model_steps_to_the_same_bits_through_the_generic_interface() {
     let d = DrivenPlant::new(&params, &Actuator::default_for(&params).unwrap(), &h).unwrap();
     let u = d.hover_input();
     let inputs = [2e-5, u.alpha_m, u.alpha_0];
-    let held = hawkmoth::model3::open_loop::DriveInput { torque: 2e-5, ..u };
+    let held = hawkmoth::analysis::driven::DriveInput { torque: 2e-5, ..u };
     assert_eq!(d.states().iter().map(|s| s.name).collect::<Vec<_>>(), ["u", "w", "theta", "q", "phi", "phi_dot"]);
     same_bits(&d, |t, x| d.rhs(t, x, &held), *d.start(), &inputs);
 }
@@ -55,7 +55,7 @@ fn inputs_are_checked_by_the_model_that_declares_them() {
 
 #[test]
 fn the_generic_orbit_finds_model_2s_floquet_multipliers_and_model_3s_flap_modes() {
-    use hawkmoth::periodic::orbit;
+    use hawkmoth::analysis::shooting::orbit;
     let params = Params::default();
     let m2 = Plant::new(params, Model::M2).unwrap();
     let h = hover(&m2, 100).unwrap();

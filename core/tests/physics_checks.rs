@@ -2,9 +2,9 @@
 
 mod common;
 use common::*;
-use hawkmoth::averaging::{Averaged, Order};
-use hawkmoth::dynamics::Model;
-use hawkmoth::params::Params;
+use hawkmoth::analysis::averaging::{Averaged, Order};
+use hawkmoth::model::dynamics::Model;
+use hawkmoth::model::params::Params;
 
 const MODELS: [Model; 2] = [Model::M1, Model::M2];
 
@@ -93,8 +93,8 @@ fn cycle_average_converges_when_nodes_double() {
 fn model2_without_wing_mass_is_model1() {
     let mut p = Params::default();
     p.set("wing_mass", 0.0).unwrap();
-    let m1 = hawkmoth::dynamics::Plant::new(p, Model::M1).unwrap();
-    let m2 = hawkmoth::dynamics::Plant::new(p, Model::M2).unwrap();
+    let m1 = hawkmoth::model::dynamics::Plant::new(p, Model::M1).unwrap();
+    let m2 = hawkmoth::model::dynamics::Plant::new(p, Model::M2).unwrap();
     let x = [0.2, -0.1, 1.3, 1.5];
     let c = [0.05, 0.44, -0.02];
     for k in 0..40 {
@@ -111,14 +111,14 @@ fn model2_mass_matrix_equals_the_printed_m14_m24_m44() {
     // eq. 2.28 per wing, r = b_w/2, with the hinge-referenced inertia of eq. 2.7; two wings double it.
     let p = Params::default();
     let v = p.vehicle;
-    let pl = hawkmoth::dynamics::Plant::new(p, Model::M2).unwrap();
+    let pl = hawkmoth::model::dynamics::Plant::new(p, Model::M2).unwrap();
     let (mw, r, l1, b, cw) = (v.wing_mass, v.wing_span / 2.0, v.hinge_offset, v.wing_span, v.wing_chord);
     let (iwx, iwy, iwz) = (mw * b * b / 3.0, mw * cw * cw / 12.0, mw * (b * b / 3.0 + cw * cw / 12.0));
     let beta = p.stroke.stroke_plane;
     let c = [0.1, 0.45, -0.05];
     for k in 0..30 {
         let t = k as f64 * p.stroke.period() / 30.0;
-        let a = hawkmoth::kinematics::wing_angles(&pl.stroke(&c), t);
+        let a = hawkmoth::model::kinematics::wing_angles(&pl.stroke(&c), t);
         let (sp, cp, sa, ca) = (a.phi.sin(), a.phi.cos(), a.alpha.sin(), a.alpha.cos());
         let m14 = mw * r * beta.sin() * sp;
         let m24 = mw * r * beta.cos() * sp - mw * l1;

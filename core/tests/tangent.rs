@@ -1,13 +1,13 @@
 //! The models' exact directional derivatives (`Periodic::tangent`, dual numbers) against central
 //! differences of their own fields, and their values against the plain `f64` field to the bit.
 
-use hawkmoth::beatmap::hover;
-use hawkmoth::dual::Dual;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::model3::open_loop::DrivenPlant;
-use hawkmoth::model3::Actuator;
-use hawkmoth::params::Params;
-use hawkmoth::periodic::Periodic;
+use hawkmoth::analysis::beatmap::hover;
+use hawkmoth::analysis::driven::DrivenPlant;
+use hawkmoth::model::dual::Dual;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::model3::Actuator;
+use hawkmoth::model::params::Params;
+use hawkmoth::model::periodic::Periodic;
 
 /// Every state and input direction at several phases of the beat: the tangent agrees with a central
 /// difference (step 1e-6 relative) to `tol` of the column's size, and its values equal `rhs` exactly.

@@ -2,12 +2,12 @@
 //! error. (That the map equals the single-point commands at the hawkmoth's point is a CLI test,
 //! `tests/python/test_validity_map.py`.)
 
-use hawkmoth::averaging::{Averaged, Gauge, Order};
-use hawkmoth::beatmap::hover;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::params::Params;
-use hawkmoth::trim::trim;
-use hawkmoth::validity::{map_point, mg_to_kg, validity_map, MapGrid};
+use hawkmoth::analysis::averaging::{Averaged, Gauge, Order};
+use hawkmoth::analysis::beatmap::hover;
+use hawkmoth::analysis::trim::trim;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
+use hawkmoth::studies::validity::{map_point, mg_to_kg, validity_map, MapGrid};
 
 fn grid(masses_mg: &[f64], freqs: &[f64]) -> MapGrid {
     MapGrid {
@@ -31,7 +31,7 @@ fn as_wing_mass_vanishes_model_2_becomes_model_1() {
     let (g_half, g_two) = (half.m1_m2_gap_deg.unwrap(), two.m1_m2_gap_deg.unwrap());
     println!("Model 2 - Model 1 exact hover alpha_m at 30 Hz: 0.5 mg {g_half:.4} deg, 2 mg {g_two:.4} deg");
     assert!(g_half > 0.0 && (g_two / g_half - 4.0).abs() < 0.2, "{g_half} {g_two}");
-    let e = |p: &hawkmoth::validity::MapPoint| p.first_order_error_deg.unwrap();
+    let e = |p: &hawkmoth::studies::validity::MapPoint| p.first_order_error_deg.unwrap();
     assert!((e(half) - e(zero)).abs() < (e(two) - e(zero)).abs());
 }
 

@@ -7,23 +7,27 @@
 //! grid points is reached by a partial RK4 step from the last grid point; the grid does not move.
 
 use crate::variables::*;
-use hawkmoth::averaging::Averaged;
-use hawkmoth::beatmap::hover;
+use hawkmoth::analysis::averaging::Averaged;
+use hawkmoth::analysis::beatmap::hover;
+use hawkmoth::analysis::beatmap::hover_trim;
+use hawkmoth::analysis::driven::DrivenPlant;
+use hawkmoth::analysis::linearize::linearize;
+use hawkmoth::analysis::trim::{trim, Trim};
+use hawkmoth::control::flap_loop::{Closed, FlapLoop};
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
-use hawkmoth::dual::{Dual, Real};
-use hawkmoth::dynamics::{Model, Plant, State};
-use hawkmoth::flight::{design_hover, hover_trim, Autopilot, Feedback};
-use hawkmoth::linearize::linearize;
-use hawkmoth::model3::drive::hover3;
-use hawkmoth::model3::inner::{Closed, FlapLoop};
-use hawkmoth::model3::open_loop::DrivenPlant;
-use hawkmoth::model3::{Actuator, Plant3};
-use hawkmoth::params::{Controls, Params};
-use hawkmoth::periodic::{AnyStepper, Periodic, Tangent, Wing};
-use hawkmoth::phase::PhaseCache;
-use hawkmoth::scenario::{integrator_rate, servo_command, ControlLimits};
-use hawkmoth::stepper::Stepper;
-use hawkmoth::trim::{trim, Trim};
+use hawkmoth::flight::hover::{design_hover, Autopilot, Feedback};
+use hawkmoth::flight::model3::hover3;
+use hawkmoth::flight::scenario::{integrator_rate, servo_command, ControlLimits};
+use hawkmoth::integrate::stepper::Stepper;
+use hawkmoth::model::dual::{Dual, Real};
+use hawkmoth::model::dynamics::{Model, Plant, State};
+use hawkmoth::model::model3::{Actuator, Plant3};
+use hawkmoth::model::params::{Controls, Params};
+use hawkmoth::model::phase::PhaseCache;
+use hawkmoth::{
+    integrate::stepper::AnyStepper,
+    model::periodic::{Periodic, Tangent, Wing},
+};
 use std::sync::Arc;
 
 /// Parameters read from the variables at the end of initialisation.
@@ -81,7 +85,7 @@ impl Config {
             _ => model,
         };
         let spb = get(VR_STEPS);
-        hawkmoth::sim::check_steps_per_beat(spb as usize).map_err(|e| e.to_string())?;
+        hawkmoth::model::limits::check_steps_per_beat(spb as usize).map_err(|e| e.to_string())?;
         let mut params = Params::default();
         for (i, (name, core, _)) in VEHICLE.iter().enumerate() {
             let v = get(VR_VEHICLE.offset(i as u32));
@@ -396,7 +400,7 @@ impl PlantSim {
         let x = &d[2..2 + n];
         let body = |x: &[f64]| {
             let b: State = std::array::from_fn(|i| x[i]);
-            hawkmoth::stepper::in_domain(&b) && x.iter().all(|v| v.is_finite())
+            hawkmoth::integrate::stepper::in_domain(&b) && x.iter().all(|v| v.is_finite())
         };
         if !body(x) {
             return Err("the plant's state is not finite or outside the model's domain".into());

@@ -285,9 +285,9 @@ pub const VEHICLE: [(&str, &str, &str); 10] = [
 ];
 
 /// Core's entry for the `i`-th vehicle parameter, and its default in the FMU's unit (SI, radians).
-pub fn vehicle_spec(i: usize) -> (&'static hawkmoth::params::ParamSpec, f64) {
-    let s = hawkmoth::params::spec(VEHICLE[i].1).expect("every FMU vehicle parameter is a core parameter");
-    let v = s.get(&hawkmoth::params::Params::default());
+pub fn vehicle_spec(i: usize) -> (&'static hawkmoth::model::params::ParamSpec, f64) {
+    let s = hawkmoth::model::params::spec(VEHICLE[i].1).expect("every FMU vehicle parameter is a core parameter");
+    let v = s.get(&hawkmoth::model::params::Params::default());
     (s, if s.degrees { v.to_radians() } else { v })
 }
 
@@ -320,7 +320,7 @@ fn configuration() -> Vec<Var> {
 }
 
 fn drive_params() -> Vec<Var> {
-    use hawkmoth::model3::Actuator;
+    use hawkmoth::model::model3::Actuator;
     vec![
         real(
             VR_ROTOR_RATIO,

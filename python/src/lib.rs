@@ -3,19 +3,17 @@
 //! interpreter lock is released while the core computes; bad input raises `ValueError` with core's message
 //! (which names the field and echoes the value), a run or search that fails raises `RuntimeError`.
 
-use hawkmoth::averaging::{Averaged, Gauge, Order};
-use hawkmoth::closed_loop::{
-    run_spec, ClosedLoopSpec, RunSummary, StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES,
-};
+use hawkmoth::analysis::averaging::{Averaged, Gauge, Order};
+use hawkmoth::{vehicle::spec::{run_spec, ClosedLoopSpec}, flight::summary::{RunSummary, StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES}};
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::{design_servo, Weights};
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::flight::Feedback;
-use hawkmoth::linearize::{linearize as core_linearize, Pole, StateSpace};
-use hawkmoth::params::Params;
-use hawkmoth::scenario::Scenario;
-use hawkmoth::sim::{Fidelity, SimSettings};
-use hawkmoth::trim::{trim_with, Trim, Unknowns};
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::flight::hover::Feedback;
+use hawkmoth::{analysis::linearize::{linearize as core_linearize, StateSpace}, analysis::numeric::Pole};
+use hawkmoth::model::params::Params;
+use hawkmoth::flight::scenario::Scenario;
+use hawkmoth::{flight::fidelity::Fidelity, integrate::sampled::SimSettings};
+use hawkmoth::analysis::trim::{trim_with, Trim, Unknowns};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -79,7 +77,7 @@ fn arr2<'py, const ROWS: usize, const COLS: usize>(
     py: Python<'py>,
     m: &hawkmoth::nalgebra::SMatrix<f64, ROWS, COLS>,
 ) -> R<Bound<'py, PyArray2<f64>>> {
-    let rows: Vec<Vec<f64>> = hawkmoth::linearize::rows(m).iter().map(|r| r.to_vec()).collect();
+    let rows: Vec<Vec<f64>> = hawkmoth::analysis::numeric::rows(m).iter().map(|r| r.to_vec()).collect();
     Ok(PyArray2::from_vec2(py, &rows)?)
 }
 
@@ -101,7 +99,7 @@ fn trim_dict<'py>(py: Python<'py>, t: &Trim) -> R<Bound<'py, PyDict>> {
 fn parameters(py: Python<'_>) -> R<Bound<'_, PyList>> {
     let defaults = Params::default();
     let list = PyList::empty(py);
-    for s in hawkmoth::params::all_parameters() {
+    for s in hawkmoth::model::params::all_parameters() {
         let d = PyDict::new(py);
         d.set_item("name", s.name)?;
         d.set_item("unit", s.unit)?;
@@ -131,7 +129,7 @@ fn trim<'py>(
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, o, g) =
         (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?, self::gauge(gauge)?);
-    hawkmoth::trim::check_speed(speed).map_err(err)?;
+    hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
     match kind {
         "averaged" => {
             let t = py
@@ -150,8 +148,8 @@ fn trim<'py>(
                     expected: "a periodic trim is hover on the exact orbit: no order, no speed",
                 }));
             }
-            let h = py.detach(|| hawkmoth::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
-            let d = trim_dict(py, &hawkmoth::flight::hover_trim(&h))?;
+            let h = py.detach(|| hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
+            let d = trim_dict(py, &hawkmoth::analysis::beatmap::hover_trim(&h))?;
             d.set_item("orbit_start", arr1(py, h.map.start))?;
             d.set_item("q_ripple", h.q_ripple)?;
             d.set_item("floquet_exponents", poles(py, &h.map.exponents().map_err(err)?))?;
@@ -192,7 +190,7 @@ fn linearize<'py>(
     params: Option<&Bound<'py, PyDict>>,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, o) = (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?);
-    hawkmoth::trim::check_speed(speed).map_err(err)?;
+    hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
     let ss = py
         .detach(|| {
             let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
@@ -221,7 +219,7 @@ fn design_lqr<'py>(
     params: Option<&Bound<'py, PyDict>>,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, w) = (body_model(model)?, self::params(params)?, weights(q, r)?);
-    let d = py.detach(|| design_servo(&hawkmoth::robustness::flown(p, m)?.linear, &w)).map_err(err)?;
+    let d = py.detach(|| design_servo(&hawkmoth::vehicle::spec::flown(p, m)?.linear, &w)).map_err(err)?;
     let out = PyDict::new(py);
     out.set_item("K", arr2(py, &d.k)?)?;
     out.set_item("closed_loop_poles", poles(py, &d.closed_loop_poles))?;
@@ -260,7 +258,7 @@ fn simulate<'py>(
     let (tr, t) = py
         .detach(|| {
             let avg = Averaged::first(Plant::new(p, m)?);
-            hawkmoth::sim::open_loop_run(&avg, fid, exact, 0.0, &dx, &settings)
+            hawkmoth::flight::open_loop::open_loop_run(&avg, fid, exact, 0.0, &dx, &settings)
         })
         .map_err(err)?;
     let d = trajectory_dict(py, &tr)?;
@@ -269,7 +267,7 @@ fn simulate<'py>(
 }
 
 /// An open-loop trajectory as `time, u, w, theta, q` arrays (absolute) and `diverged` (None, or why it stopped early).
-fn trajectory_dict<'py>(py: Python<'py>, tr: &hawkmoth::sim::Trajectory) -> R<Bound<'py, PyDict>> {
+fn trajectory_dict<'py>(py: Python<'py>, tr: &hawkmoth::integrate::sampled::Trajectory) -> R<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("time", arr1(py, tr.samples.iter().map(|s| s.t)))?;
     for (i, n) in ["u", "w", "theta", "q"].iter().enumerate() {
@@ -311,11 +309,11 @@ fn simulate_batch<'py>(
     for (i, ((p, c), x)) in params.iter().zip(&controls).zip(&starts).enumerate() {
         let plant =
             Plant::new(self::params(Some(p))?, m).map_err(|e| PyValueError::new_err(format!("vehicle {i}: {e}")))?;
-        vehicles.push(hawkmoth::batch::Vehicle { plant, controls: *c, start: *x });
+        vehicles.push(hawkmoth::integrate::batch::Vehicle { plant, controls: *c, start: *x });
     }
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let runs = py.detach(|| hawkmoth::batch::fly(&vehicles, &settings, threads)).map_err(err)?;
+    let runs = py.detach(|| hawkmoth::integrate::batch::fly(&vehicles, &settings, threads)).map_err(err)?;
     runs.iter().map(|tr| trajectory_dict(py, tr)).collect()
 }
 
@@ -414,7 +412,7 @@ fn scenario<'py>(
             expected: "must be finite and > 0",
         }));
     }
-    hawkmoth::sim::check_steps_per_beat(steps_per_beat).map_err(err)?;
+    hawkmoth::model::limits::check_steps_per_beat(steps_per_beat).map_err(err)?;
     let (run, op) = py.detach(|| run_spec(&sp)).map_err(err)?;
     let d = PyDict::new(py);
     d.set_item("summary", summary_dict(py, &RunSummary::of(&run, &refs))?)?;
@@ -443,7 +441,7 @@ fn floquet<'py>(
     params: Option<&Bound<'py, PyDict>>,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p) = (body_model(model)?, self::params(params)?);
-    let h = py.detach(|| hawkmoth::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
+    let h = py.detach(|| hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
     let d = PyDict::new(py);
     d.set_item("controls", arr1(py, h.controls))?;
     d.set_item("orbit_start", arr1(py, h.map.start))?;

@@ -3,21 +3,24 @@
 use crate::plot::{write_svg, Panel, Series, Style};
 use crate::support::{emit, plant, print_json, CliError, ModelArgs, Result};
 use clap::{Args, ValueEnum};
-use hawkmoth::closed_loop::RunSummary;
+use hawkmoth::analysis::numeric::Pole;
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{
     closed_loop_bandwidth, input_crossover, log_grid, loop_maps, output_bandwidth, output_crossover, settling_time,
     LoopMaps,
 };
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
-use hawkmoth::dynamics::Model;
-use hawkmoth::flight::{design_hover, fly, Feedback};
-use hawkmoth::linearize::Pole;
-use hawkmoth::robustness::{
-    bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, flown, speed_study, wing_mass_study,
+use hawkmoth::flight::fidelity::Fidelity;
+use hawkmoth::flight::hover::{design_hover, fly, Feedback};
+use hawkmoth::flight::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Scenario};
+use hawkmoth::flight::summary::RunSummary;
+use hawkmoth::model::dynamics::Model;
+use hawkmoth::{
+    studies::robustness::{
+        bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, speed_study, wing_mass_study,
+    },
+    vehicle::spec::flown,
 };
-use hawkmoth::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Scenario};
-use hawkmoth::sim::Fidelity;
 use serde::Serialize;
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -72,11 +75,11 @@ struct LqrOut {
     q: [f64; 7],
     #[serde(rename = "R")]
     r: [f64; 3],
-    #[serde(rename = "A_aug", serialize_with = "hawkmoth::linearize::serialize_rows")]
+    #[serde(rename = "A_aug", serialize_with = "hawkmoth::analysis::numeric::serialize_rows")]
     a_aug: nalgebra::SMatrix<f64, 7, 7>,
-    #[serde(rename = "B_aug", serialize_with = "hawkmoth::linearize::serialize_rows")]
+    #[serde(rename = "B_aug", serialize_with = "hawkmoth::analysis::numeric::serialize_rows")]
     b_aug: nalgebra::SMatrix<f64, 7, 3>,
-    #[serde(rename = "K", serialize_with = "hawkmoth::linearize::serialize_rows")]
+    #[serde(rename = "K", serialize_with = "hawkmoth::analysis::numeric::serialize_rows")]
     k: nalgebra::SMatrix<f64, 3, 7>,
     closed_loop_poles: Vec<Pole>,
     min_damping: f64,
@@ -258,7 +261,7 @@ pub struct ScenarioArgs<'a> {
     /// Operating point of the periodic run.
     pub trim: crate::hover_cmds::TrimArg,
     /// Feedback of the periodic run about the exact hover.
-    pub feedback: hawkmoth::flight::Feedback,
+    pub feedback: hawkmoth::flight::hover::Feedback,
     /// CSV path or `-` (standard output); `None`: no samples written.
     pub csv: Option<&'a str>,
     /// Print the summary as JSON.
@@ -270,7 +273,7 @@ pub struct ScenarioArgs<'a> {
 pub(crate) fn parse_commands(items: &[String]) -> Result<[f64; 3]> {
     let mut r = [0.0; 3];
     for item in items {
-        let (name, v) = hawkmoth::params::parse_assignment("command", item)?;
+        let (name, v) = hawkmoth::model::params::parse_assignment("command", item)?;
         match name {
             "u" => r[0] = v,
             "w" => r[1] = v,
@@ -358,7 +361,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     };
     let exact = a.trim == crate::hover_cmds::TrimArg::Exact && fids.contains(&Fidelity::Periodic);
     let hover_controller = if exact {
-        let p = hawkmoth::dynamics::Plant::new(params, ctrl_model)?;
+        let p = hawkmoth::model::dynamics::Plant::new(params, ctrl_model)?;
         Some(design_hover(&p, &weights, a.feedback, a.steps_per_beat)?)
     } else {
         None
@@ -396,7 +399,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
         let end = a.duration;
         let panels: Vec<Panel> = (0..7)
             .map(|i| {
-                let value = |s: &hawkmoth::scenario::ClosedLoopSample| if i < 4 { s.x[i] } else { s.u[i - 4] };
+                let value = |s: &hawkmoth::flight::scenario::ClosedLoopSample| if i < 4 { s.x[i] } else { s.u[i - 4] };
                 let mut series = Vec::new();
                 for r in &runs {
                     let pts: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.t, value(s))).collect();
@@ -472,7 +475,7 @@ fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
     };
     let many = runs.len() > 1;
     let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));
-    use hawkmoth::closed_loop::{StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES};
+    use hawkmoth::flight::summary::{StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES};
     let names = [&StateDeviation::NAMES[..], &CONTROL_DEVIATION_NAMES, &COMMAND_NAMES].concat().join(",");
     writeln!(sink, "{}time,{names}{}", if many { "fidelity," } else { "" }, if amplitude { ",d_phi_m" } else { "" })?;
     for run in runs {
@@ -540,7 +543,7 @@ pub enum StudyArg {
 /// Flap amplitudes of the envelope study's amplitude table (deg).
 pub const AMPLITUDES_DEG: [f64; 5] = [45.0, 50.0, 55.0, 60.0, 70.0];
 
-pub use hawkmoth::robustness::floquet_crossovers;
+pub use hawkmoth::studies::robustness::floquet_crossovers;
 
 /// Progress on stderr (a spinner naming the current step, on a terminal only); it clears itself when the
 /// returned closure is dropped.
@@ -577,8 +580,8 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
         StudyArg::Speed => {
             let a = speed_study(params, &controller, Model::M1, &mut pr)?;
             let b = speed_study(params, &controller, Model::M2, &mut pr)?;
-            let m2 = hawkmoth::dynamics::Plant::new(params, Model::M2)?;
-            let env = hawkmoth::envelope::envelope(&m2, &hawkmoth::beatmap::hover(&m2, 100)?)?;
+            let m2 = hawkmoth::model::dynamics::Plant::new(params, Model::M2)?;
+            let env = hawkmoth::analysis::envelope::envelope(&m2, &hawkmoth::analysis::beatmap::hover(&m2, 100)?)?;
             let exact: Vec<_> = [Feedback::BeatMap, Feedback::BeatMean]
                 .iter()
                 .map(|&fb| exact_speed_study(params, Model::M2, fb, &env, &mut pr))
@@ -641,10 +644,10 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
             let mut rows = Vec::new();
             for m in [Model::M1, Model::M2] {
                 pr(&format!("envelope of {}", m.name()));
-                let p = hawkmoth::dynamics::Plant::new(params, m)?;
-                let h = hawkmoth::beatmap::hover(&p, 100)?;
-                let peak = hawkmoth::envelope::lift_peak(&p, &h)?;
-                let e = hawkmoth::envelope::envelope(&p, &h)?;
+                let p = hawkmoth::model::dynamics::Plant::new(params, m)?;
+                let h = hawkmoth::analysis::beatmap::hover(&p, 100)?;
+                let peak = hawkmoth::analysis::envelope::lift_peak(&p, &h)?;
+                let e = hawkmoth::analysis::envelope::envelope(&p, &h)?;
                 rows.push(serde_json::json!({
                     "model": m.name(),
                     "hover_alpha_m_deg": h.controls[1].to_degrees(),
@@ -653,7 +656,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                     "envelope": e,
                 }));
             }
-            let amplitude = hawkmoth::robustness::amplitude_study(params, &AMPLITUDES_DEG, &mut pr)?;
+            let amplitude = hawkmoth::studies::robustness::amplitude_study(params, &AMPLITUDES_DEG, &mut pr)?;
             serde_json::json!({"study": "envelope", "models": rows, "flap_amplitude_m2": amplitude})
         }
         StudyArg::Bandwidth => {
@@ -663,7 +666,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                 // design ends the line instead of pulling it to zero).
                 let all: Vec<(f64, f64)> =
                     r.points.iter().filter_map(|q| q.output_bandwidth.map(|b| (q.input_crossover, b))).collect();
-                let flown = |f: fn(&hawkmoth::robustness::BandwidthPoint) -> bool| {
+                let flown = |f: fn(&hawkmoth::studies::robustness::BandwidthPoint) -> bool| {
                     r.points
                         .iter()
                         .take_while(|q| f(q))

@@ -2,12 +2,12 @@
 
 use crate::output::{ControlsOut, StateOut};
 use crate::support::{emit, plant, print_json, ModelArgs, Result};
-use hawkmoth::averaging::Averaged;
-use hawkmoth::beatmap::{exact_trim, hover, ExactHover};
+use hawkmoth::analysis::averaging::Averaged;
+use hawkmoth::analysis::beatmap::{exact_trim, hover, ExactHover};
+use hawkmoth::analysis::trim::trim;
 use hawkmoth::control::Weights;
-use hawkmoth::flight::{closed_loop_floquet, design_hover, ClosedLoopFloquet, Feedback};
-use hawkmoth::linearize::{linearize, Pole};
-use hawkmoth::trim::trim;
+use hawkmoth::flight::hover::{closed_loop_floquet, design_hover, ClosedLoopFloquet, Feedback};
+use hawkmoth::{analysis::linearize::linearize, analysis::numeric::Pole};
 use serde::Serialize;
 
 /// `hawkmoth trim --periodic --json`.
@@ -104,7 +104,7 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
     let t = trim(&avg, 0.0)?;
     let ss = linearize(&avg, &t);
     let guess = avg.periodic_start(&t.state, &t.controls)?;
-    let orbit = hawkmoth::floquet::periodic_orbit(&p, &t.controls, &guess, steps_per_beat)?;
+    let orbit = hawkmoth::analysis::floquet::periodic_orbit(&p, &t.controls, &guess, steps_per_beat)?;
     let c = design_hover(&p, &Weights::default(), Feedback::BeatMap, steps_per_beat)?;
     let h = &c.hover;
     let closed: Vec<ClosedLoopOut> = Feedback::ALL
@@ -136,7 +136,7 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
             "floquet_exponents": h.map.exponents()?,
         },
         "lift_peak": {"alpha_m_deg": c.lift_peak.alpha_m.to_degrees(), "climb_speed": c.lift_peak.climb_speed},
-        "beat_servo": {"k": hawkmoth::linearize::rows(&c.beat.k), "multipliers": c.beat.multipliers, "riccati_residual": c.beat.riccati_residual},
+        "beat_servo": {"k": hawkmoth::analysis::numeric::rows(&c.beat.k), "multipliers": c.beat.multipliers, "riccati_residual": c.beat.riccati_residual},
         "closed_loop": closed,
     });
     if json {

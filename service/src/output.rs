@@ -1,12 +1,15 @@
 //! JSON, CSV and text renderings of the core results. Degrees only here, in fields named `_deg`.
 
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::kinematics::wing_angles;
-use hawkmoth::linearize::{serialize_rows, DcSvd, Pole, StateSpace, STROKE_PARAMETER_NAMES};
-use hawkmoth::params::{Controls, Params};
-use hawkmoth::sim::{Fidelity, Trajectory};
-use hawkmoth::studies::TradePoint;
-use hawkmoth::trim::Trim;
+use hawkmoth::analysis::trim::Trim;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::kinematics::wing_angles;
+use hawkmoth::model::params::{Controls, Params};
+use hawkmoth::studies::trade::TradePoint;
+use hawkmoth::{
+    analysis::linearize::{DcSvd, StateSpace, STROKE_PARAMETER_NAMES},
+    analysis::numeric::{serialize_rows, Pole},
+};
+use hawkmoth::{flight::fidelity::Fidelity, integrate::sampled::Trajectory};
 use serde::Serialize;
 use std::io::Write;
 
@@ -43,7 +46,11 @@ impl ControlsOut {
 
 /// A step command as JSON, by the names every interface gives it.
 pub fn command_json(refs: &[f64; 3]) -> serde_json::Value {
-    hawkmoth::closed_loop::COMMAND_NAMES.iter().zip(refs).map(|(n, v)| (n.to_string(), serde_json::json!(v))).collect()
+    hawkmoth::flight::summary::COMMAND_NAMES
+        .iter()
+        .zip(refs)
+        .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
+        .collect()
 }
 
 /// `hawkmoth trim --json`.
@@ -81,11 +88,11 @@ impl TrimOut {
     }
 
     /// Names second order's gauge of `avg`.
-    pub fn with_gauge(mut self, avg: &hawkmoth::averaging::Averaged) -> Self {
-        if avg.order() == hawkmoth::averaging::Order::Second {
+    pub fn with_gauge(mut self, avg: &hawkmoth::analysis::averaging::Averaged) -> Self {
+        if avg.order() == hawkmoth::analysis::averaging::Order::Second {
             self.gauge = Some(match avg.gauge() {
-                hawkmoth::averaging::Gauge::Stroboscopic => "stroboscopic",
-                hawkmoth::averaging::Gauge::Mean => "mean",
+                hawkmoth::analysis::averaging::Gauge::Stroboscopic => "stroboscopic",
+                hawkmoth::analysis::averaging::Gauge::Mean => "mean",
             });
         }
         self
@@ -275,7 +282,7 @@ pub struct ParamRow {
 /// Every parameter with its default.
 pub fn param_rows() -> Vec<ParamRow> {
     let p = Params::default();
-    hawkmoth::params::all_parameters()
+    hawkmoth::model::params::all_parameters()
         .map(|s| ParamRow { name: s.name, default: s.get(&p), unit: s.unit, description: s.description })
         .collect()
 }
@@ -310,7 +317,7 @@ pub fn write_driven_csv(
     out: &mut dyn Write,
     body: &Plant,
     c: &Controls,
-    samples: &[hawkmoth::model3::open_loop::DrivenSample],
+    samples: &[hawkmoth::analysis::driven::DrivenSample],
 ) -> std::io::Result<()> {
     writeln!(out, "time,u,w,theta,q,phi,phi_dot,alpha,hinge_torque")?;
     let stroke = body.stroke(c);

@@ -4,12 +4,15 @@
 //! The thesis's numbers are typed in here once, from the thesis, *Modeling and Control of Flapping Wing Micro Aerial Vehicles*.
 
 use crate::support::CliError;
-use hawkmoth::averaging::{Averaged, Order};
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian, Pole, StateSpace};
-use hawkmoth::params::Params;
-use hawkmoth::studies::{body_inertia_sweep, hinge_offset_sweep, TradePoint};
-use hawkmoth::trim::{trim, trim_with, Trim, Unknowns};
+use hawkmoth::analysis::averaging::{Averaged, Order};
+use hawkmoth::analysis::trim::{trim, trim_with, Trim, Unknowns};
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
+use hawkmoth::studies::trade::{body_inertia_sweep, hinge_offset_sweep, TradePoint};
+use hawkmoth::{
+    analysis::linearize::{dc_svd, linearize, stroke_jacobian, StateSpace},
+    analysis::numeric::Pole,
+};
 use nalgebra::SMatrix;
 
 type Result<T> = std::result::Result<T, CliError>;
@@ -418,7 +421,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     );
     d.line("`|q|` of the periodic model over the first three beats from the trim (the wing-beat ripple).");
     d.line("");
-    let sweep = hinge_offset_sweep(base, Model::M1, hawkmoth::averaging::DEFAULT_NODES)?;
+    let sweep = hinge_offset_sweep(base, Model::M1, hawkmoth::analysis::averaging::DEFAULT_NODES)?;
     let grid = [60.0, 80.0, 100.0, 120.0, 140.0, 160.0, 180.0, 200.0, 230.0, 260.0, 300.0, 350.0, 400.0];
     d.header(&[
         "fraction of l₁",
@@ -435,7 +438,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     for (row, p) in TABLE_4_6.iter().zip(sweep.iter()) {
         let mut pl = base;
         pl.vehicle.hinge_offset = base.vehicle.hinge_offset * row.0;
-        let best = hawkmoth::robustness::max_periodic_crossover(pl, Model::M1, &grid)?;
+        let best = hawkmoth::studies::robustness::max_periodic_crossover(pl, Model::M1, &grid)?;
         let thesis: Option<f64> = row.1.parse().ok();
         let (ours, bw, r) = match best {
             Some((wc, bw)) => (format!("{wc:.0}"), opt(bw), thesis.and_then(|t| rel(wc, t))),
@@ -464,7 +467,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.line("## Body inertia (Table 4.7)");
     d.line("");
     d.header(&["I_by (kg m²)", "thesis unstable pair", "ours", "rel. diff (ω_n)", "why it differs"]);
-    let inertia = body_inertia_sweep(base, Model::M1, hawkmoth::averaging::DEFAULT_NODES)?;
+    let inertia = body_inertia_sweep(base, Model::M1, hawkmoth::analysis::averaging::DEFAULT_NODES)?;
     for (row, p) in TABLE_4_7.iter().zip(inertia.iter()) {
         let ours = p.poles.iter().find(|z| z.re > 0.0 && z.im > 0.0).copied();
         let (wn, r) = match ours {
@@ -504,8 +507,8 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     ]);
     for (name, c, thesis) in [("1", &m1, "25.219"), ("2", &m2, "27.17")] {
         let guess = c.avg.periodic_start(&c.trim.state, &c.trim.controls)?;
-        let orbit = hawkmoth::floquet::periodic_orbit(c.avg.plant(), &c.trim.controls, &guess, 200)?;
-        let pc = hawkmoth::beatmap::hover_from(c.avg.plant(), &c.avg, &c.trim, 200)?.controls;
+        let orbit = hawkmoth::analysis::floquet::periodic_orbit(c.avg.plant(), &c.trim.controls, &guess, 200)?;
+        let pc = hawkmoth::analysis::beatmap::hover_from(c.avg.plant(), &c.avg, &c.trim, 200)?.controls;
         let poles = c.ss.poles()?;
         let worst = orbit
             .exponents
@@ -743,7 +746,10 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     use hawkmoth::control::design::best_for_crossover;
     use hawkmoth::control::loops::{input_crossover, settling_time};
     use hawkmoth::control::{design_servo, Weights};
-    use hawkmoth::robustness::{bandwidth_study, flown, speed_study, wing_mass_study};
+    use hawkmoth::{
+        studies::robustness::{bandwidth_study, speed_study, wing_mass_study},
+        vehicle::spec::flown,
+    };
     let f1 = flown(base, Model::M1)?;
     let f2 = flown(base, Model::M2)?;
     let w0 = Weights::default();
@@ -882,7 +888,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
         "as above".into(),
     ]);
     let t2 = f2.linear.operating_point;
-    let orbit2 = hawkmoth::floquet::periodic_orbit(
+    let orbit2 = hawkmoth::analysis::floquet::periodic_orbit(
         f2.avg.plant(),
         &t2.controls,
         &f2.avg.periodic_start(&t2.state, &t2.controls)?,

@@ -4,15 +4,15 @@
 
 use crate::plot::{render_svg, Panel, Series, Style};
 use crate::support::CliError;
-use hawkmoth::beatmap::hover_from;
+use hawkmoth::analysis::beatmap::hover_from;
+use hawkmoth::analysis::envelope::{envelope, lift_peak};
 use hawkmoth::control::Weights;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::envelope::{envelope, lift_peak};
-use hawkmoth::flight::{design_hover, fly, Feedback};
-use hawkmoth::params::Params;
-use hawkmoth::robustness::{exact_speed_study, exact_wing_mass_study, floquet_bandwidth};
-use hawkmoth::scenario::ClosedLoopRun;
-use hawkmoth::scenario::Scenario;
+use hawkmoth::flight::hover::{design_hover, fly, Feedback};
+use hawkmoth::flight::scenario::ClosedLoopRun;
+use hawkmoth::flight::scenario::Scenario;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
+use hawkmoth::studies::robustness::{exact_speed_study, exact_wing_mass_study, floquet_bandwidth};
 
 type Result<T> = std::result::Result<T, CliError>;
 
@@ -95,8 +95,8 @@ pub fn section(
     ]);
     let mut m2_hover_envelope = None;
     for (name, p, thesis) in [("1", &m1, "25.219"), ("2", &m2, "27.17")] {
-        let avg = hawkmoth::averaging::Averaged::first(p.clone());
-        let t = hawkmoth::trim::trim(&avg, 0.0)?;
+        let avg = hawkmoth::analysis::averaging::Averaged::first(p.clone());
+        let t = hawkmoth::analysis::trim::trim(&avg, 0.0)?;
         let h = hover_from(p, &avg, &t, n)?;
         let peak = lift_peak(p, &h)?;
         let e = envelope(p, &h)?;
@@ -207,7 +207,7 @@ pub fn section(
     d.line("");
     d.header(&["φ_m (deg)", "exact hover α_m (deg)", "fastest climb (m/s)", "largest wing mass that hovers (mg)"]);
     let mut quiet0 = |_: &str| {};
-    for r in hawkmoth::robustness::amplitude_study(base, &crate::control_cmds::AMPLITUDES_DEG, &mut quiet0)? {
+    for r in hawkmoth::studies::robustness::amplitude_study(base, &crate::control_cmds::AMPLITUDES_DEG, &mut quiet0)? {
         let o = |v: Option<f64>, p: usize| v.map_or("no hover".to_string(), |x| format!("{x:.p$}"));
         d.row(&[
             format!("{:.0}", r.phi_m_deg),

@@ -4,16 +4,16 @@
 
 use crate::reproduce_flight::Lines;
 use crate::support::CliError;
+use hawkmoth::control::flap_loop::{FlapLoop, State8};
 use hawkmoth::control::Weights;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::flight::{closed_loop_floquet, design_hover, Feedback};
-use hawkmoth::kinematics::wing_angles;
-use hawkmoth::model3::drive::{closed_loop_floquet3, fly3, hover3_from, hover_drive_from, tracking_error};
-use hawkmoth::model3::inner::{FlapLoop, State8};
-use hawkmoth::model3::{Actuator, Plant3};
-use hawkmoth::params::Params;
-use hawkmoth::scenario::Scenario;
-use hawkmoth::sim::rk4_step;
+use hawkmoth::flight::hover::{closed_loop_floquet, design_hover, Feedback};
+use hawkmoth::flight::model3::{closed_loop_floquet3, fly3, hover3_from, hover_drive_from, tracking_error};
+use hawkmoth::flight::scenario::Scenario;
+use hawkmoth::integrate::rk4::rk4_step;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::kinematics::wing_angles;
+use hawkmoth::model::model3::{Actuator, Plant3};
+use hawkmoth::model::params::Params;
 
 type Result<T> = std::result::Result<T, CliError>;
 
@@ -45,7 +45,7 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     d.line("");
     // Model 2's exact hover at 200 steps per beat: the stroke the drive report flies and the start of the
     // stiff-limit comparison below.
-    let h200 = hawkmoth::beatmap::hover(&m2, 200)?;
+    let h200 = hawkmoth::analysis::beatmap::hover(&m2, 200)?;
     let r = hover_drive_from(base, &act, &h200)?;
     d.line("What the drives must deliver to fly Model 2's exact hover stroke (inverse dynamics of the flap row):");
     d.line("");

@@ -1,10 +1,10 @@
 //! What the commands share: the error type and its exit codes, the model options, and output helpers.
 
 use clap::{Args, ValueEnum};
-use hawkmoth::averaging::{Averaged, Order};
-use hawkmoth::dynamics::{Model, Plant, State};
-use hawkmoth::params::Params;
-use hawkmoth::trim::Unknowns;
+use hawkmoth::analysis::averaging::{Averaged, Order};
+use hawkmoth::analysis::trim::Unknowns;
+use hawkmoth::model::dynamics::{Model, Plant, State};
+use hawkmoth::model::params::Params;
 use std::io::Write;
 
 /// Errors of the command line, each with its exit code.
@@ -146,15 +146,15 @@ pub(crate) fn averaged(m: &ModelArgs, order: u32, gauge: GaugeArg) -> Result<Ave
         }));
     }
     let gauge = match gauge {
-        GaugeArg::Stroboscopic => hawkmoth::averaging::Gauge::Stroboscopic,
-        GaugeArg::Mean => hawkmoth::averaging::Gauge::Mean,
+        GaugeArg::Stroboscopic => hawkmoth::analysis::averaging::Gauge::Stroboscopic,
+        GaugeArg::Mean => hawkmoth::analysis::averaging::Gauge::Mean,
     };
     Ok(Averaged::with_default_nodes(plant(m)?, order).with_gauge(gauge))
 }
 
 /// A helper of the command modules.
 pub(crate) fn check_speed(speed: f64) -> Result<()> {
-    hawkmoth::trim::check_speed(speed)?;
+    hawkmoth::analysis::trim::check_speed(speed)?;
     Ok(())
 }
 
@@ -196,7 +196,7 @@ pub fn emit(s: &str) -> Result<()> {
 pub(crate) fn parse_perturbation(items: &[String]) -> Result<State> {
     let mut dx = [0.0; 4];
     for item in items {
-        let (name, v) = hawkmoth::params::parse_assignment("perturb", item)?;
+        let (name, v) = hawkmoth::model::params::parse_assignment("perturb", item)?;
         if !v.is_finite() {
             return Err(CliError::Input(hawkmoth::Error::Parse {
                 name: "perturb".into(),

@@ -1,8 +1,8 @@
 //! The gRPC server started in-process on a free loopback port, driven by a tonic client: the same numbers
 //! as core, precise status codes, the Model 2 scenario, health; then a clean shutdown.
 
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::params::Params;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
 use hawkmoth_service::grpc::pb;
 
 mod common;
@@ -20,7 +20,7 @@ async fn the_server_in_process_answers_like_core() {
         ..Default::default()
     };
     let got = ana.compute_trim(req.clone()).await.unwrap().into_inner();
-    let core = hawkmoth::beatmap::hover(&Plant::new(Params::default(), Model::M2).unwrap(), 100).unwrap();
+    let core = hawkmoth::analysis::beatmap::hover(&Plant::new(Params::default(), Model::M2).unwrap(), 100).unwrap();
     assert_eq!(got.trim.unwrap().controls.unwrap().alpha_m, core.controls[1]);
     assert_eq!(got.orbit_start.unwrap().q, core.map.start[3]);
 
@@ -100,4 +100,29 @@ async fn a_passed_deadline_is_deadline_exceeded() {
     }
     assert!(answered > 0, "the client's own timer beat the server's answer every time");
     tokio::time::timeout(std::time::Duration::from_secs(10), server.stop()).await.unwrap();
+}
+
+/// Each server owns its pools and its shutdown: a server started after another shut down in the same
+/// process answers every call (with process-wide pools it refused them all as "shutting down").
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_second_server_works_after_the_first_shut_down() {
+    let trim = pb::ComputeTrimRequest { model: pb::Model::M1 as i32, ..Default::default() };
+    let first = common::start().await;
+    let mut ana = pb::analysis_service_client::AnalysisServiceClient::new(first.channel.clone());
+    let a = ana.compute_trim(trim.clone()).await.unwrap().into_inner();
+    tokio::time::timeout(std::time::Duration::from_secs(10), first.stop()).await.unwrap();
+
+    let second = common::start().await;
+    let mut ana = pb::analysis_service_client::AnalysisServiceClient::new(second.channel.clone());
+    let b = ana.compute_trim(trim).await.expect("the second server answers").into_inner();
+    assert_eq!(a, b);
+    let mut sim = pb::simulation_service_client::SimulationServiceClient::new(second.channel.clone());
+    let s = sim.create_session(pb::CreateSessionRequest::default()).await.expect("a session").into_inner();
+    let step = pb::StepRequest {
+        session_id: s.session.expect("the session").id,
+        amount: Some(pb::step_request::Amount::WingBeats(300)),
+        ..Default::default()
+    };
+    sim.step(step).await.expect("a step in the second server's pool");
+    tokio::time::timeout(std::time::Duration::from_secs(10), second.stop()).await.unwrap();
 }

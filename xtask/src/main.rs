@@ -3,8 +3,11 @@
 //! - `reproduce`: regenerate docs/reproduction.md.
 //! - `bench`: the criterion benchmarks of the core.
 //! - `fmu`: the six FMUs (three models × FMI 2.0/3.0) in `target/fmu/fmi2/` and `target/fmu/fmi3/`.
+//! - `layers`: refuse a circle of modules in any crate, and an import that points up the core's layers.
 //! - `image [TAG]`: the container image, assembled from our own release build (FROM scratch: the binary
 //!   and the shared libraries `ldd` lists), built with `docker build`. Needs no image registry.
+
+mod layers;
 
 use std::path::{Path, PathBuf};
 use std::process::{exit, Command};
@@ -125,8 +128,18 @@ fn main() {
         Some("bench") => run(Command::new(&cargo).current_dir(root()).args(["bench", "-p", "hawkmoth"])),
         Some("image") => image(args.get(1).map_or("hawkmoth:latest", String::as_str), &cargo),
         Some("fmu") => fmu(&cargo),
+        Some("layers") => {
+            let problems = layers::check(&root());
+            for p in &problems {
+                eprintln!("{p}");
+            }
+            if !problems.is_empty() {
+                exit(1)
+            }
+            println!("no circle of modules; the core's imports point down its layers");
+        }
         _ => {
-            eprintln!("usage: cargo xtask <reproduce|bench|image [TAG]|fmu>");
+            eprintln!("usage: cargo xtask <reproduce|bench|image [TAG]|fmu|layers>");
             exit(2)
         }
     }

@@ -2,7 +2,7 @@
 //! wing beat at a fixed phase (mid-downstroke), the stroke controls are updated once per beat and held
 //! over it, so the wing-beat ripple never enters the loop.
 //!
-//! Plant: `δx_{k+1} = Φ δx_k + Γ δu_k` ([`crate::beatmap::BeatMap`]), tracked outputs the beat means of
+//! Plant: `δx_{k+1} = Φ δx_k + Γ δu_k` ([`crate::analysis::beatmap::BeatMap`]), tracked outputs the beat means of
 //! `[u, w, θ]`, `δȳ_k = C̄ δx_k + D̄ δu_k`. Integrators of the tracking error, one per output,
 //! `z_{k+1} = z_k + T (r − δȳ_k)`, give the augmented system
 //!
@@ -15,10 +15,10 @@
 //! same trade-off in both designs.
 
 use super::dare::solve_dare;
-use super::Weights;
-use crate::beatmap::BeatMap;
+use super::servo::Weights;
+use crate::analysis::beatmap::BeatMap;
+use crate::analysis::numeric::{exponents_of, sort_multipliers, Pole};
 use crate::error::Result;
-use crate::linearize::{exponents_of, sort_multipliers, Pole};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
@@ -30,7 +30,7 @@ pub struct BeatServo {
     /// The beat map it was designed on.
     pub map: BeatMap,
     /// `K = [K_x, K_z]` (3×7); `δu = −K [δx; z]`. Serialised row by row.
-    #[serde(serialize_with = "crate::linearize::serialize_rows")]
+    #[serde(serialize_with = "crate::analysis::numeric::serialize_rows")]
     pub k: nalgebra::SMatrix<f64, 3, 7>,
     /// The fourth row, on the flap amplitude, when the map carries it; `δφ_m = −k_amplitude [δx; z]`.
     pub k_amplitude: Option<[f64; 7]>,

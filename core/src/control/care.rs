@@ -141,7 +141,7 @@ pub fn solve_care(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
     }
     let k = &r_inv * b.transpose() * &x;
     let acl = a - b * &k;
-    let eig = crate::linearize::eigenvalues(&acl)?;
+    let eig = crate::analysis::numeric::eigenvalues(&acl)?;
     if let Some(&(re, im)) = eig.iter().find(|(re, _)| *re >= 0.0) {
         return Err(Error::NoStabilizingSolution {
             reason: format!(

@@ -61,7 +61,7 @@ pub fn solve_dare(a: &DMatrix<f64>, b: &DMatrix<f64>, q: &DMatrix<f64>, r: &DMat
     let atxa = a.transpose() * &x * a;
     let cross = a.transpose() * &x * b * &k;
     let res = (&atxa - &cross + q - &x).norm() / (atxa.norm() + cross.norm() + q.norm() + x.norm());
-    let closed_loop = crate::linearize::eigenvalues(&(a - b * &k))?;
+    let closed_loop = crate::analysis::numeric::eigenvalues(&(a - b * &k))?;
     if closed_loop.iter().any(|&(re, im)| re.hypot(im) >= 1.0) {
         return Err(Error::NoStabilizingSolution {
             reason: "A − BK is not Schur stable: (A, B) not stabilisable or (Q, A) not detectable".into(),

@@ -11,8 +11,8 @@
 
 use super::loops::{input_crossover, settling_time};
 use super::servo::{design_servo, ServoDesign, Weights};
+use crate::analysis::linearize::StateSpace;
 use crate::error::{Error, Result};
-use crate::linearize::StateSpace;
 
 /// Minimises `f` from `x0` by Nelder–Mead with initial steps `step`; returns the best point and value.
 pub fn nelder_mead<const N: usize>(

@@ -10,7 +10,7 @@
 //! closed-loop map from reference to output") is `T_ry`.
 
 use super::servo::ServoDesign;
-use crate::linearize::dynamic;
+use crate::analysis::numeric::dynamic;
 use nalgebra::{Complex, DMatrix};
 use serde::Serialize;
 

@@ -6,6 +6,7 @@ pub mod beat_servo;
 pub mod care;
 pub mod dare;
 pub mod design;
+pub mod flap_loop;
 pub mod loops;
 pub mod servo;
 

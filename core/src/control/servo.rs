@@ -4,7 +4,10 @@
 
 use super::care::solve_care;
 use crate::error::{Error, Result};
-use crate::linearize::{dynamic, Pole, StateSpace};
+use crate::{
+    analysis::linearize::StateSpace,
+    analysis::numeric::{dynamic, Pole},
+};
 use nalgebra::{DMatrix, DVector, SMatrix};
 use serde::{Deserialize, Serialize};
 
@@ -64,13 +67,13 @@ pub struct ServoDesign {
     #[serde(skip)]
     pub plant: StateSpace,
     /// `A_aug = [[A, 0], [−C, 0]]` (7×7); serialised row by row.
-    #[serde(serialize_with = "crate::linearize::serialize_rows")]
+    #[serde(serialize_with = "crate::analysis::numeric::serialize_rows")]
     pub a_aug: SMatrix<f64, 7, 7>,
     /// `B_aug = [[B], [0]]` (7×3).
-    #[serde(serialize_with = "crate::linearize::serialize_rows")]
+    #[serde(serialize_with = "crate::analysis::numeric::serialize_rows")]
     pub b_aug: SMatrix<f64, 7, 3>,
     /// `K = [K_x, K_z]` (3×7); `u = −K [x; z]`.
-    #[serde(serialize_with = "crate::linearize::serialize_rows")]
+    #[serde(serialize_with = "crate::analysis::numeric::serialize_rows")]
     pub k: SMatrix<f64, 3, 7>,
     /// Relative residual of the Riccati equation.
     pub riccati_residual: f64,
@@ -105,7 +108,7 @@ pub fn design_servo(ss: &StateSpace, w: &Weights) -> Result<ServoDesign> {
     let sol = solve_care(&dynamic(&a), &dynamic(&b), &q, &r)?;
     let k = SMatrix::<f64, 3, 7>::from_fn(|i, j| sol.k[(i, j)]);
     let mut poles: Vec<Pole> = sol.closed_loop.iter().map(|&(re, im)| Pole::new(re, im)).collect();
-    crate::linearize::sort_poles(&mut poles);
+    crate::analysis::numeric::sort_poles(&mut poles);
     Ok(ServoDesign {
         weights: *w,
         plant: ss.clone(),
@@ -122,11 +125,11 @@ impl ServoDesign {
     /// matrices and closed-loop poles are recomputed, the weights and Riccati residual kept.
     pub fn transplant(&self, ss: &StateSpace) -> Result<ServoDesign> {
         let (a, b) = augment(ss);
-        let mut poles: Vec<Pole> = crate::linearize::eigenvalues(&dynamic(&(a - b * self.k)))?
+        let mut poles: Vec<Pole> = crate::analysis::numeric::eigenvalues(&dynamic(&(a - b * self.k)))?
             .into_iter()
             .map(|(re, im)| Pole::new(re, im))
             .collect();
-        crate::linearize::sort_poles(&mut poles);
+        crate::analysis::numeric::sort_poles(&mut poles);
         Ok(ServoDesign { plant: ss.clone(), a_aug: a, b_aug: b, closed_loop_poles: poles, ..self.clone() })
     }
 

@@ -27,14 +27,19 @@ pub fn run(Args { model, steps_per_beat, json }: Args) -> Result<()> {
 /// feedforward torque (the default drive), beside Model 2's exact hover (the flap on its stroke) and Model 3
 /// with its inner flap loop closed.
 fn model3(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
-    use hawkmoth::model3::{drive::hover3_from, inner::FlapLoop, open_loop::DrivenPlant, Actuator, Plant3};
-    let params = hawkmoth::params::Params::with_overrides(&m.params)?;
-    let body = hawkmoth::dynamics::Plant::new(params, hawkmoth::dynamics::Model::M2)?;
-    let h = hawkmoth::beatmap::hover(&body, steps_per_beat)?;
+    use hawkmoth::{
+        analysis::driven::DrivenPlant,
+        control::flap_loop::FlapLoop,
+        flight::model3::hover3_from,
+        model::model3::{Actuator, Plant3},
+    };
+    let params = hawkmoth::model::params::Params::with_overrides(&m.params)?;
+    let body = hawkmoth::model::dynamics::Plant::new(params, hawkmoth::model::dynamics::Model::M2)?;
+    let h = hawkmoth::analysis::beatmap::hover(&body, steps_per_beat)?;
     let act = Actuator::default_for(&params)?;
     let dp = DrivenPlant::new(&params, &act, &h)?;
     let u = dp.hover_input();
-    let open = hawkmoth::periodic::orbit(&dp, &[u.torque, u.alpha_m, u.alpha_0], dp.start(), steps_per_beat)?;
+    let open = hawkmoth::analysis::shooting::orbit(&dp, &[u.torque, u.alpha_m, u.alpha_0], dp.start(), steps_per_beat)?;
     let p3 = Plant3::new(params, act)?;
     let lp = FlapLoop::design_default(&p3)?;
     let inner = hover3_from(&p3, &lp, &h)?;
@@ -45,7 +50,7 @@ fn model3(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
         "actuator": act,
         "hover_controls": crate::output::ControlsOut::new(&h.controls),
         "torque_driven": {
-            "state_names": hawkmoth::model3::open_loop::STATE_SIGNALS.map(|s| s.name),
+            "state_names": hawkmoth::model::model3::STATE_SIGNALS.map(|s| s.name),
             "orbit_start": open.start,
             "q_ripple": open.q_ripple,
             "floquet_multipliers": open.multipliers,

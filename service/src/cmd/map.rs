@@ -2,7 +2,7 @@
 //! mass matters, and how fast the controller may be — from the exact periodic hover of Model 2.
 
 use super::prelude::*;
-use hawkmoth::validity::{validity_map, MapGrid, ValidityMap};
+use hawkmoth::studies::validity::{validity_map, MapGrid, ValidityMap};
 
 /// The options of `hawkmoth map`.
 #[derive(Debug, clap::Args)]
@@ -66,10 +66,10 @@ pub fn run(a: Args) -> Result<()> {
             });
         }
     }
-    let base = hawkmoth::params::Params::with_overrides(&a.params)?;
+    let base = hawkmoth::model::params::Params::with_overrides(&a.params)?;
     let mut grid = MapGrid::default_grid();
     if !a.wing_mass_mg.is_empty() {
-        grid.wing_masses = a.wing_mass_mg.iter().map(|&mg| hawkmoth::validity::mg_to_kg(mg)).collect();
+        grid.wing_masses = a.wing_mass_mg.iter().map(|&mg| hawkmoth::studies::validity::mg_to_kg(mg)).collect();
     }
     if !a.frequency_hz.is_empty() {
         grid.frequencies_hz = a.frequency_hz.clone();
@@ -195,7 +195,7 @@ fn write_csv(path: &std::path::Path, map: &ValidityMap) -> Result<()> {
 
 fn plots(dir: &std::path::Path, format: MapFormat, map: &ValidityMap) -> Result<()> {
     let g = &map.grid;
-    let nominal = hawkmoth::params::Params::default();
+    let nominal = hawkmoth::model::params::Params::default();
     let mg: Vec<f64> = g.wing_masses.iter().map(|m| m * 1e6).collect();
     let six_percent = 0.06 * map.body_mass * 1e6;
     for (name, title, digits) in QUANTITIES {

@@ -21,11 +21,11 @@ mod prelude {
     pub(crate) use crate::output;
     pub(crate) use crate::support::{averaged, check_speed, emit, parse_perturbation, plant, print_json, unknowns};
     pub(crate) use crate::support::{CliError, GaugeArg, ModelArgs, Result};
-    pub(crate) use hawkmoth::averaging::Averaged;
-    pub(crate) use hawkmoth::linearize::{dc_svd, linearize, stroke_jacobian};
-    pub(crate) use hawkmoth::sim::{Fidelity, SimSettings};
-    pub(crate) use hawkmoth::studies;
-    pub(crate) use hawkmoth::trim::trim_with;
+    pub(crate) use hawkmoth::analysis::averaging::Averaged;
+    pub(crate) use hawkmoth::analysis::linearize::{dc_svd, linearize, stroke_jacobian};
+    pub(crate) use hawkmoth::analysis::trim::trim_with;
+    pub(crate) use hawkmoth::studies::trade as studies;
+    pub(crate) use hawkmoth::{flight::fidelity::Fidelity, integrate::sampled::SimSettings};
     pub(crate) use std::io::Write;
     pub(crate) use std::path::PathBuf;
 }

@@ -3,14 +3,14 @@
 //! the hierarchical controller.
 
 use super::prelude::*;
+use hawkmoth::control::flap_loop::FlapLoop;
 use hawkmoth::control::Weights;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::flight::{design_hover, Feedback};
-use hawkmoth::model3::drive::{closed_loop_floquet3, fly3, hover3_from, hover_drive_from, tracking_error};
-use hawkmoth::model3::inner::FlapLoop;
-use hawkmoth::model3::{Actuator, Plant3};
-use hawkmoth::params::Params;
-use hawkmoth::scenario::Scenario;
+use hawkmoth::flight::hover::{design_hover, Feedback};
+use hawkmoth::flight::model3::{closed_loop_floquet3, fly3, hover3_from, hover_drive_from, tracking_error};
+use hawkmoth::flight::scenario::Scenario;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::model3::{Actuator, Plant3};
+use hawkmoth::model::params::Params;
 
 /// The options of `hawkmoth model3`.
 #[derive(Debug, clap::Args)]
@@ -82,7 +82,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(path) = &a.csv {
         let path = path.to_string_lossy();
         let mut f = std::io::BufWriter::new(crate::control_cmds::create(&path)?);
-        use hawkmoth::closed_loop::{StateDeviation, CONTROL_DEVIATION_NAMES};
+        use hawkmoth::flight::summary::{StateDeviation, CONTROL_DEVIATION_NAMES};
         writeln!(f, "time,{},{},hinge_torque", StateDeviation::NAMES.join(","), CONTROL_DEVIATION_NAMES.join(","))?;
         for (smp, tau) in run.samples.iter().zip(&torque) {
             let [u, w, th, q] = smp.x;
@@ -147,7 +147,7 @@ pub fn run(a: Args) -> Result<()> {
             "feedback": feedback,
             "command": crate::output::command_json(&refs),
             "duration_s": a.duration,
-            "final_beat_mean_deviation": mean.map(hawkmoth::closed_loop::StateDeviation::from),
+            "final_beat_mean_deviation": mean.map(hawkmoth::flight::summary::StateDeviation::from),
             "diverged": run.diverged.as_ref().map(|e| e.to_string()),
             "peak_torque": torque.iter().map(|t| t.abs()).fold(0.0, f64::max),
         },

@@ -58,10 +58,10 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub hinge_torque: f64,
     /// Model 3 only: rotor inertia of the drive as a multiple of the wing's flap inertia (J / I_w).
-    #[arg(long, allow_negative_numbers = true, default_value_t = hawkmoth::model3::Actuator::DEFAULT_ROTOR_RATIO)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = hawkmoth::model::model3::Actuator::DEFAULT_ROTOR_RATIO)]
     pub rotor_ratio: f64,
     /// Model 3 only: mechanical quality factor of the drive without air.
-    #[arg(long, allow_negative_numbers = true, default_value_t = hawkmoth::model3::Actuator::DEFAULT_QUALITY)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = hawkmoth::model::model3::Actuator::DEFAULT_QUALITY)]
     pub quality: f64,
 }
 
@@ -78,7 +78,7 @@ pub fn run(a: Args) -> Result<()> {
     let fid: Fidelity = fidelity.into();
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let exact = start == crate::hover_cmds::TrimArg::Exact;
-    let (tr, t) = hawkmoth::sim::open_loop_run(&avg, fid, exact, speed, &dx, &settings)?;
+    let (tr, t) = hawkmoth::flight::open_loop::open_loop_run(&avg, fid, exact, speed, &dx, &settings)?;
     let mut sink: Box<dyn Write> = if csv == "-" {
         Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
     } else {
@@ -95,8 +95,8 @@ pub fn run(a: Args) -> Result<()> {
 /// `simulate --model m3`: Model 3 open loop, its flap driven by the hover feedforward torque plus
 /// `--hinge-torque`, from Model 2's exact hover orbit (perturbed), at the hover pitch controls.
 fn run_model3(a: Args) -> Result<()> {
-    use hawkmoth::model3::open_loop::DrivenPlant;
-    use hawkmoth::model3::Actuator;
+    use hawkmoth::analysis::driven::DrivenPlant;
+    use hawkmoth::model::model3::Actuator;
     crate::support::check_output_paths([Some(std::path::Path::new(&a.csv))])?;
     let refuse = |name: &'static str, value: f64, expected: &'static str| {
         Err(CliError::Input(hawkmoth::Error::BadSetting { name, value, expected }))
@@ -112,16 +112,16 @@ fn run_model3(a: Args) -> Result<()> {
         return refuse("speed", a.speed, "Model 3 runs about hover only (0)");
     }
     let dx = parse_perturbation(&a.perturb)?;
-    let params = hawkmoth::params::Params::with_overrides(&a.model.params)?;
+    let params = hawkmoth::model::params::Params::with_overrides(&a.model.params)?;
     let act = Actuator::resonant(&params, a.rotor_ratio, a.quality)?;
     let settings = SimSettings { duration: a.duration, steps_per_beat: a.steps_per_beat, decimate: a.decimate };
     settings.validate(params.stroke.period())?;
-    let body = hawkmoth::dynamics::Plant::new(params, hawkmoth::dynamics::Model::M2)?;
-    let h = hawkmoth::beatmap::hover(&body, a.steps_per_beat)?;
+    let body = hawkmoth::model::dynamics::Plant::new(params, hawkmoth::model::dynamics::Model::M2)?;
+    let h = hawkmoth::analysis::beatmap::hover(&body, a.steps_per_beat)?;
     let dp = DrivenPlant::new(&params, &act, &h)?;
     let s = dp.start();
     let x0 = [s[0] + dx[0], s[1] + dx[1], s[2] + dx[2], s[3] + dx[3], s[4], s[5]];
-    let input = hawkmoth::model3::open_loop::DriveInput { torque: a.hinge_torque, ..dp.hover_input() };
+    let input = hawkmoth::analysis::driven::DriveInput { torque: a.hinge_torque, ..dp.hover_input() };
     let (samples, diverged) = dp.simulate(&x0, &input, &settings)?;
     let mut sink: Box<dyn Write> = if a.csv == "-" {
         Box::new(std::io::BufWriter::new(std::io::stdout().lock()))

@@ -34,7 +34,7 @@ pub struct Args {
 /// Runs `hawkmoth sweep`.
 pub fn run(Args { model, study, json }: Args) -> Result<()> {
     let p = plant(&model)?;
-    let nodes = hawkmoth::averaging::DEFAULT_NODES;
+    let nodes = hawkmoth::analysis::averaging::DEFAULT_NODES;
     let points = match study {
         Study::HingeOffset => studies::hinge_offset_sweep(*p.params(), p.model(), nodes)?,
         Study::BodyInertia => studies::body_inertia_sweep(*p.params(), p.model(), nodes)?,

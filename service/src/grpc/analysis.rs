@@ -5,20 +5,23 @@ use super::convert::{
     trim_out,
 };
 use super::pb::{self, analysis_service_server::AnalysisService};
-use super::server::analysis as analysis_job;
-use hawkmoth::averaging::Averaged;
-use hawkmoth::beatmap::{exact_trim, hover};
-use hawkmoth::dynamics::Plant;
-use hawkmoth::flight::hover_trim;
-use hawkmoth::linearize::linearize;
-use hawkmoth::trim::{trim_with, Unknowns};
+use super::runtime::{deadline_of, until, Runtime};
+use hawkmoth::analysis::averaging::Averaged;
+use hawkmoth::analysis::beatmap::hover_trim;
+use hawkmoth::analysis::beatmap::{exact_trim, hover};
+use hawkmoth::analysis::linearize::linearize;
+use hawkmoth::analysis::trim::{trim_with, Unknowns};
+use hawkmoth::model::dynamics::Plant;
 use tonic::{Request, Response, Status};
 
 /// The service.
-pub struct Analysis;
+pub struct Analysis {
+    /// The server's pools and shutdown.
+    pub rt: Runtime,
+}
 
 fn speed(v: f64) -> Result<f64, Status> {
-    hawkmoth::trim::check_speed(v).map_err(super::convert::status)
+    hawkmoth::analysis::trim::check_speed(v).map_err(super::convert::status)
 }
 
 fn unknowns(free_pitch: bool) -> Unknowns {
@@ -32,8 +35,12 @@ fn unknowns(free_pitch: bool) -> Unknowns {
 /// Model 3's hover with its inner loop (what `hawkmoth model3` reports), at `hawkmoth model3`'s default
 /// drive and inner loop: the beat-mean state and controls, the orbit start, the pitch-rate ripple and the
 /// Floquet exponents of the 8-state one-beat map (inner loop closed, outer loop open).
-async fn trim_model3(r: &pb::ComputeTrimRequest) -> Result<Response<pb::ComputeTrimResponse>, Status> {
-    use hawkmoth::model3::{drive::hover3, inner::FlapLoop, Actuator, Plant3};
+async fn trim_model3(rt: &Runtime, r: &pb::ComputeTrimRequest) -> Result<Response<pb::ComputeTrimResponse>, Status> {
+    use hawkmoth::{
+        control::flap_loop::FlapLoop,
+        flight::model3::hover3,
+        model::model3::{Actuator, Plant3},
+    };
     if r.kind == pb::TrimKind::Averaged as i32 || r.free_pitch || r.order > 1 || r.speed != 0.0 {
         return Err(invalid(
             "kind",
@@ -41,23 +48,28 @@ async fn trim_model3(r: &pb::ComputeTrimRequest) -> Result<Response<pb::ComputeT
         ));
     }
     let (p, n) = (params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
-    let h = analysis_job(move || {
-        let m3 = Plant3::new(p, Actuator::default_for(&p)?)?;
-        let lp = FlapLoop::design_default(&m3)?;
-        let h = hover3(&m3, &lp, n)?;
-        Ok((h, m3.period()))
-    })
-    .await?;
+    let h = rt
+        .analysis(move || {
+            let m3 = Plant3::new(p, Actuator::default_for(&p)?)?;
+            let lp = FlapLoop::design_default(&m3)?;
+            let h = hover3(&m3, &lp, n)?;
+            Ok((h, m3.period()))
+        })
+        .await?;
     let (h, period) = h;
     let m = h.beat_mean;
-    let t =
-        hawkmoth::trim::Trim { state: [m[0], m[1], m[2], m[3]], controls: h.controls, residual: 0.0, iterations: 0 };
+    let t = hawkmoth::analysis::trim::Trim {
+        state: [m[0], m[1], m[2], m[3]],
+        controls: h.controls,
+        residual: 0.0,
+        iterations: 0,
+    };
     let s = h.start;
     Ok(Response::new(pb::ComputeTrimResponse {
         trim: Some(trim_out(&t)),
         orbit_start: Some(state_out(&[s[0], s[1], s[2], s[3]])),
         q_ripple: h.q_ripple,
-        floquet_exponents: poles_out(&hawkmoth::linearize::exponents_of(&h.multipliers, period)),
+        floquet_exponents: poles_out(&hawkmoth::analysis::numeric::exponents_of(&h.multipliers, period)),
     }))
 }
 
@@ -67,7 +79,7 @@ pub const MAX_MAP_POINTS: usize = 400;
 type MapStream =
     std::pin::Pin<Box<dyn tokio_stream::Stream<Item = Result<pb::ComputeValidityMapResponse, Status>> + Send>>;
 
-fn map_point_out(index: usize, p: &hawkmoth::validity::MapPoint) -> pb::ComputeValidityMapResponse {
+fn map_point_out(index: usize, p: &hawkmoth::studies::validity::MapPoint) -> pb::ComputeValidityMapResponse {
     let [c, bm, bp] = p.max_stable_crossover;
     pb::ComputeValidityMapResponse {
         index: index as u32,
@@ -96,9 +108,9 @@ fn map_point_out(index: usize, p: &hawkmoth::validity::MapPoint) -> pb::ComputeV
 /// The grid of a map request: the default one where a list is empty; every point's parameters checked.
 fn map_grid(
     r: &pb::ComputeValidityMapRequest,
-    base: &hawkmoth::params::Params,
-) -> Result<hawkmoth::validity::MapGrid, Status> {
-    let mut g = hawkmoth::validity::MapGrid::default_grid();
+    base: &hawkmoth::model::params::Params,
+) -> Result<hawkmoth::studies::validity::MapGrid, Status> {
+    let mut g = hawkmoth::studies::validity::MapGrid::default_grid();
     if !r.wing_masses.is_empty() {
         g.wing_masses = r.wing_masses.clone();
     }
@@ -114,7 +126,7 @@ fn map_grid(
     }
     for &m in &g.wing_masses {
         for &f in &g.frequencies_hz {
-            hawkmoth::validity::point_params(*base, m, f).validate().map_err(super::convert::status)?;
+            hawkmoth::studies::validity::point_params(*base, m, f).validate().map_err(super::convert::status)?;
         }
     }
     Ok(g)
@@ -128,7 +140,7 @@ impl AnalysisService for Analysis {
         &self,
         req: Request<pb::ComputeValidityMapRequest>,
     ) -> Result<Response<Self::ComputeValidityMapStream>, Status> {
-        let deadline = super::server::deadline_of(&req);
+        let deadline = deadline_of(&req);
         let r = req.into_inner();
         let base = params(&r.parameters)?;
         let grid = std::sync::Arc::new(map_grid(&r, &base)?);
@@ -141,14 +153,14 @@ impl AnalysisService for Analysis {
             .flat_map(|(j, &m)| grid.frequencies_hz.iter().enumerate().map(move |(i, &f)| (j * nf + i, m, f)))
             .collect();
         for (index, m, f) in cells {
-            let (tx, grid) = (tx.clone(), grid.clone());
+            let (tx, grid, rt) = (tx.clone(), grid.clone(), self.rt.clone());
             tokio::spawn(async move {
                 // A client that stops reading cancels the points still running; the scenario pool bounds
                 // how many run at once.
                 let work = tokio::select! {
-                    r = super::server::scenario_job(move || hawkmoth::validity::map_point(base, m, f, &grid)) => r,
+                    r = rt.scenario_job(move || hawkmoth::studies::validity::map_point(base, m, f, &grid)) => r,
                     _ = tx.closed() => return,
-                    _ = super::server::until(deadline) => Err(Status::deadline_exceeded("the map's deadline passed")),
+                    _ = until(deadline) => Err(Status::deadline_exceeded("the map's deadline passed")),
                 };
                 let _ = tx.send(work.map(|p| map_point_out(index, &p))).await;
             });
@@ -162,7 +174,7 @@ impl AnalysisService for Analysis {
     ) -> Result<Response<pb::ComputeTrimResponse>, Status> {
         let r = req.into_inner();
         if model_or_m3(r.model)?.1 {
-            return trim_model3(&r).await;
+            return trim_model3(&self.rt, &r).await;
         }
         let (m, p, o, v) = (model(r.model)?, params(&r.parameters)?, order(r.order)?, speed(r.speed)?);
         if periodic_trim(r.kind, false)? {
@@ -170,16 +182,18 @@ impl AnalysisService for Analysis {
                 return Err(invalid("kind", "a PERIODIC trim takes neither order nor free_pitch"));
             }
             let n = steps_per_beat(r.steps_per_beat)?;
-            let h = analysis_job(move || {
-                let plant = Plant::new(p, m)?;
-                let h0 = hover(&plant, n)?;
-                if v == 0.0 {
-                    Ok(h0)
-                } else {
-                    exact_trim(&plant, &h0.controls, &h0.map.start, [0.0, v, h0.map.mean[2]], n)
-                }
-            })
-            .await?;
+            let h = self
+                .rt
+                .analysis(move || {
+                    let plant = Plant::new(p, m)?;
+                    let h0 = hover(&plant, n)?;
+                    if v == 0.0 {
+                        Ok(h0)
+                    } else {
+                        exact_trim(&plant, &h0.controls, &h0.map.start, [0.0, v, h0.map.mean[2]], n)
+                    }
+                })
+                .await?;
             return Ok(Response::new(pb::ComputeTrimResponse {
                 trim: Some(trim_out(&hover_trim(&h))),
                 orbit_start: Some(state_out(&h.map.start)),
@@ -187,11 +201,13 @@ impl AnalysisService for Analysis {
                 floquet_exponents: poles_out(&h.map.exponents().map_err(super::convert::status)?),
             }));
         }
-        let t = analysis_job(move || {
-            let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
-            trim_with(&avg, v, unknowns(r.free_pitch))
-        })
-        .await?;
+        let t = self
+            .rt
+            .analysis(move || {
+                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
+                trim_with(&avg, v, unknowns(r.free_pitch))
+            })
+            .await?;
         Ok(Response::new(pb::ComputeTrimResponse { trim: Some(trim_out(&t)), ..Default::default() }))
     }
 
@@ -201,13 +217,13 @@ impl AnalysisService for Analysis {
     ) -> Result<Response<pb::LinearizeBeatMapResponse>, Status> {
         let r = req.into_inner();
         let (m, p, n) = (model(r.model)?, params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
-        let h = analysis_job(move || hover(&Plant::new(p, m)?, n)).await?;
+        let h = self.rt.analysis(move || hover(&Plant::new(p, m)?, n)).await?;
         let map = &h.map;
-        let multipliers: Vec<hawkmoth::linearize::Pole> = map
+        let multipliers: Vec<hawkmoth::analysis::numeric::Pole> = map
             .multipliers()
             .map_err(super::convert::status)?
             .iter()
-            .map(|&(re, im)| hawkmoth::linearize::Pole::new(re, im))
+            .map(|&(re, im)| hawkmoth::analysis::numeric::Pole::new(re, im))
             .collect();
         Ok(Response::new(pb::LinearizeBeatMapResponse {
             trim: Some(trim_out(&hover_trim(&h))),
@@ -225,12 +241,14 @@ impl AnalysisService for Analysis {
     async fn linearize(&self, req: Request<pb::LinearizeRequest>) -> Result<Response<pb::LinearizeResponse>, Status> {
         let r = req.into_inner();
         let (m, p, o, v) = (model(r.model)?, params(&r.parameters)?, order(r.order)?, speed(r.speed)?);
-        let ss = analysis_job(move || {
-            let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
-            let t = trim_with(&avg, v, unknowns(r.free_pitch))?;
-            Ok(linearize(&avg, &t))
-        })
-        .await?;
+        let ss = self
+            .rt
+            .analysis(move || {
+                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
+                let t = trim_with(&avg, v, unknowns(r.free_pitch))?;
+                Ok(linearize(&avg, &t))
+            })
+            .await?;
         let names = |v: &[&str]| v.iter().map(|s| s.to_string()).collect();
         Ok(Response::new(pb::LinearizeResponse {
             a: Some(matrix(&ss.a)),

@@ -5,25 +5,28 @@ use super::convert::{
     trim_out,
 };
 use super::pb::{self, control_service_server::ControlService};
-use super::server::scenario_job;
-use hawkmoth::closed_loop::{run_spec, ClosedLoopSpec};
+use super::runtime::{deadline_of, until, Runtime};
+use hawkmoth::analysis::trim::Trim;
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::{design_servo, Weights};
-use hawkmoth::dynamics::Model;
-use hawkmoth::flight::Feedback;
-use hawkmoth::model3::{inner::FlapLoop, Actuator};
-use hawkmoth::robustness::{flown, survived};
-use hawkmoth::scenario::{ClosedLoopRun, Scenario};
-use hawkmoth::sim::Fidelity;
-use hawkmoth::trim::Trim;
+use hawkmoth::flight::fidelity::Fidelity;
+use hawkmoth::flight::hover::Feedback;
+use hawkmoth::flight::scenario::{ClosedLoopRun, Scenario};
+use hawkmoth::model::dynamics::Model;
+use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
+use hawkmoth::{control::flap_loop::FlapLoop, model::model3::Actuator};
+use hawkmoth::{flight::summary::survived, vehicle::spec::flown};
 use std::pin::Pin;
 use tokio_stream::wrappers::ReceiverStream;
 use tokio_stream::Stream;
 use tonic::{Request, Response, Status};
 
 /// The service.
-pub struct Control;
+pub struct Control {
+    /// The server's pools and shutdown.
+    pub rt: Runtime,
+}
 
 /// Longest scenario one request may run (s).
 pub const MAX_DURATION: f64 = 600.0;
@@ -39,7 +42,7 @@ fn check_memory(sp: &Spec) -> Result<(), Status> {
     let s = &sp.scenario;
     let steps = s.duration * sp.params.stroke.frequency_hz * s.steps_per_beat as f64;
     let kept = steps / s.decimate.max(1) as f64 + 2.0;
-    let bytes = kept * std::mem::size_of::<hawkmoth::scenario::ClosedLoopSample>() as f64;
+    let bytes = kept * std::mem::size_of::<hawkmoth::flight::scenario::ClosedLoopSample>() as f64;
     if bytes > MEMORY_BUDGET as f64 {
         return Err(Status::resource_exhausted(format!(
             "the run would keep {kept:.0} samples ({:.0} MiB), more than the {} MiB one request may hold: raise decimate or shorten duration",
@@ -90,7 +93,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
             ..base
         },
     };
-    hawkmoth::sim::check_steps_per_beat(sp.scenario.steps_per_beat).map_err(super::convert::status)?;
+    hawkmoth::model::limits::check_steps_per_beat(sp.scenario.steps_per_beat).map_err(super::convert::status)?;
     check_memory(&sp)?;
     Ok(sp)
 }
@@ -161,15 +164,17 @@ impl ControlService for Control {
         if !wc.is_finite() || wc < 0.0 {
             return Err(invalid("input_crossover", format!("must be finite and >= 0, got {wc}")));
         }
-        let d = super::server::analysis(move || {
-            let f = flown(p, m)?;
-            if wc > 0.0 {
-                design_for_crossover(&f.linear, &w, wc, 0.5)
-            } else {
-                design_servo(&f.linear, &w)
-            }
-        })
-        .await?;
+        let d = self
+            .rt
+            .analysis(move || {
+                let f = flown(p, m)?;
+                if wc > 0.0 {
+                    design_for_crossover(&f.linear, &w, wc, 0.5)
+                } else {
+                    design_servo(&f.linear, &w)
+                }
+            })
+            .await?;
         Ok(Response::new(pb::DesignLqrResponse {
             q: d.weights.q.to_vec(),
             r: d.weights.r.to_vec(),
@@ -195,15 +200,16 @@ impl ControlService for Control {
         // The handler returns the stream at once and the run happens inside it, watching the deadline
         // itself: a handler still computing when `grpc-timeout` runs out is ended by tonic with
         // CANCELLED ("Timeout expired"), where gRPC's status for a passed deadline is DEADLINE_EXCEEDED.
-        let deadline = super::server::deadline_of(&req);
+        let deadline = deadline_of(&req);
         let sp = spec(req.into_inner().scenario.as_ref())?;
         let refs = sp.scenario.references;
         let (tx, rx) = tokio::sync::mpsc::channel(4);
+        let rt = self.rt.clone();
         tokio::spawn(async move {
             let work = tokio::select! {
-                r = scenario_job(move || run(&sp)) => r,
+                r = rt.scenario_job(move || run(&sp)) => r,
                 _ = tx.closed() => return,
-                _ = super::server::until(deadline) => Err(Status::deadline_exceeded("the scenario's deadline passed")),
+                _ = until(deadline) => Err(Status::deadline_exceeded("the scenario's deadline passed")),
             };
             let r = match work {
                 Ok((r, _)) => r,
@@ -235,10 +241,10 @@ impl ControlService for Control {
     type RunSweepStream = SweepStream;
 
     async fn run_sweep(&self, req: Request<pb::RunSweepRequest>) -> Result<Response<Self::RunSweepStream>, Status> {
-        let deadline = super::server::deadline_of(&req);
+        let deadline = deadline_of(&req);
         let r = req.into_inner();
         let sp = spec(r.scenario.as_ref())?;
-        hawkmoth::params::spec(&r.parameter).map_err(super::convert::status)?;
+        hawkmoth::model::params::spec(&r.parameter).map_err(super::convert::status)?;
         if r.values.is_empty() {
             return Err(invalid("values", "give at least one value"));
         }
@@ -253,7 +259,7 @@ impl ControlService for Control {
         }
         let (tx, rx) = tokio::sync::mpsc::channel(16);
         for (i, v) in r.values.into_iter().enumerate() {
-            let (tx, mut sp, name) = (tx.clone(), sp.clone(), r.parameter.clone());
+            let (tx, mut sp, name, rt) = (tx.clone(), sp.clone(), r.parameter.clone(), self.rt.clone());
             tokio::spawn(async move {
                 let refs = sp.scenario.references;
                 let mut p = sp.params;
@@ -265,9 +271,9 @@ impl ControlService for Control {
                         sp.params = p;
                         // A client that stops reading cancels the values still running.
                         let work = tokio::select! {
-                            r = scenario_job(move || run(&sp)) => r,
+                            r = rt.scenario_job(move || run(&sp)) => r,
                             _ = tx.closed() => return,
-                            _ = super::server::until(deadline) => {
+                            _ = until(deadline) => {
                                 let _ = tx.send(Err(Status::deadline_exceeded("the sweep's deadline passed"))).await;
                                 return;
                             }

@@ -1,13 +1,13 @@
 //! The one place where protocol messages become core types and back, and core errors become statuses.
 
 use super::pb;
-use hawkmoth::averaging::Order;
-use hawkmoth::dynamics::{validate_state, Model, State};
-use hawkmoth::flight::Feedback;
-use hawkmoth::linearize::Pole;
-use hawkmoth::params::{validate_controls, Controls, Params};
-use hawkmoth::sim::Fidelity;
-use hawkmoth::trim::Trim;
+use hawkmoth::analysis::averaging::Order;
+use hawkmoth::analysis::numeric::Pole;
+use hawkmoth::analysis::trim::Trim;
+use hawkmoth::flight::fidelity::Fidelity;
+use hawkmoth::flight::hover::Feedback;
+use hawkmoth::model::dynamics::{validate_state, Model, State};
+use hawkmoth::model::params::{validate_controls, Controls, Params};
 use hawkmoth::Error;
 use tonic::Status;
 
@@ -100,12 +100,12 @@ pub fn feedback(f: i32) -> Result<Feedback, Status> {
 /// RK4 steps per beat; 0 means 100.
 pub fn steps_per_beat(v: u32) -> Result<usize, Status> {
     let n = if v == 0 { 100 } else { v as usize };
-    hawkmoth::sim::check_steps_per_beat(n).map_err(status)
+    hawkmoth::model::limits::check_steps_per_beat(n).map_err(status)
 }
 
 /// A matrix message from a nalgebra matrix.
 pub fn matrix_of<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> pb::Matrix {
-    pb::Matrix { rows: R as u32, cols: C as u32, data: hawkmoth::linearize::rows(m).concat() }
+    pb::Matrix { rows: R as u32, cols: C as u32, data: hawkmoth::analysis::numeric::rows(m).concat() }
 }
 
 /// Default parameters with the overrides applied.
@@ -166,7 +166,7 @@ pub fn poles_out(p: &[Pole]) -> Vec<pb::Pole> {
 
 /// A matrix, row-major on the wire.
 pub fn matrix<const R: usize, const C: usize>(m: &nalgebra::SMatrix<f64, R, C>) -> pb::Matrix {
-    pb::Matrix { rows: R as u32, cols: C as u32, data: hawkmoth::linearize::rows(m).concat() }
+    pb::Matrix { rows: R as u32, cols: C as u32, data: hawkmoth::analysis::numeric::rows(m).concat() }
 }
 
 /// A finite, non-negative duration field.

@@ -4,6 +4,7 @@ pub mod analysis;
 pub mod control;
 pub mod convert;
 pub mod deadline;
+pub mod runtime;
 pub mod server;
 pub mod sessions;
 pub mod simulation;

@@ -1,136 +1,13 @@
 //! Serving: the tonic server with health, reflection, an optional bearer token, bounded work and
 //! graceful shutdown.
 
-use super::convert::status;
 use super::pb;
+use super::runtime::{Runtime, Tenant};
 use super::sessions::{Limits, Store};
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 use std::time::Duration;
-use tokio::sync::Semaphore;
 use tonic::{Request, Status};
-
-/// Which bounded pool a call's work waits in. Each kind of call has its own, so short calls are never
-/// queued behind long ones; the long scenarios get one slot per core, which is all the throughput CPU-bound
-/// work can have and leaves the scheduler room for the others.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Pool {
-    /// ComputeTrim, Linearize, LinearizeBeatMap, DesignLqr, CreateSession (milliseconds each).
-    Analysis,
-    /// Step and Simulate on sessions.
-    Simulation,
-    /// RunScenario and every value of RunSweep (seconds each).
-    Scenario,
-}
-
-/// Jobs of a pool running at once (the rest wait): bounded so a burst cannot start hundreds of threads.
-fn jobs(pool: Pool) -> &'static Semaphore {
-    static SIM: OnceLock<Semaphore> = OnceLock::new();
-    static ANALYSIS: OnceLock<Semaphore> = OnceLock::new();
-    static SCENARIO: OnceLock<Semaphore> = OnceLock::new();
-    let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
-    match pool {
-        Pool::Simulation => SIM.get_or_init(|| Semaphore::new(cores * 2)),
-        Pool::Analysis => ANALYSIS.get_or_init(|| Semaphore::new(cores * 2)),
-        Pool::Scenario => SCENARIO.get_or_init(|| Semaphore::new(cores)),
-    }
-}
-
-/// Set when the server starts shutting down: every running job watches it and stops.
-pub static SHUTDOWN: OnceLock<Arc<AtomicBool>> = OnceLock::new();
-
-fn shutdown_flag() -> Arc<AtomicBool> {
-    SHUTDOWN.get_or_init(|| Arc::new(AtomicBool::new(false))).clone()
-}
-
-/// Whether the server is shutting down.
-pub fn shutting_down() -> bool {
-    shutdown_flag().load(Ordering::Relaxed)
-}
-
-/// A slot of a bounded pool, held for as long as a job runs (streams included).
-pub async fn job_permit(pool: Pool) -> Result<tokio::sync::SemaphorePermit<'static>, Status> {
-    if shutting_down() {
-        return Err(Status::unavailable("server is shutting down"));
-    }
-    jobs(pool).acquire().await.map_err(|_| Status::unavailable("server is shutting down"))
-}
-
-/// Runs `f` on the blocking pool in the simulation pool; core errors become statuses. The work stops
-/// (core's [`hawkmoth::cancel`]) when this future is dropped (the client cancelled or its deadline passed)
-/// or the server shuts down.
-pub async fn blocking<T: Send + 'static>(
-    f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
-) -> Result<T, Status> {
-    blocking_in(Pool::Simulation, f).await
-}
-
-/// When the client's `grpc-timeout` (its deadline, sent with the request) runs out, if it sent one. A
-/// streaming call's handler returns at once, so the streams keep their own watch on it.
-pub fn deadline_of<T>(req: &tonic::Request<T>) -> Option<tokio::time::Instant> {
-    let v = req.metadata().get("grpc-timeout")?.to_str().ok()?;
-    let d = super::deadline::parse_timeout(v)?.saturating_sub(super::deadline::MARGIN);
-    tokio::time::Instant::now().checked_add(d)
-}
-
-/// Resolves at `deadline` (never without one).
-pub async fn until(deadline: Option<tokio::time::Instant>) {
-    match deadline {
-        Some(d) => tokio::time::sleep_until(d).await,
-        None => std::future::pending().await,
-    }
-}
-
-/// [`blocking`] in the scenario pool.
-pub async fn scenario_job<T: Send + 'static>(
-    f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
-) -> Result<T, Status> {
-    blocking_in(Pool::Scenario, f).await
-}
-
-/// [`blocking`] in the analysis pool.
-pub async fn analysis<T: Send + 'static>(
-    f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
-) -> Result<T, Status> {
-    blocking_in(Pool::Analysis, f).await
-}
-
-async fn blocking_in<T: Send + 'static>(
-    pool: Pool,
-    f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
-) -> Result<T, Status> {
-    let _permit = job_permit(pool).await?;
-    let guard = CancelOnDrop::new();
-    let flags = [guard.flag(), shutdown_flag()];
-    let r = tokio::task::spawn_blocking(move || hawkmoth::cancel::cancellable(&flags, f))
-        .await
-        .map_err(|e| Status::internal(format!("worker failed: {e}")))?
-        .map_err(status);
-    drop(guard);
-    r
-}
-
-/// Sets a flag when dropped: a request future dropped by a cancelled or timed-out call stops its work.
-#[derive(Default)]
-pub struct CancelOnDrop(Arc<AtomicBool>);
-
-impl CancelOnDrop {
-    /// A new, unset guard.
-    pub fn new() -> Self {
-        CancelOnDrop(Arc::new(AtomicBool::new(false)))
-    }
-    /// The flag the worker polls.
-    pub fn flag(&self) -> Arc<AtomicBool> {
-        self.0.clone()
-    }
-}
-
-impl Drop for CancelOnDrop {
-    fn drop(&mut self) {
-        self.0.store(true, Ordering::Relaxed);
-    }
-}
 
 /// Server options.
 #[derive(Debug, Clone)]
@@ -144,16 +21,6 @@ pub struct Options {
     pub limits: Limits,
     /// How long in-flight calls may run after SIGINT/SIGTERM.
     pub drain: Duration,
-}
-
-/// Who is calling: the index of the bearer token it presented (0 when the server requires none). Sessions
-/// belong to the tenant that created them.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct Tenant(pub usize);
-
-/// The caller's tenant (set by the token check; the default when no token is configured).
-pub fn tenant<T>(req: &Request<T>) -> Tenant {
-    req.extensions().get::<Tenant>().copied().unwrap_or_default()
 }
 
 /// Equality that takes the same time wherever the strings differ (a token check must not leak how much
@@ -225,6 +92,7 @@ pub async fn serve_with(
     shutdown: impl std::future::Future<Output = ()>,
 ) -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
     let store = Arc::new(Store::new(opts.limits));
+    let rt = Runtime::new();
     let (health_reporter, health_service) = tonic_health::server::health_reporter();
     health_reporter.set_service_status("", tonic_health::ServingStatus::Serving).await;
     for s in SERVICES {
@@ -242,11 +110,12 @@ pub async fn serve_with(
     const MAX_MESSAGE: usize = 4 * 1024 * 1024;
     let sim = pb::simulation_service_server::SimulationServiceServer::new(super::simulation::Simulation {
         store: store.clone(),
+        rt: rt.clone(),
     })
     .max_decoding_message_size(MAX_MESSAGE);
-    let ana = pb::analysis_service_server::AnalysisServiceServer::new(super::analysis::Analysis)
+    let ana = pb::analysis_service_server::AnalysisServiceServer::new(super::analysis::Analysis { rt: rt.clone() })
         .max_decoding_message_size(MAX_MESSAGE);
-    let ctl = pb::control_service_server::ControlServiceServer::new(super::control::Control)
+    let ctl = pb::control_service_server::ControlServiceServer::new(super::control::Control { rt: rt.clone() })
         .max_decoding_message_size(MAX_MESSAGE);
     // Reap idle sessions every 10 s.
     let reaper_store = store.clone();
@@ -278,7 +147,7 @@ pub async fn serve_with(
     }
     eprintln!("hawkmoth: shutting down, draining for at most {:?}", opts.drain);
     // Running work stops at its next poll; calls still arriving are answered UNAVAILABLE.
-    shutdown_flag().store(true, Ordering::Relaxed);
+    rt.shut_down();
     health_reporter.set_service_status("", tonic_health::ServingStatus::NotServing).await;
     let _ = stop_tx.send(());
     match tokio::time::timeout(opts.drain, server).await {

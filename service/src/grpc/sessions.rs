@@ -1,11 +1,11 @@
 //! Server-side sessions: a bounded map of vehicles, each behind its own lock, reaped when idle.
 
 use super::convert::invalid;
-use super::server::Tenant;
-use hawkmoth::params::Params;
-use hawkmoth::periodic::{AnyStepper, Periodic};
-use hawkmoth::phase::PhaseCache;
-use hawkmoth::trim::Trim;
+use super::runtime::Tenant;
+use hawkmoth::analysis::trim::Trim;
+use hawkmoth::model::params::Params;
+use hawkmoth::model::phase::PhaseCache;
+use hawkmoth::{integrate::stepper::AnyStepper, model::periodic::Periodic};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -290,7 +290,7 @@ pub fn decode_into(s: &mut Session, bytes: &[u8]) -> Result<(), Status> {
     let steps = u64::from_le_bytes(bytes[14..22].try_into().expect("8 bytes"));
     let x: Vec<f64> =
         bytes[23..23 + 8 * n].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
-    hawkmoth::dynamics::validate_state(&[x[0], x[1], x[2], x[3]]).map_err(|e| bad(&e.to_string()))?;
+    hawkmoth::model::dynamics::validate_state(&[x[0], x[1], x[2], x[3]]).map_err(|e| bad(&e.to_string()))?;
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         return Err(bad(&format!("saved {} is not finite", s.plant.states()[i].name)));
     }

@@ -4,14 +4,14 @@ use super::convert::{
     controls, invalid, model_or_m3, params, periodic_trim, positive, state, state_out, status, steps_per_beat, trim_out,
 };
 use super::pb::{self, simulation_service_server::SimulationService};
-use super::server::{blocking, tenant, CancelOnDrop};
+use super::runtime::{tenant, CancelOnDrop, Pool, Runtime};
 use super::sessions::{decode_into, encode, try_lock, Session, Store};
-use hawkmoth::averaging::Averaged;
-use hawkmoth::dynamics::{Model, Plant};
-use hawkmoth::model3::open_loop::DrivenPlant;
-use hawkmoth::model3::Actuator;
-use hawkmoth::periodic::Periodic;
-use hawkmoth::trim::trim;
+use hawkmoth::analysis::averaging::Averaged;
+use hawkmoth::analysis::driven::DrivenPlant;
+use hawkmoth::analysis::trim::trim;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::model3::Actuator;
+use hawkmoth::model::periodic::Periodic;
 use std::pin::Pin;
 use std::sync::Arc;
 use std::time::Instant;
@@ -26,6 +26,8 @@ pub const CHUNK: usize = 4096;
 pub struct Simulation {
     /// Sessions.
     pub store: Arc<Store>,
+    /// The server's pools and shutdown.
+    pub rt: Runtime,
 }
 
 fn status_of(s: &Session) -> i32 {
@@ -48,7 +50,7 @@ fn model_out(p: &dyn Periodic) -> i32 {
 
 /// A session as a message.
 pub fn session_out(s: &Session) -> pb::Session {
-    let names = |v: &[hawkmoth::periodic::Signal], unit: bool| -> Vec<String> {
+    let names = |v: &[hawkmoth::model::periodic::Signal], unit: bool| -> Vec<String> {
         v.iter().map(|x| if unit { x.unit } else { x.name }.to_string()).collect()
     };
     pb::Session {
@@ -76,7 +78,7 @@ fn inputs_for(s: &Session, controls: Option<[f64; 3]>, inputs: &[f64]) -> Result
     match (controls, inputs.is_empty()) {
         (Some(_), false) => Err(invalid("inputs", "give `controls` or `inputs`, not both")),
         // `controls` are the stroke controls: only for a model whose inputs they are.
-        (Some(_), true) if s.plant.inputs() != hawkmoth::dynamics::STROKE_SIGNALS => Err(invalid(
+        (Some(_), true) if s.plant.inputs() != hawkmoth::model::dynamics::STROKE_SIGNALS => Err(invalid(
             "controls",
             "this model's inputs are not the stroke controls (Session.input_names): give them as `inputs`",
         )),
@@ -90,12 +92,12 @@ fn inputs_for(s: &Session, controls: Option<[f64; 3]>, inputs: &[f64]) -> Result
 }
 
 /// A new session's plant, trim, start state and trim inputs.
-type Built = (Arc<dyn Periodic>, hawkmoth::trim::Trim, Vec<f64>, Vec<f64>);
+type Built = (Arc<dyn Periodic>, hawkmoth::analysis::trim::Trim, Vec<f64>, Vec<f64>);
 
 /// Builds a session's plant: Models 1–2 at the exact or averaged hover, Model 3 (`drive` given) driven
 /// about Model 2's exact hover.
 fn build(
-    p: hawkmoth::params::Params,
+    p: hawkmoth::model::params::Params,
     m: Model,
     drive: Option<Actuator>,
     exact: bool,
@@ -103,15 +105,15 @@ fn build(
 ) -> hawkmoth::Result<Built> {
     let plant = Plant::new(p, m)?;
     if let Some(act) = drive {
-        let h = hawkmoth::beatmap::hover(&plant, spb)?;
+        let h = hawkmoth::analysis::beatmap::hover(&plant, spb)?;
         let dp = DrivenPlant::new(&p, &act, &h)?;
         let u = dp.hover_input();
         let start = dp.start().to_vec();
-        return Ok((Arc::new(dp), hawkmoth::flight::hover_trim(&h), start, vec![0.0, u.alpha_m, u.alpha_0]));
+        return Ok((Arc::new(dp), hawkmoth::analysis::beatmap::hover_trim(&h), start, vec![0.0, u.alpha_m, u.alpha_0]));
     }
     if exact {
-        let h = hawkmoth::beatmap::hover(&plant, spb)?;
-        let t = hawkmoth::flight::hover_trim(&h);
+        let h = hawkmoth::analysis::beatmap::hover(&plant, spb)?;
+        let t = hawkmoth::analysis::beatmap::hover_trim(&h);
         Ok((Arc::new(plant), t, h.map.start.to_vec(), t.controls.to_vec()))
     } else {
         let t = trim(&Averaged::first(plant.clone()), 0.0)?;
@@ -217,8 +219,7 @@ impl SimulationService for Simulation {
             }
             None
         };
-        let (plant, t, start, trim_inputs) =
-            super::server::analysis(move || build(p, m, drive, exact, spb as usize)).await?;
+        let (plant, t, start, trim_inputs) = self.rt.analysis(move || build(p, m, drive, exact, spb as usize)).await?;
         let x0 = if r.initial_state_vector.is_empty() {
             let mut x = start;
             if let Some(b) = body0 {
@@ -233,7 +234,7 @@ impl SimulationService for Simulation {
                     format!("this model has {} states, got {}", plant.states().len(), v.len()),
                 ));
             }
-            hawkmoth::dynamics::validate_state(&[v[0], v[1], v[2], v[3]]).map_err(status)?;
+            hawkmoth::model::dynamics::validate_state(&[v[0], v[1], v[2], v[3]]).map_err(status)?;
             if v.iter().any(|x| !x.is_finite()) {
                 return Err(invalid("initial_state_vector", "every component must be finite"));
             }
@@ -318,11 +319,12 @@ impl SimulationService for Simulation {
         let out = match inline {
             Some(out) => out?,
             None => {
-                blocking(move || {
-                    let mut s = sess.lock().expect("session lock");
-                    Ok(step_locked(&store, &mut s, &r, None, c, &flag))
-                })
-                .await??
+                self.rt
+                    .blocking(move || {
+                        let mut s = sess.lock().expect("session lock");
+                        Ok(step_locked(&store, &mut s, &r, None, c, &flag))
+                    })
+                    .await??
             }
         };
         drop(cancel);
@@ -351,13 +353,14 @@ impl SimulationService for Simulation {
         };
         let (tx, rx) = tokio::sync::mpsc::channel::<Result<pb::SimulateResponse, Status>>(4);
         // Through the same bounded pool as every other heavy call: the stream's work holds a slot.
-        let permit = super::server::job_permit(super::server::Pool::Simulation).await?;
+        let permit = self.rt.permit(Pool::Simulation).await?;
+        let rt = self.rt.clone();
         tokio::task::spawn_blocking(move || {
             let _permit = permit;
             let mut s = sess.lock().expect("session lock");
             s.last_used = Instant::now();
             let never = std::sync::atomic::AtomicBool::new(false);
-            let stopped = |tx: &tokio::sync::mpsc::Sender<_>| tx.is_closed() || super::server::shutting_down();
+            let stopped = |tx: &tokio::sync::mpsc::Sender<_>| tx.is_closed() || rt.shutting_down();
             let mut chunk = Vec::with_capacity(CHUNK);
             let mut k = 0u64;
             let mut gone = false;

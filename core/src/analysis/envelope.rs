@@ -1,0 +1,153 @@
+//! The steady flight envelope on exact periodic orbits (beyond the thesis): the fastest beat-mean climb,
+//! descent and horizontal speed for which a periodic orbit with the body upright exists, found by
+//! continuation from hover on [`crate::analysis::beatmap::exact_trim`] and bisection at the edge.
+//!
+//! At the climb edge `α_m` sits at the lift peak of the quasi-steady model: beyond it more `α_m` gives
+//! less lift. A controller that commands more `α_m` than this loses lift exactly when it asks for more, so
+//! the hover controllers clamp `α_m` there ([`crate::flight::hover::HoverController::limits`]).
+
+use crate::analysis::beatmap::{exact_trim, orbit, ExactHover};
+use crate::error::{Error, Result};
+use crate::model::dynamics::Plant;
+use serde::Serialize;
+
+/// One edge of the envelope.
+#[derive(Debug, Clone, Serialize)]
+pub struct Edge {
+    /// The largest beat-mean speed (m/s) along the edge's direction with a periodic orbit (to
+    /// [`RESOLUTION`]).
+    pub speed: f64,
+    /// Controls `[φ₀, α_m, α₀]` (deg) of the last orbit found.
+    pub controls_deg: [f64; 3],
+    /// Why the next speed has no orbit (the solver's message), or that the search stopped at
+    /// [`MAX_SPEED`].
+    pub limit: String,
+}
+
+/// The envelope of one vehicle.
+#[derive(Debug, Clone, Serialize)]
+pub struct Envelope {
+    /// Mass of one wing (kg).
+    pub wing_mass: f64,
+    /// Fastest climb (`ū > 0`, `x_b` up at hover).
+    pub climb: Edge,
+    /// Fastest descent, as a positive speed.
+    pub descent: Edge,
+    /// Fastest level horizontal flight (`w̄ > 0`), body upright.
+    pub horizontal: Edge,
+}
+
+/// Speed resolution of the edges (m/s).
+pub const RESOLUTION: f64 = 2e-3;
+/// Largest speed searched (m/s).
+pub const MAX_SPEED: f64 = 3.0;
+
+/// The edge along beat-mean `u` (`axis = 0`) or `w` (`axis = 1`), in the direction of `sign`.
+pub fn edge(plant: &Plant, hover: &ExactHover, axis: usize, sign: f64) -> Result<Edge> {
+    if axis > 1 || sign.abs() != 1.0 {
+        return Err(Error::BadSetting { name: "axis", value: axis as f64, expected: "axis 0 (u) or 1 (w), sign ±1" });
+    }
+    let n = hover.map.steps_per_beat;
+    let theta = hover.map.mean[2];
+    let at = |v: f64, from: &ExactHover| {
+        let mut target = [0.0, 0.0, theta];
+        target[axis] = sign * v;
+        exact_trim(plant, &from.controls, &from.map.start, target, n)
+    };
+    let (mut ok_v, mut ok) = (0.0, hover.clone());
+    let mut dv = 0.05;
+    let mut failure: Option<Error> = None;
+    while ok_v < MAX_SPEED {
+        let v = (ok_v + dv).min(MAX_SPEED);
+        match at(v, &ok) {
+            Ok(h) => {
+                (ok_v, ok) = (v, h);
+                dv = (2.0 * dv).min(0.4);
+            }
+            Err(e) => {
+                failure = Some(e);
+                let mut bad = v;
+                while bad - ok_v > RESOLUTION {
+                    let mid = 0.5 * (ok_v + bad);
+                    match at(mid, &ok) {
+                        Ok(h) => (ok_v, ok) = (mid, h),
+                        Err(e) => {
+                            bad = mid;
+                            failure = Some(e);
+                        }
+                    }
+                }
+                break;
+            }
+        }
+    }
+    Ok(Edge {
+        speed: ok_v,
+        controls_deg: ok.controls.map(f64::to_degrees),
+        limit: failure.map_or_else(|| format!("search stopped at {MAX_SPEED} m/s"), |e| e.to_string()),
+    })
+}
+
+/// The climb, descent and horizontal edges of `plant` from its exact hover.
+pub fn envelope(plant: &Plant, hover: &ExactHover) -> Result<Envelope> {
+    Ok(Envelope {
+        wing_mass: plant.params().vehicle.wing_mass,
+        climb: edge(plant, hover, 0, 1.0)?,
+        descent: edge(plant, hover, 0, -1.0)?,
+        horizontal: edge(plant, hover, 1, 1.0)?,
+    })
+}
+
+/// The lift peak: the pitch amplitude `α_m` that maximises the beat-mean climb speed of the periodic
+/// orbit at symmetric strokes (`φ₀ = α₀ = 0`, which keep `w̄ = 0` and the body upright by symmetry), and
+/// that speed. Continuation from the hover `α_m*` in 1° steps, then golden section, to 0.01°.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct LiftPeak {
+    /// `α_m` at the peak (rad).
+    pub alpha_m: f64,
+    /// Beat-mean climb speed of the orbit there (m/s): the fastest steady climb.
+    pub climb_speed: f64,
+}
+
+/// See [`LiftPeak`].
+pub fn lift_peak(plant: &Plant, hover: &ExactHover) -> Result<LiftPeak> {
+    let n = hover.map.steps_per_beat;
+    let mut guess = hover.map.start;
+    let mut climb = |a: f64| -> Result<f64> {
+        let c = [0.0, a, 0.0];
+        let m = orbit(plant, &c, &guess, n)?;
+        guess = m.start;
+        Ok(m.mean[0])
+    };
+    // Continuation upward in 1° steps (each orbit warm-starts the next) until the climb speed falls,
+    // then golden section inside the last two steps.
+    let step = 1f64.to_radians();
+    let mut a0 = hover.controls[1];
+    let (mut prev, mut cur) = (f64::NEG_INFINITY, climb(a0)?);
+    while cur > prev {
+        if a0 + step > 85f64.to_radians() {
+            return Err(Error::Numerical("no lift peak below alpha_m = 85 deg"));
+        }
+        a0 += step;
+        (prev, cur) = (cur, climb(a0)?);
+    }
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (a0 - 2.0 * step, a0);
+    let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
+    let (mut f1, mut f2) = (climb(x1)?, climb(x2)?);
+    while b - a > 0.01f64.to_radians() {
+        if f1 > f2 {
+            b = x2;
+            (x2, f2) = (x1, f1);
+            x1 = b - g * (b - a);
+            f1 = climb(x1)?;
+        } else {
+            a = x1;
+            (x1, f1) = (x2, f2);
+            x2 = a + g * (b - a);
+            f2 = climb(x2)?;
+        }
+    }
+    let alpha_m = 0.5 * (a + b);
+    Ok(LiftPeak { alpha_m, climb_speed: climb(alpha_m)? })
+}

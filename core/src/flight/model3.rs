@@ -1,0 +1,316 @@
+//! Model 3 at work: what the drive must deliver in hover, Model 3's own hover orbit with the inner loop
+//! closed, and the hierarchical closed loop (the outer beat-synchronous LQ servo of [`crate::flight::hover`] over the
+//! inner flap loop).
+
+use crate::analysis::beatmap;
+use crate::analysis::numeric::central_jacobian;
+use crate::control::flap_loop::{FlapLoop, State8};
+use crate::error::{Error, Result};
+use crate::flight::hover::{run_autopilot, Autopilot, Flown, HoverController};
+use crate::flight::scenario::{ClosedLoopRun, Scenario};
+use crate::integrate::stepper::Stepper;
+use crate::model::kinematics::wing_angles;
+use crate::model::model3::{Actuator, Plant3, State3};
+use crate::model::params::{Controls, Params};
+use nalgebra::DVector;
+use serde::Serialize;
+
+/// Torque and power of the flapping drive over one hover beat.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DrivePower {
+    /// Largest motor torque magnitude, per wing (N m).
+    pub peak_torque: f64,
+    /// RMS motor torque, per wing (N m).
+    pub rms_torque: f64,
+    /// Mean mechanical power of both drives, `2⟨τ φ̇⟩` (W): what the air and the losses absorb.
+    pub mean_power: f64,
+    /// Mean of the positive part, `2⟨max(τ φ̇, 0)⟩` (W): what a drive that cannot recover energy supplies.
+    pub positive_power: f64,
+}
+
+/// What a motor must deliver to hold Model 2's exact hover stroke (the stiff-actuator limit of Model 3).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DriveReport {
+    /// The drive with its spring.
+    pub actuator: Actuator,
+    /// The wing's own flap inertia (kg m²).
+    pub wing_flap_inertia: f64,
+    /// The same drive with the spring removed.
+    pub without_spring: DrivePower,
+    /// The drive as given.
+    pub with_spring: DrivePower,
+    /// Positive power the spring saves (W).
+    pub spring_saves: f64,
+    /// Hover controls `[φ₀, α_m, α₀]` (rad) of the stroke flown.
+    pub hover_controls: Controls,
+}
+
+/// The drive's torque and power along Model 2's exact hover orbit, where `φ` follows eq. 2.24 exactly:
+/// inverse dynamics of Model 3's flap row at every grid point of one beat.
+pub fn hover_drive(params: &Params, actuator: &Actuator, steps_per_beat: usize) -> Result<DriveReport> {
+    let h = beatmap::hover(
+        &crate::model::dynamics::Plant::new(*params, crate::model::dynamics::Model::M2)?,
+        steps_per_beat,
+    )?;
+    hover_drive_from(params, actuator, &h)
+}
+
+/// [`hover_drive`] along a Model 2 exact hover the caller already has (its grid is the hover's).
+pub fn hover_drive_from(params: &Params, actuator: &Actuator, h: &beatmap::ExactHover) -> Result<DriveReport> {
+    let with = Plant3::new(*params, *actuator)?;
+    let without = Plant3::new(*params, Actuator { stiffness: 0.0, ..*actuator })?;
+    let steps_per_beat = h.map.steps_per_beat;
+    let c = h.controls;
+    let stroke = with.body().stroke(&c);
+    let mut stepper = Stepper::new(with.period(), steps_per_beat, h.map.start);
+    let mut traces = (Vec::with_capacity(steps_per_beat), Vec::with_capacity(steps_per_beat));
+    for _ in 0..steps_per_beat {
+        let t = stepper.time();
+        let x = *stepper.state();
+        let a = wing_angles(&stroke, t);
+        let x6: State3 = [x[0], x[1], x[2], x[3], a.phi, a.phi_dot];
+        traces.0.push((with.torque_for(t, &x6, a.phi_ddot, &c)?.0, a.phi_dot));
+        traces.1.push((without.torque_for(t, &x6, a.phi_ddot, &c)?.0, a.phi_dot));
+        stepper.step(&|t, y| with.body().rhs(t, y, &c))?;
+    }
+    let power = |tr: &[(f64, f64)]| {
+        let n = tr.len() as f64;
+        DrivePower {
+            peak_torque: tr.iter().map(|p| p.0.abs()).fold(0.0, f64::max),
+            rms_torque: (tr.iter().map(|p| p.0 * p.0).sum::<f64>() / n).sqrt(),
+            mean_power: 2.0 * tr.iter().map(|p| p.0 * p.1).sum::<f64>() / n,
+            positive_power: 2.0 * tr.iter().map(|p| (p.0 * p.1).max(0.0)).sum::<f64>() / n,
+        }
+    };
+    let (with_spring, without_spring) = (power(&traces.0), power(&traces.1));
+    Ok(DriveReport {
+        actuator: *actuator,
+        wing_flap_inertia: crate::model::model3::wing_flap_inertia(params),
+        without_spring,
+        with_spring,
+        spring_saves: without_spring.positive_power - with_spring.positive_power,
+        hover_controls: c,
+    })
+}
+
+/// One beat of Model 3 with the inner loop closed, from `x0` at `t = 0`; returns the end state and the
+/// beat-mean state (trapezoidal over the grid).
+pub fn beat8(plant: &Plant3, lp: &FlapLoop, c: &Controls, x0: &State8, steps: usize) -> Result<(State8, State8)> {
+    beat8_with(plant, lp, c, x0, steps, |_| {})
+}
+
+/// [`beat8`], showing every grid state after the start to `visit`.
+fn beat8_with(
+    plant: &Plant3,
+    lp: &FlapLoop,
+    c: &Controls,
+    x0: &State8,
+    steps: usize,
+    visit: impl FnMut(&State8),
+) -> Result<(State8, State8)> {
+    crate::integrate::stepper::one_beat(plant.period(), steps, x0, &|t, x| lp.rhs(plant, t, x, c), visit)
+}
+
+/// Model 3's hover: the periodic orbit of the inner-loop-closed vehicle whose beat means are
+/// `u = w = 0`, `θ = 90°`, and its Floquet multipliers (outer loop open).
+#[derive(Debug, Clone, Serialize)]
+pub struct Hover3 {
+    /// Controls `[φ₀, α_m, α₀]` (rad).
+    pub controls: Controls,
+    /// Orbit state at `t = 0`.
+    pub start: State8,
+    /// Beat-mean state.
+    pub beat_mean: State8,
+    /// Eigenvalues of the one-beat map, `(re, im)`, largest modulus first.
+    pub multipliers: Vec<(f64, f64)>,
+    /// Peak-to-peak pitch rate over the beat (rad/s).
+    pub q_ripple: f64,
+    /// Newton iterations used.
+    pub iterations: usize,
+}
+
+/// Solves for [`Hover3`] by Newton on the orbit and the three controls together (11 unknowns: the beat
+/// map's fixed point and the three beat means), from Model 2's exact hover.
+pub fn hover3(plant: &Plant3, lp: &FlapLoop, steps_per_beat: usize) -> Result<Hover3> {
+    crate::model::limits::check_steps_per_beat(steps_per_beat)?;
+    hover3_from(plant, lp, &beatmap::hover(plant.body(), steps_per_beat)?)
+}
+
+/// [`hover3`] from a Model 2 exact hover of `plant`'s body the caller already has (a hover controller's,
+/// say); its grid is the hover's.
+pub fn hover3_from(plant: &Plant3, lp: &FlapLoop, h2: &beatmap::ExactHover) -> Result<Hover3> {
+    let steps_per_beat = h2.map.steps_per_beat;
+    let s = h2.map.start;
+    let a = wing_angles(&plant.body().stroke(&h2.controls), 0.0);
+    let mut z: Vec<f64> = vec![s[0], s[1], s[2], s[3], a.phi, a.phi_dot, 0.0, 0.0];
+    z.extend_from_slice(&h2.controls);
+    let residual = |z: &[f64]| -> Result<Vec<f64>> {
+        let x0: State8 = std::array::from_fn(|i| z[i]);
+        let c = [z[8], z[9], z[10]];
+        let (end, mean) = beat8(plant, lp, &c, &x0, steps_per_beat)?;
+        let mut r: Vec<f64> = (0..8).map(|i| end[i] - x0[i]).collect();
+        r.extend_from_slice(&[mean[0], mean[1], mean[2] - std::f64::consts::FRAC_PI_2]);
+        Ok(r)
+    };
+    // Steps relative to each unknown's scale: the internal-model states are ~1e-5 of the angles.
+    let scale = |j: usize, v: f64| if j == 6 || j == 7 { 1e-9 } else { 1e-6 * v.abs().max(1e-2) };
+    for it in 0..20 {
+        let r = residual(&z)?;
+        let norm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if norm < 1e-11 {
+            let c = [z[8], z[9], z[10]];
+            let x0: State8 = std::array::from_fn(|i| z[i]);
+            let (mut q_min, mut q_max) = (x0[3], x0[3]);
+            let (_, mean) = beat8_with(plant, lp, &c, &x0, steps_per_beat, |x| {
+                (q_min, q_max) = (q_min.min(x[3]), q_max.max(x[3]));
+            })?;
+            let x = x0;
+            let beat = |v: &[f64]| -> Result<Vec<f64>> {
+                let x: State8 = std::array::from_fn(|i| v[i]);
+                Ok(beat8(plant, lp, &c, &x, steps_per_beat)?.0.to_vec())
+            };
+            let mono = central_jacobian(beat, &x, scale)?;
+            let mut multipliers = crate::analysis::numeric::eigenvalues(&mono)?;
+            crate::analysis::numeric::sort_multipliers(&mut multipliers);
+            let q_ripple = q_max - q_min;
+            return Ok(Hover3 { controls: c, start: x, beat_mean: mean, multipliers, q_ripple, iterations: it });
+        }
+        let jac = central_jacobian(residual, &z, scale)?;
+        let step =
+            jac.lu().solve(&(-DVector::from_vec(r))).ok_or(Error::Numerical("Model 3's hover Jacobian is singular"))?;
+        z.iter_mut().zip(step.iter()).for_each(|(a, d)| *a += d);
+    }
+    Err(Error::Numerical("Newton for Model 3's hover did not converge in 20 iterations"))
+}
+
+/// The hierarchical closed loop (Fig. 5.32): `controller`'s sampled outer law (designed on Model 2, which
+/// is Model 3 with a perfect inner loop) observes the body state on the grid and commands `φ₀`, `α_m`,
+/// `α₀`; `φ₀` becomes the inner loop's reference offset. Starts on `start`, an inner-loop-closed state
+/// (Model 3's hover orbit: [`hover3`]). Samples are deviations from the controller's operating point; the
+/// second result is the motor torque per wing at each kept sample (N m).
+pub fn fly3(
+    plant: &Plant3,
+    lp: &FlapLoop,
+    controller: &HoverController,
+    start: &State8,
+    s: &Scenario,
+) -> Result<(ClosedLoopRun, Vec<f64>)> {
+    let n = crate::flight::scenario::validate(s, plant.period())?;
+    let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
+    let (run, torques, _) = run3(plant, lp, &mut ap, &controller.operating_point(), start, s, n);
+    Ok((run, torques))
+}
+
+/// Model 3 with its inner loop as the sampled runner flies it: the amplitude servo's command becomes the
+/// inner loop's reference amplitude; the motor torque is recorded at every kept sample.
+struct Driven<'a> {
+    plant: &'a Plant3,
+    lp: FlapLoop,
+    torques: Vec<f64>,
+}
+
+impl Flown<8> for Driven<'_> {
+    fn period(&self) -> f64 {
+        self.plant.period()
+    }
+    fn set_amplitude(&mut self, a: f64) -> Result<()> {
+        self.lp.amplitude = a;
+        Ok(())
+    }
+    fn rhs(&self, t: f64, x: &State8, u: &Controls) -> State8 {
+        self.lp.rhs(self.plant, t, x, u)
+    }
+    fn sampled(&mut self, t: f64, x: &State8, u: &Controls) {
+        self.torques.push(self.lp.torque(t, x, u[0]));
+    }
+}
+
+/// `n` grid steps of the hierarchical loop from `start`: the run, the torques at its samples, the last state.
+fn run3(
+    plant: &Plant3,
+    lp: &FlapLoop,
+    ap: &mut Autopilot,
+    op: &crate::analysis::trim::Trim,
+    start: &State8,
+    s: &Scenario,
+    n: usize,
+) -> (ClosedLoopRun, Vec<f64>, State8) {
+    let mut flown = Driven { plant, lp: *lp, torques: Vec::with_capacity(n / s.decimate + 2) };
+    let (run, end) = run_autopilot(&mut flown, ap, op, start, s, n);
+    (run, flown.torques, end)
+}
+
+/// Floquet multipliers of the hierarchical closed loop in hover: the stacked beat map on Model 3's state
+/// with the inner loop, `[u, w, θ, q, φ, φ̇, ξ₁, ξ₂]`, plus the outer servo's state, at its fixed point (no
+/// command limits). The outer servo must be sampled (beat map or beat mean).
+pub fn closed_loop_floquet3(
+    plant: &Plant3,
+    lp: &FlapLoop,
+    controller: &HoverController,
+    hover: &Hover3,
+) -> Result<ClosedLoopFloquet3> {
+    let n = controller.hover.map.steps_per_beat;
+    let period = plant.period();
+    let wide = crate::flight::scenario::ControlLimits { lower: [-10.0; 3], upper: [10.0; 3] };
+    let flight = Scenario { steps_per_beat: n, decimate: n, limits: wide, ..Scenario::step([0.0; 3], period) };
+    let template = Autopilot::new(controller, &wide, [0.0; 3])?;
+    let op = controller.operating_point();
+    let map = |v: &[f64]| -> Result<Vec<f64>> {
+        let mut ap = template.clone();
+        ap.set_core_state(&v[8..]);
+        ap.start_interval();
+        let x0: State8 = std::array::from_fn(|i| v[i]);
+        let (run, _, end) = run3(plant, lp, &mut ap, &op, &x0, &flight, n);
+        if let Some(e) = run.diverged {
+            return Err(e);
+        }
+        let mut out = end.to_vec();
+        out.extend(ap.core_state());
+        Ok(out)
+    };
+    let mut v = hover.start.to_vec();
+    v.extend(template.core_state());
+    let (v, multipliers) = crate::flight::hover::fixed_point_multipliers(&map, v)?;
+    let spectral_radius = multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
+    Ok(ClosedLoopFloquet3 {
+        dimension: v.len(),
+        multipliers,
+        spectral_radius,
+        orbit_start: std::array::from_fn(|i| v[i]),
+    })
+}
+
+/// The hierarchical closed loop's Floquet multipliers at hover.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClosedLoopFloquet3 {
+    /// Dimension of the stacked beat map.
+    pub dimension: usize,
+    /// Multipliers `(re, im)`, largest modulus first.
+    pub multipliers: Vec<(f64, f64)>,
+    /// Largest modulus: below 1 the closed loop is asymptotically stable.
+    pub spectral_radius: f64,
+    /// Model 3's state (with the inner loop) at mid-downstroke on the closed-loop orbit.
+    pub orbit_start: State8,
+}
+
+/// The stiff-drive limit: the first-harmonic amplitude (relative) and phase (deg) error of `φ` against
+/// its reference over one beat of the orbit from `x0` at controls `c`.
+pub fn tracking_error(plant: &Plant3, lp: &FlapLoop, c: &Controls, x0: &State8, steps: usize) -> Result<(f64, f64)> {
+    let mut s = Stepper::new(plant.period(), steps, *x0);
+    let (mut re, mut im, mut rre, mut rim) = (0.0, 0.0, 0.0, 0.0);
+    for _ in 0..steps {
+        let t = s.time();
+        let (sn, cs) = (lp.omega * t).sin_cos();
+        let phi = s.state()[4];
+        let r = lp.reference(t, c[0])[0];
+        re += phi * cs;
+        im += phi * sn;
+        rre += r * cs;
+        rim += r * sn;
+        s.step(&|t, x| lp.rhs(plant, t, x, c))?;
+    }
+    let (a, ar) = (re.hypot(im), rre.hypot(rim));
+    let dphase = (im.atan2(re) - rim.atan2(rre)).to_degrees();
+    let dphase = (dphase + 180.0).rem_euclid(360.0) - 180.0;
+    Ok(((a - ar) / ar, dphase))
+}

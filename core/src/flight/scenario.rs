@@ -1,0 +1,424 @@
+//! Closed-loop scenarios (section 5.1, Figs. 5.10–5.31): an LQ servo designed on one model's averaged
+//! linearisation flies the linear, the averaged or the time-periodic model of another (or the same) model.
+//!
+//! The wing stroke is the controller's trim plus the servo correction, recomputed at every integration
+//! stage. Commands are clamped to [`ControlLimits`]; while any command sits on a limit the
+//! integrators are frozen (conditional integration, the simplest anti-windup), and the run reports when and
+//! for how long each command was limited. A run that leaves the model's domain (the limits of
+//! [`crate::model::limits::LIMITS`], or a pitch more than 90° from trim) stops and reports when and where.
+
+use crate::analysis::averaging::Averaged;
+use crate::analysis::linearize::StateSpace;
+use crate::control::ServoDesign;
+use crate::error::{Error, Result};
+use crate::integrate::stepper::Stepper;
+use crate::model::dynamics::State;
+use crate::model::params::Controls;
+use crate::{flight::fidelity::Fidelity, model::limits::MAX_STEPS};
+use serde::Serialize;
+
+/// Where the stroke commands are clamped (rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ControlLimits {
+    /// Lower limits of `[φ₀, α_m, α₀]`.
+    pub lower: Controls,
+    /// Upper limits.
+    pub upper: Controls,
+}
+
+impl ControlLimits {
+    /// `u* + du` clamped to these limits, and whether any component was clamped.
+    #[inline]
+    pub fn apply(&self, u_star: &Controls, du: &[f64; 3]) -> (Controls, bool) {
+        let mut clamped = false;
+        let u = std::array::from_fn(|i| {
+            let v = u_star[i] + du[i];
+            let c = v.clamp(self.lower[i], self.upper[i]);
+            clamped |= c != v;
+            c
+        });
+        (u, clamped)
+    }
+
+    /// The tighter of these limits and `other`, component by component.
+    pub fn within(&self, other: &ControlLimits) -> ControlLimits {
+        ControlLimits {
+            lower: std::array::from_fn(|i| self.lower[i].max(other.lower[i])),
+            upper: std::array::from_fn(|i| self.upper[i].min(other.upper[i])),
+        }
+    }
+}
+
+impl Default for ControlLimits {
+    /// `|φ₀| ≤ 30°`, `5° ≤ α_m ≤ 70°`, `|α₀| ≤ 30°`: inside the stroke parametrisation's domain.
+    fn default() -> Self {
+        let d = f64::to_radians;
+        ControlLimits { lower: [d(-30.0), d(5.0), d(-30.0)], upper: [d(30.0), d(70.0), d(30.0)] }
+    }
+}
+
+/// One closed-loop run's settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scenario {
+    /// Step commands at `t = 0` in `[u (m/s), w (m/s), θ (rad)]`, deviations from the operating point.
+    pub references: [f64; 3],
+    /// Simulated time (s).
+    pub duration: f64,
+    /// RK4 steps per wing beat.
+    pub steps_per_beat: usize,
+    /// Keep every `decimate`-th step.
+    pub decimate: usize,
+    /// Command limits.
+    pub limits: ControlLimits,
+    /// When the servo output is recomputed.
+    pub update: ControlUpdate,
+    /// Where the time-periodic model starts; `None`: on the averaged orbit through the operating point
+    /// ([`Averaged::periodic_start`]). The exact hover's orbit start makes a run begin in hover.
+    pub start: Option<State>,
+}
+
+/// When the servo output is recomputed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ControlUpdate {
+    /// At every RK4 stage: a continuous-time controller, the integrators integrated with the plant.
+    #[default]
+    Stage,
+    /// Once per integration step, held over it, integrators advanced by forward Euler from the step's
+    /// start: a sampled controller, exactly what a co-simulation of plant and controller does when it
+    /// communicates at every step (the FMUs).
+    Step,
+}
+
+/// The servo's command for state `x` and integrator state `z`: the operating point's controls plus
+/// `−K_x δx − K_z z`, clamped to `limits`; also whether any command was clamped.
+#[inline]
+pub fn servo_command(controller: &ServoDesign, limits: &ControlLimits, x: &State, z: &[f64; 3]) -> (Controls, bool) {
+    let op = &controller.plant.operating_point;
+    let dx: [f64; 4] = std::array::from_fn(|i| x[i] - op.state[i]);
+    limits.apply(&op.controls, &controller.control(&dx, z))
+}
+
+/// `ż = r − C δx`, the integrators' rate, with directional conditional integration (anti-windup): the
+/// integrators stop while integrating would drive a command that is beyond its limit further beyond it,
+/// and run again as soon as the tracking error turns the other way, so a loop that saturated recovers
+/// when its references come back within reach (freezing them whenever anything is clamped could lock the
+/// loop on its limit for good).
+#[inline]
+pub fn integrator_rate(
+    controller: &ServoDesign,
+    limits: &ControlLimits,
+    r: &[f64; 3],
+    x: &State,
+    z: &[f64; 3],
+) -> [f64; 3] {
+    let op = &controller.plant.operating_point;
+    let e: [f64; 3] = std::array::from_fn(|i| r[i] - (x[i] - op.state[i]));
+    let dx: [f64; 4] = std::array::from_fn(|i| x[i] - op.state[i]);
+    let du = controller.control(&dx, z);
+    // The command's rate from integrating `e`: −K_z e.
+    let pushed: [f64; 3] = std::array::from_fn(|i| -(0..3).map(|j| controller.k[(i, 4 + j)] * e[j]).sum::<f64>());
+    let outward = (0..3).any(|i| {
+        let v = op.controls[i] + du[i];
+        (v > limits.upper[i] && pushed[i] > 0.0) || (v < limits.lower[i] && pushed[i] < 0.0)
+    });
+    if outward {
+        [0.0; 3]
+    } else {
+        e
+    }
+}
+
+impl Scenario {
+    /// A step of `references` for `duration` s at 100 steps per beat, every 10th step kept.
+    pub fn step(references: [f64; 3], duration: f64) -> Self {
+        Scenario {
+            references,
+            duration,
+            steps_per_beat: 100,
+            decimate: 10,
+            limits: ControlLimits::default(),
+            update: ControlUpdate::Stage,
+            start: None,
+        }
+    }
+}
+
+/// One sample: deviations from the controller's operating point (SI, radians).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ClosedLoopSample {
+    /// Time (s).
+    pub t: f64,
+    /// `[u, w, θ, q]` minus the operating state.
+    pub x: [f64; 4],
+    /// Applied `[φ₀, α_m, α₀]` minus the controller's trim.
+    pub u: [f64; 3],
+    /// References `[u, w, θ]`.
+    pub r: [f64; 3],
+    /// Applied flap amplitude minus its hover value, when the servo commands it (the amplitude servo).
+    pub d_phi_m: Option<f64>,
+}
+
+/// Time spent on a command limit.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Saturation {
+    /// First time the command was on a limit (s).
+    pub first: Option<f64>,
+    /// Total time on a limit (s).
+    pub duration: f64,
+}
+
+impl Saturation {
+    /// Counts a step of length `h` from `t` if the command was on a limit over it.
+    pub(crate) fn record(&mut self, on_limit: bool, t: f64, h: f64) {
+        if on_limit {
+            self.first.get_or_insert(t);
+            self.duration += h;
+        }
+    }
+}
+
+impl ControlLimits {
+    /// Counts a step of length `h` from `t` with command `u` in the saturation of each control.
+    pub(crate) fn record(&self, sat: &mut [Saturation; 3], u: &Controls, t: f64, h: f64) {
+        for i in 0..3 {
+            sat[i].record(u[i] <= self.lower[i] || u[i] >= self.upper[i], t, h);
+        }
+    }
+}
+
+/// A closed loop's step result, with a tumble — pitch more than 90° from the operating point's `theta` —
+/// reported as [`Error::Diverged`] at `time`.
+pub(crate) fn upright<const N: usize>(stepped: Result<&[f64; N]>, theta: f64, time: f64) -> Result<[f64; N]> {
+    match stepped {
+        Ok(next) if (next[2] - theta).abs() <= std::f64::consts::FRAC_PI_2 => Ok(*next),
+        Ok(next) => Err(Error::Diverged { time, state: next[..4].to_vec() }),
+        Err(e) => Err(e),
+    }
+}
+
+/// The result of a closed-loop run.
+#[derive(Debug, Clone, Serialize)]
+pub struct ClosedLoopRun {
+    /// Which plant model integrated.
+    pub fidelity: Fidelity,
+    /// Samples up to the end, or to the last good state before a divergence.
+    pub samples: Vec<ClosedLoopSample>,
+    /// `Some(Error::Diverged)` if the run left the model's domain.
+    #[serde(skip)]
+    pub diverged: Option<Error>,
+    /// Saturation of `[φ₀, α_m, α₀]`.
+    pub saturation: [Saturation; 3],
+    /// Saturation of the flap amplitude, when the servo commands it.
+    pub amplitude_saturation: Option<Saturation>,
+}
+
+impl ClosedLoopRun {
+    /// Mean of each state deviation over the last `beats` whole wing beats of period `period` (the
+    /// samples of equally spaced phases, so the wing-beat ripple cancels); `None` if the run is shorter.
+    pub fn final_beat_mean(&self, period: f64, beats: usize) -> Option<[f64; 4]> {
+        let end = self.samples.last()?.t;
+        let from = end - beats as f64 * period;
+        if from < 0.0 || self.samples.len() < 2 {
+            return None;
+        }
+        let dt = self.samples[1].t - self.samples[0].t;
+        let tail: Vec<_> = self.samples.iter().filter(|s| s.t > from + 0.5 * dt).collect();
+        Some(std::array::from_fn(|i| tail.iter().map(|s| s.x[i]).sum::<f64>() / tail.len() as f64))
+    }
+
+    /// Mean of each state deviation over the last `window` seconds (a wing-beat multiple smooths the ripple).
+    pub fn final_mean(&self, window: f64) -> Option<[f64; 4]> {
+        let end = self.samples.last()?.t;
+        let tail: Vec<_> = self.samples.iter().filter(|s| s.t > end - window).collect();
+        if tail.is_empty() {
+            return None;
+        }
+        Some(std::array::from_fn(|i| tail.iter().map(|s| s.x[i]).sum::<f64>() / tail.len() as f64))
+    }
+}
+
+/// The closed loop as a 7-state ODE `[x, z]`.
+struct Loop<'a> {
+    controller: &'a ServoDesign,
+    limits: ControlLimits,
+    r: [f64; 3],
+}
+
+impl Loop<'_> {
+    /// Applied controls and whether any is clamped.
+    #[inline]
+    fn controls(&self, x: &[f64; 7]) -> (Controls, bool) {
+        servo_command(self.controller, &self.limits, &[x[0], x[1], x[2], x[3]], &[x[4], x[5], x[6]])
+    }
+
+    /// The closed-loop field with the command recomputed here (per stage), or held at `held`.
+    #[inline]
+    fn field(
+        &self,
+        x: &[f64; 7],
+        held: Option<(Controls, bool)>,
+        plant_rhs: impl Fn(&State, &Controls) -> State,
+    ) -> [f64; 7] {
+        let (u, _) = held.unwrap_or_else(|| self.controls(x));
+        let xs = [x[0], x[1], x[2], x[3]];
+        let f = plant_rhs(&xs, &u);
+        let mut out = [0.0; 7];
+        out[..4].copy_from_slice(&f);
+        if held.is_none() {
+            out[4..].copy_from_slice(&integrator_rate(
+                self.controller,
+                &self.limits,
+                &self.r,
+                &xs,
+                &[x[4], x[5], x[6]],
+            ));
+        }
+        out
+    }
+}
+
+/// Checks a scenario's settings; returns its number of RK4 steps.
+pub(crate) fn validate(s: &Scenario, period: f64) -> Result<usize> {
+    let bad = |name, value, expected| Err(Error::BadSetting { name, value, expected });
+    if !(s.duration.is_finite() && s.duration > 0.0) {
+        return bad("duration", s.duration, "must be finite and > 0");
+    }
+    crate::model::limits::check_steps_per_beat(s.steps_per_beat)?;
+    if s.decimate == 0 {
+        return bad("decimate", 0.0, "must be >= 1");
+    }
+    for (i, &r) in s.references.iter().enumerate() {
+        let lim = if i == 2 { 1.0 } else { 5.0 };
+        if !(r.is_finite() && r.abs() <= lim) {
+            return bad("command", r, "commands must be finite, |u|, |w| <= 5 m/s, |theta| <= 1 rad");
+        }
+    }
+    let steps = (s.duration / period * s.steps_per_beat as f64).round();
+    if steps > MAX_STEPS as f64 {
+        return bad("duration", s.duration, "too many steps (limit 5e7)");
+    }
+    Ok((steps as usize).max(1))
+}
+
+/// Runs one closed-loop scenario. `plant` is the model flown (its averaged field and time-periodic
+/// field), `plant_linear` its linearisation (for [`Fidelity::Linear`]), `controller` the servo and its
+/// operating point. The periodic model starts on its orbit through the operating point
+/// ([`Averaged::periodic_start`]); the others start at the operating point.
+pub fn run_closed_loop(
+    fidelity: Fidelity,
+    plant: &Averaged,
+    plant_linear: &StateSpace,
+    controller: &ServoDesign,
+    s: &Scenario,
+) -> Result<ClosedLoopRun> {
+    let period = plant.plant().period();
+    let n = validate(s, period)?;
+    let op = controller.plant.operating_point;
+    let lp = Loop { controller, limits: s.limits, r: s.references };
+    let lin_op = plant_linear.operating_point;
+    let x0 = match fidelity {
+        Fidelity::Periodic => match s.start {
+            Some(x) => {
+                crate::model::dynamics::validate_state(&x)?;
+                x
+            }
+            None => plant.periodic_start(&op.state, &op.controls)?,
+        },
+        _ => op.state,
+    };
+    let (cache, h_periodic) = (crate::model::phase::PhaseCache::new(), period / s.steps_per_beat as f64);
+    let field = |t: f64, x: &[f64; 7], held: Option<(Controls, bool)>| -> [f64; 7] {
+        match fidelity {
+            Fidelity::Periodic => lp.field(x, held, |xs, u| plant.plant().rhs_cached(&cache, h_periodic, t, xs, u)),
+            Fidelity::Averaged => lp.field(x, held, |xs, u| plant.rhs(xs, u)),
+            Fidelity::Linear => lp.field(x, held, |xs, u| {
+                let dx: State = std::array::from_fn(|i| xs[i] - lin_op.state[i]);
+                let du: Controls = std::array::from_fn(|i| u[i] - lin_op.controls[i]);
+                plant_linear.rhs(&dx, &du)
+            }),
+        }
+    };
+    // The averaged and linear models are autonomous and smooth: they take a tenth of the periodic steps,
+    // and keep a tenth as many, so all fidelities sample the same instants when both counts divide by 10.
+    let (n, steps_per_beat, decimate) = if fidelity != Fidelity::Periodic
+        && s.steps_per_beat % 10 == 0
+        && s.decimate % 10 == 0
+        && s.steps_per_beat >= 40
+    {
+        (n / 10, s.steps_per_beat / 10, s.decimate / 10)
+    } else {
+        (n, s.steps_per_beat, s.decimate)
+    };
+    let h = period / steps_per_beat as f64;
+    let mut x = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0, 0.0];
+    let sample = |t: f64, x: &[f64; 7]| {
+        let (u, _) = lp.controls(x);
+        ClosedLoopSample {
+            t,
+            x: std::array::from_fn(|i| x[i] - op.state[i]),
+            u: std::array::from_fn(|i| u[i] - op.controls[i]),
+            r: s.references,
+            d_phi_m: None,
+        }
+    };
+    let mut samples = Vec::with_capacity(n / decimate + 2);
+    samples.push(sample(0.0, &x));
+    let mut sat = [Saturation::default(); 3];
+    let mut diverged = None;
+    let mut stepper = Stepper::at(h, 0, x);
+    for k in 0..n {
+        let stepped = match s.update {
+            ControlUpdate::Stage => stepper.step(&|t, x: &[f64; 7]| field(t, x, None)),
+            ControlUpdate::Step => {
+                // Sampled: command from the step's start, held; integrators by forward Euler.
+                let held = lp.controls(stepper.state());
+                stepper.step_then(&|t, x: &[f64; 7]| field(t, x, Some(held)), |x, n| {
+                    let zdot = integrator_rate(
+                        controller,
+                        &lp.limits,
+                        &s.references,
+                        &[x[0], x[1], x[2], x[3]],
+                        &[x[4], x[5], x[6]],
+                    );
+                    for i in 0..3 {
+                        n[4 + i] = x[4 + i] + h * zdot[i];
+                    }
+                })
+            }
+        };
+        let t1 = (k + 1) as f64 * h;
+        match upright(stepped, op.state[2], t1) {
+            Ok(next) => x = next,
+            Err(e) => {
+                diverged = Some(e);
+                break;
+            }
+        }
+        let (u, _) = lp.controls(&x);
+        s.limits.record(&mut sat, &u, t1, h);
+        if (k + 1) % decimate == 0 || k + 1 == n {
+            samples.push(sample(t1, &x));
+        }
+    }
+    Ok(ClosedLoopRun { fidelity, samples, diverged, saturation: sat, amplitude_saturation: None })
+}
+
+/// One wing beat of the continuous servo (per-stage update) on the time-periodic model from the stacked
+/// state `[x; z]` at `t = 0`: the closed-loop beat map whose Jacobian gives the closed-loop Floquet
+/// multipliers ([`crate::flight::hover::closed_loop_floquet`]).
+pub fn closed_loop_beat(
+    plant: &Averaged,
+    controller: &ServoDesign,
+    limits: &ControlLimits,
+    x: &[f64; 7],
+    steps_per_beat: usize,
+) -> Result<[f64; 7]> {
+    let lp = Loop { controller, limits: *limits, r: [0.0; 3] };
+    let mut stepper = Stepper::new(plant.plant().period(), steps_per_beat, *x);
+    let (cache, h) = (crate::model::phase::PhaseCache::new(), stepper.h());
+    for _ in 0..steps_per_beat {
+        stepper.step(&|t, v: &[f64; 7]| lp.field(v, None, |xs, u| plant.plant().rhs_cached(&cache, h, t, xs, u)))?;
+    }
+    Ok(*stepper.state())
+}

@@ -1,0 +1,282 @@
+//! The one fixed-step integrator of every simulation of the time-periodic model.
+//!
+//! RK4 on a grid locked to the wing beat: grid point `k` is the time `t = k h` with `h = T / steps_per_beat`,
+//! so every beat is integrated at the same wing phases. Every caller (open-loop runs, closed-loop
+//! scenarios, the beat map, Floquet shooting, service sessions, the FMUs) advances through a [`Stepper`],
+//! which checks every new state against [`LIMITS`] and stops with [`Error::Diverged`] (time and state)
+//! instead of carrying a non-finite or meaningless state on.
+//!
+//! The state is `[f64; N]`: the body state `[u, w, θ, q]` first, then whatever a caller integrates with
+//! it (servo integrators, inertial position); only the body state is held to [`LIMITS`], the rest must
+//! be finite. [`Stepper::state_at`] gives the state at any time between grid points by a partial RK4 step
+//! from the last grid point, without moving the grid, so an off-grid communication point is exact and the
+//! next step is still phase-locked.
+//!
+//! [`AnyStepper`] is [`Stepper`] on a slice, for a model known only as a `dyn Periodic`: the same RK4
+//! arithmetic in the same order, so a model stepped through it gives the same bits as through its own typed
+//! stepper; the same grid locked to the wing beat, and the same domain check (the body state
+//! `[u, w, θ, q]`, which every model has first, held to [`LIMITS`], everything finite).
+
+use crate::error::{Error, Result};
+use crate::model::periodic::{Periodic, MAX_STATES};
+use crate::model::phase::PhaseCache;
+use crate::{integrate::rk4::rk4_step, model::limits::LIMITS};
+
+/// A phase-locked RK4 integrator of an `N`-component state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stepper<const N: usize> {
+    h: f64,
+    k: u64,
+    x: [f64; N],
+}
+
+/// Whether `x` is a state the model means anything at: finite, body state inside [`LIMITS`].
+#[inline]
+pub fn in_domain<const N: usize>(x: &[f64; N]) -> bool {
+    x.iter().all(|v| v.is_finite()) && x.iter().zip(LIMITS.iter()).all(|(v, l)| v.abs() <= *l)
+}
+
+impl<const N: usize> Stepper<N> {
+    /// At grid point `k` with state `x`, grid step `h` (s).
+    pub fn at(h: f64, k: u64, x: [f64; N]) -> Self {
+        Stepper { h, k, x }
+    }
+
+    /// At `t = 0` on the grid of `steps_per_beat` steps per beat of period `period`.
+    pub fn new(period: f64, steps_per_beat: usize, x: [f64; N]) -> Self {
+        Stepper::at(period / steps_per_beat as f64, 0, x)
+    }
+
+    /// Grid step (s).
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+
+    /// Grid points passed.
+    pub fn k(&self) -> u64 {
+        self.k
+    }
+
+    /// Time of the current grid point (s).
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.h
+    }
+
+    /// The state at the current grid point.
+    pub fn state(&self) -> &[f64; N] {
+        &self.x
+    }
+
+    /// One grid step of `ẋ = f(t, x)`. A new state outside the model's domain is refused with
+    /// [`Error::Diverged`] and nothing changes.
+    #[inline]
+    pub fn step(&mut self, f: &impl Fn(f64, &[f64; N]) -> [f64; N]) -> Result<&[f64; N]> {
+        self.step_then(f, |_, _| {})
+    }
+
+    /// One grid step, with `finish(start, end)` applied to the new state before it is checked (for parts
+    /// of the state advanced otherwise than by RK4, such as a sampled servo's forward-Euler integrators).
+    #[inline]
+    pub fn step_then(
+        &mut self,
+        f: &impl Fn(f64, &[f64; N]) -> [f64; N],
+        finish: impl FnOnce(&[f64; N], &mut [f64; N]),
+    ) -> Result<&[f64; N]> {
+        if self.k % crate::cancel::POLL_EVERY == 0 {
+            crate::cancel::check()?;
+        }
+        let t = self.time();
+        let mut next = rk4_step(f, t, &self.x, self.h);
+        finish(&self.x, &mut next);
+        if !in_domain(&next) {
+            return Err(Error::Diverged { time: t + self.h, state: next.iter().take(4).copied().collect() });
+        }
+        self.x = next;
+        self.k += 1;
+        Ok(&self.x)
+    }
+
+    /// Grid steps needed to reach the last grid point at or before `t_end` (s) (a time within 1e-12
+    /// relative of a grid point counts as on it).
+    pub fn steps_to(&self, t_end: f64) -> u64 {
+        let target = (t_end / self.h * (1.0 + 1e-12) + 1e-9).floor();
+        if target <= self.k as f64 {
+            0
+        } else {
+            target as u64 - self.k
+        }
+    }
+
+    /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
+    /// of length `t − k h` from the current grid point; the grid does not move.
+    pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64; N]) -> [f64; N]) -> Result<[f64; N]> {
+        let Some(dt) = partial_step(t, self.time(), self.h)? else {
+            return Ok(self.x);
+        };
+        let x = rk4_step(f, self.time(), &self.x, dt);
+        if in_domain(&x) {
+            Ok(x)
+        } else {
+            Err(Error::Diverged { time: t, state: x.iter().take(4).copied().collect() })
+        }
+    }
+}
+
+/// The length of the partial step from the grid point at `from` to `t` within a grid step `h`: `None` when
+/// `t` is the grid point itself, an error when it is not before the next.
+pub(crate) fn partial_step(t: f64, from: f64, h: f64) -> Result<Option<f64>> {
+    let dt = t - from;
+    if !(dt.is_finite() && dt >= 0.0 && dt <= h * (1.0 + 1e-9)) {
+        return Err(Error::BadSetting {
+            name: "time",
+            value: t,
+            expected: "a partial step must end between the current grid point and the next",
+        });
+    }
+    Ok((dt > h * 1e-12).then_some(dt))
+}
+
+/// One wing beat of `ẋ = f(t, x)` from `x0` at `t = 0` on a grid of `steps` steps over `period`: the end
+/// state and the beat mean (trapezoidal over the grid), calling `each` with every new grid state. The one
+/// beat loop of the beat maps, orbits and hovers of every model.
+pub fn one_beat<const N: usize>(
+    period: f64,
+    steps: usize,
+    x0: &[f64; N],
+    f: &impl Fn(f64, &[f64; N]) -> [f64; N],
+    mut each: impl FnMut(&[f64; N]),
+) -> Result<([f64; N], [f64; N])> {
+    let mut stepper = Stepper::new(period, steps, *x0);
+    let mut sum = [0.0; N];
+    for _ in 0..steps {
+        let x = *stepper.state();
+        let next = stepper.step(f)?;
+        for i in 0..N {
+            sum[i] += 0.5 * (x[i] + next[i]);
+        }
+        each(next);
+    }
+    Ok((*stepper.state(), sum.map(|v| v / steps as f64)))
+}
+
+/// A phase-locked RK4 integrator of a model's state, of the length the model declares, with the
+/// [`PhaseCache`] of its grid.
+#[derive(Debug, Clone)]
+pub struct AnyStepper {
+    h: f64,
+    k: u64,
+    x: Vec<f64>,
+    cache: PhaseCache,
+}
+
+impl PartialEq for AnyStepper {
+    /// The grid and the state (the cache holds nothing but what they determine).
+    fn eq(&self, o: &Self) -> bool {
+        (self.h, self.k, &self.x) == (o.h, o.k, &o.x)
+    }
+}
+
+impl AnyStepper {
+    /// At grid point `k` with state `x`, grid step `h` (s). `x` must have at least four and at most
+    /// [`MAX_STATES`] components.
+    pub fn at(h: f64, k: u64, x: Vec<f64>) -> Result<Self> {
+        AnyStepper::with_cache(h, k, x, PhaseCache::new())
+    }
+
+    /// [`AnyStepper::at`] reusing a cache kept from an earlier stepper (a caller that holds the state between
+    /// calls, such as a service session); [`AnyStepper::into_cache`] gives it back.
+    pub fn with_cache(h: f64, k: u64, x: Vec<f64>, cache: PhaseCache) -> Result<Self> {
+        if !(4..=MAX_STATES).contains(&x.len()) {
+            return Err(Error::Length { name: "state", expected: 4, got: x.len() });
+        }
+        Ok(AnyStepper { h, k, x, cache })
+    }
+
+    /// The cache, to keep for the next stepper on the same grid.
+    pub fn into_cache(self) -> PhaseCache {
+        self.cache
+    }
+
+    /// Grid points passed.
+    pub fn k(&self) -> u64 {
+        self.k
+    }
+
+    /// Time of the current grid point (s).
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.h
+    }
+
+    /// The state.
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// One grid step of `plant` with inputs `u` (checked by the caller). A new state outside the model's
+    /// domain is refused with [`Error::Diverged`] and nothing changes.
+    pub fn step(&mut self, plant: &dyn Periodic, u: &[f64]) -> Result<&[f64]> {
+        let (cache, h) = (std::mem::take(&mut self.cache), self.h);
+        let stepped = self.step_with(&|t, y, dy| plant.rhs_cached(&cache, h, t, y, u, dy)).map(|_| ());
+        self.cache = cache;
+        stepped.map(|_| self.x.as_slice())
+    }
+
+    /// Grid step (s).
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+
+    /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such
+    /// as the inertial position).
+    pub fn step_with(&mut self, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<&[f64]> {
+        if self.k % crate::cancel::POLL_EVERY == 0 {
+            crate::cancel::check()?;
+        }
+        let (t, h) = (self.time(), self.h);
+        let mut next = [0.0; MAX_STATES];
+        rk4(f, t, &self.x, h, &mut next);
+        let next = &next[..self.x.len()];
+        check(next, t + h)?;
+        self.x.copy_from_slice(next);
+        self.k += 1;
+        Ok(&self.x)
+    }
+
+    /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
+    /// from the current grid point; the grid does not move (as [`crate::integrate::stepper::Stepper::state_at`]).
+    pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<Vec<f64>> {
+        let Some(dt) = crate::integrate::stepper::partial_step(t, self.time(), self.h)? else {
+            return Ok(self.x.clone());
+        };
+        let mut next = [0.0; MAX_STATES];
+        rk4(f, self.time(), &self.x, dt, &mut next);
+        let next = &next[..self.x.len()];
+        check(next, t)?;
+        Ok(next.to_vec())
+    }
+}
+
+/// One RK4 step of length `h` from `x` at `t` into `out`: the arithmetic of [`crate::integrate::rk4::rk4_step`], term for term.
+#[inline]
+fn rk4(f: &impl Fn(f64, &[f64], &mut [f64]), t: f64, x: &[f64], h: f64, out: &mut [f64; MAX_STATES]) {
+    let n = x.len();
+    let ([mut k1, mut k2, mut k3, mut k4], mut y) = ([[0.0; MAX_STATES]; 4], [0.0; MAX_STATES]);
+    f(t, x, &mut k1[..n]);
+    (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k1[i]);
+    f(t + 0.5 * h, &y[..n], &mut k2[..n]);
+    (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k2[i]);
+    f(t + 0.5 * h, &y[..n], &mut k3[..n]);
+    (0..n).for_each(|i| y[i] = x[i] + h * k3[i]);
+    f(t + h, &y[..n], &mut k4[..n]);
+    (0..n).for_each(|i| out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
+}
+
+/// The domain check of every stepper: body state in [`crate::model::limits::LIMITS`], everything finite.
+fn check(x: &[f64], t: f64) -> Result<()> {
+    let body: [f64; 4] = std::array::from_fn(|i| x[i]);
+    if crate::integrate::stepper::in_domain(&body) && x.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::Diverged { time: t, state: body.to_vec() })
+    }
+}

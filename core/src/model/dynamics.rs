@@ -1,0 +1,532 @@
+//! Equations of motion of the body under the periodic wing loads.
+//!
+//! - **Model 1** (eq. 2.6): the body alone, the wings massless.
+//! - **Model 2** (first four rows of eq. 2.28): the body with the inertia of two rigid wings whose motion
+//!   is prescribed by the stroke. The coupling is derived here from Newton–Euler for the three bodies
+//!   (eqs. 2.9–2.21) instead of taken from the printed mass matrix; the printed `m14`,
+//!   `m24` are reproduced exactly, and the tests check conservation of linear momentum and of angular
+//!   momentum about the system's centre of mass with aerodynamics and gravity off.
+//!
+//! The wing inertia tensor is taken about the wing's own centre of mass, a thin plate
+//! `M_w/12 · diag(b², c², b² + c²)`: eq. 2.7 is the same plate about the hinge, and using it together with
+//! the explicit `M_w R_w × a` terms of eq. 2.18 would count the parallel-axis part twice.
+//!
+//! State `x = [u, w, θ, q]`: body velocity along `x_b`, `z_b` (m/s), pitch angle (rad), pitch rate (rad/s).
+
+use crate::error::{Error, Result};
+use crate::model::aero::{BodyAero, Loads, WingAero};
+use crate::model::dual::Real;
+use crate::model::frames::WingFrame;
+use crate::model::kinematics::{wing_angles, wing_angles_with, Inertial, Kinematics, WingAngles};
+use crate::model::params::{Controls, Params, Stroke};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// Body state `[u, w, θ, q]`.
+pub type State = [f64; 4];
+
+/// Names of the state components, in order.
+pub const STATE_NAMES: [&str; 4] = ["u", "w", "theta", "q"];
+/// Units of the state components.
+pub const STATE_UNITS: [&str; 4] = ["m/s", "m/s", "rad", "rad/s"];
+
+/// Which equations of motion.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Model {
+    /// Body only, massless wings (eq. 2.6).
+    M1,
+    /// Body with wing inertia, prescribed wing motion (eq. 2.28, first four rows).
+    M2,
+}
+
+impl Model {
+    /// `"m1"` or `"m2"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Model::M1 => "m1",
+            Model::M2 => "m2",
+        }
+    }
+}
+
+impl std::str::FromStr for Model {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "m1" | "1" => Ok(Model::M1),
+            "m2" | "2" => Ok(Model::M2),
+            _ => Err(Error::UnknownName { kind: "model", got: crate::error::echo(s), expected: "m1, m2".into() }),
+        }
+    }
+}
+
+/// A validated configuration with everything the right-hand side needs precomputed.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    params: Params,
+    model: Model,
+    sin_beta: f64,
+    cos_beta: f64,
+    pub(crate) wing: WingAero,
+    body: Option<BodyAero>,
+    aero_on: bool,
+    /// Wing inertia about its C.G. in wing axes `(x_w, y_w, z_w)`.
+    wing_inertia: Vector3<f64>,
+}
+
+/// Inertial and gravitational quantities of the right wing at one instant, shared by the equations of
+/// motion and the momentum check.
+pub(crate) struct WingMotion<T: Real = f64> {
+    /// Wing C.G. relative to the body C.G. (body axes).
+    pub(crate) r: Vector3<T>,
+    /// Velocity of the wing C.G. relative to the body frame.
+    pub(crate) r_dot_rel: Vector3<T>,
+    /// Absolute angular velocity of the wing.
+    pub(crate) omega: Vector3<T>,
+}
+
+impl Plant {
+    /// Validates the parameters and precomputes the constants.
+    pub fn new(params: Params, model: Model) -> Result<Self> {
+        params.validate()?;
+        let v = &params.vehicle;
+        let (sin_beta, cos_beta) = params.stroke.stroke_plane.sin_cos();
+        let wing = WingAero {
+            half_rho_area: 0.5 * v.air_density * v.wing_area,
+            hinge: Vector3::new(v.hinge_offset, v.body_radius, 0.0),
+            cp_chord: v.wing_chord / 4.0,
+            cp_span: v.r2_hat * v.wing_span,
+            pitch_rate_gain: f64::from(u8::from(v.pitch_rate_aero)),
+            body_rate_gain: f64::from(u8::from(v.body_rate_aero)),
+        };
+        let body = v.body_forces.then_some(BodyAero {
+            half_rho_area: 0.5 * v.air_density * v.body_area,
+            drag: v.body_drag_coefficient,
+            lift: v.body_lift_coefficient,
+            cp_offset: v.body_cp_offset,
+        });
+        let (b, c, m) = (v.wing_span, v.wing_chord, v.wing_mass);
+        let wing_inertia = Vector3::new(m * b * b / 12.0, m * c * c / 12.0, m * (b * b + c * c) / 12.0);
+        Ok(Plant { params, model, sin_beta, cos_beta, wing, body, aero_on: true, wing_inertia })
+    }
+
+    /// The same plant with the flap amplitude `φ_m` (rad) set to `flap_amplitude` (checked like the
+    /// parameter): the fourth stroke control of the amplitude servo.
+    pub fn with_flap_amplitude(&self, flap_amplitude: f64) -> Result<Plant> {
+        let mut p = self.params;
+        p.stroke.flap_amplitude = flap_amplitude;
+        let mut out = Plant::new(p, self.model)?;
+        out.aero_on = self.aero_on;
+        Ok(out)
+    }
+
+    /// The same plant with every aerodynamic load switched off (for conservation checks).
+    pub fn without_aero(mut self) -> Self {
+        self.aero_on = false;
+        self
+    }
+
+    /// Whether aerodynamic loads are on ([`Plant::without_aero`] turns them off).
+    pub(crate) fn aero_on(&self) -> bool {
+        self.aero_on
+    }
+
+    /// The parameters this plant was built from.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// Which equations of motion.
+    pub fn model(&self) -> Model {
+        self.model
+    }
+
+    /// The stroke with the given controls.
+    #[inline]
+    pub fn stroke(&self, c: &Controls) -> Stroke {
+        self.params.stroke.with_controls(*c)
+    }
+
+    /// Wing-beat period (s).
+    pub fn period(&self) -> f64 {
+        self.params.stroke.period()
+    }
+
+    /// Frames of the right wing for these angles.
+    #[inline]
+    pub fn frame<T: Real>(&self, a: &WingAngles<T>) -> WingFrame<T> {
+        WingFrame::new(self.sin_beta, self.cos_beta, a.phi, a.alpha)
+    }
+
+    /// Aerodynamic loads (wings + body if enabled) on state `x` at time `t`.
+    #[inline]
+    pub fn loads(&self, t: f64, x: &State, c: &Controls) -> Loads {
+        let a = wing_angles(&self.stroke(c), t);
+        self.loads_at(x, &a, &self.frame(&a))
+    }
+
+    #[inline]
+    pub(crate) fn loads_at<T: Real>(&self, x: &[T; 4], a: &WingAngles<T>, f: &WingFrame<T>) -> Loads<T> {
+        if !self.aero_on {
+            let zero = T::cst(0.0);
+            return Loads { fx: zero, fz: zero, my: zero };
+        }
+        let [u, w, _, q] = *x;
+        let l = self.wing.loads(u, w, q, f, a);
+        match &self.body {
+            Some(b) => l + b.loads(u, w, q),
+            None => l,
+        }
+    }
+
+    /// Angle of attack of the right wing (rad) on state `x` at time `t`.
+    pub fn angle_of_attack(&self, t: f64, x: &State, c: &Controls) -> f64 {
+        let a = wing_angles(&self.stroke(c), t);
+        self.wing.angle_of_attack(x[0], x[1], x[3], &self.frame(&a), &a)
+    }
+
+    /// The time-periodic vector field `ẋ = f(x, t)` with the stroke controls `c`.
+    #[inline]
+    pub fn rhs(&self, t: f64, x: &State, c: &Controls) -> State {
+        self.rhs_on(t, x, c)
+    }
+
+    /// [`Plant::rhs`] on any scalar: with [`crate::model::dual::Dual`] states and controls, the field and its
+    /// derivative along their seeded direction.
+    #[inline]
+    pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> [T; 4] {
+        let a = wing_angles_with(&self.params.stroke, c, t);
+        let f = self.frame(&a);
+        self.field(x, &a, &f, || self.inertial(&a, &f))
+    }
+
+    /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` held: the wing's kinematics
+    /// come from `cache` (see [`crate::model::phase`]), computed once per phase of the beat.
+    #[inline]
+    pub fn rhs_cached(
+        &self,
+        cache: &crate::model::phase::PhaseCache,
+        h: f64,
+        t: f64,
+        x: &State,
+        c: &Controls,
+    ) -> State {
+        cache.with(t, h, &self.stroke(c), |tau| self.kinematics(tau, c), |k| self.rhs_given(k, x))
+    }
+
+    /// The field with the controls `c` held on a phase-locked grid of step `h`, as a closure owning its
+    /// [`crate::model::phase::PhaseCache`]: what a stepper integrates.
+    pub fn held<'a>(&'a self, c: &'a Controls, h: f64) -> impl Fn(f64, &State) -> State + 'a {
+        // The stroke is fixed, so its slots are used without the cache's key check.
+        let phases = std::cell::RefCell::new(crate::model::phase::Phases::new(self.period(), h));
+        move |t, x| phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given(k, x))
+    }
+
+    /// What the field needs of time: the stroke's angles and rates and the wing frames at `t` with the
+    /// controls `c`.
+    #[inline]
+    pub fn kinematics<T: Real>(&self, t: f64, c: &[T; 3]) -> Kinematics<T> {
+        let angles = wing_angles_with(&self.params.stroke, c, t);
+        let frame = self.frame(&angles);
+        let inertial = match self.model {
+            Model::M1 => Inertial::zero(),
+            Model::M2 => self.inertial(&angles, &frame),
+        };
+        Kinematics { angles, frame, inertial }
+    }
+
+    /// The field at state `x` given the wing's kinematics.
+    #[inline]
+    pub fn rhs_given<T: Real>(&self, k: &Kinematics<T>, x: &[T; 4]) -> [T; 4] {
+        self.field(x, &k.angles, &k.frame, || k.inertial)
+    }
+
+    /// The field from the wing's angles and frames, taking Model 2's time-only terms from `inertial` (only
+    /// Model 2 asks, so Model 1 never builds them).
+    #[inline]
+    fn field<T: Real>(
+        &self,
+        x: &[T; 4],
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        inertial: impl FnOnce() -> Inertial<T>,
+    ) -> [T; 4] {
+        let l = self.loads_at(x, a, f);
+        match self.model {
+            Model::M1 => self.rhs_model1(x, &l),
+            Model::M2 => {
+                let (m, g) = self.model2_terms_given(x, a, f, &l, &inertial());
+                solve_model2(self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass, &m, &g, x[3])
+            }
+        }
+    }
+
+    /// `∂f/∂x` at `(t, x)` with controls `c`, exact (four dual-number evaluations of the field).
+    pub fn jacobian(&self, t: f64, x: &State, c: &Controls) -> [[f64; 4]; 4] {
+        use crate::model::dual::Dual;
+        let cd = c.map(|v| Dual::new(v, 0.0));
+        let mut j = [[0.0; 4]; 4];
+        for m in 0..4 {
+            let xd: [Dual; 4] = std::array::from_fn(|i| Dual::new(x[i], if i == m { 1.0 } else { 0.0 }));
+            let col = self.rhs_on(t, &xd, &cd);
+            for i in 0..4 {
+                j[i][m] = col[i].d;
+            }
+        }
+        j
+    }
+
+    /// eq. 2.6.
+    #[inline]
+    fn rhs_model1<T: Real>(&self, x: &[T; 4], l: &Loads<T>) -> [T; 4] {
+        let v = &self.params.vehicle;
+        let [u, w, theta, q] = *x;
+        let (st, ct) = theta.sin_cos();
+        [
+            l.fx / v.body_mass - st * v.gravity - q * w,
+            l.fz / v.body_mass + ct * v.gravity + q * u,
+            q,
+            l.my / v.body_inertia_y,
+        ]
+    }
+
+    #[inline]
+    pub(crate) fn wing_motion<T: Real>(&self, q: T, a: &WingAngles<T>, f: &WingFrame<T>) -> WingMotion<T> {
+        let r_rel = f.ey1 * T::cst(0.5 * self.params.vehicle.wing_span);
+        let r = self.wing.hinge.map(T::cst) + r_rel;
+        // The C.G. sits on the pitch axis, so only flapping moves it relative to the body.
+        let r_dot_rel = f.ez.cross(&r_rel) * a.phi_dot;
+        let zero = T::cst(0.0);
+        let omega = Vector3::new(zero, q, zero) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
+        WingMotion { r, r_dot_rel, omega }
+    }
+
+    /// Wing inertia tensor (about its C.G., in body axes) applied to `v`.
+    #[inline]
+    pub(crate) fn wing_inertia_times<T: Real>(&self, f: &WingFrame<T>, v: &Vector3<T>) -> Vector3<T> {
+        let i = &self.wing_inertia;
+        f.exw * (f.exw.dot(v) * i.x) + f.ey1 * (f.ey1.dot(v) * i.y) + f.ezw * (f.ezw.dot(v) * i.z)
+    }
+
+    /// Model 2's mass matrix on `[u̇, ẇ, q̇]` (two wings) at time `t`: the symmetric matrix of eq. 2.29
+    /// without the `θ` row. With the hinge-referenced tensor of eq. 2.7 it equals the printed
+    /// `m14, m24, m44` times two wings (the tests check it).
+    pub fn mass_matrix(&self, t: f64, c: &Controls) -> [[f64; 3]; 3] {
+        let a = wing_angles(&self.stroke(c), t);
+        let f = self.frame(&a);
+        let (m13, m23, m33) = self.mass_terms(&f);
+        let mt = self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass;
+        [[mt, 0.0, m13], [0.0, mt, m23], [m13, m23, m33]]
+    }
+
+    #[inline]
+    pub(crate) fn mass_terms<T: Real>(&self, f: &WingFrame<T>) -> (T, T, T) {
+        let v = &self.params.vehicle;
+        let mw = v.wing_mass;
+        let r = self.wing.hinge.map(T::cst) + f.ey1 * T::cst(0.5 * v.wing_span);
+        let iyy = self.wing_inertia_times(f, &Vector3::y()).y;
+        (r.z * (2.0 * mw), r.x * (-2.0 * mw), (r.x * r.x + r.z * r.z) * (2.0 * mw) + v.body_inertia_y + iyy * 2.0)
+    }
+
+    /// Model 2 as `M(t) [u̇, ẇ, q̇] = F(x, t)` (eq. 2.29): returns `(m13, m23, m33)` and `F`, the
+    /// generalised forces with every term not proportional to an acceleration.
+    pub(crate) fn model2_terms<T: Real>(
+        &self,
+        x: &[T; 4],
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        l: &Loads<T>,
+    ) -> ([T; 3], [T; 3]) {
+        self.model2_terms_given(x, a, f, l, &self.inertial(a, f))
+    }
+
+    /// What [`Plant::model2_terms`] takes from the wing's motion alone.
+    fn inertial<T: Real>(&self, a: &WingAngles<T>, f: &WingFrame<T>) -> Inertial<T> {
+        // The pitch rate enters `wing_motion` only through ω, which is not used here.
+        let wm = self.wing_motion(T::cst(0.0), a, f);
+        let r_rel = wm.r - self.wing.hinge.map(T::cst);
+        // r̈_rel = φ̈ z_sp×r_rel + φ̇ z_sp×ṙ_rel.
+        let r_ddot_rel = f.ez.cross(&r_rel) * a.phi_ddot + f.ez.cross(&wm.r_dot_rel) * a.phi_dot;
+        let alpha_rel = f.ez * a.phi_ddot + f.ey1 * a.alpha_ddot + f.ez.cross(&f.ey1) * (a.alpha_dot * a.phi_dot);
+        let (m13, m23, m33) = self.mass_terms(f);
+        Inertial { mass: [m13, m23, m33], r: wm.r, r_dot_rel: wm.r_dot_rel, r_ddot_rel, alpha_rel }
+    }
+
+    /// [`Plant::model2_terms`] with its time-only part given.
+    #[inline]
+    fn model2_terms_given<T: Real>(
+        &self,
+        x: &[T; 4],
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        l: &Loads<T>,
+        i: &Inertial<T>,
+    ) -> ([T; 3], [T; 3]) {
+        let v = &self.params.vehicle;
+        let [u, w, theta, q] = *x;
+        let (st, ct) = theta.sin_cos();
+        let mw = v.wing_mass;
+        let mt = v.body_mass + 2.0 * mw;
+        let zero = T::cst(0.0);
+        let g = Vector3::new(st * -v.gravity, zero, ct * v.gravity);
+        let omega = Vector3::new(zero, q, zero) + f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
+        let r = i.r;
+        let omega_b = Vector3::new(zero, q, zero);
+        // Acceleration of the wing C.G. not proportional to [u̇, ẇ, q̇]: ω×(ω×r) + 2ω×ṙ_rel + r̈_rel.
+        let b = omega_b.cross(&omega_b.cross(&r)) + omega_b.cross(&i.r_dot_rel) * T::cst(2.0) + i.r_ddot_rel;
+        let a_b0 = Vector3::new(q * w, zero, -q * u);
+        // Wing angular acceleration not proportional to q̇: d/dt|_b ω_rel + ω_b × ω_rel.
+        let omega_rel = omega - omega_b;
+        let alpha0 = i.alpha_rel + omega_b.cross(&omega_rel);
+        let h_dot0 = self.wing_inertia_times(f, &alpha0) + omega.cross(&self.wing_inertia_times(f, &omega));
+        let [m13, m23, m33] = i.mass;
+        let acc = a_b0 + b;
+        let f1 = l.fx + g.x * mt - a_b0.x * mt - b.x * (2.0 * mw);
+        let f2 = l.fz + g.z * mt - a_b0.z * mt - b.z * (2.0 * mw);
+        let f3 =
+            l.my + (r.z * g.x - r.x * g.z) * (2.0 * mw) - (r.z * acc.x - r.x * acc.z) * (2.0 * mw) - h_dot0.y * 2.0;
+        ([m13, m23, m33], [f1, f2, f3])
+    }
+
+    /// Model 2's mass-matrix entries and generalised forces at time `t` (eq. 2.29), for averaging them
+    /// separately as eq. 3.12 does.
+    pub fn model2_system(&self, t: f64, x: &State, c: &Controls) -> ([f64; 3], [f64; 3]) {
+        let a = wing_angles(&self.stroke(c), t);
+        let f = self.frame(&a);
+        let l = self.loads_at(x, &a, &f);
+        self.model2_terms(x, &a, &f, &l)
+    }
+
+    /// Total mass, body plus two wings (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.params.vehicle.body_mass + 2.0 * self.params.vehicle.wing_mass
+    }
+
+    /// Linear momentum in inertial axes `(x_e, z_e)` and angular momentum about the system's centre of
+    /// mass (`y` component), of body plus both wings. Conserved when aerodynamics and gravity are off.
+    pub fn momentum(&self, t: f64, x: &State, c: &Controls) -> ([f64; 2], f64) {
+        self.momentum_at(x, &wing_angles(&self.stroke(c), t))
+    }
+
+    /// [`Plant::momentum`] for given wing angles (Model 3 takes `φ`, `φ̇` from its state).
+    pub(crate) fn momentum_at(&self, x: &State, a: &WingAngles) -> ([f64; 2], f64) {
+        let v = &self.params.vehicle;
+        let [u, w, theta, q] = *x;
+        let a = *a;
+        let f = self.frame(&a);
+        let wm = self.wing_motion(q, &a, &f);
+        let mw = match self.model {
+            Model::M1 => 0.0,
+            Model::M2 => v.wing_mass,
+        };
+        let mt = v.body_mass + 2.0 * mw;
+        let vb = Vector3::new(u, 0.0, w);
+        let omega_b = Vector3::new(0.0, q, 0.0);
+        let vw = vb + omega_b.cross(&wm.r) + wm.r_dot_rel;
+        let p = vb * v.body_mass + vw * (2.0 * mw);
+        let h_wing = if mw > 0.0 { self.wing_inertia_times(&f, &wm.omega).y } else { 0.0 };
+        let h_o = v.body_inertia_y * q + 2.0 * mw * wm.r.cross(&vw).y + 2.0 * h_wing;
+        let r_g = wm.r * (2.0 * mw / mt);
+        let h_g = h_o - r_g.cross(&p).y;
+        // Body → inertial: R_θᵀ.
+        let (st, ct) = theta.sin_cos();
+        ([ct * p.x + st * p.z, -st * p.x + ct * p.z], h_g)
+    }
+}
+
+/// Solves `[[M_t, 0, m13], [0, M_t, m23], [m13, m23, m33]] a = F` for `a = [u̇, ẇ, q̇]` and returns the
+/// full state derivative (with `θ̇ = q`).
+#[inline]
+pub fn solve_model2<T: Real>(mt: f64, m: &[T; 3], g: &[T; 3], q: T) -> [T; 4] {
+    let [m13, m23, m33] = *m;
+    let [f1, f2, f3] = *g;
+    let q_dot = (f3 - (m13 * f1 + m23 * f2) / mt) / (m33 - (m13 * m13 + m23 * m23) / mt);
+    [(f1 - m13 * q_dot) / mt, (f2 - m23 * q_dot) / mt, q, q_dot]
+}
+
+/// Checks a state: finite and inside the model's domain ([`crate::model::limits::LIMITS`], where a run stops as
+/// diverged), so that a start no run could continue from is refused up front.
+pub fn validate_state(x: &State) -> Result<()> {
+    for (i, (&v, &bound)) in x.iter().zip(crate::model::limits::LIMITS.iter()).enumerate() {
+        if !(v.is_finite() && v.abs() <= bound) {
+            return Err(Error::BadState { name: STATE_NAMES[i], value: v, bound });
+        }
+    }
+    Ok(())
+}
+
+/// Models 1 and 2 as adapters step them: the body state and the three stroke controls.
+impl crate::model::periodic::Periodic for Plant {
+    fn name(&self) -> &'static str {
+        self.model.name()
+    }
+    fn states(&self) -> &'static [crate::model::periodic::Signal] {
+        &BODY_SIGNALS
+    }
+    fn inputs(&self) -> &'static [crate::model::periodic::Signal] {
+        &STROKE_SIGNALS
+    }
+    fn period(&self) -> f64 {
+        Plant::period(self)
+    }
+    fn check_inputs(&self, u: &[f64]) -> Result<()> {
+        crate::model::periodic::check_count("inputs", u, 3)?;
+        crate::model::params::validate_controls(&[u[0], u[1], u[2]])
+    }
+    #[inline]
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        dx.copy_from_slice(&Plant::rhs(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]]));
+    }
+    #[inline]
+    fn rhs_cached(
+        &self,
+        cache: &crate::model::phase::PhaseCache,
+        h: f64,
+        t: f64,
+        x: &[f64],
+        u: &[f64],
+        dx: &mut [f64],
+    ) {
+        let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
+        dx.copy_from_slice(&Plant::rhs_cached(self, cache, h, t, &x, &c));
+    }
+    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::model::periodic::Wing {
+        self.wing_on(t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]])
+    }
+    fn tangent(
+        &self,
+        t: f64,
+        x: &[crate::model::dual::Dual],
+        u: &[crate::model::dual::Dual],
+        dx: &mut [crate::model::dual::Dual],
+    ) -> Option<crate::model::periodic::Tangent> {
+        let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
+        dx.copy_from_slice(&self.rhs_on(t, &x, &c));
+        Some(crate::model::periodic::Tangent { wing: self.wing_on(t, &x, &c), motor_torque: None })
+    }
+}
+
+impl Plant {
+    /// The right wing's angles and the loads at `t` in state `x` with controls `c`, on any scalar.
+    fn wing_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> crate::model::periodic::Wing<T> {
+        let a = wing_angles_with(&self.params.stroke, c, t);
+        let loads = self.loads_at(x, &a, &self.frame(&a));
+        crate::model::periodic::Wing { phi: a.phi, phi_dot: a.phi_dot, alpha: a.alpha, loads }
+    }
+}
+
+/// The body state `[u, w, θ, q]`, first in every model's state.
+pub const BODY_SIGNALS: [crate::model::periodic::Signal; 4] = [
+    crate::model::periodic::Signal { name: "u", unit: "m/s", description: "body velocity along x_b (up at hover)" },
+    crate::model::periodic::Signal { name: "w", unit: "m/s", description: "body velocity along z_b" },
+    crate::model::periodic::Signal { name: "theta", unit: "rad", description: "pitch angle" },
+    crate::model::periodic::Signal { name: "q", unit: "rad/s", description: "pitch rate" },
+];
+
+/// The stroke controls of Models 1 and 2.
+pub const STROKE_SIGNALS: [crate::model::periodic::Signal; 3] = [
+    crate::model::periodic::Signal { name: "phi_0", unit: "rad", description: "flapping offset" },
+    crate::model::periodic::Signal { name: "alpha_m", unit: "rad", description: "pitch magnitude" },
+    crate::model::periodic::Signal { name: "alpha_0", unit: "rad", description: "pitch offset" },
+];

@@ -1,0 +1,105 @@
+//! A vehicle and what flies it, described, and the factory from that description to a run: the
+//! orchestration every adapter (the CLI, the gRPC service, the FMUs, the Python package) runs, so a
+//! scenario means the same run everywhere.
+
+use crate::analysis::averaging::Averaged;
+use crate::analysis::linearize::{linearize, StateSpace};
+use crate::analysis::trim::{trim, Trim};
+use crate::control::{design_servo, ServoDesign, Weights};
+use crate::error::Result;
+use crate::flight::fidelity::Fidelity;
+use crate::flight::hover::{design_hover, fly, Feedback};
+use crate::flight::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
+use crate::model::dynamics::{Model, Plant};
+use crate::model::params::Params;
+use crate::{control::flap_loop::FlapLoop, model::model3::Actuator};
+
+/// A closed-loop scenario, fully described.
+#[derive(Debug, Clone)]
+pub struct ClosedLoopSpec {
+    /// The model flown (Model 2's equations for Model 3, with `model3` set).
+    pub model: Model,
+    /// Parameters.
+    pub params: Params,
+    /// The model the servo is designed on.
+    pub controller_model: Model,
+    /// LQ weights.
+    pub weights: Weights,
+    /// Which model integrates.
+    pub fidelity: Fidelity,
+    /// The commands, duration and settings.
+    pub scenario: Scenario,
+    /// Fly the periodic model about the exact hover with this feedback (`None`: the averaged trim).
+    pub exact: Option<Feedback>,
+    /// Model 3: its drive's rotor ratio and quality factor, and the inner loop's bandwidth (multiple of ω).
+    pub model3: Option<[f64; 3]>,
+    /// The parameters the servo is designed on, when they differ from the flown vehicle's (a robustness
+    /// run: the nominal design flown on a perturbed vehicle, which starts on its own exact hover orbit, so a
+    /// vehicle without one fails with [`crate::Error::NoHoverOrbit`]).
+    pub design_params: Option<Params>,
+}
+
+impl ClosedLoopSpec {
+    /// The parameters the servo is designed on.
+    pub fn design(&self) -> Params {
+        self.design_params.unwrap_or(self.params)
+    }
+}
+
+/// Runs `sp`: the run and the controller's operating point.
+pub fn run_spec(sp: &ClosedLoopSpec) -> Result<(ClosedLoopRun, Trim)> {
+    if let (Some(m3), Some(fb)) = (sp.model3, sp.exact) {
+        return run_model3(sp, m3, fb);
+    }
+    if let (Fidelity::Periodic, Some(fb)) = (sp.fidelity, sp.exact) {
+        let n = sp.scenario.steps_per_beat;
+        let flown_plant = Plant::new(sp.params, sp.model)?;
+        let c = design_hover(&Plant::new(sp.design(), sp.controller_model)?, &sp.weights, fb, n)?;
+        return Ok((fly(&flown_plant, &c, &sp.scenario)?, c.operating_point()));
+    }
+    let plant = flown(sp.params, sp.model)?;
+    let ctrl = if sp.controller_model == sp.model && sp.design_params.is_none() {
+        plant.linear.clone()
+    } else {
+        flown(sp.design(), sp.controller_model)?.linear
+    };
+    let d = design_servo(&ctrl, &sp.weights)?;
+    let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
+    Ok((r, d.plant.operating_point))
+}
+
+/// Model 3 flown by the hierarchical controller from its own hover (what `hawkmoth model3` runs).
+fn run_model3(
+    sp: &ClosedLoopSpec,
+    [ratio, quality, bandwidth]: [f64; 3],
+    fb: Feedback,
+) -> Result<(ClosedLoopRun, Trim)> {
+    use crate::{flight::model3 as drive, model::model3::Plant3};
+    let n = sp.scenario.steps_per_beat;
+    let m3 = Plant3::new(sp.params, Actuator::resonant(&sp.params, ratio, quality)?)?;
+    let lp = FlapLoop::design(&m3, bandwidth * sp.params.stroke.omega())?;
+    let c = design_hover(m3.body(), &sp.weights, fb, n)?;
+    let h = drive::hover3_from(&m3, &lp, &c.hover)?;
+    Ok((drive::fly3(&m3, &lp, &c, &h.start, &sp.scenario)?.0, c.operating_point()))
+}
+
+/// A plant to fly: its averaged field and its own linearisation at hover.
+pub struct Flown {
+    /// Averaged field (and the time-periodic plant inside).
+    pub avg: Averaged,
+    /// Linearisation about its hover trim.
+    pub linear: StateSpace,
+}
+
+/// Trims and linearises a plant at hover.
+pub fn flown(params: Params, model: Model) -> Result<Flown> {
+    let avg = Averaged::first(Plant::new(params, model)?);
+    let t = trim(&avg, 0.0)?;
+    let linear = linearize(&avg, &t);
+    Ok(Flown { avg, linear })
+}
+
+/// Designs the servo with `weights` on `model`'s averaged hover linearisation.
+pub fn hover_controller(params: Params, model: Model, weights: &Weights) -> Result<ServoDesign> {
+    design_servo(&flown(params, model)?.linear, weights)
+}
