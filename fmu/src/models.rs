@@ -8,20 +8,15 @@
 
 use crate::variables::*;
 use hawkmoth::analysis::averaging::Averaged;
-use hawkmoth::analysis::beatmap::hover;
-use hawkmoth::analysis::beatmap::hover_trim;
-use hawkmoth::analysis::driven::DrivenPlant;
 use hawkmoth::analysis::linearize::linearize;
 use hawkmoth::analysis::trim::{trim, Trim};
-use hawkmoth::control::flap_loop::{Closed, FlapLoop};
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::flight::hover::{design_hover, Autopilot, Feedback};
-use hawkmoth::flight::model3::hover3;
 use hawkmoth::flight::scenario::{integrator_rate, servo_command, ControlLimits};
 use hawkmoth::integrate::stepper::Stepper;
 use hawkmoth::model::dual::{Dual, Real};
 use hawkmoth::model::dynamics::{Model, Plant, State};
-use hawkmoth::model::model3::{Actuator, Plant3};
+use hawkmoth::model::model3::Actuator;
 use hawkmoth::model::params::{Controls, Params};
 use hawkmoth::model::phase::PhaseCache;
 use hawkmoth::{
@@ -202,36 +197,17 @@ impl PlantSim {
     /// Trims the configuration and starts on the periodic orbit through the trim, at grid step `k0`: the
     /// exact hover orbit (so zero input hovers), or the averaged orbit through the averaged trim.
     pub fn new(cfg: &Config, k0: u64) -> Result<PlantSim, String> {
-        let e = |e: hawkmoth::Error| e.to_string();
-        let plant = Plant::new(cfg.params, cfg.model).map_err(e)?;
-        let spb = cfg.steps_per_beat as usize;
-        let (model, trim, start, inputs): (Arc<dyn Periodic>, Trim, Vec<f64>, Vec<f64>) = match cfg.drive {
-            Some(act) if cfg.torque_input => {
-                let h2 = hover(&plant, spb).map_err(e)?;
-                let dp = DrivenPlant::new(&cfg.params, &act, &h2).map_err(e)?;
-                let (start, u) = (dp.start().to_vec(), dp.hover_input());
-                (Arc::new(dp), hover_trim(&h2), start, vec![0.0, u.alpha_m, u.alpha_0])
-            }
-            Some(act) => {
-                let p3 = Plant3::new(cfg.params, act).map_err(e)?;
-                let inner = FlapLoop::design_default(&p3).map_err(e)?;
-                let h3 = hover3(&p3, &inner, spb).map_err(e)?;
-                let m = h3.beat_mean;
-                let t = Trim { state: [m[0], m[1], m[2], m[3]], controls: h3.controls, residual: 0.0, iterations: 0 };
-                (Arc::new(Closed { plant: p3, inner }), t, h3.start.to_vec(), h3.controls.to_vec())
-            }
-            None if cfg.periodic => {
-                let h = hover(&plant, spb).map_err(e)?;
-                let t = hover_trim(&h);
-                (Arc::new(plant.clone()), t, h.map.start.to_vec(), t.controls.to_vec())
-            }
-            None => {
-                let avg = Averaged::first(plant.clone());
-                let t = trim(&avg, 0.0).map_err(e)?;
-                let x0 = avg.periodic_start(&t.state, &t.controls).map_err(e)?;
-                (Arc::new(plant.clone()), t, x0.to_vec(), t.controls.to_vec())
-            }
+        use hawkmoth::vehicle::factory::{build, Built, Flap, PlantSpec, Start};
+        let spec = PlantSpec {
+            params: cfg.params,
+            model: cfg.model,
+            model3: cfg.drive.map(|a| (a, if cfg.torque_input { Flap::Torque } else { Flap::InnerLoop })),
+            start: if cfg.periodic || cfg.drive.is_some() { Start::Exact } else { Start::Averaged },
+            speed: 0.0,
+            steps_per_beat: cfg.steps_per_beat as usize,
         };
+        let Built { plant: model, body: plant, operating_point: trim, start, hold: inputs } =
+            build(&spec).map_err(|e| e.to_string())?;
         let mut x = start;
         x.extend([0.0, 0.0]);
         let h = plant.period() / cfg.steps_per_beat as f64;

@@ -4,16 +4,23 @@
 //! (which names the field and echoes the value), a run or search that fails raises `RuntimeError`.
 
 use hawkmoth::analysis::averaging::{Averaged, Gauge, Order};
-use hawkmoth::{vehicle::spec::{run_spec, ClosedLoopSpec}, flight::summary::{RunSummary, StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES}};
+use hawkmoth::analysis::trim::{trim_with, Trim, Unknowns};
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::{design_servo, Weights};
-use hawkmoth::model::dynamics::{Model, Plant};
 use hawkmoth::flight::hover::Feedback;
-use hawkmoth::{analysis::linearize::{linearize as core_linearize, StateSpace}, analysis::numeric::Pole};
-use hawkmoth::model::params::Params;
 use hawkmoth::flight::scenario::Scenario;
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
+use hawkmoth::vehicle::factory::Start;
+use hawkmoth::{
+    analysis::linearize::{linearize as core_linearize, StateSpace},
+    analysis::numeric::Pole,
+};
 use hawkmoth::{flight::fidelity::Fidelity, integrate::sampled::SimSettings};
-use hawkmoth::analysis::trim::{trim_with, Trim, Unknowns};
+use hawkmoth::{
+    flight::summary::{RunSummary, StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES},
+    vehicle::spec::{run_spec, ClosedLoopSpec},
+};
 use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -148,7 +155,8 @@ fn trim<'py>(
                     expected: "a periodic trim is hover on the exact orbit: no order, no speed",
                 }));
             }
-            let h = py.detach(|| hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
+            let h =
+                py.detach(|| hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
             let d = trim_dict(py, &hawkmoth::analysis::beatmap::hover_trim(&h))?;
             d.set_item("orbit_start", arr1(py, h.map.start))?;
             d.set_item("q_ripple", h.q_ripple)?;
@@ -252,13 +260,13 @@ fn simulate<'py>(
     params: Option<&Bound<'py, PyDict>>,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, fid) = (body_model(model)?, self::params(params)?, parse::<Fidelity>(fidelity)?);
-    let exact = exact_start(start)?;
+    let start = start_of(start)?;
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let dx = perturbation.unwrap_or([0.0; 4]);
     let (tr, t) = py
         .detach(|| {
             let avg = Averaged::first(Plant::new(p, m)?);
-            hawkmoth::flight::open_loop::open_loop_run(&avg, fid, exact, 0.0, &dx, &settings)
+            hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, 0.0, &dx, &settings)
         })
         .map_err(err)?;
     let d = trajectory_dict(py, &tr)?;
@@ -317,10 +325,10 @@ fn simulate_batch<'py>(
     runs.iter().map(|tr| trajectory_dict(py, tr)).collect()
 }
 
-fn exact_start(s: &str) -> R<bool> {
+fn start_of(s: &str) -> R<Start> {
     match s {
-        "exact" | "periodic" => Ok(true),
-        "averaged" => Ok(false),
+        "exact" | "periodic" => Ok(Start::Exact),
+        "averaged" => Ok(Start::Averaged),
         _ => Err(err(hawkmoth::Error::UnknownName {
             kind: "trim",
             got: hawkmoth::echo(s),
@@ -389,7 +397,9 @@ fn scenario<'py>(
     design_params: Option<&Bound<'py, PyDict>>,
     samples: bool,
 ) -> R<Bound<'py, PyDict>> {
-    let m = body_model(model)?;
+    // Model 3: Model 2's body with its flap driven by the default resonant drive under the inner loop.
+    let is_m3 = model.eq_ignore_ascii_case("m3") || model == "3";
+    let m = if is_m3 { Model::M2 } else { body_model(model)? };
     let refs = [u_ref, w_ref, theta_ref];
     if let Some((name, value)) = COMMAND_NAMES.into_iter().zip(refs).find(|(_, v)| !v.is_finite()) {
         return Err(err(hawkmoth::Error::BadInput { name, value, expected: "must be finite" }));
@@ -401,8 +411,12 @@ fn scenario<'py>(
         weights: weights(q, r)?,
         fidelity: parse(fidelity)?,
         scenario: Scenario { steps_per_beat, decimate, ..Scenario::step(refs, duration) },
-        exact: if exact_start(trim)? { Some(parse::<Feedback>(feedback)?) } else { None },
-        model3: None,
+        exact: if start_of(trim)? == Start::Exact { Some(parse::<Feedback>(feedback)?) } else { None },
+        model3: is_m3.then_some([
+            hawkmoth::model::model3::Actuator::DEFAULT_ROTOR_RATIO,
+            hawkmoth::model::model3::Actuator::DEFAULT_QUALITY,
+            hawkmoth::control::flap_loop::FlapLoop::DEFAULT_BANDWIDTH_RATIO,
+        ]),
         design_params: design_params.map(|d| self::params(Some(d))).transpose()?,
     };
     if !(duration.is_finite() && duration > 0.0) {

@@ -208,3 +208,12 @@ pub enum TrimArg {
     /// The first-order averaged trim, as the thesis does (Model 2 then sinks).
     Averaged,
 }
+
+impl From<TrimArg> for hawkmoth::vehicle::factory::Start {
+    fn from(t: TrimArg) -> Self {
+        match t {
+            TrimArg::Exact => hawkmoth::vehicle::factory::Start::Exact,
+            TrimArg::Averaged => hawkmoth::vehicle::factory::Start::Averaged,
+        }
+    }
+}

@@ -203,7 +203,8 @@ class ScenarioSummary:
     each command, 0.05 of a zero one), `final_mean_deviation` (the last second's mean deviation from the operating
     point, {'d_u', 'd_w', 'd_theta', 'd_q'}, or None for a run shorter than a second or diverged),
     `saturation` per control [phi_0, alpha_m, alpha_0] as (first time on its limit or None, time on it, s),
-    and `diverged` with its time and reason."""
+    `amplitude_saturation` the same for the flap amplitude phi_m (None unless the feedback moves it,
+    "beat-map-amplitude"), and `diverged` with its time and reason."""
 
     followed: bool
     final_mean_deviation: Optional[Dict[str, float]]
@@ -211,13 +212,18 @@ class ScenarioSummary:
     diverged: bool
     diverged_time: Optional[float]
     diverged_reason: str
+    amplitude_saturation: Optional[tuple] = None
 
     @classmethod
     def from_pb(cls, m: pb.ScenarioSummary) -> "ScenarioSummary":
         mean = ({"d_u": m.final_mean_deviation.u, "d_w": m.final_mean_deviation.w, "d_theta": m.final_mean_deviation.theta,
                  "d_q": m.final_mean_deviation.q} if m.HasField("final_mean_deviation") else None)
-        return cls(m.followed, mean, [(s.first_time if s.first_time >= 0 else None, s.duration) for s in m.saturation],
-                   m.diverged, m.diverged_time if m.diverged else None, m.diverged_reason)
+        def on(s):
+            return (s.first_time if s.first_time >= 0 else None, s.duration)
+
+        amplitude = on(m.amplitude_saturation) if m.HasField("amplitude_saturation") else None
+        return cls(m.followed, mean, [on(s) for s in m.saturation], m.diverged, m.diverged_time if m.diverged else None,
+                   m.diverged_reason, amplitude)
 
 
 @dataclass(frozen=True)

@@ -12,10 +12,10 @@
 //! from the last grid point, without moving the grid, so an off-grid communication point is exact and the
 //! next step is still phase-locked.
 //!
-//! [`AnyStepper`] is [`Stepper`] on a slice, for a model known only as a `dyn Periodic`: the same RK4
-//! arithmetic in the same order, so a model stepped through it gives the same bits as through its own typed
-//! stepper; the same grid locked to the wing beat, and the same domain check (the body state
-//! `[u, w, θ, q]`, which every model has first, held to [`LIMITS`], everything finite).
+//! [`AnyStepper`] is a [`Stepper`] for a model known only as a `dyn Periodic`, its state padded to a fixed
+//! size: the same RK4 step, grid and domain check (the body state `[u, w, θ, q]`, which every model has
+//! first, held to [`LIMITS`], everything finite), so a model stepped through it gives the same bits as
+//! through its own typed stepper.
 
 use crate::error::{Error, Result};
 use crate::model::periodic::{Periodic, MAX_STATES};
@@ -159,20 +159,20 @@ pub fn one_beat<const N: usize>(
     Ok((*stepper.state(), sum.map(|v| v / steps as f64)))
 }
 
-/// A phase-locked RK4 integrator of a model's state, of the length the model declares, with the
-/// [`PhaseCache`] of its grid.
+/// [`Stepper`] for a model known only as a `dyn Periodic`: its state, of the length the model declares,
+/// padded into the [`MAX_STATES`] of one grid stepper (the padding stays zero, since the field writes only
+/// the model's own components), with the [`PhaseCache`] of its grid.
 #[derive(Debug, Clone)]
 pub struct AnyStepper {
-    h: f64,
-    k: u64,
-    x: Vec<f64>,
+    grid: Stepper<MAX_STATES>,
+    n: usize,
     cache: PhaseCache,
 }
 
 impl PartialEq for AnyStepper {
     /// The grid and the state (the cache holds nothing but what they determine).
     fn eq(&self, o: &Self) -> bool {
-        (self.h, self.k, &self.x) == (o.h, o.k, &o.x)
+        (self.n, &self.grid) == (o.n, &o.grid)
     }
 }
 
@@ -189,7 +189,9 @@ impl AnyStepper {
         if !(4..=MAX_STATES).contains(&x.len()) {
             return Err(Error::Length { name: "state", expected: 4, got: x.len() });
         }
-        Ok(AnyStepper { h, k, x, cache })
+        let mut padded = [0.0; MAX_STATES];
+        padded[..x.len()].copy_from_slice(&x);
+        Ok(AnyStepper { grid: Stepper::at(h, k, padded), n: x.len(), cache })
     }
 
     /// The cache, to keep for the next stepper on the same grid.
@@ -199,84 +201,56 @@ impl AnyStepper {
 
     /// Grid points passed.
     pub fn k(&self) -> u64 {
-        self.k
+        self.grid.k()
     }
 
     /// Time of the current grid point (s).
     pub fn time(&self) -> f64 {
-        self.k as f64 * self.h
+        self.grid.time()
     }
 
     /// The state.
     pub fn state(&self) -> &[f64] {
-        &self.x
+        &self.grid.state()[..self.n]
+    }
+
+    /// Grid step (s).
+    pub fn h(&self) -> f64 {
+        self.grid.h()
     }
 
     /// One grid step of `plant` with inputs `u` (checked by the caller). A new state outside the model's
     /// domain is refused with [`Error::Diverged`] and nothing changes.
     pub fn step(&mut self, plant: &dyn Periodic, u: &[f64]) -> Result<&[f64]> {
-        let (cache, h) = (std::mem::take(&mut self.cache), self.h);
+        let (cache, h) = (std::mem::take(&mut self.cache), self.h());
         let stepped = self.step_with(&|t, y, dy| plant.rhs_cached(&cache, h, t, y, u, dy)).map(|_| ());
         self.cache = cache;
-        stepped.map(|_| self.x.as_slice())
-    }
-
-    /// Grid step (s).
-    pub fn h(&self) -> f64 {
-        self.h
+        stepped.map(|_| self.state())
     }
 
     /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such
     /// as the inertial position).
     pub fn step_with(&mut self, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<&[f64]> {
-        if self.k % crate::cancel::POLL_EVERY == 0 {
-            crate::cancel::check()?;
-        }
-        let (t, h) = (self.time(), self.h);
-        let mut next = [0.0; MAX_STATES];
-        rk4(f, t, &self.x, h, &mut next);
-        let next = &next[..self.x.len()];
-        check(next, t + h)?;
-        self.x.copy_from_slice(next);
-        self.k += 1;
-        Ok(&self.x)
+        self.grid.step(&padded(self.n, f))?;
+        Ok(self.state())
     }
 
     /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
-    /// from the current grid point; the grid does not move (as [`crate::integrate::stepper::Stepper::state_at`]).
+    /// from the current grid point; the grid does not move (as [`Stepper::state_at`]).
     pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<Vec<f64>> {
-        let Some(dt) = crate::integrate::stepper::partial_step(t, self.time(), self.h)? else {
-            return Ok(self.x.clone());
-        };
-        let mut next = [0.0; MAX_STATES];
-        rk4(f, self.time(), &self.x, dt, &mut next);
-        let next = &next[..self.x.len()];
-        check(next, t)?;
-        Ok(next.to_vec())
+        Ok(self.grid.state_at(t, &padded(self.n, f))?[..self.n].to_vec())
     }
 }
 
-/// One RK4 step of length `h` from `x` at `t` into `out`: the arithmetic of [`crate::integrate::rk4::rk4_step`], term for term.
+/// A slice field of `n` components as a field of the padded state.
 #[inline]
-fn rk4(f: &impl Fn(f64, &[f64], &mut [f64]), t: f64, x: &[f64], h: f64, out: &mut [f64; MAX_STATES]) {
-    let n = x.len();
-    let ([mut k1, mut k2, mut k3, mut k4], mut y) = ([[0.0; MAX_STATES]; 4], [0.0; MAX_STATES]);
-    f(t, x, &mut k1[..n]);
-    (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k1[i]);
-    f(t + 0.5 * h, &y[..n], &mut k2[..n]);
-    (0..n).for_each(|i| y[i] = x[i] + 0.5 * h * k2[i]);
-    f(t + 0.5 * h, &y[..n], &mut k3[..n]);
-    (0..n).for_each(|i| y[i] = x[i] + h * k3[i]);
-    f(t + h, &y[..n], &mut k4[..n]);
-    (0..n).for_each(|i| out[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]));
-}
-
-/// The domain check of every stepper: body state in [`crate::model::limits::LIMITS`], everything finite.
-fn check(x: &[f64], t: f64) -> Result<()> {
-    let body: [f64; 4] = std::array::from_fn(|i| x[i]);
-    if crate::integrate::stepper::in_domain(&body) && x.iter().all(|v| v.is_finite()) {
-        Ok(())
-    } else {
-        Err(Error::Diverged { time: t, state: body.to_vec() })
+fn padded(
+    n: usize,
+    f: &impl Fn(f64, &[f64], &mut [f64]),
+) -> impl Fn(f64, &[f64; MAX_STATES]) -> [f64; MAX_STATES] + '_ {
+    move |t, y| {
+        let mut dy = [0.0; MAX_STATES];
+        f(t, &y[..n], &mut dy[..n]);
+        dy
     }
 }

@@ -46,8 +46,30 @@ impl ClosedLoopSpec {
     }
 }
 
-/// Runs `sp`: the run and the controller's operating point.
+impl ClosedLoopSpec {
+    /// Model 3's rules, once for every adapter: it flies its time-periodic model from its exact hover,
+    /// under a beat-synchronous outer loop designed on Model 2 (its body).
+    pub fn check(&self) -> Result<()> {
+        if self.model3.is_none() {
+            return Ok(());
+        }
+        let refuse = |name, expected| Err(crate::Error::Setting { name, expected });
+        if self.fidelity != Fidelity::Periodic || self.exact.is_none() {
+            return refuse("fidelity", "Model 3 flies its time-periodic model from its exact hover only");
+        }
+        if self.exact == Some(Feedback::Continuous) {
+            return refuse("feedback", "Model 3's outer loop is beat-map, beat-mean or beat-map-amplitude");
+        }
+        if self.model != Model::M2 || self.controller_model != Model::M2 {
+            return refuse("controller_model", "Model 3's body and outer-loop design model are Model 2");
+        }
+        Ok(())
+    }
+}
+
+/// Runs `sp` (checked by [`ClosedLoopSpec::check`]): the run and the controller's operating point.
 pub fn run_spec(sp: &ClosedLoopSpec) -> Result<(ClosedLoopRun, Trim)> {
+    sp.check()?;
     if let (Some(m3), Some(fb)) = (sp.model3, sp.exact) {
         return run_model3(sp, m3, fb);
     }

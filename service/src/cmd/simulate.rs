@@ -47,8 +47,8 @@ pub struct Args {
     #[arg(long, value_name = "NAME=VALUE")]
     pub perturb: Vec<String>,
     /// Start of the periodic run: exact (on the exact hover orbit, at its controls: the vehicle
-    /// hovers) or averaged (at the averaged trim's state and controls, as the thesis). The averaged and
-    /// linear fidelities always start at the averaged trim.
+    /// hovers) or averaged (on the averaged orbit through the averaged trim, at its controls, as the
+    /// thesis). The averaged and linear fidelities always start at the averaged trim.
     #[arg(long, value_enum, default_value = "exact")]
     pub trim: crate::hover_cmds::TrimArg,
     /// CSV output file, or - for standard output.
@@ -77,8 +77,7 @@ pub fn run(a: Args) -> Result<()> {
     let avg = averaged(&model, 1, GaugeArg::Stroboscopic)?;
     let fid: Fidelity = fidelity.into();
     let settings = SimSettings { duration, steps_per_beat, decimate };
-    let exact = start == crate::hover_cmds::TrimArg::Exact;
-    let (tr, t) = hawkmoth::flight::open_loop::open_loop_run(&avg, fid, exact, speed, &dx, &settings)?;
+    let (tr, t) = hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start.into(), speed, &dx, &settings)?;
     let mut sink: Box<dyn Write> = if csv == "-" {
         Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
     } else {

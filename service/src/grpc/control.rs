@@ -16,7 +16,7 @@ use hawkmoth::flight::scenario::{ClosedLoopRun, Scenario};
 use hawkmoth::model::dynamics::Model;
 use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
 use hawkmoth::{control::flap_loop::FlapLoop, model::model3::Actuator};
-use hawkmoth::{flight::summary::survived, vehicle::spec::flown};
+use hawkmoth::{flight::summary::RunSummary, vehicle::spec::flown};
 use std::pin::Pin;
 use tokio_stream::wrappers::ReceiverStream;
 use tokio_stream::Stream;
@@ -133,22 +133,21 @@ fn run(sp: &Spec) -> hawkmoth::Result<(ClosedLoopRun, Trim)> {
 }
 
 fn summary(r: &ClosedLoopRun, refs: &[f64; 3]) -> pb::ScenarioSummary {
-    let (diverged, time, reason) = match &r.diverged {
-        Some(e @ hawkmoth::Error::Diverged { time, .. }) => (true, *time, e.to_string()),
-        Some(e) => (true, 0.0, e.to_string()),
-        None => (false, 0.0, String::new()),
+    // Core's summary, in the wire's shape: a saturation per stroke control (first time -1: never), the
+    // amplitude's when the feedback moves it.
+    let s = RunSummary::of(r, refs);
+    let on = |control: &str| {
+        let l = s.limits.iter().find(|l| l.control == control);
+        pb::Saturation { first_time: l.map_or(-1.0, |l| l.first), duration: l.map_or(0.0, |l| l.duration) }
     };
     pb::ScenarioSummary {
-        diverged,
-        diverged_time: time,
-        diverged_reason: reason,
-        saturation: r
-            .saturation
-            .iter()
-            .map(|s| pb::Saturation { first_time: s.first.unwrap_or(-1.0), duration: s.duration })
-            .collect(),
-        final_mean_deviation: r.final_mean(1.0).map(|m| state_out(&m)),
-        followed: survived(r, refs),
+        diverged: r.diverged.is_some(),
+        diverged_time: s.diverged_time.unwrap_or(0.0),
+        diverged_reason: s.diverged.clone().unwrap_or_default(),
+        saturation: ["phi_0", "alpha_m", "alpha_0"].map(on).to_vec(),
+        amplitude_saturation: r.amplitude_saturation.map(|_| on("phi_m")),
+        final_mean_deviation: s.final_mean_deviation.map(|m| state_out(&m.to_array())),
+        followed: s.followed,
     }
 }
 

@@ -6,12 +6,10 @@ use super::convert::{
 use super::pb::{self, simulation_service_server::SimulationService};
 use super::runtime::{tenant, CancelOnDrop, Pool, Runtime};
 use super::sessions::{decode_into, encode, try_lock, Session, Store};
-use hawkmoth::analysis::averaging::Averaged;
-use hawkmoth::analysis::driven::DrivenPlant;
-use hawkmoth::analysis::trim::trim;
-use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::dynamics::Model;
 use hawkmoth::model::model3::Actuator;
 use hawkmoth::model::periodic::Periodic;
+use hawkmoth::vehicle::factory::Built;
 use std::pin::Pin;
 use std::sync::Arc;
 use std::time::Instant;
@@ -91,34 +89,24 @@ fn inputs_for(s: &Session, controls: Option<[f64; 3]>, inputs: &[f64]) -> Result
     }
 }
 
-/// A new session's plant, trim, start state and trim inputs.
-type Built = (Arc<dyn Periodic>, hawkmoth::analysis::trim::Trim, Vec<f64>, Vec<f64>);
-
-/// Builds a session's plant: Models 1–2 at the exact or averaged hover, Model 3 (`drive` given) driven
-/// about Model 2's exact hover.
+/// Builds a session's plant through core's factory: Models 1–2 at the exact or averaged hover, Model 3
+/// (`drive` given) driven by its hinge torque about Model 2's exact hover.
 fn build(
-    p: hawkmoth::model::params::Params,
-    m: Model,
+    params: hawkmoth::model::params::Params,
+    model: Model,
     drive: Option<Actuator>,
     exact: bool,
-    spb: usize,
+    steps_per_beat: usize,
 ) -> hawkmoth::Result<Built> {
-    let plant = Plant::new(p, m)?;
-    if let Some(act) = drive {
-        let h = hawkmoth::analysis::beatmap::hover(&plant, spb)?;
-        let dp = DrivenPlant::new(&p, &act, &h)?;
-        let u = dp.hover_input();
-        let start = dp.start().to_vec();
-        return Ok((Arc::new(dp), hawkmoth::analysis::beatmap::hover_trim(&h), start, vec![0.0, u.alpha_m, u.alpha_0]));
-    }
-    if exact {
-        let h = hawkmoth::analysis::beatmap::hover(&plant, spb)?;
-        let t = hawkmoth::analysis::beatmap::hover_trim(&h);
-        Ok((Arc::new(plant), t, h.map.start.to_vec(), t.controls.to_vec()))
-    } else {
-        let t = trim(&Averaged::first(plant.clone()), 0.0)?;
-        Ok((Arc::new(plant), t, t.state.to_vec(), t.controls.to_vec()))
-    }
+    use hawkmoth::vehicle::factory::{Flap, PlantSpec, Start};
+    hawkmoth::vehicle::factory::build(&PlantSpec {
+        params,
+        model,
+        model3: drive.map(|a| (a, Flap::Torque)),
+        start: if exact { Start::Exact } else { Start::Averaged },
+        speed: 0.0,
+        steps_per_beat,
+    })
 }
 
 /// Most RK4 steps a `Step` runs on the request's task instead of the blocking pool (at most about 0.1 ms
@@ -219,7 +207,8 @@ impl SimulationService for Simulation {
             }
             None
         };
-        let (plant, t, start, trim_inputs) = self.rt.analysis(move || build(p, m, drive, exact, spb as usize)).await?;
+        let Built { plant, operating_point: t, start, hold: trim_inputs, .. } =
+            self.rt.analysis(move || build(p, m, drive, exact, spb as usize)).await?;
         let x0 = if r.initial_state_vector.is_empty() {
             let mut x = start;
             if let Some(b) = body0 {

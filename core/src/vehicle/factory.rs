@@ -1,0 +1,222 @@
+//! The one factory from a plant's description to what an open-loop run, a session or an FMU steps: the
+//! model, its operating point, where it starts and the inputs that hold it there. Every adapter builds
+//! through [`build`], so the same description starts the same vehicle at the same state everywhere.
+//!
+//! The rules, once:
+//! - **Exact start** (the default everywhere): the exact periodic hover orbit of the time-periodic model
+//!   (or its forward-flight orbit at a speed), started at its mid-downstroke state, at its controls. Held
+//!   at those inputs the vehicle stays on the orbit.
+//! - **Averaged start** (the thesis's way): the first-order averaged trim, and the periodic model started
+//!   at the point of the averaged orbit through it at `t = 0` ([`Averaged::periodic_start`]), so the
+//!   run's beat means start on the trim rather than an `O(1/ω)`-offset guiding centre. The closed-loop
+//!   runner starts the same way.
+//! - **Model 3** runs from Model 2's exact hover only: driven by its hinge torque about a hover
+//!   feedforward ([`DrivenPlant`]), or with its inner flap loop closed ([`Closed`]) on the hover of the
+//!   8-state loop.
+
+use crate::analysis::averaging::Averaged;
+use crate::analysis::beatmap::{exact_trim, hover, hover_trim};
+use crate::analysis::driven::DrivenPlant;
+use crate::analysis::linearize::linearize;
+use crate::analysis::trim::{trim, Trim};
+use crate::control::flap_loop::{Closed, FlapLoop};
+use crate::error::{Error, Result};
+use crate::flight::fidelity::Fidelity;
+use crate::flight::model3::hover3;
+use crate::flight::open_loop::simulate;
+use crate::integrate::sampled::{SimSettings, Trajectory};
+use crate::model::dynamics::{Model, Plant, State};
+use crate::model::model3::{Actuator, Plant3};
+use crate::model::params::Params;
+use crate::model::periodic::Periodic;
+use std::sync::Arc;
+
+/// Where a run of the time-periodic model starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Start {
+    /// On the exact periodic orbit at its controls: the vehicle hovers.
+    #[default]
+    Exact,
+    /// On the first-order averaged trim, as the thesis (Model 2 then sinks).
+    Averaged,
+}
+
+impl Start {
+    /// `"exact"` or `"averaged"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Start::Exact => "exact",
+            Start::Averaged => "averaged",
+        }
+    }
+}
+
+impl std::fmt::Display for Start {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Start {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s {
+            "exact" => Ok(Start::Exact),
+            "averaged" => Ok(Start::Averaged),
+            _ => Err(Error::UnknownName {
+                kind: "start",
+                got: crate::error::echo(s),
+                expected: "exact, averaged".into(),
+            }),
+        }
+    }
+}
+
+/// How Model 3's flap is driven.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Flap {
+    /// By the hinge torque beyond a hover feedforward (inputs `[d_hinge_torque, alpha_m, alpha_0]`).
+    Torque,
+    /// By the inner flap loop tracking the stroke (inputs the stroke controls `[phi_0, alpha_m, alpha_0]`).
+    InnerLoop,
+}
+
+/// A plant to step, described.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantSpec {
+    /// The vehicle.
+    pub params: Params,
+    /// Model 1 or 2 (Model 3's body is Model 2's, whatever this says).
+    pub model: Model,
+    /// Model 3: its drive and how the flap is driven.
+    pub model3: Option<(Actuator, Flap)>,
+    /// Where it starts.
+    pub start: Start,
+    /// Forward speed of the operating point (m/s); Model 3 hovers only.
+    pub speed: f64,
+    /// RK4 steps per wing beat of the grid the exact orbits are found on.
+    pub steps_per_beat: usize,
+}
+
+impl PlantSpec {
+    /// Model `model` of `params` in hover from the exact orbit, at 100 steps per beat.
+    pub fn hover(params: Params, model: Model) -> PlantSpec {
+        PlantSpec { params, model, model3: None, start: Start::Exact, speed: 0.0, steps_per_beat: 100 }
+    }
+}
+
+/// What [`build`] gives: the model, its operating point, its start and the inputs that hold it.
+#[derive(Debug, Clone)]
+pub struct Built {
+    /// The model, as every stepper takes it.
+    pub plant: Arc<dyn Periodic>,
+    /// The body model (Model 2's for Model 3), for what only a body model does (the averaged field).
+    pub body: Plant,
+    /// The operating point: beat-mean state and stroke controls.
+    pub operating_point: Trim,
+    /// The full state at `t = 0`, in the model's declared order.
+    pub start: Vec<f64>,
+    /// The inputs that hold the operating point, in the model's declared order.
+    pub hold: Vec<f64>,
+}
+
+/// Builds the plant `spec` describes (see the module's rules).
+pub fn build(spec: &PlantSpec) -> Result<Built> {
+    crate::model::limits::check_steps_per_beat(spec.steps_per_beat)?;
+    let speed = crate::analysis::trim::check_speed(spec.speed)?;
+    let n = spec.steps_per_beat;
+    if let Some((actuator, flap)) = spec.model3 {
+        if spec.start != Start::Exact || speed != 0.0 {
+            return Err(Error::Setting {
+                name: "start",
+                expected: "Model 3 runs from Model 2's exact hover only (start exact, speed 0)",
+            });
+        }
+        let body = Plant::new(spec.params, Model::M2)?;
+        return match flap {
+            Flap::Torque => {
+                let h = hover(&body, n)?;
+                let dp = DrivenPlant::new(&spec.params, &actuator, &h)?;
+                let (start, u) = (dp.start().to_vec(), dp.hover_input());
+                Ok(Built {
+                    plant: Arc::new(dp),
+                    body,
+                    operating_point: hover_trim(&h),
+                    start,
+                    hold: vec![0.0, u.alpha_m, u.alpha_0],
+                })
+            }
+            Flap::InnerLoop => {
+                let p3 = Plant3::new(spec.params, actuator)?;
+                let inner = FlapLoop::design_default(&p3)?;
+                let h3 = hover3(&p3, &inner, n)?;
+                let m = h3.beat_mean;
+                let op = Trim { state: [m[0], m[1], m[2], m[3]], controls: h3.controls, residual: 0.0, iterations: 0 };
+                Ok(Built {
+                    plant: Arc::new(Closed { plant: p3, inner }),
+                    body,
+                    operating_point: op,
+                    start: h3.start.to_vec(),
+                    hold: h3.controls.to_vec(),
+                })
+            }
+        };
+    }
+    let body = Plant::new(spec.params, spec.model)?;
+    let (operating_point, start) = match spec.start {
+        Start::Exact => {
+            let h0 = hover(&body, n)?;
+            let h = if speed == 0.0 {
+                h0
+            } else {
+                exact_trim(&body, &h0.controls, &h0.map.start, [0.0, speed, h0.map.mean[2]], n)?
+            };
+            (hover_trim(&h), h.map.start)
+        }
+        Start::Averaged => {
+            let avg = Averaged::first(body.clone());
+            let t = trim(&avg, speed)?;
+            (t, avg.periodic_start(&t.state, &t.controls)?)
+        }
+    };
+    Ok(Built {
+        plant: Arc::new(body.clone()),
+        body,
+        operating_point,
+        start: start.to_vec(),
+        hold: operating_point.controls.to_vec(),
+    })
+}
+
+/// An open-loop run from the operating point, as `hawkmoth simulate` does it, perturbed by `dx`: the
+/// periodic fidelity from [`build`]'s start at its held controls; the averaged and linear fidelities from
+/// the averaged trim at `speed`. Returns the trajectory and the operating point whose controls were held.
+pub fn open_loop_run(
+    avg: &Averaged,
+    fidelity: Fidelity,
+    start: Start,
+    speed: f64,
+    dx: &State,
+    settings: &SimSettings,
+) -> Result<(Trajectory, Trim)> {
+    let t = trim(avg, speed)?;
+    let ss = linearize(avg, &t);
+    let (op, from) = if fidelity == Fidelity::Periodic {
+        let p = avg.plant();
+        let spec = PlantSpec {
+            params: *p.params(),
+            model: p.model(),
+            model3: None,
+            start,
+            speed,
+            steps_per_beat: settings.steps_per_beat,
+        };
+        let b = build(&spec)?;
+        (b.operating_point, std::array::from_fn(|i| b.start[i]))
+    } else {
+        (t, t.state)
+    };
+    let x0: State = std::array::from_fn(|i| from[i] + dx[i]);
+    Ok((simulate(fidelity, avg, &ss, &x0, &op.controls, settings)?, op))
+}
