@@ -7,15 +7,13 @@
 //! grid points is reached by a partial RK4 step from the last grid point; the grid does not move.
 
 use crate::variables::*;
-use hawkmoth::analysis::averaging::Averaged;
-use hawkmoth::analysis::linearize::linearize;
-use hawkmoth::analysis::trim::{trim, Trim};
-use hawkmoth::control::{design_servo, ServoDesign, Weights};
-use hawkmoth::flight::hover::{design_hover, Autopilot, Feedback};
+use hawkmoth::analysis::trim::Trim;
+use hawkmoth::control::{ServoDesign, Weights};
+use hawkmoth::flight::hover::{Autopilot, Feedback};
 use hawkmoth::flight::scenario::{integrator_rate, servo_command, ControlLimits};
 use hawkmoth::integrate::stepper::Stepper;
 use hawkmoth::model::dual::{Dual, Real};
-use hawkmoth::model::dynamics::{Model, Plant, State};
+use hawkmoth::model::dynamics::{Model, State};
 use hawkmoth::model::model3::Actuator;
 use hawkmoth::model::params::{Controls, Params};
 use hawkmoth::model::phase::PhaseCache;
@@ -471,24 +469,25 @@ pub enum Servo {
 impl Servo {
     /// Designs the servo on the controller model.
     pub fn new(cfg: &Config) -> Result<Servo, String> {
-        let plant = Plant::new(cfg.params, cfg.controller_model).map_err(|e| e.to_string())?;
-        if cfg.periodic {
-            let c = design_hover(&plant, &cfg.weights, cfg.feedback, cfg.steps_per_beat as usize)
-                .map_err(|e| e.to_string())?;
-            return Ok(match cfg.feedback {
-                Feedback::Continuous => {
-                    Servo::Continuous { design: c.continuous.clone(), limits: c.limits, z: [0.0; 3] }
-                }
-                _ => Servo::Sampled {
-                    ap: Autopilot::new(&c, &ControlLimits::default(), [0.0; 3]).map_err(|e| e.to_string())?,
-                    trim: c.hover.controls,
-                },
-            });
-        }
-        let avg = Averaged::first(plant);
-        let t = trim(&avg, 0.0).map_err(|e| e.to_string())?;
-        let design = design_servo(&linearize(&avg, &t), &cfg.weights).map_err(|e| e.to_string())?;
-        Ok(Servo::Continuous { design, limits: ControlLimits::default(), z: [0.0; 3] })
+        use hawkmoth::vehicle::spec::{design_controller, Controller, ControllerSpec};
+        let e = |e: hawkmoth::Error| e.to_string();
+        let spec = ControllerSpec {
+            params: cfg.params,
+            model: cfg.controller_model,
+            weights: cfg.weights,
+            feedback: cfg.periodic.then_some(cfg.feedback),
+            steps_per_beat: cfg.steps_per_beat as usize,
+        };
+        Ok(match design_controller(&spec).map_err(e)? {
+            Controller::Hover(c) if cfg.feedback == Feedback::Continuous => {
+                Servo::Continuous { design: c.continuous.clone(), limits: c.limits, z: [0.0; 3] }
+            }
+            Controller::Hover(c) => Servo::Sampled {
+                ap: Autopilot::new(&c, &ControlLimits::default(), [0.0; 3]).map_err(e)?,
+                trim: c.hover.controls,
+            },
+            Controller::Averaged(design) => Servo::Continuous { design, limits: ControlLimits::default(), z: [0.0; 3] },
+        })
     }
 
     /// Hover controls of the design model.

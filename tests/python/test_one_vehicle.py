@@ -69,8 +69,11 @@ def test_every_interface_flies_the_same_vehicle(case, client, fmus, tmp_path):
     t, cli = cli_run(c["cli"])
     assert len(t) == STEPS + 1 and abs(t[-1] - STEPS * H) < 1e-12
     with client.session(**c["session"]) as s:
+        s0 = np.array(s.info().state_vector)[:4]
         run = s.step(duration=STEPS * H, trajectory=True)
-    grpc = np.column_stack([run[n] for n in BODY])
+    # A session's trajectory holds the states after each step (its start is the session's state).
+    assert np.max(np.abs(run["time"] - t[1:])) < 1e-12
+    grpc = np.vstack([s0, np.column_stack([run[n] for n in BODY])])
     name, integers = c["fmu"]
     fmu = fmu_run(os.path.join(fmus, name + ".fmu"), tmp_path, integers)
     got = {"grpc": grpc, "fmu": fmu}

@@ -8,7 +8,7 @@ use crate::analysis::trim::{trim, Trim};
 use crate::control::{design_servo, ServoDesign, Weights};
 use crate::error::Result;
 use crate::flight::fidelity::Fidelity;
-use crate::flight::hover::{design_hover, fly, Feedback};
+use crate::flight::hover::{design_hover, fly, Feedback, HoverController};
 use crate::flight::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
 use crate::model::dynamics::{Model, Plant};
 use crate::model::params::Params;
@@ -73,21 +73,71 @@ pub fn run_spec(sp: &ClosedLoopSpec) -> Result<(ClosedLoopRun, Trim)> {
     if let (Some(m3), Some(fb)) = (sp.model3, sp.exact) {
         return run_model3(sp, m3, fb);
     }
-    if let (Fidelity::Periodic, Some(fb)) = (sp.fidelity, sp.exact) {
-        let n = sp.scenario.steps_per_beat;
-        let flown_plant = Plant::new(sp.params, sp.model)?;
-        let c = design_hover(&Plant::new(sp.design(), sp.controller_model)?, &sp.weights, fb, n)?;
-        return Ok((fly(&flown_plant, &c, &sp.scenario)?, c.operating_point()));
-    }
-    let plant = flown(sp.params, sp.model)?;
-    let ctrl = if sp.controller_model == sp.model && sp.design_params.is_none() {
-        plant.linear.clone()
-    } else {
-        flown(sp.design(), sp.controller_model)?.linear
+    let feedback = if sp.fidelity == Fidelity::Periodic { sp.exact } else { None };
+    let design = ControllerSpec {
+        params: sp.design(),
+        model: sp.controller_model,
+        weights: sp.weights,
+        feedback,
+        steps_per_beat: sp.scenario.steps_per_beat,
     };
-    let d = design_servo(&ctrl, &sp.weights)?;
-    let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
-    Ok((r, d.plant.operating_point))
+    match design_controller(&design)? {
+        Controller::Hover(c) => Ok((fly(&Plant::new(sp.params, sp.model)?, &c, &sp.scenario)?, c.operating_point())),
+        Controller::Averaged(d) => {
+            let plant = flown(sp.params, sp.model)?;
+            let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
+            Ok((r, d.plant.operating_point))
+        }
+    }
+}
+
+/// What flies a vehicle, described: the design model and its parameters, the LQ weights, and the
+/// feedback about the exact hover (`None`: the thesis's continuous servo about the averaged trim).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerSpec {
+    /// The parameters the controller is designed on.
+    pub params: Params,
+    /// The model it is designed on (Model 3's outer loop: Model 2).
+    pub model: Model,
+    /// LQ weights.
+    pub weights: Weights,
+    /// The feedback about the exact hover, or `None` for the averaged design.
+    pub feedback: Option<Feedback>,
+    /// RK4 steps per wing beat of the exact hover and the beat map.
+    pub steps_per_beat: usize,
+}
+
+/// A designed controller.
+#[derive(Debug, Clone)]
+pub enum Controller {
+    /// About the exact hover: the continuous, beat-mean and beat-map servos and the limits; its feedback
+    /// says which flies.
+    Hover(Box<HoverController>),
+    /// The thesis's continuous LQ servo on the averaged linearisation about the averaged trim.
+    Averaged(ServoDesign),
+}
+
+impl Controller {
+    /// The operating point its commands are deviations from.
+    pub fn operating_point(&self) -> Trim {
+        match self {
+            Controller::Hover(c) => c.operating_point(),
+            Controller::Averaged(d) => d.plant.operating_point,
+        }
+    }
+}
+
+/// Designs the controller `spec` describes: the one place where a controller is designed for a run.
+pub fn design_controller(spec: &ControllerSpec) -> Result<Controller> {
+    Ok(match spec.feedback {
+        Some(fb) => Controller::Hover(Box::new(design_hover(
+            &Plant::new(spec.params, spec.model)?,
+            &spec.weights,
+            fb,
+            spec.steps_per_beat,
+        )?)),
+        None => Controller::Averaged(design_servo(&flown(spec.params, spec.model)?.linear, &spec.weights)?),
+    })
 }
 
 /// Model 3 flown by the hierarchical controller from its own hover (what `hawkmoth model3` runs).

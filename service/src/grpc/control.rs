@@ -10,10 +10,7 @@ use hawkmoth::analysis::trim::Trim;
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::{design_servo, Weights};
-use hawkmoth::flight::fidelity::Fidelity;
-use hawkmoth::flight::hover::Feedback;
 use hawkmoth::flight::scenario::{ClosedLoopRun, Scenario};
-use hawkmoth::model::dynamics::Model;
 use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
 use hawkmoth::{control::flap_loop::FlapLoop, model::model3::Actuator};
 use hawkmoth::{flight::summary::RunSummary, vehicle::spec::flown};
@@ -66,7 +63,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
     let s = s.ok_or_else(|| invalid("scenario", "required"))?;
     let (m, is_m3) = model_or_m3(s.model)?;
     let cm = if s.controller_model == pb::Model::Unspecified as i32 { m } else { model(s.controller_model)? };
-    let model3 = if is_m3 { Some(model3_spec(s, cm)?) } else { None };
+    let model3 = if is_m3 { Some(model3_spec(s)?) } else { None };
     let duration = if s.duration == 0.0 { 5.0 } else { s.duration };
     if !(duration.is_finite() && duration > 0.0) {
         return Err(invalid("duration", format!("must be finite and > 0, got {duration}")));
@@ -94,26 +91,15 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
         },
     };
     hawkmoth::model::limits::check_steps_per_beat(sp.scenario.steps_per_beat).map_err(super::convert::status)?;
+    sp.check().map_err(super::convert::status)?;
     check_memory(&sp)?;
     Ok(sp)
 }
 
 /// What Model 3 takes beyond a Model 2 scenario, checked: `[rotor ratio, quality, inner bandwidth / ω]`.
-fn model3_spec(s: &pb::ScenarioSpec, controller_model: Model) -> Result<[f64; 3], Status> {
+/// (Model 3's rules on fidelity, feedback and design model are core's, [`ClosedLoopSpec::check`].)
+fn model3_spec(s: &pb::ScenarioSpec) -> Result<[f64; 3], Status> {
     let or = |v: f64, d: f64| if v == 0.0 { d } else { v };
-    let fb = feedback(s.feedback)?;
-    if fidelity(s.fidelity)? != Fidelity::Periodic || !periodic_trim(s.trim, true)? {
-        return Err(invalid("fidelity", "MODEL_M3 flies its time-periodic model from its exact hover only"));
-    }
-    if fb == Feedback::Continuous {
-        return Err(invalid("feedback", "MODEL_M3's outer loop is BEAT_MAP, BEAT_MEAN or BEAT_MAP_AMPLITUDE"));
-    }
-    if controller_model != Model::M2 {
-        return Err(invalid(
-            "controller_model",
-            "MODEL_M3's outer loop is designed on MODEL_M2 (or leave it unspecified)",
-        ));
-    }
     let v = [
         or(s.drive_rotor_ratio, Actuator::DEFAULT_ROTOR_RATIO),
         or(s.drive_quality, Actuator::DEFAULT_QUALITY),
