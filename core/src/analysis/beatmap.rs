@@ -180,31 +180,28 @@ fn check_hover_controls(c: &Controls, wing_mass: f64) -> Result<()> {
 pub fn orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) -> Result<BeatMap> {
     crate::model::limits::check_steps_per_beat(steps_per_beat)?;
     validate_state(guess)?;
-    let mut x = *guess;
     // Chord iterations: the monodromy of the first iterate serves every step (the orbit moves little
     // from a warm start), and the map is linearised once more where the orbit closes.
-    let mut lu = None;
-    let mut last = f64::INFINITY;
-    for _ in 0..ORBIT_ITERATIONS {
-        let (end, _) = beat(plant, c, &x, steps_per_beat)?;
-        let r = nalgebra::Vector4::from_fn(|i, _| end[i] - x[i]);
-        let norm = r.norm();
-        if norm < ORBIT_TOLERANCE {
-            return BeatMap::about(plant, &x, c, steps_per_beat);
-        }
-        // A chord step that did not at least halve the residual: linearise afresh (Newton).
-        if lu.is_none() || norm > 0.5 * last {
-            let map = BeatMap::about(plant, &x, c, steps_per_beat)?;
-            lu = Some((map.phi - Matrix4::identity()).lu());
-        }
-        last = norm;
-        let d = lu
-            .as_ref()
-            .and_then(|lu| lu.solve(&(-r)))
-            .ok_or(Error::Numerical("a Floquet multiplier at 1: no isolated periodic orbit"))?;
-        x = std::array::from_fn(|i| x[i] + d[i]);
-    }
-    Err(Error::Numerical("shooting for the periodic orbit did not converge"))
+    let end = |x: &[f64]| -> Result<Vec<f64>> {
+        let x: State = std::array::from_fn(|i| x[i]);
+        Ok(beat(plant, c, &x, steps_per_beat)?.0.to_vec())
+    };
+    let monodromy = |x: &[f64]| -> Result<DMatrix<f64>> {
+        let x: State = std::array::from_fn(|i| x[i]);
+        Ok(crate::analysis::numeric::dynamic(&BeatMap::about(plant, &x, c, steps_per_beat)?.phi))
+    };
+    let o = crate::analysis::shooting::Newton {
+        max_iterations: ORBIT_ITERATIONS,
+        tolerance: ORBIT_TOLERANCE,
+        accept: ORBIT_TOLERANCE,
+        chord: true,
+        jacobian_at_solution: false,
+        singular: "a Floquet multiplier at 1: no isolated periodic orbit",
+        not_converged: "shooting for the periodic orbit did not converge",
+    };
+    let root = crate::analysis::shooting::Root::FixedPoint;
+    let x = crate::analysis::shooting::newton(&end, &monodromy, root, guess.to_vec(), &o)?.z;
+    BeatMap::about(plant, &std::array::from_fn(|i| x[i]), c, steps_per_beat)
 }
 
 const ORBIT_ITERATIONS: usize = 30;

@@ -36,7 +36,6 @@ use crate::{
     analysis::linearize::{linearize, StateSpace},
     analysis::numeric::Pole,
 };
-use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 /// How the measured state reaches the servo.
@@ -732,29 +731,21 @@ pub(crate) type FixedPoint = (Vec<f64>, Vec<(f64, f64)>);
 /// The fixed point of a stacked closed-loop beat map near `v` (Newton, the Jacobian by central differences
 /// refreshed every iteration) and the eigenvalues of the map's Jacobian there, largest modulus first: the
 /// closed-loop Floquet analysis of any plant flown by a sampled or continuous controller.
-pub(crate) fn fixed_point_multipliers(map: &BeatFn, mut v: Vec<f64>) -> Result<FixedPoint> {
-    let dim = v.len();
+pub(crate) fn fixed_point_multipliers(map: &BeatFn, v: Vec<f64>) -> Result<FixedPoint> {
+    use crate::analysis::shooting::{newton, Newton, Root};
     let jacobian = |v: &[f64]| crate::analysis::numeric::central_jacobian(map, v, |_, x| 1e-6 * (1.0 + x.abs()));
-    let mut jac = jacobian(&v)?;
-    let mut residual = f64::INFINITY;
-    for _ in 0..12 {
-        let fv = map(&v)?;
-        let g = DMatrix::from_iterator(dim, 1, fv.iter().zip(&v).map(|(a, b)| a - b));
-        residual = g.norm();
-        if residual < 1e-10 {
-            break;
-        }
-        let step = (&jac - DMatrix::<f64>::identity(dim, dim))
-            .lu()
-            .solve(&(-g))
-            .ok_or(Error::Numerical("closed-loop beat map has a multiplier at 1"))?;
-        v.iter_mut().zip(step.iter()).for_each(|(a, d)| *a += d);
-        jac = jacobian(&v)?;
-    }
-    if residual.is_nan() || residual >= 1e-8 {
-        return Err(Error::Numerical("no closed-loop periodic orbit near the hover"));
-    }
+    let o = Newton {
+        max_iterations: 12,
+        tolerance: 1e-10,
+        accept: 1e-8,
+        chord: false,
+        jacobian_at_solution: true,
+        singular: "closed-loop beat map has a multiplier at 1",
+        not_converged: "no closed-loop periodic orbit near the hover",
+    };
+    let sol = newton(map, &jacobian, Root::FixedPoint, v, &o)?;
+    let jac = sol.jacobian.ok_or(Error::Numerical("no monodromy at the closed-loop orbit"))?;
     let mut multipliers = crate::analysis::numeric::eigenvalues(&jac)?;
     crate::analysis::numeric::sort_multipliers(&mut multipliers);
-    Ok((v, multipliers))
+    Ok((sol.z, multipliers))
 }

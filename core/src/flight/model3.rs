@@ -5,14 +5,13 @@
 use crate::analysis::beatmap;
 use crate::analysis::numeric::central_jacobian;
 use crate::control::flap_loop::{FlapLoop, State8};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::flight::hover::{run_autopilot, Autopilot, Flown, HoverController};
 use crate::flight::scenario::{ClosedLoopRun, Scenario};
 use crate::integrate::stepper::Stepper;
 use crate::model::kinematics::wing_angles;
 use crate::model::model3::{Actuator, Plant3, State3};
 use crate::model::params::{Controls, Params};
-use nalgebra::DVector;
 use serde::Serialize;
 
 /// Torque and power of the flapping drive over one hover beat.
@@ -154,33 +153,33 @@ pub fn hover3_from(plant: &Plant3, lp: &FlapLoop, h2: &beatmap::ExactHover) -> R
     };
     // Steps relative to each unknown's scale: the internal-model states are ~1e-5 of the angles.
     let scale = |j: usize, v: f64| if j == 6 || j == 7 { 1e-9 } else { 1e-6 * v.abs().max(1e-2) };
-    for it in 0..20 {
-        let r = residual(&z)?;
-        let norm = r.iter().map(|v| v * v).sum::<f64>().sqrt();
-        if norm < 1e-11 {
-            let c = [z[8], z[9], z[10]];
-            let x0: State8 = std::array::from_fn(|i| z[i]);
-            let (mut q_min, mut q_max) = (x0[3], x0[3]);
-            let (_, mean) = beat8_with(plant, lp, &c, &x0, steps_per_beat, |x| {
-                (q_min, q_max) = (q_min.min(x[3]), q_max.max(x[3]));
-            })?;
-            let x = x0;
-            let beat = |v: &[f64]| -> Result<Vec<f64>> {
-                let x: State8 = std::array::from_fn(|i| v[i]);
-                Ok(beat8(plant, lp, &c, &x, steps_per_beat)?.0.to_vec())
-            };
-            let mono = central_jacobian(beat, &x, scale)?;
-            let mut multipliers = crate::analysis::numeric::eigenvalues(&mono)?;
-            crate::analysis::numeric::sort_multipliers(&mut multipliers);
-            let q_ripple = q_max - q_min;
-            return Ok(Hover3 { controls: c, start: x, beat_mean: mean, multipliers, q_ripple, iterations: it });
-        }
-        let jac = central_jacobian(residual, &z, scale)?;
-        let step =
-            jac.lu().solve(&(-DVector::from_vec(r))).ok_or(Error::Numerical("Model 3's hover Jacobian is singular"))?;
-        z.iter_mut().zip(step.iter()).for_each(|(a, d)| *a += d);
-    }
-    Err(Error::Numerical("Newton for Model 3's hover did not converge in 20 iterations"))
+    let jacobian = |z: &[f64]| central_jacobian(residual, z, scale);
+    let o = crate::analysis::shooting::Newton {
+        max_iterations: 20,
+        tolerance: 1e-11,
+        accept: 1e-11,
+        chord: false,
+        jacobian_at_solution: false,
+        singular: "Model 3's hover Jacobian is singular",
+        not_converged: "Newton for Model 3's hover did not converge in 20 iterations",
+    };
+    let sol = crate::analysis::shooting::newton(&residual, &jacobian, crate::analysis::shooting::Root::Zero, z, &o)?;
+    let z = sol.z;
+    let c = [z[8], z[9], z[10]];
+    let x0: State8 = std::array::from_fn(|i| z[i]);
+    let (mut q_min, mut q_max) = (x0[3], x0[3]);
+    let (_, mean) = beat8_with(plant, lp, &c, &x0, steps_per_beat, |x| {
+        (q_min, q_max) = (q_min.min(x[3]), q_max.max(x[3]));
+    })?;
+    let beat = |v: &[f64]| -> Result<Vec<f64>> {
+        let x: State8 = std::array::from_fn(|i| v[i]);
+        Ok(beat8(plant, lp, &c, &x, steps_per_beat)?.0.to_vec())
+    };
+    let mono = central_jacobian(beat, &x0, scale)?;
+    let mut multipliers = crate::analysis::numeric::eigenvalues(&mono)?;
+    crate::analysis::numeric::sort_multipliers(&mut multipliers);
+    let q_ripple = q_max - q_min;
+    Ok(Hover3 { controls: c, start: x0, beat_mean: mean, multipliers, q_ripple, iterations: sol.iterations })
 }
 
 /// The hierarchical closed loop (Fig. 5.32): `controller`'s sampled outer law (designed on Model 2, which
