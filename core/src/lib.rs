@@ -30,6 +30,7 @@ mod error;
 pub mod flight;
 pub mod integrate;
 pub mod model;
+mod names;
 pub mod parallel;
 pub mod studies;
 pub mod vehicle;

@@ -5,7 +5,7 @@
 //! ([`orbit`]), Model 3's hover and the closed-loop Floquet orbits.
 
 use crate::error::{Error, Result};
-use crate::{integrate::stepper::AnyStepper, model::periodic::Periodic};
+use crate::model::periodic::Periodic;
 use nalgebra::{DMatrix, DVector};
 
 /// What [`newton`] solves for.
@@ -96,16 +96,25 @@ pub fn newton(
     Err(Error::Numerical(o.not_converged))
 }
 
-/// One beat of `plant` with inputs `u` held, from `x0` at `t = 0` on `steps` grid steps: the end state, and
-/// the smallest and largest pitch rate on the grid.
+/// One beat of `plant` with inputs `u` held, from `x0` at `t = 0` on `steps` grid steps (the one beat
+/// routine, [`crate::integrate::stepper::one_beat`], on the padded state): the end state, and the smallest
+/// and largest pitch rate on the grid.
 fn one_beat(plant: &dyn Periodic, u: &[f64], x0: &[f64], steps: usize) -> Result<(Vec<f64>, [f64; 2])> {
-    let mut s = AnyStepper::at(plant.period() / steps as f64, 0, x0.to_vec())?;
-    let mut q = [x0[3]; 2];
-    for _ in 0..steps {
-        let x = s.step(plant, u)?;
-        q = [q[0].min(x[3]), q[1].max(x[3])];
+    use crate::integrate::stepper::{one_beat, padded};
+    use crate::model::periodic::MAX_STATES;
+    let n = x0.len();
+    if !(4..=MAX_STATES).contains(&n) {
+        return Err(Error::Length { name: "state", expected: 4, got: n });
     }
-    Ok((s.state().to_vec(), q))
+    let (cache, h) = (crate::model::phase::PhaseCache::new(), plant.period() / steps as f64);
+    let field = |t: f64, y: &[f64], dy: &mut [f64]| plant.rhs_cached(&cache, h, t, y, u, dy);
+    let mut start = [0.0; MAX_STATES];
+    start[..n].copy_from_slice(x0);
+    let mut q = [x0[3]; 2];
+    let (end, _) = one_beat(plant.period(), steps, &start, &padded(n, &field), |x| {
+        q = [q[0].min(x[3]), q[1].max(x[3])];
+    })?;
+    Ok((end[..n].to_vec(), q))
 }
 
 /// A periodic orbit of any model at held inputs, and its Floquet multipliers.

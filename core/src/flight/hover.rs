@@ -60,34 +60,13 @@ pub const AMPLITUDE_LIMITS: (f64, f64) = (std::f64::consts::PI / 6.0, 7.0 * std:
 impl Feedback {
     /// Every kind, in the order the studies list them.
     pub const ALL: [Feedback; 3] = [Feedback::Continuous, Feedback::BeatMean, Feedback::BeatMap];
-
-    /// `"continuous"`, `"beat-mean"` or `"beat-map"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Feedback::Continuous => "continuous",
-            Feedback::BeatMean => "beat-mean",
-            Feedback::BeatMap => "beat-map",
-            Feedback::BeatMapAmplitude => "beat-map-amplitude",
-        }
-    }
 }
 
-impl std::str::FromStr for Feedback {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "continuous" => Ok(Feedback::Continuous),
-            "beat-mean" => Ok(Feedback::BeatMean),
-            "beat-map" => Ok(Feedback::BeatMap),
-            "beat-map-amplitude" => Ok(Feedback::BeatMapAmplitude),
-            _ => Err(Error::UnknownName {
-                kind: "feedback",
-                got: crate::error::echo(s),
-                expected: "continuous, beat-mean, beat-map, beat-map-amplitude".into(),
-            }),
-        }
-    }
-}
+crate::names::named!(
+    Feedback,
+    "feedback",
+    [Continuous = "continuous", BeatMean = "beat-mean", BeatMap = "beat-map", BeatMapAmplitude = "beat-map-amplitude"]
+);
 
 /// Samples per beat of the beat-mean feedback (the largest divisor of the steps per beat up to this).
 pub const BEAT_MEAN_SAMPLES: usize = 10;

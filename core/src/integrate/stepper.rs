@@ -242,9 +242,9 @@ impl AnyStepper {
     }
 }
 
-/// A slice field of `n` components as a field of the padded state.
+/// A slice field of `n` components as a field of the padded state of an [`AnyStepper`].
 #[inline]
-fn padded(
+pub fn padded(
     n: usize,
     f: &impl Fn(f64, &[f64], &mut [f64]),
 ) -> impl Fn(f64, &[f64; MAX_STATES]) -> [f64; MAX_STATES] + '_ {

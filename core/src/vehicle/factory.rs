@@ -42,36 +42,7 @@ pub enum Start {
     Averaged,
 }
 
-impl Start {
-    /// `"exact"` or `"averaged"`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Start::Exact => "exact",
-            Start::Averaged => "averaged",
-        }
-    }
-}
-
-impl std::fmt::Display for Start {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-impl std::str::FromStr for Start {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        match s {
-            "exact" => Ok(Start::Exact),
-            "averaged" => Ok(Start::Averaged),
-            _ => Err(Error::UnknownName {
-                kind: "start",
-                got: crate::error::echo(s),
-                expected: "exact, averaged".into(),
-            }),
-        }
-    }
-}
+crate::names::named!(Start, "start", [Exact = "exact", Averaged = "averaged"]);
 
 /// How Model 3's flap is driven.
 #[derive(Debug, Clone, Copy, PartialEq)]
