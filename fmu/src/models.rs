@@ -486,7 +486,9 @@ impl Servo {
                 ap: Autopilot::new(&c, &ControlLimits::default(), [0.0; 3]).map_err(e)?,
                 trim: c.hover.controls,
             },
-            Controller::Averaged(design) => Servo::Continuous { design, limits: ControlLimits::default(), z: [0.0; 3] },
+            Controller::Averaged(design) => {
+                Servo::Continuous { design: *design, limits: ControlLimits::default(), z: [0.0; 3] }
+            }
         })
     }
 

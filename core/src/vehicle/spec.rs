@@ -114,7 +114,7 @@ pub enum Controller {
     /// says which flies.
     Hover(Box<HoverController>),
     /// The thesis's continuous LQ servo on the averaged linearisation about the averaged trim.
-    Averaged(ServoDesign),
+    Averaged(Box<ServoDesign>),
 }
 
 impl Controller {
@@ -136,7 +136,7 @@ pub fn design_controller(spec: &ControllerSpec) -> Result<Controller> {
             fb,
             spec.steps_per_beat,
         )?)),
-        None => Controller::Averaged(design_servo(&flown(spec.params, spec.model)?.linear, &spec.weights)?),
+        None => Controller::Averaged(Box::new(design_servo(&flown(spec.params, spec.model)?.linear, &spec.weights)?)),
     })
 }
 
