@@ -280,6 +280,7 @@ pub fn upward(g: &Graph, layers: &[&[&str]]) -> Vec<(String, String)> {
 pub fn crates(root: &Path) -> Vec<(PathBuf, bool)> {
     vec![
         (root.join("core/src/lib.rs"), true),
+        (root.join("grpc/src/lib.rs"), false),
         (root.join("service/src/lib.rs"), false),
         (root.join("fmu/src/lib.rs"), false),
         (root.join("xtask/src/main.rs"), false),

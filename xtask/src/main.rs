@@ -39,13 +39,13 @@ fn copy_into(rootfs: &Path, src: &Path) {
 
 fn image(tag: &str, cargo: &str) {
     let root = root();
-    run(Command::new(cargo).current_dir(&root).args(["build", "--release", "-p", "hawkmoth-service", "--locked"]));
-    let bin = root.join("target/release/hawkmoth");
+    run(Command::new(cargo).current_dir(&root).args(["build", "--release", "-p", "hawkmoth-grpc", "--locked"]));
+    let bin = root.join("target/release/hawkmoth-server");
     let ctx = root.join("target/container");
     let rootfs = ctx.join("rootfs");
     let _ = std::fs::remove_dir_all(&ctx);
     std::fs::create_dir_all(&rootfs).expect("mkdir rootfs");
-    std::fs::copy(&bin, rootfs.join("hawkmoth")).expect("copy binary");
+    std::fs::copy(&bin, rootfs.join("hawkmoth-server")).expect("copy binary");
     let out = Command::new("ldd").arg(&bin).output().expect("ldd");
     for line in String::from_utf8_lossy(&out.stdout).lines() {
         // "libc.so.6 => /lib/x86_64-linux-gnu/libc.so.6 (0x...)" or "/lib64/ld-linux-x86-64.so.2 (0x...)"

@@ -2,7 +2,7 @@
 //!
 //! ```sh
 //! cargo run --release -p hawkmoth-service -- serve &       # in another terminal
-//! cargo run --release -p hawkmoth-service --example client -- 127.0.0.1:50051
+//! cargo run --release -p hawkmoth-grpc --example client -- 127.0.0.1:50051
 //! ```
 
 #[allow(clippy::all, missing_docs)]

@@ -1,7 +1,7 @@
 //! The gRPC server in-process on a free loopback port, for the integration tests: started by [`start`],
 //! stopped (and awaited) by [`Running::stop`].
 
-use hawkmoth_service::grpc::server;
+use hawkmoth_grpc::server;
 use std::time::Duration;
 
 /// A server running in this process.

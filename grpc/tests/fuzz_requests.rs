@@ -5,7 +5,7 @@
 //! be free of NaN and infinity, and the server must answer a health check at the end. Deterministic (fixed
 //! seed); each call has a 1 s deadline, so heavy random requests are cut off (and stop: cancellation).
 
-use hawkmoth_service::grpc::pb;
+use hawkmoth_grpc::pb;
 
 mod common;
 use prost::Message;

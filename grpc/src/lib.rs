@@ -1,6 +1,12 @@
-//! The gRPC service: generated stubs, the proto↔core conversion, and the three services.
+//! `hawkmoth-grpc`: the gRPC service over the core: generated stubs, the proto↔core conversion, the three
+//! services, the runtime their work runs on, and the server (health, reflection, tokens, shutdown). The
+//! `hawkmoth-server` binary serves it alone; Rust tests start it in-process with
+//! [`server::serve_with`].
+
+#![deny(missing_docs)]
 
 pub mod analysis;
+pub mod cli;
 pub mod control;
 pub mod convert;
 pub mod deadline;

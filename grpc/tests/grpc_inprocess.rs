@@ -3,7 +3,7 @@
 
 use hawkmoth::model::dynamics::{Model, Plant};
 use hawkmoth::model::params::Params;
-use hawkmoth_service::grpc::pb;
+use hawkmoth_grpc::pb;
 
 mod common;
 
