@@ -173,7 +173,7 @@ impl Instance {
         }
         let plant = || -> Result<PlantSim, String> {
             let mut p = PlantSim::new(&cfg, 0)?;
-            p.k = (start / p.h()).round().max(0.0) as u64;
+            p.start_at((start / p.h()).round().max(0.0) as u64)?;
             Ok(p)
         };
         self.sim = Some(match self.kind {
@@ -322,7 +322,7 @@ impl Instance {
             Sim::Plant(p) => p.output(vr),
             Sim::Controller { servo } => command_output(servo, k, &refs, &meas, vr),
             Sim::Closed { plant, servo } => {
-                plant.output(vr).or_else(|| command_output(servo, plant.k, &refs, &plant.body(), vr))
+                plant.output(vr).or_else(|| command_output(servo, plant.k(), &refs, &plant.body(), vr))
             }
         };
         out.ok_or_else(|| self.error(&format!("{} has no value", v.name)))
@@ -390,7 +390,7 @@ impl Instance {
         }
         match self.exchange_plant("SetTime") {
             Ok(p) => {
-                let x = p.at.as_ref().map_or_else(|| p.x.clone(), |(_, x)| x.clone());
+                let x = p.at.as_ref().map_or_else(|| p.x().to_vec(), |(_, x)| x.clone());
                 p.at = Some((t, x));
                 self.time = t;
                 Status::Ok
@@ -427,7 +427,7 @@ impl Instance {
         }
         match self.exchange_plant("GetContinuousStates") {
             Ok(p) => {
-                out.copy_from_slice(p.at.as_ref().map_or(&p.x, |(_, x)| x));
+                out.copy_from_slice(p.at.as_ref().map_or(p.x(), |(_, x)| x));
                 Status::Ok
             }
             Err(s) => s,
@@ -599,12 +599,12 @@ impl Instance {
             Sim::Closed { plant, servo } => (0..plant.steps_to(t_end))
                 .try_for_each(|_| {
                     let x = plant.grid_body();
-                    let (c, _) = servo.advance(plant.k, &refs, &x, plant.h());
+                    let (c, _) = servo.advance(plant.k(), &refs, &x, plant.h());
                     plant.step(&c)
                 })
                 .and_then(|_| {
                     // Between grid points: the command the next grid step will hold, over the partial step.
-                    let (c, on_limit) = servo.command_clamped(plant.k, &refs, &plant.grid_body());
+                    let (c, on_limit) = servo.command_clamped(plant.k(), &refs, &plant.grid_body());
                     clamped = Some(on_limit);
                     plant.settle(t_end, &c)
                 }),
@@ -744,7 +744,7 @@ impl Instance {
         if let Some(Sim::Plant(p)) | Some(Sim::Closed { plant: p, .. }) = sim.as_ref() {
             // The plant must be within a grid step of the saved communication time (a start time off the
             // grid starts at the nearest grid point).
-            let t = p.at.as_ref().map_or(p.k as f64 * p.h(), |(t, _)| *t);
+            let t = p.at.as_ref().map_or(p.k() as f64 * p.h(), |(t, _)| *t);
             if t.is_nan() || (t - time).abs() > p.h() * (1.0 + 1e-9) {
                 return Err(format!("serialized FMU state is inconsistent: time {time} but its plant is at {t}"));
             }

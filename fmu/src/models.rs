@@ -142,11 +142,9 @@ pub struct PlantSim {
     driven: bool,
     /// Hover trim of this configuration.
     pub trim: Trim,
-    h: f64,
-    /// Grid steps taken.
-    pub k: u64,
-    /// The model's state, then `[x_e, z_e]`.
-    pub x: Vec<f64>,
+    /// The grid and the state at its current point: the model's state, then `[x_e, z_e]` (stepped in place,
+    /// no allocation per step).
+    grid: AnyStepper,
     /// The model's inputs applied over the last step.
     pub applied: Vec<f64>,
     /// The time and state of an off-grid communication point, reached by a partial step from grid point
@@ -164,6 +162,17 @@ fn with_position(model_field: impl Fn(f64, &[f64], &mut [f64])) -> impl Fn(f64, 
         model_field(t, &y[..n], &mut dy[..n]);
         [dy[n], dy[n + 1]] = position_rate(y);
     }
+}
+
+/// The field stepped on the grid of step `h` with the inputs `u` held, position riding along: `model`'s
+/// through the phase cache.
+fn held_field<'a>(
+    model: &'a dyn Periodic,
+    cache: &'a PhaseCache,
+    h: f64,
+    u: &'a [f64],
+) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
+    with_position(move |t, x, dx| model.rhs_cached(cache, h, t, x, u, dx))
 }
 
 /// `[ẋ_e, ż_e]`: the body velocity `(u, w)` turned by the pitch angle `θ` into inertial axes.
@@ -213,9 +222,7 @@ impl PlantSim {
             model,
             driven: cfg.torque_input,
             trim,
-            h,
-            k: k0,
-            x,
+            grid: AnyStepper::at(h, k0, x).map_err(|e| e.to_string())?,
             applied: inputs,
             at: None,
             cache: PhaseCache::new(),
@@ -224,7 +231,23 @@ impl PlantSim {
 
     /// Grid step (s).
     pub fn h(&self) -> f64 {
-        self.h
+        self.grid.h()
+    }
+
+    /// Grid steps taken.
+    pub fn k(&self) -> u64 {
+        self.grid.k()
+    }
+
+    /// The state at the current grid point: the model's state, then `[x_e, z_e]`.
+    pub fn x(&self) -> &[f64] {
+        self.grid.state()
+    }
+
+    /// Moves the grid to point `k`, the state unchanged (an experiment that starts later).
+    pub fn start_at(&mut self, k: u64) -> Result<(), String> {
+        self.grid = AnyStepper::at(self.h(), k, self.x().to_vec()).map_err(|e| e.to_string())?;
+        Ok(())
     }
 
     /// The model's inputs for stroke deviations `d` from the hover trim (and, for the driven plant, the
@@ -240,12 +263,13 @@ impl PlantSim {
 
     /// Body state at the current grid point (where the next step starts).
     pub fn grid_body(&self) -> State {
-        [self.x[0], self.x[1], self.x[2], self.x[3]]
+        let x = self.x();
+        [x[0], x[1], x[2], x[3]]
     }
 
     /// Body state at the current communication point (on the grid, or reached by a partial step).
     pub fn body(&self) -> State {
-        let x = self.at.as_ref().map_or(&self.x, |(_, x)| x);
+        let x = self.at.as_ref().map_or(self.x(), |(_, x)| x.as_slice());
         [x[0], x[1], x[2], x[3]]
     }
 
@@ -260,24 +284,12 @@ impl PlantSim {
         self.model.check_inputs(u).map_err(|e| format!("command out of range: {e}"))
     }
 
-    fn stepper(&self) -> AnyStepper {
-        AnyStepper::at(self.h, self.k, self.x.clone()).expect("a model state with its position fits the stepper")
-    }
-
-    /// The field stepped on the grid with the inputs `u` held, position riding along: the model's through
-    /// this plant's phase cache.
-    fn held_field<'a>(&'a self, u: &'a [f64]) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
-        let (model, cache, h) = (self.model.as_ref(), &self.cache, self.h);
-        with_position(move |t, x, dx| model.rhs_cached(cache, h, t, x, u, dx))
-    }
-
     /// One RK4 step with the model's inputs `u`; position rides along (it does not feed back).
     pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
         self.check(u)?;
-        let mut stepper = self.stepper();
-        stepper.step_with(&self.held_field(u)).map_err(domain)?;
-        self.x.copy_from_slice(stepper.state());
-        (self.k, self.at) = (stepper.k(), None);
+        let f = held_field(self.model.as_ref(), &self.cache, self.grid.h(), u);
+        self.grid.step_with(&f).map_err(domain)?;
+        self.at = None;
         self.applied.copy_from_slice(u);
         Ok(())
     }
@@ -285,13 +297,13 @@ impl PlantSim {
     /// After the grid steps of a communication step, the state at `t_end` itself when it falls between
     /// grid points: a partial step with the inputs `u` held.
     pub fn settle(&mut self, t_end: f64, u: &[f64]) -> Result<(), String> {
-        let stepper = self.stepper();
-        if (t_end - stepper.time()).abs() <= 1e-12 * t_end.abs().max(self.h) {
+        if (t_end - self.grid.time()).abs() <= 1e-12 * t_end.abs().max(self.h()) {
             self.at = None;
             return Ok(());
         }
         self.check(u)?;
-        let x = stepper.state_at(t_end, &self.held_field(u)).map_err(domain)?;
+        let f = held_field(self.model.as_ref(), &self.cache, self.grid.h(), u);
+        let x = self.grid.state_at(t_end, &f).map_err(domain)?;
         self.at = Some((t_end, x));
         self.applied.copy_from_slice(u);
         Ok(())
@@ -303,7 +315,7 @@ impl PlantSim {
     /// point's in co-simulation).
     pub fn derivatives(&self, t: f64, u: &[f64], dx: &mut [f64]) -> Result<(), String> {
         self.check(u)?;
-        let x = self.at.as_ref().map_or(&self.x, |(_, x)| x);
+        let x = self.at.as_ref().map_or(self.x(), |(_, x)| x);
         with_position(|t, x, dx| self.model.rhs(t, x, u, dx))(t, x, dx);
         if dx.iter().all(|v| v.is_finite()) {
             Ok(())
@@ -317,7 +329,7 @@ impl PlantSim {
     /// through the model's own equations ([`Periodic::tangent`]), no difference step.
     pub fn directional(&self, t: f64, u: &[f64], du: &[f64], dx: &[f64]) -> Result<Directional, String> {
         self.check(u)?;
-        let x = self.at.as_ref().map_or(&self.x, |(_, x)| x);
+        let x = self.at.as_ref().map_or(self.x(), |(_, x)| x.as_slice());
         let n = x.len() - 2;
         let (x, u) = (Dual::seed(x, dx), Dual::seed(u, du));
         let mut field = vec![Dual::default(); n + 2];
@@ -338,15 +350,15 @@ impl PlantSim {
 
     /// Grid steps needed to reach `t_end` (s).
     pub fn steps_to(&self, t_end: f64) -> u64 {
-        Stepper::at(self.h, self.k, [0.0; 4]).steps_to(t_end)
+        Stepper::at(self.h(), self.k(), [0.0; 4]).steps_to(t_end)
     }
 
     /// The dynamic state for a serialised FMU state: `k`, the state's length and the state, the inputs'
     /// length and the inputs, then the off-grid point's time and state (NaN if none).
     pub fn save(&self) -> Vec<f64> {
-        let n = self.x.len();
-        let mut v = vec![self.k as f64, n as f64];
-        v.extend(&self.x);
+        let n = self.x().len();
+        let mut v = vec![self.k() as f64, n as f64];
+        v.extend(self.x());
         v.push(self.applied.len() as f64);
         v.extend(&self.applied);
         match &self.at {
@@ -362,7 +374,7 @@ impl PlantSim {
     /// Restores [`PlantSim::save`] from the front of `d`; the length it used, or why it does not fit (a
     /// state of another length, not finite or outside the model's domain, inputs out of range).
     pub fn restore(&mut self, d: &[f64]) -> Result<usize, String> {
-        let (n, m) = (self.x.len(), self.applied.len());
+        let (n, m) = (self.x().len(), self.applied.len());
         let len = 2 + n + 1 + m + 1 + n;
         if d.len() < len || d[1] != n as f64 || d[2 + n] != m as f64 {
             return Err(format!("the plant's state must have {n} components and {m} inputs"));
@@ -390,8 +402,7 @@ impl PlantSim {
         } else {
             return Err("the off-grid point is not finite or outside the model's domain".into());
         };
-        self.k = k as u64;
-        self.x.copy_from_slice(x);
+        self.grid = AnyStepper::at(self.h(), k as u64, x.to_vec()).map_err(|e| e.to_string())?;
         self.applied.copy_from_slice(u);
         self.at = at;
         Ok(len)
@@ -399,7 +410,7 @@ impl PlantSim {
 
     /// A plant output by value reference.
     pub fn output(&self, vr: Vr) -> Option<f64> {
-        let (t, x) = self.at.as_ref().map_or((self.k as f64 * self.h, &self.x), |(t, x)| (*t, x));
+        let (t, x) = self.at.as_ref().map_or((self.grid.time(), self.x()), |(t, x)| (*t, x.as_slice()));
         let n = x.len() - 2;
         let (m, u) = (&*self.model, &self.applied);
         let hover_torque = || {
