@@ -8,9 +8,9 @@ use crate::variables::*;
 /// 0.7 s of work for Model 2 and 1.3 s for Model 3's closed loop (from the core benchmarks' 1 s runs).
 pub const MAX_GRID_STEPS_PER_DO_STEP: u64 = 1_000_000;
 
-/// Latest start time (s): at 1e8 s the time's rounding moves the wing phase by under 3e-6 rad; at 1e12 s it
-/// would be 0.02 rad.
-pub const MAX_START_TIME: f64 = 1e8;
+// The latest start time is core's MAX_TIME: at 1e8 s the time's rounding moves the wing phase by under
+// 3e-6 rad; at 1e12 s it would be 0.02 rad.
+use hawkmoth::model::limits::MAX_TIME;
 
 /// Instance states (FMI 2.0 §4.2.4; FMI 3.0 co-simulation has the same ones that matter here).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -197,9 +197,9 @@ impl Instance {
         if let Err(s) = self.require("SetupExperiment", &[Phase::Instantiated]) {
             return s;
         }
-        if !(0.0..=MAX_START_TIME).contains(&start_time) {
+        if !(0.0..=MAX_TIME).contains(&start_time) {
             return self.error(&format!(
-                "start time must be in [0, {MAX_START_TIME:e}] s (the wing phase is computed from the time, and loses precision beyond), got {start_time}"
+                "start time must be in [0, {MAX_TIME:e}] s (the wing phase is computed from the time, and loses precision beyond), got {start_time}"
             ));
         }
         self.start_time = start_time;

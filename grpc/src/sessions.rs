@@ -222,8 +222,8 @@ pub fn try_lock<'a>(s: &'a Mutex<Session>, id: &str) -> Result<std::sync::MutexG
 /// Saved-state format: magic, version, then fixed fields, little endian.
 const MAGIC: &[u8; 4] = b"HMS\0";
 const VERSION: u16 = 3;
-/// Latest session time a saved state may carry (s), as the FMUs' latest start time.
-const MAX_TIME: f64 = 1e8;
+// The latest session time a saved state may carry is core's MAX_TIME, the FMUs' latest start time too.
+use hawkmoth::model::limits::MAX_TIME;
 
 /// A 64-bit FNV-1a fingerprint of the configuration (the plant with every parameter, drive and table it
 /// was built from, and the grid), so state is only restored where it belongs.

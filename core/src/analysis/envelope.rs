@@ -20,7 +20,7 @@ pub struct Edge {
     /// Controls `[φ₀, α_m, α₀]` (deg) of the last orbit found.
     pub controls_deg: [f64; 3],
     /// Why the next speed has no orbit (the solver's message), or that the search stopped at
-    /// [`MAX_SPEED`].
+    /// [`SEARCH_LIMIT`].
     pub limit: String,
 }
 
@@ -39,8 +39,8 @@ pub struct Envelope {
 
 /// Speed resolution of the edges (m/s).
 pub const RESOLUTION: f64 = 2e-3;
-/// Largest speed searched (m/s).
-pub const MAX_SPEED: f64 = 3.0;
+/// Largest speed the edge search tries (m/s): a search bound, not a limit of the model.
+pub const SEARCH_LIMIT: f64 = 3.0;
 
 /// The edge along beat-mean `u` (`axis = 0`) or `w` (`axis = 1`), in the direction of `sign`.
 pub fn edge(plant: &Plant, hover: &ExactHover, axis: usize, sign: f64) -> Result<Edge> {
@@ -57,8 +57,8 @@ pub fn edge(plant: &Plant, hover: &ExactHover, axis: usize, sign: f64) -> Result
     let (mut ok_v, mut ok) = (0.0, hover.clone());
     let mut dv = 0.05;
     let mut failure: Option<Error> = None;
-    while ok_v < MAX_SPEED {
-        let v = (ok_v + dv).min(MAX_SPEED);
+    while ok_v < SEARCH_LIMIT {
+        let v = (ok_v + dv).min(SEARCH_LIMIT);
         match at(v, &ok) {
             Ok(h) => {
                 (ok_v, ok) = (v, h);
@@ -84,7 +84,7 @@ pub fn edge(plant: &Plant, hover: &ExactHover, axis: usize, sign: f64) -> Result
     Ok(Edge {
         speed: ok_v,
         controls_deg: ok.controls.map(f64::to_degrees),
-        limit: failure.map_or_else(|| format!("search stopped at {MAX_SPEED} m/s"), |e| e.to_string()),
+        limit: failure.map_or_else(|| format!("search stopped at {SEARCH_LIMIT} m/s"), |e| e.to_string()),
     })
 }
 

@@ -9,6 +9,7 @@
 use crate::analysis::averaging::Averaged;
 use crate::error::{Error, Result};
 use crate::model::dynamics::{validate_state, State};
+use crate::model::limits::MAX_TRIM_SPEED;
 use crate::model::params::{validate_controls, Controls};
 use serde::{Deserialize, Serialize};
 
@@ -31,12 +32,9 @@ pub const TOLERANCE: f64 = 1e-9;
 pub const TOLERANCE_SECOND: f64 = 1e-7;
 const MAX_ITERATIONS: usize = 50;
 
-/// Largest forward speed of a trim request (m/s).
-pub const MAX_SPEED: f64 = 10.0;
-
-/// Checks a requested trim speed: finite, `|speed| ≤` [`MAX_SPEED`].
+/// Checks a requested trim speed: finite, `|speed| ≤` [`MAX_TRIM_SPEED`].
 pub fn check_speed(speed: f64) -> Result<f64> {
-    if speed.is_finite() && speed.abs() <= MAX_SPEED {
+    if speed.is_finite() && speed.abs() <= MAX_TRIM_SPEED {
         Ok(speed)
     } else {
         Err(Error::BadSetting { name: "speed", value: speed, expected: "must be finite with |speed| <= 10 m/s" })

@@ -50,10 +50,10 @@ impl ControlLimits {
 }
 
 impl Default for ControlLimits {
-    /// `|φ₀| ≤ 30°`, `5° ≤ α_m ≤ 70°`, `|α₀| ≤ 30°`: inside the stroke parametrisation's domain.
+    /// [`crate::model::limits::COMMAND_LIMITS_DEG`]: inside the stroke parametrisation's domain.
     fn default() -> Self {
-        let d = f64::to_radians;
-        ControlLimits { lower: [d(-30.0), d(5.0), d(-30.0)], upper: [d(30.0), d(70.0), d(30.0)] }
+        let (lo, hi) = crate::model::limits::COMMAND_LIMITS_DEG;
+        ControlLimits { lower: lo.map(f64::to_radians), upper: hi.map(f64::to_radians) }
     }
 }
 
