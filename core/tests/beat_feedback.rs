@@ -173,3 +173,30 @@ fn model_1_stays_in_hover_too() {
         assert!(m[0].abs() < 1e-3 && m[1].abs() < 1e-3, "{} {m:?}", fb.name());
     }
 }
+
+/// Between updates, `held_at` is what observing would return, without observing (the FMU reads its command
+/// outputs this way instead of observing a copy); at an update instant only observing can tell.
+#[test]
+fn held_at_is_the_observed_command_between_updates() {
+    use hawkmoth::flight::hover::Autopilot;
+    use hawkmoth::flight::scenario::ControlLimits;
+    let p = hawkmoth::model::dynamics::Plant::new(hawkmoth::model::params::Params::default(), Model::M1).unwrap();
+    for fb in [Feedback::BeatMap, Feedback::BeatMean] {
+        let c = design_hover(&p, &Weights::default(), fb, 40).unwrap();
+        let mut ap = Autopilot::new(&c, &ControlLimits::default(), [0.1, 0.0, 0.0]).unwrap();
+        let x = [0.02, -0.01, c.hover.map.start[2], 0.3];
+        assert_eq!(ap.held_at(0), None, "the first point is an update");
+        ap.observe(0, &x);
+        let mut updates = 0;
+        for k in 1..=2 * ap.every() {
+            let peek = ap.held_at(k);
+            let observed = ap.clone().observe(k, &x);
+            match peek {
+                Some(held) => assert_eq!(held, observed, "{fb:?} at {k}"),
+                None => updates += 1,
+            }
+            ap.observe(k, &x);
+        }
+        assert_eq!(updates, 2, "{fb:?}: one update per interval of {} steps", ap.every());
+    }
+}

@@ -516,11 +516,12 @@ impl Servo {
     pub fn command_clamped(&self, k: u64, refs: &[f64; 3], x: &State) -> (Controls, bool) {
         match self {
             Servo::Continuous { design, limits, z } => servo_command(design, limits, x, z),
-            Servo::Sampled { ap, .. } => {
+            // Between updates the command is the held one; only at an update instant does a copy observe.
+            Servo::Sampled { ap, .. } => ap.held_at(k).unwrap_or_else(|| {
                 let mut ap = ap.clone();
                 ap.set_references(*refs);
                 ap.observe(k, x)
-            }
+            }),
         }
     }
 

@@ -293,6 +293,13 @@ impl Autopilot {
         self.amplitude
     }
 
+    /// What [`Autopilot::observe`] would return at grid point `k` when no update is due there: the held
+    /// command and whether it is clamped, without observing. `None` when an update is due (only observing
+    /// computes it).
+    pub fn held_at(&self, k: u64) -> Option<(Controls, bool)> {
+        (k < self.next).then_some((self.held, self.clamped))
+    }
+
     /// RK4 grid steps between updates.
     pub fn every(&self) -> u64 {
         self.every
