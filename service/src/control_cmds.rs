@@ -4,6 +4,7 @@ use crate::plot::{write_svg, Panel, Series, Style};
 use crate::support::{emit, plant, print_json, CliError, ModelArgs, Result};
 use clap::{Args, ValueEnum};
 use hawkmoth::analysis::numeric::Pole;
+use hawkmoth::analysis::trim::Trim;
 use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{
     closed_loop_bandwidth, input_crossover, log_grid, loop_maps, output_bandwidth, output_crossover, settling_time,
@@ -11,10 +12,11 @@ use hawkmoth::control::loops::{
 };
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::flight::fidelity::Fidelity;
-use hawkmoth::flight::hover::{design_hover, fly, Feedback};
-use hawkmoth::flight::scenario::{run_closed_loop, ClosedLoopRun, ControlUpdate, Scenario};
+use hawkmoth::flight::hover::Feedback;
+use hawkmoth::flight::scenario::{ClosedLoopRun, ControlUpdate, Scenario};
 use hawkmoth::flight::summary::RunSummary;
 use hawkmoth::model::dynamics::Model;
+use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
 use hawkmoth::{
     studies::robustness::{
         bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, speed_study, wing_mass_study,
@@ -343,10 +345,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     let fids = a.fidelity.fidelities();
     let params = *plant(a.model)?.params();
     let flown_model: Model = a.model.model.into();
-    let flown_plant = flown(params, flown_model)?;
     let ctrl_model = a.controller_model.unwrap_or(flown_model);
-    let ctrl_plant = if ctrl_model == flown_model { None } else { Some(flown(params, ctrl_model)?) };
-    let controller = design_servo(&ctrl_plant.as_ref().unwrap_or(&flown_plant).linear, &weights)?;
     let update = match a.control_update {
         UpdateArg::Stage => ControlUpdate::Stage,
         UpdateArg::Step => ControlUpdate::Step,
@@ -359,20 +358,33 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
         update,
         ..Scenario::step(refs, a.duration)
     };
-    let exact = a.trim == crate::hover_cmds::TrimArg::Exact && fids.contains(&Fidelity::Periodic);
-    let hover_controller = if exact {
-        let p = hawkmoth::model::dynamics::Plant::new(params, ctrl_model)?;
-        Some(design_hover(&p, &weights, a.feedback, a.steps_per_beat)?)
-    } else {
-        None
-    };
-    let runs: Vec<ClosedLoopRun> = fids
+    // Each fidelity is core's scenario (as the service and Python fly it): the exact-hover design for the
+    // periodic model from the exact hover, the thesis's averaged design otherwise.
+    let exact = a.trim == crate::hover_cmds::TrimArg::Exact;
+    let flights: Vec<(ClosedLoopRun, Trim)> = fids
         .iter()
-        .map(|&f| match (&hover_controller, f) {
-            (Some(hc), Fidelity::Periodic) => fly(flown_plant.avg.plant(), hc, &s),
-            _ => run_closed_loop(f, &flown_plant.avg, &flown_plant.linear, &controller, &s),
+        .map(|&fidelity| {
+            run_spec(&ClosedLoopSpec {
+                model: flown_model,
+                params,
+                controller_model: ctrl_model,
+                weights,
+                fidelity,
+                scenario: s,
+                exact: exact.then_some(a.feedback),
+                model3: None,
+                design_params: None,
+            })
         })
         .collect::<std::result::Result<_, _>>()?;
+    // The plot's limits and operating point are the periodic run's when there is one (its controller's own
+    // limits, the lift peak capping α_m, within the scenario's).
+    let (op, limits) = flights
+        .iter()
+        .find(|(r, _)| r.fidelity == Fidelity::Periodic)
+        .or(flights.first())
+        .map_or((None, s.limits), |(r, op)| (Some(op.controls), r.limits));
+    let runs: Vec<ClosedLoopRun> = flights.into_iter().map(|(r, _)| r).collect();
     if let Some(csv) = a.csv {
         write_scenario_csv(csv, &runs)?;
     }
@@ -391,11 +403,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     if let Some(p) = a.plot {
         let names = ["u (m/s)", "w (m/s)", "theta (rad)", "q (rad/s)", "phi_0 (rad)", "alpha_m (rad)", "alpha_0 (rad)"];
         // The controls' limits as deviations from the operating point the commands are about.
-        let op = hover_controller
-            .as_ref()
-            .map_or(controller.plant.operating_point.controls, |h| h.operating_point().controls);
-        // The limits the run respects: the hover controller's own (the lift peak caps α_m) within the scenario's.
-        let limits = hover_controller.as_ref().map_or(s.limits, |h| s.limits.within(&h.limits));
+        let op = op.unwrap_or_default();
         let end = a.duration;
         let panels: Vec<Panel> = (0..7)
             .map(|i| {

@@ -589,6 +589,7 @@ pub(crate) fn run_autopilot<const N: usize>(
         diverged,
         saturation: sat,
         amplitude_saturation: amp_sat,
+        limits: *ap.limits(),
     };
     (run, end)
 }

@@ -211,6 +211,8 @@ pub struct ClosedLoopRun {
     pub saturation: [Saturation; 3],
     /// Saturation of the flap amplitude, when the servo commands it.
     pub amplitude_saturation: Option<Saturation>,
+    /// The command limits the run respected (the scenario's, within the controller's own).
+    pub limits: ControlLimits,
 }
 
 impl ClosedLoopRun {
@@ -401,7 +403,7 @@ pub fn run_closed_loop(
             samples.push(sample(t1, &x));
         }
     }
-    Ok(ClosedLoopRun { fidelity, samples, diverged, saturation: sat, amplitude_saturation: None })
+    Ok(ClosedLoopRun { fidelity, samples, diverged, saturation: sat, amplitude_saturation: None, limits: s.limits })
 }
 
 /// One wing beat of the continuous servo (per-stage update) on the time-periodic model from the stacked
