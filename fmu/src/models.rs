@@ -213,11 +213,11 @@ impl PlantSim {
             speed: 0.0,
             steps_per_beat: cfg.steps_per_beat as usize,
         };
-        let Built { plant: model, body: plant, operating_point: trim, start, hold: inputs } =
+        let Built { plant: model, operating_point: trim, start, hold: inputs } =
             build(&spec).map_err(|e| e.to_string())?;
         let mut x = start;
         x.extend([0.0, 0.0]);
-        let h = plant.period() / cfg.steps_per_beat as f64;
+        let h = model.period() / cfg.steps_per_beat as f64;
         Ok(PlantSim {
             model,
             driven: cfg.torque_input,

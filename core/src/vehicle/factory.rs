@@ -70,20 +70,11 @@ pub struct PlantSpec {
     pub steps_per_beat: usize,
 }
 
-impl PlantSpec {
-    /// Model `model` of `params` in hover from the exact orbit, at 100 steps per beat.
-    pub fn hover(params: Params, model: Model) -> PlantSpec {
-        PlantSpec { params, model, model3: None, start: Start::Exact, speed: 0.0, steps_per_beat: 100 }
-    }
-}
-
 /// What [`build`] gives: the model, its operating point, its start and the inputs that hold it.
 #[derive(Debug, Clone)]
 pub struct Built {
     /// The model, as every stepper takes it.
     pub plant: Arc<dyn Periodic>,
-    /// The body model (Model 2's for Model 3), for what only a body model does (the averaged field).
-    pub body: Plant,
     /// The operating point: beat-mean state and stroke controls.
     pub operating_point: Trim,
     /// The full state at `t = 0`, in the model's declared order.
@@ -112,7 +103,6 @@ pub fn build(spec: &PlantSpec) -> Result<Built> {
                 let (start, u) = (dp.start().to_vec(), dp.hover_input());
                 Ok(Built {
                     plant: Arc::new(dp),
-                    body,
                     operating_point: hover_trim(&h),
                     start,
                     hold: vec![0.0, u.alpha_m, u.alpha_0],
@@ -126,7 +116,6 @@ pub fn build(spec: &PlantSpec) -> Result<Built> {
                 let op = Trim { state: [m[0], m[1], m[2], m[3]], controls: h3.controls, residual: 0.0, iterations: 0 };
                 Ok(Built {
                     plant: Arc::new(Closed { plant: p3, inner }),
-                    body,
                     operating_point: op,
                     start: h3.start.to_vec(),
                     hold: h3.controls.to_vec(),
@@ -151,13 +140,7 @@ pub fn build(spec: &PlantSpec) -> Result<Built> {
             (t, avg.periodic_start(&t.state, &t.controls)?)
         }
     };
-    Ok(Built {
-        plant: Arc::new(body.clone()),
-        body,
-        operating_point,
-        start: start.to_vec(),
-        hold: operating_point.controls.to_vec(),
-    })
+    Ok(Built { plant: Arc::new(body), operating_point, start: start.to_vec(), hold: operating_point.controls.to_vec() })
 }
 
 /// An open-loop run from the operating point, as `hawkmoth simulate` does it, perturbed by `dx`: the
@@ -171,9 +154,9 @@ pub fn open_loop_run(
     dx: &State,
     settings: &SimSettings,
 ) -> Result<(Trajectory, Trim)> {
-    let t = trim(avg, speed)?;
-    let ss = linearize(avg, &t);
-    let (op, from) = if fidelity == Fidelity::Periodic {
+    let perturbed = |from: &[f64]| -> State { std::array::from_fn(|i| from[i] + dx[i]) };
+    if fidelity == Fidelity::Periodic {
+        // The factory trims (or finds the exact orbit) itself; the periodic field needs no linearisation.
         let p = avg.plant();
         let spec = PlantSpec {
             params: *p.params(),
@@ -184,10 +167,12 @@ pub fn open_loop_run(
             steps_per_beat: settings.steps_per_beat,
         };
         let b = build(&spec)?;
-        (b.operating_point, std::array::from_fn(|i| b.start[i]))
-    } else {
-        (t, t.state)
-    };
-    let x0: State = std::array::from_fn(|i| from[i] + dx[i]);
-    Ok((simulate(fidelity, avg, &ss, &x0, &op.controls, settings)?, op))
+        let c = b.operating_point.controls;
+        let h = p.period() / settings.steps_per_beat as f64;
+        let tr = crate::integrate::sampled::integrate(p.held(&c, h), &perturbed(&b.start), p.period(), settings)?;
+        return Ok((tr, b.operating_point));
+    }
+    let t = trim(avg, speed)?;
+    let ss = linearize(avg, &t);
+    Ok((simulate(fidelity, avg, &ss, &perturbed(&t.state), &t.controls, settings)?, t))
 }

@@ -1,6 +1,6 @@
-//! A vehicle and what flies it, described, and the factory from that description to a run: the
+//! A closed-loop scenario and its controller, described, and the run from that description: the
 //! orchestration every adapter (the CLI, the gRPC service, the FMUs, the Python package) runs, so a
-//! scenario means the same run everywhere.
+//! scenario means the same run everywhere. (The plant itself is built by [`crate::vehicle::factory`].)
 
 use crate::analysis::averaging::Averaged;
 use crate::analysis::linearize::{linearize, StateSpace};
@@ -117,16 +117,6 @@ pub enum Controller {
     Averaged(Box<ServoDesign>),
 }
 
-impl Controller {
-    /// The operating point its commands are deviations from.
-    pub fn operating_point(&self) -> Trim {
-        match self {
-            Controller::Hover(c) => c.operating_point(),
-            Controller::Averaged(d) => d.plant.operating_point,
-        }
-    }
-}
-
 /// Designs the controller `spec` describes: the one place where a controller is designed for a run.
 pub fn design_controller(spec: &ControllerSpec) -> Result<Controller> {
     Ok(match spec.feedback {
@@ -169,9 +159,4 @@ pub fn flown(params: Params, model: Model) -> Result<Flown> {
     let t = trim(&avg, 0.0)?;
     let linear = linearize(&avg, &t);
     Ok(Flown { avg, linear })
-}
-
-/// Designs the servo with `weights` on `model`'s averaged hover linearisation.
-pub fn hover_controller(params: Params, model: Model, weights: &Weights) -> Result<ServoDesign> {
-    design_servo(&flown(params, model)?.linear, weights)
 }
