@@ -212,16 +212,42 @@ impl Error {
 }
 
 /// The user's text as an error message repeats it: whole if short, else its first 60 characters and its
-/// length, so that a message stays readable (and fits a gRPC status) whatever was sent.
+/// length, so that a message stays readable (and fits a gRPC status) whatever was sent. Control and
+/// bidirectional-formatting characters are written as `\u{…}` escapes: echoed raw, they could rewrite a
+/// terminal or reorder the text a reader sees.
 pub fn echo(input: &str) -> String {
     const MAX: usize = 60;
-    if input.chars().count() <= MAX {
-        input.to_string()
+    let n = input.chars().count();
+    let mut out: String = input.chars().take(MAX).map(visible).collect();
+    if n > MAX {
+        out.push_str(&format!("… ({n} characters)"));
+    }
+    out
+}
+
+/// `c` as it may appear in a message: itself, or its `\u{…}` escape if it is a control or a
+/// bidirectional-formatting character.
+fn visible(c: char) -> String {
+    let bidi = matches!(c, '\u{061c}' | '\u{200e}' | '\u{200f}' | '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}');
+    if c.is_control() || bidi {
+        c.escape_unicode().to_string()
     } else {
-        let head: String = input.chars().take(MAX).collect();
-        format!("{head}… ({} characters)", input.chars().count())
+        c.to_string()
     }
 }
 
 /// Result alias for the core crate.
 pub type Result<T> = std::result::Result<T, Error>;
+
+#[cfg(test)]
+mod tests {
+    use super::echo;
+
+    #[test]
+    fn echo_escapes_control_and_bidirectional_characters_and_bounds_the_length() {
+        assert_eq!(echo("s\u{1b}[2J\u{0}x\u{202e}y"), "s\\u{1b}[2J\\u{0}x\\u{202e}y");
+        assert_eq!(echo("ordinary text, ünïcode"), "ordinary text, ünïcode");
+        let long = "a".repeat(100);
+        assert_eq!(echo(&long), format!("{}… (100 characters)", "a".repeat(60)));
+    }
+}

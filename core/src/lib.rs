@@ -25,6 +25,7 @@ pub use nalgebra;
 
 pub mod analysis;
 pub mod cancel;
+pub mod checksum;
 pub mod control;
 mod error;
 pub mod flight;

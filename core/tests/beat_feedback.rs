@@ -200,3 +200,44 @@ fn held_at_is_the_observed_command_between_updates() {
         assert_eq!(updates, 2, "{fb:?}: one update per interval of {} steps", ap.every());
     }
 }
+
+/// A sampled controller's saved memory restores what it saved, and a memory that could not have been
+/// saved (a counter of 1e300 that would stop the updates, a NaN integrator, a held command beyond the
+/// limits, a flag of 7, another length) is refused with the controller unchanged.
+#[test]
+fn autopilot_memory_restores_exactly_and_refuses_what_no_run_could_save() {
+    use hawkmoth::flight::hover::Autopilot;
+    use hawkmoth::flight::scenario::ControlLimits;
+    let p = hawkmoth::model::dynamics::Plant::new(hawkmoth::model::params::Params::default(), Model::M1).unwrap();
+    for fb in [Feedback::BeatMap, Feedback::BeatMean] {
+        let c = design_hover(&p, &Weights::default(), fb, 40).unwrap();
+        let mut ap = Autopilot::new(&c, &ControlLimits::default(), [0.1, 0.0, 0.0]).unwrap();
+        let x = [0.02, -0.01, c.hover.map.start[2], 0.3];
+        for k in 0..=ap.every() + 3 {
+            ap.observe(k, &x);
+        }
+        let saved = ap.state();
+        let mut other = Autopilot::new(&c, &ControlLimits::default(), [0.1, 0.0, 0.0]).unwrap();
+        other.set_state(&saved).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&other.state()), bits(&saved), "{fb:?}");
+        let n = saved.len();
+        let fresh = Autopilot::new(&c, &ControlLimits::default(), [0.1, 0.0, 0.0]).unwrap().state();
+        for (what, at, v) in [
+            ("integrator NaN", 0, f64::NAN),
+            ("held command 1 rad beyond", n - 16 + 4 + 1, 3.0),
+            ("clamped flag 7", n - 16 + 7, 7.0),
+            ("interval length 1e300", n - 16 + 8, 1e300),
+            ("next update 1e300", n - 16 + 9, 1e300),
+            ("next update off the schedule", n - 16 + 9, saved[n - 16 + 9] + 1.0),
+            ("last observation 0.5", n - 16 + 11, 0.5),
+        ] {
+            let mut bad = saved.clone();
+            bad[at] = v;
+            let mut probe = Autopilot::new(&c, &ControlLimits::default(), [0.1, 0.0, 0.0]).unwrap();
+            assert!(probe.set_state(&bad).is_err(), "{fb:?}: {what} accepted");
+            assert_eq!(bits(&probe.state()), bits(&fresh), "{fb:?}: {what}");
+        }
+        assert!(other.set_state(&saved[..n - 1]).is_err());
+    }
+}

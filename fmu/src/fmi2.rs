@@ -3,7 +3,7 @@
 #![allow(non_snake_case, non_camel_case_types, missing_docs)]
 
 use crate::abi::{self, cstr, no_such_type, status, unsupported, with, OK};
-use crate::instance::{Instance, Status};
+use crate::instance::{ExchangeCall, Instance, Status};
 use crate::variables::{ModelKind, Type};
 use std::ffi::{c_char, c_int, c_uint, c_void, CString};
 use std::panic::catch_unwind;
@@ -102,6 +102,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         let mut inst = Instance::new(kind, &name, Box::new(log));
         inst.logging = logging_on != 0;
         inst.exchange = exchange;
+        inst.fmi_version = 2;
         abi::into_handle(inst)
     })
     .unwrap_or(std::ptr::null_mut())
@@ -315,7 +316,7 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
     // No events: the wing beat is a smooth function of time.
-    with(c, |i| status(i.exchange_call("fmi2EnterEventMode")))
+    with(c, |i| status(i.exchange_call("fmi2EnterEventMode", ExchangeCall::EnterEventMode)))
 }
 
 /// # Safety
@@ -326,7 +327,7 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, info: *mut c_vo
         if info.is_null() {
             return status(i.error("fmi2NewDiscreteStates: eventInfo is NULL"));
         }
-        let s = i.exchange_call("fmi2NewDiscreteStates");
+        let s = i.exchange_call("fmi2NewDiscreteStates", ExchangeCall::UpdateDiscreteStates);
         // SAFETY: non-NULL, an fmi2EventInfo of the importer (the contract).
         unsafe { *(info as *mut EventInfo) = EventInfo::default() };
         status(s)
@@ -337,7 +338,7 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, info: *mut c_vo
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
-    with(c, |i| status(i.exchange_call("fmi2EnterContinuousTimeMode")))
+    with(c, |i| status(i.exchange_call("fmi2EnterContinuousTimeMode", ExchangeCall::EnterContinuousTimeMode)))
 }
 
 /// # Safety
@@ -356,7 +357,7 @@ pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
                 unsafe { *p = 0 };
             }
         }
-        status(i.exchange_call("fmi2CompletedIntegratorStep"))
+        status(i.exchange_call("fmi2CompletedIntegratorStep", ExchangeCall::CompletedIntegratorStep))
     })
 }
 
@@ -387,7 +388,7 @@ pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, dx: *mut f64, n: u
 pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, n: usize) -> fmi2Status {
     with(c, |i| {
         if n == 0 {
-            status(i.exchange_call("fmi2GetEventIndicators"))
+            status(i.exchange_call("fmi2GetEventIndicators", ExchangeCall::Query))
         } else {
             status(i.error(&format!("fmi2GetEventIndicators: this model has no event indicators, asked for {n}")))
         }
@@ -407,7 +408,7 @@ pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut f64, 
 pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, x: *mut f64, n: usize) -> fmi2Status {
     const CALL: &str = "fmi2GetNominalsOfContinuousStates";
     abi::with_states_mut(c, x, n, CALL, "x_nominal", |i, x| {
-        let s = i.exchange_call(CALL);
+        let s = i.exchange_call(CALL, ExchangeCall::Query);
         x.fill(1.0);
         s
     })

@@ -4,7 +4,7 @@
 #![allow(non_snake_case, non_camel_case_types, clippy::too_many_arguments, missing_docs)]
 
 use crate::abi::{self, cstr, status, unsupported, with, ERROR, OK};
-use crate::instance::{Instance, Phase, Status};
+use crate::instance::{ExchangeCall, Instance, Phase, Status};
 use crate::variables::{ModelKind, Type};
 use std::ffi::{c_char, c_int, c_void, CString};
 use std::panic::catch_unwind;
@@ -78,6 +78,7 @@ fn instantiate(
         let mut inst = Instance::new(kind, &name, Box::new(logger));
         inst.logging = logging_on;
         inst.exchange = exchange;
+        inst.fmi_version = 3;
         abi::into_handle(inst)
     })
     .unwrap_or(std::ptr::null_mut())
@@ -565,7 +566,7 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     with(c, |i| {
         // SAFETY: NULL or valid out-pointers (the contract).
         unsafe { all_false(&[needed, terminate, nominals_changed, values_changed, next_defined]) };
-        status(i.exchange_call("fmi3UpdateDiscreteStates"))
+        status(i.exchange_call("fmi3UpdateDiscreteStates", ExchangeCall::UpdateDiscreteStates))
     })
 }
 
@@ -573,14 +574,14 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterEventMode(c: fmi3Instance) -> fmi3Status {
-    with(c, |i| status(i.exchange_call("fmi3EnterEventMode")))
+    with(c, |i| status(i.exchange_call("fmi3EnterEventMode", ExchangeCall::EnterEventMode)))
 }
 
 /// # Safety
 /// The [FMI layers' contract](crate::abi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> fmi3Status {
-    with(c, |i| status(i.exchange_call("fmi3EnterContinuousTimeMode")))
+    with(c, |i| status(i.exchange_call("fmi3EnterContinuousTimeMode", ExchangeCall::EnterContinuousTimeMode)))
 }
 
 /// # Safety
@@ -595,7 +596,7 @@ pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
     with(c, |i| {
         // SAFETY: NULL or valid out-pointers (the contract).
         unsafe { all_false(&[event, terminate]) };
-        status(i.exchange_call("fmi3CompletedIntegratorStep"))
+        status(i.exchange_call("fmi3CompletedIntegratorStep", ExchangeCall::CompletedIntegratorStep))
     })
 }
 
@@ -626,7 +627,7 @@ pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: 
 pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, _z: *mut f64, n: usize) -> fmi3Status {
     with(c, |i| {
         if n == 0 {
-            status(i.exchange_call("fmi3GetEventIndicators"))
+            status(i.exchange_call("fmi3GetEventIndicators", ExchangeCall::Query))
         } else {
             status(i.error(&format!("fmi3GetEventIndicators: this model has no event indicators, asked for {n}")))
         }
@@ -647,7 +648,7 @@ pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *
     const CALL: &str = "fmi3GetNominalsOfContinuousStates";
     abi::with_states_mut(c, x, n, CALL, "nominals", |i, x| {
         x.fill(1.0);
-        i.exchange_call(CALL)
+        i.exchange_call(CALL, ExchangeCall::Query)
     })
 }
 

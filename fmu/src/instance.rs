@@ -19,12 +19,62 @@ pub enum Phase {
     Instantiated,
     /// Between Enter- and ExitInitializationMode.
     Initialization,
-    /// Stepping.
+    /// Stepping (co-simulation).
     StepMode,
+    /// Model exchange: at an event instant (after initialisation, or EnterEventMode).
+    EventMode,
+    /// Model exchange: the importer integrates the continuous states.
+    ContinuousTimeMode,
     /// After Terminate.
     Terminated,
     /// After a failed step; only get, reset and free are allowed.
     Error,
+}
+
+/// The states of an initialised instance that computes: co-simulation's step mode and model exchange's two.
+const RUNNING: [Phase; 3] = [Phase::StepMode, Phase::EventMode, Phase::ContinuousTimeMode];
+
+impl Phase {
+    /// Every phase, in the order of their byte in a serialised state.
+    const ALL: [Phase; 7] = [
+        Phase::Instantiated,
+        Phase::Initialization,
+        Phase::StepMode,
+        Phase::Terminated,
+        Phase::Error,
+        Phase::EventMode,
+        Phase::ContinuousTimeMode,
+    ];
+}
+
+/// A model-exchange call with nothing to compute: the FMI state machine decides whether it is allowed and
+/// which state follows (FMI 2.0 §3.2.3, FMI 3.0 §3.2). The model has no events and no discrete states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ExchangeCall {
+    /// EnterEventMode: from continuous-time or event mode, into event mode.
+    EnterEventMode,
+    /// NewDiscreteStates / UpdateDiscreteStates: in event mode.
+    UpdateDiscreteStates,
+    /// EnterContinuousTimeMode: from event mode.
+    EnterContinuousTimeMode,
+    /// CompletedIntegratorStep: in continuous-time mode.
+    CompletedIntegratorStep,
+    /// GetEventIndicators (none) and GetNominalsOfContinuousStates: wherever the states can be read.
+    Query,
+}
+
+impl ExchangeCall {
+    /// The states it is allowed in and the state it leaves the instance in (`None`: unchanged).
+    fn rule(self) -> (&'static [Phase], Option<Phase>) {
+        use Phase::*;
+        match self {
+            ExchangeCall::EnterEventMode => (&[EventMode, ContinuousTimeMode], Some(EventMode)),
+            ExchangeCall::UpdateDiscreteStates => (&[EventMode], None),
+            ExchangeCall::EnterContinuousTimeMode => (&[EventMode], Some(ContinuousTimeMode)),
+            ExchangeCall::CompletedIntegratorStep => (&[ContinuousTimeMode], None),
+            ExchangeCall::Query => (&[Initialization, EventMode, ContinuousTimeMode, Terminated, Error], None),
+        }
+    }
 }
 
 /// Result of an operation, mapped to fmi2Status / fmi3Status by the C layers.
@@ -87,6 +137,9 @@ pub struct Instance {
     warned_saturation: bool,
     /// Instantiated for model exchange (the importer integrates the continuous states).
     pub exchange: bool,
+    /// The FMI version of the C layer that instantiated it (2 or 3): a saved state is restored only into
+    /// an instance of the same version, kind and interface.
+    pub fmi_version: u8,
 }
 
 /// Value slots of a model: one per value reference up to the largest its table uses (references are
@@ -95,7 +148,10 @@ fn slots(vars: &[Var]) -> usize {
     vars.iter().map(|v| v.vr.slot() + 1).max().unwrap_or(0)
 }
 /// Saved-state format tag (bumped on any layout change).
-const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x05\x00";
+const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x06\x00";
+/// Bytes before the values of a serialised state: tag, kind, FMI version, interface, phase, has-sim flag,
+/// configuration fingerprint.
+const HEADER: usize = 8 + 5 + 8;
 
 impl Instance {
     /// A new instance with every variable at its start value.
@@ -117,6 +173,7 @@ impl Instance {
             saturated: false,
             warned_saturation: false,
             exchange: false,
+            fmi_version: 2,
         };
         inst.reset_values();
         inst
@@ -223,7 +280,8 @@ impl Instance {
         }
         match self.build() {
             Ok(()) => {
-                self.phase = Phase::StepMode;
+                // Model exchange starts at an event instant (FMI 2.0 §3.2.3).
+                self.phase = if self.exchange { Phase::EventMode } else { Phase::StepMode };
                 self.debug("initialised");
                 Status::Ok
             }
@@ -236,7 +294,8 @@ impl Instance {
 
     /// Terminate.
     pub fn terminate(&mut self) -> Status {
-        if let Err(s) = self.require("Terminate", &[Phase::StepMode, Phase::Initialization]) {
+        let allowed = [Phase::StepMode, Phase::EventMode, Phase::ContinuousTimeMode, Phase::Initialization];
+        if let Err(s) = self.require("Terminate", &allowed) {
             return s;
         }
         self.phase = Phase::Terminated;
@@ -265,7 +324,13 @@ impl Instance {
         };
         let allowed: &[Phase] = match v.causality {
             Causality::Parameter => &[Phase::Instantiated, Phase::Initialization],
-            Causality::Input => &[Phase::Instantiated, Phase::Initialization, Phase::StepMode],
+            Causality::Input => &[
+                Phase::Instantiated,
+                Phase::Initialization,
+                Phase::StepMode,
+                Phase::EventMode,
+                Phase::ContinuousTimeMode,
+            ],
             Causality::Output | Causality::Local => {
                 return self.error(&format!("{} is computed and cannot be set", v.name))
             }
@@ -352,18 +417,20 @@ impl Instance {
         (self.time / self.grid_step()).round().max(0.0) as u64
     }
 
-    /// The plant of a model-exchange instance, after initialisation.
-    fn exchange_plant(&mut self, call: &str) -> Result<&mut PlantSim, Status> {
+    /// The plant of a model-exchange instance in one of the states `allowed`.
+    fn exchange_plant(&mut self, call: &str, allowed: &[Phase]) -> Result<&mut PlantSim, Status> {
         if !self.exchange {
             return Err(self.error(&format!("{call}: this instance was instantiated for co-simulation")));
         }
+        self.require(call, allowed)?;
         self.plant_now(call)
     }
 
     /// The plant, built: in co-simulation its state is the communication point's, in model exchange the
     /// one the importer set.
     fn plant_now(&mut self, call: &str) -> Result<&mut PlantSim, Status> {
-        self.require(call, &[Phase::StepMode, Phase::Initialization, Phase::Terminated, Phase::Error])?;
+        let allowed = [RUNNING.as_slice(), &[Phase::Initialization, Phase::Terminated, Phase::Error]].concat();
+        self.require(call, &allowed)?;
         if self.sim.is_none() {
             if let Err(e) = self.build() {
                 return Err(self.error(&format!("{call}: {e}")));
@@ -375,20 +442,30 @@ impl Instance {
         }
     }
 
-    /// A model-exchange call with nothing to do but check that it is one (event and mode switches).
-    pub fn exchange_call(&mut self, call: &str) -> Status {
-        match self.exchange_plant(call) {
-            Ok(_) => Status::Ok,
+    /// A model-exchange call with nothing to compute (event and mode switches, queries): checked against
+    /// the state machine, which it then moves.
+    pub fn exchange_call(&mut self, call: &str, what: ExchangeCall) -> Status {
+        let (allowed, next) = what.rule();
+        match self.exchange_plant(call, allowed) {
+            Ok(_) => {
+                if let Some(p) = next {
+                    self.phase = p;
+                }
+                Status::Ok
+            }
             Err(s) => s,
         }
     }
 
-    /// SetTime (model exchange).
+    /// SetTime (model exchange): in event or continuous-time mode, within the times co-simulation may
+    /// start at.
     pub fn set_time(&mut self, t: f64) -> Status {
-        if !t.is_finite() {
-            return self.error(&format!("SetTime: time must be finite, got {t}"));
+        if !(0.0..=MAX_TIME).contains(&t) {
+            return self.error(&format!(
+                "SetTime: time must be in [0, {MAX_TIME:e}] s (the wing phase is computed from the time, and loses precision beyond), got {t}"
+            ));
         }
-        match self.exchange_plant("SetTime") {
+        match self.exchange_plant("SetTime", &[Phase::EventMode, Phase::ContinuousTimeMode]) {
             Ok(p) => {
                 let x = p.at.as_ref().map_or_else(|| p.x().to_vec(), |(_, x)| x.clone());
                 p.at = Some((t, x));
@@ -405,11 +482,11 @@ impl Instance {
         if x.len() != n {
             return self.error(&format!("SetContinuousStates: this model has {n} continuous states, got {}", x.len()));
         }
-        if let Some(v) = x.iter().find(|v| !v.is_finite()) {
-            return self.error(&format!("SetContinuousStates: every state must be finite, got {v}"));
+        if let Err(e) = crate::models::check_state(x) {
+            return self.error(&format!("SetContinuousStates: {e}"));
         }
         let t = self.time;
-        match self.exchange_plant("SetContinuousStates") {
+        match self.exchange_plant("SetContinuousStates", &[Phase::ContinuousTimeMode]) {
             Ok(p) => {
                 p.at = Some((t, x.to_vec()));
                 Status::Ok
@@ -425,7 +502,8 @@ impl Instance {
             return self
                 .error(&format!("GetContinuousStates: this model has {n} continuous states, got {}", out.len()));
         }
-        match self.exchange_plant("GetContinuousStates") {
+        let (allowed, _) = ExchangeCall::Query.rule();
+        match self.exchange_plant("GetContinuousStates", allowed) {
             Ok(p) => {
                 out.copy_from_slice(p.at.as_ref().map_or(p.x(), |(_, x)| x));
                 Status::Ok
@@ -521,6 +599,12 @@ impl Instance {
             Ok(v) => {
                 for (o, (vr, val)) in out.iter_mut().zip(v) {
                     match val {
+                        Some(val) if !val.is_finite() => {
+                            let name = self.var_name(vr);
+                            return self.error(&format!(
+                                "{CALL}: the derivative of {name} along this seed is not finite ({val}): scale the seed down (the derivative is linear in it)"
+                            ));
+                        }
                         Some(val) if self.vars.iter().any(|v| v.vr == vr) => *o = val,
                         _ => {
                             let name = self.var_name(vr);
@@ -568,7 +652,11 @@ impl Instance {
         // Whether the servo (if there is one) ends the step with a command on its limit.
         let mut clamped = None;
         let per_grid = self.value(VR_STEPS) * self.value(VR_FREQUENCY);
-        let result = match self.sim.as_mut().expect("built in step mode") {
+        let Some(sim) = self.sim.as_mut() else {
+            self.phase = Phase::Error;
+            return self.error("DoStep: the instance has no model (a state restored without one?)");
+        };
+        let result = match sim {
             Sim::Plant(p) => {
                 let u = p.inputs(&inputs, torque);
                 (0..p.steps_to(t_end)).try_for_each(|_| p.step(&u)).and_then(|_| p.settle(t_end, &u))
@@ -673,6 +761,9 @@ impl Instance {
                 self.kind.identifier()
             ));
         }
+        if let Err(e) = self.phase_fits(s.phase, s.sim.is_some()) {
+            return self.error(&format!("SetFMUstate: the state does not fit this instance: {e}"));
+        }
         self.phase = s.phase;
         self.values = s.values.clone();
         self.time = s.time;
@@ -681,59 +772,112 @@ impl Instance {
         Status::Ok
     }
 
-    /// Serialises a snapshot: tag, model, phase, time, values, then the length and the values of the
-    /// simulation's dynamic state (the plant's, self-describing, then the servo's memory).
+    /// Whether an instance of this interface can be in `phase`, with a built model or not (`has_sim`).
+    fn phase_fits(&self, phase: Phase, has_sim: bool) -> Result<(), String> {
+        let interface_ok = match phase {
+            Phase::StepMode => !self.exchange,
+            Phase::EventMode | Phase::ContinuousTimeMode => self.exchange,
+            _ => true,
+        };
+        let sim_ok = match phase {
+            Phase::Instantiated => !has_sim,
+            p if RUNNING.contains(&p) => has_sim,
+            _ => true,
+        };
+        if interface_ok && sim_ok {
+            Ok(())
+        } else {
+            Err(format!("state {phase:?} {} a built model", if has_sim { "with" } else { "without" }))
+        }
+    }
+
+    /// The fingerprint of the configuration `values` hold (every parameter's value, with the FMU and its
+    /// interface): the dynamic state of a serialised state belongs to it.
+    fn fingerprint(&self, values: &[f64]) -> u64 {
+        let mut b = vec![self.kind as u8, self.fmi_version, u8::from(self.exchange)];
+        for v in self.vars.iter().filter(|v| v.causality == Causality::Parameter) {
+            b.extend_from_slice(&v.vr.slot().to_le_bytes());
+            b.extend_from_slice(&values[v.vr.slot()].to_le_bytes());
+        }
+        hawkmoth::checksum::fnv1a(&b)
+    }
+
+    /// Serialises a snapshot: the header ([`HEADER`]: tag, model kind, FMI version, interface, phase,
+    /// whether a simulation is built, the configuration's fingerprint), then the time, the values, the
+    /// length and the values of the simulation's dynamic state (the plant's, self-describing, then the
+    /// servo's memory), then an FNV-1a checksum over all of it.
     pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
-        let mut b = Vec::with_capacity(8 + 8 * (self.values.len() + 40));
+        let z = dynamics(s.sim.as_ref());
+        let mut b = Vec::with_capacity(HEADER + 8 * (s.values.len() + z.len() + 3));
         b.extend_from_slice(STATE_TAG);
-        b.push(self.kind as u8);
-        b.push(s.phase as u8);
+        b.extend_from_slice(&[self.kind as u8, self.fmi_version, u8::from(self.exchange)]);
+        b.push(Phase::ALL.iter().position(|p| *p == s.phase).expect("listed") as u8);
         b.push(u8::from(s.sim.is_some()));
+        b.extend_from_slice(&self.fingerprint(&s.values).to_le_bytes());
         let mut put = |v: f64| b.extend_from_slice(&v.to_le_bytes());
         put(s.time);
-        for v in &s.values {
-            put(*v);
-        }
-        let z = dynamics(s.sim.as_ref());
+        s.values.iter().for_each(|v| put(*v));
         put(z.len() as f64);
         z.iter().for_each(|v| put(*v));
+        let sum = hawkmoth::checksum::fnv1a(&b);
+        b.extend_from_slice(&sum.to_le_bytes());
         b
     }
 
-    /// Inverse of [`Self::serialize`]; rebuilds the simulation from the saved parameters.
+    /// Inverse of [`Self::serialize`]: checks the format, the checksum, that the state was taken from an
+    /// FMU of this kind, FMI version and interface, and every field (the phase and its simulation, the
+    /// time, the values, the configuration's fingerprint, the plant's state and the servo's memory); then
+    /// rebuilds the simulation from the saved parameters. The instance is untouched on refusal.
     pub fn deserialize(&mut self, bytes: &[u8]) -> Result<Snapshot, String> {
         let slots = slots(&self.vars);
-        let n = 8 + 3 + 8 * (1 + slots + 1);
-        if bytes.len() < n || (bytes.len() - n) % 8 != 0 || &bytes[..8] != STATE_TAG {
+        let fixed = HEADER + 8 * (1 + slots + 1);
+        if bytes.len() < fixed + 8 || &bytes[..8] != STATE_TAG {
             return Err("not a serialized hawkmoth FMU state of this version".into());
         }
-        let dynamic_len = f64::from_le_bytes(bytes[n - 8..n].try_into().expect("8"));
-        if dynamic_len != ((bytes.len() - n) / 8) as f64 {
-            return Err("serialized FMU state is truncated or corrupt (dynamic state length)".into());
+        let (body, sum) = bytes.split_at(bytes.len() - 8);
+        if (body.len() - fixed) % 8 != 0
+            || u64::from_le_bytes(sum.try_into().expect("8")) != hawkmoth::checksum::fnv1a(body)
+        {
+            return Err("serialized FMU state is truncated, extended or corrupt (checksum mismatch)".into());
         }
-        if bytes[8] != self.kind as u8 {
-            return Err("serialized state belongs to another model".into());
+        let (kind, version, exchange) = (bytes[8], bytes[9], bytes[10] != 0);
+        if kind != self.kind as u8 || version != self.fmi_version || bytes[10] > 1 || exchange != self.exchange {
+            return Err(format!(
+                "serialized state belongs to another FMU (this is {} for FMI {}, {})",
+                self.kind.identifier(),
+                self.fmi_version,
+                if self.exchange { "model exchange" } else { "co-simulation" }
+            ));
         }
-        let phase = match bytes[9] {
-            0 => Phase::Instantiated,
-            1 => Phase::Initialization,
-            2 => Phase::StepMode,
-            3 => Phase::Terminated,
-            _ => Phase::Error,
+        let phase = *Phase::ALL.get(bytes[11] as usize).ok_or("serialized FMU state has an unknown instance state")?;
+        let has_sim = match bytes[12] {
+            0 => false,
+            1 => true,
+            _ => return Err("serialized FMU state has a simulation flag that is neither 0 nor 1".into()),
         };
-        let has_sim = bytes[10] != 0;
-        let f: Vec<f64> = bytes[11..].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
+        self.phase_fits(phase, has_sim).map_err(|e| format!("serialized FMU state is inconsistent: {e}"))?;
+        let f: Vec<f64> =
+            body[HEADER..].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8"))).collect();
         let time = f[0];
         let values = f[1..1 + slots].to_vec();
+        if f[1 + slots] != (f.len() - 2 - slots) as f64 {
+            return Err("serialized FMU state is inconsistent (dynamic state length)".into());
+        }
         let dynamic = &f[2 + slots..];
-        // Nothing NaN, infinite or outside the model's domain gets in; the instance is untouched on refusal.
-        if !time.is_finite() {
-            return Err(format!("serialized FMU state has a non-finite time {time}"));
+        if u64::from_le_bytes(bytes[13..21].try_into().expect("8")) != self.fingerprint(&values) {
+            return Err("serialized FMU state's dynamic state belongs to another configuration".into());
+        }
+        // Nothing NaN, infinite or outside the model's domain gets in.
+        if !(0.0..=MAX_TIME).contains(&time) {
+            return Err(format!("serialized FMU state's time {time} is outside [0, {MAX_TIME:e}] s"));
         }
         if let Some(v) = self.vars.iter().find(|v| {
             matches!(v.causality, Causality::Parameter | Causality::Input) && !values[v.vr.slot()].is_finite()
         }) {
             return Err(format!("serialized FMU state has a non-finite {}", v.name));
+        }
+        if !has_sim && !dynamic.is_empty() {
+            return Err("serialized FMU state has a dynamic state but no model".into());
         }
         let saved = (std::mem::replace(&mut self.values, values.clone()), self.sim.take(), self.built_with.take());
         let built = if has_sim { self.build().map(|_| self.sim.take()) } else { Ok(None) };
@@ -779,16 +923,15 @@ fn dynamics(sim: Option<&Sim>) -> Vec<f64> {
 
 /// Restores [`dynamics`]; why not, if it does not fit.
 fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> Result<(), String> {
-    let servo_fits = |ok: bool| if ok { Ok(()) } else { Err("the servo's memory has another shape".to_string()) };
     match sim {
         Some(Sim::Plant(p)) => match p.restore(d)? {
             used if used == d.len() => Ok(()),
             _ => Err("trailing values after the plant's state".into()),
         },
-        Some(Sim::Controller { servo }) => servo_fits(servo.set_state(d)),
+        Some(Sim::Controller { servo }) => servo.set_state(d),
         Some(Sim::Closed { plant, servo }) => {
             let used = plant.restore(d)?;
-            servo_fits(servo.set_state(&d[used..]))
+            servo.set_state(&d[used..])
         }
         None => Ok(()),
     }

@@ -196,6 +196,15 @@ pub struct Directional {
     pub tangent: Tangent,
 }
 
+/// Checks a plant state (the model's state, then `[x_e, z_e]`): every value finite, the body's `(u, w,
+/// θ, q)` inside the model's domain (core's one check, as a step applies it).
+pub fn check_state(x: &[f64]) -> Result<(), String> {
+    if let Some(v) = x.iter().find(|v| !v.is_finite()) {
+        return Err(format!("every state must be finite, got {v}"));
+    }
+    hawkmoth::model::dynamics::validate_state(&[x[0], x[1], x[2], x[3]]).map_err(|e| e.to_string())
+}
+
 fn domain(e: hawkmoth::Error) -> String {
     format!("the vehicle left the model's domain: {e}")
 }
@@ -384,23 +393,18 @@ impl PlantSim {
             return Err(format!("the step counter {k} is not a whole number of steps"));
         }
         let x = &d[2..2 + n];
-        let body = |x: &[f64]| {
-            let b: State = std::array::from_fn(|i| x[i]);
-            hawkmoth::integrate::stepper::in_domain(&b) && x.iter().all(|v| v.is_finite())
-        };
-        if !body(x) {
-            return Err("the plant's state is not finite or outside the model's domain".into());
-        }
+        check_state(x).map_err(|e| format!("the plant's state: {e}"))?;
         let u = &d[3 + n..3 + n + m];
         self.check(u)?;
         let t_at = d[3 + n + m];
         let x_at = &d[4 + n + m..len];
         let at = if t_at.is_nan() {
             None
-        } else if t_at.is_finite() && body(x_at) {
+        } else if t_at.is_finite() {
+            check_state(x_at).map_err(|e| format!("the off-grid point: {e}"))?;
             Some((t_at, x_at.to_vec()))
         } else {
-            return Err("the off-grid point is not finite or outside the model's domain".into());
+            return Err("the off-grid point's time is not finite".into());
         };
         self.grid = AnyStepper::at(self.h(), k as u64, x.to_vec()).map_err(|e| e.to_string())?;
         self.applied.copy_from_slice(u);
@@ -569,15 +573,16 @@ impl Servo {
         }
     }
 
-    /// Restores [`Servo::state`]; `false` if it does not fit.
-    pub fn set_state(&mut self, s: &[f64]) -> bool {
+    /// Restores [`Servo::state`], every field checked (the integrators finite, the sampled controller's
+    /// memory as [`Autopilot::set_state`] checks it); why not, if it does not fit.
+    pub fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
         match self {
-            Servo::Continuous { z, .. } if s.len() == 3 => {
+            Servo::Continuous { z, .. } if s.len() == 3 && s.iter().all(|v| v.is_finite()) => {
                 z.copy_from_slice(s);
-                true
+                Ok(())
             }
-            Servo::Continuous { .. } => false,
-            Servo::Sampled { ap, .. } => ap.set_state(s),
+            Servo::Continuous { .. } => Err("the servo's memory must be its 3 finite integrators".into()),
+            Servo::Sampled { ap, .. } => ap.set_state(s).map_err(|e| e.to_string()),
         }
     }
 }

@@ -37,11 +37,7 @@ pub fn serve(ServeArgs { addr, token_file, max_sessions, idle_timeout, drain }: 
     let tokens: Vec<String> = match token_file {
         Some(p) => {
             let text = std::fs::read_to_string(&p).map_err(|e| format!("cannot read `{}`: {e}", p.display()))?;
-            let t: Vec<String> = text.lines().map(str::trim).filter(|l| !l.is_empty()).map(String::from).collect();
-            if t.is_empty() {
-                return Err(format!("{}: no token in it", p.display()));
-            }
-            t
+            parse_tokens(&text).map_err(|e| format!("{}: {e}", p.display()))?
         }
         None => Vec::new(),
     };
@@ -60,6 +56,35 @@ pub fn serve(ServeArgs { addr, token_file, max_sessions, idle_timeout, drain }: 
     };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| e.to_string())?;
     rt.block_on(crate::server::serve(opts)).map_err(|e| format!("server: {e}"))
+}
+
+/// The tokens of a token file: one per line, surrounding blanks ignored, blank lines and `#` comment lines
+/// skipped. A token must be one that a client can send (RFC 6750's `b64token`: letters, digits and
+/// `-._~+/`, then any `=`), and each tenant's must differ: anything else is refused here, naming the line,
+/// rather than becoming a token no request can ever match.
+pub fn parse_tokens(text: &str) -> Result<Vec<String>, String> {
+    let mut tokens: Vec<String> = Vec::new();
+    for (n, line) in text.lines().enumerate().map(|(i, l)| (i + 1, l.trim())) {
+        if line.is_empty() || line.starts_with('#') {
+            continue;
+        }
+        let body = line.trim_end_matches('=');
+        let ok = !body.is_empty() && body.chars().all(|c| c.is_ascii_alphanumeric() || "-._~+/".contains(c));
+        if !ok {
+            return Err(format!(
+                "line {n}: not a bearer token (RFC 6750: letters, digits and -._~+/ then any =, no spaces): `{}`",
+                hawkmoth::echo(line)
+            ));
+        }
+        if let Some(first) = tokens.iter().position(|t| t == line) {
+            return Err(format!("line {n}: the same token as line {} (each tenant needs its own)", first + 1));
+        }
+        tokens.push(line.to_string());
+    }
+    if tokens.is_empty() {
+        return Err("no token in it".into());
+    }
+    Ok(tokens)
 }
 
 /// Asks a running server for its health: `Ok` if it is SERVING (for container HEALTHCHECKs).
@@ -84,4 +109,20 @@ pub fn health(HealthArgs { addr }: HealthArgs) -> Result<(), String> {
             Err("not serving".into())
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_tokens;
+
+    #[test]
+    fn a_token_file_skips_comments_and_refuses_what_no_client_can_send() {
+        assert_eq!(parse_tokens("# tenants\n alpha-1 \n\n#beta\nb/c+d==\n").unwrap(), ["alpha-1", "b/c+d=="]);
+        for (text, line) in [("ok\ntoken with space\n", "line 2"), ("jäger\n", "line 1"), ("a\n=\n", "line 2")] {
+            let e = parse_tokens(text).unwrap_err();
+            assert!(e.starts_with(line), "{text:?}: {e}");
+        }
+        assert!(parse_tokens("x\ny\nx\n").unwrap_err().contains("line 3: the same token as line 1"));
+        assert_eq!(parse_tokens("# only a comment\n").unwrap_err(), "no token in it");
+    }
 }

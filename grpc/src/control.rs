@@ -1,8 +1,8 @@
 //! `hawkmoth.v1.ControlService`: LQ design, closed-loop scenarios and sweeps.
 
 use super::convert::{
-    controls_out, feedback, fidelity, invalid, matrix, model, model_or_m3, params, periodic_trim, poles_out, state_out,
-    trim_out,
+    controls_out, feedback, fidelity, invalid, matrix, model, model3_settings, model_or_m3, params, periodic_trim,
+    poles_out, state_out, trim_out,
 };
 use super::pb::{self, control_service_server::ControlService};
 use super::runtime::{deadline_of, until, Runtime};
@@ -63,7 +63,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
     let s = s.ok_or_else(|| invalid("scenario", "required"))?;
     let (m, is_m3) = model_or_m3(s.model)?;
     let cm = if s.controller_model == pb::Model::Unspecified as i32 { m } else { model(s.controller_model)? };
-    let model3 = if is_m3 { Some(model3_spec(s)?) } else { None };
+    let model3 = model3_spec(s, is_m3)?;
     let duration = if s.duration == 0.0 { 5.0 } else { s.duration };
     if !(duration.is_finite() && duration > 0.0) {
         return Err(invalid("duration", format!("must be finite and > 0, got {duration}")));
@@ -96,21 +96,19 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
     Ok(sp)
 }
 
-/// What Model 3 takes beyond a Model 2 scenario, checked: `[rotor ratio, quality, inner bandwidth / ω]`.
-/// (Model 3's rules on fidelity, feedback and design model are core's, [`ClosedLoopSpec::check`].)
-fn model3_spec(s: &pb::ScenarioSpec) -> Result<[f64; 3], Status> {
-    let or = |v: f64, d: f64| if v == 0.0 { d } else { v };
-    let v = [
-        or(s.drive_rotor_ratio, Actuator::DEFAULT_ROTOR_RATIO),
-        or(s.drive_quality, Actuator::DEFAULT_QUALITY),
-        or(s.inner_bandwidth, FlapLoop::DEFAULT_BANDWIDTH_RATIO),
-    ];
-    for (name, x) in [("drive_rotor_ratio", v[0]), ("drive_quality", v[1]), ("inner_bandwidth", v[2])] {
-        if !(x.is_finite() && x > 0.0) {
-            return Err(invalid(name, format!("must be finite and > 0, got {x}")));
-        }
-    }
-    Ok(v)
+/// What Model 3 takes beyond a Model 2 scenario, checked (0 on the wire: the default), and refused on any
+/// other model: `[rotor ratio, quality, inner bandwidth / ω]`. (Model 3's rules on fidelity, feedback and
+/// design model are core's, [`ClosedLoopSpec::check`].)
+fn model3_spec(s: &pb::ScenarioSpec, is_m3: bool) -> Result<Option<[f64; 3]>, Status> {
+    let given = |v: f64| (v != 0.0).then_some(v);
+    model3_settings(
+        is_m3,
+        [
+            ("drive_rotor_ratio", given(s.drive_rotor_ratio), Actuator::DEFAULT_ROTOR_RATIO),
+            ("drive_quality", given(s.drive_quality), Actuator::DEFAULT_QUALITY),
+            ("inner_bandwidth", given(s.inner_bandwidth), FlapLoop::DEFAULT_BANDWIDTH_RATIO),
+        ],
+    )
 }
 
 /// The run and the controller's operating point.
@@ -241,6 +239,16 @@ impl ControlService for Control {
                 "values: at most {MAX_SWEEP} per sweep, got {}",
                 r.values.len()
             )));
+        }
+        // Every value is held to the memory budget before anything runs (a swept frequency changes how
+        // many samples a run keeps); a value the parameter refuses is reported in its own row.
+        for &v in &r.values {
+            let mut one = sp.clone();
+            if one.params.set(&r.parameter, v).is_ok() {
+                check_memory(&one).map_err(|e| {
+                    Status::resource_exhausted(format!("{} = {v}: {}", hawkmoth::echo(&r.parameter), e.message()))
+                })?;
+            }
         }
         let (tx, rx) = tokio::sync::mpsc::channel(16);
         for (i, v) in r.values.into_iter().enumerate() {

@@ -177,3 +177,24 @@ pub fn positive(field: &str, v: f64) -> Result<f64, Status> {
         Err(invalid(field, format!("must be finite and > 0, got {v}")))
     }
 }
+
+/// Model 3's settings (the drive, the inner loop), one check for every request that carries them:
+/// `(field, given, default)` with `None` for absent. For Model 3 each value is the given one or its
+/// default, and must be finite and > 0; for any other model a given setting is refused (it would be
+/// ignored) and the answer is `None`.
+pub fn model3_settings<const N: usize>(
+    is_m3: bool,
+    settings: [(&str, Option<f64>, f64); N],
+) -> Result<Option<[f64; N]>, Status> {
+    if !is_m3 {
+        return match settings.iter().find(|s| s.1.is_some()) {
+            Some((field, _, _)) => Err(invalid(field, "applies to MODEL_M3 only")),
+            None => Ok(None),
+        };
+    }
+    let mut v = [0.0; N];
+    for (i, (field, given, default)) in settings.into_iter().enumerate() {
+        v[i] = positive(field, given.unwrap_or(default))?;
+    }
+    Ok(Some(v))
+}

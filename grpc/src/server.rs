@@ -29,17 +29,20 @@ fn same(a: &[u8], b: &[u8]) -> bool {
     a.len() == b.len() && a.iter().zip(b).fold(0u8, |d, (x, y)| d | (x ^ y)) == 0
 }
 
+/// The token of an `authorization: Bearer <token>` header; the scheme is case-insensitive (RFC 6750 §2.1,
+/// RFC 9110 §11.1).
+fn bearer(header: &str) -> Option<&str> {
+    let (scheme, token) = header.trim().split_once(' ')?;
+    scheme.eq_ignore_ascii_case("bearer").then(|| token.trim_start())
+}
+
 fn check_token(tokens: Arc<[String]>) -> impl Fn(Request<()>) -> Result<Request<()>, Status> + Clone {
     move |mut req: Request<()>| {
         if tokens.is_empty() {
             return Ok(req);
         }
-        let given = req
-            .metadata()
-            .get("authorization")
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "))
-            .map(str::as_bytes);
+        let given =
+            req.metadata().get("authorization").and_then(|v| v.to_str().ok()).and_then(bearer).map(str::as_bytes);
         // Every token is compared, so the time does not tell which one matched.
         let found = given.and_then(|g| {
             tokens.iter().enumerate().fold(None, |hit, (i, t)| if same(g, t.as_bytes()) { Some(i) } else { hit })

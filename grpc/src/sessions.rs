@@ -231,11 +231,7 @@ pub fn fingerprint(plant: &dyn Periodic, steps_per_beat: u32) -> u64 {
     checksum(format!("{plant:?}|{steps_per_beat}").as_bytes())
 }
 
-/// FNV-1a over bytes: the saved state's checksum (it catches corruption and casual edits; it is not a
-/// signature).
-fn checksum(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x100_0000_01b3))
-}
+use hawkmoth::checksum::fnv1a as checksum;
 
 /// Serialises the dynamic state of a session: magic, version, configuration fingerprint, step counter,
 /// state length and state, diverged flag, then a checksum over all of it.

@@ -1,7 +1,8 @@
 //! `hawkmoth.v1.SimulationService`: sessions stepping the time-periodic model.
 
 use super::convert::{
-    controls, invalid, model_or_m3, params, periodic_trim, positive, state, state_out, status, steps_per_beat, trim_out,
+    controls, invalid, model3_settings, model_or_m3, params, periodic_trim, positive, state, state_out, status,
+    steps_per_beat, trim_out,
 };
 use super::pb::{self, simulation_service_server::SimulationService};
 use super::runtime::{tenant, CancelOnDrop, Pool, Runtime};
@@ -191,21 +192,16 @@ impl SimulationService for Simulation {
         let spb = steps_per_beat(r.steps_per_beat)? as u32;
         let body0 = r.initial_state.as_ref().map(state).transpose()?;
         let exact = periodic_trim(r.trim, true)?;
-        let drive = if is_m3 {
-            if !exact {
-                return Err(invalid(
-                    "trim",
-                    "MODEL_M3 starts on Model 2's exact hover orbit only (TRIM_KIND_PERIODIC)",
-                ));
-            }
-            let ratio = r.drive_rotor_ratio.unwrap_or(Actuator::DEFAULT_ROTOR_RATIO);
-            let quality = r.drive_quality.unwrap_or(Actuator::DEFAULT_QUALITY);
-            Some(Actuator::resonant(&p, ratio, quality).map_err(status)?)
-        } else {
-            if r.drive_rotor_ratio.is_some() || r.drive_quality.is_some() {
-                return Err(invalid("drive_rotor_ratio", "the drive applies to MODEL_M3 only"));
-            }
-            None
+        if is_m3 && !exact {
+            return Err(invalid("trim", "MODEL_M3 starts on Model 2's exact hover orbit only (TRIM_KIND_PERIODIC)"));
+        }
+        let settings = [
+            ("drive_rotor_ratio", r.drive_rotor_ratio, Actuator::DEFAULT_ROTOR_RATIO),
+            ("drive_quality", r.drive_quality, Actuator::DEFAULT_QUALITY),
+        ];
+        let drive = match model3_settings(is_m3, settings)? {
+            Some([ratio, quality]) => Some(Actuator::resonant(&p, ratio, quality).map_err(status)?),
+            None => None,
         };
         let Built { plant, operating_point: t, start, hold: trim_inputs, .. } =
             self.rt.analysis(move || build(p, m, drive, exact, spb as usize)).await?;

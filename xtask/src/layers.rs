@@ -10,9 +10,9 @@ use std::path::{Path, PathBuf};
 pub type Graph = BTreeMap<String, BTreeSet<String>>;
 
 /// The core's layers, lowest first: a module may import from its own layer (without a circle) and below.
-/// `error`, `cancel`, `names` and `parallel` are the crate's plumbing, under every layer.
+/// `error`, `cancel`, `checksum`, `names` and `parallel` are the crate's plumbing, under every layer.
 pub const CORE_LAYERS: [&[&str]; 8] = [
-    &["", "error", "cancel", "names", "parallel"],
+    &["", "error", "cancel", "checksum", "names", "parallel"],
     &["model"],
     &["integrate"],
     &["analysis"],

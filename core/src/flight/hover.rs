@@ -387,25 +387,56 @@ impl Autopilot {
         s
     }
 
-    /// Restores what [`Autopilot::state`] returned; `false` if the length does not match.
-    pub fn set_state(&mut self, s: &[f64]) -> bool {
+    /// Restores what [`Autopilot::state`] returned, after checking every field: the length, finite
+    /// values, the state window inside the model's domain, the held command within the limits, the flags
+    /// 0 or 1, and counters that are whole grid points consistent with the update schedule (the next update
+    /// within one interval of the last observation). On refusal nothing changes.
+    pub fn set_state(&mut self, s: &[f64]) -> Result<()> {
+        let bad = |expected| Err(Error::Setting { name: "autopilot state", expected });
         let n = self.core_len();
-        if s.len() != n + 16 || s[n + 11] < -1.0 || s[n + 8] < 0.0 || s[n + 9] < 0.0 {
-            return false;
+        if s.len() != n + 16 {
+            return bad("the memory of another controller (its length differs)");
         }
-        let finite = s.iter().enumerate().all(|(i, v)| i == n + 10 || v.is_finite());
-        if !finite || self.amplitude.is_some() != s[n + 10].is_finite() {
-            return false;
+        if !s.iter().enumerate().all(|(i, v)| i == n + 10 || v.is_finite()) {
+            return bad("every value finite");
+        }
+        if self.amplitude.is_some() != s[n + 10].is_finite() {
+            return bad("a held flap amplitude exactly when the controller moves it");
+        }
+        let whole = |v: f64| v >= 0.0 && v.fract() == 0.0 && v < 2f64.powi(53);
+        let (since, next, last_k) = (s[n + 8], s[n + 9], s[n + 11]);
+        if !(whole(since) && whole(next) && (last_k == -1.0 || whole(last_k))) {
+            return bad("grid counters that are whole numbers of steps below 2^53");
+        }
+        let every = self.every as f64;
+        let reach = if last_k >= 0.0 { last_k + every } else { every };
+        if next % every != 0.0 || next > reach || since > reach {
+            return bad("the next update on the update schedule, within one interval of the last observation");
+        }
+        if !(s[n + 7] == 0.0 || s[n + 7] == 1.0) {
+            return bad("a clamped flag of 0 or 1");
+        }
+        let (lo, hi) = (self.limits.lower, self.limits.upper);
+        if !(0..3).all(|i| (lo[i]..=hi[i]).contains(&s[n + 4 + i])) {
+            return bad("a held command within the command limits");
+        }
+        let window: Vec<State> = match &self.law {
+            Law::BeatMap(_) => Vec::new(),
+            Law::BeatMean(l) => (0..l.xs.len()).map(|k| std::array::from_fn(|i| s[3 + 4 * k + i])).collect(),
+        };
+        let last_x: State = std::array::from_fn(|i| s[n + 12 + i]);
+        if !window.iter().chain(std::iter::once(&last_x)).all(crate::integrate::stepper::in_domain) {
+            return bad("observed states inside the model's domain");
         }
         self.set_core_state(&s[..n]);
         self.sum.copy_from_slice(&s[n..n + 4]);
         self.held.copy_from_slice(&s[n + 4..n + 7]);
         self.clamped = s[n + 7] != 0.0;
-        self.since = s[n + 8] as u64;
-        self.next = s[n + 9] as u64;
+        self.since = since as u64;
+        self.next = next as u64;
         self.amplitude = s[n + 10].is_finite().then_some(s[n + 10]);
-        self.last = (s[n + 11] >= 0.0).then(|| (s[n + 11] as u64, std::array::from_fn(|i| s[n + 12 + i])));
-        true
+        self.last = (last_k >= 0.0).then_some((last_k as u64, last_x));
+        Ok(())
     }
 
     /// Integrators and, for the beat-mean law, its window of states and commands.
