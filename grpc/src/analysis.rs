@@ -5,7 +5,7 @@ use super::convert::{
     trim_out,
 };
 use super::pb::{self, analysis_service_server::AnalysisService};
-use super::runtime::{deadline_of, until, Runtime};
+use super::runtime::{deadline_of, tenant, until, Runtime, Tenant};
 use hawkmoth::analysis::averaging::Averaged;
 use hawkmoth::analysis::beatmap::hover_trim;
 use hawkmoth::analysis::beatmap::{exact_trim, hover};
@@ -35,7 +35,11 @@ fn unknowns(free_pitch: bool) -> Unknowns {
 /// Model 3's hover with its inner loop (what `hawkmoth model3` reports), at `hawkmoth model3`'s default
 /// drive and inner loop: the beat-mean state and controls, the orbit start, the pitch-rate ripple and the
 /// Floquet exponents of the 8-state one-beat map (inner loop closed, outer loop open).
-async fn trim_model3(rt: &Runtime, r: &pb::ComputeTrimRequest) -> Result<Response<pb::ComputeTrimResponse>, Status> {
+async fn trim_model3(
+    rt: &Runtime,
+    who: Tenant,
+    r: &pb::ComputeTrimRequest,
+) -> Result<Response<pb::ComputeTrimResponse>, Status> {
     use hawkmoth::{
         control::flap_loop::FlapLoop,
         flight::model3::hover3,
@@ -49,7 +53,7 @@ async fn trim_model3(rt: &Runtime, r: &pb::ComputeTrimRequest) -> Result<Respons
     }
     let (p, n) = (params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
     let h = rt
-        .analysis(move || {
+        .orbit_analysis(who, n, move || {
             let m3 = Plant3::new(p, Actuator::default_for(&p)?)?;
             let lp = FlapLoop::design_default(&m3)?;
             let h = hover3(&m3, &lp, n)?;
@@ -172,9 +176,10 @@ impl AnalysisService for Analysis {
         &self,
         req: Request<pb::ComputeTrimRequest>,
     ) -> Result<Response<pb::ComputeTrimResponse>, Status> {
+        let who = tenant(&req);
         let r = req.into_inner();
         if model_or_m3(r.model)?.1 {
-            return trim_model3(&self.rt, &r).await;
+            return trim_model3(&self.rt, who, &r).await;
         }
         let (m, p, o, v) = (model(r.model)?, params(&r.parameters)?, order(r.order)?, speed(r.speed)?);
         if periodic_trim(r.kind, false)? {
@@ -184,7 +189,7 @@ impl AnalysisService for Analysis {
             let n = steps_per_beat(r.steps_per_beat)?;
             let h = self
                 .rt
-                .analysis(move || {
+                .orbit_analysis(who, n, move || {
                     let plant = Plant::new(p, m)?;
                     let h0 = hover(&plant, n)?;
                     if v == 0.0 {
@@ -215,9 +220,10 @@ impl AnalysisService for Analysis {
         &self,
         req: Request<pb::LinearizeBeatMapRequest>,
     ) -> Result<Response<pb::LinearizeBeatMapResponse>, Status> {
+        let who = tenant(&req);
         let r = req.into_inner();
         let (m, p, n) = (model(r.model)?, params(&r.parameters)?, steps_per_beat(r.steps_per_beat)?);
-        let h = self.rt.analysis(move || hover(&Plant::new(p, m)?, n)).await?;
+        let h = self.rt.orbit_analysis(who, n, move || hover(&Plant::new(p, m)?, n)).await?;
         let map = &h.map;
         let multipliers: Vec<hawkmoth::analysis::numeric::Pole> = map
             .multipliers()

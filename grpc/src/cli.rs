@@ -55,7 +55,11 @@ pub fn serve(ServeArgs { addr, token_file, max_sessions, idle_timeout, drain }: 
         drain: std::time::Duration::from_secs(drain),
     };
     let rt = tokio::runtime::Builder::new_multi_thread().enable_all().build().map_err(|e| e.to_string())?;
-    rt.block_on(crate::server::serve(opts)).map_err(|e| format!("server: {e}"))
+    let served = rt.block_on(crate::server::serve(opts)).map_err(|e| format!("server: {e}"));
+    // The drain is over: a worker still computing (it stops at its next poll of the shutdown flag) must not
+    // hold the exit, as dropping the runtime would, waiting for every blocking task.
+    rt.shutdown_timeout(std::time::Duration::from_millis(200));
+    served
 }
 
 /// The tokens of a token file: one per line, surrounding blanks ignored, blank lines and `#` comment lines

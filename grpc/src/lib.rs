@@ -14,6 +14,7 @@ pub mod runtime;
 pub mod server;
 pub mod sessions;
 pub mod simulation;
+pub mod sizes;
 
 /// Generated protocol types and service stubs (`proto/hawkmoth/v1/hawkmoth.proto`).
 #[allow(clippy::all, missing_docs)]

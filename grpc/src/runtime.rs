@@ -15,6 +15,10 @@ use tonic::{Request, Status};
 pub enum Pool {
     /// ComputeTrim, Linearize, LinearizeBeatMap, DesignLqr, CreateSession (milliseconds each).
     Analysis,
+    /// The analysis calls that shoot for a periodic orbit on a fine grid (more than
+    /// [`HEAVY_STEPS_PER_BEAT`]): seconds each, so they wait here, per tenant, and never fill the pool the
+    /// cheap calls need.
+    Heavy,
     /// Step and Simulate on sessions.
     Simulation,
     /// RunScenario and every value of RunSweep (seconds each).
@@ -25,10 +29,21 @@ pub enum Pool {
 #[derive(Debug, Clone)]
 pub struct Runtime(Arc<Inner>);
 
+/// Steps per beat above which an orbit search is heavy (about a second of one core at this many; the
+/// work grows in proportion).
+pub const HEAVY_STEPS_PER_BEAT: usize = 1000;
+/// Most steps per beat an analysis call's orbit search may use (about 15 s of one core for the beat map of
+/// Model 2); finer grids are for the CLI, which has no other callers to keep waiting.
+pub const MAX_ANALYSIS_STEPS_PER_BEAT: usize = 20_000;
+
 #[derive(Debug)]
 struct Inner {
     simulation: Arc<Semaphore>,
     analysis: Arc<Semaphore>,
+    heavy: Arc<Semaphore>,
+    heavy_slots: usize,
+    /// Heavy calls running per tenant: one tenant's queue cannot take every heavy slot.
+    heavy_per_tenant: std::sync::Mutex<std::collections::HashMap<usize, Arc<Semaphore>>>,
     scenario: Arc<Semaphore>,
     /// Set when the server starts shutting down: every running job watches it and stops.
     shutdown: Arc<AtomicBool>,
@@ -48,6 +63,9 @@ impl Runtime {
         Runtime(Arc::new(Inner {
             simulation: Arc::new(Semaphore::new(cores * 2)),
             analysis: Arc::new(Semaphore::new(cores * 2)),
+            heavy: Arc::new(Semaphore::new(cores)),
+            heavy_slots: cores,
+            heavy_per_tenant: Default::default(),
             scenario: Arc::new(Semaphore::new(cores)),
             shutdown: Arc::new(AtomicBool::new(false)),
         }))
@@ -57,6 +75,7 @@ impl Runtime {
         match pool {
             Pool::Simulation => &self.0.simulation,
             Pool::Analysis => &self.0.analysis,
+            Pool::Heavy => &self.0.heavy,
             Pool::Scenario => &self.0.scenario,
         }
     }
@@ -95,6 +114,32 @@ impl Runtime {
         f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
     ) -> Result<T, Status> {
         self.blocking_in(Pool::Scenario, f).await
+    }
+
+    /// An analysis call whose cost is an orbit search on `steps_per_beat` steps per beat: refused over
+    /// [`MAX_ANALYSIS_STEPS_PER_BEAT`], run in the analysis pool up to [`HEAVY_STEPS_PER_BEAT`], else in the
+    /// heavy lane, where each tenant runs at most half of its slots (at least one) at once.
+    pub async fn orbit_analysis<T: Send + 'static>(
+        &self,
+        tenant: Tenant,
+        steps_per_beat: usize,
+        f: impl FnOnce() -> hawkmoth::Result<T> + Send + 'static,
+    ) -> Result<T, Status> {
+        if steps_per_beat > MAX_ANALYSIS_STEPS_PER_BEAT {
+            return Err(Status::resource_exhausted(format!(
+                "steps_per_beat: an analysis call searches its orbit on at most {MAX_ANALYSIS_STEPS_PER_BEAT} steps per beat, got {steps_per_beat}"
+            )));
+        }
+        if steps_per_beat <= HEAVY_STEPS_PER_BEAT {
+            return self.blocking_in(Pool::Analysis, f).await;
+        }
+        let mine = {
+            let mut m = self.0.heavy_per_tenant.lock().unwrap_or_else(|e| e.into_inner());
+            let share = (self.0.heavy_slots / 2).max(1);
+            m.entry(tenant.0).or_insert_with(|| Arc::new(Semaphore::new(share))).clone()
+        };
+        let _mine = mine.acquire_owned().await.map_err(|_| Status::unavailable("server is shutting down"))?;
+        self.blocking_in(Pool::Heavy, f).await
     }
 
     /// [`Runtime::blocking`] in the analysis pool.

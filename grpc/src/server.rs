@@ -133,6 +133,8 @@ pub async fn serve_with(
     // TCP_NODELAY: small responses must not wait for a delayed ACK (a 40 ms tail otherwise).
     let server = tonic::transport::Server::builder()
         .tcp_nodelay(true)
+        .http2_max_header_list_size(super::sizes::HTTP2_HEADER_LIST)
+        .layer(super::sizes::SizeLayer)
         .layer(super::deadline::DeadlineLayer)
         .add_service(health_service)
         .add_service(reflection_v1)

@@ -203,8 +203,12 @@ impl SimulationService for Simulation {
             Some([ratio, quality]) => Some(Actuator::resonant(&p, ratio, quality).map_err(status)?),
             None => None,
         };
-        let Built { plant, operating_point: t, start, hold: trim_inputs, .. } =
-            self.rt.analysis(move || build(p, m, drive, exact, spb as usize)).await?;
+        let Built { plant, operating_point: t, start, hold: trim_inputs, .. } = self
+            .rt
+            .orbit_analysis(owner, if exact { spb as usize } else { 0 }, move || {
+                build(p, m, drive, exact, spb as usize)
+            })
+            .await?;
         let x0 = if r.initial_state_vector.is_empty() {
             let mut x = start;
             if let Some(b) = body0 {

@@ -73,6 +73,7 @@ pub fn newton(
     let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
     let mut last = f64::INFINITY;
     for it in 0..o.max_iterations {
+        crate::cancel::check()?;
         let r = residual(&z)?;
         let norm = r.norm();
         if norm < o.tolerance {

@@ -122,6 +122,8 @@ fn solve(pb: &Problem<'_>, x0: &State, c0: &Controls) -> Result<Trim> {
     let mut r = pb.residual(&z).ok_or(Error::Numerical("trim start outside the stroke's domain"))?;
     let mut norm = norm3(&r);
     for it in 0..MAX_ITERATIONS {
+        // The second-order field's quadrature never steps a stepper: poll here, once per iteration.
+        crate::cancel::check()?;
         if norm < tol {
             let (x, c) = pb.split(&z);
             return Ok(Trim { state: x, controls: c, residual: norm, iterations: it });

@@ -158,13 +158,17 @@ pub fn map_point(base: Params, wing_mass: f64, frequency_hz: f64, grid: &MapGrid
         crate::Error::TrimNotConverged { .. } => format!("the averaged model has no hover trim either ({e})"),
         e => e.to_string(),
     });
+    // A search stopped by cancellation is not "no orbit": the point stops here, before the trims.
+    crate::cancel::check()?;
     let exact1 = hover(&m1, n).ok();
+    crate::cancel::check()?;
     let alpha = |avg: &Averaged| trim(avg, 0.0).ok().map(|t| deg(&t.controls));
     let first = Averaged::first(m2.clone());
     let first_trim = trim(&first, 0.0).ok();
     let second = |p: &Plant| Averaged::with_default_nodes(p.clone(), Order::Second).with_gauge(Gauge::Mean);
     let first_alpha = first_trim.map(|t| deg(&t.controls));
     let second_alpha = alpha(&second(&m2));
+    crate::cancel::check()?;
     let exact_alpha = exact.as_ref().ok().map(|h| deg(&h.controls));
     let m1_exact = exact1.as_ref().map(|h| deg(&h.controls));
     let diff = |a: Option<f64>, b: Option<f64>| a.zip(b).map(|(a, b)| a - b);
@@ -188,7 +192,6 @@ pub fn map_point(base: Params, wing_mass: f64, frequency_hz: f64, grid: &MapGrid
     }
     let m1_first = alpha(&Averaged::first(m1.clone()));
     let m1_second = alpha(&second(&m1));
-    // A search stopped by cancellation is not "no orbit": the point fails.
     crate::cancel::check()?;
     Ok(MapPoint {
         wing_mass,
