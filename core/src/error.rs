@@ -109,6 +109,14 @@ pub enum Error {
     /// The caller stopped the computation ([`crate::cancel`]).
     #[error("cancelled: the caller stopped waiting (or the server is shutting down)")]
     Cancelled,
+    /// The memory a run's samples need could not be reserved before it started.
+    #[error("out of memory: the run's {samples} samples need {mib:.0} MiB, which could not be reserved (raise decimate or shorten duration)")]
+    OutOfMemory {
+        /// Samples the run would keep.
+        samples: usize,
+        /// Their size (MiB).
+        mib: f64,
+    },
     /// A model input (a control, a torque) is unusable.
     #[error("input `{name}` = {value}: {expected}")]
     BadInput {
@@ -183,6 +191,8 @@ pub enum ErrorKind {
     Diverged,
     /// The caller stopped the work.
     Cancelled,
+    /// The work needs more memory than the process can have.
+    Memory,
 }
 
 impl Error {
@@ -207,6 +217,7 @@ impl Error {
             | Error::Numerical(_) => ErrorKind::NoSolution,
             Error::Diverged { .. } => ErrorKind::Diverged,
             Error::Cancelled => ErrorKind::Cancelled,
+            Error::OutOfMemory { .. } => ErrorKind::Memory,
         }
     }
 }

@@ -28,6 +28,7 @@ pub fn status(e: Error) -> Status {
         }
         (ErrorKind::NoSolution | ErrorKind::Diverged, _) => Status::failed_precondition(e.to_string()),
         (ErrorKind::Cancelled, _) => Status::cancelled(e.to_string()),
+        (ErrorKind::Memory, _) => Status::resource_exhausted(e.to_string()),
     }
 }
 

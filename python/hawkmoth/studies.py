@@ -9,10 +9,12 @@
 Runs are grouped into chunks (many runs per task, as FMPy's parameter-variation example does) and submitted
 to the `dask.distributed.Client` given, else to a `LocalCluster` with one single-threaded worker process per
 core. Every run is one `hawkmoth.scenario(..., samples=False)` and becomes one row of a pandas DataFrame: the
-run's index, its inputs, the verdict (`followed`, `not followed`, `diverged` or `error`), the first control
+run's index, its inputs, the verdict (`followed`, `not followed`, `diverged`, `no hover`, `error`, or `invalid`
+for a draw that is not a vehicle at all, such as a negative mass), the first control
 on its limit and when, the last second's mean deviations (`final_d_u`, `final_d_w`, `final_d_theta`) and the run's wall time. The inputs are drawn in this process
 from the seed before anything is submitted, so the rows do not depend on how many workers ran them, nor on
-a worker lost and its tasks retried.
+a worker lost and its tasks retried. Parameter names are checked before anything runs: a misspelt name
+raises `ValueError` at once instead of filling a study with errors.
 
 Needs the `studies` extra: `pip install "./python[studies]"`.
 """
@@ -91,8 +93,13 @@ def run_rows(rows: Sequence[Dict[str, Any]], scenario: Mapping[str, Any], robust
             rec.update({f"final_{n}": mean.get(n, math.nan) for n in ("d_u", "d_w", "d_theta")})
             rec["error"] = s["diverged"]
         except (ValueError, RuntimeError) as e:
-            # A vehicle that has no hover orbit cannot be flown at all: its own verdict, not an error.
-            rec.update(verdict="no hover" if "no periodic orbit" in str(e) else "error", limit_control=None, limit_time=math.nan, diverged_time=math.nan,
+            # A draw outside the parameters' domain is not a vehicle (`invalid`, left out of the success
+            # rate); a vehicle that has no hover orbit cannot be flown at all: its own verdict, not an error.
+            if isinstance(e, ValueError):
+                verdict = "invalid"
+            else:
+                verdict = "no hover" if "no periodic orbit" in str(e) else "error"
+            rec.update(verdict=verdict, limit_control=None, limit_time=math.nan, diverged_time=math.nan,
                        final_d_u=math.nan, final_d_w=math.nan, final_d_theta=math.nan, error=str(e))
         rec["seconds"] = time.perf_counter() - t0
         out.append(rec)
@@ -111,12 +118,27 @@ def _client(client):
     return Client(cluster), cluster
 
 
+def _check_names(names: Sequence[str], scenario: Mapping[str, Any]) -> None:
+    """Refuses, before anything runs, a parameter name `hawkmoth.parameters()` does not list."""
+    import difflib
+
+    import hawkmoth
+
+    known = [p["name"] for p in hawkmoth.parameters()]
+    for name in [*names, *(scenario.get("params") or {})]:
+        if name not in known:
+            near = difflib.get_close_matches(name, known, n=3)
+            hint = f" (did you mean {', '.join(near)}?)" if near else f" (one of: {', '.join(known)})"
+            raise ValueError(f"unknown parameter `{name}`{hint}")
+
+
 def _run(rows: List[Dict[str, Any]], scenario: Mapping[str, Any], client, chunk_size: int, robust: bool,
          progress: Optional[bool]):
     import pandas as pd
 
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
+    _check_names([k for k in (rows[0] if rows else {}) if k != "run"], scenario)
     c, own = _client(client)
     try:
         chunks = [rows[i:i + chunk_size] for i in range(0, len(rows), chunk_size)]
@@ -157,13 +179,19 @@ def monte_carlo(distributions: Mapping[str, Any], n: int, seed: int, scenario: O
 
 
 def success_rate(df, z: float = 1.959963984540054) -> Dict[str, float]:
-    """The share of runs `followed`, with its Wilson score interval (95 % by default)."""
-    n = len(df)
-    k = int((df["verdict"] == "followed").sum())
+    """The share of runs `followed`, with its Wilson score interval (95 % by default). Draws that are not a
+    vehicle (verdict `invalid`) are counted apart (`invalid`) and left out of the rate; with no run left the
+    rate is NaN and the interval [0, 1]."""
+    valid = df[df["verdict"] != "invalid"] if len(df) else df
+    n = len(valid)
+    invalid = len(df) - n
+    k = int((valid["verdict"] == "followed").sum()) if n else 0
+    if n == 0:
+        return {"runs": 0, "followed": 0, "invalid": invalid, "rate": math.nan, "low": 0.0, "high": 1.0}
     p = k / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return {"runs": n, "followed": k, "rate": p, "low": centre - half, "high": centre + half}
+    return {"runs": n, "followed": k, "invalid": invalid, "rate": p, "low": centre - half, "high": centre + half}
 
 
 def importance(df, names: Sequence[str]):
@@ -172,6 +200,7 @@ def importance(df, names: Sequence[str]):
     deviations. Sorted by the size of the correlation."""
     import pandas as pd
 
+    df = df[df["verdict"] != "invalid"]
     fail = (df["verdict"] != "followed").astype(float)
     rows = []
     for n in names:

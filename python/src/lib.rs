@@ -22,17 +22,55 @@ use hawkmoth::{
     vehicle::spec::{run_spec, ClosedLoopSpec},
 };
 use numpy::{IntoPyArray, PyArray1, PyArray2};
-use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 
 /// Core's error as the Python exception a caller expects: `ValueError` for what the caller gave,
-/// `RuntimeError` for what the model could not do with it.
+/// `MemoryError` for a run whose samples cannot be reserved, `RuntimeError` for what the model could not
+/// do with it.
 fn err(e: hawkmoth::Error) -> PyErr {
     match e.kind() {
         hawkmoth::ErrorKind::Input => PyValueError::new_err(e.to_string()),
+        hawkmoth::ErrorKind::Memory => PyMemoryError::new_err(e.to_string()),
         _ => PyRuntimeError::new_err(e.to_string()),
     }
+}
+
+/// How often a waiting call checks for signals (Ctrl-C) while the core computes.
+const SIGNAL_POLL: std::time::Duration = std::time::Duration::from_millis(50);
+
+/// Runs core work `f` on a worker thread with the interpreter lock released, as one cancellable scope
+/// (core's `cancel`): the calling thread waits for it and checks Python's signals every [`SIGNAL_POLL`].
+/// When a signal handler raises (Ctrl-C: `KeyboardInterrupt`), the work is cancelled, stops at its next
+/// poll (a fraction of a second), and the exception propagates; nothing of the run is returned.
+fn interruptible<T: Send>(py: Python<'_>, f: impl FnOnce() -> hawkmoth::Result<T> + Send) -> R<T> {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    let (tx, rx) = std::sync::mpsc::sync_channel(1);
+    let rx = std::sync::Mutex::new(rx);
+    std::thread::scope(|scope| {
+        let flags = [stop.clone()];
+        scope.spawn(move || {
+            let _ = tx.send(hawkmoth::cancel::cancellable(&flags, f));
+        });
+        loop {
+            // (The receiver is not `Sync`; the mutex lends it to the lock-free wait.)
+            match py.detach(|| rx.lock().unwrap_or_else(|e| e.into_inner()).recv_timeout(SIGNAL_POLL)) {
+                Ok(r) => return r.map_err(err),
+                Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(PyRuntimeError::new_err("the computation's worker thread failed"))
+                }
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                    if let Err(e) = py.check_signals() {
+                        stop.store(true, Ordering::Relaxed);
+                        // The scope joins the worker, which stops at its next poll of the flag.
+                        return Err(e);
+                    }
+                }
+            }
+        }
+    })
 }
 
 type R<T> = Result<T, PyErr>;
@@ -139,12 +177,10 @@ fn trim<'py>(
     hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
     match kind {
         "averaged" => {
-            let t = py
-                .detach(|| {
+            let t = interruptible(py, || {
                     let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_gauge(g);
                     trim_with(&avg, speed, Unknowns::Controls)
-                })
-                .map_err(err)?;
+                })?;
             trim_dict(py, &t)
         }
         "periodic" => {
@@ -156,7 +192,7 @@ fn trim<'py>(
                 }));
             }
             let h =
-                py.detach(|| hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
+                interruptible(py, || hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat))?;
             let d = trim_dict(py, &hawkmoth::analysis::beatmap::hover_trim(&h))?;
             d.set_item("orbit_start", arr1(py, h.map.start))?;
             d.set_item("q_ripple", h.q_ripple)?;
@@ -199,13 +235,11 @@ fn linearize<'py>(
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, o) = (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?);
     hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
-    let ss = py
-        .detach(|| {
+    let ss = interruptible(py, || {
             let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
             let t = trim_with(&avg, speed, Unknowns::Controls)?;
             Ok(core_linearize(&avg, &t))
-        })
-        .map_err(err)?;
+        })?;
     state_space(py, &ss)
 }
 
@@ -227,7 +261,7 @@ fn design_lqr<'py>(
     params: Option<&Bound<'py, PyDict>>,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, w) = (body_model(model)?, self::params(params)?, weights(q, r)?);
-    let d = py.detach(|| design_servo(&hawkmoth::vehicle::spec::flown(p, m)?.linear, &w)).map_err(err)?;
+    let d = interruptible(py, || design_servo(&hawkmoth::vehicle::spec::flown(p, m)?.linear, &w))?;
     let out = PyDict::new(py);
     out.set_item("K", arr2(py, &d.k)?)?;
     out.set_item("closed_loop_poles", poles(py, &d.closed_loop_poles))?;
@@ -263,12 +297,10 @@ fn simulate<'py>(
     let start = start_of(start)?;
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let dx = perturbation.unwrap_or([0.0; 4]);
-    let (tr, t) = py
-        .detach(|| {
+    let (tr, t) = interruptible(py, || {
             let avg = Averaged::first(Plant::new(p, m)?);
             hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, 0.0, &dx, &settings)
-        })
-        .map_err(err)?;
+        })?;
     let d = trajectory_dict(py, &tr)?;
     d.set_item("controls", arr1(py, t.controls))?;
     Ok(d)
@@ -321,7 +353,7 @@ fn simulate_batch<'py>(
     }
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let runs = py.detach(|| hawkmoth::integrate::batch::fly(&vehicles, &settings, threads)).map_err(err)?;
+    let runs = interruptible(py, || hawkmoth::integrate::batch::fly(&vehicles, &settings, threads))?;
     runs.iter().map(|tr| trajectory_dict(py, tr)).collect()
 }
 
@@ -427,7 +459,7 @@ fn scenario<'py>(
         }));
     }
     hawkmoth::model::limits::check_steps_per_beat(steps_per_beat).map_err(err)?;
-    let (run, op) = py.detach(|| run_spec(&sp)).map_err(err)?;
+    let (run, op) = interruptible(py, || run_spec(&sp))?;
     let d = PyDict::new(py);
     d.set_item("summary", summary_dict(py, &RunSummary::of(&run, &refs))?)?;
     d.set_item("operating_point", trim_dict(py, &op)?)?;
@@ -455,7 +487,7 @@ fn floquet<'py>(
     params: Option<&Bound<'py, PyDict>>,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p) = (body_model(model)?, self::params(params)?);
-    let h = py.detach(|| hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat)).map_err(err)?;
+    let h = interruptible(py, || hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat))?;
     let d = PyDict::new(py);
     d.set_item("controls", arr1(py, h.controls))?;
     d.set_item("orbit_start", arr1(py, h.map.start))?;

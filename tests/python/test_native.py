@@ -227,3 +227,79 @@ def test_a_sweep_on_the_cluster_gives_the_grid_in_order(cluster):
     rows = [{"run": i, "wing_mass": m, "air_density": d} for i, (m, d) in enumerate([(4.0e-5, 1.2), (4.0e-5, 1.25), (4.7e-5, 1.2), (4.7e-5, 1.25)])]
     same_rows(df, pd.DataFrame.from_records(run_rows(rows, SCENARIO)))
     assert set(df["verdict"]) <= {"followed", "not followed", "diverged", "no hover"}
+
+
+# --- hostile input: Ctrl-C, memory, misspelt study parameters --------------------------------------------
+
+LONG_CALLS = {
+    # Each runs for tens of seconds uninterrupted.
+    "simulate": "hawkmoth.simulate(model='m2', duration=16000.0, decimate=100000)",
+    "scenario": "hawkmoth.scenario(model='m2', w_ref=0.3, duration=3000.0, decimate=100000, samples=False)",
+    "periodic trim": "hawkmoth.trim(model='m2', kind='periodic', steps_per_beat=100000)",
+}
+
+
+@pytest.mark.parametrize("call", list(LONG_CALLS))
+def test_ctrl_c_stops_a_long_native_call_within_a_second(call):
+    code = ("import sys, time, hawkmoth\n"
+            "print('started', flush=True)\n"
+            "t0 = time.monotonic()\n"
+            "try:\n"
+            f"    {LONG_CALLS[call]}\n"
+            "    print('finished', flush=True)\n"
+            "except KeyboardInterrupt:\n"
+            "    print('interrupted', flush=True)\n")
+    p = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert p.stdout.readline().strip() == "started"
+        time.sleep(1.5)
+        t0 = time.monotonic()
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=10)
+        stopped = time.monotonic() - t0
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert out.strip() == "interrupted", (out, err)
+    assert stopped < 1.5, f"{call} took {stopped:.2f} s to stop after SIGINT"
+
+
+def test_a_run_too_large_for_the_memory_raises_memoryerror_instead_of_aborting():
+    code = ("import resource, hawkmoth\n"
+            "resource.setrlimit(resource.RLIMIT_AS, (3 << 29, 3 << 29))  # 1.5 GiB of address space\n"
+            "for name, call in [\n"
+            "    ('simulate', lambda: hawkmoth.simulate(model='m1', duration=16000.0)),\n"
+            "    ('batch', lambda: hawkmoth.simulate_batch([{}] * 8, [[0.0, 0.46, 0.0]] * 8, [[0.0, 0.0, 1.55, 0.0]] * 8, duration=2000.0)),\n"
+            "]:\n"
+            "    try:\n"
+            "        call()\n"
+            "        print(name, 'ran')\n"
+            "    except MemoryError as e:\n"
+            "        print(name, 'MemoryError', e)\n"
+            "print(hawkmoth.trim()['residual'] < 1e-9)\n")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, (p.returncode, p.stderr[-2000:])
+    lines = p.stdout.splitlines()
+    assert lines[0].startswith("simulate MemoryError") and "MiB" in lines[0], p.stdout
+    assert lines[1].startswith("batch MemoryError"), p.stdout
+    assert lines[2] == "True", p.stdout  # the interpreter carries on
+
+
+def test_studies_refuse_a_misspelt_parameter_and_count_invalid_draws_apart():
+    pd = pytest.importorskip("pandas")
+    from hawkmoth.studies import Normal, monte_carlo, run_rows, success_rate, sweep
+
+    t0 = time.monotonic()
+    with pytest.raises(ValueError, match="unknown parameter `wing_mas`.*wing_mass"):
+        sweep({"wing_mas": [4.7e-5]}, scenario=SCENARIO, progress=False)
+    with pytest.raises(ValueError, match="unknown parameter `body_mas`"):
+        monte_carlo({"body_mas": Normal(1.0, 0.1)}, n=4, seed=1, scenario=SCENARIO, progress=False)
+    with pytest.raises(ValueError, match="unknown parameter `no_such`"):
+        sweep({"wing_mass": [4.7e-5]}, scenario={**SCENARIO, "params": {"no_such": 1.0}}, progress=False)
+    assert time.monotonic() - t0 < 5, "a misspelt name must be refused before any cluster starts"
+    rows = run_rows([{"run": 0, "body_mass": -1.0}, {"run": 1, "wing_mass": 4.7e-5}], SCENARIO)
+    assert [r["verdict"] for r in rows] == ["invalid", "followed"], rows
+    r = success_rate(pd.DataFrame.from_records(rows))
+    assert (r["runs"], r["followed"], r["invalid"], r["rate"]) == (1, 1, 1, 1.0), r
+    empty = success_rate(pd.DataFrame(columns=["run", "verdict"]))
+    assert empty["runs"] == 0 and math.isnan(empty["rate"]) and (empty["low"], empty["high"]) == (0.0, 1.0)

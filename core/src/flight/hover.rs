@@ -545,9 +545,16 @@ impl Flown<4> for Stroked<'_> {
 }
 
 /// The run of a sampled controller on the time-periodic `plant` from `x0`, `n` RK4 steps.
-fn run_sampled(plant: &Plant, ap: &mut Autopilot, op: &Trim, x0: &State, s: &Scenario, n: usize) -> ClosedLoopRun {
+fn run_sampled(
+    plant: &Plant,
+    ap: &mut Autopilot,
+    op: &Trim,
+    x0: &State,
+    s: &Scenario,
+    n: usize,
+) -> Result<ClosedLoopRun> {
     let (h, cache) = (plant.period() / s.steps_per_beat as f64, crate::model::phase::PhaseCache::new());
-    run_autopilot(&mut Stroked { plant, flown: None, h, cache }, ap, op, x0, s, n).0
+    Ok(run_autopilot(&mut Stroked { plant, flown: None, h, cache }, ap, op, x0, s, n)?.0)
 }
 
 /// The one sampled closed-loop runner (Models 1–2 and Model 3): the autopilot observes the body state on
@@ -560,10 +567,10 @@ pub(crate) fn run_autopilot<const N: usize>(
     x0: &[f64; N],
     s: &Scenario,
     n: usize,
-) -> (ClosedLoopRun, [f64; N]) {
+) -> Result<(ClosedLoopRun, [f64; N])> {
     let h = plant.period() / s.steps_per_beat as f64;
     let body = |x: &[f64; N]| -> State { std::array::from_fn(|i| x[i]) };
-    let mut samples = Vec::with_capacity(n / s.decimate + 2);
+    let mut samples = crate::integrate::sampled::reserve(n / s.decimate + 2)?;
     let mut sat = [Saturation::default(); 3];
     let sample = |t: f64, x: &[f64; N], u: &Controls, d_phi_m: Option<f64>| ClosedLoopSample {
         t,
@@ -622,7 +629,7 @@ pub(crate) fn run_autopilot<const N: usize>(
         amplitude_saturation: amp_sat,
         limits: *ap.limits(),
     };
-    (run, end)
+    Ok((run, end))
 }
 
 /// Flies `controller` on the time-periodic `plant` (which may be another model than the controller's)
@@ -657,7 +664,7 @@ pub fn fly(plant: &Plant, controller: &HoverController, s: &Scenario) -> Result<
         }
         Feedback::BeatMap | Feedback::BeatMean | Feedback::BeatMapAmplitude => {
             let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
-            Ok(run_sampled(plant, &mut ap, &op, start, s, n))
+            run_sampled(plant, &mut ap, &op, start, s, n)
         }
     }
 }
@@ -712,7 +719,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
                 ap.start_interval();
                 let x0: State = std::array::from_fn(|i| v[i]);
                 let op = Trim { state: [0.0, 0.0, x0[2], 0.0], controls: [0.0; 3], residual: 0.0, iterations: 0 };
-                let run = run_sampled(plant, &mut ap, &op, &x0, &flight, n);
+                let run = run_sampled(plant, &mut ap, &op, &x0, &flight, n)?;
                 if let Some(e) = run.diverged {
                     return Err(e);
                 }

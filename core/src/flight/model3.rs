@@ -196,7 +196,7 @@ pub fn fly3(
 ) -> Result<(ClosedLoopRun, Vec<f64>)> {
     let n = crate::flight::scenario::validate(s, plant.period())?;
     let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
-    let (run, torques, _) = run3(plant, lp, &mut ap, &controller.operating_point(), start, s, n);
+    let (run, torques, _) = run3(plant, lp, &mut ap, &controller.operating_point(), start, s, n)?;
     Ok((run, torques))
 }
 
@@ -233,10 +233,10 @@ fn run3(
     start: &State8,
     s: &Scenario,
     n: usize,
-) -> (ClosedLoopRun, Vec<f64>, State8) {
-    let mut flown = Driven { plant, lp: *lp, torques: Vec::with_capacity(n / s.decimate + 2) };
-    let (run, end) = run_autopilot(&mut flown, ap, op, start, s, n);
-    (run, flown.torques, end)
+) -> Result<(ClosedLoopRun, Vec<f64>, State8)> {
+    let mut flown = Driven { plant, lp: *lp, torques: crate::integrate::sampled::reserve(n / s.decimate + 2)? };
+    let (run, end) = run_autopilot(&mut flown, ap, op, start, s, n)?;
+    Ok((run, flown.torques, end))
 }
 
 /// Floquet multipliers of the hierarchical closed loop in hover: the stacked beat map on Model 3's state
@@ -259,7 +259,7 @@ pub fn closed_loop_floquet3(
         ap.set_core_state(&v[8..]);
         ap.start_interval();
         let x0: State8 = std::array::from_fn(|i| v[i]);
-        let (run, _, end) = run3(plant, lp, &mut ap, &op, &x0, &flight, n);
+        let (run, _, end) = run3(plant, lp, &mut ap, &op, &x0, &flight, n)?;
         if let Some(e) = run.diverged {
             return Err(e);
         }

@@ -364,7 +364,7 @@ pub fn run_closed_loop(
             d_phi_m: None,
         }
     };
-    let mut samples = Vec::with_capacity(n / decimate + 2);
+    let mut samples = crate::integrate::sampled::reserve(n / decimate + 2)?;
     samples.push(sample(0.0, &x));
     let mut sat = [Saturation::default(); 3];
     let mut diverged = None;

@@ -46,6 +46,10 @@ pub fn fly(vehicles: &[Vehicle], s: &SimSettings, threads: usize) -> Result<Vec<
         crate::model::params::validate_controls(&v.controls)?;
         validate_state(&v.start)?;
     }
+    // The whole batch's samples are budgeted before any vehicle flies: room for all of them at once, or
+    // an error now rather than after the first vehicles have run.
+    let per_vehicle = s.validate(period)? / s.decimate + 2;
+    drop(crate::integrate::sampled::reserve::<crate::integrate::sampled::Sample>(per_vehicle * vehicles.len())?);
     let h = period / s.steps_per_beat as f64;
     let fly_one = |v: &Vehicle| integrate(v.plant.held(&v.controls, h), &v.start, period, s);
     crate::parallel::map(vehicles, threads, fly_one, &|_, _| {}).into_iter().collect()

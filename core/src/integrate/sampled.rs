@@ -63,10 +63,21 @@ pub struct Trajectory {
     pub diverged: Option<Error>,
 }
 
+/// Room for `n` samples, reserved up front so that a run never reallocates while it flies, and refused
+/// with [`Error::OutOfMemory`] (not an abort) when the process cannot have it.
+pub fn reserve<T>(n: usize) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| Error::OutOfMemory {
+        samples: n,
+        mib: n as f64 * std::mem::size_of::<T>() as f64 / (1u64 << 20) as f64,
+    })?;
+    Ok(v)
+}
+
 /// Fixed-step RK4 of any field `ẋ = f(t, x)`, sampled every `decimate` steps; `h = T / steps_per_beat`.
 pub fn integrate(f: impl Fn(f64, &State) -> State, x0: &State, period: f64, s: &SimSettings) -> Result<Trajectory> {
     validate_state(x0)?;
-    let mut samples = Vec::with_capacity(s.validate(period)? / s.decimate + 2);
+    let mut samples = reserve(s.validate(period)? / s.decimate + 2)?;
     let diverged = integrate_sampled(f, x0, period, s, |t, x| samples.push(Sample { t, x: *x }))?;
     Ok(Trajectory { samples, diverged })
 }
