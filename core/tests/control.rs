@@ -71,7 +71,7 @@ fn periodic_model_1_follows_half_a_metre_per_second_in_u_and_w() {
     for refs in [[0.5, 0.0, 0.0], [0.0, 0.5, 0.0]] {
         let run = hover_run(Fidelity::Periodic, refs);
         assert!(run.diverged.is_none());
-        assert!(survived(&run, &refs), "{refs:?}: final mean {:?}", run.final_mean(1.0));
+        assert!(survived(&run, &refs), "{refs:?}: final mean {:?}", run.final_mean);
         // No wing-beat-scale instability: the ripple of q in the last beat is no larger than early on.
         let per_beat = 10; // 100 steps per beat, every 10th kept
         let ripple = |beat: usize| {

@@ -132,6 +132,7 @@ fn summary(r: &ClosedLoopRun, refs: &[f64; 3]) -> pb::ScenarioSummary {
         amplitude_saturation: r.amplitude_saturation.map(|_| on("phi_m")),
         final_mean_deviation: s.final_mean_deviation.map(|m| state_out(&m.to_array())),
         followed: s.followed,
+        criterion: s.criterion.clone(),
     }
 }
 

@@ -373,6 +373,7 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("fidelity", s.fidelity)?;
     d.set_item("followed", s.followed)?;
+    d.set_item("criterion", &s.criterion)?;
     let mean = match s.final_mean_deviation {
         Some(m) => {
             let e = PyDict::new(py);

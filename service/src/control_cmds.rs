@@ -248,6 +248,8 @@ pub struct ScenarioArgs<'a> {
     pub weights: &'a WeightArgs,
     /// `NAME=VALUE` commands.
     pub commands: &'a [String],
+    /// When a run counts as followed.
+    pub tolerance: hawkmoth::flight::summary::Tolerance,
     /// Which fidelities.
     pub fidelity: FidelityChoice,
     /// Seconds.
@@ -272,22 +274,46 @@ pub struct ScenarioArgs<'a> {
     pub plot: Option<&'a Path>,
 }
 
+/// The step commands `[u, w, θ]` of `--command NAME=VALUE` items: `u_ref`, `w_ref` (m/s) and
+/// `theta_ref_deg`, as the service and Python name them (the older `u`, `w`, `theta_deg` are read too, with
+/// a note); a command given twice is refused rather than silently taking the last value.
 pub(crate) fn parse_commands(items: &[String]) -> Result<[f64; 3]> {
     let mut r = [0.0; 3];
+    let mut given: [Option<&str>; 3] = [None; 3];
     for item in items {
         let (name, v) = hawkmoth::model::params::parse_assignment("command", item)?;
-        match name {
-            "u" => r[0] = v,
-            "w" => r[1] = v,
-            "theta_deg" => r[2] = v.to_radians(),
+        let (i, value, old) = match name {
+            "u_ref" => (0, v, false),
+            "w_ref" => (1, v, false),
+            "theta_ref_deg" => (2, v.to_radians(), false),
+            "u" => (0, v, true),
+            "w" => (1, v, true),
+            "theta_deg" => (2, v.to_radians(), true),
             _ => {
                 return Err(CliError::Input(hawkmoth::Error::UnknownName {
                     kind: "command",
                     got: hawkmoth::echo(name),
-                    expected: "u, w, theta_deg".into(),
+                    expected: "u_ref, w_ref, theta_ref_deg".into(),
                 }))
             }
+        };
+        let new = ["u_ref", "w_ref", "theta_ref_deg"][i];
+        if old {
+            eprintln!("hawkmoth: note: --command {name}=... is read as {new}=... (the name every interface uses)");
         }
+        if let Some(first) = given[i] {
+            return Err(CliError::Input(hawkmoth::Error::Parse {
+                name: "command".into(),
+                input: hawkmoth::echo(item),
+                expected: if first == name {
+                    "each command at most once (it was given before)"
+                } else {
+                    "each command at most once (it was given before under its other name)"
+                },
+            }));
+        }
+        given[i] = Some(name);
+        r[i] = value;
     }
     Ok(r)
 }
@@ -388,12 +414,13 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     if let Some(csv) = a.csv {
         write_scenario_csv(csv, &runs)?;
     }
-    let summaries: Vec<RunSummary> = runs.iter().map(|r| RunSummary::of(r, &refs)).collect();
+    let summaries: Vec<RunSummary> = runs.iter().map(|r| RunSummary::judged(r, &refs, &a.tolerance)).collect();
     if a.json {
         print_json(&serde_json::json!({ "command": crate::output::command_json(&refs), "runs": summaries }))?;
     } else {
         // The summary is the answer; it goes to stdout unless the samples do.
-        let text: String = summaries.iter().map(|s| s.line() + "\n").collect();
+        let mut text: String = summaries.iter().map(|s| s.line() + "\n").collect();
+        text += &format!("(followed: {})\n", a.tolerance);
         if a.csv == Some("-") {
             eprint!("{text}");
         } else {
@@ -466,11 +493,19 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
             .collect();
         write_svg(p, &panels)?;
     }
+    verdict(&runs, &summaries)
+}
+
+/// The exit of a closed-loop command: diverged (exit 3), not followed (exit 4), or success.
+pub(crate) fn verdict(runs: &[ClosedLoopRun], summaries: &[RunSummary]) -> Result<()> {
     if let Some(e) = runs.iter().find_map(|r| r.diverged.clone()) {
         return Err(CliError::Diverged(e));
     }
     if let Some(s) = summaries.iter().find(|s| !s.followed) {
-        return Err(CliError::NotFollowed(format!("the {} run did not follow the command", s.fidelity)));
+        return Err(CliError::NotFollowed(format!(
+            "the {} run did not follow the command ({})",
+            s.fidelity, s.criterion
+        )));
     }
     Ok(())
 }
@@ -501,7 +536,7 @@ fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
 }
 
 /// A scenario summary's one-line human form.
-trait SummaryLine {
+pub(crate) trait SummaryLine {
     fn line(&self) -> String;
 }
 
@@ -511,12 +546,12 @@ impl SummaryLine for RunSummary {
         let end = match (&self.diverged, self.final_mean_deviation) {
             (Some(e), _) => format!("diverged: {e}"),
             (None, Some(m)) => format!(
-                "last-second mean deviation u {:+.4} m/s, w {:+.4} m/s, theta {:+.3} deg",
+                "final-second mean deviation u {:+.4} m/s, w {:+.4} m/s, theta {:+.3} deg",
                 m.d_u,
                 m.d_w,
                 m.d_theta.to_degrees()
             ),
-            (None, None) => "too short for a last-second mean".into(),
+            (None, None) => "too short for a final mean (less than a beat)".into(),
         };
         let lim = if self.limits.is_empty() {
             "no control on its limit".to_string()

@@ -174,10 +174,12 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     d.line("Model 2's three-control envelope climbs at about 0.1 m/s (the lift peak of α_m, above; Model 3's own");
     d.line("envelope is not computed yet); with the flap amplitude as a fourth outer control, commanded to the inner");
     d.line("loop's reference amplitude, Model 3 climbs at 0.3 m/s");
-    d.line("(`hawkmoth model3 --feedback beat-map-amplitude --command u=0.3`).");
+    d.line("(`hawkmoth model3 --feedback beat-map-amplitude --command u_ref=0.3`).");
     d.line("");
-    d.line("Not done yet: Model 3 in the FMUs, and a core whose integration, averaging and proto carry any number of");
-    d.line("states (Model 3 has its own plant type and functions beside Models 1 and 2).");
+    d.line(
+        "Model 3 flies in the closed-loop FMU (`model = 3`) and open loop in `HawkmothDrivenPlant`; it has no averaged",
+    );
+    d.line("model (averaging and the averaged trims are Models 1 and 2's).");
     d.line("");
     Ok(())
 }

@@ -275,8 +275,9 @@ fn scenarios_answer_with_a_summary_and_exit_4_when_the_command_is_not_followed()
     let out = hawkmoth(&["scenario", "--command", "u=0.3", "--fidelity", "periodic", "--duration", "3"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(text.starts_with("periodic  followed: last-second mean deviation u +0.3"), "{text}");
-    assert_eq!(text.lines().count(), 1, "a summary, not the samples: {text}");
+    assert!(text.starts_with("periodic  followed: final-second mean deviation u +0.29"), "{text}");
+    assert_eq!(text.lines().count(), 2, "a summary and its rule, not the samples: {text}");
+    assert!(text.lines().nth(1).unwrap().starts_with("(followed: the final 1 s mean within 10 % + 0.01"), "{text}");
     // Beyond the envelope: the summary says why, the exit code says it failed.
     let out = hawkmoth(&["scenario", "--command", "u=1.5", "--fidelity", "periodic", "--duration", "3"]);
     assert_eq!(out.status.code(), Some(4), "{}", stderr(&out));

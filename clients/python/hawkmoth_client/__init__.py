@@ -199,9 +199,10 @@ class Trim:
 
 @dataclass(frozen=True)
 class ScenarioSummary:
-    """What a closed-loop run answers: `followed` (no divergence, the last second's mean within 10 % + 0.01 of
-    each command, 0.05 of a zero one), `final_mean_deviation` (the last second's mean deviation from the operating
-    point, {'d_u', 'd_w', 'd_theta', 'd_q'}, or None for a run shorter than a second or diverged),
+    """What a closed-loop run answers: `followed` (no divergence, the final second's mean within 10 % + 0.01 of
+    each command, 0.05 of a zero one: `criterion` says it in words), `final_mean_deviation` (the mean deviation
+    from the operating point over the last whole beats spanning a second, from every integration step whatever
+    the decimation, {'d_u', 'd_w', 'd_theta', 'd_q'}, or None for a run shorter than a beat or diverged),
     `saturation` per control [phi_0, alpha_m, alpha_0] as (first time on its limit or None, time on it, s),
     `amplitude_saturation` the same for the flap amplitude phi_m (None unless the feedback moves it,
     "beat-map-amplitude"), and `diverged` with its time and reason."""
@@ -213,6 +214,7 @@ class ScenarioSummary:
     diverged_time: Optional[float]
     diverged_reason: str
     amplitude_saturation: Optional[tuple] = None
+    criterion: str = ""
 
     @classmethod
     def from_pb(cls, m: pb.ScenarioSummary) -> "ScenarioSummary":
@@ -223,7 +225,7 @@ class ScenarioSummary:
 
         amplitude = on(m.amplitude_saturation) if m.HasField("amplitude_saturation") else None
         return cls(m.followed, mean, [on(s) for s in m.saturation], m.diverged, m.diverged_time if m.diverged else None,
-                   m.diverged_reason, amplitude)
+                   m.diverged_reason, amplitude, m.criterion)
 
 
 @dataclass(frozen=True)

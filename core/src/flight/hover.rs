@@ -584,6 +584,7 @@ pub(crate) fn run_autopilot<const N: usize>(
     let mut stepper = Stepper::at(h, 0, *x0);
     let hover_amplitude = ap.amplitude();
     let mut amp_sat = hover_amplitude.map(|_| Saturation::default());
+    let mut tail = crate::flight::scenario::FinalMean::new(n, s.steps_per_beat, plant.period());
     for k in 0..n {
         let x = *stepper.state();
         let (u, _) = ap.observe(k as u64, &body(&x));
@@ -609,6 +610,8 @@ pub(crate) fn run_autopilot<const N: usize>(
             break;
         }
         limits.record(&mut sat, &u, k as f64 * h, h);
+        let next = stepper.state();
+        tail.add(k + 1, &std::array::from_fn::<f64, 4, _>(|i| next[i] - op.state[i]));
         if (k + 1) % s.decimate == 0 || k + 1 == n {
             let x = *stepper.state();
             samples.push(sample(t1, &x, &u, d_phi_m));
@@ -621,6 +624,7 @@ pub(crate) fn run_autopilot<const N: usize>(
         // state its next update starts from.
         ap.close(n as u64, &body(&end));
     }
+    let final_mean = if diverged.is_none() { tail.mean() } else { None };
     let run = ClosedLoopRun {
         fidelity: Fidelity::Periodic,
         samples,
@@ -628,6 +632,7 @@ pub(crate) fn run_autopilot<const N: usize>(
         saturation: sat,
         amplitude_saturation: amp_sat,
         limits: *ap.limits(),
+        final_mean,
     };
     Ok((run, end))
 }

@@ -213,11 +213,59 @@ pub struct ClosedLoopRun {
     pub amplitude_saturation: Option<Saturation>,
     /// The command limits the run respected (the scenario's, within the controller's own).
     pub limits: ControlLimits,
+    /// The mean state deviation over the run's last whole wing beats spanning at least [`FINAL_WINDOW`]
+    /// ([`FinalMean`]: every grid point, whatever was kept); `None` if the run diverged or is shorter than
+    /// a beat.
+    #[serde(skip)]
+    pub final_mean: Option<[f64; 4]>,
+}
+
+/// The least time (s) the final mean of a run covers, in whole wing beats.
+pub const FINAL_WINDOW: f64 = 1.0;
+
+/// The mean state deviation over a run's last whole wing beats spanning at least [`FINAL_WINDOW`] (all the
+/// beats of a shorter run), accumulated by the runner from every grid point it steps through. The points
+/// are equally spaced in phase over whole beats, so the wing-beat ripple cancels, and the mean is the same
+/// whatever the run keeps or writes out (its decimation).
+#[derive(Debug, Clone)]
+pub(crate) struct FinalMean {
+    /// The grid points after this one count.
+    from: usize,
+    points: usize,
+    sum: [f64; 4],
+    count: usize,
+}
+
+impl FinalMean {
+    /// For a run of `n` grid steps, `steps_per_beat` per beat of `period` (s).
+    pub(crate) fn new(n: usize, steps_per_beat: usize, period: f64) -> Self {
+        let beats = (FINAL_WINDOW / period * (1.0 - 1e-12)).ceil().max(1.0) as usize;
+        let points = (n / steps_per_beat).min(beats) * steps_per_beat;
+        FinalMean { from: n - points, points, sum: [0.0; 4], count: 0 }
+    }
+
+    /// Adds grid point `k` (the state after `k` steps) with deviation `dx` from the operating point.
+    #[inline]
+    pub(crate) fn add(&mut self, k: usize, dx: &[f64]) {
+        if k > self.from {
+            for i in 0..4 {
+                self.sum[i] += dx[i];
+            }
+            self.count += 1;
+        }
+    }
+
+    /// The mean, once every point of the window was added (`None` for a run that stopped early).
+    pub(crate) fn mean(&self) -> Option<[f64; 4]> {
+        (self.points > 0 && self.count == self.points).then(|| self.sum.map(|v| v / self.points as f64))
+    }
 }
 
 impl ClosedLoopRun {
-    /// Mean of each state deviation over the last `beats` whole wing beats of period `period` (the
-    /// samples of equally spaced phases, so the wing-beat ripple cancels); `None` if the run is shorter.
+    /// Mean of each state deviation over the kept samples of the last `beats` whole wing beats of period
+    /// `period` (samples of equally spaced phases when the decimation divides the beat, so the wing-beat
+    /// ripple cancels); `None` if the run is shorter. The verdict's mean is [`ClosedLoopRun::final_mean`],
+    /// from every grid point; this one is for tables that average a chosen number of beats.
     pub fn final_beat_mean(&self, period: f64, beats: usize) -> Option<[f64; 4]> {
         let end = self.samples.last()?.t;
         let from = end - beats as f64 * period;
@@ -226,16 +274,6 @@ impl ClosedLoopRun {
         }
         let dt = self.samples[1].t - self.samples[0].t;
         let tail: Vec<_> = self.samples.iter().filter(|s| s.t > from + 0.5 * dt).collect();
-        Some(std::array::from_fn(|i| tail.iter().map(|s| s.x[i]).sum::<f64>() / tail.len() as f64))
-    }
-
-    /// Mean of each state deviation over the last `window` seconds (a wing-beat multiple smooths the ripple).
-    pub fn final_mean(&self, window: f64) -> Option<[f64; 4]> {
-        let end = self.samples.last()?.t;
-        let tail: Vec<_> = self.samples.iter().filter(|s| s.t > end - window).collect();
-        if tail.is_empty() {
-            return None;
-        }
         Some(std::array::from_fn(|i| tail.iter().map(|s| s.x[i]).sum::<f64>() / tail.len() as f64))
     }
 }
@@ -369,6 +407,7 @@ pub fn run_closed_loop(
     let mut sat = [Saturation::default(); 3];
     let mut diverged = None;
     let mut stepper = Stepper::at(h, 0, x);
+    let mut tail = FinalMean::new(n, steps_per_beat, period);
     for k in 0..n {
         let stepped = match s.update {
             ControlUpdate::Stage => stepper.step(&|t, x: &[f64; 7]| field(t, x, None)),
@@ -399,11 +438,21 @@ pub fn run_closed_loop(
         }
         let (u, _) = lp.controls(&x);
         s.limits.record(&mut sat, &u, t1, h);
+        tail.add(k + 1, &std::array::from_fn::<f64, 4, _>(|i| x[i] - op.state[i]));
         if (k + 1) % decimate == 0 || k + 1 == n {
             samples.push(sample(t1, &x));
         }
     }
-    Ok(ClosedLoopRun { fidelity, samples, diverged, saturation: sat, amplitude_saturation: None, limits: s.limits })
+    let final_mean = if diverged.is_none() { tail.mean() } else { None };
+    Ok(ClosedLoopRun {
+        fidelity,
+        samples,
+        diverged,
+        saturation: sat,
+        amplitude_saturation: None,
+        limits: s.limits,
+        final_mean,
+    })
 }
 
 /// One wing beat of the continuous servo (per-stage update) on the time-periodic model from the stacked

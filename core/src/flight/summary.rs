@@ -51,15 +51,96 @@ impl From<[f64; 4]> for StateDeviation {
     }
 }
 
+/// When a run follows its step command: it did not diverge, and the final mean
+/// ([`ClosedLoopRun::final_mean`]) of each commanded component is within `relative` × |command| +
+/// `absolute` of the command, or within `zero` of a zero command (in the state's units: m/s, rad).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Tolerance {
+    /// Fraction of the command.
+    pub relative: f64,
+    /// Added to it.
+    pub absolute: f64,
+    /// About a zero command.
+    pub zero: f64,
+}
+
+impl Default for Tolerance {
+    /// 10 % + 0.01 of a command, 0.05 about a zero one.
+    fn default() -> Self {
+        Tolerance { relative: 0.1, absolute: 0.01, zero: 0.05 }
+    }
+}
+
+impl std::fmt::Display for Tolerance {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the final {} s mean within {} % + {} of each command, {} of a zero one",
+            crate::flight::scenario::FINAL_WINDOW,
+            100.0 * self.relative,
+            self.absolute,
+            self.zero
+        )
+    }
+}
+
+impl std::str::FromStr for Tolerance {
+    type Err = crate::Error;
+    /// `relative=R,absolute=A,zero=Z`, any of them (the rest keep their defaults), each finite and ≥ 0.
+    fn from_str(text: &str) -> crate::Result<Tolerance> {
+        let mut t = Tolerance::default();
+        for item in text.split(',').filter(|i| !i.trim().is_empty()) {
+            let (name, v) = crate::model::params::parse_assignment("tolerance", item)?;
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(crate::Error::BadSetting {
+                    name: "tolerance",
+                    value: v,
+                    expected: "must be finite and >= 0",
+                });
+            }
+            match name {
+                "relative" => t.relative = v,
+                "absolute" => t.absolute = v,
+                "zero" => t.zero = v,
+                _ => {
+                    return Err(crate::Error::UnknownName {
+                        kind: "tolerance",
+                        got: crate::error::echo(name),
+                        expected: "relative, absolute, zero".into(),
+                    })
+                }
+            }
+        }
+        Ok(t)
+    }
+}
+
+impl Tolerance {
+    /// Whether `run` followed the step command `references` ([`Tolerance`]).
+    pub fn followed(&self, run: &ClosedLoopRun, references: &[f64; 3]) -> bool {
+        if run.diverged.is_some() {
+            return false;
+        }
+        let Some(m) = run.final_mean else { return false };
+        (0..3).all(|i| {
+            let r = references[i];
+            let tol = if r != 0.0 { self.relative * r.abs() + self.absolute } else { self.zero };
+            (m[i] - r).abs() <= tol
+        })
+    }
+}
+
 /// What a scenario run answers: followed or not, where it ended, which control sat on its limit and when.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct RunSummary {
     /// `linear`, `averaged` or `periodic`.
     pub fidelity: &'static str,
-    /// Whether the command was followed ([`crate::flight::summary::survived`]: no divergence, the last second's
-    /// mean within 10 % + 0.01 of each command, 0.05 of a zero one).
+    /// Whether the command was followed, by [`RunSummary::criterion`].
     pub followed: bool,
-    /// Mean of the state's deviation over the last second (`None`: shorter than a second, or diverged).
+    /// The rule `followed` applies, in words ([`Tolerance`]'s).
+    pub criterion: String,
+    /// Mean of the state's deviation over the last whole beats spanning a second, from every grid point
+    /// ([`ClosedLoopRun::final_mean`]; `None`: shorter than a beat, or diverged).
     pub final_mean_deviation: Option<StateDeviation>,
     /// The controls that sat on a limit.
     pub limits: Vec<OnLimit>,
@@ -70,8 +151,13 @@ pub struct RunSummary {
 }
 
 impl RunSummary {
-    /// The summary of `r` against the commands `refs`.
+    /// The summary of `r` against the commands `refs`, followed or not by the default [`Tolerance`].
     pub fn of(r: &ClosedLoopRun, refs: &[f64; 3]) -> RunSummary {
+        RunSummary::judged(r, refs, &Tolerance::default())
+    }
+
+    /// The summary of `r` against the commands `refs`, followed or not by `tolerance`.
+    pub fn judged(r: &ClosedLoopRun, refs: &[f64; 3], tolerance: &Tolerance) -> RunSummary {
         let mut limits: Vec<OnLimit> = ["phi_0", "alpha_m", "alpha_0"]
             .iter()
             .zip(r.saturation.iter())
@@ -86,8 +172,9 @@ impl RunSummary {
         };
         RunSummary {
             fidelity: r.fidelity.name(),
-            followed: survived(r, refs),
-            final_mean_deviation: r.final_mean(1.0).map(StateDeviation::from),
+            followed: tolerance.followed(r, refs),
+            criterion: tolerance.to_string(),
+            final_mean_deviation: r.final_mean.map(StateDeviation::from),
             limits,
             diverged: r.diverged.as_ref().map(|e| e.to_string()),
             diverged_time,
@@ -95,18 +182,9 @@ impl RunSummary {
     }
 }
 
-/// Whether a run followed its step command ': it did not diverge, and the mean of each commanded
-/// component over the last second is within 10 % + 0.01 of a non-zero command, or 0.05 of a zero one.
+/// Whether a run followed its step command by the default [`Tolerance`].
 pub fn survived(run: &ClosedLoopRun, references: &[f64; 3]) -> bool {
-    if run.diverged.is_some() {
-        return false;
-    }
-    let Some(m) = run.final_mean(1.0) else { return false };
-    (0..3).all(|i| {
-        let r = references[i];
-        let tol = if r != 0.0 { 0.1 * r.abs() + 0.01 } else { 0.05 };
-        (m[i] - r).abs() <= tol
-    })
+    Tolerance::default().followed(run, references)
 }
 
 #[cfg(test)]

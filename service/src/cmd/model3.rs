@@ -32,9 +32,13 @@ pub struct Args {
     /// as a fourth control, commanded to the inner loop's reference).
     #[arg(long, value_enum, default_value = "beat-map")]
     pub feedback: crate::hover_cmds::FeedbackArg,
-    /// Step command, NAME=VALUE with NAME one of u, w (m/s), theta_deg. Repeatable.
+    /// Step command NAME=VALUE with NAME in u_ref, w_ref (m/s), theta_ref_deg, each at most once.
+    /// Repeatable.
     #[arg(long = "command", value_name = "NAME=VALUE")]
     pub commands: Vec<String>,
+    /// When the run counts as followed (as `hawkmoth scenario --tolerance`).
+    #[arg(long, value_name = "relative=R,absolute=A,zero=Z", default_value = "relative=0.1,absolute=0.01,zero=0.05")]
+    pub tolerance: hawkmoth::flight::summary::Tolerance,
     /// Simulated time of the closed-loop run (s).
     #[arg(long, allow_negative_numbers = true, default_value_t = 5.0)]
     pub duration: f64,
@@ -79,6 +83,7 @@ pub fn run(a: Args) -> Result<()> {
     let (run, torque) = fly3(&m3, &lp, &outer, &hover.start, &s)?;
     let closed = closed_loop_floquet3(&m3, &lp, &outer, &hover)?;
     let mean = run.final_beat_mean(m3.period(), 3);
+    let summary = hawkmoth::flight::summary::RunSummary::judged(&run, &refs, &a.tolerance);
     if let Some(path) = &a.csv {
         let path = path.to_string_lossy();
         let mut f = std::io::BufWriter::new(crate::control_cmds::create(&path)?);
@@ -148,12 +153,14 @@ pub fn run(a: Args) -> Result<()> {
             "command": crate::output::command_json(&refs),
             "duration_s": a.duration,
             "final_beat_mean_deviation": mean.map(hawkmoth::flight::summary::StateDeviation::from),
+            "summary": summary,
             "diverged": run.diverged.as_ref().map(|e| e.to_string()),
             "peak_torque": torque.iter().map(|t| t.abs()).fold(0.0, f64::max),
         },
     });
     if a.json {
-        return print_json(&out);
+        print_json(&out)?;
+        return crate::control_cmds::verdict(std::slice::from_ref(&run), std::slice::from_ref(&summary));
     }
     let d = &drive;
     let mut t = format!(
@@ -191,5 +198,8 @@ pub fn run(a: Args) -> Result<()> {
         }
         (None, None) => t += "closed loop: too short for a three-beat mean",
     }
-    emit(&t)
+    use crate::control_cmds::SummaryLine;
+    t += &format!("\n{}\n(followed: {})", summary.line(), a.tolerance);
+    emit(&t)?;
+    crate::control_cmds::verdict(std::slice::from_ref(&run), std::slice::from_ref(&summary))
 }

@@ -10,9 +10,14 @@ pub struct Args {
     pub model: ModelArgs,
     #[command(flatten)]
     pub weights: crate::control_cmds::WeightArgs,
-    /// Step command NAME=VALUE with NAME in u, w (m/s), theta_deg. Repeatable.
+    /// Step command NAME=VALUE with NAME in u_ref, w_ref (m/s), theta_ref_deg, each at most once.
+    /// Repeatable.
     #[arg(long = "command", value_name = "NAME=VALUE")]
     pub commands: Vec<String>,
+    /// When a run counts as followed: its final one-second mean (whole beats, every grid point) within
+    /// relative × |command| + absolute of each command, zero of a zero one.
+    #[arg(long, value_name = "relative=R,absolute=A,zero=Z", default_value = "relative=0.1,absolute=0.01,zero=0.05")]
+    pub tolerance: hawkmoth::flight::summary::Tolerance,
     /// linear, averaged, periodic or all.
     #[arg(long, value_enum, default_value = "all")]
     pub fidelity: crate::control_cmds::FidelityChoice,
@@ -64,6 +69,7 @@ pub fn run(a: Args) -> Result<()> {
         model: &a.model,
         weights: &a.weights,
         commands: &a.commands,
+        tolerance: a.tolerance,
         fidelity: a.fidelity,
         duration: a.duration,
         controller_model: match a.controller_model {
