@@ -178,9 +178,9 @@ fn trim<'py>(
     match kind {
         "averaged" => {
             let t = interruptible(py, || {
-                    let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_gauge(g);
-                    trim_with(&avg, speed, Unknowns::Controls)
-                })?;
+                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_gauge(g);
+                trim_with(&avg, speed, Unknowns::Controls)
+            })?;
             trim_dict(py, &t)
         }
         "periodic" => {
@@ -191,8 +191,7 @@ fn trim<'py>(
                     expected: "a periodic trim is hover on the exact orbit: no order, no speed",
                 }));
             }
-            let h =
-                interruptible(py, || hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat))?;
+            let h = interruptible(py, || hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat))?;
             let d = trim_dict(py, &hawkmoth::analysis::beatmap::hover_trim(&h))?;
             d.set_item("orbit_start", arr1(py, h.map.start))?;
             d.set_item("q_ripple", h.q_ripple)?;
@@ -236,10 +235,10 @@ fn linearize<'py>(
     let (m, p, o) = (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?);
     hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
     let ss = interruptible(py, || {
-            let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
-            let t = trim_with(&avg, speed, Unknowns::Controls)?;
-            Ok(core_linearize(&avg, &t))
-        })?;
+        let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
+        let t = trim_with(&avg, speed, Unknowns::Controls)?;
+        Ok(core_linearize(&avg, &t))
+    })?;
     state_space(py, &ss)
 }
 
@@ -298,9 +297,9 @@ fn simulate<'py>(
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let dx = perturbation.unwrap_or([0.0; 4]);
     let (tr, t) = interruptible(py, || {
-            let avg = Averaged::first(Plant::new(p, m)?);
-            hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, 0.0, &dx, &settings)
-        })?;
+        let avg = Averaged::first(Plant::new(p, m)?);
+        hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, 0.0, &dx, &settings)
+    })?;
     let d = trajectory_dict(py, &tr)?;
     d.set_item("controls", arr1(py, t.controls))?;
     Ok(d)

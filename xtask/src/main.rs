@@ -37,6 +37,20 @@ fn copy_into(rootfs: &Path, src: &Path) {
     });
 }
 
+/// The bytes of the binary at `path` without its debug information (`strip --strip-debug`: the symbols stay,
+/// so a backtrace still names its functions): what ships in the image and the FMUs, a fraction of the
+/// size of the release build, which keeps debug information for profiling.
+fn stripped(path: &Path) -> Vec<u8> {
+    let tmp = root().join("target/xtask-stripped");
+    std::fs::create_dir_all(&tmp).expect("mkdir target/xtask-stripped");
+    let out = tmp.join(path.file_name().expect("a file"));
+    run(Command::new("strip").arg("--strip-debug").arg("-o").arg(&out).arg(path));
+    std::fs::read(&out).unwrap_or_else(|e| {
+        eprintln!("xtask: read {}: {e}", out.display());
+        exit(1)
+    })
+}
+
 fn image(tag: &str, cargo: &str) {
     let root = root();
     run(Command::new(cargo).current_dir(&root).args(["build", "--release", "-p", "hawkmoth-grpc", "--locked"]));
@@ -45,7 +59,13 @@ fn image(tag: &str, cargo: &str) {
     let rootfs = ctx.join("rootfs");
     let _ = std::fs::remove_dir_all(&ctx);
     std::fs::create_dir_all(&rootfs).expect("mkdir rootfs");
-    std::fs::copy(&bin, rootfs.join("hawkmoth-server")).expect("copy binary");
+    std::fs::write(rootfs.join("hawkmoth-server"), stripped(&bin)).expect("write binary");
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(rootfs.join("hawkmoth-server"), std::fs::Permissions::from_mode(0o755))
+            .expect("chmod binary");
+    }
     let out = Command::new("ldd").arg(&bin).output().expect("ldd");
     for line in String::from_utf8_lossy(&out.stdout).lines() {
         // "libc.so.6 => /lib/x86_64-linux-gnu/libc.so.6 (0x...)" or "/lib64/ld-linux-x86-64.so.2 (0x...)"
@@ -79,7 +99,7 @@ fn fmu(cargo: &str) {
     use hawkmoth_fmu::variables::ModelKind;
     let root = root();
     run(Command::new(cargo).current_dir(&root).args(["build", "--release", "-p", "hawkmoth-fmu", "--locked"]));
-    let so = std::fs::read(root.join("target/release/libhawkmoth_fmu.so")).expect("read libhawkmoth_fmu.so");
+    let so = stripped(&root.join("target/release/libhawkmoth_fmu.so"));
     for (version, dir, platform) in [(Version::Fmi2, "fmi2", "linux64"), (Version::Fmi3, "fmi3", "x86_64-linux")] {
         let out = root.join("target/fmu").join(dir);
         std::fs::create_dir_all(&out).expect("mkdir target/fmu");
