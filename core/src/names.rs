@@ -1,10 +1,11 @@
 //! Each enum a user names (a fidelity, a feedback, a start) is named once, here by [`named`]: the name
 //! every interface prints and parses, `Display`, and `FromStr` whose error lists the names it knows.
 
-/// Implements `name()`, `Display` and `FromStr` for an enum from one table of its variants' names; an
-/// unknown name is [`crate::Error::UnknownName`] of `kind`, listing the known ones in the table's order.
+/// Implements `name()`, `Display` and `FromStr` for an enum from one table of its variants' names (each
+/// optionally followed by `| "older-name"`s that are still read); an unknown name is
+/// [`crate::Error::UnknownName`] of `kind`, listing the known ones in the table's order.
 macro_rules! named {
-    ($ty:ident, $kind:literal, [$($variant:ident = $name:literal),+ $(,)?]) => {
+    ($ty:ident, $kind:literal, [$($variant:ident = $name:literal $(| $alias:literal)*),+ $(,)?]) => {
         impl $ty {
             /// The name every interface uses for it.
             pub fn name(self) -> &'static str {
@@ -24,7 +25,7 @@ macro_rules! named {
             type Err = crate::Error;
             fn from_str(s: &str) -> crate::Result<Self> {
                 match s {
-                    $($name => Ok($ty::$variant),)+
+                    $($name $(| $alias)* => Ok($ty::$variant),)+
                     _ => Err(crate::Error::UnknownName {
                         kind: $kind,
                         got: crate::error::echo(s),
@@ -45,7 +46,7 @@ mod tests {
         Red,
         DeepBlue,
     }
-    super::named!(Colour, "colour", [Red = "red", DeepBlue = "deep-blue"]);
+    super::named!(Colour, "colour", [Red = "red", DeepBlue = "deep-blue" | "navy"]);
 
     #[test]
     fn names_round_trip_and_an_unknown_one_lists_the_known() {
@@ -53,6 +54,8 @@ mod tests {
             assert_eq!(c.name().parse::<Colour>().unwrap(), c);
             assert_eq!(c.to_string(), c.name());
         }
+        assert_eq!("navy".parse::<Colour>().unwrap(), Colour::DeepBlue);
+        assert_eq!(Colour::DeepBlue.name(), "deep-blue");
         let e = "green".parse::<Colour>().unwrap_err().to_string();
         assert!(e.contains("colour") && e.contains("red, deep-blue"), "{e}");
     }

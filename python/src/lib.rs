@@ -275,11 +275,11 @@ fn design_lqr<'py>(
 }
 
 /// An open-loop run from the trim with its controls held, as `hawkmoth simulate`: the periodic model from
-/// the exact hover orbit (`start="exact"`) or the averaged trim (`"averaged"`), or the averaged or linear
+/// the exact periodic hover orbit (`start="periodic"`; "exact" is read too) or the averaged trim (`"averaged"`), or the averaged or linear
 /// model; `perturbation` is added to the start state. Returns `time, u, w, theta, q` (absolute states) as
 /// arrays, the held `controls`, and `diverged` (None, or why the run stopped early).
 #[pyfunction]
-#[pyo3(signature = (model="m1", fidelity="periodic", start="exact", duration=1.0, steps_per_beat=100, decimate=1, perturbation=None, params=None))]
+#[pyo3(signature = (model="m1", fidelity="periodic", start="periodic", duration=1.0, steps_per_beat=100, decimate=1, perturbation=None, params=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -357,15 +357,7 @@ fn simulate_batch<'py>(
 }
 
 fn start_of(s: &str) -> R<Start> {
-    match s {
-        "exact" | "periodic" => Ok(Start::Exact),
-        "averaged" => Ok(Start::Averaged),
-        _ => Err(err(hawkmoth::Error::UnknownName {
-            kind: "trim",
-            got: hawkmoth::echo(s),
-            expected: "exact, averaged".into(),
-        })),
-    }
+    parse(s)
 }
 
 fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
@@ -400,7 +392,7 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
 
 /// A closed-loop step scenario (Figs. 5.10–5.31), the run the gRPC `RunScenario` makes: commands `u_ref`,
 /// `w_ref` (climb and horizontal speed, m/s) and `theta_ref` (rad), deviations from hover, as steps at
-/// t = 0, flown on `fidelity` from the exact hover (`trim="exact"`) with `feedback` ("beat-map", "beat-mean", "continuous", "beat-map-amplitude") or about the averaged
+/// t = 0, flown on `fidelity` from the exact periodic hover (`trim="periodic"`; "exact" is read too) with `feedback` ("beat-map", "beat-mean", "continuous", "beat-map-amplitude") or about the averaged
 /// trim (`"averaged"`, the thesis's continuous servo). With `design_params` the servo is designed on those
 /// parameters and flown on `params` (a robustness run: the nominal design on a perturbed vehicle, which
 /// starts on its own exact hover orbit; a vehicle without one raises `RuntimeError`). Returns `summary`
@@ -408,7 +400,7 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
 /// `time, d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0` as arrays (the CLI's scenario CSV columns),
 /// every `decimate`-th step.
 #[pyfunction]
-#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="exact", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true))]
+#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="periodic", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true))]
 #[allow(clippy::too_many_arguments)]
 fn scenario<'py>(
     py: Python<'py>,

@@ -386,7 +386,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     };
     // Each fidelity is core's scenario (as the service and Python fly it): the exact-hover design for the
     // periodic model from the exact hover, the thesis's averaged design otherwise.
-    let exact = a.trim == crate::hover_cmds::TrimArg::Exact;
+    let exact = a.trim == crate::hover_cmds::TrimArg::Periodic;
     let flights: Vec<(ClosedLoopRun, Trim)> = fids
         .iter()
         .map(|&fidelity| {

@@ -203,8 +203,10 @@ impl From<FeedbackArg> for Feedback {
 /// Which operating point a periodic run starts from and is controlled about.
 #[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
 pub enum TrimArg {
-    /// Hover on the exact periodic orbit (the default: a run with no command stays in hover).
-    Exact,
+    /// Hover on the exact periodic orbit (the default: a run with no command stays in hover; `exact`, its
+    /// older name, is read too).
+    #[value(alias = "exact")]
+    Periodic,
     /// The first-order averaged trim, as the thesis does (Model 2 then sinks).
     Averaged,
 }
@@ -212,7 +214,7 @@ pub enum TrimArg {
 impl From<TrimArg> for hawkmoth::vehicle::factory::Start {
     fn from(t: TrimArg) -> Self {
         match t {
-            TrimArg::Exact => hawkmoth::vehicle::factory::Start::Exact,
+            TrimArg::Periodic => hawkmoth::vehicle::factory::Start::Exact,
             TrimArg::Averaged => hawkmoth::vehicle::factory::Start::Averaged,
         }
     }

@@ -52,7 +52,7 @@ def test_the_beat_map_servo_gains_match_scipy_and_python_control(floquet_m2):
 
 
 def test_the_monodromy_matches_a_finite_difference_of_the_cli_simulation(floquet_m2):
-    # `hawkmoth simulate --trim exact` starts on the exact hover orbit; perturb each state and difference
+    # `hawkmoth simulate --trim periodic` starts on the exact hover orbit; perturb each state and difference
     # the state one beat later (30 Hz, 100 steps: row 100 of the CSV).
     def one_beat(perturb):
         args = [HAWKMOTH, "simulate", "--model", "m2", "--duration", str(1 / 30), "--steps-per-beat", "100"]

@@ -74,3 +74,30 @@ def test_every_name_in_the_table_exists_where_the_table_says(interfaces):
                 if n not in interfaces[column]:
                     missing.append((quantity, column, n))
     assert not missing, missing
+
+
+def test_the_exact_hover_is_named_periodic_on_every_surface():
+    import hawkmoth
+    import hawkmoth_client
+
+    # CLI: the flag of `trim`, the value of `--trim` on simulate and scenario (the help lists it, `exact` is read).
+    assert "--periodic" in subprocess.run([HAWKMOTH, "trim", "--help"], check=True, capture_output=True, text=True).stdout
+    for cmd in ("simulate", "scenario"):
+        help_text = subprocess.run([HAWKMOTH, cmd, "--help"], check=True, capture_output=True, text=True).stdout
+        section = help_text.split("--trim <TRIM>", 1)[1].split("\n      --", 1)[0]
+        assert "- periodic:" in section and "- averaged:" in section and "[default: periodic]" in section, section
+    for value in ("periodic", "exact"):
+        subprocess.run([HAWKMOTH, "simulate", "--model", "m2", "--duration", "0.01", "--trim", value], check=True, capture_output=True)
+    # gRPC and the client.
+    proto = open(os.path.join(ROOT, "proto", "hawkmoth", "v1", "hawkmoth.proto")).read()
+    assert "TRIM_KIND_PERIODIC" in proto and "TRIM_KIND_EXACT" not in proto
+    assert inspect.signature(hawkmoth_client.Client.scenario).parameters["trim"].default == "periodic"
+    # The native package: every keyword that picks the hover defaults to the same word.
+    assert inspect.signature(hawkmoth.scenario).parameters["trim"].default == "periodic"
+    assert inspect.signature(hawkmoth.simulate).parameters["start"].default == "periodic"
+    assert hawkmoth.trim(model="m1", kind="periodic")["residual"] >= 0
+    a = hawkmoth.simulate(model="m2", start="periodic", duration=0.01)
+    b = hawkmoth.simulate(model="m2", start="exact", duration=0.01)
+    assert (a["w"] == b["w"]).all()
+    with pytest.raises(ValueError, match="periodic, averaged"):
+        hawkmoth.simulate(start="exakt")

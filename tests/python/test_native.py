@@ -59,7 +59,7 @@ def test_a_batch_flies_each_vehicle_as_simulate_flies_it_alone():
     for p, run, one in zip(params, runs, serial):
         for k in ("time", "u", "w", "theta", "q"):
             np.testing.assert_array_equal(run[k], one[k])
-        alone = hawkmoth.simulate(model="m2", start="exact", duration=0.5, decimate=10, params=p)
+        alone = hawkmoth.simulate(model="m2", start="periodic", duration=0.5, decimate=10, params=p)
         for k in ("time", "u", "w", "theta", "q"):
             np.testing.assert_array_equal(run[k], alone[k])
         assert run["diverged"] is None

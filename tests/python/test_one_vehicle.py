@@ -22,7 +22,7 @@ CASES = {
     "m2-averaged": dict(cli=["--model", "m2", "--trim", "averaged"], session=dict(model="m2", trim="averaged"),
                         native=dict(model="m2", start="averaged"), fmu=("HawkmothPlant", dict(model=2, trim=1))),
     "m2-exact": dict(cli=["--model", "m2", "--trim", "exact"], session=dict(model="m2", trim="periodic"),
-                     native=dict(model="m2", start="exact"), fmu=("HawkmothPlant", dict(model=2, trim=2))),
+                     native=dict(model="m2", start="periodic"), fmu=("HawkmothPlant", dict(model=2, trim=2))),
     "m3-hover": dict(cli=["--model", "m3"], session=dict(model="m3"), native=None, fmu=("HawkmothDrivenPlant", {})),
 }
 

@@ -37,12 +37,15 @@ use std::sync::Arc;
 pub enum Start {
     /// On the exact periodic orbit at its controls: the vehicle hovers.
     #[default]
+    #[serde(rename = "periodic", alias = "exact")]
     Exact,
     /// On the first-order averaged trim, as the thesis (Model 2 then sinks).
     Averaged,
 }
 
-crate::names::named!(Start, "start", [Exact = "exact", Averaged = "averaged"]);
+// One name for the exact periodic hover on every surface: "periodic", as the gRPC `TRIM_KIND_PERIODIC`
+// and `hawkmoth trim --periodic` (the older "exact" is still read).
+crate::names::named!(Start, "trim", [Exact = "periodic" | "exact", Averaged = "averaged"]);
 
 /// How Model 3's flap is driven.
 #[derive(Debug, Clone, Copy, PartialEq)]

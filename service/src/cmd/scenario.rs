@@ -37,9 +37,9 @@ pub struct Args {
     /// step, held: what a plant + controller co-simulation at the step does).
     #[arg(long, value_enum, default_value = "stage")]
     pub control_update: crate::control_cmds::UpdateArg,
-    /// Operating point of the periodic run: exact (hover on the exact periodic orbit, the run
+    /// Operating point of the periodic run: periodic (hover on the exact periodic orbit, the run
     /// starts there) or averaged (the thesis's first-order averaged trim).
-    #[arg(long, value_enum, default_value = "exact")]
+    #[arg(long, value_enum, default_value = "periodic")]
     pub trim: crate::hover_cmds::TrimArg,
     /// Feedback on the periodic model about the exact hover: beat-map (discrete LQ servo on the
     /// beat-to-beat map), beat-map-amplitude (the same with the flap amplitude as a fourth control;

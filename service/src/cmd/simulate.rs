@@ -46,10 +46,10 @@ pub struct Args {
     /// Initial perturbation from the trim, NAME=VALUE with NAME in u, w, theta_deg, q. Repeatable.
     #[arg(long, value_name = "NAME=VALUE")]
     pub perturb: Vec<String>,
-    /// Start of the periodic run: exact (on the exact hover orbit, at its controls: the vehicle
+    /// Start of the periodic run: periodic (on the exact periodic hover orbit, at its controls: the vehicle
     /// hovers) or averaged (on the averaged orbit through the averaged trim, at its controls, as the
     /// thesis). The averaged and linear fidelities always start at the averaged trim.
-    #[arg(long, value_enum, default_value = "exact")]
+    #[arg(long, value_enum, default_value = "periodic")]
     pub trim: crate::hover_cmds::TrimArg,
     /// CSV output file, or - for standard output.
     #[arg(long, default_value = "-")]
@@ -100,7 +100,7 @@ fn run_model3(a: Args) -> Result<()> {
     let refuse = |name: &'static str, value: f64, expected: &'static str| {
         Err(CliError::Input(hawkmoth::Error::BadSetting { name, value, expected }))
     };
-    if !matches!(a.fidelity, FidelityArg::Periodic) || a.trim != crate::hover_cmds::TrimArg::Exact {
+    if !matches!(a.fidelity, FidelityArg::Periodic) || a.trim != crate::hover_cmds::TrimArg::Periodic {
         return refuse(
             "model",
             3.0,
