@@ -83,13 +83,13 @@ pub fn model_description(kind: ModelKind, version: Version) -> String {
     match version {
         Version::Fmi2 => {
             if exchange {
-                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" completedIntegratorStepNotNeeded=\"true\" canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\" providesDirectionalDerivative=\"true\"/>");
+                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" completedIntegratorStepNotNeeded=\"false\" canNotUseMemoryManagementFunctions=\"true\" canGetAndSetFMUstate=\"false\" canSerializeFMUstate=\"false\" providesDirectionalDerivative=\"true\"/>");
             }
             let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\" canSerializeFMUstate=\"true\" canNotUseMemoryManagementFunctions=\"true\" canInterpolateInputs=\"false\" maxOutputDerivativeOrder=\"0\"{}/>", dd2);
         }
         Version::Fmi3 => {
             if exchange {
-                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" needsCompletedIntegratorStep=\"false\" canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\" providesDirectionalDerivatives=\"true\"/>");
+                let _ = writeln!(x, "  <ModelExchange modelIdentifier=\"{id}\" needsCompletedIntegratorStep=\"true\" canGetAndSetFMUState=\"false\" canSerializeFMUState=\"false\" providesDirectionalDerivatives=\"true\"/>");
             }
             let _ = writeln!(x, "  <CoSimulation modelIdentifier=\"{id}\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUState=\"true\" canSerializeFMUState=\"true\" providesIntermediateUpdate=\"false\" canReturnEarlyAfterIntermediateUpdate=\"false\" hasEventMode=\"false\"{}/>", dd3);
         }

@@ -280,8 +280,11 @@ impl Instance {
         }
         match self.build() {
             Ok(()) => {
-                // Model exchange starts at an event instant (FMI 2.0 §3.2.3).
+                // Model exchange starts at an event instant (FMI 2.0 §3.2.3), its beat means at the start.
                 self.phase = if self.exchange { Phase::EventMode } else { Phase::StepMode };
+                if let (true, Some(Sim::Plant(p))) = (self.exchange, self.sim.as_mut()) {
+                    p.accept(self.time);
+                }
                 self.debug("initialised");
                 Status::Ok
             }
@@ -446,8 +449,13 @@ impl Instance {
     /// the state machine, which it then moves.
     pub fn exchange_call(&mut self, call: &str, what: ExchangeCall) -> Status {
         let (allowed, next) = what.rule();
+        let t = self.time;
         match self.exchange_plant(call, allowed) {
-            Ok(_) => {
+            Ok(p) => {
+                if what == ExchangeCall::CompletedIntegratorStep {
+                    // The accepted point enters the beat means.
+                    p.accept(t);
+                }
                 if let Some(p) = next {
                     self.phase = p;
                 }

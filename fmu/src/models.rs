@@ -152,6 +152,126 @@ pub struct PlantSim {
     pub at: Option<(f64, Vec<f64>)>,
     /// The wing's kinematics per phase of the grid, for the inputs held (core's `phase`).
     cache: PhaseCache,
+    /// RK4 steps per wing beat of the grid.
+    steps_per_beat: u64,
+    /// The beat means of `[u, w, θ, q]`.
+    beat: BeatMean,
+}
+
+/// The beat means of the body state `[u, w, θ, q]` that the plants output beside the instantaneous values,
+/// which ripple at the wing beat. In co-simulation, over the last complete beat of the grid (its points are
+/// equally spaced in phase, so the ripple cancels; before the first complete beat, the points so far). In
+/// model exchange, over the last beat of the points the importer's integrator accepted
+/// (`CompletedIntegratorStep`), by the trapezoidal rule (before a beat is accepted, over what is).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BeatMean {
+    sum: [f64; 4],
+    count: u64,
+    last: Option<[f64; 4]>,
+    accepted: std::collections::VecDeque<(f64, [f64; 4])>,
+}
+
+impl BeatMean {
+    /// Adds grid point `k` (the state after `k` steps of `steps_per_beat` per beat).
+    fn add_grid(&mut self, k: u64, steps_per_beat: u64, x: &State) {
+        for i in 0..4 {
+            self.sum[i] += x[i];
+        }
+        self.count += 1;
+        if k % steps_per_beat == 0 {
+            // Only a whole beat's points cancel the ripple; a partial first beat (a later start) is dropped.
+            if self.count == steps_per_beat {
+                self.last = Some(self.sum.map(|v| v / steps_per_beat as f64));
+            }
+            (self.sum, self.count) = ([0.0; 4], 0);
+        }
+    }
+
+    /// Adds a point the importer accepted at `t`, keeping one beat of `period` (and the point before it).
+    fn accept(&mut self, t: f64, x: &State, period: f64) {
+        if self.accepted.back().is_some_and(|(t0, _)| t < *t0) {
+            self.accepted.clear();
+        }
+        self.accepted.push_back((t, *x));
+        while self.accepted.len() > 2 && self.accepted[1].0 <= t - period {
+            self.accepted.pop_front();
+        }
+    }
+
+    /// The mean: co-simulation's last complete beat, else model exchange's accepted beat, else the points so
+    /// far, else `now`.
+    fn mean(&self, period: f64, now: &State) -> [f64; 4] {
+        if let Some(m) = self.last {
+            return m;
+        }
+        if self.accepted.len() >= 2 {
+            let (t1, _) = *self.accepted.back().expect("two");
+            let from = (t1 - period).max(self.accepted[0].0);
+            let at = |t: f64, (ta, xa): &(f64, State), (tb, xb): &(f64, State)| -> State {
+                let s = if tb > ta { (t - ta) / (tb - ta) } else { 1.0 };
+                std::array::from_fn(|i| xa[i] + s * (xb[i] - xa[i]))
+            };
+            let mut integral = [0.0; 4];
+            for w in self.accepted.iter().collect::<Vec<_>>().windows(2) {
+                let (a, b) = (w[0], w[1]);
+                if b.0 <= from {
+                    continue;
+                }
+                let (ta, xa) = if a.0 < from { (from, at(from, a, b)) } else { *a };
+                for i in 0..4 {
+                    integral[i] += 0.5 * (b.0 - ta) * (xa[i] + b.1[i]);
+                }
+            }
+            let span = t1 - from;
+            if span > 0.0 {
+                return integral.map(|v| v / span);
+            }
+        }
+        if self.count > 0 {
+            return self.sum.map(|v| v / self.count as f64);
+        }
+        self.accepted.front().map_or(*now, |(_, x)| *x)
+    }
+
+    /// Flattened for a serialised state: sum, count, last (NaN: none), then the accepted points.
+    fn save(&self, v: &mut Vec<f64>) {
+        v.extend(self.sum);
+        v.push(self.count as f64);
+        v.extend(self.last.unwrap_or([f64::NAN; 4]));
+        v.push(self.accepted.len() as f64);
+        for (t, x) in &self.accepted {
+            v.push(*t);
+            v.extend(x);
+        }
+    }
+
+    /// Restores [`BeatMean::save`] from the front of `d`, checked; the length used.
+    fn restore(d: &[f64], steps_per_beat: u64) -> Result<(BeatMean, usize), String> {
+        let bad = || "the beat-mean memory is corrupt".to_string();
+        if d.len() < 10 {
+            return Err(bad());
+        }
+        let (sum, count, last, n) = (&d[..4], d[4], &d[5..9], d[9]);
+        let whole = |v: f64| v.is_finite() && v >= 0.0 && v.fract() == 0.0;
+        let fits = whole(count) && count <= steps_per_beat as f64 && whole(n) && n <= 1e6;
+        if !(fits && sum.iter().all(|v| v.is_finite())) {
+            return Err(bad());
+        }
+        let last = if last.iter().all(|v| v.is_nan()) {
+            None
+        } else if last.iter().all(|v| v.is_finite()) {
+            Some([last[0], last[1], last[2], last[3]])
+        } else {
+            return Err(bad());
+        };
+        let n = n as usize;
+        let end = 10 + 5 * n;
+        if d.len() < end || !d[10..end].iter().all(|v| v.is_finite()) {
+            return Err(bad());
+        }
+        let accepted = d[10..end].chunks_exact(5).map(|c| (c[0], [c[1], c[2], c[3], c[4]])).collect();
+        Ok((BeatMean { sum: [sum[0], sum[1], sum[2], sum[3]], count: count as u64, last, accepted }, end))
+    }
 }
 
 /// The model's field `model_field(t, x, dx)` with the inertial position riding along (it does not feed
@@ -235,7 +355,20 @@ impl PlantSim {
             applied: inputs,
             at: None,
             cache: PhaseCache::new(),
+            steps_per_beat: cfg.steps_per_beat as u64,
+            beat: BeatMean::default(),
         })
+    }
+
+    /// The beat means of `[u, w, θ, q]` ([`BeatMean`]).
+    pub fn beat_mean(&self) -> [f64; 4] {
+        self.beat.mean(self.model.period(), &self.body())
+    }
+
+    /// Model exchange: the importer accepted its integrator step at `t` (the state it set).
+    pub fn accept(&mut self, t: f64) {
+        let x = self.body();
+        self.beat.accept(t, &x, self.model.period());
     }
 
     /// Grid step (s).
@@ -300,6 +433,8 @@ impl PlantSim {
         self.grid.step_with(&f).map_err(domain)?;
         self.at = None;
         self.applied.copy_from_slice(u);
+        let (k, x) = (self.k(), self.grid_body());
+        self.beat.add_grid(k, self.steps_per_beat, &x);
         Ok(())
     }
 
@@ -352,6 +487,10 @@ impl PlantSim {
 
     /// The derivative of output `vr` along the direction of [`PlantSim::directional`].
     pub fn output_tangent(&self, vr: Vr, d: &Directional) -> Option<f64> {
+        // A beat mean is of states already passed: it depends on no current input or state.
+        if vr.index_from(VR_BEAT_MEAN).is_some_and(|i| i < 4) {
+            return Some(0.0);
+        }
         // The hover torque is the feedforward: a function of time alone.
         let on = self.output_on(vr, &d.x, &d.u, || d.tangent.wing, || d.tangent.motor_torque, || Some(0.0));
         on.map(|v| v.d)
@@ -377,6 +516,7 @@ impl PlantSim {
             }
             None => v.extend(std::iter::repeat_n(f64::NAN, 1 + n)),
         }
+        self.beat.save(&mut v);
         v
     }
 
@@ -406,14 +546,19 @@ impl PlantSim {
         } else {
             return Err("the off-grid point's time is not finite".into());
         };
+        let (beat, used) = BeatMean::restore(&d[len..], self.steps_per_beat)?;
         self.grid = AnyStepper::at(self.h(), k as u64, x.to_vec()).map_err(|e| e.to_string())?;
         self.applied.copy_from_slice(u);
         self.at = at;
-        Ok(len)
+        self.beat = beat;
+        Ok(len + used)
     }
 
     /// A plant output by value reference.
     pub fn output(&self, vr: Vr) -> Option<f64> {
+        if let Some(i) = vr.index_from(VR_BEAT_MEAN).filter(|i| *i < 4) {
+            return Some(self.beat_mean()[i]);
+        }
         let (t, x) = self.at.as_ref().map_or((self.grid.time(), self.x()), |(t, x)| (*t, x.as_slice()));
         let n = x.len() - 2;
         let (m, u) = (&*self.model, &self.applied);

@@ -499,10 +499,10 @@ fn stroke_inputs() -> Vec<Var> {
 
 /// Plant output names, in VR order from [`VR_PLANT_OUT`].
 pub const PLANT_OUTPUTS: [(&str, &str, &str); 15] = [
-    ("u", "m/s", "climb speed: body velocity along x_b (up at hover)"),
-    ("w", "m/s", "horizontal speed: body velocity along z_b (forward at hover)"),
-    ("theta", "rad", "pitch angle"),
-    ("q", "rad/s", "pitch rate"),
+    ("u", "m/s", "climb speed: body velocity along x_b (up at hover); ripples at the wing beat (u_beat_mean is its beat mean)"),
+    ("w", "m/s", "horizontal speed: body velocity along z_b (forward at hover); ripples at the wing beat (w_beat_mean is its beat mean)"),
+    ("theta", "rad", "pitch angle; ripples at the wing beat (theta_beat_mean is its beat mean)"),
+    ("q", "rad/s", "pitch rate; ripples at the wing beat (q_beat_mean is its beat mean)"),
     ("x_e", "m", "position along x_e (inertial, from the start)"),
     ("z_e", "m", "position along z_e (inertial, down, from the start)"),
     ("phi", "rad", "flapping angle of the right wing"),
@@ -516,12 +516,26 @@ pub const PLANT_OUTPUTS: [(&str, &str, &str); 15] = [
     ("alpha_m_trim", "rad", "hover-trim pitch magnitude"),
 ];
 
+/// First value reference of the beat means of `[u, w, θ, q]`.
+pub const VR_BEAT_MEAN: Vr = Vr(140);
+
+/// The beat means' names, in VR order from [`VR_BEAT_MEAN`].
+pub const BEAT_MEAN_OUTPUTS: [(&str, &str, &str); 4] = [
+    ("u_beat_mean", "m/s", "u averaged over the last complete wing beat (the ripple cancels; sample it at any rate)"),
+    ("w_beat_mean", "m/s", "w averaged over the last complete wing beat (the ripple cancels; sample it at any rate)"),
+    ("theta_beat_mean", "rad", "theta averaged over the last complete wing beat"),
+    ("q_beat_mean", "rad/s", "q averaged over the last complete wing beat"),
+];
+
 fn plant_outputs() -> Vec<Var> {
-    PLANT_OUTPUTS
-        .iter()
-        .enumerate()
-        .map(|(i, (n, u, d))| real(VR_PLANT_OUT.offset(i as u32), n, Causality::Output, None, u, d))
-        .collect()
+    let block = |base: Vr, table: &[(&'static str, &'static str, &'static str)]| -> Vec<Var> {
+        table
+            .iter()
+            .enumerate()
+            .map(|(i, (n, u, d))| real(base.offset(i as u32), n, Causality::Output, None, u, d))
+            .collect()
+    };
+    [block(VR_PLANT_OUT, &PLANT_OUTPUTS), block(VR_BEAT_MEAN, &BEAT_MEAN_OUTPUTS)].concat()
 }
 
 fn command_outputs() -> Vec<Var> {

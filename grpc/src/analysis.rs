@@ -45,7 +45,9 @@ async fn trim_model3(
         flight::model3::hover3,
         model::model3::{Actuator, Plant3},
     };
-    if r.kind == pb::TrimKind::Averaged as i32 || r.free_pitch || r.order > 1 || r.speed != 0.0 {
+    // As `hawkmoth trim --model m3`: only the periodic kind, asked for by name (an unset kind means the
+    // averaged trim for the other models, which Model 3 has not).
+    if r.kind != pb::TrimKind::Periodic as i32 || r.free_pitch || r.order > 1 || r.speed != 0.0 {
         return Err(invalid(
             "kind",
             "MODEL_M3 is trimmed on its exact periodic hover only (PERIODIC, no order, free_pitch or speed)",

@@ -1,4 +1,5 @@
-//! The client's deadline, answered as gRPC specifies: `DEADLINE_EXCEEDED`.
+//! The client's deadline, answered as gRPC specifies: `DEADLINE_EXCEEDED` (the same layer applies the
+//! size limits of [`super::sizes`]).
 //!
 //! tonic enforces `grpc-timeout` itself, around every handler, and ends a call whose handler is still
 //! running at the deadline with `CANCELLED` ("Timeout expired"). [`DeadlineLayer`] sits inside tonic's
@@ -33,7 +34,9 @@ pub fn parse_timeout(v: &str) -> Option<Duration> {
     })
 }
 
-/// Wraps every call in the client's deadline, less [`MARGIN`].
+/// Wraps every call in the client's deadline, less [`MARGIN`], and in the size limits
+/// ([`super::sizes`]): metadata over its bound is refused before the handler runs, and tonic's refusal of
+/// an oversized message is answered `RESOURCE_EXHAUSTED`.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct DeadlineLayer;
 
@@ -54,6 +57,7 @@ impl<S, B, R> tower::Service<http::Request<B>> for Deadline<S>
 where
     S: tower::Service<http::Request<B>, Response = http::Response<R>>,
     S::Future: Send + 'static,
+    S::Error: Send + 'static,
     R: Default + Send + 'static,
 {
     type Response = http::Response<R>;
@@ -65,6 +69,9 @@ where
     }
 
     fn call(&mut self, req: http::Request<B>) -> Self::Future {
+        if let Err(refused) = super::sizes::check_metadata(req.headers()) {
+            return Box::pin(std::future::ready(Ok(refused.into_http())));
+        }
         // The deadline is fixed now, when tonic starts its own timer, not when the future is first polled:
         // under load that first poll can come later than the margin.
         let deadline = req
@@ -75,13 +82,14 @@ where
             .map(|d| tokio::time::Instant::now() + d.saturating_sub(MARGIN));
         let call = self.inner.call(req);
         Box::pin(async move {
-            match deadline {
+            let resp = match deadline {
                 None => call.await,
                 Some(at) => match tokio::time::timeout_at(at, call).await {
                     Ok(r) => r,
                     Err(_) => Ok(tonic::Status::deadline_exceeded("the call's deadline passed").into_http()),
                 },
-            }
+            };
+            resp.map(super::sizes::message_size_status)
         })
     }
 }

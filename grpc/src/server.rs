@@ -134,7 +134,6 @@ pub async fn serve_with(
     let server = tonic::transport::Server::builder()
         .tcp_nodelay(true)
         .http2_max_header_list_size(super::sizes::HTTP2_HEADER_LIST)
-        .layer(super::sizes::SizeLayer)
         .layer(super::deadline::DeadlineLayer)
         .add_service(health_service)
         .add_service(reflection_v1)

@@ -1,13 +1,10 @@
 //! Size limits answered as the README promises: `RESOURCE_EXHAUSTED`.
 //!
 //! tonic refuses a request message over the decoding limit with `OUT_OF_RANGE`, and HTTP/2 refuses a header
-//! block over its list size with HTTP 431, which gRPC clients report as `UNKNOWN`. [`SizeLayer`] refuses
+//! block over its list size with HTTP 431, which gRPC clients report as `UNKNOWN`. The server refuses
 //! metadata over [`MAX_METADATA`] itself, before the handler runs (the HTTP/2 list size is set far above it,
-//! [`HTTP2_HEADER_LIST`], so ours answers first), and rewrites tonic's message-size refusal.
-
-use std::future::Future;
-use std::pin::Pin;
-use std::task::{Context, Poll};
+//! [`HTTP2_HEADER_LIST`], so ours answers first), and rewrites tonic's message-size refusal. The server's
+//! one layer ([`super::deadline::DeadlineLayer`]) applies both.
 
 /// Most request metadata (bytes, counted as HTTP/2 does: each entry's name and value plus 32).
 pub const MAX_METADATA: usize = 16 * 1024;
@@ -19,68 +16,37 @@ fn metadata_size(h: &http::HeaderMap) -> usize {
     h.iter().map(|(k, v)| k.as_str().len() + v.len() + 32).sum()
 }
 
+/// `Err` with the status to answer when a request's metadata is over [`MAX_METADATA`].
+pub fn check_metadata(h: &http::HeaderMap) -> Result<(), tonic::Status> {
+    let size = metadata_size(h);
+    if size > MAX_METADATA {
+        return Err(tonic::Status::resource_exhausted(format!(
+            "request metadata is {size} bytes, more than the {MAX_METADATA} a call may send"
+        )));
+    }
+    Ok(())
+}
+
 /// Whether a response is tonic's refusal of a request message over the decoding limit.
 fn message_too_large(h: &http::HeaderMap) -> bool {
     h.get("grpc-status").is_some_and(|s| s == "11")
         && tonic::Status::from_header_map(h).is_some_and(|s| s.message().contains("message length too large"))
 }
 
-/// Applies the size limits to every call.
-#[derive(Debug, Clone, Copy, Default)]
-pub struct SizeLayer;
-
-impl<S> tower::Layer<S> for SizeLayer {
-    type Service = Sizes<S>;
-    fn layer(&self, inner: S) -> Sizes<S> {
-        Sizes { inner }
+/// The response, with tonic's `OUT_OF_RANGE` refusal of an oversized request message answered
+/// `RESOURCE_EXHAUSTED` (its message kept); any other response unchanged.
+pub fn message_size_status<R>(mut resp: http::Response<R>) -> http::Response<R> {
+    if message_too_large(resp.headers()) {
+        let msg = tonic::Status::from_header_map(resp.headers()).map(|s| s.message().to_string());
+        let _ = tonic::Status::resource_exhausted(msg.unwrap_or_default()).add_header(resp.headers_mut());
     }
-}
-
-/// The service [`SizeLayer`] makes.
-#[derive(Debug, Clone)]
-pub struct Sizes<S> {
-    inner: S,
-}
-
-impl<S, B, R> tower::Service<http::Request<B>> for Sizes<S>
-where
-    S: tower::Service<http::Request<B>, Response = http::Response<R>>,
-    S::Future: Send + 'static,
-    S::Error: Send + 'static,
-    R: Default + Send + 'static,
-{
-    type Response = http::Response<R>;
-    type Error = S::Error;
-    type Future = Pin<Box<dyn Future<Output = Result<Self::Response, S::Error>> + Send>>;
-
-    fn poll_ready(&mut self, cx: &mut Context<'_>) -> Poll<Result<(), S::Error>> {
-        self.inner.poll_ready(cx)
-    }
-
-    fn call(&mut self, req: http::Request<B>) -> Self::Future {
-        let size = metadata_size(req.headers());
-        if size > MAX_METADATA {
-            let s = tonic::Status::resource_exhausted(format!(
-                "request metadata is {size} bytes, more than the {MAX_METADATA} a call may send"
-            ));
-            return Box::pin(std::future::ready(Ok(s.into_http())));
-        }
-        let call = self.inner.call(req);
-        Box::pin(async move {
-            let mut resp = call.await?;
-            if message_too_large(resp.headers()) {
-                let msg = tonic::Status::from_header_map(resp.headers()).map(|s| s.message().to_string());
-                let s = tonic::Status::resource_exhausted(msg.unwrap_or_default());
-                let _ = s.add_header(resp.headers_mut());
-            }
-            Ok(resp)
-        })
-    }
+    resp
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::deadline::DeadlineLayer;
     use tower::{Layer, Service};
 
     #[tokio::test]
@@ -89,17 +55,17 @@ mod tests {
             Ok::<_, std::convert::Infallible>(http::Response::new(String::from("done")))
         });
         let big = http::Request::builder().header("x-pad", "p".repeat(MAX_METADATA)).body(()).unwrap();
-        let resp = SizeLayer.layer(ok).call(big).await.unwrap();
+        let resp = DeadlineLayer.layer(ok).call(big).await.unwrap();
         assert_eq!(tonic::Status::from_header_map(resp.headers()).unwrap().code(), tonic::Code::ResourceExhausted);
         let small = http::Request::builder().header("x-pad", "p".repeat(100)).body(()).unwrap();
-        assert_eq!(SizeLayer.layer(ok).call(small).await.unwrap().into_body(), "done");
+        assert_eq!(DeadlineLayer.layer(ok).call(small).await.unwrap().into_body(), "done");
         let too_large = tower::service_fn(|_: http::Request<()>| async {
             let s = tonic::Status::out_of_range(
                 "Error, decoded message length too large: found 5 bytes, the limit is: 4 bytes",
             );
             Ok::<_, std::convert::Infallible>(s.into_http::<String>())
         });
-        let resp = SizeLayer.layer(too_large).call(http::Request::new(())).await.unwrap();
+        let resp = DeadlineLayer.layer(too_large).call(http::Request::new(())).await.unwrap();
         let s = tonic::Status::from_header_map(resp.headers()).unwrap();
         assert_eq!(s.code(), tonic::Code::ResourceExhausted);
         assert!(s.message().contains("found 5 bytes"), "{s:?}");

@@ -189,6 +189,27 @@ pub enum FeedbackArg {
     BeatMapAmplitude,
 }
 
+/// `hawkmoth model3 --feedback`: Model 3's outer loop is sampled, so the continuous servo is not offered.
+#[derive(Debug, Clone, Copy, clap::ValueEnum, PartialEq, Eq)]
+pub enum SampledFeedbackArg {
+    /// A discrete LQ servo on the beat-to-beat map, updated once per beat.
+    BeatMap,
+    /// The continuous design fed the beat mean of the state (10 samples per beat), delay-compensated.
+    BeatMean,
+    /// The beat-map servo with the flap amplitude phi_m as a fourth control, commanded to the inner loop.
+    BeatMapAmplitude,
+}
+
+impl From<SampledFeedbackArg> for Feedback {
+    fn from(f: SampledFeedbackArg) -> Feedback {
+        match f {
+            SampledFeedbackArg::BeatMap => Feedback::BeatMap,
+            SampledFeedbackArg::BeatMean => Feedback::BeatMean,
+            SampledFeedbackArg::BeatMapAmplitude => Feedback::BeatMapAmplitude,
+        }
+    }
+}
+
 impl From<FeedbackArg> for Feedback {
     fn from(f: FeedbackArg) -> Feedback {
         match f {

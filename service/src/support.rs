@@ -58,7 +58,12 @@ impl From<hawkmoth::Error> for CliError {
         use hawkmoth::Error as E;
         match e {
             E::Diverged { .. } => CliError::Diverged(e),
-            E::TrimNotConverged { .. } | E::Numerical(_) => CliError::Other(e.to_string()),
+            E::TrimNotConverged { .. } => CliError::Other(format!(
+                "{e}: this averaged model has no trim at these settings (expected for Model 2's second-order \
+                 averaging, which has none in the thesis's coordinates: docs/validity.md; the exact hover is \
+                 `hawkmoth trim --periodic`)"
+            )),
+            E::Numerical(_) | E::OutOfMemory { .. } => CliError::Other(e.to_string()),
             _ => CliError::Input(e),
         }
     }
@@ -79,8 +84,8 @@ pub type Result<T> = std::result::Result<T, CliError>;
 /// Options every model command takes.
 #[derive(Debug, Args, Clone)]
 pub struct ModelArgs {
-    /// Equations of motion: m1 (body only), m2 (body with wing inertia) or, for `simulate` only, m3 (the
-    /// flap driven by the hinge torque).
+    /// Equations of motion: m1 (body only), m2 (body with wing inertia) or, for `simulate` and `floquet`
+    /// only, m3 (the flap driven by the hinge torque).
     #[arg(long, value_enum, default_value = "m1")]
     pub model: ModelArg,
     /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable.
@@ -98,7 +103,7 @@ pub enum ModelArg {
     M1,
     /// Model 2.
     M2,
-    /// Model 3 (`simulate` only; `hawkmoth model3` analyses and flies it).
+    /// Model 3 (`simulate` and `floquet` only; `hawkmoth model3` analyses and flies it).
     M3,
 }
 
@@ -116,10 +121,9 @@ impl From<ModelArg> for Model {
 pub fn plant(m: &ModelArgs) -> Result<Plant> {
     let p = Params::with_overrides(&m.params)?;
     if matches!(m.model, ModelArg::M3) {
-        return Err(CliError::Input(hawkmoth::Error::BadSetting {
+        return Err(CliError::Input(hawkmoth::Error::Setting {
             name: "model",
-            value: 3.0,
-            expected: "m1 or m2 here: Model 3 has no averaged model of its own (its body is Model 2's); `hawkmoth model3` analyses and flies it, `hawkmoth simulate --model m3` runs it open loop",
+            expected: "m1 or m2 here, not m3: Model 3 has no averaged model of its own (its body is Model 2's); `hawkmoth model3` analyses and flies it, `hawkmoth simulate --model m3` runs it open loop, `hawkmoth floquet --model m3` finds its hover orbit",
         }));
     }
     Ok(Plant::new(p, m.model.into())?)

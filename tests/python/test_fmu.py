@@ -361,3 +361,31 @@ def test_only_the_plants_offer_model_exchange(fmus):
             assert read_model_description(fmus[version][model]).modelExchange is None
         for model in ("HawkmothPlant", "HawkmothDrivenPlant"):
             assert read_model_description(fmus[version][model]).modelExchange is not None
+
+
+@pytest.mark.parametrize("version", ["fmi2", "fmi3"])
+def test_beat_mean_outputs_average_the_ripple_whatever_the_sampling(fmus, version):
+    # Model 2 in the closed loop, a 0.3 m/s horizontal step: sampled once a beat, the instantaneous w aliases
+    # the ripple; the beat mean is the mean of the grid's w over the last complete beat, at any sampling.
+    sv = {"model": 2, "w_ref": 0.3}
+    fine = simulate_fmu(fmus[version]["HawkmothClosedLoop"], stop_time=3.0, output_interval=H, start_values=sv,
+                        output=["w", "w_beat_mean"])
+    coarse = simulate_fmu(fmus[version]["HawkmothClosedLoop"], stop_time=3.0, output_interval=1 / 30, start_values=sv,
+                          output=["w", "w_beat_mean"])
+    k = np.searchsorted(fine["time"], 3.0 - 1e-9)  # t = 3 s, the end of beat 90
+    beat = fine["w"][k - 99:k + 1]
+    assert len(beat) == 100
+    assert abs(fine["w_beat_mean"][k] - beat.mean()) < 1e-12, (fine["w_beat_mean"][k], beat.mean())
+    assert abs(coarse["w_beat_mean"][-1] - fine["w_beat_mean"][k]) < 1e-12
+    assert abs(coarse["w_beat_mean"][-1] - 0.3) < 0.01
+    print(f"{version}: at 3 s w sampled once a beat {coarse['w'][-1]:+.4f} m/s, its beat mean {coarse['w_beat_mean'][-1]:+.4f}")
+
+
+def test_beat_mean_outputs_in_model_exchange_agree_with_co_simulation(fmus):
+    sv = {"model": 2, "steps_per_beat": 400}
+    me = simulate_fmu(fmus["fmi2"]["HawkmothPlant"], fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10,
+                      stop_time=1.0, output_interval=1 / 3000, start_values=sv, output=["u_beat_mean", "w_beat_mean"])
+    cs = simulate_fmu(fmus["fmi2"]["HawkmothPlant"], stop_time=1.0, output_interval=1 / 30, start_values=sv,
+                      output=["u_beat_mean", "w_beat_mean"])
+    for n in ("u_beat_mean", "w_beat_mean"):
+        assert abs(me[n][-1] - cs[n][-1]) < 1e-4, (n, me[n][-1], cs[n][-1])

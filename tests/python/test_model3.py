@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import HAWKMOTH
+from hawkmoth_client import pb
 from test_fmu import fmus  # noqa: F401  (fixture)
 
 
@@ -68,6 +69,10 @@ def test_the_service_refuses_model3_where_it_does_not_fly_it(client):
     with pytest.raises(grpc.RpcError) as e:
         client.trim(model="m3")
     assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "MODEL_M3" in e.value.details()
+    # An unset kind is not taken for the periodic one (as `hawkmoth trim --model m3` refuses without --periodic).
+    with pytest.raises(grpc.RpcError) as e:
+        client._ana.ComputeTrim(pb.ComputeTrimRequest(model=pb.MODEL_M3), timeout=10)
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "PERIODIC" in e.value.details()
     with pytest.raises(grpc.RpcError) as e:
         client.linearize(model="m3")
     assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "MODEL_M3" in e.value.details()

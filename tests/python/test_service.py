@@ -359,3 +359,11 @@ def test_cli_errors_name_the_field_and_echo_the_input():
         p = subprocess.run([HAWKMOTH, *args], capture_output=True, text=True)
         assert p.returncode == 2, (args, p.returncode, p.stderr)
         assert word in p.stderr and "NaN" not in p.stderr, (args, p.stderr)
+
+
+def test_the_cli_linearises_on_the_exact_orbit_as_the_service_does(client):
+    cli = cli_json("linearize", "--model", "m2", "--periodic", "--json")
+    svc = client.beat_map(model="m2")
+    np.testing.assert_array_equal(np.array(cli["beat_map"]["phi"]), svc["phi"])
+    np.testing.assert_array_equal(np.array(cli["beat_map"]["gamma"]), svc["gamma"])
+    assert cli["state_names"] == ["u", "w", "theta", "q"] and cli["input_names"] == ["phi_0", "alpha_m", "alpha_0"]

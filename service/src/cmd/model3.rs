@@ -31,7 +31,7 @@ pub struct Args {
     /// The outer loop (designed on Model 2): beat-map, beat-mean or beat-map-amplitude (the flap amplitude
     /// as a fourth control, commanded to the inner loop's reference).
     #[arg(long, value_enum, default_value = "beat-map")]
-    pub feedback: crate::hover_cmds::FeedbackArg,
+    pub feedback: crate::hover_cmds::SampledFeedbackArg,
     /// Step command NAME=VALUE with NAME in u_ref, w_ref (m/s), theta_ref_deg, each at most once.
     /// Repeatable.
     #[arg(long = "command", value_name = "NAME=VALUE")]
@@ -68,13 +68,6 @@ pub fn run(a: Args) -> Result<()> {
     // The outer loop is designed on Model 2: Model 3 with a perfect inner loop. Its exact hover is the
     // stroke the drive report flies and the start of Model 3's hover search.
     let feedback: Feedback = a.feedback.into();
-    if feedback == Feedback::Continuous {
-        return Err(CliError::Input(hawkmoth::Error::BadSetting {
-            name: "feedback",
-            value: 1.0,
-            expected: "Model 3's outer loop is sampled: beat-map, beat-mean or beat-map-amplitude",
-        }));
-    }
     let outer = design_hover(&Plant::new(p, Model::M2)?, &Weights::default(), feedback, a.steps_per_beat)?;
     let drive = hover_drive_from(&p, &act, &outer.hover)?;
     let hover = hover3_from(&m3, &lp, &outer.hover)?;

@@ -74,10 +74,9 @@ pub fn run(a: Args) -> Result<()> {
         duration: a.duration,
         controller_model: match a.controller_model {
             Some(ModelArg::M3) => {
-                return Err(CliError::Input(hawkmoth::Error::BadSetting {
+                return Err(CliError::Input(hawkmoth::Error::Setting {
                     name: "controller_model",
-                    value: 3.0,
-                    expected: "m1 or m2 (Model 3's outer loop is designed on Model 2)",
+                    expected: "m1 or m2, not m3 (Model 3's outer loop is designed on Model 2)",
                 }))
             }
             m => m.map(Into::into),
