@@ -62,7 +62,7 @@ async fn main() -> Result<(), Box<dyn std::error::Error>> {
         if let Some(sum) = msg.summary {
             println!(
                 "0.5 m/s step on the periodic model: {n} samples, followed = {}, last-second mean climb-speed deviation = {:.3} m/s",
-                sum.followed,
+                sum.followed == Some(true),
                 sum.final_mean_deviation.map_or(f64::NAN, |m| m.u)
             );
         }

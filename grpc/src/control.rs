@@ -122,16 +122,16 @@ fn summary(r: &ClosedLoopRun, refs: &[f64; 3]) -> pb::ScenarioSummary {
     let s = RunSummary::of(r, refs);
     let on = |control: &str| {
         let l = s.limits.iter().find(|l| l.control == control);
-        pb::Saturation { first_time: l.map_or(-1.0, |l| l.first), duration: l.map_or(0.0, |l| l.duration) }
+        pb::Saturation { first_time: l.map(|l| l.first), duration: l.map_or(0.0, |l| l.duration) }
     };
     pb::ScenarioSummary {
         diverged: r.diverged.is_some(),
-        diverged_time: s.diverged_time.unwrap_or(0.0),
+        diverged_time: s.diverged_time,
         diverged_reason: s.diverged.clone().unwrap_or_default(),
         saturation: ["phi_0", "alpha_m", "alpha_0"].map(on).to_vec(),
         amplitude_saturation: r.amplitude_saturation.map(|_| on("phi_m")),
         final_mean_deviation: s.final_mean_deviation.map(|m| state_out(&m.to_array())),
-        followed: s.followed,
+        followed: Some(s.followed),
         criterion: s.criterion.clone(),
     }
 }

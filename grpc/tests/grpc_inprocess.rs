@@ -45,7 +45,7 @@ async fn the_server_in_process_answers_like_core() {
         summary = m.summary.or(summary);
     }
     let summary = summary.unwrap();
-    assert!(summary.followed && !summary.diverged, "{summary:?}");
+    assert!(summary.followed == Some(true) && !summary.diverged, "{summary:?}");
     let mean = summary.final_mean_deviation.expect("a 5 s run has a last-second mean");
     assert!((mean.w - 0.3).abs() < 0.03 && mean.u.abs() < 0.01, "{mean:?}");
 

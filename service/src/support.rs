@@ -84,8 +84,9 @@ pub type Result<T> = std::result::Result<T, CliError>;
 /// Options every model command takes.
 #[derive(Debug, Args, Clone)]
 pub struct ModelArgs {
-    /// Equations of motion: m1 (body only), m2 (body with wing inertia) or, for `simulate` and `floquet`
-    /// only, m3 (the flap driven by the hinge torque).
+    /// Equations of motion: m1 (body only) or m2 (body with wing inertia). Model 3 has no averaged model
+    /// of its own: `hawkmoth model3` analyses and flies it, `simulate --model m3` and `floquet --model m3`
+    /// run it open loop.
     #[arg(long, value_enum, default_value = "m1")]
     pub model: ModelArg,
     /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable.
@@ -96,14 +97,49 @@ pub struct ModelArgs {
     pub params: Vec<String>,
 }
 
-/// `--model` values.
+/// Options of the commands that also take Model 3 (`simulate`, `floquet`).
+#[derive(Debug, Args, Clone)]
+pub struct AnyModelArgs {
+    /// Equations of motion: m1 (body only), m2 (body with wing inertia) or m3 (Model 2 with the flap
+    /// driven by the hinge torque through a resonant drive).
+    #[arg(long, value_enum, default_value = "m1")]
+    pub model: AnyModelArg,
+    /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable
+    /// (`hawkmoth params` lists them all).
+    #[arg(long = "param", value_name = "NAME=VALUE")]
+    pub params: Vec<String>,
+}
+
+impl AnyModelArgs {
+    /// The body model's arguments, `None` for Model 3.
+    pub fn body(&self) -> Option<ModelArgs> {
+        let model = match self.model {
+            AnyModelArg::M1 => ModelArg::M1,
+            AnyModelArg::M2 => ModelArg::M2,
+            AnyModelArg::M3 => return None,
+        };
+        Some(ModelArgs { model, params: self.params.clone() })
+    }
+}
+
+/// `--model` values of the body models (every command but `simulate` and `floquet`; `hawkmoth model3`
+/// analyses and flies Model 3).
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum ModelArg {
     /// Model 1.
     M1,
     /// Model 2.
     M2,
-    /// Model 3 (`simulate` and `floquet` only; `hawkmoth model3` analyses and flies it).
+}
+
+/// `--model` values of `simulate` and `floquet`.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum AnyModelArg {
+    /// Model 1.
+    M1,
+    /// Model 2.
+    M2,
+    /// Model 3.
     M3,
 }
 
@@ -111,8 +147,7 @@ impl From<ModelArg> for Model {
     fn from(m: ModelArg) -> Model {
         match m {
             ModelArg::M1 => Model::M1,
-            // Model 3's body is Model 2; every command but `simulate` refuses m3 in `plant` before this.
-            ModelArg::M2 | ModelArg::M3 => Model::M2,
+            ModelArg::M2 => Model::M2,
         }
     }
 }
@@ -120,12 +155,6 @@ impl From<ModelArg> for Model {
 /// Builds the plant of the model arguments.
 pub fn plant(m: &ModelArgs) -> Result<Plant> {
     let p = Params::with_overrides(&m.params)?;
-    if matches!(m.model, ModelArg::M3) {
-        return Err(CliError::Input(hawkmoth::Error::Setting {
-            name: "model",
-            expected: "m1 or m2 here, not m3: Model 3 has no averaged model of its own (its body is Model 2's); `hawkmoth model3` analyses and flies it, `hawkmoth simulate --model m3` runs it open loop, `hawkmoth floquet --model m3` finds its hover orbit",
-        }));
-    }
     Ok(Plant::new(p, m.model.into())?)
 }
 

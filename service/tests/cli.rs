@@ -263,11 +263,15 @@ fn model3_runs_open_loop_and_other_commands_refuse_it() {
     assert!(out.status.success());
     let csv = String::from_utf8(out.stdout).unwrap();
     assert!(csv.starts_with("time,u,w,theta,q,phi,phi_dot,alpha,hinge_torque\n"), "{csv}");
-    for args in [&["trim", "--model", "m3"][..], &["simulate", "--model", "m3", "--fidelity", "averaged"]] {
-        let out = hawkmoth(args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        assert!(stderr(&out).contains("Model 3"), "{}", stderr(&out));
-    }
+    let out = hawkmoth(&["simulate", "--model", "m3", "--fidelity", "averaged"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("Model 3"), "{}", stderr(&out));
+    // The body-model commands do not offer m3 at all: the help and the refusal list m1 and m2 only.
+    let out = hawkmoth(&["trim", "--model", "m3"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("possible values: m1, m2"), "{}", stderr(&out));
+    let help = String::from_utf8(hawkmoth(&["trim", "--help"]).stdout).unwrap();
+    assert!(help.contains("- m2:") && !help.contains("- m3:") && help.contains("hawkmoth model3"), "{help}");
 }
 
 #[test]

@@ -63,3 +63,21 @@ def test_model3_gives_the_scenario_verdict_and_exit_code():
     assert s["followed"] is False and s["final_mean_deviation"]["d_u"] < 0.2 and "10 %" in s["criterion"]
     ok = subprocess.run([HAWKMOTH, "model3", "--command", "w_ref=0.1"], capture_output=True, text=True, timeout=300)
     assert ok.returncode == 0 and "followed" in ok.stdout, (ok.stdout, ok.stderr)
+
+
+def test_one_summary_shape_in_the_client_and_the_package(client):
+    # Beyond the envelope: alpha_m rides its limit, the run is not followed.
+    s = client.scenario(u_ref=1.5, fidelity="periodic", duration=2.0)["summary"]
+    n = hawkmoth.scenario(u_ref=1.5, fidelity="periodic", duration=2.0, samples=False)["summary"]
+    assert s.limits == n["limits"] and any(l["control"] == "alpha_m" for l in s.limits), (s.limits, n["limits"])
+    assert s.followed is False and n["followed"] is False and s.criterion == n["criterion"]
+    assert s.diverged_time is None and n["diverged_time"] is None
+    # On the wire a false `followed` and an absent first time are explicit, not defaults that vanish.
+    from google.protobuf.json_format import MessageToDict
+    from hawkmoth_client import pb
+
+    spec = pb.ScenarioSpec(fidelity=pb.FIDELITY_PERIODIC, u_ref=1.5, duration=2.0)
+    (last,) = [m for m in client._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), timeout=60) if m.HasField("summary")]
+    wire = MessageToDict(last.summary)
+    assert wire["followed"] is False and "divergedTime" not in wire
+    assert [("firstTime" in x) for x in wire["saturation"]] == [l is not None for l, _ in s.saturation]

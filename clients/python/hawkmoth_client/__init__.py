@@ -216,15 +216,25 @@ class ScenarioSummary:
     amplitude_saturation: Optional[tuple] = None
     criterion: str = ""
 
+    @property
+    def limits(self) -> List[Dict[str, Any]]:
+        """The controls that sat on a limit, as the in-process package's summary lists them: a dict per control
+        with 'control' (phi_0, alpha_m, alpha_0, phi_m), 'first' (s) and 'duration' (s)."""
+        names = ["phi_0", "alpha_m", "alpha_0"]
+        pairs = list(zip(names, self.saturation))
+        if self.amplitude_saturation is not None:
+            pairs.append(("phi_m", self.amplitude_saturation))
+        return [{"control": n, "first": s[0], "duration": s[1]} for n, s in pairs if s[0] is not None]
+
     @classmethod
     def from_pb(cls, m: pb.ScenarioSummary) -> "ScenarioSummary":
         mean = ({"d_u": m.final_mean_deviation.u, "d_w": m.final_mean_deviation.w, "d_theta": m.final_mean_deviation.theta,
                  "d_q": m.final_mean_deviation.q} if m.HasField("final_mean_deviation") else None)
         def on(s):
-            return (s.first_time if s.first_time >= 0 else None, s.duration)
+            return (s.first_time if s.HasField("first_time") else None, s.duration)
 
         amplitude = on(m.amplitude_saturation) if m.HasField("amplitude_saturation") else None
-        return cls(m.followed, mean, [on(s) for s in m.saturation], m.diverged, m.diverged_time if m.diverged else None,
+        return cls(m.followed, mean, [on(s) for s in m.saturation], m.diverged, m.diverged_time if m.HasField("diverged_time") else None,
                    m.diverged_reason, amplitude, m.criterion)
 
 

@@ -6,7 +6,7 @@ use super::prelude::*;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]
-    pub model: ModelArgs,
+    pub model: crate::support::AnyModelArgs,
     /// RK4 steps per wing beat.
     #[arg(long, default_value_t = 200)]
     pub steps_per_beat: usize,
@@ -17,23 +17,23 @@ pub struct Args {
 
 /// Runs `hawkmoth floquet`.
 pub fn run(Args { model, steps_per_beat, json }: Args) -> Result<()> {
-    if matches!(model.model, crate::support::ModelArg::M3) {
-        return model3(&model, steps_per_beat, json);
+    match model.body() {
+        Some(body) => crate::hover_cmds::floquet(&body, steps_per_beat, json),
+        None => model3(&model.params, steps_per_beat, json),
     }
-    crate::hover_cmds::floquet(&model, steps_per_beat, json)
 }
 
 /// `floquet --model m3`: Model 3's hover orbit and multipliers with the flap driven open loop by the hover
 /// feedforward torque (the default drive), beside Model 2's exact hover (the flap on its stroke) and Model 3
 /// with its inner flap loop closed.
-fn model3(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
+fn model3(params: &[String], steps_per_beat: usize, json: bool) -> Result<()> {
     use hawkmoth::{
         analysis::driven::DrivenPlant,
         control::flap_loop::FlapLoop,
         flight::model3::hover3_from,
         model::model3::{Actuator, Plant3},
     };
-    let params = hawkmoth::model::params::Params::with_overrides(&m.params)?;
+    let params = hawkmoth::model::params::Params::with_overrides(params)?;
     let body = hawkmoth::model::dynamics::Plant::new(params, hawkmoth::model::dynamics::Model::M2)?;
     let h = hawkmoth::analysis::beatmap::hover(&body, steps_per_beat)?;
     let act = Actuator::default_for(&params)?;

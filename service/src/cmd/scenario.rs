@@ -72,15 +72,7 @@ pub fn run(a: Args) -> Result<()> {
         tolerance: a.tolerance,
         fidelity: a.fidelity,
         duration: a.duration,
-        controller_model: match a.controller_model {
-            Some(ModelArg::M3) => {
-                return Err(CliError::Input(hawkmoth::Error::Setting {
-                    name: "controller_model",
-                    expected: "m1 or m2, not m3 (Model 3's outer loop is designed on Model 2)",
-                }))
-            }
-            m => m.map(Into::into),
-        },
+        controller_model: a.controller_model.map(Into::into),
         steps_per_beat: a.steps_per_beat,
         decimate: a.decimate,
         csv: a.csv.as_deref(),

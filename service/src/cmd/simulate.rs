@@ -27,7 +27,7 @@ impl From<FidelityArg> for Fidelity {
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]
-    pub model: ModelArgs,
+    pub model: crate::support::AnyModelArgs,
     /// periodic (time-periodic model), averaged (first order) or linear.
     #[arg(long, value_enum, default_value = "periodic")]
     pub fidelity: FidelityArg,
@@ -67,10 +67,10 @@ pub struct Args {
 
 /// Runs `hawkmoth simulate`.
 pub fn run(a: Args) -> Result<()> {
-    if matches!(a.model.model, crate::support::ModelArg::M3) {
+    let Some(model) = a.model.body() else {
         return run_model3(a);
-    }
-    let Args { model, fidelity, duration, steps_per_beat, decimate, speed, perturb, trim: start, csv, .. } = a;
+    };
+    let Args { fidelity, duration, steps_per_beat, decimate, speed, perturb, trim: start, csv, .. } = a;
     crate::support::check_output_paths([Some(std::path::Path::new(&csv))])?;
     check_speed(speed)?;
     let dx = parse_perturbation(&perturb)?;
@@ -101,11 +101,10 @@ fn run_model3(a: Args) -> Result<()> {
         Err(CliError::Input(hawkmoth::Error::BadSetting { name, value, expected }))
     };
     if !matches!(a.fidelity, FidelityArg::Periodic) || a.trim != crate::hover_cmds::TrimArg::Periodic {
-        return refuse(
-            "model",
-            3.0,
-            "Model 3 runs on its time-periodic model from the exact hover only (--fidelity periodic --trim exact)",
-        );
+        return Err(CliError::Input(hawkmoth::Error::Setting {
+            name: "model",
+            expected: "Model 3 (m3) runs on its time-periodic model from the exact hover only (--fidelity periodic --trim periodic)",
+        }));
     }
     if a.speed != 0.0 {
         return refuse("speed", a.speed, "Model 3 runs about hover only (0)");
