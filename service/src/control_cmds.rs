@@ -524,11 +524,11 @@ fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
     for run in runs {
         for smp in &run.samples {
             let tag = if many { format!("{},", run.fidelity.name()) } else { String::new() };
-            let [u, w, th, q] = smp.x;
-            let [p0, am, a0] = smp.u;
-            let [ru, rw, rt] = smp.r;
-            let extra = if amplitude { format!(",{}", smp.d_phi_m.unwrap_or(0.0)) } else { String::new() };
-            writeln!(sink, "{tag}{},{u},{w},{th},{q},{p0},{am},{a0},{ru},{rw},{rt}{extra}", smp.t)?;
+            let mut values = [&smp.x[..], &smp.u, &smp.r].concat();
+            if amplitude {
+                values.push(smp.d_phi_m.unwrap_or(0.0));
+            }
+            crate::output::csv_row(&mut sink, &tag, smp.t, &values)?;
         }
     }
     sink.flush()?;

@@ -287,6 +287,17 @@ pub fn param_rows() -> Vec<ParamRow> {
         .collect()
 }
 
+/// One CSV row: `prefix`, the time, then the values, each as the shortest text that reads back to the same
+/// double, with an exponent when small or large (`9.46e-16`, not sixteen zeros). The time is written exactly
+/// too (a grid time `k h` can read `0.009999999999999998`): the other interfaces carry the same double.
+pub fn csv_row(out: &mut dyn Write, prefix: &str, t: f64, values: &[f64]) -> std::io::Result<()> {
+    write!(out, "{prefix}{t:?}")?;
+    for v in values {
+        write!(out, ",{v:?}")?;
+    }
+    writeln!(out)
+}
+
 /// Writes a trajectory as CSV: `time,u,w,theta,q` (absolute, SI, radians), plus `phi,alpha` (rad) for
 /// the periodic fidelity.
 pub fn write_csv(
@@ -303,9 +314,9 @@ pub fn write_csv(
         let [u, w, th, q] = s.x;
         if periodic {
             let a = wing_angles(&stroke, s.t);
-            writeln!(out, "{},{},{},{},{},{},{}", s.t, u, w, th, q, a.phi, a.alpha)?;
+            csv_row(out, "", s.t, &[u, w, th, q, a.phi, a.alpha])?;
         } else {
-            writeln!(out, "{},{},{},{},{}", s.t, u, w, th, q)?;
+            csv_row(out, "", s.t, &[u, w, th, q])?;
         }
     }
     Ok(())
@@ -324,7 +335,7 @@ pub fn write_driven_csv(
     for s in samples {
         let [u, w, th, q, phi, phi_dot] = s.x;
         let alpha = wing_angles(&stroke, s.t).alpha;
-        writeln!(out, "{},{},{},{},{},{},{},{},{}", s.t, u, w, th, q, phi, phi_dot, alpha, s.torque)?;
+        csv_row(out, "", s.t, &[u, w, th, q, phi, phi_dot, alpha, s.torque])?;
     }
     Ok(())
 }

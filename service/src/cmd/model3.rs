@@ -83,9 +83,7 @@ pub fn run(a: Args) -> Result<()> {
         use hawkmoth::flight::summary::{StateDeviation, CONTROL_DEVIATION_NAMES};
         writeln!(f, "time,{},{},hinge_torque", StateDeviation::NAMES.join(","), CONTROL_DEVIATION_NAMES.join(","))?;
         for (smp, tau) in run.samples.iter().zip(&torque) {
-            let [u, w, th, q] = smp.x;
-            let [c1, c2, c3] = smp.u;
-            writeln!(f, "{},{u},{w},{th},{q},{c1},{c2},{c3},{tau}", smp.t)?;
+            crate::output::csv_row(&mut f, "", smp.t, &[&smp.x[..], &smp.u, &[*tau]].concat())?;
         }
         f.flush()?;
     }
