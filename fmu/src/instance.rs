@@ -148,7 +148,7 @@ fn slots(vars: &[Var]) -> usize {
     vars.iter().map(|v| v.vr.slot() + 1).max().unwrap_or(0)
 }
 /// Saved-state format tag (bumped on any layout change).
-const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x06\x00";
+const STATE_TAG: &[u8; 8] = b"HMFMU\x00\x07\x00";
 /// Bytes before the values of a serialised state: tag, kind, FMI version, interface, phase, has-sim flag,
 /// configuration fingerprint.
 const HEADER: usize = 8 + 5 + 8;
