@@ -212,8 +212,8 @@ impl BeatMean {
                 std::array::from_fn(|i| xa[i] + s * (xb[i] - xa[i]))
             };
             let mut integral = [0.0; 4];
-            for w in self.accepted.iter().collect::<Vec<_>>().windows(2) {
-                let (a, b) = (w[0], w[1]);
+            // Read on every output get: pairs of neighbours straight from the deque, no allocation.
+            for (a, b) in self.accepted.iter().zip(self.accepted.iter().skip(1)) {
                 if b.0 <= from {
                     continue;
                 }

@@ -241,28 +241,30 @@ impl ControlService for Control {
                 r.values.len()
             )));
         }
-        // Every value is held to the memory budget before anything runs (a swept frequency changes how
-        // many samples a run keeps); a value the parameter refuses is reported in its own row.
+        // Each value's scenario, built once: held to the memory budget before anything runs (a swept
+        // frequency changes how many samples a run keeps); a value the parameter refuses is reported in its
+        // own row.
+        let mut runs = Vec::with_capacity(r.values.len());
         for &v in &r.values {
             let mut one = sp.clone();
-            if one.params.set(&r.parameter, v).is_ok() {
-                check_memory(&one).map_err(|e| {
+            let built = one.params.set(&r.parameter, v).map(|()| one);
+            if let Ok(one) = &built {
+                check_memory(one).map_err(|e| {
                     Status::resource_exhausted(format!("{} = {v}: {}", hawkmoth::echo(&r.parameter), e.message()))
                 })?;
             }
+            runs.push((v, built));
         }
         let (tx, rx) = tokio::sync::mpsc::channel(16);
-        for (i, v) in r.values.into_iter().enumerate() {
-            let (tx, mut sp, name, rt) = (tx.clone(), sp.clone(), r.parameter.clone(), self.rt.clone());
+        for (i, (v, built)) in runs.into_iter().enumerate() {
+            let (tx, rt) = (tx.clone(), self.rt.clone());
             tokio::spawn(async move {
-                let refs = sp.scenario.references;
-                let mut p = sp.params;
-                let out = match p.set(&name, v) {
+                let out = match built {
                     Err(e) => {
                         pb::RunSweepResponse { index: i as u32, value: v, error: e.to_string(), ..Default::default() }
                     }
-                    Ok(()) => {
-                        sp.params = p;
+                    Ok(sp) => {
+                        let refs = sp.scenario.references;
                         // A client that stops reading cancels the values still running.
                         let work = tokio::select! {
                             r = rt.scenario_job(move || run(&sp)) => r,
