@@ -316,13 +316,9 @@ pub struct Directional {
     pub tangent: Tangent,
 }
 
-/// Checks a plant state (the model's state, then `[x_e, z_e]`): every value finite, the body's `(u, w,
-/// θ, q)` inside the model's domain (core's one check, as a step applies it).
+/// Checks a plant state (the model's state, then `[x_e, z_e]`) with core's one check of a state vector.
 pub fn check_state(x: &[f64]) -> Result<(), String> {
-    if let Some(v) = x.iter().find(|v| !v.is_finite()) {
-        return Err(format!("every state must be finite, got {v}"));
-    }
-    hawkmoth::model::dynamics::validate_state(&[x[0], x[1], x[2], x[3]]).map_err(|e| e.to_string())
+    hawkmoth::model::dynamics::validate_state_vector(x).map_err(|e| e.to_string())
 }
 
 fn domain(e: hawkmoth::Error) -> String {

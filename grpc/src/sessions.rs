@@ -286,10 +286,7 @@ pub fn decode_into(s: &mut Session, bytes: &[u8]) -> Result<(), Status> {
     let steps = u64::from_le_bytes(bytes[14..22].try_into().expect("8 bytes"));
     let x: Vec<f64> =
         bytes[23..23 + 8 * n].chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes"))).collect();
-    hawkmoth::model::dynamics::validate_state(&[x[0], x[1], x[2], x[3]]).map_err(|e| bad(&e.to_string()))?;
-    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
-        return Err(bad(&format!("saved {} is not finite", s.plant.states()[i].name)));
-    }
+    hawkmoth::model::dynamics::validate_state_vector(&x).map_err(|e| bad(&e.to_string()))?;
     let time = steps as f64 * s.h();
     if time > MAX_TIME {
         return Err(bad(&format!(

@@ -223,10 +223,7 @@ impl SimulationService for Simulation {
                     format!("this model has {} states, got {}", plant.states().len(), v.len()),
                 ));
             }
-            hawkmoth::model::dynamics::validate_state(&[v[0], v[1], v[2], v[3]]).map_err(status)?;
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err(invalid("initial_state_vector", "every component must be finite"));
-            }
+            hawkmoth::model::dynamics::validate_state_vector(&v).map_err(status)?;
             v
         };
         let store = self.store.clone();

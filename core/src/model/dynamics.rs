@@ -456,6 +456,20 @@ pub fn validate_state(x: &State) -> Result<()> {
     Ok(())
 }
 
+/// Checks the state of any model whose first four components are the body's `[u, w, θ, q]` (Models 1–3,
+/// with or without the inertial position): the body as [`validate_state`] checks it, every other component
+/// finite. The one check of a state an adapter is handed (a session's start or saved state, an FMU's).
+pub fn validate_state_vector(x: &[f64]) -> Result<()> {
+    let Some(body) = x.first_chunk::<4>() else {
+        return Err(Error::Length { name: "state", got: x.len(), expected: 4 });
+    };
+    validate_state(body)?;
+    match x.iter().find(|v| !v.is_finite()) {
+        Some(&value) => Err(Error::BadSetting { name: "state", value, expected: "every component must be finite" }),
+        None => Ok(()),
+    }
+}
+
 /// Models 1 and 2 as adapters step them: the body state and the three stroke controls.
 impl crate::model::periodic::Periodic for Plant {
     fn name(&self) -> &'static str {
@@ -530,3 +544,22 @@ pub const STROKE_SIGNALS: [crate::model::periodic::Signal; 3] = [
     crate::model::periodic::Signal { name: "alpha_m", unit: "rad", description: "pitch magnitude" },
     crate::model::periodic::Signal { name: "alpha_0", unit: "rad", description: "pitch offset" },
 ];
+
+#[cfg(test)]
+mod tests {
+    use super::validate_state_vector;
+
+    #[test]
+    fn a_state_vector_has_its_body_in_the_domain_and_every_component_finite() {
+        assert!(validate_state_vector(&[0.0, 0.0, 1.57, 0.0, 0.3, -20.0, 1e9, -4.0]).is_ok());
+        for bad in [
+            vec![51.0, 0.0, 1.57, 0.0],
+            vec![0.0, 0.0, 1e10, 0.0, 0.0, 0.0],
+            vec![0.0, 0.0, 1.57, 0.0, f64::NAN, 0.0],
+            vec![0.0, 0.0, 1.57, 0.0, 0.0, f64::INFINITY],
+            vec![0.0, 0.0, 1.57],
+        ] {
+            assert!(validate_state_vector(&bad).is_err(), "{bad:?}");
+        }
+    }
+}
