@@ -3,16 +3,16 @@
 
 use hawkmoth::analysis::beatmap::hover;
 use hawkmoth::analysis::driven::DrivenPlant;
-use hawkmoth::integrate::stepper::Stepper;
+use hawkmoth::integrate::stepper::{Grid, Stepper};
 use hawkmoth::model::dynamics::{Model, Plant};
 use hawkmoth::model::model3::Actuator;
 use hawkmoth::model::params::Params;
 use hawkmoth::{integrate::stepper::AnyStepper, model::periodic::Periodic};
 
 fn same_bits<const N: usize>(p: &dyn Periodic, typed: impl Fn(f64, &[f64; N]) -> [f64; N], x0: [f64; N], u: &[f64]) {
-    let h = p.period() / 100.0;
-    let mut a = AnyStepper::at(h, 0, x0.to_vec()).unwrap();
-    let mut b = Stepper::at(h, 0, x0);
+    let grid = Grid::new(p.period(), 100);
+    let mut a = AnyStepper::at(grid, 0, x0.to_vec()).unwrap();
+    let mut b = Stepper::at(grid, 0, x0);
     for _ in 0..300 {
         a.step(p, u).unwrap();
         b.step(&typed).unwrap();

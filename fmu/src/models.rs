@@ -11,7 +11,7 @@ use hawkmoth::analysis::trim::Trim;
 use hawkmoth::control::{ServoDesign, Weights};
 use hawkmoth::flight::hover::{Autopilot, Feedback};
 use hawkmoth::flight::scenario::{integrator_rate, servo_command, ControlLimits};
-use hawkmoth::integrate::stepper::Stepper;
+use hawkmoth::integrate::stepper::{Grid, Stepper};
 use hawkmoth::model::dual::{Dual, Real};
 use hawkmoth::model::dynamics::{Model, State};
 use hawkmoth::model::model3::Actuator;
@@ -342,12 +342,12 @@ impl PlantSim {
             build(&spec).map_err(|e| e.to_string())?;
         let mut x = start;
         x.extend([0.0, 0.0]);
-        let h = model.period() / cfg.steps_per_beat as f64;
+        let grid = Grid::new(model.period(), cfg.steps_per_beat as usize);
         Ok(PlantSim {
             model,
             driven: cfg.torque_input,
             trim,
-            grid: AnyStepper::at(h, k0, x).map_err(|e| e.to_string())?,
+            grid: AnyStepper::at(grid, k0, x).map_err(|e| e.to_string())?,
             applied: inputs,
             at: None,
             cache: PhaseCache::new(),
@@ -384,7 +384,7 @@ impl PlantSim {
 
     /// Moves the grid to point `k`, the state unchanged (an experiment that starts later).
     pub fn start_at(&mut self, k: u64) -> Result<(), String> {
-        self.grid = AnyStepper::at(self.h(), k, self.x().to_vec()).map_err(|e| e.to_string())?;
+        self.grid = AnyStepper::at(self.grid.grid(), k, self.x().to_vec()).map_err(|e| e.to_string())?;
         Ok(())
     }
 
@@ -494,7 +494,7 @@ impl PlantSim {
 
     /// Grid steps needed to reach `t_end` (s).
     pub fn steps_to(&self, t_end: f64) -> u64 {
-        Stepper::at(self.h(), self.k(), [0.0; 4]).steps_to(t_end)
+        Stepper::at(self.grid.grid(), self.k(), [0.0; 4]).steps_to(t_end)
     }
 
     /// The dynamic state for a serialised FMU state: `k`, the state's length and the state, the inputs'
@@ -543,7 +543,7 @@ impl PlantSim {
             return Err("the off-grid point's time is not finite".into());
         };
         let (beat, used) = BeatMean::restore(&d[len..], self.steps_per_beat)?;
-        self.grid = AnyStepper::at(self.h(), k as u64, x.to_vec()).map_err(|e| e.to_string())?;
+        self.grid = AnyStepper::at(self.grid.grid(), k as u64, x.to_vec()).map_err(|e| e.to_string())?;
         self.applied.copy_from_slice(u);
         self.at = at;
         self.beat = beat;

@@ -5,7 +5,10 @@ use super::runtime::Tenant;
 use hawkmoth::analysis::trim::Trim;
 use hawkmoth::model::params::Params;
 use hawkmoth::model::phase::PhaseCache;
-use hawkmoth::{integrate::stepper::AnyStepper, model::periodic::Periodic};
+use hawkmoth::{
+    integrate::stepper::{AnyStepper, Grid},
+    model::periodic::Periodic,
+};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -41,15 +44,19 @@ pub struct Session {
 }
 
 impl Session {
-    /// Step length (s).
-    pub fn h(&self) -> f64 {
-        self.plant.period() / self.steps_per_beat as f64
+    /// The session's time grid.
+    pub fn grid(&self) -> Grid {
+        Grid::new(self.plant.period(), self.steps_per_beat as usize)
     }
 
-    /// Current time (s): `steps / (f · steps_per_beat)`, one rounding, so 3 beats at 30 Hz read 0.1 s (the
-    /// product `steps · h` reads 0.09999999999999999).
+    /// Step length (s).
+    pub fn h(&self) -> f64 {
+        self.grid().h()
+    }
+
+    /// Current time (s), as every stepper reads it ([`Grid::time`]: 3 beats at 30 Hz read 0.1 s).
     pub fn time(&self) -> f64 {
-        self.steps as f64 / (self.params.stroke.frequency_hz * self.steps_per_beat as f64)
+        self.grid().time(self.steps)
     }
 
     /// The body state `[u, w, θ, q]` (the first four of every model's state).
@@ -61,7 +68,7 @@ impl Session {
     /// stops at divergence or when `cancel` is set. Returns whether it was cancelled.
     pub fn advance(&mut self, n: u64, u: &[f64], cancel: &AtomicBool, each: impl FnMut(&Session) -> bool) -> bool {
         let cache = std::mem::take(&mut self.cache);
-        let Ok(mut stepper) = AnyStepper::with_cache(self.h(), self.steps, self.x.clone(), cache) else {
+        let Ok(mut stepper) = AnyStepper::with_cache(self.grid(), self.steps, self.x.clone(), cache) else {
             self.diverged = Some("the session's state has an unusable length".into());
             return false;
         };

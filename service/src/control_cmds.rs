@@ -13,7 +13,7 @@ use hawkmoth::control::loops::{
 use hawkmoth::control::{design_servo, ServoDesign, Weights};
 use hawkmoth::flight::fidelity::Fidelity;
 use hawkmoth::flight::hover::Feedback;
-use hawkmoth::flight::scenario::{ClosedLoopRun, ControlUpdate, Scenario};
+use hawkmoth::flight::scenario::{ClosedLoopRun, ClosedLoopSample, ControlLimits, ControlUpdate, Scenario};
 use hawkmoth::flight::summary::RunSummary;
 use hawkmoth::model::dynamics::Model;
 use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
@@ -189,6 +189,7 @@ pub fn lqr(
                     .iter()
                     .enumerate()
                     .map(|(j, fm)| Series {
+ colour: None,
                         style: Style::Trace,
                         label: if j == 0 {
                             format!(
@@ -203,11 +204,12 @@ pub fn lqr(
                     })
                     .collect();
                 series.push(Series {
+ colour: None,
                     style: Style::Line,
                     label: format!("this design, max{chosen}"),
                     points: sv(&mp.sigma_max),
                 });
-                series.push(Series { style: Style::Line, label: "this design, min".into(), points: sv(&mp.sigma_min) });
+                series.push(Series { colour: None, style: Style::Line, label: "this design, min".into(), points: sv(&mp.sigma_min) });
                 Panel {
                     title: format!("{}: {}", mp.name, mp.description),
                     x_label: "frequency (rad/s)".into(),
@@ -217,7 +219,8 @@ pub fn lqr(
                 }
             })
             .collect();
-        write_svg(p, &panels)?;
+        let title = format!("LQ servo on {}: singular values of the loops", Model::from(m.model).title());
+        write_svg(p, &title, &panels)?;
     }
     let out = lqr_out(m.model.into(), &d);
     if json {
@@ -272,6 +275,8 @@ pub struct ScenarioArgs<'a> {
     pub json: bool,
     /// SVG plot.
     pub plot: Option<&'a Path>,
+    /// The plot's signals by CSV column name (`None`: all).
+    pub signals: Option<&'a [String]>,
 }
 
 /// The step commands `[u, w, θ]` of `--command NAME=VALUE` items: `u_ref`, `w_ref` (m/s) and
@@ -367,6 +372,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
         }));
     }
     let refs = parse_commands(a.commands)?;
+    let signals = plot_signals(a.signals)?;
     let weights = a.weights.weights()?;
     let fids = a.fidelity.fidelities();
     let params = *plant(a.model)?.params();
@@ -428,72 +434,103 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
         }
     }
     if let Some(p) = a.plot {
-        let names = ["u (m/s)", "w (m/s)", "theta (rad)", "q (rad/s)", "phi_0 (rad)", "alpha_m (rad)", "alpha_0 (rad)"];
-        // The controls' limits as deviations from the operating point the commands are about.
-        let op = op.unwrap_or_default();
-        let end = a.duration;
-        let panels: Vec<Panel> = (0..7)
-            .map(|i| {
-                let value = |s: &hawkmoth::flight::scenario::ClosedLoopSample| if i < 4 { s.x[i] } else { s.u[i - 4] };
-                let mut series = Vec::new();
-                for r in &runs {
-                    let pts: Vec<(f64, f64)> = r.samples.iter().map(|s| (s.t, value(s))).collect();
-                    if r.fidelity == Fidelity::Periodic {
-                        // The wing-beat ripple thin and pale, its beat mean over it.
-                        let per_beat = (a.steps_per_beat / a.decimate.max(1)).max(1);
-                        series.push(Series {
-                            style: Style::Trace,
-                            label: "periodic (in the beat)".into(),
-                            points: pts.clone(),
-                        });
-                        series.push(Series {
-                            style: Style::Line,
-                            label: "periodic, beat mean".into(),
-                            points: pts
-                                .windows(per_beat)
-                                .map(|w| (w[w.len() - 1].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64))
-                                .collect(),
-                        });
-                    } else {
-                        series.push(Series { style: Style::Line, label: r.fidelity.name().into(), points: pts });
-                    }
-                }
-                if i < 3 {
-                    series.push(Series {
-                        style: Style::Guide,
-                        label: "command".into(),
-                        points: vec![(0.0, refs[i]), (end, refs[i])],
-                    });
-                } else if i >= 4 {
-                    let (lo, hi) = (limits.lower[i - 4] - op[i - 4], limits.upper[i - 4] - op[i - 4]);
-                    series.push(Series {
-                        style: Style::Guide,
-                        label: "lower limit".into(),
-                        points: vec![(0.0, lo), (end, lo)],
-                    });
-                    series.push(Series {
-                        style: Style::Guide,
-                        label: "upper limit".into(),
-                        points: vec![(0.0, hi), (end, hi)],
-                    });
-                }
-                Panel {
-                    title: format!(
-                        "{} — deviation from trim, controller on {}, flown on {}",
-                        names[i],
-                        ctrl_model.name(),
-                        flown_model.name()
-                    ),
-                    x_label: "time (s)".into(),
-                    y_label: names[i].into(),
-                    log_x: false,
-                    series,
-                }
-            })
-            .collect();
-        write_svg(p, &panels)?;
+        let title = format!(
+            "{}, controller designed on {}, command u_ref {} m/s, w_ref {} m/s, theta_ref {}°: deviation from trim",
+            flown_model.title(),
+            ctrl_model.title(),
+            refs[0],
+            refs[1],
+            refs[2].to_degrees()
+        );
+        let per_beat = |r: &ClosedLoopRun| match r.samples.as_slice() {
+            [a, b, ..] => ((params.stroke.period() / (b.t - a.t)).round() as usize).max(1),
+            _ => 1,
+        };
+        let panels = scenario_panels(&runs, &signals, &refs, &limits, op.unwrap_or_default(), a.duration, per_beat);
+        write_svg(p, &title, &panels)?;
     }
     verdict(&runs, &summaries)
+}
+
+/// The quantities a scenario's plot can show, by the CSV's column names: label with unit, and the value of
+/// a sample (`None`: the run has no such quantity).
+type Signal = (&'static str, &'static str, fn(&ClosedLoopSample) -> Option<f64>);
+const SIGNALS: [Signal; 8] = [
+    ("d_u", "u (m/s)", |s| Some(s.x[0])),
+    ("d_w", "w (m/s)", |s| Some(s.x[1])),
+    ("d_theta", "θ (rad)", |s| Some(s.x[2])),
+    ("d_q", "q (rad/s)", |s| Some(s.x[3])),
+    ("d_phi_0", "φ₀ (rad)", |s| Some(s.u[0])),
+    ("d_alpha_m", "α_m (rad)", |s| Some(s.u[1])),
+    ("d_alpha_0", "α₀ (rad)", |s| Some(s.u[2])),
+    ("d_phi_m", "φ_m (rad)", |s| s.d_phi_m),
+];
+
+/// The plot's signals by name (`None`: every one the runs have), refused before any run if one is unknown.
+fn plot_signals(names: Option<&[String]>) -> Result<Vec<usize>> {
+    let Some(names) = names else { return Ok((0..SIGNALS.len()).collect()) };
+    names
+        .iter()
+        .map(|n| {
+            SIGNALS.iter().position(|s| s.0 == n.trim()).ok_or_else(|| {
+                CliError::Input(hawkmoth::Error::Setting {
+                    name: "signals",
+                    expected: "comma-separated signals among d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0, d_phi_m",
+                })
+            })
+        })
+        .collect()
+}
+
+/// One panel per signal: each run in its fidelity's colour (a periodic run's in-beat trace pale, its beat
+/// mean over it), the command or the controls' limits dashed.
+fn scenario_panels(
+    runs: &[ClosedLoopRun],
+    signals: &[usize],
+    refs: &[f64; 3],
+    limits: &ControlLimits,
+    op: hawkmoth::model::params::Controls,
+    end: f64,
+    per_beat: impl Fn(&ClosedLoopRun) -> usize,
+) -> Vec<Panel> {
+    let colour = |f: Fidelity| match f {
+        Fidelity::Linear => 0,
+        Fidelity::Averaged => 2,
+        Fidelity::Periodic => 1,
+    };
+    signals
+        .iter()
+        .filter(|&&i| runs.iter().any(|r| r.samples.iter().any(|s| (SIGNALS[i].2)(s).is_some())))
+        .map(|&i| {
+            let (_, label, value) = SIGNALS[i];
+            let mut series = Vec::new();
+            for r in runs {
+                let pts: Vec<(f64, f64)> = r.samples.iter().filter_map(|s| value(s).map(|v| (s.t, v))).collect();
+                let c = Some(colour(r.fidelity));
+                if r.fidelity == Fidelity::Periodic {
+                    let mean = beat_mean_line(&pts, per_beat(r));
+                    series.push(Series { colour: c, style: Style::Trace, label: "periodic, in the beat".into(), points: pts });
+                    series.push(Series { colour: c, style: Style::Line, label: "periodic, beat mean".into(), points: mean });
+                } else {
+                    series.push(Series { colour: c, style: Style::Line, label: r.fidelity.name().into(), points: pts });
+                }
+            }
+            let guide = |label: &str, y: f64| Series { colour: None, style: Style::Guide, label: label.into(), points: vec![(0.0, y), (end, y)] };
+            if i < 3 {
+                series.push(guide("command", refs[i]));
+            } else if (4..7).contains(&i) {
+                series.push(guide("lower limit", limits.lower[i - 4] - op[i - 4]));
+                series.push(guide("upper limit", limits.upper[i - 4] - op[i - 4]));
+            }
+            Panel { title: String::new(), x_label: "time (s)".into(), y_label: label.into(), log_x: false, series }
+        })
+        .collect()
+}
+
+/// The mean of a periodic run's written samples over the wing beat (`per_beat` samples) ending at each
+/// sample, from the first whole beat on: the line drawn over the in-beat trace.
+fn beat_mean_line(pts: &[(f64, f64)], per_beat: usize) -> Vec<(f64, f64)> {
+    pts.windows(per_beat).map(|w| (w[w.len() - 1].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64)).collect()
 }
 
 /// The exit of a closed-loop command: diverged (exit 3), not followed (exit 4), or success.
@@ -653,6 +690,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                     .iter()
                     .enumerate()
                     .map(|(k, fb)| Series {
+ colour: None,
                         style: Style::Line,
                         label: fb.name().into(),
                         points: r
@@ -662,6 +700,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                             .collect(),
                     })
                     .chain(std::iter::once(Series {
+ colour: None,
                         style: Style::Guide,
                         label: "|mu| = 1".into(),
                         points: r.points.iter().map(|q| (q.input_crossover, 1.0)).collect(),
@@ -669,11 +708,12 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                     .collect();
                 write_svg(
                     p,
+                    &format!(
+                        "Largest closed-loop Floquet multiplier at the exact hover, model {} (a gap: no closed-loop orbit)",
+                        model.name()
+                    ),
                     &[Panel {
-                        title: format!(
-                            "largest closed-loop Floquet multiplier at the exact hover, model {} (missing: no closed-loop orbit)",
-                            model.name()
-                        ),
+                        title: String::new(),
                         x_label: "input crossover of the averaged design (rad/s)".into(),
                         y_label: "|mu| max".into(),
                         log_x: true,
@@ -718,22 +758,40 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                 };
                 write_svg(
                     p,
+                    "T_o bandwidth of the designs, and up to where each model flies them",
                     &[Panel {
-                        title: "T_o bandwidth of the designs, and up to where each model flies them".into(),
+                        title: String::new(),
                         x_label: "input crossover (rad/s)".into(),
                         y_label: "T_o bandwidth (rad/s)".into(),
                         log_x: true,
                         series: vec![
-                            Series { style: Style::Trace, label: "every design".into(), points: all },
+                            Series { colour: None, style: Style::Trace, label: "every design".into(), points: all },
                             Series {
+ colour: None,
                                 style: Style::Line,
                                 label: "flown on the averaged model".into(),
                                 points: flown(|q| q.averaged_ok),
                             },
                             Series {
+ colour: None,
                                 style: Style::Line,
                                 label: "flown on the periodic model".into(),
                                 points: flown(|q| q.periodic_ok),
+                            },
+                            // The answer: the design with the largest bandwidth the periodic model still flies.
+                            Series {
+                                colour: Some(3),
+                                style: Style::Mark,
+                                label: r
+                                    .max_periodic_bandwidth
+                                    .map_or(String::new(), |b| format!("answer: T_o bandwidth {b:.1} rad/s")),
+                                points: r
+                                    .points
+                                    .iter()
+                                    .filter(|q| q.output_bandwidth.is_some() && q.output_bandwidth == r.max_periodic_bandwidth)
+                                    .map(|q| (q.input_crossover, 0.0))
+                                    .take(1)
+                                    .collect(),
                             },
                         ],
                     }],

@@ -2,6 +2,7 @@
 
 use crate::support::CliError;
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::Path;
 
 /// How a series is drawn.
@@ -13,6 +14,8 @@ pub enum Style {
     Trace,
     /// A dashed grey reference line (a command, a limit, a stability bound).
     Guide,
+    /// A dashed vertical line in the series' colour at each point's x, across the axes (an answer).
+    Mark,
 }
 
 /// One line of a panel.
@@ -23,11 +26,14 @@ pub struct Series {
     pub label: String,
     /// `(x, y)` points.
     pub points: Vec<(f64, f64)>,
+    /// Its colour, by index into the palette, so that one quantity keeps its colour from figure to figure
+    /// (`None`: the series' place in the panel).
+    pub colour: Option<usize>,
 }
 
 /// One panel: title, axis labels, lines.
 pub struct Panel {
-    /// Title.
+    /// Title above the axes (empty: none; the figure's title says what they share).
     pub title: String,
     /// X axis label.
     pub x_label: String,
@@ -64,9 +70,9 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 /// The y range of the data, widened to a guide line only when it lies within one data span of it (a limit
 /// far from the data would flatten the curves; it is then off the chart).
 fn y_range(panel: &Panel) -> (f64, f64) {
-    let data = || panel.series.iter().filter(|s| s.style != Style::Guide).flat_map(|s| s.points.iter().map(|p| p.1));
+    let data = || panel.series.iter().filter(|s| matches!(s.style, Style::Line | Style::Trace)).flat_map(|s| s.points.iter().map(|p| p.1));
     if data().next().is_none() {
-        return range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+        return range(panel.series.iter().filter(|s| s.style == Style::Guide).flat_map(|s| s.points.iter().map(|p| p.1)));
     }
     let (lo, hi) = range(data());
     let span = hi - lo;
@@ -94,9 +100,9 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     ticks
 }
 
-/// Writes the panels stacked vertically to an `.svg` or `.png` file.
-pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), CliError> {
-    write_plot(path, &render_svg(panels)?)
+/// Writes the figure (a title over panels stacked vertically) to an `.svg` or `.png` file.
+pub fn write_svg(path: &Path, title: &str, panels: &[Panel]) -> Result<(), CliError> {
+    write_plot(path, &render_svg(title, panels)?)
 }
 
 /// Refuses, before any work, a plot path that cannot be written ([`crate::support::check_output_paths`])
@@ -154,7 +160,18 @@ pub fn png(svg: &str) -> Result<Vec<u8>, CliError> {
         resvg::tiny_skia::Pixmap::new(w, h).ok_or_else(|| CliError::Other(format!("plot: no {w}×{h} image")))?;
     pixels.fill(resvg::tiny_skia::Color::WHITE);
     resvg::render(&tree, resvg::tiny_skia::Transform::from_scale(PNG_SCALE, PNG_SCALE), &mut pixels.as_mut());
-    pixels.encode_png().map_err(|e| CliError::Other(format!("plot: {e}")))
+    // Opaque RGB (the page is white) with a filter chosen per row: a quarter of the RGBA file tiny-skia writes.
+    let rgb: Vec<u8> = pixels.data().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    encoder.set_compression(png::Compression::Best);
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = encoder.write_header().map_err(err)?;
+    writer.write_image_data(&rgb).map_err(err)?;
+    writer.finish().map_err(err)?;
+    Ok(bytes)
 }
 
 /// SVG units per pixel of a line plot. plotters' SVG backend writes whole units, so the panels are drawn
@@ -162,10 +179,20 @@ pub fn png(svg: &str) -> Result<Vec<u8>, CliError> {
 /// quarter pixels instead of whole ones (a staircase on the slow curves, a jagged wing-beat trace).
 const SUB: u32 = 4;
 
-/// The panels stacked vertically, as an SVG document.
-pub fn render_svg(panels: &[Panel]) -> Result<String, CliError> {
+/// Pixel sizes of a figure: its width, the legend column right of the axes, a panel's height, the title band.
+const WIDTH: u32 = 900;
+const LEGEND: u32 = 200;
+const PANEL: u32 = 200;
+const TITLE: u32 = 34;
+
+/// At most this many labelled ticks per axis.
+const X_TICKS: usize = 10;
+const Y_TICKS: usize = 6;
+
+/// The figure (its title over the panels stacked vertically) as an SVG document.
+pub fn render_svg(title: &str, panels: &[Panel]) -> Result<String, CliError> {
     let mut out = String::new();
-    let (w, h) = draw_panels(&mut out, panels)?;
+    let (w, h) = draw_panels(&mut out, title, panels)?;
     in_pixels(out, (w, h), SUB)
 }
 
@@ -180,43 +207,110 @@ fn in_pixels(svg: String, (w, h): (u32, u32), sub: u32) -> Result<String, CliErr
     Ok(svg.replacen(&drawn, &shown, 1))
 }
 
-/// Draws the panels at [`SUB`] units per pixel; returns the document's size in units.
-fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(u32, u32), CliError> {
-    let size = (900 * SUB, 260 * SUB * panels.len().max(1) as u32);
+/// The decimals the ticks of `[lo, hi]` need when at most `most` are drawn: plotters steps them by 1, 2 or 5
+/// times a power of ten no finer than the span over `most`, so that power's decimals show every tick exactly.
+fn tick_decimals(lo: f64, hi: f64, most: usize) -> usize {
+    let span = (hi - lo).max(1e-300);
+    (-(span / most as f64).log10().floor()).max(0.0) as usize
+}
+
+/// A tick's text: its decimals, and no `-0` (a tick at zero may be computed as a tiny negative number).
+fn tick_text(v: f64, decimals: usize) -> String {
+    let text = format!("{v:.decimals$}");
+    if text.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+        text.trim_start_matches('-').to_string()
+    } else {
+        text
+    }
+}
+
+/// The text of a log axis' tick (1, 2, 5, 10, 0.5, 2000): the shortest form of the value.
+fn log_tick_text(v: f64) -> String {
+    let r = (v * 1e9).round() / 1e9;
+    format!("{r}")
+}
+
+/// A dense trace (more points than pixel columns: a wing-beat ripple over a long run) as the band it
+/// fills, the range of the trace over bins of at least [`BAND_BIN`] points (about a beat at the default
+/// sampling) and a pixel: one polygon instead of thousands of strokes that merge into a band anyway. `None`
+/// for a trace sparse enough to draw as a line.
+fn envelope(points: &[(f64, f64)], (x0, x1): (f64, f64), columns: usize) -> Option<Vec<(f64, f64)>> {
+    let pts: Vec<(f64, f64)> = points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect();
+    if pts.len() <= columns || columns == 0 || x1 <= x0 {
+        return None;
+    }
+    let columns = columns.min(pts.len() / BAND_BIN).max(1);
+    let col = |x: f64| (((x - x0) / (x1 - x0) * columns as f64).floor().max(0.0) as usize).min(columns - 1);
+    let mut lo = vec![f64::INFINITY; columns];
+    let mut hi = vec![f64::NEG_INFINITY; columns];
+    // Each segment fills the columns it crosses with both its ends, so that the band has no gaps.
+    for w in pts.windows(2) {
+        let (a, b) = (col(w[0].0), col(w[1].0));
+        for c in a.min(b)..=a.max(b) {
+            lo[c] = lo[c].min(w[0].1.min(w[1].1));
+            hi[c] = hi[c].max(w[0].1.max(w[1].1));
+        }
+    }
+    let x = |c: usize| x0 + (c as f64 + 0.5) / columns as f64 * (x1 - x0);
+    let filled: Vec<usize> = (0..columns).filter(|&c| lo[c] <= hi[c]).collect();
+    let mut band: Vec<(f64, f64)> = filled.iter().map(|&c| (x(c), hi[c])).collect();
+    band.extend(filled.iter().rev().map(|&c| (x(c), lo[c])));
+    Some(band)
+}
+
+/// The fewest points of a trace a bin of its band holds.
+const BAND_BIN: usize = 8;
+
+/// The colour of a series: its own, or the one of its place in the panel.
+fn colour_of(s: &Series, k: usize) -> RGBColor {
+    COLORS[s.colour.unwrap_or(k) % COLORS.len()]
+}
+
+/// Draws the figure at [`SUB`] units per pixel; returns the document's size in units.
+fn draw_panels(out: &mut String, title: &str, panels: &[Panel]) -> Result<(u32, u32), CliError> {
+    let title_h = if title.is_empty() { 0 } else { TITLE };
+    let size = (WIDTH * SUB, (title_h + PANEL * panels.len().max(1) as u32) * SUB);
     let font = |px: u32| ("sans-serif", px * SUB);
     let root = SVGBackend::with_string(out, size).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let areas = root.split_evenly((panels.len().max(1), 1));
+    let body = if title.is_empty() { root.clone() } else { root.titled(title, font(17)).map_err(err)? };
+    let areas = body.split_evenly((panels.len().max(1), 1));
     for (panel, area) in panels.iter().zip(areas.iter()) {
+        // The legend in a column of its own right of the axes, where it covers no data.
+        let (plot_area, legend_area) = area.split_horizontally((WIDTH - LEGEND) * SUB);
         let (x0, x1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
         let (y0, y1) = y_range(panel);
-        let mut builder = ChartBuilder::on(area);
-        builder
-            .caption(&panel.title, font(16))
-            .margin(8 * SUB)
-            .margin_right(28 * SUB)
-            .x_label_area_size(32 * SUB)
-            .y_label_area_size(60 * SUB);
+        let y_decimals = tick_decimals(y0, y1, Y_TICKS);
+        let mut builder = ChartBuilder::on(&plot_area);
+        if !panel.title.is_empty() {
+            builder.caption(&panel.title, font(14));
+        }
+        builder.margin(8 * SUB).margin_right(16 * SUB).x_label_area_size(36 * SUB).y_label_area_size(64 * SUB);
+        let columns = ((WIDTH - LEGEND - 88) as usize).max(1);
+        // The entries of the legend, in the panel's order: label, colour and stroke, dashed.
+        let mut legend: Vec<(usize, (String, RGBAColor, u32, bool))> = Vec::new();
         // The same drawing for both axis kinds (their chart types differ).
         macro_rules! draw {
-            ($chart:expr) => {{
+            ($chart:expr, $x_text:expr) => {{
                 let mut chart = $chart;
+                let y_text = |v: &f64| tick_text(*v, y_decimals);
                 chart
                     .configure_mesh()
                     .x_desc(panel.x_label.as_str())
                     .y_desc(panel.y_label.as_str())
+                    .x_labels(X_TICKS)
+                    .y_labels(Y_TICKS)
+                    .x_label_formatter(&$x_text)
+                    .y_label_formatter(&y_text)
                     .label_style(font(12))
                     .axis_desc_style(font(12))
-                    .bold_line_style(BLACK.mix(0.2).stroke_width(SUB))
-                    .light_line_style(BLACK.mix(0.1).stroke_width(SUB))
+                    .bold_line_style(BLACK.mix(0.15).stroke_width(SUB))
+                    .light_line_style(TRANSPARENT)
                     .axis_style(BLACK.stroke_width(SUB))
                     .set_all_tick_mark_size(5 * SUB)
                     .draw()
                     .map_err(err)?;
-                let legend = |(x, y): (i32, i32), style: ShapeStyle| {
-                    PathElement::new(vec![(x, y), (x + 18 * SUB as i32, y)], style)
-                };
-                // Traces first, so that the lines over them stay visible; a line keeps the colour of its index.
+                // Bands and traces first, so that the lines over them stay visible.
                 let order = panel
                     .series
                     .iter()
@@ -225,45 +319,45 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(u32, u32), CliErro
                     .chain(panel.series.iter().enumerate().filter(|(_, s)| s.style != Style::Trace));
                 for (k, s) in order {
                     let pts = s.points.iter().cloned().filter(|p| p.1.is_finite());
-                    match s.style {
+                    let colour = colour_of(s, k);
+                    let entry = match s.style {
                         Style::Line => {
-                            let c = COLORS[k % COLORS.len()].stroke_width(2 * SUB);
-                            chart
-                                .draw_series(LineSeries::new(pts, c))
-                                .map_err(err)?
-                                .label(s.label.as_str())
-                                .legend(move |p| legend(p, c));
+                            chart.draw_series(LineSeries::new(pts, colour.stroke_width(2 * SUB))).map_err(err)?;
+                            Some((colour.to_rgba(), 2, false))
                         }
                         Style::Trace => {
-                            let c = COLORS[k % COLORS.len()].mix(0.35).stroke_width(SUB);
-                            let drawn = chart.draw_series(LineSeries::new(pts, c)).map_err(err)?;
-                            // Unlabelled traces (the rest of a family) stay out of the legend.
-                            if !s.label.is_empty() {
-                                drawn.label(s.label.as_str()).legend(move |p| legend(p, c));
+                            let pale = colour.mix(0.35);
+                            match envelope(&s.points, (x0, x1), columns) {
+                                Some(band) => {
+                                    chart.draw_series(std::iter::once(Polygon::new(band, pale.filled()))).map_err(err)?;
+                                }
+                                None => {
+                                    chart.draw_series(LineSeries::new(pts, pale.stroke_width(SUB))).map_err(err)?;
+                                }
                             }
+                            Some((pale, 4, false))
                         }
                         // A guide off the chart (a limit far from the data) is left out, legend and all.
-                        Style::Guide if !s.points.iter().all(|p| (y0..=y1).contains(&p.1)) => {}
+                        Style::Guide if !s.points.iter().all(|p| (y0..=y1).contains(&p.1)) => None,
                         Style::Guide => {
                             let c = RGBColor(90, 90, 90).stroke_width(SUB);
-                            chart
-                                .draw_series(DashedLineSeries::new(pts, 6 * SUB, 4 * SUB, c))
-                                .map_err(err)?
-                                .label(s.label.as_str())
-                                .legend(move |p| legend(p, c));
+                            chart.draw_series(DashedLineSeries::new(pts, 6 * SUB, 4 * SUB, c)).map_err(err)?;
+                            Some((RGBColor(90, 90, 90).to_rgba(), 1, true))
                         }
+                        Style::Mark => {
+                            for p in &s.points {
+                                let line = vec![(p.0, y0), (p.0, y1)];
+                                chart
+                                    .draw_series(DashedLineSeries::new(line, 3 * SUB, 3 * SUB, colour.stroke_width(2 * SUB)))
+                                    .map_err(err)?;
+                            }
+                            Some((colour.to_rgba(), 2, true))
+                        }
+                    };
+                    if let (Some((c, width, dashed)), false) = (entry, s.label.is_empty()) {
+                        legend.push((k, (s.label.clone(), c, width, dashed)));
                     }
                 }
-                chart
-                    .configure_series_labels()
-                    .background_style(WHITE.mix(0.8))
-                    // A hairline: plotters writes no stroke width for a rectangle, so it is a quarter pixel wide.
-                    .border_style(BLACK)
-                    .label_font(font(12))
-                    .legend_area_size(30 * SUB)
-                    .margin(10 * SUB)
-                    .draw()
-                    .map_err(err)?;
             }};
         }
         if panel.log_x {
@@ -271,15 +365,52 @@ fn draw_panels(out: &mut String, panels: &[Panel]) -> Result<(u32, u32), CliErro
             let xs = || panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)).filter(|x| *x > 0.0);
             let lo = xs().fold(f64::MAX, f64::min).min(1e9);
             let hi = xs().fold(f64::MIN, f64::max).max(lo * 10.0);
-            draw!(builder
-                .build_cartesian_2d((lo..hi).log_scale().with_key_points(log_ticks(lo, hi)), y0..y1)
-                .map_err(err)?);
+            let x_text = |v: &f64| log_tick_text(*v);
+            draw!(
+                builder
+                    .build_cartesian_2d(
+                        (lo..hi).log_scale().with_key_points(log_ticks(lo, hi)),
+                        y0..y1
+                    )
+                    .map_err(err)?,
+                x_text
+            );
         } else {
-            draw!(builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?);
+            let x_decimals = tick_decimals(x0, x1, X_TICKS);
+            let x_text = |v: &f64| tick_text(*v, x_decimals);
+            draw!(builder.build_cartesian_2d(x0..x1, y0..y1).map_err(err)?, x_text);
         }
+        legend.sort_by_key(|e| e.0);
+        draw_legend(&legend_area, &legend.into_iter().map(|e| e.1).collect::<Vec<_>>())?;
     }
     root.present().map_err(err)?;
     Ok(size)
+}
+
+/// A legend drawn in its own area: one row per entry, a stroke of the series' colour and its label.
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(String, RGBAColor, u32, bool)],
+) -> Result<(), CliError>
+where
+    DB::ErrorType: 'static,
+{
+    let font = ("sans-serif", 12 * SUB).into_font();
+    for (row, (label, colour, width, dashed)) in entries.iter().enumerate() {
+        let y = ((16 + 18 * row as u32) * SUB) as i32;
+        let (a, b) = (4 * SUB as i32, 26 * SUB as i32);
+        let style = colour.stroke_width(width * SUB);
+        if *dashed {
+            let dash = 5 * SUB as i32;
+            for x in (a..b).step_by(2 * dash as usize) {
+                area.draw(&PathElement::new(vec![(x, y), ((x + dash).min(b), y)], style)).map_err(err)?;
+            }
+        } else {
+            area.draw(&PathElement::new(vec![(a, y), (b, y)], style)).map_err(err)?;
+        }
+        area.draw(&Text::new(label.clone(), (b + 6 * SUB as i32, y - 6 * SUB as i32), font.clone())).map_err(err)?;
+    }
+    Ok(())
 }
 
 /// A map over a grid: one value per cell (row `j` at `y_values[j]`, column `i` at `x_values[i]`), drawn as
@@ -380,7 +511,9 @@ fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
     let (nx, ny) = (m.x_values.len(), m.y_values.len());
     let root = SVGBackend::with_string(out, (900, 560)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let mut chart = ChartBuilder::on(&root)
+    // The map left, its colour bar right.
+    let (map_area, _) = root.split_horizontally(900 - COLOUR_BAR);
+    let mut chart = ChartBuilder::on(&map_area)
         .caption(&m.title, ("sans-serif", 16))
         .margin(12)
         .x_label_area_size(40)
@@ -388,30 +521,28 @@ fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
         // A band above the top row for the legend, so that it covers no cell.
         .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 + 0.6)
         .map_err(err)?;
-    let label = |vals: &[f64], v: f64| {
-        let k = v.round();
-        if (v - k).abs() < 1e-6 && k >= 0.0 && (k as usize) < vals.len() {
-            let x = vals[k as usize];
-            if x.fract() == 0.0 {
-                format!("{x:.0}")
-            } else {
-                format!("{x:.1}")
-            }
-        } else {
-            String::new()
-        }
-    };
     chart
         .configure_mesh()
         .disable_mesh()
-        .x_labels(nx)
-        .y_labels(ny)
-        .x_label_formatter(&|v| label(&m.x_values, *v))
-        .y_label_formatter(&|v| label(&m.y_values, *v))
+        // Every row and column labelled below, by hand: plotters' own ticks skip some.
+        .x_labels(0)
+        .y_labels(0)
         .x_desc(m.x_label.as_str())
         .y_desc(m.y_label.as_str())
         .draw()
         .map_err(err)?;
+    let axis_text = |x: f64| if x.fract() == 0.0 { format!("{x:.0}") } else { format!("{x:.1}") };
+    let tick_font = TextStyle::from(("sans-serif", 12).into_font());
+    for (i, x) in m.x_values.iter().enumerate() {
+        let (px, py) = chart.backend_coord(&(i as f64, -0.5));
+        let style = tick_font.clone().pos(Pos::new(HPos::Center, VPos::Top));
+        root.draw(&Text::new(axis_text(*x), (px, py + 6), style)).map_err(err)?;
+    }
+    for (j, y) in m.y_values.iter().enumerate() {
+        let (px, py) = chart.backend_coord(&(-0.5, j as f64));
+        let style = tick_font.clone().pos(Pos::new(HPos::Right, VPos::Center));
+        root.draw(&Text::new(axis_text(*y), (px - 6, py), style)).map_err(err)?;
+    }
     let finite: Vec<f64> = m.values.iter().flatten().copied().filter(|v| v.is_finite()).collect();
     let (lo, hi) = finite.iter().fold((f64::MAX, f64::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
     let scale = |v: f64| {
@@ -445,6 +576,8 @@ fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
                 .map_err(err)?;
         }
     }
+    let rows = (chart.backend_coord(&(0.0, ny as f64 - 0.5)).1, chart.backend_coord(&(0.0, -0.5)).1);
+    colour_bar(&root, rows, m, (lo, hi))?;
     let z: Vec<Vec<Option<f64>>> = (0..ny).map(|j| (0..nx).map(|i| m.values[j * nx + i]).collect()).collect();
     for (k, (level, text)) in m.contours.iter().enumerate() {
         let c = COLORS[(k + 2) % COLORS.len()];
@@ -496,6 +629,44 @@ fn draw_heatmap(out: &mut String, m: &Heatmap) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Pixels right of a map for its colour bar and the bar's labels.
+const COLOUR_BAR: u32 = 110;
+
+/// The colour bar of a map, beside its cells and as tall as its rows: the scale from `lo` to `hi` (from
+/// `-a` to `a`, `a` the largest magnitude, when the colours diverge from zero), five values labelled.
+fn colour_bar<DB: DrawingBackend>(
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+    (top, bottom): (i32, i32),
+    m: &Heatmap,
+    (lo, hi): (f64, f64),
+) -> Result<(), CliError>
+where
+    DB::ErrorType: 'static,
+{
+    if lo > hi {
+        return Ok(());
+    }
+    let x = (900 - COLOUR_BAR + 16) as i32;
+    let a = lo.abs().max(hi.abs());
+    let value = |t: f64| if m.diverging { (2.0 * t - 1.0) * a } else { lo + t * (hi - lo) };
+    let steps = 100;
+    for k in 0..steps {
+        let (t0, t1) = (k as f64 / steps as f64, (k + 1) as f64 / steps as f64);
+        let y = |t: f64| bottom - ((bottom - top) as f64 * t).round() as i32;
+        let fill = heat_colour((t0 + t1) / 2.0, m.diverging);
+        root.draw(&Rectangle::new([(x, y(t1)), (x + 18, y(t0))], fill.filled())).map_err(err)?;
+    }
+    root.draw(&Rectangle::new([(x, top), (x + 18, bottom)], BLACK.stroke_width(1))).map_err(err)?;
+    let style = TextStyle::from(("sans-serif", 12).into_font()).pos(Pos::new(HPos::Left, VPos::Center));
+    for k in 0..=4 {
+        let t = k as f64 / 4.0;
+        let y = bottom - ((bottom - top) as f64 * t).round() as i32;
+        root.draw(&PathElement::new(vec![(x + 18, y), (x + 23, y)], BLACK.stroke_width(1))).map_err(err)?;
+        root.draw(&Text::new(format!("{:.*}", m.digits, value(t)), (x + 26, y), style.clone())).map_err(err)?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -506,5 +677,25 @@ mod tests {
         let shown = in_pixels(svg.into(), (3600, 1040), 4).unwrap();
         assert!(shown.starts_with(r#"<svg width="900" height="260" viewBox="0 0 3600 1040""#), "{shown}");
         assert!(in_pixels(r#"<svg width="10" height="10">"#.into(), (3600, 1040), 4).is_err());
+    }
+
+    #[test]
+    fn ticks_read_as_numbers_are_written() {
+        assert_eq!(tick_text(-1e-17, 2), "0.00");
+        assert_eq!(tick_text(-0.0, 0), "0");
+        assert_eq!(tick_text(10000.0, tick_decimals(0.0, 12000.0, 6)), "10000");
+        assert_eq!(tick_text(-0.012, tick_decimals(-0.013, 0.0, 6)), "-0.012");
+        assert_eq!(log_tick_text(0.5), "0.5");
+        assert_eq!(log_tick_text(2000.0), "2000");
+    }
+
+    #[test]
+    fn a_dense_trace_is_drawn_as_its_band_and_a_sparse_one_as_a_line() {
+        let ripple: Vec<(f64, f64)> = (0..3000).map(|k| (k as f64 * 1e-3, (k as f64).sin())).collect();
+        let band = envelope(&ripple, (0.0, 3.0), 600).expect("dense");
+        // Upper edge then lower edge; the band spans the ripple.
+        let (hi, lo) = band.split_at(band.len() / 2);
+        assert!(hi.iter().all(|p| p.1 > 0.8) && lo.iter().all(|p| p.1 < -0.8), "{band:?}");
+        assert!(envelope(&ripple[..500], (0.0, 0.5), 600).is_none());
     }
 }

@@ -222,17 +222,17 @@ pub fn section(
         .iter()
         .enumerate()
         .map(|(i, lab)| Panel {
-            title: format!("Model 2, w command +0.3 m/s: beat-mean {lab}, deviation from hover"),
+            title: String::new(),
             x_label: "time (s)".into(),
             y_label: (*lab).into(),
             log_x: false,
             series: traces
                 .iter()
-                .map(|(name, r)| Series { style: Style::Line, label: name.clone(), points: pts(r, i) })
+                .map(|(name, r)| Series { colour: None, style: Style::Line, label: name.clone(), points: pts(r, i) })
                 .collect(),
         })
         .collect();
-    figures.push(("m2_horizontal_step.svg".to_string(), render_svg(&panels)?));
+    figures.push(("m2_horizontal_step.svg".to_string(), render_svg("Model 2, w command +0.3 m/s: beat means, deviation from hover", &panels)?));
     d.line("![Beat-mean response of Model 2 to a 0.3 m/s horizontal command](figures/m2_horizontal_step.svg)");
     d.line("");
 
@@ -363,20 +363,20 @@ pub fn section(
             .iter()
             .enumerate()
             .map(|(k, fb)| Series {
+ colour: None,
                 style: Style::Line,
                 label: fb.name().into(),
                 points: f.points.iter().filter_map(|p| p.spectral_radius[k].map(|v| (p.input_crossover, v))).collect(),
             })
             .collect();
         series.push(Series {
+ colour: None,
             style: Style::Line,
             label: "stability limit".into(),
             points: vec![(grid[0], 1.0), (grid[grid.len() - 1], 1.0)],
         });
         fig.push(Panel {
-            title: format!(
-                "Model {name}: largest closed-loop Floquet multiplier at hover (a missing point: no closed-loop orbit)"
-            ),
+            title: format!("Model {name}"),
             x_label: "input crossover of the design (rad/s)".into(),
             y_label: "largest multiplier modulus".into(),
             log_x: true,
@@ -406,7 +406,7 @@ pub fn section(
     d.line("beat-map servo's design is exact on the sampled system, so no design of this family destabilises it. Its");
     d.line("T_o bandwidth saturates near ω/4.4 like every design here.");
     d.line("");
-    figures.push(("floquet_bandwidth.svg".to_string(), render_svg(&fig)?));
+    figures.push(("floquet_bandwidth.svg".to_string(), render_svg("Largest closed-loop Floquet multiplier at hover (a gap: no closed-loop orbit)", &fig)?));
     d.line("![Closed-loop Floquet multipliers against crossover](figures/floquet_bandwidth.svg)");
     d.line("");
     Ok(figures)

@@ -309,3 +309,31 @@ fn studies_answer_in_words_unless_json_is_asked_and_refuse_plots_they_cannot_dra
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("only the floquet and bandwidth studies draw a plot"), "{}", stderr(&out));
 }
+
+#[test]
+fn scenario_plots_the_chosen_signals_at_a_size_for_a_paper() {
+    let dir = std::env::temp_dir().join(format!("hawkmoth-plot-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let png = dir.join("s.png");
+    // Every signal of a 5 s run with the amplitude servo (the in-beat ripple of 150 beats under each
+    // periodic curve), as a PNG: under 1 MB.
+    let args = ["scenario", "--model", "m2", "--feedback", "beat-map-amplitude", "--command", "u_ref=0.3"];
+    let out = hawkmoth(&[&args[..], &["--plot", png.to_str().unwrap()]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let bytes = std::fs::read(&png).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG") && bytes.len() < 1_000_000, "{} bytes", bytes.len());
+    // The fourth control is drawn; a chosen signal list draws only those panels (one y label each).
+    let svg = dir.join("s.svg");
+    let out = hawkmoth(&[&args[..], &["--plot", svg.to_str().unwrap()]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("φ_m (rad)"));
+    let out = hawkmoth(&[&args[..], &["--plot", svg.to_str().unwrap(), "--signals", "d_u,d_alpha_m"]].concat());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.contains("u (m/s)") && text.contains("α_m (rad)") && !text.contains("φ_m (rad)"));
+    // An unknown signal is refused before any run, naming the known ones.
+    let out = hawkmoth(&["scenario", "--signals", "d_u,speed", "--plot", svg.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("d_alpha_m"), "{}", stderr(&out));
+    std::fs::remove_dir_all(&dir).ok();
+}

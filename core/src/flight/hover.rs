@@ -568,7 +568,8 @@ pub(crate) fn run_autopilot<const N: usize>(
     s: &Scenario,
     n: usize,
 ) -> Result<(ClosedLoopRun, [f64; N])> {
-    let h = plant.period() / s.steps_per_beat as f64;
+    let grid = crate::integrate::stepper::Grid::new(plant.period(), s.steps_per_beat);
+    let h = grid.h();
     let body = |x: &[f64; N]| -> State { std::array::from_fn(|i| x[i]) };
     let mut samples = crate::integrate::sampled::reserve(n / s.decimate + 2)?;
     let mut sat = [Saturation::default(); 3];
@@ -581,7 +582,7 @@ pub(crate) fn run_autopilot<const N: usize>(
     };
     let limits = *ap.limits();
     let mut diverged = None;
-    let mut stepper = Stepper::at(h, 0, *x0);
+    let mut stepper = Stepper::at(grid, 0, *x0);
     let hover_amplitude = ap.amplitude();
     let mut amp_sat = hover_amplitude.map(|_| Saturation::default());
     let mut tail = crate::flight::scenario::FinalMean::new(n, s.steps_per_beat, plant.period());
@@ -595,7 +596,7 @@ pub(crate) fn run_autopilot<const N: usize>(
                 break;
             }
             if let Some(s) = amp_sat.as_mut() {
-                s.record(a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1, k as f64 * h, h);
+                s.record(a <= AMPLITUDE_LIMITS.0 || a >= AMPLITUDE_LIMITS.1, grid.time(k as u64), h);
             }
         }
         let d_phi_m = a.zip(hover_amplitude).map(|(a, b)| a - b);
@@ -603,13 +604,13 @@ pub(crate) fn run_autopilot<const N: usize>(
             samples.push(sample(0.0, &x, &u, d_phi_m));
             plant.sampled(0.0, &x, &u);
         }
-        let t1 = (k + 1) as f64 * h;
+        let t1 = grid.time(k as u64 + 1);
         let stepped = stepper.step(&|t, y| plant.rhs(t, y, &u));
         if let Err(e) = crate::flight::scenario::upright(stepped, op.state[2], t1) {
             diverged = Some(e);
             break;
         }
-        limits.record(&mut sat, &u, k as f64 * h, h);
+        limits.record(&mut sat, &u, grid.time(k as u64), h);
         let next = stepper.state();
         tail.add(k + 1, &std::array::from_fn::<f64, 4, _>(|i| next[i] - op.state[i]));
         if (k + 1) % s.decimate == 0 || k + 1 == n {

@@ -390,7 +390,8 @@ pub fn run_closed_loop(
     } else {
         (n, s.steps_per_beat, s.decimate)
     };
-    let h = period / steps_per_beat as f64;
+    let grid = crate::integrate::stepper::Grid::new(period, steps_per_beat);
+    let h = grid.h();
     let mut x = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0, 0.0];
     let sample = |t: f64, x: &[f64; 7]| {
         let (u, _) = lp.controls(x);
@@ -406,7 +407,7 @@ pub fn run_closed_loop(
     samples.push(sample(0.0, &x));
     let mut sat = [Saturation::default(); 3];
     let mut diverged = None;
-    let mut stepper = Stepper::at(h, 0, x);
+    let mut stepper = Stepper::at(grid, 0, x);
     let mut tail = FinalMean::new(n, steps_per_beat, period);
     for k in 0..n {
         let stepped = match s.update {
@@ -428,7 +429,7 @@ pub fn run_closed_loop(
                 })
             }
         };
-        let t1 = (k + 1) as f64 * h;
+        let t1 = grid.time(k as u64 + 1);
         match upright(stepped, op.state[2], t1) {
             Ok(next) => x = next,
             Err(e) => {

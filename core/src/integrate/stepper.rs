@@ -22,10 +22,36 @@ use crate::model::periodic::{Periodic, MAX_STATES};
 use crate::model::phase::PhaseCache;
 use crate::{integrate::rk4::rk4_step, model::limits::LIMITS};
 
+/// A time grid locked to the wing beat: `steps_per_beat` points per beat of `period`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Grid {
+    h: f64,
+    /// Grid points per second.
+    rate: f64,
+}
+
+impl Grid {
+    /// `steps_per_beat` points per beat of `period` (s).
+    pub fn new(period: f64, steps_per_beat: usize) -> Self {
+        Grid { h: period / steps_per_beat as f64, rate: steps_per_beat as f64 / period }
+    }
+
+    /// Grid step (s).
+    pub fn h(&self) -> f64 {
+        self.h
+    }
+
+    /// Time of grid point `k` (s): `k` over the points per second, which is `k / (steps_per_beat · f)`
+    /// rounded once for a whole frequency `f` in hertz (0.01 s, where `3 h` is 0.009999999999999998).
+    pub fn time(&self, k: u64) -> f64 {
+        k as f64 / self.rate
+    }
+}
+
 /// A phase-locked RK4 integrator of an `N`-component state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stepper<const N: usize> {
-    h: f64,
+    grid: Grid,
     k: u64,
     x: [f64; N],
 }
@@ -37,19 +63,24 @@ pub fn in_domain<const N: usize>(x: &[f64; N]) -> bool {
 }
 
 impl<const N: usize> Stepper<N> {
-    /// At grid point `k` with state `x`, grid step `h` (s).
-    pub fn at(h: f64, k: u64, x: [f64; N]) -> Self {
-        Stepper { h, k, x }
+    /// At point `k` of `grid` with state `x`.
+    pub fn at(grid: Grid, k: u64, x: [f64; N]) -> Self {
+        Stepper { grid, k, x }
     }
 
     /// At `t = 0` on the grid of `steps_per_beat` steps per beat of period `period`.
     pub fn new(period: f64, steps_per_beat: usize, x: [f64; N]) -> Self {
-        Stepper::at(period / steps_per_beat as f64, 0, x)
+        Stepper::at(Grid::new(period, steps_per_beat), 0, x)
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid
     }
 
     /// Grid step (s).
     pub fn h(&self) -> f64 {
-        self.h
+        self.grid.h
     }
 
     /// Grid points passed.
@@ -59,7 +90,7 @@ impl<const N: usize> Stepper<N> {
 
     /// Time of the current grid point (s).
     pub fn time(&self) -> f64 {
-        self.k as f64 * self.h
+        self.grid.time(self.k)
     }
 
     /// The state at the current grid point.
@@ -86,10 +117,10 @@ impl<const N: usize> Stepper<N> {
             crate::cancel::check()?;
         }
         let t = self.time();
-        let mut next = rk4_step(f, t, &self.x, self.h);
+        let mut next = rk4_step(f, t, &self.x, self.h());
         finish(&self.x, &mut next);
         if !in_domain(&next) {
-            return Err(Error::Diverged { time: t + self.h, state: next.iter().take(4).copied().collect() });
+            return Err(Error::Diverged { time: self.grid.time(self.k + 1), state: next.iter().take(4).copied().collect() });
         }
         self.x = next;
         self.k += 1;
@@ -99,7 +130,7 @@ impl<const N: usize> Stepper<N> {
     /// Grid steps needed to reach the last grid point at or before `t_end` (s) (a time within 1e-12
     /// relative of a grid point counts as on it).
     pub fn steps_to(&self, t_end: f64) -> u64 {
-        let target = (t_end / self.h * (1.0 + 1e-12) + 1e-9).floor();
+        let target = (t_end * self.grid.rate * (1.0 + 1e-12) + 1e-9).floor();
         if target <= self.k as f64 {
             0
         } else {
@@ -110,7 +141,7 @@ impl<const N: usize> Stepper<N> {
     /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
     /// of length `t − k h` from the current grid point; the grid does not move.
     pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64; N]) -> [f64; N]) -> Result<[f64; N]> {
-        let Some(dt) = partial_step(t, self.time(), self.h)? else {
+        let Some(dt) = partial_step(t, self.time(), self.h())? else {
             return Ok(self.x);
         };
         let x = rk4_step(f, self.time(), &self.x, dt);
@@ -177,21 +208,21 @@ impl PartialEq for AnyStepper {
 }
 
 impl AnyStepper {
-    /// At grid point `k` with state `x`, grid step `h` (s). `x` must have at least four and at most
-    /// [`MAX_STATES`] components.
-    pub fn at(h: f64, k: u64, x: Vec<f64>) -> Result<Self> {
-        AnyStepper::with_cache(h, k, x, PhaseCache::new())
+    /// At point `k` of `grid` with state `x`. `x` must have at least four and at most [`MAX_STATES`]
+    /// components.
+    pub fn at(grid: Grid, k: u64, x: Vec<f64>) -> Result<Self> {
+        AnyStepper::with_cache(grid, k, x, PhaseCache::new())
     }
 
     /// [`AnyStepper::at`] reusing a cache kept from an earlier stepper (a caller that holds the state between
     /// calls, such as a service session); [`AnyStepper::into_cache`] gives it back.
-    pub fn with_cache(h: f64, k: u64, x: Vec<f64>, cache: PhaseCache) -> Result<Self> {
+    pub fn with_cache(grid: Grid, k: u64, x: Vec<f64>, cache: PhaseCache) -> Result<Self> {
         if !(4..=MAX_STATES).contains(&x.len()) {
             return Err(Error::Length { name: "state", expected: 4, got: x.len() });
         }
         let mut padded = [0.0; MAX_STATES];
         padded[..x.len()].copy_from_slice(&x);
-        Ok(AnyStepper { grid: Stepper::at(h, k, padded), n: x.len(), cache })
+        Ok(AnyStepper { grid: Stepper::at(grid, k, padded), n: x.len(), cache })
     }
 
     /// The cache, to keep for the next stepper on the same grid.
@@ -217,6 +248,11 @@ impl AnyStepper {
     /// Grid step (s).
     pub fn h(&self) -> f64 {
         self.grid.h()
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> Grid {
+        self.grid.grid()
     }
 
     /// One grid step of `plant` with inputs `u` (checked by the caller). A new state outside the model's
@@ -252,5 +288,22 @@ pub fn padded(
         let mut dy = [0.0; MAX_STATES];
         f(t, &y[..n], &mut dy[..n]);
         dy
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Grid;
+
+    #[test]
+    fn grid_times_are_rounded_once() {
+        // 30 Hz, 10 points per beat: 3 h reads 0.009999999999999998, the grid's time 0.01.
+        let g = Grid::new(1.0 / 30.0, 10);
+        assert_eq!(3.0 * g.h(), 0.009999999999999998);
+        assert_eq!(g.time(3), 0.01);
+        for k in 0..100_000u64 {
+            // The nearest double to k / 300: a whole number of beats at whole seconds, and so on.
+            assert_eq!(g.time(k), k as f64 / 300.0);
+        }
     }
 }

@@ -48,6 +48,14 @@ impl Model {
             Model::M2 => "m2",
         }
     }
+
+    /// `"Model 1"` or `"Model 2"`, as the thesis names them (figure titles, reports).
+    pub fn title(self) -> &'static str {
+        match self {
+            Model::M1 => "Model 1",
+            Model::M2 => "Model 2",
+        }
+    }
 }
 
 impl std::str::FromStr for Model {

@@ -90,6 +90,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(path) = &a.plot {
         use crate::plot::{Panel, Series, Style};
         let trace = |label: &str, f: &dyn Fn(usize) -> f64| Series {
+ colour: None,
             style: Style::Line,
             label: label.into(),
             points: run.samples.iter().enumerate().map(|(i, smp)| (smp.t, f(i))).collect(),
@@ -97,6 +98,7 @@ pub fn run(a: Args) -> Result<()> {
         // Beat means at each beat's end, from the samples of that beat (10 per beat at the defaults).
         let per_beat = (s.steps_per_beat / s.decimate).max(1);
         let beat_mean = |label: &str, k: usize| Series {
+ colour: None,
             style: Style::Line,
             label: label.into(),
             points: run.samples[1..]
@@ -113,7 +115,7 @@ pub fn run(a: Args) -> Result<()> {
         };
         let panels = [
             panel(
-                &format!("Model 3, hierarchical controller, commands [u, w, theta] = {refs:?}: velocities, deviation from hover"),
+                "velocities, deviation from hover",
                 "m/s",
                 vec![
                     trace("u", &|i| run.samples[i].x[0]),
@@ -124,7 +126,8 @@ pub fn run(a: Args) -> Result<()> {
             ),
             panel("motor torque per wing", "N m", vec![trace("torque", &|i| torque[i])]),
         ];
-        crate::plot::write_svg(path, &panels)?;
+        let title = format!("Model 3, hierarchical controller, command [u, w, theta] = {refs:?}");
+        crate::plot::write_svg(path, &title, &panels)?;
     }
     let spectral_radius = hover.multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
     let out = serde_json::json!({

@@ -58,6 +58,10 @@ pub struct Args {
     /// Plot the runs to this .svg or .png file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// The plot's signals, by the CSV's column names: d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0,
+    /// d_phi_m (default: all the run has).
+    #[arg(long, value_delimiter = ',', value_name = "NAME,...")]
+    pub signals: Option<Vec<String>>,
 }
 
 /// Runs `hawkmoth scenario`.
@@ -78,5 +82,6 @@ pub fn run(a: Args) -> Result<()> {
         csv: a.csv.as_deref(),
         json: a.json,
         plot: a.plot.as_deref(),
+        signals: a.signals.as_deref(),
     })
 }
