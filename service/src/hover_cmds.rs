@@ -67,7 +67,7 @@ pub fn exact_trim_cmd(m: &ModelArgs, speed: f64, steps_per_beat: usize, json: bo
     let d = h.controls.map(f64::to_degrees);
     emit(&format!(
         "model {} on its exact periodic orbit ({steps_per_beat} RK4 steps per beat)\n\
-         beat mean u = {u:.2e} m/s  w = {w:.4} m/s  theta = {:.3} deg\n\
+         beat mean u = {u:.2e} m/s  w = {w:.2e} m/s  theta = {:.3} deg\n\
          controls phi_0 = {:.4} deg  alpha_m = {:.4} deg  alpha_0 = {:.4} deg  (averaged trim alpha_m = {:.4} deg)\n\
          orbit start u = {:.5} w = {:.5} theta = {:.4} deg q = {:.4} rad/s; q ripple {:.2} rad/s peak to peak\n\
          residual {:.2e} ({} Newton iterations)",

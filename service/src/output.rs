@@ -255,14 +255,28 @@ impl<'a> SweepOut<'a> {
                 .map(|z| format!("{:.3}±{:.3}j (wn {:.2})", z.re, z.im, z.wn))
                 .collect();
             s += &format!(
-                "  {:<10.3e} alpha_m {:>7.3} deg  unstable {}  max|q| {:.2} rad/s\n",
-                p.value,
+                "  {:<10} alpha_m {:>7.3} deg  unstable {}  max|q| {:.2} rad/s\n",
+                value_text(p.value),
                 p.controls.alpha_m_deg,
                 unstable.join(", "),
                 p.max_abs_q_3_beats
             );
         }
         s
+    }
+}
+
+/// A value as a reader writes it: the shortest text of the value to six significant digits, without an
+/// exponent between 0.001 and 100 000 (0.9, 26.2), with one outside (1e-7, 2.5e-5).
+pub fn value_text(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let rounded: f64 = format!("{v:.5e}").parse().unwrap_or(v);
+    if (1e-3..1e5).contains(&rounded.abs()) {
+        format!("{rounded}")
+    } else {
+        format!("{rounded:e}")
     }
 }
 
@@ -338,4 +352,16 @@ pub fn write_driven_csv(
         csv_row(out, "", s.t, &[u, w, th, q, phi, phi_dot, alpha, s.torque])?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::value_text;
+
+    #[test]
+    fn values_read_as_a_person_writes_them() {
+        for (v, text) in [(0.9, "0.9"), (1.0, "1"), (1e-7, "1e-7"), (2.5e-5, "2.5e-5"), (26.197_46, "26.1975"), (0.0, "0")] {
+            assert_eq!(value_text(v), text, "{v}");
+        }
+    }
 }

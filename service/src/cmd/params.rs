@@ -16,9 +16,19 @@ pub fn run(Args { json }: Args) -> Result<()> {
     if json {
         print_json(&rows)
     } else {
-        for r in rows {
-            emit(&format!("{:<24} {:>12} {:<8} {}", r.name, r.default, r.unit, r.description))?;
-        }
-        Ok(())
+        // Columns as wide as their widest entry (a derived default such as l2 has 17 digits).
+        let values: Vec<String> = rows.iter().map(|r| r.default.to_string()).collect();
+        let width = |f: &dyn Fn(usize) -> usize| (0..rows.len()).map(f).max().unwrap_or(0);
+        let (wn, wv, wu) = (
+            width(&|i| rows[i].name.chars().count()),
+            width(&|i| values[i].chars().count()),
+            width(&|i| rows[i].unit.chars().count()),
+        );
+        let text: Vec<String> = rows
+            .iter()
+            .zip(&values)
+            .map(|(r, v)| format!("{:<wn$}  {v:>wv$} {:<wu$}  {}", r.name, r.unit, r.description))
+            .collect();
+        emit(&text.join("\n"))
     }
 }
