@@ -158,7 +158,12 @@ fn benches(c: &mut Criterion) {
     });
     // The model-agnostic path (sessions, FMUs) against the typed one above (simulate/m2_...): 3000 grid steps.
     let steps = |plant: &dyn hawkmoth::model::periodic::Periodic, x0: &[f64], u: &[f64]| {
-        let mut st = hawkmoth::integrate::stepper::AnyStepper::at(hawkmoth::integrate::stepper::Grid::new(plant.period(), 100), 0, x0.to_vec()).unwrap();
+        let mut st = hawkmoth::integrate::stepper::AnyStepper::at(
+            hawkmoth::integrate::stepper::Grid::new(plant.period(), 100),
+            0,
+            x0.to_vec(),
+        )
+        .unwrap();
         for _ in 0..3000 {
             st.step(plant, u).unwrap();
         }

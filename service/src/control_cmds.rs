@@ -189,7 +189,7 @@ pub fn lqr(
                     .iter()
                     .enumerate()
                     .map(|(j, fm)| Series {
- colour: None,
+                        colour: Some(0),
                         style: Style::Trace,
                         label: if j == 0 {
                             format!(
@@ -204,12 +204,17 @@ pub fn lqr(
                     })
                     .collect();
                 series.push(Series {
- colour: None,
+                    colour: Some(3),
                     style: Style::Line,
                     label: format!("this design, max{chosen}"),
                     points: sv(&mp.sigma_max),
                 });
-                series.push(Series { colour: None, style: Style::Line, label: "this design, min".into(), points: sv(&mp.sigma_min) });
+                series.push(Series {
+                    colour: Some(4),
+                    style: Style::Line,
+                    label: "this design, min".into(),
+                    points: sv(&mp.sigma_min),
+                });
                 Panel {
                     title: format!("{}: {}", mp.name, mp.description),
                     x_label: "frequency (rad/s)".into(),
@@ -475,7 +480,8 @@ fn plot_signals(names: Option<&[String]>) -> Result<Vec<usize>> {
             SIGNALS.iter().position(|s| s.0 == n.trim()).ok_or_else(|| {
                 CliError::Input(hawkmoth::Error::Setting {
                     name: "signals",
-                    expected: "comma-separated signals among d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0, d_phi_m",
+                    expected:
+                        "comma-separated signals among d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0, d_phi_m",
                 })
             })
         })
@@ -509,13 +515,28 @@ fn scenario_panels(
                 let c = Some(colour(r.fidelity));
                 if r.fidelity == Fidelity::Periodic {
                     let mean = beat_mean_line(&pts, per_beat(r));
-                    series.push(Series { colour: c, style: Style::Trace, label: "periodic, in the beat".into(), points: pts });
-                    series.push(Series { colour: c, style: Style::Line, label: "periodic, beat mean".into(), points: mean });
+                    series.push(Series {
+                        colour: c,
+                        style: Style::Trace,
+                        label: "periodic, in the beat".into(),
+                        points: pts,
+                    });
+                    series.push(Series {
+                        colour: c,
+                        style: Style::Line,
+                        label: "periodic, beat mean".into(),
+                        points: mean,
+                    });
                 } else {
                     series.push(Series { colour: c, style: Style::Line, label: r.fidelity.name().into(), points: pts });
                 }
             }
-            let guide = |label: &str, y: f64| Series { colour: None, style: Style::Guide, label: label.into(), points: vec![(0.0, y), (end, y)] };
+            let guide = |label: &str, y: f64| Series {
+                colour: None,
+                style: Style::Guide,
+                label: label.into(),
+                points: vec![(0.0, y), (end, y)],
+            };
             if i < 3 {
                 series.push(guide("command", refs[i]));
             } else if (4..7).contains(&i) {
@@ -690,7 +711,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                     .iter()
                     .enumerate()
                     .map(|(k, fb)| Series {
- colour: None,
+                        colour: None,
                         style: Style::Line,
                         label: fb.name().into(),
                         points: r
@@ -700,7 +721,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                             .collect(),
                     })
                     .chain(std::iter::once(Series {
- colour: None,
+                        colour: None,
                         style: Style::Guide,
                         label: "|mu| = 1".into(),
                         points: r.points.iter().map(|q| (q.input_crossover, 1.0)).collect(),
@@ -767,13 +788,13 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                         series: vec![
                             Series { colour: None, style: Style::Trace, label: "every design".into(), points: all },
                             Series {
- colour: None,
+                                colour: None,
                                 style: Style::Line,
                                 label: "flown on the averaged model".into(),
                                 points: flown(|q| q.averaged_ok),
                             },
                             Series {
- colour: None,
+                                colour: None,
                                 style: Style::Line,
                                 label: "flown on the periodic model".into(),
                                 points: flown(|q| q.periodic_ok),
@@ -788,7 +809,9 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                                 points: r
                                     .points
                                     .iter()
-                                    .filter(|q| q.output_bandwidth.is_some() && q.output_bandwidth == r.max_periodic_bandwidth)
+                                    .filter(|q| {
+                                        q.output_bandwidth.is_some() && q.output_bandwidth == r.max_periodic_bandwidth
+                                    })
                                     .map(|q| (q.input_crossover, 0.0))
                                     .take(1)
                                     .collect(),

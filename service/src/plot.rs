@@ -70,9 +70,17 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 /// The y range of the data, widened to a guide line only when it lies within one data span of it (a limit
 /// far from the data would flatten the curves; it is then off the chart).
 fn y_range(panel: &Panel) -> (f64, f64) {
-    let data = || panel.series.iter().filter(|s| matches!(s.style, Style::Line | Style::Trace)).flat_map(|s| s.points.iter().map(|p| p.1));
+    let data = || {
+        panel
+            .series
+            .iter()
+            .filter(|s| matches!(s.style, Style::Line | Style::Trace))
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+    };
     if data().next().is_none() {
-        return range(panel.series.iter().filter(|s| s.style == Style::Guide).flat_map(|s| s.points.iter().map(|p| p.1)));
+        return range(
+            panel.series.iter().filter(|s| s.style == Style::Guide).flat_map(|s| s.points.iter().map(|p| p.1)),
+        );
     }
     let (lo, hi) = range(data());
     let span = hi - lo;
@@ -179,9 +187,10 @@ pub fn png(svg: &str) -> Result<Vec<u8>, CliError> {
 /// quarter pixels instead of whole ones (a staircase on the slow curves, a jagged wing-beat trace).
 const SUB: u32 = 4;
 
-/// Pixel sizes of a figure: its width, the legend column right of the axes, a panel's height, the title band.
+/// Pixel sizes of a figure: its width, the legend column right of the axes (as wide as its longest label,
+/// within these bounds), a panel's height, the title band.
 const WIDTH: u32 = 900;
-const LEGEND: u32 = 200;
+const LEGEND: (u32, u32) = (140, 340);
 const PANEL: u32 = 200;
 const TITLE: u32 = 34;
 
@@ -275,9 +284,12 @@ fn draw_panels(out: &mut String, title: &str, panels: &[Panel]) -> Result<(u32, 
     root.fill(&WHITE).map_err(err)?;
     let body = if title.is_empty() { root.clone() } else { root.titled(title, font(17)).map_err(err)? };
     let areas = body.split_evenly((panels.len().max(1), 1));
+    // About 7 pixels a character of 12-pixel text, after the 32 of the stroke.
+    let longest = panels.iter().flat_map(|p| p.series.iter().map(|s| s.label.chars().count())).max().unwrap_or(0);
+    let legend_width = (32 + 7 * longest as u32).clamp(LEGEND.0, LEGEND.1);
     for (panel, area) in panels.iter().zip(areas.iter()) {
         // The legend in a column of its own right of the axes, where it covers no data.
-        let (plot_area, legend_area) = area.split_horizontally((WIDTH - LEGEND) * SUB);
+        let (plot_area, legend_area) = area.split_horizontally((WIDTH - legend_width) * SUB);
         let (x0, x1) = range(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
         let (y0, y1) = y_range(panel);
         let y_decimals = tick_decimals(y0, y1, Y_TICKS);
@@ -286,7 +298,7 @@ fn draw_panels(out: &mut String, title: &str, panels: &[Panel]) -> Result<(u32, 
             builder.caption(&panel.title, font(14));
         }
         builder.margin(8 * SUB).margin_right(16 * SUB).x_label_area_size(36 * SUB).y_label_area_size(64 * SUB);
-        let columns = ((WIDTH - LEGEND - 88) as usize).max(1);
+        let columns = ((WIDTH - legend_width - 88) as usize).max(1);
         // The entries of the legend, in the panel's order: label, colour and stroke, dashed.
         let mut legend: Vec<(usize, (String, RGBAColor, u32, bool))> = Vec::new();
         // The same drawing for both axis kinds (their chart types differ).
@@ -329,7 +341,9 @@ fn draw_panels(out: &mut String, title: &str, panels: &[Panel]) -> Result<(u32, 
                             let pale = colour.mix(0.35);
                             match envelope(&s.points, (x0, x1), columns) {
                                 Some(band) => {
-                                    chart.draw_series(std::iter::once(Polygon::new(band, pale.filled()))).map_err(err)?;
+                                    chart
+                                        .draw_series(std::iter::once(Polygon::new(band, pale.filled())))
+                                        .map_err(err)?;
                                 }
                                 None => {
                                     chart.draw_series(LineSeries::new(pts, pale.stroke_width(SUB))).map_err(err)?;
@@ -348,7 +362,12 @@ fn draw_panels(out: &mut String, title: &str, panels: &[Panel]) -> Result<(u32, 
                             for p in &s.points {
                                 let line = vec![(p.0, y0), (p.0, y1)];
                                 chart
-                                    .draw_series(DashedLineSeries::new(line, 3 * SUB, 3 * SUB, colour.stroke_width(2 * SUB)))
+                                    .draw_series(DashedLineSeries::new(
+                                        line,
+                                        3 * SUB,
+                                        3 * SUB,
+                                        colour.stroke_width(2 * SUB),
+                                    ))
                                     .map_err(err)?;
                             }
                             Some((colour.to_rgba(), 2, true))
@@ -368,10 +387,7 @@ fn draw_panels(out: &mut String, title: &str, panels: &[Panel]) -> Result<(u32, 
             let x_text = |v: &f64| log_tick_text(*v);
             draw!(
                 builder
-                    .build_cartesian_2d(
-                        (lo..hi).log_scale().with_key_points(log_ticks(lo, hi)),
-                        y0..y1
-                    )
+                    .build_cartesian_2d((lo..hi).log_scale().with_key_points(log_ticks(lo, hi)), y0..y1)
                     .map_err(err)?,
                 x_text
             );

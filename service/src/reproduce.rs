@@ -865,7 +865,8 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     d.line(
         "Each run is 5 s on the time-periodic model with the default Model 1 design; a run \"survives\" if it stays in",
     );
-    d.line("the model's domain and its last-second wing-beat mean is within 10 % of the command (`docs/model.md`).");
+    d.line("the model's domain, its last-second wing-beat mean is within 10 % of the command, and no control is on a");
+    d.line("limit in that second (`docs/model.md`).");
     d.line("`hawkmoth study speed|wing-mass|bandwidth` runs them.");
     d.line("");
     let mut quiet = |_: &str| {};

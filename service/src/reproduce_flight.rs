@@ -232,7 +232,10 @@ pub fn section(
                 .collect(),
         })
         .collect();
-    figures.push(("m2_horizontal_step.svg".to_string(), render_svg("Model 2, w command +0.3 m/s: beat means, deviation from hover", &panels)?));
+    figures.push((
+        "m2_horizontal_step.svg".to_string(),
+        render_svg("Model 2, w command +0.3 m/s: beat means, deviation from hover", &panels)?,
+    ));
     d.line("![Beat-mean response of Model 2 to a 0.3 m/s horizontal command](figures/m2_horizontal_step.svg)");
     d.line("");
 
@@ -297,8 +300,12 @@ pub fn section(
     d.line("");
     d.line("\"Followed\" is the studies' criterion (last-second beat mean within 10 % + 0.01 m/s of the command, the other");
     d.line(
-        "outputs within 0.05), which is why the climb figure sits a little above the envelope's edge. Horizontal steps",
+        "outputs within 0.05, no control on a limit in that second), which is why the climb figure sits a little above",
     );
+    d.line(
+        "the envelope's edge: a run still climbing at 5 s, its controls off their limits, ends within the tolerance of",
+    );
+    d.line("a command the vehicle could not hold for ever. Horizontal steps");
     d.line("beyond the upright envelope are followed because the criterion lets the body tilt by up to 0.05 rad.");
     d.line("");
 
@@ -363,14 +370,14 @@ pub fn section(
             .iter()
             .enumerate()
             .map(|(k, fb)| Series {
- colour: None,
+                colour: None,
                 style: Style::Line,
                 label: fb.name().into(),
                 points: f.points.iter().filter_map(|p| p.spectral_radius[k].map(|v| (p.input_crossover, v))).collect(),
             })
             .collect();
         series.push(Series {
- colour: None,
+            colour: None,
             style: Style::Line,
             label: "stability limit".into(),
             points: vec![(grid[0], 1.0), (grid[grid.len() - 1], 1.0)],
@@ -406,7 +413,10 @@ pub fn section(
     d.line("beat-map servo's design is exact on the sampled system, so no design of this family destabilises it. Its");
     d.line("T_o bandwidth saturates near ω/4.4 like every design here.");
     d.line("");
-    figures.push(("floquet_bandwidth.svg".to_string(), render_svg("Largest closed-loop Floquet multiplier at hover (a gap: no closed-loop orbit)", &fig)?));
+    figures.push((
+        "floquet_bandwidth.svg".to_string(),
+        render_svg("Largest closed-loop Floquet multiplier at hover (a gap: no closed-loop orbit)", &fig)?,
+    ));
     d.line("![Closed-loop Floquet multipliers against crossover](figures/floquet_bandwidth.svg)");
     d.line("");
     Ok(figures)

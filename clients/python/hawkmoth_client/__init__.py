@@ -200,7 +200,7 @@ class Trim:
 @dataclass(frozen=True)
 class ScenarioSummary:
     """What a closed-loop run answers: `followed` (no divergence, the final second's mean within 10 % + 0.01 of
-    each command, 0.05 of a zero one: `criterion` says it in words), `final_mean_deviation` (the mean deviation
+    each command, 0.05 of a zero one, no control on a limit in that second: `criterion` says it in words), `final_mean_deviation` (the mean deviation
     from the operating point over the last whole beats spanning a second, from every integration step whatever
     the decimation, {'d_u', 'd_w', 'd_theta', 'd_q'}, or None for a run shorter than a beat or diverged),
     `saturation` per control [phi_0, alpha_m, alpha_0] as (first time on its limit or None, time on it, s),

@@ -166,6 +166,8 @@ pub struct Saturation {
     pub first: Option<f64>,
     /// Total time on a limit (s).
     pub duration: f64,
+    /// End of the last step on a limit (s).
+    pub last: Option<f64>,
 }
 
 impl Saturation {
@@ -174,6 +176,7 @@ impl Saturation {
         if on_limit {
             self.first.get_or_insert(t);
             self.duration += h;
+            self.last = Some(t + h);
         }
     }
 }
@@ -218,6 +221,17 @@ pub struct ClosedLoopRun {
     /// a beat.
     #[serde(skip)]
     pub final_mean: Option<[f64; 4]>,
+}
+
+impl ClosedLoopRun {
+    /// Whether a control (the flap amplitude too, when commanded) was on a limit within the last
+    /// [`FINAL_WINDOW`] of the run: then the final state is the most the controls can give, not a hold.
+    pub fn on_limit_at_end(&self) -> bool {
+        let Some(end) = self.samples.last().map(|s| s.t) else { return false };
+        // Within a part in 10⁹ of the window's start counts as before it (the step ending there).
+        let from = end - FINAL_WINDOW * (1.0 - 1e-9);
+        self.saturation.iter().chain(self.amplitude_saturation.iter()).any(|s| s.last.is_some_and(|t| t > from))
+    }
 }
 
 /// The least time (s) the final mean of a run covers, in whole wing beats.

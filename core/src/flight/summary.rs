@@ -51,9 +51,12 @@ impl From<[f64; 4]> for StateDeviation {
     }
 }
 
-/// When a run follows its step command: it did not diverge, and the final mean
-/// ([`ClosedLoopRun::final_mean`]) of each commanded component is within `relative` × |command| +
-/// `absolute` of the command, or within `zero` of a zero command (in the state's units: m/s, rad).
+/// When a run follows its step command: it did not diverge, the final mean ([`ClosedLoopRun::final_mean`])
+/// of each commanded component is within `relative` × |command| + `absolute` of the command, or within
+/// `zero` of a zero command (in the state's units: m/s, rad), and no control was on a limit over that last
+/// second ([`ClosedLoopRun::on_limit_at_end`]): a vehicle pinned at the most its controls give has not
+/// settled on the command, even when the tolerance reaches down to where it is (the steady envelope is
+/// where that ends).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Tolerance {
     /// Fraction of the command.
@@ -75,7 +78,7 @@ impl std::fmt::Display for Tolerance {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "the final {} s mean within {} % + {} of each command, {} of a zero one",
+            "the final {} s mean within {} % + {} of each command, {} of a zero one, no control on a limit then",
             crate::flight::scenario::FINAL_WINDOW,
             100.0 * self.relative,
             self.absolute,
@@ -122,6 +125,9 @@ impl Tolerance {
             return false;
         }
         let Some(m) = run.final_mean else { return false };
+        if run.on_limit_at_end() {
+            return false;
+        }
         (0..3).all(|i| {
             let r = references[i];
             let tol = if r != 0.0 { self.relative * r.abs() + self.absolute } else { self.zero };
@@ -163,7 +169,7 @@ impl RunSummary {
             .zip(r.saturation.iter())
             .filter_map(|(n, s)| s.first.map(|t| OnLimit { control: n, first: t, duration: s.duration }))
             .collect();
-        if let Some(Saturation { first: Some(t), duration }) = r.amplitude_saturation {
+        if let Some(Saturation { first: Some(t), duration, .. }) = r.amplitude_saturation {
             limits.push(OnLimit { control: "phi_m", first: t, duration });
         }
         let diverged_time = match &r.diverged {
@@ -190,6 +196,30 @@ pub fn survived(run: &ClosedLoopRun, references: &[f64; 3]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_pinned_on_a_limit_at_its_end_did_not_follow() {
+        use crate::flight::scenario::{ClosedLoopSample, ControlLimits, Saturation};
+        let sample = |t| ClosedLoopSample { t, x: [0.0; 4], u: [0.0; 3], r: [0.12, 0.0, 0.0], d_phi_m: None };
+        let run = |last: f64| ClosedLoopRun {
+            fidelity: crate::flight::fidelity::Fidelity::Periodic,
+            samples: vec![sample(0.0), sample(5.0)],
+            diverged: None,
+            saturation: [
+                Saturation::default(),
+                Saturation { first: Some(1.0), duration: last - 1.0, last: Some(last) },
+                Saturation::default(),
+            ],
+            amplitude_saturation: None,
+            limits: ControlLimits::default(),
+            // Within 10 % + 0.01 of the 0.12 m/s command.
+            final_mean: Some([0.105, 0.0, 0.0, 0.0]),
+        };
+        let refs = [0.12, 0.0, 0.0];
+        assert!(!survived(&run(5.0), &refs), "on α_m's limit to the end");
+        assert!(!survived(&run(4.5), &refs), "on it within the last second");
+        assert!(survived(&run(3.9), &refs), "off it for the last second");
+    }
 
     #[test]
     fn a_deviation_is_named_d_and_the_quantity() {

@@ -120,7 +120,10 @@ impl<const N: usize> Stepper<N> {
         let mut next = rk4_step(f, t, &self.x, self.h());
         finish(&self.x, &mut next);
         if !in_domain(&next) {
-            return Err(Error::Diverged { time: self.grid.time(self.k + 1), state: next.iter().take(4).copied().collect() });
+            return Err(Error::Diverged {
+                time: self.grid.time(self.k + 1),
+                state: next.iter().take(4).copied().collect(),
+            });
         }
         self.x = next;
         self.k += 1;

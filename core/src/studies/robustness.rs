@@ -3,9 +3,10 @@
 //! Model 2 (section 5.2), and the closed-loop bandwidth beyond which the periodic model is no longer
 //! stabilised although the averaged one is (sections 5.1, 5.5).
 //!
-//! "Survives" means: the run does not leave the model's domain, and over the last second the wing-beat
-//! mean of the commanded output is within 10 % of the command (plus 0.01 m/s) and the other outputs within
-//! 0.05 m/s and 0.05 rad of zero.
+//! "Survives" is every summary's "followed" ([`crate::flight::summary::Tolerance`] at its defaults): the run
+//! does not leave the model's domain, over the last second the wing-beat mean of the commanded output is
+//! within 10 % of the command (plus 0.01 m/s) and the other outputs within 0.05 m/s and 0.05 rad of zero,
+//! and no control is on a limit in that second.
 
 use crate::control::design::match_crossover;
 use crate::control::loops::{input_crossover, output_bandwidth};

@@ -90,7 +90,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(path) = &a.plot {
         use crate::plot::{Panel, Series, Style};
         let trace = |label: &str, f: &dyn Fn(usize) -> f64| Series {
- colour: None,
+            colour: None,
             style: Style::Line,
             label: label.into(),
             points: run.samples.iter().enumerate().map(|(i, smp)| (smp.t, f(i))).collect(),
@@ -98,7 +98,7 @@ pub fn run(a: Args) -> Result<()> {
         // Beat means at each beat's end, from the samples of that beat (10 per beat at the defaults).
         let per_beat = (s.steps_per_beat / s.decimate).max(1);
         let beat_mean = |label: &str, k: usize| Series {
- colour: None,
+            colour: None,
             style: Style::Line,
             label: label.into(),
             points: run.samples[1..]
