@@ -44,7 +44,7 @@ fi
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check -r tests/python/requirements.txt
 "$VENV/bin/python" -m pip install --quiet --disable-pip-version-check ./clients/python
 echo "== the in-process package (PyO3, built by maturin from python/)"
-"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "./python[studies,control]"
+"$VENV/bin/python" -m pip install --quiet --disable-pip-version-check "./python[studies,control,plot]"
 
 echo "== buf lint (proto, STANDARD)"
 "$VENV/bin/buf" lint

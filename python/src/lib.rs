@@ -302,6 +302,8 @@ fn simulate<'py>(
     })?;
     let d = trajectory_dict(py, &tr)?;
     d.set_item("controls", arr1(py, t.controls))?;
+    d.set_item("fidelity", fid.name())?;
+    d.set_item("period", p.stroke.period())?;
     Ok(d)
 }
 
@@ -353,7 +355,15 @@ fn simulate_batch<'py>(
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let threads = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let runs = interruptible(py, || hawkmoth::integrate::batch::fly(&vehicles, &settings, threads))?;
-    runs.iter().map(|tr| trajectory_dict(py, tr)).collect()
+    runs.iter()
+        .zip(&vehicles)
+        .map(|(tr, v)| {
+            let d = trajectory_dict(py, tr)?;
+            d.set_item("fidelity", "periodic")?;
+            d.set_item("period", v.plant.period())?;
+            Ok(d)
+        })
+        .collect()
 }
 
 fn start_of(s: &str) -> R<Start> {
@@ -397,8 +407,9 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
 /// parameters and flown on `params` (a robustness run: the nominal design on a perturbed vehicle, which
 /// starts on its own exact hover orbit; a vehicle without one raises `RuntimeError`). Returns `summary`
 /// (followed, the last second's mean deviation, the controls that sat on a limit and when, divergence) and, with `samples=True`, the deviations from trim
-/// `time, d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0` as arrays (the CLI's scenario CSV columns),
-/// every `decimate`-th step.
+/// `time, d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0` as arrays (the CLI's scenario CSV columns,
+/// with `d_phi_m` for the amplitude servo), every `decimate`-th step; `fidelity` and the wing beat's `period`
+/// (s). `hawkmoth.scenario` gives it as a `TimeResponse` (signals as attributes, `.plot()`, `.to_pandas()`).
 #[pyfunction]
 #[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="periodic", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true))]
 #[allow(clippy::too_many_arguments)]
@@ -464,7 +475,13 @@ fn scenario<'py>(
         for (i, n) in CONTROL_DEVIATION_NAMES.iter().enumerate() {
             d.set_item(*n, arr1(py, s.iter().map(|x| x.u[i])))?;
         }
+        // The amplitude servo's fourth control, as the CLI's CSV has it.
+        if s.iter().any(|x| x.d_phi_m.is_some()) {
+            d.set_item("d_phi_m", arr1(py, s.iter().map(|x| x.d_phi_m.unwrap_or(0.0))))?;
+        }
     }
+    d.set_item("fidelity", run.fidelity.name())?;
+    d.set_item("period", sp.params.stroke.period())?;
     Ok(d)
 }
 

@@ -59,7 +59,7 @@ def interfaces(tmp_path_factory):
     py |= set(hawkmoth.linearize()["state_names"]) | set(hawkmoth.linearize()["input_names"])
     py |= set(inspect.signature(hawkmoth.scenario).parameters)
     # The client names what the package names: the same scenario arrays and command keywords.
-    assert set(hawkmoth_client.SCENARIO_COLUMNS) == set(run) - {"summary", "operating_point"}
+    assert set(hawkmoth_client.SCENARIO_COLUMNS) == set(run.signals) | {"time"}
     client_keywords = set(inspect.signature(hawkmoth_client.Client.scenario).parameters)
     assert {"u_ref", "w_ref", "theta_ref"} <= client_keywords & py
     return {"cli": cli, "proto": proto_fields, "fmu": fmu_vars, "python": py}

@@ -16,7 +16,7 @@ def plot(tmp_path, *args):
 
 def test_a_scenario_plot_shows_the_beat_mean_over_the_trace_and_the_command(tmp_path):
     path, svg = plot(tmp_path, "--model", "m2", "--command", "w=0.3")
-    for label in ("periodic (in the beat)", "periodic, beat mean", "averaged", "linear", "command"):
+    for label in ("periodic, in the beat", "periodic, beat mean", "averaged", "linear", "command"):
         assert label in svg, label
     assert svg.count('stroke="#5A5A5A"') > 20  # the dashed grey guides, drawn as dash segments
     cairosvg = pytest.importorskip("cairosvg")
