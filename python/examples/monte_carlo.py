@@ -1,8 +1,9 @@
 """Monte Carlo robustness of the hover controller: does the beat-map LQ servo, designed on the nominal
 hawkmoth (Model 2, 47 mg wings), fly vehicles whose parameters spread as a real build and a real day do?
 
-    python python/examples/monte_carlo.py --n 500 --seed 1 --out docs/figures      # a LocalCluster
+    python python/examples/monte_carlo.py --n 500 --seed 1 --out /tmp/mc           # a LocalCluster
     python python/examples/monte_carlo.py --scheduler tcp://10.0.0.5:8786            # an existing cluster
+    python python/examples/monte_carlo.py --n 500 --seed 1 --out docs/figures --overwrite  # docs/python.md's figure
 
 The spread (one standard deviation, or a uniform range), and why:
   - wing_mass        normal, 5 %  : hand-laid membrane wings vary in mass run to run;
@@ -39,7 +40,12 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--scheduler", help="address of an existing dask scheduler (default: a LocalCluster)")
     ap.add_argument("--out", default=".", help="folder for monte_carlo.csv and monte_carlo.png")
+    ap.add_argument("--overwrite", action="store_true", help="replace monte_carlo.csv/.png if they exist")
     a = ap.parse_args()
+    # Refused before the study, not after it: a tracked figure (docs/figures) is replaced only when asked.
+    existing = [f for f in ("monte_carlo.csv", "monte_carlo.png") if os.path.exists(os.path.join(a.out, f))]
+    if existing and not a.overwrite:
+        ap.error(f"{os.path.join(a.out, existing[0])} exists: give --overwrite to replace it, or another --out")
     client = None
     if a.scheduler:
         from dask.distributed import Client
@@ -76,7 +82,7 @@ def main():
     ax.set_ylabel(f"{top[1]} ({units[top[1]]})")
     ax.set_title(f"Nominal beat-map servo on {r['runs']} drawn vehicles: {100 * r['rate']:.0f} % fly "
                  f"[{100 * r['low']:.0f}, {100 * r['high']:.0f}] %", fontsize=10)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     fig.tight_layout()
     fig.savefig(os.path.join(a.out, "monte_carlo.png"), dpi=110)
     print("wrote", os.path.join(a.out, "monte_carlo.png"))

@@ -1,5 +1,7 @@
 """Sweep the hinge offset l1 of HawkmothClosedLoop.fmu (Table 4.6's trade study, closed loop): the wing-beat
-ripple of the pitch rate q shrinks as the hinge moves toward the centre of gravity.
+ripple of the pitch rate q shrinks as the hinge moves toward the centre of gravity, to about half at a
+quarter of the nominal offset, and grows a little again with the hinge on it (16.4, 13.6, 10.9, 9.0 and
+9.2 rad/s peak to peak), while the 0.2 m/s climb command is followed at every offset.
 
     cargo xtask fmu
     python clients/python/examples/fmu_parameter_sweep.py
