@@ -20,8 +20,8 @@ pub struct ExactTrimOut {
     /// Beat mean of the state on the orbit.
     state: StateOut,
     controls: ControlsOut,
-    /// Where the orbit is at mid-downstroke (`t = kT`): `[u, w, θ (rad), q]`.
-    orbit_start: [f64; 4],
+    /// Where the orbit is at mid-downstroke (`t = kT`): `u, w, theta (rad), q`.
+    orbit_start: serde_json::Value,
     /// Peak-to-peak pitch rate over a beat (rad/s).
     q_ripple: f64,
     /// Floquet exponents of the orbit (1/s, rad/s).
@@ -54,7 +54,7 @@ pub fn exact_trim_cmd(m: &ModelArgs, speed: f64, steps_per_beat: usize, json: bo
         steps_per_beat,
         state: StateOut::new(u, w, th, q),
         controls: controls_out(&h.controls),
-        orbit_start: h.map.start,
+        orbit_start: crate::output::state_json(&h.map.start),
         q_ripple: h.q_ripple,
         floquet_exponents: h.map.exponents()?,
         residual: h.residual,
@@ -119,24 +119,24 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
         "steps_per_beat": steps_per_beat,
         "trim_controls": crate::output::ControlsOut::new(&t.controls),
         "periodic_trim_controls": crate::output::ControlsOut::new(&h.controls),
-        "orbit_start": orbit.start,
-        "orbit_beat_mean": orbit.beat_mean,
+        "orbit_start": crate::output::state_json(&orbit.start),
+        "orbit_beat_mean": crate::output::state_json(&orbit.beat_mean),
         "orbit_q_ripple": orbit.q_ripple,
-        "floquet_multipliers": orbit.multipliers,
+        "floquet_multipliers": crate::output::complex_json(&orbit.multipliers),
         "floquet_exponents": orbit.exponents,
         "averaged_poles": ss.poles()?,
         "residual": orbit.residual,
         "exact_hover": {
             "controls": crate::output::ControlsOut::new(&h.controls),
-            "orbit_start": h.map.start,
-            "beat_mean": h.map.mean,
+            "orbit_start": crate::output::state_json(&h.map.start),
+            "beat_mean": crate::output::state_json(&h.map.mean),
             "q_ripple": h.q_ripple,
             "beat_map": &h.map,
-            "floquet_multipliers": h.map.multipliers()?,
+            "floquet_multipliers": crate::output::complex_json(&h.map.multipliers()?),
             "floquet_exponents": h.map.exponents()?,
         },
         "lift_peak": {"alpha_m_deg": c.lift_peak.alpha_m.to_degrees(), "climb_speed": c.lift_peak.climb_speed},
-        "beat_servo": {"k": hawkmoth::analysis::numeric::rows(&c.beat.k), "multipliers": c.beat.multipliers, "riccati_residual": c.beat.riccati_residual},
+        "beat_servo": {"k": hawkmoth::analysis::numeric::rows(&c.beat.k), "multipliers": crate::output::complex_json(&c.beat.multipliers), "riccati_residual": c.beat.riccati_residual},
         "closed_loop": closed,
     });
     if json {

@@ -44,6 +44,26 @@ impl ControlsOut {
     }
 }
 
+/// Values as a JSON object, each under its name (in order).
+pub fn named(names: &[&str], values: &[f64]) -> serde_json::Value {
+    names.iter().zip(values).map(|(n, v)| (n.to_string(), serde_json::json!(v))).collect()
+}
+
+/// The names of a state vector by its length: the body's `[u, w, θ, q]`, Model 3's with the flap angle and
+/// rate, and with the flap loop's two integrator states.
+const STATE_NAMES_8: [&str; 8] = ["u", "w", "theta", "q", "phi", "phi_dot", "xi_1", "xi_2"];
+
+/// A state vector as a JSON object named by its quantities (SI units, radians: m/s, m/s, rad, rad/s, rad,
+/// rad/s, ...), so that no reader has to know the order.
+pub fn state_json(x: &[f64]) -> serde_json::Value {
+    named(&STATE_NAMES_8[..x.len().min(8)], x)
+}
+
+/// Complex numbers `(re, im)` (Floquet multipliers) as `{re, im, modulus}` objects.
+pub fn complex_json(z: &[(f64, f64)]) -> serde_json::Value {
+    z.iter().map(|(re, im)| serde_json::json!({"re": re, "im": im, "modulus": re.hypot(*im)})).collect()
+}
+
 /// A step command as JSON, by the names every interface gives it.
 pub fn command_json(refs: &[f64; 3]) -> serde_json::Value {
     hawkmoth::flight::summary::COMMAND_NAMES

@@ -256,7 +256,7 @@ fn model3_runs_open_loop_and_other_commands_refuse_it() {
     let open = v["torque_driven"]["floquet_multipliers"].as_array().unwrap();
     let m2 = v["model2_exact_hover"]["floquet_multipliers"].as_array().unwrap();
     assert_eq!((open.len(), m2.len()), (6, 4));
-    let modulus = |m: &Value| m[0].as_f64().unwrap().hypot(m[1].as_f64().unwrap());
+    let modulus = |m: &Value| m["modulus"].as_f64().unwrap();
     assert!((modulus(&open[0]) - modulus(&m2[0])).abs() < 0.01, "{open:?} vs {m2:?}");
     assert!(modulus(&open[5]) < 0.5, "the flap mode is damped: {open:?}");
     let out = hawkmoth(&["simulate", "--model", "m3", "--duration", "0.01"]);

@@ -22,7 +22,7 @@ def model3_json(*args):
 def test_the_inner_loop_places_its_four_roots_at_minus_lambda():
     v = model3_json("--duration", "0.1")
     lp, act = v["inner_loop"], v["actuator"]
-    kp, kd, k1, k2 = lp["gains"]
+    kp, kd, k1, k2 = (lp["gains"][k] for k in ("k_p", "k_d", "k_1", "k_2"))
     i, w, lam = lp["inertia"], lp["omega"], lp["bandwidth"]
     b, k = act["damping"], act["stiffness"]
     # States [e, e', xi1, xi2]: I e'' + B e' + K e = -kp e - kd e' - k1 xi1 - k2 xi2, xi1' = xi2, xi2' = -w^2 xi1 + e.

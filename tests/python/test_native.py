@@ -32,7 +32,7 @@ def test_trim_and_linearisation_equal_the_cli_to_the_bit(model):
     assert t["residual"] == c["residual"] and t["iterations"] == c["iterations"]
     p, c = hawkmoth.trim(model=model, kind="periodic"), cli("trim", "--model", model, "--periodic", "--json")
     assert math.degrees(p["controls"][1]) == c["controls"]["alpha_m_deg"]
-    assert list(p["orbit_start"]) == c["orbit_start"]
+    assert list(p["orbit_start"]) == [c["orbit_start"][n] for n in ("u", "w", "theta", "q")]
     assert [complex(e["re"], e["im"]) for e in c["floquet_exponents"]] == list(p["floquet_exponents"])
     lin, c = hawkmoth.linearize(model=model), cli("linearize", "--model", model, "--json")
     assert np.array_equal(lin["A"], np.array(c["A"])) and np.array_equal(lin["B"], np.array(c["B"]))

@@ -17,12 +17,23 @@ use serde::Serialize;
 /// Model 3 with its inner loop closed: `[u, w, θ, q, φ, φ̇, ξ₁, ξ₂]`.
 pub type State8 = [f64; 8];
 
+/// `[k_p, k_d, k₁, k₂]` as `{k_p, k_d, k_1, k_2}`: a reader needs no order.
+fn gains_by_name<S: serde::Serializer>(g: &[f64; 4], s: S) -> std::result::Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut m = s.serialize_map(Some(4))?;
+    for (name, v) in ["k_p", "k_d", "k_1", "k_2"].iter().zip(g) {
+        m.serialize_entry(name, v)?;
+    }
+    m.end()
+}
+
 /// The flap-angle tracking loop.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct FlapLoop {
     /// The closed loop's fourfold root `−λ` (rad/s).
     pub bandwidth: f64,
-    /// `[k_p, k_d, k₁, k₂]` (N m/rad, N m s/rad, N m/(rad s²), N m/(rad s)).
+    /// `[k_p, k_d, k₁, k₂]` (N m/rad, N m s/rad, N m/(rad s²), N m/(rad s)), written out by name.
+    #[serde(serialize_with = "gains_by_name")]
     pub gains: [f64; 4],
     /// The flap inertia the design and the feedforward assume, per wing (kg m²).
     pub inertia: f64,

@@ -51,13 +51,13 @@ fn model3(params: &[String], steps_per_beat: usize, json: bool) -> Result<()> {
         "hover_controls": crate::output::ControlsOut::new(&h.controls),
         "torque_driven": {
             "state_names": hawkmoth::model::model3::STATE_SIGNALS.map(|s| s.name),
-            "orbit_start": open.start,
+            "orbit_start": crate::output::state_json(&open.start),
             "q_ripple": open.q_ripple,
-            "floquet_multipliers": open.multipliers,
+            "floquet_multipliers": crate::output::complex_json(&open.multipliers),
             "floquet_exponents": open.exponents,
         },
-        "inner_loop": {"bandwidth": lp.bandwidth, "controls": crate::output::ControlsOut::new(&inner.controls), "floquet_multipliers": inner.multipliers},
-        "model2_exact_hover": {"floquet_multipliers": m2, "floquet_exponents": h.map.exponents()?},
+        "inner_loop": {"bandwidth": lp.bandwidth, "controls": crate::output::ControlsOut::new(&inner.controls), "floquet_multipliers": crate::output::complex_json(&inner.multipliers)},
+        "model2_exact_hover": {"floquet_multipliers": crate::output::complex_json(&m2), "floquet_exponents": h.map.exponents()?},
     });
     if json {
         return print_json(&out);

@@ -136,8 +136,8 @@ pub fn run(a: Args) -> Result<()> {
         "hover_drive": drive,
         "hover": {
             "controls": crate::output::ControlsOut::new(&hover.controls),
-            "start": hover.start,
-            "floquet_multipliers": hover.multipliers,
+            "start": crate::output::state_json(&hover.start),
+            "floquet_multipliers": crate::output::complex_json(&hover.multipliers),
             "spectral_radius": spectral_radius,
         },
         "closed_loop_floquet": closed,
