@@ -25,8 +25,9 @@ def best(fn, n=3):
 
 
 fmu_s = best(lambda: simulate_fmu(FMU, stop_time=10.0, output_interval=0.001, step_size=0.001, start_values={"u_ref": 0.5}))
-cli_s = best(lambda: subprocess.run([CLI, "scenario", "--command", "u=0.5", "--fidelity", "periodic", "--control-update", "step",
-                                     "--duration", "10", "--decimate", "3", "--csv", os.devnull], check=True))
+cli_s = best(lambda: subprocess.run([CLI, "scenario", "--command", "u_ref=0.5", "--fidelity", "periodic", "--control-update",
+                                     "step", "--duration", "10", "--decimate", "3", "--csv", os.devnull], check=True,
+                                    capture_output=True))
 print(f"fmpy + HawkmothClosedLoop.fmu, 10 s at 1 ms: {fmu_s * 1e3:.0f} ms ({10 / fmu_s:.0f}x real time)")
 print(f"hawkmoth scenario, same run:                 {cli_s * 1e3:.0f} ms ({10 / cli_s:.0f}x real time)")
 print(f"ratio fmpy/CLI: {fmu_s / cli_s:.1f}")

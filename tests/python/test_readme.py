@@ -9,6 +9,7 @@ import subprocess
 import pytest
 
 from conftest import HAWKMOTH
+from test_fmu import fmus  # noqa: F401  (fixture: the FMUs the lines run)
 
 README = os.path.join(os.path.dirname(__file__), "..", "..", "README.md")
 
@@ -75,3 +76,29 @@ def test_the_readmes_grpcurl_lines_work_against_the_service():
                 assert "hawkmoth.v1.SimulationService" in p.stdout
     finally:
         assert srv.stop()[0] == 0
+
+
+def python_lines():
+    text = open(README).read()
+    blocks = re.findall(r"```sh\n(.*?)```", text, re.S)
+    return [l.strip() for b in blocks for l in b.splitlines() if l.strip().startswith(".venv/bin/python ")]
+
+
+def test_the_readme_shows_the_python_lines_this_test_runs():
+    assert len(python_lines()) >= 6, python_lines()
+
+
+@pytest.mark.parametrize("line", python_lines())
+def test_a_readme_python_line_runs_in_a_fresh_shell(line, tmp_path, fmus):  # noqa: F811
+    """Pasted into a fresh shell (no variables but PATH and HOME, so no activated venv) after the documented
+    setup (`./test.sh` made `.venv`, `cargo xtask fmu` the FMUs): it works, and warns of nothing. It runs in a
+    scratch folder that sees the checkout's folders, so the files an example writes land there."""
+    root = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+    for d in ("target", ".venv", "clients", "bench", "python"):
+        os.symlink(os.path.join(root, d), tmp_path / d)
+    env = {"PATH": "/usr/local/bin:/usr/bin:/bin", "HOME": str(tmp_path)}
+    p = subprocess.run(["bash", "--noprofile", "--norc", "-c", line.partition("  #")[0]], cwd=tmp_path, env=env,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, f"{line}\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}"
+    assert p.stdout.strip(), line
+    assert "warn" not in (p.stdout + p.stderr).lower(), p.stdout + p.stderr
