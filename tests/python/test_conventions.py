@@ -101,3 +101,38 @@ def test_the_exact_hover_is_named_periodic_on_every_surface():
     assert (a["w"] == b["w"]).all()
     with pytest.raises(ValueError, match="periodic, averaged"):
         hawkmoth.simulate(start="exakt")
+
+
+UNIT_OF = {"u": "m/s", "w": "m/s", "theta": "rad", "q": "rad/s", "phi_0": "rad", "alpha_m": "rad", "alpha_0": "rad"}
+
+
+def test_every_quantity_carries_its_unit_on_every_surface(tmp_path):
+    """README's "Units and names": SI and radians where a program reads, the unit beside every quantity."""
+    import hawkmoth
+
+    # FMUs: each body state and control variable declares its unit.
+    subprocess.run(["cargo", "xtask", "fmu"], cwd=ROOT, check=True, capture_output=True, timeout=900)
+    xml = zipfile.ZipFile(os.path.join(ROOT, "target", "fmu", "fmi2", "HawkmothPlant.fmu")).read("modelDescription.xml").decode()
+    for name, unit in UNIT_OF.items():
+        for var in (name, "d_" + name):
+            m = re.search(rf'<ScalarVariable name="{var}".*?<Real[^>]*unit="([^"]+)"', xml, re.S)
+            if m:
+                assert m.group(1) == unit, (var, m.group(1))
+    assert re.search(r'<ScalarVariable name="theta".*?unit="rad"', xml, re.S)
+    # Python: every sampled signal has its unit.
+    run = hawkmoth.scenario(fidelity="linear", duration=0.5)
+    assert set(run.signals) <= set(hawkmoth.UNITS) and run.units["d_q"] == "rad/s"
+    assert set(hawkmoth.simulate(duration=0.01).signals) == {"u", "w", "theta", "q"}
+    # The CLI: the parameters list their units; plot axes carry them; a state in JSON is an object by name.
+    params = json.loads(subprocess.run([HAWKMOTH, "params", "--json"], check=True, capture_output=True, text=True).stdout)
+    assert all(p["unit"] for p in params)
+    svg = tmp_path / "s.svg"
+    subprocess.run([HAWKMOTH, "scenario", "--fidelity", "linear", "--duration", "1", "--plot", str(svg)], check=True,
+                   capture_output=True)
+    text = svg.read_text()
+    for label in ("u (m/s)", "θ (rad)", "q (rad/s)", "α_m (rad)", "time (s)"):
+        assert label in text, label
+    trim = json.loads(subprocess.run([HAWKMOTH, "trim", "--periodic", "--json"], check=True, capture_output=True,
+                                     text=True).stdout)
+    assert set(trim["orbit_start"]) == {"u", "w", "theta", "q"}
+    assert set(trim["state"]) == {"u", "w", "theta_deg", "q"}  # a name ending in _deg carries degrees
