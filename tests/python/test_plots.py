@@ -1,5 +1,6 @@
 """The plots a control engineer reads: the periodic run's beat mean drawn over its thin wing-beat trace, the
 command and the limits the run respects as dashed guides; converted to PNG."""
+import os
 import re
 import subprocess
 
@@ -87,3 +88,11 @@ def test_every_plot_option_writes_the_format_its_path_names(tmp_path):
         out = tmp_path / f"{args[0]}.png"
         subprocess.run([HAWKMOTH, *args, "--plot", str(out)], check=True, capture_output=True, timeout=300)
         assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", args
+
+
+def test_every_figure_of_the_docs_is_under_a_megabyte():
+    root = os.path.join(os.path.dirname(__file__), "..", "..", "docs", "figures")
+    figures = [os.path.join(d, f) for d, _, fs in os.walk(root) for f in fs if f.endswith((".svg", ".png"))]
+    assert len(figures) >= 11, figures
+    for f in figures:
+        assert os.path.getsize(f) < 1_000_000, f
