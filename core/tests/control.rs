@@ -1,7 +1,7 @@
 //! LQ servo and closed-loop scenarios.
 
 use hawkmoth::control::care::solve_care;
-use hawkmoth::control::design::design_for_crossover;
+use hawkmoth::control::design::{best_for_crossover, design_for_crossover, envelope_settling_time};
 use hawkmoth::control::loops::{input_crossover, settling_time};
 use hawkmoth::control::{design_servo, Weights};
 use hawkmoth::flight::fidelity::Fidelity;
@@ -38,6 +38,44 @@ fn bad_weights_are_typed_errors() {
     assert!(design_servo(&f.linear, &w).is_err());
     assert!(Weights::from_slices(&[1.0; 6], &[1.0; 3]).is_err());
     assert!(Weights::from_slices(&[1.0; 7], &[1.0; 4]).is_err());
+}
+
+/// The design-family search is well-posed: the same vehicle to sixteen digits gives the same design to the
+/// digits the report prints. Model 2 at 33.152 rad/s (Table 5.1), where a local search on the step
+/// response's settling time returned min ζ 0.609 or 0.630 with the body mass one unit in the last place
+/// apart; the body mass ±1 ulp and ±1e-9 relative, the hinge offset and the pitch inertia ±1e-9 relative.
+#[test]
+fn a_design_family_member_is_a_function_of_the_model_to_its_printed_digits() {
+    let base = Params::default();
+    let mut vehicles = vec![base];
+    let ulp = |v: f64, up: bool| f64::from_bits(if up { v.to_bits() + 1 } else { v.to_bits() - 1 });
+    for up in [false, true] {
+        let mut p = base;
+        p.vehicle.body_mass = ulp(base.vehicle.body_mass, up);
+        vehicles.push(p);
+    }
+    for rel in [1e-9, -1e-9] {
+        let mut p = base;
+        p.vehicle.body_mass *= 1.0 + rel;
+        vehicles.push(p);
+        let mut p = base;
+        p.vehicle.hinge_offset *= 1.0 + rel;
+        vehicles.push(p);
+        let mut p = base;
+        p.vehicle.body_inertia_y *= 1.0 + rel;
+        vehicles.push(p);
+    }
+    let printed: Vec<(String, String)> = vehicles
+        .iter()
+        .map(|p| {
+            let f = flown(*p, Model::M2).unwrap();
+            let d = best_for_crossover(&f.linear, &Weights::default(), 33.152).unwrap();
+            (format!("{:.3}", d.min_damping()), format!("{:.3}", envelope_settling_time(&d)))
+        })
+        .collect();
+    assert!(printed.iter().all(|x| *x == printed[0]), "{printed:?}");
+    // The global optimum an independent global search found there (min ζ 0.647), not a local one.
+    assert_eq!(printed[0].0, "0.647");
 }
 
 #[test]

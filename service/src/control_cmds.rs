@@ -175,7 +175,7 @@ pub fn lqr(
         // range of input crossovers, drawn thin behind the chosen design.
         let family: Vec<_> = FAMILY_CROSSOVERS
             .iter()
-            .filter_map(|&wc| design_for_crossover(&f.linear, &weights, wc, 0.5).ok())
+            .filter_map(|&wc| hawkmoth::control::design::match_crossover(&f.linear, &weights, wc).ok())
             .map(|d| loop_maps(&d, &maps.frequencies))
             .collect();
         let sv = |v: &[f64]| -> Vec<(f64, f64)> { maps.frequencies.iter().zip(v).map(|(w, s)| (*w, db(*s))).collect() };

@@ -743,7 +743,7 @@ fn opt(v: Option<f64>) -> String {
 /// Chapter 5's tables; returns where the time-domain bandwidth study loses the periodic Model 1 (the last
 /// input crossover flown, the first not).
 fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
-    use hawkmoth::control::design::best_for_crossover;
+    use hawkmoth::control::design::{best_for_crossover, envelope_settling_time};
     use hawkmoth::control::loops::{input_crossover, settling_time};
     use hawkmoth::control::{design_servo, Weights};
     use hawkmoth::{
@@ -761,11 +761,21 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     );
     d.line("below about 30 rad/s no design reaches ζ ≥ 0.5.");
     d.line("");
-    d.line("The search is local (Nelder–Mead from the default weights) on an objective that jumps where the 2 %");
-    d.line("settling time does, so the design it returns depends on the last bits of the model: the column \"min ζ, M_b −/+ 1");
-    d.line("ulp\" is the search again with the body mass one unit in the last place above and below its value (the");
-    d.line("same vehicle to sixteen digits). Where it differs from \"our min ζ\", that digit is not determined by the");
-    d.line("model; the trend across crossovers is.");
+    d.line("What is optimised. The thesis maximised the minimum damping against the 2 % settling time of the step");
+    d.line(
+        "responses. That settling time jumps where a peak of a response crosses the 2 % band, so a search on it has",
+    );
+    d.line("no single answer: a local search returned min ζ 0.609 or 0.630 at 33.152 rad/s on Model 2 with the body");
+    d.line("mass one unit in the last place apart. We maximise the minimum damping (capped at 1, ties going to the");
+    d.line("faster slowest mode) with the envelope of the slowest closed-loop mode, `ln 50 / σ_min`, within 3.2 s:");
+    d.line("an objective continuous in the weights, searched globally (the pitch and integrator weights on a 5⁴ grid");
+    d.line("of powers of ten, then Nelder–Mead from the four best points and a final polish), with `R` scaled to the");
+    d.line(
+        "crossover to the last bits. The column \"min ζ, M_b −/+ 1 ulp\" is the search again with the body mass one",
+    );
+    d.line("unit in the last place below and above its value: the same digits (a test holds them, and against ±1e-9");
+    d.line("changes of three parameters). \"T_s, envelope\" is the bound the search holds; \"T_s, step\" the step");
+    d.line("responses' 2 % settling time of the design, on a 2 ms grid, to the digits it is stable to.");
     d.line("");
     d.header(&[
         "model",
@@ -774,7 +784,8 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
         "our min ζ",
         "min ζ, M_b −/+ 1 ulp",
         "thesis T_s (s)",
-        "our T_s (s)",
+        "our T_s, step (s)",
+        "our T_s, envelope (s)",
         "why it differs",
     ]);
     // The same vehicle with the body mass one unit in the last place off, either way.
@@ -789,10 +800,10 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     let ulp_off = [[nudged(m1, false)?, nudged(m1, true)?], [nudged(m2, false)?, nudged(m2, true)?]];
     for (model, rows, f, off) in [("1", &TABLE_5_1_M1, &f1, &ulp_off[0]), ("2", &TABLE_5_1_M2, &f2, &ulp_off[1])] {
         for &(z, ts, wc) in rows.iter() {
-            let des = best_for_crossover(&f.linear, &w0, wc, 0.5)?;
+            let des = best_for_crossover(&f.linear, &w0, wc)?;
             let oz = des.min_damping();
             let [lo, hi] = [&off[0], &off[1]]
-                .map(|g| best_for_crossover(&g.linear, &w0, wc, 0.5).map(|d| format!("{:.3}", d.min_damping())));
+                .map(|g| best_for_crossover(&g.linear, &w0, wc).map(|d| format!("{:.3}", d.min_damping())));
             let spread = format!("{}, {}", lo?, hi?);
             let why = if (oz - z).abs() / z > FLAG {
                 format!(
@@ -802,7 +813,9 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
             } else {
                 String::new()
             };
-            d.row(&[model.into(), num(wc), num(z), format!("{oz:.3}"), spread, num(ts), opt(settling_time(&des)), why]);
+            let step = settling_time(&des).map_or("none".into(), |t| format!("{t:.2}"));
+            let envelope = format!("{:.3}", envelope_settling_time(&des));
+            d.row(&[model.into(), num(wc), num(z), format!("{oz:.3}"), spread, num(ts), step, envelope, why]);
         }
     }
     d.line("");
@@ -830,7 +843,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     closed_loop_pole_rows(d, &TABLE_5_3, &c12.closed_loop_poles, "as Table 5.2");
     d.line("## Table 5.4: designed on Model 2, flown on Model 1");
     d.line("");
-    let c2 = best_for_crossover(&f2.linear, &w0, 28.4, 0.5)?;
+    let c2 = best_for_crossover(&f2.linear, &w0, 28.4)?;
     let c21 = c2.transplant(&f1.linear)?;
     d.header(&["model", "thesis min ζ", "our min ζ", "thesis T_s", "our T_s", "thesis L_u ω_c", "our L_u ω_c"]);
     d.row(&[
@@ -838,7 +851,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
         "0.454".into(),
         format!("{:.3}", c2.min_damping()),
         "3.014".into(),
-        opt(settling_time(&c2)),
+        settling_time(&c2).map_or("none".into(), |t| format!("{t:.2}")),
         "28.4".into(),
         opt(input_crossover(&c2)),
     ]);
@@ -847,15 +860,15 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
         "0.568".into(),
         format!("{:.3}", c21.min_damping()),
         "3.14".into(),
-        opt(settling_time(&c21)),
+        settling_time(&c21).map_or("none".into(), |t| format!("{t:.2}")),
         "32.4".into(),
         opt(input_crossover(&c21)),
     ]);
     d.line("");
-    let [lo, hi] = [&ulp_off[1][0], &ulp_off[1][1]].map(|g| best_for_crossover(&g.linear, &w0, 28.4, 0.5));
-    d.line("The design's search depends on the last bits of the model, as in Table 5.1: with the body mass one unit");
+    let [lo, hi] = [&ulp_off[1][0], &ulp_off[1][1]].map(|g| best_for_crossover(&g.linear, &w0, 28.4));
+    d.line("The search, as in Table 5.1, gives the same design to the printed digits for the same vehicle: with the");
     d.line(&format!(
-        "in the last place below and above its value it returns min ζ {:.3} and {:.3} on Model 2.",
+        "body mass one unit in the last place below and above its value it returns min ζ {:.3} and {:.3} on Model 2.",
         lo?.min_damping(),
         hi?.min_damping()
     ));

@@ -9,7 +9,7 @@
 //! thesis's Table 5.1 settles in 3.0–3.15 s): damping alone is maximised by integrators so slow that the
 //! loop never settles, and speed alone by designs sitting on the damping floor.
 
-use super::loops::{input_crossover, settling_time};
+use super::loops::input_crossover;
 use super::servo::{design_servo, ServoDesign, Weights};
 use crate::analysis::linearize::StateSpace;
 use crate::error::{Error, Result};
@@ -32,7 +32,12 @@ pub fn nelder_mead<const N: usize>(
         .collect();
     for _ in 0..iterations {
         simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
-        if (simplex[N].1 - simplex[0].1).abs() < 1e-9 {
+        // Converged: the values agree, or the simplex has shrunk to a point.
+        let size = simplex[1..]
+            .iter()
+            .flat_map(|p| p.0.iter().zip(&simplex[0].0).map(|(a, b)| (a - b).abs()))
+            .fold(0.0, f64::max);
+        if (simplex[N].1 - simplex[0].1).abs() < 1e-12 || size < 1e-9 {
             break;
         }
         let centroid: [f64; N] = std::array::from_fn(|i| simplex[..N].iter().map(|p| p.0[i]).sum::<f64>() / N as f64);
@@ -68,7 +73,9 @@ fn scaled(w: &Weights, log_rho: f64) -> Weights {
     Weights { q: w.q, r: w.r.map(|v| v * rho) }
 }
 
-/// Scales `R` until the input crossover is `target` (rad/s, within 0.5 %).
+/// Scales `R` until the input crossover is `target` (rad/s): a secant search in `log ρ` carried to the
+/// last bits (`|ln(ω_c/target)| < 1e-11`), so that the design is a function of the weights and not of the
+/// search's path; refused if it ends more than 0.5 % away.
 pub fn match_crossover(ss: &StateSpace, w: &Weights, target: f64) -> Result<ServoDesign> {
     if !(target.is_finite() && target > 0.0) {
         return Err(Error::Unreachable(format!("input crossover {target} rad/s must be finite and > 0")));
@@ -76,32 +83,27 @@ pub fn match_crossover(ss: &StateSpace, w: &Weights, target: f64) -> Result<Serv
     let wc = |lr: f64| -> Result<(ServoDesign, f64)> {
         let d = design_servo(ss, &scaled(w, lr))?;
         let c = input_crossover(&d).ok_or_else(|| Error::Unreachable("no input crossover".into()))?;
-        Ok((d, c))
+        Ok((d, (c / target).ln()))
     };
     let (mut x0, mut x1) = (0.0, 0.3);
-    let (mut d, mut c0) = wc(x0)?;
-    let (_, mut c1) = wc(x1)?;
-    for _ in 0..40 {
-        if (c0 / target - 1.0).abs() < 5e-3 {
-            return Ok(d);
+    let (mut d0, mut g0) = wc(x0)?;
+    let (mut d1, mut g1) = wc(x1)?;
+    for _ in 0..60 {
+        if g1.abs() < 1e-11 || x1 == x0 {
+            break;
         }
-        let g0 = (c0 / target).ln();
-        let g1 = (c1 / target).ln();
-        let slope = if (g1 - g0).abs() > 1e-12 { (g1 - g0) / (x1 - x0) } else { -1.15 };
+        let slope = if (g1 - g0).abs() > 1e-14 { (g1 - g0) / (x1 - x0) } else { -1.15 };
         let next = (x1 - g1 / slope).clamp(x1 - 3.0, x1 + 3.0);
         if !(-12.0..12.0).contains(&next) {
             break;
         }
-        x0 = x1;
-        c0 = c1;
-        x1 = next;
-        let (dn, cn) = wc(x1)?;
-        d = dn;
-        c1 = cn;
-        std::mem::swap(&mut c0, &mut c1);
-        std::mem::swap(&mut x0, &mut x1);
+        let (dn, gn) = wc(next)?;
+        (x0, d0, g0) = (x1, d1, g1);
+        (x1, d1, g1) = (next, dn, gn);
     }
-    if (c0 / target - 1.0).abs() < 5e-3 {
+    // The better of the last two points (the search may stop on a step that lost ground).
+    let (d, g) = if g0.abs() < g1.abs() { (d0, g0) } else { (d1, g1) };
+    if g.abs() < 5e-3 {
         return Ok(d);
     }
     Err(Error::Unreachable(format!("no control weighting reaches an input crossover of {target} rad/s")))
@@ -110,11 +112,42 @@ pub fn match_crossover(ss: &StateSpace, w: &Weights, target: f64) -> Result<Serv
 /// Default settling-time bound of the search (s).
 pub const SETTLING_BOUND: f64 = 3.2;
 
-/// The best-damped design at `target` input crossover that settles within [`SETTLING_BOUND`], over the
-/// pitch and integrator weights, starting from `start`. Fails if its minimum damping stays below
-/// `min_damping`.
+/// The smallest decay rate `−Re p` of the closed-loop poles (1/s).
+fn slowest_decay(d: &ServoDesign) -> f64 {
+    d.closed_loop_poles.iter().map(|p| -p.re).fold(f64::INFINITY, f64::min)
+}
+
+/// The settling time the search holds to its bound: the time the envelope of the slowest closed-loop mode
+/// takes to fall to 2 %, `ln 50 / σ` with `σ` the smallest decay rate (infinite for a loop that does not
+/// decay). Unlike the 2 % settling time of the simulated step response, which jumps where a peak of the
+/// response crosses the band, it moves continuously with the weights.
+pub fn envelope_settling_time(d: &ServoDesign) -> f64 {
+    let sigma = slowest_decay(d);
+    if sigma > 0.0 {
+        50f64.ln() / sigma
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Weight of the tie-break in the search's objective, per 1/s of the slowest decay rate (counted up to
+/// 10/s): among designs of equal minimum damping (it caps at 1 where every pole is real), the one that
+/// settles fastest.
+const TIE_BREAK: f64 = 1e-3;
+
+/// What the weight search minimises: minus the minimum damping (capped at 1), minus the tie-break, plus
+/// an exact penalty on an envelope settling time beyond `bound`. Continuous in the weights, so that its
+/// optimum moves continuously with the model.
+fn objective(d: &ServoDesign, bound: f64) -> f64 {
+    -d.min_damping().min(1.0) - TIE_BREAK * slowest_decay(d).min(10.0)
+        + 10.0 * (envelope_settling_time(d) - bound).max(0.0)
+}
+
+/// The best-damped design at `target` input crossover whose envelope settling time
+/// ([`envelope_settling_time`]) is within [`SETTLING_BOUND`], over the pitch and integrator weights, the
+/// others those of `start`. Fails if its minimum damping stays below `min_damping`.
 pub fn design_for_crossover(ss: &StateSpace, start: &Weights, target: f64, min_damping: f64) -> Result<ServoDesign> {
-    let d = best_for_crossover(ss, start, target, min_damping)?;
+    let d = best_for_crossover(ss, start, target)?;
     if d.min_damping() < min_damping {
         return Err(Error::Unreachable(format!(
             "at an input crossover of {target} rad/s the best minimum damping found is {:.3} < {min_damping}",
@@ -124,31 +157,51 @@ pub fn design_for_crossover(ss: &StateSpace, start: &Weights, target: f64, min_d
     Ok(d)
 }
 
+/// The weights searched (`Q`'s pitch and three integrator entries), in `log₁₀`.
+const SEARCHED: [usize; 4] = [2, 4, 5, 6];
+
+/// The global grid of the search: every combination of these `log₁₀` weights.
+const GRID: [f64; 5] = [-1.0, 0.5, 2.0, 3.5, 5.0];
+
+/// How many of the best grid points a local search starts from.
+const STARTS: usize = 4;
+
 /// [`design_for_crossover`] without the final damping check: the best design found, whatever its damping.
-pub fn best_for_crossover(ss: &StateSpace, start: &Weights, target: f64, min_damping: f64) -> Result<ServoDesign> {
+///
+/// A global search, then a local polish: the objective ([`objective`]) on the 5⁴ grid of [`GRID`] weights
+/// (on the machine's cores; the values do not depend on how many), Nelder–Mead from the [`STARTS`] best
+/// grid points, and again from the best of those with a finer simplex. Every step is deterministic and
+/// ties go to the earlier point, so one model gives one design.
+pub fn best_for_crossover(ss: &StateSpace, start: &Weights, target: f64) -> Result<ServoDesign> {
     start.validate()?;
     let base = match_crossover(ss, start, target)?;
-    let idx = [2usize, 4, 5, 6];
-    let x0: [f64; 4] = idx.map(|i| start.q[i].max(1e-12).log10());
     let weights_at = |x: &[f64; 4]| {
         let mut w = base.weights;
-        for (k, &i) in idx.iter().enumerate() {
+        for (k, &i) in SEARCHED.iter().enumerate() {
             w.q[i] = 10f64.powf(x[k].clamp(-6.0, 8.0));
         }
         w
     };
-    let score = |d: &ServoDesign| {
-        let z = d.min_damping();
-        match settling_time(d) {
-            Some(ts) => -z.min(1.0) + 10.0 * (ts - SETTLING_BOUND).max(0.0) + 100.0 * (min_damping - z).max(0.0),
-            None => 1e3,
-        }
-    };
     let cost = |x: &[f64; 4]| match match_crossover(ss, &weights_at(x), target) {
-        Ok(d) => score(&d),
+        Ok(d) => objective(&d, SETTLING_BOUND),
         Err(_) => 1e4,
     };
-    let (best, _) = nelder_mead(cost, x0, 0.5, 60);
-    let d = match_crossover(ss, &weights_at(&best), target)?;
-    Ok(if score(&d) <= score(&base) { d } else { base })
+    let n = GRID.len();
+    let grid: Vec<[f64; 4]> = (0..n.pow(4)).map(|k| std::array::from_fn(|j| GRID[(k / n.pow(j as u32)) % n])).collect();
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let values = crate::parallel::map(&grid, threads, cost, &|_, _| {});
+    let mut order: Vec<usize> = (0..grid.len()).collect();
+    order.sort_by(|&a, &b| values[a].total_cmp(&values[b]).then(a.cmp(&b)));
+    let mut best = (grid[order[0]], values[order[0]]);
+    for &k in order.iter().take(STARTS) {
+        let found = nelder_mead(cost, grid[k], 0.5, 120);
+        if found.1 < best.1 {
+            best = found;
+        }
+    }
+    let polished = nelder_mead(cost, best.0, 0.02, 300);
+    if polished.1 < best.1 {
+        best = polished;
+    }
+    match_crossover(ss, &weights_at(&best.0), target)
 }

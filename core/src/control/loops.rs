@@ -193,10 +193,12 @@ pub fn loop_maps(d: &ServoDesign, freqs: &[f64]) -> LoopMaps {
 /// The highest frequency at which `g(ω)` crosses `level` from above, refined by bisection in `log ω`.
 fn last_crossing(g: impl Fn(f64) -> f64, level: f64) -> Option<f64> {
     let grid = log_grid(1e-2, 1e5, 141);
+    // Each grid value once (a singular value decomposition of the loop at that frequency).
+    let values: Vec<f64> = grid.iter().map(|&w| g(w)).collect();
     let mut found = None;
-    for pair in grid.windows(2) {
-        if g(pair[0]) >= level && g(pair[1]) < level {
-            found = Some((pair[0], pair[1]));
+    for k in 1..grid.len() {
+        if values[k - 1] >= level && values[k] < level {
+            found = Some((grid[k - 1], grid[k]));
         }
     }
     let (mut lo, mut hi) = found?;
