@@ -43,7 +43,7 @@ fn bad_weights_are_typed_errors() {
 /// The design-family search is well-posed: the same vehicle to sixteen digits gives the same design to the
 /// digits the report prints. Model 2 at 33.152 rad/s (Table 5.1), where a local search on the step
 /// response's settling time returned min ζ 0.609 or 0.630 with the body mass one unit in the last place
-/// apart; the body mass ±1 ulp and ±1e-9 relative, the hinge offset and the pitch inertia ±1e-9 relative.
+/// apart; the body mass, the hinge offset and the pitch inertia each ±1 ulp and ±1e-9 relative.
 #[test]
 fn a_design_family_member_is_a_function_of_the_model_to_its_printed_digits() {
     let base = Params::default();
@@ -52,6 +52,12 @@ fn a_design_family_member_is_a_function_of_the_model_to_its_printed_digits() {
     for up in [false, true] {
         let mut p = base;
         p.vehicle.body_mass = ulp(base.vehicle.body_mass, up);
+        vehicles.push(p);
+        let mut p = base;
+        p.vehicle.hinge_offset = ulp(base.vehicle.hinge_offset, up);
+        vehicles.push(p);
+        let mut p = base;
+        p.vehicle.body_inertia_y = ulp(base.vehicle.body_inertia_y, up);
         vehicles.push(p);
     }
     for rel in [1e-9, -1e-9] {

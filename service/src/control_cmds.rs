@@ -477,13 +477,11 @@ fn plot_signals(names: Option<&[String]>) -> Result<Vec<usize>> {
     names
         .iter()
         .map(|n| {
-            SIGNALS.iter().position(|s| s.0 == n.trim()).ok_or_else(|| {
-                CliError::Input(hawkmoth::Error::Setting {
-                    name: "signals",
-                    expected:
-                        "comma-separated signals among d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0, d_phi_m",
-                })
-            })
+            SIGNALS.iter().position(|s| s.0 == n.trim()).ok_or(CliError::Input(hawkmoth::Error::Setting {
+                name: "signals",
+                expected:
+                    "comma-separated signals among d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0, d_phi_m",
+            }))
         })
         .collect()
 }

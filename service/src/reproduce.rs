@@ -773,7 +773,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     d.line(
         "crossover to the last bits. The column \"min ζ, M_b −/+ 1 ulp\" is the search again with the body mass one",
     );
-    d.line("unit in the last place below and above its value: the same digits (a test holds them, and against ±1e-9");
+    d.line("unit in the last place below and above its value: the same digits (a test holds them for ±1 ulp and ±1e-9");
     d.line("changes of three parameters). \"T_s, envelope\" is the bound the search holds; \"T_s, step\" the step");
     d.line("responses' 2 % settling time of the design, on a 2 ms grid, to the digits it is stable to.");
     d.line("");
