@@ -712,10 +712,11 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
                         colour: None,
                         style: Style::Line,
                         label: fb.name().into(),
+                        // A crossover with no closed-loop orbit is a gap in the line.
                         points: r
                             .points
                             .iter()
-                            .filter_map(|q| q.spectral_radius[k].map(|v| (q.input_crossover, v)))
+                            .map(|q| (q.input_crossover, q.spectral_radius[k].unwrap_or(f64::NAN)))
                             .collect(),
                     })
                     .chain(std::iter::once(Series {

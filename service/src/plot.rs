@@ -24,7 +24,7 @@ pub struct Series {
     pub style: Style,
     /// Legend label.
     pub label: String,
-    /// `(x, y)` points.
+    /// `(x, y)` points; a non-finite `y` breaks a line there (a point with no value).
     pub points: Vec<(f64, f64)>,
     /// Its colour, by index into the palette, so that one quantity keeps its colour from figure to figure
     /// (`None`: the series' place in the panel).
@@ -334,7 +334,17 @@ fn draw_panels(out: &mut String, title: &str, panels: &[Panel]) -> Result<(u32, 
                     let colour = colour_of(s, k);
                     let entry = match s.style {
                         Style::Line => {
-                            chart.draw_series(LineSeries::new(pts, colour.stroke_width(2 * SUB))).map_err(err)?;
+                            // A point without a value breaks the line: a gap stays a gap, and a point alone
+                            // between gaps is drawn as a dot.
+                            for run in s.points.split(|p| !p.1.is_finite()).filter(|r| !r.is_empty()) {
+                                if let [p] = run {
+                                    let dot = Circle::new(*p, 3 * SUB, colour.filled());
+                                    chart.draw_series(std::iter::once(dot)).map_err(err)?;
+                                } else {
+                                    let c = colour.stroke_width(2 * SUB);
+                                    chart.draw_series(LineSeries::new(run.iter().copied(), c)).map_err(err)?;
+                                }
+                            }
                             Some((colour.to_rgba(), 2, false))
                         }
                         Style::Trace => {

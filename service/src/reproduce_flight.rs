@@ -373,12 +373,17 @@ pub fn section(
                 colour: None,
                 style: Style::Line,
                 label: fb.name().into(),
-                points: f.points.iter().filter_map(|p| p.spectral_radius[k].map(|v| (p.input_crossover, v))).collect(),
+                // A crossover with no closed-loop orbit is a gap in the line, not a straight segment over it.
+                points: f
+                    .points
+                    .iter()
+                    .map(|p| (p.input_crossover, p.spectral_radius[k].unwrap_or(f64::NAN)))
+                    .collect(),
             })
             .collect();
         series.push(Series {
             colour: None,
-            style: Style::Line,
+            style: Style::Guide,
             label: "stability limit".into(),
             points: vec![(grid[0], 1.0), (grid[grid.len() - 1], 1.0)],
         });
