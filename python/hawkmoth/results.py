@@ -113,9 +113,3 @@ class TimeResponse(dict):
         axes[-1].set_xlabel("time (s)")
         return fig
 
-
-def response(d: Dict[str, Any], **extra: Any) -> TimeResponse:
-    """A native result dict as a `TimeResponse`, with `extra` fields (the command a scenario was given)."""
-    r = TimeResponse(d)
-    r.update(extra)
-    return r

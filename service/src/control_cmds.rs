@@ -512,7 +512,7 @@ fn scenario_panels(
                 let pts: Vec<(f64, f64)> = r.samples.iter().filter_map(|s| value(s).map(|v| (s.t, v))).collect();
                 let c = Some(colour(r.fidelity));
                 if r.fidelity == Fidelity::Periodic {
-                    let mean = beat_mean_line(&pts, per_beat(r));
+                    let mean = crate::plot::beat_mean_line(&pts, per_beat(r));
                     series.push(Series {
                         colour: c,
                         style: Style::Trace,
@@ -544,12 +544,6 @@ fn scenario_panels(
             Panel { title: String::new(), x_label: "time (s)".into(), y_label: label.into(), log_x: false, series }
         })
         .collect()
-}
-
-/// The mean of a periodic run's written samples over the wing beat (`per_beat` samples) ending at each
-/// sample, from the first whole beat on: the line drawn over the in-beat trace.
-fn beat_mean_line(pts: &[(f64, f64)], per_beat: usize) -> Vec<(f64, f64)> {
-    pts.windows(per_beat).map(|w| (w[w.len() - 1].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64)).collect()
 }
 
 /// The exit of a closed-loop command: diverged (exit 3), not followed (exit 4), or success.

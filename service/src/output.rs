@@ -66,11 +66,7 @@ pub fn complex_json(z: &[(f64, f64)]) -> serde_json::Value {
 
 /// A step command as JSON, by the names every interface gives it.
 pub fn command_json(refs: &[f64; 3]) -> serde_json::Value {
-    hawkmoth::flight::summary::COMMAND_NAMES
-        .iter()
-        .zip(refs)
-        .map(|(n, v)| (n.to_string(), serde_json::json!(v)))
-        .collect()
+    named(&hawkmoth::flight::summary::COMMAND_NAMES, refs)
 }
 
 /// `hawkmoth trim --json`.

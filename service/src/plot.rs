@@ -108,6 +108,14 @@ fn log_ticks(lo: f64, hi: f64) -> Vec<f64> {
     ticks
 }
 
+/// The mean of written samples over the wing beat (`per_beat` samples) ending at each sample, from the
+/// first whole beat on: the line drawn over a periodic run's in-beat trace.
+pub fn beat_mean_line(pts: &[(f64, f64)], per_beat: usize) -> Vec<(f64, f64)> {
+    pts.windows(per_beat.max(1))
+        .map(|w| (w[w.len() - 1].0, w.iter().map(|p| p.1).sum::<f64>() / w.len() as f64))
+        .collect()
+}
+
 /// Writes the figure (a title over panels stacked vertically) to an `.svg` or `.png` file.
 pub fn write_svg(path: &Path, title: &str, panels: &[Panel]) -> Result<(), CliError> {
     write_plot(path, &render_svg(title, panels)?)

@@ -26,17 +26,6 @@ pub trait Lines {
     fn row(&mut self, cols: &[String]);
 }
 
-/// Beat means of the samples (10 per beat at the default decimation): `(t at the beat's end, [u, w])`.
-fn beat_means(r: &ClosedLoopRun, per_beat: usize) -> Vec<(f64, [f64; 2])> {
-    r.samples[1..]
-        .chunks_exact(per_beat)
-        .map(|c| {
-            let n = c.len() as f64;
-            (c[c.len() - 1].t, [c.iter().map(|s| s.x[0]).sum::<f64>() / n, c.iter().map(|s| s.x[1]).sum::<f64>() / n])
-        })
-        .collect()
-}
-
 fn tail(r: &ClosedLoopRun, period: f64) -> String {
     match (&r.diverged, r.final_beat_mean(period, 10)) {
         (Some(_), _) => "diverged".into(),
@@ -217,7 +206,10 @@ pub fn section(
         ]);
     }
     d.line("");
-    let pts = |r: &ClosedLoopRun, i: usize| beat_means(r, 10).iter().map(|(t, m)| (*t, m[i])).collect::<Vec<_>>();
+    // Beat means of the written samples (10 per beat at the default decimation).
+    let pts = |r: &ClosedLoopRun, i: usize| {
+        crate::plot::beat_mean_line(&r.samples.iter().map(|s| (s.t, s.x[i])).collect::<Vec<_>>(), 10)
+    };
     let panels: Vec<Panel> = ["u (climb, m/s)", "w (horizontal, m/s)"]
         .iter()
         .enumerate()

@@ -1,6 +1,8 @@
-"""Every shipped example runs as its docstring says, from a fresh process, and prints no warning: the FMU
-scripts with fmpy, the SSP system in libcosim, the gRPC figure against a server this test starts, the Monte
-Carlo script (a few runs on a LocalCluster), which also refuses to overwrite its outputs unless asked."""
+"""Every shipped example runs as its docstring says, from a fresh process, and prints no warning. The fmpy
+examples the README lists run there, as pasted into a fresh shell (`test_readme.py`, which also checks what
+each prints); here the SSP system in libcosim with its plot, the gRPC figure against a server this test
+starts, the Monte Carlo script (a few runs on a LocalCluster), which also refuses to overwrite its outputs
+unless asked."""
 import os
 import subprocess
 import sys
@@ -22,18 +24,6 @@ def run(args, cwd, timeout=600, all_warnings=True):
     assert p.returncode == 0, out
     assert "warn" not in out.lower(), out
     return p.stdout
-
-
-@pytest.mark.parametrize("script, needle", [
-    ("fmu_closed_loop_step.py", "over the last beat (command 0.5)"),
-    ("fmu_cosimulation.py", "(command 0.3)"),
-    ("fmu_parameter_sweep.py", "q ripple"),
-])
-def test_the_fmu_examples_run_without_a_warning(fmus, tmp_path, script, needle):  # noqa: F811
-    # From the root, as the README runs them; the one that writes files writes them where it is run.
-    cwd = ROOT if script != "fmu_closed_loop_step.py" else tmp_path
-    extra = [fmus["fmi2"]["HawkmothClosedLoop"]] if script == "fmu_closed_loop_step.py" else []
-    assert needle in run([os.path.join(EXAMPLES, script), *extra], cwd)
 
 
 def test_the_ssp_example_runs_quietly_in_libcosim(fmus, tmp_path):  # noqa: F811

@@ -78,6 +78,15 @@ def test_the_readmes_grpcurl_lines_work_against_the_service():
         assert srv.stop()[0] == 0
 
 
+# The line each example prints on success.
+PRINTS = {
+    "fmu_closed_loop_step.py": "over the last beat (command 0.5)",
+    "fmu_cosimulation.py": "(command 0.3)",
+    "fmu_parameter_sweep.py": "q ripple",
+    "ssp_libcosim.py": "w_beat_mean at the end",
+}
+
+
 def python_lines():
     text = open(README).read()
     blocks = re.findall(r"```sh\n(.*?)```", text, re.S)
@@ -101,4 +110,8 @@ def test_a_readme_python_line_runs_in_a_fresh_shell(line, tmp_path, fmus):  # no
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, f"{line}\n{p.stdout[-2000:]}\n{p.stderr[-2000:]}"
     assert p.stdout.strip(), line
+    # What each example prints when it works.
+    for script, needle in PRINTS.items():
+        if script in line:
+            assert needle in p.stdout, (line, p.stdout)
     assert "warn" not in (p.stdout + p.stderr).lower(), p.stdout + p.stderr

@@ -95,16 +95,16 @@ pub fn run(a: Args) -> Result<()> {
             label: label.into(),
             points: run.samples.iter().enumerate().map(|(i, smp)| (smp.t, f(i))).collect(),
         };
-        // Beat means at each beat's end, from the samples of that beat (10 per beat at the defaults).
+        // Beat means over the samples of the beat ending at each (10 per beat at the defaults).
         let per_beat = (s.steps_per_beat / s.decimate).max(1);
         let beat_mean = |label: &str, k: usize| Series {
             colour: None,
             style: Style::Line,
             label: label.into(),
-            points: run.samples[1..]
-                .chunks_exact(per_beat)
-                .map(|c| (c[c.len() - 1].t, c.iter().map(|smp| smp.x[k]).sum::<f64>() / c.len() as f64))
-                .collect(),
+            points: crate::plot::beat_mean_line(
+                &run.samples.iter().map(|smp| (smp.t, smp.x[k])).collect::<Vec<_>>(),
+                per_beat,
+            ),
         };
         let panel = |title: &str, y: &str, series: Vec<Series>| Panel {
             title: title.into(),
