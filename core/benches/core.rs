@@ -73,7 +73,7 @@ fn benches(c: &mut Criterion) {
     let scen = hawkmoth::flight::scenario::Scenario::step([0.5, 0.0, 0.0], 5.0);
     c.bench_function("control/scenario_m1_periodic_5s_100_steps_per_beat", |b| {
         b.iter(|| {
-            hawkmoth::flight::scenario::run_closed_loop(
+            hawkmoth::flight::run::run_closed_loop(
                 hawkmoth::flight::fidelity::Fidelity::Periodic,
                 &a1,
                 &ss1,

@@ -5,7 +5,8 @@ use hawkmoth::control::design::{best_for_crossover, design_for_crossover, envelo
 use hawkmoth::control::loops::{input_crossover, settling_time};
 use hawkmoth::control::{design_servo, Weights};
 use hawkmoth::flight::fidelity::Fidelity;
-use hawkmoth::flight::scenario::{run_closed_loop, ControlLimits, Scenario};
+use hawkmoth::flight::run::run_closed_loop;
+use hawkmoth::flight::scenario::{ControlLimits, Scenario};
 use hawkmoth::model::dynamics::Model;
 use hawkmoth::model::params::Params;
 use hawkmoth::Error;

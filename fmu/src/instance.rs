@@ -1,8 +1,9 @@
 //! One FMU instance, independent of the FMI version: the state machine, the variable values, logging and
 //! the stepping. `fmi2.rs` and `fmi3.rs` are thin C-ABI layers over it.
 
-use crate::models::{Config, PlantSim, Servo};
+use crate::models::{servo, Config, PlantSim};
 use crate::variables::*;
+use hawkmoth::flight::law::Law;
 
 /// Most RK4 grid steps one doStep integrates: 333 s of flight at the default 3000 steps per second, about
 /// 0.7 s of work for Model 2 and 1.3 s for Model 3's closed loop (from the core benchmarks' 1 s runs).
@@ -95,8 +96,8 @@ pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
 #[allow(clippy::large_enum_variant)] // one per instance; boxing would buy nothing
 enum Sim {
     Plant(PlantSim),
-    Controller { servo: Servo },
-    Closed { plant: PlantSim, servo: Servo },
+    Controller { servo: Law },
+    Closed { plant: PlantSim, servo: Law },
 }
 
 /// A saved instance (FMUstate).
@@ -242,8 +243,8 @@ impl Instance {
                 p.hold(&p.inputs(&d, torque))?;
                 Sim::Plant(p)
             }
-            ModelKind::Controller => Sim::Controller { servo: Servo::new(&cfg)? },
-            ModelKind::ClosedLoop => Sim::Closed { plant: plant()?, servo: Servo::new(&cfg)? },
+            ModelKind::Controller => Sim::Controller { servo: servo(&cfg)? },
+            ModelKind::ClosedLoop => Sim::Closed { plant: plant()?, servo: servo(&cfg)? },
         });
         self.built_with = Some((cfg, start));
         Ok(())
@@ -688,19 +689,20 @@ impl Instance {
                             1.0 / per_grid
                         ));
                     }
-                    clamped = Some(servo.advance(g.round().max(0.0) as u64, &refs, &meas, h).1);
+                    servo.set_references(refs);
+                    clamped = Some(servo.update(g.round().max(0.0) as u64, &meas, h).1);
                     Ok(())
                 }
             }
             Sim::Closed { plant, servo } => (0..plant.steps_to(t_end))
                 .try_for_each(|_| {
-                    let x = plant.grid_body();
-                    let (c, _) = servo.advance(plant.k(), &refs, &x, plant.h());
+                    servo.set_references(refs);
+                    let (c, _) = servo.update(plant.k(), &plant.grid_body(), plant.h());
                     plant.step(&c)
                 })
                 .and_then(|_| {
                     // Between grid points: the command the next grid step will hold, over the partial step.
-                    let (c, on_limit) = servo.command_clamped(plant.k(), &refs, &plant.grid_body());
+                    let (c, on_limit) = servo.peek(plant.k(), &plant.grid_body(), refs);
                     clamped = Some(on_limit);
                     plant.settle(t_end, &c)
                 }),
@@ -905,9 +907,9 @@ impl Instance {
     }
 }
 
-fn command_output(servo: &Servo, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: Vr) -> Option<f64> {
+fn command_output(servo: &Law, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: Vr) -> Option<f64> {
     let i = vr.index_from(VR_CMD_OUT)?;
-    let (c, clamped) = servo.command_clamped(k, refs, x);
+    let (c, clamped) = servo.peek(k, x, *refs);
     match i {
         0..=2 => Some(c[i] - servo.trim_controls()[i]),
         3 => Some(f64::from(u8::from(clamped))),
@@ -936,10 +938,10 @@ fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> Result<(), String> {
             used if used == d.len() => Ok(()),
             _ => Err("trailing values after the plant's state".into()),
         },
-        Some(Sim::Controller { servo }) => servo.set_state(d),
+        Some(Sim::Controller { servo }) => servo.set_state(d).map_err(|e| e.to_string()),
         Some(Sim::Closed { plant, servo }) => {
             let used = plant.restore(d)?;
-            servo.set_state(&d[used..])
+            servo.set_state(&d[used..]).map_err(|e| e.to_string())
         }
         None => Ok(()),
     }

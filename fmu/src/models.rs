@@ -8,15 +8,15 @@
 
 use crate::variables::*;
 use hawkmoth::analysis::trim::Trim;
-use hawkmoth::control::{ServoDesign, Weights};
-use hawkmoth::flight::hover::{Autopilot, Feedback};
-use hawkmoth::flight::scenario::{integrator_rate, servo_command, ControlLimits};
+use hawkmoth::control::Weights;
+use hawkmoth::flight::hover::Feedback;
+use hawkmoth::flight::law::Law;
+use hawkmoth::flight::scenario::{ControlLimits, ControlUpdate};
 use hawkmoth::integrate::stepper::{Grid, Stepper};
 use hawkmoth::model::dual::{Dual, Real};
 use hawkmoth::model::dynamics::{Model, State};
 use hawkmoth::model::model3::Actuator;
-use hawkmoth::model::params::{Controls, Params};
-use hawkmoth::model::phase::PhaseCache;
+use hawkmoth::model::params::Params;
 use hawkmoth::{
     integrate::stepper::AnyStepper,
     model::periodic::{Periodic, Tangent, Wing},
@@ -150,8 +150,6 @@ pub struct PlantSim {
     /// The time and state of an off-grid communication point, reached by a partial step from grid point
     /// `k` (the grid does not move, so the next step stays locked to the wing phase).
     pub at: Option<(f64, Vec<f64>)>,
-    /// The wing's kinematics per phase of the grid, for the inputs held (core's `phase`).
-    cache: PhaseCache,
     /// RK4 steps per wing beat of the grid.
     steps_per_beat: u64,
     /// The beat means of `[u, w, θ, q]`.
@@ -280,19 +278,13 @@ fn with_position(model_field: impl Fn(f64, &[f64], &mut [f64])) -> impl Fn(f64, 
     move |t, y, dy| {
         let n = y.len() - 2;
         model_field(t, &y[..n], &mut dy[..n]);
-        [dy[n], dy[n + 1]] = position_rate(y);
+        ride_position(y, &mut dy[n..]);
     }
 }
 
-/// The field stepped on the grid of step `h` with the inputs `u` held, position riding along: `model`'s
-/// through the phase cache.
-fn held_field<'a>(
-    model: &'a dyn Periodic,
-    cache: &'a PhaseCache,
-    h: f64,
-    u: &'a [f64],
-) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
-    with_position(move |t, x, dx| model.rhs_cached(cache, h, t, x, u, dx))
+/// The position's rates `[ẋ_e, ż_e]` after the model's (stepped riding along with it).
+fn ride_position(y: &[f64], dy: &mut [f64]) {
+    [dy[0], dy[1]] = position_rate(y);
 }
 
 /// `[ẋ_e, ż_e]`: the body velocity `(u, w)` turned by the pitch angle `θ` into inertial axes.
@@ -350,7 +342,6 @@ impl PlantSim {
             grid: AnyStepper::at(grid, k0, x).map_err(|e| e.to_string())?,
             applied: inputs,
             at: None,
-            cache: PhaseCache::new(),
             steps_per_beat: cfg.steps_per_beat as u64,
             beat: BeatMean::default(),
         })
@@ -425,8 +416,7 @@ impl PlantSim {
     /// One RK4 step with the model's inputs `u`; position rides along (it does not feed back).
     pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
         self.check(u)?;
-        let f = held_field(self.model.as_ref(), &self.cache, self.grid.h(), u);
-        self.grid.step_with(&f).map_err(domain)?;
+        self.grid.step_riding(self.model.as_ref(), u, &ride_position).map_err(domain)?;
         self.at = None;
         self.applied.copy_from_slice(u);
         let (k, x) = (self.k(), self.grid_body());
@@ -442,8 +432,7 @@ impl PlantSim {
             return Ok(());
         }
         self.check(u)?;
-        let f = held_field(self.model.as_ref(), &self.cache, self.grid.h(), u);
-        let x = self.grid.state_at(t_end, &f).map_err(domain)?;
+        let x = self.grid.state_at_riding(t_end, self.model.as_ref(), u, &ride_position).map_err(domain)?;
         self.at = Some((t_end, x));
         self.applied.copy_from_slice(u);
         Ok(())
@@ -600,130 +589,18 @@ impl PlantSim {
     }
 }
 
-/// The servo: the continuous LQ design with its integrators, or a beat-synchronous sampled controller.
-#[derive(Debug, Clone)]
-#[allow(clippy::large_enum_variant)] // one per instance; boxing would buy nothing
-pub enum Servo {
-    /// The continuous LQ servo, sampled once per communication step (its command held).
-    Continuous {
-        /// The design (its operating point: the averaged trim or the exact hover).
-        design: ServoDesign,
-        /// Command limits.
-        limits: ControlLimits,
-        /// Integrals of the tracking errors.
-        z: [f64; 3],
-    },
-    /// A beat-map or beat-mean controller about the exact hover.
-    Sampled {
-        /// The controller and its memory.
-        ap: Autopilot,
-        /// Hover controls of the design model.
-        trim: Controls,
-    },
-}
-
-impl Servo {
-    /// Designs the servo on the controller model.
-    pub fn new(cfg: &Config) -> Result<Servo, String> {
-        use hawkmoth::vehicle::spec::{design_controller, Controller, ControllerSpec};
-        let e = |e: hawkmoth::Error| e.to_string();
-        let spec = ControllerSpec {
-            params: cfg.params,
-            model: cfg.controller_model,
-            weights: cfg.weights,
-            feedback: cfg.periodic.then_some(cfg.feedback),
-            steps_per_beat: cfg.steps_per_beat as usize,
-        };
-        Ok(match design_controller(&spec).map_err(e)? {
-            Controller::Hover(c) if cfg.feedback == Feedback::Continuous => {
-                Servo::Continuous { design: c.continuous.clone(), limits: c.limits, z: [0.0; 3] }
-            }
-            Controller::Hover(c) => Servo::Sampled {
-                ap: Autopilot::new(&c, &ControlLimits::default(), [0.0; 3]).map_err(e)?,
-                trim: c.hover.controls,
-            },
-            Controller::Averaged(design) => {
-                Servo::Continuous { design: *design, limits: ControlLimits::default(), z: [0.0; 3] }
-            }
-        })
-    }
-
-    /// Hover controls of the design model.
-    pub fn trim_controls(&self) -> Controls {
-        match self {
-            Servo::Continuous { design, .. } => design.plant.operating_point.controls,
-            Servo::Sampled { trim, .. } => *trim,
-        }
-    }
-
-    /// The (clamped) command for measured state `x` at grid point `k`, without changing the servo (what a
-    /// get of the command outputs reports), and whether any command is on its limit.
-    pub fn command_clamped(&self, k: u64, refs: &[f64; 3], x: &State) -> (Controls, bool) {
-        match self {
-            Servo::Continuous { design, limits, z } => servo_command(design, limits, x, z),
-            // Between updates the command is the held one; only at an update instant does a copy observe.
-            Servo::Sampled { ap, .. } => ap.held_at(k).unwrap_or_else(|| {
-                let mut ap = ap.clone();
-                ap.set_references(*refs);
-                ap.observe(k, x)
-            }),
-        }
-    }
-
-    /// Takes the measurement `x` at grid point `k` and advances the servo over the `dt` that follows;
-    /// returns the command to hold over it and whether any command is on its limit.
-    pub fn advance(&mut self, k: u64, refs: &[f64; 3], x: &State, dt: f64) -> (Controls, bool) {
-        match self {
-            Servo::Continuous { design, limits, z } => {
-                let out = servo_command(design, limits, x, z);
-                let r = integrator_rate(design, limits, refs, x, z);
-                for i in 0..3 {
-                    z[i] += dt * r[i];
-                }
-                out
-            }
-            Servo::Sampled { ap, .. } => {
-                ap.set_references(*refs);
-                ap.observe(k, x)
-            }
-        }
-    }
-
-    /// RK4 grid steps between the servo's updates (1 for the continuous servo).
-    pub fn every(&self) -> u64 {
-        match self {
-            Servo::Continuous { .. } => 1,
-            Servo::Sampled { ap, .. } => ap.every(),
-        }
-    }
-
-    /// Whether communicating every `m` grid steps keeps the servo's update schedule (always for the
-    /// continuous servo, which updates at every communication point).
-    pub fn on_schedule(&self, m: u64) -> bool {
-        match self {
-            Servo::Continuous { .. } => true,
-            Servo::Sampled { ap, .. } => ap.on_schedule(m),
-        }
-    }
-
-    /// The servo's memory, flattened (for serialised FMU state).
-    pub fn state(&self) -> Vec<f64> {
-        match self {
-            Servo::Continuous { z, .. } => z.to_vec(),
-            Servo::Sampled { ap, .. } => ap.state(),
-        }
-    }
-
-    /// Restores [`Servo::state`], every field checked (the integrators finite, the sampled controller's
-    /// memory as [`Autopilot::set_state`] checks it); why not, if it does not fit.
-    pub fn set_state(&mut self, s: &[f64]) -> Result<(), String> {
-        match self {
-            Servo::Continuous { z, .. } if s.len() == 3 && s.iter().all(|v| v.is_finite()) => {
-                z.copy_from_slice(s);
-                Ok(())
-            }
-            Servo::Continuous { .. } => Err("the servo's memory must be its 3 finite integrators".into()),
-            Servo::Sampled { ap, .. } => ap.set_state(s).map_err(|e| e.to_string()),
-        }
-    }
+/// The servo of the controller and closed-loop FMUs: core's control law for the controller model the
+/// configuration names, within the default command limits, its command sampled once per grid step (or
+/// communication step) and held.
+pub fn servo(cfg: &Config) -> Result<Law, String> {
+    use hawkmoth::vehicle::spec::{design_controller, ControllerSpec};
+    let spec = ControllerSpec {
+        params: cfg.params,
+        model: cfg.controller_model,
+        weights: cfg.weights,
+        feedback: cfg.periodic.then_some(cfg.feedback),
+        steps_per_beat: cfg.steps_per_beat as usize,
+    };
+    let e = |e: hawkmoth::Error| e.to_string();
+    Law::of(&design_controller(&spec).map_err(e)?, &ControlLimits::default(), [0.0; 3], ControlUpdate::Step).map_err(e)
 }

@@ -6,7 +6,9 @@ use crate::analysis::beatmap;
 use crate::analysis::numeric::central_jacobian;
 use crate::control::flap_loop::{FlapLoop, State8};
 use crate::error::Result;
-use crate::flight::hover::{run_autopilot, Autopilot, Flown, HoverController};
+use crate::flight::hover::{Autopilot, HoverController};
+use crate::flight::law::Law;
+use crate::flight::run::{run, Flown};
 use crate::flight::scenario::{ClosedLoopRun, Scenario};
 use crate::integrate::stepper::Stepper;
 use crate::model::kinematics::wing_angles;
@@ -195,8 +197,8 @@ pub fn fly3(
     s: &Scenario,
 ) -> Result<(ClosedLoopRun, Vec<f64>)> {
     let n = crate::flight::scenario::validate(s, plant.period())?;
-    let mut ap = Autopilot::new(controller, &s.limits, s.references)?;
-    let (run, torques, _) = run3(plant, lp, &mut ap, &controller.operating_point(), start, s, n)?;
+    let mut law = Law::Sampled(Autopilot::new(controller, &s.limits, s.references)?);
+    let (run, torques, _) = run3(plant, lp, &mut law, &controller.operating_point(), start, s, n)?;
     Ok((run, torques))
 }
 
@@ -228,14 +230,14 @@ impl Flown<8> for Driven<'_> {
 fn run3(
     plant: &Plant3,
     lp: &FlapLoop,
-    ap: &mut Autopilot,
+    law: &mut Law,
     op: &crate::analysis::trim::Trim,
     start: &State8,
     s: &Scenario,
     n: usize,
 ) -> Result<(ClosedLoopRun, Vec<f64>, State8)> {
     let mut flown = Driven { plant, lp: *lp, torques: crate::integrate::sampled::reserve(n / s.decimate + 2)? };
-    let (run, end) = run_autopilot(&mut flown, ap, op, start, s, n)?;
+    let (run, end) = run(&mut flown, law, op, start, s, n)?;
     Ok((run, flown.torques, end))
 }
 
@@ -259,12 +261,13 @@ pub fn closed_loop_floquet3(
         ap.set_core_state(&v[8..]);
         ap.start_interval();
         let x0: State8 = std::array::from_fn(|i| v[i]);
-        let (run, _, end) = run3(plant, lp, &mut ap, &op, &x0, &flight, n)?;
+        let mut law = Law::Sampled(ap);
+        let (run, _, end) = run3(plant, lp, &mut law, &op, &x0, &flight, n)?;
         if let Some(e) = run.diverged {
             return Err(e);
         }
         let mut out = end.to_vec();
-        out.extend(ap.core_state());
+        out.extend(law.core_state());
         Ok(out)
     };
     let mut v = hover.start.to_vec();

@@ -1,17 +1,15 @@
-//! Closed-loop scenarios (section 5.1, Figs. 5.10–5.31): an LQ servo designed on one model's averaged
-//! linearisation flies the linear, the averaged or the time-periodic model of another (or the same) model.
+//! Closed-loop scenarios (section 5.1, Figs. 5.10–5.31), described and their results: the settings, the
+//! command limits, the continuous LQ servo's command and integrator rate, the samples, saturation and the
+//! final mean. The runner is [`crate::flight::run`].
 //!
-//! The wing stroke is the controller's trim plus the servo correction, recomputed at every integration
-//! stage. Commands are clamped to [`ControlLimits`]; while any command sits on a limit the
-//! integrators are frozen (conditional integration, the simplest anti-windup), and the run reports when and
-//! for how long each command was limited. A run that leaves the model's domain (the limits of
-//! [`crate::model::limits::LIMITS`], or a pitch more than 90° from trim) stops and reports when and where.
+//! The wing stroke is the controller's trim plus the servo correction. Commands are clamped to
+//! [`ControlLimits`]; while integrating would push a clamped command further the integrators stop
+//! (anti-windup), and the run reports when and for how long each command was limited. A run that leaves
+//! the model's domain (the limits of [`crate::model::limits::LIMITS`], or a pitch more than 90° from trim)
+//! stops and reports when and where.
 
-use crate::analysis::averaging::Averaged;
-use crate::analysis::linearize::StateSpace;
 use crate::control::ServoDesign;
 use crate::error::{Error, Result};
-use crate::integrate::stepper::Stepper;
 use crate::model::dynamics::State;
 use crate::model::params::Controls;
 use crate::{flight::fidelity::Fidelity, model::limits::MAX_STEPS};
@@ -292,46 +290,6 @@ impl ClosedLoopRun {
     }
 }
 
-/// The closed loop as a 7-state ODE `[x, z]`.
-struct Loop<'a> {
-    controller: &'a ServoDesign,
-    limits: ControlLimits,
-    r: [f64; 3],
-}
-
-impl Loop<'_> {
-    /// Applied controls and whether any is clamped.
-    #[inline]
-    fn controls(&self, x: &[f64; 7]) -> (Controls, bool) {
-        servo_command(self.controller, &self.limits, &[x[0], x[1], x[2], x[3]], &[x[4], x[5], x[6]])
-    }
-
-    /// The closed-loop field with the command recomputed here (per stage), or held at `held`.
-    #[inline]
-    fn field(
-        &self,
-        x: &[f64; 7],
-        held: Option<(Controls, bool)>,
-        plant_rhs: impl Fn(&State, &Controls) -> State,
-    ) -> [f64; 7] {
-        let (u, _) = held.unwrap_or_else(|| self.controls(x));
-        let xs = [x[0], x[1], x[2], x[3]];
-        let f = plant_rhs(&xs, &u);
-        let mut out = [0.0; 7];
-        out[..4].copy_from_slice(&f);
-        if held.is_none() {
-            out[4..].copy_from_slice(&integrator_rate(
-                self.controller,
-                &self.limits,
-                &self.r,
-                &xs,
-                &[x[4], x[5], x[6]],
-            ));
-        }
-        out
-    }
-}
-
 /// Checks a scenario's settings; returns its number of RK4 steps.
 pub(crate) fn validate(s: &Scenario, period: f64) -> Result<usize> {
     let bad = |name, value, expected| Err(Error::BadSetting { name, value, expected });
@@ -353,138 +311,4 @@ pub(crate) fn validate(s: &Scenario, period: f64) -> Result<usize> {
         return bad("duration", s.duration, "too many steps (limit 5e7)");
     }
     Ok((steps as usize).max(1))
-}
-
-/// Runs one closed-loop scenario. `plant` is the model flown (its averaged field and time-periodic
-/// field), `plant_linear` its linearisation (for [`Fidelity::Linear`]), `controller` the servo and its
-/// operating point. The periodic model starts on its orbit through the operating point
-/// ([`Averaged::periodic_start`]); the others start at the operating point.
-pub fn run_closed_loop(
-    fidelity: Fidelity,
-    plant: &Averaged,
-    plant_linear: &StateSpace,
-    controller: &ServoDesign,
-    s: &Scenario,
-) -> Result<ClosedLoopRun> {
-    let period = plant.plant().period();
-    let n = validate(s, period)?;
-    let op = controller.plant.operating_point;
-    let lp = Loop { controller, limits: s.limits, r: s.references };
-    let lin_op = plant_linear.operating_point;
-    let x0 = match fidelity {
-        Fidelity::Periodic => match s.start {
-            Some(x) => {
-                crate::model::dynamics::validate_state(&x)?;
-                x
-            }
-            None => plant.periodic_start(&op.state, &op.controls)?,
-        },
-        _ => op.state,
-    };
-    let (cache, h_periodic) = (crate::model::phase::PhaseCache::new(), period / s.steps_per_beat as f64);
-    let field = |t: f64, x: &[f64; 7], held: Option<(Controls, bool)>| -> [f64; 7] {
-        match fidelity {
-            Fidelity::Periodic => lp.field(x, held, |xs, u| plant.plant().rhs_cached(&cache, h_periodic, t, xs, u)),
-            Fidelity::Averaged => lp.field(x, held, |xs, u| plant.rhs(xs, u)),
-            Fidelity::Linear => lp.field(x, held, |xs, u| {
-                let dx: State = std::array::from_fn(|i| xs[i] - lin_op.state[i]);
-                let du: Controls = std::array::from_fn(|i| u[i] - lin_op.controls[i]);
-                plant_linear.rhs(&dx, &du)
-            }),
-        }
-    };
-    // The averaged and linear models are autonomous and smooth: they take a tenth of the periodic steps,
-    // and keep a tenth as many, so all fidelities sample the same instants when both counts divide by 10.
-    let (n, steps_per_beat, decimate) = if fidelity != Fidelity::Periodic
-        && s.steps_per_beat % 10 == 0
-        && s.decimate % 10 == 0
-        && s.steps_per_beat >= 40
-    {
-        (n / 10, s.steps_per_beat / 10, s.decimate / 10)
-    } else {
-        (n, s.steps_per_beat, s.decimate)
-    };
-    let grid = crate::integrate::stepper::Grid::new(period, steps_per_beat);
-    let h = grid.h();
-    let mut x = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0, 0.0];
-    let sample = |t: f64, x: &[f64; 7]| {
-        let (u, _) = lp.controls(x);
-        ClosedLoopSample {
-            t,
-            x: std::array::from_fn(|i| x[i] - op.state[i]),
-            u: std::array::from_fn(|i| u[i] - op.controls[i]),
-            r: s.references,
-            d_phi_m: None,
-        }
-    };
-    let mut samples = crate::integrate::sampled::reserve(n / decimate + 2)?;
-    samples.push(sample(0.0, &x));
-    let mut sat = [Saturation::default(); 3];
-    let mut diverged = None;
-    let mut stepper = Stepper::at(grid, 0, x);
-    let mut tail = FinalMean::new(n, steps_per_beat, period);
-    for k in 0..n {
-        let stepped = match s.update {
-            ControlUpdate::Stage => stepper.step(&|t, x: &[f64; 7]| field(t, x, None)),
-            ControlUpdate::Step => {
-                // Sampled: command from the step's start, held; integrators by forward Euler.
-                let held = lp.controls(stepper.state());
-                stepper.step_then(&|t, x: &[f64; 7]| field(t, x, Some(held)), |x, n| {
-                    let zdot = integrator_rate(
-                        controller,
-                        &lp.limits,
-                        &s.references,
-                        &[x[0], x[1], x[2], x[3]],
-                        &[x[4], x[5], x[6]],
-                    );
-                    for i in 0..3 {
-                        n[4 + i] = x[4 + i] + h * zdot[i];
-                    }
-                })
-            }
-        };
-        let t1 = grid.time(k as u64 + 1);
-        match upright(stepped, op.state[2], t1) {
-            Ok(next) => x = next,
-            Err(e) => {
-                diverged = Some(e);
-                break;
-            }
-        }
-        let (u, _) = lp.controls(&x);
-        s.limits.record(&mut sat, &u, t1, h);
-        tail.add(k + 1, &std::array::from_fn::<f64, 4, _>(|i| x[i] - op.state[i]));
-        if (k + 1) % decimate == 0 || k + 1 == n {
-            samples.push(sample(t1, &x));
-        }
-    }
-    let final_mean = if diverged.is_none() { tail.mean() } else { None };
-    Ok(ClosedLoopRun {
-        fidelity,
-        samples,
-        diverged,
-        saturation: sat,
-        amplitude_saturation: None,
-        limits: s.limits,
-        final_mean,
-    })
-}
-
-/// One wing beat of the continuous servo (per-stage update) on the time-periodic model from the stacked
-/// state `[x; z]` at `t = 0`: the closed-loop beat map whose Jacobian gives the closed-loop Floquet
-/// multipliers ([`crate::flight::hover::closed_loop_floquet`]).
-pub fn closed_loop_beat(
-    plant: &Averaged,
-    controller: &ServoDesign,
-    limits: &ControlLimits,
-    x: &[f64; 7],
-    steps_per_beat: usize,
-) -> Result<[f64; 7]> {
-    let lp = Loop { controller, limits: *limits, r: [0.0; 3] };
-    let mut stepper = Stepper::new(plant.plant().period(), steps_per_beat, *x);
-    let (cache, h) = (crate::model::phase::PhaseCache::new(), stepper.h());
-    for _ in 0..steps_per_beat {
-        stepper.step(&|t, v: &[f64; 7]| lp.field(v, None, |xs, u| plant.plant().rhs_cached(&cache, h, t, xs, u)))?;
-    }
-    Ok(*stepper.state())
 }

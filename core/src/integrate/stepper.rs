@@ -261,10 +261,33 @@ impl AnyStepper {
     /// One grid step of `plant` with inputs `u` (checked by the caller). A new state outside the model's
     /// domain is refused with [`Error::Diverged`] and nothing changes.
     pub fn step(&mut self, plant: &dyn Periodic, u: &[f64]) -> Result<&[f64]> {
+        self.step_riding(plant, u, &|_, _| {})
+    }
+
+    /// [`AnyStepper::step`] of a state that has more components than the model's: the ones after it ride
+    /// along (such as the inertial position), their rates `ride(y, dy_rest)` from the whole state.
+    pub fn step_riding(
+        &mut self,
+        plant: &dyn Periodic,
+        u: &[f64],
+        ride: &impl Fn(&[f64], &mut [f64]),
+    ) -> Result<&[f64]> {
         let (cache, h) = (std::mem::take(&mut self.cache), self.h());
-        let stepped = self.step_with(&|t, y, dy| plant.rhs_cached(&cache, h, t, y, u, dy)).map(|_| ());
+        let stepped = self.step_with(&riding(plant, &cache, h, u, ride)).map(|_| ());
         self.cache = cache;
         stepped.map(|_| self.state())
+    }
+
+    /// The state at `t`, between this grid point and the next, of [`AnyStepper::step_riding`]'s field
+    /// (a partial step; the grid does not move).
+    pub fn state_at_riding(
+        &self,
+        t: f64,
+        plant: &dyn Periodic,
+        u: &[f64],
+        ride: &impl Fn(&[f64], &mut [f64]),
+    ) -> Result<Vec<f64>> {
+        self.state_at(t, &riding(plant, &self.cache, self.h(), u, ride))
     }
 
     /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such
@@ -278,6 +301,22 @@ impl AnyStepper {
     /// from the current grid point; the grid does not move (as [`Stepper::state_at`]).
     pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<Vec<f64>> {
         Ok(self.grid.state_at(t, &padded(self.n, f))?[..self.n].to_vec())
+    }
+}
+
+/// `plant`'s field through the phase cache with `u` held, and the rates of the states riding after its own.
+#[inline]
+fn riding<'a>(
+    plant: &'a dyn Periodic,
+    cache: &'a PhaseCache,
+    h: f64,
+    u: &'a [f64],
+    ride: &'a impl Fn(&[f64], &mut [f64]),
+) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
+    move |t, y, dy| {
+        let n = plant.states().len();
+        plant.rhs_cached(cache, h, t, &y[..n], u, &mut dy[..n]);
+        ride(y, &mut dy[n..]);
     }
 }
 

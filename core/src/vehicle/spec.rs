@@ -5,11 +5,12 @@
 use crate::analysis::averaging::Averaged;
 use crate::analysis::linearize::{linearize, StateSpace};
 use crate::analysis::trim::{trim, Trim};
-use crate::control::{design_servo, ServoDesign, Weights};
+use crate::control::{design_servo, Weights};
 use crate::error::Result;
 use crate::flight::fidelity::Fidelity;
-use crate::flight::hover::{design_hover, fly, Feedback, HoverController};
-use crate::flight::scenario::{run_closed_loop, ClosedLoopRun, Scenario};
+use crate::flight::hover::{design_hover, fly, Feedback};
+use crate::flight::run::run_closed_loop;
+use crate::flight::scenario::{ClosedLoopRun, Scenario};
 use crate::model::dynamics::{Model, Plant};
 use crate::model::params::Params;
 use crate::{control::flap_loop::FlapLoop, model::model3::Actuator};
@@ -107,15 +108,7 @@ pub struct ControllerSpec {
     pub steps_per_beat: usize,
 }
 
-/// A designed controller.
-#[derive(Debug, Clone)]
-pub enum Controller {
-    /// About the exact hover: the continuous, beat-mean and beat-map servos and the limits; its feedback
-    /// says which flies.
-    Hover(Box<HoverController>),
-    /// The thesis's continuous LQ servo on the averaged linearisation about the averaged trim.
-    Averaged(Box<ServoDesign>),
-}
+pub use crate::flight::controller::Controller;
 
 /// Designs the controller `spec` describes: the one place where a controller is designed for a run.
 pub fn design_controller(spec: &ControllerSpec) -> Result<Controller> {
