@@ -51,8 +51,6 @@ enum Command {
     Model3(crate::cmd::model3::Args),
     /// List every parameter with its unit, default and description.
     Params(crate::cmd::params::Args),
-    /// Regenerate docs/reproduction.md: the thesis's tables beside our numbers.
-    Reproduce(crate::cmd::reproduce::Args),
 }
 
 /// Runs one parsed command line.
@@ -71,6 +69,5 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Serve(a) => crate::cmd::serve::run(a),
         Command::Health(a) => crate::cmd::health::run(a),
         Command::Params(a) => crate::cmd::params::run(a),
-        Command::Reproduce(a) => crate::cmd::reproduce::run(a),
     }
 }

@@ -8,7 +8,4 @@ pub mod hover_cmds;
 pub mod output;
 pub mod plot;
 pub mod progress;
-pub mod reproduce;
-pub mod reproduce_flight;
-pub mod reproduce_model3;
 pub mod support;

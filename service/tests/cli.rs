@@ -25,7 +25,6 @@ fn every_subcommand_has_help() {
         "simulate",
         "sweep",
         "params",
-        "reproduce",
         "model3",
         "lqr",
         "scenario",
@@ -198,13 +197,6 @@ fn params_lists_every_name_the_issue_requires() {
     ] {
         assert!(names.contains(&n), "{n}");
     }
-}
-
-#[test]
-fn committed_reproduction_report_is_current() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/reproduction.md");
-    let out = hawkmoth(&["reproduce", "--check", "--output", path]);
-    assert!(out.status.success(), "{}", stderr(&out));
 }
 
 #[test]

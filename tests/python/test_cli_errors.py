@@ -15,8 +15,6 @@ def run(*args, cwd=None):
 
 
 @pytest.mark.parametrize("args,needle", [
-    (["reproduce"], "docs/reproduction.md"),                      # outside the repository: nothing to write into
-    (["reproduce", "--check"], "docs/reproduction.md"),
     (["scenario", "--csv", "no/such/folder/x.csv"], "no/such/folder/x.csv"),
     (["map", "--plot-dir", "no/such/folder"], "no/such/folder"),
     (["simulate", "--duration", "-1"], "duration"),

@@ -1,6 +1,6 @@
 """Every `hawkmoth` command the README shows runs as the README says: exit 0, or 4 where the README says
 "(exit 4)", with something on stdout or in the file it names. Run in a scratch folder, in README order.
-(`hawkmoth reproduce` is run with --check by the Rust suite instead of rewriting the committed report.)"""
+(The reproduction report is the `hawkmoth-report` crate's, checked by the Rust suite.)"""
 import os
 import re
 import shlex
@@ -18,7 +18,7 @@ def readme_commands():
     text = open(README).read()
     blocks = re.findall(r"```sh\n(.*?)```", text, re.S)
     lines = [l.strip() for b in blocks for l in b.splitlines()]
-    return [l for l in lines if l.startswith("hawkmoth ") and not l.startswith("hawkmoth reproduce")]
+    return [l for l in lines if l.startswith("hawkmoth ")]
 
 
 COMMANDS = readme_commands()

@@ -282,6 +282,7 @@ pub fn crates(root: &Path) -> Vec<(PathBuf, bool)> {
         (root.join("core/src/lib.rs"), true),
         (root.join("grpc/src/lib.rs"), false),
         (root.join("service/src/lib.rs"), false),
+        (root.join("report/src/lib.rs"), false),
         (root.join("fmu/src/lib.rs"), false),
         (root.join("xtask/src/main.rs"), false),
     ]

@@ -1,6 +1,6 @@
 //! Build chores: `cargo xtask <task>`.
 //!
-//! - `reproduce`: regenerate docs/reproduction.md.
+//! - `reproduce [--check]`: regenerate docs/reproduction.md (the `hawkmoth-report` crate), or check it.
 //! - `bench`: the criterion benchmarks of the core.
 //! - `fmu`: the six FMUs (three models × FMI 2.0/3.0) in `target/fmu/fmi2/` and `target/fmu/fmi3/`.
 //! - `layers`: refuse a circle of modules in any crate, and an import that points up the core's layers.
@@ -134,17 +134,21 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     match args.first().map(String::as_str) {
-        Some("reproduce") => run(Command::new(&cargo).current_dir(root()).args([
-            "run",
-            "--release",
-            "-q",
-            "-p",
-            "hawkmoth-service",
-            "--",
-            "reproduce",
-            "--output",
-            "docs/reproduction.md",
-        ])),
+        Some("reproduce") => run(Command::new(&cargo)
+            .current_dir(root())
+            .args([
+                "run",
+                "--release",
+                "-q",
+                "-p",
+                "hawkmoth-report",
+                "--bin",
+                "hawkmoth-report",
+                "--",
+                "--output",
+                "docs/reproduction.md",
+            ])
+            .args(args.get(1).filter(|a| *a == "--check"))),
         Some("bench") => run(Command::new(&cargo).current_dir(root()).args(["bench", "-p", "hawkmoth"])),
         Some("image") => image(args.get(1).map_or("hawkmoth:latest", String::as_str), &cargo),
         Some("fmu") => fmu(&cargo),

@@ -1,5 +1,5 @@
 //! One module per command of the command line: its options and its run function. (The control and hover
-//! commands' work is in `control_cmds` and `hover_cmds`, shared with `reproduce`.)
+//! commands' work is in `control_cmds` and `hover_cmds`, shared with the reproduction report, the `hawkmoth-report` crate.)
 
 pub mod floquet;
 pub mod health;
@@ -8,7 +8,6 @@ pub mod lqr;
 pub mod map;
 pub mod model3;
 pub mod params;
-pub mod reproduce;
 pub mod scenario;
 pub mod serve;
 pub mod simulate;

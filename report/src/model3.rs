@@ -1,19 +1,19 @@
-//! The Model 3 part of `hawkmoth reproduce`: the motor-driven wing of the thesis's section 2.2.4 and its
+//! The Model 3 part of the reproduction report: the motor-driven wing of the thesis's section 2.2.4 and its
 //! hierarchical controller (section 5.4, Fig. 5.32). The thesis has no numbers for it; everything here is
 //! ours, produced by the same calls as `hawkmoth model3`.
 
-use crate::reproduce_flight::Lines;
-use crate::support::CliError;
+use crate::flight::Lines;
 use hawkmoth::control::flap_loop::{FlapLoop, State8};
 use hawkmoth::control::Weights;
 use hawkmoth::flight::hover::{closed_loop_floquet, design_hover, Feedback};
 use hawkmoth::flight::model3::{closed_loop_floquet3, fly3, hover3_from, hover_drive_from, tracking_error};
 use hawkmoth::flight::scenario::Scenario;
-use hawkmoth::integrate::rk4::rk4_step;
+use hawkmoth::integrate::stepper::Stepper;
 use hawkmoth::model::dynamics::{Model, Plant};
 use hawkmoth::model::kinematics::wing_angles;
 use hawkmoth::model::model3::{Actuator, Plant3};
 use hawkmoth::model::params::Params;
+use hawkmoth_service::support::CliError;
 
 type Result<T> = std::result::Result<T, CliError>;
 
@@ -124,19 +124,21 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     d.line("");
     d.header(&["inner loop λ", "norm of Δ[u, w, θ, q] after 2 beats (m/s, rad, rad/s)"]);
     let c = h200.controls;
-    let step = m3.period() / 200.0;
     let start = h200.map.start;
-    let mut x2 = start;
-    for k in 0..400 {
-        x2 = rk4_step(&|t, x| m2.rhs(t, x, &c), k as f64 * step, &x2, step);
+    let mut s2 = Stepper::new(m3.period(), 200, start);
+    for _ in 0..400 {
+        s2.step(&|t, x| m2.rhs(t, x, &c))?;
     }
+    let x2 = *s2.state();
     let a0 = wing_angles(&m2.stroke(&c), 0.0);
     for mult in [2.0, 4.0, 8.0, 16.0] {
         let lp = FlapLoop::design(&m3, mult * w)?;
-        let mut x: State8 = [start[0], start[1], start[2], start[3], a0.phi, a0.phi_dot, 0.0, 0.0];
-        for k in 0..400 {
-            x = rk4_step(&|t, y| lp.rhs(&m3, t, y, &c), k as f64 * step, &x, step);
+        let x0: State8 = [start[0], start[1], start[2], start[3], a0.phi, a0.phi_dot, 0.0, 0.0];
+        let mut s8 = Stepper::new(m3.period(), 200, x0);
+        for _ in 0..400 {
+            s8.step(&|t, y| lp.rhs(&m3, t, y, &c))?;
         }
+        let x = *s8.state();
         let e = (0..4).map(|i| (x[i] - x2[i]).powi(2)).sum::<f64>().sqrt();
         d.row(&[format!("{mult} ω"), format!("{e:.3e}")]);
     }

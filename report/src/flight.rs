@@ -1,9 +1,7 @@
-//! The part of `hawkmoth reproduce` beyond the thesis's own method: Model 2 with its Table 2.1 wings flown
+//! The part of the reproduction report beyond the thesis's own method: Model 2 with its Table 2.1 wings flown
 //! on its time-periodic model about the exact hover, the flight envelope, the wing-mass and speed studies
 //! redone there, and the closed-loop Floquet answer to the bandwidth question; with the figures.
 
-use crate::plot::{render_svg, Panel, Series, Style};
-use crate::support::CliError;
 use hawkmoth::analysis::beatmap::hover_from;
 use hawkmoth::analysis::envelope::{envelope, lift_peak};
 use hawkmoth::control::Weights;
@@ -13,6 +11,8 @@ use hawkmoth::flight::scenario::Scenario;
 use hawkmoth::model::dynamics::{Model, Plant};
 use hawkmoth::model::params::Params;
 use hawkmoth::studies::robustness::{exact_speed_study, exact_wing_mass_study, floquet_bandwidth};
+use hawkmoth_service::plot::{render_svg, Panel, Series, Style};
+use hawkmoth_service::support::CliError;
 
 type Result<T> = std::result::Result<T, CliError>;
 
@@ -196,7 +196,11 @@ pub fn section(
     d.line("");
     d.header(&["φ_m (deg)", "exact hover α_m (deg)", "fastest climb (m/s)", "largest wing mass that hovers (mg)"]);
     let mut quiet0 = |_: &str| {};
-    for r in hawkmoth::studies::robustness::amplitude_study(base, &crate::control_cmds::AMPLITUDES_DEG, &mut quiet0)? {
+    for r in hawkmoth::studies::robustness::amplitude_study(
+        base,
+        &hawkmoth_service::control_cmds::AMPLITUDES_DEG,
+        &mut quiet0,
+    )? {
         let o = |v: Option<f64>, p: usize| v.map_or("no hover".to_string(), |x| format!("{x:.p$}"));
         d.row(&[
             format!("{:.0}", r.phi_m_deg),
@@ -208,7 +212,7 @@ pub fn section(
     d.line("");
     // Beat means of the written samples (10 per beat at the default decimation).
     let pts = |r: &ClosedLoopRun, i: usize| {
-        crate::plot::beat_mean_line(&r.samples.iter().map(|s| (s.t, s.x[i])).collect::<Vec<_>>(), 10)
+        hawkmoth_service::plot::beat_mean_line(&r.samples.iter().map(|s| (s.t, s.x[i])).collect::<Vec<_>>(), 10)
     };
     let panels: Vec<Panel> = ["u (climb, m/s)", "w (horizontal, m/s)"]
         .iter()
@@ -313,7 +317,7 @@ pub fn section(
     d.line("floquet`); \"none\" means the closed loop has no periodic orbit near hover. The averaged closed loop is stable at");
     d.line("every design.");
     d.line("");
-    let grid = crate::control_cmds::floquet_crossovers();
+    let grid = hawkmoth_service::control_cmds::floquet_crossovers();
     let mut fig = Vec::new();
     let mut lost = Vec::new();
     for (name, model) in [("1", Model::M1), ("2", Model::M2)] {

@@ -1,9 +1,13 @@
-//! `hawkmoth reproduce`: every number of the thesis's Tables 3.1, 3.2, 4.1–4.7 and eqs. 4.7, 4.8,
+//! `hawkmoth-report` (`cargo xtask reproduce`): every number of the thesis's Tables 3.1, 3.2, 4.1–4.7 and eqs. 4.7, 4.8,
 //! 4.10–4.16 beside ours, with the relative difference and, where it exceeds 5 %, the reason.
 //!
-//! The thesis's numbers are typed in here once, from the thesis, *Modeling and Control of Flapping Wing Micro Aerial Vehicles*.
+//! The thesis's numbers are typed in once, from the thesis, *Modeling and Control of Flapping Wing Micro Aerial
+//! Vehicles*, as data: `thesis.toml`, each table under its number.
 
-use crate::support::CliError;
+use hawkmoth_service::support::CliError;
+
+pub mod flight;
+pub mod model3;
 use hawkmoth::analysis::averaging::{Averaged, Order};
 use hawkmoth::analysis::trim::{trim, trim_with, Trim, Unknowns};
 use hawkmoth::model::dynamics::{Model, Plant};
@@ -20,48 +24,66 @@ type Result<T> = std::result::Result<T, CliError>;
 /// Relative differences above this get a reason.
 const FLAG: f64 = 0.05;
 
-const EQ_4_8_A: [[f64; 4]; 4] =
-    [[-6.741, 0.0, 0.0, -0.076], [0.0, -2.772, -9.81, 0.005], [0.0, 0.0, 0.0, 1.0], [0.0, 151.611, 0.0, -0.308]];
-const EQ_4_8_B: [[f64; 3]; 4] = [[0.0, 18.0, 0.0], [0.0, 0.0, -13.3], [0.0, 0.0, 0.0], [1544.0, 0.0, 638.0]];
-const EQ_4_15_A: [[f64; 4]; 4] =
-    [[-5.886, 0.0, 0.0, -0.064], [0.0, -2.831, -9.81, 0.006], [0.0, 0.0, 0.0, 1.0], [0.0, 151.753, 0.0, -0.328]];
-const EQ_4_15_B: [[f64; 3]; 4] = [[0.0, 15.3, 0.0], [0.0, 0.0, -13.7], [0.0, 0.0, 0.0], [-1337.7, 0.0, 547.4]];
-const EQ_4_7: [[f64; 6]; 3] = [
-    [0.0018, 0.0, 0.2626, 0.0, 0.2102, 0.0],
-    [-0.0007, -0.1146, 0.0, 0.0, 0.0, -0.155],
-    [0.0039, 0.0, 0.0, -1.7164, 0.0, 0.709],
-];
-/// (re, im) of Tables 3.1 = 4.2, 3.2, 4.4, 4.5, sorted by real part.
-const TABLE_4_2: [(f64, f64); 4] = [(-12.5, 0.0), (-6.74, 0.0), (4.73, -9.81), (4.73, 9.81)];
-const TABLE_3_2: [(f64, f64); 4] = [(-14.1, 0.0), (-6.89, 0.0), (3.27, -9.67), (3.27, 9.67)];
-const TABLE_4_4: [(f64, f64); 4] = [(-12.6, 0.0), (-5.89, 0.0), (4.71, -9.81), (4.71, 9.81)];
-const TABLE_4_5: [(f64, f64); 4] = [(-18.4, 0.0), (-6.74, 0.0), (5.27, -12.9), (5.27, 12.9)];
-/// Table 4.7: I_by, unstable pair (re, im), frequency.
-const TABLE_4_7: [(f64, f64, f64, f64); 4] =
-    [(1e-7, 5.27, 12.9, 13.9), (1e-6, 3.53, 8.12, 8.85), (1e-5, 1.37, 3.68, 3.93), (1e-4, 0.355, 1.54, 1.58)];
-/// Table 4.6: fraction of l1, input crossover, output crossover, max amplitude of q (closed loop).
-const TABLE_4_6: [(f64, &str, &str, &str); 11] = [
-    (1.0, "140", "10", "7"),
-    (0.9, "150", "9.7", "7"),
-    (0.8, "165", "9.4", "6"),
-    (0.7, "185", "9", "6"),
-    (0.6, "195", "8.8", "5"),
-    (0.5, "215", "8.4", "5"),
-    (0.4, "235", "8.2", "5.5"),
-    (0.3, "255", "7.9", "5.5"),
-    (0.2, "290", "7.6", "4"),
-    (0.1, "320", "7.2", "3.5"),
-    (0.0, ">350", "<7", ""),
-];
-/// DC singular values: eqs. 4.10 (M1 hover), 4.16 (M2 hover), 4.11–4.14 (M1 at 0.5…2.0 m/s).
-const SVD_HOVER_M1: [f64; 3] = [11.33, 2.67, 1.21];
-const SVD_HOVER_M2: [f64; 3] = [6.6125, 2.5969, 1.0352];
-const SVD_FORWARD: [(f64, [f64; 3]); 4] = [
-    (0.5, [10.869, 2.347, 1.407]),
-    (1.0, [10.495, 3.727, 0.7048]),
-    (1.5, [9.481, 4.363, 0.689]),
-    (2.0, [14.525, 4.212, 0.046]),
-];
+/// The thesis's numbers ([`Thesis`]), read once from `thesis.toml`, which is compiled in (a test reads it).
+static T: std::sync::LazyLock<Thesis> =
+    std::sync::LazyLock::new(|| toml::from_str(include_str!("../thesis.toml")).expect("thesis.toml is valid (tested)"));
+
+/// The thesis's published numbers the report compares against: `thesis.toml` says where each is from.
+#[derive(Debug, serde::Deserialize)]
+struct Thesis {
+    eq_4_8: Linear,
+    eq_4_15: Linear,
+    eqs: Eqs,
+    poles: Poles,
+    table_4_6: Rows<(f64, String, String, String)>,
+    table_4_7: Rows<(f64, f64, f64, f64)>,
+    svd: Svd,
+    table_5_1: DesignFamilies,
+    closed_loop: ClosedLoop,
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct Linear {
+    a: [[f64; 4]; 4],
+    b: [[f64; 3]; 4],
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct Eqs {
+    eq_4_7: [[f64; 6]; 3],
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct Poles {
+    table_4_2: [(f64, f64); 4],
+    table_3_2: [(f64, f64); 4],
+    table_4_4: [(f64, f64); 4],
+    table_4_5: [(f64, f64); 4],
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct Rows<R> {
+    rows: Vec<R>,
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct Svd {
+    hover_m1: [f64; 3],
+    hover_m2: [f64; 3],
+    forward: [(f64, [f64; 3]); 4],
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct DesignFamilies {
+    m1: [(f64, f64, f64); 5],
+    m2: [(f64, f64, f64); 5],
+}
+
+#[derive(Debug, serde::Deserialize)]
+struct ClosedLoop {
+    table_5_2: [(f64, f64); 7],
+    table_5_3: [(f64, f64); 7],
+}
 
 struct Case {
     avg: Averaged,
@@ -138,7 +160,7 @@ impl Doc {
     }
 }
 
-impl crate::reproduce_flight::Lines for Doc {
+impl crate::flight::Lines for Doc {
     fn line(&mut self, s: &str) {
         Doc::line(self, s)
     }
@@ -242,7 +264,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
 
     d.line("# Reproduction report");
     d.line("");
-    d.line("Generated by `hawkmoth reproduce` (`cargo xtask reproduce`); do not edit by hand. A test fails when");
+    d.line("Generated by `cargo xtask reproduce`; do not edit by hand. A test fails when");
     d.line("this file is stale. Thesis numbers are from the thesis, *Modeling and Control of Flapping Wing Micro Aerial Vehicles*; ours use the");
     d.line("defaults of Table 2.1 and the conventions of `docs/model.md` (ρ = 1.225 kg/m³, the wing pitch rate and");
     d.line("the body pitch rate both in the wing velocity of eq. 2.34, first-order averaging with 256 nodes per beat,");
@@ -296,12 +318,12 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     let cn: &[&str] = &["φ₀", "α_m", "α₀"];
     d.line("## Model 1 linear model, eq. 4.8");
     d.line("");
-    matrix_rows(&mut d, "A", &EQ_4_8_A, &m1.ss.a, &m1_nop.ss.a, (sn, sn));
-    matrix_rows(&mut d, "B", &EQ_4_8_B, &m1.ss.b, &m1_nop.ss.b, (sn, cn));
+    matrix_rows(&mut d, "A", &T.eq_4_8.a, &m1.ss.a, &m1_nop.ss.a, (sn, sn));
+    matrix_rows(&mut d, "B", &T.eq_4_8.b, &m1.ss.b, &m1_nop.ss.b, (sn, cn));
     d.line("## Model 2 linear model, eq. 4.15");
     d.line("");
-    matrix_rows(&mut d, "A", &EQ_4_15_A, &m2.ss.a, &m2_nop.ss.a, (sn, sn));
-    matrix_rows(&mut d, "B", &EQ_4_15_B, &m2.ss.b, &m2_nop.ss.b, (sn, cn));
+    matrix_rows(&mut d, "A", &T.eq_4_15.a, &m2.ss.a, &m2_nop.ss.a, (sn, sn));
+    matrix_rows(&mut d, "B", &T.eq_4_15.b, &m2.ss.b, &m2_nop.ss.b, (sn, cn));
 
     d.line("## Open-loop poles");
     d.line("");
@@ -309,29 +331,34 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.line("");
     d.line("### Model 1, first-order averaging (Tables 3.1 and 4.2)");
     d.line("");
-    pole_rows(&mut d, &TABLE_4_2, &m1.ss.poles()?, &|_| WHY_STABILITY);
+    pole_rows(&mut d, &T.poles.table_4_2, &m1.ss.poles()?, &|_| WHY_STABILITY);
     d.line("With α̇ dropped:");
     d.line("");
-    pole_rows(&mut d, &TABLE_4_2, &m1_nop.ss.poles()?, &|_| WHY_STABILITY);
+    pole_rows(&mut d, &T.poles.table_4_2, &m1_nop.ss.poles()?, &|_| WHY_STABILITY);
     d.line("### Model 1, second-order averaging (Table 3.2)");
     d.line("");
-    pole_rows(&mut d, &TABLE_3_2, &m1_2.ss.poles()?, &|_| "as for first order; our second-order shift is smaller");
+    pole_rows(&mut d, &T.poles.table_3_2, &m1_2.ss.poles()?, &|_| {
+        "as for first order; our second-order shift is smaller"
+    });
     let p1 = m1.ss.poles()?;
     let p2 = m1_2.ss.poles()?;
     d.line("Shift from first to second order, thesis vs ours (ω_n of each pole):");
     d.line("");
     d.header(&["pole", "thesis shift", "our shift"]);
     for k in 0..4 {
-        let t = rel(Pole::new(TABLE_3_2[k].0, TABLE_3_2[k].1).wn, Pole::new(TABLE_4_2[k].0, TABLE_4_2[k].1).wn);
+        let t = rel(
+            Pole::new(T.poles.table_3_2[k].0, T.poles.table_3_2[k].1).wn,
+            Pole::new(T.poles.table_4_2[k].0, T.poles.table_4_2[k].1).wn,
+        );
         d.row(&[format!("{}", k + 1), fmt_rel(t), fmt_rel(rel(p2[k].wn, p1[k].wn))]);
     }
     d.line("");
     d.line("### Model 2 (Table 4.4)");
     d.line("");
-    pole_rows(&mut d, &TABLE_4_4, &m2.ss.poles()?, &|_| WHY_STABILITY);
+    pole_rows(&mut d, &T.poles.table_4_4, &m2.ss.poles()?, &|_| WHY_STABILITY);
     d.line("With α̇ dropped:");
     d.line("");
-    pole_rows(&mut d, &TABLE_4_4, &m2_nop.ss.poles()?, &|_| WHY_STABILITY);
+    pole_rows(&mut d, &T.poles.table_4_4, &m2_nop.ss.poles()?, &|_| WHY_STABILITY);
 
     // Stroke Jacobian.
     d.line("## Control derivatives with respect to the six stroke parameters, eq. 4.7");
@@ -346,10 +373,10 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     let rows3 = ["X", "Z", "M"];
     d.header(&["entry", "thesis", "ours (SI)", "thesis / row max", "ours / row max", "why it differs"]);
     for i in 0..3 {
-        let tmax = EQ_4_7[i].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let tmax = T.eqs.eq_4_7[i].iter().fold(0.0f64, |m, v| m.max(v.abs()));
         let omax = jac.row(i).amax();
         for j in 0..6 {
-            let (t, o) = (EQ_4_7[i][j] / tmax, jac[(i, j)] / omax);
+            let (t, o) = (T.eqs.eq_4_7[i][j] / tmax, jac[(i, j)] / omax);
             let why = if (t - o).abs() > FLAG {
                 match (i, j) {
                     (_, 0) => "ω enters as rad/s for us; the thesis's unit for ω (Hz?) is not stated",
@@ -364,7 +391,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
             };
             d.row(&[
                 format!("∂{}/∂{}", rows3[i], names6[j]),
-                num(EQ_4_7[i][j]),
+                num(T.eqs.eq_4_7[i][j]),
                 num(jac[(i, j)]),
                 format!("{t:+.3}"),
                 format!("{o:+.3}"),
@@ -383,9 +410,9 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.line("");
     d.header(&["case", "thesis", "ours", "rel. diff", "why it differs"]);
     let why_svd = "σ scale with B and A⁻¹, which differ as the derivatives do (see below)";
-    svd_rows(&mut d, "Model 1 hover (4.10)", &SVD_HOVER_M1, &dc_svd(&m1.ss)?.sigma, why_svd);
-    svd_rows(&mut d, "Model 2 hover (4.16)", &SVD_HOVER_M2, &dc_svd(&m2.ss)?.sigma, why_svd);
-    for (speed, thesis) in SVD_FORWARD {
+    svd_rows(&mut d, "Model 1 hover (4.10)", &T.svd.hover_m1, &dc_svd(&m1.ss)?.sigma, why_svd);
+    svd_rows(&mut d, "Model 2 hover (4.16)", &T.svd.hover_m2, &dc_svd(&m2.ss)?.sigma, why_svd);
+    for &(speed, thesis) in &T.svd.forward {
         let t = trim_with(&m1.avg, speed, Unknowns::PitchAndStroke)?;
         let ss = linearize(&m1.avg, &t);
         let label = format!("Model 1 at {speed} m/s (θ = {:.1}°)", t.state[2].to_degrees());
@@ -408,7 +435,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     let mut p12 = base;
     p12.set("hinge_offset", 0.012)?;
     let c12 = case(p12, Model::M1, Order::First)?;
-    pole_rows(&mut d, &TABLE_4_5, &c12.ss.poles()?, &|_| WHY_STABILITY);
+    pole_rows(&mut d, &T.poles.table_4_5, &c12.ss.poles()?, &|_| WHY_STABILITY);
     d.line(
         "Table 4.6: the thesis's \"input ω_c\" is the largest input crossover at which its controller still stabilises",
     );
@@ -435,7 +462,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
         "our max |q| (3 beats)",
         "why it differs",
     ]);
-    for (row, p) in TABLE_4_6.iter().zip(sweep.iter()) {
+    for (row, p) in T.table_4_6.rows.iter().zip(sweep.iter()) {
         let mut pl = base;
         pl.vehicle.hinge_offset = base.vehicle.hinge_offset * row.0;
         let best = hawkmoth::studies::robustness::max_periodic_crossover(pl, Model::M1, &grid)?;
@@ -452,12 +479,12 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
         );
         d.row(&[
             format!("{:.1}", row.0),
-            row.1.into(),
+            row.1.clone(),
             ours,
             fmt_rel(r),
-            row.2.into(),
+            row.2.clone(),
             bw,
-            row.3.into(),
+            row.3.clone(),
             unstable(p),
             format!("{:.2}", p.max_abs_q_3_beats),
             why,
@@ -468,7 +495,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.line("");
     d.header(&["I_by (kg m²)", "thesis unstable pair", "ours", "rel. diff (ω_n)", "why it differs"]);
     let inertia = body_inertia_sweep(base, Model::M1, hawkmoth::analysis::averaging::DEFAULT_NODES)?;
-    for (row, p) in TABLE_4_7.iter().zip(inertia.iter()) {
+    for (row, p) in T.table_4_7.rows.iter().zip(inertia.iter()) {
         let ours = p.poles.iter().find(|z| z.re > 0.0 && z.im > 0.0).copied();
         let (wn, r) = match ours {
             Some(z) => (z.wn, rel(z.wn, row.3)),
@@ -485,8 +512,8 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.line("");
 
     let time_domain = chapter5(&mut d, base)?;
-    let figures = crate::reproduce_flight::section(&mut d, base, time_domain)?;
-    crate::reproduce_model3::section(&mut d, &base)?;
+    let figures = crate::flight::section(&mut d, base, time_domain)?;
+    crate::model3::section(&mut d, &base)?;
 
     d.line("## Beyond the thesis: the exact periodic orbit (Floquet)");
     d.line("");
@@ -558,7 +585,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     ] {
         let (a, b, pair) = match c {
             Some(c) => (c.ss.a, c.ss.b, unstable_of(&c.ss.poles()?)),
-            None => (as_matrix(&EQ_4_8_A), as_matrix(&EQ_4_8_B), "4.73 ± 9.81j".to_string()),
+            None => (as_matrix(&T.eq_4_8.a), as_matrix(&T.eq_4_8.b), "4.73 ± 9.81j".to_string()),
         };
         d.row(&[
             name.into(),
@@ -581,23 +608,23 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
          so the flip at stroke reversal moves it at metres per second) brings `Z_w` within {:.1} %, `Z_α₀` within {:.1} %, `|M_φ₀|` within \
          {:.1} %, `X_u` within {:.1} % and `X_αm` within {:.1} % of the thesis's, and makes `Z_φ₀` vanish as in eq. 4.8: the thesis \
          almost certainly computed without it. We keep it by default because eq. 2.34 includes it.",
-        pct(a0[(1, 1)], EQ_4_8_A[1][1]),
-        pct(b0[(1, 2)], EQ_4_8_B[1][2]),
-        pct(b0[(3, 0)].abs(), EQ_4_8_B[3][0]),
-        pct(a0[(0, 0)], EQ_4_8_A[0][0]),
-        pct(b0[(0, 1)], EQ_4_8_B[0][1]),
+        pct(a0[(1, 1)], T.eq_4_8.a[1][1]),
+        pct(b0[(1, 2)], T.eq_4_8.b[1][2]),
+        pct(b0[(3, 0)].abs(), T.eq_4_8.b[3][0]),
+        pct(a0[(0, 0)], T.eq_4_8.a[0][0]),
+        pct(b0[(0, 1)], T.eq_4_8.b[0][1]),
     ));
     d.line(&format!(
         "- The thesis's tiny `M_q = −0.308` is what remains when the body rate barely enters the wing velocity; with it \
          (eq. 2.34 as printed) the wings damp pitch {:.0} times more. We keep it: the thesis's own \
          equation includes it, and dropping it makes hover far more unstable (table above).",
-        m1.ss.a[(3, 3)] / EQ_4_8_A[3][3]
+        m1.ss.a[(3, 3)] / T.eq_4_8.a[3][3]
     ));
     let ratios = [
-        m1.ss.a[(3, 1)] / EQ_4_8_A[3][1],
-        m1.ss.b[(3, 2)] / EQ_4_8_B[3][2],
-        a0[(3, 1)] / EQ_4_8_A[3][1],
-        b0[(3, 2)] / EQ_4_8_B[3][2],
+        m1.ss.a[(3, 1)] / T.eq_4_8.a[3][1],
+        m1.ss.b[(3, 2)] / T.eq_4_8.b[3][2],
+        a0[(3, 1)] / T.eq_4_8.a[3][1],
+        b0[(3, 2)] / T.eq_4_8.b[3][2],
     ];
     let (lo, hi) = ratios.iter().fold((f64::MAX, f64::MIN), |(l, h), &r| (l.min(r), h.max(r)));
     d.line(&format!(
@@ -656,7 +683,7 @@ fn at_a_glance(m1: &Case, m2: &Case, m1_nop: &Case, m2_nop: &Case) -> Result<Str
             }
         }))
     };
-    let (p, q) = (unstable(m1)?, Pole::new(TABLE_4_2[3].0, TABLE_4_2[3].1));
+    let (p, q) = (unstable(m1)?, Pole::new(T.poles.table_4_2[3].0, T.poles.table_4_2[3].1));
     s.row(&[
         "Model 1 unstable open-loop pair (Table 4.2)".into(),
         format!("{:.2} ± {:.2}j", q.re, q.im),
@@ -667,14 +694,14 @@ fn at_a_glance(m1: &Case, m2: &Case, m1_nop: &Case, m2_nop: &Case) -> Result<Str
     for (label, ours, dropped, sec) in [
         (
             "eq. 4.8 (Model 1): A and B entries within 5 %",
-            (within_5_percent(&EQ_4_8_A, &m1.ss.a), within_5_percent(&EQ_4_8_B, &m1.ss.b)),
-            (within_5_percent(&EQ_4_8_A, &m1_nop.ss.a), within_5_percent(&EQ_4_8_B, &m1_nop.ss.b)),
+            (within_5_percent(&T.eq_4_8.a, &m1.ss.a), within_5_percent(&T.eq_4_8.b, &m1.ss.b)),
+            (within_5_percent(&T.eq_4_8.a, &m1_nop.ss.a), within_5_percent(&T.eq_4_8.b, &m1_nop.ss.b)),
             "Model 1 linear model",
         ),
         (
             "eq. 4.15 (Model 2): A and B entries within 5 %",
-            (within_5_percent(&EQ_4_15_A, &m2.ss.a), within_5_percent(&EQ_4_15_B, &m2.ss.b)),
-            (within_5_percent(&EQ_4_15_A, &m2_nop.ss.a), within_5_percent(&EQ_4_15_B, &m2_nop.ss.b)),
+            (within_5_percent(&T.eq_4_15.a, &m2.ss.a), within_5_percent(&T.eq_4_15.b, &m2.ss.b)),
+            (within_5_percent(&T.eq_4_15.a, &m2_nop.ss.a), within_5_percent(&T.eq_4_15.b, &m2_nop.ss.b)),
             "Model 2 linear model",
         ),
     ] {
@@ -697,20 +724,6 @@ fn at_a_glance(m1: &Case, m2: &Case, m1_nop: &Case, m2_nop: &Case) -> Result<Str
     s.line("");
     Ok(s.0)
 }
-
-const TABLE_5_1_M1: [(f64, f64, f64); 5] =
-    [(0.5132, 3.144, 32.0), (0.5962, 3.117, 38.0), (0.6254, 3.11, 42.0), (0.6133, 3.10, 48.0), (0.6131, 3.093, 52.0)];
-const TABLE_5_1_M2: [(f64, f64, f64); 5] = [
-    (0.4125, 3.025, 28.0),
-    (0.5264, 3.005, 33.152),
-    (0.5535, 3.022, 36.692),
-    (0.5875, 2.974, 41.727),
-    (0.5946, 2.966, 45.154),
-];
-const TABLE_5_2: [(f64, f64); 7] =
-    [(-35.1, 0.0), (-10.7, 0.0), (-5.16, 6.64), (-5.16, -6.64), (-1.21, 0.0), (-6.11, 0.0), (-5.48, 0.0)];
-const TABLE_5_3: [(f64, f64); 7] =
-    [(-29.1, 0.0), (-5.43, 7.49), (-5.43, -7.49), (-7.2, 1.85), (-7.2, -1.85), (-1.26, 0.0), (-4.71, 0.0)];
 
 fn sorted_by_wn(mut p: Vec<Pole>) -> Vec<Pole> {
     p.sort_by(|a, b| b.wn.total_cmp(&a.wn).then(a.im.total_cmp(&b.im)));
@@ -798,7 +811,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     };
     let (m1, m2) = (Model::M1, Model::M2);
     let ulp_off = [[nudged(m1, false)?, nudged(m1, true)?], [nudged(m2, false)?, nudged(m2, true)?]];
-    for (model, rows, f, off) in [("1", &TABLE_5_1_M1, &f1, &ulp_off[0]), ("2", &TABLE_5_1_M2, &f2, &ulp_off[1])] {
+    for (model, rows, f, off) in [("1", &T.table_5_1.m1, &f1, &ulp_off[0]), ("2", &T.table_5_1.m2, &f2, &ulp_off[1])] {
         for &(z, ts, wc) in rows.iter() {
             let des = best_for_crossover(&f.linear, &w0, wc)?;
             let oz = des.min_damping();
@@ -808,7 +821,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
             let why = if (oz - z).abs() / z > FLAG {
                 format!(
                     "plausibly our {:.0}× larger pitch damping M_q (see below); not isolated",
-                    f1.linear.a[(3, 3)] / EQ_4_8_A[3][3]
+                    f1.linear.a[(3, 3)] / T.eq_4_8.a[3][3]
                 )
             } else {
                 String::new()
@@ -836,11 +849,16 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     d.line("");
     d.line("### Table 5.2: Model 1 controller on Model 1");
     d.line("");
-    closed_loop_pole_rows(d, &TABLE_5_2, &c1.closed_loop_poles, "different weights on a plant with more pitch damping");
+    closed_loop_pole_rows(
+        d,
+        &T.closed_loop.table_5_2,
+        &c1.closed_loop_poles,
+        "different weights on a plant with more pitch damping",
+    );
     d.line("### Table 5.3: the same gains on Model 2's linear plant");
     d.line("");
     let c12 = c1.transplant(&f2.linear)?;
-    closed_loop_pole_rows(d, &TABLE_5_3, &c12.closed_loop_poles, "as Table 5.2");
+    closed_loop_pole_rows(d, &T.closed_loop.table_5_3, &c12.closed_loop_poles, "as Table 5.2");
     d.line("## Table 5.4: designed on Model 2, flown on Model 1");
     d.line("");
     let c2 = best_for_crossover(&f2.linear, &w0, 28.4)?;
@@ -886,7 +904,7 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     let s1 = speed_study(base, &c1, Model::M1, &mut quiet)?;
     let s2 = speed_study(base, &c1, Model::M2, &mut quiet)?;
     let wm = wing_mass_study(base, &c1, &mut quiet)?;
-    let bw = bandwidth_study(base, Model::M1, &crate::control_cmds::BANDWIDTH_CROSSOVERS, &mut quiet)?;
+    let bw = bandwidth_study(base, Model::M1, &hawkmoth_service::control_cmds::BANDWIDTH_CROSSOVERS, &mut quiet)?;
     d.header(&["study", "thesis", "ours", "why it differs"]);
     let ms = |v: Option<f64>| v.map_or("fails even at 0.01 m/s".to_string(), |x| format!("{x:.2} m/s"));
     d.row(&[
@@ -965,4 +983,15 @@ fn unstable_of(poles: &[Pole]) -> String {
 
 fn unstable(p: &TradePoint) -> String {
     unstable_of(&p.poles)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_thesis_tables_read_whole() {
+        let t = &*super::T;
+        assert_eq!((t.table_4_6.rows.len(), t.table_4_7.rows.len()), (11, 4));
+        assert_eq!(t.eq_4_8.b[3], [1544.0, 0.0, 638.0]);
+        assert_eq!(t.table_5_1.m2[1], (0.5264, 3.005, 33.152));
+    }
 }
