@@ -7,13 +7,12 @@ use super::convert::{
 use super::pb::{self, control_service_server::ControlService};
 use super::runtime::{deadline_of, until, Runtime};
 use hawkmoth::analysis::trim::Trim;
-use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
-use hawkmoth::control::{design_servo, Weights};
+use hawkmoth::control::Weights;
 use hawkmoth::flight::scenario::{ClosedLoopRun, Scenario};
-use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
+use hawkmoth::flight::summary::RunSummary;
+use hawkmoth::vehicle::spec::{design_controller, run_spec, ClosedLoopSpec, ControllerSpec};
 use hawkmoth::{control::flap_loop::FlapLoop, model::model3::Actuator};
-use hawkmoth::{flight::summary::RunSummary, vehicle::spec::flown};
 use std::pin::Pin;
 use tokio_stream::wrappers::ReceiverStream;
 use tokio_stream::Stream;
@@ -151,12 +150,8 @@ impl ControlService for Control {
         let d = self
             .rt
             .analysis(move || {
-                let f = flown(p, m)?;
-                if wc > 0.0 {
-                    design_for_crossover(&f.linear, &w, wc, 0.5)
-                } else {
-                    design_servo(&f.linear, &w)
-                }
+                let crossover = (wc > 0.0).then_some(wc);
+                design_controller(&ControllerSpec { crossover, ..ControllerSpec::averaged(p, m, w) })?.into_averaged()
             })
             .await?;
         Ok(Response::new(pb::DesignLqrResponse {

@@ -6,7 +6,7 @@
 use hawkmoth::analysis::averaging::{Averaged, Gauge, Order};
 use hawkmoth::analysis::trim::{trim_with, Trim, Unknowns};
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
-use hawkmoth::control::{design_servo, Weights};
+use hawkmoth::control::Weights;
 use hawkmoth::flight::hover::Feedback;
 use hawkmoth::flight::scenario::Scenario;
 use hawkmoth::model::dynamics::{Model, Plant};
@@ -260,7 +260,8 @@ fn design_lqr<'py>(
     params: Option<&Bound<'py, PyDict>>,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, w) = (body_model(model)?, self::params(params)?, weights(q, r)?);
-    let d = interruptible(py, || design_servo(&hawkmoth::vehicle::spec::flown(p, m)?.linear, &w))?;
+    use hawkmoth::vehicle::spec::{design_controller, ControllerSpec};
+    let d = interruptible(py, || design_controller(&ControllerSpec::averaged(p, m, w))?.into_averaged())?;
     let out = PyDict::new(py);
     out.set_item("K", arr2(py, &d.k)?)?;
     out.set_item("closed_loop_poles", poles(py, &d.closed_loop_poles))?;

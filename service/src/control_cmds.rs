@@ -5,24 +5,20 @@ use crate::support::{emit, plant, print_json, CliError, ModelArgs, Result};
 use clap::{Args, ValueEnum};
 use hawkmoth::analysis::numeric::Pole;
 use hawkmoth::analysis::trim::Trim;
-use hawkmoth::control::design::design_for_crossover;
 use hawkmoth::control::loops::{
     closed_loop_bandwidth, input_crossover, log_grid, loop_maps, output_bandwidth, output_crossover, settling_time,
     LoopMaps,
 };
-use hawkmoth::control::{design_servo, ServoDesign, Weights};
+use hawkmoth::control::{ServoDesign, Weights};
 use hawkmoth::flight::fidelity::Fidelity;
 use hawkmoth::flight::hover::Feedback;
 use hawkmoth::flight::scenario::{ClosedLoopRun, ClosedLoopSample, ControlLimits, ControlUpdate, Scenario};
 use hawkmoth::flight::summary::RunSummary;
 use hawkmoth::model::dynamics::Model;
-use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
-use hawkmoth::{
-    studies::robustness::{
-        bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, speed_study, wing_mass_study,
-    },
-    vehicle::spec::flown,
+use hawkmoth::studies::robustness::{
+    bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, speed_study, wing_mass_study,
 };
+use hawkmoth::vehicle::spec::{design_controller, run_spec, ClosedLoopSpec, ControllerSpec};
 use serde::Serialize;
 use std::io::{IsTerminal, Write};
 use std::path::Path;
@@ -161,11 +157,8 @@ pub fn lqr(
     crate::support::check_output_paths([loops])?;
     crate::plot::check_plot_path(plot)?;
     let weights = w.weights()?;
-    let f = flown(*plant(m)?.params(), m.model.into())?;
-    let d = match crossover {
-        Some(wc) => design_for_crossover(&f.linear, &weights, wc, 0.5)?,
-        None => design_servo(&f.linear, &weights)?,
-    };
+    let spec = ControllerSpec { crossover, ..ControllerSpec::averaged(*plant(m)?.params(), m.model.into(), weights) };
+    let d = design_controller(&spec)?.into_averaged()?;
     let maps = loop_maps(&d, &log_grid(1e-2, 1e4, 301));
     if let Some(p) = loops {
         write_loops(p, &maps)?;
@@ -175,7 +168,7 @@ pub fn lqr(
         // range of input crossovers, drawn thin behind the chosen design.
         let family: Vec<_> = FAMILY_CROSSOVERS
             .iter()
-            .filter_map(|&wc| hawkmoth::control::design::match_crossover(&f.linear, &weights, wc).ok())
+            .filter_map(|&wc| hawkmoth::control::design::match_crossover(&d.plant, &weights, wc).ok())
             .map(|d| loop_maps(&d, &maps.frequencies))
             .collect();
         let sv = |v: &[f64]| -> Vec<(f64, f64)> { maps.frequencies.iter().zip(v).map(|(w, s)| (*w, db(*s))).collect() };
@@ -668,7 +661,8 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
     let params = *plant(m)?.params();
     let model: Model = m.model.into();
     let mut pr = progress();
-    let controller = flown(params, Model::M1).and_then(|f| design_servo(&f.linear, &Weights::default()))?;
+    let controller =
+        design_controller(&ControllerSpec::averaged(params, Model::M1, Weights::default()))?.into_averaged()?;
     let value = match which {
         StudyArg::Speed => {
             let a = speed_study(params, &controller, Model::M1, &mut pr)?;

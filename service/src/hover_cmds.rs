@@ -6,7 +6,8 @@ use hawkmoth::analysis::averaging::Averaged;
 use hawkmoth::analysis::beatmap::{exact_trim, hover, ExactHover};
 use hawkmoth::analysis::trim::trim;
 use hawkmoth::control::Weights;
-use hawkmoth::flight::hover::{closed_loop_floquet, design_hover, ClosedLoopFloquet, Feedback};
+use hawkmoth::flight::hover::{closed_loop_floquet, ClosedLoopFloquet, Feedback};
+use hawkmoth::vehicle::spec::{design_controller, ControllerSpec};
 use hawkmoth::{analysis::linearize::linearize, analysis::numeric::Pole};
 use serde::Serialize;
 
@@ -105,7 +106,12 @@ pub fn floquet(m: &ModelArgs, steps_per_beat: usize, json: bool) -> Result<()> {
     let ss = linearize(&avg, &t);
     let guess = avg.periodic_start(&t.state, &t.controls)?;
     let orbit = hawkmoth::analysis::floquet::periodic_orbit(&p, &t.controls, &guess, steps_per_beat)?;
-    let c = design_hover(&p, &Weights::default(), Feedback::BeatMap, steps_per_beat)?;
+    let spec = ControllerSpec {
+        feedback: Some(Feedback::BeatMap),
+        steps_per_beat,
+        ..ControllerSpec::averaged(*p.params(), p.model(), Weights::default())
+    };
+    let c = design_controller(&spec)?.into_hover()?;
     let h = &c.hover;
     let closed: Vec<ClosedLoopOut> = Feedback::ALL
         .iter()

@@ -125,6 +125,26 @@ pub enum Controller {
     Averaged(Box<ServoDesign>),
 }
 
+impl Controller {
+    /// The averaged design, or why not.
+    pub fn into_averaged(self) -> Result<ServoDesign> {
+        match self {
+            Controller::Averaged(d) => Ok(*d),
+            Controller::Hover(_) => Err(crate::Error::Setting { name: "feedback", expected: "the averaged design" }),
+        }
+    }
+
+    /// The design about the exact hover, or why not.
+    pub fn into_hover(self) -> Result<HoverController> {
+        match self {
+            Controller::Hover(c) => Ok(*c),
+            Controller::Averaged(_) => {
+                Err(crate::Error::Setting { name: "feedback", expected: "a design about the exact hover" })
+            }
+        }
+    }
+}
+
 /// Designs all three servos for `plant` with `w`: the exact hover at `steps_per_beat`, the averaged
 /// linearisation (first order, about the averaged trim) moved to that operating point, and the beat-map
 /// servo.

@@ -5,10 +5,11 @@
 use crate::analysis::averaging::Averaged;
 use crate::analysis::linearize::{linearize, StateSpace};
 use crate::analysis::trim::{trim, Trim};
+use crate::control::design::design_for_crossover;
 use crate::control::{design_servo, Weights};
 use crate::error::Result;
 use crate::flight::fidelity::Fidelity;
-use crate::flight::hover::{design_hover, fly, Feedback};
+use crate::flight::hover::{design_hover, fly, Feedback, HoverController};
 use crate::flight::run::run_closed_loop;
 use crate::flight::scenario::{ClosedLoopRun, Scenario};
 use crate::model::dynamics::{Model, Plant};
@@ -81,6 +82,7 @@ pub fn run_spec(sp: &ClosedLoopSpec) -> Result<(ClosedLoopRun, Trim)> {
         weights: sp.weights,
         feedback,
         steps_per_beat: sp.scenario.steps_per_beat,
+        crossover: None,
     };
     match design_controller(&design)? {
         Controller::Hover(c) => Ok((fly(&Plant::new(sp.params, sp.model)?, &c, &sp.scenario)?, c.operating_point())),
@@ -106,36 +108,96 @@ pub struct ControllerSpec {
     pub feedback: Option<Feedback>,
     /// RK4 steps per wing beat of the exact hover and the beat map.
     pub steps_per_beat: usize,
+    /// For the averaged design: the input crossover (rad/s) to match, the weights searched for the best
+    /// minimum damping there (at least [`MIN_DAMPING`]); `None`: the weights as given.
+    pub crossover: Option<f64>,
 }
 
+/// The least minimum damping a design matched to a crossover may have.
+pub const MIN_DAMPING: f64 = 0.5;
+
 pub use crate::flight::controller::Controller;
+
+impl ControllerSpec {
+    /// The thesis's continuous servo on `model`'s averaged hover linearisation with `weights`.
+    pub fn averaged(params: Params, model: Model, weights: Weights) -> Self {
+        ControllerSpec { params, model, weights, feedback: None, steps_per_beat: 100, crossover: None }
+    }
+}
 
 /// Designs the controller `spec` describes: the one place where a controller is designed for a run.
 pub fn design_controller(spec: &ControllerSpec) -> Result<Controller> {
     Ok(match spec.feedback {
+        Some(_) if spec.crossover.is_some() => {
+            return Err(crate::Error::Setting {
+                name: "crossover",
+                expected: "a crossover for the averaged design (the designs about the exact hover take weights)",
+            })
+        }
         Some(fb) => Controller::Hover(Box::new(design_hover(
             &Plant::new(spec.params, spec.model)?,
             &spec.weights,
             fb,
             spec.steps_per_beat,
         )?)),
-        None => Controller::Averaged(Box::new(design_servo(&flown(spec.params, spec.model)?.linear, &spec.weights)?)),
+        None => {
+            let linear = flown(spec.params, spec.model)?.linear;
+            Controller::Averaged(Box::new(match spec.crossover {
+                Some(wc) => design_for_crossover(&linear, &spec.weights, wc, MIN_DAMPING)?,
+                None => design_servo(&linear, &spec.weights)?,
+            }))
+        }
     })
 }
 
 /// Model 3 flown by the hierarchical controller from its own hover (what `hawkmoth model3` runs).
-fn run_model3(
-    sp: &ClosedLoopSpec,
-    [ratio, quality, bandwidth]: [f64; 3],
-    fb: Feedback,
-) -> Result<(ClosedLoopRun, Trim)> {
-    use crate::{flight::model3 as drive, model::model3::Plant3};
-    let n = sp.scenario.steps_per_beat;
-    let m3 = Plant3::new(sp.params, Actuator::resonant(&sp.params, ratio, quality)?)?;
-    let lp = FlapLoop::design(&m3, bandwidth * sp.params.stroke.omega())?;
-    let c = design_hover(m3.body(), &sp.weights, fb, n)?;
-    let h = drive::hover3_from(&m3, &lp, &c.hover)?;
-    Ok((drive::fly3(&m3, &lp, &c, &h.start, &sp.scenario)?.0, c.operating_point()))
+fn run_model3(sp: &ClosedLoopSpec, drive: [f64; 3], fb: Feedback) -> Result<(ClosedLoopRun, Trim)> {
+    let v = Model3Flight::build(sp.params, drive, &sp.weights, fb, sp.scenario.steps_per_beat)?;
+    Ok((v.fly(&sp.scenario)?.0, v.outer.operating_point()))
+}
+
+/// Model 3 and its hierarchical controller (Fig. 5.32), built by its rules: a resonant drive, the inner
+/// flap loop, the sampled outer loop designed on Model 2 (Model 3 with a perfect inner loop) about Model
+/// 2's exact hover, and Model 3's own hover orbit found from it, where every run starts.
+pub struct Model3Flight {
+    /// The vehicle with its drive.
+    pub plant: crate::model::model3::Plant3,
+    /// The inner flap loop.
+    pub inner_loop: FlapLoop,
+    /// The outer loop.
+    pub outer: HoverController,
+    /// Model 3's hover with the inner loop closed.
+    pub hover: crate::flight::model3::Hover3,
+}
+
+impl Model3Flight {
+    /// Builds it: the drive's rotor ratio and quality factor and the inner loop's bandwidth (multiple of
+    /// ω) in `drive`, the outer loop's weights and (sampled) feedback, the grid.
+    pub fn build(
+        params: Params,
+        [ratio, quality, bandwidth]: [f64; 3],
+        weights: &Weights,
+        feedback: Feedback,
+        steps_per_beat: usize,
+    ) -> Result<Self> {
+        use crate::{flight::model3 as drive, model::model3::Plant3};
+        if feedback == Feedback::Continuous {
+            return Err(crate::Error::Setting {
+                name: "feedback",
+                expected: "Model 3's outer loop is beat-map, beat-mean or beat-map-amplitude",
+            });
+        }
+        let plant = Plant3::new(params, Actuator::resonant(&params, ratio, quality)?)?;
+        let inner_loop = FlapLoop::design(&plant, bandwidth * params.stroke.omega())?;
+        let outer = design_hover(plant.body(), weights, feedback, steps_per_beat)?;
+        let hover = drive::hover3_from(&plant, &inner_loop, &outer.hover)?;
+        Ok(Model3Flight { plant, inner_loop, outer, hover })
+    }
+
+    /// Flies scenario `s` from the hover: the run and the motor torque per wing at each sample (N m).
+    pub fn fly(&self, s: &Scenario) -> Result<(ClosedLoopRun, Vec<f64>)> {
+        crate::flight::model3::fly3(&self.plant, &self.inner_loop, &self.outer, &self.hover.start, s)
+    }
 }
 
 /// A plant to fly: its averaged field and its own linearisation at hover.

@@ -5,12 +5,12 @@
 use super::prelude::*;
 use hawkmoth::control::flap_loop::FlapLoop;
 use hawkmoth::control::Weights;
-use hawkmoth::flight::hover::{design_hover, Feedback};
-use hawkmoth::flight::model3::{closed_loop_floquet3, fly3, hover3_from, hover_drive_from, tracking_error};
+use hawkmoth::flight::hover::Feedback;
+use hawkmoth::flight::model3::{closed_loop_floquet3, hover_drive_from, tracking_error};
 use hawkmoth::flight::scenario::Scenario;
-use hawkmoth::model::dynamics::{Model, Plant};
-use hawkmoth::model::model3::{Actuator, Plant3};
+use hawkmoth::model::model3::Actuator;
 use hawkmoth::model::params::Params;
+use hawkmoth::vehicle::spec::Model3Flight;
 
 /// The options of `hawkmoth model3`.
 #[derive(Debug, clap::Args)]
@@ -62,19 +62,16 @@ pub fn run(a: Args) -> Result<()> {
     crate::plot::check_plot_path(a.plot.as_deref())?;
     let p = Params::with_overrides(&a.params)?;
     let refs = crate::control_cmds::parse_commands(&a.commands)?;
-    let act = Actuator::resonant(&p, a.rotor_ratio, a.quality)?;
-    let m3 = Plant3::new(p, act)?;
-    let lp = FlapLoop::design(&m3, a.inner_bandwidth * p.stroke.omega())?;
-    // The outer loop is designed on Model 2: Model 3 with a perfect inner loop. Its exact hover is the
-    // stroke the drive report flies and the start of Model 3's hover search.
     let feedback: Feedback = a.feedback.into();
-    let outer = design_hover(&Plant::new(p, Model::M2)?, &Weights::default(), feedback, a.steps_per_beat)?;
-    let drive = hover_drive_from(&p, &act, &outer.hover)?;
-    let hover = hover3_from(&m3, &lp, &outer.hover)?;
-    let (amp, phase) = tracking_error(&m3, &lp, &hover.controls, &hover.start, a.steps_per_beat)?;
+    let drive_spec = [a.rotor_ratio, a.quality, a.inner_bandwidth];
+    let v = Model3Flight::build(p, drive_spec, &Weights::default(), feedback, a.steps_per_beat)?;
+    let (m3, lp, hover, act) = (&v.plant, &v.inner_loop, &v.hover, *v.plant.actuator());
+    // The outer loop's exact hover (Model 2's) is the stroke the drive report flies.
+    let drive = hover_drive_from(&p, &act, &v.outer.hover)?;
+    let (amp, phase) = tracking_error(m3, lp, &hover.controls, &hover.start, a.steps_per_beat)?;
     let s = Scenario { steps_per_beat: a.steps_per_beat, ..Scenario::step(refs, a.duration) };
-    let (run, torque) = fly3(&m3, &lp, &outer, &hover.start, &s)?;
-    let closed = closed_loop_floquet3(&m3, &lp, &outer, &hover)?;
+    let (run, torque) = v.fly(&s)?;
+    let closed = closed_loop_floquet3(m3, lp, &v.outer, hover)?;
     let mean = run.final_beat_mean(m3.period(), 3);
     let summary = hawkmoth::flight::summary::RunSummary::judged(&run, &refs, &a.tolerance);
     if let Some(path) = &a.csv {
