@@ -8,7 +8,7 @@ use super::pb::{self, analysis_service_server::AnalysisService};
 use super::runtime::{deadline_of, tenant, until, Runtime, Tenant};
 use hawkmoth::analysis::averaging::Averaged;
 use hawkmoth::analysis::beatmap::hover_trim;
-use hawkmoth::analysis::beatmap::{exact_trim, hover};
+use hawkmoth::analysis::beatmap::{exact_level_flight, hover};
 use hawkmoth::analysis::linearize::linearize;
 use hawkmoth::analysis::trim::{trim_with, Unknowns};
 use hawkmoth::model::dynamics::Plant;
@@ -191,15 +191,7 @@ impl AnalysisService for Analysis {
             let n = steps_per_beat(r.steps_per_beat)?;
             let h = self
                 .rt
-                .orbit_analysis(who, n, move || {
-                    let plant = Plant::new(p, m)?;
-                    let h0 = hover(&plant, n)?;
-                    if v == 0.0 {
-                        Ok(h0)
-                    } else {
-                        exact_trim(&plant, &h0.controls, &h0.map.start, [0.0, v, h0.map.mean[2]], n)
-                    }
-                })
+                .orbit_analysis(who, n, move || exact_level_flight(&Plant::new(p, m)?, v, n))
                 .await?;
             return Ok(Response::new(pb::ComputeTrimResponse {
                 trim: Some(trim_out(&hover_trim(&h))),

@@ -3,7 +3,7 @@
 use crate::output::{ControlsOut, StateOut};
 use crate::support::{emit, plant, print_json, ModelArgs, Result};
 use hawkmoth::analysis::averaging::Averaged;
-use hawkmoth::analysis::beatmap::{exact_trim, hover, ExactHover};
+use hawkmoth::analysis::beatmap::{exact_level_flight, ExactHover};
 use hawkmoth::analysis::trim::trim;
 use hawkmoth::control::Weights;
 use hawkmoth::flight::hover::{closed_loop_floquet, ClosedLoopFloquet, Feedback};
@@ -42,12 +42,7 @@ pub fn exact_trim_cmd(m: &ModelArgs, speed: f64, steps_per_beat: usize, json: bo
     let p = plant(m)?;
     let avg = Averaged::first(p.clone());
     let t = trim(&avg, 0.0)?;
-    let h: ExactHover = if speed == 0.0 {
-        hover(&p, steps_per_beat)?
-    } else {
-        let h0 = hover(&p, steps_per_beat)?;
-        exact_trim(&p, &h0.controls, &h0.map.start, [0.0, speed, h0.map.mean[2]], steps_per_beat)?
-    };
+    let h: ExactHover = exact_level_flight(&p, speed, steps_per_beat)?;
     let [u, w, th, q] = h.map.mean;
     let out = ExactTrimOut {
         model: p.model().name(),

@@ -325,6 +325,16 @@ pub fn hover(plant: &Plant, steps_per_beat: usize) -> Result<ExactHover> {
     hover_from(plant, &avg, &t, steps_per_beat)
 }
 
+/// The exact periodic orbit of level flight at `speed` (m/s, horizontal): the [`hover`], continued to
+/// that speed at the hover's beat-mean pitch (`speed` 0: the hover itself).
+pub fn exact_level_flight(plant: &Plant, speed: f64, steps_per_beat: usize) -> Result<ExactHover> {
+    let h0 = hover(plant, steps_per_beat)?;
+    if speed == 0.0 {
+        return Ok(h0);
+    }
+    exact_trim(plant, &h0.controls, &h0.map.start, [0.0, speed, h0.map.mean[2]], steps_per_beat)
+}
+
 /// [`hover`] from an averaged trim the caller already has (`avg` is `plant`'s first-order average).
 pub fn hover_from(
     plant: &Plant,

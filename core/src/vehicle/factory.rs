@@ -15,7 +15,7 @@
 //!   8-state loop.
 
 use crate::analysis::averaging::Averaged;
-use crate::analysis::beatmap::{exact_trim, hover, hover_trim};
+use crate::analysis::beatmap::{exact_level_flight, hover, hover_trim};
 use crate::analysis::driven::DrivenPlant;
 use crate::analysis::linearize::linearize;
 use crate::analysis::trim::{trim, Trim};
@@ -129,12 +129,7 @@ pub fn build(spec: &PlantSpec) -> Result<Built> {
     let body = Plant::new(spec.params, spec.model)?;
     let (operating_point, start) = match spec.start {
         Start::Exact => {
-            let h0 = hover(&body, n)?;
-            let h = if speed == 0.0 {
-                h0
-            } else {
-                exact_trim(&body, &h0.controls, &h0.map.start, [0.0, speed, h0.map.mean[2]], n)?
-            };
+            let h = exact_level_flight(&body, speed, n)?;
             (hover_trim(&h), h.map.start)
         }
         Start::Averaged => {
