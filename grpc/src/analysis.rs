@@ -189,10 +189,7 @@ impl AnalysisService for Analysis {
                 return Err(invalid("kind", "a PERIODIC trim takes neither order nor free_pitch"));
             }
             let n = steps_per_beat(r.steps_per_beat)?;
-            let h = self
-                .rt
-                .orbit_analysis(who, n, move || exact_level_flight(&Plant::new(p, m)?, v, n))
-                .await?;
+            let h = self.rt.orbit_analysis(who, n, move || exact_level_flight(&Plant::new(p, m)?, v, n)).await?;
             return Ok(Response::new(pb::ComputeTrimResponse {
                 trim: Some(trim_out(&hover_trim(&h))),
                 orbit_start: Some(state_out(&h.map.start)),

@@ -3,7 +3,7 @@
 
 #![allow(non_snake_case, non_camel_case_types, clippy::too_many_arguments, missing_docs)]
 
-use crate::abi::{self, cstr, status, unsupported, with, ERROR, OK};
+use crate::ffi::{self, cstr, status, unsupported, with, ERROR, OK};
 use crate::instance::{ExchangeCall, Instance, Phase, Status};
 use crate::variables::{ModelKind, Type};
 use std::ffi::{c_char, c_int, c_void, CString};
@@ -17,14 +17,14 @@ pub type fmi3ValueReference = u32;
 type LogMessage = unsafe extern "C" fn(*mut c_void, fmi3Status, *const c_char, *const c_char);
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetVersion() -> *const c_char {
     c"3.0".as_ptr()
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetDebugLogging(
     c: fmi3Instance,
@@ -79,13 +79,13 @@ fn instantiate(
         inst.logging = logging_on;
         inst.exchange = exchange;
         inst.fmi_version = 3;
-        abi::into_handle(inst)
+        ffi::into_handle(inst)
     })
     .unwrap_or(std::ptr::null_mut())
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
     name: *const c_char,
@@ -105,7 +105,7 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateModelExchange(
     name: *const c_char,
@@ -120,7 +120,7 @@ pub unsafe extern "C" fn fmi3InstantiateModelExchange(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
     _name: *const c_char,
@@ -147,14 +147,14 @@ fn refuse_instantiation(env: *mut c_void, log: Option<LogMessage>, why: &std::ff
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeInstance(c: fmi3Instance) {
-    abi::free_handle(c)
+    ffi::free_handle(c)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterInitializationMode(
     c: fmi3Instance,
@@ -174,21 +174,21 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.exit_initialization()))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3Terminate(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.terminate()))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3Reset(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.reset()))
@@ -196,7 +196,7 @@ pub unsafe extern "C" fn fmi3Reset(c: fmi3Instance) -> fmi3Status {
 
 /// Float64 get: value reference 0 is the independent variable `time`.
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetFloat64(
     c: fmi3Instance,
@@ -205,11 +205,11 @@ pub unsafe extern "C" fn fmi3GetFloat64(
     v: *mut f64,
     nv: usize,
 ) -> fmi3Status {
-    abi::get_values(c, vr, nvr, v, nv, Type::Real, true, |x| x)
+    ffi::get_values(c, vr, nvr, v, nv, Type::Real, true, |x| x)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetFloat64(
     c: fmi3Instance,
@@ -219,14 +219,14 @@ pub unsafe extern "C" fn fmi3SetFloat64(
     nv: usize,
 ) -> fmi3Status {
     // SAFETY: `vr` holds `nvr` references or is NULL, which `slice` refuses.
-    if unsafe { abi::slice(vr, nvr) }.is_some_and(|r| r.contains(&0)) {
+    if unsafe { ffi::slice(vr, nvr) }.is_some_and(|r| r.contains(&0)) {
         return with(c, |i| status(i.error("time (value reference 0) is the independent variable and cannot be set")));
     }
-    abi::set_values(c, vr, nvr, v, nv, Type::Real, |x| x)
+    ffi::set_values(c, vr, nvr, v, nv, Type::Real, |x| x)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetInt32(
     c: fmi3Instance,
@@ -235,11 +235,11 @@ pub unsafe extern "C" fn fmi3GetInt32(
     v: *mut i32,
     nv: usize,
 ) -> fmi3Status {
-    abi::get_values(c, vr, nvr, v, nv, Type::Integer, false, |x| x as i32)
+    ffi::get_values(c, vr, nvr, v, nv, Type::Integer, false, |x| x as i32)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetInt32(
     c: fmi3Instance,
@@ -248,14 +248,14 @@ pub unsafe extern "C" fn fmi3SetInt32(
     v: *const i32,
     nv: usize,
 ) -> fmi3Status {
-    abi::set_values(c, vr, nvr, v, nv, Type::Integer, |x| x as f64)
+    ffi::set_values(c, vr, nvr, v, nv, Type::Integer, |x| x as f64)
 }
 
 /// Getters and setters of the types this model has no variables of: fine for zero references.
 macro_rules! absent_type {
     ($get:ident, $set:ident, $t:ty, $name:literal) => {
         /// # Safety
-        /// The [FMI layers' contract](crate::abi).
+        /// The [FMI layers' contract](crate::ffi).
         #[no_mangle]
         pub unsafe extern "C" fn $get(
             c: fmi3Instance,
@@ -264,10 +264,10 @@ macro_rules! absent_type {
             _v: *mut $t,
             _nv: usize,
         ) -> fmi3Status {
-            abi::no_such_type(c, nvr, $name)
+            ffi::no_such_type(c, nvr, $name)
         }
         /// # Safety
-        /// The [FMI layers' contract](crate::abi).
+        /// The [FMI layers' contract](crate::ffi).
         #[no_mangle]
         pub unsafe extern "C" fn $set(
             c: fmi3Instance,
@@ -276,7 +276,7 @@ macro_rules! absent_type {
             _v: *const $t,
             _nv: usize,
         ) -> fmi3Status {
-            abi::no_such_type(c, nvr, $name)
+            ffi::no_such_type(c, nvr, $name)
         }
     };
 }
@@ -293,7 +293,7 @@ absent_type!(fmi3GetBoolean, fmi3SetBoolean, bool, "Boolean");
 absent_type!(fmi3GetString, fmi3SetString, *const c_char, "String");
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetBinary(
     c: fmi3Instance,
@@ -303,11 +303,11 @@ pub unsafe extern "C" fn fmi3GetBinary(
     _v: *mut *const u8,
     _nv: usize,
 ) -> fmi3Status {
-    abi::no_such_type(c, nvr, "Binary")
+    ffi::no_such_type(c, nvr, "Binary")
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetBinary(
     c: fmi3Instance,
@@ -317,11 +317,11 @@ pub unsafe extern "C" fn fmi3SetBinary(
     _v: *const *const u8,
     _nv: usize,
 ) -> fmi3Status {
-    abi::no_such_type(c, nvr, "Binary")
+    ffi::no_such_type(c, nvr, "Binary")
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetClock(
     c: fmi3Instance,
@@ -329,11 +329,11 @@ pub unsafe extern "C" fn fmi3GetClock(
     nvr: usize,
     _v: *mut bool,
 ) -> fmi3Status {
-    abi::no_such_type(c, nvr, "Clock")
+    ffi::no_such_type(c, nvr, "Clock")
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetClock(
     c: fmi3Instance,
@@ -341,11 +341,11 @@ pub unsafe extern "C" fn fmi3SetClock(
     nvr: usize,
     _v: *const bool,
 ) -> fmi3Status {
-    abi::no_such_type(c, nvr, "Clock")
+    ffi::no_such_type(c, nvr, "Clock")
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
     c: fmi3Instance,
@@ -356,7 +356,7 @@ pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetVariableDependencies(
     c: fmi3Instance,
@@ -371,39 +371,39 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
-    abi::get_state(c, state)
+    ffi::get_state(c, state)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetFMUState(c: fmi3Instance, state: fmi3FMUState) -> fmi3Status {
-    abi::set_state(c, state)
+    ffi::set_state(c, state)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3FreeFMUState(c: fmi3Instance, state: *mut fmi3FMUState) -> fmi3Status {
-    abi::free_state(c, state)
+    ffi::free_state(c, state)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
     c: fmi3Instance,
     state: fmi3FMUState,
     size: *mut usize,
 ) -> fmi3Status {
-    abi::serialized_size(c, state, size)
+    ffi::serialized_size(c, state, size)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SerializeFMUState(
     c: fmi3Instance,
@@ -411,11 +411,11 @@ pub unsafe extern "C" fn fmi3SerializeFMUState(
     buf: *mut u8,
     size: usize,
 ) -> fmi3Status {
-    abi::serialize(c, state, buf, size)
+    ffi::serialize(c, state, buf, size)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3DeserializeFMUState(
     c: fmi3Instance,
@@ -423,11 +423,11 @@ pub unsafe extern "C" fn fmi3DeserializeFMUState(
     size: usize,
     state: *mut fmi3FMUState,
 ) -> fmi3Status {
-    abi::deserialize(c, buf, size, state)
+    ffi::deserialize(c, buf, size, state)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
     c: fmi3Instance,
@@ -440,11 +440,11 @@ pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
     sens: *mut f64,
     nsens: usize,
 ) -> fmi3Status {
-    abi::directional(c, u, nu, k, nk, s, ns, sens, nsens)
+    ffi::directional(c, u, nu, k, nk, s, ns, sens, nsens)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetAdjointDerivative(
     c: fmi3Instance,
@@ -464,7 +464,7 @@ macro_rules! refuse {
     ($($name:ident ( $($arg:ident : $t:ty),* )),* $(,)?) => {
         $(
             /// # Safety
-            /// The [FMI layers' contract](crate::abi).
+            /// The [FMI layers' contract](crate::ffi).
             #[no_mangle]
             pub unsafe extern "C" fn $name(c: fmi3Instance $(, $arg: $t)*) -> fmi3Status {
                 $(let _ = $arg;)*
@@ -491,7 +491,7 @@ refuse!(
 );
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> fmi3Status {
     with(c, |i| {
@@ -504,7 +504,7 @@ pub unsafe extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> fmi3Status {
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3DoStep(
     c: fmi3Instance,
@@ -551,7 +551,7 @@ unsafe fn all_false(flags: &[*mut bool]) {
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
     c: fmi3Instance,
@@ -571,21 +571,21 @@ pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterEventMode(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.exchange_call("fmi3EnterEventMode", ExchangeCall::EnterEventMode)))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3EnterContinuousTimeMode(c: fmi3Instance) -> fmi3Status {
     with(c, |i| status(i.exchange_call("fmi3EnterContinuousTimeMode", ExchangeCall::EnterContinuousTimeMode)))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
     c: fmi3Instance,
@@ -601,28 +601,28 @@ pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetTime(c: fmi3Instance, t: f64) -> fmi3Status {
     with(c, |i| status(i.set_time(t)))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const f64, n: usize) -> fmi3Status {
-    abi::with_states(c, x, n, "fmi3SetContinuousStates", "continuousStates", |i, x| i.set_states(x))
+    ffi::with_states(c, x, n, "fmi3SetContinuousStates", "continuousStates", |i, x| i.set_states(x))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: *mut f64, n: usize) -> fmi3Status {
-    abi::with_states_mut(c, dx, n, "fmi3GetContinuousStateDerivatives", "derivatives", |i, dx| i.derivatives(dx))
+    ffi::with_states_mut(c, dx, n, "fmi3GetContinuousStateDerivatives", "derivatives", |i, dx| i.derivatives(dx))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, _z: *mut f64, n: usize) -> fmi3Status {
     with(c, |i| {
@@ -635,25 +635,25 @@ pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, _z: *mut f64, n
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
-    abi::with_states_mut(c, x, n, "fmi3GetContinuousStates", "continuousStates", |i, x| i.get_states(x))
+    ffi::with_states_mut(c, x, n, "fmi3GetContinuousStates", "continuousStates", |i, x| i.get_states(x))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *mut f64, n: usize) -> fmi3Status {
     const CALL: &str = "fmi3GetNominalsOfContinuousStates";
-    abi::with_states_mut(c, x, n, CALL, "nominals", |i, x| {
+    ffi::with_states_mut(c, x, n, CALL, "nominals", |i, x| {
         x.fill(1.0);
         i.exchange_call(CALL, ExchangeCall::Query)
     })
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, n: *mut usize) -> fmi3Status {
     with(c, |i| {
@@ -667,7 +667,7 @@ pub unsafe extern "C" fn fmi3GetNumberOfEventIndicators(c: fmi3Instance, n: *mut
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi3GetNumberOfContinuousStates(c: fmi3Instance, n: *mut usize) -> fmi3Status {
     with(c, |i| {

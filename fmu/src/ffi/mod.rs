@@ -1,4 +1,5 @@
-//! What the FMI 2.0 and 3.0 C layers share: the instance handle, panic-catching entry, pointer checks,
+//! The C ABI of the FMUs, the only place with `unsafe`: the FMI 2.0 layer ([`fmi2`]), the FMI 3.0 layer
+//! ([`fmi3`]), and what they share: the instance handle, panic-catching entry, pointer checks,
 //! typed get/set loops and the FMU-state functions. Both versions use the same status codes
 //! (OK 0, Warning 1, Error 3, Fatal 4).
 //!
@@ -10,6 +11,9 @@
 //! returned for that instance; an array argument is NULL (refused with an error) or points to at least the
 //! number of elements its size argument gives; a string is NULL or NUL-terminated. NULL is always checked
 //! and answered with an error status, never dereferenced.
+
+pub mod fmi2;
+pub mod fmi3;
 
 use crate::instance::{Instance, Phase, Snapshot, Status};
 use crate::variables::{Type, Vr};
@@ -274,6 +278,8 @@ pub unsafe fn get_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
             return status(i.error("GetFMUstate: NULL FMUstate pointer"));
         }
         let snap = i.snapshot();
+        // SAFETY: `state` is non-NULL (checked above) and points to an FMU state slot; `*state` is NULL
+        // or a snapshot this library allocated for this instance (the contract).
         unsafe {
             if (*state).is_null() {
                 *state = Box::into_raw(Box::new(snap)) as *mut c_void;
@@ -305,6 +311,8 @@ pub unsafe fn set_state(c: *mut c_void, state: *mut c_void) -> FmiStatus {
 /// The [module's contract](self).
 pub unsafe fn free_state(c: *mut c_void, state: *mut *mut c_void) -> FmiStatus {
     with(c, |_| {
+        // SAFETY: `state` is non-NULL before it is read; `*state` is NULL or a snapshot this library
+        // allocated with `Box` and has not freed (the contract), so it is freed once and the slot cleared.
         if !state.is_null() && unsafe { !(*state).is_null() } {
             unsafe {
                 drop(Box::from_raw(*state as *mut Snapshot));

@@ -2,7 +2,7 @@
 
 #![allow(non_snake_case, non_camel_case_types, missing_docs)]
 
-use crate::abi::{self, cstr, no_such_type, status, unsupported, with, OK};
+use crate::ffi::{self, cstr, no_such_type, status, unsupported, with, OK};
 use crate::instance::{ExchangeCall, Instance, Status};
 use crate::variables::{ModelKind, Type};
 use std::ffi::{c_char, c_int, c_uint, c_void, CString};
@@ -24,21 +24,21 @@ pub struct fmi2CallbackFunctions {
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetTypesPlatform() -> *const c_char {
     c"default".as_ptr()
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetVersion() -> *const c_char {
     c"2.0".as_ptr()
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetDebugLogging(
     c: fmi2Component,
@@ -53,7 +53,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Instantiate(
     name: *const c_char,
@@ -103,7 +103,7 @@ pub unsafe extern "C" fn fmi2Instantiate(
         inst.logging = logging_on != 0;
         inst.exchange = exchange;
         inst.fmi_version = 2;
-        abi::into_handle(inst)
+        ffi::into_handle(inst)
     })
     .unwrap_or(std::ptr::null_mut())
 }
@@ -121,14 +121,14 @@ struct EventInfo {
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
-    abi::free_handle(c)
+    ffi::free_handle(c)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetupExperiment(
     c: fmi2Component,
@@ -142,56 +142,56 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.enter_initialization()))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.exit_initialization()))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.terminate()))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.reset()))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut f64) -> fmi2Status {
-    abi::get_values(c, vr, n, v, n, Type::Real, false, |x| x)
+    ffi::get_values(c, vr, n, v, n, Type::Real, false, |x| x)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *mut c_int) -> fmi2Status {
-    abi::get_values(c, vr, n, v, n, Type::Integer, false, |x| x as c_int)
+    ffi::get_values(c, vr, n, v, n, Type::Integer, false, |x| x as c_int)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBoolean(c: fmi2Component, _vr: *const c_uint, n: usize, _v: *mut c_int) -> fmi2Status {
     no_such_type(c, n, "Boolean")
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetString(
     c: fmi2Component,
@@ -203,21 +203,21 @@ pub unsafe extern "C" fn fmi2GetString(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetReal(c: fmi2Component, vr: *const c_uint, n: usize, v: *const f64) -> fmi2Status {
-    abi::set_values(c, vr, n, v, n, Type::Real, |x| x)
+    ffi::set_values(c, vr, n, v, n, Type::Real, |x| x)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetInteger(c: fmi2Component, vr: *const c_uint, n: usize, v: *const c_int) -> fmi2Status {
-    abi::set_values(c, vr, n, v, n, Type::Integer, |x| x as f64)
+    ffi::set_values(c, vr, n, v, n, Type::Integer, |x| x as f64)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetBoolean(
     c: fmi2Component,
@@ -229,7 +229,7 @@ pub unsafe extern "C" fn fmi2SetBoolean(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetString(
     c: fmi2Component,
@@ -241,39 +241,39 @@ pub unsafe extern "C" fn fmi2SetString(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    abi::get_state(c, state)
+    ffi::get_state(c, state)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
-    abi::set_state(c, state)
+    ffi::set_state(c, state)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
-    abi::free_state(c, state)
+    ffi::free_state(c, state)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
     c: fmi2Component,
     state: fmi2FMUstate,
     size: *mut usize,
 ) -> fmi2Status {
-    abi::serialized_size(c, state, size)
+    ffi::serialized_size(c, state, size)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SerializeFMUstate(
     c: fmi2Component,
@@ -281,11 +281,11 @@ pub unsafe extern "C" fn fmi2SerializeFMUstate(
     buf: *mut u8,
     size: usize,
 ) -> fmi2Status {
-    abi::serialize(c, state, buf, size)
+    ffi::serialize(c, state, buf, size)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     c: fmi2Component,
@@ -293,11 +293,11 @@ pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
     size: usize,
     state: *mut fmi2FMUstate,
 ) -> fmi2Status {
-    abi::deserialize(c, buf, size, state)
+    ffi::deserialize(c, buf, size, state)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     c: fmi2Component,
@@ -308,11 +308,11 @@ pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
     dk: *const f64,
     du: *mut f64,
 ) -> fmi2Status {
-    abi::directional(c, u, nu, k, nk, dk, nk, du, nu)
+    ffi::directional(c, u, nu, k, nk, dk, nk, du, nu)
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
     // No events: the wing beat is a smooth function of time.
@@ -320,7 +320,7 @@ pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, info: *mut c_void) -> fmi2Status {
     with(c, |i| {
@@ -335,14 +335,14 @@ pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, info: *mut c_vo
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
     with(c, |i| status(i.exchange_call("fmi2EnterContinuousTimeMode", ExchangeCall::EnterContinuousTimeMode)))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
     c: fmi2Component,
@@ -362,28 +362,28 @@ pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, t: f64) -> fmi2Status {
     with(c, |i| status(i.set_time(t)))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetContinuousStates(c: fmi2Component, x: *const f64, n: usize) -> fmi2Status {
-    abi::with_states(c, x, n, "fmi2SetContinuousStates", "x", |i, x| i.set_states(x))
+    ffi::with_states(c, x, n, "fmi2SetContinuousStates", "x", |i, x| i.set_states(x))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, dx: *mut f64, n: usize) -> fmi2Status {
-    abi::with_states_mut(c, dx, n, "fmi2GetDerivatives", "derivatives", |i, dx| i.derivatives(dx))
+    ffi::with_states_mut(c, dx, n, "fmi2GetDerivatives", "derivatives", |i, dx| i.derivatives(dx))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, n: usize) -> fmi2Status {
     with(c, |i| {
@@ -396,18 +396,18 @@ pub unsafe extern "C" fn fmi2GetEventIndicators(c: fmi2Component, _z: *mut f64, 
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetContinuousStates(c: fmi2Component, x: *mut f64, n: usize) -> fmi2Status {
-    abi::with_states_mut(c, x, n, "fmi2GetContinuousStates", "x", |i, x| i.get_states(x))
+    ffi::with_states_mut(c, x, n, "fmi2GetContinuousStates", "x", |i, x| i.get_states(x))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, x: *mut f64, n: usize) -> fmi2Status {
     const CALL: &str = "fmi2GetNominalsOfContinuousStates";
-    abi::with_states_mut(c, x, n, CALL, "x_nominal", |i, x| {
+    ffi::with_states_mut(c, x, n, CALL, "x_nominal", |i, x| {
         let s = i.exchange_call(CALL, ExchangeCall::Query);
         x.fill(1.0);
         s
@@ -415,7 +415,7 @@ pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(c: fmi2Component, x: 
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
     c: fmi2Component,
@@ -428,7 +428,7 @@ pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
     c: fmi2Component,
@@ -441,28 +441,28 @@ pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2DoStep(c: fmi2Component, t: f64, h: f64, _no_set_prior: c_int) -> fmi2Status {
     with(c, |i| status(i.do_step(t, h)))
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
     unsupported(c, "fmi2CancelStep (steps are synchronous)")
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStatus(c: fmi2Component, _kind: c_int, _v: *mut fmi2Status) -> fmi2Status {
     unsupported(c, "fmi2GetStatus (steps are synchronous)")
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: c_int, v: *mut f64) -> fmi2Status {
     with(c, |i| {
@@ -476,14 +476,14 @@ pub unsafe extern "C" fn fmi2GetRealStatus(c: fmi2Component, kind: c_int, v: *mu
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(c: fmi2Component, _kind: c_int, _v: *mut c_int) -> fmi2Status {
     unsupported(c, "fmi2GetIntegerStatus")
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, v: *mut c_int) -> fmi2Status {
     with(c, |i| {
@@ -497,7 +497,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(c: fmi2Component, kind: c_int, v: 
 }
 
 /// # Safety
-/// The [FMI layers' contract](crate::abi).
+/// The [FMI layers' contract](crate::ffi).
 #[no_mangle]
 pub unsafe extern "C" fn fmi2GetStringStatus(c: fmi2Component, _kind: c_int, _v: *mut *const c_char) -> fmi2Status {
     unsupported(c, "fmi2GetStringStatus")
