@@ -362,34 +362,7 @@ pub fn section(
         let first = f.points.iter().find(|p| !p.spectral_radius[0].is_some_and(|r| r < 1.0));
         lost.push((last.map(|p| p.input_crossover), first.map(|p| p.input_crossover)));
         d.line("");
-        let mut series: Vec<Series> = Feedback::ALL
-            .iter()
-            .enumerate()
-            .map(|(k, fb)| Series {
-                colour: None,
-                style: Style::Line,
-                label: fb.name().into(),
-                // A crossover with no closed-loop orbit is a gap in the line, not a straight segment over it.
-                points: f
-                    .points
-                    .iter()
-                    .map(|p| (p.input_crossover, p.spectral_radius[k].unwrap_or(f64::NAN)))
-                    .collect(),
-            })
-            .collect();
-        series.push(Series {
-            colour: None,
-            style: Style::Guide,
-            label: "stability limit".into(),
-            points: vec![(grid[0], 1.0), (grid[grid.len() - 1], 1.0)],
-        });
-        fig.push(Panel {
-            title: format!("Model {name}"),
-            x_label: "input crossover of the design (rad/s)".into(),
-            y_label: "largest multiplier modulus".into(),
-            log_x: true,
-            series,
-        });
+        fig.push(hawkmoth_service::control_cmds::floquet_panel(format!("Model {name}"), &f.points));
     }
     let o = |v: Option<f64>| v.map_or("–".to_string(), |x| format!("{x:.0}"));
     d.line(&format!(

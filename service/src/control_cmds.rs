@@ -145,6 +145,32 @@ fn db(v: f64) -> f64 {
     20.0 * v.log10()
 }
 
+/// The largest closed-loop Floquet multiplier of each feedback kind against the design's input crossover
+/// (a crossover with no closed-loop orbit is a gap in its line), with the stability limit: the figure of
+/// `hawkmoth study floquet` and of the reproduction report.
+pub fn floquet_panel(title: String, points: &[hawkmoth::studies::robustness::FloquetPoint]) -> Panel {
+    let line = |k: usize, fb: &Feedback| Series {
+        colour: None,
+        style: Style::Line,
+        label: fb.name().into(),
+        points: points.iter().map(|q| (q.input_crossover, q.spectral_radius[k].unwrap_or(f64::NAN))).collect(),
+    };
+    let ends = [points.first(), points.last()].into_iter().flatten();
+    let limit = Series {
+        colour: None,
+        style: Style::Guide,
+        label: "stability limit, |mu| = 1".into(),
+        points: ends.map(|q| (q.input_crossover, 1.0)).collect(),
+    };
+    Panel {
+        title,
+        x_label: "input crossover of the averaged design (rad/s)".into(),
+        y_label: "largest multiplier modulus".into(),
+        log_x: true,
+        series: Feedback::ALL.iter().enumerate().map(|(k, fb)| line(k, fb)).chain([limit]).collect(),
+    }
+}
+
 /// `hawkmoth lqr`.
 pub fn lqr(
     m: &ModelArgs,
@@ -693,40 +719,13 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
         StudyArg::Floquet => {
             let r = floquet_bandwidth(params, model, &floquet_crossovers(), 100, &mut pr)?;
             if let Some(p) = plot {
-                let series = Feedback::ALL
-                    .iter()
-                    .enumerate()
-                    .map(|(k, fb)| Series {
-                        colour: None,
-                        style: Style::Line,
-                        label: fb.name().into(),
-                        // A crossover with no closed-loop orbit is a gap in the line.
-                        points: r
-                            .points
-                            .iter()
-                            .map(|q| (q.input_crossover, q.spectral_radius[k].unwrap_or(f64::NAN)))
-                            .collect(),
-                    })
-                    .chain(std::iter::once(Series {
-                        colour: None,
-                        style: Style::Guide,
-                        label: "|mu| = 1".into(),
-                        points: r.points.iter().map(|q| (q.input_crossover, 1.0)).collect(),
-                    }))
-                    .collect();
                 write_svg(
                     p,
                     &format!(
                         "Largest closed-loop Floquet multiplier at the exact hover, model {} (a gap: no closed-loop orbit)",
                         model.name()
                     ),
-                    &[Panel {
-                        title: String::new(),
-                        x_label: "input crossover of the averaged design (rad/s)".into(),
-                        y_label: "|mu| max".into(),
-                        log_x: true,
-                        series,
-                    }],
+                    &[floquet_panel(String::new(), &r.points)],
                 )?;
             }
             serde_json::json!({"study": "floquet", "result": r, "thesis_rad_s": 30.0})
