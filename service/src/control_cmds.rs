@@ -183,7 +183,7 @@ pub fn lqr(
     crate::support::check_output_paths([loops])?;
     crate::plot::check_plot_path(plot)?;
     let weights = w.weights()?;
-    let spec = ControllerSpec { crossover, ..ControllerSpec::averaged(*plant(m)?.params(), m.model.into(), weights) };
+    let spec = ControllerSpec { crossover, ..ControllerSpec::averaged(*plant(m)?.params(), m.model, weights) };
     let d = design_controller(&spec)?.into_averaged()?;
     let maps = loop_maps(&d, &log_grid(1e-2, 1e4, 301));
     if let Some(p) = loops {
@@ -243,10 +243,10 @@ pub fn lqr(
                 }
             })
             .collect();
-        let title = format!("LQ servo on {}: singular values of the loops", Model::from(m.model).title());
+        let title = format!("LQ servo on {}: singular values of the loops", m.model.title());
         write_svg(p, &title, &panels)?;
     }
-    let out = lqr_out(m.model.into(), &d);
+    let out = lqr_out(m.model, &d);
     if json {
         return print_json(&out);
     }
@@ -288,9 +288,9 @@ pub struct ScenarioArgs<'a> {
     /// Keep every N-th step.
     pub decimate: usize,
     /// When the continuous servo's output is recomputed.
-    pub control_update: UpdateArg,
+    pub control_update: ControlUpdate,
     /// Operating point of the periodic run.
-    pub trim: crate::hover_cmds::TrimArg,
+    pub trim: hawkmoth::vehicle::factory::Start,
     /// Feedback of the periodic run about the exact hover.
     pub feedback: hawkmoth::flight::hover::Feedback,
     /// CSV path or `-` (standard output); `None`: no samples written.
@@ -376,15 +376,6 @@ impl FidelityChoice {
     }
 }
 
-/// `--control-update`.
-#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
-pub enum UpdateArg {
-    /// At every RK4 stage (a continuous controller).
-    Stage,
-    /// Once per RK4 step, held (what a plant + controller co-simulation at the step does).
-    Step,
-}
-
 /// `hawkmoth scenario`.
 pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     crate::support::check_output_paths([a.csv.map(Path::new)])?;
@@ -400,12 +391,9 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     let weights = a.weights.weights()?;
     let fids = a.fidelity.fidelities();
     let params = *plant(a.model)?.params();
-    let flown_model: Model = a.model.model.into();
+    let flown_model: Model = a.model.model;
     let ctrl_model = a.controller_model.unwrap_or(flown_model);
-    let update = match a.control_update {
-        UpdateArg::Stage => ControlUpdate::Stage,
-        UpdateArg::Step => ControlUpdate::Step,
-    };
+    let update = a.control_update;
     let s = Scenario {
         references: refs,
         duration: a.duration,
@@ -416,7 +404,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     };
     // Each fidelity is core's scenario (as the service and Python fly it): the exact-hover design for the
     // periodic model from the exact hover, the thesis's averaged design otherwise.
-    let exact = a.trim == crate::hover_cmds::TrimArg::Periodic;
+    let exact = a.trim == hawkmoth::vehicle::factory::Start::Exact;
     let flights: Vec<(ClosedLoopRun, Trim)> = fids
         .iter()
         .map(|&fidelity| {
@@ -685,7 +673,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
         }));
     }
     let params = *plant(m)?.params();
-    let model: Model = m.model.into();
+    let model: Model = m.model;
     let mut pr = progress();
     let controller =
         design_controller(&ControllerSpec::averaged(params, Model::M1, Weights::default()))?.into_averaged()?;

@@ -1,7 +1,7 @@
 //! What the commands share: the error type and its exit codes, the model options, and output helpers.
 
 use clap::{Args, ValueEnum};
-use hawkmoth::analysis::averaging::{Averaged, Order};
+use hawkmoth::analysis::averaging::{Averaged, Gauge, Order};
 use hawkmoth::analysis::trim::Unknowns;
 use hawkmoth::model::dynamics::{Model, Plant, State};
 use hawkmoth::model::params::Params;
@@ -88,7 +88,7 @@ pub struct ModelArgs {
     /// of its own: `hawkmoth model3` analyses and flies it, `simulate --model m3` and `floquet --model m3`
     /// run it open loop.
     #[arg(long, value_enum, default_value = "m1")]
-    pub model: ModelArg,
+    pub model: Model,
     /// Override a parameter, NAME=VALUE in SI units (degrees for names ending in _deg). Repeatable.
     /// Names: hinge_offset, body_inertia_y, wing_mass, body_mass, air_density, frequency_hz,
     /// flap_amplitude_deg, stroke_plane_deg, wing_span, wing_chord, r2_hat, body_forces, ...
@@ -114,22 +114,12 @@ impl AnyModelArgs {
     /// The body model's arguments, `None` for Model 3.
     pub fn body(&self) -> Option<ModelArgs> {
         let model = match self.model {
-            AnyModelArg::M1 => ModelArg::M1,
-            AnyModelArg::M2 => ModelArg::M2,
+            AnyModelArg::M1 => Model::M1,
+            AnyModelArg::M2 => Model::M2,
             AnyModelArg::M3 => return None,
         };
         Some(ModelArgs { model, params: self.params.clone() })
     }
-}
-
-/// `--model` values of the body models (every command but `simulate` and `floquet`; `hawkmoth model3`
-/// analyses and flies Model 3).
-#[derive(Debug, Clone, Copy, ValueEnum)]
-pub enum ModelArg {
-    /// Model 1.
-    M1,
-    /// Model 2.
-    M2,
 }
 
 /// `--model` values of `simulate` and `floquet`.
@@ -143,45 +133,22 @@ pub enum AnyModelArg {
     M3,
 }
 
-impl From<ModelArg> for Model {
-    fn from(m: ModelArg) -> Model {
-        match m {
-            ModelArg::M1 => Model::M1,
-            ModelArg::M2 => Model::M2,
-        }
-    }
-}
-
 /// Builds the plant of the model arguments.
 pub fn plant(m: &ModelArgs) -> Result<Plant> {
     let p = Params::with_overrides(&m.params)?;
-    Ok(Plant::new(p, m.model.into())?)
-}
-
-/// Second-order averaging's near-identity transformation (`--gauge`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Default)]
-pub enum GaugeArg {
-    /// The state at mid-downstroke (eqs. 3.15–3.17 with c1 = 0, the thesis)
-    #[default]
-    Stroboscopic,
-    /// The beat-mean state (u1 of zero mean): hover is the beat mean, as on the exact periodic orbit
-    Mean,
+    Ok(Plant::new(p, m.model)?)
 }
 
 /// A helper of the command modules: the averaged model of `order`, in `gauge` for second order.
-pub(crate) fn averaged(m: &ModelArgs, order: u32, gauge: GaugeArg) -> Result<Averaged> {
+pub(crate) fn averaged(m: &ModelArgs, order: u32, gauge: Gauge) -> Result<Averaged> {
     let order = Order::from_number(order)?;
-    if order == Order::First && gauge == GaugeArg::Mean {
+    if order == Order::First && gauge == Gauge::Mean {
         return Err(CliError::Input(hawkmoth::Error::BadSetting {
             name: "gauge",
             value: 1.0,
             expected: "--gauge chooses second order's transformation: give it with --order 2",
         }));
     }
-    let gauge = match gauge {
-        GaugeArg::Stroboscopic => hawkmoth::analysis::averaging::Gauge::Stroboscopic,
-        GaugeArg::Mean => hawkmoth::analysis::averaging::Gauge::Mean,
-    };
     Ok(Averaged::with_default_nodes(plant(m)?, order).with_gauge(gauge))
 }
 

@@ -56,6 +56,7 @@ impl Order {
 /// integration of `u₁`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Gauge {
     /// `u₁(y, 0) = 0` (the thesis's eqs. 3.15–3.17 with `c₁ = 0`): `y` is the state at mid-downstroke, up to
     /// second order.

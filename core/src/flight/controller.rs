@@ -35,15 +35,17 @@ use serde::{Deserialize, Serialize};
 /// How the measured state reaches the servo.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Feedback {
     /// The instantaneous state, at every RK4 stage (the thesis's servo).
     Continuous,
-    /// The mean over the last wing beat, delay-compensated, sampled `M` times per beat.
+    /// The mean over the last wing beat, delay-compensated, sampled 10 times per beat (`M`, the largest
+    /// divisor of the steps per beat up to 10).
     BeatMean,
     /// The discrete LQ servo on the beat-to-beat map, once per beat.
     #[default]
     BeatMap,
-    /// The same with the flap amplitude `φ_m` as a fourth control, within [`AMPLITUDE_LIMITS`].
+    /// The same with the flap amplitude `φ_m` as a fourth control, within 30° to 70° (`AMPLITUDE_LIMITS`).
     BeatMapAmplitude,
 }
 

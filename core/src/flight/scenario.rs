@@ -78,6 +78,7 @@ pub struct Scenario {
 /// When the servo output is recomputed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum ControlUpdate {
     /// At every RK4 stage: a continuous-time controller, the integrators integrated with the plant.
     #[default]

@@ -33,6 +33,7 @@ pub const STATE_UNITS: [&str; 4] = ["m/s", "m/s", "rad", "rad/s"];
 /// Which equations of motion.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Model {
     /// Body only, massless wings (eq. 2.6).
     M1,

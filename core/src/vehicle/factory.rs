@@ -34,10 +34,13 @@ use std::sync::Arc;
 /// Where a run of the time-periodic model starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Start {
-    /// On the exact periodic orbit at its controls: the vehicle hovers.
+    /// On the exact periodic orbit at its controls: the vehicle hovers (a run with no command stays in
+    /// hover; `exact`, its older name, is read too).
     #[default]
     #[serde(rename = "periodic", alias = "exact")]
+    #[cfg_attr(feature = "clap", value(name = "periodic", alias = "exact"))]
     Exact,
     /// On the first-order averaged trim, as the thesis (Model 2 then sinks).
     Averaged,

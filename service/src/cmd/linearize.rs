@@ -12,8 +12,8 @@ pub struct Args {
     pub order: u32,
     /// Second order's transformation: stroboscopic (the thesis; the averaged state is the state at
     /// mid-downstroke) or mean (the averaged state is the beat mean, as hover on the exact orbit is defined).
-    #[arg(long, value_enum, default_value_t = GaugeArg::Stroboscopic)]
-    pub gauge: GaugeArg,
+    #[arg(long, value_enum, default_value_t = Gauge::Stroboscopic)]
+    pub gauge: Gauge,
     /// Forward speed of the operating point (m/s).
     #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub speed: f64,

@@ -29,9 +29,10 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true, default_value_t = FlapLoop::DEFAULT_BANDWIDTH_RATIO)]
     pub inner_bandwidth: f64,
     /// The outer loop (designed on Model 2): beat-map, beat-mean or beat-map-amplitude (the flap amplitude
-    /// as a fourth control, commanded to the inner loop's reference).
+    /// as a fourth control, commanded to the inner loop's reference); not continuous, which Model 3's
+    /// sampled outer loop refuses.
     #[arg(long, value_enum, default_value = "beat-map")]
-    pub feedback: crate::hover_cmds::SampledFeedbackArg,
+    pub feedback: Feedback,
     /// Step command NAME=VALUE with NAME in u_ref, w_ref (m/s), theta_ref_deg, each at most once.
     /// Repeatable.
     #[arg(long = "command", value_name = "NAME=VALUE")]
@@ -62,7 +63,7 @@ pub fn run(a: Args) -> Result<()> {
     crate::plot::check_plot_path(a.plot.as_deref())?;
     let p = Params::with_overrides(&a.params)?;
     let refs = crate::control_cmds::parse_commands(&a.commands)?;
-    let feedback: Feedback = a.feedback.into();
+    let feedback = a.feedback;
     let drive_spec = [a.rotor_ratio, a.quality, a.inner_bandwidth];
     let v = Model3Flight::build(p, drive_spec, &Weights::default(), feedback, a.steps_per_beat)?;
     let (m3, lp, hover, act) = (&v.plant, &v.inner_loop, &v.hover, *v.plant.actuator());

@@ -1,7 +1,6 @@
 //! `hawkmoth scenario`: closed-loop step commands on the linear, averaged and time-periodic models (Figs. 5.10–5.31).
 
 use super::prelude::*;
-use crate::support::ModelArg;
 
 /// The options of `hawkmoth scenario`.
 #[derive(Debug, clap::Args)]
@@ -26,7 +25,7 @@ pub struct Args {
     pub duration: f64,
     /// Model the controller is designed on (default: the flown model).
     #[arg(long, value_enum)]
-    pub controller_model: Option<ModelArg>,
+    pub controller_model: Option<hawkmoth::model::dynamics::Model>,
     /// RK4 steps per wing beat (periodic model; the others take a tenth).
     #[arg(long, default_value_t = 100)]
     pub steps_per_beat: usize,
@@ -36,18 +35,18 @@ pub struct Args {
     /// When the continuous servo's output is recomputed: stage (every RK4 stage) or step (once per
     /// step, held: what a plant + controller co-simulation at the step does).
     #[arg(long, value_enum, default_value = "stage")]
-    pub control_update: crate::control_cmds::UpdateArg,
+    pub control_update: hawkmoth::flight::scenario::ControlUpdate,
     /// Operating point of the periodic run: periodic (hover on the exact periodic orbit, the run
     /// starts there) or averaged (the thesis's first-order averaged trim).
     #[arg(long, value_enum, default_value = "periodic")]
-    pub trim: crate::hover_cmds::TrimArg,
+    pub trim: hawkmoth::vehicle::factory::Start,
     /// Feedback on the periodic model about the exact hover: beat-map (discrete LQ servo on the
     /// beat-to-beat map), beat-map-amplitude (the same with the flap amplitude as a fourth control;
     /// the CSV gains a d_phi_m column), beat-mean (the continuous design fed the beat mean) or
     /// continuous (the thesis's servo fed the instantaneous state). The averaged trim always uses
     /// continuous.
     #[arg(long, value_enum, default_value = "beat-map")]
-    pub feedback: crate::hover_cmds::FeedbackArg,
+    pub feedback: hawkmoth::flight::hover::Feedback,
     /// Write the samples (deviations from trim) to this CSV file, or - for standard output (the summary
     /// then goes to standard error). Without it only the summary is printed.
     #[arg(long)]
@@ -69,14 +68,14 @@ pub fn run(a: Args) -> Result<()> {
     crate::control_cmds::scenario(crate::control_cmds::ScenarioArgs {
         control_update: a.control_update,
         trim: a.trim,
-        feedback: a.feedback.into(),
+        feedback: a.feedback,
         model: &a.model,
         weights: &a.weights,
         commands: &a.commands,
         tolerance: a.tolerance,
         fidelity: a.fidelity,
         duration: a.duration,
-        controller_model: a.controller_model.map(Into::into),
+        controller_model: a.controller_model,
         steps_per_beat: a.steps_per_beat,
         decimate: a.decimate,
         csv: a.csv.as_deref(),

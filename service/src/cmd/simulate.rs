@@ -50,7 +50,7 @@ pub struct Args {
     /// hovers) or averaged (on the averaged orbit through the averaged trim, at its controls, as the
     /// thesis). The averaged and linear fidelities always start at the averaged trim.
     #[arg(long, value_enum, default_value = "periodic")]
-    pub trim: crate::hover_cmds::TrimArg,
+    pub trim: hawkmoth::vehicle::factory::Start,
     /// CSV output file, or - for standard output.
     #[arg(long, default_value = "-")]
     pub csv: String,
@@ -74,10 +74,10 @@ pub fn run(a: Args) -> Result<()> {
     crate::support::check_output_paths([Some(std::path::Path::new(&csv))])?;
     check_speed(speed)?;
     let dx = parse_perturbation(&perturb)?;
-    let avg = averaged(&model, 1, GaugeArg::Stroboscopic)?;
+    let avg = averaged(&model, 1, Gauge::Stroboscopic)?;
     let fid: Fidelity = fidelity.into();
     let settings = SimSettings { duration, steps_per_beat, decimate };
-    let (tr, t) = hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start.into(), speed, &dx, &settings)?;
+    let (tr, t) = hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, speed, &dx, &settings)?;
     let mut sink: Box<dyn Write> = if csv == "-" {
         Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
     } else {
@@ -100,7 +100,7 @@ fn run_model3(a: Args) -> Result<()> {
     let refuse = |name: &'static str, value: f64, expected: &'static str| {
         Err(CliError::Input(hawkmoth::Error::BadSetting { name, value, expected }))
     };
-    if !matches!(a.fidelity, FidelityArg::Periodic) || a.trim != crate::hover_cmds::TrimArg::Periodic {
+    if !matches!(a.fidelity, FidelityArg::Periodic) || a.trim != hawkmoth::vehicle::factory::Start::Exact {
         return Err(CliError::Input(hawkmoth::Error::Setting {
             name: "model",
             expected: "Model 3 (m3) runs on its time-periodic model from the exact hover only (--fidelity periodic --trim periodic)",

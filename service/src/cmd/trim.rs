@@ -15,8 +15,8 @@ pub struct Args {
     pub order: u32,
     /// Second order's transformation: stroboscopic (the thesis; the averaged state is the state at
     /// mid-downstroke) or mean (the averaged state is the beat mean, as hover on the exact orbit is defined).
-    #[arg(long, value_enum, default_value_t = GaugeArg::Stroboscopic)]
-    pub gauge: GaugeArg,
+    #[arg(long, value_enum, default_value_t = Gauge::Stroboscopic)]
+    pub gauge: Gauge,
     /// In forward flight, solve for body pitch, phi_0 and alpha_m (alpha_0 held) instead of keeping
     /// the body vertical and solving for the three controls.
     #[arg(long)]
@@ -38,7 +38,7 @@ pub struct Args {
 pub fn run(Args { model, speed, order, gauge, free_pitch, periodic, steps_per_beat, json }: Args) -> Result<()> {
     check_speed(speed)?;
     if periodic {
-        if free_pitch || order != 1 || gauge != GaugeArg::Stroboscopic {
+        if free_pitch || order != 1 || gauge != Gauge::Stroboscopic {
             return Err(CliError::Input(hawkmoth::Error::BadSetting {
                 name: "periodic",
                 value: 1.0,
