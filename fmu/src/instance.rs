@@ -1,9 +1,10 @@
 //! One FMU instance, independent of the FMI version: the state machine, the variable values, logging and
-//! the stepping. `fmi2.rs` and `fmi3.rs` are thin C-ABI layers over it.
+//! the communication steps; what each FMU computes is [`crate::units`]. The C-ABI layers of [`crate::ffi`]
+//! are thin over it.
 
-use crate::models::{servo, Config, PlantSim};
+use crate::models::{Config, PlantSim};
+use crate::units::{Io, Sim};
 use crate::variables::*;
-use hawkmoth::flight::law::Law;
 
 /// Most RK4 grid steps one doStep integrates: 333 s of flight at the default 3000 steps per second, about
 /// 0.7 s of work for Model 2 and 1.3 s for Model 3's closed loop (from the core benchmarks' 1 s runs).
@@ -91,14 +92,6 @@ pub enum Status {
 
 /// Severity and category of a log message.
 pub type Logger = Box<dyn Fn(Status, &str, &str) + Send>;
-
-#[derive(Debug, Clone)]
-#[allow(clippy::large_enum_variant)] // one per instance; boxing would buy nothing
-enum Sim {
-    Plant(PlantSim),
-    Controller { servo: Law },
-    Closed { plant: PlantSim, servo: Law },
-}
 
 /// A saved instance (FMUstate).
 #[derive(Debug, Clone)]
@@ -229,23 +222,7 @@ impl Instance {
         if self.sim.is_some() && self.built_with.as_ref() == Some(&(cfg.clone(), start)) {
             return Ok(());
         }
-        let plant = || -> Result<PlantSim, String> {
-            let mut p = PlantSim::new(&cfg, 0)?;
-            p.start_at((start / p.h()).round().max(0.0) as u64)?;
-            Ok(p)
-        };
-        self.sim = Some(match self.kind {
-            ModelKind::Plant => Sim::Plant(plant()?),
-            ModelKind::DrivenPlant => {
-                // The torque outputs read the input from initialisation on.
-                let mut p = plant()?;
-                let (d, torque) = self.input_values();
-                p.hold(&p.inputs(&d, torque))?;
-                Sim::Plant(p)
-            }
-            ModelKind::Controller => Sim::Controller { servo: servo(&cfg)? },
-            ModelKind::ClosedLoop => Sim::Closed { plant: plant()?, servo: servo(&cfg)? },
-        });
+        self.sim = Some(Sim::build(self.kind, &cfg, start, &self.io())?);
         self.built_with = Some((cfg, start));
         Ok(())
     }
@@ -386,20 +363,21 @@ impl Instance {
                 }
             }
         }
-        let (meas, refs, k) = (self.meas(), self.refs(), self.grid_index());
-        let out = match self.sim.as_ref().expect("built") {
-            Sim::Plant(p) => p.output(vr),
-            Sim::Controller { servo } => command_output(servo, k, &refs, &meas, vr),
-            Sim::Closed { plant, servo } => {
-                plant.output(vr).or_else(|| command_output(servo, plant.k(), &refs, &plant.body(), vr))
-            }
-        };
+        let (io, k) = (self.io(), self.grid_index());
+        let out = self.sim.as_ref().and_then(|sim| sim.output(vr, k, &io));
         out.ok_or_else(|| self.error(&format!("{} has no value", v.name)))
     }
 
     /// The value in slot `vr`, NaN for a reference this model does not have.
     fn value(&self, vr: Vr) -> f64 {
         self.values.get(vr.slot()).copied().unwrap_or(f64::NAN)
+    }
+
+    /// What the variables hold for the simulation: references, measurements, plant inputs, the grid.
+    fn io(&self) -> Io {
+        let (stroke, torque) = self.input_values();
+        let per_grid = self.value(VR_STEPS) * self.value(VR_FREQUENCY);
+        Io { refs: self.refs(), meas: self.meas(), stroke, torque, per_grid }
     }
 
     fn refs(&self) -> [f64; 3] {
@@ -644,76 +622,36 @@ impl Instance {
         }
         let t_end = t + h;
         // Bounded work: a doStep never integrates more than MAX_GRID_STEPS_PER_DO_STEP grid steps.
-        let steps = match self.sim.as_ref() {
-            Some(Sim::Plant(p)) | Some(Sim::Closed { plant: p, .. }) => p.steps_to(t_end),
-            _ => 0,
-        };
+        let steps = self.sim.as_ref().and_then(Sim::plant).map_or(0, |p| p.steps_to(t_end));
         if steps > MAX_GRID_STEPS_PER_DO_STEP {
             return self.error(&format!(
                 "communication step {h} s needs {steps} RK4 grid steps, more than the {MAX_GRID_STEPS_PER_DO_STEP} one doStep may take: use shorter communication steps"
             ));
         }
-        let refs = self.refs();
-        let meas = self.meas();
-        // The driven plant has no flapping-offset input: its flap is moved by the hinge torque.
-        let (inputs, torque) = self.input_values();
-        let mut warn = None;
-        // Whether the servo (if there is one) ends the step with a command on its limit.
-        let mut clamped = None;
-        let per_grid = self.value(VR_STEPS) * self.value(VR_FREQUENCY);
+        let io = self.io();
         let Some(sim) = self.sim.as_mut() else {
             self.phase = Phase::Error;
             return self.error("DoStep: the instance has no model (a state restored without one?)");
         };
-        let result = match sim {
-            Sim::Plant(p) => {
-                let u = p.inputs(&inputs, torque);
-                (0..p.steps_to(t_end)).try_for_each(|_| p.step(&u)).and_then(|_| p.settle(t_end, &u))
+        let result = sim.step(t, h, &io);
+        if let (Ok(stepped), false) = (&result, self.warned) {
+            if stepped.late_updates {
+                self.warned = true;
+                let every = sim.update_interval();
+                (self.log)(
+                    Status::Warning,
+                    "logStatusWarning",
+                    &format!(
+                        "communication step {h} s does not divide the servo's update interval ({every} grid steps of {} s): updates happen at the first communication point after each instant",
+                        1.0 / io.per_grid
+                    ),
+                );
             }
-            Sim::Controller { servo } => {
-                // A sampled servo updates at grid points: the communication points must be grid points, and
-                // a step that skips update instants makes the updates late (logged once).
-                let (g, m) = (t * per_grid, h * per_grid);
-                let on_grid = |v: f64| (v - v.round()).abs() < 1e-6;
-                if servo.every() > 1 && !(on_grid(g) && on_grid(m)) {
-                    Err(format!(
-                        "the beat-synchronous servo samples on its RK4 grid (step {} s): communication point {t} or step {h} is not on it",
-                        1.0 / per_grid
-                    ))
-                } else {
-                    if !servo.on_schedule(m.round() as u64) && !self.warned {
-                        self.warned = true;
-                        warn = Some(format!(
-                            "communication step {h} s does not divide the servo's update interval ({} grid steps of {} s): updates happen at the first communication point after each instant",
-                            servo.every(),
-                            1.0 / per_grid
-                        ));
-                    }
-                    servo.set_references(refs);
-                    clamped = Some(servo.update(g.round().max(0.0) as u64, &meas, h).1);
-                    Ok(())
-                }
-            }
-            Sim::Closed { plant, servo } => (0..plant.steps_to(t_end))
-                .try_for_each(|_| {
-                    servo.set_references(refs);
-                    let (c, _) = servo.update(plant.k(), &plant.grid_body(), plant.h());
-                    plant.step(&c)
-                })
-                .and_then(|_| {
-                    // Between grid points: the command the next grid step will hold, over the partial step.
-                    let (c, on_limit) = servo.peek(plant.k(), &plant.grid_body(), refs);
-                    clamped = Some(on_limit);
-                    plant.settle(t_end, &c)
-                }),
-        };
-        if let Some(w) = warn {
-            (self.log)(Status::Warning, "logStatusWarning", &w);
         }
         match result {
-            Ok(()) => {
+            Ok(stepped) => {
                 self.time = t_end;
-                if let Some(now) = clamped {
+                if let Some(now) = stepped.clamped {
                     self.watch_saturation(now);
                 }
                 Status::Ok
@@ -817,7 +755,7 @@ impl Instance {
     /// length and the values of the simulation's dynamic state (the plant's, self-describing, then the
     /// servo's memory), then an FNV-1a checksum over all of it.
     pub fn serialize(&self, s: &Snapshot) -> Vec<u8> {
-        let z = dynamics(s.sim.as_ref());
+        let z = s.sim.as_ref().map_or_else(Vec::new, Sim::state);
         let mut b = Vec::with_capacity(HEADER + 8 * (s.values.len() + z.len() + 3));
         b.extend_from_slice(STATE_TAG);
         b.extend_from_slice(&[self.kind as u8, self.fmi_version, u8::from(self.exchange)]);
@@ -893,9 +831,10 @@ impl Instance {
         let built = if has_sim { self.build().map(|_| self.sim.take()) } else { Ok(None) };
         (self.values, self.sim, self.built_with) = saved;
         let mut sim = built?;
-        set_dynamics(sim.as_mut(), dynamic)
-            .map_err(|e| format!("serialized state does not fit this configuration: {e}"))?;
-        if let Some(Sim::Plant(p)) | Some(Sim::Closed { plant: p, .. }) = sim.as_ref() {
+        if let Some(sim) = sim.as_mut() {
+            sim.set_state(dynamic).map_err(|e| format!("serialized state does not fit this configuration: {e}"))?;
+        }
+        if let Some(p) = sim.as_ref().and_then(Sim::plant) {
             // The plant must be within a grid step of the saved communication time (a start time off the
             // grid starts at the nearest grid point).
             let t = p.at.as_ref().map_or(p.k() as f64 * p.h(), |(t, _)| *t);
@@ -904,45 +843,5 @@ impl Instance {
             }
         }
         Ok(Snapshot { kind: self.kind, phase, values, time, sim })
-    }
-}
-
-fn command_output(servo: &Law, k: u64, refs: &[f64; 3], x: &[f64; 4], vr: Vr) -> Option<f64> {
-    let i = vr.index_from(VR_CMD_OUT)?;
-    let (c, clamped) = servo.peek(k, x, *refs);
-    match i {
-        0..=2 => Some(c[i] - servo.trim_controls()[i]),
-        3 => Some(f64::from(u8::from(clamped))),
-        _ => None,
-    }
-}
-
-/// The dynamic state of a simulation: the plant's ([`PlantSim::save`]), then the servo's memory.
-fn dynamics(sim: Option<&Sim>) -> Vec<f64> {
-    match sim {
-        Some(Sim::Plant(p)) => p.save(),
-        Some(Sim::Controller { servo }) => servo.state(),
-        Some(Sim::Closed { plant, servo }) => {
-            let mut z = plant.save();
-            z.extend(servo.state());
-            z
-        }
-        None => Vec::new(),
-    }
-}
-
-/// Restores [`dynamics`]; why not, if it does not fit.
-fn set_dynamics(sim: Option<&mut Sim>, d: &[f64]) -> Result<(), String> {
-    match sim {
-        Some(Sim::Plant(p)) => match p.restore(d)? {
-            used if used == d.len() => Ok(()),
-            _ => Err("trailing values after the plant's state".into()),
-        },
-        Some(Sim::Controller { servo }) => servo.set_state(d).map_err(|e| e.to_string()),
-        Some(Sim::Closed { plant, servo }) => {
-            let used = plant.restore(d)?;
-            servo.set_state(&d[used..]).map_err(|e| e.to_string())
-        }
-        None => Ok(()),
     }
 }

@@ -15,4 +15,5 @@ pub mod ffi;
 pub mod instance;
 pub mod models;
 pub mod ssp;
+pub mod units;
 pub mod variables;

@@ -1,5 +1,6 @@
-//! What the FMUs compute, free of any FMI detail: built from a configuration at the end of initialisation,
-//! advanced to a communication point, read by value reference.
+//! The pieces the FMUs are made of, free of any FMI detail: the configuration read from the variables,
+//! the plant on its grid ([`PlantSim`]) and the servo (core's control law); [`crate::units`] puts them
+//! together per FMU.
 //!
 //! The plant of every FMU is a model behind [`Periodic`] (Models 1–2, Model 3 driven by its torque input or
 //! with its inner loop), integrated with RK4 on a fixed grid `h = T / steps_per_beat` locked to the wing
