@@ -3,7 +3,8 @@
 //! - `reproduce [--check]`: regenerate docs/reproduction.md (the `hawkmoth-report` crate), or check it.
 //! - `bench`: the criterion benchmarks of the core.
 //! - `fmu`: the six FMUs (three models × FMI 2.0/3.0) in `target/fmu/fmi2/` and `target/fmu/fmi3/`.
-//! - `layers`: refuse a circle of modules in any crate, and an import that points up the core's layers.
+//! - `layers`: refuse a circle of modules in any crate, and an import that points up the core's layers;
+//!   `layers --graph [ROOT]` prints each crate's modules and what each imports.
 //! - `image [TAG]`: the container image, assembled from our own release build (FROM scratch: the binary
 //!   and the shared libraries `ldd` lists), built with `docker build`. Needs no image registry.
 
@@ -152,6 +153,17 @@ fn main() {
         Some("bench") => run(Command::new(&cargo).current_dir(root()).args(["bench", "-p", "hawkmoth"])),
         Some("image") => image(args.get(1).map_or("hawkmoth:latest", String::as_str), &cargo),
         Some("fmu") => fmu(&cargo),
+        Some("layers") if args.get(1).map(String::as_str) == Some("--graph") => {
+            // The module tree and import graph of every crate (of another checkout with a path after it).
+            let at = args.get(2).map_or_else(root, PathBuf::from);
+            for (file, _) in layers::crates(&at).into_iter().filter(|(f, _)| f.exists()) {
+                println!("{}", file.strip_prefix(&at).unwrap_or(&file).display());
+                for (m, uses) in layers::graph(&file) {
+                    let name = if m.is_empty() { "(root)" } else { m.as_str() };
+                    println!("  {name} -> {}", uses.into_iter().collect::<Vec<_>>().join(", "));
+                }
+            }
+        }
         Some("layers") => {
             let problems = layers::check(&root());
             for p in &problems {
@@ -163,7 +175,7 @@ fn main() {
             println!("no circle of modules; the core's imports point down its layers");
         }
         _ => {
-            eprintln!("usage: cargo xtask <reproduce|bench|image [TAG]|fmu|layers>");
+            eprintln!("usage: cargo xtask <reproduce [--check]|bench|image [TAG]|fmu|layers [--graph [ROOT]]>");
             exit(2)
         }
     }
