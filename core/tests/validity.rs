@@ -116,7 +116,14 @@ fn model_2s_second_order_correction_is_half_the_weight() {
         let (g1, g2) =
             Averaged::with_default_nodes(plant, Order::Second).with_gauge(Gauge::Mean).second_order_terms(&x, &c);
         share[k] = g2[0] / g;
-        println!("{}: g1_u {:.1e} m/s2, second-order g2_u {:.3} m/s2 = {:.3} g", model.name(), g1[0], g2[0], g2[0] / g);
+        println!(
+            "{}: at the plain-mean first-order trim (alpha_m {:.2} deg) g1_u {:.1e} m/s2, second-order g2_u {:.3} m/s2 = {:.3} g",
+            model.name(),
+            c[1].to_degrees(),
+            g1[0],
+            g2[0],
+            g2[0] / g
+        );
     }
     assert!(share[0].abs() < 0.06 && share[1] < -0.4, "{share:?}");
 }

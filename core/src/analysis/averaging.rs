@@ -1,11 +1,12 @@
 //! Averaging over one wing beat: first order (eqs. 3.10–3.12) and second order (eqs. 3.15–3.17).
 //!
 //! **First order** replaces the time-periodic field by its mean over a beat,
-//! `f̄(x) = (1/T) ∫₀ᵀ f(x, t) dt`. For Model 2 it is the mean of the full field `M(t)⁻¹F(x, t)`, not the
-//! ratio of the separately averaged mass matrix and forces of eq. 3.12 (which is not what averaging
-//! theory prescribes; `docs/model.md`). The integrand is smooth and periodic, so the trapezoidal rule on
-//! `N` equispaced nodes converges faster than any power of `1/N`; the tests show the relative change
-//! when `N` doubles.
+//! `f̄(x) = (1/T) ∫₀ᵀ f(x, t) dt` (Model 1). For Model 2 the default is the thesis's eq. 3.12: the mass
+//! matrix and the generalised forces are averaged separately and `M̄ ẋ = F̄` is solved; the plain mean of
+//! the full field `M(t)⁻¹F(x, t)`, which is what averaging theory prescribes in these coordinates, is
+//! [`Averaged::with_plain_mean`] (its hover `α_m` is 22.8° against eq. 3.12's 28.3°; `docs/model.md`). The
+//! integrand is smooth and periodic, so the trapezoidal rule on `N` equispaced nodes converges faster than
+//! any power of `1/N`; the tests show the relative change when `N` doubles.
 //!
 //! **Second order** (Sanders, Verhulst & Murdock, eqs. 3.15–3.17, stroboscopic: `c₁ = 0`) adds
 //! `g₂(y) = (1/T) ∫₀ᵀ [D f(y,t) u₁(y,t) − D u₁(y,t) g₁(y)] dt` with `u₁ = ∫₀ᵗ (f(y,s) − g₁(y)) ds`.
