@@ -165,3 +165,25 @@ fn second_order_hover_trim_and_poles_stay_close_to_first_order() {
     }
     assert!(rel(t2.controls[1], t1.controls[1]) < 0.1);
 }
+
+/// Second order in the stroboscopic gauge trims to an equilibrium: its averaged state (the state at
+/// mid-downstroke) is free, all four rows of the averaged field vanish (with the state held at hover, as
+/// the trim was posed before, the pitch row does not), and the beat mean of the orbit it stands for is
+/// the hover. Model 1's controls agree with an independent implementation's (0.058°, 27.309°, −0.0005°).
+#[test]
+fn the_stroboscopic_second_order_trim_is_an_equilibrium_whose_beat_mean_is_hover() {
+    let a2 = Averaged::with_default_nodes(plant(Model::M1), Order::Second);
+    let t = trim(&a2, 0.0).unwrap();
+    let g = a2.rhs(&t.state, &t.controls);
+    assert!(g.iter().all(|v| v.abs() < 1e-7), "{g:?}");
+    let held = [0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
+    assert!(a2.rhs(&held, &t.controls)[2].abs() > 1.0, "at the hover state itself the pitch row does not vanish");
+    let m = a2.beat_mean(&t.state, &t.controls);
+    for i in 0..3 {
+        assert!((m[i] - held[i]).abs() < 1e-9, "{m:?}");
+    }
+    let deg = t.controls.map(f64::to_degrees);
+    for (ours, theirs) in deg.iter().zip([0.058, 27.309, -0.0005]) {
+        assert!((ours - theirs).abs() < 1e-3, "{deg:?}");
+    }
+}

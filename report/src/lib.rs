@@ -310,7 +310,7 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
         format!("{:.3}, {:.3}, {:.3}", ours2[0], ours2[1], ours2[2]),
         "—".into(),
         "—".into(),
-        "stroboscopic averaging (c₁ = 0 at mid-downstroke) is not symmetric in the half-strokes, so φ₀, α₀ ≠ 0".into(),
+        "the stroboscopic gauge's equilibrium (c₁ = 0 at mid-downstroke; all four averaged rows zero, the orbit's beat mean at hover), not symmetric in the half-strokes, so φ₀, α₀ are small but not 0".into(),
     ]);
     d.line("");
 
@@ -336,6 +336,13 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
     d.line("");
     pole_rows(&mut d, &T.poles.table_4_2, &m1_nop.ss.poles()?, &|_| WHY_STABILITY);
     d.line("### Model 1, second-order averaging (Table 3.2)");
+    d.line("");
+    d.line("Linearised about the stroboscopic gauge's equilibrium: its averaged state is the state at mid-downstroke");
+    d.line(&format!(
+        "(q = {:.2} rad/s there, `hawkmoth trim --model m1 --order 2`), free, with all four rows of the averaged",
+        m1_2.trim.state[3]
+    ));
+    d.line("field zero and the beat mean of the orbit it stands for at hover.");
     d.line("");
     pole_rows(&mut d, &T.poles.table_3_2, &m1_2.ss.poles()?, &|_| {
         "as for first order; our second-order shift is smaller"

@@ -121,7 +121,13 @@ impl TrimOut {
              controls phi_0 = {:.4} deg  alpha_m = {:.4} deg  alpha_0 = {:.4} deg\nresidual {:.2e} ({} Newton iterations)",
             self.model,
             self.order,
-            self.gauge.map_or(String::new(), |g| format!(", {g} gauge")),
+            match self.gauge {
+                // The stroboscopic gauge's averaged state is the state at mid-downstroke of the orbit
+                // whose beat mean is the hover (or the flight) asked for.
+                Some("stroboscopic") => ", stroboscopic gauge: the averaged state is the state at mid-downstroke".into(),
+                Some(g) => format!(", {g} gauge"),
+                None => String::new(),
+            },
             self.state.u,
             self.state.w,
             self.state.theta_deg,

@@ -338,6 +338,25 @@ impl Averaged {
         Ok(x)
     }
 
+    /// The beat mean of the time-periodic solution whose averaged state is `y`, to first order in the
+    /// near-identity transformation: `y + mean_t u₁(y, t)`. In the mean gauge (and at first order, whose
+    /// averaged state is the beat mean) that is `y`; in the stroboscopic gauge, where `u₁(y, 0) = 0` and
+    /// `y` is the state at mid-downstroke, it is `y + Σ_l w̄_l f(y, t_l)`.
+    pub fn beat_mean(&self, y: &State, c: &Controls) -> State {
+        if self.order == Order::First || self.gauge == Gauge::Mean {
+            return *y;
+        }
+        let w_mean = self.w_mean.get_or_init(|| antiderivative_means(self.nodes, self.plant.period()));
+        let mut x = *y;
+        for (k, wm) in w_mean.iter().enumerate() {
+            let f = self.plant.rhs(self.node_time(k), y, c);
+            for i in 0..4 {
+                x[i] += wm * f[i];
+            }
+        }
+        x
+    }
+
     /// `(g₁, g₂)` at `y` (`g₂ = 0` for a first-order object).
     pub fn second_order_terms(&self, y: &State, c: &Controls) -> (State, State) {
         match &self.quadrature {

@@ -165,7 +165,8 @@ fn solve(pb: &Problem<'_>, x0: &State, c0: &Controls) -> Result<Trim> {
 
 /// Hover (`speed = 0`) or horizontal forward-flight trim, solving for `unknowns`. Forward flight is
 /// reached by continuation in speed (steps of at most 0.25 m/s from hover), each trim starting from
-/// the previous one.
+/// the previous one. Second order in the stroboscopic gauge with the body vertical ends with the
+/// consistent equilibrium ([`stroboscopic_trim`]).
 pub fn trim_with(avg: &Averaged, speed: f64, unknowns: Unknowns) -> Result<Trim> {
     operating_state(speed)?;
     let steps = (speed.abs() / 0.25).ceil().max(1.0) as usize;
@@ -186,10 +187,56 @@ pub fn trim_with(avg: &Averaged, speed: f64, unknowns: Unknowns) -> Result<Trim>
         ck = t.controls;
         last = Some(t);
     }
-    last.ok_or(Error::Numerical("no continuation step"))
+    let t = last.ok_or(Error::Numerical("no continuation step"))?;
+    let stroboscopic = avg.order() == crate::analysis::averaging::Order::Second
+        && avg.gauge() == crate::analysis::averaging::Gauge::Stroboscopic;
+    if stroboscopic && unknowns == Unknowns::Controls {
+        return stroboscopic_trim(avg, &t);
+    }
+    Ok(t)
 }
 
 /// Hover (`speed = 0`) or forward-flight trim with the body vertical ([`Unknowns::Controls`]).
 pub fn trim(avg: &Averaged, speed: f64) -> Result<Trim> {
     trim_with(avg, speed, Unknowns::Controls)
+}
+
+/// The equilibrium of second-order averaging in the stroboscopic gauge whose periodic solution has the
+/// beat mean of `start`'s state: the averaged state `y` is the state at mid-downstroke, not the beat
+/// mean, so it is free, and all four rows of the averaged field vanish, `g₁(y, c) + g₂(y, c) = 0`, while
+/// `y + mean_t u₁(y, t)` ([`Averaged::beat_mean`]) has the target's `u, w, θ`: seven equations in `y`
+/// and the three controls, by Newton's method from `start` (the controls solving `u̇ = ẇ = q̇ = 0` with
+/// the state held at the target, where the `θ̇` row is not zero). The trim's state is `y`.
+pub fn stroboscopic_trim(avg: &Averaged, start: &Trim) -> Result<Trim> {
+    let target = start.state;
+    let residual = |v: &[f64]| -> Result<Vec<f64>> {
+        let y: State = std::array::from_fn(|i| v[i]);
+        let c: Controls = std::array::from_fn(|i| v[4 + i]);
+        validate_state(&y)?;
+        validate_controls(&c)?;
+        let (g, m) = (avg.rhs(&y, &c), avg.beat_mean(&y, &c));
+        let mut r = g.to_vec();
+        r.extend((0..3).map(|i| m[i] - target[i]));
+        Ok(r)
+    };
+    let newton = crate::analysis::shooting::Newton {
+        max_iterations: MAX_ITERATIONS,
+        tolerance: TOLERANCE_SECOND,
+        accept: TOLERANCE_SECOND,
+        chord: false,
+        jacobian_at_solution: false,
+        singular: "singular stroboscopic trim Jacobian",
+        not_converged: "the stroboscopic second-order trim did not converge",
+    };
+    let jacobian = |v: &[f64]| crate::analysis::numeric::central_jacobian(residual, v, |_, _| 1e-6);
+    let mut z = start.state.to_vec();
+    z.extend_from_slice(&start.controls);
+    let sol =
+        crate::analysis::shooting::newton(&residual, &jacobian, crate::analysis::shooting::Root::Zero, z, &newton)?;
+    Ok(Trim {
+        state: std::array::from_fn(|i| sol.z[i]),
+        controls: std::array::from_fn(|i| sol.z[4 + i]),
+        residual: sol.residual,
+        iterations: sol.iterations,
+    })
 }
