@@ -1,6 +1,8 @@
-//! The vehicle flown: open-loop runs on the three fidelities, the closed-loop runners, hover flight under
-//! the beat-synchronous servos, Model 3 under its hierarchical controller, closed-loop Floquet, and the run
-//! summary every adapter reports.
+//! The vehicle flown: open-loop runs on the three fidelities; the controllers (`controller`, `autopilot`)
+//! behind one control-law interface (`law`); the one closed-loop runner over any plant and law (`run`)
+//! and what it is told and tells (`scenario`); hover flight about the exact hover (`hover`) and Model 3
+//! under its hierarchical controller (`model3`), with their closed-loop Floquet analyses; and the run
+//! summary every adapter reports (`summary`).
 
 pub mod autopilot;
 pub mod controller;
