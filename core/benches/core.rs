@@ -27,6 +27,29 @@ fn benches(c: &mut Criterion) {
     let a2 = Averaged::first(m2.clone());
     c.bench_function("average/m1_256_nodes", |b| b.iter(|| a1.rhs(black_box(&x), black_box(&u))));
     c.bench_function("average/m2_256_nodes", |b| b.iter(|| a2.rhs(black_box(&x), black_box(&u))));
+    // The same means with the wing's phase (sin, cos, tanh of the time) computed afresh at every node, as
+    // before the averaged field kept its nodes' phases.
+    let nodes: Vec<f64> = (0..256).map(|k| m1.period() * k as f64 / 256.0).collect();
+    c.bench_function("average/m1_256_nodes_phases_afresh", |b| {
+        b.iter(|| {
+            let mut acc = [0.0; 4];
+            for &t in &nodes {
+                let f = m1.rhs(t, black_box(&x), black_box(&u));
+                (0..4).for_each(|i| acc[i] += f[i] / 256.0);
+            }
+            acc
+        })
+    });
+    c.bench_function("average/m2_256_nodes_phases_afresh", |b| {
+        b.iter(|| {
+            let (mut m, mut g) = ([0.0; 3], [0.0; 3]);
+            for &t in &nodes {
+                let (mk, gk) = m2.model2_system(t, black_box(&x), black_box(&u));
+                (0..3).for_each(|i| (m[i], g[i]) = (m[i] + mk[i] / 256.0, g[i] + gk[i] / 256.0));
+            }
+            hawkmoth::model::dynamics::solve_model2(m2.total_mass(), &m, &g, x[3])
+        })
+    });
     c.bench_function("average/periodic_start_m1_256_nodes", |b| {
         b.iter(|| a1.periodic_start(black_box(&x), black_box(&u)).unwrap())
     });

@@ -16,6 +16,7 @@
 use crate::error::{Error, Result};
 use crate::model::aero::Loads;
 use crate::model::dynamics::{solve_model2, Model, Plant, State};
+use crate::model::kinematics::Phase;
 use crate::model::params::Controls;
 use serde::{Deserialize, Serialize};
 
@@ -81,6 +82,8 @@ pub struct Averaged {
     plain_mean: bool,
     /// Column means of the antiderivative operator, computed on first use by [`Self::periodic_start`].
     w_mean: std::sync::OnceLock<Vec<f64>>,
+    /// The wing's phase at each node (what its kinematics take from the time alone), computed once.
+    phases: std::sync::OnceLock<Vec<Phase>>,
     /// Second order's near-identity transformation.
     gauge: Gauge,
 }
@@ -206,6 +209,7 @@ impl Averaged {
             quadrature,
             plain_mean: false,
             w_mean: std::sync::OnceLock::new(),
+            phases: std::sync::OnceLock::new(),
             gauge: Gauge::Stroboscopic,
         })
     }
@@ -261,6 +265,13 @@ impl Averaged {
         self.plant.period() * k as f64 / self.nodes as f64
     }
 
+    /// The wing's phase at every node.
+    fn node_phases(&self) -> &[Phase] {
+        self.phases.get_or_init(|| {
+            (0..self.nodes).map(|k| Phase::at(&self.plant.params().stroke, self.node_time(k))).collect()
+        })
+    }
+
     /// `g₁(x)`: the beat-averaged field. For Model 2 this is eq. 3.12: the mass matrix and the
     /// generalised forces are averaged separately and `M̄ ẋ = F̄` is solved (see [`Self::field_mean`]
     /// for the plain mean of `M⁻¹F` and why it is not the default).
@@ -270,8 +281,8 @@ impl Averaged {
             Model::M2 if self.plain_mean => self.field_mean(x, c),
             Model::M2 => {
                 let (mut m, mut g) = ([0.0; 3], [0.0; 3]);
-                for k in 0..self.nodes {
-                    let (mk, gk) = self.plant.model2_system(self.node_time(k), x, c);
+                for p in self.node_phases() {
+                    let (mk, gk) = self.plant.model2_system_at(p, x, c);
                     for i in 0..3 {
                         m[i] += mk[i];
                         g[i] += gk[i];
@@ -290,8 +301,8 @@ impl Averaged {
     /// the beat-mean tracking test shows the periodic model sinking away from this field's trim.
     pub fn field_mean(&self, x: &State, c: &Controls) -> State {
         let mut acc = [0.0; 4];
-        for k in 0..self.nodes {
-            let f = self.plant.rhs(self.node_time(k), x, c);
+        for p in self.node_phases() {
+            let f = self.plant.rhs_at(p, x, c);
             for i in 0..4 {
                 acc[i] += f[i];
             }

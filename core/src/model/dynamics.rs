@@ -17,7 +17,9 @@ use crate::error::{Error, Result};
 use crate::model::aero::{BodyAero, Loads, WingAero};
 use crate::model::dual::Real;
 use crate::model::frames::WingFrame;
-use crate::model::kinematics::{wing_angles, wing_angles_with, Inertial, Kinematics, WingAngles};
+use crate::model::kinematics::{
+    wing_angles, wing_angles_at, wing_angles_with, Inertial, Kinematics, Phase, WingAngles,
+};
 use crate::model::params::{Controls, Params, Stroke};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -199,6 +201,15 @@ impl Plant {
     #[inline]
     pub fn rhs(&self, t: f64, x: &State, c: &Controls) -> State {
         self.rhs_on(t, x, c)
+    }
+
+    /// [`Plant::rhs`] at a phase computed beforehand ([`Phase`]): what the averaged field evaluates at its
+    /// fixed nodes for every state and control.
+    #[inline]
+    pub fn rhs_at(&self, p: &Phase, x: &State, c: &Controls) -> State {
+        let a = wing_angles_at(&self.params.stroke, c, p);
+        let f = self.frame(&a);
+        self.field(x, &a, &f, || self.inertial(&a, &f))
     }
 
     /// [`Plant::rhs`] on any scalar: with [`crate::model::dual::Dual`] states and controls, the field and its
@@ -401,7 +412,12 @@ impl Plant {
     /// Model 2's mass-matrix entries and generalised forces at time `t` (eq. 2.29), for averaging them
     /// separately as eq. 3.12 does.
     pub fn model2_system(&self, t: f64, x: &State, c: &Controls) -> ([f64; 3], [f64; 3]) {
-        let a = wing_angles(&self.stroke(c), t);
+        self.model2_system_at(&Phase::at(&self.params.stroke, t), x, c)
+    }
+
+    /// [`Plant::model2_system`] at a phase computed beforehand.
+    pub fn model2_system_at(&self, p: &Phase, x: &State, c: &Controls) -> ([f64; 3], [f64; 3]) {
+        let a = wing_angles_at(&self.params.stroke, c, p);
         let f = self.frame(&a);
         let l = self.loads_at(x, &a, &f);
         self.model2_terms(x, &a, &f, &l)

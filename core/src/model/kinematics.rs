@@ -36,9 +36,39 @@ pub fn wing_angles(stroke: &Stroke, t: f64) -> WingAngles {
 /// respect to them); the stroke's own three fields are ignored.
 #[inline]
 pub fn wing_angles_with<T: Real>(stroke: &Stroke, controls: &[T; 3], t: f64) -> WingAngles<T> {
+    wing_angles_at(stroke, controls, &Phase::at(stroke, t))
+}
+
+/// What the wing's angles take from the time alone, for a stroke's frequency, flap amplitude and pitch
+/// sharpness: `sin ωt`, `cos ωt` and the pitch shape `tanh(k cos ωt)`. The same at the same phase for any
+/// controls, so a caller that evaluates many controls at fixed phases (the averaged field's nodes)
+/// computes it once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Phase {
+    /// `ω` (rad/s).
+    w: f64,
+    /// `sin ωt`, `cos ωt`.
+    s: f64,
+    c: f64,
+    /// `tanh(k cos ωt)`.
+    th: f64,
+}
+
+impl Phase {
+    /// At time `t` (s).
+    #[inline]
+    pub fn at(stroke: &Stroke, t: f64) -> Phase {
+        let w = stroke.omega();
+        let (s, c) = (w * t).sin_cos();
+        Phase { w, s, c, th: (stroke.pitch_sharpness * c).tanh() }
+    }
+}
+
+/// [`wing_angles_with`] at a phase computed beforehand.
+#[inline]
+pub fn wing_angles_at<T: Real>(stroke: &Stroke, controls: &[T; 3], p: &Phase) -> WingAngles<T> {
     let [flap_offset, pitch_amplitude, pitch_offset] = *controls;
-    let w = stroke.omega();
-    let (s, c) = (w * t).sin_cos();
+    let Phase { w, s, c, th } = *p;
     let pm = stroke.flap_amplitude;
     // eq. 2.24: φ = φ₀ − φ_m sin ωt
     let phi = flap_offset - pm * s;
@@ -47,8 +77,6 @@ pub fn wing_angles_with<T: Real>(stroke: &Stroke, controls: &[T; 3], t: f64) -> 
     // eq. 2.25: α = (α_m − π/2) tanh(k sin(ωt + π/2)) + α₀ + π/2, and sin(ωt + π/2) = cos ωt.
     let a = pitch_amplitude - FRAC_PI_2;
     let k = stroke.pitch_sharpness;
-    let arg = k * c;
-    let th = arg.tanh();
     let sech2 = 1.0 - th * th;
     let darg = -k * w * s;
     let ddarg = -k * w * w * c;
