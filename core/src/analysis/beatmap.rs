@@ -19,6 +19,7 @@ use crate::analysis::numeric::{central_jacobian, exponents_of, sort_multipliers,
 use crate::error::{Error, Result};
 use crate::model::dynamics::{validate_state, Plant, State};
 use crate::model::params::{check_control, Controls, CONTROL_NAMES};
+use crate::model::phase::PhaseCache;
 use nalgebra::{DMatrix, Matrix4, Matrix4x3, SMatrix};
 use serde::Serialize;
 
@@ -38,6 +39,13 @@ pub fn beat_with(
     each: impl FnMut(&State),
 ) -> Result<(State, State)> {
     crate::integrate::stepper::one_beat(plant.period(), steps, x0, &plant.held(c, plant.period() / steps as f64), each)
+}
+
+/// [`beat`] through `cache`: the beats of a shooting or a finite-difference Jacobian share the controls,
+/// so they share the wing's kinematics per phase instead of computing them every beat.
+fn beat_in(cache: &PhaseCache, plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<(State, State)> {
+    let h = plant.period() / steps as f64;
+    crate::integrate::stepper::one_beat(plant.period(), steps, x0, &|t, x| plant.rhs_cached(cache, h, t, x, c), |_| {})
 }
 
 /// The linearised beat-to-beat map about a periodic orbit, controls held over each beat.
@@ -77,9 +85,10 @@ const FD_STEP: f64 = 1e-6;
 
 /// The Jacobian of `(x(T), x̄)` with respect to `(x₀, c)`: an 8×7 matrix, central differences.
 fn flow_jacobian(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<SMatrix<f64, 8, 7>> {
+    let cache = PhaseCache::new();
     let flow = |v: &[f64]| -> Result<Vec<f64>> {
         let (x, u): (State, Controls) = (std::array::from_fn(|i| v[i]), std::array::from_fn(|i| v[4 + i]));
-        let (end, mean) = beat(plant, &u, &x, steps)?;
+        let (end, mean) = beat_in(&cache, plant, &u, &x, steps)?;
         Ok(end.iter().chain(mean.iter()).copied().collect())
     };
     let at: Vec<f64> = x0.iter().chain(c.iter()).copied().collect();
@@ -182,9 +191,10 @@ pub fn orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) 
     validate_state(guess)?;
     // Chord iterations: the monodromy of the first iterate serves every step (the orbit moves little
     // from a warm start), and the map is linearised once more where the orbit closes.
+    let cache = PhaseCache::new();
     let end = |x: &[f64]| -> Result<Vec<f64>> {
         let x: State = std::array::from_fn(|i| x[i]);
-        Ok(beat(plant, c, &x, steps_per_beat)?.0.to_vec())
+        Ok(beat_in(&cache, plant, c, &x, steps_per_beat)?.0.to_vec())
     };
     let monodromy = |x: &[f64]| -> Result<DMatrix<f64>> {
         let x: State = std::array::from_fn(|i| x[i]);
