@@ -156,6 +156,16 @@ fn benches(c: &mut Criterion) {
         start: Some(h2.map.start),
         ..hawkmoth::flight::scenario::Scenario::step([0.0, 0.3, 0.0], 5.0)
     };
+    // The design step a closed-loop run pays first: the exact hover, the lift peak (a search over
+    // periodic orbits), the three servos.
+    c.bench_function("hover/lift_peak_m2", |b| {
+        b.iter(|| hawkmoth::analysis::envelope::lift_peak(&m2, black_box(&h2)).unwrap())
+    });
+    c.bench_function("hover/design_hover_m2", |b| {
+        b.iter(|| {
+            hawkmoth::flight::hover::design_hover(&m2, &w, hawkmoth::flight::hover::Feedback::BeatMap, 100).unwrap()
+        })
+    });
     c.bench_function("hover/fly_m2_beat_map_5s", |b| {
         b.iter(|| hawkmoth::flight::hover::fly(&m2, &hc, black_box(&flight)).unwrap())
     });
