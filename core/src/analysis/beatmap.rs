@@ -187,19 +187,30 @@ fn check_hover_controls(c: &Controls, wing_mass: f64) -> Result<()> {
 /// The periodic orbit at held controls `c`, by Newton's method on `x(T) = x₀` from `guess`, and the
 /// beat map about it (which holds the Jacobians the caller needs).
 pub fn orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) -> Result<BeatMap> {
+    let x = orbit_start(plant, c, guess, steps_per_beat)?;
+    BeatMap::about(plant, &x, c, steps_per_beat)
+}
+
+/// The start and the beat mean of the periodic orbit at held controls `c` ([`orbit`] without the beat
+/// map about it, for a search that needs only where the orbit is).
+pub fn orbit_mean(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) -> Result<(State, State)> {
+    let x = orbit_start(plant, c, guess, steps_per_beat)?;
+    Ok((x, beat(plant, c, &x, steps_per_beat)?.1))
+}
+
+/// The start of the periodic orbit at held controls `c`, by chord Newton from `guess`: the monodromy of
+/// the first iterate serves every step (the orbit moves little from a warm start). Every beat shares one
+/// phase cache (the controls are held).
+fn orbit_start(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) -> Result<State> {
     crate::model::limits::check_steps_per_beat(steps_per_beat)?;
     validate_state(guess)?;
-    // Chord iterations: the monodromy of the first iterate serves every step (the orbit moves little
-    // from a warm start), and the map is linearised once more where the orbit closes.
     let cache = PhaseCache::new();
     let end = |x: &[f64]| -> Result<Vec<f64>> {
         let x: State = std::array::from_fn(|i| x[i]);
         Ok(beat_in(&cache, plant, c, &x, steps_per_beat)?.0.to_vec())
     };
-    let monodromy = |x: &[f64]| -> Result<DMatrix<f64>> {
-        let x: State = std::array::from_fn(|i| x[i]);
-        Ok(crate::analysis::numeric::dynamic(&BeatMap::about(plant, &x, c, steps_per_beat)?.phi))
-    };
+    // Φ alone: the state columns of the flow Jacobian ([`flow_jacobian`]'s steps).
+    let monodromy = |x: &[f64]| central_jacobian(end, x, |_, v| FD_STEP * (1.0 + v.abs()));
     let o = crate::analysis::shooting::Newton {
         max_iterations: ORBIT_ITERATIONS,
         tolerance: ORBIT_TOLERANCE,
@@ -211,7 +222,7 @@ pub fn orbit(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize) 
     };
     let root = crate::analysis::shooting::Root::FixedPoint;
     let x = crate::analysis::shooting::newton(&end, &monodromy, root, guess.to_vec(), &o)?.z;
-    BeatMap::about(plant, &std::array::from_fn(|i| x[i]), c, steps_per_beat)
+    Ok(std::array::from_fn(|i| x[i]))
 }
 
 const ORBIT_ITERATIONS: usize = 30;

@@ -6,7 +6,7 @@
 //! less lift. A controller that commands more `α_m` than this loses lift exactly when it asks for more, so
 //! the hover controllers clamp `α_m` there ([`crate::flight::hover::HoverController::limits`]).
 
-use crate::analysis::beatmap::{exact_trim, orbit, ExactHover};
+use crate::analysis::beatmap::{exact_trim, orbit_mean, ExactHover};
 use crate::error::{Error, Result};
 use crate::model::dynamics::Plant;
 use serde::Serialize;
@@ -115,9 +115,9 @@ pub fn lift_peak(plant: &Plant, hover: &ExactHover) -> Result<LiftPeak> {
     let mut guess = hover.map.start;
     let mut climb = |a: f64| -> Result<f64> {
         let c = [0.0, a, 0.0];
-        let m = orbit(plant, &c, &guess, n)?;
-        guess = m.start;
-        Ok(m.mean[0])
+        let (start, mean) = orbit_mean(plant, &c, &guess, n)?;
+        guess = start;
+        Ok(mean[0])
     };
     // Continuation upward in 1° steps (each orbit warm-starts the next) until the climb speed falls,
     // then golden section inside the last two steps.
