@@ -21,14 +21,14 @@ def test_a_scenario_is_a_time_response_with_named_signals_and_units():
 
 def test_the_beat_mean_of_the_samples_is_the_summary_s_final_mean():
     # The last beat mean over a whole second of beats, from the written samples (every 10th grid point, 10 a
-    # beat), against the summary's final mean from every grid point: the ripple cancels in both, to 1e-3.
+    # beat), against the summary's final mean from every grid point: the ripple cancels in both, to 2e-4 (measured 7.9e-5).
     r = hawkmoth.scenario(w_ref=0.3, model="m2", duration=3.0)
     t, m = r.beat_mean("d_w")
     last_second = t > t[-1] - 1.0 + 1e-9
     per_beat = int(round(r.period / (r.time[1] - r.time[0])))
     assert per_beat == 10
     mean = np.mean(m[last_second][::per_beat])
-    assert abs(mean - r.summary["final_mean_deviation"]["d_w"]) < 1e-3
+    assert abs(mean - r.summary["final_mean_deviation"]["d_w"]) < 2e-4
     # The instantaneous samples ripple far more than that at the beat.
     assert np.ptp(r.d_w[-per_beat:]) > 0.3
 

@@ -215,6 +215,7 @@ pub(crate) fn run<const N: usize>(
         amplitude_saturation: amp_sat,
         limits,
         final_mean,
+        final_window_start: grid.time(tail.from() as u64),
     };
     Ok((run, end))
 }

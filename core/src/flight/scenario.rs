@@ -220,15 +220,18 @@ pub struct ClosedLoopRun {
     /// a beat.
     #[serde(skip)]
     pub final_mean: Option<[f64; 4]>,
+    /// When the final mean's window starts (s): the run's verdict looks at the controls from there on.
+    #[serde(skip)]
+    pub final_window_start: f64,
 }
 
 impl ClosedLoopRun {
-    /// Whether a control (the flap amplitude too, when commanded) was on a limit within the last
-    /// [`FINAL_WINDOW`] of the run: then the final state is the most the controls can give, not a hold.
+    /// Whether a control (the flap amplitude too, when commanded) was on a limit within the final mean's
+    /// window ([`ClosedLoopRun::final_window_start`], the last whole beats spanning at least
+    /// [`FINAL_WINDOW`]): then the final state is the most the controls can give, not a hold.
     pub fn on_limit_at_end(&self) -> bool {
-        let Some(end) = self.samples.last().map(|s| s.t) else { return false };
         // Within a part in 10⁹ of the window's start counts as before it (the step ending there).
-        let from = end - FINAL_WINDOW * (1.0 - 1e-9);
+        let from = self.final_window_start + 1e-9 * FINAL_WINDOW;
         self.saturation.iter().chain(self.amplitude_saturation.iter()).any(|s| s.last.is_some_and(|t| t > from))
     }
 }
@@ -266,6 +269,11 @@ impl FinalMean {
             }
             self.count += 1;
         }
+    }
+
+    /// The grid point after which the window's points count.
+    pub(crate) fn from(&self) -> usize {
+        self.from
     }
 
     /// The mean, once every point of the window was added (`None` for a run that stopped early).

@@ -214,11 +214,14 @@ mod tests {
             limits: ControlLimits::default(),
             // Within 10 % + 0.01 of the 0.12 m/s command.
             final_mean: Some([0.105, 0.0, 0.0, 0.0]),
+            // 30 whole beats at 30 Hz: the last second.
+            final_window_start: 4.0,
         };
         let refs = [0.12, 0.0, 0.0];
         assert!(!survived(&run(5.0), &refs), "on α_m's limit to the end");
         assert!(!survived(&run(4.5), &refs), "on it within the last second");
         assert!(survived(&run(3.9), &refs), "off it for the last second");
+        assert!(survived(&run(4.0), &refs), "off it from the window's start");
     }
 
     #[test]
