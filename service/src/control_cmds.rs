@@ -13,7 +13,7 @@ use hawkmoth::control::{ServoDesign, Weights};
 use hawkmoth::flight::fidelity::Fidelity;
 use hawkmoth::flight::hover::Feedback;
 use hawkmoth::flight::scenario::{ClosedLoopRun, ClosedLoopSample, ControlLimits, ControlUpdate, Scenario};
-use hawkmoth::flight::summary::RunSummary;
+use hawkmoth::flight::summary::{RunSummary, StateDeviation, AMPLITUDE_DEVIATION_NAME, CONTROL_DEVIATION_NAMES};
 use hawkmoth::model::dynamics::Model;
 use hawkmoth::studies::robustness::{
     bandwidth_study, exact_speed_study, exact_wing_mass_study, floquet_bandwidth, speed_study, wing_mass_study,
@@ -468,14 +468,14 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
 /// a sample (`None`: the run has no such quantity).
 type Signal = (&'static str, &'static str, fn(&ClosedLoopSample) -> Option<f64>);
 const SIGNALS: [Signal; 8] = [
-    ("d_u", "u (m/s)", |s| Some(s.x[0])),
-    ("d_w", "w (m/s)", |s| Some(s.x[1])),
-    ("d_theta", "θ (rad)", |s| Some(s.x[2])),
-    ("d_q", "q (rad/s)", |s| Some(s.x[3])),
-    ("d_phi_0", "φ₀ (rad)", |s| Some(s.u[0])),
-    ("d_alpha_m", "α_m (rad)", |s| Some(s.u[1])),
-    ("d_alpha_0", "α₀ (rad)", |s| Some(s.u[2])),
-    ("d_phi_m", "φ_m (rad)", |s| s.d_phi_m),
+    (StateDeviation::NAMES[0], "u (m/s)", |s| Some(s.x[0])),
+    (StateDeviation::NAMES[1], "w (m/s)", |s| Some(s.x[1])),
+    (StateDeviation::NAMES[2], "θ (rad)", |s| Some(s.x[2])),
+    (StateDeviation::NAMES[3], "q (rad/s)", |s| Some(s.x[3])),
+    (CONTROL_DEVIATION_NAMES[0], "φ₀ (rad)", |s| Some(s.u[0])),
+    (CONTROL_DEVIATION_NAMES[1], "α_m (rad)", |s| Some(s.u[1])),
+    (CONTROL_DEVIATION_NAMES[2], "α₀ (rad)", |s| Some(s.u[2])),
+    (AMPLITUDE_DEVIATION_NAME, "φ_m (rad)", |s| s.d_phi_m),
 ];
 
 /// The plot's signals by name (`None`: every one the runs have), refused before any run if one is unknown.
@@ -484,11 +484,13 @@ fn plot_signals(names: Option<&[String]>) -> Result<Vec<usize>> {
     names
         .iter()
         .map(|n| {
-            SIGNALS.iter().position(|s| s.0 == n.trim()).ok_or(CliError::Input(hawkmoth::Error::Setting {
-                name: "signals",
-                expected:
-                    "comma-separated signals among d_u, d_w, d_theta, d_q, d_phi_0, d_alpha_m, d_alpha_0, d_phi_m",
-            }))
+            SIGNALS.iter().position(|s| s.0 == n.trim()).ok_or_else(|| {
+                CliError::Input(hawkmoth::Error::UnknownName {
+                    kind: "signal",
+                    got: hawkmoth::echo(n),
+                    expected: SIGNALS.map(|s| s.0).join(", "),
+                })
+            })
         })
         .collect()
 }
@@ -577,7 +579,12 @@ fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
     let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));
     use hawkmoth::flight::summary::{StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES};
     let names = [&StateDeviation::NAMES[..], &CONTROL_DEVIATION_NAMES, &COMMAND_NAMES].concat().join(",");
-    writeln!(sink, "{}time,{names}{}", if many { "fidelity," } else { "" }, if amplitude { ",d_phi_m" } else { "" })?;
+    writeln!(
+        sink,
+        "{}time,{names}{}",
+        if many { "fidelity," } else { "" },
+        if amplitude { format!(",{AMPLITUDE_DEVIATION_NAME}") } else { String::new() }
+    )?;
     for run in runs {
         for smp in &run.samples {
             let tag = if many { format!("{},", run.fidelity.name()) } else { String::new() };

@@ -21,6 +21,9 @@ pub const COMMAND_NAMES: [&str; 3] = ["u_ref", "w_ref", "theta_ref"];
 /// them (`d_` and [`crate::model::params::CONTROL_NAMES`]).
 pub const CONTROL_DEVIATION_NAMES: [&str; 3] = ["d_phi_0", "d_alpha_m", "d_alpha_0"];
 
+/// The flap amplitude's deviation from hover, when the servo commands it (the amplitude servo).
+pub const AMPLITUDE_DEVIATION_NAME: &str = "d_phi_m";
+
 /// The body state's deviation from the operating point, by name: `d_` marks a deviation wherever a value
 /// is one (the CLI's JSON and CSV, the FMUs' inputs, the Python packages).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
