@@ -336,15 +336,9 @@ impl Averaged {
     /// `x(t) ≈ y(t) + ũ₁(y, t)`. Starting the periodic model here, rather than at `y`, makes its beat
     /// means follow the averaged model instead of an `O(1/ω)`-offset guiding centre.
     pub fn periodic_start(&self, y: &State, c: &Controls) -> Result<State> {
-        let w_mean = self.w_mean.get_or_init(|| antiderivative_means(self.nodes, self.plant.period()));
-        let mut x = *y;
-        for (k, wm) in w_mean.iter().enumerate() {
-            let f = self.plant.rhs(self.node_time(k), y, c);
-            for i in 0..4 {
-                // ũ₁(y, 0) = u₁(y, 0) − mean_t u₁ = −Σ_l w̄_l f_l.
-                x[i] -= wm * f[i];
-            }
-        }
+        // ũ₁(y, 0) = u₁(y, 0) − mean_t u₁ = −mean_t u₁.
+        let m = self.mean_u1(y, c);
+        let x = std::array::from_fn(|i| y[i] - m[i]);
         crate::model::dynamics::validate_state(&x)?;
         Ok(x)
     }
@@ -352,20 +346,27 @@ impl Averaged {
     /// The beat mean of the time-periodic solution whose averaged state is `y`, to first order in the
     /// near-identity transformation: `y + mean_t u₁(y, t)`. In the mean gauge (and at first order, whose
     /// averaged state is the beat mean) that is `y`; in the stroboscopic gauge, where `u₁(y, 0) = 0` and
-    /// `y` is the state at mid-downstroke, it is `y + Σ_l w̄_l f(y, t_l)`.
+    /// `y` is the state at mid-downstroke, it is `y + mean_t u₁`.
     pub fn beat_mean(&self, y: &State, c: &Controls) -> State {
         if self.order == Order::First || self.gauge == Gauge::Mean {
             return *y;
         }
+        let m = self.mean_u1(y, c);
+        std::array::from_fn(|i| y[i] + m[i])
+    }
+
+    /// `mean_t u₁(y, t)` for the `u₁` with `u₁(y, 0) = 0`: `Σ_l w̄_l f(y, t_l)`, with `w̄` the column means of
+    /// the spectral antiderivative.
+    fn mean_u1(&self, y: &State, c: &Controls) -> State {
         let w_mean = self.w_mean.get_or_init(|| antiderivative_means(self.nodes, self.plant.period()));
-        let mut x = *y;
-        for (k, wm) in w_mean.iter().enumerate() {
-            let f = self.plant.rhs(self.node_time(k), y, c);
+        let mut m = [0.0; 4];
+        for (wm, p) in w_mean.iter().zip(self.node_phases()) {
+            let f = self.plant.rhs_at(p, y, c);
             for i in 0..4 {
-                x[i] += wm * f[i];
+                m[i] += wm * f[i];
             }
         }
-        x
+        m
     }
 
     /// `(g₁, g₂)` at `y` (`g₂ = 0` for a first-order object).

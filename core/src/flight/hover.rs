@@ -40,7 +40,7 @@ pub fn fly(plant: &Plant, controller: &HoverController, s: &Scenario) -> Result<
     };
     let mut law = Law::of(&Controller::Hover(Box::new(controller.clone())), &s.limits, s.references, s.update)?;
     let op = controller.operating_point();
-    Ok(run_body(Stroked::new(plant, s.steps_per_beat), &mut law, &op, &start, s, n)?.0)
+    run_body(Stroked::new(plant, s.steps_per_beat), &mut law, &op, &start, s, n)
 }
 
 /// A closed-loop beat map on the stacked state.

@@ -221,7 +221,7 @@ pub(crate) fn run<const N: usize>(
 }
 
 /// [`run`] of a body plant from the body state `x0`: the continuous servo updated per stage flies it as
-/// [`PerStage`] from zero integrators. Returns the run and the last body state.
+/// [`PerStage`] from zero integrators.
 pub(crate) fn run_body(
     plant: impl Flown<4>,
     law: &mut Law,
@@ -229,18 +229,14 @@ pub(crate) fn run_body(
     x0: &State,
     s: &Scenario,
     n: usize,
-) -> Result<(ClosedLoopRun, [f64; 7])> {
+) -> Result<ClosedLoopRun> {
     match law {
         Law::Continuous(c) if c.update == ControlUpdate::Stage => {
             let mut p = PerStage { plant, servo: c.clone() };
             let x = [x0[0], x0[1], x0[2], x0[3], 0.0, 0.0, 0.0];
-            run(&mut p, law, op, &x, s, n)
+            Ok(run(&mut p, law, op, &x, s, n)?.0)
         }
-        _ => {
-            let mut p = plant;
-            let (r, e) = run(&mut p, law, op, x0, s, n)?;
-            Ok((r, [e[0], e[1], e[2], e[3], 0.0, 0.0, 0.0]))
-        }
+        _ => Ok(run(&mut { plant }, law, op, x0, s, n)?.0),
     }
 }
 
@@ -283,12 +279,11 @@ pub fn run_closed_loop(
     } else {
         (n, *s)
     };
-    let r = match fidelity {
+    match fidelity {
         Fidelity::Periodic => run_body(Stroked::new(plant.plant(), s.steps_per_beat), &mut law, &op, &x0, &s, n),
         Fidelity::Averaged => run_body(AveragedField(plant), &mut law, &op, &x0, &s, n),
         Fidelity::Linear => run_body(LinearField { ss: plant_linear, period }, &mut law, &op, &x0, &s, n),
-    };
-    Ok(r?.0)
+    }
 }
 
 /// One wing beat of the continuous servo (per-stage update) on the time-periodic model from the stacked
