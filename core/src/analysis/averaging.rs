@@ -8,11 +8,16 @@
 //! integrand is smooth and periodic, so the trapezoidal rule on `N` equispaced nodes converges faster than
 //! any power of `1/N`; the tests show the relative change when `N` doubles.
 //!
+//! **Momentum coordinates** ([`Coordinates::Momentum`], first order): the same mean taken of the system's
+//! momenta instead of the body velocities ([`crate::analysis::momentum_averaging`]); the wings' inertia is
+//! then internal and the averaged hover of Model 2 lies within half a degree of the exact orbit's.
+//!
 //! **Second order** (Sanders, Verhulst & Murdock, eqs. 3.15–3.17, stroboscopic: `c₁ = 0`) adds
 //! `g₂(y) = (1/T) ∫₀ᵀ [D f(y,t) u₁(y,t) − D u₁(y,t) g₁(y)] dt` with `u₁ = ∫₀ᵗ (f(y,s) − g₁(y)) ds`.
 //! `u₁` is computed spectrally (the exact antiderivative of the trigonometric interpolant of `f` on the
 //! nodes), `D f` by central differences at every node.
 
+use crate::analysis::momentum_averaging::FrozenBeat;
 use crate::error::{Error, Result};
 use crate::model::aero::Loads;
 use crate::model::dynamics::{solve_model2, Model, Plant, State};
@@ -70,6 +75,44 @@ pub enum Gauge {
     Mean,
 }
 
+/// In which coordinates the field is averaged (the averaged state is handed out as `[u, w, θ, q]` in both).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Coordinates {
+    /// The body velocities `[u, w, θ, q]`, as the thesis averages (eqs. 3.10–3.17).
+    #[default]
+    Velocity,
+    /// The system's linear momentum, the beat-mean pitch and the angular momentum about the system's
+    /// centre of mass; first order only. The averaged state is the beat mean of `[u, w, θ, q]`.
+    Momentum,
+}
+
+impl Coordinates {
+    /// `"velocity"` or `"momentum"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Coordinates::Velocity => "velocity",
+            Coordinates::Momentum => "momentum",
+        }
+    }
+}
+
+impl std::str::FromStr for Coordinates {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "velocity" => Ok(Coordinates::Velocity),
+            "momentum" => Ok(Coordinates::Momentum),
+            _ => Err(Error::UnknownName {
+                kind: "averaging",
+                got: crate::error::echo(s),
+                expected: "velocity, momentum".into(),
+            }),
+        }
+    }
+}
+
 /// The averaged, autonomous vector field of a plant.
 #[derive(Debug, Clone)]
 pub struct Averaged {
@@ -86,6 +129,8 @@ pub struct Averaged {
     phases: std::sync::OnceLock<Vec<Phase>>,
     /// Second order's near-identity transformation.
     gauge: Gauge,
+    /// Which variables are averaged.
+    coordinates: Coordinates,
 }
 
 /// The quadrature of second-order averaging for any field of period `T` on `n` nodes.
@@ -211,6 +256,7 @@ impl Averaged {
             w_mean: std::sync::OnceLock::new(),
             phases: std::sync::OnceLock::new(),
             gauge: Gauge::Stroboscopic,
+            coordinates: Coordinates::Velocity,
         })
     }
 
@@ -239,6 +285,20 @@ impl Averaged {
     pub fn with_gauge(mut self, gauge: Gauge) -> Self {
         self.gauge = gauge;
         self
+    }
+
+    /// The same object averaged in `coordinates`; momentum coordinates are first order only.
+    pub fn with_coordinates(mut self, coordinates: Coordinates) -> Result<Self> {
+        if coordinates == Coordinates::Momentum && self.order != Order::First {
+            return Err(Error::Setting { name: "averaging", expected: "momentum averaging is first order only" });
+        }
+        self.coordinates = coordinates;
+        Ok(self)
+    }
+
+    /// Which variables are averaged.
+    pub fn coordinates(&self) -> Coordinates {
+        self.coordinates
     }
 
     /// Second order's near-identity transformation.
@@ -276,6 +336,9 @@ impl Averaged {
     /// generalised forces are averaged separately and `M̄ ẋ = F̄` is solved (see [`Self::field_mean`]
     /// for the plain mean of `M⁻¹F` and why it is not the default).
     pub fn first_order(&self, x: &State, c: &Controls) -> State {
+        if self.coordinates == Coordinates::Momentum {
+            return self.frozen_beat(x, c).field(&self.plant);
+        }
         match self.plant.model() {
             Model::M1 => self.field_mean(x, c),
             Model::M2 if self.plain_mean => self.field_mean(x, c),
@@ -336,6 +399,12 @@ impl Averaged {
     /// `x(t) ≈ y(t) + ũ₁(y, t)`. Starting the periodic model here, rather than at `y`, makes its beat
     /// means follow the averaged model instead of an `O(1/ω)`-offset guiding centre.
     pub fn periodic_start(&self, y: &State, c: &Controls) -> Result<State> {
+        if self.coordinates == Coordinates::Momentum {
+            // The frozen motion itself, at t = 0.
+            let x = self.frozen_beat(y, c).start();
+            crate::model::dynamics::validate_state(&x)?;
+            return Ok(x);
+        }
         // ũ₁(y, 0) = u₁(y, 0) − mean_t u₁ = −mean_t u₁.
         let m = self.mean_u1(y, c);
         let x = std::array::from_fn(|i| y[i] - m[i]);
@@ -358,7 +427,7 @@ impl Averaged {
     /// `mean_t u₁(y, t)` for the `u₁` with `u₁(y, 0) = 0`: `Σ_l w̄_l f(y, t_l)`, with `w̄` the column means of
     /// the spectral antiderivative.
     fn mean_u1(&self, y: &State, c: &Controls) -> State {
-        let w_mean = self.w_mean.get_or_init(|| antiderivative_means(self.nodes, self.plant.period()));
+        let w_mean = self.antiderivative_means();
         let mut m = [0.0; 4];
         for (wm, p) in w_mean.iter().zip(self.node_phases()) {
             let f = self.plant.rhs_at(p, y, c);
@@ -367,6 +436,16 @@ impl Averaged {
             }
         }
         m
+    }
+
+    /// Column means of the spectral antiderivative on the nodes, computed once.
+    fn antiderivative_means(&self) -> &[f64] {
+        self.w_mean.get_or_init(|| antiderivative_means(self.nodes, self.plant.period()))
+    }
+
+    /// The body's motion over a beat at the frozen momenta whose beat-mean state is `y`.
+    fn frozen_beat(&self, y: &State, c: &Controls) -> FrozenBeat {
+        FrozenBeat::with_mean(&self.plant, self.node_phases(), self.antiderivative_means(), y, c)
     }
 
     /// `(g₁, g₂)` at `y` (`g₂ = 0` for a first-order object).

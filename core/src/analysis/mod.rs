@@ -8,6 +8,7 @@ pub mod driven;
 pub mod envelope;
 pub mod floquet;
 pub mod linearize;
+pub mod momentum_averaging;
 pub mod numeric;
 pub mod shooting;
 pub mod trim;

@@ -9,6 +9,7 @@ pub mod frames;
 pub mod kinematics;
 pub mod limits;
 pub mod model3;
+pub mod momentum;
 pub mod params;
 pub mod periodic;
 pub mod phase;
