@@ -2,7 +2,7 @@
 //! `baseline/sin_cos` is in every run so figures can be quoted as ratios on the same machine.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use hawkmoth::analysis::averaging::{Averaged, Order};
+use hawkmoth::analysis::averaging::{Averaged, Coordinates, Order};
 use hawkmoth::analysis::linearize::linearize;
 use hawkmoth::analysis::trim::trim;
 use hawkmoth::integrate::sampled::{integrate, SimSettings};
@@ -27,6 +27,8 @@ fn benches(c: &mut Criterion) {
     let a2 = Averaged::first(m2.clone());
     c.bench_function("average/m1_256_nodes", |b| b.iter(|| a1.rhs(black_box(&x), black_box(&u))));
     c.bench_function("average/m2_256_nodes", |b| b.iter(|| a2.rhs(black_box(&x), black_box(&u))));
+    let am = Averaged::first(m2.clone()).with_coordinates(Coordinates::Momentum).unwrap();
+    c.bench_function("average/m2_momentum_256_nodes", |b| b.iter(|| am.rhs(black_box(&x), black_box(&u))));
     // The same means with the wing's phase (sin, cos, tanh of the time) computed afresh at every node, as
     // before the averaged field kept its nodes' phases.
     let nodes: Vec<f64> = (0..256).map(|k| m1.period() * k as f64 / 256.0).collect();

@@ -602,6 +602,8 @@ pub fn servo(cfg: &Config) -> Result<Law, String> {
         feedback: cfg.periodic.then_some(cfg.feedback),
         steps_per_beat: cfg.steps_per_beat as usize,
         crossover: None,
+        // The FMUs' servos are designed in the thesis's averaging coordinates.
+        averaging: hawkmoth::analysis::averaging::Coordinates::Velocity,
     };
     let e = |e: hawkmoth::Error| e.to_string();
     Law::of(&design_controller(&spec).map_err(e)?, &ControlLimits::default(), [0.0; 3], ControlUpdate::Step).map_err(e)

@@ -1,8 +1,8 @@
 //! `hawkmoth.v1.AnalysisService`: trim and averaged linearisation.
 
 use super::convert::{
-    invalid, matrix, matrix_of, model, model_or_m3, order, params, periodic_trim, poles_out, state_out, steps_per_beat,
-    trim_out,
+    averaging, invalid, matrix, matrix_of, model, model_or_m3, order, params, periodic_trim, poles_out, state_out,
+    steps_per_beat, trim_out,
 };
 use super::pb::{self, analysis_service_server::AnalysisService};
 use super::runtime::{deadline_of, tenant, until, Runtime, Tenant};
@@ -185,8 +185,8 @@ impl AnalysisService for Analysis {
         }
         let (m, p, o, v) = (model(r.model)?, params(&r.parameters)?, order(r.order)?, speed(r.speed)?);
         if periodic_trim(r.kind, false)? {
-            if r.free_pitch || r.order > 1 {
-                return Err(invalid("kind", "a PERIODIC trim takes neither order nor free_pitch"));
+            if r.free_pitch || r.order > 1 || r.averaging != pb::Averaging::Unspecified as i32 {
+                return Err(invalid("kind", "a PERIODIC trim takes neither order, free_pitch nor averaging"));
             }
             let n = steps_per_beat(r.steps_per_beat)?;
             let h = self.rt.orbit_analysis(who, n, move || exact_level_flight(&Plant::new(p, m)?, v, n)).await?;
@@ -197,10 +197,11 @@ impl AnalysisService for Analysis {
                 floquet_exponents: poles_out(&h.map.exponents().map_err(super::convert::status)?),
             }));
         }
+        let a = averaging(r.averaging)?;
         let t = self
             .rt
             .analysis(move || {
-                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
+                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_coordinates(a)?;
                 trim_with(&avg, v, unknowns(r.free_pitch))
             })
             .await?;
@@ -238,10 +239,11 @@ impl AnalysisService for Analysis {
     async fn linearize(&self, req: Request<pb::LinearizeRequest>) -> Result<Response<pb::LinearizeResponse>, Status> {
         let r = req.into_inner();
         let (m, p, o, v) = (model(r.model)?, params(&r.parameters)?, order(r.order)?, speed(r.speed)?);
+        let a = averaging(r.averaging)?;
         let ss = self
             .rt
             .analysis(move || {
-                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
+                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_coordinates(a)?;
                 let t = trim_with(&avg, v, unknowns(r.free_pitch))?;
                 Ok(linearize(&avg, &t))
             })

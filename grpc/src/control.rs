@@ -1,8 +1,8 @@
 //! `hawkmoth.v1.ControlService`: LQ design, closed-loop scenarios and sweeps.
 
 use super::convert::{
-    controls_out, feedback, fidelity, invalid, matrix, model, model3_settings, model_or_m3, params, periodic_trim,
-    poles_out, state_out, trim_out,
+    averaging, controls_out, feedback, fidelity, invalid, matrix, model, model3_settings, model_or_m3, params,
+    periodic_trim, poles_out, state_out, trim_out,
 };
 use super::pb::{self, control_service_server::ControlService};
 use super::runtime::{deadline_of, until, Runtime};
@@ -83,6 +83,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
         exact: if periodic_trim(s.trim, true)? { Some(feedback(s.feedback)?) } else { None },
         model3,
         design_params: None,
+        averaging: averaging(s.averaging)?,
         scenario: Scenario {
             steps_per_beat: if s.steps_per_beat == 0 { base.steps_per_beat } else { s.steps_per_beat as usize },
             decimate: if s.decimate == 0 { base.decimate } else { s.decimate as usize },
@@ -142,7 +143,8 @@ type SweepStream = Pin<Box<dyn Stream<Item = Result<pb::RunSweepResponse, Status
 impl ControlService for Control {
     async fn design_lqr(&self, req: Request<pb::DesignLqrRequest>) -> Result<Response<pb::DesignLqrResponse>, Status> {
         let r = req.into_inner();
-        let (m, p, w) = (model(r.model)?, params(&r.parameters)?, weights(&r.q, &r.r)?);
+        let (m, p, w, averaging) =
+            (model(r.model)?, params(&r.parameters)?, weights(&r.q, &r.r)?, averaging(r.averaging)?);
         let wc = r.input_crossover;
         if !wc.is_finite() || wc < 0.0 {
             return Err(invalid("input_crossover", format!("must be finite and >= 0, got {wc}")));
@@ -151,7 +153,8 @@ impl ControlService for Control {
             .rt
             .analysis(move || {
                 let crossover = (wc > 0.0).then_some(wc);
-                design_controller(&ControllerSpec { crossover, ..ControllerSpec::averaged(p, m, w) })?.into_averaged()
+                design_controller(&ControllerSpec { crossover, averaging, ..ControllerSpec::averaged(p, m, w) })?
+                    .into_averaged()
             })
             .await?;
         Ok(Response::new(pb::DesignLqrResponse {

@@ -1,7 +1,7 @@
 //! The one place where protocol messages become core types and back, and core errors become statuses.
 
 use super::pb;
-use hawkmoth::analysis::averaging::Order;
+use hawkmoth::analysis::averaging::{Coordinates, Order};
 use hawkmoth::analysis::numeric::Pole;
 use hawkmoth::analysis::trim::Trim;
 use hawkmoth::flight::fidelity::Fidelity;
@@ -95,6 +95,17 @@ pub fn feedback(f: i32) -> Result<Feedback, Status> {
         Ok(pb::Feedback::BeatMap) | Ok(pb::Feedback::Unspecified) => Ok(Feedback::BeatMap),
         Ok(pb::Feedback::BeatMapAmplitude) => Ok(Feedback::BeatMapAmplitude),
         Err(_) => Err(invalid("feedback", format!("unknown feedback {f}"))),
+    }
+}
+
+/// The averaging enum; unspecified means the thesis's velocity coordinates.
+pub fn averaging(a: i32) -> Result<Coordinates, Status> {
+    match pb::Averaging::try_from(a) {
+        Ok(pb::Averaging::Velocity) | Ok(pb::Averaging::Unspecified) => Ok(Coordinates::Velocity),
+        Ok(pb::Averaging::Momentum) => Ok(Coordinates::Momentum),
+        Err(_) => {
+            Err(invalid("averaging", format!("unknown averaging {a} (AVERAGING_VELOCITY or AVERAGING_MOMENTUM)")))
+        }
     }
 }
 

@@ -2,6 +2,7 @@
 //! on its time-periodic model about the exact hover, the flight envelope, the wing-mass and speed studies
 //! redone there, and the closed-loop Floquet answer to the bandwidth question; with the figures.
 
+use hawkmoth::analysis::averaging::Coordinates;
 use hawkmoth::analysis::beatmap::hover_from;
 use hawkmoth::analysis::envelope::{envelope, lift_peak};
 use hawkmoth::control::Weights;
@@ -321,7 +322,7 @@ pub fn section(
     let mut fig = Vec::new();
     let mut lost = Vec::new();
     for (name, model) in [("1", Model::M1), ("2", Model::M2)] {
-        let f = floquet_bandwidth(base, model, &grid, n, &mut quiet)?;
+        let f = floquet_bandwidth(base, model, &grid, n, Coordinates::Velocity, &mut quiet)?;
         d.line(&format!("Model {name} (ω = {:.1} rad/s):", f.flapping_frequency));
         d.line("");
         d.header(&[

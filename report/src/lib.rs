@@ -8,7 +8,7 @@ use hawkmoth_service::support::CliError;
 
 pub mod flight;
 pub mod model3;
-use hawkmoth::analysis::averaging::{Averaged, Order};
+use hawkmoth::analysis::averaging::{Averaged, Coordinates, Order};
 use hawkmoth::analysis::trim::{trim, trim_with, Trim, Unknowns};
 use hawkmoth::model::dynamics::{Model, Plant};
 use hawkmoth::model::params::Params;
@@ -911,7 +911,13 @@ fn chapter5(d: &mut Doc, base: Params) -> Result<(Option<f64>, Option<f64>)> {
     let s1 = speed_study(base, &c1, Model::M1, &mut quiet)?;
     let s2 = speed_study(base, &c1, Model::M2, &mut quiet)?;
     let wm = wing_mass_study(base, &c1, &mut quiet)?;
-    let bw = bandwidth_study(base, Model::M1, &hawkmoth_service::control_cmds::BANDWIDTH_CROSSOVERS, &mut quiet)?;
+    let bw = bandwidth_study(
+        base,
+        Model::M1,
+        &hawkmoth_service::control_cmds::BANDWIDTH_CROSSOVERS,
+        Coordinates::Velocity,
+        &mut quiet,
+    )?;
     d.header(&["study", "thesis", "ours", "why it differs"]);
     let ms = |v: Option<f64>| v.map_or("fails even at 0.01 m/s".to_string(), |x| format!("{x:.2} m/s"));
     d.row(&[

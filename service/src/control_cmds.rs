@@ -3,6 +3,7 @@
 use crate::plot::{write_svg, Panel, Series, Style};
 use crate::support::{emit, plant, print_json, CliError, ModelArgs, Result};
 use clap::{Args, ValueEnum};
+use hawkmoth::analysis::averaging::Coordinates;
 use hawkmoth::analysis::numeric::Pole;
 use hawkmoth::analysis::trim::Trim;
 use hawkmoth::control::loops::{
@@ -176,6 +177,7 @@ pub fn lqr(
     m: &ModelArgs,
     w: &WeightArgs,
     crossover: Option<f64>,
+    averaging: Coordinates,
     loops: Option<&Path>,
     plot: Option<&Path>,
     json: bool,
@@ -183,7 +185,8 @@ pub fn lqr(
     crate::support::check_output_paths([loops])?;
     crate::plot::check_plot_path(plot)?;
     let weights = w.weights()?;
-    let spec = ControllerSpec { crossover, ..ControllerSpec::averaged(*plant(m)?.params(), m.model, weights) };
+    let spec =
+        ControllerSpec { crossover, averaging, ..ControllerSpec::averaged(*plant(m)?.params(), m.model, weights) };
     let d = design_controller(&spec)?.into_averaged()?;
     let maps = loop_maps(&d, &log_grid(1e-2, 1e4, 301));
     if let Some(p) = loops {
@@ -293,6 +296,8 @@ pub struct ScenarioArgs<'a> {
     pub trim: hawkmoth::vehicle::factory::Start,
     /// Feedback of the periodic run about the exact hover.
     pub feedback: hawkmoth::flight::hover::Feedback,
+    /// Coordinates of the averaged model.
+    pub averaging: Coordinates,
     /// CSV path or `-` (standard output); `None`: no samples written.
     pub csv: Option<&'a str>,
     /// Print the summary as JSON.
@@ -418,6 +423,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
                 exact: exact.then_some(a.feedback),
                 model3: None,
                 design_params: None,
+                averaging: a.averaging,
             })
         })
         .collect::<std::result::Result<_, _>>()?;
@@ -670,8 +676,14 @@ pub const BANDWIDTH_CROSSOVERS: [f64; 12] =
     [30.0, 40.0, 48.0, 60.0, 75.0, 90.0, 110.0, 130.0, 150.0, 200.0, 300.0, 500.0];
 
 /// `hawkmoth study`.
-pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) -> Result<()> {
+pub fn study(m: &ModelArgs, which: StudyArg, averaging: Coordinates, plot: Option<&Path>, json: bool) -> Result<()> {
     crate::plot::check_plot_path(plot)?;
+    if averaging != Coordinates::Velocity && !matches!(which, StudyArg::Floquet | StudyArg::Bandwidth) {
+        return Err(CliError::Input(hawkmoth::Error::Setting {
+            name: "averaging",
+            expected: "only the bandwidth and floquet studies design on an averaged model of a choice of coordinates",
+        }));
+    }
     if plot.is_some() && !matches!(which, StudyArg::Floquet | StudyArg::Bandwidth) {
         return Err(CliError::Input(hawkmoth::Error::Setting {
             name: "plot",
@@ -712,7 +724,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
             })
         }
         StudyArg::Floquet => {
-            let r = floquet_bandwidth(params, model, &floquet_crossovers(), 100, &mut pr)?;
+            let r = floquet_bandwidth(params, model, &floquet_crossovers(), 100, averaging, &mut pr)?;
             if let Some(p) = plot {
                 write_svg(
                     p,
@@ -745,7 +757,7 @@ pub fn study(m: &ModelArgs, which: StudyArg, plot: Option<&Path>, json: bool) ->
             serde_json::json!({"study": "envelope", "models": rows, "flap_amplitude_m2": amplitude})
         }
         StudyArg::Bandwidth => {
-            let r = bandwidth_study(params, model, &BANDWIDTH_CROSSOVERS, &mut pr)?;
+            let r = bandwidth_study(params, model, &BANDWIDTH_CROSSOVERS, averaging, &mut pr)?;
             if let Some(p) = plot {
                 // Every design thin; each model's line runs up to the last design it still flies (a lost
                 // design ends the line instead of pulling it to zero).

@@ -1,5 +1,6 @@
 //! JSON, CSV and text renderings of the core results. Degrees only here, in fields named `_deg`.
 
+use hawkmoth::analysis::averaging::{Averaged, Gauge, Order};
 use hawkmoth::analysis::trim::Trim;
 use hawkmoth::model::dynamics::{Model, Plant};
 use hawkmoth::model::kinematics::wing_angles;
@@ -69,6 +70,14 @@ pub fn command_json(refs: &[f64; 3]) -> serde_json::Value {
     named(&hawkmoth::flight::summary::COMMAND_NAMES, refs)
 }
 
+/// What a text output adds for the averaging's coordinates: nothing for the thesis's.
+fn coordinates_text(averaging: &str) -> String {
+    match averaging {
+        "momentum" => ", momentum coordinates: the state is the beat mean".into(),
+        _ => String::new(),
+    }
+}
+
 /// `hawkmoth trim --json`.
 #[derive(Debug, Serialize)]
 pub struct TrimOut {
@@ -77,6 +86,8 @@ pub struct TrimOut {
     /// Second order's transformation (absent for first order).
     #[serde(skip_serializing_if = "Option::is_none")]
     gauge: Option<&'static str>,
+    /// Which variables were averaged: `velocity` (the thesis's) or `momentum`.
+    averaging: &'static str,
     state: StateOut,
     controls: ControlsOut,
     residual: f64,
@@ -84,14 +95,18 @@ pub struct TrimOut {
 }
 
 impl TrimOut {
-    /// From a core trim.
-    pub fn new(model: Model, order: u32, t: &Trim) -> Self {
+    /// From a core trim of `avg`.
+    pub fn new(avg: &Averaged, t: &Trim) -> Self {
         let [u, w, th, q] = t.state;
         let [p0, am, a0] = t.controls;
         TrimOut {
-            model: model.name(),
-            order,
-            gauge: None,
+            model: avg.plant().model().name(),
+            order: avg.order().number(),
+            gauge: (avg.order() == Order::Second).then_some(match avg.gauge() {
+                Gauge::Stroboscopic => "stroboscopic",
+                Gauge::Mean => "mean",
+            }),
+            averaging: avg.coordinates().name(),
             state: StateOut { u, w, theta_deg: th.to_degrees(), q },
             controls: ControlsOut {
                 phi_0_deg: p0.to_degrees(),
@@ -101,17 +116,6 @@ impl TrimOut {
             residual: t.residual,
             iterations: t.iterations,
         }
-    }
-
-    /// Names second order's gauge of `avg`.
-    pub fn with_gauge(mut self, avg: &hawkmoth::analysis::averaging::Averaged) -> Self {
-        if avg.order() == hawkmoth::analysis::averaging::Order::Second {
-            self.gauge = Some(match avg.gauge() {
-                hawkmoth::analysis::averaging::Gauge::Stroboscopic => "stroboscopic",
-                hawkmoth::analysis::averaging::Gauge::Mean => "mean",
-            });
-        }
-        self
     }
 
     /// Human-readable form.
@@ -126,7 +130,7 @@ impl TrimOut {
                 // whose beat mean is the hover (or the flight) asked for.
                 Some("stroboscopic") => ", stroboscopic gauge: the averaged state is the state at mid-downstroke".into(),
                 Some(g) => format!(", {g} gauge"),
-                None => String::new(),
+                None => coordinates_text(self.averaging),
             },
             self.state.u,
             self.state.w,
@@ -146,6 +150,7 @@ impl TrimOut {
 pub struct LinearOut {
     model: &'static str,
     order: u32,
+    averaging: &'static str,
     states: [&'static str; 4],
     state_units: [&'static str; 4],
     inputs: [&'static str; 3],
@@ -176,17 +181,17 @@ pub struct StrokeJacobianOut {
 }
 
 impl LinearOut {
-    /// From a core state-space model.
+    /// From a core state-space model of `avg`.
     pub fn new(
-        model: Model,
-        order: u32,
+        avg: &Averaged,
         ss: &StateSpace,
         svd: Option<DcSvd>,
         jac: nalgebra::SMatrix<f64, 3, 6>,
     ) -> hawkmoth::Result<Self> {
         Ok(LinearOut {
-            model: model.name(),
-            order,
+            model: avg.plant().model().name(),
+            order: avg.order().number(),
+            averaging: avg.coordinates().name(),
             states: ss.states,
             state_units: ss.state_units,
             inputs: ss.inputs,
@@ -196,7 +201,7 @@ impl LinearOut {
             c: ss.c,
             d: ss.d,
             poles: ss.poles()?,
-            operating_point: TrimOut::new(model, order, &ss.operating_point),
+            operating_point: TrimOut::new(avg, &ss.operating_point),
             dc_svd: svd,
             stroke_jacobian: StrokeJacobianOut {
                 rows: ["X", "Z", "M"],
@@ -210,8 +215,10 @@ impl LinearOut {
     /// Human-readable form.
     pub fn text(&self) -> String {
         let mut s = format!(
-            "model {} (averaging order {}), states [u, w, theta, q], inputs [phi_0, alpha_m, alpha_0]\n",
-            self.model, self.order
+            "model {} (averaging order {}{}), states [u, w, theta, q], inputs [phi_0, alpha_m, alpha_0]\n",
+            self.model,
+            self.order,
+            coordinates_text(self.averaging)
         );
         s += "A =\n";
         for r in self.a.row_iter() {

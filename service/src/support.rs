@@ -1,7 +1,7 @@
 //! What the commands share: the error type and its exit codes, the model options, and output helpers.
 
 use clap::{Args, ValueEnum};
-use hawkmoth::analysis::averaging::{Averaged, Gauge, Order};
+use hawkmoth::analysis::averaging::{Averaged, Coordinates, Gauge, Order};
 use hawkmoth::analysis::trim::Unknowns;
 use hawkmoth::model::dynamics::{Model, Plant, State};
 use hawkmoth::model::params::Params;
@@ -139,17 +139,46 @@ pub fn plant(m: &ModelArgs) -> Result<Plant> {
     Ok(Plant::new(p, m.model)?)
 }
 
-/// A helper of the command modules: the averaged model of `order`, in `gauge` for second order.
-pub(crate) fn averaged(m: &ModelArgs, order: u32, gauge: Gauge) -> Result<Averaged> {
-    let order = Order::from_number(order)?;
-    if order == Order::First && gauge == Gauge::Mean {
+/// Which averaged model: order, second order's gauge, coordinates (`trim`, `linearize`).
+#[derive(Debug, Clone, Copy, Args)]
+pub struct AveragingArgs {
+    /// Averaging order, 1 or 2.
+    #[arg(long, default_value_t = 1)]
+    pub order: u32,
+    /// Second order's transformation: stroboscopic (the thesis; the averaged state is the state at
+    /// mid-downstroke) or mean (the averaged state is the beat mean, as hover on the exact orbit is defined).
+    #[arg(long, value_enum, default_value_t = Gauge::Stroboscopic)]
+    pub gauge: Gauge,
+    /// Which variables are averaged over a beat: velocity (the thesis's [u, w, theta, q]) or momentum (the
+    /// momenta of body and wings; first order only; Model 2's hover within 0.5 deg of the exact orbit's).
+    #[arg(long, value_enum, default_value_t = Coordinates::Velocity)]
+    pub averaging: Coordinates,
+}
+
+impl Default for AveragingArgs {
+    fn default() -> Self {
+        AveragingArgs { order: 1, gauge: Gauge::Stroboscopic, averaging: Coordinates::Velocity }
+    }
+}
+
+impl AveragingArgs {
+    /// Whether every option is at its default (the periodic trims take none).
+    pub fn is_default(&self) -> bool {
+        self.order == 1 && self.gauge == Gauge::Stroboscopic && self.averaging == Coordinates::Velocity
+    }
+}
+
+/// A helper of the command modules: the averaged model `a` describes.
+pub(crate) fn averaged(m: &ModelArgs, a: &AveragingArgs) -> Result<Averaged> {
+    let order = Order::from_number(a.order)?;
+    if order == Order::First && a.gauge == Gauge::Mean {
         return Err(CliError::Input(hawkmoth::Error::BadSetting {
             name: "gauge",
             value: 1.0,
             expected: "--gauge chooses second order's transformation: give it with --order 2",
         }));
     }
-    Ok(Averaged::with_default_nodes(plant(m)?, order).with_gauge(gauge))
+    Ok(Averaged::with_default_nodes(plant(m)?, order).with_gauge(a.gauge).with_coordinates(a.averaging)?)
 }
 
 /// A helper of the command modules.

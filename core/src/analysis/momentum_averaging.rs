@@ -31,11 +31,34 @@ pub(crate) struct FrozenBeat {
     p: [f64; 2],
 }
 
-/// `Σ_l k[(j − l) mod n] h_l`: the zero-mean antiderivative of `h` on the nodes, with `k` the column means
-/// of the spectral antiderivative (`averaging::antiderivative_means`).
-fn zero_mean_antiderivative(kernel: &[f64], h: &[f64]) -> Vec<f64> {
-    let n = h.len();
-    (0..n).map(|j| (0..n).map(|l| kernel[(j + n - l) % n] * h[l]).sum()).collect()
+/// `Σ_l k[(j − l) mod n] h_l` for `h = a` and `h = b`: the zero-mean antiderivatives of `a` and `b` on the
+/// nodes, with `k` the column means of the spectral antiderivative (`averaging::antiderivative_means`). The
+/// circular index runs over contiguous slices (the kernel doubled, the integrands reversed), with four
+/// partial sums, so the `O(n²)` loop has no modulo and no serial dependency.
+fn zero_mean_antiderivatives(kernel: &[f64], a: &[f64], b: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let n = a.len();
+    let doubled: Vec<f64> = kernel.iter().chain(kernel).copied().collect();
+    let (ra, rb): (Vec<f64>, Vec<f64>) = (a.iter().rev().copied().collect(), b.iter().rev().copied().collect());
+    let (mut oa, mut ob) = (vec![0.0; n], vec![0.0; n]);
+    for j in 0..n {
+        // With l = n − 1 − m, k[(j − l) mod n] = doubled[j + 1 + m].
+        let k = &doubled[j + 1..j + 1 + n];
+        let (mut sa, mut sb) = ([0.0; 4], [0.0; 4]);
+        for ((kc, ac), bc) in k.chunks_exact(4).zip(ra.chunks_exact(4)).zip(rb.chunks_exact(4)) {
+            for i in 0..4 {
+                sa[i] += kc[i] * ac[i];
+                sb[i] += kc[i] * bc[i];
+            }
+        }
+        // The nodes are even in number, not always a multiple of four.
+        for m in n - n % 4..n {
+            sa[0] += k[m] * ra[m];
+            sb[0] += k[m] * rb[m];
+        }
+        oa[j] = (sa[0] + sa[1]) + (sa[2] + sa[3]);
+        ob[j] = (sb[0] + sb[1]) + (sb[2] + sb[3]);
+    }
+    (oa, ob)
 }
 
 fn mean(v: impl Iterator<Item = f64>, n: usize) -> f64 {
@@ -52,7 +75,7 @@ impl FrozenBeat {
         let mean_inverse_inertia = mean(inv.iter().copied(), n);
         // ȳ_q = H mean(1/m_eff) + mean(q_kin).
         let h = (y[3] - mean(kin.iter().copied(), n)) / mean_inverse_inertia;
-        let (psi_h, psi_0) = (zero_mean_antiderivative(kernel, &inv), zero_mean_antiderivative(kernel, &kin));
+        let (psi_h, psi_0) = zero_mean_antiderivatives(kernel, &inv, &kin);
         let thetas: Vec<f64> = (0..n).map(|j| y[2] + h * psi_h[j] + psi_0[j]).collect();
         // ȳ_uw M_t = mean(R(θ_j)) P − mean([m13, m23] q + 2 M_w ṙ): solve for P.
         let mt = plant.moving_mass();
@@ -113,5 +136,27 @@ impl FrozenBeat {
     /// The body state at the first node (`t = 0`).
     pub(crate) fn start(&self) -> State {
         self.states[0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::zero_mean_antiderivatives;
+
+    /// The sliced sums equal the circular convolution written out, for node counts with and without a
+    /// remainder of four.
+    #[test]
+    fn the_sliced_convolution_is_the_circular_one() {
+        for n in [8usize, 10, 30, 256] {
+            let k: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).sin()).collect();
+            let a: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.3).cos()).collect();
+            let b: Vec<f64> = (0..n).map(|i| (i * i) as f64 * 1e-3).collect();
+            let (oa, ob) = zero_mean_antiderivatives(&k, &a, &b);
+            for j in 0..n {
+                let da: f64 = (0..n).map(|l| k[(j + n - l) % n] * a[l]).sum();
+                let db: f64 = (0..n).map(|l| k[(j + n - l) % n] * b[l]).sum();
+                assert!((oa[j] - da).abs() < 1e-12 && (ob[j] - db).abs() < 1e-12, "n {n}, j {j}");
+            }
+        }
     }
 }

@@ -20,7 +20,7 @@
 //!
 //! Commands are clamped to [`ControlLimits`]; while one is clamped the integrators are frozen.
 
-use crate::analysis::averaging::Averaged;
+use crate::analysis::averaging::{Averaged, Coordinates};
 use crate::analysis::beatmap::{self, ExactHover};
 use crate::analysis::envelope::LiftPeak;
 use crate::analysis::linearize::{linearize, StateSpace};
@@ -151,7 +151,18 @@ impl Controller {
 /// linearisation (first order, about the averaged trim) moved to that operating point, and the beat-map
 /// servo.
 pub fn design_hover(plant: &Plant, w: &Weights, feedback: Feedback, steps_per_beat: usize) -> Result<HoverController> {
-    let avg = Averaged::first(plant.clone());
+    design_hover_in(plant, w, feedback, steps_per_beat, Coordinates::Velocity)
+}
+
+/// [`design_hover`] with the continuous servo designed on the averaged linearisation in `averaging`.
+pub fn design_hover_in(
+    plant: &Plant,
+    w: &Weights,
+    feedback: Feedback,
+    steps_per_beat: usize,
+    averaging: Coordinates,
+) -> Result<HoverController> {
+    let avg = Averaged::first(plant.clone()).with_coordinates(averaging)?;
     let t = crate::analysis::trim::trim(&avg, 0.0)?;
     let hover = beatmap::hover_from(plant, &avg, &t, steps_per_beat)?;
     let mut lin: StateSpace = linearize(&avg, &t);

@@ -14,7 +14,9 @@ use crate::{analysis::numeric::Pole, flight::controller::Controller};
 use serde::Serialize;
 
 pub use crate::flight::autopilot::Autopilot;
-pub use crate::flight::controller::{design_hover, Feedback, HoverController, AMPLITUDE_LIMITS, BEAT_MEAN_SAMPLES};
+pub use crate::flight::controller::{
+    design_hover, design_hover_in, Feedback, HoverController, AMPLITUDE_LIMITS, BEAT_MEAN_SAMPLES,
+};
 
 /// Flies `controller` on the time-periodic `plant` (which may be another model than the controller's)
 /// with the step `s.references`, from `s.start` or, if `None`, the plant's own exact hover orbit (so a run

@@ -8,18 +8,19 @@
 //! within 10 % of the command (plus 0.01 m/s) and the other outputs within 0.05 m/s and 0.05 rad of zero,
 //! and no control is on a limit in that second.
 
+use crate::analysis::averaging::Coordinates;
 use crate::control::design::match_crossover;
 use crate::control::loops::{input_crossover, output_bandwidth};
 use crate::control::{ServoDesign, Weights};
 use crate::error::Result;
 use crate::flight::fidelity::Fidelity;
-use crate::flight::hover::{closed_loop_floquet, design_hover, fly, Feedback, HoverController};
+use crate::flight::hover::{closed_loop_floquet, design_hover, design_hover_in, fly, Feedback, HoverController};
 use crate::flight::run::run_closed_loop;
 use crate::flight::scenario::Scenario;
 use crate::flight::summary::survived;
 use crate::model::dynamics::{Model, Plant};
 use crate::model::params::Params;
-use crate::vehicle::spec::{flown, Flown};
+use crate::vehicle::spec::{flown, flown_in, Flown};
 use serde::Serialize;
 
 /// Length of every study run (s).
@@ -135,6 +136,8 @@ pub struct BandwidthPoint {
 pub struct BandwidthStudy {
     /// Model flown (and designed on).
     pub model: Model,
+    /// Coordinates of the averaged model designed on.
+    pub averaging: Coordinates,
     /// Flapping frequency ω (rad/s).
     pub flapping_frequency: f64,
     /// Designs with rising input crossover.
@@ -143,15 +146,17 @@ pub struct BandwidthStudy {
     pub max_periodic_bandwidth: Option<f64>,
 }
 
-/// Sections 5.1/5.5: designs of rising input crossover (the default weights with `R` scaled), each flown
-/// on the averaged and the time-periodic model.
+/// Sections 5.1/5.5: designs of rising input crossover (the default weights with `R` scaled) on the
+/// averaged linearisation in `averaging`'s coordinates, each flown on that averaged and the time-periodic
+/// model (from the averaged trim).
 pub fn bandwidth_study(
     params: Params,
     model: Model,
     crossovers: &[f64],
+    averaging: Coordinates,
     progress: &mut dyn FnMut(&str),
 ) -> Result<BandwidthStudy> {
-    let plant = flown(params, model)?;
+    let plant = flown_in(params, model, averaging)?;
     let mut points = Vec::new();
     for &wc in crossovers {
         progress(&format!("input crossover {wc:.0} rad/s"));
@@ -173,7 +178,7 @@ pub fn bandwidth_study(
         .filter(|p| p.periodic_ok)
         .filter_map(|p| p.output_bandwidth)
         .fold(None, |m: Option<f64>, b| Some(m.map_or(b, |v| v.max(b))));
-    Ok(BandwidthStudy { model, flapping_frequency: params.stroke.omega(), points, max_periodic_bandwidth })
+    Ok(BandwidthStudy { model, averaging, flapping_frequency: params.stroke.omega(), points, max_periodic_bandwidth })
 }
 
 /// Table 4.6's closed-loop columns: the largest input crossover (from `crossovers`, ascending) at which
@@ -211,6 +216,8 @@ pub struct FloquetPoint {
 pub struct FloquetBandwidth {
     /// Model flown and designed on.
     pub model: Model,
+    /// Coordinates of the averaged linearisation the continuous designs are matched on.
+    pub averaging: Coordinates,
     /// Flapping frequency ω (rad/s).
     pub flapping_frequency: f64,
     /// Designs with rising crossover.
@@ -229,18 +236,19 @@ pub fn floquet_crossovers() -> Vec<f64> {
 }
 
 /// Designs of rising input crossover (the default weights with `R` scaled, matched on the averaged
-/// linearisation), each with the closed-loop Floquet multipliers of the three feedback kinds at the exact
+/// linearisation in `averaging`'s coordinates), each with the closed-loop Floquet multipliers of the three feedback kinds at the exact
 /// hover of the time-periodic model (the same weights for the beat-map design).
 pub fn floquet_bandwidth(
     params: Params,
     model: Model,
     crossovers: &[f64],
     steps_per_beat: usize,
+    averaging: Coordinates,
     progress: &mut dyn FnMut(&str),
 ) -> Result<FloquetBandwidth> {
     let plant = Plant::new(params, model)?;
-    let base = design_hover(&plant, &Weights::default(), Feedback::BeatMap, steps_per_beat)?;
-    let averaged = flown(params, model)?;
+    let base = design_hover_in(&plant, &Weights::default(), Feedback::BeatMap, steps_per_beat, averaging)?;
+    let averaged = flown_in(params, model, averaging)?;
     let mut points = Vec::new();
     for &wc in crossovers {
         progress(&format!("input crossover {wc:.0} rad/s"));
@@ -270,6 +278,7 @@ pub fn floquet_bandwidth(
     }
     Ok(FloquetBandwidth {
         model,
+        averaging,
         flapping_frequency: params.stroke.omega(),
         points,
         max_stable_crossover,

@@ -8,7 +8,7 @@
 //! single-point commands (`hawkmoth trim --periodic`, `floquet`, `study floquet`), so at the hawkmoth's
 //! own point the map holds their numbers to the bit.
 
-use crate::analysis::averaging::{Averaged, Gauge, Order};
+use crate::analysis::averaging::{Averaged, Coordinates, Gauge, Order};
 use crate::analysis::beatmap::{hover, ExactHover};
 use crate::analysis::linearize::linearize;
 use crate::analysis::trim::trim;
@@ -186,7 +186,7 @@ pub fn map_point(base: Params, wing_mass: f64, frequency_hz: f64, grid: &MapGrid
     if exact.is_ok() {
         let scale = frequency_hz / 30.0;
         let crossovers: Vec<f64> = grid.crossovers_at_30_hz.iter().map(|w| w * scale).collect();
-        if let Ok(b) = floquet_bandwidth(params, Model::M2, &crossovers, n, &mut |_| {}) {
+        if let Ok(b) = floquet_bandwidth(params, Model::M2, &crossovers, n, Coordinates::Velocity, &mut |_| {}) {
             max_stable_crossover = b.max_stable_crossover;
         }
     }

@@ -2,14 +2,14 @@
 //! orchestration every adapter (the CLI, the gRPC service, the FMUs, the Python package) runs, so a
 //! scenario means the same run everywhere. (The plant itself is built by [`crate::vehicle::factory`].)
 
-use crate::analysis::averaging::Averaged;
+use crate::analysis::averaging::{Averaged, Coordinates};
 use crate::analysis::linearize::{linearize, StateSpace};
 use crate::analysis::trim::{trim, Trim};
 use crate::control::design::design_for_crossover;
 use crate::control::{design_servo, Weights};
 use crate::error::Result;
 use crate::flight::fidelity::Fidelity;
-use crate::flight::hover::{design_hover, fly, Feedback, HoverController};
+use crate::flight::hover::{design_hover, design_hover_in, fly, Feedback, HoverController};
 use crate::flight::run::run_closed_loop;
 use crate::flight::scenario::{ClosedLoopRun, Scenario};
 use crate::model::dynamics::{Model, Plant};
@@ -39,6 +39,9 @@ pub struct ClosedLoopSpec {
     /// run: the nominal design flown on a perturbed vehicle, which starts on its own exact hover orbit, so a
     /// vehicle without one fails with [`crate::Error::NoHoverOrbit`]).
     pub design_params: Option<Params>,
+    /// The coordinates the averaged model is averaged in: the averaged design's model, the averaged and
+    /// linear fidelities, and the averaged trim a periodic run starts on.
+    pub averaging: Coordinates,
 }
 
 impl ClosedLoopSpec {
@@ -83,11 +86,12 @@ pub fn run_spec(sp: &ClosedLoopSpec) -> Result<(ClosedLoopRun, Trim)> {
         feedback,
         steps_per_beat: sp.scenario.steps_per_beat,
         crossover: None,
+        averaging: sp.averaging,
     };
     match design_controller(&design)? {
         Controller::Hover(c) => Ok((fly(&Plant::new(sp.params, sp.model)?, &c, &sp.scenario)?, c.operating_point())),
         Controller::Averaged(d) => {
-            let plant = flown(sp.params, sp.model)?;
+            let plant = flown_in(sp.params, sp.model, sp.averaging)?;
             let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
             Ok((r, d.plant.operating_point))
         }
@@ -111,6 +115,8 @@ pub struct ControllerSpec {
     /// For the averaged design: the input crossover (rad/s) to match, the weights searched for the best
     /// minimum damping there (at least [`MIN_DAMPING`]); `None`: the weights as given.
     pub crossover: Option<f64>,
+    /// The coordinates of the averaged linearisation the continuous servo is designed on.
+    pub averaging: Coordinates,
 }
 
 /// The least minimum damping a design matched to a crossover may have.
@@ -121,7 +127,15 @@ pub use crate::flight::controller::Controller;
 impl ControllerSpec {
     /// The thesis's continuous servo on `model`'s averaged hover linearisation with `weights`.
     pub fn averaged(params: Params, model: Model, weights: Weights) -> Self {
-        ControllerSpec { params, model, weights, feedback: None, steps_per_beat: 100, crossover: None }
+        ControllerSpec {
+            params,
+            model,
+            weights,
+            feedback: None,
+            steps_per_beat: 100,
+            crossover: None,
+            averaging: Coordinates::Velocity,
+        }
     }
 }
 
@@ -134,14 +148,15 @@ pub fn design_controller(spec: &ControllerSpec) -> Result<Controller> {
                 expected: "a crossover for the averaged design (the designs about the exact hover take weights)",
             })
         }
-        Some(fb) => Controller::Hover(Box::new(design_hover(
+        Some(fb) => Controller::Hover(Box::new(design_hover_in(
             &Plant::new(spec.params, spec.model)?,
             &spec.weights,
             fb,
             spec.steps_per_beat,
+            spec.averaging,
         )?)),
         None => {
-            let linear = flown(spec.params, spec.model)?.linear;
+            let linear = flown_in(spec.params, spec.model, spec.averaging)?.linear;
             Controller::Averaged(Box::new(match spec.crossover {
                 Some(wc) => design_for_crossover(&linear, &spec.weights, wc, MIN_DAMPING)?,
                 None => design_servo(&linear, &spec.weights)?,
@@ -208,9 +223,14 @@ pub struct Flown {
     pub linear: StateSpace,
 }
 
-/// Trims and linearises a plant at hover.
+/// Trims and linearises a plant at hover (first order, the thesis's coordinates).
 pub fn flown(params: Params, model: Model) -> Result<Flown> {
-    let avg = Averaged::first(Plant::new(params, model)?);
+    flown_in(params, model, Coordinates::Velocity)
+}
+
+/// [`flown`], averaged in `averaging`.
+pub fn flown_in(params: Params, model: Model, averaging: Coordinates) -> Result<Flown> {
+    let avg = Averaged::first(Plant::new(params, model)?).with_coordinates(averaging)?;
     let t = trim(&avg, 0.0)?;
     let linear = linearize(&avg, &t);
     Ok(Flown { avg, linear })

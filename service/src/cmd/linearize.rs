@@ -7,13 +7,8 @@ use super::prelude::*;
 pub struct Args {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Averaging order, 1 or 2.
-    #[arg(long, default_value_t = 1)]
-    pub order: u32,
-    /// Second order's transformation: stroboscopic (the thesis; the averaged state is the state at
-    /// mid-downstroke) or mean (the averaged state is the beat mean, as hover on the exact orbit is defined).
-    #[arg(long, value_enum, default_value_t = Gauge::Stroboscopic)]
-    pub gauge: Gauge,
+    #[command(flatten)]
+    pub averaging: AveragingArgs,
     /// Forward speed of the operating point (m/s).
     #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub speed: f64,
@@ -34,23 +29,24 @@ pub struct Args {
 }
 
 /// Runs `hawkmoth linearize`.
-pub fn run(Args { model, order, gauge, speed, free_pitch, periodic, steps_per_beat, json }: Args) -> Result<()> {
+pub fn run(Args { model, averaging, speed, free_pitch, periodic, steps_per_beat, json }: Args) -> Result<()> {
     if periodic {
-        if order != 1 || speed != 0.0 || free_pitch {
+        if !averaging.is_default() || speed != 0.0 || free_pitch {
             return Err(CliError::Input(hawkmoth::Error::Setting {
                 name: "periodic",
-                expected: "the beat map is about the exact hover: no --order, --speed or --free-pitch",
+                expected:
+                    "the beat map is about the exact hover: no --order, --gauge, --averaging, --speed or --free-pitch",
             }));
         }
         return beat_map(&model, steps_per_beat, json);
     }
     check_speed(speed)?;
-    let avg = averaged(&model, order, gauge)?;
+    let avg = averaged(&model, &averaging)?;
     let t = trim_with(&avg, speed, unknowns(free_pitch))?;
     let ss = linearize(&avg, &t);
     let svd = dc_svd(&ss).ok();
     let jac = stroke_jacobian(&Averaged::first(avg.plant().clone()), &t)?;
-    let out = output::LinearOut::new(avg.plant().model(), order, &ss, svd, jac)?;
+    let out = output::LinearOut::new(&avg, &ss, svd, jac)?;
     if json {
         print_json(&out)
     } else {

@@ -13,6 +13,10 @@ pub struct Args {
     /// the weights as given (Table 5.1's design families).
     #[arg(long, allow_negative_numbers = true)]
     pub crossover: Option<f64>,
+    /// Which variables the design's averaged model averages: velocity (the thesis's) or momentum (first order; Model
+    /// 2's averaged hover within 0.5 deg of the exact orbit's).
+    #[arg(long, value_enum, default_value_t = Coordinates::Velocity)]
+    pub averaging: Coordinates,
     /// Write the singular values of every loop map (Figs. 5.2–5.9) to this .json or .csv file.
     #[arg(long)]
     pub loops: Option<PathBuf>,
@@ -25,6 +29,6 @@ pub struct Args {
 }
 
 /// Runs `hawkmoth lqr`.
-pub fn run(Args { model, weights, crossover, loops, plot, json }: Args) -> Result<()> {
-    crate::control_cmds::lqr(&model, &weights, crossover, loops.as_deref(), plot.as_deref(), json)
+pub fn run(Args { model, weights, crossover, averaging, loops, plot, json }: Args) -> Result<()> {
+    crate::control_cmds::lqr(&model, &weights, crossover, averaging, loops.as_deref(), plot.as_deref(), json)
 }

@@ -18,10 +18,11 @@ pub mod trim;
 /// What the command modules share.
 mod prelude {
     pub(crate) use crate::output;
+    pub(crate) use crate::support::AveragingArgs;
     pub(crate) use crate::support::{averaged, check_speed, emit, parse_perturbation, plant, print_json, unknowns};
     pub(crate) use crate::support::{CliError, ModelArgs, Result};
     pub(crate) use hawkmoth::analysis::averaging::Averaged;
-    pub(crate) use hawkmoth::analysis::averaging::Gauge;
+    pub(crate) use hawkmoth::analysis::averaging::Coordinates;
     pub(crate) use hawkmoth::analysis::linearize::{dc_svd, linearize, stroke_jacobian};
     pub(crate) use hawkmoth::analysis::trim::trim_with;
     pub(crate) use hawkmoth::studies::trade as studies;

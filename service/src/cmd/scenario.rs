@@ -47,6 +47,10 @@ pub struct Args {
     /// continuous.
     #[arg(long, value_enum, default_value = "beat-map")]
     pub feedback: hawkmoth::flight::hover::Feedback,
+    /// Which variables the averaged model averages (the continuous servo's design model, the averaged and linear fidelities, the averaged trim): velocity (the thesis's) or momentum (first order; Model
+    /// 2's averaged hover within 0.5 deg of the exact orbit's).
+    #[arg(long, value_enum, default_value_t = Coordinates::Velocity)]
+    pub averaging: Coordinates,
     /// Write the samples (deviations from trim) to this CSV file, or - for standard output (the summary
     /// then goes to standard error). Without it only the summary is printed.
     #[arg(long)]
@@ -69,6 +73,7 @@ pub fn run(a: Args) -> Result<()> {
         control_update: a.control_update,
         trim: a.trim,
         feedback: a.feedback,
+        averaging: a.averaging,
         model: &a.model,
         weights: &a.weights,
         commands: &a.commands,

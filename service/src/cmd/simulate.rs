@@ -74,7 +74,7 @@ pub fn run(a: Args) -> Result<()> {
     crate::support::check_output_paths([Some(std::path::Path::new(&csv))])?;
     check_speed(speed)?;
     let dx = parse_perturbation(&perturb)?;
-    let avg = averaged(&model, 1, Gauge::Stroboscopic)?;
+    let avg = averaged(&model, &AveragingArgs::default())?;
     let fid: Fidelity = fidelity.into();
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let (tr, t) = hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, speed, &dx, &settings)?;

@@ -10,6 +10,10 @@ pub struct Args {
     /// speed, wing-mass, bandwidth, floquet or envelope.
     #[arg(value_enum)]
     pub study: crate::control_cmds::StudyArg,
+    /// Which variables the averaged model of the bandwidth and floquet studies averages: velocity (the
+    /// thesis's) or momentum (first order; the continuous servo designed on the momentum-averaged model).
+    #[arg(long, value_enum, default_value_t = Coordinates::Velocity)]
+    pub averaging: Coordinates,
     /// Plot to this .svg or .png file (bandwidth and floquet studies).
     #[arg(long)]
     pub plot: Option<PathBuf>,
@@ -19,6 +23,6 @@ pub struct Args {
 }
 
 /// Runs `hawkmoth study`.
-pub fn run(Args { model, study, plot, json }: Args) -> Result<()> {
-    crate::control_cmds::study(&model, study, plot.as_deref(), json)
+pub fn run(Args { model, study, averaging, plot, json }: Args) -> Result<()> {
+    crate::control_cmds::study(&model, study, averaging, plot.as_deref(), json)
 }

@@ -10,13 +10,8 @@ pub struct Args {
     /// Forward speed (m/s); the body stays vertical.
     #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub speed: f64,
-    /// Averaging order, 1 or 2.
-    #[arg(long, default_value_t = 1)]
-    pub order: u32,
-    /// Second order's transformation: stroboscopic (the thesis; the averaged state is the state at
-    /// mid-downstroke) or mean (the averaged state is the beat mean, as hover on the exact orbit is defined).
-    #[arg(long, value_enum, default_value_t = Gauge::Stroboscopic)]
-    pub gauge: Gauge,
+    #[command(flatten)]
+    pub averaging: AveragingArgs,
     /// In forward flight, solve for body pitch, phi_0 and alpha_m (alpha_0 held) instead of keeping
     /// the body vertical and solving for the three controls.
     #[arg(long)]
@@ -35,22 +30,22 @@ pub struct Args {
 }
 
 /// Runs `hawkmoth trim`.
-pub fn run(Args { model, speed, order, gauge, free_pitch, periodic, steps_per_beat, json }: Args) -> Result<()> {
+pub fn run(Args { model, speed, averaging, free_pitch, periodic, steps_per_beat, json }: Args) -> Result<()> {
     check_speed(speed)?;
     if periodic {
-        if free_pitch || order != 1 || gauge != Gauge::Stroboscopic {
+        if free_pitch || !averaging.is_default() {
             return Err(CliError::Input(hawkmoth::Error::BadSetting {
                 name: "periodic",
                 value: 1.0,
                 expected:
-                    "--periodic trims the time-periodic model: it takes neither --order, --gauge nor --free-pitch",
+                    "--periodic trims the time-periodic model: it takes neither --order, --gauge, --averaging nor --free-pitch",
             }));
         }
         return crate::hover_cmds::exact_trim_cmd(&model, speed, steps_per_beat, json);
     }
-    let avg = averaged(&model, order, gauge)?;
+    let avg = averaged(&model, &averaging)?;
     let t = trim_with(&avg, speed, unknowns(free_pitch))?;
-    let out = output::TrimOut::new(avg.plant().model(), order, &t).with_gauge(&avg);
+    let out = output::TrimOut::new(&avg, &t);
     if json {
         print_json(&out)
     } else {
