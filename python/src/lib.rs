@@ -3,7 +3,7 @@
 //! interpreter lock is released while the core computes; bad input raises `ValueError` with core's message
 //! (which names the field and echoes the value), a run or search that fails raises `RuntimeError`.
 
-use hawkmoth::analysis::averaging::{Averaged, Gauge, Order};
+use hawkmoth::analysis::averaging::{Averaged, Coordinates, Gauge, Order};
 use hawkmoth::analysis::trim::{trim_with, Trim, Unknowns};
 use hawkmoth::control::loops::{input_crossover, output_bandwidth, settling_time};
 use hawkmoth::control::Weights;
@@ -160,7 +160,7 @@ fn parameters(py: Python<'_>) -> R<Bound<'_, PyList>> {
 /// (`kind="periodic"`: `state` is then the beat mean, with `orbit_start`, `q_ripple` and the Floquet
 /// exponents). Controls `[phi_0, alpha_m, alpha_0]` in radians. As `hawkmoth trim [--periodic] --json`.
 #[pyfunction]
-#[pyo3(signature = (model="m1", order=1, gauge="stroboscopic", speed=0.0, kind="averaged", steps_per_beat=100, params=None))]
+#[pyo3(signature = (model="m1", order=1, gauge="stroboscopic", speed=0.0, kind="averaged", steps_per_beat=100, params=None, averaging="velocity"))]
 #[allow(clippy::too_many_arguments)]
 fn trim<'py>(
     py: Python<'py>,
@@ -171,24 +171,26 @@ fn trim<'py>(
     kind: &str,
     steps_per_beat: usize,
     params: Option<&Bound<'py, PyDict>>,
+    averaging: &str,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, o, g) =
         (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?, self::gauge(gauge)?);
+    let a = parse::<Coordinates>(averaging)?;
     hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
     match kind {
         "averaged" => {
             let t = interruptible(py, || {
-                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_gauge(g);
+                let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_gauge(g).with_coordinates(a)?;
                 trim_with(&avg, speed, Unknowns::Controls)
             })?;
             trim_dict(py, &t)
         }
         "periodic" => {
-            if order != 1 || speed != 0.0 {
+            if order != 1 || speed != 0.0 || a != Coordinates::Velocity {
                 return Err(err(hawkmoth::Error::BadSetting {
                     name: "kind",
                     value: 1.0,
-                    expected: "a periodic trim is hover on the exact orbit: no order, no speed",
+                    expected: "a periodic trim is hover on the exact orbit: no order, no speed, no averaging",
                 }));
             }
             let h = interruptible(py, || hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat))?;
@@ -224,18 +226,20 @@ fn state_space<'py>(py: Python<'py>, ss: &StateSpace) -> R<Bound<'py, PyDict>> {
 /// The averaged linear model about the hover trim (or at `speed`): `A, B, C, D` as arrays, the poles
 /// (complex), the signal names and the operating point. As `hawkmoth linearize --json`.
 #[pyfunction]
-#[pyo3(signature = (model="m1", order=1, speed=0.0, params=None))]
+#[pyo3(signature = (model="m1", order=1, speed=0.0, params=None, averaging="velocity"))]
 fn linearize<'py>(
     py: Python<'py>,
     model: &str,
     order: u32,
     speed: f64,
     params: Option<&Bound<'py, PyDict>>,
+    averaging: &str,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, o) = (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?);
+    let a = parse::<Coordinates>(averaging)?;
     hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
     let ss = interruptible(py, || {
-        let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o);
+        let avg = Averaged::with_default_nodes(Plant::new(p, m)?, o).with_coordinates(a)?;
         let t = trim_with(&avg, speed, Unknowns::Controls)?;
         Ok(core_linearize(&avg, &t))
     })?;
@@ -251,17 +255,20 @@ fn weights(q: Option<Vec<f64>>, r: Option<Vec<f64>>) -> R<Weights> {
 /// gain `K` (3x7), the closed-loop poles, the input crossover, output bandwidth and settling time. `q` (7)
 /// and `r` (3) are the diagonal weights (default: the project's). As `hawkmoth lqr --json`.
 #[pyfunction]
-#[pyo3(signature = (model="m1", q=None, r=None, params=None))]
+#[pyo3(signature = (model="m1", q=None, r=None, params=None, averaging="velocity"))]
 fn design_lqr<'py>(
     py: Python<'py>,
     model: &str,
     q: Option<Vec<f64>>,
     r: Option<Vec<f64>>,
     params: Option<&Bound<'py, PyDict>>,
+    averaging: &str,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, w) = (body_model(model)?, self::params(params)?, weights(q, r)?);
+    let averaging = parse::<Coordinates>(averaging)?;
     use hawkmoth::vehicle::spec::{design_controller, ControllerSpec};
-    let d = interruptible(py, || design_controller(&ControllerSpec::averaged(p, m, w))?.into_averaged())?;
+    let spec = ControllerSpec { averaging, ..ControllerSpec::averaged(p, m, w) };
+    let d = interruptible(py, || design_controller(&spec)?.into_averaged())?;
     let out = PyDict::new(py);
     out.set_item("K", arr2(py, &d.k)?)?;
     out.set_item("closed_loop_poles", poles(py, &d.closed_loop_poles))?;
@@ -412,7 +419,7 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
 /// with `d_phi_m` for the amplitude servo), every `decimate`-th step; `fidelity` and the wing beat's `period`
 /// (s). `hawkmoth.scenario` gives it as a `TimeResponse` (signals as attributes, `.plot()`, `.to_pandas()`).
 #[pyfunction]
-#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="periodic", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true))]
+#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="periodic", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true, averaging="velocity"))]
 #[allow(clippy::too_many_arguments)]
 fn scenario<'py>(
     py: Python<'py>,
@@ -432,6 +439,7 @@ fn scenario<'py>(
     params: Option<&Bound<'py, PyDict>>,
     design_params: Option<&Bound<'py, PyDict>>,
     samples: bool,
+    averaging: &str,
 ) -> R<Bound<'py, PyDict>> {
     // Model 3: Model 2's body with its flap driven by the default resonant drive under the inner loop.
     let is_m3 = model.eq_ignore_ascii_case("m3") || model == "3";
@@ -454,6 +462,7 @@ fn scenario<'py>(
             hawkmoth::control::flap_loop::FlapLoop::DEFAULT_BANDWIDTH_RATIO,
         ]),
         design_params: design_params.map(|d| self::params(Some(d))).transpose()?,
+        averaging: parse(averaging)?,
     };
     if !(duration.is_finite() && duration > 0.0) {
         return Err(err(hawkmoth::Error::BadSetting {

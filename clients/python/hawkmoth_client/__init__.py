@@ -160,6 +160,14 @@ def _trim_kind(kind: str) -> int:
     return kinds[kind]
 
 
+def _averaging(averaging: str) -> int:
+    """The averaged model's coordinates: 'velocity' (the thesis's) or 'momentum' (first order)."""
+    kinds = {"velocity": pb.AVERAGING_VELOCITY, "momentum": pb.AVERAGING_MOMENTUM}
+    if averaging not in kinds:
+        raise ValueError(f"averaging must be one of {sorted(kinds)}")
+    return kinds[averaging]
+
+
 _FEEDBACKS = {"continuous": pb.FEEDBACK_CONTINUOUS, "beat-mean": pb.FEEDBACK_BEAT_MEAN, "beat-map": pb.FEEDBACK_BEAT_MAP,
               "beat-map-amplitude": pb.FEEDBACK_BEAT_MAP_AMPLITUDE}
 
@@ -367,12 +375,13 @@ class Client:
 
     @_client_errors
     def trim(self, model: str = "m1", speed: float = 0.0, order: int = 1, free_pitch: bool = False, params=None,
-             kind: str = "averaged", steps_per_beat: int = 100) -> Trim:
-        """The averaged trim (kind='averaged', the thesis) or hover on the exact periodic orbit (kind='periodic':
-        `state` is then the beat mean)."""
+             kind: str = "averaged", steps_per_beat: int = 100, averaging: Optional[str] = None) -> Trim:
+        """The averaged trim (kind='averaged', the thesis; averaging='momentum' averages the momenta instead of
+        the velocities) or hover on the exact periodic orbit (kind='periodic': `state` is then the beat mean)."""
         r = self._ana.ComputeTrim(
             pb.ComputeTrimRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch,
-                                  kind=_trim_kind(kind), steps_per_beat=steps_per_beat),
+                                  kind=_trim_kind(kind), steps_per_beat=steps_per_beat,
+                                  averaging=_averaging(averaging) if averaging else pb.AVERAGING_UNSPECIFIED),
             **self._kw,
         )
         return Trim.from_pb(r.trim)
@@ -420,10 +429,12 @@ class Client:
         return points
 
     @_client_errors
-    def linearize(self, model: str = "m1", order: int = 1, speed: float = 0.0, free_pitch: bool = False, params=None) -> dict:
+    def linearize(self, model: str = "m1", order: int = 1, speed: float = 0.0, free_pitch: bool = False, params=None,
+                  averaging: str = "velocity") -> dict:
         """Returns {'A', 'B', 'C', 'D', 'poles', 'trim', 'state_names', 'input_names', 'output_names'}."""
         r = self._ana.Linearize(
-            pb.LinearizeRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch),
+            pb.LinearizeRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch,
+                                averaging=_averaging(averaging)),
             **self._kw,
         )
         return {
@@ -469,13 +480,15 @@ class Client:
         return Session(self, self._sim.CreateSession(req, **self._kw).session)
 
     @_client_errors
-    def design_lqr(self, model: str = "m1", q: Sequence[float] = (), r: Sequence[float] = (), input_crossover: float = 0.0, params=None) -> dict:
+    def design_lqr(self, model: str = "m1", q: Sequence[float] = (), r: Sequence[float] = (), input_crossover: float = 0.0, params=None,
+                   averaging: str = "velocity") -> dict:
         """The LQ servo on the averaged hover model (Q on [u, w, theta, q] and the three error integrals, R on the
         controls; empty: the defaults), or the design matched to `input_crossover` (rad/s): {'K', 'A_aug',
         'B_aug', 'Q', 'R', 'closed_loop_poles', 'min_damping', 'settling_time_s', 'input_crossover_rad_s',
         'riccati_residual'}."""
         resp = self._ctl.DesignLqr(
-            pb.DesignLqrRequest(model=_model(model), parameters=_params(params), q=list(q), r=list(r), input_crossover=input_crossover),
+            pb.DesignLqrRequest(model=_model(model), parameters=_params(params), q=list(q), r=list(r), input_crossover=input_crossover,
+                                averaging=_averaging(averaging)),
             **self._kw,
         )
         return {
@@ -493,7 +506,7 @@ class Client:
 
     @staticmethod
     def _spec(model, controller_model, fidelity, u_ref, w_ref, theta_ref, duration, q, r, params, steps_per_beat, decimate,
-              trim="periodic", feedback="beat-map", drive=None) -> pb.ScenarioSpec:
+              trim="periodic", feedback="beat-map", drive=None, averaging="velocity") -> pb.ScenarioSpec:
         if fidelity not in _FIDELITIES:
             raise ValueError(f"fidelity must be one of {sorted(_FIDELITIES)}")
         if feedback not in _FEEDBACKS:
@@ -513,6 +526,7 @@ class Client:
             decimate=decimate,
             trim=_trim_kind(trim),
             feedback=_FEEDBACKS[feedback],
+            averaging=_averaging(averaging),
             **_drive(drive),
         )
 
@@ -520,16 +534,17 @@ class Client:
     def scenario(self, u_ref: float = 0.0, w_ref: float = 0.0, theta_ref: float = 0.0, fidelity: str = "periodic", model: str = "m1",
                  controller_model: Optional[str] = None, duration: float = 5.0, q=(), r=(), params=None,
                  steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map",
-                 drive: Optional[Dict[str, float]] = None) -> dict:
+                 drive: Optional[Dict[str, float]] = None, averaging: str = "velocity") -> dict:
         """A closed-loop step of the commands `u_ref`, `w_ref` (climb and horizontal speed, m/s) and `theta_ref`
         (rad), deviations from hover; returns arrays 'time' and the deviations from the operating point 'd_u',
         'd_w', 'd_theta', 'd_q', 'd_phi_0', 'd_alpha_m', 'd_alpha_0', and 'summary' (a `ScenarioSummary`), the
         names of the CLI's scenario CSV. A periodic run starts in exact hover
         and flies `feedback` ('beat-map', 'beat-mean' or 'continuous') unless trim='averaged' (the thesis).
         model='m3' flies Model 3 under the hierarchical controller; `drive` may set 'rotor_ratio', 'quality'
-        and 'inner_bandwidth' (a multiple of the flapping frequency)."""
+        and 'inner_bandwidth' (a multiple of the flapping frequency). averaging='momentum' designs and flies the
+        averaged model averaged in momentum coordinates."""
         spec = self._spec(model, controller_model, fidelity, u_ref, w_ref, theta_ref, duration, q, r, params, steps_per_beat, decimate,
-                          trim, feedback, drive)
+                          trim, feedback, drive, averaging)
         rows, summary = [], None
         for chunk in self._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), **self._kw):
             for s in chunk.samples:
@@ -547,7 +562,7 @@ class Client:
         """One closed-loop scenario per value of `parameter` (any `scenario` keyword), run in parallel on the
         server; a `SweepResult` per value, sorted by index."""
         keys = dict(model="m1", controller_model=None, fidelity="periodic", u_ref=0.0, w_ref=0.0, theta_ref=0.0, duration=5.0, q=(), r=(),
-                    params=None, steps_per_beat=100, decimate=10, trim="periodic", feedback="beat-map")
+                    params=None, steps_per_beat=100, decimate=10, trim="periodic", feedback="beat-map", averaging="velocity")
         keys.update(scenario)
         spec = self._spec(**keys)
         req = pb.RunSweepRequest(scenario=spec, parameter=parameter, values=[float(v) for v in values])
