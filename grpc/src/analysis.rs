@@ -108,6 +108,9 @@ fn map_point_out(index: usize, p: &hawkmoth::studies::validity::MapPoint) -> pb:
         max_stable_crossover_continuous: c,
         max_stable_crossover_beat_mean: bm,
         max_stable_crossover_beat_map: bp,
+        momentum_alpha_m_deg: p.momentum_alpha_m_deg,
+        momentum_error_deg: p.momentum_error_deg,
+        momentum_growth_rate_error: p.momentum_growth_rate_error,
     }
 }
 

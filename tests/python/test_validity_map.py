@@ -25,6 +25,11 @@ def test_at_the_hawkmoth_the_map_equals_the_single_point_commands_to_the_bit():
     assert p["m1_exact_alpha_m_deg"] == js("trim", "--model", "m1", "--periodic", "--json")["controls"]["alpha_m_deg"]
     assert p["first_order_alpha_m_deg"] == js("trim", "--model", "m2", "--json")["controls"]["alpha_m_deg"]
     assert p["averaged_max_real"] == max(q["re"] for q in js("linearize", "--model", "m2", "--json")["poles"])
+    # The third model: first-order averaging in momentum coordinates.
+    assert p["momentum_alpha_m_deg"] == js("trim", "--model", "m2", "--averaging", "momentum", "--json")["controls"]["alpha_m_deg"]
+    assert p["momentum_error_deg"] == p["momentum_alpha_m_deg"] - p["exact_alpha_m_deg"]
+    momentum_poles = js("linearize", "--model", "m2", "--averaging", "momentum", "--json")["poles"]
+    assert p["momentum_growth_rate_error"] == max(q["re"] for q in momentum_poles) - p["floquet_max_real"]
     m1_second = js("trim", "--model", "m1", "--order", "2", "--gauge", "mean", "--json")["controls"]["alpha_m_deg"]
     assert p["m1_second_order_error_deg"] == m1_second - p["m1_exact_alpha_m_deg"]
     # Model 2's second-order trim has no solution here, and the command says so.
@@ -46,7 +51,7 @@ def test_csv_plots_and_marked_points(tmp_path):
     assert rows[1]["m1_m2_gap_deg"] in ("0", "-0") or abs(float(rows[1]["m1_m2_gap_deg"])) < 1e-9
     assert rows[0]["exact_alpha_m_deg"] == ""  # no orbit: empty, not NaN
     svgs = sorted(p.name for p in tmp_path.glob("map_*.svg"))
-    assert len(svgs) == 8 and "map_continuous_crossover_over_omega.svg" in svgs
+    assert len(svgs) == 9 and "map_continuous_crossover_over_omega.svg" in svgs and "map_momentum_error_deg.svg" in svgs
     text = (tmp_path / "map_first_order_error_deg.svg").read_text()
     assert "the hawkmoth" in text and "6 %" in text
     cairosvg = pytest.importorskip("cairosvg")

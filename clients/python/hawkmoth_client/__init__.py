@@ -417,7 +417,8 @@ class Client:
                                            frequencies_hz=[float(f) for f in frequencies_hz], steps_per_beat=steps_per_beat)
         names = ["exact_alpha_m_deg", "m1_exact_alpha_m_deg", "m1_m2_gap_deg", "first_order_alpha_m_deg",
                  "second_order_alpha_m_deg", "first_order_error_deg", "second_order_error_deg", "m1_first_order_error_deg",
-                 "m1_second_order_error_deg", "floquet_max_real", "averaged_max_real", "growth_rate_error", "omega_over_wn"]
+                 "m1_second_order_error_deg", "floquet_max_real", "averaged_max_real", "growth_rate_error", "omega_over_wn",
+                 "momentum_alpha_m_deg", "momentum_error_deg", "momentum_growth_rate_error"]
         points = []
         for m in sorted(self._ana.ComputeValidityMap(req, **self._kw), key=lambda m: m.index):
             d: Dict[str, Any] = {"wing_mass": m.wing_mass, "frequency_hz": m.frequency_hz, "no_orbit": m.no_orbit_reason or None}

@@ -50,7 +50,8 @@ pub fn mg_to_kg(mg: f64) -> f64 {
     mg / 1e6
 }
 
-/// The exact hover orbit of Model 2 at one point, and what the averaged models make of it.
+/// The exact hover orbit of Model 2 at one point, and what the averaged models make of it (in the thesis's
+/// coordinates at first and second order, and in momentum coordinates at first order).
 #[derive(Debug, Clone, Serialize)]
 pub struct MapPoint {
     /// Mass of one wing (kg).
@@ -80,6 +81,12 @@ pub struct MapPoint {
     pub m1_first_order_error_deg: Option<f64>,
     /// Model 1's second order (zero-mean gauge) minus its exact `α_m` (deg).
     pub m1_second_order_error_deg: Option<f64>,
+    /// First-order averaged hover `α_m` of Model 2 in momentum coordinates (deg).
+    pub momentum_alpha_m_deg: Option<f64>,
+    /// Momentum-coordinate first order minus exact (deg).
+    pub momentum_error_deg: Option<f64>,
+    /// Momentum-coordinate averaged minus Floquet growth rate, largest real part (1/s).
+    pub momentum_growth_rate_error: Option<f64>,
     /// Largest real part of the exact hover's Floquet exponents (1/s): the open-loop growth rate.
     pub floquet_max_real: Option<f64>,
     /// Largest real part of the first-order averaged poles at the averaged trim (1/s).
@@ -98,6 +105,27 @@ pub struct MapPoint {
 }
 
 impl MapPoint {
+    /// The names [`Self::quantity`] knows, in the order tables list them.
+    pub const QUANTITIES: [&'static str; 17] = [
+        "exact_alpha_m_deg",
+        "m1_exact_alpha_m_deg",
+        "m1_m2_gap_deg",
+        "first_order_alpha_m_deg",
+        "second_order_alpha_m_deg",
+        "first_order_error_deg",
+        "second_order_error_deg",
+        "m1_first_order_error_deg",
+        "m1_second_order_error_deg",
+        "momentum_alpha_m_deg",
+        "momentum_error_deg",
+        "floquet_max_real",
+        "averaged_max_real",
+        "growth_rate_error",
+        "momentum_growth_rate_error",
+        "omega_over_wn",
+        "continuous_crossover_over_omega",
+    ];
+
     /// A mapped quantity by its field name (`exact_alpha_m_deg`, `first_order_error_deg`, ...), for tables
     /// and plots that pick quantities by name; `None` where it does not exist here or the name is not one.
     pub fn quantity(&self, name: &str) -> Option<f64> {
@@ -111,6 +139,9 @@ impl MapPoint {
             "second_order_error_deg" => self.second_order_error_deg,
             "m1_first_order_error_deg" => self.m1_first_order_error_deg,
             "m1_second_order_error_deg" => self.m1_second_order_error_deg,
+            "momentum_alpha_m_deg" => self.momentum_alpha_m_deg,
+            "momentum_error_deg" => self.momentum_error_deg,
+            "momentum_growth_rate_error" => self.momentum_growth_rate_error,
             "floquet_max_real" => self.floquet_max_real,
             "averaged_max_real" => self.averaged_max_real,
             "growth_rate_error" => self.growth_rate_error,
@@ -190,6 +221,12 @@ pub fn map_point(base: Params, wing_mass: f64, frequency_hz: f64, grid: &MapGrid
             max_stable_crossover = b.max_stable_crossover;
         }
     }
+    let momentum = Averaged::first(m2.clone()).with_coordinates(Coordinates::Momentum)?;
+    let momentum_trim = trim(&momentum, 0.0).ok();
+    let momentum_alpha = momentum_trim.map(|t| deg(&t.controls));
+    let momentum_max_real = momentum_trim
+        .and_then(|t| linearize(&momentum, &t).poles().ok())
+        .map(|p| p.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max));
     let m1_first = alpha(&Averaged::first(m1.clone()));
     let m1_second = alpha(&second(&m1));
     crate::cancel::check()?;
@@ -207,6 +244,9 @@ pub fn map_point(base: Params, wing_mass: f64, frequency_hz: f64, grid: &MapGrid
         second_order_error_deg: diff(second_alpha, exact_alpha),
         m1_first_order_error_deg: diff(m1_first, m1_exact),
         m1_second_order_error_deg: diff(m1_second, m1_exact),
+        momentum_alpha_m_deg: momentum_alpha,
+        momentum_error_deg: diff(momentum_alpha, exact_alpha),
+        momentum_growth_rate_error: diff(momentum_max_real, floquet_max_real),
         floquet_max_real,
         averaged_max_real,
         growth_rate_error: diff(averaged_max_real, floquet_max_real),

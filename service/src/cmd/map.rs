@@ -102,10 +102,11 @@ pub fn run(a: Args) -> Result<()> {
 }
 
 /// The mapped quantities: JSON name, title, unit, decimals.
-const QUANTITIES: [(&str, &str, usize); 8] = [
+const QUANTITIES: [(&str, &str, usize); 9] = [
     ("exact_alpha_m_deg", "exact hover alpha_m of Model 2 (deg)", 1),
     ("first_order_error_deg", "first-order averaged trim minus exact, alpha_m (deg)", 2),
     ("second_order_error_deg", "second-order (beat-mean gauge) trim minus exact, alpha_m (deg)", 2),
+    ("momentum_error_deg", "first-order trim in momentum coordinates minus exact, alpha_m (deg)", 2),
     ("m1_first_order_error_deg", "Model 1 (massless wings): first-order trim minus exact (deg)", 2),
     ("m1_m2_gap_deg", "exact hover alpha_m, Model 2 minus Model 1 (deg): the cost of neglecting wing mass", 2),
     ("growth_rate_error", "averaged minus Floquet open-loop growth rate, largest real part (1/s)", 1),
@@ -154,22 +155,7 @@ fn tables(map: &ValidityMap, seconds: f64) -> String {
 
 fn write_csv(path: &std::path::Path, map: &ValidityMap) -> Result<()> {
     let mut text = String::from("wing_mass_mg,wing_mass_percent,frequency_hz,hover_orbit");
-    let names = [
-        "exact_alpha_m_deg",
-        "m1_exact_alpha_m_deg",
-        "m1_m2_gap_deg",
-        "first_order_alpha_m_deg",
-        "second_order_alpha_m_deg",
-        "first_order_error_deg",
-        "second_order_error_deg",
-        "m1_first_order_error_deg",
-        "m1_second_order_error_deg",
-        "floquet_max_real",
-        "averaged_max_real",
-        "growth_rate_error",
-        "omega_over_wn",
-        "continuous_crossover_over_omega",
-    ];
+    let names = hawkmoth::studies::validity::MapPoint::QUANTITIES;
     for n in names {
         text += &format!(",{n}");
     }
