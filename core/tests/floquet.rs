@@ -58,3 +58,31 @@ fn periodic_trim_hovers_on_the_exact_orbit() {
         assert!(c[1] > t.controls[1]);
     }
 }
+
+/// The continuous servo's closed-loop orbit at Model 2's hover: the Floquet analysis applies no command
+/// limits, and at its largest stable design (31.7 rad/s) the orbit's mean `α_m` lies beyond the lift peak a
+/// flight is limited to, while at 25.1 rad/s it stays inside; the commands swing within each beat (the
+/// ripple fed back), and the sampled servos rest at the hover controls.
+#[test]
+fn the_continuous_servos_largest_stable_orbit_needs_more_alpha_m_than_the_lift_peak() {
+    use hawkmoth::analysis::averaging::Coordinates;
+    use hawkmoth::studies::robustness::floquet_bandwidth;
+    let p = hawkmoth::model::params::Params::default();
+    let grid = [10.0 * 1.2589254117941673f64.powi(4), 10.0 * 1.2589254117941673f64.powi(5)];
+    let r = floquet_bandwidth(p, Model::M2, &grid, 100, Coordinates::Velocity, &mut |_| {}).unwrap();
+    let peak = r.lift_peak_alpha_m.to_degrees();
+    let orbit = |k: usize| r.points[k].continuous_orbit.expect("a closed-loop orbit");
+    let (low, high) = (orbit(0), orbit(1));
+    println!(
+        "lift peak {peak:.2} deg; continuous orbit mean alpha_m {:.2} deg at {:.1} rad/s, {:.2} deg at {:.1} rad/s (swing phi_0 {:.2}, alpha_0 {:.2} deg)",
+        low.mean[1].to_degrees(),
+        r.points[0].input_crossover,
+        high.mean[1].to_degrees(),
+        r.points[1].input_crossover,
+        high.swing[0].to_degrees(),
+        high.swing[2].to_degrees()
+    );
+    assert!(r.points.iter().all(|q| q.spectral_radius[0].is_some_and(|s| s < 1.0)));
+    assert!(low.mean[1].to_degrees() < peak && high.mean[1].to_degrees() > peak + 2.0);
+    assert!(high.swing[0] > low.swing[0] && high.swing[2].to_degrees() > 5.0);
+}

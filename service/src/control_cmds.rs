@@ -896,6 +896,21 @@ fn study_text(v: &serde_json::Value) -> String {
                     num(&r["max_stable_bandwidth"][k], "rad/s", 1)
                 );
             }
+            // The continuous servo's orbit at its largest stable design: the analysis applies no command
+            // limits, so say where its commands sit against the limit a flight has.
+            let best = r["points"].as_array().into_iter().flatten().find(|p| {
+                p["input_crossover"].as_f64().is_some() && p["input_crossover"] == r["max_stable_crossover"][0]
+            });
+            if let Some(o) = best.map(|p| &p["continuous_orbit"]).filter(|o| !o.is_null()) {
+                let deg = |x: &serde_json::Value| x.as_f64().map_or(f64::NAN, f64::to_degrees);
+                s += &format!(
+                    "  its closed-loop orbit (no command limits): mean alpha_m {:.2} deg (lift peak, a flight's limit: {:.2} deg), phi_0 swinging +-{:.2} deg, alpha_0 +-{:.2} deg\n",
+                    deg(&o["mean"][1]),
+                    deg(&r["lift_peak_alpha_m"]),
+                    deg(&o["swing"][0]),
+                    deg(&o["swing"][2])
+                );
+            }
         }
         "bandwidth" => {
             let r = &v["result"];

@@ -2,7 +2,6 @@
 //! wing-beat ripple out of the loop ([`crate::flight::controller`]), and the closed loop's Floquet
 //! multipliers (beyond the thesis).
 
-use crate::analysis::averaging::Averaged;
 use crate::analysis::beatmap;
 use crate::analysis::trim::Trim;
 use crate::error::{Error, Result};
@@ -10,6 +9,7 @@ use crate::flight::law::Law;
 use crate::flight::run::{run, run_body, Stroked};
 use crate::flight::scenario::{ClosedLoopRun, ControlLimits, Scenario};
 use crate::model::dynamics::{Plant, State};
+use crate::model::params::Controls;
 use crate::{analysis::numeric::Pole, flight::controller::Controller};
 use serde::Serialize;
 
@@ -63,6 +63,36 @@ pub struct ClosedLoopFloquet {
     pub exponents: Vec<Pole>,
     /// Plant state at mid-downstroke on the closed-loop periodic orbit.
     pub orbit_start: State,
+    /// The stroke commands over that orbit (no command limits apply in this analysis).
+    pub commands: OrbitCommands,
+}
+
+/// The stroke commands `[φ₀, α_m, α₀]` (rad) over one beat of a closed-loop periodic orbit.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct OrbitCommands {
+    /// Their mean over the beat.
+    pub mean: Controls,
+    /// Their largest distance from that mean.
+    pub swing: Controls,
+}
+
+/// The commands over the closed-loop orbit through the stacked state `v`: the sampled servos rest at the
+/// hover controls on the open-loop hover orbit; the continuous servo's orbit is flown again, every step
+/// sampled.
+fn orbit_commands(plant: &Plant, c: &HoverController, wide: &ControlLimits, v: &[f64]) -> Result<OrbitCommands> {
+    if c.feedback != Feedback::Continuous {
+        return Ok(OrbitCommands { mean: c.hover.controls, swing: [0.0; 3] });
+    }
+    let x: [f64; 7] = std::array::from_fn(|i| v[i]);
+    let n = c.hover.map.steps_per_beat;
+    let (run, _) = crate::flight::run::closed_loop_beat(plant, &c.continuous, wide, &x, n, 1)?;
+    // The run's last sample is the next beat's first: one beat is its first `n` samples.
+    let op = c.continuous.plant.operating_point.controls;
+    let applied: Vec<Controls> = run.samples.iter().take(n).map(|s| std::array::from_fn(|i| op[i] + s.u[i])).collect();
+    let m = applied.len() as f64;
+    let mean: Controls = std::array::from_fn(|i| applied.iter().map(|a| a[i]).sum::<f64>() / m);
+    let swing = std::array::from_fn(|i| applied.iter().map(|a| (a[i] - mean[i]).abs()).fold(0.0, f64::max));
+    Ok(OrbitCommands { mean, swing })
 }
 
 /// Floquet multipliers of the periodic closed loop of `controller` flying its own design plant in hover:
@@ -78,11 +108,10 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     // The beat map on the stacked state [x; controller state].
     let (map, rest): (Box<BeatFn>, Vec<f64>) = match controller.feedback {
         Feedback::Continuous => {
-            let avg = Averaged::first(plant.clone());
             let servo = &controller.continuous;
             let f = move |v: &[f64]| {
                 let x: [f64; 7] = std::array::from_fn(|i| v[i]);
-                crate::flight::run::closed_loop_beat(&avg, servo, &wide, &x, n).map(|y| y.to_vec())
+                crate::flight::run::closed_loop_beat(plant, servo, &wide, &x, n, n).map(|(_, y)| y.to_vec())
             };
             (Box::new(f), vec![0.0; 3])
         }
@@ -115,6 +144,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
     // back, so its closed-loop orbit is another, found by Newton on the stacked beat map.
     let (v, multipliers) = fixed_point_multipliers(&map, v)?;
     let spectral_radius = multipliers.first().map_or(0.0, |m| m.0.hypot(m.1));
+    let commands = orbit_commands(plant, controller, &wide, &v)?;
     let exponents = crate::analysis::numeric::exponents_of(&multipliers[..multipliers.len().min(8)], period);
     Ok(ClosedLoopFloquet {
         feedback: controller.feedback,
@@ -123,6 +153,7 @@ pub fn closed_loop_floquet(plant: &Plant, controller: &HoverController) -> Resul
         spectral_radius,
         exponents,
         orbit_start: std::array::from_fn(|i| v[i]),
+        commands,
     })
 }
 

@@ -288,14 +288,16 @@ pub fn run_closed_loop(
 
 /// One wing beat of the continuous servo (per-stage update) on the time-periodic model from the stacked
 /// state `[x; z]` at `t = 0`: the closed-loop beat map whose Jacobian gives the closed-loop Floquet
-/// multipliers ([`crate::flight::hover::closed_loop_floquet`]).
+/// multipliers ([`crate::flight::hover::closed_loop_floquet`]). Returns the beat's run, sampled every
+/// `decimate` steps, and the stacked state at its end.
 pub fn closed_loop_beat(
-    plant: &Averaged,
+    plant: &Plant,
     controller: &ServoDesign,
     limits: &crate::flight::scenario::ControlLimits,
     x: &[f64; 7],
     steps_per_beat: usize,
-) -> Result<[f64; 7]> {
+    decimate: usize,
+) -> Result<(ClosedLoopRun, [f64; 7])> {
     let servo = Continuous {
         design: controller.clone(),
         limits: *limits,
@@ -303,17 +305,12 @@ pub fn closed_loop_beat(
         update: ControlUpdate::Stage,
         z: [0.0; 3],
     };
-    let mut p = PerStage { plant: Stroked::new(plant.plant(), steps_per_beat), servo: servo.clone() };
-    let s = Scenario {
-        steps_per_beat,
-        decimate: steps_per_beat,
-        limits: *limits,
-        ..Scenario::step([0.0; 3], plant.plant().period())
-    };
+    let mut p = PerStage { plant: Stroked::new(plant, steps_per_beat), servo: servo.clone() };
+    let s = Scenario { steps_per_beat, decimate, limits: *limits, ..Scenario::step([0.0; 3], plant.period()) };
     let op = controller.plant.operating_point;
     let (run, end) = run(&mut p, &mut Law::Continuous(servo), &op, x, &s, steps_per_beat)?;
     match run.diverged {
         Some(e) => Err(e),
-        None => Ok(end),
+        None => Ok((run, end)),
     }
 }

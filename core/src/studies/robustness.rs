@@ -209,6 +209,9 @@ pub struct FloquetPoint {
     /// Largest closed-loop Floquet multiplier modulus per feedback kind, in [`Feedback::ALL`] order
     /// (`None`: the closed-loop beat map could not be evaluated, the loop diverges within one beat).
     pub spectral_radius: [Option<f64>; 3],
+    /// The continuous servo's stroke commands over its closed-loop orbit, where it has one (the analysis
+    /// applies no command limits, so the mean `α_m` may lie beyond the lift peak a flight is limited to).
+    pub continuous_orbit: Option<crate::flight::hover::OrbitCommands>,
 }
 
 /// The exact answer to "how high may the bandwidth be for averaging to stay valid".
@@ -227,6 +230,8 @@ pub struct FloquetBandwidth {
     pub max_stable_crossover: [Option<f64>; 3],
     /// The `T_o` bandwidth of that design (rad/s).
     pub max_stable_bandwidth: [Option<f64>; 3],
+    /// The lift peak's `α_m` (rad): the upper `α_m` command limit of a flight about this hover.
+    pub lift_peak_alpha_m: f64,
 }
 
 /// Crossovers of the closed-loop Floquet bandwidth search (rad/s): 17 points, logarithmic from 10 to 400
@@ -254,15 +259,21 @@ pub fn floquet_bandwidth(
         progress(&format!("input crossover {wc:.0} rad/s"));
         let Ok(d) = match_crossover(&averaged.linear, &Weights::default(), wc) else { continue };
         let mut radius = [None; 3];
+        let mut continuous_orbit = None;
         for (k, fb) in Feedback::ALL.iter().enumerate() {
             let c = base.redesign(&d.weights, *fb)?;
-            radius[k] = closed_loop_floquet(&plant, &c).ok().map(|f| f.spectral_radius);
+            let f = closed_loop_floquet(&plant, &c).ok();
+            radius[k] = f.as_ref().map(|f| f.spectral_radius);
+            if *fb == Feedback::Continuous {
+                continuous_orbit = f.map(|f| f.commands);
+            }
         }
         points.push(FloquetPoint {
             input_crossover: input_crossover(&d).unwrap_or(wc),
             output_bandwidth: output_bandwidth(&d),
             averaged_max_real: d.closed_loop_poles.iter().map(|p| p.re).fold(f64::NEG_INFINITY, f64::max),
             spectral_radius: radius,
+            continuous_orbit,
         });
     }
     let mut max_stable_crossover = [None; 3];
@@ -283,6 +294,7 @@ pub fn floquet_bandwidth(
         points,
         max_stable_crossover,
         max_stable_bandwidth,
+        lift_peak_alpha_m: base.lift_peak.alpha_m,
     })
 }
 
