@@ -47,14 +47,19 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     // stiff-limit comparison below.
     let h200 = hawkmoth::analysis::beatmap::hover(&m2, 200)?;
     let r = hover_drive_from(base, &act, &h200)?;
-    d.line("What the drives must deliver to fly Model 2's exact hover stroke (inverse dynamics of the flap row):");
+    d.line("What the drives must deliver to fly Model 2's exact hover stroke (inverse dynamics of the flap row), and");
+    d.line("what the wings' pitch actuators deliver to hold the prescribed `α(t)` (the moment balance about the pitch");
+    d.line("axis; the wing's C.G. lies on it). The peak torque is the continuous stroke's: the largest grid sample");
+    d.line("refined between its neighbours by golden section.");
     d.line("");
     d.header(&[
         "drive",
         "peak torque per wing (mN m)",
         "RMS torque (mN m)",
-        "net power, both (W)",
-        "positive power, both (W)",
+        "flap drives, net (W)",
+        "flap drives, positive (W)",
+        "pitch actuators, net (W)",
+        "net power, all (W)",
     ]);
     for (name, p) in [("with the spring", r.with_spring), ("without the spring (K = 0)", r.without_spring)] {
         d.row(&[
@@ -63,16 +68,80 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
             format!("{:.3}", 1e3 * p.rms_torque),
             format!("{:.4}", p.mean_power),
             format!("{:.4}", p.positive_power),
+            format!("{:.4}", p.pitch_power),
+            format!("{:.4}", p.net_power),
         ]);
     }
     d.line("");
     d.line(&format!(
         "The spring leaves the net power (what the air and the loss absorb) unchanged and saves {:.4} W of positive \
          power ({:.0} %) and {:.0} % of the peak torque: without it the drive accelerates the wing's inertia twice per \
-         beat.",
+         beat. The pitch actuators' net power, {:.4} W, counts in the net power: the balance of all the power put \
+         in against the air's dissipation at the centres of pressure, the drive's loss and gravity's work closes \
+         to 1e-9 (test `flight::model3`). On the grid's samples alone the peak torque without the spring is {:.3} mN m.",
         r.spring_saves,
         100.0 * r.spring_saves / r.without_spring.positive_power,
-        100.0 * (1.0 - r.with_spring.peak_torque / r.without_spring.peak_torque)
+        100.0 * (1.0 - r.with_spring.peak_torque / r.without_spring.peak_torque),
+        r.with_spring.pitch_power,
+        1e3 * r.without_spring.peak_sampled_torque
+    ));
+    d.line("");
+    d.line(
+        "The flap moment and the air's inertia are modelled simply; two refinements are options (`--param`), off by",
+    );
+    d.line("default. `blade_element_flap_moment=1` takes the flap moment's arm from blade elements, `r̂₃³/r̂₂² · b`");
+    d.line("(the force grows as the local speed squared, so its moment as `r³`; `r̂₃` from Ellington's correlation");
+    d.line("`r̂₃ = 0.929 r̂₂^0.732`, 0.580), instead of the force's point of application `r̂₂ · b`.");
+    d.line("`flap_added_mass=1` adds the air's added mass to the flap row: strip theory for the plate's flapping");
+    d.line(
+        "motion normal to itself, `I_a sin²α` with `I_a = ρ π c² b³ / 12` (its pitch-rotation share and its reaction",
+    );
+    d.line("on the body left out). The same stroke's drive under each:");
+    d.line("");
+    d.header(&[
+        "flap aerodynamics",
+        "peak torque, with the spring (mN m)",
+        "peak torque, without (mN m)",
+        "flap drives, net (W)",
+        "net power, all (W)",
+    ]);
+    let mut rows = Vec::new();
+    for (name, blade, added) in [
+        ("the force's point, no added mass (default)", false, false),
+        ("blade-element moment arm", true, false),
+        ("added mass", false, true),
+        ("both", true, true),
+    ] {
+        let mut p = *base;
+        p.vehicle.blade_element_flap_moment = blade;
+        p.vehicle.flap_added_mass = added;
+        rows.push((name, hover_drive_from(&p, &act, &h200)?));
+    }
+    let d0 = rows[0].1;
+    let pct = |v: f64, v0: f64| format!("{:+.0} %", 100.0 * (v / v0 - 1.0));
+    for (name, q) in &rows {
+        d.row(&[
+            (*name).into(),
+            format!(
+                "{:.3} ({})",
+                1e3 * q.with_spring.peak_torque,
+                pct(q.with_spring.peak_torque, d0.with_spring.peak_torque)
+            ),
+            format!(
+                "{:.3} ({})",
+                1e3 * q.without_spring.peak_torque,
+                pct(q.without_spring.peak_torque, d0.without_spring.peak_torque)
+            ),
+            format!("{:.4} ({})", q.with_spring.mean_power, pct(q.with_spring.mean_power, d0.with_spring.mean_power)),
+            format!("{:.4} ({})", q.with_spring.net_power, pct(q.with_spring.net_power, d0.with_spring.net_power)),
+        ]);
+    }
+    d.line("");
+    d.line("The added mass stores and returns energy, so it leaves the power alone and raises the torque; it also");
+    d.line(&format!(
+        "detunes the resonant drive, whose spring is tuned to the wing's and rotor's inertia alone: the air adds \
+         {:.0} % of the wing's flap inertia at the hover's mean `sin²α`.",
+        100.0 * added_share(base, &h200.controls)
     ));
     d.line("");
     d.line(
@@ -184,4 +253,14 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     d.line("model (averaging and the averaged trims are Models 1 and 2's).");
     d.line("");
     Ok(())
+}
+
+/// The added flap inertia as a share of the wing's own, at the beat mean of `sin²α` over the hover stroke.
+fn added_share(base: &Params, controls: &hawkmoth::model::params::Controls) -> f64 {
+    let stroke = base.stroke.with_controls(*controls);
+    let n = 400;
+    let mean_sin2: f64 =
+        (0..n).map(|k| wing_angles(&stroke, stroke.period() * k as f64 / n as f64).alpha.sin().powi(2)).sum::<f64>()
+            / n as f64;
+    hawkmoth::model::model3::added_flap_inertia(base) * mean_sin2 / hawkmoth::model::model3::wing_flap_inertia(base)
 }

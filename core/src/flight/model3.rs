@@ -19,14 +19,23 @@ use serde::Serialize;
 /// Torque and power of the flapping drive over one hover beat.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct DrivePower {
-    /// Largest motor torque magnitude, per wing (N m).
+    /// Largest motor torque magnitude over the beat, per wing (N m): the largest grid sample, refined
+    /// between its neighbours (golden section on the continuous stroke).
     pub peak_torque: f64,
+    /// Largest motor torque magnitude on the grid's samples alone, per wing (N m).
+    pub peak_sampled_torque: f64,
     /// RMS motor torque, per wing (N m).
     pub rms_torque: f64,
     /// Mean mechanical power of both drives, `2⟨τ φ̇⟩` (W): what the air and the losses absorb.
     pub mean_power: f64,
     /// Mean of the positive part, `2⟨max(τ φ̇, 0)⟩` (W): what a drive that cannot recover energy supplies.
     pub positive_power: f64,
+    /// Mean mechanical power of both wings' pitch actuators, `2⟨τ_α α̇⟩` (W), holding the prescribed `α(t)`.
+    pub pitch_power: f64,
+    /// Its positive part, `2⟨max(τ_α α̇, 0)⟩` (W).
+    pub pitch_positive_power: f64,
+    /// Net power of flap drives and pitch actuators, `mean_power + pitch_power` (W).
+    pub net_power: f64,
 }
 
 /// What a motor must deliver to hold Model 2's exact hover stroke (the stiff-actuator limit of Model 3).
@@ -63,27 +72,48 @@ pub fn hover_drive_from(params: &Params, actuator: &Actuator, h: &beatmap::Exact
     let steps_per_beat = h.map.steps_per_beat;
     let c = h.controls;
     let stroke = with.body().stroke(&c);
+    let field = |t: f64, y: &[f64; 4]| with.body().rhs(t, y, &c);
     let mut stepper = Stepper::new(with.period(), steps_per_beat, h.map.start);
-    let mut traces = (Vec::with_capacity(steps_per_beat), Vec::with_capacity(steps_per_beat));
+    let grid = stepper.grid();
+    let mut states = Vec::with_capacity(steps_per_beat);
     for _ in 0..steps_per_beat {
-        let t = stepper.time();
-        let x = *stepper.state();
+        states.push(*stepper.state());
+        stepper.step(&field)?;
+    }
+    // The flap torque and the pitch actuator's torque at `t` on the orbit (state from the grid point at or
+    // before it), with the flap rate and the pitch rate, for the drive `p`.
+    let at = |p: &Plant3, t: f64| -> Result<(f64, f64, f64, f64)> {
+        // Before the beat's start is the end of the previous beat of the same periodic orbit.
+        let t = if t < 0.0 { t + with.period() } else { t };
+        // (A grid time's own point, whatever the last bit of `t / h`.)
+        let j = ((t / grid.h() + 1e-9).floor().max(0.0) as usize).min(steps_per_beat - 1);
+        let x = Stepper::at(grid, j as u64, states[j]).state_at(t, &field)?;
         let a = wing_angles(&stroke, t);
         let x6: State3 = [x[0], x[1], x[2], x[3], a.phi, a.phi_dot];
-        traces.0.push((with.torque_for(t, &x6, a.phi_ddot, &c)?.0, a.phi_dot));
-        traces.1.push((without.torque_for(t, &x6, a.phi_ddot, &c)?.0, a.phi_dot));
-        stepper.step(&|t, y| with.body().rhs(t, y, &c))?;
-    }
-    let power = |tr: &[(f64, f64)]| {
-        let n = tr.len() as f64;
-        DrivePower {
-            peak_torque: tr.iter().map(|p| p.0.abs()).fold(0.0, f64::max),
-            rms_torque: (tr.iter().map(|p| p.0 * p.0).sum::<f64>() / n).sqrt(),
-            mean_power: 2.0 * tr.iter().map(|p| p.0 * p.1).sum::<f64>() / n,
-            positive_power: 2.0 * tr.iter().map(|p| (p.0 * p.1).max(0.0)).sum::<f64>() / n,
-        }
+        let (tau, acc) = p.torque_for(t, &x6, a.phi_ddot, &c)?;
+        Ok((tau, a.phi_dot, p.pitch_torque(t, &x6, a.phi_ddot, &acc, &c), a.alpha_dot))
     };
-    let (with_spring, without_spring) = (power(&traces.0), power(&traces.1));
+    let power = |p: &Plant3| -> Result<DrivePower> {
+        let tr: Vec<_> = (0..steps_per_beat).map(|k| at(p, grid.time(k as u64))).collect::<Result<_>>()?;
+        let n = tr.len() as f64;
+        let mean = |g: &dyn Fn(&(f64, f64, f64, f64)) -> f64| 2.0 * tr.iter().map(g).sum::<f64>() / n;
+        let (k, peak_sampled_torque) =
+            tr.iter().map(|p| p.0.abs()).enumerate().fold((0, 0.0), |m, (k, v)| if v > m.1 { (k, v) } else { m });
+        let (mean_power, pitch_power) = (mean(&|p| p.0 * p.1), mean(&|p| p.2 * p.3));
+        let peak = |t: f64| at(p, t).map(|v| v.0.abs());
+        Ok(DrivePower {
+            peak_torque: golden_max(&peak, grid.time(k as u64) - grid.h(), grid.time(k as u64) + grid.h())?
+                .max(peak_sampled_torque),
+            peak_sampled_torque,
+            rms_torque: (tr.iter().map(|p| p.0 * p.0).sum::<f64>() / n).sqrt(),
+            mean_power,
+            positive_power: mean(&|p| (p.0 * p.1).max(0.0)),
+            pitch_power,
+            pitch_positive_power: mean(&|p| (p.2 * p.3).max(0.0)),
+            net_power: mean_power + pitch_power,
+        })
+    };
+    let (with_spring, without_spring) = (power(&with)?, power(&without)?);
     Ok(DriveReport {
         actuator: *actuator,
         wing_flap_inertia: crate::model::model3::wing_flap_inertia(params),
@@ -92,6 +122,28 @@ pub fn hover_drive_from(params: &Params, actuator: &Actuator, h: &beatmap::Exact
         spring_saves: without_spring.positive_power - with_spring.positive_power,
         hover_controls: c,
     })
+}
+
+/// The largest value of a unimodal `g` on `[a, b]` by golden-section search to `1e-9` of the interval.
+fn golden_max(g: &dyn Fn(f64) -> Result<f64>, a: f64, b: f64) -> Result<f64> {
+    let r = (5f64.sqrt() - 1.0) / 2.0;
+    let (mut lo, mut hi) = (a, b);
+    let (mut x1, mut x2) = (hi - r * (hi - lo), lo + r * (hi - lo));
+    let (mut g1, mut g2) = (g(x1)?, g(x2)?);
+    while hi - lo > 1e-9 * (b - a) {
+        if g1 > g2 {
+            hi = x2;
+            (x2, g2) = (x1, g1);
+            x1 = hi - r * (hi - lo);
+            g1 = g(x1)?;
+        } else {
+            lo = x1;
+            (x1, g1) = (x2, g2);
+            x2 = lo + r * (hi - lo);
+            g2 = g(x2)?;
+        }
+    }
+    Ok(g1.max(g2))
 }
 
 /// One beat of Model 3 with the inner loop closed, from `x0` at `t = 0`; returns the end state and the
@@ -315,4 +367,54 @@ pub fn tracking_error(plant: &Plant3, lp: &FlapLoop, c: &Controls, x0: &State8, 
     let dphase = (im.atan2(re) - rim.atan2(rre)).to_degrees();
     let dphase = (dphase + 180.0).rem_euclid(360.0) - 180.0;
     Ok(((a - ar) / ar, dphase))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::dynamics::{Model, Plant};
+
+    /// The energy balance of the hover stroke: what the flap drives and the pitch actuators put in over a
+    /// beat is what the air takes out at the wings' centres of pressure plus the drive's loss, `2B⟨φ̇²⟩`,
+    /// less gravity's work, `g⟨P_z⟩` (the orbit's beat mean is hover in body axes; in earth axes it drifts a
+    /// little); the kinetic energies and the spring's energy return each beat. An independent check of the
+    /// pitch torque, which enters only through its power.
+    #[test]
+    fn the_drives_and_pitch_actuators_supply_what_the_air_and_the_loss_take() {
+        let params = Params::default();
+        let m2 = Plant::new(params, Model::M2).unwrap();
+        let act = Actuator::default_for(&params).unwrap();
+        // The balance holds for the continuous orbit; on the RK4 grid it closes as the step shrinks.
+        let mut gaps = Vec::new();
+        for n in [100, 200, 400] {
+            let h = beatmap::hover(&m2, n).unwrap();
+            let r = hover_drive_from(&params, &act, &h).unwrap();
+            let stroke = m2.stroke(&h.controls);
+            let mut stepper = Stepper::new(m2.period(), n, h.map.start);
+            let (mut air, mut loss, mut gravity) = (0.0, 0.0, 0.0);
+            for _ in 0..n {
+                let (t, x) = (stepper.time(), *stepper.state());
+                let a = wing_angles(&stroke, t);
+                let f = m2.frame(&a);
+                let (force, _) = m2.wing.right_wing_force(x[0], x[1], x[3], &f, &a).unwrap();
+                let (ux, uz) = m2.wing.chord_plane_velocity(x[0], x[1], x[3], &f, &a);
+                // F lies in the chord plane (x', z_sp); the air takes −F·V from each wing.
+                air -= 2.0 * (force.dot(&f.ex1) * ux + force.dot(&f.ez) * uz) / n as f64;
+                loss += 2.0 * act.damping * a.phi_dot * a.phi_dot / n as f64;
+                gravity += params.vehicle.gravity * m2.momentum(t, &x, &h.controls).0[1] / n as f64;
+                stepper.step(&|t, y| m2.rhs(t, y, &h.controls)).unwrap();
+            }
+            let p = r.without_spring;
+            let input = p.mean_power + p.pitch_power;
+            println!(
+                "{n} steps: input {input:.7} W (flap {:.7}, pitch {:.7}); air {air:.7} W + loss {loss:.7} W - gravity {gravity:.3e} W",
+                p.mean_power, p.pitch_power
+            );
+            assert_eq!(p.net_power, input);
+            assert!((r.with_spring.net_power - input).abs() < 1e-12, "the spring stores, it does not dissipate");
+            gaps.push((input - air - loss + gravity).abs() / input);
+        }
+        println!("relative gaps {gaps:?}");
+        assert!(gaps[2] < 1e-5 && gaps[1] / gaps[2] > 10.0, "{gaps:?}");
+    }
 }

@@ -55,6 +55,9 @@ pub struct WingAero {
     pub cp_chord: f64,
     /// Spanwise position of the centre of pressure, `r̂₂ b_w`.
     pub cp_span: f64,
+    /// Spanwise arm of the flap moment about the hinge: `cp_span`, or the blade-element `r̂₃³/r̂₂² b_w`
+    /// (the force grows as the local speed squared, `r²`, so its moment as `r³`).
+    pub flap_arm_span: f64,
     /// 1 if the wing pitch rate enters the velocity, else 0.
     pub pitch_rate_gain: f64,
     /// 1 if the body pitch rate enters the velocity, else 0.
@@ -78,13 +81,22 @@ impl WingAero {
     /// `z_sp · (R_ac × F)`: the hinge moment of eq. 2.47 that a flapping drive works against (Model 3).
     #[inline]
     pub fn flap_hinge_moment<T: Real>(&self, u: T, w: T, q: T, f: &WingFrame<T>, a: &WingAngles<T>) -> T {
-        self.right_wing_force(u, w, q, f, a).map_or(T::cst(0.0), |(force, arm)| f.ez.dot(&arm.cross(&force)))
+        let Some((force, _)) = self.right_wing_force(u, w, q, f, a) else { return T::cst(0.0) };
+        let arm = f.exw * T::cst(self.cp_chord) + f.ey1 * T::cst(self.flap_arm_span);
+        f.ez.dot(&arm.cross(&force))
+    }
+
+    /// The aerodynamic moment of the right wing about its pitch axis `y'` through the hinge (N m),
+    /// `y' · (R_ac × F)`: what the wing's pitch actuator works against. Only the chordwise arm counts.
+    #[inline]
+    pub fn pitch_hinge_moment<T: Real>(&self, u: T, w: T, q: T, f: &WingFrame<T>, a: &WingAngles<T>) -> T {
+        self.right_wing_force(u, w, q, f, a).map_or(T::cst(0.0), |(force, arm)| f.ey1.dot(&arm.cross(&force)))
     }
 
     /// The right wing's force (body axes) and its point of application relative to the hinge, `R_ac`;
     /// `None` in still air.
     #[inline]
-    fn right_wing_force<T: Real>(
+    pub(crate) fn right_wing_force<T: Real>(
         &self,
         u: T,
         w: T,
@@ -112,7 +124,14 @@ impl WingAero {
     /// Velocity of the centre of pressure relative to still air in the chord plane, `(U_x', U_z')`:
     /// eq. 2.34, `V_b + ω_b × R_h + Ω_w × R_ac` with `Ω_w = ω_b + φ̇ z_sp + α̇ y'`.
     #[inline]
-    fn chord_plane_velocity<T: Real>(&self, u: T, w: T, q: T, f: &WingFrame<T>, a: &WingAngles<T>) -> (T, T) {
+    pub(crate) fn chord_plane_velocity<T: Real>(
+        &self,
+        u: T,
+        w: T,
+        q: T,
+        f: &WingFrame<T>,
+        a: &WingAngles<T>,
+    ) -> (T, T) {
         let q = q * self.body_rate_gain;
         let zero = T::cst(0.0);
         let arm = f.exw * T::cst(self.cp_chord) + f.ey1 * T::cst(self.cp_span);

@@ -108,6 +108,11 @@ impl Plant {
             hinge: Vector3::new(v.hinge_offset, v.body_radius, 0.0),
             cp_chord: v.wing_chord / 4.0,
             cp_span: v.r2_hat * v.wing_span,
+            flap_arm_span: if v.blade_element_flap_moment {
+                v.r3_hat.powi(3) / (v.r2_hat * v.r2_hat) * v.wing_span
+            } else {
+                v.r2_hat * v.wing_span
+            },
             pitch_rate_gain: f64::from(u8::from(v.pitch_rate_aero)),
             body_rate_gain: f64::from(u8::from(v.body_rate_aero)),
         };

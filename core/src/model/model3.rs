@@ -98,6 +98,15 @@ pub fn wing_flap_inertia(params: &Params) -> f64 {
     v.wing_mass * (v.wing_span * v.wing_span / 3.0 + v.wing_chord * v.wing_chord / 24.0)
 }
 
+/// The air's added inertia about the flap axis of one wing at `α = 90°` (kg m²), strip theory: the plate's
+/// flap motion normal to itself, `r φ̇ sin α` at radius `r`, carries the air of a cylinder of the chord's
+/// diameter, `ρ π c²/4` per unit span, so `I_a = ρ π c² b³ / 12` (times `sin²α`). The pitch rotation's share
+/// and the reaction on the body are left out.
+pub fn added_flap_inertia(params: &Params) -> f64 {
+    let v = &params.vehicle;
+    v.air_density * std::f64::consts::PI * v.wing_chord * v.wing_chord * v.wing_span.powi(3) / 12.0
+}
+
 /// Model 3: the Model 2 vehicle with its flap angle driven through an [`Actuator`].
 #[derive(Debug, Clone)]
 pub struct Plant3 {
@@ -207,9 +216,7 @@ impl Plant3 {
         ];
         let zero = T::cst(0.0);
         let omega_b = Vector3::new(zero, q, zero);
-        let omega_rel = wm.omega - omega_b;
-        let alpha0 = f.ey1 * a.alpha_ddot + e.cross(&f.ey1) * (a.alpha_dot * a.phi_dot) + omega_b.cross(&omega_rel);
-        let h0 = self.body.wing_inertia_times(f, &alpha0) + wm.omega.cross(&self.body.wing_inertia_times(f, &wm.omega));
+        let h0 = self.angular_rate_terms(q, a, f);
         let b0 = omega_b.cross(&omega_b.cross(&r))
             + omega_b.cross(&wm.r_dot_rel) * T::cst(2.0)
             + e.cross(&wm.r_dot_rel) * a.phi_dot;
@@ -219,12 +226,49 @@ impl Plant3 {
         let aero = if self.body.aero_on() { self.body.wing.flap_hinge_moment(u, w, q, f, a) } else { zero };
         let act = &self.actuator;
         let tau_w = torque - x[5] * act.damping - x[4] * act.stiffness;
-        let f4 =
+        let mut f4 =
             (tau_w + aero + e.dot(&rho.cross(&(g * T::cst(mw)))) - e.dot(&h0) - e.dot(&rho.cross(&a_g0)) * mw) * 2.0;
+        let mut row = row;
+        if self.body.aero_on() && v.flap_added_mass {
+            // The air's moment on the flapping plate, −I_a (sin²α φ̈ + sin α cos α α̇ φ̇) per wing: its φ̈ part
+            // is flap inertia (the diagonal, so the matrix stays symmetric), the rest a force.
+            let ia = added_flap_inertia(self.body.params());
+            let (sa, ca) = (f.sin_alpha, f.cos_alpha);
+            row[3] += sa * sa * (2.0 * ia);
+            f4 -= sa * ca * a.alpha_dot * x[5] * (2.0 * ia);
+        }
         System3 {
             mass: [[T::cst(mt), zero, m13, col[0]], [zero, T::cst(mt), m23, col[1]], [m13, m23, m33, col[2]], row],
             force: [f1, f2, f3, f4],
         }
+    }
+
+    /// The wing's `I α₀ + ω × I ω` (about its C.G., body axes): its rate of angular momentum with the body's
+    /// pitch acceleration and the flap acceleration left out (they are the mass matrix's).
+    #[inline]
+    fn angular_rate_terms<T: Real>(&self, q: T, a: &WingAngles<T>, f: &WingFrame<T>) -> Vector3<T> {
+        let zero = T::cst(0.0);
+        let wm = self.body.wing_motion(q, a, f);
+        let omega_b = Vector3::new(zero, q, zero);
+        let omega_rel = wm.omega - omega_b;
+        let alpha0 = f.ey1 * a.alpha_ddot + f.ez.cross(&f.ey1) * (a.alpha_dot * a.phi_dot) + omega_b.cross(&omega_rel);
+        self.body.wing_inertia_times(f, &alpha0) + wm.omega.cross(&self.body.wing_inertia_times(f, &wm.omega))
+    }
+
+    /// The torque (per wing, N m) the wing's pitch actuator delivers about the pitch axis `y'` through the
+    /// hinge to hold the prescribed `α(t)`, in state `x` with flap acceleration `phi_ddot` and body
+    /// accelerations `acc = [u̇, ẇ, q̇]`: `y' · (I α_w + ω × I ω) − y' · M_aero`. The wing's C.G. lies on the
+    /// pitch axis, so neither gravity nor the C.G.'s acceleration has a moment about it, and the hinge's
+    /// reactions (its force, the flap torque about `z_sp`, the constraint about `z_sp × y'`) none along it.
+    pub fn pitch_torque(&self, t: f64, x: &State3, phi_ddot: f64, acc: &[f64; 3], c: &Controls) -> f64 {
+        let a = self.angles(t, x, c);
+        let f = self.body.frame(&a);
+        let h0 = self.angular_rate_terms(x[3], &a, &f);
+        let h = h0
+            + self.body.wing_inertia_times(&f, &f.ez) * phi_ddot
+            + self.body.wing_inertia_times(&f, &Vector3::y()) * acc[2];
+        let aero = if self.body.aero_on() { self.body.wing.pitch_hinge_moment(x[0], x[1], x[3], &f, &a) } else { 0.0 };
+        f.ey1.dot(&h) - aero
     }
 
     /// The vector field `ẋ = f(t, x, τ)`. A singular mass matrix (impossible for positive masses) gives

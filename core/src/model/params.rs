@@ -23,6 +23,9 @@ pub struct Vehicle {
     pub wing_chord: f64,
     /// Normalised spanwise centre of pressure `r̂₂` (–).
     pub r2_hat: f64,
+    /// Normalised radius of the wing area's third moment `r̂₃` (–), for the blade-element flap moment. Not in
+    /// the thesis: Ellington's (1984) correlation for insect wings, `r̂₃ = 0.929 r̂₂^0.732`, at `r̂₂ = 0.525`.
+    pub r3_hat: f64,
     /// Body length `L` (m).
     pub body_length: f64,
     /// Body radius `r₁` (m); also the lateral hinge offset of eq. 2.27.
@@ -49,6 +52,12 @@ pub struct Vehicle {
     pub pitch_rate_aero: bool,
     /// Whether the body's pitch rate `q` enters the wing velocity of eq. 2.34.
     pub body_rate_aero: bool,
+    /// Model 3: whether the aerodynamic flap moment about the hinge takes the blade-element moment arm
+    /// `r̂₃³/r̂₂² · b` instead of the force's point of application `r̂₂ · b`.
+    pub blade_element_flap_moment: bool,
+    /// Model 3: whether the flap row carries the air's added mass (strip theory, the plate's motion normal to
+    /// itself from flapping).
+    pub flap_added_mass: bool,
 }
 
 /// Wing-stroke parameters: the six of eq. 4.6, plus the sharpness of the pitch flip in eq. 2.25.
@@ -121,6 +130,7 @@ impl Default for Vehicle {
             wing_span: 51.9e-3,
             wing_chord: 18.4e-3,
             r2_hat: 0.525,
+            r3_hat: 0.580,
             body_length,
             body_radius: 6e-3,
             hinge_offset: 0.2846 * body_length,
@@ -134,6 +144,8 @@ impl Default for Vehicle {
             body_forces: false,
             pitch_rate_aero: true,
             body_rate_aero: true,
+            blade_element_flap_moment: false,
+            flap_added_mass: false,
         }
     }
 }
@@ -270,6 +282,14 @@ pub const PARAMETERS: &[ParamSpec] = &[
     spec!("wing_span", "m", "wing semispan b_w", Rule::Positive, false, vehicle.wing_span),
     spec!("wing_chord", "m", "wing chord c_w", Rule::Positive, false, vehicle.wing_chord),
     spec!("r2_hat", "1", "normalised centre of pressure r2", Rule::Between(0.0, 1.0), false, vehicle.r2_hat),
+    spec!(
+        "r3_hat",
+        "1",
+        "normalised third-moment radius r3 (blade-element flap moment; Ellington's correlation)",
+        Rule::Between(0.0, 1.0),
+        false,
+        vehicle.r3_hat
+    ),
     spec!("body_length", "m", "body length L", Rule::Positive, false, vehicle.body_length),
     spec!("body_radius", "m", "body radius r1", Rule::NonNegative, false, vehicle.body_radius),
     spec!("hinge_offset", "m", "wing hinge x_b coordinate l1", Rule::Finite, false, vehicle.hinge_offset),
@@ -374,6 +394,12 @@ pub static SWITCHES: &[ParamSpec] = &[
         "wing pitch rate moves the centre of pressure in eq. 2.34 (1) or is dropped (0)",
         pitch_rate_aero
     ),
+    switch!(
+        "blade_element_flap_moment",
+        "Model 3: the flap moment's arm is r3^3/r2^2 b (1, blade elements) or r2 b (0, the force's point)",
+        blade_element_flap_moment
+    ),
+    switch!("flap_added_mass", "Model 3: the flap row carries the air's added mass (1) or not (0)", flap_added_mass),
     switch!(
         "body_rate_aero",
         "body pitch rate enters the wing velocity of eq. 2.34 (1) or is dropped (0)",

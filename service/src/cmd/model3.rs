@@ -161,13 +161,17 @@ pub fn run(a: Args) -> Result<()> {
     );
     t += &format!(
         "hover stroke: peak torque {:.3e} N m with the spring, {:.3e} without; power of both drives {:.4} W net, \
-         {:.4} W positive ({:.4} W without the spring: it saves {:.4} W)\n",
+         {:.4} W positive ({:.4} W without the spring: it saves {:.4} W); both pitch actuators {:.4} W net, \
+         {:.4} W positive; net power of all four {:.4} W\n",
         d.with_spring.peak_torque,
         d.without_spring.peak_torque,
         d.with_spring.mean_power,
         d.with_spring.positive_power,
         d.without_spring.positive_power,
-        d.spring_saves
+        d.spring_saves,
+        d.with_spring.pitch_power,
+        d.with_spring.pitch_positive_power,
+        d.with_spring.net_power
     );
     t += &format!(
         "Model 3 hover (inner loop {:.0} rad/s): controls [phi_0, alpha_m, alpha_0] = [{:.3}, {:.3}, {:.3}] deg, \
