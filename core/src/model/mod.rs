@@ -13,3 +13,4 @@ pub mod momentum;
 pub mod params;
 pub mod periodic;
 pub mod phase;
+pub mod wind;
