@@ -84,6 +84,9 @@ pub struct Plant {
     aero_on: bool,
     /// Wing inertia about its C.G. in wing axes `(x_w, y_w, z_w)`.
     wing_inertia: Vector3<f64>,
+    /// The steady wind in earth axes `(x_e, z_e)` (`z_e` down), `None` in still air (the still-air field is
+    /// then the same to the bit).
+    wind: Option<[f64; 2]>,
 }
 
 /// Inertial and gravitational quantities of the right wing at one instant, shared by the equations of
@@ -124,7 +127,9 @@ impl Plant {
         });
         let (b, c, m) = (v.wing_span, v.wing_chord, v.wing_mass);
         let wing_inertia = Vector3::new(m * b * b / 12.0, m * c * c / 12.0, m * (b * b + c * c) / 12.0);
-        Ok(Plant { params, model, sin_beta, cos_beta, wing, body, aero_on: true, wing_inertia })
+        let wind =
+            (v.wind_horizontal != 0.0 || v.wind_vertical != 0.0).then_some([v.wind_horizontal, -v.wind_vertical]);
+        Ok(Plant { params, model, sin_beta, cos_beta, wing, body, aero_on: true, wing_inertia, wind })
     }
 
     /// The same plant with the flap amplitude `φ_m` (rad) set to `flap_amplitude` (checked like the
@@ -188,7 +193,8 @@ impl Plant {
             let zero = T::cst(0.0);
             return Loads { fx: zero, fz: zero, my: zero };
         }
-        let [u, w, _, q] = *x;
+        let (u, w) = self.air_relative(x);
+        let q = x[3];
         let l = self.wing.loads(u, w, q, f, a);
         match &self.body {
             Some(b) => l + b.loads(u, w, q),
@@ -196,10 +202,24 @@ impl Plant {
         }
     }
 
+    /// The body's velocity relative to the air, `[u, w] − R(θ) W` (body axes), with `W` the steady wind in
+    /// earth axes: what the aerodynamics see. The inertial dynamics keep the ground velocity.
+    #[inline]
+    pub(crate) fn air_relative<T: Real>(&self, x: &[T; 4]) -> (T, T) {
+        match self.wind {
+            None => (x[0], x[1]),
+            Some([wx, wz]) => {
+                let (s, c) = x[2].sin_cos();
+                (x[0] - (c * wx - s * wz), x[1] - (s * wx + c * wz))
+            }
+        }
+    }
+
     /// Angle of attack of the right wing (rad) on state `x` at time `t`.
     pub fn angle_of_attack(&self, t: f64, x: &State, c: &Controls) -> f64 {
         let a = wing_angles(&self.stroke(c), t);
-        self.wing.angle_of_attack(x[0], x[1], x[3], &self.frame(&a), &a)
+        let (u, w) = self.air_relative(x);
+        self.wing.angle_of_attack(u, w, x[3], &self.frame(&a), &a)
     }
 
     /// The time-periodic vector field `ẋ = f(x, t)` with the stroke controls `c`.

@@ -223,7 +223,12 @@ impl Plant3 {
         let a_g0 = Vector3::new(q * w, zero, -q * u) + b0;
         let (st, ct) = theta.sin_cos();
         let g = Vector3::new(st * -v.gravity, zero, ct * v.gravity);
-        let aero = if self.body.aero_on() { self.body.wing.flap_hinge_moment(u, w, q, f, a) } else { zero };
+        let aero = if self.body.aero_on() {
+            let (ua, wa) = self.body.air_relative(&body);
+            self.body.wing.flap_hinge_moment(ua, wa, q, f, a)
+        } else {
+            zero
+        };
         let act = &self.actuator;
         let tau_w = torque - x[5] * act.damping - x[4] * act.stiffness;
         let mut f4 =
@@ -267,7 +272,8 @@ impl Plant3 {
         let h = h0
             + self.body.wing_inertia_times(&f, &f.ez) * phi_ddot
             + self.body.wing_inertia_times(&f, &Vector3::y()) * acc[2];
-        let aero = if self.body.aero_on() { self.body.wing.pitch_hinge_moment(x[0], x[1], x[3], &f, &a) } else { 0.0 };
+        let (ua, wa) = self.body.air_relative(&Self::body_state(x));
+        let aero = if self.body.aero_on() { self.body.wing.pitch_hinge_moment(ua, wa, x[3], &f, &a) } else { 0.0 };
         f.ey1.dot(&h) - aero
     }
 
@@ -333,7 +339,8 @@ impl Plant3 {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
         let body = Self::body_state(x);
-        self.body.wing.flap_hinge_moment(body[0], body[1], body[3], &f, &a)
+        let (u, w) = self.body.air_relative(&body);
+        self.body.wing.flap_hinge_moment(u, w, body[3], &f, &a)
     }
 }
 

@@ -40,6 +40,11 @@ pub struct Vehicle {
     pub air_density: f64,
     /// Gravitational acceleration (m/s²).
     pub gravity: f64,
+    /// Steady wind, horizontal component (m/s): the air's velocity along `x_e`, the direction of `+w` at
+    /// hover (`crate::model::wind`). Zero: still air, as the thesis.
+    pub wind_horizontal: f64,
+    /// Steady wind, vertical component (m/s, positive up).
+    pub wind_vertical: f64,
     /// Body drag coefficient `C_db` of eq. 2.48 (–); only used when parasitic forces are on.
     pub body_drag_coefficient: f64,
     /// Body lift coefficient `C_lb` of eq. 2.48 (–); only used when parasitic forces are on.
@@ -138,6 +143,8 @@ impl Default for Vehicle {
             wing_area: 947.8e-6,
             air_density: 1.225,
             gravity: 9.81,
+            wind_horizontal: 0.0,
+            wind_vertical: 0.0,
             body_drag_coefficient: 1.0,
             body_lift_coefficient: 0.0,
             body_area: body_length * 2.0 * 6e-3,
@@ -304,6 +311,15 @@ pub const PARAMETERS: &[ParamSpec] = &[
     spec!("wing_area", "m^2", "area of one wing A_w", Rule::Positive, false, vehicle.wing_area),
     spec!("air_density", "kg/m^3", "air density rho", Rule::Positive, false, vehicle.air_density),
     spec!("gravity", "m/s^2", "gravitational acceleration g", Rule::NonNegative, false, vehicle.gravity),
+    spec!(
+        "wind_horizontal",
+        "m/s",
+        "steady wind along x_e (+w at hover)",
+        Rule::Between(-20.0, 20.0),
+        false,
+        vehicle.wind_horizontal
+    ),
+    spec!("wind_vertical", "m/s", "steady wind, up", Rule::Between(-20.0, 20.0), false, vehicle.wind_vertical),
     spec!(
         "body_drag_coefficient",
         "1",

@@ -1,0 +1,116 @@
+//! Steady wind: the aerodynamics see the air-relative velocity, the inertial dynamics the ground velocity.
+//! Galilean invariance is the check: hover in a steady horizontal wind of −V is forward flight at V in
+//! still air, and a run in wind is the still-air run seen from the moving air.
+
+mod common;
+use common::*;
+use hawkmoth::analysis::averaging::{Averaged, Coordinates};
+use hawkmoth::analysis::beatmap::{exact_level_flight, exact_trim, hover};
+use hawkmoth::analysis::trim::trim;
+use hawkmoth::integrate::sampled::{integrate, SimSettings};
+use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::params::Params;
+
+fn windy(model: Model, horizontal: f64, vertical: f64) -> Plant {
+    let mut p = Params::default();
+    p.vehicle.wind_horizontal = horizontal;
+    p.vehicle.wind_vertical = vertical;
+    Plant::new(p, model).unwrap()
+}
+
+/// The averaged model in the thesis's coordinates freezes the state over the beat, so its hover in a
+/// headwind of `V` is its forward-flight trim at `V` to Newton's tolerance.
+#[test]
+fn hover_in_a_headwind_is_forward_flight_in_still_air() {
+    let v = 0.3;
+    for model in [Model::M1, Model::M2] {
+        let still = trim(&Averaged::first(plant(model)), v).unwrap().controls;
+        let wind = trim(&Averaged::first(windy(model, -v, 0.0)), 0.0).unwrap().controls;
+        for i in 0..3 {
+            assert!((still[i] - wind[i]).abs() < 1e-9, "{model:?}: {still:?} vs {wind:?}");
+        }
+    }
+}
+
+/// On the exact periodic orbit (and in momentum-averaged coordinates, whose state is a beat mean too) the
+/// body pitches within the beat, so the wind rotated into body axes is not constant: hover in a headwind
+/// (beat-mean ground velocity zero in body axes) is the still-air orbit whose beat-mean *air-relative*
+/// velocity is the rotated wind's beat mean, not exactly `w = V`. Posed that way the two trims agree to the
+/// shooting's tolerance.
+#[test]
+fn the_exact_hover_in_a_headwind_is_the_still_air_orbit_of_its_air_relative_mean() {
+    let v = 0.3;
+    let (still, wind) = (plant(Model::M2), windy(Model::M2, -v, 0.0));
+    let h = hover(&wind, 100).unwrap();
+    let mut mean = [0.0; 3];
+    let relative = |x: &[f64; 4]| {
+        let (s, c) = x[2].sin_cos();
+        [x[0] - c * -v, x[1] - s * -v, x[2]]
+    };
+    hawkmoth::analysis::beatmap::beat_with(&wind, &h.controls, &h.map.start, 100, |x| {
+        let r = relative(x);
+        (0..3).for_each(|i| mean[i] += r[i] / 100.0);
+    })
+    .unwrap();
+    let level = exact_level_flight(&still, v, 100).unwrap();
+    let matched = exact_trim(&still, &level.controls, &level.map.start, mean, 100).unwrap();
+    println!(
+        "hover in a {v} m/s headwind: alpha_m {:.6} deg, air-relative beat mean w {:.6} m/s; still air, that mean: {:.6} deg; level flight at w = {v}: {:.6} deg",
+        h.controls[1].to_degrees(),
+        mean[1],
+        matched.controls[1].to_degrees(),
+        level.controls[1].to_degrees()
+    );
+    for i in 0..3 {
+        assert!((h.controls[i] - matched.controls[i]).abs() < 1e-8, "{:?} vs {:?}", h.controls, matched.controls);
+    }
+    // The momentum-averaged trim in the wind sits beside both (its beat mean is the frozen motion's).
+    let m = trim(&Averaged::first(wind.clone()).with_coordinates(Coordinates::Momentum).unwrap(), 0.0).unwrap();
+    println!("momentum-averaged hover in the headwind: alpha_m {:.4} deg", m.controls[1].to_degrees());
+}
+
+/// A periodic run in a steady wind `W`, seen from the air (`x − R(θ) W`), is the still-air run started from
+/// the air-relative state: the wind enters nowhere but the aerodynamics, and a uniformly moving frame changes
+/// nothing else. RK4 is not equivariant under the `θ`-dependent change of variables, so the two grids agree
+/// to the method's `O(h⁴)`: the difference falls 16-fold when the step halves, and is below 1e-7 at the
+/// project's 100 steps per beat.
+#[test]
+fn a_run_in_wind_is_the_still_air_run_seen_from_the_air() {
+    let (wh, wv) = (0.2, -0.1);
+    for model in [Model::M1, Model::M2] {
+        let (still, wind) = (plant(model), windy(model, wh, wv));
+        let c = still.params().stroke.controls();
+        let x0 = [0.05, -0.02, 1.5, 0.3];
+        let relative = |x: &[f64; 4]| {
+            let (s, co) = x[2].sin_cos();
+            // The wind in earth axes (x_e, z_e down) rotated into body axes.
+            let (ex, ez) = (wh, -wv);
+            [x[0] - (co * ex - s * ez), x[1] - (s * ex + co * ez), x[2], x[3]]
+        };
+        let worst = |steps_per_beat: usize| {
+            let s = SimSettings { duration: 0.2, steps_per_beat, decimate: steps_per_beat / 50 };
+            let a = integrate(|t, x| wind.rhs(t, x, &c), &x0, wind.period(), &s).unwrap();
+            let b = integrate(|t, x| still.rhs(t, x, &c), &relative(&x0), still.period(), &s).unwrap();
+            let mut worst: f64 = 0.0;
+            for (p, q) in a.samples.iter().zip(&b.samples) {
+                let r = relative(&p.x);
+                for i in 0..4 {
+                    worst = worst.max((r[i] - q.x[i]).abs() / (1.0 + q.x[i].abs()));
+                }
+            }
+            worst
+        };
+        let (e100, e200) = (worst(100), worst(200));
+        println!("{model:?}: largest difference over 0.2 s {e100:.2e} at 100 steps per beat, {e200:.2e} at 200");
+        assert!(e100 < 1e-7 && e100 / e200 > 12.0, "{model:?}: {e100} {e200}");
+    }
+}
+
+/// Still air is the same field to the bit whether or not the wind parameters were set to zero.
+#[test]
+fn still_air_is_unchanged() {
+    let (a, b) = (plant(Model::M2), windy(Model::M2, 0.0, 0.0));
+    let c = a.params().stroke.controls();
+    let x = [0.1, -0.2, 1.4, 0.5];
+    assert_eq!(a.rhs(0.013, &x, &c), b.rhs(0.013, &x, &c));
+}
