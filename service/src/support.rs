@@ -95,6 +95,51 @@ pub struct ModelArgs {
     /// (`hawkmoth params` lists them all).
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
+    /// A steady wind, `horizontal=V,vertical=V` (m/s; horizontal along +w at hover, vertical up): the
+    /// parameters wind_horizontal and wind_vertical. `trim --wind horizontal=-V` is the trim of flight at
+    /// `--speed V` in still air.
+    #[arg(long, value_name = "horizontal=V,vertical=V")]
+    pub wind: Option<SteadyWind>,
+}
+
+/// A steady wind from the command line: `horizontal=V,vertical=V`, either part optional.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SteadyWind {
+    /// Along `x_e`, `+w` at hover (m/s).
+    pub horizontal: f64,
+    /// Up (m/s).
+    pub vertical: f64,
+}
+
+impl std::str::FromStr for SteadyWind {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let mut w = SteadyWind::default();
+        for part in s.split(',').filter(|p| !p.trim().is_empty()) {
+            let (k, v) = part.split_once('=').ok_or_else(|| format!("`{part}`: expected NAME=VALUE"))?;
+            let v: f64 = v.trim().parse().map_err(|_| format!("`{part}`: the value is not a number"))?;
+            if !v.is_finite() {
+                return Err(format!("`{part}`: the value must be finite"));
+            }
+            match k.trim() {
+                "horizontal" => w.horizontal = v,
+                "vertical" => w.vertical = v,
+                other => return Err(format!("unknown wind component `{other}` (horizontal, vertical)")),
+            }
+        }
+        Ok(w)
+    }
+}
+
+/// The parameter overrides with a steady wind's appended (they are parameters: `wind_horizontal`,
+/// `wind_vertical`), so every command reads the wind where it reads the vehicle.
+pub fn with_wind(params: &[String], wind: Option<SteadyWind>) -> Vec<String> {
+    let mut out = params.to_vec();
+    if let Some(w) = wind {
+        out.push(format!("wind_horizontal={}", w.horizontal));
+        out.push(format!("wind_vertical={}", w.vertical));
+    }
+    out
 }
 
 /// Options of the commands that also take Model 3 (`simulate`, `floquet`).
@@ -108,9 +153,19 @@ pub struct AnyModelArgs {
     /// (`hawkmoth params` lists them all).
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
+    /// A steady wind, `horizontal=V,vertical=V` (m/s; horizontal along +w at hover, vertical up): the
+    /// parameters wind_horizontal and wind_vertical. `trim --wind horizontal=-V` is the trim of flight at
+    /// `--speed V` in still air.
+    #[arg(long, value_name = "horizontal=V,vertical=V")]
+    pub wind: Option<SteadyWind>,
 }
 
 impl AnyModelArgs {
+    /// The parameter overrides, the wind's included.
+    pub fn overrides(&self) -> Vec<String> {
+        with_wind(&self.params, self.wind)
+    }
+
     /// The body model's arguments, `None` for Model 3.
     pub fn body(&self) -> Option<ModelArgs> {
         let model = match self.model {
@@ -118,7 +173,7 @@ impl AnyModelArgs {
             AnyModelArg::M2 => Model::M2,
             AnyModelArg::M3 => return None,
         };
-        Some(ModelArgs { model, params: self.params.clone() })
+        Some(ModelArgs { model, params: self.params.clone(), wind: self.wind })
     }
 }
 
@@ -135,7 +190,7 @@ pub enum AnyModelArg {
 
 /// Builds the plant of the model arguments.
 pub fn plant(m: &ModelArgs) -> Result<Plant> {
-    let p = Params::with_overrides(&m.params)?;
+    let p = Params::with_overrides(&with_wind(&m.params, m.wind))?;
     Ok(Plant::new(p, m.model)?)
 }
 

@@ -19,7 +19,7 @@ pub struct Args {
 pub fn run(Args { model, steps_per_beat, json }: Args) -> Result<()> {
     match model.body() {
         Some(body) => crate::hover_cmds::floquet(&body, steps_per_beat, json),
-        None => model3(&model.params, steps_per_beat, json),
+        None => model3(&model.overrides(), steps_per_beat, json),
     }
 }
 

@@ -19,6 +19,11 @@ pub struct Args {
     /// (`hawkmoth params` lists them).
     #[arg(long = "param", value_name = "NAME=VALUE")]
     pub params: Vec<String>,
+    /// A steady wind, `horizontal=V,vertical=V` (m/s; horizontal along +w at hover, vertical up): the
+    /// parameters wind_horizontal and wind_vertical. `trim --wind horizontal=-V` is the trim of flight at
+    /// `--speed V` in still air.
+    #[arg(long, value_name = "horizontal=V,vertical=V")]
+    pub wind: Option<crate::support::SteadyWind>,
     /// Rotor inertia of the drive as a multiple of the wing's own flap inertia (J / I_w).
     #[arg(long, allow_negative_numbers = true, default_value_t = Actuator::DEFAULT_ROTOR_RATIO)]
     pub rotor_ratio: f64,
@@ -61,7 +66,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     crate::support::check_output_paths([a.csv.as_deref()])?;
     crate::plot::check_plot_path(a.plot.as_deref())?;
-    let p = Params::with_overrides(&a.params)?;
+    let p = Params::with_overrides(&crate::support::with_wind(&a.params, a.wind))?;
     let refs = crate::control_cmds::parse_commands(&a.commands)?;
     let feedback = a.feedback;
     let drive_spec = [a.rotor_ratio, a.quality, a.inner_bandwidth];

@@ -110,7 +110,7 @@ fn run_model3(a: Args) -> Result<()> {
         return refuse("speed", a.speed, "Model 3 runs about hover only (0)");
     }
     let dx = parse_perturbation(&a.perturb)?;
-    let params = hawkmoth::model::params::Params::with_overrides(&a.model.params)?;
+    let params = hawkmoth::model::params::Params::with_overrides(&a.model.overrides())?;
     let act = Actuator::resonant(&params, a.rotor_ratio, a.quality)?;
     let settings = SimSettings { duration: a.duration, steps_per_beat: a.steps_per_beat, decimate: a.decimate };
     settings.validate(params.stroke.period())?;
