@@ -114,3 +114,43 @@ fn still_air_is_unchanged() {
     let x = [0.1, -0.2, 1.4, 0.5];
     assert_eq!(a.rhs(0.013, &x, &c), b.rhs(0.013, &x, &c));
 }
+
+/// A gust reaches the flown vehicle and nothing else: the closed-loop run (beat-map servo on the periodic
+/// Model 2, designed in still air) is the still-air run to the bit until the gust starts, departs from it
+/// while it blows, and the servo brings the vehicle back to hover after it.
+#[test]
+fn a_gust_moves_the_vehicle_while_it_blows_and_the_servo_recovers() {
+    use hawkmoth::flight::fidelity::Fidelity;
+    use hawkmoth::flight::hover::Feedback;
+    use hawkmoth::flight::scenario::Scenario;
+    use hawkmoth::model::wind::{Axis, Gust, WindSpec};
+    use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
+    let gust = Gust { axis: Axis::Horizontal, amplitude: 0.2, start: 1.0, duration: 0.5 };
+    let spec = |wind| ClosedLoopSpec {
+        model: Model::M2,
+        params: Params::default(),
+        controller_model: Model::M2,
+        weights: Default::default(),
+        fidelity: Fidelity::Periodic,
+        scenario: Scenario::step([0.0; 3], 4.0),
+        exact: Some(Feedback::BeatMap),
+        model3: None,
+        design_params: None,
+        averaging: Coordinates::Velocity,
+        wind,
+    };
+    let w = WindSpec { gusts: vec![gust], ..WindSpec::still() }.build(5.0).unwrap();
+    let (calm, _) = run_spec(&spec(None)).unwrap();
+    let (gusty, _) = run_spec(&spec(Some(std::sync::Arc::new(w)))).unwrap();
+    let mut largest: f64 = 0.0;
+    for (a, b) in calm.samples.iter().zip(&gusty.samples) {
+        if a.t <= gust.start {
+            assert_eq!(a.x, b.x, "at {}", a.t);
+        } else {
+            largest = largest.max((a.x[1] - b.x[1]).abs());
+        }
+    }
+    let summary = hawkmoth::flight::summary::RunSummary::of(&gusty, &[0.0; 3]);
+    println!("largest horizontal departure {largest:.3} m/s; followed afterwards: {:?}", summary.followed);
+    assert!(largest > 0.02 && summary.followed);
+}

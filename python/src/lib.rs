@@ -463,6 +463,8 @@ fn scenario<'py>(
         ]),
         design_params: design_params.map(|d| self::params(Some(d))).transpose()?,
         averaging: parse(averaging)?,
+        // Gusts and turbulence: not in the Python API yet (a steady wind is, as parameters).
+        wind: None,
     };
     if !(duration.is_finite() && duration > 0.0) {
         return Err(err(hawkmoth::Error::BadSetting {

@@ -298,6 +298,8 @@ pub struct ScenarioArgs<'a> {
     pub feedback: hawkmoth::flight::hover::Feedback,
     /// Coordinates of the averaged model.
     pub averaging: Coordinates,
+    /// Gusts and turbulence the flown vehicle meets.
+    pub wind: Option<std::sync::Arc<hawkmoth::model::wind::Wind>>,
     /// CSV path or `-` (standard output); `None`: no samples written.
     pub csv: Option<&'a str>,
     /// Print the summary as JSON.
@@ -424,6 +426,7 @@ pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
                 model3: None,
                 design_params: None,
                 averaging: a.averaging,
+                wind: a.wind.clone(),
             })
         })
         .collect::<std::result::Result<_, _>>()?;

@@ -142,6 +142,90 @@ pub fn with_wind(params: &[String], wind: Option<SteadyWind>) -> Vec<String> {
     out
 }
 
+/// Reads `key=value,key=value` into pairs, refusing keys not in `known` and values that are not finite.
+fn key_values<'a>(s: &'a str, known: &[&str]) -> std::result::Result<Vec<(&'a str, f64)>, String> {
+    let mut out = Vec::new();
+    for part in s.split(',').filter(|p| !p.trim().is_empty()) {
+        let (k, v) = part.split_once('=').ok_or_else(|| format!("`{part}`: expected NAME=VALUE"))?;
+        let k = k.trim();
+        if !known.contains(&k) {
+            return Err(format!("unknown key `{k}` ({})", known.join(", ")));
+        }
+        if k == "axis" {
+            out.push((k, f64::NAN));
+            continue;
+        }
+        let v: f64 = v.trim().parse().map_err(|_| format!("`{part}`: the value is not a number"))?;
+        if !v.is_finite() {
+            return Err(format!("`{part}`: the value must be finite"));
+        }
+        out.push((k, v));
+    }
+    Ok(out)
+}
+
+/// A `1 − cos` gust from the command line: `horizontal=A,start=T,duration=D` or `vertical=A,...`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GustArg(pub hawkmoth::model::wind::Gust);
+
+impl std::str::FromStr for GustArg {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        use hawkmoth::model::wind::{Axis, Gust};
+        let kv = key_values(s, &["horizontal", "vertical", "start", "duration"])?;
+        let get = |k: &str| kv.iter().find(|(n, _)| *n == k).map(|(_, v)| *v);
+        let (axis, amplitude) = match (get("horizontal"), get("vertical")) {
+            (Some(a), None) => (Axis::Horizontal, a),
+            (None, Some(a)) => (Axis::Vertical, a),
+            _ => return Err("a gust is on one axis: give horizontal=A or vertical=A".into()),
+        };
+        let start = get("start").ok_or("a gust needs start=T (s)")?;
+        let duration = get("duration").ok_or("a gust needs duration=D (s)")?;
+        Ok(GustArg(Gust { axis, amplitude, start, duration }))
+    }
+}
+
+/// Dryden turbulence from the command line: `intensity=S,scale=L,speed=V,seed=N`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TurbulenceArg(pub hawkmoth::model::wind::Dryden);
+
+impl std::str::FromStr for TurbulenceArg {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let kv = key_values(s, &["intensity", "scale", "speed", "seed"])?;
+        let get = |k: &str| kv.iter().find(|(n, _)| *n == k).map(|(_, v)| *v);
+        let need = |k: &'static str| get(k).ok_or(format!("turbulence needs {k}="));
+        let seed = get("seed").unwrap_or(0.0);
+        if seed < 0.0 || seed.fract() != 0.0 || seed > 2f64.powi(53) {
+            return Err(format!("seed must be a whole number from 0 to 2^53, got {seed}"));
+        }
+        Ok(TurbulenceArg(hawkmoth::model::wind::Dryden {
+            intensity: need("intensity")?,
+            scale: need("scale")?,
+            speed: need("speed")?,
+            seed: seed as u64,
+        }))
+    }
+}
+
+/// The gusts and turbulence of a run of `duration` s, built (`None`: neither given).
+pub fn gusts_and_turbulence(
+    gusts: &[GustArg],
+    turbulence: Option<TurbulenceArg>,
+    duration: f64,
+) -> Result<Option<std::sync::Arc<hawkmoth::model::wind::Wind>>> {
+    if gusts.is_empty() && turbulence.is_none() {
+        return Ok(None);
+    }
+    let spec = hawkmoth::model::wind::WindSpec {
+        gusts: gusts.iter().map(|g| g.0).collect(),
+        turbulence: turbulence.map(|t| t.0),
+        ..hawkmoth::model::wind::WindSpec::still()
+    };
+    let d = if duration.is_finite() { duration.clamp(0.0, hawkmoth::model::wind::MAX_TURBULENCE_SECONDS) } else { 0.0 };
+    Ok(Some(std::sync::Arc::new(spec.build(d)?)))
+}
+
 /// Options of the commands that also take Model 3 (`simulate`, `floquet`).
 #[derive(Debug, Args, Clone)]
 pub struct AnyModelArgs {

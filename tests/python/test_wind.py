@@ -42,3 +42,24 @@ def test_a_bad_wind_is_refused_clearly():
                       ("horizontal=30", "wind_horizontal")]:
         r = subprocess.run([HAWKMOTH, "trim", "--wind", bad], capture_output=True, text=True)
         assert r.returncode == 2 and says in r.stderr, (bad, r.stderr)
+
+
+def test_a_gust_on_the_command_line_moves_the_vehicle_only_while_it_blows():
+    base = [HAWKMOTH, "scenario", "--model", "m2", "--fidelity", "periodic", "--duration", "3", "--csv", "-"]
+    calm = subprocess.run(base, capture_output=True, text=True, check=True).stdout.splitlines()
+    gusty = subprocess.run(base + ["--gust", "horizontal=0.2,start=1,duration=0.5"], capture_output=True, text=True,
+                           check=True).stdout.splitlines()
+    assert calm[0] == gusty[0]
+    rows = [(list(map(float, a.split(","))), list(map(float, b.split(",")))) for a, b in zip(calm[1:], gusty[1:])]
+    before = [a == b for a, b in rows if a[0] <= 1.0]
+    during = max(abs(a[2] - b[2]) for a, b in rows if 1.0 < a[0] <= 1.5)
+    assert all(before) and during > 0.02
+    # Gusts act on the periodic model only, and bad ones are refused with the reason.
+    r = subprocess.run([HAWKMOTH, "scenario", "--model", "m2", "--gust", "horizontal=0.2,start=1,duration=0.5"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "time-periodic" in r.stderr
+    for bad, says in [("horizontal=0.2,start=1", "duration"), ("horizontal=0.1,vertical=0.1,start=0,duration=1", "one axis"),
+                      ("horizontal=0.2,start=1,duration=0", "gust.duration")]:
+        r = subprocess.run([HAWKMOTH, "scenario", "--model", "m2", "--fidelity", "periodic", "--gust", bad],
+                           capture_output=True, text=True)
+        assert r.returncode == 2 and says in r.stderr, (bad, r.stderr)

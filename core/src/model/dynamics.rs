@@ -87,6 +87,20 @@ pub struct Plant {
     /// The steady wind in earth axes `(x_e, z_e)` (`z_e` down), `None` in still air (the still-air field is
     /// then the same to the bit).
     wind: Option<[f64; 2]>,
+    /// Gusts and turbulence on top of it, for the time-domain fields.
+    gusts: Option<std::sync::Arc<crate::model::wind::Wind>>,
+}
+
+/// `[u, w] − R(θ) W` for the air moving at `air` (earth axes `(x_e, z_e)`).
+#[inline]
+fn relative_to<T: Real>(x: &[T; 4], air: Option<[f64; 2]>) -> (T, T) {
+    match air {
+        None => (x[0], x[1]),
+        Some([wx, wz]) => {
+            let (s, c) = x[2].sin_cos();
+            (x[0] - (c * wx - s * wz), x[1] - (s * wx + c * wz))
+        }
+    }
 }
 
 /// Inertial and gravitational quantities of the right wing at one instant, shared by the equations of
@@ -129,7 +143,7 @@ impl Plant {
         let wing_inertia = Vector3::new(m * b * b / 12.0, m * c * c / 12.0, m * (b * b + c * c) / 12.0);
         let wind =
             (v.wind_horizontal != 0.0 || v.wind_vertical != 0.0).then_some([v.wind_horizontal, -v.wind_vertical]);
-        Ok(Plant { params, model, sin_beta, cos_beta, wing, body, aero_on: true, wing_inertia, wind })
+        Ok(Plant { params, model, sin_beta, cos_beta, wing, body, aero_on: true, wing_inertia, wind, gusts: None })
     }
 
     /// The same plant with the flap amplitude `φ_m` (rad) set to `flap_amplitude` (checked like the
@@ -139,6 +153,7 @@ impl Plant {
         p.stroke.flap_amplitude = flap_amplitude;
         let mut out = Plant::new(p, self.model)?;
         out.aero_on = self.aero_on;
+        out.gusts = self.gusts.clone();
         Ok(out)
     }
 
@@ -184,16 +199,23 @@ impl Plant {
     #[inline]
     pub fn loads(&self, t: f64, x: &State, c: &Controls) -> Loads {
         let a = wing_angles(&self.stroke(c), t);
-        self.loads_at(x, &a, &self.frame(&a))
+        self.loads_in(x, &a, &self.frame(&a), self.air_at(t))
     }
 
+    /// The loads in the steady wind (what the averaged models, which have no time, see).
     #[inline]
     pub(crate) fn loads_at<T: Real>(&self, x: &[T; 4], a: &WingAngles<T>, f: &WingFrame<T>) -> Loads<T> {
+        self.loads_in(x, a, f, self.wind)
+    }
+
+    /// The loads in the air moving at `air` (earth axes `(x_e, z_e)`, `None`: still).
+    #[inline]
+    fn loads_in<T: Real>(&self, x: &[T; 4], a: &WingAngles<T>, f: &WingFrame<T>, air: Option<[f64; 2]>) -> Loads<T> {
         if !self.aero_on {
             let zero = T::cst(0.0);
             return Loads { fx: zero, fz: zero, my: zero };
         }
-        let (u, w) = self.air_relative(x);
+        let (u, w) = relative_to(x, air);
         let q = x[3];
         let l = self.wing.loads(u, w, q, f, a);
         match &self.body {
@@ -206,11 +228,26 @@ impl Plant {
     /// earth axes: what the aerodynamics see. The inertial dynamics keep the ground velocity.
     #[inline]
     pub(crate) fn air_relative<T: Real>(&self, x: &[T; 4]) -> (T, T) {
-        match self.wind {
-            None => (x[0], x[1]),
-            Some([wx, wz]) => {
-                let (s, c) = x[2].sin_cos();
-                (x[0] - (c * wx - s * wz), x[1] - (s * wx + c * wz))
+        relative_to(x, self.wind)
+    }
+
+    /// The same plant in a wind that changes with time (gusts, turbulence), on top of the steady wind of
+    /// its parameters: the time-domain fields (`rhs`, the phase-cached and held fields) see it; the averaged
+    /// models, which have no time, see the steady wind only.
+    pub fn with_wind(mut self, wind: std::sync::Arc<crate::model::wind::Wind>) -> Self {
+        self.gusts = Some(wind);
+        self
+    }
+
+    /// The air's velocity at `t` in earth axes `(x_e, z_e)`: the steady wind plus the time-varying one.
+    #[inline]
+    pub fn air_at(&self, t: f64) -> Option<[f64; 2]> {
+        match &self.gusts {
+            None => self.wind,
+            Some(g) => {
+                let [h, v] = g.at(t);
+                let [sx, sz] = self.wind.unwrap_or([0.0; 2]);
+                Some([sx + h, sz - v])
             }
         }
     }
@@ -218,7 +255,7 @@ impl Plant {
     /// Angle of attack of the right wing (rad) on state `x` at time `t`.
     pub fn angle_of_attack(&self, t: f64, x: &State, c: &Controls) -> f64 {
         let a = wing_angles(&self.stroke(c), t);
-        let (u, w) = self.air_relative(x);
+        let (u, w) = relative_to(x, self.air_at(t));
         self.wing.angle_of_attack(u, w, x[3], &self.frame(&a), &a)
     }
 
@@ -243,7 +280,7 @@ impl Plant {
     pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> [T; 4] {
         let a = wing_angles_with(&self.params.stroke, c, t);
         let f = self.frame(&a);
-        self.field(x, &a, &f, || self.inertial(&a, &f))
+        self.field_in(x, &a, &f, || self.inertial(&a, &f), self.air_at(t))
     }
 
     /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` held: the wing's kinematics
@@ -257,7 +294,7 @@ impl Plant {
         x: &State,
         c: &Controls,
     ) -> State {
-        cache.with(t, h, &self.stroke(c), |tau| self.kinematics(tau, c), |k| self.rhs_given(k, x))
+        cache.with(t, h, &self.stroke(c), |tau| self.kinematics(tau, c), |k| self.rhs_given_at(k, x, t))
     }
 
     /// The field with the controls `c` held on a phase-locked grid of step `h`, as a closure owning its
@@ -265,7 +302,7 @@ impl Plant {
     pub fn held<'a>(&'a self, c: &'a Controls, h: f64) -> impl Fn(f64, &State) -> State + 'a {
         // The stroke is fixed, so its slots are used without the cache's key check.
         let phases = std::cell::RefCell::new(crate::model::phase::Phases::new(self.period(), h));
-        move |t, x| phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given(k, x))
+        move |t, x| phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given_at(k, x, t))
     }
 
     /// What the field needs of time: the stroke's angles and rates and the wing frames at `t` with the
@@ -287,6 +324,12 @@ impl Plant {
         self.field(x, &k.angles, &k.frame, || k.inertial)
     }
 
+    /// [`Plant::rhs_given`] at time `t`, in the wind at `t`.
+    #[inline]
+    pub fn rhs_given_at<T: Real>(&self, k: &Kinematics<T>, x: &[T; 4], t: f64) -> [T; 4] {
+        self.field_in(x, &k.angles, &k.frame, || k.inertial, self.air_at(t))
+    }
+
     /// The field from the wing's angles and frames, taking Model 2's time-only terms from `inertial` (only
     /// Model 2 asks, so Model 1 never builds them).
     #[inline]
@@ -297,7 +340,20 @@ impl Plant {
         f: &WingFrame<T>,
         inertial: impl FnOnce() -> Inertial<T>,
     ) -> [T; 4] {
-        let l = self.loads_at(x, a, f);
+        self.field_in(x, a, f, inertial, self.wind)
+    }
+
+    /// [`Plant::field`] in the air moving at `air` (earth axes).
+    #[inline]
+    fn field_in<T: Real>(
+        &self,
+        x: &[T; 4],
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        inertial: impl FnOnce() -> Inertial<T>,
+        air: Option<[f64; 2]>,
+    ) -> [T; 4] {
+        let l = self.loads_in(x, a, f, air);
         match self.model {
             Model::M1 => self.rhs_model1(x, &l),
             Model::M2 => {
@@ -575,7 +631,7 @@ impl Plant {
     /// The right wing's angles and the loads at `t` in state `x` with controls `c`, on any scalar.
     fn wing_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> crate::model::periodic::Wing<T> {
         let a = wing_angles_with(&self.params.stroke, c, t);
-        let loads = self.loads_at(x, &a, &self.frame(&a));
+        let loads = self.loads_in(x, &a, &self.frame(&a), self.air_at(t));
         crate::model::periodic::Wing { phi: a.phi, phi_dot: a.phi_dot, alpha: a.alpha, loads }
     }
 }

@@ -42,9 +42,21 @@ pub struct ClosedLoopSpec {
     /// The coordinates the averaged model is averaged in: the averaged design's model, the averaged and
     /// linear fidelities, and the averaged trim a periodic run starts on.
     pub averaging: Coordinates,
+    /// Gusts and turbulence the flown vehicle meets (on top of the steady wind of its parameters; the
+    /// controller is designed without them). The periodic fidelity only.
+    pub wind: Option<std::sync::Arc<crate::model::wind::Wind>>,
 }
 
 impl ClosedLoopSpec {
+    /// The vehicle flown: its parameters' plant in the spec's gusts and turbulence.
+    pub fn flown_plant(&self) -> Result<Plant> {
+        let p = Plant::new(self.params, self.model)?;
+        Ok(match &self.wind {
+            Some(w) => p.with_wind(w.clone()),
+            None => p,
+        })
+    }
+
     /// The parameters the servo is designed on.
     pub fn design(&self) -> Params {
         self.design_params.unwrap_or(self.params)
@@ -55,10 +67,13 @@ impl ClosedLoopSpec {
     /// Model 3's rules, once for every adapter: it flies its time-periodic model from its exact hover,
     /// under a beat-synchronous outer loop designed on Model 2 (its body).
     pub fn check(&self) -> Result<()> {
+        let refuse = |name, expected| Err(crate::Error::Setting { name, expected });
+        if self.wind.is_some() && (self.fidelity != Fidelity::Periodic || self.model3.is_some()) {
+            return refuse("wind", "gusts and turbulence act on the time-periodic Models 1 and 2 only");
+        }
         if self.model3.is_none() {
             return Ok(());
         }
-        let refuse = |name, expected| Err(crate::Error::Setting { name, expected });
         if self.fidelity != Fidelity::Periodic || self.exact.is_none() {
             return refuse("fidelity", "Model 3 flies its time-periodic model from its exact hover only");
         }
@@ -89,10 +104,12 @@ pub fn run_spec(sp: &ClosedLoopSpec) -> Result<(ClosedLoopRun, Trim)> {
         averaging: sp.averaging,
     };
     match design_controller(&design)? {
-        Controller::Hover(c) => Ok((fly(&Plant::new(sp.params, sp.model)?, &c, &sp.scenario)?, c.operating_point())),
+        Controller::Hover(c) => Ok((fly(&sp.flown_plant()?, &c, &sp.scenario)?, c.operating_point())),
         Controller::Averaged(d) => {
             let plant = flown_in(sp.params, sp.model, sp.averaging)?;
-            let r = run_closed_loop(sp.fidelity, &plant.avg, &plant.linear, &d, &sp.scenario)?;
+            // The averaged field has no time: the gusts reach the periodic model inside it only.
+            let avg = Averaged::first(sp.flown_plant()?).with_coordinates(sp.averaging)?;
+            let r = run_closed_loop(sp.fidelity, &avg, &plant.linear, &d, &sp.scenario)?;
             Ok((r, d.plant.operating_point))
         }
     }
