@@ -84,8 +84,7 @@ fn spec(s: Option<&pb::ScenarioSpec>) -> Result<Spec, Status> {
         model3,
         design_params: None,
         averaging: averaging(s.averaging)?,
-        // Gusts and turbulence are not on the wire yet; a steady wind is (the wind parameters).
-        wind: None,
+        wind: super::convert::wind(s.wind.as_ref(), duration + 1.0)?,
         scenario: Scenario {
             steps_per_beat: if s.steps_per_beat == 0 { base.steps_per_beat } else { s.steps_per_beat as usize },
             decimate: if s.decimate == 0 { base.decimate } else { s.decimate as usize },

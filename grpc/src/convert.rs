@@ -109,6 +109,34 @@ pub fn averaging(a: i32) -> Result<Coordinates, Status> {
     }
 }
 
+/// The gusts and turbulence of a scenario message, built for `duration` s (`None`: neither).
+pub fn wind(
+    w: Option<&pb::Wind>,
+    duration: f64,
+) -> Result<Option<std::sync::Arc<hawkmoth::model::wind::Wind>>, Status> {
+    use hawkmoth::model::wind::{Axis, Dryden, Gust, WindSpec};
+    let Some(w) = w else { return Ok(None) };
+    if w.gusts.is_empty() && w.turbulence.is_none() {
+        return Ok(None);
+    }
+    let gusts = w
+        .gusts
+        .iter()
+        .map(|g| {
+            let axis = match pb::WindAxis::try_from(g.axis) {
+                Ok(pb::WindAxis::Horizontal) => Axis::Horizontal,
+                Ok(pb::WindAxis::Vertical) => Axis::Vertical,
+                _ => return Err(invalid("gust.axis", "WIND_AXIS_HORIZONTAL or WIND_AXIS_VERTICAL")),
+            };
+            Ok(Gust { axis, amplitude: g.amplitude, start: g.start, duration: g.duration })
+        })
+        .collect::<Result<Vec<_>, Status>>()?;
+    let turbulence =
+        w.turbulence.map(|t| Dryden { intensity: t.intensity, scale: t.scale, speed: t.speed, seed: t.seed });
+    let spec = WindSpec { gusts, turbulence, ..WindSpec::still() };
+    Ok(Some(std::sync::Arc::new(spec.build(duration).map_err(status)?)))
+}
+
 /// RK4 steps per beat; 0 means 100.
 pub fn steps_per_beat(v: u32) -> Result<usize, Status> {
     let n = if v == 0 { 100 } else { v as usize };

@@ -246,6 +246,54 @@ fn linearize<'py>(
     state_space(py, &ss)
 }
 
+/// Gusts (`{"horizontal" or "vertical": A, "start": T, "duration": D}`) and turbulence (`{"intensity",
+/// "scale", "speed", "seed"}`) as core's wind for a run of `duration` s; `None` when neither is given.
+fn wind_of(
+    gusts: Option<Vec<std::collections::HashMap<String, f64>>>,
+    turbulence: Option<std::collections::HashMap<String, f64>>,
+    duration: f64,
+) -> R<Option<std::sync::Arc<hawkmoth::model::wind::Wind>>> {
+    use hawkmoth::model::wind::{Axis, Dryden, Gust, WindSpec};
+    let bad = |expected: &'static str| err(hawkmoth::Error::Setting { name: "wind", expected });
+    let gusts = gusts.unwrap_or_default();
+    if gusts.is_empty() && turbulence.is_none() {
+        return Ok(None);
+    }
+    let mut spec = WindSpec::still();
+    for g in &gusts {
+        let keys_ok = g.keys().all(|k| ["horizontal", "vertical", "start", "duration"].contains(&k.as_str()));
+        let (axis, amplitude) = match (g.get("horizontal"), g.get("vertical")) {
+            (Some(&a), None) => (Axis::Horizontal, a),
+            (None, Some(&a)) => (Axis::Vertical, a),
+            _ => return Err(bad("a gust is one axis's amplitude (horizontal or vertical) with start and duration")),
+        };
+        let (Some(&start), Some(&duration), true) = (g.get("start"), g.get("duration"), keys_ok) else {
+            return Err(bad("a gust is one axis's amplitude (horizontal or vertical) with start and duration"));
+        };
+        spec.gusts.push(Gust { axis, amplitude, start, duration });
+    }
+    if let Some(t) = turbulence {
+        let get = |k: &str| t.get(k).copied();
+        if !t.keys().all(|k| ["intensity", "scale", "speed", "seed"].contains(&k.as_str())) {
+            return Err(bad("turbulence takes intensity, scale, speed and seed"));
+        }
+        let (Some(intensity), Some(scale), Some(speed)) = (get("intensity"), get("scale"), get("speed")) else {
+            return Err(bad("turbulence takes intensity, scale, speed and seed"));
+        };
+        let seed = get("seed").unwrap_or(0.0);
+        if !(seed >= 0.0 && seed.fract() == 0.0 && seed <= 2f64.powi(53)) {
+            return Err(bad("the turbulence seed is a whole number from 0 to 2^53"));
+        }
+        spec.turbulence = Some(Dryden { intensity, scale, speed, seed: seed as u64 });
+    }
+    let d = if duration.is_finite() {
+        (duration + 1.0).clamp(0.0, hawkmoth::model::wind::MAX_TURBULENCE_SECONDS)
+    } else {
+        0.0
+    };
+    Ok(Some(std::sync::Arc::new(spec.build(d).map_err(err)?)))
+}
+
 fn weights(q: Option<Vec<f64>>, r: Option<Vec<f64>>) -> R<Weights> {
     let d = Weights::default();
     Weights::from_slices(&q.unwrap_or(d.q.to_vec()), &r.unwrap_or(d.r.to_vec())).map_err(err)
@@ -419,7 +467,7 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
 /// with `d_phi_m` for the amplitude servo), every `decimate`-th step; `fidelity` and the wing beat's `period`
 /// (s). `hawkmoth.scenario` gives it as a `TimeResponse` (signals as attributes, `.plot()`, `.to_pandas()`).
 #[pyfunction]
-#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="periodic", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true, averaging="velocity"))]
+#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="periodic", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true, averaging="velocity", gusts=None, turbulence=None))]
 #[allow(clippy::too_many_arguments)]
 fn scenario<'py>(
     py: Python<'py>,
@@ -440,6 +488,8 @@ fn scenario<'py>(
     design_params: Option<&Bound<'py, PyDict>>,
     samples: bool,
     averaging: &str,
+    gusts: Option<Vec<std::collections::HashMap<String, f64>>>,
+    turbulence: Option<std::collections::HashMap<String, f64>>,
 ) -> R<Bound<'py, PyDict>> {
     // Model 3: Model 2's body with its flap driven by the default resonant drive under the inner loop.
     let is_m3 = model.eq_ignore_ascii_case("m3") || model == "3";
@@ -463,8 +513,7 @@ fn scenario<'py>(
         ]),
         design_params: design_params.map(|d| self::params(Some(d))).transpose()?,
         averaging: parse(averaging)?,
-        // Gusts and turbulence: not in the Python API yet (a steady wind is, as parameters).
-        wind: None,
+        wind: wind_of(gusts, turbulence, duration)?,
     };
     if !(duration.is_finite() && duration > 0.0) {
         return Err(err(hawkmoth::Error::BadSetting {

@@ -63,3 +63,25 @@ def test_a_gust_on_the_command_line_moves_the_vehicle_only_while_it_blows():
         r = subprocess.run([HAWKMOTH, "scenario", "--model", "m2", "--fidelity", "periodic", "--gust", bad],
                            capture_output=True, text=True)
         assert r.returncode == 2 and says in r.stderr, (bad, r.stderr)
+
+
+def test_the_same_gust_and_turbulence_fly_the_same_run_everywhere(client):
+    import hawkmoth
+
+    args = ["--model", "m2", "--fidelity", "periodic", "--duration", "2", "--csv", "-",
+            "--gust", "horizontal=0.2,start=0.5,duration=0.4", "--gust", "vertical=-0.1,start=0.8,duration=0.3",
+            "--turbulence", "intensity=0.05,scale=1,speed=1,seed=11"]
+    out = subprocess.run([HAWKMOTH, "scenario", *args], capture_output=True, text=True, check=True).stdout.splitlines()
+    cli = np.array([list(map(float, line.split(",")[:8])) for line in out[1:]])
+    gusts = [{"horizontal": 0.2, "start": 0.5, "duration": 0.4}, {"vertical": -0.1, "start": 0.8, "duration": 0.3}]
+    turbulence = {"intensity": 0.05, "scale": 1.0, "speed": 1.0, "seed": 11}
+    rpc = client.scenario(model="m2", duration=2.0, gusts=gusts, turbulence=turbulence)
+    nat = hawkmoth.scenario(model="m2", duration=2.0, gusts=gusts, turbulence=turbulence)
+    names = ["time", "d_u", "d_w", "d_theta", "d_q", "d_phi_0", "d_alpha_m", "d_alpha_0"]
+    for k, n in enumerate(names):
+        np.testing.assert_allclose(rpc[n], cli[:, k], rtol=0, atol=1e-12, err_msg=n)
+        np.testing.assert_allclose(getattr(nat, n), cli[:, k], rtol=0, atol=1e-12, err_msg=n)
+    with pytest.raises(ValueError, match="one axis"):
+        client.scenario(model="m2", gusts=[{"horizontal": 0.1, "vertical": 0.1, "start": 0, "duration": 1}])
+    with pytest.raises(ValueError, match="gust"):
+        hawkmoth.scenario(model="m2", gusts=[{"horizontal": 0.1, "start": 0}])

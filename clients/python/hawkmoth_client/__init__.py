@@ -168,6 +168,27 @@ def _averaging(averaging: str) -> int:
     return kinds[averaging]
 
 
+def _wind(gusts, turbulence) -> Optional[pb.Wind]:
+    """Gusts (dicts with 'horizontal' or 'vertical' amplitude, 'start', 'duration') and turbulence (a dict with
+    'intensity', 'scale', 'speed', 'seed') as a `Wind` message; None when neither is given."""
+    if not gusts and not turbulence:
+        return None
+    w = pb.Wind()
+    for g in gusts or ():
+        axes = [a for a in ("horizontal", "vertical") if a in g]
+        if len(axes) != 1 or set(g) - {"horizontal", "vertical", "start", "duration"}:
+            raise ValueError(f"a gust is one axis's amplitude with start and duration, got {g!r}")
+        axis = pb.WIND_AXIS_HORIZONTAL if axes[0] == "horizontal" else pb.WIND_AXIS_VERTICAL
+        w.gusts.append(pb.Gust(axis=axis, amplitude=float(g[axes[0]]), start=float(g["start"]), duration=float(g["duration"])))
+    if turbulence:
+        unknown = set(turbulence) - {"intensity", "scale", "speed", "seed"}
+        if unknown:
+            raise ValueError(f"unknown turbulence keys {sorted(unknown)}")
+        w.turbulence.CopyFrom(pb.Turbulence(intensity=float(turbulence["intensity"]), scale=float(turbulence["scale"]),
+                                            speed=float(turbulence["speed"]), seed=int(turbulence.get("seed", 0))))
+    return w
+
+
 _FEEDBACKS = {"continuous": pb.FEEDBACK_CONTINUOUS, "beat-mean": pb.FEEDBACK_BEAT_MEAN, "beat-map": pb.FEEDBACK_BEAT_MAP,
               "beat-map-amplitude": pb.FEEDBACK_BEAT_MAP_AMPLITUDE}
 
@@ -507,12 +528,12 @@ class Client:
 
     @staticmethod
     def _spec(model, controller_model, fidelity, u_ref, w_ref, theta_ref, duration, q, r, params, steps_per_beat, decimate,
-              trim="periodic", feedback="beat-map", drive=None, averaging="velocity") -> pb.ScenarioSpec:
+              trim="periodic", feedback="beat-map", drive=None, averaging="velocity", gusts=None, turbulence=None) -> pb.ScenarioSpec:
         if fidelity not in _FIDELITIES:
             raise ValueError(f"fidelity must be one of {sorted(_FIDELITIES)}")
         if feedback not in _FEEDBACKS:
             raise ValueError(f"feedback must be one of {sorted(_FEEDBACKS)}")
-        return pb.ScenarioSpec(
+        spec = pb.ScenarioSpec(
             model=_model(model),
             parameters=_params(params),
             controller_model=_model(controller_model) if controller_model else pb.MODEL_UNSPECIFIED,
@@ -530,12 +551,16 @@ class Client:
             averaging=_averaging(averaging),
             **_drive(drive),
         )
+        wind = _wind(gusts, turbulence)
+        if wind is not None:
+            spec.wind.CopyFrom(wind)
+        return spec
 
     @_client_errors
     def scenario(self, u_ref: float = 0.0, w_ref: float = 0.0, theta_ref: float = 0.0, fidelity: str = "periodic", model: str = "m1",
                  controller_model: Optional[str] = None, duration: float = 5.0, q=(), r=(), params=None,
                  steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map",
-                 drive: Optional[Dict[str, float]] = None, averaging: str = "velocity") -> dict:
+                 drive: Optional[Dict[str, float]] = None, averaging: str = "velocity", gusts=None, turbulence=None) -> dict:
         """A closed-loop step of the commands `u_ref`, `w_ref` (climb and horizontal speed, m/s) and `theta_ref`
         (rad), deviations from hover; returns arrays 'time' and the deviations from the operating point 'd_u',
         'd_w', 'd_theta', 'd_q', 'd_phi_0', 'd_alpha_m', 'd_alpha_0', and 'summary' (a `ScenarioSummary`), the
@@ -543,9 +568,11 @@ class Client:
         and flies `feedback` ('beat-map', 'beat-mean' or 'continuous') unless trim='averaged' (the thesis).
         model='m3' flies Model 3 under the hierarchical controller; `drive` may set 'rotor_ratio', 'quality'
         and 'inner_bandwidth' (a multiple of the flapping frequency). averaging='momentum' designs and flies the
-        averaged model averaged in momentum coordinates."""
+        averaged model averaged in momentum coordinates. `gusts` (a list of {'horizontal' or 'vertical': A, 'start': T,
+        'duration': D}) and `turbulence` ({'intensity', 'scale', 'speed', 'seed'}) blow on the flown vehicle (periodic
+        fidelity); a steady wind is the parameters 'wind_horizontal', 'wind_vertical'."""
         spec = self._spec(model, controller_model, fidelity, u_ref, w_ref, theta_ref, duration, q, r, params, steps_per_beat, decimate,
-                          trim, feedback, drive, averaging)
+                          trim, feedback, drive, averaging, gusts, turbulence)
         rows, summary = [], None
         for chunk in self._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), **self._kw):
             for s in chunk.samples:
