@@ -112,6 +112,26 @@ fn benches(c: &mut Criterion) {
     c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat", |b| {
         b.iter(|| integrate(m2.held(&t2.controls, h), &t2.state, period, &s).unwrap())
     });
+    // The cost of wind on one simulated second: a steady wind (a rotation into body axes per stage) and
+    // gusts with Dryden turbulence (an interpolated record lookup per stage as well), beside still air above.
+    let mut pw = Params::default();
+    pw.vehicle.wind_horizontal = 0.3;
+    let m2_steady = Plant::new(pw, Model::M2).unwrap();
+    c.bench_function("simulate/m2_periodic_1s_steady_wind", |b| {
+        b.iter(|| integrate(m2_steady.held(&t2.controls, h), &t2.state, period, &s).unwrap())
+    });
+    let turbulent = {
+        use hawkmoth::model::wind::{Axis, Dryden, Gust, WindSpec};
+        let spec = WindSpec {
+            gusts: vec![Gust { axis: Axis::Horizontal, amplitude: 0.2, start: 0.3, duration: 0.4 }],
+            turbulence: Some(Dryden { intensity: 0.1, scale: 1.0, speed: 1.0, seed: 1 }),
+            ..WindSpec::steady(0.3, 0.0)
+        };
+        m2_steady.clone().with_wind(std::sync::Arc::new(spec.build(2.0).unwrap()))
+    };
+    c.bench_function("simulate/m2_periodic_1s_gust_and_dryden", |b| {
+        b.iter(|| integrate(turbulent.held(&t2.controls, h), &t2.state, period, &s).unwrap())
+    });
     c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat_uncached", |b| {
         b.iter(|| integrate(|tt, xx| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())
     });

@@ -26,7 +26,7 @@ fn massless_wings_give_model_1s_averaged_model() {
         (momentum(plant(Model::M1)), "Model 1"),
         (momentum(Plant::new(p0, Model::M2).unwrap()), "Model 2, no wing mass"),
     ] {
-        for x in [[0.0, 0.0, 1.5708, 0.0], [0.2, -0.3, 1.2, 0.8], [-0.1, 0.4, 2.0, -1.5]] {
+        for x in [[0.0, 0.0, 1.56, 0.0], [0.2, -0.3, 1.2, 0.8], [-0.1, 0.4, 2.0, -1.5]] {
             let (a, b) = (m.rhs(&x, &c), m1.rhs(&x, &c));
             for i in 0..4 {
                 assert!((a[i] - b[i]).abs() < 1e-12 * (1.0 + b[i].abs()), "{name} at {x:?}: {a:?} vs {b:?}");

@@ -82,7 +82,7 @@ pub fn hover_drive_from(params: &Params, actuator: &Actuator, h: &beatmap::Exact
     }
     // The flap torque and the pitch actuator's torque at `t` on the orbit (state from the grid point at or
     // before it), with the flap rate and the pitch rate, for the drive `p`.
-    let at = |p: &Plant3, t: f64| -> Result<(f64, f64, f64, f64)> {
+    let at = |p: &Plant3, t: f64| -> Result<DriveSample> {
         // Before the beat's start is the end of the previous beat of the same periodic orbit.
         let t = if t < 0.0 { t + with.period() } else { t };
         // (A grid time's own point, whatever the last bit of `t / h`.)
@@ -91,25 +91,30 @@ pub fn hover_drive_from(params: &Params, actuator: &Actuator, h: &beatmap::Exact
         let a = wing_angles(&stroke, t);
         let x6: State3 = [x[0], x[1], x[2], x[3], a.phi, a.phi_dot];
         let (tau, acc) = p.torque_for(t, &x6, a.phi_ddot, &c)?;
-        Ok((tau, a.phi_dot, p.pitch_torque(t, &x6, a.phi_ddot, &acc, &c), a.alpha_dot))
+        Ok(DriveSample {
+            tau,
+            phi_dot: a.phi_dot,
+            pitch: p.pitch_torque(t, &x6, a.phi_ddot, &acc, &c),
+            alpha_dot: a.alpha_dot,
+        })
     };
     let power = |p: &Plant3| -> Result<DrivePower> {
         let tr: Vec<_> = (0..steps_per_beat).map(|k| at(p, grid.time(k as u64))).collect::<Result<_>>()?;
         let n = tr.len() as f64;
-        let mean = |g: &dyn Fn(&(f64, f64, f64, f64)) -> f64| 2.0 * tr.iter().map(g).sum::<f64>() / n;
+        let mean = |g: fn(&DriveSample) -> f64| 2.0 * tr.iter().map(g).sum::<f64>() / n;
         let (k, peak_sampled_torque) =
-            tr.iter().map(|p| p.0.abs()).enumerate().fold((0, 0.0), |m, (k, v)| if v > m.1 { (k, v) } else { m });
-        let (mean_power, pitch_power) = (mean(&|p| p.0 * p.1), mean(&|p| p.2 * p.3));
-        let peak = |t: f64| at(p, t).map(|v| v.0.abs());
+            tr.iter().map(|p| p.tau.abs()).enumerate().fold((0, 0.0), |m, (k, v)| if v > m.1 { (k, v) } else { m });
+        let (mean_power, pitch_power) = (mean(|p| p.tau * p.phi_dot), mean(|p| p.pitch * p.alpha_dot));
+        let peak = |t: f64| at(p, t).map(|v| v.tau.abs());
         Ok(DrivePower {
             peak_torque: golden_max(&peak, grid.time(k as u64) - grid.h(), grid.time(k as u64) + grid.h())?
                 .max(peak_sampled_torque),
             peak_sampled_torque,
-            rms_torque: (tr.iter().map(|p| p.0 * p.0).sum::<f64>() / n).sqrt(),
+            rms_torque: (tr.iter().map(|p| p.tau * p.tau).sum::<f64>() / n).sqrt(),
             mean_power,
-            positive_power: mean(&|p| (p.0 * p.1).max(0.0)),
+            positive_power: mean(|p| (p.tau * p.phi_dot).max(0.0)),
             pitch_power,
-            pitch_positive_power: mean(&|p| (p.2 * p.3).max(0.0)),
+            pitch_positive_power: mean(|p| (p.pitch * p.alpha_dot).max(0.0)),
             net_power: mean_power + pitch_power,
         })
     };
@@ -122,6 +127,15 @@ pub fn hover_drive_from(params: &Params, actuator: &Actuator, h: &beatmap::Exact
         spring_saves: without_spring.positive_power - with_spring.positive_power,
         hover_controls: c,
     })
+}
+
+/// One instant of the hover stroke's inverse dynamics, per wing: the flap drive's torque and the flap rate,
+/// the pitch actuator's torque and the pitch rate.
+struct DriveSample {
+    tau: f64,
+    phi_dot: f64,
+    pitch: f64,
+    alpha_dot: f64,
 }
 
 /// The largest value of a unimodal `g` on `[a, b]` by golden-section search to `1e-9` of the interval.

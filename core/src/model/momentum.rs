@@ -141,7 +141,7 @@ mod tests {
     fn state_from_momentum_inverts_the_momentum() {
         let p = plant();
         let c = p.params().stroke.controls();
-        for (i, x) in [[0.1, -0.2, 1.4, 0.7], [-0.3, 0.05, 1.9, -2.0], [0.0, 0.0, 1.5708, 0.0]].iter().enumerate() {
+        for (i, x) in [[0.1, -0.2, 1.4, 0.7], [-0.3, 0.05, 1.9, -2.0], [0.0, 0.0, 1.56, 0.0]].iter().enumerate() {
             let t = p.period() * (0.13 + 0.29 * i as f64);
             let (pe, h) = p.momentum(t, x, &c);
             let k = p.momentum_instant(&Phase::at(&p.params().stroke, t), &c);
