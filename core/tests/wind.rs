@@ -154,3 +154,34 @@ fn a_gust_moves_the_vehicle_while_it_blows_and_the_servo_recovers() {
     println!("largest horizontal departure {largest:.3} m/s; followed afterwards: {:?}", summary.followed);
     assert!(largest > 0.02 && summary.followed);
 }
+
+/// The gust study: the sampled servos hold the study's 0.2 m/s gusts and recover within the run; the
+/// largest gust without a control on a limit is no larger than the largest held; the thesis's continuous
+/// servo with the default weights (input crossover above the 31.7 rad/s its closed-loop orbit allows) holds
+/// none.
+#[test]
+fn the_gust_study_ranks_the_servos() {
+    use hawkmoth::flight::hover::Feedback;
+    let r = hawkmoth::studies::gust::gust_study(Params::default(), 0.2, &mut |_| {}).unwrap();
+    assert_eq!(r.responses.len(), 6);
+    for q in &r.responses {
+        let sampled = q.feedback != Feedback::Continuous;
+        println!(
+            "{:?} {:?}: peak {:?}, recovery {:?}, held {}",
+            q.feedback, q.axis, q.peak_deviation, q.recovery_time, q.held
+        );
+        assert_eq!(q.held, sampled, "{:?}", q.feedback);
+        if sampled {
+            assert!(q.recovery_time.is_some_and(|t| t < 3.0) && q.peak_deviation.iter().any(|d| *d > 0.05));
+        }
+    }
+    for l in &r.largest {
+        println!("{:?} {:?}: held {:?}, unsaturated {:?}", l.feedback, l.axis, l.held, l.unsaturated);
+        if l.feedback == Feedback::Continuous {
+            assert!(l.held.is_none());
+        } else {
+            let (h, u) = (l.held.unwrap(), l.unsaturated.unwrap());
+            assert!(u >= 0.2 && u <= h, "{l:?}");
+        }
+    }
+}

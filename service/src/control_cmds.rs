@@ -654,6 +654,9 @@ pub enum StudyArg {
     /// Fastest steady climb, descent and level horizontal speed on exact periodic orbits, and the lift
     /// peak, for both models.
     Envelope,
+    /// Each feedback kind about Model 2's exact hover through a 0.2 m/s, 0.5 s `1 − cos` gust on each
+    /// axis (peak deviation, recovery, saturated controls), and the largest such gust it holds.
+    Gust,
 }
 
 /// Flap amplitudes of the envelope study's amplitude table (deg).
@@ -687,11 +690,11 @@ pub fn study(m: &ModelArgs, which: StudyArg, averaging: Coordinates, plot: Optio
             expected: "only the bandwidth and floquet studies design on an averaged model of a choice of coordinates",
         }));
     }
-    if plot.is_some() && !matches!(which, StudyArg::Floquet | StudyArg::Bandwidth) {
+    if plot.is_some() && !matches!(which, StudyArg::Floquet | StudyArg::Bandwidth | StudyArg::Gust) {
         return Err(CliError::Input(hawkmoth::Error::Setting {
             name: "plot",
             expected:
-                "only the floquet and bandwidth studies draw a plot (the others print a table: use --json for the data)",
+                "only the floquet, bandwidth and gust studies draw a plot (the others print a table: use --json for the data)",
         }));
     }
     let params = *plant(m)?.params();
@@ -725,6 +728,45 @@ pub fn study(m: &ModelArgs, which: StudyArg, averaging: Coordinates, plot: Optio
                 "averaged_trim": {"controller_model": "m1", "feedback": "continuous", "result": r},
                 "thesis_percent": 6.0,
             })
+        }
+        StudyArg::Gust => {
+            use hawkmoth::studies::gust::{axis_name, gust_study};
+            let r = gust_study(params, 0.2, &mut pr)?;
+            if let Some(p) = plot {
+                // Per axis, the deviation the gust drives (w for a horizontal gust, u for a vertical one).
+                let panel = |axis: hawkmoth::model::wind::Axis, i: usize, name: &str| Panel {
+                    title: format!(
+                        "{} gust of {} m/s from {} s for {} s",
+                        axis_name(axis),
+                        r.amplitude,
+                        r.start,
+                        r.duration
+                    ),
+                    x_label: "time (s)".into(),
+                    y_label: format!("{name} deviation, once per beat (m/s)"),
+                    log_x: false,
+                    series: r
+                        .responses
+                        .iter()
+                        .filter(|q| q.axis == axis)
+                        .map(|q| Series {
+                            colour: None,
+                            style: Style::Line,
+                            label: q.feedback.name().into(),
+                            points: q.samples.iter().map(|(t, d)| (*t, d[i])).collect(),
+                        })
+                        .collect(),
+                };
+                write_svg(
+                    p,
+                    "Model 2 about its exact hover through a 1 - cos gust, per feedback kind",
+                    &[
+                        panel(hawkmoth::model::wind::Axis::Horizontal, 1, "w"),
+                        panel(hawkmoth::model::wind::Axis::Vertical, 0, "u"),
+                    ],
+                )?;
+            }
+            serde_json::json!({"study": "gust", "result": r})
         }
         StudyArg::Floquet => {
             let r = floquet_bandwidth(params, model, &floquet_crossovers(), 100, averaging, &mut pr)?;
@@ -912,6 +954,41 @@ fn study_text(v: &serde_json::Value) -> String {
                     deg(&r["lift_peak_alpha_m"]),
                     deg(&o["swing"][0]),
                     deg(&o["swing"][2])
+                );
+            }
+        }
+        "gust" => {
+            let r = &v["result"];
+            s += &format!(
+                "Model 2 about its exact hover (designed in still air) through a {} m/s 1 - cos gust from {} s for {} s, once per beat:\n",
+                num(&r["amplitude"], "", 2),
+                num(&r["start"], "", 1),
+                num(&r["duration"], "", 1)
+            );
+            for q in r["responses"].as_array().into_iter().flatten() {
+                let p = &q["peak_deviation"];
+                let sat: Vec<&str> =
+                    q["saturated"].as_array().into_iter().flatten().filter_map(|v| v.as_str()).collect();
+                s += &format!(
+                    "  {:<11} {:<10} peak u {}, w {}, theta {}; recovered {} after the gust; {}; on a limit: {}\n",
+                    q["feedback"].as_str().unwrap_or("?"),
+                    q["axis"].as_str().unwrap_or("?"),
+                    num(&p[0], "m/s", 3),
+                    num(&p[1], "m/s", 3),
+                    format!("{:.2} deg", p[2].as_f64().map_or(f64::NAN, f64::to_degrees)),
+                    num(&q["recovery_time"], "s", 2),
+                    if q["held"].as_bool() == Some(true) { "held" } else { "NOT held" },
+                    if sat.is_empty() { "none".to_string() } else { sat.join(", ") }
+                );
+            }
+            s += "largest gust held, recovered by the end / without a control on a limit (searched to 10 m/s, to 0.01; 10.00: at least):\n";
+            for l in r["largest"].as_array().into_iter().flatten() {
+                s += &format!(
+                    "  {:<11} {:<10} {} / {}\n",
+                    l["feedback"].as_str().unwrap_or("?"),
+                    l["axis"].as_str().unwrap_or("?"),
+                    num(&l["held"], "m/s", 2),
+                    num(&l["unsaturated"], "m/s", 2)
                 );
             }
         }
