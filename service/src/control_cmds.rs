@@ -970,12 +970,12 @@ fn study_text(v: &serde_json::Value) -> String {
                 let sat: Vec<&str> =
                     q["saturated"].as_array().into_iter().flatten().filter_map(|v| v.as_str()).collect();
                 s += &format!(
-                    "  {:<11} {:<10} peak u {}, w {}, theta {}; recovered {} after the gust; {}; on a limit: {}\n",
+                    "  {:<11} {:<10} peak u {}, w {}, theta {:.2} deg; back within 0.01 m/s, 0.5 deg {} after the gust; {}; on a limit: {}\n",
                     q["feedback"].as_str().unwrap_or("?"),
                     q["axis"].as_str().unwrap_or("?"),
                     num(&p[0], "m/s", 3),
                     num(&p[1], "m/s", 3),
-                    format!("{:.2} deg", p[2].as_f64().map_or(f64::NAN, f64::to_degrees)),
+                    p[2].as_f64().map_or(f64::NAN, f64::to_degrees),
                     num(&q["recovery_time"], "s", 2),
                     if q["held"].as_bool() == Some(true) { "held" } else { "NOT held" },
                     if sat.is_empty() { "none".to_string() } else { sat.join(", ") }
