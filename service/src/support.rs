@@ -115,16 +115,10 @@ impl std::str::FromStr for SteadyWind {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
         let mut w = SteadyWind::default();
-        for part in s.split(',').filter(|p| !p.trim().is_empty()) {
-            let (k, v) = part.split_once('=').ok_or_else(|| format!("`{part}`: expected NAME=VALUE"))?;
-            let v: f64 = v.trim().parse().map_err(|_| format!("`{part}`: the value is not a number"))?;
-            if !v.is_finite() {
-                return Err(format!("`{part}`: the value must be finite"));
-            }
-            match k.trim() {
+        for (k, v) in key_values(s, &["horizontal", "vertical"])? {
+            match k {
                 "horizontal" => w.horizontal = v,
-                "vertical" => w.vertical = v,
-                other => return Err(format!("unknown wind component `{other}` (horizontal, vertical)")),
+                _ => w.vertical = v,
             }
         }
         Ok(w)
@@ -149,11 +143,7 @@ fn key_values<'a>(s: &'a str, known: &[&str]) -> std::result::Result<Vec<(&'a st
         let (k, v) = part.split_once('=').ok_or_else(|| format!("`{part}`: expected NAME=VALUE"))?;
         let k = k.trim();
         if !known.contains(&k) {
-            return Err(format!("unknown key `{k}` ({})", known.join(", ")));
-        }
-        if k == "axis" {
-            out.push((k, f64::NAN));
-            continue;
+            return Err(format!("unknown key `{k}` (expected {})", known.join(", ")));
         }
         let v: f64 = v.trim().parse().map_err(|_| format!("`{part}`: the value is not a number"))?;
         if !v.is_finite() {

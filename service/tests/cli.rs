@@ -299,7 +299,7 @@ fn studies_answer_in_words_unless_json_is_asked_and_refuse_plots_they_cannot_dra
     assert_eq!(v["study"], "floquet");
     let out = hawkmoth(&["study", "envelope", "--plot", "/tmp/hawkmoth-envelope.svg"]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("only the floquet and bandwidth studies draw a plot"), "{}", stderr(&out));
+    assert!(stderr(&out).contains("only the floquet, bandwidth and gust studies draw a plot"), "{}", stderr(&out));
 }
 
 #[test]

@@ -38,7 +38,7 @@ def test_hover_in_a_headwind_is_forward_flight_everywhere(client):
 
 
 def test_a_bad_wind_is_refused_clearly():
-    for bad, says in [("sideways=1", "unknown wind component"), ("horizontal=x", "not a number"),
+    for bad, says in [("sideways=1", "unknown key `sideways`"), ("horizontal=x", "not a number"),
                       ("horizontal=30", "wind_horizontal")]:
         r = subprocess.run([HAWKMOTH, "trim", "--wind", bad], capture_output=True, text=True)
         assert r.returncode == 2 and says in r.stderr, (bad, r.stderr)
