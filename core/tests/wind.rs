@@ -185,3 +185,23 @@ fn the_gust_study_ranks_the_servos() {
         }
     }
 }
+
+/// The wind's disturbance columns of the linearisation: at hover (body vertical, `q = 0`) a horizontal wind
+/// is a body velocity `w` the other way and a vertical wind a `u` the other way, so `B_d = −[A_w, A_u]`
+/// (central differences both, to 1e-6 of the column), for Models 1 and 2.
+#[test]
+fn the_wind_columns_are_the_velocity_columns_reversed_at_hover() {
+    use hawkmoth::analysis::linearize::linearize;
+    for model in [Model::M1, Model::M2] {
+        let avg = Averaged::first(plant(model));
+        let ss = linearize(&avg, &trim(&avg, 0.0).unwrap());
+        for (wind, state) in [(0, 1), (1, 0)] {
+            let scale = (0..4).map(|i| ss.a[(i, state)].abs()).fold(0.0, f64::max);
+            for i in 0..4 {
+                let (bd, a) = (ss.b_wind[(i, wind)], ss.a[(i, state)]);
+                assert!((bd + a).abs() < 1e-6 * scale, "{model:?} row {i}: B_d {bd} vs -A {}", -a);
+            }
+        }
+        println!("{model:?}: B_d = {:?}", ss.b_wind);
+    }
+}

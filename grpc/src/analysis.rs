@@ -257,6 +257,7 @@ impl AnalysisService for Analysis {
             b: Some(matrix(&ss.b)),
             c: Some(matrix(&ss.c)),
             d: Some(matrix(&ss.d)),
+            b_wind: Some(matrix(&ss.b_wind)),
             state_names: names(&ss.states),
             state_units: names(&ss.state_units),
             input_names: names(&ss.inputs),

@@ -214,6 +214,7 @@ fn state_space<'py>(py: Python<'py>, ss: &StateSpace) -> R<Bound<'py, PyDict>> {
     d.set_item("B", arr2(py, &ss.b)?)?;
     d.set_item("C", arr2(py, &ss.c)?)?;
     d.set_item("D", arr2(py, &ss.d)?)?;
+    d.set_item("B_wind", arr2(py, &ss.b_wind)?)?;
     d.set_item("poles", poles(py, &ss.poles().map_err(err)?))?;
     d.set_item("state_names", ss.states.to_vec())?;
     d.set_item("state_units", ss.state_units.to_vec())?;

@@ -163,6 +163,9 @@ pub struct LinearOut {
     c: nalgebra::SMatrix<f64, 3, 4>,
     #[serde(rename = "D", serialize_with = "serialize_rows")]
     d: nalgebra::Matrix3<f64>,
+    /// The steady wind's disturbance columns, per m/s of [horizontal, vertical] wind.
+    #[serde(rename = "B_wind", serialize_with = "serialize_rows")]
+    b_wind: nalgebra::SMatrix<f64, 4, 2>,
     poles: Vec<Pole>,
     operating_point: TrimOut,
     dc_svd: Option<DcSvd>,
@@ -200,6 +203,7 @@ impl LinearOut {
             b: ss.b,
             c: ss.c,
             d: ss.d,
+            b_wind: ss.b_wind,
             poles: ss.poles()?,
             operating_point: TrimOut::new(avg, &ss.operating_point),
             dc_svd: svd,

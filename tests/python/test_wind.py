@@ -37,6 +37,17 @@ def test_hover_in_a_headwind_is_forward_flight_everywhere(client):
     assert abs(exact["controls"]["alpha_m_deg"] - level["controls"]["alpha_m_deg"]) < 0.02
 
 
+def test_the_wind_disturbance_columns_are_the_same_everywhere(client):
+    import hawkmoth
+
+    cli = np.array(cli_json("linearize", "--model", "m2")["B_wind"])
+    np.testing.assert_allclose(client.linearize(model="m2")["B_wind"], cli, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(hawkmoth.linearize(model="m2")["B_wind"], cli, rtol=1e-9, atol=1e-9)
+    # At hover a horizontal wind is a body velocity w the other way.
+    a = np.array(cli_json("linearize", "--model", "m2")["A"])
+    np.testing.assert_allclose(cli[:, 0], -a[:, 1], rtol=1e-6, atol=1e-6 * abs(a[:, 1]).max())
+
+
 def test_a_bad_wind_is_refused_clearly():
     for bad, says in [("sideways=1", "unknown key `sideways`"), ("horizontal=x", "not a number"),
                       ("horizontal=30", "wind_horizontal")]:

@@ -464,6 +464,7 @@ class Client:
             "B": _matrix(r.b),
             "C": _matrix(r.c),
             "D": _matrix(r.d),
+            "B_wind": _matrix(r.b_wind),
             "poles": _poles(r.poles),
             "trim": Trim.from_pb(r.operating_point),
             "state_names": list(r.state_names),

@@ -296,6 +296,16 @@ impl Averaged {
         Ok(self)
     }
 
+    /// The same averaged model of another vehicle (`params`): the same order, nodes, gauge, coordinates and
+    /// mean.
+    pub fn with_params(&self, params: crate::model::params::Params) -> Result<Self> {
+        let plant = Plant::new(params, self.plant.model())?;
+        let mut out =
+            Averaged::new(plant, self.order, self.nodes)?.with_gauge(self.gauge).with_coordinates(self.coordinates)?;
+        out.plain_mean = self.plain_mean;
+        Ok(out)
+    }
+
     /// Which variables are averaged.
     pub fn coordinates(&self) -> Coordinates {
         self.coordinates

@@ -26,6 +26,10 @@ pub struct StateSpace {
     /// `D` (3×3), zero.
     #[serde(serialize_with = "serialize_rows")]
     pub d: Matrix3<f64>,
+    /// `B_d` (4×2): the state's rates per m/s of a steady wind, `[horizontal, vertical]` (earth axes,
+    /// horizontal along `+w` at hover, vertical up), the wind's disturbance input beside `B`.
+    #[serde(serialize_with = "serialize_rows")]
+    pub b_wind: SMatrix<f64, 4, 2>,
     /// State names.
     pub states: [&'static str; 4],
     /// State units.
@@ -56,6 +60,7 @@ pub fn linearize(avg: &Averaged, trim: &Trim) -> StateSpace {
     StateSpace {
         a,
         b,
+        b_wind: wind_columns(avg, &x0, &c0),
         c: SMatrix::<f64, 3, 4>::identity(),
         d: Matrix3::zeros(),
         states: STATE_NAMES,
@@ -64,6 +69,40 @@ pub fn linearize(avg: &Averaged, trim: &Trim) -> StateSpace {
         outputs: ["u", "w", "theta"],
         operating_point: *trim,
     }
+}
+
+/// `∂ẋ/∂W` of the averaged field at `(x, c)` for a steady wind `W = [horizontal, vertical]` about the
+/// plant's own, by central differences of the same averaged model of the vehicle in a wind perturbed by
+/// `STEP` m/s (one-sided where the wind is at the edge of its range).
+fn wind_columns(avg: &Averaged, x: &State, c: &Controls) -> SMatrix<f64, 4, 2> {
+    let base = *avg.plant().params();
+    let at = |axis: usize, d: f64| -> Option<State> {
+        let mut p = base;
+        let v = &mut p.vehicle;
+        match axis {
+            0 => v.wind_horizontal += d,
+            _ => v.wind_vertical += d,
+        }
+        avg.with_params(p).ok().map(|a| a.rhs(x, c))
+    };
+    let mut out = SMatrix::<f64, 4, 2>::zeros();
+    for axis in 0..2 {
+        let col: State = match (at(axis, STEP), at(axis, -STEP)) {
+            (Some(p), Some(m)) => std::array::from_fn(|i| (p[i] - m[i]) / (2.0 * STEP)),
+            (Some(p), None) => {
+                let f0 = avg.rhs(x, c);
+                std::array::from_fn(|i| (p[i] - f0[i]) / STEP)
+            }
+            (None, Some(m)) => {
+                let f0 = avg.rhs(x, c);
+                std::array::from_fn(|i| (f0[i] - m[i]) / STEP)
+            }
+            (None, None) => [f64::NAN; 4],
+        };
+        // θ̇ = q exactly: the wind does not enter it.
+        out.set_column(axis, &nalgebra::Vector4::new(col[0], col[1], 0.0, col[3]));
+    }
+    out
 }
 
 /// Names of the six stroke parameters of eq. 4.6, in the column order of eq. 4.7.
