@@ -29,6 +29,9 @@ pub(crate) struct FrozenBeat {
     mean_inverse_inertia: f64,
     /// The momenta: `P` (earth axes), `H`.
     p: [f64; 2],
+    /// `(sin θ_j, cos θ_j)` at each node, and `Σ_j R(θ_j)`: the field needs both again.
+    sin_cos: Vec<(f64, f64)>,
+    rotation_sum: [[f64; 2]; 2],
 }
 
 /// `Σ_l k[(j − l) mod n] h_l` for `h = a` and `h = b`: the zero-mean antiderivatives of `a` and `b` on the
@@ -79,9 +82,9 @@ impl FrozenBeat {
         let thetas: Vec<f64> = (0..n).map(|j| y[2] + h * psi_h[j] + psi_0[j]).collect();
         // ȳ_uw M_t = mean(R(θ_j)) P − mean([m13, m23] q + 2 M_w ṙ): solve for P.
         let mt = plant.moving_mass();
+        let sin_cos: Vec<(f64, f64)> = thetas.iter().map(|th| th.sin_cos()).collect();
         let (mut r, mut kin_mean) = ([[0.0; 2]; 2], [0.0; 2]);
-        for (k, th) in instants.iter().zip(&thetas) {
-            let (s, co) = th.sin_cos();
+        for (k, &(s, co)) in instants.iter().zip(&sin_cos) {
             let q = h * k.inverse_inertia + k.recoil_rate;
             r[0][0] += co;
             r[0][1] -= s;
@@ -91,11 +94,12 @@ impl FrozenBeat {
             kin_mean[1] += k.m23 * q + k.relative_momentum[1];
         }
         let rhs = [mt * y[0] + kin_mean[0] / n as f64, mt * y[1] + kin_mean[1] / n as f64];
+        let rotation_sum = r;
         let r = r.map(|row| row.map(|v| v / n as f64));
         let det = r[0][0] * r[1][1] - r[0][1] * r[1][0];
         let p = [(r[1][1] * rhs[0] - r[0][1] * rhs[1]) / det, (r[0][0] * rhs[1] - r[1][0] * rhs[0]) / det];
         let states = instants.iter().zip(&thetas).map(|(k, &th)| plant.state_from_momentum(k, p, th, h)).collect();
-        FrozenBeat { states, instants, psi_h, mean_inverse_inertia, p }
+        FrozenBeat { states, instants, psi_h, mean_inverse_inertia, p, sin_cos, rotation_sum }
     }
 
     /// `ẏ`: the beat mean of the momenta's rates mapped to the beat-mean body state.
@@ -105,14 +109,13 @@ impl FrozenBeat {
         let (mut p_dot, mut h_dot, mut q_mean) = ([0.0; 2], 0.0, 0.0);
         // ∂ȳ_uw/∂ϑ = mean R'(θ_j) P / M_t and ∂ȳ_uw/∂H = (mean R'(θ_j) ψ_H,j P − mean [m13, m23]/m_eff) / M_t.
         let (mut d_theta, mut d_h) = ([0.0; 2], [0.0; 2]);
-        let mut r = [[0.0; 2]; 2];
-        for ((k, x), psi_h) in self.instants.iter().zip(&self.states).zip(&self.psi_h) {
+        let r = self.rotation_sum;
+        for (((k, x), psi_h), &(s, c)) in self.instants.iter().zip(&self.states).zip(&self.psi_h).zip(&self.sin_cos) {
             let (pd, hd, _) = plant.momentum_rates(k, x);
             p_dot[0] += pd[0];
             p_dot[1] += pd[1];
             h_dot += hd;
             q_mean += x[3];
-            let (s, c) = x[2].sin_cos();
             // R'(θ) P = [[−s, −c], [c, −s]] P.
             let rp = [-s * self.p[0] - c * self.p[1], c * self.p[0] - s * self.p[1]];
             for i in 0..2 {
@@ -121,10 +124,6 @@ impl FrozenBeat {
             }
             d_h[0] -= k.m13 * k.inverse_inertia;
             d_h[1] -= k.m23 * k.inverse_inertia;
-            r[0][0] += c;
-            r[0][1] -= s;
-            r[1][0] += s;
-            r[1][1] += c;
         }
         let (p_dot, h_dot, q_mean) = (p_dot.map(|v| v / n), h_dot / n, q_mean / n);
         let uw: [f64; 2] = std::array::from_fn(|i| {

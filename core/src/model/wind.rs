@@ -271,10 +271,9 @@ fn vertical_state_space(d: &Dryden) -> (Matrix2<f64>, Vector2<f64>, Vector2<f64>
 /// A square root of the vertical filter's stationary state covariance `P` (`A P + P Aᵀ + BBᵀ = 0`), so that
 /// the record starts stationary.
 fn vertical_stationary(d: &Dryden) -> Matrix2<f64> {
-    let (a, b, _) = vertical_state_space(d);
+    let (a, _, _) = vertical_state_space(d);
     // For A = [[0, 1], [−a0, −a1]], B = [0, 1]: P = diag(1/(2 a0 a1), 1/(2 a1)).
     let (a0, a1) = (-a[(1, 0)], -a[(1, 1)]);
-    let _ = b;
     Matrix2::new((1.0 / (2.0 * a0 * a1)).sqrt(), 0.0, 0.0, (1.0 / (2.0 * a1)).sqrt())
 }
 
