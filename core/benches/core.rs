@@ -220,7 +220,7 @@ fn benches(c: &mut Criterion) {
         )
         .unwrap();
         for _ in 0..3000 {
-            st.step(plant, u).unwrap();
+            st.step(plant, u, hawkmoth::model::wind::Air::STILL).unwrap();
         }
         st.state()[0]
     };
@@ -251,6 +251,7 @@ fn benches(c: &mut Criterion) {
                 black_box(0.0123),
                 black_box(&xd),
                 black_box(&ud),
+                hawkmoth::model::wind::Air { horizontal: Default::default(), vertical: Default::default() },
                 &mut out,
             );
             out[0]

@@ -153,7 +153,7 @@ fn a_stiffer_inner_loop_converges_to_model_2() {
         let s = h2.map.start;
         let mut x: State8 = [s[0], s[1], s[2], s[3], a0.phi, a0.phi_dot, 0.0, 0.0];
         for k in 0..n {
-            x = rk4_step(&|t, y| lp.rhs(&m3, t, y, &c), k as f64 * h, &x, h);
+            x = rk4_step(&|t, y| lp.rhs(&m3, t, y, &c, hawkmoth::model::wind::Air::STILL), k as f64 * h, &x, h);
         }
         let e = (0..4).map(|i| (x[i] - x2[i]).powi(2)).sum::<f64>().sqrt();
         errs.push(e);

@@ -14,7 +14,7 @@ fn same_bits<const N: usize>(p: &dyn Periodic, typed: impl Fn(f64, &[f64; N]) ->
     let mut a = AnyStepper::at(grid, 0, x0.to_vec()).unwrap();
     let mut b = Stepper::at(grid, 0, x0);
     for _ in 0..300 {
-        a.step(p, u).unwrap();
+        a.step(p, u, hawkmoth::model::wind::Air::STILL).unwrap();
         b.step(&typed).unwrap();
         assert_eq!(a.state(), &b.state()[..], "{} at step {}", p.name(), a.k());
     }

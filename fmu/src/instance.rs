@@ -13,6 +13,7 @@ pub const MAX_GRID_STEPS_PER_DO_STEP: u64 = 1_000_000;
 // The latest start time is core's MAX_TIME: at 1e8 s the time's rounding moves the wing phase by under
 // 3e-6 rad; at 1e12 s it would be 0.02 rad.
 use hawkmoth::model::limits::MAX_TIME;
+use hawkmoth::model::wind::Air;
 
 /// Instance states (FMI 2.0 §4.2.4; FMI 3.0 co-simulation has the same ones that matter here).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -356,9 +357,9 @@ impl Instance {
         }
         if self.exchange {
             // In model exchange the outputs see the inputs as set now (nothing steps to apply them).
-            let (d, torque) = self.input_values();
+            let (d, torque, air) = self.input_values();
             if let Some(Sim::Plant(p)) = self.sim.as_mut() {
-                if let Err(e) = p.hold(&p.inputs(&d, torque)) {
+                if let Err(e) = p.hold(&p.inputs(&d, torque), air) {
                     return Err(self.error(&format!("get {}: {e}", v.name)));
                 }
             }
@@ -375,9 +376,9 @@ impl Instance {
 
     /// What the variables hold for the simulation: references, measurements, plant inputs, the grid.
     fn io(&self) -> Io {
-        let (stroke, torque) = self.input_values();
+        let (stroke, torque, air) = self.input_values();
         let per_grid = self.value(VR_STEPS) * self.value(VR_FREQUENCY);
-        Io { refs: self.refs(), meas: self.meas(), stroke, torque, per_grid }
+        Io { refs: self.refs(), meas: self.meas(), stroke, torque, air, per_grid }
     }
 
     fn refs(&self) -> [f64; 3] {
@@ -505,10 +506,10 @@ impl Instance {
         if out.len() != n {
             return self.error(&format!("GetDerivatives: this model has {n} continuous states, got {}", out.len()));
         }
-        let (d, torque) = self.input_values();
+        let (d, torque, air) = self.input_values();
         let t = self.time;
         let r = match self.plant_now("GetDerivatives") {
-            Ok(p) => p.derivatives(t, &p.inputs(&d, torque), out),
+            Ok(p) => p.derivatives(t, &p.inputs(&d, torque), air, out),
             Err(s) => return s,
         };
         match r {
@@ -523,11 +524,16 @@ impl Instance {
     }
 
     /// The plant inputs as set: the stroke deviations (the driven plant has no flapping-offset input, its
-    /// slot is 0) and the hinge-torque deviation (0 for the body-only plant).
-    fn input_values(&self) -> ([f64; 3], f64) {
+    /// slot is 0), the hinge-torque deviation (0 for the body-only plant) and the wind (still for the
+    /// controller, which has no plant).
+    fn input_values(&self) -> ([f64; 3], f64, Air) {
         let driven = self.kind == ModelKind::DrivenPlant;
         let d = std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN.offset(i as u32)) });
-        (d, if driven { self.value(VR_TORQUE_IN) } else { 0.0 })
+        let air = match self.kind {
+            ModelKind::Controller => Air::STILL,
+            _ => Air::new(self.value(VR_WIND_IN), self.value(VR_WIND_IN.offset(1))),
+        };
+        (d, if driven { self.value(VR_TORQUE_IN) } else { 0.0 }, air)
     }
 
     /// GetDirectionalDerivative: `Σ_j ∂unknown_i/∂known_j · seed_j` at the current time, state and inputs,
@@ -548,7 +554,7 @@ impl Instance {
             ));
         }
         let states = continuous_states(self.kind);
-        let (mut dx, mut du) = (vec![0.0; states.len()], [0.0; 4]);
+        let (mut dx, mut du, mut dair) = (vec![0.0; states.len()], [0.0; 4], [0.0; 2]);
         for (&k, &s) in knowns.iter().zip(seed) {
             let name = self.var_name(k);
             if !s.is_finite() {
@@ -561,18 +567,21 @@ impl Instance {
                 }
                 (None, Ok(Causality::Input)) => match k.index_from(VR_STROKE_IN).filter(|i| *i < du.len()) {
                     Some(i) => du[i] += s,
-                    None => return self.error(&format!("{CALL}: {name} is not one of the plant's inputs")),
+                    None => match k.index_from(VR_WIND_IN).filter(|i| *i < 2) {
+                        Some(i) => dair[i] += s,
+                        None => return self.error(&format!("{CALL}: {name} is not one of the plant's inputs")),
+                    },
                 },
                 _ => return self.error(&format!("{CALL}: {name} is neither an input nor a continuous state")),
             }
         }
-        let (d, torque) = self.input_values();
+        let (d, torque, air) = self.input_values();
         // Model inputs from the FMU's: a stroke deviation moves its control one for one; the driven
         // plant's first model input is the hinge-torque deviation.
         let d_model = if self.kind == ModelKind::DrivenPlant { [du[3], du[1], du[2]] } else { [du[0], du[1], du[2]] };
         let t = self.time;
         let dirs = match self.plant_now(CALL) {
-            Ok(p) => p.directional(t, &p.inputs(&d, torque), &d_model, &dx).map(|r| {
+            Ok(p) => p.directional(t, (&p.inputs(&d, torque), &d_model), (air, dair), &dx).map(|r| {
                 let n = r.field.len();
                 let one = |vr: Vr| match vr.index_from(VR_DER) {
                     Some(i) if i < n => Some(r.field[i].d),

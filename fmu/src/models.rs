@@ -18,6 +18,7 @@ use hawkmoth::model::dual::{Dual, Real};
 use hawkmoth::model::dynamics::{Model, State};
 use hawkmoth::model::model3::Actuator;
 use hawkmoth::model::params::Params;
+use hawkmoth::model::wind::Air;
 use hawkmoth::{
     integrate::stepper::AnyStepper,
     model::periodic::{Periodic, Tangent, Wing},
@@ -148,6 +149,8 @@ pub struct PlantSim {
     grid: AnyStepper,
     /// The model's inputs applied over the last step.
     pub applied: Vec<f64>,
+    /// The wind inputs applied over the last step, on top of the vehicle's own steady wind.
+    pub air: Air,
     /// The time and state of an off-grid communication point, reached by a partial step from grid point
     /// `k` (the grid does not move, so the next step stays locked to the wing phase).
     pub at: Option<(f64, Vec<f64>)>,
@@ -342,6 +345,7 @@ impl PlantSim {
             trim,
             grid: AnyStepper::at(grid, k0, x).map_err(|e| e.to_string())?,
             applied: inputs,
+            air: Air::STILL,
             at: None,
             steps_per_beat: cfg.steps_per_beat as u64,
             beat: BeatMean::default(),
@@ -403,50 +407,54 @@ impl PlantSim {
         [x[0], x[1], x[2], x[3]]
     }
 
-    /// Holds the inputs `u` (checked) as the applied ones, before any step.
-    pub fn hold(&mut self, u: &[f64]) -> Result<(), String> {
-        self.check(u)?;
+    /// Holds the inputs `u` and the wind `air` (checked) as the applied ones, before any step.
+    pub fn hold(&mut self, u: &[f64], air: Air) -> Result<(), String> {
+        self.check(u, air)?;
         self.applied.copy_from_slice(u);
+        self.air = air;
         Ok(())
     }
 
-    fn check(&self, u: &[f64]) -> Result<(), String> {
-        self.model.check_inputs(u).map_err(|e| format!("command out of range: {e}"))
+    fn check(&self, u: &[f64], air: Air) -> Result<(), String> {
+        self.model.check_inputs(u).map_err(|e| format!("command out of range: {e}"))?;
+        air.validate().map_err(|e| format!("wind input out of range: {e}"))
     }
 
-    /// One RK4 step with the model's inputs `u`; position rides along (it does not feed back).
-    pub fn step(&mut self, u: &[f64]) -> Result<(), String> {
-        self.check(u)?;
-        self.grid.step_riding(self.model.as_ref(), u, &ride_position).map_err(domain)?;
+    /// One RK4 step with the model's inputs `u` and the wind `air` held; position rides along (it does
+    /// not feed back).
+    pub fn step(&mut self, u: &[f64], air: Air) -> Result<(), String> {
+        self.check(u, air)?;
+        self.grid.step_riding(self.model.as_ref(), u, air, &ride_position).map_err(domain)?;
         self.at = None;
         self.applied.copy_from_slice(u);
+        self.air = air;
         let (k, x) = (self.k(), self.grid_body());
         self.beat.add_grid(k, self.steps_per_beat, &x);
         Ok(())
     }
 
     /// After the grid steps of a communication step, the state at `t_end` itself when it falls between
-    /// grid points: a partial step with the inputs `u` held.
-    pub fn settle(&mut self, t_end: f64, u: &[f64]) -> Result<(), String> {
+    /// grid points: a partial step with the inputs `u` and the wind `air` held.
+    pub fn settle(&mut self, t_end: f64, u: &[f64], air: Air) -> Result<(), String> {
         if (t_end - self.grid.time()).abs() <= 1e-12 * t_end.abs().max(self.h()) {
             self.at = None;
             return Ok(());
         }
-        self.check(u)?;
-        let x = self.grid.state_at_riding(t_end, self.model.as_ref(), u, &ride_position).map_err(domain)?;
+        self.check(u, air)?;
+        let x = self.grid.state_at_riding(t_end, self.model.as_ref(), u, air, &ride_position).map_err(domain)?;
         self.at = Some((t_end, x));
         self.applied.copy_from_slice(u);
+        self.air = air;
         Ok(())
     }
 
     /// The time derivative of the state (the model's state then the position) at `t` with the model's
-    /// inputs `u`,
-    /// into `dx`, at the current time and state (the importer's in model exchange, the communication
-    /// point's in co-simulation).
-    pub fn derivatives(&self, t: f64, u: &[f64], dx: &mut [f64]) -> Result<(), String> {
-        self.check(u)?;
+    /// inputs `u` and the wind `air`, into `dx`, at the current time and state (the importer's in model
+    /// exchange, the communication point's in co-simulation).
+    pub fn derivatives(&self, t: f64, u: &[f64], air: Air, dx: &mut [f64]) -> Result<(), String> {
+        self.check(u, air)?;
         let x = self.at.as_ref().map_or(self.x(), |(_, x)| x);
-        with_position(|t, x, dx| self.model.rhs(t, x, u, dx))(t, x, dx);
+        with_position(|t, x, dx| self.model.rhs(t, x, u, air, dx))(t, x, dx);
         if dx.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
@@ -454,18 +462,26 @@ impl PlantSim {
         }
     }
 
-    /// The field and the wing at `t` with the model's inputs `u`, and their exact derivatives along the
-    /// direction `dx` of the state (the model's then the position) and `du` of the inputs: dual numbers
-    /// through the model's own equations ([`Periodic::tangent`]), no difference step.
-    pub fn directional(&self, t: f64, u: &[f64], du: &[f64], dx: &[f64]) -> Result<Directional, String> {
-        self.check(u)?;
+    /// The field and the wing at `t` with the model's inputs `u` and the wind `air`, and their exact
+    /// derivatives along the direction `dx` of the state (the model's then the position), `du` of the
+    /// inputs and `dair` of the wind: dual numbers through the model's own equations ([`Periodic::tangent`]),
+    /// no difference step.
+    pub fn directional(
+        &self,
+        t: f64,
+        (u, du): (&[f64], &[f64]),
+        (air, dair): (Air, [f64; 2]),
+        dx: &[f64],
+    ) -> Result<Directional, String> {
+        self.check(u, air)?;
         let x = self.at.as_ref().map_or(self.x(), |(_, x)| x.as_slice());
         let n = x.len() - 2;
         let (x, u) = (Dual::seed(x, dx), Dual::seed(u, du));
+        let air = Air { horizontal: Dual::new(air.horizontal, dair[0]), vertical: Dual::new(air.vertical, dair[1]) };
         let mut field = vec![Dual::default(); n + 2];
         let tangent = self
             .model
-            .tangent(t, &x[..n], &u, &mut field[..n])
+            .tangent(t, &x[..n], &u, air, &mut field[..n])
             .ok_or_else(|| format!("model {} provides no directional derivatives", self.model.name()))?;
         [field[n], field[n + 1]] = position_rate(&x);
         Ok(Directional { field, x, u, tangent })
@@ -495,6 +511,7 @@ impl PlantSim {
         v.extend(self.x());
         v.push(self.applied.len() as f64);
         v.extend(&self.applied);
+        v.extend([self.air.horizontal, self.air.vertical]);
         match &self.at {
             Some((t, x)) => {
                 v.push(*t);
@@ -510,7 +527,7 @@ impl PlantSim {
     /// state of another length, not finite or outside the model's domain, inputs out of range).
     pub fn restore(&mut self, d: &[f64]) -> Result<usize, String> {
         let (n, m) = (self.x().len(), self.applied.len());
-        let len = 2 + n + 1 + m + 1 + n;
+        let len = 2 + n + 1 + m + 2 + 1 + n;
         if d.len() < len || d[1] != n as f64 || d[2 + n] != m as f64 {
             return Err(format!("the plant's state must have {n} components and {m} inputs"));
         }
@@ -521,9 +538,10 @@ impl PlantSim {
         let x = &d[2..2 + n];
         check_state(x).map_err(|e| format!("the plant's state: {e}"))?;
         let u = &d[3 + n..3 + n + m];
-        self.check(u)?;
-        let t_at = d[3 + n + m];
-        let x_at = &d[4 + n + m..len];
+        let air = Air::new(d[3 + n + m], d[4 + n + m]);
+        self.check(u, air)?;
+        let t_at = d[5 + n + m];
+        let x_at = &d[6 + n + m..len];
         let at = if t_at.is_nan() {
             None
         } else if t_at.is_finite() {
@@ -535,6 +553,7 @@ impl PlantSim {
         let (beat, used) = BeatMean::restore(&d[len..], self.steps_per_beat)?;
         self.grid = AnyStepper::at(self.grid.grid(), k as u64, x.to_vec()).map_err(|e| e.to_string())?;
         self.applied.copy_from_slice(u);
+        self.air = air;
         self.at = at;
         self.beat = beat;
         Ok(len + used)
@@ -547,13 +566,13 @@ impl PlantSim {
         }
         let (t, x) = self.at.as_ref().map_or((self.grid.time(), self.x()), |(t, x)| (*t, x.as_slice()));
         let n = x.len() - 2;
-        let (m, u) = (&*self.model, &self.applied);
+        let (m, u, air) = (&*self.model, &self.applied, self.air);
         let hover_torque = || {
             let mut zero = u.clone();
             zero[0] = 0.0;
             m.motor_torque(t, &x[..n], &zero)
         };
-        self.output_on(vr, x, u, || m.wing(t, &x[..n], u), || m.motor_torque(t, &x[..n], u), hover_torque)
+        self.output_on(vr, x, u, || m.wing(t, &x[..n], u, air), || m.motor_torque(t, &x[..n], u), hover_torque)
     }
 
     /// Output `vr` from the state `x` (the model's then the position), the applied inputs `u`, and the

@@ -30,6 +30,8 @@ pub struct Io {
     /// The plant's stroke inputs (deviations), and the driven plant's hinge-torque deviation.
     pub stroke: [f64; 3],
     pub torque: f64,
+    /// The plant's wind inputs.
+    pub air: hawkmoth::model::wind::Air,
     /// The controller's grid points per second (its steps per beat times the frequency).
     pub per_grid: f64,
 }
@@ -56,7 +58,7 @@ impl Sim {
             ModelKind::DrivenPlant => {
                 // The torque outputs read the input from initialisation on.
                 let mut p = plant()?;
-                p.hold(&p.inputs(&io.stroke, io.torque))?;
+                p.hold(&p.inputs(&io.stroke, io.torque), io.air)?;
                 Sim::Plant(p)
             }
             ModelKind::Controller => Sim::Controller { servo: servo(cfg)? },
@@ -90,8 +92,8 @@ impl Sim {
         match self {
             Sim::Plant(p) => {
                 let u = p.inputs(&io.stroke, io.torque);
-                (0..p.steps_to(t_end)).try_for_each(|_| p.step(&u))?;
-                p.settle(t_end, &u)?;
+                (0..p.steps_to(t_end)).try_for_each(|_| p.step(&u, io.air))?;
+                p.settle(t_end, &u, io.air)?;
                 Ok(Stepped::default())
             }
             Sim::Controller { servo } => {
@@ -111,11 +113,11 @@ impl Sim {
                 servo.set_references(io.refs);
                 for _ in 0..plant.steps_to(t_end) {
                     let (c, _) = servo.update(plant.k(), &plant.grid_body(), plant.h());
-                    plant.step(&c)?;
+                    plant.step(&c, io.air)?;
                 }
                 // Between grid points: the command the next grid step will hold, over the partial step.
                 let (c, on_limit) = servo.peek(plant.k(), &plant.grid_body(), io.refs);
-                plant.settle(t_end, &c)?;
+                plant.settle(t_end, &c, io.air)?;
                 Ok(Stepped { clamped: Some(on_limit), late_updates: false })
             }
         }

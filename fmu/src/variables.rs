@@ -46,6 +46,7 @@ impl ModelKind {
             ModelKind::Plant => {
                 v.extend(configuration());
                 v.extend(stroke_inputs());
+                v.extend(wind_inputs());
                 v.extend(plant_outputs());
                 v.extend(derivatives(&PLANT_STATES));
             }
@@ -68,6 +69,7 @@ impl ModelKind {
                 ));
                 v.extend(weights());
                 v.extend(references());
+                v.extend(wind_inputs());
                 v.extend(plant_outputs());
                 v.extend(command_outputs());
             }
@@ -83,6 +85,7 @@ impl ModelKind {
                     "motor torque per wing, deviation from the hover feedforward (zero input hovers)",
                 ));
                 v.extend(stroke_inputs().into_iter().skip(1));
+                v.extend(wind_inputs());
                 v.extend(plant_outputs().into_iter().filter(|v| v.vr != VR_PLANT_OUT.offset(11)));
                 v.extend(driven_outputs());
                 v.extend(derivatives(&DRIVEN_STATES));
@@ -230,7 +233,7 @@ pub const UNITS: &[Unit] = &[
 ];
 
 // Value references. Configuration 1–19, weights 20–29, references 30–32, measurements 40–43,
-// stroke inputs 50–52, hinge torque 53, plant outputs 100–119, command outputs 120–122.
+// stroke inputs 50–52, hinge torque 53, wind 54–55, plant outputs 100–119, command outputs 120–123.
 /// `model`.
 pub const VR_MODEL: Vr = Vr(1);
 /// `steps_per_beat`.
@@ -257,6 +260,8 @@ pub const VR_MEAS: Vr = Vr(40);
 pub const VR_STROKE_IN: Vr = Vr(50);
 /// The driven plant's hinge-torque input.
 pub const VR_TORQUE_IN: Vr = Vr(53);
+/// The plants' wind inputs: `wind_horizontal`, then `wind_vertical`.
+pub const VR_WIND_IN: Vr = Vr(54);
 /// First plant output.
 pub const VR_PLANT_OUT: Vr = Vr(100);
 /// The driven plant's outputs beyond the plant's: `phi_dot`, `hinge_torque`, `hinge_torque_hover`.
@@ -493,6 +498,22 @@ fn stroke_inputs() -> Vec<Var> {
             ("d_phi_0", Some(0.0), "rad", "flapping offset, deviation from the hover trim"),
             ("d_alpha_m", Some(0.0), "rad", "pitch magnitude, deviation from the hover trim"),
             ("d_alpha_0", Some(0.0), "rad", "pitch offset, deviation from the hover trim"),
+        ],
+    )
+}
+
+fn wind_inputs() -> Vec<Var> {
+    block(
+        VR_WIND_IN,
+        Causality::Input,
+        &[
+            (
+                "wind_horizontal",
+                Some(0.0),
+                "m/s",
+                "the air's velocity along x_e (the direction of +w at hover), on top of any steady wind the vehicle parameters set; within 20 m/s (the HawkmothWind FMU's output)",
+            ),
+            ("wind_vertical", Some(0.0), "m/s", "the air's velocity up (against z_e); within 20 m/s"),
         ],
     )
 }

@@ -174,6 +174,13 @@ pub fn state_out(x: &State) -> pb::State {
     pb::State { u: x[0], w: x[1], theta: x[2], q: x[3] }
 }
 
+/// The wind a step holds (`StepRequest.wind`, `SimulateRequest.wind`); absent: none.
+pub fn air(w: Option<&pb::WindVelocity>) -> Result<hawkmoth::model::wind::Air, Status> {
+    let a = w.map_or(hawkmoth::model::wind::Air::STILL, |w| hawkmoth::model::wind::Air::new(w.horizontal, w.vertical));
+    a.validate().map_err(|e| invalid("wind", e))?;
+    Ok(a)
+}
+
 /// Controls, checked against the stroke's domain.
 pub fn controls(c: &pb::StrokeControls) -> Result<Controls, Status> {
     let v = [c.phi_0, c.alpha_m, c.alpha_0];

@@ -5,6 +5,7 @@ use super::runtime::Tenant;
 use hawkmoth::analysis::trim::Trim;
 use hawkmoth::model::params::Params;
 use hawkmoth::model::phase::PhaseCache;
+use hawkmoth::model::wind::Air;
 use hawkmoth::{
     integrate::stepper::{AnyStepper, Grid},
     model::periodic::Periodic,
@@ -64,15 +65,22 @@ impl Session {
         [self.x[0], self.x[1], self.x[2], self.x[3]]
     }
 
-    /// Advances `n` RK4 steps with inputs `u` (checked by the caller), calling `each` after every step;
-    /// stops at divergence or when `cancel` is set. Returns whether it was cancelled.
-    pub fn advance(&mut self, n: u64, u: &[f64], cancel: &AtomicBool, each: impl FnMut(&Session) -> bool) -> bool {
+    /// Advances `n` RK4 steps with inputs `u` and the wind `air` held (checked by the caller), calling
+    /// `each` after every step; stops at divergence or when `cancel` is set. Returns whether it was cancelled.
+    pub fn advance(
+        &mut self,
+        n: u64,
+        u: &[f64],
+        air: Air,
+        cancel: &AtomicBool,
+        each: impl FnMut(&Session) -> bool,
+    ) -> bool {
         let cache = std::mem::take(&mut self.cache);
         let Ok(mut stepper) = AnyStepper::with_cache(self.grid(), self.steps, self.x.clone(), cache) else {
             self.diverged = Some("the session's state has an unusable length".into());
             return false;
         };
-        let cancelled = self.advance_with(&mut stepper, n, u, cancel, each);
+        let cancelled = self.advance_with(&mut stepper, n, u, air, cancel, each);
         self.cache = stepper.into_cache();
         cancelled
     }
@@ -82,6 +90,7 @@ impl Session {
         stepper: &mut AnyStepper,
         n: u64,
         u: &[f64],
+        air: Air,
         cancel: &AtomicBool,
         mut each: impl FnMut(&Session) -> bool,
     ) -> bool {
@@ -90,7 +99,7 @@ impl Session {
             if k % 1024 == 0 && cancel.load(Ordering::Relaxed) {
                 return true;
             }
-            match stepper.step(plant.as_ref(), u) {
+            match stepper.step(plant.as_ref(), u, air) {
                 Ok(_) => {}
                 // The caller went away or the server is stopping: the state stays at the last step.
                 Err(hawkmoth::Error::Cancelled) => return true,

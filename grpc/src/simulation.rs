@@ -1,7 +1,7 @@
 //! `hawkmoth.v1.SimulationService`: sessions stepping the time-periodic model.
 
 use super::convert::{
-    controls, invalid, model3_settings, model_or_m3, params, periodic_trim, positive, state, state_out, status,
+    air, controls, invalid, model3_settings, model_or_m3, params, periodic_trim, positive, state, state_out, status,
     steps_per_beat, trim_out,
 };
 use super::pb::{self, simulation_service_server::SimulationService};
@@ -151,7 +151,8 @@ fn step_locked(
         None => planned_steps(store, s, r)?,
     };
     let u = inputs_for(s, c, &r.inputs)?;
-    if s.advance(n, &u, cancel, |_| true) {
+    let wind = air(r.wind.as_ref())?;
+    if s.advance(n, &u, wind, cancel, |_| true) {
         return Err(Status::cancelled("step cancelled"));
     }
     Ok(pb::StepResponse {
@@ -337,6 +338,7 @@ impl SimulationService for Simulation {
             };
             (n, inputs_for(&s, c, &r.inputs)?)
         };
+        let wind = air(r.wind.as_ref())?;
         let (tx, rx) = tokio::sync::mpsc::channel::<Result<pb::SimulateResponse, Status>>(4);
         // Through the same bounded pool as every other heavy call: the stream's work holds a slot.
         let permit = self.rt.permit(Pool::Simulation).await?;
@@ -350,7 +352,7 @@ impl SimulationService for Simulation {
             let mut chunk = Vec::with_capacity(CHUNK);
             let mut k = 0u64;
             let mut gone = false;
-            s.advance(n, &u, &never, |s| {
+            s.advance(n, &u, wind, &never, |s| {
                 k += 1;
                 // The client went away (or the server is stopping): stop within 1024 steps, whatever the decimation.
                 if k % 1024 == 0 && stopped(&tx) {

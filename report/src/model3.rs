@@ -205,7 +205,7 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
         let x0: State8 = [start[0], start[1], start[2], start[3], a0.phi, a0.phi_dot, 0.0, 0.0];
         let mut s8 = Stepper::new(m3.period(), 200, x0);
         for _ in 0..400 {
-            s8.step(&|t, y| lp.rhs(&m3, t, y, &c))?;
+            s8.step(&|t, y| lp.rhs(&m3, t, y, &c, hawkmoth::model::wind::Air::STILL))?;
         }
         let x = *s8.state();
         let e = (0..4).map(|i| (x[i] - x2[i]).powi(2)).sum::<f64>().sqrt();

@@ -19,6 +19,7 @@ use crate::integrate::stepper::Stepper;
 use crate::model::kinematics::wing_angles;
 use crate::model::model3::{Actuator, Plant3, State3};
 use crate::model::params::{Controls, Params};
+use crate::model::wind::Air;
 
 /// The hover torque `τ*(t)` per wing (N m) over one beat, tabulated at `2 n` equally spaced phases.
 #[derive(Debug, Clone)]
@@ -149,8 +150,14 @@ impl DrivenPlant {
     /// `ẋ = f(t, x, u)`.
     #[inline]
     pub fn rhs(&self, t: f64, x: &State3, u: &DriveInput) -> State3 {
+        self.rhs_in(t, x, u, Air::STILL)
+    }
+
+    /// [`DrivenPlant::rhs`] with the wind `air` held on top of the plant's own.
+    #[inline]
+    pub fn rhs_in(&self, t: f64, x: &State3, u: &DriveInput, air: Air) -> State3 {
         let c = [self.controls[0], u.alpha_m, u.alpha_0];
-        self.plant.rhs(t, x, self.torque(t, u), &c)
+        self.plant.rhs_in(t, x, self.torque(t, u), &c, air)
     }
 }
 
@@ -228,12 +235,12 @@ impl crate::model::periodic::Periodic for DrivenPlant {
         crate::model::params::validate_controls(&[self.controls[0], u[1], u[2]])
     }
     #[inline]
-    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]) {
         let input = DriveInput { torque: u[0], alpha_m: u[1], alpha_0: u[2] };
-        dx.copy_from_slice(&DrivenPlant::rhs(self, t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &input));
+        dx.copy_from_slice(&DrivenPlant::rhs_in(self, t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &input, air));
     }
-    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::model::periodic::Wing {
-        self.plant.wing_at(t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &[self.controls[0], u[1], u[2]])
+    fn wing(&self, t: f64, x: &[f64], u: &[f64], air: Air) -> crate::model::periodic::Wing {
+        self.plant.wing_in(t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &[self.controls[0], u[1], u[2]], air)
     }
     fn motor_torque(&self, t: f64, _x: &[f64], u: &[f64]) -> Option<f64> {
         Some(self.feedforward.at(t) + u[0])
@@ -243,13 +250,14 @@ impl crate::model::periodic::Periodic for DrivenPlant {
         t: f64,
         x: &[crate::model::dual::Dual],
         u: &[crate::model::dual::Dual],
+        air: Air<crate::model::dual::Dual>,
         dx: &mut [crate::model::dual::Dual],
     ) -> Option<crate::model::periodic::Tangent> {
         use crate::model::dual::Real;
         let x: [crate::model::dual::Dual; 6] = std::array::from_fn(|i| x[i]);
         let c = [crate::model::dual::Dual::cst(self.controls[0]), u[1], u[2]];
         let torque = u[0] + self.feedforward.at(t);
-        dx.copy_from_slice(&self.plant.rhs_on(t, &x, torque, &c));
-        Some(crate::model::periodic::Tangent { wing: self.plant.wing_on(t, &x, &c), motor_torque: Some(torque) })
+        dx.copy_from_slice(&self.plant.rhs_in(t, &x, torque, &c, air));
+        Some(crate::model::periodic::Tangent { wing: self.plant.wing_in(t, &x, &c, air), motor_torque: Some(torque) })
     }
 }

@@ -12,6 +12,7 @@
 use crate::error::{Error, Result};
 use crate::model::model3::{Plant3, State3};
 use crate::model::params::Controls;
+use crate::model::wind::Air;
 use serde::Serialize;
 
 /// Model 3 with its inner loop closed: `[u, w, θ, q, φ, φ̇, ξ₁, ξ₂]`.
@@ -102,12 +103,13 @@ impl FlapLoop {
         ff - kp * e - kd * ed - k1 * x[6] - k2 * x[7]
     }
 
-    /// Model 3 with this loop closed, at controls `c` (`φ₀` the reference offset, `α_m`, `α₀` the pitch).
+    /// Model 3 with this loop closed, at controls `c` (`φ₀` the reference offset, `α_m`, `α₀` the pitch),
+    /// in the wind `air` held on top of the plant's own.
     #[inline]
-    pub fn rhs(&self, plant: &Plant3, t: f64, x: &State8, c: &Controls) -> State8 {
+    pub fn rhs(&self, plant: &Plant3, t: f64, x: &State8, c: &Controls, air: Air) -> State8 {
         let tau = self.torque(t, x, c[0]);
         let x6: State3 = [x[0], x[1], x[2], x[3], x[4], x[5]];
-        let d = plant.rhs(t, &x6, tau, c);
+        let d = plant.rhs_in(t, &x6, tau, c, air);
         let e = x[4] - self.reference(t, c[0])[0];
         [d[0], d[1], d[2], d[3], d[4], d[5], x[7], -self.omega * self.omega * x[6] + e]
     }
@@ -164,12 +166,12 @@ impl crate::model::periodic::Periodic for Closed {
         crate::model::params::validate_controls(&[u[0], u[1], u[2]])
     }
     #[inline]
-    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]) {
         let x8: State8 = std::array::from_fn(|i| x[i]);
-        dx.copy_from_slice(&self.inner.rhs(&self.plant, t, &x8, &[u[0], u[1], u[2]]));
+        dx.copy_from_slice(&self.inner.rhs(&self.plant, t, &x8, &[u[0], u[1], u[2]], air));
     }
-    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::model::periodic::Wing {
-        self.plant.wing_at(t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &[u[0], u[1], u[2]])
+    fn wing(&self, t: f64, x: &[f64], u: &[f64], air: Air) -> crate::model::periodic::Wing {
+        self.plant.wing_in(t, &[x[0], x[1], x[2], x[3], x[4], x[5]], &[u[0], u[1], u[2]], air)
     }
     fn motor_torque(&self, t: f64, x: &[f64], u: &[f64]) -> Option<f64> {
         Some(self.inner.torque(t, &std::array::from_fn(|i| x[i]), u[0]))

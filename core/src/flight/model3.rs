@@ -14,6 +14,7 @@ use crate::integrate::stepper::Stepper;
 use crate::model::kinematics::wing_angles;
 use crate::model::model3::{Actuator, Plant3, State3};
 use crate::model::params::{Controls, Params};
+use crate::model::wind::Air;
 use serde::Serialize;
 
 /// Torque and power of the flapping drive over one hover beat.
@@ -175,7 +176,7 @@ fn beat8_with(
     steps: usize,
     visit: impl FnMut(&State8),
 ) -> Result<(State8, State8)> {
-    crate::integrate::stepper::one_beat(plant.period(), steps, x0, &|t, x| lp.rhs(plant, t, x, c), visit)
+    crate::integrate::stepper::one_beat(plant.period(), steps, x0, &|t, x| lp.rhs(plant, t, x, c, Air::STILL), visit)
 }
 
 /// Model 3's hover: the periodic orbit of the inner-loop-closed vehicle whose beat means are
@@ -285,7 +286,7 @@ impl Flown<8> for Driven<'_> {
         Ok(())
     }
     fn rhs(&self, t: f64, x: &State8, u: &Controls) -> State8 {
-        self.lp.rhs(self.plant, t, x, u)
+        self.lp.rhs(self.plant, t, x, u, Air::STILL)
     }
     fn sampled(&mut self, t: f64, x: &State8, u: &Controls) {
         self.torques.push(self.lp.torque(t, x, u[0]));
@@ -375,7 +376,7 @@ pub fn tracking_error(plant: &Plant3, lp: &FlapLoop, c: &Controls, x0: &State8, 
         im += phi * sn;
         rre += r * cs;
         rim += r * sn;
-        s.step(&|t, x| lp.rhs(plant, t, x, c))?;
+        s.step(&|t, x| lp.rhs(plant, t, x, c, Air::STILL))?;
     }
     let (a, ar) = (re.hypot(im), rre.hypot(rim));
     let dphase = (im.atan2(re) - rim.atan2(rre)).to_degrees();

@@ -20,6 +20,7 @@
 use crate::error::{Error, Result};
 use crate::model::periodic::{Periodic, MAX_STATES};
 use crate::model::phase::PhaseCache;
+use crate::model::wind::Air;
 use crate::{integrate::rk4::rk4_step, model::limits::LIMITS};
 
 /// A time grid locked to the wing beat: `steps_per_beat` points per beat of `period`.
@@ -258,10 +259,10 @@ impl AnyStepper {
         self.grid.grid()
     }
 
-    /// One grid step of `plant` with inputs `u` (checked by the caller). A new state outside the model's
-    /// domain is refused with [`Error::Diverged`] and nothing changes.
-    pub fn step(&mut self, plant: &dyn Periodic, u: &[f64]) -> Result<&[f64]> {
-        self.step_riding(plant, u, &|_, _| {})
+    /// One grid step of `plant` with inputs `u` and the wind `air` held (checked by the caller). A new
+    /// state outside the model's domain is refused with [`Error::Diverged`] and nothing changes.
+    pub fn step(&mut self, plant: &dyn Periodic, u: &[f64], air: Air) -> Result<&[f64]> {
+        self.step_riding(plant, u, air, &|_, _| {})
     }
 
     /// [`AnyStepper::step`] of a state that has more components than the model's: the ones after it ride
@@ -270,10 +271,11 @@ impl AnyStepper {
         &mut self,
         plant: &dyn Periodic,
         u: &[f64],
+        air: Air,
         ride: &impl Fn(&[f64], &mut [f64]),
     ) -> Result<&[f64]> {
         let (cache, h) = (std::mem::take(&mut self.cache), self.h());
-        let stepped = self.step_with(&riding(plant, &cache, h, u, ride)).map(|_| ());
+        let stepped = self.step_with(&riding(plant, &cache, h, u, air, ride)).map(|_| ());
         self.cache = cache;
         stepped.map(|_| self.state())
     }
@@ -285,9 +287,10 @@ impl AnyStepper {
         t: f64,
         plant: &dyn Periodic,
         u: &[f64],
+        air: Air,
         ride: &impl Fn(&[f64], &mut [f64]),
     ) -> Result<Vec<f64>> {
-        self.state_at(t, &riding(plant, &self.cache, self.h(), u, ride))
+        self.state_at(t, &riding(plant, &self.cache, self.h(), u, air, ride))
     }
 
     /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such
@@ -304,18 +307,20 @@ impl AnyStepper {
     }
 }
 
-/// `plant`'s field through the phase cache with `u` held, and the rates of the states riding after its own.
+/// `plant`'s field through the phase cache with `u` and `air` held, and the rates of the states riding after
+/// its own.
 #[inline]
 fn riding<'a>(
     plant: &'a dyn Periodic,
     cache: &'a PhaseCache,
     h: f64,
     u: &'a [f64],
+    air: Air,
     ride: &'a impl Fn(&[f64], &mut [f64]),
 ) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
     move |t, y, dy| {
         let n = plant.states().len();
-        plant.rhs_cached(cache, h, t, &y[..n], u, &mut dy[..n]);
+        plant.rhs_cached(cache, h, t, &y[..n], u, air, &mut dy[..n]);
         ride(y, &mut dy[n..]);
     }
 }

@@ -21,6 +21,7 @@ use crate::model::kinematics::{
     wing_angles, wing_angles_at, wing_angles_with, Inertial, Kinematics, Phase, WingAngles,
 };
 use crate::model::params::{Controls, Params, Stroke};
+use crate::model::wind::Air;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -91,9 +92,15 @@ pub struct Plant {
     gusts: Option<std::sync::Arc<crate::model::wind::Wind>>,
 }
 
+/// A wind of `f64`s as the air of a field on any scalar (a constant: no derivative).
+#[inline]
+fn steady<T: Real>(air: Option<[f64; 2]>) -> Option<[T; 2]> {
+    air.map(|a| a.map(T::cst))
+}
+
 /// `[u, w] − R(θ) W` for the air moving at `air` (earth axes `(x_e, z_e)`).
 #[inline]
-fn relative_to<T: Real>(x: &[T; 4], air: Option<[f64; 2]>) -> (T, T) {
+fn relative_to<T: Real>(x: &[T; 4], air: Option<[T; 2]>) -> (T, T) {
     match air {
         None => (x[0], x[1]),
         Some([wx, wz]) => {
@@ -199,18 +206,24 @@ impl Plant {
     #[inline]
     pub fn loads(&self, t: f64, x: &State, c: &Controls) -> Loads {
         let a = wing_angles(&self.stroke(c), t);
-        self.loads_in(x, &a, &self.frame(&a), self.air_at(t))
+        self.loads_in(x, &a, &self.frame(&a), self.air_with(t, Air::STILL))
     }
 
     /// The loads in the steady wind (what the averaged models, which have no time, see).
     #[inline]
     pub(crate) fn loads_at<T: Real>(&self, x: &[T; 4], a: &WingAngles<T>, f: &WingFrame<T>) -> Loads<T> {
-        self.loads_in(x, a, f, self.wind)
+        self.loads_in(x, a, f, steady(self.wind))
     }
 
     /// The loads in the air moving at `air` (earth axes `(x_e, z_e)`, `None`: still).
     #[inline]
-    fn loads_in<T: Real>(&self, x: &[T; 4], a: &WingAngles<T>, f: &WingFrame<T>, air: Option<[f64; 2]>) -> Loads<T> {
+    pub(crate) fn loads_in<T: Real>(
+        &self,
+        x: &[T; 4],
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        air: Option<[T; 2]>,
+    ) -> Loads<T> {
         if !self.aero_on {
             let zero = T::cst(0.0);
             return Loads { fx: zero, fz: zero, my: zero };
@@ -224,11 +237,12 @@ impl Plant {
         }
     }
 
-    /// The body's velocity relative to the air, `[u, w] − R(θ) W` (body axes), with `W` the steady wind in
-    /// earth axes: what the aerodynamics see. The inertial dynamics keep the ground velocity.
+    /// The body's velocity relative to the air moving at `air` (earth axes `(x_e, z_e)`, `None`: still),
+    /// `[u, w] − R(θ) W` in body axes: what the aerodynamics see. The inertial dynamics keep the ground
+    /// velocity.
     #[inline]
-    pub(crate) fn air_relative<T: Real>(&self, x: &[T; 4]) -> (T, T) {
-        relative_to(x, self.wind)
+    pub(crate) fn relative_to_air<T: Real>(x: &[T; 4], air: Option<[T; 2]>) -> (T, T) {
+        relative_to(x, air)
     }
 
     /// The same plant in a wind that changes with time (gusts, turbulence), on top of the steady wind of
@@ -252,10 +266,22 @@ impl Plant {
         }
     }
 
+    /// The air at `t` with `extra` (a wind an adapter holds over the call) on top, in earth axes `(x_e, z_e)`;
+    /// `None` in still air, so that the still-air field runs unchanged.
+    #[inline]
+    pub fn air_with<T: Real>(&self, t: f64, extra: Air<T>) -> Option<[T; 2]> {
+        let own = self.air_at(t);
+        if extra.is_still() {
+            return steady(own);
+        }
+        let [sx, sz] = own.unwrap_or([0.0; 2]);
+        Some([extra.horizontal + sx, -extra.vertical + sz])
+    }
+
     /// Angle of attack of the right wing (rad) on state `x` at time `t`.
     pub fn angle_of_attack(&self, t: f64, x: &State, c: &Controls) -> f64 {
         let a = wing_angles(&self.stroke(c), t);
-        let (u, w) = relative_to(x, self.air_at(t));
+        let (u, w) = relative_to(x, self.air_with(t, Air::STILL));
         self.wing.angle_of_attack(u, w, x[3], &self.frame(&a), &a)
     }
 
@@ -278,9 +304,16 @@ impl Plant {
     /// derivative along their seeded direction.
     #[inline]
     pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> [T; 4] {
+        self.rhs_in(t, x, c, Air { horizontal: T::cst(0.0), vertical: T::cst(0.0) })
+    }
+
+    /// [`Plant::rhs_on`] with the wind `extra` held on top of the plant's own (on dual numbers, a direction
+    /// of the wind too).
+    #[inline]
+    pub fn rhs_in<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3], extra: Air<T>) -> [T; 4] {
         let a = wing_angles_with(&self.params.stroke, c, t);
         let f = self.frame(&a);
-        self.field_in(x, &a, &f, || self.inertial(&a, &f), self.air_at(t))
+        self.field_in(x, &a, &f, || self.inertial(&a, &f), self.air_with(t, extra))
     }
 
     /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` held: the wing's kinematics
@@ -294,7 +327,22 @@ impl Plant {
         x: &State,
         c: &Controls,
     ) -> State {
-        cache.with(t, h, &self.stroke(c), |tau| self.kinematics(tau, c), |k| self.rhs_given_at(k, x, t))
+        self.rhs_cached_in(cache, h, t, x, c, Air::STILL)
+    }
+
+    /// [`Plant::rhs_cached`] with the wind `extra` held on top of the plant's own.
+    #[inline]
+    pub fn rhs_cached_in(
+        &self,
+        cache: &crate::model::phase::PhaseCache,
+        h: f64,
+        t: f64,
+        x: &State,
+        c: &Controls,
+        extra: Air,
+    ) -> State {
+        let air = self.air_with(t, extra);
+        cache.with(t, h, &self.stroke(c), |tau| self.kinematics(tau, c), |k| self.rhs_given_in(k, x, air))
     }
 
     /// The field with the controls `c` held on a phase-locked grid of step `h`, as a closure owning its
@@ -302,7 +350,10 @@ impl Plant {
     pub fn held<'a>(&'a self, c: &'a Controls, h: f64) -> impl Fn(f64, &State) -> State + 'a {
         // The stroke is fixed, so its slots are used without the cache's key check.
         let phases = std::cell::RefCell::new(crate::model::phase::Phases::new(self.period(), h));
-        move |t, x| phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given_at(k, x, t))
+        move |t, x| {
+            let air = self.air_with(t, Air::STILL);
+            phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given_in(k, x, air))
+        }
     }
 
     /// What the field needs of time: the stroke's angles and rates and the wing frames at `t` with the
@@ -324,10 +375,10 @@ impl Plant {
         self.field(x, &k.angles, &k.frame, || k.inertial)
     }
 
-    /// [`Plant::rhs_given`] at time `t`, in the wind at `t`.
+    /// [`Plant::rhs_given`] in the air moving at `air` (earth axes, [`Plant::air_with`]).
     #[inline]
-    pub fn rhs_given_at<T: Real>(&self, k: &Kinematics<T>, x: &[T; 4], t: f64) -> [T; 4] {
-        self.field_in(x, &k.angles, &k.frame, || k.inertial, self.air_at(t))
+    pub fn rhs_given_in<T: Real>(&self, k: &Kinematics<T>, x: &[T; 4], air: Option<[T; 2]>) -> [T; 4] {
+        self.field_in(x, &k.angles, &k.frame, || k.inertial, air)
     }
 
     /// The field from the wing's angles and frames, taking Model 2's time-only terms from `inertial` (only
@@ -340,7 +391,7 @@ impl Plant {
         f: &WingFrame<T>,
         inertial: impl FnOnce() -> Inertial<T>,
     ) -> [T; 4] {
-        self.field_in(x, a, f, inertial, self.wind)
+        self.field_in(x, a, f, inertial, steady(self.wind))
     }
 
     /// [`Plant::field`] in the air moving at `air` (earth axes).
@@ -351,7 +402,7 @@ impl Plant {
         a: &WingAngles<T>,
         f: &WingFrame<T>,
         inertial: impl FnOnce() -> Inertial<T>,
-        air: Option<[f64; 2]>,
+        air: Option<[T; 2]>,
     ) -> [T; 4] {
         let l = self.loads_in(x, a, f, air);
         match self.model {
@@ -595,8 +646,8 @@ impl crate::model::periodic::Periodic for Plant {
         crate::model::params::validate_controls(&[u[0], u[1], u[2]])
     }
     #[inline]
-    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
-        dx.copy_from_slice(&Plant::rhs(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]]));
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]) {
+        dx.copy_from_slice(&Plant::rhs_in(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]], air));
     }
     #[inline]
     fn rhs_cached(
@@ -606,32 +657,35 @@ impl crate::model::periodic::Periodic for Plant {
         t: f64,
         x: &[f64],
         u: &[f64],
+        air: Air,
         dx: &mut [f64],
     ) {
         let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
-        dx.copy_from_slice(&Plant::rhs_cached(self, cache, h, t, &x, &c));
+        dx.copy_from_slice(&Plant::rhs_cached_in(self, cache, h, t, &x, &c, air));
     }
-    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> crate::model::periodic::Wing {
-        self.wing_on(t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]])
+    fn wing(&self, t: f64, x: &[f64], u: &[f64], air: Air) -> crate::model::periodic::Wing {
+        self.wing_on(t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]], air)
     }
     fn tangent(
         &self,
         t: f64,
         x: &[crate::model::dual::Dual],
         u: &[crate::model::dual::Dual],
+        air: Air<crate::model::dual::Dual>,
         dx: &mut [crate::model::dual::Dual],
     ) -> Option<crate::model::periodic::Tangent> {
         let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
-        dx.copy_from_slice(&self.rhs_on(t, &x, &c));
-        Some(crate::model::periodic::Tangent { wing: self.wing_on(t, &x, &c), motor_torque: None })
+        dx.copy_from_slice(&self.rhs_in(t, &x, &c, air));
+        Some(crate::model::periodic::Tangent { wing: self.wing_on(t, &x, &c, air), motor_torque: None })
     }
 }
 
 impl Plant {
-    /// The right wing's angles and the loads at `t` in state `x` with controls `c`, on any scalar.
-    fn wing_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> crate::model::periodic::Wing<T> {
+    /// The right wing's angles and the loads at `t` in state `x` with controls `c` and the wind `extra`
+    /// held on top of the plant's own, on any scalar.
+    fn wing_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3], extra: Air<T>) -> crate::model::periodic::Wing<T> {
         let a = wing_angles_with(&self.params.stroke, c, t);
-        let loads = self.loads_in(x, &a, &self.frame(&a), self.air_at(t));
+        let loads = self.loads_in(x, &a, &self.frame(&a), self.air_with(t, extra));
         crate::model::periodic::Wing { phi: a.phi, phi_dot: a.phi_dot, alpha: a.alpha, loads }
     }
 }

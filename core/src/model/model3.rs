@@ -18,10 +18,11 @@
 
 use crate::error::{Error, Result};
 use crate::model::dual::Real;
-use crate::model::dynamics::{Model, Plant};
+use crate::model::dynamics::{Model, Plant, WingMotion};
 use crate::model::frames::WingFrame;
 use crate::model::kinematics::{wing_angles_with, WingAngles};
 use crate::model::params::{Controls, Params};
+use crate::model::wind::Air;
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -180,17 +181,30 @@ impl Plant3 {
     /// [`Plant3::system`] on any scalar.
     #[inline]
     pub fn system_on<T: Real>(&self, t: f64, x: &[T; 6], torque: T, c: &[T; 3]) -> System3<T> {
+        self.system_in(t, x, torque, c, Air { horizontal: T::cst(0.0), vertical: T::cst(0.0) })
+    }
+
+    /// [`Plant3::system_on`] with the wind `extra` held on top of the plant's own.
+    #[inline]
+    pub fn system_in<T: Real>(&self, t: f64, x: &[T; 6], torque: T, c: &[T; 3], extra: Air<T>) -> System3<T> {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
-        self.system_at(x, torque, &a, &f)
+        self.system_at(x, torque, &a, &f, self.body.air_with(t, extra))
     }
 
     #[inline]
-    fn system_at<T: Real>(&self, x: &[T; 6], torque: T, a: &WingAngles<T>, f: &WingFrame<T>) -> System3<T> {
+    fn system_at<T: Real>(
+        &self,
+        x: &[T; 6],
+        torque: T,
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+        air: Option<[T; 2]>,
+    ) -> System3<T> {
         let v = &self.body.params().vehicle;
         let body = Self::body_state(x);
         let [u, w, theta, q] = body;
-        let l = self.body.loads_at(&body, a, f);
+        let l = self.body.loads_in(&body, a, f, air);
         // Body rows with φ̈ = 0 (a.phi_ddot is zero): Model 2's terms.
         let ([m13, m23, m33], [f1, f2, f3]) = self.body.model2_terms(&body, a, f, &l);
         let mt = self.body.total_mass();
@@ -216,7 +230,7 @@ impl Plant3 {
         ];
         let zero = T::cst(0.0);
         let omega_b = Vector3::new(zero, q, zero);
-        let h0 = self.angular_rate_terms(q, a, f);
+        let h0 = self.angular_rate_terms(&wm, q, a, f);
         let b0 = omega_b.cross(&omega_b.cross(&r))
             + omega_b.cross(&wm.r_dot_rel) * T::cst(2.0)
             + e.cross(&wm.r_dot_rel) * a.phi_dot;
@@ -224,7 +238,7 @@ impl Plant3 {
         let (st, ct) = theta.sin_cos();
         let g = Vector3::new(st * -v.gravity, zero, ct * v.gravity);
         let aero = if self.body.aero_on() {
-            let (ua, wa) = self.body.air_relative(&body);
+            let (ua, wa) = Plant::relative_to_air(&body, air);
             self.body.wing.flap_hinge_moment(ua, wa, q, f, a)
         } else {
             zero
@@ -251,9 +265,14 @@ impl Plant3 {
     /// The wing's `I α₀ + ω × I ω` (about its C.G., body axes): its rate of angular momentum with the body's
     /// pitch acceleration and the flap acceleration left out (they are the mass matrix's).
     #[inline]
-    fn angular_rate_terms<T: Real>(&self, q: T, a: &WingAngles<T>, f: &WingFrame<T>) -> Vector3<T> {
+    fn angular_rate_terms<T: Real>(
+        &self,
+        wm: &WingMotion<T>,
+        q: T,
+        a: &WingAngles<T>,
+        f: &WingFrame<T>,
+    ) -> Vector3<T> {
         let zero = T::cst(0.0);
-        let wm = self.body.wing_motion(q, a, f);
         let omega_b = Vector3::new(zero, q, zero);
         let omega_rel = wm.omega - omega_b;
         let alpha0 = f.ey1 * a.alpha_ddot + f.ez.cross(&f.ey1) * (a.alpha_dot * a.phi_dot) + omega_b.cross(&omega_rel);
@@ -268,11 +287,11 @@ impl Plant3 {
     pub fn pitch_torque(&self, t: f64, x: &State3, phi_ddot: f64, acc: &[f64; 3], c: &Controls) -> f64 {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
-        let h0 = self.angular_rate_terms(x[3], &a, &f);
+        let h0 = self.angular_rate_terms(&self.body.wing_motion(x[3], &a, &f), x[3], &a, &f);
         let h = h0
             + self.body.wing_inertia_times(&f, &f.ez) * phi_ddot
             + self.body.wing_inertia_times(&f, &Vector3::y()) * acc[2];
-        let (ua, wa) = self.body.air_relative(&Self::body_state(x));
+        let (ua, wa) = Plant::relative_to_air(&Self::body_state(x), self.body.air_with(t, Air::STILL));
         let aero = if self.body.aero_on() { self.body.wing.pitch_hinge_moment(ua, wa, x[3], &f, &a) } else { 0.0 };
         f.ey1.dot(&h) - aero
     }
@@ -288,7 +307,13 @@ impl Plant3 {
     /// along their seeded direction.
     #[inline]
     pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 6], torque: T, c: &[T; 3]) -> [T; 6] {
-        let s = self.system_on(t, x, torque, c);
+        self.rhs_in(t, x, torque, c, Air { horizontal: T::cst(0.0), vertical: T::cst(0.0) })
+    }
+
+    /// [`Plant3::rhs_on`] with the wind `extra` held on top of the plant's own.
+    #[inline]
+    pub fn rhs_in<T: Real>(&self, t: f64, x: &[T; 6], torque: T, c: &[T; 3], extra: Air<T>) -> [T; 6] {
+        let s = self.system_in(t, x, torque, c, extra);
         let acc = T::solve_spd4(&s.mass, &s.force).unwrap_or([T::cst(f64::NAN); 4]);
         [acc[0], acc[1], x[3], acc[2], x[5], acc[3]]
     }
@@ -318,19 +343,19 @@ impl Plant3 {
     pub fn loads(&self, t: f64, x: &State3, c: &Controls) -> crate::model::aero::Loads {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
-        self.body.loads_at(&Self::body_state(x), &a, &f)
+        self.body.loads_in(&Self::body_state(x), &a, &f, self.body.air_with(t, Air::STILL))
     }
 
     /// The right wing's angles (the flap from the state) and the loads at `t` in state `x` with controls `c`.
     pub fn wing_at(&self, t: f64, x: &State3, c: &Controls) -> crate::model::periodic::Wing {
-        self.wing_on(t, x, c)
+        self.wing_in(t, x, c, Air::STILL)
     }
 
-    /// [`Plant3::wing_at`] on any scalar.
-    pub fn wing_on<T: Real>(&self, t: f64, x: &[T; 6], c: &[T; 3]) -> crate::model::periodic::Wing<T> {
+    /// [`Plant3::wing_at`] on any scalar, with the wind `extra` held on top of the plant's own.
+    pub fn wing_in<T: Real>(&self, t: f64, x: &[T; 6], c: &[T; 3], extra: Air<T>) -> crate::model::periodic::Wing<T> {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
-        let loads = self.body.loads_at(&Self::body_state(x), &a, &f);
+        let loads = self.body.loads_in(&Self::body_state(x), &a, &f, self.body.air_with(t, extra));
         crate::model::periodic::Wing { phi: x[4], phi_dot: x[5], alpha: a.alpha, loads }
     }
 
@@ -339,7 +364,7 @@ impl Plant3 {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
         let body = Self::body_state(x);
-        let (u, w) = self.body.air_relative(&body);
+        let (u, w) = Plant::relative_to_air(&body, self.body.air_with(t, Air::STILL));
         self.body.wing.flap_hinge_moment(u, w, body[3], &f, &a)
     }
 }

@@ -6,6 +6,7 @@
 use crate::error::{Error, Result};
 use crate::model::dual::Dual;
 use crate::model::phase::PhaseCache;
+use crate::model::wind::Air;
 
 /// One named component of a model's state or input.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,26 +34,28 @@ pub trait Periodic: Send + Sync + std::fmt::Debug {
     fn period(&self) -> f64;
     /// Refuses inputs outside the model's domain (wrong count, non-finite, outside a control's range).
     fn check_inputs(&self, u: &[f64]) -> Result<()>;
-    /// `dx = f(t, x, u)`; `x`, `dx` have [`Periodic::states`]' length, `u` [`Periodic::inputs`]'.
-    fn rhs(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
-    /// [`Periodic::rhs`] on a phase-locked grid of step `h` with `u` held over the step, reusing what
-    /// depends on the wing phase alone through `cache` ([`crate::model::phase`]). A model with nothing to reuse
-    /// (its wing is a state) evaluates its field.
+    /// `dx = f(t, x, u)` in the wind `air` held on top of the model's own (an adapter's wind input;
+    /// [`Air::STILL`] for none); `x`, `dx` have [`Periodic::states`]' length, `u` [`Periodic::inputs`]'.
+    fn rhs(&self, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]);
+    /// [`Periodic::rhs`] on a phase-locked grid of step `h` with `u` and `air` held over the step, reusing
+    /// what depends on the wing phase alone through `cache` ([`crate::model::phase`]). A model with nothing to
+    /// reuse (its wing is a state) evaluates its field.
+    #[allow(clippy::too_many_arguments)] // the field's arguments and the grid's two
     #[inline]
-    fn rhs_cached(&self, _cache: &PhaseCache, _h: f64, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
-        self.rhs(t, x, u, dx)
+    fn rhs_cached(&self, _cache: &PhaseCache, _h: f64, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]) {
+        self.rhs(t, x, u, air, dx)
     }
-    /// The right wing's angles and the aerodynamic loads at `t` in state `x` with inputs `u` (what the FMUs
-    /// and plots read besides the state).
-    fn wing(&self, t: f64, x: &[f64], u: &[f64]) -> Wing;
+    /// The right wing's angles and the aerodynamic loads at `t` in state `x` with inputs `u` and the wind
+    /// `air` on top of the model's own (what the FMUs and plots read besides the state).
+    fn wing(&self, t: f64, x: &[f64], u: &[f64], air: Air) -> Wing;
     /// The flapping drive's motor torque per wing (N m), for a model with a drive.
     fn motor_torque(&self, _t: f64, _x: &[f64], _u: &[f64]) -> Option<f64> {
         None
     }
     /// The field, the wing and the motor torque on dual numbers: their values and their exact derivatives
-    /// along the direction seeded in the dual parts of `x` and `u` (a Jacobian-vector product in one
-    /// evaluation). `None` for a model that does not provide it.
-    fn tangent(&self, _t: f64, _x: &[Dual], _u: &[Dual], _dx: &mut [Dual]) -> Option<Tangent> {
+    /// along the direction seeded in the dual parts of `x`, `u` and the wind `air` (a Jacobian-vector
+    /// product in one evaluation). `None` for a model that does not provide it.
+    fn tangent(&self, _t: f64, _x: &[Dual], _u: &[Dual], _air: Air<Dual>, _dx: &mut [Dual]) -> Option<Tangent> {
         None
     }
 }

@@ -28,6 +28,44 @@ pub const TURBULENCE_STEP: f64 = 2.5e-4;
 /// The longest turbulence record (s) a wind generates.
 pub const MAX_TURBULENCE_SECONDS: f64 = 3600.0;
 
+/// A wind an adapter holds over one call of a model's field, on top of whatever wind the model carries:
+/// `[horizontal, vertical (up)]` in m/s, the axes of this module. A co-simulation's wind input, a service
+/// session's wind at a step. On dual numbers it is a direction of a Jacobian-vector product like any input.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Air<T = f64> {
+    /// Along `x_e` (`+w` at hover), m/s.
+    pub horizontal: T,
+    /// Up, m/s.
+    pub vertical: T,
+}
+
+impl Air {
+    /// No wind beyond the model's own.
+    pub const STILL: Air = Air { horizontal: 0.0, vertical: 0.0 };
+
+    /// `[horizontal, vertical]` as the air to add.
+    pub fn new(horizontal: f64, vertical: f64) -> Air {
+        Air { horizontal, vertical }
+    }
+
+    /// Checks both components: finite and within the ±20 m/s of every wind's speed.
+    pub fn validate(&self) -> Result<()> {
+        let speed = "must be finite with |value| <= 20 m/s";
+        check("wind_horizontal", self.horizontal, self.horizontal.abs() <= MAX_SPEED, speed)?;
+        check("wind_vertical", self.vertical, self.vertical.abs() <= MAX_SPEED, speed)
+    }
+}
+
+impl<T: crate::model::dual::Real> Air<T> {
+    /// Exactly zero, derivative parts included: the still-air field then runs unchanged.
+    pub fn is_still(&self) -> bool {
+        self.horizontal.is_zero() && self.vertical.is_zero()
+    }
+}
+
+/// The largest speed of any wind component (m/s): 40 times the hawkmoth's flight envelope.
+pub const MAX_SPEED: f64 = 20.0;
+
 /// Which axis of the air's velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -140,7 +178,7 @@ impl WindSpec {
     /// Checks every number: speeds within ±20 m/s (40 times the hawkmoth's envelope), gust times finite,
     /// durations and turbulence scales positive.
     pub fn validate(&self) -> Result<()> {
-        const MAX: f64 = 20.0;
+        const MAX: f64 = MAX_SPEED;
         let speed = "must be finite with |value| <= 20 m/s";
         check("wind.horizontal", self.horizontal, self.horizontal.abs() <= MAX, speed)?;
         check("wind.vertical", self.vertical, self.vertical.abs() <= MAX, speed)?;
