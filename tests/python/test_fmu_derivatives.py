@@ -137,7 +137,8 @@ def test_averaged_over_a_beat_at_the_trim_they_are_the_averaged_linearisation(fm
     # the fixed trim state is the Jacobian of the averaged field, which `hawkmoth linearize` differentiates.
     lin = json.loads(subprocess.run([HAWKMOTH, "linearize", "--model", "m1", "--json"], check=True,
                                     capture_output=True, text=True).stdout)
-    a_cli, b_cli = np.array(lin["A"]), np.array(lin["B"])
+    # The FMU's inputs are the stroke deviations, then the wind: B beside the wind columns B_wind.
+    a_cli, b_cli = np.array(lin["A"]), np.hstack([lin["B"], lin["B_wind"]])
     me = Exchange(fmus["fmi2"]["HawkmothPlant"], tmp_path, "fmi2", model=1, trim=1)
     n_body = 4
     x = np.zeros(me.n)
@@ -152,7 +153,7 @@ def test_averaged_over_a_beat_at_the_trim_they_are_the_averaged_linearisation(fm
     a, b = jac[:, :n_body], jac[:, n_body:]
     rel_a = np.max(np.abs(a - a_cli)) / np.max(np.abs(a_cli))
     rel_b = np.max(np.abs(b - b_cli)) / np.max(np.abs(b_cli))
-    print(f"beat-averaged FMU Jacobian against `hawkmoth linearize --model m1`: A {rel_a:.1e}, B {rel_b:.1e} "
+    print(f"beat-averaged FMU Jacobian against `hawkmoth linearize --model m1`: A {rel_a:.1e}, [B, B_wind] {rel_b:.1e} "
           f"of the largest entry ({samples} samples per beat)")
     assert rel_a < 1e-6 and rel_b < 1e-6, (a, a_cli, b, b_cli)
 

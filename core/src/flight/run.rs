@@ -23,6 +23,7 @@ use crate::integrate::stepper::{Grid, Stepper};
 use crate::model::dynamics::{Plant, State};
 use crate::model::params::Controls;
 use crate::model::phase::PhaseCache;
+use crate::model::wind::Air;
 
 /// What a closed loop flies: a vector field of `N` states (the body's first) under the held command, and
 /// what follows the amplitude servo's commanded flap amplitude.
@@ -37,26 +38,31 @@ pub(crate) trait Flown<const N: usize> {
     fn set_amplitude(&mut self, _a: f64) -> Result<()> {
         Err(crate::Error::Setting { name: "feedback", expected: "a flap amplitude servo on a periodic model" })
     }
+    /// A step starts at `t`: the time-varying wind it holds is sampled now ([`Plant::with_wind`]).
+    fn start_step(&mut self, _t: f64) {}
     /// `ẋ = f(t, x)` under the held command `u`.
     fn rhs(&self, t: f64, x: &[f64; N], u: &Controls) -> [f64; N];
     /// Called with every kept sample (for outputs beyond the state).
     fn sampled(&mut self, _t: f64, _x: &[f64; N], _u: &Controls) {}
 }
 
-/// Model 1 or 2, time-periodic, through the phase cache of its grid; the amplitude servo changes the
-/// stroke's `φ_m`, so the plant flown is rebuilt when it does.
+/// Model 1 or 2, time-periodic, through the phase cache of its grid, in the plant's time-varying wind held
+/// over each step; the amplitude servo changes the stroke's `φ_m`, so the plant flown is rebuilt when it does.
 pub(crate) struct Stroked<'a> {
     plant: &'a Plant,
     flown: Option<(f64, Plant)>,
     /// The grid step, and the kinematics per phase of the stroke flown.
     h: f64,
     cache: PhaseCache,
+    /// The wind held over the current step.
+    air: Air,
 }
 
 impl<'a> Stroked<'a> {
     /// `plant` on the grid of `steps_per_beat`.
     pub(crate) fn new(plant: &'a Plant, steps_per_beat: usize) -> Self {
-        Stroked { plant, flown: None, h: plant.period() / steps_per_beat as f64, cache: PhaseCache::new() }
+        let h = plant.period() / steps_per_beat as f64;
+        Stroked { plant, flown: None, h, cache: PhaseCache::new(), air: Air::STILL }
     }
 }
 
@@ -70,9 +76,12 @@ impl Flown<4> for Stroked<'_> {
         }
         Ok(())
     }
+    fn start_step(&mut self, t: f64) {
+        self.air = self.plant.wind_held_at(t);
+    }
     #[inline]
     fn rhs(&self, t: f64, x: &State, u: &Controls) -> State {
-        self.flown.as_ref().map_or(self.plant, |(_, p)| p).rhs_cached(&self.cache, self.h, t, x, u)
+        self.flown.as_ref().map_or(self.plant, |(_, p)| p).rhs_cached_in(&self.cache, self.h, t, x, u, self.air)
     }
 }
 
@@ -127,6 +136,9 @@ impl<P: Flown<4>> Flown<7> for PerStage<P> {
     }
     fn fidelity(&self) -> Fidelity {
         self.plant.fidelity()
+    }
+    fn start_step(&mut self, t: f64) {
+        self.plant.start_step(t);
     }
     #[inline]
     fn rhs(&self, t: f64, x: &[f64; 7], _held: &Controls) -> [f64; 7] {
@@ -186,6 +198,7 @@ pub(crate) fn run<const N: usize>(
             plant.sampled(0.0, &x, &u);
         }
         let t1 = grid.time(k as u64 + 1);
+        plant.start_step(grid.time(k as u64));
         let stepped = stepper.step(&|t, y| plant.rhs(t, y, &u));
         let next = match upright(stepped, op.state[2], t1) {
             Ok(next) => next,

@@ -206,7 +206,7 @@ impl Plant {
     #[inline]
     pub fn loads(&self, t: f64, x: &State, c: &Controls) -> Loads {
         let a = wing_angles(&self.stroke(c), t);
-        self.loads_in(x, &a, &self.frame(&a), self.air_with(t, Air::STILL))
+        self.loads_in(x, &a, &self.frame(&a), self.air_with(Air::STILL))
     }
 
     /// The loads in the steady wind (what the averaged models, which have no time, see).
@@ -245,43 +245,40 @@ impl Plant {
         relative_to(x, air)
     }
 
-    /// The same plant in a wind that changes with time (gusts, turbulence), on top of the steady wind of
-    /// its parameters: the time-domain fields (`rhs`, the phase-cached and held fields) see it; the averaged
-    /// models, which have no time, see the steady wind only.
+    /// The same plant flying in a wind that changes with time (gusts, turbulence), on top of the steady wind
+    /// of its parameters. Its fields do not read it: a run samples it at each grid point and holds it over
+    /// the step ([`Plant::wind_held_at`]), as a co-simulation holds a wind input over its communication
+    /// step, so that the built-in wind and one fed in from outside give the same run.
     pub fn with_wind(mut self, wind: std::sync::Arc<crate::model::wind::Wind>) -> Self {
         self.gusts = Some(wind);
         self
     }
 
-    /// The air's velocity at `t` in earth axes `(x_e, z_e)`: the steady wind plus the time-varying one.
+    /// The time-varying wind at `t` that a step starting there holds ([`Plant::with_wind`]); still air
+    /// without one.
     #[inline]
-    pub fn air_at(&self, t: f64) -> Option<[f64; 2]> {
-        match &self.gusts {
-            None => self.wind,
-            Some(g) => {
-                let [h, v] = g.at(t);
-                let [sx, sz] = self.wind.unwrap_or([0.0; 2]);
-                Some([sx + h, sz - v])
-            }
-        }
+    pub fn wind_held_at(&self, t: f64) -> Air {
+        self.gusts.as_ref().map_or(Air::STILL, |g| {
+            let [h, v] = g.at(t);
+            Air::new(h, v)
+        })
     }
 
-    /// The air at `t` with `extra` (a wind an adapter holds over the call) on top, in earth axes `(x_e, z_e)`;
-    /// `None` in still air, so that the still-air field runs unchanged.
+    /// The air with `extra` (a wind held over the call) on top of the steady wind, in earth axes
+    /// `(x_e, z_e)`; `None` in still air, so that the still-air field runs unchanged.
     #[inline]
-    pub fn air_with<T: Real>(&self, t: f64, extra: Air<T>) -> Option<[T; 2]> {
-        let own = self.air_at(t);
+    pub fn air_with<T: Real>(&self, extra: Air<T>) -> Option<[T; 2]> {
         if extra.is_still() {
-            return steady(own);
+            return steady(self.wind);
         }
-        let [sx, sz] = own.unwrap_or([0.0; 2]);
+        let [sx, sz] = self.wind.unwrap_or([0.0; 2]);
         Some([extra.horizontal + sx, -extra.vertical + sz])
     }
 
     /// Angle of attack of the right wing (rad) on state `x` at time `t`.
     pub fn angle_of_attack(&self, t: f64, x: &State, c: &Controls) -> f64 {
         let a = wing_angles(&self.stroke(c), t);
-        let (u, w) = relative_to(x, self.air_with(t, Air::STILL));
+        let (u, w) = relative_to(x, self.air_with(Air::STILL));
         self.wing.angle_of_attack(u, w, x[3], &self.frame(&a), &a)
     }
 
@@ -313,7 +310,7 @@ impl Plant {
     pub fn rhs_in<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3], extra: Air<T>) -> [T; 4] {
         let a = wing_angles_with(&self.params.stroke, c, t);
         let f = self.frame(&a);
-        self.field_in(x, &a, &f, || self.inertial(&a, &f), self.air_with(t, extra))
+        self.field_in(x, &a, &f, || self.inertial(&a, &f), self.air_with(extra))
     }
 
     /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` held: the wing's kinematics
@@ -341,7 +338,7 @@ impl Plant {
         c: &Controls,
         extra: Air,
     ) -> State {
-        let air = self.air_with(t, extra);
+        let air = self.air_with(extra);
         cache.with(t, h, &self.stroke(c), |tau| self.kinematics(tau, c), |k| self.rhs_given_in(k, x, air))
     }
 
@@ -351,7 +348,7 @@ impl Plant {
         // The stroke is fixed, so its slots are used without the cache's key check.
         let phases = std::cell::RefCell::new(crate::model::phase::Phases::new(self.period(), h));
         move |t, x| {
-            let air = self.air_with(t, Air::STILL);
+            let air = self.air_with(Air::STILL);
             phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given_in(k, x, air))
         }
     }
@@ -685,7 +682,7 @@ impl Plant {
     /// held on top of the plant's own, on any scalar.
     fn wing_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3], extra: Air<T>) -> crate::model::periodic::Wing<T> {
         let a = wing_angles_with(&self.params.stroke, c, t);
-        let loads = self.loads_in(x, &a, &self.frame(&a), self.air_with(t, extra));
+        let loads = self.loads_in(x, &a, &self.frame(&a), self.air_with(extra));
         crate::model::periodic::Wing { phi: a.phi, phi_dot: a.phi_dot, alpha: a.alpha, loads }
     }
 }

@@ -189,7 +189,7 @@ impl Plant3 {
     pub fn system_in<T: Real>(&self, t: f64, x: &[T; 6], torque: T, c: &[T; 3], extra: Air<T>) -> System3<T> {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
-        self.system_at(x, torque, &a, &f, self.body.air_with(t, extra))
+        self.system_at(x, torque, &a, &f, self.body.air_with(extra))
     }
 
     #[inline]
@@ -291,7 +291,7 @@ impl Plant3 {
         let h = h0
             + self.body.wing_inertia_times(&f, &f.ez) * phi_ddot
             + self.body.wing_inertia_times(&f, &Vector3::y()) * acc[2];
-        let (ua, wa) = Plant::relative_to_air(&Self::body_state(x), self.body.air_with(t, Air::STILL));
+        let (ua, wa) = Plant::relative_to_air(&Self::body_state(x), self.body.air_with(Air::STILL));
         let aero = if self.body.aero_on() { self.body.wing.pitch_hinge_moment(ua, wa, x[3], &f, &a) } else { 0.0 };
         f.ey1.dot(&h) - aero
     }
@@ -343,7 +343,7 @@ impl Plant3 {
     pub fn loads(&self, t: f64, x: &State3, c: &Controls) -> crate::model::aero::Loads {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
-        self.body.loads_in(&Self::body_state(x), &a, &f, self.body.air_with(t, Air::STILL))
+        self.body.loads_in(&Self::body_state(x), &a, &f, self.body.air_with(Air::STILL))
     }
 
     /// The right wing's angles (the flap from the state) and the loads at `t` in state `x` with controls `c`.
@@ -355,7 +355,7 @@ impl Plant3 {
     pub fn wing_in<T: Real>(&self, t: f64, x: &[T; 6], c: &[T; 3], extra: Air<T>) -> crate::model::periodic::Wing<T> {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
-        let loads = self.body.loads_in(&Self::body_state(x), &a, &f, self.body.air_with(t, extra));
+        let loads = self.body.loads_in(&Self::body_state(x), &a, &f, self.body.air_with(extra));
         crate::model::periodic::Wing { phi: x[4], phi_dot: x[5], alpha: a.alpha, loads }
     }
 
@@ -364,7 +364,7 @@ impl Plant3 {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
         let body = Self::body_state(x);
-        let (u, w) = Plant::relative_to_air(&body, self.body.air_with(t, Air::STILL));
+        let (u, w) = Plant::relative_to_air(&body, self.body.air_with(Air::STILL));
         self.body.wing.flap_hinge_moment(u, w, body[3], &f, &a)
     }
 }
