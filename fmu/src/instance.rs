@@ -2,7 +2,7 @@
 //! the communication steps; what each FMU computes is [`crate::units`]. The C-ABI layers of [`crate::ffi`]
 //! are thin over it.
 
-use crate::models::{Config, PlantSim};
+use crate::models::{PlantSim, Setup};
 use crate::units::{Io, Sim};
 use crate::variables::*;
 
@@ -123,7 +123,7 @@ pub struct Instance {
     sim: Option<Sim>,
     /// What `sim` was built from, so ExitInitializationMode does not trim and design twice when
     /// outputs were already read during initialisation with the same parameters.
-    built_with: Option<(Config, f64)>,
+    built_with: Option<(Setup, f64)>,
     /// Whether the late-update warning was logged.
     warned: bool,
     /// Whether a servo command was on its limit at the last communication point.
@@ -213,8 +213,8 @@ impl Instance {
         }
     }
 
-    fn config(&self) -> Result<Config, String> {
-        Config::read(self.kind, |vr| self.value(vr))
+    fn config(&self) -> Result<Setup, String> {
+        Setup::read(self.kind, |vr| self.value(vr))
     }
 
     fn build(&mut self) -> Result<(), String> {
@@ -530,7 +530,7 @@ impl Instance {
         let driven = self.kind == ModelKind::DrivenPlant;
         let d = std::array::from_fn(|i| if driven && i == 0 { 0.0 } else { self.value(VR_STROKE_IN.offset(i as u32)) });
         let air = match self.kind {
-            ModelKind::Controller => Air::STILL,
+            ModelKind::Controller | ModelKind::Wind => Air::STILL,
             _ => Air::new(self.value(VR_WIND_IN), self.value(VR_WIND_IN.offset(1))),
         };
         (d, if driven { self.value(VR_TORQUE_IN) } else { 0.0 }, air)

@@ -25,6 +25,59 @@ use hawkmoth::{
 };
 use std::sync::Arc;
 
+/// What an FMU is built from, read from its variables at the end of initialisation: a vehicle's
+/// configuration, or the wind FMU's.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Setup {
+    /// The plants, the controller, the closed loop.
+    Vehicle(Config),
+    /// `HawkmothWind`.
+    Wind(WindSetup),
+}
+
+impl Setup {
+    /// Reads and validates the setup of FMU `kind` from the variable values (`get` by value reference).
+    pub fn read(kind: ModelKind, get: impl Fn(Vr) -> f64) -> Result<Setup, String> {
+        match kind {
+            ModelKind::Wind => WindSetup::read(get).map(Setup::Wind),
+            _ => Config::read(kind, get).map(Setup::Vehicle),
+        }
+    }
+}
+
+/// The wind FMU's parameters: core's wind description and how long a turbulence record to generate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WindSetup {
+    /// Steady wind, gusts (an amplitude of zero: none), turbulence (an intensity of zero: none).
+    pub spec: hawkmoth::model::wind::WindSpec,
+    /// Seconds of turbulence generated.
+    pub record: f64,
+}
+
+impl WindSetup {
+    fn read(get: impl Fn(Vr) -> f64) -> Result<WindSetup, String> {
+        use hawkmoth::model::wind::{Axis, Dryden, Gust, WindSpec};
+        let p = |i: u32| get(VR_WIND_PARAM.offset(i));
+        let gust = |axis, first: u32| {
+            (p(first) != 0.0).then(|| Gust { axis, amplitude: p(first), start: p(first + 1), duration: p(first + 2) })
+        };
+        let seed = get(VR_TURBULENCE_SEED);
+        if !(seed.is_finite() && seed >= 0.0) {
+            return Err(format!("turbulence_seed must be a whole number >= 0, got {seed}"));
+        }
+        let turbulence =
+            (p(8) != 0.0).then(|| Dryden { intensity: p(8), scale: p(9), speed: p(10), seed: seed as u64 });
+        let spec = WindSpec {
+            horizontal: p(0),
+            vertical: p(1),
+            gusts: [gust(Axis::Horizontal, 2), gust(Axis::Vertical, 5)].into_iter().flatten().collect(),
+            turbulence,
+        };
+        spec.validate().map_err(|e| e.to_string())?;
+        Ok(WindSetup { spec, record: p(11) })
+    }
+}
+
 /// Parameters read from the variables at the end of initialisation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Config {

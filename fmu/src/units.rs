@@ -4,7 +4,7 @@
 //! (`HawkmothClosedLoop`: the law and the plant on one grid). Built from the configuration at the end of
 //! initialisation; stepped to a communication point; read by value reference; saved and restored.
 
-use crate::models::{servo, Config, PlantSim};
+use crate::models::{servo, PlantSim, Setup, WindSetup};
 use crate::variables::{ModelKind, Vr, VR_CMD_OUT};
 use hawkmoth::flight::law::Law;
 
@@ -18,6 +18,8 @@ pub enum Sim {
     Controller { servo: Law },
     /// The servo flying the plant.
     Closed { plant: PlantSim, servo: Law },
+    /// The wind, at the current communication point `t`; with turbulence, generated until `until`.
+    Wind { wind: hawkmoth::model::wind::Wind, t: f64, until: Option<f64> },
 }
 
 /// What the instance's variables hold at a communication point.
@@ -46,8 +48,16 @@ pub struct Stepped {
 }
 
 impl Sim {
-    /// Builds the FMU `kind` configured by `cfg`, starting at `start_time` (s), with the inputs in `io`.
-    pub fn build(kind: ModelKind, cfg: &Config, start_time: f64, io: &Io) -> Result<Sim, String> {
+    /// Builds the FMU `kind` set up by `setup`, starting at `start_time` (s), with the inputs in `io`.
+    pub fn build(kind: ModelKind, setup: &Setup, start_time: f64, io: &Io) -> Result<Sim, String> {
+        let cfg = match setup {
+            Setup::Vehicle(cfg) => cfg,
+            Setup::Wind(WindSetup { spec, record }) => {
+                let until = spec.turbulence.is_some().then_some(*record);
+                let wind = spec.build(until.unwrap_or(0.0)).map_err(|e| e.to_string())?;
+                return Ok(Sim::Wind { wind, t: start_time, until });
+            }
+        };
         let plant = || -> Result<PlantSim, String> {
             let mut p = PlantSim::new(cfg, 0)?;
             p.start_at((start_time / p.h()).round().max(0.0) as u64)?;
@@ -63,6 +73,7 @@ impl Sim {
             }
             ModelKind::Controller => Sim::Controller { servo: servo(cfg)? },
             ModelKind::ClosedLoop => Sim::Closed { plant: plant()?, servo: servo(cfg)? },
+            ModelKind::Wind => return Err("the wind FMU is built from its wind parameters".into()),
         })
     }
 
@@ -70,7 +81,7 @@ impl Sim {
     pub fn plant(&self) -> Option<&PlantSim> {
         match self {
             Sim::Plant(p) | Sim::Closed { plant: p, .. } => Some(p),
-            Sim::Controller { .. } => None,
+            Sim::Controller { .. } | Sim::Wind { .. } => None,
         }
     }
 
@@ -81,6 +92,9 @@ impl Sim {
             Sim::Controller { servo } => command_output(servo, k, &io.refs, &io.meas, vr),
             Sim::Closed { plant, servo } => {
                 plant.output(vr).or_else(|| command_output(servo, plant.k(), &io.refs, &plant.body(), vr))
+            }
+            Sim::Wind { wind, t, .. } => {
+                vr.index_from(crate::variables::VR_WIND_OUT).filter(|i| *i < 2).map(|i| wind.at(*t)[i])
             }
         }
     }
@@ -120,6 +134,15 @@ impl Sim {
                 plant.settle(t_end, &c, io.air)?;
                 Ok(Stepped { clamped: Some(on_limit), late_updates: false })
             }
+            Sim::Wind { t: now, until, .. } => {
+                if let Some(end) = until.filter(|end| t_end > *end + 1e-9) {
+                    return Err(format!(
+                        "the turbulence record ends at {end} s (turbulence_record): a step to {t_end} s is past it; set turbulence_record to the experiment's length"
+                    ));
+                }
+                *now = t_end;
+                Ok(Stepped::default())
+            }
         }
     }
 
@@ -127,7 +150,7 @@ impl Sim {
     pub fn update_interval(&self) -> u64 {
         match self {
             Sim::Controller { servo } | Sim::Closed { servo, .. } => servo.every(),
-            Sim::Plant(_) => 1,
+            Sim::Plant(_) | Sim::Wind { .. } => 1,
         }
     }
 
@@ -141,6 +164,7 @@ impl Sim {
                 z.extend(servo.state());
                 z
             }
+            Sim::Wind { t, .. } => vec![*t],
         }
     }
 
@@ -156,6 +180,13 @@ impl Sim {
                 let used = plant.restore(d)?;
                 servo.set_state(&d[used..]).map_err(|e| e.to_string())
             }
+            Sim::Wind { t, .. } => match d {
+                [v] if v.is_finite() && *v >= 0.0 => {
+                    *t = *v;
+                    Ok(())
+                }
+                _ => Err("the wind's state is its time: one finite value >= 0".into()),
+            },
         }
     }
 }

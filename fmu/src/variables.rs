@@ -12,12 +12,14 @@ pub enum ModelKind {
     ClosedLoop,
     /// Model 3 with the hinge torque as its input.
     DrivenPlant,
+    /// The air: steady wind, gusts and Dryden turbulence as outputs, for the plants' wind inputs.
+    Wind,
 }
 
 impl ModelKind {
-    /// All four.
-    pub const ALL: [ModelKind; 4] =
-        [ModelKind::Plant, ModelKind::Controller, ModelKind::ClosedLoop, ModelKind::DrivenPlant];
+    /// All five.
+    pub const ALL: [ModelKind; 5] =
+        [ModelKind::Plant, ModelKind::Controller, ModelKind::ClosedLoop, ModelKind::DrivenPlant, ModelKind::Wind];
 
     /// `modelIdentifier` (also the binary's file name).
     pub fn identifier(self) -> &'static str {
@@ -26,6 +28,7 @@ impl ModelKind {
             ModelKind::Controller => "HawkmothController",
             ModelKind::ClosedLoop => "HawkmothClosedLoop",
             ModelKind::DrivenPlant => "HawkmothDrivenPlant",
+            ModelKind::Wind => "HawkmothWind",
         }
     }
 
@@ -36,6 +39,7 @@ impl ModelKind {
             ModelKind::Controller => "LQ servo with integrators on u, w, theta, designed on the averaged hover model at initialisation",
             ModelKind::ClosedLoop => "Hawkmoth plant flown by its LQ servo (sampled once per integration step)",
             ModelKind::DrivenPlant => "Hovering hawkmoth MAV, Model 3: the flap angle driven through a resonant drive by the hinge torque (input: its deviation from the hover feedforward), time-periodic, RK4 locked to the wing beat",
+            ModelKind::Wind => "The air the hawkmoth flies in: steady wind, 1 - cos gusts and Dryden turbulence (MIL-F-8785C, seeded), as the outputs wind_horizontal and wind_vertical that the plants take as inputs",
         }
     }
 
@@ -89,6 +93,23 @@ impl ModelKind {
                 v.extend(plant_outputs().into_iter().filter(|v| v.vr != VR_PLANT_OUT.offset(11)));
                 v.extend(driven_outputs());
                 v.extend(derivatives(&DRIVEN_STATES));
+            }
+            ModelKind::Wind => {
+                v.extend(wind_params());
+                v.push(int_param(VR_TURBULENCE_SEED, "turbulence_seed", 1, "seed of the turbulence's white noise"));
+                v.extend(block(
+                    VR_WIND_OUT,
+                    Causality::Output,
+                    &[
+                        (
+                            "wind_horizontal",
+                            None,
+                            "m/s",
+                            "the air's velocity along x_e (the direction of +w at hover) now: steady, gusts and turbulence",
+                        ),
+                        ("wind_vertical", None, "m/s", "the air's velocity up now"),
+                    ],
+                ));
             }
         }
         v
@@ -229,6 +250,7 @@ pub const UNITS: &[Unit] = &[
     ("Hz", [0, 0, -1, 0], None),
     ("kg/m3", [1, -3, 0, 0], None),
     ("m/s2", [0, 1, -2, 0], None),
+    ("s", [0, 0, 1, 0], None),
     ("rad/s2", [0, 0, -2, 1], None),
 ];
 
@@ -262,6 +284,12 @@ pub const VR_STROKE_IN: Vr = Vr(50);
 pub const VR_TORQUE_IN: Vr = Vr(53);
 /// The plants' wind inputs: `wind_horizontal`, then `wind_vertical`.
 pub const VR_WIND_IN: Vr = Vr(54);
+/// First parameter of the wind FMU ([`WIND_PARAMS`]).
+pub const VR_WIND_PARAM: Vr = Vr(60);
+/// The wind FMU's `turbulence_seed`.
+pub const VR_TURBULENCE_SEED: Vr = Vr(73);
+/// The wind FMU's outputs: `wind_horizontal`, then `wind_vertical`.
+pub const VR_WIND_OUT: Vr = Vr(160);
 /// First plant output.
 pub const VR_PLANT_OUT: Vr = Vr(100);
 /// The driven plant's outputs beyond the plant's: `phi_dot`, `hinge_torque`, `hinge_torque_hover`.
@@ -500,6 +528,40 @@ fn stroke_inputs() -> Vec<Var> {
             ("d_alpha_0", Some(0.0), "rad", "pitch offset, deviation from the hover trim"),
         ],
     )
+}
+
+/// The wind FMU's Real parameters, in VR order from [`VR_WIND_PARAM`]: `(name, start, unit, description)`.
+pub const WIND_PARAMS: [(&str, f64, &str, &str); 12] = [
+    ("steady_horizontal", 0.0, "m/s", "steady wind along x_e (the direction of +w at hover)"),
+    ("steady_vertical", 0.0, "m/s", "steady wind up"),
+    ("gust_horizontal_amplitude", 0.0, "m/s", "peak of a 1 - cos gust along x_e (0: none)"),
+    ("gust_horizontal_start", 1.0, "s", "start of the horizontal gust"),
+    ("gust_horizontal_duration", 0.5, "s", "duration of the horizontal gust"),
+    ("gust_vertical_amplitude", 0.0, "m/s", "peak of a 1 - cos gust up (0: none)"),
+    ("gust_vertical_start", 1.0, "s", "start of the vertical gust"),
+    ("gust_vertical_duration", 0.5, "s", "duration of the vertical gust"),
+    ("turbulence_intensity", 0.0, "m/s", "RMS speed of each axis of the Dryden turbulence (0: none)"),
+    ("turbulence_scale", 1.0, "m", "scale length L of the Dryden spectra"),
+    (
+        "turbulence_speed",
+        0.3,
+        "m/s",
+        "reference speed V that carries the frozen turbulence past the hovering vehicle (spatial to temporal spectrum)",
+    ),
+    (
+        "turbulence_record",
+        60.0,
+        "s",
+        "how long a turbulence record is generated (at most 3600 s); a step past it is refused",
+    ),
+];
+
+fn wind_params() -> Vec<Var> {
+    WIND_PARAMS
+        .iter()
+        .enumerate()
+        .map(|(i, &(n, start, u, d))| real(VR_WIND_PARAM.offset(i as u32), n, Causality::Parameter, Some(start), u, d))
+        .collect()
 }
 
 fn wind_inputs() -> Vec<Var> {

@@ -14,7 +14,7 @@ from fmpy.validation import validate_fmu
 from conftest import HAWKMOTH
 
 ROOT = os.path.join(os.path.dirname(__file__), "..", "..")
-MODELS = ["HawkmothPlant", "HawkmothController", "HawkmothClosedLoop", "HawkmothDrivenPlant"]
+MODELS = ["HawkmothPlant", "HawkmothController", "HawkmothClosedLoop", "HawkmothDrivenPlant", "HawkmothWind"]
 H = 1.0 / 3000.0  # the internal step at 30 Hz, 100 steps per beat
 
 FMI2_FUNCTIONS = """GetTypesPlatform GetVersion SetDebugLogging Instantiate FreeInstance SetupExperiment EnterInitializationMode

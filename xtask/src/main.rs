@@ -116,19 +116,20 @@ fn fmu(cargo: &str) {
             println!("wrote {}", path.display());
         }
     }
-    // The plant-controller pair as an SSP 1.0 system (FMI 2.0 FMUs: what SSP 1.0 importers load).
+    // The systems as SSP 1.0 (FMI 2.0 FMUs: what SSP 1.0 importers load).
     let fmu2 = |kind: ModelKind| {
         let p = root.join("target/fmu/fmi2").join(format!("{}.fmu", kind.identifier()));
         std::fs::read(&p).unwrap_or_else(|e| panic!("read {}: {e}", p.display()))
     };
-    let files = vec![
-        ("SystemStructure.ssd".to_string(), hawkmoth_fmu::ssp::system_structure().into_bytes()),
-        ("resources/HawkmothPlant.fmu".to_string(), fmu2(ModelKind::Plant)),
-        ("resources/HawkmothController.fmu".to_string(), fmu2(ModelKind::Controller)),
-    ];
-    let path = root.join("target/fmu/HawkmothLoop.ssp");
-    zip_fmu(&path, &files);
-    println!("wrote {}", path.display());
+    for system in [hawkmoth_fmu::ssp::hover_loop(), hawkmoth_fmu::ssp::gust_loop()] {
+        let mut files = vec![("SystemStructure.ssd".to_string(), system.system_structure().into_bytes())];
+        for (_, kind) in &system.components {
+            files.push((format!("resources/{}.fmu", kind.identifier()), fmu2(*kind)));
+        }
+        let path = root.join(format!("target/fmu/{}.ssp", system.name));
+        zip_fmu(&path, &files);
+        println!("wrote {}", path.display());
+    }
 }
 
 fn main() {
