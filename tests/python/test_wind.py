@@ -96,3 +96,28 @@ def test_the_same_gust_and_turbulence_fly_the_same_run_everywhere(client):
         client.scenario(model="m2", gusts=[{"horizontal": 0.1, "vertical": 0.1, "start": 0, "duration": 1}])
     with pytest.raises(ValueError, match="gust"):
         hawkmoth.scenario(model="m2", gusts=[{"horizontal": 0.1, "start": 0}])
+
+
+def test_a_client_drives_its_own_wind_through_a_session(client):
+    import grpc
+
+    # The wind given at each step is the steady wind of the parameters, when it does not change: the same
+    # start (the hover in that wind) and the same controls (its trim) fly the same run.
+    windy = client.session(model="m2", params={"wind_horizontal": 0.2, "wind_vertical": 0.05})
+    info = windy.info()
+    hold = list(info.trim_inputs)
+    fed = client.session(model="m2", initial_state=list(info.state_vector))
+    for _ in range(5):
+        t, a = windy.step(wing_beats=2)
+        s, b = fed.step(wing_beats=2, inputs=hold, wind=(0.2, 0.05))
+        assert t == s
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    calm = client.session(model="m2", initial_state=list(info.state_vector))
+    assert np.max(np.abs(calm.step(wing_beats=10, inputs=hold)[1] - b)) > 1e-3  # the wind moved it
+    # Over a whole trajectory too, and a wind out of range is refused with the field named.
+    r = fed.simulate(horizon=0.1, inputs=hold, wind=(0.2, 0.05))
+    q = windy.simulate(horizon=0.1)
+    np.testing.assert_allclose(r["w"], q["w"], rtol=0, atol=1e-12)
+    with pytest.raises(grpc.RpcError) as e:
+        fed.step(wing_beats=1, wind=(25.0, 0.0))
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "wind" in e.value.details()

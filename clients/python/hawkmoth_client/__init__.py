@@ -309,16 +309,19 @@ class Session:
 
     @_session_errors
     def step(self, duration: Optional[float] = None, wing_beats: Optional[int] = None, controls: Optional[Sequence[float]] = None,
-             inputs: Optional[Sequence[float]] = None, trajectory: bool = False, decimate: int = 1):
+             inputs: Optional[Sequence[float]] = None, trajectory: bool = False, decimate: int = 1,
+             wind: Optional[Sequence[float]] = None):
         """Advances by `duration` seconds or `wing_beats` beats with the stroke `controls` (Models 1-2) or the
-        model's `inputs` (in `input_names` order; default: the trim's); returns (time, state), the state in
-        `state_names` order. With `trajectory=True` it returns the whole way there instead, as `simulate`
-        does: {'time', one array per name of `state_names`}, every `decimate`-th step, the last sample the
-        (time, state) the plain step would return."""
+        model's `inputs` (in `input_names` order; default: the trim's), in the `wind` (horizontal, vertical up;
+        m/s) held over the step on top of the session's steady wind parameters; returns (time, state), the
+        state in `state_names` order. With `trajectory=True` it returns the whole way there instead, as
+        `simulate` does: {'time', one array per name of `state_names`}, every `decimate`-th step, the last
+        sample the (time, state) the plain step would return."""
         if (duration is None) == (wing_beats is None):
             raise ValueError("give exactly one of duration and wing_beats")
         if trajectory:
-            return self.simulate(duration, decimate=decimate, controls=controls, inputs=inputs, wing_beats=wing_beats)
+            return self.simulate(duration, decimate=decimate, controls=controls, inputs=inputs, wing_beats=wing_beats,
+                                 wind=wind)
         req = pb.StepRequest(session_id=self.id)
         if duration is not None:
             req.duration = float(duration)
@@ -328,20 +331,26 @@ class Session:
             req.controls.CopyFrom(pb.StrokeControls(phi_0=controls[0], alpha_m=controls[1], alpha_0=controls[2]))
         if inputs is not None:
             req.inputs.extend(float(v) for v in inputs)
+        if wind is not None:
+            req.wind.CopyFrom(pb.WindVelocity(horizontal=float(wind[0]), vertical=float(wind[1])))
         r = self._c._sim.Step(req, **self._c._kw)
         return r.time, np.array(r.state_vector)
 
     @_session_errors
     def simulate(self, horizon: Optional[float] = None, decimate: int = 1, controls: Optional[Sequence[float]] = None,
-                 inputs: Optional[Sequence[float]] = None, wing_beats: Optional[int] = None) -> Dict[str, np.ndarray]:
-        """Advances over `horizon` seconds or `wing_beats` whole beats; returns {'time', and one array per name
-        of `state_names`}, every `decimate`-th step."""
+                 inputs: Optional[Sequence[float]] = None, wing_beats: Optional[int] = None,
+                 wind: Optional[Sequence[float]] = None) -> Dict[str, np.ndarray]:
+        """Advances over `horizon` seconds or `wing_beats` whole beats, in the `wind` (horizontal, vertical up;
+        m/s) held throughout, as `step`; returns {'time', and one array per name of `state_names`}, every
+        `decimate`-th step."""
         req = pb.SimulateRequest(session_id=self.id, horizon=float(horizon or 0.0), wing_beats=int(wing_beats or 0),
                                  decimate=int(decimate))
         if controls is not None:
             req.controls.CopyFrom(pb.StrokeControls(phi_0=controls[0], alpha_m=controls[1], alpha_0=controls[2]))
         if inputs is not None:
             req.inputs.extend(float(v) for v in inputs)
+        if wind is not None:
+            req.wind.CopyFrom(pb.WindVelocity(horizontal=float(wind[0]), vertical=float(wind[1])))
         t, x = [], []
         for chunk in self._c._sim.Simulate(req, **self._c._kw):
             for s in chunk.samples:
