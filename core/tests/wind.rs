@@ -205,3 +205,46 @@ fn the_wind_columns_are_the_velocity_columns_reversed_at_hover() {
         println!("{model:?}: B_d = {:?}", ss.b_wind);
     }
 }
+
+/// In a steady 0.3 m/s horizontal wind that its design (in still air) does not know, the beat-map servo on
+/// the periodic Model 2 holds the ground speed at zero: its last-second mean within 0.02 m/s (it is within
+/// 1e-3). It holds the pitch at its reference too (the servo tracks `θ`), so the wind is taken out by the
+/// stroke, not by tilting the body: the pitch offset `α₀` moves by degrees.
+#[test]
+fn the_beat_map_servo_holds_hover_in_a_steady_wind_it_was_not_designed_for() {
+    use hawkmoth::flight::fidelity::Fidelity;
+    use hawkmoth::flight::hover::Feedback;
+    use hawkmoth::flight::scenario::Scenario;
+    use hawkmoth::vehicle::spec::{run_spec, ClosedLoopSpec};
+    let mut windy = Params::default();
+    windy.set("wind_horizontal", 0.3).unwrap();
+    let spec = ClosedLoopSpec {
+        model: Model::M2,
+        params: windy,
+        controller_model: Model::M2,
+        weights: Default::default(),
+        fidelity: Fidelity::Periodic,
+        scenario: Scenario::step([0.0; 3], 5.0),
+        exact: Some(Feedback::BeatMap),
+        model3: None,
+        design_params: None,
+        averaging: Coordinates::Velocity,
+        wind: None,
+    };
+    let (run, op) = run_spec(&spec).unwrap();
+    // Designed in still air: the operating point is the still-air hover's.
+    let still = run_spec(&ClosedLoopSpec { params: Params::default(), ..spec.clone() }).unwrap().1;
+    assert_eq!(op.controls, still.controls);
+    let mean = run.final_mean.expect("a whole run");
+    let last = run.samples.last().unwrap();
+    println!(
+        "in a 0.3 m/s wind: last-second mean deviation u {:+.5} m/s, w {:+.5} m/s, theta {:+.4} deg; d_alpha_0 {:.2} deg",
+        mean[0],
+        mean[1],
+        mean[2].to_degrees(),
+        last.u[2].to_degrees()
+    );
+    assert!(mean[0].abs() < 0.02 && mean[1].abs() < 0.02, "{mean:?}");
+    assert!(mean[2].to_degrees().abs() < 0.1 && last.u[2].to_degrees() > 1.0);
+    assert!(run.diverged.is_none());
+}

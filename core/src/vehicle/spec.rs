@@ -57,9 +57,13 @@ impl ClosedLoopSpec {
         })
     }
 
-    /// The parameters the servo is designed on.
+    /// The parameters the servo is designed on: in still air, always. The wind, steady or not, is the air
+    /// the vehicle flies in, which the controller does not know; its integrators take a steady wind out.
     pub fn design(&self) -> Params {
-        self.design_params.unwrap_or(self.params)
+        let mut p = self.design_params.unwrap_or(self.params);
+        p.vehicle.wind_horizontal = 0.0;
+        p.vehicle.wind_vertical = 0.0;
+        p
     }
 }
 
