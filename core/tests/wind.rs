@@ -158,7 +158,7 @@ fn a_gust_moves_the_vehicle_while_it_blows_and_the_servo_recovers() {
 /// The gust study: the sampled servos hold the study's 0.2 m/s gusts and recover within the run; the
 /// largest gust without a control on a limit is no larger than the largest held; the thesis's continuous
 /// servo with the default weights (input crossover above the 31.7 rad/s its closed-loop orbit allows) holds
-/// none.
+/// none, gust or steady wind.
 #[test]
 fn the_gust_study_ranks_the_servos() {
     use hawkmoth::flight::hover::Feedback;
@@ -182,6 +182,18 @@ fn the_gust_study_ranks_the_servos() {
         } else {
             let (h, u) = (l.held.unwrap(), l.unsaturated.unwrap());
             assert!(u >= 0.2 && u <= h, "{l:?}");
+        }
+    }
+    // The steady wind held meets the envelope (`hawkmoth study envelope`: Model 2 flies level to 0.477 m/s
+    // and climbs at most 0.103 m/s on exact orbits; a downdraft is a climb through still air).
+    use hawkmoth::model::wind::Axis;
+    for l in &r.steady {
+        println!("{:?} {:?} {:+}: steady wind held {:?}", l.feedback, l.axis, l.sign, l.held);
+        match (l.feedback, l.axis, l.sign < 0.0) {
+            (Feedback::Continuous, _, _) => assert!(l.held.is_none()),
+            (_, Axis::Horizontal, _) => assert!(l.held.is_some_and(|v| (0.3..0.49).contains(&v)), "{l:?}"),
+            (_, Axis::Vertical, true) => assert!(l.held.is_some_and(|v| (0.05..0.11).contains(&v)), "{l:?}"),
+            (_, Axis::Vertical, false) => assert!(l.held.is_some_and(|v| v > 0.5), "{l:?}"),
         }
     }
 }

@@ -58,7 +58,9 @@ impl System {
                 .map(|n| ("controller", format!("cmd_d_{n}"), "plant", format!("d_{n}"))),
         );
         if self.with_wind {
-            c.extend(["wind_horizontal", "wind_vertical"].iter().map(|n| ("wind", n.to_string(), "plant", n.to_string())));
+            c.extend(
+                ["wind_horizontal", "wind_vertical"].iter().map(|n| ("wind", n.to_string(), "plant", n.to_string())),
+            );
         }
         c
     }

@@ -655,7 +655,8 @@ pub enum StudyArg {
     /// peak, for both models.
     Envelope,
     /// Each feedback kind about Model 2's exact hover through a 0.2 m/s, 0.5 s `1 − cos` gust on each
-    /// axis (peak deviation, recovery, saturated controls), and the largest such gust it holds.
+    /// axis (peak deviation, recovery, saturated controls), the largest such gust it holds, and the largest
+    /// steady wind it holds in each direction.
     Gust,
 }
 
@@ -989,6 +990,17 @@ fn study_text(v: &serde_json::Value) -> String {
                     l["axis"].as_str().unwrap_or("?"),
                     num(&l["held"], "m/s", 2),
                     num(&l["unsaturated"], "m/s", 2)
+                );
+            }
+            s += "largest steady wind held from its own hover orbit in it, along / against the axis (+w at hover, up; searched to 2 m/s, to 0.01; none beyond the envelope):\n";
+            let steady: Vec<&serde_json::Value> = r["steady"].as_array().into_iter().flatten().collect();
+            for pair in steady.chunks(2) {
+                s += &format!(
+                    "  {:<11} {:<10} {} / {}\n",
+                    pair[0]["feedback"].as_str().unwrap_or("?"),
+                    pair[0]["axis"].as_str().unwrap_or("?"),
+                    num(&pair[0]["held"], "m/s", 2),
+                    pair.get(1).map_or("?".into(), |l| num(&l["held"], "m/s", 2))
                 );
             }
         }

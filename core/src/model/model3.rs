@@ -265,13 +265,7 @@ impl Plant3 {
     /// The wing's `I α₀ + ω × I ω` (about its C.G., body axes): its rate of angular momentum with the body's
     /// pitch acceleration and the flap acceleration left out (they are the mass matrix's).
     #[inline]
-    fn angular_rate_terms<T: Real>(
-        &self,
-        wm: &WingMotion<T>,
-        q: T,
-        a: &WingAngles<T>,
-        f: &WingFrame<T>,
-    ) -> Vector3<T> {
+    fn angular_rate_terms<T: Real>(&self, wm: &WingMotion<T>, q: T, a: &WingAngles<T>, f: &WingFrame<T>) -> Vector3<T> {
         let zero = T::cst(0.0);
         let omega_b = Vector3::new(zero, q, zero);
         let omega_rel = wm.omega - omega_b;

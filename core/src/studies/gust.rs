@@ -1,10 +1,16 @@
 //! The gust study: each feedback kind about Model 2's exact hover (designed in still air) flown through a
-//! `1 − cos` gust on each axis, and the largest such gust it holds.
+//! `1 − cos` gust on each axis, the largest such gust it holds, and the largest steady wind it holds in each
+//! direction.
 //!
 //! The response is read once per beat at mid-downstroke (the closed loop's stroboscopic samples), so the
 //! wing-beat ripple drops out; deviations are from the calm orbit's sample. A gust is held when the run
 //! neither diverges nor ends with a control on its limit and its final second's beat mean is back within the
 //! scenario's tolerance of hover.
+//!
+//! A steady wind is held the same way, from the vehicle's own exact hover orbit in that wind (where a
+//! robustness run starts: the controller's still-air commands are wrong there, and its integrators must
+//! find the trim in the wind); a wind in which no hover orbit exists (beyond the flight envelope: the trim
+//! in a wind is the forward-flight or climb trim) is not held.
 
 use crate::error::Result;
 use crate::flight::fidelity::Fidelity;
@@ -63,7 +69,26 @@ pub struct GustStudy {
     pub responses: Vec<GustResponse>,
     /// Per feedback kind and axis, the largest gusts it takes.
     pub largest: Vec<GustLimit>,
+    /// Per feedback kind and direction, the largest steady wind it holds.
+    pub steady: Vec<SteadyLimit>,
 }
+
+/// The largest steady wind one feedback kind holds in one direction (m/s, to 0.01 within
+/// 0…[`MAX_STEADY`]; `None`: not even still air).
+#[derive(Debug, Clone, Serialize)]
+pub struct SteadyLimit {
+    /// The feedback flown.
+    pub feedback: Feedback,
+    /// The wind's axis.
+    pub axis: Axis,
+    /// `+1`: along the axis (`+w` at hover, or up), `−1`: against it.
+    pub sign: f64,
+    /// The largest speed held.
+    pub held: Option<f64>,
+}
+
+/// The top of the steady-wind searches (m/s): four times the hawkmoth's forward-flight envelope.
+pub const MAX_STEADY: f64 = 2.0;
 
 /// The largest gusts one feedback kind takes on one axis (m/s, to 0.01 within 0…[`MAX_AMPLITUDE`]; the top
 /// means at least that; `None`: not even a calm run).
@@ -145,16 +170,31 @@ fn holds(params: Params, feedback: Feedback, axis: Axis, amplitude: f64) -> Resu
     Ok((held, held && run.saturation.iter().all(|s| s.first.is_none())))
 }
 
-/// The largest amplitude in `0..=MAX_AMPLITUDE` for which `ok` holds, by bisection to 0.01 m/s (`ok`
-/// assumed monotone).
-fn largest_of(ok: &mut dyn FnMut(f64) -> Result<bool>) -> Result<Option<f64>> {
+/// Whether `feedback` holds hover in a steady wind of `speed` (m/s, signed) on `axis`.
+fn holds_steady(params: Params, feedback: Feedback, axis: Axis, speed: f64) -> Result<bool> {
+    let mut p = params;
+    let name = match axis {
+        Axis::Horizontal => "wind_horizontal",
+        Axis::Vertical => "wind_vertical",
+    };
+    p.set(name, speed)?;
+    match run_spec(&spec(p, feedback, None)?) {
+        Ok((run, _)) => Ok(RunSummary::of(&run, &[0.0; 3]).followed),
+        // No hover orbit in this wind: beyond the envelope, nothing holds it.
+        Err(e) if e.kind() == crate::ErrorKind::NoSolution => Ok(false),
+        Err(e) => Err(e),
+    }
+}
+
+/// The largest value in `0..=top` for which `ok` holds, by bisection to 0.01 m/s (`ok` assumed monotone).
+fn largest_of(top: f64, ok: &mut dyn FnMut(f64) -> Result<bool>) -> Result<Option<f64>> {
     if !ok(0.0)? {
         return Ok(None);
     }
-    if ok(MAX_AMPLITUDE)? {
-        return Ok(Some(MAX_AMPLITUDE));
+    if ok(top)? {
+        return Ok(Some(top));
     }
-    let (mut lo, mut hi) = (0.0, MAX_AMPLITUDE);
+    let (mut lo, mut hi) = (0.0, top);
     while hi - lo > 0.01 {
         let mid = 0.5 * (lo + hi);
         if ok(mid)? {
@@ -170,6 +210,7 @@ fn largest_of(ok: &mut dyn FnMut(f64) -> Result<bool>) -> Result<Option<f64>> {
 pub fn gust_study(params: Params, amplitude: f64, progress: &mut dyn FnMut(&str)) -> Result<GustStudy> {
     let mut responses = Vec::new();
     let mut limits = Vec::new();
+    let mut steady = Vec::new();
     for fb in Feedback::ALL {
         let (calm, _) = run_spec(&spec(params, fb, None)?)?;
         let calm: Vec<[f64; 4]> = calm.samples.iter().map(|s| s.x).collect();
@@ -177,12 +218,17 @@ pub fn gust_study(params: Params, amplitude: f64, progress: &mut dyn FnMut(&str)
             progress(&format!("{} through a {} gust", fb.name(), axis_name(axis)));
             let g = Gust { axis, amplitude, start: GUST_START, duration: GUST_DURATION };
             responses.push(respond(params, fb, g, &calm)?);
-            let held = largest_of(&mut |a| holds(params, fb, axis, a).map(|h| h.0))?;
-            let unsaturated = largest_of(&mut |a| holds(params, fb, axis, a).map(|h| h.1))?;
+            let held = largest_of(MAX_AMPLITUDE, &mut |a| holds(params, fb, axis, a).map(|h| h.0))?;
+            let unsaturated = largest_of(MAX_AMPLITUDE, &mut |a| holds(params, fb, axis, a).map(|h| h.1))?;
             limits.push(GustLimit { feedback: fb, axis, held, unsaturated });
+            for sign in [1.0, -1.0] {
+                progress(&format!("{} in a steady {} wind", fb.name(), axis_name(axis)));
+                let held = largest_of(MAX_STEADY, &mut |v| holds_steady(params, fb, axis, sign * v))?;
+                steady.push(SteadyLimit { feedback: fb, axis, sign, held });
+            }
         }
     }
-    Ok(GustStudy { amplitude, start: GUST_START, duration: GUST_DURATION, responses, largest: limits })
+    Ok(GustStudy { amplitude, start: GUST_START, duration: GUST_DURATION, responses, largest: limits, steady })
 }
 
 /// `"horizontal"` or `"vertical"`.
