@@ -56,6 +56,7 @@ if [ "$QUICK" = 1 ]; then
         --ignore=tests/python/test_validity_map.py --ignore=tests/python/test_libcosim.py
         --deselect=tests/python/test_native.py::test_a_monte_carlo_on_a_distributed_cluster_gives_exactly_the_serial_rows
         --deselect=tests/python/test_native.py::test_killing_a_worker_mid_study_still_gives_every_row
+        --deselect=tests/python/test_native.py::test_the_turbulence_monte_carlo_on_the_cluster
         --deselect=tests/python/test_native.py::test_a_sweep_on_the_cluster_gives_the_grid_in_order)
 fi
 HAWKMOTH_BIN="$PWD/target/release/hawkmoth" "$VENV/bin/python" -m pytest -q tests/python "${SLOW[@]}"

@@ -29,7 +29,8 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
-__all__ = ["Normal", "Uniform", "sweep", "monte_carlo", "run_rows", "success_rate", "importance", "DEFAULT_SCENARIO"]
+__all__ = ["Normal", "Uniform", "sweep", "monte_carlo", "run_rows", "success_rate", "importance", "DEFAULT_SCENARIO",
+           "turbulence", "turbulence_rows", "hold_probability", "HOVER_BOUNDS"]
 
 #: The scenario a study flies unless told otherwise: Model 2 (the real vehicle) from its exact hover, the
 #: beat-map LQ servo designed on the nominal vehicle, a 0.3 m/s horizontal step, 5 s.
@@ -134,16 +135,21 @@ def _check_names(names: Sequence[str], scenario: Mapping[str, Any]) -> None:
 
 def _run(rows: List[Dict[str, Any]], scenario: Mapping[str, Any], client, chunk_size: int, robust: bool,
          progress: Optional[bool]):
+    _check_names([k for k in (rows[0] if rows else {}) if k != "run"], scenario)
+    return _fan_out(run_rows, rows, (dict(scenario), robust), client, chunk_size, progress)
+
+
+def _fan_out(worker, rows: List[Dict[str, Any]], args: tuple, client, chunk_size: int, progress: Optional[bool]):
+    """`worker(chunk, *args)` on chunks of `rows` on `client` (or a local cluster); one DataFrame, by run."""
     import pandas as pd
 
     if chunk_size < 1:
         raise ValueError(f"chunk_size must be >= 1, got {chunk_size}")
-    _check_names([k for k in (rows[0] if rows else {}) if k != "run"], scenario)
     c, own = _client(client)
     try:
         chunks = [rows[i:i + chunk_size] for i in range(0, len(rows), chunk_size)]
         # pure=False: identical chunks of a sweep are still separate runs; retries keep every row.
-        futures = [c.submit(run_rows, ch, dict(scenario), robust, pure=False, retries=3) for ch in chunks]
+        futures = [c.submit(worker, ch, *args, pure=False, retries=3) for ch in chunks]
         if progress if progress is not None else sys.stderr.isatty():
             from dask.distributed import progress as show
 
@@ -176,6 +182,88 @@ def monte_carlo(distributions: Mapping[str, Any], n: int, seed: int, scenario: O
     draws = {name: d.sample(rng, n) for name, d in distributions.items()}
     rows = [{"run": i, **{k: float(v[i]) for k, v in draws.items()}} for i in range(n)]
     return _run(rows, scenario or DEFAULT_SCENARIO, client, chunk_size, robust, progress)
+
+
+#: Holding hover in turbulence: the stroboscopic (once per beat) deviations from hover stay within 0.05 m/s in
+#: u and w and 5 degrees in theta for the whole run.
+HOVER_BOUNDS: Dict[str, float] = {"d_u": 0.05, "d_w": 0.05, "d_theta": math.radians(5.0)}
+
+
+def turbulence_rows(rows: Sequence[Dict[str, Any]], base: Mapping[str, Any]) -> List[Dict[str, Any]]:
+    """Runs each row (`run`, `feedback`, `intensity`, `turbulence_seed`) in its Dryden turbulence from the exact
+    hover and returns one record each: the peak stroboscopic deviations and whether they stayed within
+    `base["bounds"]`. What one Dask task of `turbulence` does."""
+    import hawkmoth
+
+    bounds = base["bounds"]
+    out = []
+    for row in rows:
+        rec: Dict[str, Any] = dict(row)
+        t0 = time.perf_counter()
+        turb = None
+        if row["intensity"] > 0:
+            turb = {"intensity": row["intensity"], "scale": base["scale"], "speed": base["speed"],
+                    "seed": row["turbulence_seed"]}
+        try:
+            r = hawkmoth.scenario(model=base["model"], feedback=row["feedback"], duration=base["duration"],
+                                  steps_per_beat=base["steps_per_beat"], decimate=base["steps_per_beat"],
+                                  params=base["params"], turbulence=turb)
+            s = r.summary
+            # Sampled once per beat at the orbit's start phase: the calm orbit's sample is t = 0's, every beat.
+            peaks = {n: float(np.max(np.abs(np.asarray(getattr(r, n)) - getattr(r, n)[0]))) for n in bounds}
+            within = all(peaks[n] <= b for n, b in bounds.items())
+            rec["verdict"] = "diverged" if s["diverged"] else ("held" if within else "not held")
+            rec.update({f"peak_{n}": v for n, v in peaks.items()})
+            rec["error"] = s["diverged"]
+        except (ValueError, RuntimeError) as e:
+            rec.update(verdict="error", error=str(e), **{f"peak_{n}": math.nan for n in bounds})
+        rec["seconds"] = time.perf_counter() - t0
+        out.append(rec)
+    return out
+
+
+def turbulence(intensities: Sequence[float], n: int, seed: int, *, feedbacks: Sequence[str] = ("beat-map", "continuous"),
+               model: str = "m2", scale: float = 1.0, speed: float = 0.3, duration: float = 5.0,
+               steps_per_beat: int = 100, bounds: Optional[Mapping[str, float]] = None,
+               params: Optional[Mapping[str, float]] = None, client=None, chunk_size: int = 4,
+               progress: Optional[bool] = None):
+    """The turbulence Monte Carlo: for each feedback kind and Dryden intensity (m/s, RMS per axis; scale
+    length `scale` m, carried past at `speed` m/s), `n` runs of `duration` s from the exact hover, each in
+    turbulence of its own seed (drawn from `seed` in this process, so the rows depend on nothing else), the
+    servo designed in still air. A run holds hover when its deviations, sampled once per beat, stay within
+    `bounds` (default `HOVER_BOUNDS`) throughout. Returns a DataFrame with a row per run (`run`, `feedback`,
+    `intensity`, `turbulence_seed`, `verdict` held / not held / diverged / error, `peak_d_u`, ...);
+    `hold_probability` turns it into the probability of holding hover against intensity."""
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    if any(not (math.isfinite(i) and i >= 0) for i in intensities):
+        raise ValueError(f"turbulence intensities must be finite and >= 0, got {list(intensities)}")
+    bounds = dict(bounds or HOVER_BOUNDS)
+    unknown = [k for k in bounds if k not in HOVER_BOUNDS]
+    if unknown:
+        raise ValueError(f"bounds are on {', '.join(HOVER_BOUNDS)}, got {', '.join(unknown)}")
+    rng = np.random.default_rng(seed)
+    # Seeds below 2^53: every interface carries them exactly (JSON and gRPC clients may hold them as doubles).
+    seeds = rng.integers(0, 2**53, size=(len(feedbacks), len(intensities), n))
+    rows = [{"run": r, "feedback": fb, "intensity": float(x), "turbulence_seed": int(seeds[i, j, k])}
+            for r, (i, fb, j, x, k) in enumerate((i, fb, j, x, k) for i, fb in enumerate(feedbacks)
+                                                 for j, x in enumerate(intensities) for k in range(n))]
+    base = {"model": model, "scale": float(scale), "speed": float(speed), "duration": float(duration),
+            "steps_per_beat": int(steps_per_beat), "bounds": bounds, "params": dict(params or {})}
+    return _fan_out(turbulence_rows, rows, (base,), client, chunk_size, progress)
+
+
+def hold_probability(df, z: float = 1.959963984540054):
+    """Per feedback kind and intensity: the runs, how many held hover, the probability and its Wilson score
+    interval (95 % by default), as `success_rate` counts them."""
+    import pandas as pd
+
+    out = []
+    for (fb, x), g in df.groupby(["feedback", "intensity"], sort=False):
+        r = success_rate(g.assign(verdict=np.where(g["verdict"] == "held", "followed", g["verdict"])), z)
+        out.append({"feedback": fb, "intensity": x, "runs": r["runs"], "held": r["followed"], "probability": r["rate"],
+                    "low": r["low"], "high": r["high"]})
+    return pd.DataFrame.from_records(out)
 
 
 def success_rate(df, z: float = 1.959963984540054) -> Dict[str, float]:

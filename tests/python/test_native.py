@@ -196,6 +196,30 @@ def test_a_monte_carlo_on_a_distributed_cluster_gives_exactly_the_serial_rows(cl
           f" verdicts {df['verdict'].value_counts().to_dict()}")
 
 
+def test_the_turbulence_monte_carlo_on_the_cluster(cluster):
+    import pandas as pd
+    from hawkmoth.studies import HOVER_BOUNDS, hold_probability, turbulence, turbulence_rows
+
+    df = turbulence([0.0, 0.05, 0.2], n=6, seed=3, client=cluster.client, chunk_size=4, progress=False)
+    assert len(df) == 36 and list(df["run"]) == list(range(36))
+    assert (df["verdict"] != "error").all(), df["error"].dropna().unique()
+    # The rows depend on the seed alone: the same rows run here, one after the other.
+    rows = df[["run", "feedback", "intensity", "turbulence_seed"]].to_dict("records")
+    base = {"model": "m2", "scale": 1.0, "speed": 0.3, "duration": 5.0, "steps_per_beat": 100,
+            "bounds": HOVER_BOUNDS, "params": {}}
+    same_rows(df, pd.DataFrame.from_records(turbulence_rows(rows, base)))
+    p = hold_probability(df).set_index(["feedback", "intensity"])["probability"]
+    print("probability of holding hover (once-per-beat deviations within 0.05 m/s, 5 deg) against Dryden "
+          f"intensity:\n{hold_probability(df).to_string(index=False)}")
+    # The beat-map servo holds calm air always and strong turbulence never, and no better as it strengthens;
+    # the thesis's continuous servo does not hold Model 2's hover even in calm air (docs/validity.md section 3).
+    beat_map = [p[("beat-map", x)] for x in (0.0, 0.05, 0.2)]
+    assert beat_map[0] == 1.0 and beat_map[2] == 0.0 and beat_map == sorted(beat_map, reverse=True)
+    assert all(p[("continuous", x)] == 0.0 for x in (0.0, 0.05, 0.2))
+    with pytest.raises(ValueError):
+        turbulence([-0.1], n=2, seed=1, client=cluster.client)
+
+
 def test_killing_a_worker_mid_study_still_gives_every_row(cluster):
     from hawkmoth.studies import monte_carlo
 

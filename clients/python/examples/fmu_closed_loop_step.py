@@ -11,9 +11,12 @@ from fmpy import simulate_fmu
 from fmpy.util import write_csv
 
 path = sys.argv[1] if len(sys.argv) > 1 else "target/fmu/fmi2/HawkmothClosedLoop.fmu"
-# Every input of the FMU over time (fmpy warns of any it is not given): u_ref steps to 0.5 m/s at 0.5 s.
-step = np.array([(0.0, 0.0, 0.0, 0.0), (0.5, 0.0, 0.0, 0.0), (0.5, 0.5, 0.0, 0.0), (5.0, 0.5, 0.0, 0.0)],
-                dtype=[("time", float), ("u_ref", float), ("w_ref", float), ("theta_ref", float)])
+# Every input of the FMU over time (fmpy warns of any it is not given): u_ref steps to 0.5 m/s at 0.5 s, in
+# still air (the wind inputs stay zero).
+step = np.array([(0.0, 0.0, 0.0, 0.0, 0.0, 0.0), (0.5, 0.0, 0.0, 0.0, 0.0, 0.0), (0.5, 0.5, 0.0, 0.0, 0.0, 0.0),
+                 (5.0, 0.5, 0.0, 0.0, 0.0, 0.0)],
+                dtype=[("time", float), ("u_ref", float), ("w_ref", float), ("theta_ref", float),
+                       ("wind_horizontal", float), ("wind_vertical", float)])
 r = simulate_fmu(path, stop_time=5.0, output_interval=0.001, input=step,
                  output=["u", "w", "theta", "q", "u_beat_mean", "phi_0", "alpha_m", "alpha_0"])
 write_csv("fmu_closed_loop_step.csv", r)
