@@ -28,6 +28,7 @@ use std::sync::Arc;
 /// What an FMU is built from, read from its variables at the end of initialisation: a vehicle's
 /// configuration, or the wind FMU's.
 #[derive(Debug, Clone, PartialEq)]
+#[allow(clippy::large_enum_variant)] // one per instance; boxing would buy nothing
 pub enum Setup {
     /// The plants, the controller, the closed loop.
     Vehicle(Config),

@@ -9,7 +9,9 @@
 
 Every function is the same core computation as the `hawkmoth` command line and the gRPC service, so the
 numbers are theirs to the bit. Units are SI and radians; parameters are given as a dict of the names
-`hawkmoth.parameters()` lists (degrees for names ending in `_deg`). The interpreter lock is released while
+`hawkmoth.parameters()` lists (degrees for names ending in `_deg`); a steady wind as `wind=(horizontal,
+vertical)` (m/s; horizontal along +w at hover, vertical up: the parameters `wind_horizontal`, `wind_vertical`),
+gusts and turbulence on `scenario` as `gusts=`, `turbulence=`. The interpreter lock is released while
 the model computes, so threads run in parallel. Bad input raises `ValueError` naming the field; a search
 or run the model cannot complete raises `RuntimeError`.
 

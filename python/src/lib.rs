@@ -81,8 +81,21 @@ fn parse<T: std::str::FromStr<Err = hawkmoth::Error>>(s: &str) -> R<T> {
 
 /// The parameters: the defaults with `params` (a mapping of names `hawkmoth params` lists to values in
 /// their public units, degrees for `_deg` names) applied.
-fn params(p: Option<&Bound<'_, PyDict>>) -> R<Params> {
+/// The parameters of a `params` dict, with `wind = (horizontal, vertical)` (m/s) as the steady wind
+/// parameters `wind_horizontal`, `wind_vertical` (not both ways).
+fn params(p: Option<&Bound<'_, PyDict>>, wind: Option<(f64, f64)>) -> R<Params> {
     let mut out = Params::default();
+    if let Some((h, v)) = wind {
+        if p.is_some_and(|p| {
+            p.contains("wind_horizontal").unwrap_or(false) || p.contains("wind_vertical").unwrap_or(false)
+        }) {
+            return Err(PyValueError::new_err(
+                "give the steady wind as `wind=(horizontal, vertical)` or as the parameters wind_horizontal, wind_vertical, not both",
+            ));
+        }
+        out.set("wind_horizontal", h).map_err(err)?;
+        out.set("wind_vertical", v).map_err(err)?;
+    }
     if let Some(p) = p {
         for (k, v) in p.iter() {
             let name: String = k.extract()?;
@@ -160,7 +173,7 @@ fn parameters(py: Python<'_>) -> R<Bound<'_, PyList>> {
 /// (`kind="periodic"`: `state` is then the beat mean, with `orbit_start`, `q_ripple` and the Floquet
 /// exponents). Controls `[phi_0, alpha_m, alpha_0]` in radians. As `hawkmoth trim [--periodic] --json`.
 #[pyfunction]
-#[pyo3(signature = (model="m1", order=1, gauge="stroboscopic", speed=0.0, kind="averaged", steps_per_beat=100, params=None, averaging="velocity"))]
+#[pyo3(signature = (model="m1", order=1, gauge="stroboscopic", speed=0.0, kind="averaged", steps_per_beat=100, params=None, wind=None, averaging="velocity"))]
 #[allow(clippy::too_many_arguments)]
 fn trim<'py>(
     py: Python<'py>,
@@ -171,10 +184,11 @@ fn trim<'py>(
     kind: &str,
     steps_per_beat: usize,
     params: Option<&Bound<'py, PyDict>>,
+    wind: Option<(f64, f64)>,
     averaging: &str,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, o, g) =
-        (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?, self::gauge(gauge)?);
+        (body_model(model)?, self::params(params, wind)?, Order::from_number(order).map_err(err)?, self::gauge(gauge)?);
     let a = parse::<Coordinates>(averaging)?;
     hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
     match kind {
@@ -227,16 +241,17 @@ fn state_space<'py>(py: Python<'py>, ss: &StateSpace) -> R<Bound<'py, PyDict>> {
 /// The averaged linear model about the hover trim (or at `speed`): `A, B, C, D` as arrays, the poles
 /// (complex), the signal names and the operating point. As `hawkmoth linearize --json`.
 #[pyfunction]
-#[pyo3(signature = (model="m1", order=1, speed=0.0, params=None, averaging="velocity"))]
+#[pyo3(signature = (model="m1", order=1, speed=0.0, params=None, wind=None, averaging="velocity"))]
 fn linearize<'py>(
     py: Python<'py>,
     model: &str,
     order: u32,
     speed: f64,
     params: Option<&Bound<'py, PyDict>>,
+    wind: Option<(f64, f64)>,
     averaging: &str,
 ) -> R<Bound<'py, PyDict>> {
-    let (m, p, o) = (body_model(model)?, self::params(params)?, Order::from_number(order).map_err(err)?);
+    let (m, p, o) = (body_model(model)?, self::params(params, wind)?, Order::from_number(order).map_err(err)?);
     let a = parse::<Coordinates>(averaging)?;
     hawkmoth::analysis::trim::check_speed(speed).map_err(err)?;
     let ss = interruptible(py, || {
@@ -304,16 +319,17 @@ fn weights(q: Option<Vec<f64>>, r: Option<Vec<f64>>) -> R<Weights> {
 /// gain `K` (3x7), the closed-loop poles, the input crossover, output bandwidth and settling time. `q` (7)
 /// and `r` (3) are the diagonal weights (default: the project's). As `hawkmoth lqr --json`.
 #[pyfunction]
-#[pyo3(signature = (model="m1", q=None, r=None, params=None, averaging="velocity"))]
+#[pyo3(signature = (model="m1", q=None, r=None, params=None, wind=None, averaging="velocity"))]
 fn design_lqr<'py>(
     py: Python<'py>,
     model: &str,
     q: Option<Vec<f64>>,
     r: Option<Vec<f64>>,
     params: Option<&Bound<'py, PyDict>>,
+    wind: Option<(f64, f64)>,
     averaging: &str,
 ) -> R<Bound<'py, PyDict>> {
-    let (m, p, w) = (body_model(model)?, self::params(params)?, weights(q, r)?);
+    let (m, p, w) = (body_model(model)?, self::params(params, wind)?, weights(q, r)?);
     let averaging = parse::<Coordinates>(averaging)?;
     use hawkmoth::vehicle::spec::{design_controller, ControllerSpec};
     let spec = ControllerSpec { averaging, ..ControllerSpec::averaged(p, m, w) };
@@ -336,7 +352,7 @@ fn design_lqr<'py>(
 /// model; `perturbation` is added to the start state. Returns `time, u, w, theta, q` (absolute states) as
 /// arrays, the held `controls`, and `diverged` (None, or why the run stopped early).
 #[pyfunction]
-#[pyo3(signature = (model="m1", fidelity="periodic", start="periodic", duration=1.0, steps_per_beat=100, decimate=1, perturbation=None, params=None))]
+#[pyo3(signature = (model="m1", fidelity="periodic", start="periodic", duration=1.0, steps_per_beat=100, decimate=1, perturbation=None, params=None, wind=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -348,8 +364,9 @@ fn simulate<'py>(
     decimate: usize,
     perturbation: Option<[f64; 4]>,
     params: Option<&Bound<'py, PyDict>>,
+    wind: Option<(f64, f64)>,
 ) -> R<Bound<'py, PyDict>> {
-    let (m, p, fid) = (body_model(model)?, self::params(params)?, parse::<Fidelity>(fidelity)?);
+    let (m, p, fid) = (body_model(model)?, self::params(params, wind)?, parse::<Fidelity>(fidelity)?);
     let start = start_of(start)?;
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let dx = perturbation.unwrap_or([0.0; 4]);
@@ -405,8 +422,8 @@ fn simulate_batch<'py>(
     }
     let mut vehicles = Vec::with_capacity(params.len());
     for (i, ((p, c), x)) in params.iter().zip(&controls).zip(&starts).enumerate() {
-        let plant =
-            Plant::new(self::params(Some(p))?, m).map_err(|e| PyValueError::new_err(format!("vehicle {i}: {e}")))?;
+        let plant = Plant::new(self::params(Some(p), None)?, m)
+            .map_err(|e| PyValueError::new_err(format!("vehicle {i}: {e}")))?;
         vehicles.push(hawkmoth::integrate::batch::Vehicle { plant, controls: *c, start: *x });
     }
     let settings = SimSettings { duration, steps_per_beat, decimate };
@@ -468,7 +485,7 @@ fn summary_dict<'py>(py: Python<'py>, s: &RunSummary) -> R<Bound<'py, PyDict>> {
 /// with `d_phi_m` for the amplitude servo), every `decimate`-th step; `fidelity` and the wing beat's `period`
 /// (s). `hawkmoth.scenario` gives it as a `TimeResponse` (signals as attributes, `.plot()`, `.to_pandas()`).
 #[pyfunction]
-#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="periodic", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, design_params=None, samples=true, averaging="velocity", gusts=None, turbulence=None))]
+#[pyo3(signature = (u_ref=0.0, w_ref=0.0, theta_ref=0.0, model="m1", controller_model=None, fidelity="periodic", trim="periodic", feedback="beat-map", duration=5.0, steps_per_beat=100, decimate=10, q=None, r=None, params=None, wind=None, design_params=None, samples=true, averaging="velocity", gusts=None, turbulence=None))]
 #[allow(clippy::too_many_arguments)]
 fn scenario<'py>(
     py: Python<'py>,
@@ -486,6 +503,7 @@ fn scenario<'py>(
     q: Option<Vec<f64>>,
     r: Option<Vec<f64>>,
     params: Option<&Bound<'py, PyDict>>,
+    wind: Option<(f64, f64)>,
     design_params: Option<&Bound<'py, PyDict>>,
     samples: bool,
     averaging: &str,
@@ -501,7 +519,7 @@ fn scenario<'py>(
     }
     let sp = ClosedLoopSpec {
         model: m,
-        params: self::params(params)?,
+        params: self::params(params, wind)?,
         controller_model: controller_model.map_or(Ok(m), body_model)?,
         weights: weights(q, r)?,
         fidelity: parse(fidelity)?,
@@ -512,7 +530,7 @@ fn scenario<'py>(
             hawkmoth::model::model3::Actuator::DEFAULT_QUALITY,
             hawkmoth::control::flap_loop::FlapLoop::DEFAULT_BANDWIDTH_RATIO,
         ]),
-        design_params: design_params.map(|d| self::params(Some(d))).transpose()?,
+        design_params: design_params.map(|d| self::params(Some(d), None)).transpose()?,
         averaging: parse(averaging)?,
         wind: wind_of(gusts, turbulence, duration)?,
     };
@@ -550,14 +568,15 @@ fn scenario<'py>(
 /// The exact hover orbit and its Floquet multipliers and exponents (as `hawkmoth floquet`'s exact hover):
 /// `controls`, `orbit_start`, beat `mean`, `multipliers` and `exponents` (complex), `q_ripple`.
 #[pyfunction]
-#[pyo3(signature = (model="m1", steps_per_beat=100, params=None))]
+#[pyo3(signature = (model="m1", steps_per_beat=100, params=None, wind=None))]
 fn floquet<'py>(
     py: Python<'py>,
     model: &str,
     steps_per_beat: usize,
     params: Option<&Bound<'py, PyDict>>,
+    wind: Option<(f64, f64)>,
 ) -> R<Bound<'py, PyDict>> {
-    let (m, p) = (body_model(model)?, self::params(params)?);
+    let (m, p) = (body_model(model)?, self::params(params, wind)?);
     let h = interruptible(py, || hawkmoth::analysis::beatmap::hover(&Plant::new(p, m)?, steps_per_beat))?;
     let d = PyDict::new(py);
     d.set_item("controls", arr1(py, h.controls))?;

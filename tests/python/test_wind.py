@@ -121,3 +121,25 @@ def test_a_client_drives_its_own_wind_through_a_session(client):
     with pytest.raises(grpc.RpcError) as e:
         fed.step(wing_beats=1, wind=(25.0, 0.0))
     assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "wind" in e.value.details()
+
+
+def test_wind_is_a_keyword_of_every_call(client):
+    import hawkmoth
+
+    # `wind=(h, v)` is the steady wind parameters, in the native package and the client alike.
+    by_params = hawkmoth.trim(model="m2", params={"wind_horizontal": -0.3})
+    for t in (hawkmoth.trim(model="m2", wind=(-0.3, 0.0)), ):
+        np.testing.assert_array_equal(t["controls"], by_params["controls"])
+    rpc = client.trim(model="m2", wind=(-0.3, 0.0))
+    np.testing.assert_allclose(rpc.controls, by_params["controls"], atol=1e-12)
+    lin = hawkmoth.linearize(model="m2", wind=(0.1, 0.05))
+    np.testing.assert_allclose(client.linearize(model="m2", wind=(0.1, 0.05))["A"], lin["A"], rtol=1e-9, atol=1e-9)
+    run = hawkmoth.scenario(model="m2", wind=(0.2, 0.0), duration=2.0, samples=False)
+    rrun = client.scenario(model="m2", wind=(0.2, 0.0), duration=2.0)
+    assert run.summary["followed"] and rrun["summary"].followed
+    for k, v in run.summary["final_mean_deviation"].items():
+        assert rrun["summary"].final_mean_deviation[k] == pytest.approx(v, abs=1e-12)
+    for bad in (lambda: hawkmoth.trim(wind=(0.1, 0.0), params={"wind_horizontal": 0.1}),
+                lambda: client.trim(wind=(0.1, 0.0), params={"wind_vertical": 0.1})):
+        with pytest.raises(ValueError, match="not both"):
+            bad()

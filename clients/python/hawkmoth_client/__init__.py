@@ -193,8 +193,16 @@ _FEEDBACKS = {"continuous": pb.FEEDBACK_CONTINUOUS, "beat-mean": pb.FEEDBACK_BEA
               "beat-map-amplitude": pb.FEEDBACK_BEAT_MAP_AMPLITUDE}
 
 
-def _params(params: Optional[Dict[str, float]]) -> List[pb.ParameterOverride]:
-    return [pb.ParameterOverride(name=k, value=float(v)) for k, v in (params or {}).items()]
+def _params(params: Optional[Dict[str, float]], wind: Optional[Sequence[float]] = None) -> List[pb.ParameterOverride]:
+    """The parameter overrides, with a steady `wind` (horizontal, vertical up; m/s) as the parameters
+    `wind_horizontal`, `wind_vertical` (not both ways)."""
+    params = dict(params or {})
+    if wind is not None:
+        if "wind_horizontal" in params or "wind_vertical" in params:
+            raise ValueError("give the steady wind as `wind=(horizontal, vertical)` or as the parameters "
+                             "wind_horizontal, wind_vertical, not both")
+        params.update(wind_horizontal=float(wind[0]), wind_vertical=float(wind[1]))
+    return [pb.ParameterOverride(name=k, value=float(v)) for k, v in params.items()]
 
 
 def _matrix(m: pb.Matrix) -> np.ndarray:
@@ -405,11 +413,11 @@ class Client:
 
     @_client_errors
     def trim(self, model: str = "m1", speed: float = 0.0, order: int = 1, free_pitch: bool = False, params=None,
-             kind: str = "averaged", steps_per_beat: int = 100, averaging: Optional[str] = None) -> Trim:
+             kind: str = "averaged", steps_per_beat: int = 100, averaging: Optional[str] = None, wind=None) -> Trim:
         """The averaged trim (kind='averaged', the thesis; averaging='momentum' averages the momenta instead of
         the velocities) or hover on the exact periodic orbit (kind='periodic': `state` is then the beat mean)."""
         r = self._ana.ComputeTrim(
-            pb.ComputeTrimRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch,
+            pb.ComputeTrimRequest(model=_model(model), parameters=_params(params, wind), speed=speed, order=order, free_pitch=free_pitch,
                                   kind=_trim_kind(kind), steps_per_beat=steps_per_beat,
                                   averaging=_averaging(averaging) if averaging else pb.AVERAGING_UNSPECIFIED),
             **self._kw,
@@ -461,10 +469,10 @@ class Client:
 
     @_client_errors
     def linearize(self, model: str = "m1", order: int = 1, speed: float = 0.0, free_pitch: bool = False, params=None,
-                  averaging: str = "velocity") -> dict:
+                  averaging: str = "velocity", wind=None) -> dict:
         """Returns {'A', 'B', 'C', 'D', 'poles', 'trim', 'state_names', 'input_names', 'output_names'}."""
         r = self._ana.Linearize(
-            pb.LinearizeRequest(model=_model(model), parameters=_params(params), speed=speed, order=order, free_pitch=free_pitch,
+            pb.LinearizeRequest(model=_model(model), parameters=_params(params, wind), speed=speed, order=order, free_pitch=free_pitch,
                                 averaging=_averaging(averaging)),
             **self._kw,
         )
@@ -491,11 +499,11 @@ class Client:
 
     @_client_errors
     def session(self, model: str = "m1", steps_per_beat: int = 100, initial_state: Optional[Sequence[float]] = None, params=None,
-                trim: str = "periodic", drive: Optional[Dict[str, float]] = None) -> Session:
+                trim: str = "periodic", drive: Optional[Dict[str, float]] = None, wind=None) -> Session:
         """A vehicle; by default on the exact hover orbit at its controls (trim='periodic'), or at the averaged trim.
         `initial_state` is the body state [u, w, theta, q] or the model's whole state; Model 3 ('m3', the flap driven
         by the hinge torque) takes `drive={'rotor_ratio': .., 'quality': ..}`."""
-        req = pb.CreateSessionRequest(model=_model(model), parameters=_params(params), steps_per_beat=steps_per_beat,
+        req = pb.CreateSessionRequest(model=_model(model), parameters=_params(params, wind), steps_per_beat=steps_per_beat,
                                       trim=_trim_kind(trim))
         d = _drive(drive)
         if "inner_bandwidth" in d:
@@ -513,13 +521,13 @@ class Client:
 
     @_client_errors
     def design_lqr(self, model: str = "m1", q: Sequence[float] = (), r: Sequence[float] = (), input_crossover: float = 0.0, params=None,
-                   averaging: str = "velocity") -> dict:
+                   averaging: str = "velocity", wind=None) -> dict:
         """The LQ servo on the averaged hover model (Q on [u, w, theta, q] and the three error integrals, R on the
         controls; empty: the defaults), or the design matched to `input_crossover` (rad/s): {'K', 'A_aug',
         'B_aug', 'Q', 'R', 'closed_loop_poles', 'min_damping', 'settling_time_s', 'input_crossover_rad_s',
         'riccati_residual'}."""
         resp = self._ctl.DesignLqr(
-            pb.DesignLqrRequest(model=_model(model), parameters=_params(params), q=list(q), r=list(r), input_crossover=input_crossover,
+            pb.DesignLqrRequest(model=_model(model), parameters=_params(params, wind), q=list(q), r=list(r), input_crossover=input_crossover,
                                 averaging=_averaging(averaging)),
             **self._kw,
         )
@@ -538,14 +546,15 @@ class Client:
 
     @staticmethod
     def _spec(model, controller_model, fidelity, u_ref, w_ref, theta_ref, duration, q, r, params, steps_per_beat, decimate,
-              trim="periodic", feedback="beat-map", drive=None, averaging="velocity", gusts=None, turbulence=None) -> pb.ScenarioSpec:
+              trim="periodic", feedback="beat-map", drive=None, averaging="velocity", gusts=None, turbulence=None,
+              wind=None) -> pb.ScenarioSpec:
         if fidelity not in _FIDELITIES:
             raise ValueError(f"fidelity must be one of {sorted(_FIDELITIES)}")
         if feedback not in _FEEDBACKS:
             raise ValueError(f"feedback must be one of {sorted(_FEEDBACKS)}")
         spec = pb.ScenarioSpec(
             model=_model(model),
-            parameters=_params(params),
+            parameters=_params(params, wind),
             controller_model=_model(controller_model) if controller_model else pb.MODEL_UNSPECIFIED,
             q=list(q),
             r=list(r),
@@ -570,7 +579,8 @@ class Client:
     def scenario(self, u_ref: float = 0.0, w_ref: float = 0.0, theta_ref: float = 0.0, fidelity: str = "periodic", model: str = "m1",
                  controller_model: Optional[str] = None, duration: float = 5.0, q=(), r=(), params=None,
                  steps_per_beat: int = 100, decimate: int = 10, trim: str = "periodic", feedback: str = "beat-map",
-                 drive: Optional[Dict[str, float]] = None, averaging: str = "velocity", gusts=None, turbulence=None) -> dict:
+                 drive: Optional[Dict[str, float]] = None, averaging: str = "velocity", gusts=None, turbulence=None,
+                 wind=None) -> dict:
         """A closed-loop step of the commands `u_ref`, `w_ref` (climb and horizontal speed, m/s) and `theta_ref`
         (rad), deviations from hover; returns arrays 'time' and the deviations from the operating point 'd_u',
         'd_w', 'd_theta', 'd_q', 'd_phi_0', 'd_alpha_m', 'd_alpha_0', and 'summary' (a `ScenarioSummary`), the
@@ -582,7 +592,7 @@ class Client:
         'duration': D}) and `turbulence` ({'intensity', 'scale', 'speed', 'seed'}) blow on the flown vehicle (periodic
         fidelity); a steady wind is the parameters 'wind_horizontal', 'wind_vertical'."""
         spec = self._spec(model, controller_model, fidelity, u_ref, w_ref, theta_ref, duration, q, r, params, steps_per_beat, decimate,
-                          trim, feedback, drive, averaging, gusts, turbulence)
+                          trim, feedback, drive, averaging, gusts, turbulence, wind)
         rows, summary = [], None
         for chunk in self._ctl.RunScenario(pb.RunScenarioRequest(scenario=spec), **self._kw):
             for s in chunk.samples:
