@@ -106,22 +106,11 @@ def test_the_closed_loop_fmu_fed_by_the_wind_fmu_flies_the_command_lines_run(fmu
 OBSERVED = BODY + ("w_beat_mean",)
 
 
-def observe(ex, plant, n):
-    from libcosimpy.CosimObserver import CosimObserver
-
-    vr = {v.name.decode(): v.reference for v in ex.slave_variables(plant)}
-    obs = CosimObserver.create_last_value()
-    ex.add_observer(obs)
-    out = []
-    for _ in range(n):
-        assert ex.step()
-        out.append(obs.last_real_values(plant, [vr[s] for s in OBSERVED]))
-    return np.array(out)
-
-
 def test_the_gust_loop_ssp_runs_in_libcosim_as_the_three_fmus_coupled_by_hand(fmus, tmp_path):
     pytest.importorskip("libcosimpy")
     from libcosimpy.CosimExecution import CosimExecution
+
+    from test_libcosim import observe
 
     ssp = os.path.join(os.path.dirname(fmus["fmi2"]["HawkmothPlant"]), "..", "HawkmothGustLoop.ssp")
     with zipfile.ZipFile(ssp) as z:
@@ -129,7 +118,7 @@ def test_the_gust_loop_ssp_runs_in_libcosim_as_the_three_fmus_coupled_by_hand(fm
     ex = CosimExecution.from_ssp_file(str(tmp_path / "ssp"))
     idx = {s.name.decode(): s.index for s in ex.slave_infos()}
     n, step = 3000, 1e-3
-    a = observe(ex, idx["plant"], n)
+    a = observe(ex, idx["plant"], n, OBSERVED)
 
     # libcosim's fixed-step master by hand: every slave steps on the values transferred after the last step.
     plant = Slave(fmus["fmi2"]["HawkmothPlant"], tmp_path, "jp")

@@ -23,15 +23,15 @@ STATES = ["u", "w", "theta", "q"]
 CMDS = ["phi_0", "alpha_m", "alpha_0"]
 
 
-def observe(ex, plant, n):
-    """Steps `ex` `n` times; the plant's body state after each step."""
+def observe(ex, plant, n, names=STATES):
+    """Steps `ex` `n` times; the plant's `names` (its body state) after each step."""
     vr = {v.name.decode(): v.reference for v in ex.slave_variables(plant)}
     obs = CosimObserver.create_last_value()
     ex.add_observer(obs)
     out = []
     for _ in range(n):
         assert ex.step()
-        out.append(obs.last_real_values(plant, [vr[s] for s in STATES]))
+        out.append(obs.last_real_values(plant, [vr[s] for s in names]))
     return np.array(out)
 
 
