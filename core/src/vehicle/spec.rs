@@ -160,8 +160,34 @@ impl ControllerSpec {
     }
 }
 
-/// Designs the controller `spec` describes: the one place where a controller is designed for a run.
+/// Designs the controller `spec` describes: the one place where a controller is designed for a run. A
+/// design is a pure function of its spec, and studies fly the same design many times (the gust study's
+/// searches, a robust Monte Carlo's nominal design), so the last [`KEPT_DESIGNS`] designs of the process are
+/// kept and handed out again for a spec equal to the bit.
 pub fn design_controller(spec: &ControllerSpec) -> Result<Controller> {
+    // `{:?}` of the spec tells every f64 apart to the bit (it prints -0.0, and the shortest decimal that
+    // reads back the same number), so a kept design is only reused for the very same inputs.
+    let key = format!("{spec:?}");
+    let kept = || DESIGNS.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+    if let Some((_, c)) = kept().iter().find(|(k, _)| *k == key) {
+        return Ok(c.clone());
+    }
+    let c = design_afresh(spec)?;
+    let mut designs = kept();
+    if designs.len() == KEPT_DESIGNS {
+        designs.remove(0);
+    }
+    designs.push((key, c.clone()));
+    Ok(c)
+}
+
+/// How many designs [`design_controller`] keeps.
+pub const KEPT_DESIGNS: usize = 8;
+
+/// The designs kept, oldest first, by their spec's `{:?}`.
+static DESIGNS: std::sync::Mutex<Vec<(String, Controller)>> = std::sync::Mutex::new(Vec::new());
+
+fn design_afresh(spec: &ControllerSpec) -> Result<Controller> {
     Ok(match spec.feedback {
         Some(_) if spec.crossover.is_some() => {
             return Err(crate::Error::Setting {
