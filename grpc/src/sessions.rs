@@ -42,6 +42,8 @@ pub struct Session {
     pub last_used: Instant,
     /// The wing's kinematics per phase of its grid, kept between requests (core's `phase`).
     pub cache: PhaseCache,
+    /// Gusts it meets as its time runs (`CreateSessionRequest.wind`).
+    pub gusts: Option<Arc<hawkmoth::model::wind::Wind>>,
 }
 
 impl Session {
@@ -99,7 +101,10 @@ impl Session {
             if k % 1024 == 0 && cancel.load(Ordering::Relaxed) {
                 return true;
             }
-            match stepper.step(plant.as_ref(), u, air) {
+            let t = stepper.time();
+            let gust = self.gusts.as_ref().map_or([0.0; 2], |w| w.at(t));
+            let held = Air::new(air.horizontal + gust[0], air.vertical + gust[1]);
+            match stepper.step(plant.as_ref(), u, held) {
                 Ok(_) => {}
                 // The caller went away or the server is stopping: the state stays at the last step.
                 Err(hawkmoth::Error::Cancelled) => return true,

@@ -71,6 +71,18 @@ pub fn session_out(s: &Session) -> pb::Session {
     }
 }
 
+/// A session's gusts (`CreateSessionRequest.wind`): gusts only, since a session has no end to generate
+/// turbulence for.
+fn session_gusts(w: Option<&pb::Wind>) -> Result<Option<Arc<hawkmoth::model::wind::Wind>>, Status> {
+    if w.is_some_and(|w| w.turbulence.is_some()) {
+        return Err(invalid(
+            "wind.turbulence",
+            "a session has no end to generate turbulence for: give the wind at each step (StepRequest.wind), or fly a scenario (ScenarioSpec.wind)",
+        ));
+    }
+    super::convert::wind(w, 0.0)
+}
+
 /// The inputs of a Step or Simulate: `controls` (Models 1 and 2), `inputs` (any model, checked by it), or
 /// the session's trim inputs.
 fn inputs_for(s: &Session, controls: Option<[f64; 3]>, inputs: &[f64]) -> Result<Vec<f64>, Status> {
@@ -227,6 +239,7 @@ impl SimulationService for Simulation {
             hawkmoth::model::dynamics::validate_state_vector(&v).map_err(status)?;
             v
         };
+        let gusts = session_gusts(r.wind.as_ref())?;
         let store = self.store.clone();
         let s = store.insert(owner, |id| Session {
             id,
@@ -241,6 +254,7 @@ impl SimulationService for Simulation {
             diverged: None,
             last_used: Instant::now(),
             cache: Default::default(),
+            gusts,
         })?;
         let out = session_out(&s.lock().expect("session lock"));
         Ok(Response::new(pb::CreateSessionResponse { session: Some(out) }))

@@ -143,3 +143,27 @@ def test_wind_is_a_keyword_of_every_call(client):
                 lambda: client.trim(wind=(0.1, 0.0), params={"wind_vertical": 0.1})):
         with pytest.raises(ValueError, match="not both"):
             bad()
+
+
+def test_a_sessions_gust_is_the_gust_given_at_each_step(client):
+    import grpc
+
+    # A session's gust is sampled at each grid point and held over the step: the same as a client giving the
+    # gust's value at each step.
+    h = 1.0 / 3000.0
+    gusty = client.session(model="m2", gusts=[{"horizontal": 0.2, "start": 0.01, "duration": 0.03}])
+    fed = client.session(model="m2")
+    for k in range(150):
+        s = (k * h - 0.01) / 0.03
+        g = 0.1 * (1 - np.cos(2 * np.pi * s)) if 0 <= s <= 1 else 0.0
+        t, a = gusty.step(duration=h)
+        _, b = fed.step(duration=h, wind=(g, 0.0))
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12, err_msg=f"step {k}")
+    assert abs(a[1] - client.session(model="m2").step(duration=150 * h)[1][1]) > 1e-4  # the gust moved it
+    import hawkmoth_client as hc
+
+    # Turbulence on a session is refused with the reason (the client's session() cannot even ask for it).
+    with pytest.raises(grpc.RpcError) as e:
+        client._sim.CreateSession(hc.pb.CreateSessionRequest(
+            wind=hc._wind(None, {"intensity": 0.1, "scale": 1, "speed": 0.3})))
+    assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "turbulence" in e.value.details()

@@ -499,10 +499,11 @@ class Client:
 
     @_client_errors
     def session(self, model: str = "m1", steps_per_beat: int = 100, initial_state: Optional[Sequence[float]] = None, params=None,
-                trim: str = "periodic", drive: Optional[Dict[str, float]] = None, wind=None) -> Session:
+                trim: str = "periodic", drive: Optional[Dict[str, float]] = None, wind=None, gusts=None) -> Session:
         """A vehicle; by default on the exact hover orbit at its controls (trim='periodic'), or at the averaged trim.
         `initial_state` is the body state [u, w, theta, q] or the model's whole state; Model 3 ('m3', the flap driven
-        by the hinge torque) takes `drive={'rotor_ratio': .., 'quality': ..}`."""
+        by the hinge torque) takes `drive={'rotor_ratio': .., 'quality': ..}`. `wind` is a steady wind, `gusts` (as
+        `scenario`'s) blow as the session's time runs, held over each grid step."""
         req = pb.CreateSessionRequest(model=_model(model), parameters=_params(params, wind), steps_per_beat=steps_per_beat,
                                       trim=_trim_kind(trim))
         d = _drive(drive)
@@ -517,6 +518,9 @@ class Client:
             req.initial_state.CopyFrom(pb.State(u=u, w=w, theta=th, q=q))
         elif initial_state is not None:
             req.initial_state_vector.extend(float(v) for v in initial_state)
+        wind_msg = _wind(gusts, None)
+        if wind_msg is not None:
+            req.wind.CopyFrom(wind_msg)
         return Session(self, self._sim.CreateSession(req, **self._kw).session)
 
     @_client_errors
