@@ -198,6 +198,29 @@ impl std::str::FromStr for TurbulenceArg {
     }
 }
 
+/// The gusts and turbulence a closed-loop run's vehicle meets (`scenario`, `model3`).
+#[derive(Debug, Clone, Args)]
+pub struct GustArgs {
+    /// A `1 − cos` gust the flown vehicle meets, `horizontal=A,start=T,duration=D` or `vertical=A,...` (m/s,
+    /// s; horizontal along +w at hover, vertical up). Repeatable. The periodic fidelity only; the controller
+    /// is designed without it. The wind is sampled at each RK4 grid point and held over the step, as a
+    /// co-simulation holds the plant FMU's wind inputs.
+    #[arg(long = "gust", value_name = "horizontal=A,start=T,duration=D")]
+    pub gusts: Vec<GustArg>,
+    /// Dryden turbulence the flown vehicle meets, `intensity=S,scale=L,speed=V,seed=N` (m/s, m, m/s): RMS
+    /// speed per axis, scale length, and the speed that carries the frozen turbulence past the hovering
+    /// vehicle. The periodic fidelity only.
+    #[arg(long, value_name = "intensity=S,scale=L,speed=V,seed=N")]
+    pub turbulence: Option<TurbulenceArg>,
+}
+
+impl GustArgs {
+    /// The wind of a run of `duration` s ([`gusts_and_turbulence`]).
+    pub fn build(&self, duration: f64) -> Result<Option<std::sync::Arc<hawkmoth::model::wind::Wind>>> {
+        gusts_and_turbulence(&self.gusts, self.turbulence, duration)
+    }
+}
+
 /// The gusts and turbulence of a run of `duration` s, built (`None`: neither given).
 pub fn gusts_and_turbulence(
     gusts: &[GustArg],

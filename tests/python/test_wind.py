@@ -167,3 +167,27 @@ def test_a_sessions_gust_is_the_gust_given_at_each_step(client):
         client._sim.CreateSession(hc.pb.CreateSessionRequest(
             wind=hc._wind(None, {"intensity": 0.1, "scale": 1, "speed": 0.3})))
     assert e.value.code() == grpc.StatusCode.INVALID_ARGUMENT and "turbulence" in e.value.details()
+
+
+def test_model_3_flies_through_a_gust_the_same_everywhere(client, tmp_path):
+    import hawkmoth
+
+    gust = {"horizontal": 0.2, "start": 1.0, "duration": 0.5}
+
+    def cli(*extra):
+        out = tmp_path / f"m3{len(extra)}.csv"
+        r = subprocess.run([HAWKMOTH, "model3", "--duration", "3", "--csv", str(out), *extra], capture_output=True,
+                           text=True)
+        assert r.returncode == 0, r.stderr
+        return np.loadtxt(out, delimiter=",", skiprows=1)
+
+    calm, gusty = cli(), cli("--gust", "horizontal=0.2,start=1,duration=0.5")
+    before = calm[:, 0] <= 1.0
+    np.testing.assert_array_equal(calm[before], gusty[before])
+    assert np.max(np.abs(gusty[~before, 2] - calm[~before, 2])) > 0.05
+    # The service and the native package fly Model 3 through the same gust (`model="m3"`).
+    nat = hawkmoth.scenario(model="m3", duration=3.0, gusts=[gust])
+    rpc = client.scenario(model="m3", duration=3.0, gusts=[gust])
+    for i, name in enumerate(("d_u", "d_w", "d_theta", "d_q"), start=1):
+        np.testing.assert_allclose(getattr(nat, name), gusty[:, i], rtol=0, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(rpc[name], gusty[:, i], rtol=0, atol=1e-12, err_msg=name)

@@ -275,6 +275,8 @@ struct Driven<'a> {
     plant: &'a Plant3,
     lp: FlapLoop,
     torques: Vec<f64>,
+    /// The wind held over the current step.
+    air: Air,
 }
 
 impl Flown<8> for Driven<'_> {
@@ -285,8 +287,11 @@ impl Flown<8> for Driven<'_> {
         self.lp.amplitude = a;
         Ok(())
     }
+    fn start_step(&mut self, t: f64) {
+        self.air = self.plant.body().wind_held_at(t);
+    }
     fn rhs(&self, t: f64, x: &State8, u: &Controls) -> State8 {
-        self.lp.rhs(self.plant, t, x, u, Air::STILL)
+        self.lp.rhs(self.plant, t, x, u, self.air)
     }
     fn sampled(&mut self, t: f64, x: &State8, u: &Controls) {
         self.torques.push(self.lp.torque(t, x, u[0]));
@@ -303,7 +308,8 @@ fn run3(
     s: &Scenario,
     n: usize,
 ) -> Result<(ClosedLoopRun, Vec<f64>, State8)> {
-    let mut flown = Driven { plant, lp: *lp, torques: crate::integrate::sampled::reserve(n / s.decimate + 2)? };
+    let torques = crate::integrate::sampled::reserve(n / s.decimate + 2)?;
+    let mut flown = Driven { plant, lp: *lp, torques, air: Air::STILL };
     let (run, end) = run(&mut flown, law, op, start, s, n)?;
     Ok((run, flown.torques, end))
 }

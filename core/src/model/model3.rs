@@ -138,6 +138,13 @@ impl Plant3 {
         self
     }
 
+    /// The same vehicle flying in a time-varying wind ([`Plant::with_wind`]: a run samples it at each grid
+    /// point and holds it over the step).
+    pub fn with_wind(mut self, wind: std::sync::Arc<crate::model::wind::Wind>) -> Self {
+        self.body = self.body.with_wind(wind);
+        self
+    }
+
     /// The Model 2 plant with the same parameters: what Model 3 becomes when `φ` follows eq. 2.24 exactly.
     pub fn body(&self) -> &Plant {
         &self.body

@@ -57,8 +57,10 @@ impl ClosedLoopSpec {
         })
     }
 
-    /// The parameters the servo is designed on: in still air, always. The wind, steady or not, is the air
-    /// the vehicle flies in, which the controller does not know; its integrators take a steady wind out.
+    /// The parameters the servo of Models 1–2 is designed on: in still air, always. The wind, steady or not,
+    /// is the air the vehicle flies in, which the controller does not know; its integrators take a steady
+    /// wind out. (Model 3's hierarchical design is about its own hover, steady wind included:
+    /// [`Model3Flight::fly`].)
     pub fn design(&self) -> Params {
         let mut p = self.design_params.unwrap_or(self.params);
         p.vehicle.wind_horizontal = 0.0;
@@ -72,8 +74,8 @@ impl ClosedLoopSpec {
     /// under a beat-synchronous outer loop designed on Model 2 (its body).
     pub fn check(&self) -> Result<()> {
         let refuse = |name, expected| Err(crate::Error::Setting { name, expected });
-        if self.wind.is_some() && (self.fidelity != Fidelity::Periodic || self.model3.is_some()) {
-            return refuse("wind", "gusts and turbulence act on the time-periodic Models 1 and 2 only");
+        if self.wind.is_some() && self.fidelity != Fidelity::Periodic {
+            return refuse("wind", "gusts and turbulence act on the time-periodic models only");
         }
         if self.model3.is_none() {
             return Ok(());
@@ -215,7 +217,7 @@ fn design_afresh(spec: &ControllerSpec) -> Result<Controller> {
 /// Model 3 flown by the hierarchical controller from its own hover (what `hawkmoth model3` runs).
 fn run_model3(sp: &ClosedLoopSpec, drive: [f64; 3], fb: Feedback) -> Result<(ClosedLoopRun, Trim)> {
     let v = Model3Flight::build(sp.params, drive, &sp.weights, fb, sp.scenario.steps_per_beat)?;
-    Ok((v.fly(&sp.scenario)?.0, v.outer.operating_point()))
+    Ok((v.fly(&sp.scenario, sp.wind.as_ref())?.0, v.outer.operating_point()))
 }
 
 /// Model 3 and its hierarchical controller (Fig. 5.32), built by its rules: a resonant drive, the inner
@@ -256,9 +258,19 @@ impl Model3Flight {
         Ok(Model3Flight { plant, inner_loop, outer, hover })
     }
 
-    /// Flies scenario `s` from the hover: the run and the motor torque per wing at each sample (N m).
-    pub fn fly(&self, s: &Scenario) -> Result<(ClosedLoopRun, Vec<f64>)> {
-        crate::flight::model3::fly3(&self.plant, &self.inner_loop, &self.outer, &self.hover.start, s)
+    /// Flies scenario `s` from the hover, through `wind` (gusts, turbulence) if given: the run and the motor
+    /// torque per wing at each sample (N m). The design and the hover it starts from are those of the
+    /// parameters, their steady wind included (Model 3's hierarchical design is about its own hover).
+    pub fn fly(
+        &self,
+        s: &Scenario,
+        wind: Option<&std::sync::Arc<crate::model::wind::Wind>>,
+    ) -> Result<(ClosedLoopRun, Vec<f64>)> {
+        let (lp, outer, start) = (&self.inner_loop, &self.outer, &self.hover.start);
+        match wind {
+            Some(w) => crate::flight::model3::fly3(&self.plant.clone().with_wind(w.clone()), lp, outer, start, s),
+            None => crate::flight::model3::fly3(&self.plant, lp, outer, start, s),
+        }
     }
 }
 

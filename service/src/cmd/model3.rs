@@ -57,6 +57,8 @@ pub struct Args {
     /// Plot the closed-loop run (u, w and the motor torque against time) to this .svg or .png file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub air: crate::support::GustArgs,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -71,12 +73,15 @@ pub fn run(a: Args) -> Result<()> {
     let feedback = a.feedback;
     let drive_spec = [a.rotor_ratio, a.quality, a.inner_bandwidth];
     let v = Model3Flight::build(p, drive_spec, &Weights::default(), feedback, a.steps_per_beat)?;
+    // Gusts and turbulence reach the closed-loop run only; the drive report, the tracking error and the
+    // Floquet analysis are of the hover.
+    let wind = a.air.build(a.duration + 1.0)?;
     let (m3, lp, hover, act) = (&v.plant, &v.inner_loop, &v.hover, *v.plant.actuator());
     // The outer loop's exact hover (Model 2's) is the stroke the drive report flies.
     let drive = hover_drive_from(&p, &act, &v.outer.hover)?;
     let (amp, phase) = tracking_error(m3, lp, &hover.controls, &hover.start, a.steps_per_beat)?;
     let s = Scenario { steps_per_beat: a.steps_per_beat, ..Scenario::step(refs, a.duration) };
-    let (run, torque) = v.fly(&s)?;
+    let (run, torque) = v.fly(&s, wind.as_ref())?;
     let closed = closed_loop_floquet3(m3, lp, &v.outer, hover)?;
     let mean = run.final_beat_mean(m3.period(), 3);
     let summary = hawkmoth::flight::summary::RunSummary::judged(&run, &refs, &a.tolerance);

@@ -47,16 +47,8 @@ pub struct Args {
     /// continuous.
     #[arg(long, value_enum, default_value = "beat-map")]
     pub feedback: hawkmoth::flight::hover::Feedback,
-    /// A `1 − cos` gust the flown vehicle meets, `horizontal=A,start=T,duration=D` or `vertical=A,...` (m/s,
-    /// s; horizontal along +w at hover, vertical up). Repeatable. The periodic fidelity only; the controller
-    /// is designed without it.
-    #[arg(long = "gust", value_name = "horizontal=A,start=T,duration=D")]
-    pub gusts: Vec<crate::support::GustArg>,
-    /// Dryden turbulence the flown vehicle meets, `intensity=S,scale=L,speed=V,seed=N` (m/s, m, m/s): RMS
-    /// speed per axis, scale length, and the speed that carries the frozen turbulence past the hovering
-    /// vehicle. The periodic fidelity only.
-    #[arg(long, value_name = "intensity=S,scale=L,speed=V,seed=N")]
-    pub turbulence: Option<crate::support::TurbulenceArg>,
+    #[command(flatten)]
+    pub air: crate::support::GustArgs,
     /// Which variables the averaged model averages (the continuous servo's design model, the averaged and linear fidelities, the averaged trim): velocity (the thesis's) or momentum (first order; Model
     /// 2's averaged hover within 0.5 deg of the exact orbit's).
     #[arg(long, value_enum, default_value_t = Coordinates::Velocity)]
@@ -84,7 +76,7 @@ pub fn run(a: Args) -> Result<()> {
         trim: a.trim,
         feedback: a.feedback,
         averaging: a.averaging,
-        wind: crate::support::gusts_and_turbulence(&a.gusts, a.turbulence, a.duration + 1.0)?,
+        wind: a.air.build(a.duration + 1.0)?,
         model: &a.model,
         weights: &a.weights,
         commands: &a.commands,
