@@ -359,6 +359,26 @@ pub fn create(path: &str) -> Result<std::fs::File> {
     std::fs::File::create(path).map_err(|e| CliError::File { path: hawkmoth::echo(path), error: e.to_string() })
 }
 
+/// `--json` and `--csv -` would both write to standard output.
+pub fn refuse_json_with_csv_on_stdout(json: bool, csv: Option<&str>) -> Result<()> {
+    if json && csv == Some("-") {
+        return Err(CliError::Input(hawkmoth::Error::Setting {
+            name: "json",
+            expected: "the JSON summary and CSV samples cannot both go to standard output: give --csv a file",
+        }));
+    }
+    Ok(())
+}
+
+/// Where a `--csv` goes: the file, or standard output for `-`.
+pub fn sink(path: &str) -> Result<Box<dyn Write>> {
+    Ok(if path == "-" {
+        Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
+    } else {
+        Box::new(std::io::BufWriter::new(create(path)?))
+    })
+}
+
 /// `--fidelity`.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum FidelityChoice {
@@ -387,12 +407,7 @@ impl FidelityChoice {
 pub fn scenario(a: ScenarioArgs<'_>) -> Result<()> {
     crate::support::check_output_paths([a.csv.map(Path::new)])?;
     crate::plot::check_plot_path(a.plot)?;
-    if a.json && a.csv == Some("-") {
-        return Err(CliError::Input(hawkmoth::Error::Setting {
-            name: "json",
-            expected: "the JSON summary and CSV samples cannot both go to standard output: give --csv a file",
-        }));
-    }
+    refuse_json_with_csv_on_stdout(a.json, a.csv)?;
     let refs = parse_commands(a.commands)?;
     let signals = plot_signals(a.signals)?;
     let weights = a.weights.weights()?;
@@ -579,11 +594,7 @@ pub(crate) fn verdict(runs: &[ClosedLoopRun], summaries: &[RunSummary]) -> Resul
 }
 
 fn write_scenario_csv(csv: &str, runs: &[ClosedLoopRun]) -> Result<()> {
-    let mut sink: Box<dyn Write> = if csv == "-" {
-        Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
-    } else {
-        Box::new(std::io::BufWriter::new(create(csv)?))
-    };
+    let mut sink = sink(csv)?;
     let many = runs.len() > 1;
     let amplitude = runs.iter().any(|r| r.samples.iter().any(|s| s.d_phi_m.is_some()));
     use hawkmoth::flight::summary::{StateDeviation, COMMAND_NAMES, CONTROL_DEVIATION_NAMES};

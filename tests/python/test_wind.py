@@ -182,6 +182,10 @@ def test_model_3_flies_through_a_gust_the_same_everywhere(client, tmp_path):
         return np.loadtxt(out, delimiter=",", skiprows=1)
 
     calm, gusty = cli(), cli("--gust", "horizontal=0.2,start=1,duration=0.5")
+    # `--csv -`: the samples on standard output, the report on standard error (as `scenario`).
+    r = subprocess.run([HAWKMOTH, "model3", "--duration", "3", "--csv", "-"], capture_output=True, text=True)
+    assert r.returncode == 0 and "hover stroke" in r.stderr
+    np.testing.assert_array_equal(np.loadtxt(r.stdout.splitlines()[1:], delimiter=","), calm)
     before = calm[:, 0] <= 1.0
     np.testing.assert_array_equal(calm[before], gusty[before])
     assert np.max(np.abs(gusty[~before, 2] - calm[~before, 2])) > 0.05

@@ -67,6 +67,7 @@ pub struct Args {
 /// Runs `hawkmoth model3`.
 pub fn run(a: Args) -> Result<()> {
     crate::support::check_output_paths([a.csv.as_deref()])?;
+    crate::control_cmds::refuse_json_with_csv_on_stdout(a.json, a.csv.as_deref().and_then(|p| p.to_str()))?;
     crate::plot::check_plot_path(a.plot.as_deref())?;
     let p = Params::with_overrides(&crate::support::with_wind(&a.params, a.wind))?;
     let refs = crate::control_cmds::parse_commands(&a.commands)?;
@@ -86,8 +87,7 @@ pub fn run(a: Args) -> Result<()> {
     let mean = run.final_beat_mean(m3.period(), 3);
     let summary = hawkmoth::flight::summary::RunSummary::judged(&run, &refs, &a.tolerance);
     if let Some(path) = &a.csv {
-        let path = path.to_string_lossy();
-        let mut f = std::io::BufWriter::new(crate::control_cmds::create(&path)?);
+        let mut f = crate::control_cmds::sink(&path.to_string_lossy())?;
         use hawkmoth::flight::summary::{StateDeviation, CONTROL_DEVIATION_NAMES};
         writeln!(f, "time,{},{},hinge_torque", StateDeviation::NAMES.join(","), CONTROL_DEVIATION_NAMES.join(","))?;
         for (smp, tau) in run.samples.iter().zip(&torque) {
@@ -206,6 +206,11 @@ pub fn run(a: Args) -> Result<()> {
     }
     use crate::control_cmds::SummaryLine;
     t += &format!("\n{}\n(followed: {})", summary.line(), a.tolerance);
-    emit(&t)?;
+    // The report is the answer; it goes to stdout unless the samples do (`--csv -`).
+    if a.csv.as_deref() == Some(std::path::Path::new("-")) {
+        eprintln!("{t}");
+    } else {
+        emit(&t)?;
+    }
     crate::control_cmds::verdict(std::slice::from_ref(&run), std::slice::from_ref(&summary))
 }

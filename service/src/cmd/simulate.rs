@@ -78,11 +78,7 @@ pub fn run(a: Args) -> Result<()> {
     let fid: Fidelity = fidelity.into();
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let (tr, t) = hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, speed, &dx, &settings)?;
-    let mut sink: Box<dyn Write> = if csv == "-" {
-        Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
-    } else {
-        Box::new(std::io::BufWriter::new(crate::control_cmds::create(&csv)?))
-    };
+    let mut sink = crate::control_cmds::sink(&csv)?;
     output::write_csv(&mut sink, avg.plant(), fid, &tr, &t.controls)?;
     sink.flush()?;
     match tr.diverged {
@@ -121,11 +117,7 @@ fn run_model3(a: Args) -> Result<()> {
     let x0 = [s[0] + dx[0], s[1] + dx[1], s[2] + dx[2], s[3] + dx[3], s[4], s[5]];
     let input = hawkmoth::analysis::driven::DriveInput { torque: a.hinge_torque, ..dp.hover_input() };
     let (samples, diverged) = dp.simulate(&x0, &input, &settings)?;
-    let mut sink: Box<dyn Write> = if a.csv == "-" {
-        Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
-    } else {
-        Box::new(std::io::BufWriter::new(crate::control_cmds::create(&a.csv)?))
-    };
+    let mut sink = crate::control_cmds::sink(&a.csv)?;
     output::write_driven_csv(&mut sink, dp.plant().body(), dp.controls(), &samples)?;
     sink.flush()?;
     match diverged {
