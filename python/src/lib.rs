@@ -349,10 +349,11 @@ fn design_lqr<'py>(
 
 /// An open-loop run from the trim with its controls held, as `hawkmoth simulate`: the periodic model from
 /// the exact periodic hover orbit (`start="periodic"`; "exact" is read too) or the averaged trim (`"averaged"`), or the averaged or linear
-/// model; `perturbation` is added to the start state. Returns `time, u, w, theta, q` (absolute states) as
+/// model; `perturbation` is added to the start state; `gusts` and `turbulence` (as `scenario`'s) reach the
+/// periodic model, held over each grid step. Returns `time, u, w, theta, q` (absolute states) as
 /// arrays, the held `controls`, and `diverged` (None, or why the run stopped early).
 #[pyfunction]
-#[pyo3(signature = (model="m1", fidelity="periodic", start="periodic", duration=1.0, steps_per_beat=100, decimate=1, perturbation=None, params=None, wind=None))]
+#[pyo3(signature = (model="m1", fidelity="periodic", start="periodic", duration=1.0, steps_per_beat=100, decimate=1, perturbation=None, params=None, wind=None, gusts=None, turbulence=None))]
 #[allow(clippy::too_many_arguments)]
 fn simulate<'py>(
     py: Python<'py>,
@@ -365,13 +366,20 @@ fn simulate<'py>(
     perturbation: Option<[f64; 4]>,
     params: Option<&Bound<'py, PyDict>>,
     wind: Option<(f64, f64)>,
+    gusts: Option<Vec<std::collections::HashMap<String, f64>>>,
+    turbulence: Option<std::collections::HashMap<String, f64>>,
 ) -> R<Bound<'py, PyDict>> {
     let (m, p, fid) = (body_model(model)?, self::params(params, wind)?, parse::<Fidelity>(fidelity)?);
     let start = start_of(start)?;
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let dx = perturbation.unwrap_or([0.0; 4]);
+    let air = wind_of(gusts, turbulence, duration)?;
     let (tr, t) = interruptible(py, || {
-        let avg = Averaged::first(Plant::new(p, m)?);
+        let plant = Plant::new(p, m)?;
+        let avg = Averaged::first(match air {
+            Some(w) => plant.with_wind(w),
+            None => plant,
+        });
         hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, 0.0, &dx, &settings)
     })?;
     let d = trajectory_dict(py, &tr)?;

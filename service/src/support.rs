@@ -202,8 +202,8 @@ impl std::str::FromStr for TurbulenceArg {
 #[derive(Debug, Clone, Args)]
 pub struct GustArgs {
     /// A `1 − cos` gust the flown vehicle meets, `horizontal=A,start=T,duration=D` or `vertical=A,...` (m/s,
-    /// s; horizontal along +w at hover, vertical up). Repeatable. The periodic fidelity only; the controller
-    /// is designed without it. The wind is sampled at each RK4 grid point and held over the step, as a
+    /// s; horizontal along +w at hover, vertical up). Repeatable. The periodic fidelity only; a controller is
+    /// designed without it. The wind is sampled at each RK4 grid point and held over the step, as a
     /// co-simulation holds the plant FMU's wind inputs.
     #[arg(long = "gust", value_name = "horizontal=A,start=T,duration=D")]
     pub gusts: Vec<GustArg>,
@@ -322,6 +322,15 @@ impl AveragingArgs {
 
 /// A helper of the command modules: the averaged model `a` describes.
 pub(crate) fn averaged(m: &ModelArgs, a: &AveragingArgs) -> Result<Averaged> {
+    averaged_in(m, a, None)
+}
+
+/// [`averaged`] of the plant flying in `wind` (gusts, turbulence), which its time-domain runs meet.
+pub(crate) fn averaged_in(
+    m: &ModelArgs,
+    a: &AveragingArgs,
+    wind: Option<std::sync::Arc<hawkmoth::model::wind::Wind>>,
+) -> Result<Averaged> {
     let order = Order::from_number(a.order)?;
     if order == Order::First && a.gauge == Gauge::Mean {
         return Err(CliError::Input(hawkmoth::Error::BadSetting {
@@ -330,7 +339,11 @@ pub(crate) fn averaged(m: &ModelArgs, a: &AveragingArgs) -> Result<Averaged> {
             expected: "--gauge chooses second order's transformation: give it with --order 2",
         }));
     }
-    Ok(Averaged::with_default_nodes(plant(m)?, order).with_gauge(a.gauge).with_coordinates(a.averaging)?)
+    let p = match wind {
+        Some(w) => plant(m)?.with_wind(w),
+        None => plant(m)?,
+    };
+    Ok(Averaged::with_default_nodes(p, order).with_gauge(a.gauge).with_coordinates(a.averaging)?)
 }
 
 /// A helper of the command modules.

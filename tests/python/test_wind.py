@@ -195,3 +195,32 @@ def test_model_3_flies_through_a_gust_the_same_everywhere(client, tmp_path):
     for i, name in enumerate(("d_u", "d_w", "d_theta", "d_q"), start=1):
         np.testing.assert_allclose(getattr(nat, name), gusty[:, i], rtol=0, atol=1e-12, err_msg=name)
         np.testing.assert_allclose(rpc[name], gusty[:, i], rtol=0, atol=1e-12, err_msg=name)
+
+
+def test_an_open_loop_run_meets_the_gust_a_session_meets(client, tmp_path):
+    # `simulate --gust`: the open-loop vehicle from its exact hover, the gust held over each grid step, is the
+    # session's run through the same gust, step for step; and Model 3's open loop meets it too.
+    def sim(*extra, model="m2"):
+        out = tmp_path / f"{model}{len(extra)}.csv"
+        r = subprocess.run([HAWKMOTH, "simulate", "--model", model, "--duration", "0.1", "--decimate", "1",
+                            "--csv", str(out), *extra], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        return np.loadtxt(out, delimiter=",", skiprows=1)
+
+    gust = ["--gust", "horizontal=0.3,start=0.02,duration=0.04"]
+    calm, gusty = sim(), sim(*gust)
+    before = calm[:, 0] <= 0.02
+    np.testing.assert_array_equal(calm[before], gusty[before])
+    assert np.max(np.abs(gusty[:, 2] - calm[:, 2])) > 1e-3
+    s = client.session(model="m2", gusts=[{"horizontal": 0.3, "start": 0.02, "duration": 0.04}])
+    r = s.simulate(horizon=0.1)
+    np.testing.assert_allclose(np.column_stack([r[n] for n in ("u", "w", "theta", "q")]), gusty[1:, 1:5],
+                               rtol=0, atol=1e-12)
+    import hawkmoth
+
+    nat = hawkmoth.simulate(model="m2", duration=0.1, decimate=1,
+                            gusts=[{"horizontal": 0.3, "start": 0.02, "duration": 0.04}])
+    np.testing.assert_array_equal(np.column_stack([nat[n] for n in ("time", "u", "w", "theta", "q")]), gusty[:, :5])
+    m3_calm, m3_gusty = sim(model="m3"), sim(*gust, model="m3")
+    assert np.array_equal(m3_calm[m3_calm[:, 0] <= 0.02], m3_gusty[m3_gusty[:, 0] <= 0.02])
+    assert np.max(np.abs(m3_gusty[:, 2] - m3_calm[:, 2])) > 1e-3

@@ -173,8 +173,14 @@ pub struct DrivenSample {
 }
 
 impl DrivenPlant {
-    /// Open-loop run from `x0` with the inputs `u` held: the kept samples and the divergence, if the run left
-    /// the model's domain (the samples stop before it).
+    /// The same vehicle in a time-varying wind, which [`DrivenPlant::simulate`] holds over each step.
+    pub fn with_wind(mut self, wind: std::sync::Arc<crate::model::wind::Wind>) -> Self {
+        self.plant = self.plant.with_wind(wind);
+        self
+    }
+
+    /// Open-loop run from `x0` with the inputs `u` held, in the plant's gusts and turbulence if any: the kept
+    /// samples and the divergence, if the run left the model's domain (the samples stop before it).
     pub fn simulate(
         &self,
         x0: &State3,
@@ -184,8 +190,13 @@ impl DrivenPlant {
         crate::model::dynamics::validate_state(&[x0[0], x0[1], x0[2], x0[3]])?;
         crate::model::periodic::Periodic::check_inputs(self, &[u.torque, u.alpha_m, u.alpha_0])?;
         let mut samples = Vec::new();
-        let diverged = crate::integrate::sampled::integrate_sampled(
-            |t, x| self.rhs(t, x, u),
+        // In the plant's gusts and turbulence, sampled at each grid point and held over the step.
+        let body = self.plant.body();
+        let diverged = crate::integrate::sampled::integrate_sampled_stepwise(
+            |t0| {
+                let air = body.wind_held_at(t0);
+                move |t: f64, x: &State3| self.rhs_in(t, x, u, air)
+            },
             x0,
             self.plant.period(),
             s,

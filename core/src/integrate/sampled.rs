@@ -89,13 +89,25 @@ pub fn integrate_sampled<const N: usize>(
     x0: &[f64; N],
     period: f64,
     s: &SimSettings,
+    keep: impl FnMut(f64, &[f64; N]),
+) -> Result<Option<Error>> {
+    integrate_sampled_stepwise(|_| &f, x0, period, s, keep)
+}
+
+/// [`integrate_sampled`] of a field that holds something over each step (a wind sampled at the step's
+/// start): `field_of_step(t_k)` is the field of the step from grid point `t_k`.
+pub fn integrate_sampled_stepwise<const N: usize, F: Fn(f64, &[f64; N]) -> [f64; N]>(
+    field_of_step: impl Fn(f64) -> F,
+    x0: &[f64; N],
+    period: f64,
+    s: &SimSettings,
     mut keep: impl FnMut(f64, &[f64; N]),
 ) -> Result<Option<Error>> {
     let n = s.validate(period)?;
     let mut stepper = crate::integrate::stepper::Stepper::new(period, s.steps_per_beat, *x0);
     keep(0.0, x0);
     for k in 0..n {
-        match stepper.step(&f) {
+        match stepper.step(&field_of_step(stepper.time())) {
             Ok(&x) => {
                 if (k + 1) % s.decimate == 0 || k + 1 == n {
                     keep(stepper.time(), &x);

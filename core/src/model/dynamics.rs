@@ -254,6 +254,11 @@ impl Plant {
         self
     }
 
+    /// Whether the plant flies in a time-varying wind ([`Plant::with_wind`]).
+    pub fn has_gusts(&self) -> bool {
+        self.gusts.is_some()
+    }
+
     /// The time-varying wind at `t` that a step starting there holds ([`Plant::with_wind`]); still air
     /// without one.
     #[inline]
@@ -345,10 +350,16 @@ impl Plant {
     /// The field with the controls `c` held on a phase-locked grid of step `h`, as a closure owning its
     /// [`crate::model::phase::PhaseCache`]: what a stepper integrates.
     pub fn held<'a>(&'a self, c: &'a Controls, h: f64) -> impl Fn(f64, &State) -> State + 'a {
+        let field = self.held_in(c, h);
+        move |t, x| field(t, x, Air::STILL)
+    }
+
+    /// [`Plant::held`] with a wind given at each call (held over a step by the caller).
+    pub fn held_in<'a>(&'a self, c: &'a Controls, h: f64) -> impl Fn(f64, &State, Air) -> State + 'a {
         // The stroke is fixed, so its slots are used without the cache's key check.
         let phases = std::cell::RefCell::new(crate::model::phase::Phases::new(self.period(), h));
-        move |t, x| {
-            let air = self.air_with(Air::STILL);
+        move |t, x, extra| {
+            let air = self.air_with(extra);
             phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given_in(k, x, air))
         }
     }

@@ -170,8 +170,29 @@ pub fn open_loop_run(
         let b = build(&spec)?;
         let c = b.operating_point.controls;
         let h = p.period() / settings.steps_per_beat as f64;
-        let tr = crate::integrate::sampled::integrate(p.held(&c, h), &perturbed(&b.start), p.period(), settings)?;
-        return Ok((tr, b.operating_point));
+        // In the plant's gusts and turbulence, sampled at each grid point and held over the step.
+        let field = p.held_in(&c, h);
+        let x0 = perturbed(&b.start);
+        crate::model::dynamics::validate_state(&x0)?;
+        let mut samples = crate::integrate::sampled::reserve(settings.validate(p.period())? / settings.decimate + 2)?;
+        let diverged = crate::integrate::sampled::integrate_sampled_stepwise(
+            |t0| {
+                let air = p.wind_held_at(t0);
+                let field = &field;
+                move |t: f64, x: &State| field(t, x, air)
+            },
+            &x0,
+            p.period(),
+            settings,
+            |t, x| samples.push(crate::integrate::sampled::Sample { t, x: *x }),
+        )?;
+        return Ok((crate::integrate::sampled::Trajectory { samples, diverged }, b.operating_point));
+    }
+    if avg.plant().has_gusts() {
+        return Err(crate::Error::Setting {
+            name: "wind",
+            expected: "gusts and turbulence act on the time-periodic models only",
+        });
     }
     let t = trim(avg, speed)?;
     let ss = linearize(avg, &t);

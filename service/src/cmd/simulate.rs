@@ -63,6 +63,8 @@ pub struct Args {
     /// Model 3 only: mechanical quality factor of the drive without air.
     #[arg(long, allow_negative_numbers = true, default_value_t = hawkmoth::model::model3::Actuator::DEFAULT_QUALITY)]
     pub quality: f64,
+    #[command(flatten)]
+    pub air: crate::support::GustArgs,
 }
 
 /// Runs `hawkmoth simulate`.
@@ -74,7 +76,8 @@ pub fn run(a: Args) -> Result<()> {
     crate::support::check_output_paths([Some(std::path::Path::new(&csv))])?;
     check_speed(speed)?;
     let dx = parse_perturbation(&perturb)?;
-    let avg = averaged(&model, &AveragingArgs::default())?;
+    let wind = a.air.build(duration + 1.0)?;
+    let avg = crate::support::averaged_in(&model, &AveragingArgs::default(), wind)?;
     let fid: Fidelity = fidelity.into();
     let settings = SimSettings { duration, steps_per_beat, decimate };
     let (tr, t) = hawkmoth::vehicle::factory::open_loop_run(&avg, fid, start, speed, &dx, &settings)?;
@@ -112,7 +115,10 @@ fn run_model3(a: Args) -> Result<()> {
     settings.validate(params.stroke.period())?;
     let body = hawkmoth::model::dynamics::Plant::new(params, hawkmoth::model::dynamics::Model::M2)?;
     let h = hawkmoth::analysis::beatmap::hover(&body, a.steps_per_beat)?;
-    let dp = DrivenPlant::new(&params, &act, &h)?;
+    let dp = match a.air.build(a.duration + 1.0)? {
+        Some(w) => DrivenPlant::new(&params, &act, &h)?.with_wind(w),
+        None => DrivenPlant::new(&params, &act, &h)?,
+    };
     let s = dp.start();
     let x0 = [s[0] + dx[0], s[1] + dx[1], s[2] + dx[2], s[3] + dx[3], s[4], s[5]];
     let input = hawkmoth::analysis::driven::DriveInput { torque: a.hinge_torque, ..dp.hover_input() };
