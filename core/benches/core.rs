@@ -129,8 +129,24 @@ fn benches(c: &mut Criterion) {
         };
         m2_steady.clone().with_wind(std::sync::Arc::new(spec.build(2.0).unwrap()))
     };
+    // Gusts and turbulence are sampled at each grid point and held over the step (what the runs do).
     c.bench_function("simulate/m2_periodic_1s_gust_and_dryden", |b| {
-        b.iter(|| integrate(turbulent.held(&t2.controls, h), &t2.state, period, &s).unwrap())
+        b.iter(|| {
+            let field = turbulent.held_in(&t2.controls, h);
+            let mut samples = Vec::new();
+            hawkmoth::integrate::sampled::integrate_sampled_stepwise(
+                |t0| {
+                    let (air, field) = (turbulent.wind_held_at(t0), &field);
+                    move |t: f64, x: &hawkmoth::model::dynamics::State| field(t, x, air)
+                },
+                &t2.state,
+                period,
+                &s,
+                |t, x| samples.push((t, *x)),
+            )
+            .unwrap();
+            samples
+        })
     });
     c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat_uncached", |b| {
         b.iter(|| integrate(|tt, xx| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())
