@@ -100,7 +100,7 @@ pub fn envelope(plant: &Plant, hover: &ExactHover) -> Result<Envelope> {
 
 /// The lift peak: the pitch amplitude `α_m` that maximises the beat-mean climb speed of the periodic
 /// orbit at symmetric strokes (`φ₀ = α₀ = 0`, which keep `w̄ = 0` and the body upright by symmetry), and
-/// that speed. Continuation from the hover `α_m*` in 1° steps, then golden section, to 0.01°.
+/// that speed. Continuation from the hover `α_m*` in 1° steps, then safeguarded parabolic steps, to 0.001°.
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct LiftPeak {
     /// `α_m` at the peak (rad).
@@ -120,34 +120,57 @@ pub fn lift_peak(plant: &Plant, hover: &ExactHover) -> Result<LiftPeak> {
         Ok(mean[0])
     };
     // Continuation upward in 1° steps (each orbit warm-starts the next) until the climb speed falls,
-    // then golden section inside the last two steps.
+    // then parabolic steps inside the last two steps.
     let step = 1f64.to_radians();
     let mut a0 = hover.controls[1];
-    let (mut prev, mut cur) = (f64::NEG_INFINITY, climb(a0)?);
-    while cur > prev {
+    let mut last = [(f64::NAN, f64::NEG_INFINITY), (f64::NAN, f64::NEG_INFINITY), (a0, climb(a0)?)];
+    while last[2].1 > last[1].1 {
         if a0 + step > 85f64.to_radians() {
             return Err(Error::Numerical("no lift peak below alpha_m = 85 deg"));
         }
         a0 += step;
-        (prev, cur) = (cur, climb(a0)?);
+        last = [last[1], last[2], (a0, climb(a0)?)];
     }
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = (a0 - 2.0 * step, a0);
-    let (mut x1, mut x2) = (b - g * (b - a), a + g * (b - a));
-    let (mut f1, mut f2) = (climb(x1)?, climb(x2)?);
-    while b - a > 0.01f64.to_radians() {
-        if f1 > f2 {
-            b = x2;
-            (x2, f2) = (x1, f1);
-            x1 = b - g * (b - a);
-            f1 = climb(x1)?;
+    if last[0].0.is_nan() {
+        // The climb falls at the first step: the peak lies within a step of the hover, below it or above.
+        let below = last[1].0 - step;
+        last[0] = (below, climb(below)?);
+    }
+    let (alpha_m, climb_speed) = parabolic_peak(last, 0.001f64.to_radians(), &mut climb)?;
+    Ok(LiftPeak { alpha_m, climb_speed })
+}
+
+/// The maximum of `f` bracketed by `[(a, f(a)), (b, f(b)), (c, f(c))]` (`a < b < c`, `f(b)` at least both
+/// ends), by safeguarded parabolic steps (a golden-section step when the parabola's vertex falls outside
+/// the bracket or too close to its best point), until a step moves the best point by less than `tol`.
+/// Returns the best point and its value. `f` is smooth near its peak, so two or three parabolic steps
+/// usually do what golden section does in a dozen.
+fn parabolic_peak(mut p: [(f64, f64); 3], tol: f64, f: &mut dyn FnMut(f64) -> Result<f64>) -> Result<(f64, f64)> {
+    let g = 0.5 * (3.0 - 5f64.sqrt());
+    for _ in 0..60 {
+        let [(a, fa), (b, fb), (c, fc)] = p;
+        let (d1, d2) = ((b - a) * (fb - fc), (b - c) * (fb - fa));
+        let den = 2.0 * (d1 - d2);
+        let vertex = if den != 0.0 { b - ((b - a) * d1 - (b - c) * d2) / den } else { f64::NAN };
+        // Keep the trial strictly inside the bracket and at least a tolerance away from the best point.
+        let x = if vertex.is_finite() && vertex > a + tol && vertex < c - tol && (vertex - b).abs() >= 0.5 * tol {
+            vertex
+        } else if c - b > b - a {
+            b + g * (c - b)
         } else {
-            a = x1;
-            (x1, f1) = (x2, f2);
-            x2 = a + g * (b - a);
-            f2 = climb(x2)?;
+            b - g * (b - a)
+        };
+        let fx = f(x)?;
+        let moved = (x - b).abs();
+        p = match (fx > fb, x < b) {
+            (true, true) => [(a, fa), (x, fx), (b, fb)],
+            (true, false) => [(b, fb), (x, fx), (c, fc)],
+            (false, true) => [(x, fx), (b, fb), (c, fc)],
+            (false, false) => [(a, fa), (b, fb), (x, fx)],
+        };
+        if moved < tol || p[2].0 - p[0].0 < 2.0 * tol {
+            return Ok(p[1]);
         }
     }
-    let alpha_m = 0.5 * (a + b);
-    Ok(LiftPeak { alpha_m, climb_speed: climb(alpha_m)? })
+    Err(Error::Numerical("the lift-peak search did not settle"))
 }
