@@ -98,9 +98,11 @@ fn steady<T: Real>(air: Option<[f64; 2]>) -> Option<[T; 2]> {
     air.map(|a| a.map(T::cst))
 }
 
-/// `[u, w] − R(θ) W` for the air moving at `air` (earth axes `(x_e, z_e)`).
+/// `[u, w] − R(θ) W` for the air moving at `air` (earth axes `(x_e, z_e)`, `None`: still): the body's
+/// velocity relative to the air in body axes, what the aerodynamics see (the inertial dynamics keep the
+/// ground velocity).
 #[inline]
-fn relative_to<T: Real>(x: &[T; 4], air: Option<[T; 2]>) -> (T, T) {
+pub(crate) fn relative_to<T: Real>(x: &[T; 4], air: Option<[T; 2]>) -> (T, T) {
     match air {
         None => (x[0], x[1]),
         Some([wx, wz]) => {
@@ -235,14 +237,6 @@ impl Plant {
             Some(b) => l + b.loads(u, w, q),
             None => l,
         }
-    }
-
-    /// The body's velocity relative to the air moving at `air` (earth axes `(x_e, z_e)`, `None`: still),
-    /// `[u, w] − R(θ) W` in body axes: what the aerodynamics see. The inertial dynamics keep the ground
-    /// velocity.
-    #[inline]
-    pub(crate) fn relative_to_air<T: Real>(x: &[T; 4], air: Option<[T; 2]>) -> (T, T) {
-        relative_to(x, air)
     }
 
     /// The same plant flying in a wind that changes with time (gusts, turbulence), on top of the steady wind

@@ -18,7 +18,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::dual::Real;
-use crate::model::dynamics::{Model, Plant, WingMotion};
+use crate::model::dynamics::{relative_to, Model, Plant, WingMotion};
 use crate::model::frames::WingFrame;
 use crate::model::kinematics::{wing_angles_with, WingAngles};
 use crate::model::params::{Controls, Params};
@@ -245,7 +245,7 @@ impl Plant3 {
         let (st, ct) = theta.sin_cos();
         let g = Vector3::new(st * -v.gravity, zero, ct * v.gravity);
         let aero = if self.body.aero_on() {
-            let (ua, wa) = Plant::relative_to_air(&body, air);
+            let (ua, wa) = relative_to(&body, air);
             self.body.wing.flap_hinge_moment(ua, wa, q, f, a)
         } else {
             zero
@@ -292,7 +292,7 @@ impl Plant3 {
         let h = h0
             + self.body.wing_inertia_times(&f, &f.ez) * phi_ddot
             + self.body.wing_inertia_times(&f, &Vector3::y()) * acc[2];
-        let (ua, wa) = Plant::relative_to_air(&Self::body_state(x), self.body.air_with(Air::STILL));
+        let (ua, wa) = relative_to(&Self::body_state(x), self.body.air_with(Air::STILL));
         let aero = if self.body.aero_on() { self.body.wing.pitch_hinge_moment(ua, wa, x[3], &f, &a) } else { 0.0 };
         f.ey1.dot(&h) - aero
     }
@@ -365,7 +365,7 @@ impl Plant3 {
         let a = self.angles(t, x, c);
         let f = self.body.frame(&a);
         let body = Self::body_state(x);
-        let (u, w) = Plant::relative_to_air(&body, self.body.air_with(Air::STILL));
+        let (u, w) = relative_to(&body, self.body.air_with(Air::STILL));
         self.body.wing.flap_hinge_moment(u, w, body[3], &f, &a)
     }
 }
