@@ -45,7 +45,13 @@ pub fn beat_with(
 /// so they share the wing's kinematics per phase instead of computing them every beat.
 fn beat_in(cache: &PhaseCache, plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<(State, State)> {
     let h = plant.period() / steps as f64;
-    crate::integrate::stepper::one_beat(plant.period(), steps, x0, &|t, x| plant.rhs_cached(cache, h, t, x, c), |_| {})
+    crate::integrate::stepper::one_beat(
+        plant.period(),
+        steps,
+        x0,
+        &|t, x| plant.rhs_cached_in(cache, h, t, x, c, crate::model::wind::Air::STILL),
+        |_| {},
+    )
 }
 
 /// The linearised beat-to-beat map about a periodic orbit, controls held over each beat.

@@ -312,21 +312,9 @@ impl Plant {
         self.field_in(x, &a, &f, || self.inertial(&a, &f), self.air_with(extra))
     }
 
-    /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` held: the wing's kinematics
-    /// come from `cache` (see [`crate::model::phase`]), computed once per phase of the beat.
-    #[inline]
-    pub fn rhs_cached(
-        &self,
-        cache: &crate::model::phase::PhaseCache,
-        h: f64,
-        t: f64,
-        x: &State,
-        c: &Controls,
-    ) -> State {
-        self.rhs_cached_in(cache, h, t, x, c, Air::STILL)
-    }
-
-    /// [`Plant::rhs_cached`] with the wind `extra` held on top of the plant's own.
+    /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` and the wind `extra` (on top of
+    /// the plant's own) held: the wing's kinematics come from `cache` (see [`crate::model::phase`]),
+    /// computed once per phase of the beat.
     #[inline]
     pub fn rhs_cached_in(
         &self,

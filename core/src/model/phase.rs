@@ -138,14 +138,14 @@ mod tests {
         let x = [0.1, -0.2, 1.5, 0.3];
         for k in 0..n {
             for t in [k as f64 * h, k as f64 * h + 0.5 * h] {
-                assert_eq!(p.rhs_cached(&cache, h, t, &x, &c), p.rhs(t, &x, &c));
+                assert_eq!(p.rhs_cached_in(&cache, h, t, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
             }
         }
         // Three beats on, the same phase gives the first beat's field exactly, and the direct field to
         // rounding.
         for k in 0..n {
             let t = (k + 3 * n) as f64 * h;
-            let cached = p.rhs_cached(&cache, h, t, &x, &c);
+            let cached = p.rhs_cached_in(&cache, h, t, &x, &c, crate::model::wind::Air::STILL);
             assert_eq!(cached, p.rhs(k as f64 * h, &x, &c));
             let direct = p.rhs(t, &x, &c);
             for i in 0..4 {
@@ -154,9 +154,9 @@ mod tests {
         }
         // Off the grid, or with other controls, the direct field.
         let t = 0.3 * h;
-        assert_eq!(p.rhs_cached(&cache, h, t, &x, &c), p.rhs(t, &x, &c));
+        assert_eq!(p.rhs_cached_in(&cache, h, t, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
         let c2 = [0.0, 0.5, 0.0];
-        assert_eq!(p.rhs_cached(&cache, h, h, &x, &c2), p.rhs(h, &x, &c2));
+        assert_eq!(p.rhs_cached_in(&cache, h, h, &x, &c2, crate::model::wind::Air::STILL), p.rhs(h, &x, &c2));
     }
 
     #[test]
@@ -167,6 +167,6 @@ mod tests {
         let cache = PhaseCache::new();
         let x = [0.0; 4];
         let t = 100.0 * h;
-        assert_eq!(p.rhs_cached(&cache, h, t, &x, &c), p.rhs(t, &x, &c));
+        assert_eq!(p.rhs_cached_in(&cache, h, t, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
     }
 }
