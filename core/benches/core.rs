@@ -18,10 +18,10 @@ fn benches(c: &mut Criterion) {
     c.bench_function("rhs/m1", |b| b.iter(|| m1.rhs(black_box(0.0123), black_box(&x), black_box(&u))));
     c.bench_function("rhs/m2", |b| b.iter(|| m2.rhs(black_box(0.0123), black_box(&x), black_box(&u))));
     // What a stage costs on the grid once the phase's kinematics are cached.
-    let k1 = m1.kinematics(0.0123, &u);
-    let k2 = m2.kinematics(0.0123, &u);
-    c.bench_function("rhs/m1_given_kinematics", |b| b.iter(|| m1.rhs_given(black_box(&k1), black_box(&x))));
-    c.bench_function("rhs/m2_given_kinematics", |b| b.iter(|| m2.rhs_given(black_box(&k2), black_box(&x))));
+    let (s1, s2) = (m1.slot_at(0.0123, &u), m2.slot_at(0.0123, &u));
+    c.bench_function("rhs/m1_slot", |b| b.iter(|| m1.rates(black_box(&s1), black_box(&x), None)));
+    c.bench_function("rhs/m2_slot", |b| b.iter(|| m2.rates(black_box(&s2), black_box(&x), None)));
+    c.bench_function("rhs/m2_compile_slot", |b| b.iter(|| m2.slot_at(black_box(0.0123), black_box(&u))));
     c.bench_function("rhs/kinematics", |b| b.iter(|| m1.kinematics(black_box(0.0123), black_box(&u))));
     let a1 = Averaged::first(m1.clone());
     let a2 = Averaged::first(m2.clone());
@@ -79,7 +79,7 @@ fn benches(c: &mut Criterion) {
         b.iter(|| integrate(m1.held(&t.controls, h), &t.state, period, &s).unwrap())
     });
     c.bench_function("simulate/m1_periodic_1s_100_steps_per_beat_uncached", |b| {
-        b.iter(|| integrate(|tt, xx| m1.rhs(tt, xx, &t.controls), &t.state, period, &s).unwrap())
+        b.iter(|| integrate(|tt: f64, xx: &[f64; 4]| m1.rhs(tt, xx, &t.controls), &t.state, period, &s).unwrap())
     });
     let ss1 = linearize(&a1, &t);
     let w = hawkmoth::control::Weights::default();
@@ -135,10 +135,7 @@ fn benches(c: &mut Criterion) {
             let field = turbulent.held_in(&t2.controls, h);
             let mut samples = Vec::new();
             hawkmoth::integrate::sampled::integrate_sampled_stepwise(
-                |t0| {
-                    let (air, field) = (turbulent.wind_held_at(t0), &field);
-                    move |t: f64, x: &hawkmoth::model::dynamics::State| field(t, x, air)
-                },
+                |t0| field.in_air(turbulent.wind_held_at(t0)),
                 &t2.state,
                 period,
                 &s,
@@ -149,7 +146,7 @@ fn benches(c: &mut Criterion) {
         })
     });
     c.bench_function("simulate/m2_periodic_1s_100_steps_per_beat_uncached", |b| {
-        b.iter(|| integrate(|tt, xx| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())
+        b.iter(|| integrate(|tt: f64, xx: &[f64; 4]| m2.rhs(tt, xx, &t2.controls), &t2.state, period, &s).unwrap())
     });
     // A batch of 16 Model 2 vehicles (a spread of wing masses), 1 s each, on one and on two threads:
     // vehicle-seconds per second per core against `simulate/m2_periodic_1s_100_steps_per_beat`.

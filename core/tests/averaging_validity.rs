@@ -19,9 +19,14 @@ fn tracking(model: Model) -> ([f64; 4], [f64; 4]) {
     let beats = (0.2 / period).round() as usize;
     let s = SimSettings { duration: beats as f64 * period, steps_per_beat: spb, decimate: 1 };
     let x0 = avg.periodic_start(&t.state, &t.controls).unwrap();
-    let per = integrate(|tt, x| avg.plant().rhs(tt, x, &t.controls), &x0, period, &s).unwrap();
-    let av =
-        integrate(|_, x| avg.rhs(x, &t.controls), &t.state, period, &SimSettings { decimate: spb / 2, ..s }).unwrap();
+    let per = integrate(|tt: f64, x: &[f64; 4]| avg.plant().rhs(tt, x, &t.controls), &x0, period, &s).unwrap();
+    let av = integrate(
+        |_: f64, x: &[f64; 4]| avg.rhs(x, &t.controls),
+        &t.state,
+        period,
+        &SimSettings { decimate: spb / 2, ..s },
+    )
+    .unwrap();
     assert!(per.diverged.is_none() && av.diverged.is_none());
     let mut err = [0.0f64; 4];
     for b in 0..beats {

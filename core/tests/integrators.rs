@@ -12,7 +12,7 @@ fn rk4_final(model: Model, steps_per_beat: usize) -> [f64; 4] {
     let (avg, t, _) = hover(model);
     let plant = avg.plant();
     let s = SimSettings { duration: 1.0, steps_per_beat, decimate: 1_000_000 };
-    let tr = integrate(|tt, x| plant.rhs(tt, x, &t.controls), &t.state, plant.period(), &s).unwrap();
+    let tr = integrate(|tt: f64, x: &[f64; 4]| plant.rhs(tt, x, &t.controls), &t.state, plant.period(), &s).unwrap();
     assert!(tr.diverged.is_none());
     let last = tr.samples.last().unwrap();
     assert!((last.t - 1.0).abs() < 1e-12);

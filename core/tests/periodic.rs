@@ -5,17 +5,18 @@ use hawkmoth::analysis::beatmap::hover;
 use hawkmoth::analysis::driven::DrivenPlant;
 use hawkmoth::integrate::stepper::{Grid, Stepper};
 use hawkmoth::model::dynamics::{Model, Plant};
+use hawkmoth::model::grid_field::GridField;
 use hawkmoth::model::model3::Actuator;
 use hawkmoth::model::params::Params;
 use hawkmoth::{integrate::stepper::AnyStepper, model::periodic::Periodic};
 
-fn same_bits<const N: usize>(p: &dyn Periodic, typed: impl Fn(f64, &[f64; N]) -> [f64; N], x0: [f64; N], u: &[f64]) {
+fn same_bits<const N: usize>(p: &dyn Periodic, typed: impl GridField<N>, x0: [f64; N], u: &[f64]) {
     let grid = Grid::new(p.period(), 100);
     let mut a = AnyStepper::at(grid, 0, x0.to_vec()).unwrap();
     let mut b = Stepper::at(grid, 0, x0);
     for _ in 0..300 {
         a.step(p, u, hawkmoth::model::wind::Air::STILL).unwrap();
-        b.step(&typed).unwrap();
+        b.step_on(&typed).unwrap();
         assert_eq!(a.state(), &b.state()[..], "{} at step {}", p.name(), a.k());
     }
 }
@@ -36,7 +37,7 @@ fn every_model_steps_to_the_same_bits_through_the_generic_interface() {
     let inputs = [2e-5, u.alpha_m, u.alpha_0];
     let held = hawkmoth::analysis::driven::DriveInput { torque: 2e-5, ..u };
     assert_eq!(d.states().iter().map(|s| s.name).collect::<Vec<_>>(), ["u", "w", "theta", "q", "phi", "phi_dot"]);
-    same_bits(&d, |t, x| d.rhs(t, x, &held), *d.start(), &inputs);
+    same_bits(&d, |t: f64, x: &[f64; 6]| d.rhs(t, x, &held), *d.start(), &inputs);
 }
 
 #[test]

@@ -89,8 +89,8 @@ fn a_run_in_wind_is_the_still_air_run_seen_from_the_air() {
         };
         let worst = |steps_per_beat: usize| {
             let s = SimSettings { duration: 0.2, steps_per_beat, decimate: steps_per_beat / 50 };
-            let a = integrate(|t, x| wind.rhs(t, x, &c), &x0, wind.period(), &s).unwrap();
-            let b = integrate(|t, x| still.rhs(t, x, &c), &relative(&x0), still.period(), &s).unwrap();
+            let a = integrate(|t: f64, x: &[f64; 4]| wind.rhs(t, x, &c), &x0, wind.period(), &s).unwrap();
+            let b = integrate(|t: f64, x: &[f64; 4]| still.rhs(t, x, &c), &relative(&x0), still.period(), &s).unwrap();
             let mut worst: f64 = 0.0;
             for (p, q) in a.samples.iter().zip(&b.samples) {
                 let r = relative(&p.x);

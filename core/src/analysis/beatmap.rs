@@ -49,7 +49,9 @@ fn beat_in(cache: &PhaseCache, plant: &Plant, c: &Controls, x0: &State, steps: u
         plant.period(),
         steps,
         x0,
-        &|t, x| plant.rhs_cached_in(cache, h, t, x, c, crate::model::wind::Air::STILL),
+        &crate::model::grid_field::staged(|t, half, x| {
+            plant.rhs_cached_in(cache, h, t, half, x, c, crate::model::wind::Air::STILL)
+        }),
         |_| {},
     )
 }

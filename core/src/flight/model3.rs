@@ -176,7 +176,13 @@ fn beat8_with(
     steps: usize,
     visit: impl FnMut(&State8),
 ) -> Result<(State8, State8)> {
-    crate::integrate::stepper::one_beat(plant.period(), steps, x0, &|t, x| lp.rhs(plant, t, x, c, Air::STILL), visit)
+    crate::integrate::stepper::one_beat(
+        plant.period(),
+        steps,
+        x0,
+        &|t: f64, x: &State8| lp.rhs(plant, t, x, c, Air::STILL),
+        visit,
+    )
 }
 
 /// Model 3's hover: the periodic orbit of the inner-loop-closed vehicle whose beat means are
@@ -290,7 +296,7 @@ impl Flown<8> for Driven<'_> {
     fn start_step(&mut self, t: f64) {
         self.air = self.plant.body().wind_held_at(t);
     }
-    fn rhs(&self, t: f64, x: &State8, u: &Controls) -> State8 {
+    fn rhs(&self, t: f64, _half: Option<usize>, x: &State8, u: &Controls) -> State8 {
         self.lp.rhs(self.plant, t, x, u, self.air)
     }
     fn sampled(&mut self, t: f64, x: &State8, u: &Controls) {

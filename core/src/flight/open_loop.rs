@@ -23,12 +23,12 @@ pub fn simulate(
     let period = plant.period();
     match fidelity {
         Fidelity::Periodic => integrate(plant.held(controls, period / s.steps_per_beat as f64), x0, period, s),
-        Fidelity::Averaged => integrate(|_, x| avg.rhs(x, controls), x0, period, s),
+        Fidelity::Averaged => integrate(|_: f64, x: &State| avg.rhs(x, controls), x0, period, s),
         Fidelity::Linear => {
             let op = linear.operating_point;
             let du: Controls = std::array::from_fn(|i| controls[i] - op.controls[i]);
             let dx0: State = std::array::from_fn(|i| x0[i] - op.state[i]);
-            let mut tr = integrate(|_, dx| linear.rhs(dx, &du), &dx0, period, s)?;
+            let mut tr = integrate(|_: f64, dx: &State| linear.rhs(dx, &du), &dx0, period, s)?;
             for smp in &mut tr.samples {
                 smp.x = std::array::from_fn(|i| smp.x[i] + op.state[i]);
             }

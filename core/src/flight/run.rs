@@ -40,8 +40,9 @@ pub(crate) trait Flown<const N: usize> {
     }
     /// A step starts at `t`: the time-varying wind it holds is sampled now ([`Plant::with_wind`]).
     fn start_step(&mut self, _t: f64) {}
-    /// `ẋ = f(t, x)` under the held command `u`.
-    fn rhs(&self, t: f64, x: &[f64; N], u: &Controls) -> [f64; N];
+    /// `ẋ = f(t, x)` under the held command `u`; `half` is the stage's half-step index within the beat
+    /// ([`crate::model::grid_field::GridField`]).
+    fn rhs(&self, t: f64, half: Option<usize>, x: &[f64; N], u: &Controls) -> [f64; N];
     /// Called with every kept sample (for outputs beyond the state).
     fn sampled(&mut self, _t: f64, _x: &[f64; N], _u: &Controls) {}
 }
@@ -80,8 +81,8 @@ impl Flown<4> for Stroked<'_> {
         self.air = self.plant.wind_held_at(t);
     }
     #[inline]
-    fn rhs(&self, t: f64, x: &State, u: &Controls) -> State {
-        self.flown.as_ref().map_or(self.plant, |(_, p)| p).rhs_cached_in(&self.cache, self.h, t, x, u, self.air)
+    fn rhs(&self, t: f64, half: Option<usize>, x: &State, u: &Controls) -> State {
+        self.flown.as_ref().map_or(self.plant, |(_, p)| p).rhs_cached_in(&self.cache, self.h, t, half, x, u, self.air)
     }
 }
 
@@ -96,7 +97,7 @@ impl Flown<4> for AveragedField<'_> {
         Fidelity::Averaged
     }
     #[inline]
-    fn rhs(&self, _t: f64, x: &State, u: &Controls) -> State {
+    fn rhs(&self, _t: f64, _half: Option<usize>, x: &State, u: &Controls) -> State {
         self.0.rhs(x, u)
     }
 }
@@ -115,7 +116,7 @@ impl Flown<4> for LinearField<'_> {
         Fidelity::Linear
     }
     #[inline]
-    fn rhs(&self, _t: f64, x: &State, u: &Controls) -> State {
+    fn rhs(&self, _t: f64, _half: Option<usize>, x: &State, u: &Controls) -> State {
         let op = &self.ss.operating_point;
         let dx: State = std::array::from_fn(|i| x[i] - op.state[i]);
         let du: Controls = std::array::from_fn(|i| u[i] - op.controls[i]);
@@ -141,11 +142,11 @@ impl<P: Flown<4>> Flown<7> for PerStage<P> {
         self.plant.start_step(t);
     }
     #[inline]
-    fn rhs(&self, t: f64, x: &[f64; 7], _held: &Controls) -> [f64; 7] {
+    fn rhs(&self, t: f64, half: Option<usize>, x: &[f64; 7], _held: &Controls) -> [f64; 7] {
         let c = &self.servo;
         let (xs, z) = ([x[0], x[1], x[2], x[3]], [x[4], x[5], x[6]]);
         let (u, _) = servo_command(&c.design, &c.limits, &xs, &z);
-        let f = self.plant.rhs(t, &xs, &u);
+        let f = self.plant.rhs(t, half, &xs, &u);
         let zdot = integrator_rate(&c.design, &c.limits, &c.references, &xs, &z);
         [f[0], f[1], f[2], f[3], zdot[0], zdot[1], zdot[2]]
     }
@@ -199,7 +200,7 @@ pub(crate) fn run<const N: usize>(
         }
         let t1 = grid.time(k as u64 + 1);
         plant.start_step(grid.time(k as u64));
-        let stepped = stepper.step(&|t, y| plant.rhs(t, y, &u));
+        let stepped = stepper.step_on(&crate::model::grid_field::staged(|t, half, y| plant.rhs(t, half, y, &u)));
         let next = match upright(stepped, op.state[2], t1) {
             Ok(next) => next,
             Err(e) => {

@@ -4,17 +4,32 @@
 //! fall on the same wing phases in every beat ([`crate::integrate::stepper`]).
 
 use crate::error::{Error, Result};
+use crate::model::grid_field::GridField;
 
 /// One classical RK4 step of `ẋ = f(t, x)`.
 #[inline]
 pub fn rk4_step<const N: usize>(f: &impl Fn(f64, &[f64; N]) -> [f64; N], t: f64, x: &[f64; N], h: f64) -> [f64; N] {
-    let k1 = f(t, x);
+    rk4_step_on(f, t, x, h, None)
+}
+
+/// [`rk4_step`] of a [`GridField`], its three stage times' half-step indices (start, middle, end) given for a
+/// step on the grid.
+#[inline]
+pub fn rk4_step_on<const N: usize>(
+    f: &impl GridField<N>,
+    t: f64,
+    x: &[f64; N],
+    h: f64,
+    halves: Option<[usize; 3]>,
+) -> [f64; N] {
+    let [a, m, b] = halves.map_or([None; 3], |i| i.map(Some));
+    let k1 = f.at(t, a, x);
     let x2: [f64; N] = std::array::from_fn(|i| x[i] + 0.5 * h * k1[i]);
-    let k2 = f(t + 0.5 * h, &x2);
+    let k2 = f.at(t + 0.5 * h, m, &x2);
     let x3: [f64; N] = std::array::from_fn(|i| x[i] + 0.5 * h * k2[i]);
-    let k3 = f(t + 0.5 * h, &x3);
+    let k3 = f.at(t + 0.5 * h, m, &x3);
     let x4: [f64; N] = std::array::from_fn(|i| x[i] + h * k3[i]);
-    let k4 = f(t + h, &x4);
+    let k4 = f.at(t + h, b, &x4);
     std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 }
 

@@ -5,6 +5,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::dynamics::{validate_state, State};
+use crate::model::grid_field::GridField;
 use crate::model::limits::{check_steps_per_beat, MAX_STEPS};
 use serde::{Deserialize, Serialize};
 
@@ -75,7 +76,7 @@ pub fn reserve<T>(n: usize) -> Result<Vec<T>> {
 }
 
 /// Fixed-step RK4 of any field `ẋ = f(t, x)`, sampled every `decimate` steps; `h = T / steps_per_beat`.
-pub fn integrate(f: impl Fn(f64, &State) -> State, x0: &State, period: f64, s: &SimSettings) -> Result<Trajectory> {
+pub fn integrate(f: impl GridField<4>, x0: &State, period: f64, s: &SimSettings) -> Result<Trajectory> {
     validate_state(x0)?;
     let mut samples = reserve(s.validate(period)? / s.decimate + 2)?;
     let diverged = integrate_sampled(f, x0, period, s, |t, x| samples.push(Sample { t, x: *x }))?;
@@ -85,18 +86,28 @@ pub fn integrate(f: impl Fn(f64, &State) -> State, x0: &State, period: f64, s: &
 /// [`integrate`] for a state of any size, handing each kept sample (the start, every `decimate`-th step
 /// and the last) to `keep`; returns the divergence if the run stopped early (its samples stop before it).
 pub fn integrate_sampled<const N: usize>(
-    f: impl Fn(f64, &[f64; N]) -> [f64; N],
+    f: impl GridField<N>,
     x0: &[f64; N],
     period: f64,
     s: &SimSettings,
     keep: impl FnMut(f64, &[f64; N]),
 ) -> Result<Option<Error>> {
-    integrate_sampled_stepwise(|_| &f, x0, period, s, keep)
+    integrate_sampled_stepwise(|_| ByRef(&f), x0, period, s, keep)
+}
+
+/// A field borrowed for a step.
+struct ByRef<'a, G>(&'a G);
+
+impl<const N: usize, G: GridField<N>> GridField<N> for ByRef<'_, G> {
+    #[inline]
+    fn at(&self, t: f64, half: Option<usize>, x: &[f64; N]) -> [f64; N] {
+        self.0.at(t, half, x)
+    }
 }
 
 /// [`integrate_sampled`] of a field that holds something over each step (a wind sampled at the step's
 /// start): `field_of_step(t_k)` is the field of the step from grid point `t_k`.
-pub fn integrate_sampled_stepwise<const N: usize, F: Fn(f64, &[f64; N]) -> [f64; N]>(
+pub fn integrate_sampled_stepwise<const N: usize, F: GridField<N>>(
     field_of_step: impl Fn(f64) -> F,
     x0: &[f64; N],
     period: f64,
@@ -107,7 +118,7 @@ pub fn integrate_sampled_stepwise<const N: usize, F: Fn(f64, &[f64; N]) -> [f64;
     let mut stepper = crate::integrate::stepper::Stepper::new(period, s.steps_per_beat, *x0);
     keep(0.0, x0);
     for k in 0..n {
-        match stepper.step(&field_of_step(stepper.time())) {
+        match stepper.step_on(&field_of_step(stepper.time())) {
             Ok(&x) => {
                 if (k + 1) % s.decimate == 0 || k + 1 == n {
                     keep(stepper.time(), &x);

@@ -18,10 +18,12 @@
 //! through its own typed stepper.
 
 use crate::error::{Error, Result};
+use crate::integrate::rk4::{rk4_step, rk4_step_on};
+use crate::model::grid_field::GridField;
+use crate::model::limits::LIMITS;
 use crate::model::periodic::{Periodic, MAX_STATES};
 use crate::model::phase::PhaseCache;
 use crate::model::wind::Air;
-use crate::{integrate::rk4::rk4_step, model::limits::LIMITS};
 
 /// A time grid locked to the wing beat: `steps_per_beat` points per beat of `period`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,12 +31,27 @@ pub struct Grid {
     h: f64,
     /// Grid points per second.
     rate: f64,
+    /// Grid points per beat.
+    steps_per_beat: u64,
 }
 
 impl Grid {
     /// `steps_per_beat` points per beat of `period` (s).
     pub fn new(period: f64, steps_per_beat: usize) -> Self {
-        Grid { h: period / steps_per_beat as f64, rate: steps_per_beat as f64 / period }
+        Grid {
+            h: period / steps_per_beat as f64,
+            rate: steps_per_beat as f64 / period,
+            steps_per_beat: steps_per_beat as u64,
+        }
+    }
+
+    /// The half-step indices within the beat (`i h/2`, [`GridField`]) of the three stage times of the step
+    /// from grid point `k`: its start, its middle and its end.
+    #[inline]
+    pub fn halves(&self, k: u64) -> [usize; 3] {
+        let j = (k % self.steps_per_beat) as usize;
+        let end = if j as u64 + 1 == self.steps_per_beat { 0 } else { 2 * j + 2 };
+        [2 * j, 2 * j + 1, end]
     }
 
     /// Grid step (s).
@@ -106,19 +123,25 @@ impl<const N: usize> Stepper<N> {
         self.step_then(f, |_, _| {})
     }
 
+    /// [`Stepper::step`] of a [`GridField`], told each stage's half-step index.
+    #[inline]
+    pub fn step_on(&mut self, f: &impl GridField<N>) -> Result<&[f64; N]> {
+        self.step_then(f, |_, _| {})
+    }
+
     /// One grid step, with `finish(start, end)` applied to the new state before it is checked (for parts
     /// of the state advanced otherwise than by RK4, such as a sampled servo's forward-Euler integrators).
     #[inline]
     pub fn step_then(
         &mut self,
-        f: &impl Fn(f64, &[f64; N]) -> [f64; N],
+        f: &impl GridField<N>,
         finish: impl FnOnce(&[f64; N], &mut [f64; N]),
     ) -> Result<&[f64; N]> {
         if self.k % crate::cancel::POLL_EVERY == 0 {
             crate::cancel::check()?;
         }
         let t = self.time();
-        let mut next = rk4_step(f, t, &self.x, self.h());
+        let mut next = rk4_step_on(f, t, &self.x, self.h(), Some(self.grid.halves(self.k)));
         finish(&self.x, &mut next);
         if !in_domain(&next) {
             return Err(Error::Diverged {
@@ -178,14 +201,14 @@ pub fn one_beat<const N: usize>(
     period: f64,
     steps: usize,
     x0: &[f64; N],
-    f: &impl Fn(f64, &[f64; N]) -> [f64; N],
+    f: &impl GridField<N>,
     mut each: impl FnMut(&[f64; N]),
 ) -> Result<([f64; N], [f64; N])> {
     let mut stepper = Stepper::new(period, steps, *x0);
     let mut sum = [0.0; N];
     for _ in 0..steps {
         let x = *stepper.state();
-        let next = stepper.step(f)?;
+        let next = stepper.step_on(f)?;
         for i in 0..N {
             sum[i] += 0.5 * (x[i] + next[i]);
         }

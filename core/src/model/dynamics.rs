@@ -281,10 +281,11 @@ impl Plant {
         self.wing.angle_of_attack(u, w, x[3], &self.frame(&a), &a)
     }
 
-    /// The time-periodic vector field `ẋ = f(x, t)` with the stroke controls `c`.
+    /// The time-periodic vector field `ẋ = f(x, t)` with the stroke controls `c` (through the phase's
+    /// [`crate::model::slot::Slot`], as every time-domain run evaluates it).
     #[inline]
     pub fn rhs(&self, t: f64, x: &State, c: &Controls) -> State {
-        self.rhs_on(t, x, c)
+        self.rates(&self.slot_at(t, c), x, self.air_with(Air::STILL))
     }
 
     /// [`Plant::rhs`] at a phase computed beforehand ([`Phase`]): what the averaged field evaluates at its
@@ -296,8 +297,9 @@ impl Plant {
         self.field(x, &a, &f, || self.inertial(&a, &f))
     }
 
-    /// [`Plant::rhs`] on any scalar: with [`crate::model::dual::Dual`] states and controls, the field and its
-    /// derivative along their seeded direction.
+    /// The field on any scalar, in the order the equations are derived: with [`crate::model::dual::Dual`]
+    /// states and controls, the field and its derivative along their seeded direction. On `f64` it equals
+    /// [`Plant::rhs`] to rounding.
     #[inline]
     pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> [T; 4] {
         self.rhs_in(t, x, c, Air { horizontal: T::cst(0.0), vertical: T::cst(0.0) })
@@ -316,34 +318,31 @@ impl Plant {
     /// the plant's own) held: the wing's kinematics come from `cache` (see [`crate::model::phase`]),
     /// computed once per phase of the beat.
     #[inline]
+    #[allow(clippy::too_many_arguments)] // the field's arguments, the grid's two and the stage's index
     pub fn rhs_cached_in(
         &self,
         cache: &crate::model::phase::PhaseCache,
         h: f64,
         t: f64,
+        half: Option<usize>,
         x: &State,
         c: &Controls,
         extra: Air,
     ) -> State {
         let air = self.air_with(extra);
-        cache.with(t, h, &self.stroke(c), |tau| self.kinematics(tau, c), |k| self.rhs_given_in(k, x, air))
+        cache.with(t, half, h, &self.stroke(c), |tau| self.slot_at(tau, c), |s| self.rates(s, x, air))
     }
 
-    /// The field with the controls `c` held on a phase-locked grid of step `h`, as a closure owning its
-    /// [`crate::model::phase::PhaseCache`]: what a stepper integrates.
-    pub fn held<'a>(&'a self, c: &'a Controls, h: f64) -> impl Fn(f64, &State) -> State + 'a {
-        let field = self.held_in(c, h);
-        move |t, x| field(t, x, Air::STILL)
+    /// The field with the controls `c` held on a phase-locked grid of step `h`, owning its slots: what a
+    /// stepper integrates ([`crate::model::grid_field::GridField`]).
+    pub fn held<'a>(&'a self, c: &'a Controls, h: f64) -> Held<'a> {
+        self.held_in(c, h)
     }
 
-    /// [`Plant::held`] with a wind given at each call (held over a step by the caller).
-    pub fn held_in<'a>(&'a self, c: &'a Controls, h: f64) -> impl Fn(f64, &State, Air) -> State + 'a {
-        // The stroke is fixed, so its slots are used without the cache's key check.
+    /// [`Plant::held`], to which a wind can be given per step ([`Held::in_air`]).
+    pub fn held_in<'a>(&'a self, c: &'a Controls, h: f64) -> Held<'a> {
         let phases = std::cell::RefCell::new(crate::model::phase::Phases::new(self.period(), h));
-        move |t, x, extra| {
-            let air = self.air_with(extra);
-            phases.borrow_mut().with(t, |tau| self.kinematics(tau, c), |k| self.rhs_given_in(k, x, air))
-        }
+        Held { plant: self, controls: c, phases, still: self.air_with(Air::STILL) }
     }
 
     /// What the field needs of time: the stroke's angles and rates and the wing frames at `t` with the
@@ -357,18 +356,6 @@ impl Plant {
             Model::M2 => self.inertial(&angles, &frame),
         };
         Kinematics { angles, frame, inertial }
-    }
-
-    /// The field at state `x` given the wing's kinematics.
-    #[inline]
-    pub fn rhs_given<T: Real>(&self, k: &Kinematics<T>, x: &[T; 4]) -> [T; 4] {
-        self.field(x, &k.angles, &k.frame, || k.inertial)
-    }
-
-    /// [`Plant::rhs_given`] in the air moving at `air` (earth axes, [`Plant::air_with`]).
-    #[inline]
-    pub fn rhs_given_in<T: Real>(&self, k: &Kinematics<T>, x: &[T; 4], air: Option<[T; 2]>) -> [T; 4] {
-        self.field_in(x, &k.angles, &k.frame, || k.inertial, air)
     }
 
     /// The field from the wing's angles and frames, taking Model 2's time-only terms from `inertial` (only
@@ -582,6 +569,140 @@ impl Plant {
     }
 }
 
+impl Plant {
+    /// The field at the phase whose kinematics are `k` (for this plant's model), as a [`crate::model::slot::Slot`].
+    pub fn slot(&self, k: &Kinematics) -> crate::model::slot::Slot {
+        let v = &self.params.vehicle;
+        let (a, f, i) = (&k.angles, &k.frame, &k.inertial);
+        let wing = &self.wing;
+        let two_wings = self.model == Model::M2;
+        let mw = if two_wings { v.wing_mass } else { 0.0 };
+        let mt = v.body_mass + 2.0 * mw;
+        let g = v.gravity;
+
+        // Chord-plane velocity: V_b + ω_b × R_h + Ω_w × R_ac with Ω_w = q' y + φ̇ z_sp + α̇' y'.
+        let arm = f.exw * wing.cp_chord + f.ey1 * wing.cp_span;
+        let own = (f.ez * a.phi_dot + f.ey1 * (a.alpha_dot * wing.pitch_rate_gain)).cross(&arm);
+        // q' (y × R_ac − R_h,x z): the body rate's part, per unit q.
+        let rate = Vector3::new(arm.z, 0.0, -(wing.hinge.x + arm.x)) * wing.body_rate_gain;
+        let along = |e: &Vector3<f64>| [own.dot(e), e.x, e.z, rate.dot(e)];
+
+        // Across and along the chord (cos α, −sin α) of the (x', z') plane: S = U × x_c, C = U · x_c.
+        let (ux, uz) = (along(&f.ex1), along(&f.ez));
+        let (cx, cz) = (f.cos_alpha, -f.sin_alpha);
+        let sin_u = std::array::from_fn(|j| ux[j] * cz - uz[j] * cx);
+        let cos_u = std::array::from_fn(|j| ux[j] * cx + uz[j] * cz);
+
+        // Loads of both wings per unit of the right wing's force along x' and z' (½ ρ A_w folded in), and
+        // along the chord's normal n = (−cz, cx) (times 3.4) and against the chord (times 0.4).
+        let p = wing.hinge + arm;
+        let load = |e: &Vector3<f64>| {
+            let k = 2.0 * wing.half_rho_area;
+            Vector3::new(e.x * k, e.z * k, (p.z * e.x - p.x * e.z) * k)
+        };
+        let (lx, lz) = (load(&f.ex1), load(&f.ez));
+
+        // Generalised forces (eq. 2.29) per factor; Model 1 keeps the body's terms only.
+        use crate::model::slot::{COS, N, ONE, Q, QQ, QU, QW, SIN, T};
+        let mut cols = [Vector3::zeros(); 9];
+        cols[N] = (lx * -cz + lz * cx) * 3.4;
+        cols[T] = (lx * cx + lz * cz) * -0.4;
+        cols[SIN] = Vector3::new(-mt * g, 0.0, -2.0 * mw * g * i.r.z);
+        cols[COS] = Vector3::new(0.0, mt * g, -2.0 * mw * g * i.r.x);
+        cols[QU] = Vector3::new(0.0, mt, -2.0 * mw * i.r.x);
+        cols[QW] = Vector3::new(-mt, 0.0, -2.0 * mw * i.r.z);
+        let mass = if two_wings {
+            let (r, rd, rdd) = (i.r, i.r_dot_rel, i.r_ddot_rel);
+            // The wing's angular momentum rate about its C.G. (y): I α₀ + ω × I ω with α₀ = α_rel + q y × ω_rel,
+            // ω = ω_rel + q y.
+            let omega_rel = f.ez * a.phi_dot + f.ey1 * a.alpha_dot;
+            let inertia = |v: &Vector3<f64>| self.wing_inertia_times(f, v);
+            let (i_rel, i_y) = (inertia(&omega_rel), inertia(&Vector3::y()));
+            let h0 = inertia(&i.alpha_rel).y + (omega_rel.z * i_rel.x - omega_rel.x * i_rel.z);
+            let h1 = inertia(&Vector3::y().cross(&omega_rel)).y + (omega_rel.z * i_y.x - omega_rel.x * i_y.z);
+            cols[ONE] =
+                Vector3::new(-2.0 * mw * rdd.x, -2.0 * mw * rdd.z, -2.0 * mw * (r.z * rdd.x - r.x * rdd.z) - 2.0 * h0);
+            cols[Q] = Vector3::new(-4.0 * mw * rd.z, 4.0 * mw * rd.x, -4.0 * mw * (r.z * rd.z + r.x * rd.x) - 2.0 * h1);
+            cols[QQ] = Vector3::new(2.0 * mw * r.x, 2.0 * mw * r.z, 0.0);
+            let [m13, m23, m33] = i.mass;
+            nalgebra::Matrix3::new(mt, 0.0, m13, 0.0, mt, m23, m13, m23, m33)
+        } else {
+            nalgebra::Matrix3::from_diagonal(&Vector3::new(mt, mt, v.body_inertia_y))
+        };
+        // A mass matrix is positive definite; a parameter set the checks let through keeps it so.
+        let inv = mass.try_inverse().unwrap_or_else(|| nalgebra::Matrix3::from_element(f64::NAN));
+        let cols = cols.map(|c| inv * c);
+        crate::model::slot::Slot {
+            sin_u,
+            cos_u,
+            aero: self.aero_on,
+            inertial: two_wings,
+            rows: std::array::from_fn(|r| std::array::from_fn(|k| cols[k][r])),
+            inverse_mass: std::array::from_fn(|r| std::array::from_fn(|k| inv[(r, k)])),
+        }
+    }
+
+    /// The field at `t` as a [`crate::model::slot::Slot`], with the controls `c`.
+    #[inline]
+    pub fn slot_at(&self, t: f64, c: &[f64; 3]) -> crate::model::slot::Slot {
+        self.slot(&self.kinematics(t, c))
+    }
+
+    /// [`crate::model::slot::Slot::rates`] of this plant's slot `s` at `x` in the air `air` ([`Plant::air_with`]).
+    #[inline]
+    pub fn rates(&self, s: &crate::model::slot::Slot, x: &State, air: Option<[f64; 2]>) -> State {
+        s.rates(x, air, self.body.as_ref())
+    }
+}
+
+/// [`Plant::held`]: the field of a plant with its controls held on one phase-locked grid, its slots compiled
+/// the first time each phase is reached.
+#[derive(Debug)]
+pub struct Held<'a> {
+    plant: &'a Plant,
+    controls: &'a Controls,
+    // The stroke is fixed, so its slots are used without the cache's key check.
+    phases: std::cell::RefCell<crate::model::phase::Phases>,
+    /// The plant's own air ([`Plant::air_with`] of still air).
+    still: Option<[f64; 2]>,
+}
+
+impl<'a> Held<'a> {
+    /// The same field in the wind `extra` on top of the plant's own (held over a step by the caller), on
+    /// the same slots.
+    #[inline]
+    pub fn in_air(&self, extra: Air) -> InAir<'_, 'a> {
+        InAir { held: self, air: self.plant.air_with(extra) }
+    }
+
+    #[inline]
+    fn at_in(&self, t: f64, half: Option<usize>, x: &State, air: Option<[f64; 2]>) -> State {
+        let (p, c) = (self.plant, self.controls);
+        self.phases.borrow_mut().with(t, half, |tau| p.slot_at(tau, c), |s| p.rates(s, x, air))
+    }
+}
+
+impl crate::model::grid_field::GridField<4> for Held<'_> {
+    #[inline]
+    fn at(&self, t: f64, half: Option<usize>, x: &State) -> State {
+        self.at_in(t, half, x, self.still)
+    }
+}
+
+/// [`Held::in_air`].
+#[derive(Debug, Clone, Copy)]
+pub struct InAir<'h, 'a> {
+    held: &'h Held<'a>,
+    air: Option<[f64; 2]>,
+}
+
+impl crate::model::grid_field::GridField<4> for InAir<'_, '_> {
+    #[inline]
+    fn at(&self, t: f64, half: Option<usize>, x: &State) -> State {
+        self.held.at_in(t, half, x, self.air)
+    }
+}
+
 /// Solves `[[M_t, 0, m13], [0, M_t, m23], [m13, m23, m33]] a = F` for `a = [u̇, ẇ, q̇]` and returns the
 /// full state derivative (with `θ̇ = q`).
 #[inline]
@@ -637,7 +758,8 @@ impl crate::model::periodic::Periodic for Plant {
     }
     #[inline]
     fn rhs(&self, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]) {
-        dx.copy_from_slice(&Plant::rhs_in(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]], air));
+        let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
+        dx.copy_from_slice(&self.rates(&self.slot_at(t, &c), &x, self.air_with(air)));
     }
     #[inline]
     fn rhs_cached(
@@ -651,7 +773,7 @@ impl crate::model::periodic::Periodic for Plant {
         dx: &mut [f64],
     ) {
         let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
-        dx.copy_from_slice(&Plant::rhs_cached_in(self, cache, h, t, &x, &c, air));
+        dx.copy_from_slice(&Plant::rhs_cached_in(self, cache, h, t, None, &x, &c, air));
     }
     fn wing(&self, t: f64, x: &[f64], u: &[f64], air: Air) -> crate::model::periodic::Wing {
         self.wing_on(t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]], air)

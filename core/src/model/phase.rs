@@ -1,22 +1,23 @@
-//! The wing's kinematics at the phases of a phase-locked grid, computed once and reused every beat.
+//! The field at the phases of a phase-locked grid, compiled once and reused every beat.
 //!
 //! On a grid of `n` RK4 steps per beat the field of Models 1 and 2 is evaluated at `2n` wing phases only:
 //! the grid points and the midpoints between them. What depends on the phase alone — the stroke's angles
-//! and rates and the wing frames, four of the field's six transcendental functions — is the same at the
-//! same phase in every beat while the stroke controls are held, so a [`PhaseCache`] computes it the first
-//! time a phase is reached and serves it again afterwards.
+//! and rates, the wing frames, four of the field's six transcendental functions, Model 2's inertial terms
+//! and mass matrix — is the same at the same phase in every beat while the stroke controls are held, so a
+//! [`PhaseCache`] compiles the field there into a [`Slot`] the first time a phase is reached and serves it
+//! again afterwards.
 //!
 //! The phase of a time on the half-step grid is taken within the beat: the time `s h/2` is served the
-//! kinematics of slot `s mod 2n`, computed at `(s mod 2n) h/2`. On the grid the time-periodic model is then
+//! slot `s mod 2n`, computed at `(s mod 2n) h/2`. On the grid the time-periodic model is then
 //! periodic to the bit, however long the run: beat 10⁶ sees the wing where beat 1 saw it, instead of at
 //! `sin(ω t)` of a large `t` that has lost its last digits. Off the grid (a partial step to an off-grid
-//! communication point) the kinematics are computed at the time itself.
+//! communication point) the slot is compiled at the time itself.
 
-use crate::model::kinematics::Kinematics;
 use crate::model::params::Stroke;
+use crate::model::slot::Slot;
 use std::cell::RefCell;
 
-/// Kinematics per half-step phase of one grid, for the stroke (with its controls) last asked for.
+/// The field per half-step phase of one grid, for the stroke (with its controls) last asked for.
 ///
 /// Not `Sync`: one cache per stepping loop. Changing the controls costs nothing (the slots of the old
 /// controls are retired by a generation count, not cleared).
@@ -31,17 +32,20 @@ impl PhaseCache {
         PhaseCache::default()
     }
 
-    /// `then` applied to the kinematics at `t` for `stroke` on the grid of step `h`: from the cache on the
+    /// `then` applied to the slot at `t` for `stroke` on the grid of step `h`: from the cache on the
     /// half-step grid (computing the slot with `compute(τ)` at its phase time `τ` the first time), else
-    /// `compute(t)`.
+    /// `compute(t)`. `half` is the time's half-step index within the beat when the caller knows it (a
+    /// stepper, [`crate::model::grid_field::GridField`]); else it is worked out of the time.
+    #[allow(clippy::too_many_arguments)] // the time, its index and grid, the stroke, and the two closures
     #[inline]
     pub fn with<R>(
         &self,
         t: f64,
+        half: Option<usize>,
         h: f64,
         stroke: &Stroke,
-        compute: impl Fn(f64) -> Kinematics,
-        then: impl FnOnce(&Kinematics) -> R,
+        compute: impl Fn(f64) -> Slot,
+        then: impl FnOnce(&Slot) -> R,
     ) -> R {
         let mut c = self.inner.borrow_mut();
         let (key, phases) = &mut *c;
@@ -49,7 +53,7 @@ impl PhaseCache {
             phases.renew(stroke.period(), h);
             *key = Some(*stroke);
         }
-        phases.with(t, compute, then)
+        phases.with(t, half, compute, then)
     }
 }
 
@@ -62,7 +66,7 @@ pub(crate) struct Phases {
     count: f64,
     inv_count: f64,
     generation: u64,
-    slots: Vec<(u64, Kinematics)>,
+    slots: Vec<(u64, Slot)>,
 }
 
 impl Phases {
@@ -82,7 +86,7 @@ impl Phases {
         (self.h, self.inv_half_h) = (h, 2.0 / h);
         self.generation += 1;
         if self.slots.len() != self.count as usize {
-            self.slots = vec![(0, Kinematics::default()); self.count as usize];
+            self.slots = vec![(0, Slot::default()); self.count as usize];
         }
     }
 
@@ -91,9 +95,28 @@ impl Phases {
     pub(crate) fn with<R>(
         &mut self,
         t: f64,
-        compute: impl Fn(f64) -> Kinematics,
-        then: impl FnOnce(&Kinematics) -> R,
+        half: Option<usize>,
+        compute: impl Fn(f64) -> Slot,
+        then: impl FnOnce(&Slot) -> R,
     ) -> R {
+        match half {
+            Some(i) if i < self.slots.len() => {
+                debug_assert!(
+                    (t * self.inv_half_h - i as f64)
+                        .rem_euclid(self.count)
+                        .min(self.count - (t * self.inv_half_h - i as f64).rem_euclid(self.count))
+                        < 1e-6,
+                    "half-step index {i} is not the time {t}'s on this grid"
+                );
+                self.at(i, compute, then)
+            }
+            _ => self.with_time(t, compute, then),
+        }
+    }
+
+    /// [`Phases::with`] of a time whose index is not known.
+    #[inline]
+    fn with_time<R>(&mut self, t: f64, compute: impl Fn(f64) -> Slot, then: impl FnOnce(&Slot) -> R) -> R {
         // Rounding and `mod 2n` by casts and floating-point products (exact for whole numbers below 2⁵³),
         // not libm's `round` and `floor` calls and an integer division, on the path of every stage; signed
         // casts, one instruction each where unsigned ones take several (a negative time fails the test below
@@ -109,17 +132,29 @@ impl Phases {
         } else if i < 0.0 {
             i += self.count;
         }
-        let i = i as i64 as usize;
+        self.at(i as i64 as usize, compute, then)
+    }
+
+    /// Slot `i` (below the slot count).
+    #[inline]
+    fn at<R>(&mut self, i: usize, compute: impl Fn(f64) -> Slot, then: impl FnOnce(&Slot) -> R) -> R {
         let (generation, h) = (self.generation, self.h);
         let slot = &mut self.slots[i];
         if slot.0 != generation {
-            // The phase time of the slot, written as the steppers write their stage times (`k h` and
-            // `k h + h/2`), so the first beat sees the same kinematics with or without the cache.
-            let tau = (i / 2) as f64 * h + if i % 2 == 1 { 0.5 * h } else { 0.0 };
-            *slot = (generation, compute(tau));
+            fill(slot, generation, i, h, compute);
         }
         then(&slot.1)
     }
+}
+
+/// Compiles slot `i` of the grid of step `h` (once per phase and controls: kept off the stepping path).
+#[cold]
+#[inline(never)]
+fn fill(slot: &mut (u64, Slot), generation: u64, i: usize, h: f64, compute: impl Fn(f64) -> Slot) {
+    // The phase time of the slot, written as the steppers write their stage times (`k h` and `k h + h/2`),
+    // so the first beat sees the same field with or without the cache.
+    let tau = (i / 2) as f64 * h + if i % 2 == 1 { 0.5 * h } else { 0.0 };
+    *slot = (generation, compute(tau));
 }
 
 #[cfg(test)]
@@ -138,14 +173,17 @@ mod tests {
         let x = [0.1, -0.2, 1.5, 0.3];
         for k in 0..n {
             for t in [k as f64 * h, k as f64 * h + 0.5 * h] {
-                assert_eq!(p.rhs_cached_in(&cache, h, t, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
+                assert_eq!(
+                    p.rhs_cached_in(&cache, h, t, None, &x, &c, crate::model::wind::Air::STILL),
+                    p.rhs(t, &x, &c)
+                );
             }
         }
         // Three beats on, the same phase gives the first beat's field exactly, and the direct field to
         // rounding.
         for k in 0..n {
             let t = (k + 3 * n) as f64 * h;
-            let cached = p.rhs_cached_in(&cache, h, t, &x, &c, crate::model::wind::Air::STILL);
+            let cached = p.rhs_cached_in(&cache, h, t, None, &x, &c, crate::model::wind::Air::STILL);
             assert_eq!(cached, p.rhs(k as f64 * h, &x, &c));
             let direct = p.rhs(t, &x, &c);
             for i in 0..4 {
@@ -154,9 +192,9 @@ mod tests {
         }
         // Off the grid, or with other controls, the direct field.
         let t = 0.3 * h;
-        assert_eq!(p.rhs_cached_in(&cache, h, t, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
+        assert_eq!(p.rhs_cached_in(&cache, h, t, None, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
         let c2 = [0.0, 0.5, 0.0];
-        assert_eq!(p.rhs_cached_in(&cache, h, h, &x, &c2, crate::model::wind::Air::STILL), p.rhs(h, &x, &c2));
+        assert_eq!(p.rhs_cached_in(&cache, h, h, None, &x, &c2, crate::model::wind::Air::STILL), p.rhs(h, &x, &c2));
     }
 
     #[test]
@@ -167,6 +205,6 @@ mod tests {
         let cache = PhaseCache::new();
         let x = [0.0; 4];
         let t = 100.0 * h;
-        assert_eq!(p.rhs_cached_in(&cache, h, t, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
+        assert_eq!(p.rhs_cached_in(&cache, h, t, None, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
     }
 }

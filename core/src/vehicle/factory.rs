@@ -176,11 +176,7 @@ pub fn open_loop_run(
         crate::model::dynamics::validate_state(&x0)?;
         let mut samples = crate::integrate::sampled::reserve(settings.validate(p.period())? / settings.decimate + 2)?;
         let diverged = crate::integrate::sampled::integrate_sampled_stepwise(
-            |t0| {
-                let air = p.wind_held_at(t0);
-                let field = &field;
-                move |t: f64, x: &State| field(t, x, air)
-            },
+            |t0| field.in_air(p.wind_held_at(t0)),
             &x0,
             p.period(),
             settings,

@@ -1,0 +1,123 @@
+//! `sin θ` and `cos θ` of the body's pitch angle at every stage of the time-periodic field, inline.
+//!
+//! libm's `sincos` is a call, and a call in the middle of the field makes the compiler keep every value
+//! it holds in memory across it (the C calling convention saves no floating-point register): measured, the
+//! call cost more than the arithmetic it stands for. This is the same function as straight-line code the
+//! compiler can interleave with the aerodynamics: Cody–Waite reduction by `π/2` in three parts, then the
+//! Taylor series of `sin` and `cos` on `[−π/4, π/4]` (through `y¹⁷` and `y¹⁶`, whose next terms are below
+//! 1e-19 there) evaluated by Estrin's scheme, and the quadrant. Within 2 units in the last place of the
+//! correctly rounded values for `|x| ≤ 1e5` (the test below; the domain of `θ` is `|θ| ≤ 1e3`), and the same
+//! bits on every machine (no fused multiply-adds, no CPU-dependent dispatch); beyond that range, and for
+//! non-finite input, libm's.
+
+/// `π/2` in three parts: 33, 33 and 53 significant bits (the first two multiply a quadrant count below
+/// 2²⁰ exactly).
+const PIO2: [f64; 3] = [1.5707963267341256, 6.077100506303966e-11, 2.0222662487959506e-21];
+const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
+
+/// `(sin x, cos x)`.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.is_nan() || x.abs() > 1e5 {
+        return outside(x);
+    }
+    // The quadrant count n and y = x − n π/2 in [−π/4, π/4] (to a few ulps of y near the boundary).
+    // Rounded to the nearest whole number by adding and taking away 1.5 · 2⁵² (exact for |x 2/π| < 2⁵¹;
+    // `round_ties_even` is a libm call on the baseline x86-64 target).
+    const SHIFT: f64 = 6755399441055744.0;
+    let n = (x * TWO_OVER_PI + SHIFT) - SHIFT;
+    let y = ((x - n * PIO2[0]) - n * PIO2[1]) - n * PIO2[2];
+    let z = y * y;
+    let (z2, z4) = (z * z, z * z * (z * z));
+    // sin y = y + y z P(z), P(z) = Σ (−1)^k z^(k−1) / (2k+1)!, k = 1..8.
+    const S: [f64; 8] = [
+        -1.0 / 6.0,
+        1.0 / 120.0,
+        -1.0 / 5040.0,
+        1.0 / 362880.0,
+        -1.0 / 39916800.0,
+        1.0 / 6227020800.0,
+        -1.0 / 1307674368000.0,
+        1.0 / 355687428096000.0,
+    ];
+    let p = ((S[0] + S[1] * z) + z2 * (S[2] + S[3] * z)) + z4 * ((S[4] + S[5] * z) + z2 * (S[6] + S[7] * z));
+    let s = y + (y * z) * p;
+    // cos y = 1 − z/2 + z² Q(z), Q(z) = Σ (−1)^k z^(k−2) / (2k)!, k = 2..8; the leading 1 − z/2 is
+    // added with its rounding error carried, as the difference of two nearby numbers.
+    const C: [f64; 7] = [
+        1.0 / 24.0,
+        -1.0 / 720.0,
+        1.0 / 40320.0,
+        -1.0 / 3628800.0,
+        1.0 / 479001600.0,
+        -1.0 / 87178291200.0,
+        1.0 / 20922789888000.0,
+    ];
+    let q = ((C[0] + C[1] * z) + z2 * (C[2] + C[3] * z)) + z4 * ((C[4] + C[5] * z) + z2 * C[6]);
+    let hz = 0.5 * z;
+    let w = 1.0 - hz;
+    let c = w + (((1.0 - w) - hz) + z2 * q);
+    match (n as i64) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// libm's, for what [`sin_cos`] does not reduce (kept off the field's path).
+#[cold]
+#[inline(never)]
+fn outside(x: f64) -> (f64, f64) {
+    x.sin_cos()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::sin_cos;
+
+    /// Distance in units in the last place of `b`.
+    fn ulps(a: f64, b: f64) -> f64 {
+        if a == b {
+            return 0.0;
+        }
+        let ulp = f64::from_bits(b.abs().to_bits() + 1) - b.abs();
+        (a - b).abs() / ulp.max(f64::MIN_POSITIVE)
+    }
+
+    #[test]
+    fn within_two_ulps_of_libm_across_the_range() {
+        // libm (glibc) is correctly rounded to well under an ulp here; its own error is in the bound.
+        let mut worst: f64 = 0.0;
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        for i in 0..400_000 {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            let unit = (rng >> 11) as f64 / (1u64 << 53) as f64;
+            // Near hover (θ ≈ π/2), across the domain, and out to the reduction's limit.
+            let x = match i % 3 {
+                0 => 1.2 + 0.8 * unit,
+                1 => (unit - 0.5) * 2e3,
+                _ => (unit - 0.5) * 2e5,
+            };
+            let (s, c) = sin_cos(x);
+            let (s0, c0) = x.sin_cos();
+            // Near a zero of sin or cos an absolute error of an ulp of 1 is the meaningful measure.
+            let e = ulps(s, s0).min((s - s0).abs() / f64::EPSILON).max(ulps(c, c0).min((c - c0).abs() / f64::EPSILON));
+            worst = worst.max(e);
+        }
+        eprintln!("worst {worst} ulps");
+        assert!(worst <= 2.0, "worst {worst} ulps");
+    }
+
+    #[test]
+    fn quadrants_signs_and_the_edges() {
+        for (x, s, c) in [(0.0, 0.0, 1.0), (std::f64::consts::FRAC_PI_2, 1.0, 0.0), (std::f64::consts::PI, 0.0, -1.0)] {
+            let (a, b) = sin_cos(x);
+            assert!((a - s).abs() < 1e-15 && (b - c).abs() < 1e-15, "{x}: {a} {b}");
+        }
+        assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::INFINITY).1.is_nan());
+        assert_eq!(sin_cos(3e5), 3e5f64.sin_cos());
+    }
+}
