@@ -37,13 +37,7 @@ fn check(p: &dyn Periodic, x0: &[f64], u0: &[f64], air0: Air, tol: f64) -> f64 {
             };
             let mut out = vec![Dual::default(); n];
             p.tangent(t, &Dual::seed(&x, &dir_x), &Dual::seed(u0, &dir_u), air, &mut out).expect("provides tangents");
-            // Models 1 and 2 evaluate f64 fields through the phase's compiled slot, the dual numbers in the
-            // order the equations are derived: equal to rounding.
-            let values = field(t, &x, u0);
-            let scale = values.iter().map(|v| v.abs()).fold(1.0, f64::max);
-            for (d, v) in out.iter().zip(&values) {
-                assert!((d.v - v).abs() <= 1e-13 * scale, "{} values: {} vs {v}", p.name(), d.v);
-            }
+            assert_eq!(out.iter().map(|d| d.v).collect::<Vec<_>>(), field(t, &x, u0), "{} values", p.name());
             let size = [x.as_slice(), u0, &[air0.horizontal, air0.vertical]].concat()[k].abs();
             let h = 1e-6 * (1.0 + size);
             let shift = |s: f64| {

@@ -281,11 +281,11 @@ impl Plant {
         self.wing.angle_of_attack(u, w, x[3], &self.frame(&a), &a)
     }
 
-    /// The time-periodic vector field `ẋ = f(x, t)` with the stroke controls `c` (through the phase's
-    /// [`crate::model::slot::Slot`], as every time-domain run evaluates it).
+    /// The time-periodic vector field `ẋ = f(x, t)` with the stroke controls `c`, as derived (a run on the
+    /// grid evaluates the same field compiled per phase, [`crate::model::slot`]; the two agree to rounding).
     #[inline]
     pub fn rhs(&self, t: f64, x: &State, c: &Controls) -> State {
-        self.rates(&self.slot_at(t, c), x, self.air_with(Air::STILL))
+        self.rhs_on(t, x, c)
     }
 
     /// [`Plant::rhs`] at a phase computed beforehand ([`Phase`]): what the averaged field evaluates at its
@@ -297,9 +297,8 @@ impl Plant {
         self.field(x, &a, &f, || self.inertial(&a, &f))
     }
 
-    /// The field on any scalar, in the order the equations are derived: with [`crate::model::dual::Dual`]
-    /// states and controls, the field and its derivative along their seeded direction. On `f64` it equals
-    /// [`Plant::rhs`] to rounding.
+    /// [`Plant::rhs`] on any scalar: with [`crate::model::dual::Dual`] states and controls, the field and its
+    /// derivative along their seeded direction.
     #[inline]
     pub fn rhs_on<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3]) -> [T; 4] {
         self.rhs_in(t, x, c, Air { horizontal: T::cst(0.0), vertical: T::cst(0.0) })
@@ -309,9 +308,15 @@ impl Plant {
     /// of the wind too).
     #[inline]
     pub fn rhs_in<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3], extra: Air<T>) -> [T; 4] {
+        self.rhs_air(t, x, c, self.air_with(extra))
+    }
+
+    /// [`Plant::rhs_in`] in the air moving at `air` (earth axes, [`Plant::air_with`]).
+    #[inline]
+    fn rhs_air<T: Real>(&self, t: f64, x: &[T; 4], c: &[T; 3], air: Option<[T; 2]>) -> [T; 4] {
         let a = wing_angles_with(&self.params.stroke, c, t);
         let f = self.frame(&a);
-        self.field_in(x, &a, &f, || self.inertial(&a, &f), self.air_with(extra))
+        self.field_in(x, &a, &f, || self.inertial(&a, &f), air)
     }
 
     /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` and the wind `extra` (on top of
@@ -330,7 +335,15 @@ impl Plant {
         extra: Air,
     ) -> State {
         let air = self.air_with(extra);
-        cache.with(t, half, h, &self.stroke(c), |tau| self.slot_at(tau, c), |s| self.rates(s, x, air))
+        cache.with(
+            t,
+            half,
+            h,
+            &self.stroke(c),
+            |tau| self.slot_at(tau, c),
+            |s| self.rates(s, x, air),
+            || self.rhs_air(t, x, c, air),
+        )
     }
 
     /// The field with the controls `c` held on a phase-locked grid of step `h`, owning its slots: what a
@@ -678,7 +691,13 @@ impl<'a> Held<'a> {
     #[inline]
     fn at_in(&self, t: f64, half: Option<usize>, x: &State, air: Option<[f64; 2]>) -> State {
         let (p, c) = (self.plant, self.controls);
-        self.phases.borrow_mut().with(t, half, |tau| p.slot_at(tau, c), |s| p.rates(s, x, air))
+        self.phases.borrow_mut().with(
+            t,
+            half,
+            |tau| p.slot_at(tau, c),
+            |s| p.rates(s, x, air),
+            || p.rhs_air(t, x, c, air),
+        )
     }
 }
 
@@ -758,8 +777,7 @@ impl crate::model::periodic::Periodic for Plant {
     }
     #[inline]
     fn rhs(&self, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]) {
-        let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
-        dx.copy_from_slice(&self.rates(&self.slot_at(t, &c), &x, self.air_with(air)));
+        dx.copy_from_slice(&Plant::rhs_in(self, t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]], air));
     }
     #[inline]
     fn rhs_cached(

@@ -32,11 +32,14 @@ impl PhaseCache {
         PhaseCache::default()
     }
 
-    /// `then` applied to the slot at `t` for `stroke` on the grid of step `h`: from the cache on the
-    /// half-step grid (computing the slot with `compute(τ)` at its phase time `τ` the first time), else
-    /// `compute(t)`. `half` is the time's half-step index within the beat when the caller knows it (a
-    /// stepper, [`crate::model::grid_field::GridField`]); else it is worked out of the time.
-    #[allow(clippy::too_many_arguments)] // the time, its index and grid, the stroke, and the two closures
+    /// `then` applied to the slot at `t` for `stroke` on the grid of step `h`, from the cache on the
+    /// half-step grid (compiling the slot with `compile(τ)` at its phase time `τ` the first time); `direct()`
+    /// off the grid, and for a stroke other than the last one asked for: a slot pays off only where the
+    /// phase comes back with the same controls, and a field whose controls change at every stage (a
+    /// continuous servo's) is cheaper evaluated as derived. `half` is the time's half-step index within the
+    /// beat when the caller knows it (a stepper, [`crate::model::grid_field::GridField`]); else it is worked
+    /// out of the time.
+    #[allow(clippy::too_many_arguments)] // the time, its index and grid, the stroke, and the three closures
     #[inline]
     pub fn with<R>(
         &self,
@@ -44,8 +47,9 @@ impl PhaseCache {
         half: Option<usize>,
         h: f64,
         stroke: &Stroke,
-        compute: impl Fn(f64) -> Slot,
+        compile: impl Fn(f64) -> Slot,
         then: impl FnOnce(&Slot) -> R,
+        direct: impl FnOnce() -> R,
     ) -> R {
         let mut c = self.inner.borrow_mut();
         let (key, phases) = &mut *c;
@@ -53,7 +57,7 @@ impl PhaseCache {
             phases.renew(stroke.period(), h);
             *key = Some(*stroke);
         }
-        phases.with(t, half, compute, then)
+        phases.with(t, half, compile, then, direct)
     }
 }
 
@@ -67,6 +71,8 @@ pub(crate) struct Phases {
     inv_count: f64,
     generation: u64,
     slots: Vec<(u64, Slot)>,
+    /// No call since the slots were renewed: the next one is evaluated as derived ([`PhaseCache::with`]).
+    fresh: bool,
 }
 
 impl Phases {
@@ -85,6 +91,7 @@ impl Phases {
         self.inv_count = 1.0 / count;
         (self.h, self.inv_half_h) = (h, 2.0 / h);
         self.generation += 1;
+        self.fresh = true;
         if self.slots.len() != self.count as usize {
             self.slots = vec![(0, Slot::default()); self.count as usize];
         }
@@ -98,7 +105,12 @@ impl Phases {
         half: Option<usize>,
         compute: impl Fn(f64) -> Slot,
         then: impl FnOnce(&Slot) -> R,
+        direct: impl FnOnce() -> R,
     ) -> R {
+        if self.fresh {
+            self.fresh = false;
+            return direct();
+        }
         match half {
             Some(i) if i < self.slots.len() => {
                 debug_assert!(
@@ -110,13 +122,19 @@ impl Phases {
                 );
                 self.at(i, compute, then)
             }
-            _ => self.with_time(t, compute, then),
+            _ => self.with_time(t, compute, then, direct),
         }
     }
 
     /// [`Phases::with`] of a time whose index is not known.
     #[inline]
-    fn with_time<R>(&mut self, t: f64, compute: impl Fn(f64) -> Slot, then: impl FnOnce(&Slot) -> R) -> R {
+    fn with_time<R>(
+        &mut self,
+        t: f64,
+        compute: impl Fn(f64) -> Slot,
+        then: impl FnOnce(&Slot) -> R,
+        direct: impl FnOnce() -> R,
+    ) -> R {
         // Rounding and `mod 2n` by casts and floating-point products (exact for whole numbers below 2⁵³),
         // not libm's `round` and `floor` calls and an integer division, on the path of every stage; signed
         // casts, one instruction each where unsigned ones take several (a negative time fails the test below
@@ -124,7 +142,7 @@ impl Phases {
         let halves = t * self.inv_half_h;
         let s = (halves + 0.5) as i64 as f64;
         if self.count == 0.0 || !(halves > -0.5 && (halves - s).abs() < 1e-6) {
-            return then(&compute(t));
+            return direct();
         }
         let mut i = s - ((s * self.inv_count) as i64 as f64) * self.count;
         if i >= self.count {
@@ -164,37 +182,40 @@ mod tests {
     use crate::model::params::Params;
 
     #[test]
-    fn serves_the_first_beat_unchanged_and_later_beats_periodic() {
+    fn serves_each_phase_compiled_once_and_later_beats_periodic() {
+        use crate::model::wind::Air;
         let p = Plant::new(Params::default(), Model::M2).unwrap();
         let c = [0.0, 0.46, 0.01];
         let n = 40;
         let h = p.period() / n as f64;
         let cache = PhaseCache::new();
         let x = [0.1, -0.2, 1.5, 0.3];
+        let compiled = |t: f64| p.rates(&p.slot_at(t, &c), &x, None);
+        // The first call with these controls is the field as derived; every later one the phase's slot,
+        // compiled at the slot's own time.
+        assert_eq!(p.rhs_cached_in(&cache, h, 0.0, None, &x, &c, Air::STILL), p.rhs(0.0, &x, &c));
         for k in 0..n {
             for t in [k as f64 * h, k as f64 * h + 0.5 * h] {
-                assert_eq!(
-                    p.rhs_cached_in(&cache, h, t, None, &x, &c, crate::model::wind::Air::STILL),
-                    p.rhs(t, &x, &c)
-                );
+                assert_eq!(p.rhs_cached_in(&cache, h, t, None, &x, &c, Air::STILL), compiled(t));
             }
         }
         // Three beats on, the same phase gives the first beat's field exactly, and the direct field to
-        // rounding.
+        // rounding; told the half-step index, the same.
         for k in 0..n {
             let t = (k + 3 * n) as f64 * h;
-            let cached = p.rhs_cached_in(&cache, h, t, None, &x, &c, crate::model::wind::Air::STILL);
-            assert_eq!(cached, p.rhs(k as f64 * h, &x, &c));
+            let cached = p.rhs_cached_in(&cache, h, t, None, &x, &c, Air::STILL);
+            assert_eq!(cached, compiled(k as f64 * h));
+            assert_eq!(p.rhs_cached_in(&cache, h, t, Some(2 * k), &x, &c, Air::STILL), cached);
             let direct = p.rhs(t, &x, &c);
             for i in 0..4 {
                 assert!((cached[i] - direct[i]).abs() <= 1e-10 * (1.0 + direct[i].abs()));
             }
         }
-        // Off the grid, or with other controls, the direct field.
+        // Off the grid, or with other controls, the field as derived.
         let t = 0.3 * h;
-        assert_eq!(p.rhs_cached_in(&cache, h, t, None, &x, &c, crate::model::wind::Air::STILL), p.rhs(t, &x, &c));
+        assert_eq!(p.rhs_cached_in(&cache, h, t, None, &x, &c, Air::STILL), p.rhs(t, &x, &c));
         let c2 = [0.0, 0.5, 0.0];
-        assert_eq!(p.rhs_cached_in(&cache, h, h, None, &x, &c2, crate::model::wind::Air::STILL), p.rhs(h, &x, &c2));
+        assert_eq!(p.rhs_cached_in(&cache, h, h, None, &x, &c2, Air::STILL), p.rhs(h, &x, &c2));
     }
 
     #[test]

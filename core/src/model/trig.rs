@@ -2,8 +2,8 @@
 //!
 //! libm's `sincos` is a call, and a call in the middle of the field makes the compiler keep every value
 //! it holds in memory across it (the C calling convention saves no floating-point register): measured, the
-//! call cost more than the arithmetic it stands for. This is the same function as straight-line code the
-//! compiler can interleave with the aerodynamics: Cody–Waite reduction by `π/2` in three parts, then the
+//! call cost more than the arithmetic it stands for. This is the same function as straight-line code
+//! the compiler can interleave with the aerodynamics: Cody–Waite reduction by `π/2` in three parts, then the
 //! Taylor series of `sin` and `cos` on `[−π/4, π/4]` (through `y¹⁷` and `y¹⁶`, whose next terms are below
 //! 1e-19 there) evaluated by Estrin's scheme, and the quadrant. Within 2 units in the last place of the
 //! correctly rounded values for `|x| ≤ 1e5` (the test below; the domain of `θ` is `|θ| ≤ 1e3`), and the same
