@@ -333,8 +333,10 @@ def test_saturation_is_visible_and_the_beat_map_servo_recovers_from_it(fmus):
 @pytest.mark.parametrize("model,start", [("HawkmothPlant", {"model": 1}), ("HawkmothPlant", {"model": 2}), ("HawkmothDrivenPlant", {})])
 def test_model_exchange_with_cvode_matches_co_simulation(fmus, version, model, start):
     # CVode at a tight tolerance against the CS plant's RK4 at 400 steps per beat (its own error ~5e-8), 1 s.
+    # At rtol 1e-10 CVode's own error on Model 2 reached 1.1e-6 of the state's range (its steps move with the
+    # last bits of the start); at 1e-12 the three plants agree within 5e-7.
     sv = {**start, "steps_per_beat": 400}
-    me = simulate_fmu(fmus[version][model], fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-10,
+    me = simulate_fmu(fmus[version][model], fmi_type="ModelExchange", solver="CVode", relative_tolerance=1e-12,
                       stop_time=1.0, output_interval=1 / 3000, start_values=sv)
     cs = simulate_fmu(fmus[version][model], stop_time=1.0, output_interval=1 / 3000, start_values=sv)
     rel = {n: np.max(np.abs(me[n] - cs[n])) / np.max(np.abs(cs[n])) for n in ("u", "w", "theta", "q")}
