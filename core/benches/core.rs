@@ -132,7 +132,7 @@ fn benches(c: &mut Criterion) {
     // Gusts and turbulence are sampled at each grid point and held over the step (what the runs do).
     c.bench_function("simulate/m2_periodic_1s_gust_and_dryden", |b| {
         b.iter(|| {
-            let field = turbulent.held_in(&t2.controls, h);
+            let field = turbulent.held(&t2.controls, h);
             let mut samples = Vec::new();
             hawkmoth::integrate::sampled::integrate_sampled_stepwise(
                 |t0| field.in_air(turbulent.wind_held_at(t0)),

@@ -347,13 +347,9 @@ impl Plant {
     }
 
     /// The field with the controls `c` held on a phase-locked grid of step `h`, owning its slots: what a
-    /// stepper integrates ([`crate::model::grid_field::GridField`]).
+    /// stepper integrates ([`crate::model::grid_field::GridField`]); [`Held::in_air`] gives it a wind per
+    /// step.
     pub fn held<'a>(&'a self, c: &'a Controls, h: f64) -> Held<'a> {
-        self.held_in(c, h)
-    }
-
-    /// [`Plant::held`], to which a wind can be given per step ([`Held::in_air`]).
-    pub fn held_in<'a>(&'a self, c: &'a Controls, h: f64) -> Held<'a> {
         let phases = std::cell::RefCell::new(crate::model::phase::Phases::new(self.period(), h));
         Held { plant: self, controls: c, phases, still: self.air_with(Air::STILL) }
     }

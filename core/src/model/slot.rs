@@ -13,8 +13,9 @@
 //!
 //! A [`Slot`] holds those coefficients, and [`Slot::rates`] is the whole field: two affine maps, one square
 //! root and one division side by side, three dot products, and `sin θ`, `cos θ`, which do not wait for the
-//! aerodynamics. It is what every time-domain `f64` evaluation of Models 1 and 2 runs (the phase
-//! cache keeps one slot per half-step phase). The generic field on any scalar (the dual numbers of the
+//! aerodynamics. The time-domain runs of Models 1 and 2 evaluate it wherever a phase comes back with the
+//! same controls (the phase cache keeps one slot per half-step phase); the first evaluation after the
+//! controls change, off-grid times and one-off calls take the field as derived. The generic field on any scalar (the dual numbers of the
 //! tangents, the averaged models) evaluates the same equations in the order they are derived; the two
 //! agree to rounding (`core/tests/slot.rs`, 1e-13 relative).
 

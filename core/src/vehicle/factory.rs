@@ -171,7 +171,7 @@ pub fn open_loop_run(
         let c = b.operating_point.controls;
         let h = p.period() / settings.steps_per_beat as f64;
         // In the plant's gusts and turbulence, sampled at each grid point and held over the step.
-        let field = p.held_in(&c, h);
+        let field = p.held(&c, h);
         let x0 = perturbed(&b.start);
         crate::model::dynamics::validate_state(&x0)?;
         let mut samples = crate::integrate::sampled::reserve(settings.validate(p.period())? / settings.decimate + 2)?;
