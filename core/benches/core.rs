@@ -161,6 +161,18 @@ fn benches(c: &mut Criterion) {
             }
         })
         .collect();
+    // 16 Model 1 vehicles holding the same controls from 16 starts (the lanes share their slots), one
+    // thread: against `simulate/m1_periodic_1s_100_steps_per_beat`.
+    let m1_batch: Vec<hawkmoth::integrate::batch::Vehicle> = (0..16)
+        .map(|i| hawkmoth::integrate::batch::Vehicle {
+            plant: m1.clone(),
+            controls: t.controls,
+            start: [t.state[0] + 0.01 * i as f64, t.state[1], t.state[2] - 0.002 * i as f64, t.state[3]],
+        })
+        .collect();
+    c.bench_function("batch/m1_16_vehicles_1s_shared_1_thread", |b| {
+        b.iter(|| hawkmoth::integrate::batch::fly(black_box(&m1_batch), &s, 1).unwrap())
+    });
     for threads in [1, 2] {
         c.bench_function(&format!("batch/m2_16_vehicles_1s_{threads}_threads"), |b| {
             b.iter(|| hawkmoth::integrate::batch::fly(black_box(&batch), &s, threads).unwrap())

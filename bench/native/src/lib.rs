@@ -34,7 +34,11 @@ struct Model1 {
 extern "C" {
     fn hm_model1_run(p: *const Model1, steps_per_beat: i32, steps: i64, x: *mut f64) -> i32;
     fn hm_model1_run_reduced(p: *const Model1, steps_per_beat: i32, steps: i64, x: *mut f64) -> i32;
+    fn hm_model1_run_batch(p: *const Model1, steps_per_beat: i32, steps: i64, x: *mut [f64; BATCH]) -> i32;
 }
+
+/// Vehicles in `model1.c`'s batch.
+pub const BATCH: usize = 8;
 
 /// Which of `model1.c`'s two fields.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,6 +70,46 @@ pub fn run(
     steps: u64,
     x0: &State,
 ) -> Result<State, Failure> {
+    let (m, n, steps) = constants(params, c, steps_per_beat, steps)?;
+    let mut x = *x0;
+    #[allow(unsafe_code)]
+    // SAFETY: `m` and `x` outlive the call; the C reads one `hm_model1` and reads and writes four doubles.
+    let rc = unsafe {
+        match field {
+            Field::Plain => hm_model1_run(&m, n, steps, x.as_mut_ptr()),
+            Field::Reduced => hm_model1_run_reduced(&m, n, steps, x.as_mut_ptr()),
+        }
+    };
+    outcome(rc, x)
+}
+
+/// [`run`] of [`BATCH`] vehicles with the same parameters and controls from the starts `x0`, side by side
+/// in vector registers, on the reduced field.
+pub fn run_batch(
+    params: &Params,
+    c: &Controls,
+    steps_per_beat: usize,
+    steps: u64,
+    x0: &[State; BATCH],
+) -> Result<[State; BATCH], Failure> {
+    let (m, n, steps) = constants(params, c, steps_per_beat, steps)?;
+    let mut x: [[f64; BATCH]; 4] = std::array::from_fn(|i| std::array::from_fn(|l| x0[l][i]));
+    #[allow(unsafe_code)]
+    // SAFETY: `m` and `x` outlive the call; the C reads one `hm_model1` and reads and writes 4 × 8 doubles.
+    let rc = unsafe { hm_model1_run_batch(&m, n, steps, x.as_mut_ptr()) };
+    outcome(rc, std::array::from_fn(|l| std::array::from_fn(|i| x[i][l])))
+}
+
+fn outcome<T>(rc: i32, x: T) -> Result<T, Failure> {
+    match rc {
+        0 => Ok(x),
+        1 => Err(Failure::Diverged),
+        _ => Err(Failure::OutOfMemory),
+    }
+}
+
+/// `model1.c`'s constants for `params` and `c`, and the counts as it takes them.
+fn constants(params: &Params, c: &Controls, steps_per_beat: usize, steps: u64) -> Result<(Model1, i32, i64), Failure> {
     let (v, s) = (&params.vehicle, &params.stroke);
     if v.body_forces || v.wind_horizontal != 0.0 || v.wind_vertical != 0.0 {
         return Err(Failure::Unsupported);
@@ -94,18 +138,5 @@ pub fn run(
         pitch_rate_gain: f64::from(u8::from(v.pitch_rate_aero)),
         body_rate_gain: f64::from(u8::from(v.body_rate_aero)),
     };
-    let mut x = *x0;
-    #[allow(unsafe_code)]
-    // SAFETY: `m` and `x` outlive the call; the C reads one `hm_model1` and reads and writes four doubles.
-    let rc = unsafe {
-        match field {
-            Field::Plain => hm_model1_run(&m, n, steps, x.as_mut_ptr()),
-            Field::Reduced => hm_model1_run_reduced(&m, n, steps, x.as_mut_ptr()),
-        }
-    };
-    match rc {
-        0 => Ok(x),
-        1 => Err(Failure::Diverged),
-        _ => Err(Failure::OutOfMemory),
-    }
+    Ok((m, n, steps))
 }

@@ -195,3 +195,88 @@ int hm_model1_run(const hm_model1 *p, int steps_per_beat, long steps, double x[4
     for (int i = 0; i < slots; i++) kinematics(p, (i / 2) * h + (i % 2 ? 0.5 * h : 0.0), &k[i]);
     RK4_LOOP(phase_t, field)
 }
+
+/* ---- A batch: LANES vehicles with the same constants and controls from their own starts, side by side. ----
+ * The reduced field over structure-of-arrays lanes, written so that gcc vectorises every loop over the
+ * lanes (AVX2 under -march=native): sin and cos of theta by Cody-Waite reduction and Taylor polynomials
+ * (glibc's sin and cos do not vectorise), the quadrant chosen without branches. */
+#define LANES 8
+
+static inline void sin_cos_lane(double x, double *s_out, double *c_out) {
+    const double shift = 6755399441055744.0;
+    double big = x * M_2_PI + shift;
+    double n = big - shift;
+    double y = ((x - n * 1.5707963267341256) - n * 6.077100506303966e-11) - n * 2.0222662487959506e-21;
+    double z = y * y, z2 = z * z, z4 = z2 * z2;
+    double p = ((-1.0 / 6.0 + z / 120.0) + z2 * (-1.0 / 5040.0 + z / 362880.0)) +
+               z4 * ((-1.0 / 39916800.0 + z / 6227020800.0) + z2 * (-1.0 / 1307674368000.0 + z / 355687428096000.0));
+    double s = y + (y * z) * p;
+    double q = ((1.0 / 24.0 - z / 720.0) + z2 * (1.0 / 40320.0 - z / 3628800.0)) +
+               z4 * ((1.0 / 479001600.0 - z / 87178291200.0) + z2 * (1.0 / 20922789888000.0));
+    double hz = 0.5 * z, w = 1.0 - hz;
+    double c = w + (((1.0 - w) - hz) + z2 * q);
+    unsigned long long quadrant, sb, cb;
+    __builtin_memcpy(&quadrant, &big, 8);
+    quadrant &= 3;
+    __builtin_memcpy(&sb, &s, 8);
+    __builtin_memcpy(&cb, &c, 8);
+    unsigned long long swap = -(quadrant & 1);
+    unsigned long long rs = ((cb & swap) | (sb & ~swap)) ^ ((quadrant >> 1) << 63);
+    unsigned long long rc = ((sb & swap) | (cb & ~swap)) ^ (((quadrant ^ (quadrant >> 1)) & 1) << 63);
+    __builtin_memcpy(s_out, &rs, 8);
+    __builtin_memcpy(c_out, &rc, 8);
+}
+
+static inline void field_lanes(const hm_model1 *p, const reduced_t *r, const double x[4][LANES],
+                               double dx[4][LANES]) {
+    for (int l = 0; l < LANES; l++) {
+        double u = x[0][l], w = x[1][l], q = x[3][l], st, ct;
+        sin_cos_lane(x[2][l], &st, &ct);
+        double s = (r->s[0] + r->s[1] * u) + (r->s[2] * w + r->s[3] * q);
+        double c = (r->c[0] + r->c[1] * u) + (r->c[2] * w + r->c[3] * q);
+        double sp2 = s * s + c * c, d = c * c - s * s;
+        double n = sp2 != 0.0 ? sqrt(sp2) * s : 0.0;
+        double t = sp2 != 0.0 ? d * d / sp2 : 0.0;
+        dx[0][l] = (r->n[0] * n + r->t[0] * t) - (st * p->gravity + q * w);
+        dx[1][l] = (r->n[1] * n + r->t[1] * t) + (ct * p->gravity + q * u);
+        dx[2][l] = q;
+        dx[3][l] = r->n[2] * n + r->t[2] * t;
+    }
+}
+
+int hm_model1_run_batch(const hm_model1 *p, int steps_per_beat, long steps, double x[4][LANES]) {
+    int slots = 2 * steps_per_beat;
+    double h = 2.0 * M_PI / p->omega / steps_per_beat;
+    reduced_t *k = malloc(sizeof(reduced_t) * (size_t)slots);
+    if (!k) return -1;
+    for (int i = 0; i < slots; i++) {
+        phase_t ph;
+        kinematics(p, (i / 2) * h + (i % 2 ? 0.5 * h : 0.0), &ph);
+        reduce(p, &ph, &k[i]);
+    }
+    double k1[4][LANES], k2[4][LANES], k3[4][LANES], k4[4][LANES], y[4][LANES];
+    int j = 0, rc = 0;
+    for (long s = 0; s < steps && !rc; s++) {
+        const reduced_t *a = &k[2 * j], *m = &k[2 * j + 1], *b = &k[j + 1 == steps_per_beat ? 0 : 2 * j + 2];
+        field_lanes(p, a, x, k1);
+        for (int i = 0; i < 4; i++)
+            for (int l = 0; l < LANES; l++) y[i][l] = x[i][l] + 0.5 * h * k1[i][l];
+        field_lanes(p, m, (const double(*)[LANES])y, k2);
+        for (int i = 0; i < 4; i++)
+            for (int l = 0; l < LANES; l++) y[i][l] = x[i][l] + 0.5 * h * k2[i][l];
+        field_lanes(p, m, (const double(*)[LANES])y, k3);
+        for (int i = 0; i < 4; i++)
+            for (int l = 0; l < LANES; l++) y[i][l] = x[i][l] + h * k3[i][l];
+        field_lanes(p, b, (const double(*)[LANES])y, k4);
+        int finite = 1;
+        for (int i = 0; i < 4; i++)
+            for (int l = 0; l < LANES; l++) {
+                x[i][l] = x[i][l] + h / 6.0 * (k1[i][l] + 2.0 * k2[i][l] + 2.0 * k3[i][l] + k4[i][l]);
+                finite &= isfinite(x[i][l]);
+            }
+        rc = !finite;
+        j = j + 1 == steps_per_beat ? 0 : j + 1;
+    }
+    free(k);
+    return rc;
+}

@@ -20,4 +20,8 @@ int hm_model1_run(const hm_model1 *p, int steps_per_beat, long steps, double x[4
 /* The same with the field reduced at each phase (model1.c's header comment). */
 int hm_model1_run_reduced(const hm_model1 *p, int steps_per_beat, long steps, double x[4]);
 
+/* The reduced field of 8 vehicles with the same constants side by side (x[i][l]: component i of vehicle l),
+ * vectorised over the vehicles; returns as hm_model1_run does (1 if any vehicle's state turned non-finite). */
+int hm_model1_run_batch(const hm_model1 *p, int steps_per_beat, long steps, double x[4][8]);
+
 #endif

@@ -2,16 +2,38 @@
 //! study, each from its own start with its own held stroke controls, sampled at the same instants.
 //!
 //! Every vehicle of a batch flaps at the same frequency, so they share the grid and their samples line up:
-//! sample `k` of every vehicle is the same time. Each vehicle runs on its own phase cache
-//! ([`crate::model::phase`]; Model 2's cached terms depend on the vehicle's wings, so vehicles share none), the
-//! vehicles are spread over threads ([`crate::parallel`]), and a vehicle that leaves the model's domain
-//! stops there with its divergence while the others fly on. A vehicle's samples are those of
-//! [`crate::integrate::sampled::integrate`] flying it alone, to the bit, whatever the thread count.
+//! sample `k` of every vehicle is the same time. Vehicles whose compiled field ([`crate::model::slot`]) is
+//! their whole field (still air, no parasitic body loads: the defaults) fly [`LANES`] at a time side by
+//! side, each component of their states in consecutive lanes, so that one pass of the field's arithmetic
+//! advances all of them in the machine's vector registers; lanes whose vehicles hold the same parameters and
+//! controls share one table of slots, the others each have their own. The other vehicles fly alone on their
+//! own phase caches. Work items spread over threads ([`crate::parallel`]), and a vehicle that leaves the
+//! model's domain stops there with its divergence while the others fly on.
+//!
+//! A vehicle's samples are those of [`crate::integrate::sampled::integrate`] flying it alone, to the bit,
+//! whatever the batch around it and the thread count: a lane computes, number by number, what the single
+//! vehicle's stepper computes (the same slots, [`crate::model::slot::rates_lanes`], the same RK4 sums, its
+//! first evaluation the field as derived as [`crate::model::phase`] makes it).
 
 use crate::error::{Error, Result};
-use crate::integrate::sampled::{integrate, SimSettings, Trajectory};
+use crate::integrate::rk4::rk4_step_on;
+use crate::integrate::sampled::{integrate, reserve, Sample, SimSettings, Trajectory};
+use crate::integrate::stepper::{in_domain, Grid};
 use crate::model::dynamics::{validate_state, Plant, State};
+use crate::model::grid_field::GridField;
 use crate::model::params::Controls;
+use crate::model::phase::slot_time;
+use crate::model::slot::{rates_lanes, Coefficients, LaneSlots, Slot};
+
+/// Vehicles flown side by side: two 256-bit vector registers of doubles.
+pub const LANES: usize = 8;
+
+/// The state of [`LANES`] vehicles: component `i` of lane `l` at `i · LANES + l`.
+const WIDTH: usize = 4 * LANES;
+
+/// The most steps per beat flown in lanes: beyond it a table of slots per lane would not stay in cache
+/// (2 · 2048 phases of 8 lanes' coefficients are 9 MiB), and the vehicles fly alone, to the same bits.
+const MOST_STEPS_IN_LANES: usize = 2048;
 
 /// One vehicle of a batch.
 #[derive(Debug, Clone)]
@@ -22,6 +44,16 @@ pub struct Vehicle {
     pub controls: Controls,
     /// Its state at `t = 0`.
     pub start: State,
+}
+
+impl Vehicle {
+    /// Whether `other` has the same field (parameters, model and controls): lanes of such vehicles share
+    /// their slots.
+    fn same_field(&self, other: &Vehicle) -> bool {
+        self.plant.params() == other.plant.params()
+            && self.plant.model() == other.plant.model()
+            && self.controls == other.controls
+    }
 }
 
 /// Flies every vehicle for `s.duration` on `threads` threads; one trajectory per vehicle, in order. Refuses a
@@ -49,10 +81,193 @@ pub fn fly(vehicles: &[Vehicle], s: &SimSettings, threads: usize) -> Result<Vec<
     // The whole batch's samples are budgeted before any vehicle flies: room for all of them at once, or
     // an error now rather than after the first vehicles have run.
     let per_vehicle = s.validate(period)? / s.decimate + 2;
-    drop(crate::integrate::sampled::reserve::<crate::integrate::sampled::Sample>(per_vehicle * vehicles.len())?);
+    drop(reserve::<Sample>(per_vehicle * vehicles.len())?);
+
+    // Work items: runs of up to LANES vehicles flown in lanes, in order, and the others alone.
+    let lanes_fit = s.steps_per_beat <= MOST_STEPS_IN_LANES;
+    let (mut items, mut open): (Vec<Vec<&Vehicle>>, Vec<&Vehicle>) = (Vec::new(), Vec::new());
+    for v in vehicles {
+        if lanes_fit && v.plant.slot_is_whole_field() {
+            open.push(v);
+            if open.len() == LANES {
+                items.push(std::mem::take(&mut open));
+            }
+        } else {
+            items.push(vec![v]);
+        }
+    }
+    if !open.is_empty() {
+        items.push(open);
+    }
     let h = period / s.steps_per_beat as f64;
-    let fly_one = |v: &Vehicle| integrate(v.plant.held(&v.controls, h), &v.start, period, s);
-    crate::parallel::map(vehicles, threads, fly_one, &|_, _| {}).into_iter().collect()
+    let fly_item = |item: &Vec<&Vehicle>| match item.as_slice() {
+        [v] if !(lanes_fit && v.plant.slot_is_whole_field()) => {
+            integrate(v.plant.held(&v.controls, h), &v.start, period, s).map(|run| vec![run])
+        }
+        lanes => fly_lanes(lanes, period, s),
+    };
+    let runs = crate::parallel::map(&items, threads, fly_item, &|_, _| {});
+    let mut out = Vec::with_capacity(vehicles.len());
+    for run in runs {
+        out.extend(run?);
+    }
+    Ok(out)
+}
+
+/// Up to [`LANES`] vehicles side by side (the module docs); the spare lanes fly copies of the last vehicle.
+fn fly_lanes(vehicles: &[&Vehicle], period: f64, s: &SimSettings) -> Result<Vec<Trajectory>> {
+    let grid = Grid::new(period, s.steps_per_beat);
+    let lane: [&Vehicle; LANES] = std::array::from_fn(|l| vehicles[l.min(vehicles.len() - 1)]);
+    let slots = |v: &Vehicle| -> Vec<Slot> {
+        (0..2 * s.steps_per_beat).map(|i| v.plant.slot_at(slot_time(i, grid.h()), &v.controls)).collect()
+    };
+    if lane.iter().all(|v| v.same_field(lane[0])) {
+        let table = slots(lane[0]);
+        return pulp::Arch::new().dispatch(Lanes { table: &table, lane: &lane, real: vehicles.len(), grid: &grid, s });
+    }
+    // One table per field; lane `l` reads table `which[l]`.
+    let (mut tables, mut which) = (Vec::<Vec<Slot>>::new(), [0; LANES]);
+    for l in 0..LANES {
+        which[l] = match (0..l).find(|&j| lane[j].same_field(lane[l])) {
+            Some(j) => which[j],
+            None => {
+                tables.push(slots(lane[l]));
+                tables.len() - 1
+            }
+        };
+    }
+    let table: Vec<LaneSlots<LANES>> = (0..2 * s.steps_per_beat)
+        .map(|i| LaneSlots::new(std::array::from_fn(|l| &tables[which[l]][i])))
+        .collect();
+    pulp::Arch::new().dispatch(Lanes { table: &table, lane: &lane, real: vehicles.len(), grid: &grid, s })
+}
+
+/// [`fly_on`]'s arguments, as [`pulp::Arch::dispatch`] takes them: it compiles [`fly_on`], inlined whole,
+/// for the widest vector instructions the CPU has (the same arithmetic: no fused multiply-adds are asked
+/// for, so every CPU gives the same bits).
+struct Lanes<'a, C> {
+    table: &'a [C],
+    lane: &'a [&'a Vehicle; LANES],
+    real: usize,
+    grid: &'a Grid,
+    s: &'a SimSettings,
+}
+
+impl<C: Coefficients> pulp::WithSimd for Lanes<'_, C> {
+    type Output = Result<Vec<Trajectory>>;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        fly_on(self.table, self.lane, self.real, self.grid, self.s)
+    }
+}
+
+/// The lanes' RK4 steps on the slots `table` (one per half-step phase), `real` of them vehicles of the
+/// batch: each checked against the model's domain and sampled as [`crate::integrate::sampled::integrate`]
+/// does for a vehicle alone.
+#[inline(always)]
+fn fly_on<C: Coefficients>(
+    table: &[C],
+    lane: &[&Vehicle; LANES],
+    real: usize,
+    grid: &Grid,
+    s: &SimSettings,
+) -> Result<Vec<Trajectory>> {
+    let n = s.validate(grid.h() * s.steps_per_beat as f64)? as u64;
+    let mut x = [0.0; WIDTH];
+    for (l, v) in lane.iter().enumerate() {
+        for i in 0..4 {
+            x[i * LANES + l] = v.start[i];
+        }
+    }
+    let mut runs = (0..real)
+        .map(|l| {
+            let mut samples = reserve(n as usize / s.decimate + 2)?;
+            samples.push(Sample { t: 0.0, x: lane[l].start });
+            Ok(Trajectory { samples, diverged: None })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut live = [false; LANES];
+    live[..real].fill(true);
+    let field = LaneField { table, lane, fresh: std::cell::Cell::new(true) };
+    for k in 0..n {
+        if k % crate::cancel::POLL_EVERY == 0 {
+            if let Err(e) = crate::cancel::check() {
+                for (run, _) in runs.iter_mut().zip(live).filter(|(_, on)| *on) {
+                    run.diverged = Some(e.clone());
+                }
+                break;
+            }
+        }
+        let mut next = rk4_step_on(&field, grid.time(k), &x, grid.h(), Some(grid.halves(k)));
+        for l in 0..LANES {
+            let state = lane_state(&next, l);
+            if !in_domain(&state) {
+                if live[l] {
+                    runs[l].diverged = Some(Error::Diverged { time: grid.time(k + 1), state: state.to_vec() });
+                    live[l] = false;
+                }
+                // The lane stops; it keeps a state the field means something at while the others fly on.
+                for i in 0..4 {
+                    next[i * LANES + l] = x[i * LANES + l];
+                }
+            }
+        }
+        x = next;
+        if (k + 1) % s.decimate as u64 == 0 || k + 1 == n {
+            for (l, run) in runs.iter_mut().enumerate().filter(|(l, _)| live[*l]) {
+                run.samples.push(Sample { t: grid.time(k + 1), x: lane_state(&x, l) });
+            }
+        }
+        if !live.contains(&true) {
+            break;
+        }
+    }
+    Ok(runs)
+}
+
+/// Lane `l`'s state.
+#[inline(always)]
+fn lane_state(x: &[f64; WIDTH], l: usize) -> State {
+    [x[l], x[LANES + l], x[2 * LANES + l], x[3 * LANES + l]]
+}
+
+/// The field of [`LANES`] vehicles on their slots; the first evaluation is each vehicle's field as
+/// derived, as it is for a vehicle alone ([`crate::model::phase`]).
+struct LaneField<'a, C> {
+    table: &'a [C],
+    lane: &'a [&'a Vehicle; LANES],
+    fresh: std::cell::Cell<bool>,
+}
+
+impl<C: Coefficients> GridField<WIDTH> for LaneField<'_, C> {
+    #[inline(always)]
+    fn at(&self, t: f64, half: Option<usize>, x: &[f64; WIDTH]) -> [f64; WIDTH] {
+        let fresh = self.fresh.replace(false);
+        let slots = half.and_then(|i| self.table.get(i)).filter(|_| !fresh);
+        let mut out = [0.0; WIDTH];
+        match slots {
+            Some(k) => {
+                let mut soa = [[0.0; LANES]; 4];
+                for i in 0..4 {
+                    soa[i].copy_from_slice(&x[i * LANES..(i + 1) * LANES]);
+                }
+                let d = rates_lanes(k, &soa);
+                for i in 0..4 {
+                    out[i * LANES..(i + 1) * LANES].copy_from_slice(&d[i]);
+                }
+            }
+            None => {
+                for (l, v) in self.lane.iter().enumerate() {
+                    let d = v.plant.rhs(t, &lane_state(x, l), &v.controls);
+                    for i in 0..4 {
+                        out[i * LANES + l] = d[i];
+                    }
+                }
+            }
+        }
+        out
+    }
 }
 
 #[cfg(test)]

@@ -13,8 +13,9 @@ pub fn rk4_step<const N: usize>(f: &impl Fn(f64, &[f64; N]) -> [f64; N], t: f64,
 }
 
 /// [`rk4_step`] of a [`GridField`], its three stage times' half-step indices (start, middle, end) given for a
-/// step on the grid.
-#[inline]
+/// step on the grid. Always inlined, so that a caller compiled for wider vector instructions (the batch
+/// lanes) steps with them.
+#[inline(always)]
 pub fn rk4_step_on<const N: usize>(
     f: &impl GridField<N>,
     t: f64,
@@ -23,14 +24,24 @@ pub fn rk4_step_on<const N: usize>(
     halves: Option<[usize; 3]>,
 ) -> [f64; N] {
     let [a, m, b] = halves.map_or([None; 3], |i| i.map(Some));
+    // Loops rather than `array::from_fn`, whose closures the compiler may keep out of line (and so out of
+    // a caller's wider vector instructions).
+    let along = |k: &[f64; N], by: f64| {
+        let mut y = *x;
+        for i in 0..N {
+            y[i] = x[i] + by * k[i];
+        }
+        y
+    };
     let k1 = f.at(t, a, x);
-    let x2: [f64; N] = std::array::from_fn(|i| x[i] + 0.5 * h * k1[i]);
-    let k2 = f.at(t + 0.5 * h, m, &x2);
-    let x3: [f64; N] = std::array::from_fn(|i| x[i] + 0.5 * h * k2[i]);
-    let k3 = f.at(t + 0.5 * h, m, &x3);
-    let x4: [f64; N] = std::array::from_fn(|i| x[i] + h * k3[i]);
-    let k4 = f.at(t + h, b, &x4);
-    std::array::from_fn(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
+    let k2 = f.at(t + 0.5 * h, m, &along(&k1, 0.5 * h));
+    let k3 = f.at(t + 0.5 * h, m, &along(&k2, 0.5 * h));
+    let k4 = f.at(t + h, b, &along(&k3, h));
+    let mut next = *x;
+    for i in 0..N {
+        next[i] = x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    }
+    next
 }
 
 /// Tolerances and limits of the adaptive integrator.

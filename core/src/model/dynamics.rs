@@ -645,7 +645,7 @@ impl Plant {
             sin_u,
             cos_u,
             aero: self.aero_on,
-            inertial: two_wings,
+            massless: !two_wings,
             rows: std::array::from_fn(|r| std::array::from_fn(|k| cols[k][r])),
             inverse_mass: std::array::from_fn(|r| std::array::from_fn(|k| inv[(r, k)])),
         }
@@ -655,6 +655,12 @@ impl Plant {
     #[inline]
     pub fn slot_at(&self, t: f64, c: &[f64; 3]) -> crate::model::slot::Slot {
         self.slot(&self.kinematics(t, c))
+    }
+
+    /// Whether a slot is this plant's whole field in still air: no steady wind of its own, no parasitic
+    /// body loads (what vehicles flown side by side need, [`crate::model::slot::rates_lanes`]).
+    pub(crate) fn slot_is_whole_field(&self) -> bool {
+        self.wind.is_none() && self.body.is_none()
     }
 
     /// [`crate::model::slot::Slot::rates`] of this plant's slot `s` at `x` in the air `air` ([`Plant::air_with`]).

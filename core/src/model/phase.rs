@@ -169,10 +169,13 @@ impl Phases {
 #[cold]
 #[inline(never)]
 fn fill(slot: &mut (u64, Slot), generation: u64, i: usize, h: f64, compute: impl Fn(f64) -> Slot) {
-    // The phase time of the slot, written as the steppers write their stage times (`k h` and `k h + h/2`),
-    // so the first beat sees the same field with or without the cache.
-    let tau = (i / 2) as f64 * h + if i % 2 == 1 { 0.5 * h } else { 0.0 };
-    *slot = (generation, compute(tau));
+    *slot = (generation, compute(slot_time(i, h)));
+}
+
+/// The phase time of half-step slot `i` on the grid of step `h`, written as the steppers write their stage
+/// times (`k h` and `k h + h/2`), so that the first beat sees the same field with or without the slots.
+pub(crate) fn slot_time(i: usize, h: f64) -> f64 {
+    (i / 2) as f64 * h + if i % 2 == 1 { 0.5 * h } else { 0.0 }
 }
 
 #[cfg(test)]

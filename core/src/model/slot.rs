@@ -31,10 +31,11 @@ pub struct Slot {
     pub(crate) cos_u: [f64; 4],
     /// Whether the aerodynamic loads are on.
     pub(crate) aero: bool,
-    /// Whether the wings have inertia (Model 2); without it (Model 1) only the `N`, `T` columns and the
-    /// body's own gravity (`sin θ` in `u̇`, `cos θ` in `ẇ`) and rotation (`q w` in `u̇`, `q u` in `ẇ`)
-    /// entries of the rows are not zero.
-    pub(crate) inertial: bool,
+    /// Whether the wings are massless (Model 1, eq. 2.6): then only the `N`, `T` columns and the body's own
+    /// gravity (`sin θ` in `u̇`, `cos θ` in `ẇ`) and rotation (`q w` in `u̇`, `q u` in `ẇ`) entries of the
+    /// rows are not zero, and the field sums those alone, in the order of the whole sum (so the same
+    /// numbers, without the zeros' multiplications).
+    pub(crate) massless: bool,
     /// `[u̇, ẇ, q̇]`: row `i` · the factors `1`, `sin θ`, `cos θ`, `q`, `q²`, `q u`, `q w` (ground velocity),
     /// `N = |U| S` and `T = (C² − S²)² / |U|²`.
     pub(crate) rows: [[f64; 9]; 3],
@@ -66,35 +67,15 @@ impl Slot {
     pub fn rates(&self, x: &[f64; 4], air: Option<[f64; 2]>, body: Option<&BodyAero>) -> [f64; 4] {
         let [u, w, theta, q] = *x;
         let (st, ct) = crate::model::trig::sin_cos(theta);
-        let (mut n, mut t) = (0.0, 0.0);
         let (ur, wr) = match air {
             None => (u, w),
             Some([wx, wz]) => (u - (ct * wx - st * wz), w - (st * wx + ct * wz)),
         };
-        if self.aero {
-            let affine = |a: &[f64; 4]| (a[0] + a[1] * ur) + (a[2] * wr + a[3] * q);
-            let (s, c) = (affine(&self.sin_u), affine(&self.cos_u));
-            let speed2 = s * s + c * c;
-            if speed2 != 0.0 {
-                let d = c * c - s * s;
-                (n, t) = (speed2.sqrt() * s, d * d / speed2);
-            }
-        }
-        let (qq, qu, qw) = (q * q, q * u, q * w);
-        let r = &self.rows;
-        let mut d: [f64; 3] = if self.inertial {
-            std::array::from_fn(|i| {
-                let r = &r[i];
-                ((r[ONE] + r[SIN] * st) + (r[COS] * ct + r[Q] * q))
-                    + ((r[QQ] * qq + r[QU] * qu) + (r[QW] * qw + (r[N] * n + r[T] * t)))
-            })
+        let v = ([u, w, q], [ur, wr], [st, ct]);
+        let mut d = if self.massless {
+            accelerations::<true>(self, 0, v, self.aero)
         } else {
-            // Model 1 (eq. 2.6): gravity and the body's rotation enter u̇ and ẇ alone, once each.
-            [
-                (r[0][N] * n + r[0][T] * t) + (r[0][SIN] * st + r[0][QW] * qw),
-                (r[1][N] * n + r[1][T] * t) + (r[1][COS] * ct + r[1][QU] * qu),
-                r[2][N] * n + r[2][T] * t,
-            ]
+            accelerations::<false>(self, 0, v, self.aero)
         };
         if let (true, Some(b)) = (self.aero, body) {
             let l = b.loads(ur, wr, q);
@@ -104,4 +85,148 @@ impl Slot {
         }
         [d[0], d[1], q, d[2]]
     }
+}
+
+/// A slot's coefficients as lane `l` of a set of vehicles side by side sees them: one slot that every
+/// lane shares ([`Slot`]), or a slot per lane ([`LaneSlots`]).
+pub(crate) trait Coefficients {
+    /// Whether every lane's wings are massless ([`Slot::massless`]).
+    fn massless(&self) -> bool;
+    /// [`Slot::sin_u`]`[j]` of lane `l`.
+    fn sin_u(&self, l: usize, j: usize) -> f64;
+    /// [`Slot::cos_u`]`[j]` of lane `l`.
+    fn cos_u(&self, l: usize, j: usize) -> f64;
+    /// [`Slot::rows`]`[i][j]` of lane `l`.
+    fn row(&self, l: usize, i: usize, j: usize) -> f64;
+}
+
+impl Coefficients for Slot {
+    #[inline(always)]
+    fn massless(&self) -> bool {
+        self.massless
+    }
+    #[inline(always)]
+    fn sin_u(&self, _: usize, j: usize) -> f64 {
+        self.sin_u[j]
+    }
+    #[inline(always)]
+    fn cos_u(&self, _: usize, j: usize) -> f64 {
+        self.cos_u[j]
+    }
+    #[inline(always)]
+    fn row(&self, _: usize, i: usize, j: usize) -> f64 {
+        self.rows[i][j]
+    }
+}
+
+/// The slots of `L` vehicles at one phase, coefficient by coefficient (structure of arrays, so that lane
+/// `l`'s are the `l`-th of consecutive numbers); a slot whose aerodynamics are off has zero `S`, `C`
+/// coefficients here, which is the same field ([`Slot::rates`] with `|U| = 0`).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LaneSlots<const L: usize> {
+    sin_u: [[f64; L]; 4],
+    cos_u: [[f64; L]; 4],
+    rows: [[[f64; L]; 9]; 3],
+    massless: bool,
+}
+
+impl<const L: usize> LaneSlots<L> {
+    /// Lane `l`'s is `slots[l]`.
+    pub(crate) fn new(slots: [&Slot; L]) -> Self {
+        let on = |l: usize, v: f64| if slots[l].aero { v } else { 0.0 };
+        LaneSlots {
+            sin_u: std::array::from_fn(|j| std::array::from_fn(|l| on(l, slots[l].sin_u[j]))),
+            cos_u: std::array::from_fn(|j| std::array::from_fn(|l| on(l, slots[l].cos_u[j]))),
+            rows: std::array::from_fn(|i| std::array::from_fn(|j| std::array::from_fn(|l| slots[l].rows[i][j]))),
+            massless: slots.iter().all(|s| s.massless),
+        }
+    }
+}
+
+impl<const L: usize> Coefficients for LaneSlots<L> {
+    #[inline(always)]
+    fn massless(&self) -> bool {
+        self.massless
+    }
+    #[inline(always)]
+    fn sin_u(&self, l: usize, j: usize) -> f64 {
+        self.sin_u[j][l]
+    }
+    #[inline(always)]
+    fn cos_u(&self, l: usize, j: usize) -> f64 {
+        self.cos_u[j][l]
+    }
+    #[inline(always)]
+    fn row(&self, l: usize, i: usize, j: usize) -> f64 {
+        self.rows[i][j][l]
+    }
+}
+
+/// `[u̇, ẇ, q̇]` of lane `l` at ground velocity `(u, w)`, air-relative velocity `(ur, wr)`, pitch rate `q`
+/// and `(sin θ, cos θ)`, the wing's loads included when `aero` ([`Slot::rates`]); `MASSLESS`: the sums of
+/// [`Slot::massless`]. One function for one vehicle and for lanes of them, so that a lane computes what the
+/// vehicle alone would, to the bit.
+#[inline(always)]
+fn accelerations<const MASSLESS: bool>(
+    k: &impl Coefficients,
+    l: usize,
+    ([u, w, q], [ur, wr], [st, ct]): ([f64; 3], [f64; 2], [f64; 2]),
+    aero: bool,
+) -> [f64; 3] {
+    let (mut n, mut t) = (0.0, 0.0);
+    if aero {
+        let s = (k.sin_u(l, 0) + k.sin_u(l, 1) * ur) + (k.sin_u(l, 2) * wr + k.sin_u(l, 3) * q);
+        let c = (k.cos_u(l, 0) + k.cos_u(l, 1) * ur) + (k.cos_u(l, 2) * wr + k.cos_u(l, 3) * q);
+        let speed2 = s * s + c * c;
+        let d = c * c - s * s;
+        // Both computed and then chosen, so that lanes of vehicles do not branch.
+        let (n1, t1) = (speed2.sqrt() * s, d * d / speed2);
+        (n, t) = if speed2 != 0.0 { (n1, t1) } else { (0.0, 0.0) };
+    }
+    let (qq, qu, qw) = (q * q, q * u, q * w);
+    if MASSLESS {
+        // The whole sum below with its zero terms left out: adding them changes no number but a zero's sign.
+        let r = |i: usize, j: usize| k.row(l, i, j);
+        let wing = |i: usize| r(i, N) * n + r(i, T) * t;
+        return [
+            r(0, SIN) * st + (r(0, QW) * qw + wing(0)),
+            r(1, COS) * ct + (r(1, QU) * qu + wing(1)),
+            wing(2),
+        ];
+    }
+    let row = |i: usize| {
+        let r = |j: usize| k.row(l, i, j);
+        ((r(ONE) + r(SIN) * st) + (r(COS) * ct + r(Q) * q))
+            + ((r(QQ) * qq + r(QU) * qu) + (r(QW) * qw + (r(N) * n + r(T) * t)))
+    };
+    [row(0), row(1), row(2)]
+}
+
+/// [`Slot::rates`] of `L` vehicles in still air without body loads, side by side: `x[i][l]` is component
+/// `i` of lane `l`'s state. Each lane's rates are those of [`Slot::rates`] for its vehicle, to the bit.
+#[inline(always)]
+pub(crate) fn rates_lanes<const L: usize>(k: &impl Coefficients, x: &[[f64; L]; 4]) -> [[f64; L]; 4] {
+    let (st, ct) = crate::model::trig::sin_cos_lanes(&x[2]);
+    if k.massless() {
+        lanes::<L, true>(k, x, &st, &ct)
+    } else {
+        lanes::<L, false>(k, x, &st, &ct)
+    }
+}
+
+/// [`rates_lanes`] of one kind of wing.
+#[inline(always)]
+fn lanes<const L: usize, const MASSLESS: bool>(
+    k: &impl Coefficients,
+    x: &[[f64; L]; 4],
+    st: &[f64; L],
+    ct: &[f64; L],
+) -> [[f64; L]; 4] {
+    let mut out = [[0.0; L]; 4];
+    for l in 0..L {
+        let (u, w, q) = (x[0][l], x[1][l], x[3][l]);
+        let d = accelerations::<MASSLESS>(k, l, ([u, w, q], [u, w], [st[l], ct[l]]), true);
+        (out[0][l], out[1][l], out[2][l], out[3][l]) = (d[0], d[1], q, d[2]);
+    }
+    out
 }

@@ -18,14 +18,48 @@ const TWO_OVER_PI: f64 = std::f64::consts::FRAC_2_PI;
 /// `(sin x, cos x)`.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if x.is_nan() || x.abs() > 1e5 {
+    if !reduces(x) {
         return outside(x);
     }
+    reduced(x)
+}
+
+/// [`sin_cos`] of each of `L` numbers, without a branch per number (so that the compiler can take them
+/// side by side in vector registers); each pair is [`sin_cos`]'s, to the bit.
+#[inline(always)]
+pub fn sin_cos_lanes<const L: usize>(x: &[f64; L]) -> ([f64; L], [f64; L]) {
+    let (mut s, mut c) = ([0.0; L], [0.0; L]);
+    for l in 0..L {
+        (s[l], c[l]) = reduced(x[l]);
+    }
+    if !x.iter().all(|&v| reduces(v)) {
+        for l in 0..L {
+            if !reduces(x[l]) {
+                (s[l], c[l]) = outside(x[l]);
+            }
+        }
+    }
+    (s, c)
+}
+
+/// Whether [`reduced`] is within its bound at `x` (not NaN, `|x| ≤ 1e5`).
+#[inline(always)]
+fn reduces(x: f64) -> bool {
+    x.abs() <= 1e5
+}
+
+/// The reduction and the polynomials, branch-free (meaningful where [`reduces`]).
+#[inline(always)]
+fn reduced(x: f64) -> (f64, f64) {
     // The quadrant count n and y = x − n π/2 in [−π/4, π/4] (to a few ulps of y near the boundary).
     // Rounded to the nearest whole number by adding and taking away 1.5 · 2⁵² (exact for |x 2/π| < 2⁵¹;
-    // `round_ties_even` is a libm call on the baseline x86-64 target).
+    // `round_ties_even` is a libm call on the baseline x86-64 target). The sum's low mantissa bits are
+    // `n + 2⁵¹`, so its last two are the quadrant `n mod 4`, read without a conversion to an integer
+    // (which vector registers lack for 64-bit numbers before AVX-512).
     const SHIFT: f64 = 6755399441055744.0;
-    let n = (x * TWO_OVER_PI + SHIFT) - SHIFT;
+    let big = x * TWO_OVER_PI + SHIFT;
+    let quadrant = big.to_bits() & 3;
+    let n = big - SHIFT;
     let y = ((x - n * PIO2[0]) - n * PIO2[1]) - n * PIO2[2];
     let z = y * y;
     let (z2, z4) = (z * z, z * z * (z * z));
@@ -57,12 +91,13 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let hz = 0.5 * z;
     let w = 1.0 - hz;
     let c = w + (((1.0 - w) - hz) + z2 * q);
-    match (n as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    // Quadrant 0: (s, c); 1: (c, −s); 2: (−s, −c); 3: (−c, s). Odd quadrants swap, 2 and 3 negate the sine,
+    // 1 and 2 the cosine: selections and sign flips on the bits.
+    let swap = (quadrant & 1).wrapping_neg();
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let sign_s = (quadrant >> 1) << 63;
+    let sign_c = ((quadrant ^ (quadrant >> 1)) & 1) << 63;
+    (f64::from_bits(((cb & swap) | (sb & !swap)) ^ sign_s), f64::from_bits(((sb & swap) | (cb & !swap)) ^ sign_c))
 }
 
 /// libm's, for what [`sin_cos`] does not reduce (kept off the field's path).
