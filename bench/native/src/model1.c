@@ -234,9 +234,10 @@ static inline void field_lanes(const hm_model1 *p, const reduced_t *r, const dou
         sin_cos_lane(x[2][l], &st, &ct);
         double s = (r->s[0] + r->s[1] * u) + (r->s[2] * w + r->s[3] * q);
         double c = (r->c[0] + r->c[1] * u) + (r->c[2] * w + r->c[3] * q);
+        /* Both computed, then chosen: no control flow, so the loop vectorises. */
         double sp2 = s * s + c * c, d = c * c - s * s;
-        double n = sp2 != 0.0 ? sqrt(sp2) * s : 0.0;
-        double t = sp2 != 0.0 ? d * d / sp2 : 0.0;
+        double n1 = sqrt(sp2) * s, t1 = d * d / sp2;
+        double n = sp2 != 0.0 ? n1 : 0.0, t = sp2 != 0.0 ? t1 : 0.0;
         dx[0][l] = (r->n[0] * n + r->t[0] * t) - (st * p->gravity + q * w);
         dx[1][l] = (r->n[1] * n + r->t[1] * t) + (ct * p->gravity + q * u);
         dx[2][l] = q;
