@@ -6,11 +6,11 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hawkmoth::analysis::averaging::Averaged;
 use hawkmoth::analysis::trim::trim;
+use hawkmoth::integrate::batch::{fly, Vehicle};
 use hawkmoth::integrate::sampled::{integrate, SimSettings};
+use hawkmoth::model::dynamics::State;
 use hawkmoth::model::dynamics::{Model, Plant};
 use hawkmoth::model::params::Params;
-use hawkmoth::integrate::batch::{fly, Vehicle};
-use hawkmoth::model::dynamics::State;
 use hawkmoth_native_bench::{run, run_batch, Field, BATCH};
 
 fn benches(c: &mut Criterion) {
@@ -31,8 +31,9 @@ fn benches(c: &mut Criterion) {
     });
     // Batches, the same controls from different starts: 8 vehicles side by side in C, 16 in hawkmoth's
     // lanes on one thread (time per vehicle-second: divide by 8 and by 16).
-    let starts: Vec<State> =
-        (0..16).map(|l| [t.state[0] + 0.01 * l as f64, t.state[1], t.state[2] - 0.002 * l as f64, t.state[3]]).collect();
+    let starts: Vec<State> = (0..16)
+        .map(|l| [t.state[0] + 0.01 * l as f64, t.state[1], t.state[2] - 0.002 * l as f64, t.state[3]])
+        .collect();
     let eight: [State; BATCH] = std::array::from_fn(|l| starts[l]);
     c.bench_function("versus_c/m1_periodic_1s/c_batch_of_8", |b| {
         b.iter(|| run_batch(&params, &t.controls, 100, steps, black_box(&eight)).unwrap())

@@ -3,10 +3,10 @@
 
 use hawkmoth::analysis::averaging::Averaged;
 use hawkmoth::analysis::trim::trim;
+use hawkmoth::integrate::batch::{fly, Vehicle};
 use hawkmoth::integrate::sampled::{integrate, SimSettings};
 use hawkmoth::model::dynamics::{Model, Plant, State};
 use hawkmoth::model::params::{Controls, Params};
-use hawkmoth::integrate::batch::{fly, Vehicle};
 use hawkmoth_native_bench::{run, run_batch, Field, BATCH};
 
 fn check(params: Params, c: &Controls, x0: &State, steps_per_beat: usize, duration: f64) {
@@ -49,14 +49,20 @@ fn check_batch(params: Params, c: &Controls, x0: &State, steps_per_beat: usize, 
     let plant = Plant::new(params, Model::M1).unwrap();
     let s = SimSettings { duration, steps_per_beat, decimate: usize::MAX };
     let steps = s.validate(plant.period()).unwrap();
-    let starts: [State; BATCH] = std::array::from_fn(|l| [x0[0] + 0.02 * l as f64, x0[1], x0[2] - 0.003 * l as f64, x0[3]]);
-    let vehicles: Vec<Vehicle> = starts.iter().map(|x| Vehicle { plant: plant.clone(), controls: *c, start: *x }).collect();
+    let starts: [State; BATCH] =
+        std::array::from_fn(|l| [x0[0] + 0.02 * l as f64, x0[1], x0[2] - 0.003 * l as f64, x0[3]]);
+    let vehicles: Vec<Vehicle> =
+        starts.iter().map(|x| Vehicle { plant: plant.clone(), controls: *c, start: *x }).collect();
     let ours = fly(&vehicles, &s, 1).unwrap();
     let theirs = run_batch(&params, c, steps_per_beat, steps as u64, &starts).unwrap();
     for (l, run) in ours.iter().enumerate() {
         let x = run.samples.last().unwrap().x;
         for i in 0..4 {
-            assert!((x[i] - theirs[l][i]).abs() <= 1e-13 * (1.0 + x[i].abs()), "lane {l}, {i}: {x:?} vs {:?}", theirs[l]);
+            assert!(
+                (x[i] - theirs[l][i]).abs() <= 1e-13 * (1.0 + x[i].abs()),
+                "lane {l}, {i}: {x:?} vs {:?}",
+                theirs[l]
+            );
         }
     }
 }

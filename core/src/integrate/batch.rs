@@ -83,35 +83,39 @@ pub fn fly(vehicles: &[Vehicle], s: &SimSettings, threads: usize) -> Result<Vec<
     let per_vehicle = s.validate(period)? / s.decimate + 2;
     drop(reserve::<Sample>(per_vehicle * vehicles.len())?);
 
-    // Work items: runs of up to LANES vehicles flown in lanes, in order, and the others alone.
+    // Work items (indices into `vehicles`): runs of up to LANES vehicles flown in lanes, and the others alone.
     let lanes_fit = s.steps_per_beat <= MOST_STEPS_IN_LANES;
-    let (mut items, mut open): (Vec<Vec<&Vehicle>>, Vec<&Vehicle>) = (Vec::new(), Vec::new());
-    for v in vehicles {
-        if lanes_fit && v.plant.slot_is_whole_field() {
-            open.push(v);
-            if open.len() == LANES {
-                items.push(std::mem::take(&mut open));
-            }
-        } else {
-            items.push(vec![v]);
+    let in_lanes = |v: &Vehicle| lanes_fit && v.plant.slot_is_whole_field();
+    let (mut items, mut open): (Vec<Vec<usize>>, Vec<usize>) = (Vec::new(), Vec::new());
+    for (i, v) in vehicles.iter().enumerate() {
+        if !in_lanes(v) {
+            items.push(vec![i]);
+            continue;
+        }
+        open.push(i);
+        if open.len() == LANES {
+            items.push(std::mem::take(&mut open));
         }
     }
     if !open.is_empty() {
         items.push(open);
     }
     let h = period / s.steps_per_beat as f64;
-    let fly_item = |item: &Vec<&Vehicle>| match item.as_slice() {
-        [v] if !(lanes_fit && v.plant.slot_is_whole_field()) => {
+    let fly_item = |item: &Vec<usize>| match item.as_slice() {
+        &[i] if !in_lanes(&vehicles[i]) => {
+            let v = &vehicles[i];
             integrate(v.plant.held(&v.controls, h), &v.start, period, s).map(|run| vec![run])
         }
-        lanes => fly_lanes(lanes, period, s),
+        lanes => fly_lanes(&lanes.iter().map(|&i| &vehicles[i]).collect::<Vec<_>>(), period, s),
     };
     let runs = crate::parallel::map(&items, threads, fly_item, &|_, _| {});
-    let mut out = Vec::with_capacity(vehicles.len());
-    for run in runs {
-        out.extend(run?);
+    let mut out: Vec<Option<Trajectory>> = vec![None; vehicles.len()];
+    for (item, run) in items.iter().zip(runs) {
+        for (&i, trajectory) in item.iter().zip(run?) {
+            out[i] = Some(trajectory);
+        }
     }
-    Ok(out)
+    Ok(out.into_iter().flatten().collect())
 }
 
 /// Up to [`LANES`] vehicles side by side (the module docs); the spare lanes fly copies of the last vehicle.
@@ -136,9 +140,8 @@ fn fly_lanes(vehicles: &[&Vehicle], period: f64, s: &SimSettings) -> Result<Vec<
             }
         };
     }
-    let table: Vec<LaneSlots<LANES>> = (0..2 * s.steps_per_beat)
-        .map(|i| LaneSlots::new(std::array::from_fn(|l| &tables[which[l]][i])))
-        .collect();
+    let table: Vec<LaneSlots<LANES>> =
+        (0..2 * s.steps_per_beat).map(|i| LaneSlots::new(std::array::from_fn(|l| &tables[which[l]][i]))).collect();
     pulp::Arch::new().dispatch(Lanes { table: &table, lane: &lane, real: vehicles.len(), grid: &grid, s })
 }
 
@@ -247,16 +250,8 @@ impl<C: Coefficients> GridField<WIDTH> for LaneField<'_, C> {
         let slots = half.and_then(|i| self.table.get(i)).filter(|_| !fresh);
         let mut out = [0.0; WIDTH];
         match slots {
-            Some(k) => {
-                let mut soa = [[0.0; LANES]; 4];
-                for i in 0..4 {
-                    soa[i].copy_from_slice(&x[i * LANES..(i + 1) * LANES]);
-                }
-                let d = rates_lanes(k, &soa);
-                for i in 0..4 {
-                    out[i * LANES..(i + 1) * LANES].copy_from_slice(&d[i]);
-                }
-            }
+            // The flat state is the rows of lanes, viewed as such (no copy).
+            Some(k) => *bytemuck::cast_mut::<_, [[f64; LANES]; 4]>(&mut out) = rates_lanes(k, bytemuck::cast_ref(x)),
             None => {
                 for (l, v) in self.lane.iter().enumerate() {
                     let d = v.plant.rhs(t, &lane_state(x, l), &v.controls);
@@ -306,6 +301,58 @@ mod tests {
                 serial[0].samples.iter().map(|x| x.t).collect::<Vec<_>>()
             );
         }
+    }
+
+    #[test]
+    fn lanes_shared_or_not_fly_each_vehicle_as_alone_and_a_divergence_stops_only_its_own() {
+        // 9 vehicles of one field from spread starts (a full run of lanes sharing slots, then one more),
+        // one with body loads (flown alone), Model 2 vehicles of their own wing masses, and one that
+        // leaves the domain at once, among lanes of other vehicles.
+        let m1 = Plant::new(Params::default(), Model::M1).unwrap();
+        let c = [0.0, 0.46, 0.0];
+        let mut vs: Vec<Vehicle> = (0..9)
+            .map(|i| Vehicle { plant: m1.clone(), controls: c, start: [0.01 * i as f64, -0.02, 1.55, 0.1] })
+            .collect();
+        let mut p = Params::default();
+        p.vehicle.body_forces = true;
+        vs.push(Vehicle { plant: Plant::new(p, Model::M1).unwrap(), controls: c, start: [0.3, 0.0, 1.5, 0.0] });
+        vs.extend(vehicles());
+        vs.insert(12, Vehicle { plant: m1.clone(), controls: c, start: [49.0, 49.0, 1.55, 9000.0] });
+        let s = SimSettings { duration: 0.3, steps_per_beat: 60, decimate: 7 };
+        let runs = fly(&vs, &s, 1).unwrap();
+        assert_eq!(runs, fly(&vs, &s, 2).unwrap());
+        for (v, run) in vs.iter().zip(&runs) {
+            let alone = integrate(v.plant.held(&v.controls, v.plant.period() / 60.0), &v.start, v.plant.period(), &s);
+            assert_eq!(run, &alone.unwrap());
+        }
+        assert!(matches!(runs[12].diverged, Some(Error::Diverged { .. })), "{:?}", runs[12].diverged);
+        assert!(runs.iter().enumerate().all(|(i, r)| i == 12 || r.diverged.is_none()));
+        // The lanes' field itself, lane by lane, against the single vehicle's for every phase, with a
+        // lane whose θ is beyond the inline sin and cos.
+        let h = m1.period() / 60.0;
+        let slots: Vec<Slot> = (0..8).map(|i| m1.slot_at(slot_time(i, h), &c)).collect();
+        let m2 = &vs[10].plant;
+        let lanes = LaneSlots::<LANES>::new(std::array::from_fn(|l| if l % 2 == 0 { &slots[l] } else { &slots[0] }));
+        let x: [[f64; LANES]; 4] = std::array::from_fn(|i| {
+            std::array::from_fn(|l| {
+                [0.1 * l as f64, -0.3, 1.5 + 0.2 * l as f64, 0.7][i] * if l == 5 { 1e6 } else { 1.0 }
+            })
+        });
+        let d = rates_lanes(&lanes, &x);
+        for l in 0..LANES {
+            let one = (if l % 2 == 0 { &slots[l] } else { &slots[0] }).rates(&lane_state_of(&x, l), None, None);
+            assert_eq!(one.map(f64::to_bits), [d[0][l], d[1][l], d[2][l], d[3][l]].map(f64::to_bits), "lane {l}");
+        }
+        let s2 = m2.slot_at(0.3 * h, &c);
+        let d2 = rates_lanes(&s2, &x);
+        for l in 0..LANES {
+            let one = s2.rates(&lane_state_of(&x, l), None, None);
+            assert_eq!(one.map(f64::to_bits), [d2[0][l], d2[1][l], d2[2][l], d2[3][l]].map(f64::to_bits), "lane {l}");
+        }
+    }
+
+    fn lane_state_of(x: &[[f64; LANES]; 4], l: usize) -> State {
+        [x[0][l], x[1][l], x[2][l], x[3][l]]
     }
 
     #[test]

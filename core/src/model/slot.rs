@@ -188,11 +188,7 @@ fn accelerations<const MASSLESS: bool>(
         // The whole sum below with its zero terms left out: adding them changes no number but a zero's sign.
         let r = |i: usize, j: usize| k.row(l, i, j);
         let wing = |i: usize| r(i, N) * n + r(i, T) * t;
-        return [
-            r(0, SIN) * st + (r(0, QW) * qw + wing(0)),
-            r(1, COS) * ct + (r(1, QU) * qu + wing(1)),
-            wing(2),
-        ];
+        return [r(0, SIN) * st + (r(0, QW) * qw + wing(0)), r(1, COS) * ct + (r(1, QU) * qu + wing(1)), wing(2)];
     }
     let row = |i: usize| {
         let r = |j: usize| k.row(l, i, j);
@@ -206,26 +202,30 @@ fn accelerations<const MASSLESS: bool>(
 /// `i` of lane `l`'s state. Each lane's rates are those of [`Slot::rates`] for its vehicle, to the bit.
 #[inline(always)]
 pub(crate) fn rates_lanes<const L: usize>(k: &impl Coefficients, x: &[[f64; L]; 4]) -> [[f64; L]; 4] {
-    let (st, ct) = crate::model::trig::sin_cos_lanes(&x[2]);
-    if k.massless() {
-        lanes::<L, true>(k, x, &st, &ct)
-    } else {
-        lanes::<L, false>(k, x, &st, &ct)
+    use crate::model::trig::{reduced, reduces, sin_cos};
+    // The inline sin and cos without a branch per lane where every lane's θ is in their range (always,
+    // inside the model's domain), libm's in a lane that is not.
+    let inline = x[2].iter().fold(true, |all, &theta| all & reduces(theta));
+    match (k.massless(), inline) {
+        (true, true) => lanes::<L, true>(k, x, reduced),
+        (false, true) => lanes::<L, false>(k, x, reduced),
+        (true, false) => lanes::<L, true>(k, x, sin_cos),
+        (false, false) => lanes::<L, false>(k, x, sin_cos),
     }
 }
 
-/// [`rates_lanes`] of one kind of wing.
+/// [`rates_lanes`] of one kind of wing, with `trig`'s sine and cosine of `θ`.
 #[inline(always)]
 fn lanes<const L: usize, const MASSLESS: bool>(
     k: &impl Coefficients,
     x: &[[f64; L]; 4],
-    st: &[f64; L],
-    ct: &[f64; L],
+    trig: impl Fn(f64) -> (f64, f64),
 ) -> [[f64; L]; 4] {
     let mut out = [[0.0; L]; 4];
     for l in 0..L {
         let (u, w, q) = (x[0][l], x[1][l], x[3][l]);
-        let d = accelerations::<MASSLESS>(k, l, ([u, w, q], [u, w], [st[l], ct[l]]), true);
+        let (st, ct) = trig(x[2][l]);
+        let d = accelerations::<MASSLESS>(k, l, ([u, w, q], [u, w], [st, ct]), true);
         (out[0][l], out[1][l], out[2][l], out[3][l]) = (d[0], d[1], q, d[2]);
     }
     out

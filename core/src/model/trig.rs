@@ -24,33 +24,16 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     reduced(x)
 }
 
-/// [`sin_cos`] of each of `L` numbers, without a branch per number (so that the compiler can take them
-/// side by side in vector registers); each pair is [`sin_cos`]'s, to the bit.
+/// Whether [`reduced`] is [`sin_cos`] at `x` (not NaN, `|x| ≤ 1e5`).
 #[inline(always)]
-pub fn sin_cos_lanes<const L: usize>(x: &[f64; L]) -> ([f64; L], [f64; L]) {
-    let (mut s, mut c) = ([0.0; L], [0.0; L]);
-    for l in 0..L {
-        (s[l], c[l]) = reduced(x[l]);
-    }
-    if !x.iter().all(|&v| reduces(v)) {
-        for l in 0..L {
-            if !reduces(x[l]) {
-                (s[l], c[l]) = outside(x[l]);
-            }
-        }
-    }
-    (s, c)
-}
-
-/// Whether [`reduced`] is within its bound at `x` (not NaN, `|x| ≤ 1e5`).
-#[inline(always)]
-fn reduces(x: f64) -> bool {
+pub(crate) fn reduces(x: f64) -> bool {
     x.abs() <= 1e5
 }
 
-/// The reduction and the polynomials, branch-free (meaningful where [`reduces`]).
+/// The reduction and the polynomials, branch-free, so that the compiler can take many numbers side by
+/// side in vector registers: [`sin_cos`] where [`reduces`], a meaningless pair elsewhere.
 #[inline(always)]
-fn reduced(x: f64) -> (f64, f64) {
+pub(crate) fn reduced(x: f64) -> (f64, f64) {
     // The quadrant count n and y = x − n π/2 in [−π/4, π/4] (to a few ulps of y near the boundary).
     // Rounded to the nearest whole number by adding and taking away 1.5 · 2⁵² (exact for |x 2/π| < 2⁵¹;
     // `round_ties_even` is a libm call on the baseline x86-64 target). The sum's low mantissa bits are
