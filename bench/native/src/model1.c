@@ -174,16 +174,23 @@ static inline void field_reduced(const hm_model1 *p, const reduced_t *r, const d
     free(k);                                                                                                   \
     return 0;
 
-int hm_model1_run_reduced(const hm_model1 *p, int steps_per_beat, long steps, double x[4]) {
+/* The reduced field at each of the 2 steps_per_beat half-step phases of a grid of step h (NULL without memory). */
+static reduced_t *reduced_table(const hm_model1 *p, int steps_per_beat, double h) {
     int slots = 2 * steps_per_beat;
-    double h = 2.0 * M_PI / p->omega / steps_per_beat;
     reduced_t *k = malloc(sizeof(reduced_t) * (size_t)slots);
-    if (!k) return -1;
+    if (!k) return NULL;
     for (int i = 0; i < slots; i++) {
         phase_t ph;
         kinematics(p, (i / 2) * h + (i % 2 ? 0.5 * h : 0.0), &ph);
         reduce(p, &ph, &k[i]);
     }
+    return k;
+}
+
+int hm_model1_run_reduced(const hm_model1 *p, int steps_per_beat, long steps, double x[4]) {
+    double h = 2.0 * M_PI / p->omega / steps_per_beat;
+    reduced_t *k = reduced_table(p, steps_per_beat, h);
+    if (!k) return -1;
     RK4_LOOP(reduced_t, field_reduced)
 }
 
@@ -246,15 +253,9 @@ static inline void field_lanes(const hm_model1 *p, const reduced_t *r, const dou
 }
 
 int hm_model1_run_batch(const hm_model1 *p, int steps_per_beat, long steps, double x[4][LANES]) {
-    int slots = 2 * steps_per_beat;
     double h = 2.0 * M_PI / p->omega / steps_per_beat;
-    reduced_t *k = malloc(sizeof(reduced_t) * (size_t)slots);
+    reduced_t *k = reduced_table(p, steps_per_beat, h);
     if (!k) return -1;
-    for (int i = 0; i < slots; i++) {
-        phase_t ph;
-        kinematics(p, (i / 2) * h + (i % 2 ? 0.5 * h : 0.0), &ph);
-        reduce(p, &ph, &k[i]);
-    }
     double k1[4][LANES], k2[4][LANES], k3[4][LANES], k4[4][LANES], y[4][LANES];
     int j = 0, rc = 0;
     for (long s = 0; s < steps && !rc; s++) {
