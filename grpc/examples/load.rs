@@ -109,22 +109,45 @@ async fn suite(addr: std::net::SocketAddr) -> Result<(), Box<dyn std::error::Err
             pct(&mut all, 0.99).as_secs_f64() * 1e6
         );
     }
+    // One Simulate stream per layout, and the same steps with one sample in 10⁹ (the integration alone), in
+    // turn on fresh sessions: each layout's rate beside the rate the model steps at.
     let mut c = SimulationServiceClient::new(ch);
-    let id = session(&mut c).await?;
-    let t0 = Instant::now();
-    let mut stream = c
-        .simulate(pb::SimulateRequest { session_id: id.clone(), horizon: 60.0, decimate: 1, ..Default::default() })
-        .await?
-        .into_inner();
-    let mut n = 0usize;
-    while let Some(m) = stream.message().await? {
-        n += m.samples.len();
+    let mut runs = Vec::new();
+    for (name, layout, decimate) in [
+        ("messages", pb::SampleLayout::Messages, 1),
+        ("packed", pb::SampleLayout::Packed, 1),
+        ("integration alone", pb::SampleLayout::Packed, 1_000_000_000),
+    ] {
+        let id = session(&mut c).await?;
+        let t0 = Instant::now();
+        let req = pb::SimulateRequest {
+            session_id: id.clone(),
+            horizon: 60.0,
+            decimate,
+            layout: layout as i32,
+            ..Default::default()
+        };
+        let mut stream = c.simulate(req).await?.into_inner();
+        let mut n = 0usize;
+        while let Some(m) = stream.message().await? {
+            n += m.samples.len() + m.packed.map_or(0, |p| p.time.len());
+        }
+        runs.push((name, n, t0.elapsed().as_secs_f64()));
+        c.delete_session(pb::DeleteSessionRequest { session_id: id }).await?;
     }
-    let wall = t0.elapsed().as_secs_f64();
+    // Every RK4 step is a sample in the first two runs.
+    let (steps, alone) = (runs[0].1 as f64, runs[2].2);
+    for &(name, n, wall) in &runs[..2] {
+        println!(
+            "  Simulate, {name}: {n} samples (60 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s \
+             ({:.2}× the time of the integration alone)",
+            n as f64 / wall / 1e6,
+            wall / alone
+        );
+    }
     println!(
-        "  Simulate: {n} samples (60 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s",
-        n as f64 / wall / 1e6
+        "  Simulate, the integration alone: the same {steps} steps in {alone:.3} s = {:.2} M steps/s",
+        steps / alone / 1e6
     );
-    c.delete_session(pb::DeleteSessionRequest { session_id: id }).await?;
     Ok(())
 }

@@ -21,6 +21,60 @@ use tonic::{Request, Response, Status};
 /// Samples per streamed message: 4096 × ~50 bytes ≈ 200 KiB, far below the 4 MiB message limit.
 pub const CHUNK: usize = 4096;
 
+/// Samples per streamed message in the packed layout: 16384 × 8 bytes × (1 + the state's width, at most
+/// 12) ≈ 1.7 MiB at most, below the 4 MiB message limit; fewer, larger messages cost less per sample.
+pub const PACKED_CHUNK: usize = 16384;
+
+/// The samples of a Simulate stream gathered into its next message, in the layout asked for.
+enum Chunk {
+    Messages(Vec<pb::Sample>),
+    Packed(pb::PackedSamples),
+}
+
+impl Chunk {
+    /// An empty chunk in `layout` for a state of `width` components.
+    fn new(layout: pb::SampleLayout, width: usize) -> Chunk {
+        match layout {
+            pb::SampleLayout::Packed => Chunk::Packed(pb::PackedSamples {
+                time: Vec::with_capacity(PACKED_CHUNK),
+                width: width as u32,
+                values: Vec::with_capacity(PACKED_CHUNK * width),
+            }),
+            pb::SampleLayout::Unspecified | pb::SampleLayout::Messages => Chunk::Messages(Vec::with_capacity(CHUNK)),
+        }
+    }
+
+    /// Adds the session's current sample; whether the chunk is now full.
+    fn push(&mut self, s: &Session) -> bool {
+        match self {
+            Chunk::Messages(v) => {
+                v.push(pb::Sample { time: s.time(), state: Some(state_out(&s.body())), state_vector: s.x.clone() });
+                v.len() == CHUNK
+            }
+            Chunk::Packed(p) => {
+                p.time.push(s.time());
+                p.values.extend_from_slice(&s.x);
+                p.time.len() == PACKED_CHUNK
+            }
+        }
+    }
+
+    /// The message of the samples so far, leaving the chunk empty.
+    fn take(&mut self) -> pb::SimulateResponse {
+        match self {
+            Chunk::Messages(v) => pb::SimulateResponse { samples: std::mem::take(v), ..Default::default() },
+            Chunk::Packed(p) => {
+                let packed = pb::PackedSamples {
+                    time: std::mem::replace(&mut p.time, Vec::with_capacity(PACKED_CHUNK)),
+                    width: p.width,
+                    values: std::mem::replace(&mut p.values, Vec::with_capacity(PACKED_CHUNK * p.width as usize)),
+                };
+                pb::SimulateResponse { packed: Some(packed), ..Default::default() }
+            }
+        }
+    }
+}
+
 /// The service.
 pub struct Simulation {
     /// Sessions.
@@ -340,6 +394,7 @@ impl SimulationService for Simulation {
         let sess = self.store.get(owner, &r.session_id)?;
         let c = r.controls.as_ref().map(controls).transpose()?;
         let decimate = r.decimate.max(1) as u64;
+        let layout = pb::SampleLayout::try_from(r.layout).map_err(|_| invalid("layout", "unknown sample layout"))?;
         let (n, u) = {
             let s = try_lock(&sess, &r.session_id)?;
             if let Some(why) = &s.diverged {
@@ -363,7 +418,7 @@ impl SimulationService for Simulation {
             s.last_used = Instant::now();
             let never = std::sync::atomic::AtomicBool::new(false);
             let stopped = |tx: &tokio::sync::mpsc::Sender<_>| tx.is_closed() || rt.shutting_down();
-            let mut chunk = Vec::with_capacity(CHUNK);
+            let mut chunk = Chunk::new(layout, s.x.len());
             let mut k = 0u64;
             let mut gone = false;
             s.advance(n, &u, wind, &never, |s| {
@@ -373,28 +428,18 @@ impl SimulationService for Simulation {
                     gone = true;
                     return false;
                 }
-                if k % decimate == 0 {
-                    chunk.push(pb::Sample {
-                        time: s.time(),
-                        state: Some(state_out(&s.body())),
-                        state_vector: s.x.clone(),
-                    });
-                    if chunk.len() == CHUNK {
-                        let msg = pb::SimulateResponse { samples: std::mem::take(&mut chunk), ..Default::default() };
-                        if tx.blocking_send(Ok(msg)).is_err() {
-                            gone = true; // the client went away: stop working
-                            return false;
-                        }
-                    }
+                if k % decimate == 0 && chunk.push(s) && tx.blocking_send(Ok(chunk.take())).is_err() {
+                    gone = true; // the client went away: stop working
+                    return false;
                 }
                 true
             });
             if !gone {
                 let last = pb::SimulateResponse {
-                    samples: chunk,
                     done: true,
                     status: status_of(&s),
                     diverged_reason: s.diverged.clone().unwrap_or_default(),
+                    ..chunk.take()
                 };
                 let _ = tx.blocking_send(Ok(last));
             }

@@ -126,3 +126,58 @@ async fn a_second_server_works_after_the_first_shut_down() {
     sim.step(step).await.expect("a step in the second server's pool");
     tokio::time::timeout(std::time::Duration::from_secs(10), second.stop()).await.unwrap();
 }
+
+/// `Simulate` in the packed layout sends the same samples as in messages, to the bit, for a Model 1 session
+/// and for a Model 3 one (whose state is longer: the flap's angle and rate); an unknown layout is
+/// INVALID_ARGUMENT.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn packed_samples_are_the_messages_numbers() {
+    let server = common::start().await;
+    let mut sim = pb::simulation_service_client::SimulationServiceClient::new(server.channel.clone());
+    for create in [
+        pb::CreateSessionRequest::default(),
+        pb::CreateSessionRequest { model: pb::Model::M3 as i32, ..Default::default() },
+    ] {
+        let mut runs = Vec::new();
+        for layout in [pb::SampleLayout::Unspecified, pb::SampleLayout::Packed] {
+            let s = sim.create_session(create.clone()).await.unwrap().into_inner().session.unwrap();
+            let req = pb::SimulateRequest {
+                session_id: s.id.clone(),
+                horizon: 0.7,
+                decimate: 3,
+                layout: layout as i32,
+                ..Default::default()
+            };
+            let (mut time, mut values, mut width) = (Vec::new(), Vec::new(), s.state_names.len());
+            let mut stream = sim.simulate(req).await.unwrap().into_inner();
+            let mut done = false;
+            while let Some(m) = stream.message().await.unwrap() {
+                assert!(!done, "nothing after the last chunk");
+                done = m.done;
+                for x in &m.samples {
+                    time.push(x.time);
+                    values.extend_from_slice(&x.state_vector);
+                }
+                if let Some(p) = m.packed {
+                    assert!(m.samples.is_empty());
+                    width = p.width as usize;
+                    assert_eq!(p.values.len(), p.time.len() * width);
+                    time.extend(p.time);
+                    values.extend(p.values);
+                }
+            }
+            assert!(done && width == s.state_names.len() && time.len() > 100, "{width} {}", time.len());
+            assert!(create.model != pb::Model::M3 as i32 || width > 4, "{width}");
+            runs.push((time, values));
+            sim.delete_session(pb::DeleteSessionRequest { session_id: s.id }).await.unwrap();
+        }
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&runs[0].0), bits(&runs[1].0));
+        assert_eq!(bits(&runs[0].1), bits(&runs[1].1));
+    }
+    let s = sim.create_session(pb::CreateSessionRequest::default()).await.unwrap().into_inner().session.unwrap();
+    let bad = pb::SimulateRequest { session_id: s.id, horizon: 0.1, layout: 7, ..Default::default() };
+    let e = sim.simulate(bad).await.unwrap_err();
+    assert_eq!(e.code(), tonic::Code::InvalidArgument, "{e:?}");
+    assert!(e.message().contains("layout"), "{}", e.message());
+}

@@ -90,6 +90,20 @@ def test_a_step_sequence_gives_the_cli_trajectory(client):
         np.testing.assert_array_equal(sim["q"], np.array([r[4] for r in rows[1:]]))
 
 
+def test_simulate_packed_and_in_messages_give_the_same_bits(client):
+    # Model 3's state is longer than the body's (the flap's angle and rate); 0.3 s at 3000 steps/s over a
+    # decimation that does not divide a chunk.
+    for model in ("m1", "m3"):
+        runs = []
+        for packed in (True, False):
+            with client.session(model=model) as s:
+                runs.append(s.simulate(0.3, decimate=7, packed=packed))
+        assert runs[0].keys() == runs[1].keys() and len(runs[0]) == 1 + len(s.state_names)
+        assert len(runs[0]["time"]) == 900 // 7
+        for k in runs[0]:
+            np.testing.assert_array_equal(runs[0][k], runs[1][k])
+
+
 def test_simulate_streams_in_chunks(client):
     with client.session() as s:
         out = s.simulate(10.0)

@@ -347,25 +347,32 @@ class Session:
     @_session_errors
     def simulate(self, horizon: Optional[float] = None, decimate: int = 1, controls: Optional[Sequence[float]] = None,
                  inputs: Optional[Sequence[float]] = None, wing_beats: Optional[int] = None,
-                 wind: Optional[Sequence[float]] = None) -> Dict[str, np.ndarray]:
+                 wind: Optional[Sequence[float]] = None, packed: bool = True) -> Dict[str, np.ndarray]:
         """Advances over `horizon` seconds or `wing_beats` whole beats, in the `wind` (horizontal, vertical up;
         m/s) held throughout, as `step`; returns {'time', and one array per name of `state_names`}, every
-        `decimate`-th step."""
+        `decimate`-th step. `packed`: the samples come as packed arrays of doubles (SAMPLE_LAYOUT_PACKED), not
+        one message each; the same numbers, several times fewer bytes."""
+        layout = pb.SAMPLE_LAYOUT_PACKED if packed else pb.SAMPLE_LAYOUT_MESSAGES
         req = pb.SimulateRequest(session_id=self.id, horizon=float(horizon or 0.0), wing_beats=int(wing_beats or 0),
-                                 decimate=int(decimate))
+                                 decimate=int(decimate), layout=layout)
         if controls is not None:
             req.controls.CopyFrom(pb.StrokeControls(phi_0=controls[0], alpha_m=controls[1], alpha_0=controls[2]))
         if inputs is not None:
             req.inputs.extend(float(v) for v in inputs)
         if wind is not None:
             req.wind.CopyFrom(pb.WindVelocity(horizontal=float(wind[0]), vertical=float(wind[1])))
-        t, x = [], []
+        times, states = [], []
         for chunk in self._c._sim.Simulate(req, **self._c._kw):
-            for s in chunk.samples:
-                t.append(s.time)
-                x.append(tuple(s.state_vector))
-        x = np.array(x).reshape(-1, len(self.state_names))
-        return {"time": np.array(t), **{n: x[:, i] for i, n in enumerate(self.state_names)}}
+            if chunk.HasField("packed"):
+                times.append(np.array(chunk.packed.time, dtype=float))
+                states.append(np.array(chunk.packed.values, dtype=float))
+            elif chunk.samples:
+                times.append(np.array([s.time for s in chunk.samples], dtype=float))
+                states.append(np.array([v for s in chunk.samples for v in s.state_vector], dtype=float))
+        width = len(self.state_names)
+        t = np.concatenate(times) if times else np.zeros(0)
+        x = (np.concatenate(states) if states else np.zeros(0)).reshape(-1, width)
+        return {"time": t, **{n: x[:, i] for i, n in enumerate(self.state_names)}}
 
     @_session_errors
     def save(self) -> bytes:

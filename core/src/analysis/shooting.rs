@@ -109,7 +109,9 @@ fn one_beat(plant: &dyn Periodic, u: &[f64], x0: &[f64], steps: usize) -> Result
         return Err(Error::Length { name: "state", expected: 4, got: n });
     }
     let (cache, h) = (crate::model::phase::PhaseCache::new(), plant.period() / steps as f64);
-    let field = |t: f64, y: &[f64], dy: &mut [f64]| plant.rhs_cached(&cache, h, t, y, u, Air::STILL, dy);
+    let field = |t: f64, half: Option<usize>, y: &[f64], dy: &mut [f64]| {
+        plant.rhs_cached(&cache, h, t, half, y, u, Air::STILL, dy)
+    };
     let mut start = [0.0; MAX_STATES];
     start[..n].copy_from_slice(x0);
     let mut q = [x0[3]; 2];

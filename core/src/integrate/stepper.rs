@@ -318,15 +318,16 @@ impl AnyStepper {
 
     /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such
     /// as the inertial position).
-    pub fn step_with(&mut self, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<&[f64]> {
-        self.grid.step(&padded(self.n, f))?;
+    pub fn step_with(&mut self, f: &impl Fn(f64, Option<usize>, &[f64], &mut [f64])) -> Result<&[f64]> {
+        self.grid.step_on(&padded(self.n, f))?;
         Ok(self.state())
     }
 
     /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
     /// from the current grid point; the grid does not move (as [`Stepper::state_at`]).
-    pub fn state_at(&self, t: f64, f: &impl Fn(f64, &[f64], &mut [f64])) -> Result<Vec<f64>> {
-        Ok(self.grid.state_at(t, &padded(self.n, f))?[..self.n].to_vec())
+    pub fn state_at(&self, t: f64, f: &impl Fn(f64, Option<usize>, &[f64], &mut [f64])) -> Result<Vec<f64>> {
+        let field = padded(self.n, f);
+        Ok(self.grid.state_at(t, &|t, y: &[f64; MAX_STATES]| field.at(t, None, y))?[..self.n].to_vec())
     }
 }
 
@@ -340,25 +341,23 @@ fn riding<'a>(
     u: &'a [f64],
     air: Air,
     ride: &'a impl Fn(&[f64], &mut [f64]),
-) -> impl Fn(f64, &[f64], &mut [f64]) + 'a {
-    move |t, y, dy| {
+) -> impl Fn(f64, Option<usize>, &[f64], &mut [f64]) + 'a {
+    move |t, half, y, dy| {
         let n = plant.states().len();
-        plant.rhs_cached(cache, h, t, &y[..n], u, air, &mut dy[..n]);
+        plant.rhs_cached(cache, h, t, half, &y[..n], u, air, &mut dy[..n]);
         ride(y, &mut dy[n..]);
     }
 }
 
-/// A slice field of `n` components as a field of the padded state of an [`AnyStepper`].
+/// A slice field of `n` components, told the stage's half-step index ([`GridField`]), as a field of the
+/// padded state of an [`AnyStepper`].
 #[inline]
-pub fn padded(
-    n: usize,
-    f: &impl Fn(f64, &[f64], &mut [f64]),
-) -> impl Fn(f64, &[f64; MAX_STATES]) -> [f64; MAX_STATES] + '_ {
-    move |t, y| {
+pub fn padded(n: usize, f: &impl Fn(f64, Option<usize>, &[f64], &mut [f64])) -> impl GridField<MAX_STATES> + '_ {
+    crate::model::grid_field::staged(move |t, half, y: &[f64; MAX_STATES]| {
         let mut dy = [0.0; MAX_STATES];
-        f(t, &y[..n], &mut dy[..n]);
+        f(t, half, &y[..n], &mut dy[..n]);
         dy
-    }
+    })
 }
 
 #[cfg(test)]

@@ -787,13 +787,14 @@ impl crate::model::periodic::Periodic for Plant {
         cache: &crate::model::phase::PhaseCache,
         h: f64,
         t: f64,
+        half: Option<usize>,
         x: &[f64],
         u: &[f64],
         air: Air,
         dx: &mut [f64],
     ) {
         let (x, c) = ([x[0], x[1], x[2], x[3]], [u[0], u[1], u[2]]);
-        dx.copy_from_slice(&Plant::rhs_cached_in(self, cache, h, t, None, &x, &c, air));
+        dx.copy_from_slice(&Plant::rhs_cached_in(self, cache, h, t, half, &x, &c, air));
     }
     fn wing(&self, t: f64, x: &[f64], u: &[f64], air: Air) -> crate::model::periodic::Wing {
         self.wing_on(t, &[x[0], x[1], x[2], x[3]], &[u[0], u[1], u[2]], air)

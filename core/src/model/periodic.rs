@@ -38,11 +38,22 @@ pub trait Periodic: Send + Sync + std::fmt::Debug {
     /// [`Air::STILL`] for none); `x`, `dx` have [`Periodic::states`]' length, `u` [`Periodic::inputs`]'.
     fn rhs(&self, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]);
     /// [`Periodic::rhs`] on a phase-locked grid of step `h` with `u` and `air` held over the step, reusing
-    /// what depends on the wing phase alone through `cache` ([`crate::model::phase`]). A model with nothing to
-    /// reuse (its wing is a state) evaluates its field.
-    #[allow(clippy::too_many_arguments)] // the field's arguments and the grid's two
+    /// what depends on the wing phase alone through `cache` ([`crate::model::phase`]); `half` is the stage's
+    /// half-step index in the beat when the stepper knows it ([`crate::model::grid_field::GridField`]). A
+    /// model with nothing to reuse (its wing is a state) evaluates its field.
+    #[allow(clippy::too_many_arguments)] // the field's arguments and the grid's three
     #[inline]
-    fn rhs_cached(&self, _cache: &PhaseCache, _h: f64, t: f64, x: &[f64], u: &[f64], air: Air, dx: &mut [f64]) {
+    fn rhs_cached(
+        &self,
+        _cache: &PhaseCache,
+        _h: f64,
+        t: f64,
+        _half: Option<usize>,
+        x: &[f64],
+        u: &[f64],
+        air: Air,
+        dx: &mut [f64],
+    ) {
         self.rhs(t, x, u, air, dx)
     }
     /// The right wing's angles and the aerodynamic loads at `t` in state `x` with inputs `u` and the wind
