@@ -94,13 +94,15 @@ fn outside(x: f64) -> (f64, f64) {
 mod tests {
     use super::sin_cos;
 
-    /// Distance in units in the last place of `b`.
+    /// Distance in units in the last place of `b`, those of `2⁻¹⁰` for `|b|` below it: near a zero of sin
+    /// or cos an absolute error is what the reduction can promise (the argument itself is known only to an
+    /// ulp of itself), and only there.
     fn ulps(a: f64, b: f64) -> f64 {
         if a == b {
             return 0.0;
         }
-        let ulp = f64::from_bits(b.abs().to_bits() + 1) - b.abs();
-        (a - b).abs() / ulp.max(f64::MIN_POSITIVE)
+        let m = b.abs().max(1.0 / 1024.0);
+        (a - b).abs() / (f64::from_bits(m.to_bits() + 1) - m)
     }
 
     #[test]
@@ -121,8 +123,7 @@ mod tests {
             };
             let (s, c) = sin_cos(x);
             let (s0, c0) = x.sin_cos();
-            // Near a zero of sin or cos an absolute error of an ulp of 1 is the meaningful measure.
-            let e = ulps(s, s0).min((s - s0).abs() / f64::EPSILON).max(ulps(c, c0).min((c - c0).abs() / f64::EPSILON));
+            let e = ulps(s, s0).max(ulps(c, c0));
             worst = worst.max(e);
         }
         eprintln!("worst {worst} ulps");
