@@ -38,9 +38,9 @@ def main():
     srv = Server()
     try:
         with Client(srv.target) as c:
-            c.sweep("wing_mass", [wing(i) for i in range(2)], model="m2", w=0.3, duration=5.0)  # warm
+            c.sweep("wing_mass", [wing(i) for i in range(2)], model="m2", w_ref=0.3, duration=5.0)  # warm
             t0 = time.perf_counter()
-            rows = c.sweep("wing_mass", [wing(i) for i in range(N)], model="m2", w=0.3, duration=5.0)
+            rows = c.sweep("wing_mass", [wing(i) for i in range(N)], model="m2", w_ref=0.3, duration=5.0)
             grpc_s = (time.perf_counter() - t0) / N
         cores = os.cpu_count() or 1
         print(f"gRPC RunSweep ({len(rows)} values, the server's pool on {cores} cores): {grpc_s * 1e3:.0f} ms per run"
