@@ -297,10 +297,11 @@ impl AnyStepper {
         air: Air,
         ride: &impl Fn(&[f64], &mut [f64]),
     ) -> Result<&[f64]> {
-        let (cache, h) = (std::mem::take(&mut self.cache), self.h());
-        let stepped = self.step_with(&riding(plant, &cache, h, u, air, ride)).map(|_| ());
-        self.cache = cache;
-        stepped.map(|_| self.state())
+        // The cache is borrowed beside the grid, not taken out and put back: it is large, and that moved it
+        // twice a step.
+        let field = riding(plant, &self.cache, self.grid.h(), u, air, ride);
+        self.grid.step_on(&padded(self.n, &field))?;
+        Ok(self.state())
     }
 
     /// The state at `t`, between this grid point and the next, of [`AnyStepper::step_riding`]'s field
