@@ -9,19 +9,13 @@ duration="${1:-200}"
 cargo build --release -q -p hawkmoth-service -p hawkmoth-native-bench --bins
 hawkmoth=target/release/hawkmoth
 c=target/release/c-model1
-cpu() { # CPU seconds (user + system, to the microsecond) of one run of "$@"
-  python3 -c 'import resource, subprocess, sys
-subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, check=True)
-r = resource.getrusage(resource.RUSAGE_CHILDREN)
-print(r.ru_utime + r.ru_stime)' "$@"
-}
+. bench/cpu.sh
 declare -a ours reduced plain
 for i in 1 2 3 4 5 6 7; do
   ours+=("$(cpu "$hawkmoth" simulate --model m1 --duration "$duration" --decimate 100000000)")
   reduced+=("$(cpu "$c" --duration "$duration" --field reduced)")
   plain+=("$(cpu "$c" --duration "$duration" --field plain)")
 done
-median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
 mo=$(median "${ours[@]}"); mr=$(median "${reduced[@]}"); mp=$(median "${plain[@]}")
 awk -v o="$mo" -v r="$mr" -v p="$mp" -v d="$duration" 'BEGIN {
   printf "CPU per simulated second (median of 7 whole processes, %s s each):\n", d
