@@ -122,7 +122,7 @@ async fn suite(addr: std::net::SocketAddr) -> Result<(), Box<dyn std::error::Err
         let t0 = Instant::now();
         let req = pb::SimulateRequest {
             session_id: id.clone(),
-            horizon: 60.0,
+            horizon: 600.0,
             decimate,
             layout: layout as i32,
             ..Default::default()
@@ -139,7 +139,7 @@ async fn suite(addr: std::net::SocketAddr) -> Result<(), Box<dyn std::error::Err
     let (steps, alone) = (runs[0].1 as f64, runs[2].2);
     for &(name, n, wall) in &runs[..2] {
         println!(
-            "  Simulate, {name}: {n} samples (60 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s \
+            "  Simulate, {name}: {n} samples (600 s of flight, every RK4 step) in {wall:.3} s = {:.2} M samples/s \
              ({:.2}× the time of the integration alone)",
             n as f64 / wall / 1e6,
             wall / alone
