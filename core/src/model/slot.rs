@@ -17,7 +17,9 @@
 //! same controls (the phase cache keeps one slot per half-step phase); the first evaluation after the
 //! controls change, off-grid times and one-off calls take the field as derived. The generic field on any scalar (the dual numbers of the
 //! tangents, the averaged models) evaluates the same equations in the order they are derived; the two
-//! agree to rounding (`core/tests/slot.rs`, 1e-13 relative).
+//! agree to rounding (`core/tests/slot.rs`, 1e-13 relative). `rates_lanes` is the same field for
+//! vehicles side by side in vector lanes (the batch, [`crate::integrate::batch`]): one function,
+//! `accelerations`, serves both, so a lane computes what its vehicle alone would, to the bit.
 
 use crate::model::aero::BodyAero;
 
