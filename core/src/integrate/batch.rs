@@ -120,14 +120,21 @@ pub fn fly(vehicles: &[Vehicle], s: &SimSettings, threads: usize) -> Result<Vec<
 
 /// Up to [`LANES`] vehicles side by side (the module docs); the spare lanes fly copies of the last vehicle.
 fn fly_lanes(vehicles: &[&Vehicle], period: f64, s: &SimSettings) -> Result<Vec<Trajectory>> {
-    let grid = Grid::new(period, s.steps_per_beat);
+    let (grid, steps) = (Grid::new(period, s.steps_per_beat), s.validate(period)? as u64);
     let lane: [&Vehicle; LANES] = std::array::from_fn(|l| vehicles[l.min(vehicles.len() - 1)]);
     let slots = |v: &Vehicle| -> Vec<Slot> {
         (0..2 * s.steps_per_beat).map(|i| v.plant.slot_at(slot_time(i, grid.h()), &v.controls)).collect()
     };
     if lane.iter().all(|v| v.same_field(lane[0])) {
         let table = slots(lane[0]);
-        return pulp::Arch::new().dispatch(Lanes { table: &table, lane: &lane, real: vehicles.len(), grid: &grid, s });
+        return pulp::Arch::new().dispatch(Lanes {
+            table: &table,
+            lane: &lane,
+            real: vehicles.len(),
+            grid: &grid,
+            steps,
+            s,
+        });
     }
     // One table per field; lane `l` reads table `which[l]`.
     let (mut tables, mut which) = (Vec::<Vec<Slot>>::new(), [0; LANES]);
@@ -142,7 +149,7 @@ fn fly_lanes(vehicles: &[&Vehicle], period: f64, s: &SimSettings) -> Result<Vec<
     }
     let table: Vec<LaneSlots<LANES>> =
         (0..2 * s.steps_per_beat).map(|i| LaneSlots::new(std::array::from_fn(|l| &tables[which[l]][i]))).collect();
-    pulp::Arch::new().dispatch(Lanes { table: &table, lane: &lane, real: vehicles.len(), grid: &grid, s })
+    pulp::Arch::new().dispatch(Lanes { table: &table, lane: &lane, real: vehicles.len(), grid: &grid, steps, s })
 }
 
 /// [`fly_on`]'s arguments, as [`pulp::Arch::dispatch`] takes them: it compiles [`fly_on`], inlined whole,
@@ -153,6 +160,7 @@ struct Lanes<'a, C> {
     lane: &'a [&'a Vehicle; LANES],
     real: usize,
     grid: &'a Grid,
+    steps: u64,
     s: &'a SimSettings,
 }
 
@@ -161,11 +169,11 @@ impl<C: Coefficients> pulp::WithSimd for Lanes<'_, C> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
-        fly_on(self.table, self.lane, self.real, self.grid, self.s)
+        fly_on(self.table, self.lane, self.real, self.grid, self.steps, self.s)
     }
 }
 
-/// The lanes' RK4 steps on the slots `table` (one per half-step phase), `real` of them vehicles of the
+/// The lanes' `n` RK4 steps on the slots `table` (one per half-step phase), `real` of them vehicles of the
 /// batch: each checked against the model's domain and sampled as [`crate::integrate::sampled::integrate`]
 /// does for a vehicle alone.
 #[inline(always)]
@@ -174,9 +182,9 @@ fn fly_on<C: Coefficients>(
     lane: &[&Vehicle; LANES],
     real: usize,
     grid: &Grid,
+    n: u64,
     s: &SimSettings,
 ) -> Result<Vec<Trajectory>> {
-    let n = s.validate(grid.h() * s.steps_per_beat as f64)? as u64;
     let mut x = [0.0; WIDTH];
     for (l, v) in lane.iter().enumerate() {
         for i in 0..4 {
