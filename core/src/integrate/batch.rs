@@ -21,6 +21,7 @@ use crate::integrate::sampled::{integrate, reserve, Sample, SimSettings, Traject
 use crate::integrate::stepper::{in_domain, Grid};
 use crate::model::dynamics::{validate_state, Plant, State};
 use crate::model::grid_field::GridField;
+use crate::model::limits::LIMITS;
 use crate::model::params::Controls;
 use crate::model::phase::slot_time;
 use crate::model::slot::{rates_lanes, Coefficients, LaneSlots, Slot};
@@ -201,6 +202,9 @@ fn fly_on<C: Coefficients>(
     let mut live = [false; LANES];
     live[..real].fill(true);
     let field = LaneField { table, lane, fresh: std::cell::Cell::new(true) };
+    // The step within the beat and the steps since the last sample, counted rather than divided out of
+    // `k` at every step (two integer divisions were a tenth of a step).
+    let (mut in_beat, mut since) = (0, 0);
     for k in 0..n {
         if k % crate::cancel::POLL_EVERY == 0 {
             if let Err(e) = crate::cancel::check() {
@@ -210,22 +214,30 @@ fn fly_on<C: Coefficients>(
                 break;
             }
         }
-        let mut next = rk4_step_on(&field, grid.time(k), &x, grid.h(), Some(grid.halves(k)));
-        for l in 0..LANES {
-            let state = lane_state(&next, l);
-            if !in_domain(&state) {
-                if live[l] {
-                    runs[l].diverged = Some(Error::Diverged { time: grid.time(k + 1), state: state.to_vec() });
-                    live[l] = false;
-                }
-                // The lane stops; it keeps a state the field means something at while the others fly on.
-                for i in 0..4 {
-                    next[i * LANES + l] = x[i * LANES + l];
+        let mut next = rk4_step_on(&field, grid.time(k), &x, grid.h(), Some(grid.halves_in_beat(in_beat)));
+        in_beat = if in_beat + 1 == s.steps_per_beat { 0 } else { in_beat + 1 };
+        // Every lane inside the limits is one comparison a number, side by side (a NaN or an infinity fails
+        // it too); lane by lane only when one is not.
+        let inside = (0..WIDTH).fold(true, |all, j| all & (next[j].abs() <= LIMITS[j / LANES]));
+        if !inside {
+            for l in 0..LANES {
+                let state = lane_state(&next, l);
+                if !in_domain(&state) {
+                    if live[l] {
+                        runs[l].diverged = Some(Error::Diverged { time: grid.time(k + 1), state: state.to_vec() });
+                        live[l] = false;
+                    }
+                    // The lane stops; it keeps a state the field means something at while the others fly on.
+                    for i in 0..4 {
+                        next[i * LANES + l] = x[i * LANES + l];
+                    }
                 }
             }
         }
         x = next;
-        if (k + 1) % s.decimate as u64 == 0 || k + 1 == n {
+        since += 1;
+        if since == s.decimate || k + 1 == n {
+            since = 0;
             for (l, run) in runs.iter_mut().enumerate().filter(|(l, _)| live[*l]) {
                 run.samples.push(Sample { t: grid.time(k + 1), x: lane_state(&x, l) });
             }

@@ -49,7 +49,13 @@ impl Grid {
     /// from grid point `k`: its start, its middle and its end.
     #[inline]
     pub fn halves(&self, k: u64) -> [usize; 3] {
-        let j = (k % self.steps_per_beat) as usize;
+        self.halves_in_beat((k % self.steps_per_beat) as usize)
+    }
+
+    /// [`Grid::halves`] of the step that is step `j` of its beat (`j` below the steps per beat), for a
+    /// caller that counts the steps of the beat rather than divide at every step.
+    #[inline(always)]
+    pub fn halves_in_beat(&self, j: usize) -> [usize; 3] {
         let end = if j as u64 + 1 == self.steps_per_beat { 0 } else { 2 * j + 2 };
         [2 * j, 2 * j + 1, end]
     }
