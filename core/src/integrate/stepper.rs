@@ -224,13 +224,34 @@ pub fn one_beat<const N: usize>(
 }
 
 /// [`Stepper`] for a model known only as a `dyn Periodic`: its state, of the length the model declares,
-/// padded into the [`MAX_STATES`] of one grid stepper (the padding stays zero, since the field writes only
-/// the model's own components), with the [`PhaseCache`] of its grid.
+/// padded into the narrowest of 4, 8 or [`MAX_STATES`] components that holds it (the padding stays zero,
+/// since the field writes only the model's own components), with the [`PhaseCache`] of its grid. The
+/// narrowest, because every RK4 stage sums over the padding too: Models 1 and 2 are 4, with an inertial
+/// position riding along 6.
 #[derive(Debug, Clone)]
 pub struct AnyStepper {
-    grid: Stepper<MAX_STATES>,
+    grid: Width,
     n: usize,
     cache: PhaseCache,
+}
+
+/// The grid stepper of an [`AnyStepper`], as wide as it needs.
+#[derive(Debug, Clone, PartialEq)]
+enum Width {
+    Four(Stepper<4>),
+    Eight(Stepper<8>),
+    Most(Stepper<MAX_STATES>),
+}
+
+/// `$body` with `$s` the stepper of whichever [`Width`] `$w` is (one generic body, three widths).
+macro_rules! on_width {
+    ($w:expr, $s:ident => $body:expr) => {
+        match $w {
+            Width::Four($s) => $body,
+            Width::Eight($s) => $body,
+            Width::Most($s) => $body,
+        }
+    };
 }
 
 impl PartialEq for AnyStepper {
@@ -238,6 +259,13 @@ impl PartialEq for AnyStepper {
     fn eq(&self, o: &Self) -> bool {
         (self.n, &self.grid) == (o.n, &o.grid)
     }
+}
+
+/// `x` padded with zeros to `N` components (`x` no longer).
+fn pad<const N: usize>(x: &[f64]) -> [f64; N] {
+    let mut padded = [0.0; N];
+    padded[..x.len()].copy_from_slice(x);
+    padded
 }
 
 impl AnyStepper {
@@ -250,12 +278,13 @@ impl AnyStepper {
     /// [`AnyStepper::at`] reusing a cache kept from an earlier stepper (a caller that holds the state between
     /// calls, such as a service session); [`AnyStepper::into_cache`] gives it back.
     pub fn with_cache(grid: Grid, k: u64, x: Vec<f64>, cache: PhaseCache) -> Result<Self> {
-        if !(4..=MAX_STATES).contains(&x.len()) {
-            return Err(Error::Length { name: "state", expected: 4, got: x.len() });
-        }
-        let mut padded = [0.0; MAX_STATES];
-        padded[..x.len()].copy_from_slice(&x);
-        Ok(AnyStepper { grid: Stepper::at(grid, k, padded), n: x.len(), cache })
+        let width = match x.len() {
+            4 => Width::Four(Stepper::at(grid, k, pad(&x))),
+            5..=8 => Width::Eight(Stepper::at(grid, k, pad(&x))),
+            9..=MAX_STATES => Width::Most(Stepper::at(grid, k, pad(&x))),
+            _ => return Err(Error::Length { name: "state", expected: 4, got: x.len() }),
+        };
+        Ok(AnyStepper { grid: width, n: x.len(), cache })
     }
 
     /// The cache, to keep for the next stepper on the same grid.
@@ -265,27 +294,27 @@ impl AnyStepper {
 
     /// Grid points passed.
     pub fn k(&self) -> u64 {
-        self.grid.k()
+        on_width!(&self.grid, g => g.k())
     }
 
     /// Time of the current grid point (s).
     pub fn time(&self) -> f64 {
-        self.grid.time()
+        on_width!(&self.grid, g => g.time())
     }
 
     /// The state.
     pub fn state(&self) -> &[f64] {
-        &self.grid.state()[..self.n]
+        on_width!(&self.grid, g => &g.state()[..self.n])
     }
 
     /// Grid step (s).
     pub fn h(&self) -> f64 {
-        self.grid.h()
+        self.grid().h()
     }
 
     /// The grid.
     pub fn grid(&self) -> Grid {
-        self.grid.grid()
+        on_width!(&self.grid, g => g.grid())
     }
 
     /// One grid step of `plant` with inputs `u` and the wind `air` held (checked by the caller). A new
@@ -305,8 +334,8 @@ impl AnyStepper {
     ) -> Result<&[f64]> {
         // The cache is borrowed beside the grid, not taken out and put back: it is large, and that moved it
         // twice a step.
-        let field = riding(plant, &self.cache, self.grid.h(), u, air, ride);
-        self.grid.step_on(&padded(self.n, &field))?;
+        let field = riding(plant, &self.cache, self.h(), u, air, ride);
+        step_width(&mut self.grid, self.n, &field)?;
         Ok(self.state())
     }
 
@@ -326,16 +355,24 @@ impl AnyStepper {
     /// One grid step of any field `dy = f(t, y)` on this state (a model with states riding along, such
     /// as the inertial position).
     pub fn step_with(&mut self, f: &impl Fn(f64, Option<usize>, &[f64], &mut [f64])) -> Result<&[f64]> {
-        self.grid.step_on(&padded(self.n, f))?;
+        step_width(&mut self.grid, self.n, f)?;
         Ok(self.state())
     }
 
     /// The state at `t` (s), at or after the current grid point and before the next: a partial RK4 step
     /// from the current grid point; the grid does not move (as [`Stepper::state_at`]).
     pub fn state_at(&self, t: f64, f: &impl Fn(f64, Option<usize>, &[f64], &mut [f64])) -> Result<Vec<f64>> {
-        let field = padded(self.n, f);
-        Ok(self.grid.state_at(t, &|t, y: &[f64; MAX_STATES]| field.at(t, None, y))?[..self.n].to_vec())
+        let n = self.n;
+        on_width!(&self.grid, g => {
+            let field = padded(n, f);
+            Ok(g.state_at(t, &|t, y| field.at(t, None, y))?[..n].to_vec())
+        })
     }
+}
+
+/// One grid step of the `n`-component field `f` on whichever width `grid` is.
+fn step_width(grid: &mut Width, n: usize, f: &impl Fn(f64, Option<usize>, &[f64], &mut [f64])) -> Result<()> {
+    on_width!(grid, g => g.step_on(&padded(n, f)).map(|_| ()))
 }
 
 /// `plant`'s field through the phase cache with `u` and `air` held, and the rates of the states riding after
@@ -359,9 +396,9 @@ fn riding<'a>(
 /// A slice field of `n` components, told the stage's half-step index ([`GridField`]), as a field of the
 /// padded state of an [`AnyStepper`].
 #[inline]
-pub fn padded(n: usize, f: &impl Fn(f64, Option<usize>, &[f64], &mut [f64])) -> impl GridField<MAX_STATES> + '_ {
-    crate::model::grid_field::staged(move |t, half, y: &[f64; MAX_STATES]| {
-        let mut dy = [0.0; MAX_STATES];
+pub fn padded<const N: usize>(n: usize, f: &impl Fn(f64, Option<usize>, &[f64], &mut [f64])) -> impl GridField<N> + '_ {
+    crate::model::grid_field::staged(move |t, half, y: &[f64; N]| {
+        let mut dy = [0.0; N];
         f(t, half, &y[..n], &mut dy[..n]);
         dy
     })
