@@ -63,6 +63,45 @@ fn the_beat_map_predicts_one_beat_of_the_flow_to_second_order() {
     assert!((3.5..4.5).contains(&(a2 / b2)), "{}", a2 / b2);
 }
 
+/// The beat map's Jacobians come from the variational equation stepped with the state (exact derivatives
+/// of the computed beat); Richardson-extrapolated central differences of the beat itself, an independent
+/// route with truncation error O(h⁴), agree with every column to 1e-7 of its scale.
+#[test]
+fn the_beat_map_jacobians_are_the_derivatives_of_the_computed_beat() {
+    for model in [Model::M1, Model::M2] {
+        let p = plant(model);
+        let m = hover(&p, 100).unwrap().map;
+        let at: Vec<f64> = m.start.iter().chain(m.controls.iter()).copied().collect();
+        let flow = |v: &[f64]| {
+            let (x, c): ([f64; 4], [f64; 3]) = (std::array::from_fn(|i| v[i]), std::array::from_fn(|i| v[4 + i]));
+            let (end, mean) = beat(&p, &c, &x, 100).unwrap();
+            [end, mean].concat()
+        };
+        let central = |k: usize, h: f64| -> Vec<f64> {
+            let (mut up, mut down) = (at.clone(), at.clone());
+            up[k] += h;
+            down[k] -= h;
+            flow(&up).iter().zip(flow(&down)).map(|(a, b)| (a - b) / (2.0 * h)).collect()
+        };
+        for k in 0..7 {
+            let h = 1e-4 * if k < 4 { 1.0 + at[k].abs() } else { 1.0 };
+            let (fine, coarse) = (central(k, h), central(k, 2.0 * h));
+            let richardson: Vec<f64> = fine.iter().zip(&coarse).map(|(f, c)| (4.0 * f - c) / 3.0).collect();
+            let ours: Vec<f64> = (0..8)
+                .map(|r| match (r < 4, k < 4) {
+                    (true, true) => m.phi[(r, k)],
+                    (true, false) => m.gamma[(r, k - 4)],
+                    (false, true) => m.c_mean[(r - 4, k)],
+                    (false, false) => m.d_mean[(r - 4, k - 4)],
+                })
+                .collect();
+            let scale = richardson.iter().fold(1e-3f64, |a, v| a.max(v.abs()));
+            let worst = ours.iter().zip(&richardson).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max) / scale;
+            assert!(worst < 1e-7, "{model:?} column {k}: {worst:e} of {scale:e}\n{ours:?}\n{richardson:?}");
+        }
+    }
+}
+
 #[test]
 fn the_monodromy_eigenvalues_are_the_floquet_multipliers_of_the_independent_orbit() {
     let p = plant(Model::M2);

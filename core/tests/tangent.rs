@@ -50,13 +50,13 @@ fn check(p: &dyn Periodic, x0: &[f64], u0: &[f64], air0: Air, tol: f64) -> f64 {
             let fd: Vec<f64> = (0..n).map(|i| (a[i] - b[i]) / (2.0 * h)).collect();
             let scale = fd.iter().fold(1e-12_f64, |s, v| s.max(v.abs()));
             for i in 0..n {
-                let err = (out[i].d - fd[i]).abs() / scale;
+                let err = (out[i].d[0] - fd[i]).abs() / scale;
                 worst = worst.max(err);
                 assert!(
                     err < tol,
                     "{}: d f{i}/d z{k} at t = {t}: tangent {} vs difference {}",
                     p.name(),
-                    out[i].d,
+                    out[i].d[0],
                     fd[i]
                 );
             }
@@ -108,7 +108,7 @@ fn load_tangents_agree_with_central_differences() {
         let (a, b) = (at(s), at(-s));
         let fd = [(a.loads.fx - b.loads.fx), (a.loads.fz - b.loads.fz), (a.loads.my - b.loads.my), (a.alpha - b.alpha)]
             .map(|v| v / (2.0 * s));
-        let got = [tg.wing.loads.fx.d, tg.wing.loads.fz.d, tg.wing.loads.my.d, tg.wing.alpha.d];
+        let got = [tg.wing.loads.fx.d[0], tg.wing.loads.fz.d[0], tg.wing.loads.my.d[0], tg.wing.alpha.d[0]];
         for i in 0..4 {
             assert!((got[i] - fd[i]).abs() <= 1e-6 * (1e-9 + fd[i].abs().max(got[i].abs())) + 1e-12, "{k} {i}");
         }

@@ -584,7 +584,7 @@ impl Instance {
             Ok(p) => p.directional(t, (&p.inputs(&d, torque), &d_model), (air, dair), &dx).map(|r| {
                 let n = r.field.len();
                 let one = |vr: Vr| match vr.index_from(VR_DER) {
-                    Some(i) if i < n => Some(r.field[i].d),
+                    Some(i) if i < n => Some(r.field[i].d[0]),
                     _ => p.output_tangent(vr, &r),
                 };
                 unknowns.iter().map(|&vr| (vr, one(vr))).collect::<Vec<_>>()

@@ -549,7 +549,7 @@ impl PlantSim {
         }
         // The hover torque is the feedforward: a function of time alone.
         let on = self.output_on(vr, &d.x, &d.u, || d.tangent.wing, || d.tangent.motor_torque, || Some(0.0));
-        on.map(|v| v.d)
+        on.map(|v| v.d[0])
     }
 
     /// Grid steps needed to reach `t_end` (s).

@@ -108,9 +108,20 @@ fn rel(ours: f64, thesis: f64) -> Option<f64> {
     (thesis != 0.0).then(|| (ours - thesis) / thesis.abs())
 }
 
+/// `v` with its sign and `decimals` decimals; one that prints as zero prints as `+0…`: the sign of a number
+/// smaller than the last printed digit is round-off, not a result.
+pub(crate) fn signed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:+.decimals$}");
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
+        format!("+{}", &s[1..])
+    } else {
+        s
+    }
+}
+
 fn fmt_rel(r: Option<f64>) -> String {
     match r {
-        Some(r) => format!("{:+.1} %", 100.0 * r),
+        Some(r) => format!("{} %", signed(100.0 * r, 1)),
         None => "—".to_string(),
     }
 }
@@ -180,7 +191,7 @@ fn pole_rows(doc: &mut Doc, thesis: &[(f64, f64)], ours: &[Pole], why: &dyn Fn(u
         doc.row(&[
             format!("{}", k + 1),
             format!("{} {:+}j", num(re), num(im)),
-            format!("{} {:+.2}j", num(p.re), p.im),
+            format!("{} {}j", num(p.re), signed(p.im, 2)),
             fmt_rel(r),
             format!("{:.3} / {:.3}", t.damping, p.damping),
             reason(r, t.wn, p.wn, why(k)),
@@ -550,7 +561,8 @@ pub fn report() -> Result<(String, Vec<(String, String)>)> {
             .zip(poles.iter())
             .filter_map(|(f, a)| rel(f.wn, a.wn))
             .fold(0.0f64, |m, r| m.max(r.abs()));
-        let list = |p: &[Pole]| p.iter().map(|z| format!("{:.2}{:+.2}j", z.re, z.im)).collect::<Vec<_>>().join(", ");
+        let list =
+            |p: &[Pole]| p.iter().map(|z| format!("{:.2}{}j", z.re, signed(z.im, 2))).collect::<Vec<_>>().join(", ");
         d.row(&[
             name.into(),
             format!("{:.3}", orbit.beat_mean[0]),
@@ -747,7 +759,7 @@ fn closed_loop_pole_rows(d: &mut Doc, thesis: &[(f64, f64)], ours: &[Pole], why:
             format!("{}", k + 1),
             format!("{} {:+}j", num(a.re), num(a.im)),
             format!("{:.3}", a.damping),
-            format!("{} {:+.2}j", num(b.re), b.im),
+            format!("{} {}j", num(b.re), signed(b.im, 2)),
             format!("{:.3}", b.damping),
             fmt_rel(r),
             reason(r, a.wn, b.wn, why),
@@ -1006,5 +1018,19 @@ mod tests {
         assert_eq!((t.table_4_6.rows.len(), t.table_4_7.rows.len()), (11, 4));
         assert_eq!(t.eq_4_8.b[3], [1544.0, 0.0, 638.0]);
         assert_eq!(t.table_5_1.m2[1], (0.5264, 3.005, 33.152));
+    }
+
+    /// A number below the last printed digit prints without the sign its round-off gave it.
+    #[test]
+    fn a_signed_zero_prints_as_plus_zero() {
+        use super::signed;
+        assert_eq!(
+            (signed(-4e-6, 4), signed(4e-6, 4), signed(-0.0, 0), signed(-0.4, 0)),
+            ("+0.0000".into(), "+0.0000".into(), "+0".into(), "+0".into())
+        );
+        assert_eq!(
+            (signed(-6e-5, 4), signed(-0.5001, 0), signed(1.25, 1)),
+            ("-0.0001".into(), "-1".into(), "+1.2".into())
+        );
     }
 }

@@ -15,8 +15,9 @@
 //!   controls held over the beat. `Φ` is the monodromy matrix; its eigenvalues are the Floquet
 //!   multipliers `exp(λ T)`.
 
-use crate::analysis::numeric::{central_jacobian, exponents_of, sort_multipliers, Pole};
+use crate::analysis::numeric::{exponents_of, sort_multipliers, Pole};
 use crate::error::{Error, Result};
+use crate::model::dual::Jet;
 use crate::model::dynamics::{validate_state, Plant, State};
 use crate::model::params::{check_control, Controls, CONTROL_NAMES};
 use crate::model::phase::PhaseCache;
@@ -88,21 +89,57 @@ pub struct BeatMap {
     pub amplitude: Option<([f64; 4], [f64; 4])>,
 }
 
-/// Relative step of the central differences of the flow.
+/// Relative step of the central differences of the flow in the flap amplitude.
 const FD_STEP: f64 = 1e-6;
 
-/// The Jacobian of `(x(T), x̄)` with respect to `(x₀, c)`: an 8×7 matrix, central differences.
+/// The flow from `x0` over one beat at held controls `c` with its derivatives along the first `D` of the
+/// seven directions `(x₀, c)`: the RK4 map applied to the body state and to its sensitivities together
+/// (the forward variational equation `Ṡ = ∂f/∂x S + ∂f/∂c E`, its field by one evaluation of `field` on
+/// [`Jet`]s). An explicit Runge–Kutta step differentiated is the same step applied to the variational
+/// equation, so these are the derivatives of the beat map as computed, exact to round-off: no difference
+/// step to choose and no truncation error in them. `N` is `4 + 4 D` (the state, then its sensitivity
+/// rows). Returns the end and the beat mean of the augmented state.
+fn variational_beat<const D: usize, const N: usize>(
+    plant: &Plant,
+    x0: &State,
+    steps: usize,
+    field: impl Fn(f64, Option<usize>, &[Jet<D>; 4]) -> [Jet<D>; 4],
+) -> Result<([f64; N], [f64; N])> {
+    const { assert!(N == 4 + 4 * D && D <= 7) };
+    let mut y0 = [0.0; N];
+    y0[..4].copy_from_slice(x0);
+    for i in 0..D.min(4) {
+        y0[4 + i * D + i] = 1.0; // ∂x₀/∂x₀ = I
+    }
+    let augmented = crate::model::grid_field::staged(|t, half, y: &[f64; N]| {
+        let x: [Jet<D>; 4] = std::array::from_fn(|i| Jet::with(y[i], std::array::from_fn(|k| y[4 + i * D + k])));
+        let dx = field(t, half, &x);
+        let mut dy = [0.0; N];
+        for i in 0..4 {
+            dy[i] = dx[i].v;
+            dy[4 + i * D..4 + (i + 1) * D].copy_from_slice(&dx[i].d);
+        }
+        dy
+    });
+    crate::integrate::stepper::one_beat(plant.period(), steps, &y0, &augmented, |_| {})
+}
+
+/// The Jacobian of `(x(T), x̄)` with respect to `(x₀, c)`: an 8×7 matrix, from [`variational_beat`] on the
+/// field as derived (the controls move the wing's kinematics, which the phase cache holds fixed).
 fn flow_jacobian(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<SMatrix<f64, 8, 7>> {
-    let cache = PhaseCache::new();
-    let flow = |v: &[f64]| -> Result<Vec<f64>> {
-        let (x, u): (State, Controls) = (std::array::from_fn(|i| v[i]), std::array::from_fn(|i| v[4 + i]));
-        let (end, mean) = beat_in(&cache, plant, &u, &x, steps)?;
-        Ok(end.iter().chain(mean.iter()).copied().collect())
-    };
-    let at: Vec<f64> = x0.iter().chain(c.iter()).copied().collect();
-    // Relative steps in the state, absolute in the controls (radians of order one).
-    let j = central_jacobian(flow, &at, |col, v| if col < 4 { FD_STEP * (1.0 + v.abs()) } else { FD_STEP })?;
-    Ok(SMatrix::<f64, 8, 7>::from_fn(|r, k| j[(r, k)]))
+    let cj: [Jet<7>; 3] = std::array::from_fn(|j| Jet::variable(c[j], 4 + j));
+    let (end, mean) = variational_beat::<7, 32>(plant, x0, steps, |t, _, x| plant.rhs_on(t, x, &cj))?;
+    Ok(SMatrix::<f64, 8, 7>::from_fn(|r, k| if r < 4 { end[4 + r * 7 + k] } else { mean[4 + (r - 4) * 7 + k] }))
+}
+
+/// The monodromy `Φ = ∂x(T)/∂x₀` alone, from [`variational_beat`] on the cached field of the beats whose
+/// orbit it serves (`cache`: the controls are held, so the slots of each phase carry the state's
+/// derivatives too).
+fn monodromy(cache: &PhaseCache, plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<DMatrix<f64>> {
+    let h = plant.period() / steps as f64;
+    let (end, _) =
+        variational_beat::<4, 20>(plant, x0, steps, |t, half, x| plant.rhs_cached_on(cache, h, t, half, x, c))?;
+    Ok(DMatrix::from_fn(4, 4, |r, k| end[4 + r * 4 + k]))
 }
 
 impl BeatMap {
@@ -217,8 +254,7 @@ fn orbit_start(plant: &Plant, c: &Controls, guess: &State, steps_per_beat: usize
         let x: State = std::array::from_fn(|i| x[i]);
         Ok(beat_in(&cache, plant, c, &x, steps_per_beat)?.0.to_vec())
     };
-    // Φ alone: the state columns of the flow Jacobian ([`flow_jacobian`]'s steps).
-    let monodromy = |x: &[f64]| central_jacobian(end, x, |_, v| FD_STEP * (1.0 + v.abs()));
+    let monodromy = |x: &[f64]| monodromy(&cache, plant, c, &std::array::from_fn(|i| x[i]), steps_per_beat);
     let o = crate::analysis::shooting::Newton {
         max_iterations: ORBIT_ITERATIONS,
         tolerance: ORBIT_TOLERANCE,

@@ -4,7 +4,9 @@
 //! arithmetic every stepper runs (the same operations in the same order as before they were generic, so
 //! results are unchanged to the bit); with [`Dual`] one evaluation returns the field and its derivative
 //! along a direction of the states and inputs, `J·v`, exact to round-off (no difference step to choose).
-//! That is what an FMI importer asks of `fmi2GetDirectionalDerivative`.
+//! That is what an FMI importer asks of `fmi2GetDirectionalDerivative`. A [`Jet`] carries `D` directions
+//! at once ([`Dual`] is the one-direction jet), so that one evaluation gives `D` columns of a Jacobian: the
+//! beat map's, by the variational equation stepped with the state ([`crate::analysis::beatmap`]).
 
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
@@ -36,6 +38,8 @@ pub trait Real:
     fn sin_cos(self) -> (Self, Self);
     /// `tanh x`.
     fn tanh(self) -> Self;
+    /// `√x`.
+    fn sqrt(self) -> Self;
     /// `√(x² + y²)` without undue overflow.
     fn hypot(self, y: Self) -> Self;
     /// Solves `M a = b` for a symmetric positive definite `M` (Cholesky); `None` if `M` is not.
@@ -60,6 +64,10 @@ impl Real for f64 {
         f64::tanh(self)
     }
     #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
     fn hypot(self, y: Self) -> Self {
         f64::hypot(self, y)
     }
@@ -70,19 +78,24 @@ impl Real for f64 {
     }
 }
 
-/// `v + d ε` with `ε² = 0`: a value and its derivative along one direction.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Dual {
+/// `v + Σ dᵢ εᵢ` with `εᵢ εⱼ = 0`: a value and its derivatives along `D` directions at once, so that one
+/// evaluation of a field gives `D` columns of its Jacobian (the value computed once, each operation's
+/// derivative rule applied to every direction).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Jet<const D: usize> {
     /// The value.
     pub v: f64,
-    /// Its derivative along the seeded direction.
-    pub d: f64,
+    /// Its derivatives along the seeded directions.
+    pub d: [f64; D],
 }
+
+/// A value and its derivative along one direction: what a directional derivative needs.
+pub type Dual = Jet<1>;
 
 impl Dual {
     /// A value `v` with derivative `d`.
     pub const fn new(v: f64, d: f64) -> Dual {
-        Dual { v, d }
+        Jet { v, d: [d] }
     }
 
     /// Values with their seeds, component by component.
@@ -91,76 +104,134 @@ impl Dual {
     }
 }
 
-impl Add for Dual {
-    type Output = Dual;
+impl<const D: usize> Jet<D> {
+    /// A value `v` with derivatives `d`.
+    #[inline(always)]
+    pub const fn with(v: f64, d: [f64; D]) -> Self {
+        Jet { v, d }
+    }
+
+    /// The value `v` seeded as the `i`-th of the `D` directions (derivative 1 along it, 0 along the rest).
     #[inline]
-    fn add(self, o: Dual) -> Dual {
-        Dual::new(self.v + o.v, self.d + o.d)
+    pub fn variable(v: f64, i: usize) -> Self {
+        let mut d = [0.0; D];
+        d[i] = 1.0;
+        Jet { v, d }
+    }
+
+    /// `v` with derivatives `a · self.d` (the chain rule through a function of slope `a`).
+    #[inline(always)]
+    fn chain(self, v: f64, a: f64) -> Self {
+        let mut d = self.d;
+        for di in &mut d {
+            *di *= a;
+        }
+        Jet { v, d }
+    }
+
+    /// `v` with derivatives `a · self.d + b · o.d`.
+    #[inline(always)]
+    fn chain2(self, o: Self, v: f64, a: f64, b: f64) -> Self {
+        let mut d = self.d;
+        for (di, oi) in d.iter_mut().zip(&o.d) {
+            *di = *di * a + b * oi;
+        }
+        Jet { v, d }
     }
 }
-impl Sub for Dual {
-    type Output = Dual;
-    #[inline]
-    fn sub(self, o: Dual) -> Dual {
-        Dual::new(self.v - o.v, self.d - o.d)
+
+impl<const D: usize> Default for Jet<D> {
+    fn default() -> Self {
+        Jet { v: 0.0, d: [0.0; D] }
     }
 }
-impl Mul for Dual {
-    type Output = Dual;
+
+impl<const D: usize> Add for Jet<D> {
+    type Output = Self;
     #[inline]
-    fn mul(self, o: Dual) -> Dual {
-        Dual::new(self.v * o.v, self.d * o.v + self.v * o.d)
+    fn add(self, o: Self) -> Self {
+        let mut d = self.d;
+        for (di, oi) in d.iter_mut().zip(&o.d) {
+            *di += oi;
+        }
+        Jet { v: self.v + o.v, d }
     }
 }
-impl Div for Dual {
-    type Output = Dual;
+impl<const D: usize> Sub for Jet<D> {
+    type Output = Self;
     #[inline]
-    fn div(self, o: Dual) -> Dual {
+    fn sub(self, o: Self) -> Self {
+        let mut d = self.d;
+        for (di, oi) in d.iter_mut().zip(&o.d) {
+            *di -= oi;
+        }
+        Jet { v: self.v - o.v, d }
+    }
+}
+impl<const D: usize> Mul for Jet<D> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, o: Self) -> Self {
+        self.chain2(o, self.v * o.v, o.v, self.v)
+    }
+}
+impl<const D: usize> Div for Jet<D> {
+    type Output = Self;
+    #[inline]
+    fn div(self, o: Self) -> Self {
         let v = self.v / o.v;
-        Dual::new(v, (self.d - v * o.d) / o.v)
+        let mut d = self.d;
+        for (di, oi) in d.iter_mut().zip(&o.d) {
+            *di = (*di - v * oi) / o.v;
+        }
+        Jet { v, d }
     }
 }
-impl Neg for Dual {
-    type Output = Dual;
+impl<const D: usize> Neg for Jet<D> {
+    type Output = Self;
     #[inline]
-    fn neg(self) -> Dual {
-        Dual::new(-self.v, -self.d)
+    fn neg(self) -> Self {
+        self.chain(-self.v, -1.0)
     }
 }
-impl Add<f64> for Dual {
-    type Output = Dual;
+impl<const D: usize> Add<f64> for Jet<D> {
+    type Output = Self;
     #[inline]
-    fn add(self, o: f64) -> Dual {
-        Dual::new(self.v + o, self.d)
+    fn add(self, o: f64) -> Self {
+        Jet { v: self.v + o, d: self.d }
     }
 }
-impl Sub<f64> for Dual {
-    type Output = Dual;
+impl<const D: usize> Sub<f64> for Jet<D> {
+    type Output = Self;
     #[inline]
-    fn sub(self, o: f64) -> Dual {
-        Dual::new(self.v - o, self.d)
+    fn sub(self, o: f64) -> Self {
+        Jet { v: self.v - o, d: self.d }
     }
 }
-impl Mul<f64> for Dual {
-    type Output = Dual;
+impl<const D: usize> Mul<f64> for Jet<D> {
+    type Output = Self;
     #[inline]
-    fn mul(self, o: f64) -> Dual {
-        Dual::new(self.v * o, self.d * o)
+    fn mul(self, o: f64) -> Self {
+        self.chain(self.v * o, o)
     }
 }
-impl Div<f64> for Dual {
-    type Output = Dual;
+impl<const D: usize> Div<f64> for Jet<D> {
+    type Output = Self;
     #[inline]
-    fn div(self, o: f64) -> Dual {
-        Dual::new(self.v / o, self.d / o)
+    fn div(self, o: f64) -> Self {
+        let mut d = self.d;
+        for di in &mut d {
+            *di /= o;
+        }
+        Jet { v: self.v / o, d }
     }
 }
 
 macro_rules! assign {
     ($tr:ident, $f:ident, $op:tt) => {
-        impl $tr for Dual {
+        impl<const D: usize> $tr for Jet<D> {
             #[inline]
-            fn $f(&mut self, o: Dual) {
+            fn $f(&mut self, o: Self) {
                 *self = *self $op o;
             }
         }
@@ -171,25 +242,25 @@ assign!(SubAssign, sub_assign, -);
 assign!(MulAssign, mul_assign, *);
 assign!(DivAssign, div_assign, /);
 
-impl num_traits::Zero for Dual {
-    fn zero() -> Dual {
-        Dual::new(0.0, 0.0)
+impl<const D: usize> num_traits::Zero for Jet<D> {
+    fn zero() -> Self {
+        Jet::default()
     }
     fn is_zero(&self) -> bool {
-        self.v == 0.0 && self.d == 0.0
+        self.v == 0.0 && self.d.iter().all(|d| *d == 0.0)
     }
 }
 
-impl num_traits::One for Dual {
-    fn one() -> Dual {
-        Dual::new(1.0, 0.0)
+impl<const D: usize> num_traits::One for Jet<D> {
+    fn one() -> Self {
+        Jet::with(1.0, [0.0; D])
     }
 }
 
-impl Real for Dual {
+impl<const D: usize> Real for Jet<D> {
     #[inline]
     fn cst(v: f64) -> Self {
-        Dual::new(v, 0.0)
+        Jet::with(v, [0.0; D])
     }
     #[inline]
     fn re(self) -> f64 {
@@ -198,26 +269,43 @@ impl Real for Dual {
     #[inline]
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
-        (Dual::new(s, c * self.d), Dual::new(c, -s * self.d))
+        (self.chain(s, c), self.chain(c, -s))
     }
     #[inline]
     fn tanh(self) -> Self {
         let t = self.v.tanh();
-        Dual::new(t, (1.0 - t * t) * self.d)
+        self.chain(t, 1.0 - t * t)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        let r = self.v.sqrt();
+        self.chain(r, 0.5 / r)
     }
     #[inline]
     fn hypot(self, y: Self) -> Self {
         let r = self.v.hypot(y.v);
-        let d = if r == 0.0 { 0.0 } else { (self.v * self.d + y.v * y.d) / r };
-        Dual::new(r, d)
+        if r == 0.0 {
+            return Jet::cst(0.0);
+        }
+        let mut d = self.d;
+        for (di, yi) in d.iter_mut().zip(&y.d) {
+            *di = (self.v * *di + y.v * yi) / r;
+        }
+        Jet { v: r, d }
     }
-    fn solve_spd4(m: &[[Dual; 4]; 4], b: &[Dual; 4]) -> Option<[Dual; 4]> {
-        // a = M⁻¹ b, so da = M⁻¹ (db − dM a): the same factorisation twice.
+    fn solve_spd4(m: &[[Self; 4]; 4], b: &[Self; 4]) -> Option<[Self; 4]> {
+        // a = M⁻¹ b, so along each direction da = M⁻¹ (db − dM a): one factorisation for all of them.
         let ch = nalgebra::Matrix4::from_fn(|i, j| m[i][j].v).cholesky()?;
         let a = ch.solve(&nalgebra::Vector4::from_fn(|i, _| b[i].v));
-        let rhs = nalgebra::Vector4::from_fn(|i, _| b[i].d - (0..4).map(|j| m[i][j].d * a[j]).sum::<f64>());
-        let da = ch.solve(&rhs);
-        Some(std::array::from_fn(|i| Dual::new(a[i], da[i])))
+        let mut out: [Self; 4] = std::array::from_fn(|i| Jet::cst(a[i]));
+        for k in 0..D {
+            let rhs = nalgebra::Vector4::from_fn(|i, _| b[i].d[k] - (0..4).map(|j| m[i][j].d[k] * a[j]).sum::<f64>());
+            let da = ch.solve(&rhs);
+            for i in 0..4 {
+                out[i].d[k] = da[i];
+            }
+        }
+        Some(out)
     }
 }
 
@@ -231,11 +319,11 @@ mod tests {
         for x in [-1.3, -0.2, 0.4, 2.1] {
             let d = Dual::new(x, 1.0);
             let (s, c) = d.sin_cos();
-            assert_eq!((s.d, c.d), (x.cos(), -x.sin()));
-            assert!((d.tanh().d - 1.0 / x.cosh().powi(2)).abs() < 1e-15);
+            assert_eq!((s.d[0], c.d[0]), (x.cos(), -x.sin()));
+            assert!((d.tanh().d[0] - 1.0 / x.cosh().powi(2)).abs() < 1e-15);
             let y = Dual::new(0.7, 0.0);
-            assert!((d.hypot(y).d - x / x.hypot(0.7)).abs() < 1e-15);
-            assert!(((d * d / (d + 3.0)).d - (x * x + 6.0 * x) / (x + 3.0).powi(2)).abs() < 1e-14);
+            assert!((d.hypot(y).d[0] - x / x.hypot(0.7)).abs() < 1e-15);
+            assert!(((d * d / (d + 3.0)).d[0] - (x * x + 6.0 * x) / (x + 3.0).powi(2)).abs() < 1e-14);
         }
     }
 
@@ -255,7 +343,7 @@ mod tests {
         let h = 1e-6;
         let (p, q) = (f64::solve_spd4(&m(s + h), &b(s + h)).unwrap(), f64::solve_spd4(&m(s - h), &b(s - h)).unwrap());
         for i in 0..4 {
-            assert!((a[i].d - (p[i] - q[i]) / (2.0 * h)).abs() < 1e-8, "{i}");
+            assert!((a[i].d[0] - (p[i] - q[i]) / (2.0 * h)).abs() < 1e-8, "{i}");
         }
     }
 }

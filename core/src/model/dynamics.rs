@@ -346,6 +346,31 @@ impl Plant {
         )
     }
 
+    /// [`Plant::rhs_cached_in`] in still air (the plant's own wind only) on any scalar state, the controls
+    /// held as numbers: on [`crate::model::dual::Jet`]s, the cached field and its derivatives with respect
+    /// to the state (the beat map's monodromy, [`crate::analysis::beatmap`]).
+    #[inline]
+    pub fn rhs_cached_on<X: Real>(
+        &self,
+        cache: &crate::model::phase::PhaseCache,
+        h: f64,
+        t: f64,
+        half: Option<usize>,
+        x: &[X; 4],
+        c: &Controls,
+    ) -> [X; 4] {
+        let air = self.air_with(Air::STILL).map(|a| a.map(X::cst));
+        cache.with(
+            t,
+            half,
+            h,
+            &self.stroke(c),
+            |tau| self.slot_at(tau, c),
+            |s| s.rates_on(x, air, self.body.as_ref()),
+            || self.rhs_air(t, x, &c.map(X::cst), air),
+        )
+    }
+
     /// The field with the controls `c` held on a phase-locked grid of step `h`, owning its slots: what a
     /// stepper integrates ([`crate::model::grid_field::GridField`]); [`Held::in_air`] gives it a wind per
     /// step.
@@ -409,7 +434,7 @@ impl Plant {
             let xd: [Dual; 4] = std::array::from_fn(|i| Dual::new(x[i], if i == m { 1.0 } else { 0.0 }));
             let col = self.rhs_on(t, &xd, &cd);
             for i in 0..4 {
-                j[i][m] = col[i].d;
+                j[i][m] = col[i].d[0];
             }
         }
         j

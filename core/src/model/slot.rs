@@ -19,9 +19,11 @@
 //! tangents, the averaged models) evaluates the same equations in the order they are derived; the two
 //! agree to rounding (`core/tests/slot.rs`, 1e-13 relative). `rates_lanes` is the same field for
 //! vehicles side by side in vector lanes (the batch, [`crate::integrate::batch`]): one function,
-//! `accelerations`, serves both, so a lane computes what its vehicle alone would, to the bit.
+//! `accelerations`, serves both, so a lane computes what its vehicle alone would, to the bit; the same
+//! function on dual numbers ([`Slot::rates_on`]) gives the cached field's derivatives in the state.
 
 use crate::model::aero::BodyAero;
+use crate::model::dual::Real;
 
 /// The field of Models 1 and 2 at one wing phase (module docs).
 #[derive(Debug, Clone, Copy, Default)]
@@ -67,22 +69,41 @@ impl Slot {
     /// `|U|² = S² + C²` and neither waits for the other.
     #[inline]
     pub fn rates(&self, x: &[f64; 4], air: Option<[f64; 2]>, body: Option<&BodyAero>) -> [f64; 4] {
+        self.rates_with(x, air, body, crate::model::trig::sin_cos)
+    }
+
+    /// [`Slot::rates`] on any scalar (the state on [`crate::model::dual::Jet`]s: the cached field's
+    /// derivatives with respect to the state, which is all a phase's coefficients leave to vary).
+    #[inline]
+    pub fn rates_on<X: Real>(&self, x: &[X; 4], air: Option<[X; 2]>, body: Option<&BodyAero>) -> [X; 4] {
+        self.rates_with(x, air, body, X::sin_cos)
+    }
+
+    /// [`Slot::rates`] with `trig`'s sine and cosine of `θ`.
+    #[inline(always)]
+    fn rates_with<X: Real>(
+        &self,
+        x: &[X; 4],
+        air: Option<[X; 2]>,
+        body: Option<&BodyAero>,
+        trig: impl Fn(X) -> (X, X),
+    ) -> [X; 4] {
         let [u, w, theta, q] = *x;
-        let (st, ct) = crate::model::trig::sin_cos(theta);
+        let (st, ct) = trig(theta);
         let (ur, wr) = match air {
             None => (u, w),
             Some([wx, wz]) => (u - (ct * wx - st * wz), w - (st * wx + ct * wz)),
         };
         let v = ([u, w, q], [ur, wr], [st, ct]);
         let mut d = if self.massless {
-            accelerations::<true>(self, 0, v, self.aero)
+            accelerations::<X, true>(self, 0, v, self.aero)
         } else {
-            accelerations::<false>(self, 0, v, self.aero)
+            accelerations::<X, false>(self, 0, v, self.aero)
         };
         if let (true, Some(b)) = (self.aero, body) {
             let l = b.loads(ur, wr, q);
             for (i, m) in self.inverse_mass.iter().enumerate() {
-                d[i] += m[0] * l.fx + m[1] * l.fz + m[2] * l.my;
+                d[i] += l.fx * m[0] + l.fz * m[1] + l.my * m[2];
             }
         }
         [d[0], d[1], q, d[2]]
@@ -168,34 +189,36 @@ impl<const L: usize> Coefficients for LaneSlots<L> {
 /// and `(sin θ, cos θ)`, the wing's loads included when `aero` ([`Slot::rates`]); `MASSLESS`: the sums of
 /// [`Slot::massless`]. One function for one vehicle and for lanes of them, so that a lane computes what the
 /// vehicle alone would, to the bit.
+// Each coefficient multiplies from the right (`X · f64`, what [`Real`] offers); products and sums of two
+// numbers commute exactly, so on `f64` these are the same numbers as written coefficient first.
 #[inline(always)]
-fn accelerations<const MASSLESS: bool>(
+fn accelerations<X: Real, const MASSLESS: bool>(
     k: &impl Coefficients,
     l: usize,
-    ([u, w, q], [ur, wr], [st, ct]): ([f64; 3], [f64; 2], [f64; 2]),
+    ([u, w, q], [ur, wr], [st, ct]): ([X; 3], [X; 2], [X; 2]),
     aero: bool,
-) -> [f64; 3] {
-    let (mut n, mut t) = (0.0, 0.0);
+) -> [X; 3] {
+    let (mut n, mut t) = (X::zero(), X::zero());
     if aero {
-        let s = (k.sin_u(l, 0) + k.sin_u(l, 1) * ur) + (k.sin_u(l, 2) * wr + k.sin_u(l, 3) * q);
-        let c = (k.cos_u(l, 0) + k.cos_u(l, 1) * ur) + (k.cos_u(l, 2) * wr + k.cos_u(l, 3) * q);
+        let s = (ur * k.sin_u(l, 1) + k.sin_u(l, 0)) + (wr * k.sin_u(l, 2) + q * k.sin_u(l, 3));
+        let c = (ur * k.cos_u(l, 1) + k.cos_u(l, 0)) + (wr * k.cos_u(l, 2) + q * k.cos_u(l, 3));
         let speed2 = s * s + c * c;
         let d = c * c - s * s;
         // Both computed and then chosen, so that lanes of vehicles do not branch.
         let (n1, t1) = (speed2.sqrt() * s, d * d / speed2);
-        (n, t) = if speed2 != 0.0 { (n1, t1) } else { (0.0, 0.0) };
+        (n, t) = if speed2.re() != 0.0 { (n1, t1) } else { (X::zero(), X::zero()) };
     }
     let (qq, qu, qw) = (q * q, q * u, q * w);
     if MASSLESS {
         // The whole sum below with its zero terms left out: adding them changes no number but a zero's sign.
         let r = |i: usize, j: usize| k.row(l, i, j);
-        let wing = |i: usize| r(i, N) * n + r(i, T) * t;
-        return [r(0, SIN) * st + (r(0, QW) * qw + wing(0)), r(1, COS) * ct + (r(1, QU) * qu + wing(1)), wing(2)];
+        let wing = |i: usize| n * r(i, N) + t * r(i, T);
+        return [st * r(0, SIN) + (qw * r(0, QW) + wing(0)), ct * r(1, COS) + (qu * r(1, QU) + wing(1)), wing(2)];
     }
     let row = |i: usize| {
         let r = |j: usize| k.row(l, i, j);
-        ((r(ONE) + r(SIN) * st) + (r(COS) * ct + r(Q) * q))
-            + ((r(QQ) * qq + r(QU) * qu) + (r(QW) * qw + (r(N) * n + r(T) * t)))
+        ((st * r(SIN) + r(ONE)) + (ct * r(COS) + q * r(Q)))
+            + ((qq * r(QQ) + qu * r(QU)) + (qw * r(QW) + (n * r(N) + t * r(T))))
     };
     [row(0), row(1), row(2)]
 }
@@ -227,7 +250,7 @@ fn lanes<const L: usize, const MASSLESS: bool>(
     for l in 0..L {
         let (u, w, q) = (x[0][l], x[1][l], x[3][l]);
         let (st, ct) = trig(x[2][l]);
-        let d = accelerations::<MASSLESS>(k, l, ([u, w, q], [u, w], [st, ct]), true);
+        let d = accelerations::<f64, MASSLESS>(k, l, ([u, w, q], [u, w], [st, ct]), true);
         (out[0][l], out[1][l], out[2][l], out[3][l]) = (d[0], d[1], q, d[2]);
     }
     out
