@@ -26,6 +26,8 @@ if [ "$QUICK" = 0 ]; then
   cargo clippy --release --workspace --all-targets --locked -- -D warnings
   echo "== the Python extension crate (its own workspace: python/)"
   (cd python && cargo fmt -- --check && cargo clippy --release --locked -- -D warnings)
+  echo "== rustdoc (no broken or private links)"
+  RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
 fi
 
 echo "== Rust tests"

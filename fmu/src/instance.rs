@@ -759,7 +759,7 @@ impl Instance {
         hawkmoth::checksum::fnv1a(&b)
     }
 
-    /// Serialises a snapshot: the header ([`HEADER`]: tag, model kind, FMI version, interface, phase,
+    /// Serialises a snapshot: the header (`HEADER`: tag, model kind, FMI version, interface, phase,
     /// whether a simulation is built, the configuration's fingerprint), then the time, the values, the
     /// length and the values of the simulation's dynamic state (the plant's, self-describing, then the
     /// servo's memory), then an FNV-1a checksum over all of it.

@@ -5,7 +5,7 @@
 //! running at the deadline with `CANCELLED` ("Timeout expired"). [`DeadlineLayer`] sits inside tonic's
 //! timer and answers `DEADLINE_EXCEEDED` a little earlier ([`MARGIN`]); dropping the handler's future stops
 //! its work (the handlers' `CancelOnDrop`). Streaming handlers return their stream at once, so for them
-//! this only bounds the start; the streams watch the deadline themselves ([`super::server::until`]).
+//! this only bounds the start; the streams watch the deadline themselves ([`crate::runtime::until`]).
 
 use std::future::Future;
 use std::pin::Pin;

@@ -168,8 +168,8 @@ const STARTS: usize = 4;
 
 /// [`design_for_crossover`] without the final damping check: the best design found, whatever its damping.
 ///
-/// A global search, then a local polish: the objective ([`objective`]) on the 5⁴ grid of [`GRID`] weights
-/// (on the machine's cores; the values do not depend on how many), Nelder–Mead from the [`STARTS`] best
+/// A global search, then a local polish: the objective (`objective`) on the 5⁴ grid of `GRID` weights
+/// (on the machine's cores; the values do not depend on how many), Nelder–Mead from the `STARTS` best
 /// grid points, and again from the best of those with a finer simplex. Every step is deterministic and
 /// ties go to the earlier point, so one model gives one design.
 pub fn best_for_crossover(ss: &StateSpace, start: &Weights, target: f64) -> Result<ServoDesign> {

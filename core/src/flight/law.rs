@@ -23,7 +23,7 @@ pub struct Continuous {
     /// Step references `[u, w, θ]`.
     pub references: [f64; 3],
     /// When the command is recomputed. At every stage the integrators are states of the integrated system
-    /// (the runner's [`crate::flight::run::PerStage`] plant), and `z` here is unused; once a step they are
+    /// (the runner's `PerStage` plant), and `z` here is unused; once a step they are
     /// here, advanced by forward Euler from the step's start.
     pub update: ControlUpdate,
     /// The integrators, for [`ControlUpdate::Step`].

@@ -1,8 +1,8 @@
-//! The one closed-loop runner: any plant ([`Flown`]) under any control law ([`Law`]) on the RK4 grid,
+//! The one closed-loop runner: any plant (`Flown`) under any control law ([`Law`]) on the RK4 grid,
 //! recording samples, saturation and the final mean the same way for every model and fidelity.
 //!
 //! At each grid point the law observes the state and returns the command held over the step ([`Law::update`]) (the
-//! continuous servo updated per stage recomputes it at every stage instead: [`PerStage`] makes its
+//! continuous servo updated per stage recomputes it at every stage instead: `PerStage` makes its
 //! integrators states of the integrated system). Saturation counts a step whose command at its start is
 //! on a limit. A run that leaves the model's domain, or pitches more than 90° from the operating point,
 //! stops and reports when and where.

@@ -71,7 +71,7 @@ pub struct Scenario {
     /// When the servo output is recomputed.
     pub update: ControlUpdate,
     /// Where the time-periodic model starts; `None`: on the averaged orbit through the operating point
-    /// ([`Averaged::periodic_start`]). The exact hover's orbit start makes a run begin in hover.
+    /// ([`crate::analysis::averaging::Averaged::periodic_start`]). The exact hover's orbit start makes a run begin in hover.
     pub start: Option<State>,
 }
 
@@ -216,7 +216,7 @@ pub struct ClosedLoopRun {
     /// The command limits the run respected (the scenario's, within the controller's own).
     pub limits: ControlLimits,
     /// The mean state deviation over the run's last whole wing beats spanning at least [`FINAL_WINDOW`]
-    /// ([`FinalMean`]: every grid point, whatever was kept); `None` if the run diverged or is shorter than
+    /// (`FinalMean`: every grid point, whatever was kept); `None` if the run diverged or is shorter than
     /// a beat.
     #[serde(skip)]
     pub final_mean: Option<[f64; 4]>,

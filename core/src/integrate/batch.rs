@@ -12,7 +12,7 @@
 //!
 //! A vehicle's samples are those of [`crate::integrate::sampled::integrate`] flying it alone, to the bit,
 //! whatever the batch around it and the thread count: a lane computes, number by number, what the single
-//! vehicle's stepper computes (the same slots, [`crate::model::slot::rates_lanes`], the same RK4 sums, its
+//! vehicle's stepper computes (the same slots, `rates_lanes`, the same RK4 sums, its
 //! first evaluation the field as derived as [`crate::model::phase`] makes it).
 
 use crate::error::{Error, Result};

@@ -60,7 +60,7 @@ pub struct Sample {
 pub struct Trajectory {
     /// Samples up to the end or to the last finite state before divergence.
     pub samples: Vec<Sample>,
-    /// `Some` if the run left [`LIMITS`]; the samples stop before it.
+    /// `Some` if the run left [`crate::model::limits::LIMITS`]; the samples stop before it.
     pub diverged: Option<Error>,
 }
 

@@ -63,7 +63,7 @@ impl Actuator {
     /// A resonant drive as flapping-wing vehicles use (an elastic element at the wing root): rotor inertia
     /// `J = rotor_ratio · I_w`, the spring tuning `(I_w + J)` to resonate at the flapping frequency `ω`,
     /// `K = (I_w + J) ω²`, and the loss for a mechanical quality factor `quality` (without air),
-    /// `B = (I_w + J) ω / quality`. `I_w` is the wing's flap inertia ([`Plant3::wing_flap_inertia`]).
+    /// `B = (I_w + J) ω / quality`. `I_w` is the wing's flap inertia ([`wing_flap_inertia`]).
     pub fn resonant(params: &Params, rotor_ratio: f64, quality: f64) -> Result<Actuator> {
         if !(rotor_ratio.is_finite() && rotor_ratio >= 0.0) {
             return Err(Error::OutOfRange {

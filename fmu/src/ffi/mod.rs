@@ -103,10 +103,10 @@ pub unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
     }
 }
 
-/// Mutable [`slice`].
+/// Mutable [`slice()`].
 ///
 /// # Safety
-/// As [`slice`], and nothing else refers to those elements while the slice lives.
+/// As [`slice()`], and nothing else refers to those elements while the slice lives.
 pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
     if n == 0 {
         Some(&mut [])
