@@ -30,7 +30,7 @@ pub trait Lines {
 fn tail(r: &ClosedLoopRun, period: f64) -> String {
     match (&r.diverged, r.final_beat_mean(period, 10)) {
         (Some(_), _) => "diverged".into(),
-        (None, Some(m)) => format!("{} / {}", crate::signed(m[0], 4), crate::signed(m[1], 4)),
+        (None, Some(m)) => format!("{} / {}", crate::format::signed(m[0], 4), crate::format::signed(m[1], 4)),
         (None, None) => "–".into(),
     }
 }
@@ -91,7 +91,7 @@ pub fn section(
         let peak = lift_peak(p, &h)?;
         let e = envelope(p, &h)?;
         let ex: Vec<String> =
-            h.map.exponents()?.iter().map(|z| format!("{:.2}{}j", z.re, crate::signed(z.im, 2))).collect();
+            h.map.exponents()?.iter().map(|z| format!("{:.2}{}j", z.re, crate::format::signed(z.im, 2))).collect();
         d.row(&[
             name.into(),
             thesis.into(),
@@ -166,7 +166,8 @@ pub fn section(
         [("u +0.3 (climb)", [0.3, 0.0, 0.0]), ("u +0.5 (climb)", [0.5, 0.0, 0.0]), ("w +0.3", [0.0, 0.3, 0.0])];
     for (label, refs) in climbs {
         let r = fly(&m2, &amp, &Scenario { start: Some(start), ..Scenario::step(refs, 5.0) })?;
-        let dphi = r.samples.last().and_then(|s| s.d_phi_m).map_or("–".into(), |v| crate::signed(v.to_degrees(), 2));
+        let dphi =
+            r.samples.last().and_then(|s| s.d_phi_m).map_or("–".into(), |v| crate::format::signed(v.to_degrees(), 2));
         let mut sat = saturated(&r);
         if r.amplitude_saturation.is_some_and(|s| s.first.is_some()) {
             sat += ", φ_m";

@@ -7,6 +7,8 @@
 use hawkmoth_service::support::CliError;
 
 pub mod flight;
+mod format;
+use format::signed;
 pub mod model3;
 use hawkmoth::analysis::averaging::{Averaged, Coordinates, Order};
 use hawkmoth::analysis::trim::{trim, trim_with, Trim, Unknowns};
@@ -106,17 +108,6 @@ fn variant(name: &str) -> Result<Params> {
 
 fn rel(ours: f64, thesis: f64) -> Option<f64> {
     (thesis != 0.0).then(|| (ours - thesis) / thesis.abs())
-}
-
-/// `v` with its sign and `decimals` decimals; one that prints as zero prints as `+0…`: the sign of a number
-/// smaller than the last printed digit is round-off, not a result.
-pub(crate) fn signed(v: f64, decimals: usize) -> String {
-    let s = format!("{v:+.decimals$}");
-    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
-        format!("+{}", &s[1..])
-    } else {
-        s
-    }
 }
 
 fn fmt_rel(r: Option<f64>) -> String {
@@ -1023,7 +1014,7 @@ mod tests {
     /// A number below the last printed digit prints without the sign its round-off gave it.
     #[test]
     fn a_signed_zero_prints_as_plus_zero() {
-        use super::signed;
+        use super::format::signed;
         assert_eq!(
             (signed(-4e-6, 4), signed(4e-6, 4), signed(-0.0, 0), signed(-0.4, 0)),
             ("+0.0000".into(), "+0.0000".into(), "+0".into(), "+0".into())

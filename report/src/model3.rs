@@ -118,7 +118,7 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
         rows.push((name, hover_drive_from(&p, &act, &h200)?));
     }
     let d0 = rows[0].1;
-    let pct = |v: f64, v0: f64| format!("{} %", crate::signed(100.0 * (v / v0 - 1.0), 0));
+    let pct = |v: f64, v0: f64| format!("{} %", crate::format::signed(100.0 * (v / v0 - 1.0), 0));
     for (name, q) in &rows {
         d.row(&[
             (*name).into(),
@@ -171,7 +171,7 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
         d.row(&[
             format!("{mult} ω"),
             format!("{:.3}", h.controls[1].to_degrees()),
-            format!("{} % / {}°", crate::signed(100.0 * amp, 4), crate::signed(phase, 4)),
+            format!("{} % / {}°", crate::format::signed(100.0 * amp, 4), crate::format::signed(phase, 4)),
             format!("{:.4} {:+.4}j", m.0, m.1.abs()),
             format!("{:.4}", closed.spectral_radius),
         ]);
@@ -226,7 +226,7 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     ] {
         let (run, torque) = fly3(&m3, &lp, &outer, &h.start, &Scenario::step(r, 5.0))?;
         let (u, w) = match (&run.diverged, run.final_beat_mean(m3.period(), 3)) {
-            (None, Some(m)) => (crate::signed(m[0], 4), crate::signed(m[1], 4)),
+            (None, Some(m)) => (crate::format::signed(m[0], 4), crate::format::signed(m[1], 4)),
             _ => ("diverged".into(), "diverged".into()),
         };
         let peak = torque.iter().map(|t| t.abs()).fold(0.0, f64::max);
@@ -235,7 +235,7 @@ pub fn section(d: &mut impl Lines, base: &Params) -> Result<()> {
     let amp = outer.with_feedback(Feedback::BeatMapAmplitude);
     let (run, torque) = fly3(&m3, &lp, &amp, &h.start, &Scenario::step([0.3, 0.0, 0.0], 5.0))?;
     let (u, w) = match (&run.diverged, run.final_beat_mean(m3.period(), 3)) {
-        (None, Some(m)) => (crate::signed(m[0], 4), crate::signed(m[1], 4)),
+        (None, Some(m)) => (crate::format::signed(m[0], 4), crate::format::signed(m[1], 4)),
         _ => ("diverged".into(), "diverged".into()),
     };
     let peak = torque.iter().map(|t| t.abs()).fold(0.0, f64::max);

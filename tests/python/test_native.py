@@ -49,7 +49,7 @@ def test_a_scenario_equals_the_cli_to_the_bit():
     assert len(r["time"]) == len(r["d_u"]) == len(r["d_alpha_m"]) > 100
 
 
-def test_a_batch_flies_each_vehicle_as_simulate_flies_it_alone():
+def test_a_batch_flies_each_vehicle_as_simulate_flies_it_alone_to_rounding():
     # Three Model 2 vehicles with lighter and heavier wings, each from its own exact hover.
     params = [{"wing_mass": m} for m in (3.0e-5, 4.0e-5, 4.7e-5)]
     hovers = [hawkmoth.trim(model="m2", kind="periodic", params=p) for p in params]
@@ -59,9 +59,17 @@ def test_a_batch_flies_each_vehicle_as_simulate_flies_it_alone():
     for p, run, one in zip(params, runs, serial):
         for k in ("time", "u", "w", "theta", "q"):
             np.testing.assert_array_equal(run[k], one[k])
+        # Alone, to rounding: the lanes fuse multiplies and adds, a vehicle alone does not (1e-12 bounds the
+        # rounding grown over the run; a fault in the lanes' field would be of the order of the state).
         alone = hawkmoth.simulate(model="m2", start="periodic", duration=0.5, decimate=10, params=p)
+        np.testing.assert_array_equal(run["time"], alone["time"])
+        for k in ("u", "w", "theta", "q"):
+            np.testing.assert_allclose(run[k], alone[k], rtol=1e-12, atol=1e-12)
+        # In a batch of its own, to the bit: a lane does not see its neighbours.
+        i = params.index(p)
+        own = hawkmoth.simulate_batch([p], [args[1][i]], [args[2][i]], model="m2", duration=0.5, decimate=10)[0]
         for k in ("time", "u", "w", "theta", "q"):
-            np.testing.assert_array_equal(run[k], alone[k])
+            np.testing.assert_array_equal(run[k], own[k])
         assert run["diverged"] is None
         np.testing.assert_array_equal(run["time"], runs[0]["time"])  # the samples line up
     with pytest.raises(ValueError, match="frequency_hz"):

@@ -10,10 +10,14 @@
 //! own phase caches. Work items spread over threads ([`crate::parallel`]), and a vehicle that leaves the
 //! model's domain stops there with its divergence while the others fly on.
 //!
-//! A vehicle's samples are those of [`crate::integrate::sampled::integrate`] flying it alone, to the bit,
-//! whatever the batch around it and the thread count: a lane computes, number by number, what the single
-//! vehicle's stepper computes (the same slots, `rates_lanes`, the same RK4 sums, its
-//! first evaluation the field as derived as [`crate::model::phase`] makes it).
+//! A vehicle's samples are those of [`crate::integrate::sampled::integrate`] flying it alone, to rounding:
+//! a lane computes what the single vehicle's stepper computes (the same slots, the same RK4 sums, its
+//! first evaluation the field as derived as [`crate::model::phase`] makes it), but with the field's
+//! multiplies and adds fused (`rates_lanes`), one instruction each where the lanes run, and a fused
+//! operation rounds once where the two it stands for round twice (measured: the runs differ by 3e-15 of
+//! the state after 0.2 s). Whatever the batch around it and the thread count, a vehicle's samples are the
+//! same to the bit, and on every CPU: a fused operation is correctly rounded everywhere (computed in
+//! software where the CPU lacks it).
 
 use crate::error::{Error, Result};
 use crate::integrate::rk4::rk4_step_on;
@@ -154,8 +158,8 @@ fn fly_lanes(vehicles: &[&Vehicle], period: f64, s: &SimSettings) -> Result<Vec<
 }
 
 /// [`fly_on`]'s arguments, as [`pulp::Arch::dispatch`] takes them: it compiles [`fly_on`], inlined whole,
-/// for the widest vector instructions the CPU has (the same arithmetic: no fused multiply-adds are asked
-/// for, so every CPU gives the same bits).
+/// for the widest vector instructions the CPU has (the same arithmetic on each: the fused multiply-adds are
+/// correctly rounded wherever they are computed, so every CPU gives the same bits).
 struct Lanes<'a, C> {
     table: &'a [C],
     lane: &'a [&'a Vehicle; LANES],
@@ -304,6 +308,23 @@ mod tests {
             .collect()
     }
 
+    /// The largest difference between two runs' states, relative to `1 + |x|` of each component, after
+    /// checking that they have the same times and the same ending.
+    fn apart(a: &Trajectory, b: &Trajectory) -> f64 {
+        assert_eq!(
+            a.samples.iter().map(|x| x.t).collect::<Vec<_>>(),
+            b.samples.iter().map(|x| x.t).collect::<Vec<_>>()
+        );
+        assert_eq!(a.diverged.is_some(), b.diverged.is_some());
+        let pairs = a.samples.iter().zip(&b.samples).flat_map(|(p, q)| p.x.iter().zip(q.x));
+        pairs.map(|(p, q)| (p - q).abs() / (1.0 + p.abs())).fold(0.0, f64::max)
+    }
+
+    /// A lane differs from its vehicle flown alone by the rounding of the fused sine and cosine, grown
+    /// along an open-loop unstable run: measured up to 3e-15 here, bounded at 1e-12 (a fault in the
+    /// lanes' field is of the order of the field itself).
+    const LANE_ROUNDING: f64 = 1e-12;
+
     #[test]
     fn each_vehicle_flies_as_alone_whatever_the_thread_count() {
         let s = SimSettings { duration: 0.2, steps_per_beat: 100, decimate: 10 };
@@ -314,7 +335,11 @@ mod tests {
         for (v, run) in vs.iter().zip(&serial) {
             let h = v.plant.period() / 100.0;
             let alone = integrate(v.plant.held(&v.controls, h), &v.start, v.plant.period(), &s).unwrap();
-            assert_eq!(run, &alone);
+            let d = apart(run, &alone);
+            eprintln!("lane against alone: {d:e}");
+            assert!(d < LANE_ROUNDING, "{d:e}");
+            // In a batch of its own it is the same numbers to the bit: a lane does not see its neighbours.
+            assert_eq!(run, &fly(std::slice::from_ref(v), &s, 1).unwrap()[0]);
             // The samples line up across the batch.
             assert_eq!(
                 run.samples.iter().map(|x| x.t).collect::<Vec<_>>(),
@@ -341,9 +366,15 @@ mod tests {
         let s = SimSettings { duration: 0.3, steps_per_beat: 60, decimate: 7 };
         let runs = fly(&vs, &s, 1).unwrap();
         assert_eq!(runs, fly(&vs, &s, 2).unwrap());
-        for (v, run) in vs.iter().zip(&runs) {
+        for (i, (v, run)) in vs.iter().zip(&runs).enumerate() {
             let alone = integrate(v.plant.held(&v.controls, v.plant.period() / 60.0), &v.start, v.plant.period(), &s);
-            assert_eq!(run, &alone.unwrap());
+            let alone = alone.unwrap();
+            if v.plant.slot_is_whole_field() {
+                assert!(apart(run, &alone) < LANE_ROUNDING, "{i}: {:e}", apart(run, &alone));
+                assert_eq!(run, &fly(std::slice::from_ref(v), &s, 1).unwrap()[0], "{i}");
+            } else {
+                assert_eq!(run, &alone, "{i}: flown alone"); // the body loads'
+            }
         }
         assert!(matches!(runs[12].diverged, Some(Error::Diverged { .. })), "{:?}", runs[12].diverged);
         assert!(runs.iter().enumerate().all(|(i, r)| i == 12 || r.diverged.is_none()));
@@ -358,16 +389,23 @@ mod tests {
                 [0.1 * l as f64, -0.3, 1.5 + 0.2 * l as f64, 0.7][i] * if l == 5 { 1e6 } else { 1.0 }
             })
         });
+        // To rounding: a few units in the last place of the largest term, since the products and sums are
+        // fused in the lanes and not alone.
+        let close = |one: State, lanes: [f64; 4], l: usize| {
+            let scale = one.iter().fold(1.0f64, |a, v| a.max(v.abs()));
+            for i in 0..4 {
+                assert!((one[i] - lanes[i]).abs() <= 1e-14 * scale, "lane {l}, {i}: {one:?} vs {lanes:?}");
+            }
+        };
         let d = rates_lanes(&lanes, &x);
         for l in 0..LANES {
             let one = (if l % 2 == 0 { &slots[l] } else { &slots[0] }).rates(&lane_state_of(&x, l), None, None);
-            assert_eq!(one.map(f64::to_bits), [d[0][l], d[1][l], d[2][l], d[3][l]].map(f64::to_bits), "lane {l}");
+            close(one, [d[0][l], d[1][l], d[2][l], d[3][l]], l);
         }
         let s2 = m2.slot_at(0.3 * h, &c);
         let d2 = rates_lanes(&s2, &x);
         for l in 0..LANES {
-            let one = s2.rates(&lane_state_of(&x, l), None, None);
-            assert_eq!(one.map(f64::to_bits), [d2[0][l], d2[1][l], d2[2][l], d2[3][l]].map(f64::to_bits), "lane {l}");
+            close(s2.rates(&lane_state_of(&x, l), None, None), [d2[0][l], d2[1][l], d2[2][l], d2[3][l]], l);
         }
     }
 

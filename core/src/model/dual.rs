@@ -40,6 +40,9 @@ pub trait Real:
     fn tanh(self) -> Self;
     /// `√x`.
     fn sqrt(self) -> Self;
+    /// `self a + c` with one rounding where the scalar has a fused multiply-add (`f64`), as written where
+    /// it does not.
+    fn mul_add(self, a: f64, c: Self) -> Self;
     /// `√(x² + y²)` without undue overflow.
     fn hypot(self, y: Self) -> Self;
     /// Solves `M a = b` for a symmetric positive definite `M` (Cholesky); `None` if `M` is not.
@@ -66,6 +69,10 @@ impl Real for f64 {
     #[inline(always)]
     fn sqrt(self) -> Self {
         f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: f64, c: Self) -> Self {
+        f64::mul_add(self, a, c)
     }
     #[inline(always)]
     fn hypot(self, y: Self) -> Self {
@@ -280,6 +287,10 @@ impl<const D: usize> Real for Jet<D> {
     fn sqrt(self) -> Self {
         let r = self.v.sqrt();
         self.chain(r, 0.5 / r)
+    }
+    #[inline]
+    fn mul_add(self, a: f64, c: Self) -> Self {
+        self * a + c
     }
     #[inline]
     fn hypot(self, y: Self) -> Self {

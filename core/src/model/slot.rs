@@ -19,7 +19,8 @@
 //! tangents, the averaged models) evaluates the same equations in the order they are derived; the two
 //! agree to rounding (`core/tests/slot.rs`, 1e-13 relative). `rates_lanes` is the same field for
 //! vehicles side by side in vector lanes (the batch, [`crate::integrate::batch`]): one function,
-//! `accelerations`, serves both, so a lane computes what its vehicle alone would, to the bit; the same
+//! `accelerations`, serves both, its multiplies and adds fused in the lanes (one instruction each there)
+//! and not for the vehicle alone, so a lane computes what its vehicle alone would to rounding; the same
 //! function on dual numbers ([`Slot::rates_on`]) gives the cached field's derivatives in the state.
 
 use crate::model::aero::BodyAero;
@@ -96,9 +97,9 @@ impl Slot {
         };
         let v = ([u, w, q], [ur, wr], [st, ct]);
         let mut d = if self.massless {
-            accelerations::<X, true>(self, 0, v, self.aero)
+            accelerations::<X, true, false>(self, 0, v, self.aero)
         } else {
-            accelerations::<X, false>(self, 0, v, self.aero)
+            accelerations::<X, false, false>(self, 0, v, self.aero)
         };
         if let (true, Some(b)) = (self.aero, body) {
             let l = b.loads(ur, wr, q);
@@ -187,21 +188,23 @@ impl<const L: usize> Coefficients for LaneSlots<L> {
 
 /// `[u̇, ẇ, q̇]` of lane `l` at ground velocity `(u, w)`, air-relative velocity `(ur, wr)`, pitch rate `q`
 /// and `(sin θ, cos θ)`, the wing's loads included when `aero` ([`Slot::rates`]); `MASSLESS`: the sums of
-/// [`Slot::massless`]. One function for one vehicle and for lanes of them, so that a lane computes what the
-/// vehicle alone would, to the bit.
+/// [`Slot::massless`]; `FUSED`: each `x a + c` as one fused operation (the lanes). One function for one
+/// vehicle and for lanes of them, so that a lane computes what the vehicle alone would, to rounding.
 // Each coefficient multiplies from the right (`X · f64`, what [`Real`] offers); products and sums of two
 // numbers commute exactly, so on `f64` these are the same numbers as written coefficient first.
 #[inline(always)]
-fn accelerations<X: Real, const MASSLESS: bool>(
+fn accelerations<X: Real, const MASSLESS: bool, const FUSED: bool>(
     k: &impl Coefficients,
     l: usize,
     ([u, w, q], [ur, wr], [st, ct]): ([X; 3], [X; 2], [X; 2]),
     aero: bool,
 ) -> [X; 3] {
+    // `x a + c`, fused or as written (then a product and a sum of two numbers, which commute exactly).
+    let madd = |x: X, a: f64, c: X| if FUSED { x.mul_add(a, c) } else { x * a + c };
     let (mut n, mut t) = (X::zero(), X::zero());
     if aero {
-        let s = (ur * k.sin_u(l, 1) + k.sin_u(l, 0)) + (wr * k.sin_u(l, 2) + q * k.sin_u(l, 3));
-        let c = (ur * k.cos_u(l, 1) + k.cos_u(l, 0)) + (wr * k.cos_u(l, 2) + q * k.cos_u(l, 3));
+        let s = madd(ur, k.sin_u(l, 1), X::cst(k.sin_u(l, 0))) + madd(wr, k.sin_u(l, 2), q * k.sin_u(l, 3));
+        let c = madd(ur, k.cos_u(l, 1), X::cst(k.cos_u(l, 0))) + madd(wr, k.cos_u(l, 2), q * k.cos_u(l, 3));
         let speed2 = s * s + c * c;
         let d = c * c - s * s;
         // Both computed and then chosen, so that lanes of vehicles do not branch.
@@ -212,30 +215,35 @@ fn accelerations<X: Real, const MASSLESS: bool>(
     if MASSLESS {
         // The whole sum below with its zero terms left out: adding them changes no number but a zero's sign.
         let r = |i: usize, j: usize| k.row(l, i, j);
-        let wing = |i: usize| n * r(i, N) + t * r(i, T);
-        return [st * r(0, SIN) + (qw * r(0, QW) + wing(0)), ct * r(1, COS) + (qu * r(1, QU) + wing(1)), wing(2)];
+        let wing = |i: usize| madd(n, r(i, N), t * r(i, T));
+        // Fused, the whole sum of row 0 keeps `sin θ`'s product apart and fuses `q w`'s, and row 1 fuses
+        // neither (`q u`'s product meets a zero's): so does this, to give the whole sum's numbers.
+        return [st * r(0, SIN) + madd(qw, r(0, QW), wing(0)), ct * r(1, COS) + (qu * r(1, QU) + wing(1)), wing(2)];
     }
     let row = |i: usize| {
         let r = |j: usize| k.row(l, i, j);
-        ((st * r(SIN) + r(ONE)) + (ct * r(COS) + q * r(Q)))
-            + ((qq * r(QQ) + qu * r(QU)) + (qw * r(QW) + (n * r(N) + t * r(T))))
+        (madd(st, r(SIN), X::cst(r(ONE))) + madd(ct, r(COS), q * r(Q)))
+            + (madd(qq, r(QQ), qu * r(QU)) + madd(qw, r(QW), madd(n, r(N), t * r(T))))
     };
     [row(0), row(1), row(2)]
 }
 
 /// [`Slot::rates`] of `L` vehicles in still air without body loads, side by side: `x[i][l]` is component
-/// `i` of lane `l`'s state. Each lane's rates are those of [`Slot::rates`] for its vehicle, to the bit.
+/// `i` of lane `l`'s state. Each lane's rates are those of [`Slot::rates`] for its vehicle but for the sine
+/// and cosine of `θ`, whose polynomials are fused ([`crate::model::trig::sin_cos_fused`]: the lanes run
+/// where the CPU fuses in one instruction), so the two agree to rounding; every lane computes the same
+/// numbers whatever its neighbours.
 #[inline(always)]
 pub(crate) fn rates_lanes<const L: usize>(k: &impl Coefficients, x: &[[f64; L]; 4]) -> [[f64; L]; 4] {
-    use crate::model::trig::{reduced, reduces, sin_cos};
+    use crate::model::trig::{reduced_fused, reduces, sin_cos_fused};
     // The inline sin and cos without a branch per lane where every lane's θ is in their range (always,
-    // inside the model's domain), libm's in a lane that is not.
+    // inside the model's domain), with libm's in a lane that is not.
     let inline = x[2].iter().fold(true, |all, &theta| all & reduces(theta));
     match (k.massless(), inline) {
-        (true, true) => lanes::<L, true>(k, x, reduced),
-        (false, true) => lanes::<L, false>(k, x, reduced),
-        (true, false) => lanes::<L, true>(k, x, sin_cos),
-        (false, false) => lanes::<L, false>(k, x, sin_cos),
+        (true, true) => lanes::<L, true>(k, x, reduced_fused),
+        (false, true) => lanes::<L, false>(k, x, reduced_fused),
+        (true, false) => lanes::<L, true>(k, x, sin_cos_fused),
+        (false, false) => lanes::<L, false>(k, x, sin_cos_fused),
     }
 }
 
@@ -250,7 +258,7 @@ fn lanes<const L: usize, const MASSLESS: bool>(
     for l in 0..L {
         let (u, w, q) = (x[0][l], x[1][l], x[3][l]);
         let (st, ct) = trig(x[2][l]);
-        let d = accelerations::<f64, MASSLESS>(k, l, ([u, w, q], [u, w], [st, ct]), true);
+        let d = accelerations::<f64, MASSLESS, true>(k, l, ([u, w, q], [u, w], [st, ct]), true);
         (out[0][l], out[1][l], out[2][l], out[3][l]) = (d[0], d[1], q, d[2]);
     }
     out

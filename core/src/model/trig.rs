@@ -34,16 +34,43 @@ pub(crate) fn reduces(x: f64) -> bool {
 /// side in vector registers: [`sin_cos`] where [`reduces`], a meaningless pair elsewhere.
 #[inline(always)]
 pub(crate) fn reduced(x: f64) -> (f64, f64) {
+    reduced_in::<false>(x)
+}
+
+/// [`sin_cos`] with each multiply and add of the polynomials fused (one rounding instead of two): what
+/// the batch's vector lanes compute, where the CPU fuses them in one instruction. Correctly rounded fused
+/// operations are the same bits on every CPU (one without them computes them in software, slowly), but
+/// not the bits of [`sin_cos`]: the two differ by rounding (the test below).
+#[inline(always)]
+pub(crate) fn sin_cos_fused(x: f64) -> (f64, f64) {
+    if !reduces(x) {
+        return outside(x);
+    }
+    reduced_in::<true>(x)
+}
+
+/// [`reduced`] with the fused polynomials of [`sin_cos_fused`].
+#[inline(always)]
+pub(crate) fn reduced_fused(x: f64) -> (f64, f64) {
+    reduced_in::<true>(x)
+}
+
+/// [`reduced`] (`FUSED` false) or its fused form ([`sin_cos_fused`]).
+#[inline(always)]
+fn reduced_in<const FUSED: bool>(x: f64) -> (f64, f64) {
+    // `a b + c`, as one fused operation or as two; unfused, the sums below are those written term by term
+    // (a product and a sum of two numbers commute exactly).
+    let madd = |a: f64, b: f64, c: f64| if FUSED { a.mul_add(b, c) } else { a * b + c };
     // The quadrant count n and y = x − n π/2 in [−π/4, π/4] (to a few ulps of y near the boundary).
     // Rounded to the nearest whole number by adding and taking away 1.5 · 2⁵² (exact for |x 2/π| < 2⁵¹;
     // `round_ties_even` is a libm call on the baseline x86-64 target). The sum's low mantissa bits are
     // `n + 2⁵¹`, so its last two are the quadrant `n mod 4`, read without a conversion to an integer
     // (which vector registers lack for 64-bit numbers before AVX-512).
     const SHIFT: f64 = 6755399441055744.0;
-    let big = x * TWO_OVER_PI + SHIFT;
+    let big = madd(x, TWO_OVER_PI, SHIFT);
     let quadrant = big.to_bits() & 3;
     let n = big - SHIFT;
-    let y = ((x - n * PIO2[0]) - n * PIO2[1]) - n * PIO2[2];
+    let y = madd(-n, PIO2[2], madd(-n, PIO2[1], madd(-n, PIO2[0], x)));
     let z = y * y;
     let (z2, z4) = (z * z, z * z * (z * z));
     // sin y = y + y z P(z), P(z) = Σ (−1)^k z^(k−1) / (2k+1)!, k = 1..8.
@@ -57,8 +84,12 @@ pub(crate) fn reduced(x: f64) -> (f64, f64) {
         -1.0 / 1307674368000.0,
         1.0 / 355687428096000.0,
     ];
-    let p = ((S[0] + S[1] * z) + z2 * (S[2] + S[3] * z)) + z4 * ((S[4] + S[5] * z) + z2 * (S[6] + S[7] * z));
-    let s = y + (y * z) * p;
+    let p = madd(
+        z4,
+        madd(z2, madd(S[7], z, S[6]), madd(S[5], z, S[4])),
+        madd(z2, madd(S[3], z, S[2]), madd(S[1], z, S[0])),
+    );
+    let s = madd(y * z, p, y);
     // cos y = 1 − z/2 + z² Q(z), Q(z) = Σ (−1)^k z^(k−2) / (2k)!, k = 2..8; the leading 1 − z/2 is
     // added with its rounding error carried, as the difference of two nearby numbers.
     const C: [f64; 7] = [
@@ -70,10 +101,10 @@ pub(crate) fn reduced(x: f64) -> (f64, f64) {
         -1.0 / 87178291200.0,
         1.0 / 20922789888000.0,
     ];
-    let q = ((C[0] + C[1] * z) + z2 * (C[2] + C[3] * z)) + z4 * ((C[4] + C[5] * z) + z2 * C[6]);
+    let q = madd(z4, madd(z2, C[6], madd(C[5], z, C[4])), madd(z2, madd(C[3], z, C[2]), madd(C[1], z, C[0])));
     let hz = 0.5 * z;
     let w = 1.0 - hz;
-    let c = w + (((1.0 - w) - hz) + z2 * q);
+    let c = w + madd(z2, q, (1.0 - w) - hz);
     // Quadrant 0: (s, c); 1: (c, −s); 2: (−s, −c); 3: (−c, s). Odd quadrants swap, 2 and 3 negate the sine,
     // 1 and 2 the cosine: selections and sign flips on the bits.
     let swap = (quadrant & 1).wrapping_neg();
@@ -92,7 +123,7 @@ fn outside(x: f64) -> (f64, f64) {
 
 #[cfg(test)]
 mod tests {
-    use super::sin_cos;
+    use super::{sin_cos, sin_cos_fused};
 
     /// Distance in units in the last place of `b`, those of `2⁻¹⁰` for `|b|` below it: near a zero of sin
     /// or cos an absolute error is what the reduction can promise (the argument itself is known only to an
@@ -121,12 +152,12 @@ mod tests {
                 1 => (unit - 0.5) * 2e3,
                 _ => (unit - 0.5) * 2e5,
             };
-            let (s, c) = sin_cos(x);
             let (s0, c0) = x.sin_cos();
-            let e = ulps(s, s0).max(ulps(c, c0));
-            worst = worst.max(e);
+            for (s, c) in [sin_cos(x), sin_cos_fused(x)] {
+                worst = worst.max(ulps(s, s0).max(ulps(c, c0)));
+            }
         }
-        eprintln!("worst {worst} ulps");
+        eprintln!("worst {worst} ulps (unfused and fused)");
         assert!(worst <= 2.0, "worst {worst} ulps");
     }
 
@@ -138,5 +169,7 @@ mod tests {
         }
         assert!(sin_cos(f64::NAN).0.is_nan() && sin_cos(f64::INFINITY).1.is_nan());
         assert_eq!(sin_cos(3e5), 3e5f64.sin_cos());
+        assert_eq!(sin_cos_fused(3e5), 3e5f64.sin_cos());
+        assert!(sin_cos_fused(f64::NAN).0.is_nan());
     }
 }
