@@ -41,7 +41,9 @@ for f in "${filters[@]}"; do
   a=(); b=()
   for _ in $(seq "$rounds"); do a+=("$(one "$theirs" "$f")"); b+=("$(one "$ours" "$f")"); done
   python3 -c 'import statistics, sys
-n = int(sys.argv[2]); a = [float(v) for v in sys.argv[3:3 + n]]; b = [float(v) for v in sys.argv[3 + n:]]
-ma, mb = statistics.median(a), statistics.median(b)
-print(f"{sys.argv[1]:55s} {ma * 1e3:10.3f}ms {mb * 1e3:10.3f}ms {mb / ma:8.3f}")' "$f" "$rounds" "${a[@]}" "${b[@]}"
+n = int(sys.argv[2]); a = [float(v) for v in sys.argv[3:3 + n] if v]; b = [float(v) for v in sys.argv[3 + n:] if v]
+# A benchmark one side does not have (added or renamed since) is shown as absent there.
+ms = lambda v: f"{statistics.median(v) * 1e3:10.3f}ms" if v else "absent".rjust(12)
+ratio = f"{statistics.median(b) / statistics.median(a):8.3f}" if a and b else "-".rjust(8)
+print(f"{sys.argv[1]:55s} {ms(a)} {ms(b)} {ratio}")' "$f" "$rounds" "${a[@]}" "${b[@]}"
 done
