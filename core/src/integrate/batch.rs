@@ -52,11 +52,12 @@ pub struct Vehicle {
 }
 
 impl Vehicle {
-    /// Whether `other` has the same field (parameters, model and controls): lanes of such vehicles share
-    /// their slots.
+    /// Whether `other` has the same field (parameters, model, aerodynamics on or off, and controls): lanes
+    /// of such vehicles share their slots.
     fn same_field(&self, other: &Vehicle) -> bool {
         self.plant.params() == other.plant.params()
             && self.plant.model() == other.plant.model()
+            && self.plant.aero_on() == other.plant.aero_on()
             && self.controls == other.controls
     }
 }
@@ -406,6 +407,30 @@ mod tests {
         let d2 = rates_lanes(&s2, &x);
         for l in 0..LANES {
             close(s2.rates(&lane_state_of(&x, l), None, None), [d2[0][l], d2[1][l], d2[2][l], d2[3][l]], l);
+        }
+    }
+
+    /// A vehicle without aerodynamic loads beside the same vehicle with them: the same parameters and
+    /// controls, not the same field, so each flies on its own slots (in lanes whose aerodynamic
+    /// coefficients are zero for the one without), as it would alone.
+    #[test]
+    fn a_vehicle_without_aerodynamics_does_not_share_the_slots_of_one_with() {
+        let c = [0.0, 0.46, 0.0];
+        let s = SimSettings { duration: 0.1, steps_per_beat: 50, decimate: 5 };
+        for model in [Model::M1, Model::M2] {
+            let with = Plant::new(Params::default(), model).unwrap();
+            let start = [0.05, -0.02, 1.55, 0.1];
+            let vs: Vec<Vehicle> = [with.clone(), with.clone().without_aero(), with]
+                .into_iter()
+                .map(|plant| Vehicle { plant, controls: c, start })
+                .collect();
+            let runs = fly(&vs, &s, 1).unwrap();
+            for (i, (v, run)) in vs.iter().zip(&runs).enumerate() {
+                let h = v.plant.period() / 50.0;
+                let alone = integrate(v.plant.held(&v.controls, h), &v.start, v.plant.period(), &s).unwrap();
+                assert!(apart(run, &alone) < LANE_ROUNDING, "{model:?} vehicle {i}: {:e}", apart(run, &alone));
+            }
+            assert!(apart(&runs[0], &runs[1]) > 1e-6, "{model:?}: the loads make a difference");
         }
     }
 
