@@ -92,7 +92,7 @@ pub struct BeatMap {
 /// Relative step of the central differences of the flow in the flap amplitude.
 const FD_STEP: f64 = 1e-6;
 
-/// The flow from `x0` over one beat at held controls `c` with its derivatives along the first `D` of the
+/// The flow from `x0` over one beat of `period` at held controls with its derivatives along the first `D` of the
 /// seven directions `(x₀, c)`: the RK4 map applied to the body state and to its sensitivities together
 /// (the forward variational equation `Ṡ = ∂f/∂x S + ∂f/∂c E`, its field by one evaluation of `field` on
 /// [`Jet`]s). An explicit Runge–Kutta step differentiated is the same step applied to the variational
@@ -100,7 +100,7 @@ const FD_STEP: f64 = 1e-6;
 /// step to choose and no truncation error in them. `N` is `4 + 4 D` (the state, then its sensitivity
 /// rows). Returns the end and the beat mean of the augmented state.
 fn variational_beat<const D: usize, const N: usize>(
-    plant: &Plant,
+    period: f64,
     x0: &State,
     steps: usize,
     field: impl Fn(f64, Option<usize>, &[Jet<D>; 4]) -> [Jet<D>; 4],
@@ -121,14 +121,14 @@ fn variational_beat<const D: usize, const N: usize>(
         }
         dy
     });
-    crate::integrate::stepper::one_beat(plant.period(), steps, &y0, &augmented, |_| {})
+    crate::integrate::stepper::one_beat(period, steps, &y0, &augmented, |_| {})
 }
 
 /// The Jacobian of `(x(T), x̄)` with respect to `(x₀, c)`: an 8×7 matrix, from [`variational_beat`] on the
 /// field as derived (the controls move the wing's kinematics, which the phase cache holds fixed).
 fn flow_jacobian(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<SMatrix<f64, 8, 7>> {
     let cj: [Jet<7>; 3] = std::array::from_fn(|j| Jet::variable(c[j], 4 + j));
-    let (end, mean) = variational_beat::<7, 32>(plant, x0, steps, |t, _, x| plant.rhs_on(t, x, &cj))?;
+    let (end, mean) = variational_beat::<7, 32>(plant.period(), x0, steps, |t, _, x| plant.rhs_on(t, x, &cj))?;
     Ok(SMatrix::<f64, 8, 7>::from_fn(|r, k| if r < 4 { end[4 + r * 7 + k] } else { mean[4 + (r - 4) * 7 + k] }))
 }
 
@@ -137,8 +137,10 @@ fn flow_jacobian(plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Resul
 /// derivatives too).
 fn monodromy(cache: &PhaseCache, plant: &Plant, c: &Controls, x0: &State, steps: usize) -> Result<DMatrix<f64>> {
     let h = plant.period() / steps as f64;
-    let (end, _) =
-        variational_beat::<4, 20>(plant, x0, steps, |t, half, x| plant.rhs_cached_on(cache, h, t, half, x, c))?;
+    let still = crate::model::wind::Air::STILL;
+    let (end, _) = variational_beat::<4, 20>(plant.period(), x0, steps, |t, half, x| {
+        plant.rhs_cached_in(cache, h, t, half, x, c, still)
+    })?;
     Ok(DMatrix::from_fn(4, 4, |r, k| end[4 + r * 4 + k]))
 }
 

@@ -371,7 +371,8 @@ mod tests {
             let alone = integrate(v.plant.held(&v.controls, v.plant.period() / 60.0), &v.start, v.plant.period(), &s);
             let alone = alone.unwrap();
             if v.plant.slot_is_whole_field() {
-                assert!(apart(run, &alone) < LANE_ROUNDING, "{i}: {:e}", apart(run, &alone));
+                let d = apart(run, &alone);
+                assert!(d < LANE_ROUNDING, "{i}: {d:e}");
                 assert_eq!(run, &fly(std::slice::from_ref(v), &s, 1).unwrap()[0], "{i}");
             } else {
                 assert_eq!(run, &alone, "{i}: flown alone"); // the body loads'
@@ -428,7 +429,8 @@ mod tests {
             for (i, (v, run)) in vs.iter().zip(&runs).enumerate() {
                 let h = v.plant.period() / 50.0;
                 let alone = integrate(v.plant.held(&v.controls, h), &v.start, v.plant.period(), &s).unwrap();
-                assert!(apart(run, &alone) < LANE_ROUNDING, "{model:?} vehicle {i}: {:e}", apart(run, &alone));
+                let d = apart(run, &alone);
+                assert!(d < LANE_ROUNDING, "{model:?} vehicle {i}: {d:e}");
             }
             assert!(apart(&runs[0], &runs[1]) > 1e-6, "{model:?}: the loads make a difference");
         }

@@ -36,6 +36,9 @@ pub trait Real:
     fn re(self) -> f64;
     /// `(sin x, cos x)`.
     fn sin_cos(self) -> (Self, Self);
+    /// `(sin x, cos x)` as the compiled field takes them ([`crate::model::trig::sin_cos`], inline; on a
+    /// [`Jet`], its value with the derivatives).
+    fn sin_cos_inline(self) -> (Self, Self);
     /// `tanh x`.
     fn tanh(self) -> Self;
     /// `√x`.
@@ -61,6 +64,10 @@ impl Real for f64 {
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
         f64::sin_cos(self)
+    }
+    #[inline(always)]
+    fn sin_cos_inline(self) -> (Self, Self) {
+        crate::model::trig::sin_cos(self)
     }
     #[inline(always)]
     fn tanh(self) -> Self {
@@ -136,7 +143,8 @@ impl<const D: usize> Jet<D> {
         Jet { v, d }
     }
 
-    /// `v` with derivatives `a · self.d + b · o.d`.
+    /// `v` with derivatives `a · self.d + b · o.d` (a sum or a difference with `a`, `b` of ±1: exact, the
+    /// same numbers as `self.d ± o.d`).
     #[inline(always)]
     fn chain2(self, o: Self, v: f64, a: f64, b: f64) -> Self {
         let mut d = self.d;
@@ -157,22 +165,14 @@ impl<const D: usize> Add for Jet<D> {
     type Output = Self;
     #[inline]
     fn add(self, o: Self) -> Self {
-        let mut d = self.d;
-        for (di, oi) in d.iter_mut().zip(&o.d) {
-            *di += oi;
-        }
-        Jet { v: self.v + o.v, d }
+        self.chain2(o, self.v + o.v, 1.0, 1.0)
     }
 }
 impl<const D: usize> Sub for Jet<D> {
     type Output = Self;
     #[inline]
     fn sub(self, o: Self) -> Self {
-        let mut d = self.d;
-        for (di, oi) in d.iter_mut().zip(&o.d) {
-            *di -= oi;
-        }
-        Jet { v: self.v - o.v, d }
+        self.chain2(o, self.v - o.v, 1.0, -1.0)
     }
 }
 impl<const D: usize> Mul for Jet<D> {
@@ -276,6 +276,11 @@ impl<const D: usize> Real for Jet<D> {
     #[inline]
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
+        (self.chain(s, c), self.chain(c, -s))
+    }
+    #[inline]
+    fn sin_cos_inline(self) -> (Self, Self) {
+        let (s, c) = crate::model::trig::sin_cos(self.v);
         (self.chain(s, c), self.chain(c, -s))
     }
     #[inline]

@@ -321,36 +321,12 @@ impl Plant {
 
     /// [`Plant::rhs`] on a phase-locked grid of step `h` with the controls `c` and the wind `extra` (on top of
     /// the plant's own) held: the wing's kinematics come from `cache` (see [`crate::model::phase`]),
-    /// computed once per phase of the beat.
+    /// computed once per phase of the beat. On any scalar state, the controls and the wind held as numbers:
+    /// on [`crate::model::dual::Jet`]s, the cached field and its derivatives with respect to the state (the
+    /// beat map's monodromy, [`crate::analysis::beatmap`]).
     #[inline]
     #[allow(clippy::too_many_arguments)] // the field's arguments, the grid's two and the stage's index
-    pub fn rhs_cached_in(
-        &self,
-        cache: &crate::model::phase::PhaseCache,
-        h: f64,
-        t: f64,
-        half: Option<usize>,
-        x: &State,
-        c: &Controls,
-        extra: Air,
-    ) -> State {
-        let air = self.air_with(extra);
-        cache.with(
-            t,
-            half,
-            h,
-            &self.stroke(c),
-            |tau| self.slot_at(tau, c),
-            |s| self.rates(s, x, air),
-            || self.rhs_air(t, x, c, air),
-        )
-    }
-
-    /// [`Plant::rhs_cached_in`] in still air (the plant's own wind only) on any scalar state, the controls
-    /// held as numbers: on [`crate::model::dual::Jet`]s, the cached field and its derivatives with respect
-    /// to the state (the beat map's monodromy, [`crate::analysis::beatmap`]).
-    #[inline]
-    pub fn rhs_cached_on<X: Real>(
+    pub fn rhs_cached_in<X: Real>(
         &self,
         cache: &crate::model::phase::PhaseCache,
         h: f64,
@@ -358,15 +334,16 @@ impl Plant {
         half: Option<usize>,
         x: &[X; 4],
         c: &Controls,
+        extra: Air,
     ) -> [X; 4] {
-        let air = self.air_with(Air::STILL).map(|a| a.map(X::cst));
+        let air = self.air_with(extra).map(|a| a.map(X::cst));
         cache.with(
             t,
             half,
             h,
             &self.stroke(c),
             |tau| self.slot_at(tau, c),
-            |s| s.rates_on(x, air, self.body.as_ref()),
+            |s| s.rates(x, air, self.body.as_ref()),
             || self.rhs_air(t, x, &c.map(X::cst), air),
         )
     }
@@ -425,19 +402,12 @@ impl Plant {
         }
     }
 
-    /// `∂f/∂x` at `(t, x)` with controls `c`, exact (four dual-number evaluations of the field).
+    /// `∂f/∂x` at `(t, x)` with controls `c`, exact (one evaluation of the field on four-direction jets).
     pub fn jacobian(&self, t: f64, x: &State, c: &Controls) -> [[f64; 4]; 4] {
-        use crate::model::dual::Dual;
-        let cd = c.map(|v| Dual::new(v, 0.0));
-        let mut j = [[0.0; 4]; 4];
-        for m in 0..4 {
-            let xd: [Dual; 4] = std::array::from_fn(|i| Dual::new(x[i], if i == m { 1.0 } else { 0.0 }));
-            let col = self.rhs_on(t, &xd, &cd);
-            for i in 0..4 {
-                j[i][m] = col[i].d[0];
-            }
-        }
-        j
+        use crate::model::dual::Jet;
+        let xj: [Jet<4>; 4] = std::array::from_fn(|i| Jet::variable(x[i], i));
+        let f = self.rhs_on(t, &xj, &c.map(Jet::cst));
+        std::array::from_fn(|i| f[i].d)
     }
 
     /// eq. 2.6.

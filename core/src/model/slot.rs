@@ -21,7 +21,7 @@
 //! vehicles side by side in vector lanes (the batch, [`crate::integrate::batch`]): one function,
 //! `accelerations`, serves both, its multiplies and adds fused in the lanes (one instruction each there)
 //! and not for the vehicle alone, so a lane computes what its vehicle alone would to rounding; the same
-//! function on dual numbers ([`Slot::rates_on`]) gives the cached field's derivatives in the state.
+//! function on dual numbers ([`Slot::rates`] on jets) gives the cached field's derivatives in the state.
 
 use crate::model::aero::BodyAero;
 use crate::model::dual::Real;
@@ -68,29 +68,13 @@ impl Slot {
     /// `C_t = 0.4 cos² 2α_A`; with `S = |U| sin α_A` and `C = |U| cos α_A` that is `3.4 |U| S` along `n` and
     /// `0.4 (C² − S²)² / |U|²` along `−x_c`, so the square root and the one division both start from
     /// `|U|² = S² + C²` and neither waits for the other.
+    ///
+    /// On any scalar: on [`crate::model::dual::Jet`]s, the compiled field's derivatives with respect to the
+    /// state, which is all a phase's coefficients leave to vary.
     #[inline]
-    pub fn rates(&self, x: &[f64; 4], air: Option<[f64; 2]>, body: Option<&BodyAero>) -> [f64; 4] {
-        self.rates_with(x, air, body, crate::model::trig::sin_cos)
-    }
-
-    /// [`Slot::rates`] on any scalar (the state on [`crate::model::dual::Jet`]s: the cached field's
-    /// derivatives with respect to the state, which is all a phase's coefficients leave to vary).
-    #[inline]
-    pub fn rates_on<X: Real>(&self, x: &[X; 4], air: Option<[X; 2]>, body: Option<&BodyAero>) -> [X; 4] {
-        self.rates_with(x, air, body, X::sin_cos)
-    }
-
-    /// [`Slot::rates`] with `trig`'s sine and cosine of `θ`.
-    #[inline(always)]
-    fn rates_with<X: Real>(
-        &self,
-        x: &[X; 4],
-        air: Option<[X; 2]>,
-        body: Option<&BodyAero>,
-        trig: impl Fn(X) -> (X, X),
-    ) -> [X; 4] {
+    pub fn rates<X: Real>(&self, x: &[X; 4], air: Option<[X; 2]>, body: Option<&BodyAero>) -> [X; 4] {
         let [u, w, theta, q] = *x;
-        let (st, ct) = trig(theta);
+        let (st, ct) = theta.sin_cos_inline();
         let (ur, wr) = match air {
             None => (u, w),
             Some([wx, wz]) => (u - (ct * wx - st * wz), w - (st * wx + ct * wz)),
